@@ -1,0 +1,109 @@
+"""Constitutive laws of the muscle-tendon complex, each in an exact and a smoothed form.
+
+Every law is written as a sum of *clamped branches*, e.g. the elastic law (A4)
+
+    sigma(eps) = c1 clamp(eps, 0, eps_C)^c2 + c3 max(eps - eps_C, 0),
+
+which equals the paper's piecewise definition exactly (the constants c1, c4 make value and slope
+continuous at eps_C). The smoothed form replaces ``max(x, 0)`` by the C-infinity function
+``smooth_pos(x, w) = (x + sqrt(x^2 + w^2)) / 2`` of width ``w``. Because each branch is evaluated
+only on its own side of the kink (the smooth clamp never crosses it), no pole of a branch is ever
+reached, the result is C-infinity for any ``w > 0``, and it stays monotone wherever the exact law
+is. The deviation from the exact law is largest at the kinks and is O(w) there (O(w^2) at eps_C,
+where the slopes already match); it vanishes as ``w -> 0``.
+
+All functions accept CasADi SX/MX expressions and plain floats (CasADi's math functions accept both).
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+_TINY = 1e-200
+
+
+def smooth_pos(x, w):
+    """C-infinity approximation of max(x, 0), width ``w`` (same unit as ``x``); always > 0."""
+    return 0.5 * (x + ca.sqrt(x * x + w * w))
+
+
+def _pos(x, w):
+    """max(x, 0), exact when ``w`` is None, smoothed with width ``w`` otherwise."""
+    return ca.fmax(x, 0) if w is None else smooth_pos(x, w)
+
+
+def elastic_constants(c2, c3, eps_c):
+    """c1 [Pa] and c4 [Pa] of A4 from continuity of value and slope at eps_C."""
+    c1 = c3 / (c2 * eps_c ** (c2 - 1))
+    c4 = -c3 * eps_c * (c2 - 1) / c2
+    return c1, c4
+
+
+def elastic_stress(eps, c2, c3, eps_c, w=None):
+    """Stress sigma [Pa] of an elastic element (A4) at strain ``eps`` [-].
+
+    sigma = 0 for eps <= 0 (slack), c1 eps^c2 for 0 < eps < eps_C, c3 eps + c4 for eps >= eps_C.
+    ``w`` is the smoothing width in strain (None: exact).
+    """
+    c1, _ = elastic_constants(c2, c3, eps_c)
+    # clamp(eps, 0, eps_C) = max(eps, 0) - max(eps - eps_C, 0): strictly inside (0, eps_C) when
+    # smoothed, so the power never sees a negative base.
+    beyond = _pos(eps - eps_c, w)
+    toe = _pos(eps, w) - beyond
+    if w is None:
+        # CasADi differentiates x^c2 (c2 symbolic) as c2 x^c2 / x, NaN at x = 0; a floor whose
+        # power underflows to exactly 0 keeps value and derivative exact there.
+        toe = ca.fmax(toe, _TINY)
+    return c1 * toe ** c2 + c3 * beyond
+
+
+def elastic_stress_piecewise(eps, c2, c3, eps_c):
+    """A4 written literally as the paper's three cases, for tests (floats only)."""
+    c1, c4 = elastic_constants(c2, c3, eps_c)
+    if eps <= 0:
+        return 0.0
+    if eps < eps_c:
+        return c1 * eps ** c2
+    return c3 * eps + c4
+
+
+def force_velocity(u, G, N, w=None):
+    """F_CE / F_max at fibre lengthening velocity ``u = v_CE / v_max`` [-] (A1, A2).
+
+    Shortening (u <= 0): (1 + u) / (1 - G u). Lengthening (u >= 0):
+    N + (N - 1)(u - 1) / (7.56 G u + 1), which tends to N + (N - 1)/(7.56 G) as u -> inf.
+    ``w`` is the smoothing width in units of v_max (None: exact).
+    """
+    u_short = -_pos(-u, w)  # <= 0: the concentric branch's pole at u = 1/G is never reached
+    u_long = _pos(u, w)  # >= 0: the eccentric branch's pole at u = -1/(7.56 G) is never reached
+    concentric = (1 + u_short) / (1 - G * u_short)
+    eccentric = N + (N - 1) * (u_long - 1) / (7.56 * G * u_long + 1)
+    return concentric + eccentric - 1  # each branch is 1 at u = 0
+
+
+def force_velocity_piecewise(u, G, N):
+    """A1/A2 literally, for tests (floats only)."""
+    if u <= 0:
+        return (1 + u) / (1 - G * u)
+    return N + (N - 1) * (u - 1) / (7.56 * G * u + 1)
+
+
+def eccentric_limit(G, N):
+    """Largest F_CE / F_max the eccentric branch approaches as v_CE -> infinity [-]."""
+    return N + (N - 1) / (7.56 * G)
+
+
+LN_005 = math.log(0.05)
+
+
+def force_length(l_ce, l_opt, width, w=None):
+    """Force-length factor f_L = exp(ln(0.05) |(l_CE - l_opt) / (width l_opt)|^3) [-].
+
+    ``width`` is w of MODEL.md (in units of l_opt); ``w`` is the smoothing width of |x| in the same
+    normalised length (None: exact; |x|^3 is already C2, the smoothed form is C-infinity).
+    """
+    x = (l_ce - l_opt) / (width * l_opt)
+    a3 = ca.fabs(x) ** 3 if w is None else (x * x + w * w) ** 1.5 - w ** 3
+    return ca.exp(LN_005 * a3)

@@ -1,0 +1,196 @@
+"""The two-segment take-off model as a symbolic CasADi DAE (MODEL.md), the one definition every
+layer (integration, batch kernels, collocation, sensitivities) takes its equations from.
+
+Semi-explicit DAE, time t [s] from touch-down:
+
+    differential x = (x, y, vx, vy, l_CE):  x' = vx, y' = vy, vx' = F_G x / (m l_leg),
+                                            vy' = F_G y / (m l_leg) - g, l_CE' = v_CE
+    algebraic    z = (v_CE,):               0 = (F_CE(v_CE, l_CE) + F_PE(l_CE) - F_SE(l_CE, phi)) / F_max
+
+and the parameter vector ``p`` holds every numeric model key of the config in the order of
+:data:`longjump_ocp.config.PARAM_KEYS`, in config units (angles in degrees), so that derivatives with
+respect to ``p`` are derivatives with respect to the config keys a user writes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
+
+import casadi as ca
+
+from . import laws
+from .config import PARAM_KEYS, Config, muscle_geometry
+
+STATE_NAMES = ("x", "y", "vx", "vy", "l_CE")
+ALGEBRAIC_NAMES = ("v_CE",)
+#: Named outputs of :attr:`TwoSegmentModel.outputs`, SI units, angles in degrees, powers delivered.
+OUTPUT_NAMES = (
+    "F_G", "F_MTC", "F_SE", "F_CE", "F_PE", "eps_CE", "eps_SE", "eps_PE", "knee_angle", "leg_length",
+    "leg_angle", "l_MTC", "l_SE", "P_CE", "P_SE", "P_PE", "P_MTC", "energy",
+)
+#: Event functions, each positive during a regular contact: tendon strain (take-off when it returns
+#: to zero after loading), room to full knee extension, hip height, knee angle above the floor.
+EVENT_NAMES = ("tendon_slack", "knee_extension", "hip_on_ground", "knee_collapse")
+#: Quadratures: work delivered by CE, SE, PE [J].
+QUAD_NAMES = ("W_CE", "W_SE", "W_PE")
+
+#: Full knee extension counts as reached when 1 - l_leg/(2l) falls to this value (the knee is then
+#: within 0.005 deg of 180 deg, about a nanosecond before it straightens). Stopping there keeps the
+#: integrator out of the last, singular stretch where d = l cos(phi/2) -> 0 and phi' -> infinity.
+KNEE_EXTENSION_GAP = 1e-9
+# The integrator may step past the event before it is located; clamping l_leg/(2l) just below the
+# event keeps asin, 1/d and their derivatives finite there (fmin(., 1) would give inf * 0 = NaN
+# in the Jacobian). Trajectories before the event never reach the clamp.
+_MAX_RATIO = 1 - KNEE_EXTENSION_GAP
+
+
+@dataclass(frozen=True)
+class ModelStructure:
+    """The structural (non-numeric) choices a model is built for; numeric values go through ``p``."""
+
+    kind: str = "two_segment"
+    exact: bool = False
+    strain_width: float = 1e-4
+    velocity_width: float = 1e-4
+    force_length: bool = False
+
+    @classmethod
+    def from_config(cls, cfg: Config) -> ModelStructure:
+        s = cfg.smoothing
+        return cls(kind=cfg.model, exact=s.exact, strain_width=s.strain_width,
+                   velocity_width=s.velocity_width, force_length=cfg.muscle.force_length)
+
+
+class TwoSegmentModel:
+    """Symbols, expressions and CasADi Functions of the two-segment model for one structure."""
+
+    nx, nz = len(STATE_NAMES), len(ALGEBRAIC_NAMES)
+
+    def __init__(self, structure: ModelStructure):
+        self.structure = structure
+        self.x = ca.SX.sym("x", self.nx)
+        self.z = ca.SX.sym("z", self.nz)
+        self.p = ca.SX.sym("p", len(PARAM_KEYS))
+        self._build()
+
+    def par(self, key: str):
+        """The symbol of config key ``key`` inside ``p``."""
+        return self.p[PARAM_KEYS.index(key)]
+
+    def _build(self):
+        s, par = self.structure, self.par
+        w_eps = None if s.exact else s.strain_width
+        w_v = None if s.exact else s.velocity_width
+        px, py, vx, vy, l_ce = (self.x[i] for i in range(self.nx))
+        v_ce = self.z[0]
+        m, l_seg, g = par("body.mass"), par("body.segment_length"), par("body.gravity")
+        r = par("muscle.moment_arm")
+        geo = muscle_geometry(par)
+        phi0 = par("touchdown.knee_angle") * math.pi / 180
+        c2, c3 = par("elastic.exponent"), par("elastic.modulus")
+
+        l_leg = ca.sqrt(px * px + py * py)
+        l_raw = l_leg / (2 * l_seg)
+        ratio = ca.fmin(l_raw, _MAX_RATIO)
+        phi = 2 * ca.asin(ratio)  # knee angle [rad]
+        d = l_seg * ca.sqrt(1 - ratio * ratio)  # = l cos(phi/2)
+        l_mtc = par("muscle.length") - r * (phi - phi0)
+        eps_se = (l_mtc - l_ce - geo.l_t) / geo.l_t
+        f_se = geo.A_t * laws.elastic_stress(eps_se / par("muscle.tendon_compliance"), c2, c3,
+                                             par("elastic.tendon_critical_strain"), w_eps)
+        l_pe0 = par("muscle.pe_slack_length") * geo.l_f
+        eps_pe = (l_ce - l_pe0) / l_pe0
+        f_pe = geo.A_PE * laws.elastic_stress(eps_pe, c2, c3, par("elastic.pe_critical_strain"), w_eps)
+        f_act = laws.force_velocity(v_ce / geo.v_max, par("muscle.hill_constant"),
+                                    par("muscle.eccentric_enhancement"), w_v)
+        if s.force_length:
+            f_act = f_act * laws.force_length(l_ce, par("muscle.optimal_length_ratio") * geo.l_f,
+                                              par("muscle.force_length_width"), w_eps)
+        f_ce = geo.F_max * f_act
+        f_g = r * f_se / d  # A5
+        ax = f_g * px / (m * l_leg)  # A6: -(F_G/m) cos(alpha), cos(alpha) = -x / l_leg
+        ay = f_g * py / (m * l_leg) - g  # A7
+
+        self.ode = ca.vertcat(vx, vy, ax, ay, v_ce)
+        self.alg = (f_ce + f_pe - f_se) / geo.F_max  # scaled to O(1) for the Newton iterations
+
+        l_leg_dot = (px * vx + py * vy) / l_leg
+        l_mtc_dot = -r * l_leg_dot / d  # phi' = l_leg' / d
+        l_se_dot = l_mtc_dot - v_ce
+        p_ce, p_pe, p_se = -f_ce * v_ce, -f_pe * v_ce, -f_se * l_se_dot
+        energy = 0.5 * m * (vx * vx + vy * vy) + m * g * py
+        named = {
+            "F_G": f_g, "F_MTC": f_se, "F_SE": f_se, "F_CE": f_ce, "F_PE": f_pe,
+            "eps_CE": (l_ce - geo.l_f) / geo.l_f, "eps_SE": eps_se, "eps_PE": eps_pe,
+            "knee_angle": phi * 180 / math.pi, "leg_length": l_leg,
+            "leg_angle": ca.atan2(py, -px) * 180 / math.pi, "l_MTC": l_mtc, "l_SE": l_mtc - l_ce,
+            "P_CE": p_ce, "P_SE": p_se, "P_PE": p_pe, "P_MTC": -f_se * l_mtc_dot, "energy": energy,
+        }
+        self.named = named
+        self.quad = ca.vertcat(p_ce, p_se, p_pe)
+        self.event_expr = ca.vertcat(eps_se, 1 - l_raw - KNEE_EXTENSION_GAP, py, phi)
+
+        # touch-down state (MODEL.md: MTC at reference length, tendon at slack, fibres at l_f)
+        alpha0 = par("touchdown.angle_of_attack") * math.pi / 180
+        l_leg0 = 2 * l_seg * ca.sin(phi0 / 2)
+        self.x0_expr = ca.vertcat(-l_leg0 * ca.cos(alpha0), l_leg0 * ca.sin(alpha0),
+                                  par("touchdown.speed"), par("touchdown.vertical_speed"), geo.l_f)
+        self.z0_guess_expr = -geo.v_max  # F_SE = 0 and F_PE = 0 at touch-down: F_CE = 0 there
+        self.geometry = geo
+
+    # ------------------------------------------------------------------ CasADi functions
+    @cached_property
+    def dae_function(self) -> ca.Function:
+        """(x, z, p) -> (ode, alg)."""
+        return ca.Function("dae", [self.x, self.z, self.p], [self.ode, self.alg],
+                           ["x", "z", "p"], ["ode", "alg"])
+
+    @cached_property
+    def outputs(self) -> ca.Function:
+        """(x, z, p) -> column of :data:`OUTPUT_NAMES`."""
+        return ca.Function("outputs", [self.x, self.z, self.p],
+                           [ca.vertcat(*[self.named[n] for n in OUTPUT_NAMES])], ["x", "z", "p"], ["y"])
+
+    @cached_property
+    def events(self) -> ca.Function:
+        """(x, z, p) -> (eps_SE, 1 - l_leg/(2l) - gap, y, knee angle [rad]) (:data:`EVENT_NAMES`)."""
+        return ca.Function("events", [self.x, self.z, self.p], [self.event_expr], ["x", "z", "p"], ["g"])
+
+    @cached_property
+    def initial(self) -> ca.Function:
+        """p -> (x0, z0 guess): the touch-down state."""
+        return ca.Function("initial", [self.p], [self.x0_expr, self.z0_guess_expr], ["p"], ["x0", "z0"])
+
+    def dae_dict(self, time_scaled: bool = False) -> dict:
+        """The DAE as CasADi's integrator dict; ``time_scaled`` appends the duration T to ``p``
+        and integrates over tau in [0, 1] (t = T tau), so one integrator serves any duration."""
+        if not time_scaled:
+            return {"x": self.x, "z": self.z, "p": self.p, "ode": self.ode, "alg": self.alg,
+                    "quad": self.quad}
+        T = ca.SX.sym("T")
+        return {"x": self.x, "z": self.z, "p": ca.vertcat(self.p, T), "ode": T * self.ode,
+                "alg": self.alg, "quad": T * self.quad}
+
+
+def takeoff_quantities(xe, p) -> dict:
+    """Distance and take-off measures from the take-off state ``xe`` and parameters ``p``.
+
+    Works on floats/NumPy and CasADi symbols. x_JD = x_E + (v_Ex/g)(v_Ey + sqrt(v_Ey^2 + 2 g y_E)):
+    A10 is the flight part; x_E (hip ahead of the foot at take-off) is added (MODEL.md reading).
+    """
+    g, m = p[PARAM_KEYS.index("body.gravity")], p[PARAM_KEYS.index("body.mass")]
+    x_e, y_e, vx_e, vy_e = xe[0], xe[1], xe[2], xe[3]
+    flight = vx_e / g * (vy_e + ca.sqrt(vy_e * vy_e + 2 * g * y_e))
+    return {"distance": x_e + flight, "flight_distance": flight, "x_E": x_e,
+            "takeoff_angle_deg": ca.atan2(vy_e, vx_e) * 180 / math.pi,
+            "energy": 0.5 * m * (vx_e * vx_e + vy_e * vy_e) + m * g * y_e}
+
+
+@lru_cache(maxsize=32)
+def build_model(structure: ModelStructure) -> TwoSegmentModel:
+    """The model for ``structure``, built once and shared (building and compiling cost time)."""
+    if structure.kind != "two_segment":
+        raise NotImplementedError(f"model = {structure.kind!r}: not available yet (issue 6)")
+    return TwoSegmentModel(structure)

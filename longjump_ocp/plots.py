@@ -1,0 +1,314 @@
+"""Plots of one take-off: the paper's Figs. 2, 3 and 4 (Seyfarth, Blickhan & Van Leeuwen, 2000).
+
+Every function takes a result ``res`` with ``res.series`` (a dict of equal-length 1-D arrays, SI units,
+angles in degrees, strains as fractions) and ``res.summary`` (a dict), and returns a
+:class:`matplotlib.figure.Figure`. Figures are built from :class:`~matplotlib.figure.Figure` directly,
+never through ``pyplot``: nothing is registered in pyplot's global figure list, so the plots work
+headless, in notebooks and in parallel workers, and need no ``plt.close``.
+
+Plotted units follow the paper: time [ms], forces [kN], strains [%], length changes [cm], power [kW].
+Powers are those *delivered* by each element (positive = the element does work on the rest of the
+system), so absorption shows up below zero as in the paper's Fig. 4.
+
+Each line carries a ``gid`` (the series key or element name, e.g. ``"F_G"``, ``"CE"``,
+``"CE transitions"``) so that tests and notebooks can find a line without relying on drawing order.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+# Conversion factors from the SI series to the plotted units.
+MS_PER_S = 1e3
+KN_PER_N = 1e-3
+CM_PER_M = 1e2
+PERCENT = 1e2
+KW_PER_W = 1e-3
+
+# Length increments smaller than this fraction of a length's range count as "not moving", so that
+# round-off in a plateau does not create spurious shortening/lengthening transitions.
+TRANSITION_REL_TOL = 1e-9
+
+# One colour per element in every figure, so that CE in Fig. 3A and in Fig. 4 read as the same thing.
+COLORS = {"F_G": "tab:purple", "MTC": "black", "CE": "tab:red", "SE": "tab:blue", "PE": "tab:green"}
+
+SINGLE_FIGSIZE = (6.0, 4.0)  # inches
+PANEL_FIGSIZE = (16.0, 9.0)  # inches
+
+# Name of each saved file (without extension) and the function that draws it.
+_SAVED = ("fig2a", "fig2b", "fig3a", "fig3b", "fig4")
+
+
+# --------------------------------------------------------------------------------------------------
+# helpers
+
+def _series(res, *keys):
+    """The series ``keys`` of ``res`` as float arrays; a KeyError names every key that is missing."""
+    missing = [k for k in keys if k not in res.series]
+    if missing:
+        raise KeyError(f"result series lacks {missing}; it has {sorted(res.series)}")
+    return tuple(np.asarray(res.series[k], dtype=float) for k in keys)
+
+
+def _figure_and_axes(ax):
+    """A new single-axes figure when ``ax`` is None, else ``ax`` and the top-level figure it is in."""
+    if ax is None:
+        fig = Figure(figsize=SINGLE_FIGSIZE, layout="constrained")
+        return fig, fig.add_subplot()
+    # root=True: for an axes inside a SubFigure, return the Figure that can be saved.
+    return ax.get_figure(root=True), ax
+
+
+def _zero_line(ax):
+    """A faint line at zero: for strains and powers the sign is the message."""
+    ax.axhline(0.0, color="0.75", linewidth=0.8, zorder=0, gid="zero")
+
+
+def transition_indices(length, rel_tol=TRANSITION_REL_TOL):
+    """Sample indices at which a sampled length turns between shortening and lengthening.
+
+    A transition is a sign change of the length rate, taken here as the sign of successive sample
+    increments ``diff(length)``: the returned sample is the local extremum of the *plotted* samples,
+    so a marker drawn there sits exactly on the turning point of the drawn work loop (a rate series
+    such as ``v_CE`` would put it between samples). Increments no larger than ``rel_tol`` times the
+    length's range count as no motion; a motionless run between opposite motions gives one
+    transition, at its middle sample; NaN samples are skipped; the first and last samples are never
+    transitions.
+
+    Args:
+        length: 1-D array of lengths, any unit.
+        rel_tol: dimensionless threshold, relative to ``max(length) - min(length)``.
+
+    Returns:
+        Integer array of sample indices, ascending.
+    """
+    length = np.asarray(length, dtype=float)
+    # Gaps (NaN) are skipped rather than read as motion, so that a marker never lands on a gap.
+    kept = np.flatnonzero(np.isfinite(length))
+    if kept.size < 3:
+        return np.array([], dtype=int)
+    step = np.diff(length[kept])
+    direction = np.where(np.abs(step) > rel_tol * np.ptp(length[kept]), np.sign(step), 0.0)
+    moving = np.flatnonzero(direction)
+    flips = np.flatnonzero(direction[moving[1:]] != direction[moving[:-1]])
+    last_before, first_after = moving[flips], moving[flips + 1]
+    # Step k joins samples k and k+1, so the turning samples are last_before+1 .. first_after.
+    return kept[(last_before + 1 + first_after) // 2]
+
+
+def _plot_loop(ax, length_change, force, name, label):
+    """One work loop (force against length change) with open circles at its transitions.
+
+    Args:
+        length_change: plotted abscissa, already in the plotted unit.
+        force: plotted ordinate, already in the plotted unit.
+        name: element name, used for the colour and the lines' gids.
+        label: legend text for the loop.
+    """
+    color = COLORS[name]
+    ax.plot(length_change, force, color=color, label=label, gid=name)
+    turns = transition_indices(length_change)
+    # A leading underscore keeps the markers out of the legend; one legend entry explains them all.
+    ax.plot(length_change[turns], force[turns], linestyle="none", marker="o", markersize=5,
+            markerfacecolor="white", markeredgecolor=color, label="_transitions",
+            gid=f"{name} transitions")
+
+
+def _transition_legend_entry(ax):
+    """An empty line whose only job is the legend entry for the transition circles."""
+    ax.plot([], [], linestyle="none", marker="o", markersize=5, markerfacecolor="white",
+            markeredgecolor="0.3", label="shortening ↔ lengthening", gid="legend transitions")
+
+
+def _summary_lines(summary):
+    """Short text lines describing a jump, skipping entries the summary does not have."""
+    formats = (
+        ("distance", "distance {:.2f} m", 1.0),
+        ("contact_time", "contact {:.1f} ms", MS_PER_S),
+        ("takeoff_angle_deg", "take-off angle {:.1f}°", 1.0),
+        ("energy_ratio", "energy ratio {:.3f}", 1.0),
+        ("peak_grf", "peak F_G {:.2f} kN", KN_PER_N),
+    )
+    lines = [fmt.format(summary[key] * scale) for key, fmt, scale in formats
+             if summary.get(key) is not None]
+    # A run that did not take off normally must not look like one that did.
+    for key in ("status", "ending", "reason"):
+        if summary.get(key):
+            lines.extend(textwrap.wrap(f"{key}: {summary[key]}", width=40,
+                                       subsequent_indent="  "))
+    return lines
+
+
+def _annotate_jump(ax, summary):
+    """Distance and contact time in the upper right corner, where forces have fallen off at take-off."""
+    lines = _summary_lines({k: summary.get(k) for k in ("distance", "contact_time")})
+    if lines:
+        ax.text(0.98, 0.97, "\n".join(lines), transform=ax.transAxes, ha="right", va="top",
+                fontsize="small", gid="summary")
+
+
+# --------------------------------------------------------------------------------------------------
+# the paper's figures
+
+def fig2a_forces(res, ax=None, annotate=True):
+    """Paper Fig. 2A: ground reaction force F_G and muscle–tendon force F_MTC against time.
+
+    Plotted: time [ms] on x, force [kN] on y (series ``t`` [s], ``F_G``, ``F_MTC`` [N]).
+
+    Args:
+        res: result with ``series`` and ``summary``.
+        ax: axes to draw into; a new figure when None.
+        annotate: write distance and contact time in the corner.
+
+    Returns:
+        The figure holding the axes.
+    """
+    fig, ax = _figure_and_axes(ax)
+    t, f_g, f_mtc = _series(res, "t", "F_G", "F_MTC")
+    ax.plot(t * MS_PER_S, f_g * KN_PER_N, color=COLORS["F_G"], label="$F_G$ (ground)", gid="F_G")
+    ax.plot(t * MS_PER_S, f_mtc * KN_PER_N, color=COLORS["MTC"], linestyle="--",
+            label="$F_{MTC}$ (muscle–tendon)", gid="F_MTC")
+    _zero_line(ax)
+    ax.set(xlabel="time [ms]", ylabel="force [kN]", title="Fig. 2A  Forces")
+    ax.legend(loc="center right", fontsize="small")
+    if annotate:
+        _annotate_jump(ax, res.summary)
+    return fig
+
+
+def fig2b_strains(res, ax=None):
+    """Paper Fig. 2B: strain of the contractile element (CE) and the tendon (SE) against time.
+
+    Plotted: time [ms] on x, strain [%] on y (series ``t`` [s], ``eps_CE``, ``eps_SE`` as fractions).
+    """
+    fig, ax = _figure_and_axes(ax)
+    t, eps_ce, eps_se = _series(res, "t", "eps_CE", "eps_SE")
+    ax.plot(t * MS_PER_S, eps_ce * PERCENT, color=COLORS["CE"], label="CE (fibres)", gid="eps_CE")
+    ax.plot(t * MS_PER_S, eps_se * PERCENT, color=COLORS["SE"], label="SE (tendon)", gid="eps_SE")
+    _zero_line(ax)
+    ax.set(xlabel="time [ms]", ylabel="strain ε [%]", title="Fig. 2B  Strains")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def fig3a_mtc_work_loops(res, ax=None):
+    """Paper Fig. 3A: work loops of the muscle–tendon complex and its elements.
+
+    Plotted: length change relative to touch-down [cm] on x (lengthening positive), force [kN] on y:
+    MTC (F_MTC vs l_MTC), CE (F_CE vs l_CE), SE (F_SE vs l_SE), PE (F_PE vs l_CE, the PE lies in
+    parallel with the fibres). Open circles mark the transitions between shortening and lengthening
+    of each element's length (see :func:`transition_indices`).
+    """
+    fig, ax = _figure_and_axes(ax)
+    l_mtc, l_ce, l_se = _series(res, "l_MTC", "l_CE", "l_SE")
+    f_mtc, f_ce, f_se, f_pe = _series(res, "F_MTC", "F_CE", "F_SE", "F_PE")
+    loops = (("MTC", l_mtc, f_mtc), ("CE", l_ce, f_ce), ("SE", l_se, f_se), ("PE", l_ce, f_pe))
+    for name, length, force in loops:
+        _plot_loop(ax, (length - length[0]) * CM_PER_M, force * KN_PER_N, name, name)
+    _transition_legend_entry(ax)
+    ax.set(xlabel="length change from touch-down [cm]", ylabel="force [kN]",
+           title="Fig. 3A  Work loops of the muscle–tendon complex")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def fig3b_leg_work_loop(res, ax=None):
+    """Paper Fig. 3B: work loop of the leg, ground reaction force against leg shortening.
+
+    Plotted: leg shortening ``leg_length[0] - leg_length`` [cm] on x, F_G [kN] on y. Open circles
+    mark the transitions between shortening and lengthening of the leg.
+    """
+    fig, ax = _figure_and_axes(ax)
+    leg, f_g = _series(res, "leg_length", "F_G")
+    _plot_loop(ax, (leg[0] - leg) * CM_PER_M, f_g * KN_PER_N, "F_G", "leg")
+    _transition_legend_entry(ax)
+    ax.set(xlabel="leg shortening $l_{LEG,0} - l_{LEG}$ [cm]", ylabel="ground reaction force [kN]",
+           title="Fig. 3B  Work loop of the leg")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def fig4_power(res, ax=None):
+    """Paper Fig. 4: power delivered by the MTC and by its elements CE, SE and PE against time.
+
+    Plotted: time [ms] on x, power [kW] on y (series ``P_MTC``, ``P_CE``, ``P_SE``, ``P_PE`` [W],
+    positive = the element does work on the rest of the system, negative = it absorbs).
+    """
+    fig, ax = _figure_and_axes(ax)
+    t, = _series(res, "t")
+    for name in ("MTC", "CE", "SE", "PE"):
+        power, = _series(res, f"P_{name}")
+        # MTC dashed: it is the sum of the other three and would otherwise hide them where it overlaps.
+        style = "--" if name == "MTC" else "-"
+        ax.plot(t * MS_PER_S, power * KW_PER_W, color=COLORS[name], linestyle=style, label=name,
+                gid=f"P_{name}")
+    _zero_line(ax)
+    ax.set(xlabel="time [ms]", ylabel="power delivered [kW]",
+           title="Fig. 4  Power (positive = delivered)")
+    ax.legend(fontsize="small")
+    return fig
+
+
+# --------------------------------------------------------------------------------------------------
+# collections
+
+def _summary_axes(ax, summary):
+    """Use a spare grid cell for the jump's summary, as text, without axes."""
+    ax.axis("off")
+    ax.text(0.05, 0.95, "\n".join(_summary_lines(summary)), transform=ax.transAxes, ha="left",
+            va="top", family="monospace", gid="summary")
+    ax.set_title("Summary")
+
+
+def figure_panel(res):
+    """All five plots in one 2 × 3 figure, the sixth cell holding the summary as text.
+
+    Top row: Fig. 2A forces, Fig. 2B strains, Fig. 4 power (the three time series, same time axis);
+    bottom row: Fig. 3A MTC work loops, Fig. 3B leg work loop, summary.
+
+    Returns:
+        The figure; ``fig.axes`` are in the order above (six axes, the last without frame).
+    """
+    fig = Figure(figsize=PANEL_FIGSIZE, layout="constrained")
+    axes = fig.subplots(2, 3)
+    fig2a_forces(res, ax=axes[0, 0], annotate=False)  # the summary cell says it already
+    fig2b_strains(res, ax=axes[0, 1])
+    fig4_power(res, ax=axes[0, 2])
+    fig3a_mtc_work_loops(res, ax=axes[1, 0])
+    fig3b_leg_work_loop(res, ax=axes[1, 1])
+    _summary_axes(axes[1, 2], res.summary)
+    # The time series share one time axis, so that events line up by eye across them.
+    axes[0, 1].sharex(axes[0, 0])
+    axes[0, 2].sharex(axes[0, 0])
+    return fig
+
+
+def save_figures(res, folder, fmt="png", dpi=150):
+    """Write fig2a, fig2b, fig3a, fig3b and fig4 as ``<name>.<fmt>`` into ``folder``.
+
+    Args:
+        res: result with ``series`` and ``summary``.
+        folder: directory, created if missing.
+        fmt: file format and extension understood by matplotlib ("png", "pdf", "svg", ...).
+        dpi: resolution of raster formats [dots per inch].
+
+    Returns:
+        The written paths, in the order above.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    fmt = fmt.lstrip(".")
+    drawers = (fig2a_forces, fig2b_strains, fig3a_mtc_work_loops, fig3b_leg_work_loop, fig4_power)
+    paths = []
+    for name, draw in zip(_SAVED, drawers, strict=True):
+        path = folder / f"{name}.{fmt}"
+        fig = draw(res)
+        fig.savefig(path, format=fmt, dpi=dpi)
+        # No pyplot: the figure is in no global registry, so dropping it frees it ("closing" it).
+        fig.clear()
+        paths.append(path)
+    return paths

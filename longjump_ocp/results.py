@@ -1,0 +1,158 @@
+"""Result of one simulated take-off: the time series, the summary, saving and loading.
+
+A result folder holds::
+
+    summary.json     summary, status, the fully resolved config, package and CasADi versions
+    config.yaml      the resolved config again, ready to re-run: ``longjump-ocp simulate DIR/config.yaml``
+    timeseries.csv   one column per series (header row ``name [unit]``)
+    timeseries.npz   the same arrays, exact
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from dataclasses import dataclass, field
+from importlib import metadata
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .config import Config, from_dict
+from .model import takeoff_quantities
+
+#: Units of the time series, for the CSV header and plot labels.
+UNITS = {
+    "t": "s", "x": "m", "y": "m", "vx": "m/s", "vy": "m/s", "l_CE": "m", "v_CE": "m/s",
+    "F_G": "N", "F_MTC": "N", "F_SE": "N", "F_CE": "N", "F_PE": "N", "eps_CE": "-", "eps_SE": "-",
+    "eps_PE": "-", "knee_angle": "deg", "leg_length": "m", "leg_angle": "deg", "l_MTC": "m", "l_SE": "m",
+    "P_CE": "W", "P_SE": "W", "P_PE": "W", "P_MTC": "W", "energy": "J", "W_CE": "J", "W_SE": "J",
+    "W_PE": "J",
+}
+
+#: Summary entries and their units (documented in the README).
+SUMMARY_UNITS = {
+    "distance": "m", "flight_distance": "m", "x_E": "m", "y_E": "m", "takeoff_vx": "m/s",
+    "takeoff_vy": "m/s", "takeoff_speed": "m/s", "takeoff_angle_deg": "deg", "energy_touchdown": "J",
+    "energy_takeoff": "J", "energy_ratio": "-", "energy_lost": "J", "peak_grf": "N",
+    "peak_grf_time": "s", "peak_mtc_force": "N", "peak_mtc_force_time": "s", "contact_time": "s",
+    "work_CE": "J", "work_SE": "J", "work_PE": "J", "work_MTC": "J", "min_knee_angle": "deg",
+    "max_tendon_strain": "-", "max_fibre_strain": "-", "fibre_shortening_until": "s",
+    "fibre_lengthening_until": "s",
+}
+
+
+def versions() -> dict:
+    try:
+        own = metadata.version("longjump-ocp")
+    except metadata.PackageNotFoundError:
+        own = "unknown (not installed)"
+    return {"longjump_ocp": own, "casadi": ca.__version__, "numpy": np.__version__,
+            "python": platform.python_version()}
+
+
+def _phase_ends(t: np.ndarray, v: np.ndarray) -> tuple[float | None, float | None]:
+    """End of the first shortening phase and of the following lengthening phase of the fibres [s]."""
+    short = np.nonzero(v > 0)[0]
+    if len(short) == 0:
+        return None, None
+    i = short[0]  # first lengthening sample
+    t_short = float(np.interp(0.0, [v[i - 1], v[i]], [t[i - 1], t[i]])) if i > 0 else float(t[0])
+    back = np.nonzero(v[i:] <= 0)[0]
+    if len(back) == 0:
+        return t_short, None
+    j = i + back[0]
+    return t_short, float(np.interp(0.0, [v[j], v[j - 1]], [t[j], t[j - 1]]))
+
+
+def summarize(series: dict, p, status: str, ending: str | None, reason: str) -> dict:
+    """The summary of a trajectory; take-off measures only when the jump took off."""
+    t = series["t"]
+    ok = status == "takeoff"
+    out: dict = {"status": status, "ending": ending, "reason": reason}
+    out.update({k: None for k in SUMMARY_UNITS})
+    e0 = float(series["energy"][0])
+    out["energy_touchdown"] = e0
+    i_g, i_m = int(np.argmax(series["F_G"])), int(np.argmax(series["F_MTC"]))
+    out.update({
+        "peak_grf": float(series["F_G"][i_g]), "peak_grf_time": float(t[i_g]),
+        "peak_mtc_force": float(series["F_MTC"][i_m]), "peak_mtc_force_time": float(t[i_m]),
+        "min_knee_angle": float(np.min(series["knee_angle"])),
+        "max_tendon_strain": float(np.max(series["eps_SE"])),
+        "max_fibre_strain": float(np.max(series["eps_CE"])),
+    })
+    out["fibre_shortening_until"], out["fibre_lengthening_until"] = _phase_ends(t, series["v_CE"])
+    if not ok:
+        return out
+    xe = [series[k][-1] for k in ("x", "y", "vx", "vy")]
+    tq = {k: float(v) for k, v in takeoff_quantities(xe, list(p)).items()}
+    w = {k: float(series[k][-1]) for k in ("W_CE", "W_SE", "W_PE")}
+    out.update({
+        "distance": tq["distance"], "flight_distance": tq["flight_distance"], "x_E": tq["x_E"],
+        "y_E": float(xe[1]), "takeoff_vx": float(xe[2]), "takeoff_vy": float(xe[3]),
+        "takeoff_speed": math.hypot(xe[2], xe[3]), "takeoff_angle_deg": tq["takeoff_angle_deg"],
+        "energy_takeoff": tq["energy"], "energy_ratio": tq["energy"] / e0, "energy_lost": e0 - tq["energy"],
+        "contact_time": float(t[-1]), "work_CE": w["W_CE"], "work_SE": w["W_SE"], "work_PE": w["W_PE"],
+        "work_MTC": sum(w.values()),
+    })
+    return out
+
+
+@dataclass
+class SimulationResult:
+    """One simulated contact phase.
+
+    ``series``: time series (see :data:`UNITS`), sampled every ``simulation.output_step`` with the
+    exact take-off instant as the last sample. ``summary``: scalar results (see
+    :data:`SUMMARY_UNITS`), ``None`` where the quantity does not exist (no take-off: no distance).
+    """
+
+    config: Config
+    series: dict
+    summary: dict
+    meta: dict = field(default_factory=versions)
+
+    @property
+    def status(self) -> str:
+        return self.summary["status"]
+
+    @property
+    def ending(self) -> str | None:
+        return self.summary["ending"]
+
+    @property
+    def reason(self) -> str:
+        return self.summary["reason"]
+
+    @property
+    def ok(self) -> bool:
+        """True when the jump took off (and so has a distance)."""
+        return self.status == "takeoff"
+
+    def save(self, folder: str | Path) -> Path:
+        """Write the result folder (see module docstring); returns its path."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        doc = {"summary": self.summary, "units": SUMMARY_UNITS, "config": self.config.to_dict(),
+               "versions": self.meta}
+        (folder / "summary.json").write_text(json.dumps(doc, indent=2))
+        self.config.save(folder / "config.yaml")
+        names = list(self.series)
+        np.savez(folder / "timeseries.npz", **self.series)
+        data = np.column_stack([self.series[n] for n in names])
+        header = ",".join(f"{n} [{UNITS.get(n, '-')}]" for n in names)
+        np.savetxt(folder / "timeseries.csv", data, delimiter=",", header=header, comments="", fmt="%.10g")
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> SimulationResult:
+        """Read a folder written by :meth:`save`."""
+        folder = Path(folder)
+        doc = json.loads((folder / "summary.json").read_text())
+        with np.load(folder / "timeseries.npz") as npz:
+            series = {k: npz[k] for k in npz.files}
+        return cls(config=from_dict(doc["config"]), series=series, summary=doc["summary"],
+                   meta=doc.get("versions", {}))
+
