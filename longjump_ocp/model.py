@@ -159,9 +159,24 @@ class TwoSegmentModel:
         return ca.Function("events", [self.x, self.z, self.p], [self.event_expr], ["x", "z", "p"], ["g"])
 
     @cached_property
+    def geometry_function(self) -> ca.Function:
+        """p -> derived muscle geometry (A_t, A_f, ..., F_max, v_max), named outputs."""
+        names = list(vars(self.geometry))
+        return ca.Function("geometry", [self.p], [getattr(self.geometry, n) for n in names], ["p"], names)
+
+    @cached_property
     def initial(self) -> ca.Function:
         """p -> (x0, z0 guess): the touch-down state."""
         return ca.Function("initial", [self.p], [self.x0_expr, self.z0_guess_expr], ["p"], ["x0", "z0"])
+
+    @cached_property
+    def _alg_solver(self) -> ca.Function:
+        g = ca.Function("alg", [self.z, ca.vertcat(self.x, self.p)], [self.alg])
+        return ca.rootfinder("alg_solve", "newton", g, {"abstol": 1e-13})
+
+    def consistent_z(self, z_guess, x, p):
+        """z solving the algebraic equation at (x, p) by Newton from ``z_guess`` (numeric)."""
+        return self._alg_solver(z_guess, ca.vertcat(x, p))
 
     def dae_dict(self, time_scaled: bool = False) -> dict:
         """The DAE as CasADi's integrator dict; ``time_scaled`` appends the duration T to ``p``

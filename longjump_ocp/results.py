@@ -75,9 +75,17 @@ def summarize(series: dict, p, status: str, ending: str | None, reason: str) -> 
     out.update({k: None for k in SUMMARY_UNITS})
     e0 = float(series["energy"][0])
     out["energy_touchdown"] = e0
-    i_g, i_m = int(np.argmax(series["F_G"])), int(np.argmax(series["F_MTC"]))
+    f_g = series["F_G"]
+    if ending == "knee_extension":
+        # F_G = r F_SE / d with d -> 0 as the knee straightens: an integrable spike in the last
+        # instants (the impulse stays finite). The peak reported is the one before that final rise.
+        j = len(f_g) - 1
+        while j > 0 and f_g[j - 1] < f_g[j]:
+            j -= 1
+        f_g = f_g[: j + 1]
+    i_g, i_m = int(np.argmax(f_g)), int(np.argmax(series["F_MTC"]))
     out.update({
-        "peak_grf": float(series["F_G"][i_g]), "peak_grf_time": float(t[i_g]),
+        "peak_grf": float(f_g[i_g]), "peak_grf_time": float(t[i_g]),
         "peak_mtc_force": float(series["F_MTC"][i_m]), "peak_mtc_force_time": float(t[i_m]),
         "min_knee_angle": float(np.min(series["knee_angle"])),
         "max_tendon_strain": float(np.max(series["eps_SE"])),

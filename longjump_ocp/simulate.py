@@ -50,7 +50,9 @@ def _integrators(structure: ModelStructure, rtol: float, atol: float):
     dae = model.dae_dict(time_scaled=True)
     # Step limits: a regular output step takes tens of IDAS steps, so a call that needs thousands
     # is past the take-off in the singular region and is better abandoned early.
-    opts = {"abstol": atol, "reltol": rtol, "suppress_algebraic": True}
+    # calc_ic off: every call starts from a consistent point (z from the previous call, or solved at
+    # touch-down), and IDACalcIC's line search was seen to fail from such points in extreme cases.
+    opts = {"abstol": atol, "reltol": rtol, "suppress_algebraic": True, "calc_ic": False}
     grid = np.linspace(0, 1, _CHUNK + 1)[1:]
     chunk = ca.integrator("contact_chunk", "idas", dae, 0.0, grid, {**opts, "max_num_steps": 5000})
     step = ca.integrator("contact_step", "idas", dae, 0.0, 1.0, {**opts, "max_num_steps": 1000})
@@ -156,7 +158,12 @@ _REASONS = {
     "knee_extension": "take-off: the knee reached full extension (180 deg) before the tendon unloaded",
     "hip_on_ground": "no take-off: the hip reached the ground",
     "knee_collapse": "no take-off: the knee angle fell below simulation.min_knee_angle = {floor:g} deg",
+    "eccentric_limit": "no take-off: at t = {t:.3f} ms the tendon force reached the fibres' eccentric "
+                       "limit F_max (N + (N - 1)/(7.56 G)) (v_CE = {u:.3g} v_max): beyond it the "
+                       "force-velocity law has no solution",
 }
+# Lengthening faster than this (in v_max) puts F_CE within 0.25 % of its eccentric limit.
+_ECCENTRIC_U = 5.0
 
 
 def simulate(cfg: Config) -> SimulationResult:
@@ -174,6 +181,7 @@ def simulate(cfg: Config) -> SimulationResult:
     """
     run = _Run(cfg)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))
+    z0 = _col(run.model.consistent_z(z0, x0, run.p))
     points = [_Point(0.0, x0, z0, np.zeros(len(QUAD_NAMES)))]
     g_prev = run.event_values(points)[:, 0]
     loaded = False  # the tendon-slack event is armed once the tendon has been stretched
@@ -201,6 +209,10 @@ def simulate(cfg: Config) -> SimulationResult:
                     end = run.locate(a, g_prev[i], i, None)
                     if end is not None:
                         return _finish(run, points + [end], EVENT_NAMES[i])
+            u = a.z[0] / float(run.model.geometry_function(p=run.p)["v_max"])
+            if u > _ECCENTRIC_U:
+                return _assemble(run, points, "eccentric_limit", None, _REASONS["eccentric_limit"].format(
+                    t=a.t * 1e3, u=u))
             try:
                 run.step(a, run.h)
                 message = "IDAS failed"

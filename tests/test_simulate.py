@@ -1,0 +1,188 @@
+"""The IDAS simulation against independent truth: MODEL.md's reference figures, a second integrator
+(scipy over the exact laws, tests/reference_impl.py), energy conservation and the event definitions."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from longjump_ocp import SimulationResult, load_config, simulate
+from longjump_ocp.config import PARAM_KEYS
+
+_spec = importlib.util.spec_from_file_location("reference_impl", Path(__file__).with_name("reference_impl.py"))
+reference_impl = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(reference_impl)
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+# MODEL.md, "Defaults": an independent implementation of the exact laws.
+MODEL_MD = {"distance": 6.194, "takeoff_angle_deg": 12.83, "energy_ratio": 0.9292, "peak_grf": 4640.0,
+            "contact_time": 0.1081, "peak_mtc_force": 22900.0, "min_knee_angle": 125.4,
+            "max_tendon_strain": 0.0504, "max_fibre_strain": 0.153}
+
+
+@pytest.fixture(scope="module")
+def fig2():
+    return simulate(load_config(CONFIGS / "fig2.yaml"))
+
+
+@pytest.fixture(scope="module")
+def fig2_exact():
+    return simulate(load_config(CONFIGS / "fig2.yaml", ["smoothing.exact=true"]))
+
+
+def _issue_tolerances(s):
+    """The acceptance bands of issue 2 around MODEL.md's figures."""
+    assert s["distance"] == pytest.approx(MODEL_MD["distance"], rel=0.005)
+    assert s["takeoff_angle_deg"] == pytest.approx(MODEL_MD["takeoff_angle_deg"], abs=0.2)
+    assert s["energy_ratio"] == pytest.approx(MODEL_MD["energy_ratio"], abs=0.002)
+    assert s["peak_grf"] == pytest.approx(MODEL_MD["peak_grf"], rel=0.01)
+    assert s["contact_time"] == pytest.approx(MODEL_MD["contact_time"], abs=1e-3)
+
+
+def test_fig2_matches_model_md_with_default_smoothing(fig2):
+    assert fig2.status == "takeoff" and fig2.ending == "tendon_slack"
+    _issue_tolerances(fig2.summary)
+
+
+def test_fig2_exact_laws_match_model_md_more_closely(fig2, fig2_exact):
+    s, e = fig2.summary, fig2_exact.summary
+    _issue_tolerances(e)
+    # MODEL.md's numbers are rounded; compare against the full-precision independent integrator.
+    ref = reference_impl.reference_jump()
+    assert abs(e["distance"] - ref["distance"]) <= abs(s["distance"] - ref["distance"]) + 1e-9
+    assert e["distance"] == pytest.approx(ref["distance"], rel=2e-6)
+    for key in ("peak_mtc_force", "min_knee_angle", "max_tendon_strain", "max_fibre_strain"):
+        assert e[key] == pytest.approx(MODEL_MD[key], rel=0.005), key
+    assert e["peak_mtc_force_time"] == pytest.approx(0.0156, abs=2e-4)
+    assert e["fibre_shortening_until"] == pytest.approx(0.0067, abs=2e-4)
+    assert e["fibre_lengthening_until"] == pytest.approx(0.0768, abs=2e-4)
+
+
+# A spread of touch-down conditions and muscle designs; some end by full knee extension.
+SPREAD = [
+    {"touchdown.angle_of_attack": a, "touchdown.speed": v, "touchdown.vertical_speed": vy}
+    for a, v, vy in [(50, 9, -0.4), (55, 11, 0.0), (65, 7, 0.0), (70, 5, -0.4), (72, 12, 0.0),
+                     (75, 6, -0.4), (78, 4, 0.0), (80, 9, 0.0), (62, 3, 0.0)]
+] + [
+    {"muscle.area_ratio": 40, "touchdown.angle_of_attack": 65},
+    {"muscle.area_ratio": 150, "touchdown.angle_of_attack": 55},
+    {"muscle.fibre_length_ratio": 0.08},
+    {"muscle.fibre_length_ratio": 0.25, "touchdown.angle_of_attack": 68},
+    {"muscle.mass": 2.0}, {"muscle.mass": 8.0, "touchdown.angle_of_attack": 65},
+    {"muscle.max_stress": 6e5}, {"muscle.eccentric_enhancement": 1.4},
+    {"muscle.tendon_compliance": 2.0}, {"muscle.max_strain_rate": 7.0},
+    {"muscle.pe_slack_length": 1.0}, {"touchdown.knee_angle": 150},
+]
+
+
+def _case_id(case):
+    return ",".join(f"{k.split('.')[1]}={v}" for k, v in case.items())
+
+
+@pytest.mark.parametrize("case", SPREAD, ids=_case_id)
+def test_agrees_with_independent_scipy_integrator(case):
+    ours = simulate(load_config(None, case)).summary
+    ref = reference_impl.reference_jump(case)
+    assert ours["status"] == ref["status"] == "takeoff"
+    assert ours["ending"] == ref["ending"]
+    assert ours["distance"] == pytest.approx(ref["distance"], rel=2e-3)  # issue: 0.2 %
+    assert ours["distance"] == pytest.approx(ref["distance"], rel=1e-4)  # what we actually achieve
+    # take-off located to better than 0.01 ms
+    assert abs(ours["contact_time"] - ref["contact_time"]) < 1e-5
+    assert ours["takeoff_angle_deg"] == pytest.approx(ref["takeoff_angle_deg"], abs=0.02)
+    assert ours["energy_ratio"] == pytest.approx(ref["energy_ratio"], abs=2e-4)
+
+
+def test_knee_extension_ending_at_low_speed_steep_angle():
+    # MODEL.md: at 4 m/s near alpha0 = 78 deg the knee straightens before the tendon unloads.
+    res = simulate(load_config(None, {"touchdown.speed": 4.0, "touchdown.vertical_speed": 0.0,
+                                      "touchdown.angle_of_attack": 78}))
+    assert res.status == "takeoff" and res.ending == "knee_extension"
+    assert res.series["knee_angle"][-1] == pytest.approx(180.0, abs=0.01)
+    assert res.series["eps_SE"][-1] > 0  # the tendon had not unloaded yet
+    # the reported peak excludes the integrable spike of F_G as d -> 0: it is an interior maximum
+    assert res.summary["peak_grf"] < 2e4
+
+
+def test_tendon_slack_event_is_located_on_zero_strain(fig2):
+    assert abs(fig2.series["eps_SE"][-1]) < 1e-9
+    assert np.all(fig2.series["eps_SE"][1:-1] > 0)  # loaded throughout the contact
+    assert np.all(np.diff(fig2.series["t"]) > 0)
+
+
+def test_energy_balance_holds_along_the_whole_contact(fig2):
+    """E(t) - E(0) equals the work delivered by CE, SE and PE (quadratures of their powers)."""
+    s = fig2.series
+    gained = s["energy"] - s["energy"][0]
+    work = s["W_CE"] + s["W_SE"] + s["W_PE"]
+    assert np.max(np.abs(gained - work)) < 1e-6 * s["energy"][0]
+    # the tendon gives back what it stored: its net work at take-off is ~0; the PE stays slack
+    assert abs(fig2.summary["work_SE"]) < 1e-3
+    assert fig2.summary["energy_lost"] == pytest.approx(-fig2.summary["work_CE"], rel=1e-6)
+
+
+def test_tendon_work_equals_closed_form_elastic_energy(fig2_exact):
+    """-W_SE(t) = U_SE(t) = A_t l_t kappa * integral of sigma, from A4 integrated by hand."""
+    cfg = fig2_exact.config
+    g = cfg.geometry
+    c2, c3, ec = cfg.elastic.exponent, cfg.elastic.modulus, cfg.elastic.tendon_critical_strain
+    c1, c4 = c3 / (c2 * ec ** (c2 - 1)), -c3 * ec * (c2 - 1) / c2
+    e = np.clip(fig2_exact.series["eps_SE"], 0, None)
+    toe = c1 * np.minimum(e, ec) ** (c2 + 1) / (c2 + 1)
+    lin = np.where(e > ec, 0.5 * c3 * (e**2 - ec**2) + c4 * (e - ec), 0.0)
+    u_se = g.A_t * g.l_t * (toe + lin)  # kappa = 1
+    assert np.max(np.abs(u_se + fig2_exact.series["W_SE"])) < 1e-4 * np.max(u_se)
+
+
+def test_output_step_does_not_change_the_answer():
+    a = simulate(load_config(None, ["simulation.output_step=1e-4"])).summary
+    b = simulate(load_config(None, ["simulation.output_step=3e-5"])).summary
+    assert b["distance"] == pytest.approx(a["distance"], rel=1e-7)
+    assert b["contact_time"] == pytest.approx(a["contact_time"], abs=1e-8)
+
+
+def test_distance_is_flight_plus_x_e_and_uses_a10(fig2):
+    s = fig2.summary
+    g = fig2.config.body.gravity
+    flight = s["takeoff_vx"] / g * (s["takeoff_vy"] + math.sqrt(s["takeoff_vy"] ** 2 + 2 * g * s["y_E"]))
+    assert s["flight_distance"] == pytest.approx(flight, rel=1e-12)
+    assert s["distance"] == pytest.approx(flight + s["x_E"], rel=1e-12)
+    assert s["takeoff_angle_deg"] == pytest.approx(math.degrees(math.atan2(s["takeoff_vy"], s["takeoff_vx"])))
+
+
+@pytest.mark.parametrize("overrides, status, words", [
+    (["simulation.t_max=0.01"], "no_takeoff", "t_max"),
+    (["simulation.min_knee_angle=130"], "knee_collapse", "min_knee_angle"),
+    (["body.mass=2000", "muscle.mass=0.5", "simulation.min_knee_angle=0", "touchdown.speed=0.2",
+      "touchdown.vertical_speed=-5", "touchdown.angle_of_attack=89"], "hip_on_ground", "ground"),
+])
+def test_jumps_that_do_not_take_off_say_why(overrides, status, words):
+    res = simulate(load_config(None, overrides))
+    assert res.status == status and not res.ok
+    assert words in res.reason and "\n" not in res.reason
+    assert res.summary["distance"] is None and res.summary["contact_time"] is None
+
+
+def test_save_and_load_round_trip(tmp_path, fig2):
+    fig2.save(tmp_path / "r")
+    back = SimulationResult.load(tmp_path / "r")
+    assert back.summary == fig2.summary
+    assert back.config == fig2.config
+    for k, v in fig2.series.items():
+        np.testing.assert_array_equal(back.series[k], v)
+    csv = np.genfromtxt(tmp_path / "r" / "timeseries.csv", delimiter=",", names=True)
+    assert len(csv) == len(fig2.series["t"])
+    assert set(back.meta) >= {"longjump_ocp", "casadi"}
+
+
+def test_parameter_vector_feeds_the_model_in_config_units():
+    cfg = load_config(None, ["touchdown.angle_of_attack=65"])
+    assert cfg.vector()[PARAM_KEYS.index("touchdown.angle_of_attack")] == 65.0
+    res = simulate(cfg)
+    assert res.series["leg_angle"][0] == pytest.approx(65.0)
+    assert res.series["knee_angle"][0] == pytest.approx(170.0)
