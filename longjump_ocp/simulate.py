@@ -26,7 +26,7 @@ from .config import Config
 from .model import EVENT_NAMES, OUTPUT_NAMES, QUAD_NAMES, STATE_NAMES, ModelStructure, build_model
 from .results import SimulationResult, summarize
 
-_CHUNK = 20  # output steps per IDAS call: short enough to stop soon after take-off
+_CHUNK = 50  # output steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
 
 
 class _StepFailed(RuntimeError):

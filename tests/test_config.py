@@ -190,8 +190,10 @@ def test_non_finite_value_is_rejected(key, text, shown):
     assert key in message and f"= {shown}:" in message and "must be" in message
 
 
-@pytest.mark.xfail(strict=True, reason="for keys checked only by 'must be > 0' the message for inf says "
-                   "'must be > 0' although inf > 0: it never says the value must be finite")
+@pytest.mark.xfail(
+    strict=True, raises=AssertionError,
+    reason="for keys checked only by 'must be > 0' the message for inf says "
+           "'must be > 0' although inf > 0: it never says the value must be finite")
 @pytest.mark.parametrize("key", ["muscle.area_ratio", "body.mass"])
 def test_infinite_value_message_says_finite(key):
     assert "finite" in _error(None, [f"{key}=.inf"])
@@ -215,7 +217,7 @@ def test_wrong_type_names_key_value_and_type(tmp_path, yaml_text, key, shown, al
 @pytest.mark.parametrize("yaml_text, key, suggestion", [
     ("muscle:\n  area_ratoi: 50\n", "muscle.area_ratoi", "muscle.area_ratio"),
     ("touchdown:\n  angle_of_atack: 65\n", "touchdown.angle_of_atack", "touchdown.angle_of_attack"),
-    ("body:\n  weight: 80\n", "body.weight", None),
+    ("body:\n  qqq: 80\n", "body.qqq", None),
 ])
 def test_unknown_key_names_it_and_suggests_the_near_one(tmp_path, yaml_text, key, suggestion):
     message = _error(_write(tmp_path, yaml_text))
@@ -240,8 +242,10 @@ def test_unknown_section_is_named_with_the_allowed_sections(tmp_path, section):
         assert allowed in message
 
 
-@pytest.mark.xfail(strict=True, reason="a misspelled section is matched against full section.key names, "
-                   "so 'muscel' gets no suggestion and 'musle' gets 'muscle.mass' instead of 'muscle'")
+@pytest.mark.xfail(
+    strict=True, raises=AssertionError,
+    reason="a misspelled section is matched against full section.key names, "
+           "so 'muscel' gets no suggestion and 'musle' gets 'muscle.mass' instead of 'muscle'")
 @pytest.mark.parametrize("section", ["muscel", "musle"])
 def test_misspelled_section_suggests_the_section(tmp_path, section):
     assert "did you mean 'muscle'" in _error(_write(tmp_path, f"{section}:\n  area_ratio: 50\n"))
@@ -258,8 +262,10 @@ def test_section_that_is_not_a_mapping_is_rejected(tmp_path, yaml_text, shown):
     assert "mapping" in message
 
 
-@pytest.mark.xfail(strict=True, reason="load_config merges --set into the raw file dict: a section that "
-                   "is not a mapping ('muscle: 5') is silently replaced by the override's section")
+@pytest.mark.xfail(
+    strict=True, raises=pytest.fail.Exception,
+    reason="load_config merges --set into the raw file dict: a section that "
+           "is not a mapping ('muscle: 5') is silently replaced by the override's section")
 def test_section_that_is_not_a_mapping_is_rejected_even_with_an_override(tmp_path):
     message = _error(_write(tmp_path, "muscle: 5\n"), ["muscle.area_ratio=50"])
     assert "muscle = 5" in message
@@ -294,9 +300,11 @@ def test_set_with_unreadable_value_is_rejected():
     assert "muscle.area_ratio" in message and "'[1'" in message
 
 
-@pytest.mark.xfail(strict=True, reason="an integer too large for a float (e.g. 1 followed by 400 zeros) "
-                   "makes float() raise OverflowError in _coerce, not ConfigError (the CLI then crashes "
-                   "with a traceback instead of exiting 2)")
+@pytest.mark.xfail(
+    strict=True, raises=OverflowError,
+    reason="an integer too large for a float (e.g. 1 followed by 400 zeros) "
+           "makes float() raise OverflowError in _coerce, not ConfigError (the CLI then crashes "
+           "with a traceback instead of exiting 2)")
 def test_huge_integer_is_a_config_error():
     message = _error(None, ["muscle.area_ratio=1" + "0" * 400])
     assert "muscle.area_ratio" in message

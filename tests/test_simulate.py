@@ -3,19 +3,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+import reference_impl  # tests/ is on sys.path (pytest's default rootdir-relative import)
 
 from longjump_ocp import SimulationResult, load_config, simulate
 from longjump_ocp.config import PARAM_KEYS
-
-_spec = importlib.util.spec_from_file_location("reference_impl", Path(__file__).with_name("reference_impl.py"))
-reference_impl = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(reference_impl)
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
