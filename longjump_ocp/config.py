@@ -224,10 +224,13 @@ def _split_key(key: str) -> tuple[str, str]:
     return section, name
 
 
-def _unknown(key: str) -> str:
-    near = difflib.get_close_matches(key, ALL_KEYS, n=1, cutoff=0.6)
+def _unknown(key: str, value: Any = None) -> str:
+    pool = ALL_KEYS if "." in key else ("model", *SECTIONS)
+    near = difflib.get_close_matches(key, pool, n=1, cutoff=0.6)
     hint = f" (did you mean '{near[0]}'?)" if near else ""
-    return f"{key}: unknown config key{hint}; allowed keys: 'model' and section.key for sections " \
+    shown = f"{key} = {value!r}" if value is not None else key
+    what = "config key" if "." in key else "config section"
+    return f"{shown}: unknown {what}{hint}; allowed keys: 'model' and section.key for sections " \
            f"{', '.join(SECTIONS)} (see MODEL.md 'Config keys')"
 
 
@@ -245,8 +248,14 @@ def _coerce(key: str, f: dataclasses.Field, value: Any) -> Any:
             pass
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{key} = {value!r}: must be a number ({f.metadata['doc']})")
-    value = float(value)
-    if not math.isfinite(value) or not f.metadata["check"](value):
+    try:
+        value = float(value)
+    except OverflowError:
+        shown = f"{str(value)[:12]}...({len(str(value))} digits)"
+        raise ConfigError(f"{key} = {shown}: must be a finite number ({f.metadata['doc']})") from None
+    if not math.isfinite(value):
+        raise ConfigError(f"{key} = {value:g}: must be a finite number ({f.metadata['doc']})")
+    if not f.metadata["check"](value):
         raise ConfigError(f"{key} = {value:g}: {f.metadata['allowed']} ({f.metadata['doc']})")
     return value
 
@@ -287,7 +296,7 @@ def from_dict(data: dict | None) -> Config:
         for name, value in values.items():
             key = f"{section}.{name}"
             if name not in by_name:
-                raise ConfigError(_unknown(key))
+                raise ConfigError(_unknown(key, value))
             clean[name] = _coerce(key, by_name[name], value)
         kwargs[section] = SECTIONS[section](**clean)
     return Config(**kwargs)
@@ -340,17 +349,26 @@ def load_config(path: str | Path | None = None, overrides: list[str] | dict | No
     >>> cfg.touchdown.angle_of_attack
     65.0
     """
-    data: dict = {}
+    data: Any = {}
+    where = "config"
     if path is not None:
         path = Path(path)
+        where = f"config file {str(path)!r}"
+        if not path.exists():
+            raise ConfigError(f"{where}: does not exist")
         if not path.is_file():
-            raise ConfigError(f"config file {str(path)!r}: does not exist")
+            raise ConfigError(f"{where}: is not a file")
         try:
             data = yaml.safe_load(path.read_text()) or {}
         except yaml.YAMLError as exc:
-            first = str(exc).splitlines()[0]
-            raise ConfigError(f"config file {str(path)!r}: not valid YAML ({first})") from None
+            mark = getattr(exc, "problem_mark", None)
+            at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise ConfigError(f"{where}: not valid YAML{at} ({problem})") from None
     if not isinstance(data, dict):
-        return from_dict(data)  # raises the one-line "must be a mapping" error
+        raise ConfigError(f"{where}: must be a mapping of sections, got {type(data).__name__}")
+    base = from_dict(data)  # the file alone must be valid before overrides are laid over it
     changes = parse_set(overrides) if isinstance(overrides, list) else dict(overrides or {})
-    return from_dict(_merge(data, _nest(changes)))
+    if not changes:
+        return base
+    return from_dict(_merge(base.to_dict(), _nest(changes)))

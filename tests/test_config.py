@@ -190,10 +190,6 @@ def test_non_finite_value_is_rejected(key, text, shown):
     assert key in message and f"= {shown}:" in message and "must be" in message
 
 
-@pytest.mark.xfail(
-    strict=True, raises=AssertionError,
-    reason="for keys checked only by 'must be > 0' the message for inf says "
-           "'must be > 0' although inf > 0: it never says the value must be finite")
 @pytest.mark.parametrize("key", ["muscle.area_ratio", "body.mass"])
 def test_infinite_value_message_says_finite(key):
     assert "finite" in _error(None, [f"{key}=.inf"])
@@ -221,7 +217,7 @@ def test_wrong_type_names_key_value_and_type(tmp_path, yaml_text, key, shown, al
 ])
 def test_unknown_key_names_it_and_suggests_the_near_one(tmp_path, yaml_text, key, suggestion):
     message = _error(_write(tmp_path, yaml_text))
-    assert message.startswith(f"{key}: unknown config key")
+    assert message.startswith(f"{key} = ") and ": unknown config key" in message
     assert "allowed keys" in message
     if suggestion:
         assert f"did you mean '{suggestion}'" in message
@@ -237,15 +233,11 @@ def test_unknown_key_in_set_override_names_it_and_suggests():
 @pytest.mark.parametrize("section", ["solver", "muscel", "musle"])
 def test_unknown_section_is_named_with_the_allowed_sections(tmp_path, section):
     message = _error(_write(tmp_path, f"{section}:\n  area_ratio: 50\n"))
-    assert message.startswith(f"{section}: unknown config key")
+    assert message.startswith(f"{section}: unknown config section")
     for allowed in ("body", "muscle", "touchdown", "simulation"):
         assert allowed in message
 
 
-@pytest.mark.xfail(
-    strict=True, raises=AssertionError,
-    reason="a misspelled section is matched against full section.key names, "
-           "so 'muscel' gets no suggestion and 'musle' gets 'muscle.mass' instead of 'muscle'")
 @pytest.mark.parametrize("section", ["muscel", "musle"])
 def test_misspelled_section_suggests_the_section(tmp_path, section):
     assert "did you mean 'muscle'" in _error(_write(tmp_path, f"{section}:\n  area_ratio: 50\n"))
@@ -262,10 +254,6 @@ def test_section_that_is_not_a_mapping_is_rejected(tmp_path, yaml_text, shown):
     assert "mapping" in message
 
 
-@pytest.mark.xfail(
-    strict=True, raises=pytest.fail.Exception,
-    reason="load_config merges --set into the raw file dict: a section that "
-           "is not a mapping ('muscle: 5') is silently replaced by the override's section")
 def test_section_that_is_not_a_mapping_is_rejected_even_with_an_override(tmp_path):
     message = _error(_write(tmp_path, "muscle: 5\n"), ["muscle.area_ratio=50"])
     assert "muscle = 5" in message
@@ -300,11 +288,6 @@ def test_set_with_unreadable_value_is_rejected():
     assert "muscle.area_ratio" in message and "'[1'" in message
 
 
-@pytest.mark.xfail(
-    strict=True, raises=OverflowError,
-    reason="an integer too large for a float (e.g. 1 followed by 400 zeros) "
-           "makes float() raise OverflowError in _coerce, not ConfigError (the CLI then crashes "
-           "with a traceback instead of exiting 2)")
 def test_huge_integer_is_a_config_error():
     message = _error(None, ["muscle.area_ratio=1" + "0" * 400])
     assert "muscle.area_ratio" in message
