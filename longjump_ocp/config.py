@@ -261,13 +261,11 @@ def _coerce(key: str, f: dataclasses.Field, value: Any) -> Any:
 
 
 def _check_combined(cfg: Config) -> None:
-    """Checks that involve more than one key: the touch-down must be a physical state."""
-    l_seg = cfg.body.segment_length
-    phi0, alpha0 = math.radians(cfg.touchdown.knee_angle), math.radians(cfg.touchdown.angle_of_attack)
-    y0 = 2 * l_seg * math.sin(phi0 / 2) * math.sin(alpha0)
-    if y0 <= 0:
-        raise ConfigError(f"touchdown.angle_of_attack = {cfg.touchdown.angle_of_attack:g}: the hip starts at "
-                          f"y0 = {y0:g} m, must be above the ground (y0 > 0)")
+    """Checks that involve more than one key.
+
+    (The hip cannot start below the ground: alpha0 in (0, 90) and phi0 in (0, 180) already give
+    y0 = 2 l sin(phi0/2) sin(alpha0) > 0.)
+    """
     if cfg.touchdown.knee_angle <= cfg.simulation.min_knee_angle:
         raise ConfigError(f"touchdown.knee_angle = {cfg.touchdown.knee_angle:g}: must exceed "
                           f"simulation.min_knee_angle = {cfg.simulation.min_knee_angle:g}")
