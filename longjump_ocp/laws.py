@@ -9,8 +9,11 @@ continuous at eps_C). The smoothed form replaces ``max(x, 0)`` by the C-infinity
 ``smooth_pos(x, w) = (x + sqrt(x^2 + w^2)) / 2`` of width ``w``. Because each branch is evaluated
 only on its own side of the kink (the smooth clamp never crosses it), no pole of a branch is ever
 reached, the result is C-infinity for any ``w > 0``, and it stays monotone wherever the exact law
-is. The deviation from the exact law is largest at the kinks and is O(w) there (O(w^2) at eps_C,
-where the slopes already match); it vanishes as ``w -> 0``.
+is. The deviation from the exact law is largest at the kinks and vanishes as ``w -> 0``: O(w^c2) at
+the slack kink of the elastic law, O(w^2) at eps_C (the slopes already match there), and 12.5 w
+(in F_max, for the defaults) at v_CE = 0, where the two force-velocity branches have different
+slopes. With the default widths (1e-4) that is at most ~525 Pa of tendon stress (2e-5 of the stress at
+eps_C) and 1.25e-3 F_max.
 
 All functions accept CasADi SX/MX expressions and plain floats (CasADi's math functions accept both).
 """
@@ -25,8 +28,15 @@ _TINY = 1e-200
 
 
 def smooth_pos(x, w):
-    """C-infinity approximation of max(x, 0), width ``w`` (same unit as ``x``); always > 0."""
-    return 0.5 * (x + ca.sqrt(x * x + w * w))
+    """C-infinity approximation of max(x, 0), width ``w`` (same unit as ``x``); always > 0.
+
+    (x + r)/2 with r = sqrt(x^2 + w^2) equals w^2 / (2 (r - x)); the second form is used for x < 0,
+    where the first cancels to 0 in floating point once |x| >> w. Both branches are the same
+    function, so the switch is smooth.
+    """
+    r = ca.sqrt(x * x + w * w)
+    # the floor only acts in the branch not taken (x >> w, where r - x rounds to 0)
+    return ca.if_else(x >= 0, 0.5 * (x + r), 0.5 * w * w / ca.fmax(r - x, _TINY))
 
 
 def _pos(x, w):
@@ -53,9 +63,10 @@ def elastic_stress(eps, c2, c3, eps_c, w=None):
     beyond = _pos(eps - eps_c, w)
     toe = _pos(eps, w) - beyond
     if w is None:
-        # CasADi differentiates x^c2 (c2 symbolic) as c2 x^c2 / x, NaN at x = 0; a floor whose
-        # power underflows to exactly 0 keeps value and derivative exact there.
-        toe = ca.fmax(toe, _TINY)
+        # Slack (toe = 0): x^c2 has an infinite second derivative and a NaN derivative with respect
+        # to a symbolic c2 (log(0) * 0) at x = 0. The floor keeps every derivative finite and the
+        # switch makes the value exactly 0.
+        return ca.if_else(toe > 0, c1 * ca.fmax(toe, _TINY) ** c2, 0) + c3 * beyond
     return c1 * toe ** c2 + c3 * beyond
 
 
@@ -101,8 +112,9 @@ LN_005 = math.log(0.05)
 def force_length(l_ce, l_opt, width, w=None):
     """Force-length factor f_L = exp(ln(0.05) |(l_CE - l_opt) / (width l_opt)|^3) [-].
 
-    ``width`` is w of MODEL.md (in units of l_opt); ``w`` is the smoothing width of |x| in the same
-    normalised length (None: exact; |x|^3 is already C2, the smoothed form is C-infinity).
+    ``width`` is w of MODEL.md (in units of l_opt); ``w`` is the smoothing width of |x| in the
+    normalised length x = (l_CE - l_opt)/(width l_opt) (None: exact; |x|^3 is already C2, the
+    smoothed form is C-infinity; the model passes ``smoothing.strain_width``).
     """
     x = (l_ce - l_opt) / (width * l_opt)
     a3 = ca.fabs(x) ** 3 if w is None else (x * x + w * w) ** 1.5 - w ** 3
