@@ -116,10 +116,16 @@ class Simulation:
                                  "knee angle below which the leg counts as collapsed [deg]")
 
 
+@dataclass(frozen=True)
+class Batch:
+    step: float = _num(1e-3, lambda v: 0 < v <= 5e-3, "must be in (0, 0.005] s",
+                       "fixed step of the compiled batch kernel (IMEX RK, 2nd order) [s]")
+
+
 MODELS = ("two_segment", "spring_mass")
 SECTIONS: dict[str, type] = {
     "body": Body, "muscle": Muscle, "elastic": Elastic, "spring_mass": SpringMass,
-    "touchdown": Touchdown, "smoothing": Smoothing, "simulation": Simulation,
+    "touchdown": Touchdown, "smoothing": Smoothing, "simulation": Simulation, "batch": Batch,
 }
 #: Sections whose numbers are model parameters (the vector ``p`` of the CasADi functions).
 MODEL_SECTIONS = ("body", "muscle", "elastic", "spring_mass", "touchdown")
@@ -147,6 +153,7 @@ class Config:
     touchdown: Touchdown = field(default_factory=Touchdown)
     smoothing: Smoothing = field(default_factory=Smoothing)
     simulation: Simulation = field(default_factory=Simulation)
+    batch: Batch = field(default_factory=Batch)
 
     def __post_init__(self):
         _check_combined(self)

@@ -101,6 +101,18 @@ def force_velocity_piecewise(u, G, N):
     return N + (N - 1) * (u - 1) / (7.56 * G * u + 1)
 
 
+def force_velocity_inverse(f, G, N):
+    """u = v_CE / v_max at which the exact law gives F_CE / F_max = ``f`` [-].
+
+    Both branches are Moebius maps and invert in closed form: u = (f - 1)/(1 + G f) for
+    -1/G < f <= 1, u = (f - 1)/((N - 1) + (N - f) 7.56 G) for 1 <= f < N + (N - 1)/(7.56 G).
+    Used to parametrise the fibre velocity by the force it produces, where the force is bounded.
+    """
+    concentric = (f - 1) / (1 + G * f)
+    eccentric = (f - 1) / ((N - 1) + (N - f) * 7.56 * G)
+    return ca.if_else(f <= 1, concentric, eccentric)
+
+
 def eccentric_limit(G, N):
     """Largest F_CE / F_max the eccentric branch approaches as v_CE -> infinity [-]."""
     return N + (N - 1) / (7.56 * G)
