@@ -1,0 +1,358 @@
+"""The paper's parameter studies, run on the batch engine: grids over alpha0 and a second key, the
+optimal angle of attack along alpha0, and one-at-a-time changes.
+
+A study config is a model config (every section of MODEL.md, applied to every jump) plus a
+``study`` section::
+
+    study:
+      kind: grid                    # or one_at_a_time
+      x: {key: touchdown.angle_of_attack, start: 50, stop: 85, num: 100}
+      y: {key: touchdown.speed, values: [3, 4, 5]}       # optional second axis
+      # one_at_a_time:  changes: [{key: muscle.mass, factor: 0.5},
+      #                            {key: muscle.eccentric_enhancement, value: 1.4}]
+
+An axis is ``{key, start, stop, num}`` (evenly spaced, ends included) or ``{key, values: [...]}``;
+its key is any numeric model key. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
+takeoff_angle_deg, energy_ratio [-] and contact_time [s]; cells without a take-off are NaN and
+their status says why. Along alpha0 (the x axis) the optimum is refined between grid points by a
+golden-section search on the batch engine, not read off the grid.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .batch import OUTPUTS, STATUS, TAKEOFF_CODES, BatchEngine
+from .config import PARAM_KEYS, Config, ConfigError, from_dict, parse_set
+from .results import versions
+
+ALPHA = "touchdown.angle_of_attack"
+GOLDEN_ITERATIONS = 30  # golden-section steps: the bracket shrinks by 0.618^30 ~ 6e-7 of two cells
+
+
+# --------------------------------------------------------------------------- study description
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept config key and its values (config units)."""
+
+    key: str
+    values: tuple[float, ...]
+
+    def to_dict(self) -> dict:
+        return {"key": self.key, "values": list(self.values)}
+
+
+@dataclass(frozen=True)
+class Change:
+    """One one-at-a-time change: ``key`` multiplied by ``factor`` or set to ``value``."""
+
+    key: str
+    factor: float | None = None
+    value: float | None = None
+
+    def apply(self, base: float) -> float:
+        return base * self.factor if self.factor is not None else float(self.value)
+
+    def label(self) -> str:
+        return f"{self.key} x{self.factor:g}" if self.factor is not None else f"{self.key} = {self.value:g}"
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {"key": self.key}
+        d.update({"factor": self.factor} if self.factor is not None else {"value": self.value})
+        return d
+
+
+@dataclass(frozen=True)
+class Study:
+    kind: str = "grid"
+    x: Axis | None = None
+    y: Axis | None = None
+    changes: tuple[Change, ...] = ()
+
+    def to_dict(self) -> dict:
+        d: dict[str, Any] = {"kind": self.kind}
+        if self.x:
+            d["x"] = self.x.to_dict()
+        if self.y:
+            d["y"] = self.y.to_dict()
+        if self.changes:
+            d["changes"] = [c.to_dict() for c in self.changes]
+        return d
+
+
+def _number(where: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise ConfigError(f"{where} = {value!r}: must be a number")
+    try:
+        v = float(value)
+    except ValueError:
+        raise ConfigError(f"{where} = {value!r}: must be a number") from None
+    if not math.isfinite(v):
+        raise ConfigError(f"{where} = {value!r}: must be a finite number")
+    return v
+
+
+def _key(where: str, key) -> str:
+    if key not in PARAM_KEYS:
+        raise ConfigError(f"{where} = {key!r}: must be a numeric model key, one of {', '.join(PARAM_KEYS)}")
+    return key
+
+
+def _axis(name: str, spec) -> Axis:
+    where = f"study.{name}"
+    if not isinstance(spec, dict):
+        raise ConfigError(f"{where} = {spec!r}: must be {{key, start, stop, num}} or {{key, values}}")
+    unknown = set(spec) - {"key", "start", "stop", "num", "values"}
+    if unknown:
+        raise ConfigError(f"{where}.{sorted(unknown)[0]}: unknown axis entry; "
+                          "allowed: key, start, stop, num, values")
+    key = _key(f"{where}.key", spec.get("key"))
+    if "values" in spec:
+        vals = spec["values"]
+        if not isinstance(vals, list) or not vals:
+            raise ConfigError(f"{where}.values = {vals!r}: must be a non-empty list of numbers")
+        values = tuple(_number(f"{where}.values", v) for v in vals)
+    else:
+        missing = [k for k in ("start", "stop", "num") if k not in spec]
+        if missing:
+            raise ConfigError(f"{where}: missing {missing[0]!r}; give start, stop and num, or values")
+        num = spec["num"]
+        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+            raise ConfigError(f"{where}.num = {num!r}: must be an integer >= 1")
+        start, stop = _number(f"{where}.start", spec["start"]), _number(f"{where}.stop", spec["stop"])
+        values = tuple(float(v) for v in np.linspace(start, stop, num))
+    return Axis(key, values)
+
+
+def _change(i: int, spec) -> Change:
+    where = f"study.changes[{i}]"
+    if not isinstance(spec, dict) or "key" not in spec or ("factor" in spec) == ("value" in spec):
+        raise ConfigError(f"{where} = {spec!r}: must be {{key, factor}} or {{key, value}}")
+    key = _key(f"{where}.key", spec["key"])
+    if "factor" in spec:
+        return Change(key, factor=_number(f"{where}.factor", spec["factor"]))
+    return Change(key, value=_number(f"{where}.value", spec["value"]))
+
+
+def parse_study(data) -> Study:
+    """Validate the ``study`` section (one-line :class:`ConfigError` on bad input)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"study = {data!r}: must be a mapping with kind, x (and y) or changes")
+    unknown = set(data) - {"kind", "x", "y", "changes"}
+    if unknown:
+        raise ConfigError(f"study.{sorted(unknown)[0]}: unknown study entry; allowed: kind, x, y, changes")
+    kind = data.get("kind", "grid")
+    if kind == "grid":
+        if "x" not in data:
+            raise ConfigError("study.x: missing; a grid study needs an x axis (and optionally y)")
+        return Study("grid", _axis("x", data["x"]), _axis("y", data["y"]) if "y" in data else None)
+    if kind == "one_at_a_time":
+        changes = data.get("changes")
+        if not isinstance(changes, list) or not changes:
+            raise ConfigError(f"study.changes = {changes!r}: must be a non-empty list of "
+                              "{key, factor} or {key, value}")
+        return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
+    raise ConfigError(f"study.kind = {kind!r}: must be grid or one_at_a_time")
+
+
+def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
+    """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r}: does not exist")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {str(path)!r}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict) or "study" not in data:
+        raise ConfigError(f"config file {str(path)!r}: has no 'study' section (see configs/fig5.yaml)")
+    study = parse_study(data.pop("study"))
+    cfg = from_dict(data)
+    if overrides:
+        cfg = cfg.replace(**parse_set(overrides))
+    return cfg, study
+
+
+# --------------------------------------------------------------------------- running
+
+def _validated_vectors(cfg: Config, changes: list[dict]) -> np.ndarray:
+    """Parameter vectors (columns) of ``cfg`` with each change; every jump's config is validated."""
+    cols = []
+    for ch in changes:
+        cols.append(cfg.replace(**ch).vector() if ch else cfg.vector())
+    return np.array(cols, dtype=float).T
+
+
+def _run(cfg: Config, P: np.ndarray, progress=None) -> dict:
+    eng = BatchEngine.for_config(cfg)
+    return eng.run(P, t_max=cfg.simulation.t_max, min_knee_angle=cfg.simulation.min_knee_angle,
+                   progress=progress)
+
+
+def _golden_alpha(cfg: Config, base_cols: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
+    """Golden-section maximisation of the distance over alpha0 in [lo, hi], one search per column
+    of ``base_cols``, all searches advanced together on the batch engine."""
+    ia = PARAM_KEYS.index(ALPHA)
+    invphi = (math.sqrt(5) - 1) / 2
+    a, b = lo.astype(float).copy(), hi.astype(float).copy()
+
+    def dist(alpha):
+        P = base_cols.copy()
+        P[ia] = alpha
+        d = _run(cfg, P)["distance"]
+        return np.where(np.isnan(d), -np.inf, d)
+
+    c, d = b - invphi * (b - a), a + invphi * (b - a)
+    fc, fd = dist(c), dist(d)
+    for _ in range(GOLDEN_ITERATIONS):
+        left = fc >= fd  # the maximum lies in [a, d]: drop (d, b]; else drop [a, c)
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        # the surviving interior point is reused, one new evaluation per search and iteration
+        c_new = np.where(left, b - invphi * (b - a), d)
+        d_new = np.where(left, c, a + invphi * (b - a))
+        f_new = dist(np.where(left, c_new, d_new))
+        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
+        c, d = c_new, d_new
+    alpha = 0.5 * (a + b)
+    return alpha, dist(alpha)
+
+
+@dataclass
+class StudyResult:
+    """Arrays of a study (shape (ny, nx) for a grid; (n_changes + 1,) for one-at-a-time)."""
+
+    config: Config
+    study: Study
+    results: dict  # OUTPUTS -> array
+    status: np.ndarray  # STATUS codes
+    alpha_opt: list = field(default_factory=list)  # [{y, alpha_opt, distance, ...}] per y value
+    meta: dict = field(default_factory=versions)
+
+    def reason_counts(self) -> dict:
+        """How many cells did not take off, by reason."""
+        counts = Counter(STATUS[int(c)] for c in np.ravel(self.status) if int(c) not in TAKEOFF_CODES)
+        return dict(counts)
+
+    def to_json_dict(self) -> dict:
+        def clean(a):
+            return _nan_to_none(np.asarray(a, dtype=float).tolist())
+
+        d = {"kind": self.study.kind,
+             "axes": {n: ax.to_dict() for n, ax in (("x", self.study.x), ("y", self.study.y)) if ax},
+             "results": {k: clean(v) for k, v in self.results.items()},
+             "status": np.asarray(self.status).tolist(),
+             "status_names": STATUS, "no_takeoff_reasons": self.reason_counts(),
+             "alpha_opt": _nan_to_none(self.alpha_opt)}
+        if self.study.kind == "one_at_a_time":
+            d["changes"] = ["baseline"] + [c.label() for c in self.study.changes]
+        return d
+
+    def save(self, folder: str | Path) -> Path:
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        doc = self.to_json_dict()
+        doc.update({"config": self.config.to_dict(), "study": self.study.to_dict(), "versions": self.meta})
+        (folder / "study.json").write_text(json.dumps(doc, indent=2))
+        np.savez(folder / "study.npz", status=self.status, **self.results)
+        cfg = self.config.to_dict()
+        cfg["study"] = self.study.to_dict()
+        (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> StudyResult:
+        folder = Path(folder)
+        doc = json.loads((folder / "study.json").read_text())
+        with np.load(folder / "study.npz") as z:
+            arrays = {k: z[k] for k in z.files}
+        status = arrays.pop("status")
+        return cls(config=from_dict(doc["config"]), study=parse_study(doc["study"]), results=arrays,
+                   status=status, alpha_opt=_none_to_nan(doc["alpha_opt"]), meta=doc.get("versions", {}))
+
+
+def _nan_to_none(obj):
+    if isinstance(obj, float):
+        return None if math.isnan(obj) or math.isinf(obj) else obj
+    if isinstance(obj, list):
+        return [_nan_to_none(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: _nan_to_none(v) for k, v in obj.items()}
+    return obj
+
+
+def _none_to_nan(obj):
+    if obj is None:
+        return float("nan")
+    if isinstance(obj, list):
+        return [_none_to_nan(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: _none_to_nan(v) for k, v in obj.items()}
+    return obj
+
+
+def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
+    """Run a study on the batch engine (see the module docstring)."""
+    if study.kind == "one_at_a_time":
+        changes = [{}] + [{c.key: c.apply(cfg.get(c.key))} for c in study.changes]
+        out = _run(cfg, _validated_vectors(cfg, changes), progress)
+        return StudyResult(cfg, study, {k: out[k] for k in OUTPUTS}, out["status"])
+
+    xs = study.x.values
+    ys = study.y.values if study.y else (None,)
+    changes = []
+    for yv in ys:
+        for xv in xs:
+            ch = {study.x.key: xv}
+            if study.y:
+                ch[study.y.key] = yv
+            changes.append(ch)
+    P = _validated_vectors(cfg, changes)
+    out = _run(cfg, P, progress)
+    shape = (len(ys), len(xs)) if study.y else (len(xs),)
+    results = {k: out[k].reshape(shape) for k in OUTPUTS}
+    status = out["status"].reshape(shape)
+    alpha_opt = _alpha_opt(cfg, study, P, results["distance"]) if study.x.key == ALPHA else []
+    return StudyResult(cfg, study, results, status, alpha_opt)
+
+
+def _alpha_opt(cfg: Config, study: Study, P: np.ndarray, dist: np.ndarray) -> list:
+    """Best alpha0 per y value: the best grid cell, refined by golden section between its neighbours."""
+    xs = np.asarray(study.x.values)
+    D = np.atleast_2d(dist)
+    ny, nx = D.shape
+    rows, lo, hi, cols = [], [], [], []
+    for j in range(ny):
+        if np.all(np.isnan(D[j])):
+            rows.append(None)
+            continue
+        i = int(np.nanargmax(D[j]))
+        rows.append(i)
+        lo.append(xs[max(i - 1, 0)])
+        hi.append(xs[min(i + 1, nx - 1)])
+        cols.append(P[:, j * nx + i])
+    out = []
+    if cols:
+        alpha, best = _golden_alpha(cfg, np.array(cols).T, np.array(lo), np.array(hi))
+    k = 0
+    yvals = study.y.values if study.y else (None,)
+    for j, i in enumerate(rows):
+        entry = {"y": yvals[j]}
+        if i is None:
+            entry.update(alpha_opt=float("nan"), distance=float("nan"), grid_alpha=float("nan"))
+        else:
+            refined = float(best[k]) >= float(D[j, i])
+            entry.update(alpha_opt=float(alpha[k]) if refined else float(xs[i]),
+                         distance=float(best[k]) if refined else float(D[j, i]),
+                         grid_alpha=float(xs[i]), at_grid_edge=i in (0, nx - 1))
+            k += 1
+        out.append(entry)
+    return out
