@@ -1,7 +1,11 @@
-"""Command line: ``longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]``.
+"""Command line of longjump-ocp.
 
-Exit codes: 0 the jump took off; 2 bad input (the one-line error is on standard error); 3 the
-simulation ran but the jump did not take off (the status and reason are reported as usual).
+    longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
+    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
+    longjump-ocp replicate [CONFIG] --out DIR [--set KEY=VALUE ...]
+
+Exit codes: 0 success; 2 bad input (the one-line error is on standard error); 3 ``simulate`` ran
+but the jump did not take off (the status and reason are reported as usual).
 """
 
 from __future__ import annotations
@@ -27,6 +31,16 @@ def _parser() -> argparse.ArgumentParser:
                      help="override a config key, e.g. --set touchdown.angle_of_attack=65 (repeatable)")
     sim.add_argument("--out", metavar="DIR", help="write the result folder and the figures here")
     sim.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    sw = sub.add_parser("sweep", help="run a parameter study (configs/fig5.yaml, ...) on the batch engine")
+    sw.add_argument("config", help="YAML config with a 'study' section")
+    sw.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a model key for every jump of the sweep (repeatable)")
+    sw.add_argument("--out", metavar="DIR", help="write study.json, study.npz, config.yaml and the figures")
+    sw.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    rep = sub.add_parser("replicate", help="report every result of the paper beside the project's value")
+    rep.add_argument("config", nargs="?", help="base config (default: the paper's Fig. 2 defaults)")
+    rep.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    rep.add_argument("--out", metavar="DIR", required=True, help="folder for replication.md and figures")
     return ap
 
 
@@ -62,10 +76,84 @@ def _simulate(args) -> int:
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
 
 
+class _Progress:
+    """Progress on standard error, only when it is a terminal (CI logs and --json stay clean)."""
+
+    def __init__(self, label: str):
+        self.label, self.on = label, sys.stderr.isatty()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.on:
+            bar = "#" * int(30 * done / max(total, 1))
+            print(f"\r{self.label} [{bar:<30}] {done}/{total} jumps", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.on:
+            print(file=sys.stderr)
+
+
+def _sweep(args) -> int:
+    from .studies import load_study, run_study
+
+    cfg, study = load_study(args.config, args.overrides)
+    progress = _Progress("sweep")
+    res = run_study(cfg, study, progress=progress)
+    progress.close()
+    if args.out:
+        res.save(args.out)
+        try:
+            from .study_plots import save_study_figures
+        except ImportError:  # plots are optional for the numbers
+            save_study_figures = None
+        if save_study_figures is not None:
+            save_study_figures(res, args.out)
+    doc = res.to_json_dict()
+    if args.json:
+        print(json.dumps(doc))
+        return EXIT_OK
+    axes = ", ".join(f"{n} = {a['key']} ({len(a['values'])} values)" for n, a in doc["axes"].items())
+    print(f"{study.kind} study: {axes or len(doc['changes'])} ")
+    if doc["alpha_opt"]:
+        y_key = study.y.key if study.y else "-"
+        print(f"  {y_key:<28} alpha_opt [deg]  distance [m]")
+        for e in doc["alpha_opt"]:
+            a, d = e["alpha_opt"], e["distance"]
+            print(f"  {e['y'] if e['y'] is not None else '-':<28} {'-' if a is None else f'{a:.2f}':>14}"
+                  f"  {'-' if d is None else f'{d:.3f}':>12}")
+    if study.kind == "grid" and study.y is None:
+        r = doc["results"]
+        print(f"  {study.x.key:<28} distance [m]  take-off angle [deg]  energy ratio")
+        for i, xv in enumerate(study.x.values):
+            cells = [r["distance"][i], r["takeoff_angle_deg"][i], r["energy_ratio"][i]]
+            text = ["-" if c is None else f"{c:.4f}" for c in cells]
+            print(f"  {xv:<28g} {text[0]:>12}  {text[1]:>20}  {text[2]:>12}")
+    if study.kind == "one_at_a_time":
+        d = doc["results"]["distance"]
+        for label, v in zip(doc["changes"], d, strict=True):
+            change = "-" if v is None or d[0] is None else f"{100 * (v / d[0] - 1):+.1f} %"
+            print(f"  {label:<40} {'-' if v is None else f'{v:.3f} m':>10}  {change}")
+    if doc["no_takeoff_reasons"]:
+        print(f"  cells without take-off: {doc['no_takeoff_reasons']}")
+    if args.out:
+        print(f"wrote {args.out}/")
+    return EXIT_OK
+
+
+def _replicate(args) -> int:
+    from .report import replicate
+
+    cfg = load_config(args.config, args.overrides)
+    progress = _Progress("replicate")
+    rows = replicate(cfg, args.out, progress=progress)
+    progress.close()
+    print(f"wrote {args.out}/replication.md ({len(rows)} rows)")
+    return EXIT_OK
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"simulate": _simulate}[args.command](args)
+        return {"simulate": _simulate, "sweep": _sweep, "replicate": _replicate}[args.command](args)
     except ConfigError as exc:
         print(f"longjump-ocp: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -47,6 +47,9 @@ class Axis:
     key: str
     values: tuple[float, ...]
 
+    def __post_init__(self):
+        object.__setattr__(self, "values", tuple(float(v) for v in self.values))  # plain floats: YAML
+
     def to_dict(self) -> dict:
         return {"key": self.key, "values": list(self.values)}
 

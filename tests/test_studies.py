@@ -1,0 +1,133 @@
+"""Parameter studies: study configs, grid layout, alpha_opt refinement, NaN cells, save/load, CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from longjump_ocp import load_config, simulate
+from longjump_ocp.cli import main
+from longjump_ocp.config import ConfigError
+from longjump_ocp.studies import Axis, Change, Study, StudyResult, load_study, parse_study, run_study
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+BASE = load_config(None, ["touchdown.vertical_speed=0"])
+ALPHA = "touchdown.angle_of_attack"
+
+
+@pytest.fixture(scope="module")
+def small_grid():
+    study = Study("grid", Axis(ALPHA, tuple(np.linspace(58, 76, 10))),
+                  Axis("touchdown.speed", (6.0, 9.0, 11.0)))
+    return run_study(BASE, study)
+
+
+def test_grid_cells_are_the_jumps_of_their_axis_values(small_grid):
+    xs, ys = small_grid.study.x.values, small_grid.study.y.values
+    assert small_grid.results["distance"].shape == (3, 10)
+    for j, i in [(0, 0), (1, 4), (2, 9)]:
+        ref = simulate(BASE.replace(**{ALPHA: xs[i], "touchdown.speed": ys[j]})).summary
+        assert small_grid.results["distance"][j, i] == pytest.approx(ref["distance"], rel=1e-3)
+        assert small_grid.results["energy_ratio"][j, i] == pytest.approx(ref["energy_ratio"], abs=1e-3)
+
+
+def test_alpha_opt_is_refined_between_grid_points_and_is_a_true_maximum(small_grid):
+    """The refined alpha_opt beats the grid's best cell and its IDAS neighbours at +-0.25 deg."""
+    for entry, row in zip(small_grid.alpha_opt, small_grid.results["distance"], strict=True):
+        assert entry["distance"] >= np.nanmax(row) - 1e-9
+        a = entry["alpha_opt"]
+        assert abs(a - entry["grid_alpha"]) <= 2.0 + 1e-9  # within a grid cell of the best cell
+        cfg = BASE.replace(**{"touchdown.speed": entry["y"]})
+        d = [simulate(cfg.replace(**{ALPHA: a + da})).summary["distance"] for da in (-0.25, 0.0, 0.25)]
+        assert d[1] >= max(d[0], d[2]) - 2e-4 * d[1]
+
+
+def test_alpha_opt_at_9_m_s_is_67_deg(small_grid):
+    entry = next(e for e in small_grid.alpha_opt if e["y"] == 9.0)
+    assert entry["alpha_opt"] == pytest.approx(67.0, abs=1.0)  # issue 3; MODEL.md's readings
+
+
+def test_cells_without_take_off_are_nan_with_a_reason_count():
+    cfg = BASE.replace(**{"simulation.min_knee_angle": 130.0})
+    study = Study("grid", Axis(ALPHA, (50.0, 55.0, 70.0, 75.0)), Axis("touchdown.speed", (9.0,)))
+    res = run_study(cfg, study)
+    d = res.results["distance"][0]
+    assert np.isnan(d[0]) and np.isfinite(d[-1])  # flat attack collapses the knee, steep one jumps
+    counts = res.reason_counts()
+    assert counts.get("knee_collapse", 0) == int(np.sum(np.isnan(d)))
+    assert simulate(cfg.replace(**{ALPHA: 50.0})).status == "knee_collapse"
+
+
+def test_one_at_a_time_applies_each_change_to_the_baseline():
+    study = Study("one_at_a_time", changes=(Change("muscle.mass", factor=2.0),
+                                            Change("muscle.eccentric_enhancement", value=1.4)))
+    res = run_study(load_config(None), study)
+    d = res.results["distance"]
+    assert d[0] == pytest.approx(simulate(load_config(None)).summary["distance"], rel=1e-3)
+    assert d[1] == pytest.approx(simulate(load_config(None, ["muscle.mass=8"])).summary["distance"], rel=1e-3)
+    assert d[2] == pytest.approx(
+        simulate(load_config(None, ["muscle.eccentric_enhancement=1.4"])).summary["distance"], rel=1e-3)
+
+
+def test_save_and_load_round_trip(tmp_path, small_grid):
+    small_grid.save(tmp_path / "s")
+    back = StudyResult.load(tmp_path / "s")
+    np.testing.assert_array_equal(back.results["distance"], small_grid.results["distance"])
+    np.testing.assert_array_equal(back.status, small_grid.status)
+    assert back.study == small_grid.study and back.config == small_grid.config
+    assert back.alpha_opt == small_grid.alpha_opt
+    cfg, study = load_study(tmp_path / "s" / "config.yaml")  # the saved config re-runs the study
+    assert study == small_grid.study and cfg == small_grid.config
+
+
+@pytest.mark.parametrize("section, words", [
+    ({"kind": "contour"}, "study.kind"),
+    ({"kind": "grid"}, "study.x"),
+    ({"x": {"key": "muscle.area_ratoi", "values": [1]}}, "study.x.key"),
+    ({"x": {"key": ALPHA, "start": 50, "stop": 60}}, "num"),
+    ({"x": {"key": ALPHA, "start": 50, "stop": 60, "num": 0}}, "study.x.num"),
+    ({"x": {"key": ALPHA, "values": []}}, "study.x.values"),
+    ({"x": {"key": ALPHA, "values": ["a"]}}, "study.x.values"),
+    ({"x": {"key": ALPHA, "values": [60], "step": 1}}, "study.x.step"),
+    ({"kind": "one_at_a_time", "changes": [{"key": "muscle.mass"}]}, "study.changes[0]"),
+    ({"kind": "grid", "x": {"key": ALPHA, "values": [60]}, "z": 1}, "study.z"),
+])
+def test_bad_study_sections_give_one_line_errors(section, words):
+    with pytest.raises(ConfigError) as err:
+        parse_study(section)
+    assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_value_outside_its_range_in_a_sweep_names_the_key():
+    study = Study("grid", Axis(ALPHA, (60.0, 95.0)))
+    with pytest.raises(ConfigError, match="touchdown.angle_of_attack = 95"):
+        run_study(BASE, study)
+
+
+def test_every_named_config_is_a_valid_study():
+    for name in ("fig5", "fig6a_muscle_mass", "fig6b_area_ratio", "fig6c_fibre_length", "knee_angle",
+                 "one_at_a_time", "alpha_opt_vs_speed"):
+        cfg, study = load_study(CONFIGS / f"{name}.yaml")
+        assert study.kind in ("grid", "one_at_a_time")
+    cfg, study = load_study(CONFIGS / "fig5.yaml")
+    assert (len(study.x.values), len(study.y.values)) == (100, 100)
+    assert (study.x.values[0], study.x.values[-1], study.y.values[0], study.y.values[-1]) == (50, 85, 3, 12)
+    assert cfg.touchdown.vertical_speed == 0.0
+
+
+def test_sweep_cli_json_and_set_overrides_apply_to_every_jump(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text("touchdown: {vertical_speed: 0.0}\nstudy:\n  kind: grid\n"
+                    "  x: {key: touchdown.angle_of_attack, values: [60, 66, 72]}\n"
+                    "  y: {key: touchdown.speed, values: [9]}\n")
+    assert main(["sweep", str(path), "--json", "--set", "muscle.mass=6"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["axes"]["x"]["key"] == ALPHA and doc["axes"]["y"]["values"] == [9.0]
+    ref = simulate(BASE.replace(**{"muscle.mass": 6.0, ALPHA: 66.0})).summary["distance"]
+    assert doc["results"]["distance"][0][1] == pytest.approx(ref, rel=1e-3)
+    assert len(doc["alpha_opt"]) == 1 and doc["alpha_opt"][0]["alpha_opt"] > 60
+    assert main(["sweep", str(path), "--set", "muscle.mass=-1"]) == 2
+    assert "muscle.mass = -1" in capsys.readouterr().err
