@@ -35,7 +35,7 @@ from .config import PARAM_KEYS, Config, ConfigError, from_dict, parse_set
 from .results import versions
 
 ALPHA = "touchdown.angle_of_attack"
-GOLDEN_ITERATIONS = 30  # golden-section steps: the bracket shrinks by 0.618^30 ~ 6e-7 of two cells
+GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 ~ 2e-4 of two cells
 
 
 # --------------------------------------------------------------------------- study description
@@ -187,12 +187,24 @@ def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Co
 
 # --------------------------------------------------------------------------- running
 
-def _validated_vectors(cfg: Config, changes: list[dict]) -> np.ndarray:
-    """Parameter vectors (columns) of ``cfg`` with each change; every jump's config is validated."""
-    cols = []
+def _vectors(cfg: Config, changes: list[dict]) -> np.ndarray:
+    """Parameter vectors (columns) of ``cfg`` with each change applied.
+
+    Each distinct (key, value) is validated once against ``cfg`` (one-line ConfigError naming it);
+    the vectors are then assembled directly: validating 10^4 full configs would cost more than
+    running their jumps.
+    """
+    seen = set()
     for ch in changes:
-        cols.append(cfg.replace(**ch).vector() if ch else cfg.vector())
-    return np.array(cols, dtype=float).T
+        for item in ch.items():
+            if item not in seen:
+                cfg.replace(**dict([item]))
+                seen.add(item)
+    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, len(changes)))
+    for j, ch in enumerate(changes):
+        for key, value in ch.items():
+            P[PARAM_KEYS.index(key), j] = value
+    return P
 
 
 def _run(cfg: Config, P: np.ndarray, progress=None) -> dict:
@@ -306,7 +318,7 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
     """Run a study on the batch engine (see the module docstring)."""
     if study.kind == "one_at_a_time":
         changes = [{}] + [{c.key: c.apply(cfg.get(c.key))} for c in study.changes]
-        out = _run(cfg, _validated_vectors(cfg, changes), progress)
+        out = _run(cfg, _vectors(cfg, changes), progress)
         return StudyResult(cfg, study, {k: out[k] for k in OUTPUTS}, out["status"])
 
     xs = study.x.values
@@ -318,7 +330,7 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
             if study.y:
                 ch[study.y.key] = yv
             changes.append(ch)
-    P = _validated_vectors(cfg, changes)
+    P = _vectors(cfg, changes)
     out = _run(cfg, P, progress)
     shape = (len(ys), len(xs)) if study.y else (len(xs),)
     results = {k: out[k].reshape(shape) for k in OUTPUTS}
