@@ -22,10 +22,14 @@ Every jump comes back with a status code (:data:`STATUS`); only take-offs carry 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
+import os
+import subprocess
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -58,18 +62,38 @@ _NS = 11
 _T, _ACTIVE, _LOADED, _CODE, _H = 6, 7, 8, 9, 10
 
 
-def _jit_options() -> dict:
-    return {"jit": True, "compiler": "shell", "jit_options": {"compiler": "gcc", "flags": ["-O2"]},
-            "jit_cleanup": True}
+def cache_dir() -> Path:
+    """Where compiled kernels are kept between runs: $LONGJUMP_OCP_CACHE or ~/.cache/longjump_ocp."""
+    return Path(os.environ.get("LONGJUMP_OCP_CACHE", Path.home() / ".cache" / "longjump_ocp"))
 
 
 def _compile(f: ca.Function) -> ca.Function:
-    """``f`` compiled with gcc through CasADi's jit; the interpreted function if that fails."""
+    """``f`` as C compiled by gcc (-O2), cached on disk by a hash of its source.
+
+    The first run of a model structure compiles (a few seconds); later runs, in any process, load
+    the shared library. Without a working gcc the interpreted function is used (same numbers,
+    slower) and a warning says so.
+    """
+    cg = ca.CodeGenerator(f"{f.name()}.c")
+    cg.add(f)
+    source = cg.dump()
+    key = hashlib.sha256((source + ca.__version__).encode()).hexdigest()[:20]
+    folder = cache_dir()
+    lib = folder / f"{f.name()}_{key}.so"
     try:
-        return ca.Function(f.name(), f.sx_in(), f.call(f.sx_in()), f.name_in(), f.name_out(), _jit_options())
-    except RuntimeError as exc:  # no compiler: still correct, only slower
-        warnings.warn(f"batch kernel not compiled ({str(exc).splitlines()[0]}); running interpreted",
-                      stacklevel=3)
+        if not lib.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            c_file = folder / f"{f.name()}_{key}.c"
+            c_file.write_text(source)
+            tmp = folder / f".{lib.name}.{os.getpid()}.tmp"
+            subprocess.run(["gcc", "-O2", "-shared", "-fPIC", str(c_file), "-o", str(tmp), "-lm"],
+                           check=True, capture_output=True, text=True)
+            os.replace(tmp, lib)  # atomic: concurrent runs never load a half-written library
+        return ca.external(f.name(), str(lib))
+    except (OSError, subprocess.CalledProcessError, RuntimeError) as exc:
+        detail = getattr(exc, "stderr", None) or str(exc)
+        warnings.warn(f"batch kernel {f.name()} not compiled ({detail.strip().splitlines()[0]}); "
+                      "running interpreted", stacklevel=3)
         return f
 
 

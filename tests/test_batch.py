@@ -81,3 +81,21 @@ def test_parameter_rows_are_independent(engine):
     together = _run(engine, [b, a, b])["distance"][1]
     assert together == alone
     assert PARAM_KEYS.index("touchdown.angle_of_attack") >= 0
+
+
+def test_compiled_kernels_are_cached_on_disk_and_agree_with_the_interpreted(tmp_path, monkeypatch):
+    import casadi as ca
+
+    from longjump_ocp import batch
+
+    monkeypatch.setenv("LONGJUMP_OCP_CACHE", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("probe", [x], [ca.sin(x[0]) * ca.exp(x[1]) + x[0] ** 1.75])
+    g = batch._compile(f)
+    libs = list(tmp_path.glob("probe_*.so"))
+    assert len(libs) == 1
+    stamp = libs[0].stat().st_mtime_ns
+    for v in ([0.3, -1.0], [2.0, 0.5]):
+        assert float(g(v)) == pytest.approx(float(f(v)), rel=1e-14)
+    batch._compile(f)  # the second build loads the library instead of compiling again
+    assert libs[0].stat().st_mtime_ns == stamp and len(list(tmp_path.glob("probe_*.so"))) == 1
