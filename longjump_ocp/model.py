@@ -21,7 +21,7 @@ from functools import cached_property, lru_cache
 import casadi as ca
 
 from . import laws
-from .config import PARAM_KEYS, Config, muscle_geometry
+from .config import PARAM_KEYS, Config, ConfigError, muscle_geometry
 
 STATE_NAMES = ("x", "y", "vx", "vy", "l_CE")
 ALGEBRAIC_NAMES = ("v_CE",)
@@ -207,5 +207,6 @@ def takeoff_quantities(xe, p) -> dict:
 def build_model(structure: ModelStructure) -> TwoSegmentModel:
     """The model for ``structure``, built once and shared (building and compiling cost time)."""
     if structure.kind != "two_segment":
-        raise NotImplementedError(f"model = {structure.kind!r}: not available yet (issue 6)")
+        raise ConfigError(f"model = {structure.kind!r}: not implemented yet (planned: issue 6); "
+                          "available: two_segment")
     return TwoSegmentModel(structure)

@@ -110,3 +110,9 @@ def test_module_entry_point_real_streams_and_exit_code():
     summary = json.loads(done.stdout)  # no solver chatter on the real stdout either
     assert summary["status"] == "takeoff"
     assert summary["distance"] == pytest.approx(FIG2_DISTANCE, rel=5e-3)
+
+
+def test_model_not_yet_implemented_is_a_one_line_error(capsys):
+    assert main(["simulate", FIG2, "--set", "model=spring_mass"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and "spring_mass" in captured.err
