@@ -82,10 +82,11 @@ class _Progress:
     def __init__(self, label: str):
         self.label, self.on = label, sys.stderr.isatty()
 
-    def __call__(self, done: int, total: int) -> None:
+    def __call__(self, done: int, total: int, what: str = "jumps") -> None:
         if self.on:
             bar = "#" * int(30 * done / max(total, 1))
-            print(f"\r{self.label} [{bar:<30}] {done}/{total} jumps", end="", file=sys.stderr, flush=True)
+            print(f"\r{self.label} [{bar:<30}] {done}/{total} {what:<30}", end="", file=sys.stderr,
+                  flush=True)
 
     def close(self) -> None:
         if self.on:

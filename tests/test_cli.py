@@ -116,3 +116,10 @@ def test_model_not_yet_implemented_is_a_one_line_error(capsys):
     assert main(["simulate", FIG2, "--set", "model=spring_mass"]) == 2
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err.count("\n") == 1 and "spring_mass" in captured.err
+
+
+def test_replicate_with_a_bad_config_is_a_one_line_error(tmp_path, capsys):
+    assert main(["replicate", "--out", str(tmp_path / "r"), "--set", "muscle.area_ratio=0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "muscle.area_ratio = 0" in err
+    assert not (tmp_path / "r" / "replication.md").exists()

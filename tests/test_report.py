@@ -1,0 +1,184 @@
+"""The replication report: verdict helpers (made-up numbers) and one full run of replicate()."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from longjump_ocp import load_config, report
+from longjump_ocp.config import ConfigError
+from longjump_ocp.report import (
+    combine,
+    count_verdicts,
+    difference,
+    verdict_bound,
+    verdict_check,
+    verdict_kind,
+    verdict_range,
+    verdict_value,
+)
+from longjump_ocp.studies import StudyResult
+
+#: The items of MODEL.md's table "What the paper reports (replication targets)".
+MODEL_TABLE_ITEMS = ("Fig. 2 case", "φ0 = 160° / 150° vs 170°", "Fig. 5, v0,y = 0", "Fig. 6A m_MTC",
+                     "Fig. 6B R_A", "Fig. 6C R_ℓ", "one at a time, Fig. 2 case", "Fig. 7")
+ALPHA_STEP = 0.5  # the report's own grid; a full run takes ~10 s on two cores
+
+
+# --------------------------------------------------------------------------- verdict helpers
+
+def test_verdict_value_agrees_within_tolerance_inclusive():
+    assert verdict_value(6.32, 6.3, 0.05, " m") == "agrees"
+    assert verdict_value(6.35, 6.3, 0.05, " m") == "agrees"
+    assert verdict_value(6.25, 6.3, 0.05, " m") == "agrees"
+
+
+def test_verdict_value_says_how_much_and_which_way():
+    assert verdict_value(7.49, 6.3, 0.05, " m") == "differs: 7.49 m vs 6.3 m (+1.19 m, +19 %)"
+    assert verdict_value(6.194, 6.3, 0.05, " m") == "differs: 6.19 m vs 6.3 m (-0.11 m, -1.7 %)"
+    assert verdict_value(12.8, 14.0, 1.0, "°", 1) == "differs: 12.8° vs 14° (-1.2°, -8.6 %)"
+
+
+def test_verdict_value_signed_changes_and_percentage_points():
+    v = verdict_value(10.9, 25.0, 2.0, " %", 1, signed=True)
+    assert v == "differs: +10.9 % vs +25 % (-14.1 pp)"
+    assert verdict_value(-23.2, -19.0, 3.0, " cm", 1, signed=True) == \
+        "differs: -23.2 cm vs -19 cm (-4.2 cm, -22 %)"
+    assert verdict_value(-20.5, -19.0, 3.0, " cm", 1, signed=True) == "agrees"
+
+
+def test_verdict_value_without_a_result_differs():
+    assert verdict_value(float("nan"), 1.0, 0.1).startswith("differs")
+    assert verdict_value(None, 1.0, 0.1).startswith("differs")
+
+
+def test_difference_zero_target_has_no_relative_part():
+    assert difference(0.3, 0.0, "°", 1) == "+0.3°"
+    assert difference(-2.0, -4.0, "°", 1) == "+2.0°, +50 %"
+    assert difference(3.61, 3.0, " %", 2) == "+0.61 pp"
+
+
+def test_verdict_range_is_inclusive_with_its_margin():
+    assert verdict_range(67.0, 65, 70, 1.0, "°") == "agrees"
+    assert verdict_range(64.0, 65, 70, 1.0, "°") == "agrees"
+    assert verdict_range(71.0, 65, 70, 1.0, "°") == "agrees"
+    assert verdict_range(72.4, 65, 70, 1.0, "°") == "differs: 72.4° vs 65–70° (+2.4° above the range)"
+    assert verdict_range(50.0, 65, 70, 1.0, "°") == "differs: 50.0° vs 65–70° (-15.0° below the range)"
+
+
+def test_verdict_bound_both_directions():
+    assert verdict_bound(71.2, 70, above=True, tol=1.0, unit="°") == "agrees"
+    assert verdict_bound(69.5, 70, above=True, tol=1.0, unit="°") == "agrees"
+    assert verdict_bound(57.9, 70, above=True, tol=1.0, unit="°", digits=1) == \
+        "differs: 57.9° vs > 70° (-12.1°, -17 %)"
+    assert verdict_bound(8.92, 9.0, above=True, unit=" m") == "differs: 8.92 m vs > 9 m (-0.08 m, -0.9 %)"
+    assert verdict_bound(0.85, 1.0, above=False, unit=" %") == "agrees"
+    assert verdict_bound(3.61, 3.0, above=False, unit=" %") == "differs: 3.61 % vs < 3 % (+0.61 pp)"
+    assert verdict_bound(3.0, 3.0, above=False, unit=" %").startswith("differs")  # strict bound
+
+
+def test_verdict_check_and_combine():
+    assert verdict_check(True, "whatever") == "agrees"
+    assert verdict_check(False, "it rises") == "differs: it rises"
+    assert combine({"start": "agrees", "end": "agrees"}) == "agrees"
+    both = combine({"start": "agrees", "end": "differs: 65.3 ms vs 80 ms (-14.7 ms, -18 %)"})
+    assert both == "differs: end 65.3 ms vs 80 ms (-14.7 ms, -18 %)"
+    two = combine({"a": "differs: 1 vs 2", "b": "differs: 3 vs 4"})
+    assert two == "differs: a 1 vs 2; b 3 vs 4"
+    assert combine({"a": "not computed: boom"}) == "a: not computed: boom"
+
+
+def test_verdict_kind_and_counts():
+    assert verdict_kind("agrees") == "agrees"
+    assert verdict_kind("differs: 1 vs 2") == "differs"
+    assert verdict_kind("not computed: IDAS failed") == "not computed"
+    assert verdict_kind(report.SPRING_MASS_TODO) == "not computed"
+    rows = {"a": {"verdict_default": "agrees", "verdict_literal_pe": "differs: x"},
+            "b": {"verdict_default": "agrees", "verdict_literal_pe": "not yet implemented (issue 6)"}}
+    assert count_verdicts(rows, "default") == {"agrees": 2, "differs": 0, "not computed": 0}
+    assert count_verdicts(rows, "literal_pe") == {"agrees": 0, "differs": 1, "not computed": 1}
+
+
+def test_failed_stages_give_not_computed_rows_not_a_crash():
+    """Every stage failing (and the spring-mass model missing) still yields every row, each 'not computed'."""
+    cfg = load_config(None)
+    failed = {name: RuntimeError("IDAS failed") for name in (
+        "fig2", "phi0", "fig5", "fig5_energy", "fig6a", "fig6b", "fig6c", "one_at_a_time", "fig7_fl")}
+    # the missing model as the model layer once raised it, and as the config layer raises it now
+    missing = {"default": NotImplementedError("model = 'spring_mass': not available yet (issue 6)"),
+               "literal_pe": ConfigError("model = 'spring_mass': not implemented yet (planned: issue 6)")}
+    data = {r: report._Data(cfg, {**failed, "fig7_sm": missing[r]}) for r in report.READINGS}
+    rows = report.build_rows(data)
+    assert {row["group"] for row in rows.values()} == set(MODEL_TABLE_ITEMS)
+    for rid, row in rows.items():
+        for r in report.READINGS:
+            v = row[f"verdict_{r}"]
+            if rid == "fig7.spring_mass":
+                assert v == "not yet implemented (issue 6)"
+            else:
+                assert v == "not computed: RuntimeError: IDAS failed", rid
+
+
+def test_missing_study_plots_module_is_tolerated(monkeypatch):
+    monkeypatch.setattr(report.importlib.util, "find_spec", lambda name: None)
+    assert report._study_plots() is None
+
+
+# --------------------------------------------------------------------------- full run
+
+@pytest.fixture(scope="module")
+def replication(tmp_path_factory):
+    out = tmp_path_factory.mktemp("replication")
+    calls = []
+    rows = report.replicate(load_config(None), out, progress=lambda *a: calls.append(a),
+                            alpha_step=ALPHA_STEP)
+    return out, rows, calls
+
+
+def _number(text: str) -> float:
+    return float(re.match(r"[-+]?\d+(\.\d+)?", text).group(0))
+
+
+def test_replication_writes_markdown_json_and_figures(replication):
+    out, rows, calls = replication
+    md = (out / "replication.md").read_text()
+    assert json.loads((out / "replication.json").read_text()) == rows
+    for item in MODEL_TABLE_ITEMS:
+        assert f"## {item}\n" in md, item
+        assert any(row["group"] == item for row in rows.values()), item
+    assert "λ = 1.4 (default)" in md and "λ = 1 (literal PE)" in md
+    for row in rows.values():
+        assert set(row) >= {"item", "paper", "project_default", "project_literal_pe", "verdict_default",
+                            "verdict_literal_pe"}
+        assert row["item"] in md
+    for name in ("fig2/fig2a.png", "fig2_literal_pe/fig4.png", "alpha_opt_vs_v0.png",
+                 "fig6_distance_default.png", "fig6_distance_literal_pe.png", "config.yaml"):
+        assert (out / name).is_file(), name
+    assert calls and calls[-1][0] == calls[-1][1]  # progress reached the end
+
+
+def test_fig2_case_of_both_readings(replication):
+    _, rows, _ = replication
+    row = rows["fig2.distance"]
+    assert _number(row["project_default"]) == pytest.approx(6.194, abs=2e-3)  # MODEL.md
+    assert _number(row["project_literal_pe"]) == pytest.approx(7.5, abs=0.05)  # MODEL.md: 7.5 m
+    angle = rows["fig2.takeoff_angle"]
+    assert _number(angle["project_literal_pe"]) == pytest.approx(21.0, abs=0.5)  # MODEL.md: 21 deg
+    assert _number(angle["project_default"]) == pytest.approx(12.83, abs=0.05)
+    assert row["verdict_literal_pe"].startswith("differs: 7.49 m vs 6.3 m (+")
+
+
+def test_alpha_opt_at_9_m_s_default_reading(replication):
+    out, _, _ = replication
+    fig5 = StudyResult.load(out / "studies" / "default" / "fig5")
+    entry = next(e for e in fig5.alpha_opt if e["y"] == 9.0)
+    assert entry["alpha_opt"] == pytest.approx(67.0, abs=1.0)
+
+
+def test_spring_mass_row_is_not_invented(replication):
+    _, rows, _ = replication
+    row = rows["fig7.spring_mass"]
+    assert row["verdict_default"] == row["verdict_literal_pe"] == "not yet implemented (issue 6)"
+    assert not re.search(r"\d", row["project_default"])
