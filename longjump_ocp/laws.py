@@ -113,6 +113,22 @@ def force_velocity_inverse(f, G, N):
     return ca.if_else(f <= 1, concentric, eccentric)
 
 
+def force_velocity_inverse_smooth(f, G, N, w):
+    """C-infinity counterpart of :func:`force_velocity_inverse`: the two Moebius inverses, each
+    evaluated on its own side of f = 1 through the smooth clamp of width ``w`` (in F_max), summed.
+
+    Increasing in f; the concentric branch tends to -infinity as f -> -1/G and the eccentric one to
+    +infinity as f -> N + (N - 1)/(7.56 G). Used where the fibre force, not its velocity, is the
+    unknown (collocation): f is bounded and well conditioned where v_CE is not (near the eccentric
+    plateau dF/dv -> 0).
+    """
+    f_short = 1 - smooth_pos(1 - f, w)
+    f_long = 1 + smooth_pos(f - 1, w)
+    concentric = (f_short - 1) / (1 + G * f_short)
+    eccentric = (f_long - 1) / ((N - 1) + (N - f_long) * 7.56 * G)
+    return concentric + eccentric
+
+
 def eccentric_limit(G, N):
     """Largest F_CE / F_max the eccentric branch approaches as v_CE -> infinity [-]."""
     return N + (N - 1) / (7.56 * G)

@@ -55,6 +55,10 @@ class ModelStructure:
     strain_width: float = 1e-4
     velocity_width: float = 1e-4
     force_length: bool = False
+    #: the algebraic unknown: "velocity" (v_CE, the paper's form) or "force" (f = F_CE/(F_max f_L),
+    #: with v_CE from the inverse force-velocity law: bounded and well conditioned near the
+    #: eccentric plateau, where v_CE is not; used by the collocation layer)
+    algebraic: str = "velocity"
 
     @classmethod
     def from_config(cls, cfg: Config) -> ModelStructure:
@@ -84,7 +88,7 @@ class TwoSegmentModel:
         w_eps = None if s.exact else s.strain_width
         w_v = None if s.exact else s.velocity_width
         px, py, vx, vy, l_ce = (self.x[i] for i in range(self.nx))
-        v_ce = self.z[0]
+        G, N_ecc = par("muscle.hill_constant"), par("muscle.eccentric_enhancement")
         m, l_seg, g = par("body.mass"), par("body.segment_length"), par("body.gravity")
         r = par("muscle.moment_arm")
         geo = muscle_geometry(par)
@@ -103,8 +107,16 @@ class TwoSegmentModel:
         l_pe0 = par("muscle.pe_slack_length") * geo.l_f
         eps_pe = (l_ce - l_pe0) / l_pe0
         f_pe = geo.A_PE * laws.elastic_stress(eps_pe, c2, c3, par("elastic.pe_critical_strain"), w_eps)
-        f_act = laws.force_velocity(v_ce / geo.v_max, par("muscle.hill_constant"),
-                                    par("muscle.eccentric_enhancement"), w_v)
+        if s.algebraic == "force":
+            f_v = self.z[0]
+            u = (laws.force_velocity_inverse(f_v, G, N_ecc) if s.exact
+                 else laws.force_velocity_inverse_smooth(f_v, G, N_ecc, w_v))
+            v_ce = geo.v_max * u
+        else:
+            v_ce = self.z[0]
+            f_v = laws.force_velocity(v_ce / geo.v_max, G, N_ecc, w_v)
+        self.v_ce = v_ce
+        f_act = f_v
         if s.force_length:
             f_act = f_act * laws.force_length(l_ce, par("muscle.optimal_length_ratio") * geo.l_f,
                                               par("muscle.force_length_width"), w_eps)
@@ -137,7 +149,8 @@ class TwoSegmentModel:
         l_leg0 = 2 * l_seg * ca.sin(phi0 / 2)
         self.x0_expr = ca.vertcat(-l_leg0 * ca.cos(alpha0), l_leg0 * ca.sin(alpha0),
                                   par("touchdown.speed"), par("touchdown.vertical_speed"), geo.l_f)
-        self.z0_guess_expr = -geo.v_max  # F_SE = 0 and F_PE = 0 at touch-down: F_CE = 0 there
+        # F_SE = 0 and F_PE = 0 at touch-down: F_CE = 0 there, v_CE = -v_max
+        self.z0_guess_expr = 0.0 if s.algebraic == "force" else -geo.v_max
         self.geometry = geo
 
     # ------------------------------------------------------------------ CasADi functions
