@@ -455,3 +455,36 @@ def test_exact_elastic_derivative_is_zero_not_nan_when_slack(sym, symbolic_c2):
         assert float(fun(e, C2, C3, EPS_C_TENDON)[0]) == pytest.approx(c1 * C2 * e ** (C2 - 1), rel=1e-12)
     for e in (0.04, 0.3):  # linear branch
         assert float(fun(e, C2, C3, EPS_C_TENDON)[0]) == pytest.approx(C3, rel=1e-10)
+
+
+@pytest.mark.parametrize("G_, N", [(5.0, 1.8), (3.0, 1.4), (5.0, 2.2)])
+def test_inverse_force_velocity_undoes_the_exact_law(G_, N):
+    for u in (-0.99, -0.5, -0.1, 0.0, 0.05, 0.4, 3.0, 50.0):
+        f = float(laws.force_velocity(u, G_, N))
+        assert float(laws.force_velocity_inverse(f, G_, N)) == pytest.approx(u, rel=1e-9, abs=1e-12)
+    # the smoothed inverse: close away from f = 1, increasing everywhere
+    fs = np.linspace(-1 / G_ + 1e-3, laws.eccentric_limit(G_, N) - 1e-3, 2001)
+    us = np.array([float(laws.force_velocity_inverse_smooth(f, G_, N, 1e-4)) for f in fs])
+    assert np.all(np.diff(us) > 0)
+    far = np.abs(fs - 1) > 0.05
+    exact = np.array([float(laws.force_velocity_inverse(f, G_, N)) for f in fs])
+    assert np.max(np.abs(us[far] - exact[far]) / np.maximum(np.abs(exact[far]), 1)) < 1e-4
+
+
+def test_force_form_of_the_model_matches_the_velocity_form():
+    """Same state, f = f_v(v): the force form's v_CE and its equilibrium residual match."""
+    import dataclasses
+
+    from longjump_ocp.config import Config
+    from longjump_ocp.model import ModelStructure, build_model
+
+    vel = build_model(ModelStructure(exact=True))
+    force = build_model(dataclasses.replace(ModelStructure(exact=True), algebraic="force"))
+    p = Config().vector()
+    x = [-0.45, 1.03, 8.7, 0.05, 0.0799]
+    for v in (-0.8, -0.1, 0.3, 0.7):
+        f = float(laws.force_velocity(v / Config().geometry.v_max, 5.0, 1.8))
+        ode_v, alg_v = (np.asarray(a).ravel() for a in vel.dae_function(x, v, p))
+        ode_f, alg_f = (np.asarray(a).ravel() for a in force.dae_function(x, f, p))
+        np.testing.assert_allclose(ode_f, ode_v, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(alg_f, alg_v, rtol=1e-10, atol=1e-12)
