@@ -2,10 +2,12 @@
 
     longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
     longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
+    longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
     longjump-ocp replicate [CONFIG] --out DIR [--set KEY=VALUE ...]
 
 Exit codes: 0 success; 2 bad input (the one-line error is on standard error); 3 ``simulate`` ran
-but the jump did not take off (the status and reason are reported as usual).
+but the jump did not take off, or ``optimize`` found no converged optimum (status and reason are
+reported as usual).
 """
 
 from __future__ import annotations
@@ -37,6 +39,12 @@ def _parser() -> argparse.ArgumentParser:
                     help="override a model key for every jump of the sweep (repeatable)")
     sw.add_argument("--out", metavar="DIR", help="write study.json, study.npz, config.yaml and the figures")
     sw.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    op = sub.add_parser("optimize", help="optimal technique / muscle design by direct collocation")
+    op.add_argument("config", help="YAML config with an 'optimize' section")
+    op.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a model key (repeatable)")
+    op.add_argument("--out", metavar="DIR", help="write optimum.json, the optimal trajectory and its figures")
+    op.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     rep = sub.add_parser("replicate", help="report every result of the paper beside the project's value")
     rep.add_argument("config", nargs="?", help="base config (default: the paper's Fig. 2 defaults)")
     rep.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -140,6 +148,35 @@ def _sweep(args) -> int:
     return EXIT_OK
 
 
+def _optimize(args) -> int:
+    from .optimize import load_problem, optimize
+
+    cfg, problem = load_problem(args.config, args.overrides)
+    res = optimize(cfg, problem)
+    if args.out:
+        res.save(args.out)
+    s = res.summary
+    if args.json:
+        print(json.dumps({k: _jsonable(v) for k, v in s.items()}, default=float))
+    else:
+        print(f"status: {s['status']}")
+        if res.ok:
+            for k, v in s["decision"].items():
+                print(f"  {k:<32} {v:.4f}")
+            print(f"  distance (collocation)           {s['distance']:.5f} m")
+            print(f"  distance (IDAS re-simulation)    {s['resimulated_distance']:.5f} m"
+                  f" ({100 * s['resimulation_difference']:+.4f} %)")
+            if s.get("refinement_change") is not None:
+                print(f"  2N intervals change the optimum  {100 * s['refinement_change']:+.4f} %")
+            print(f"  contact time {1e3 * s['contact_time']:.2f} ms, ending {s['ending']}, "
+                  f"{s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
+        else:
+            print(f"  {s['reason']}")
+        if args.out:
+            print(f"wrote {args.out}/")
+    return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
+
+
 def _replicate(args) -> int:
     from .report import replicate
 
@@ -154,7 +191,8 @@ def _replicate(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"simulate": _simulate, "sweep": _sweep, "replicate": _replicate}[args.command](args)
+        commands = {"simulate": _simulate, "sweep": _sweep, "optimize": _optimize, "replicate": _replicate}
+        return commands[args.command](args)
     except ConfigError as exc:
         print(f"longjump-ocp: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,0 +1,213 @@
+"""Direct collocation of the contact phase: the take-off as a nonlinear program for IPOPT.
+
+The contact phase [0, T] is cut into N intervals whose lengths are fixed fractions of the free
+contact time T (time scaling); on each, the states are polynomials of degree d through the
+interval start and d Radau points, and the model's DAE (the same CasADi expressions IDAS integrates)
+holds at the Radau points. The touch-down state is the model's function of the parameters, so the
+decision parameters (angle of attack, knee angle, muscle design: any numeric config key) enter
+through it and through the dynamics.
+
+Layout of the decision vector ``w`` (``nθ`` decision parameters, n = 5 states, one algebraic)::
+
+    w[0 : nθ]                       θ, the decision parameters, in config units, order of ``keys``
+    w[nθ]                           T, contact time [s]
+    then for each interval k = 0 .. N-1, at offset nθ + 1 + k (n + d (n + 1)):
+        X_k         (n)             state at the start of interval k (x, y, vx, vy, l_CE)
+        for j = 1 .. d:
+            X_kj    (n)             state at Radau point j
+            Z_kj    (1)             fibre velocity v_CE at Radau point j
+    X_N             (n)             state at take-off, last n entries
+
+Layout of the constraint vector ``g``::
+
+    g[0 : n]                        X_0 - x0(p): touch-down state
+    per interval k, at offset n + k (d (n + 1 + m) + n):
+        for j = 1 .. d:
+            collocation (n)         sum_i C_ij X_ki - h_k f(X_kj, Z_kj, p) = 0
+            algebraic (1)           force equilibrium at X_kj, Z_kj = 0
+            path (m)                path constraints at X_kj (see ``PATH``), bounded
+        continuity (n)              X_{k+1} - sum_i D_i X_ki = 0
+    g[-1]                           the ending: tendon strain (tendon_slack) or knee extension gap
+                                    (knee_extension) at X_N, = 0
+
+The NLP parameter is the full model parameter vector ``p`` (layout ``PARAM_KEYS``); the entries named
+in ``keys`` are replaced by θ. So the optimum's sensitivity to any fixed parameter is the NLP's
+parametric sensitivity with respect to its parameter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .config import PARAM_KEYS
+from .model import ModelStructure, build_model, takeoff_quantities
+
+NX, NZ = 5, 1
+#: Path constraints at every collocation point, each bounded [lower, upper] by the problem.
+PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
+ENDINGS = ("tendon_slack", "knee_extension")
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """N intervals, degree d, and the interval fractions (sum 1): finer near touch-down, where the
+    force rises from zero in a few milliseconds."""
+
+    intervals: int = 40
+    degree: int = 3
+    grading: float = 4.0  # first interval is this many times shorter than the last
+
+    def fractions(self) -> np.ndarray:
+        r = self.grading ** (1.0 / max(self.intervals - 1, 1))
+        f = r ** np.arange(self.intervals)
+        return f / f.sum()
+
+
+class Transcription:
+    """The collocation NLP for one model structure, ending, decision keys and mesh."""
+
+    def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh):
+        if ending not in ENDINGS:
+            raise ValueError(f"ending {ending!r}: must be one of {ENDINGS}")
+        self.structure, self.keys, self.ending, self.mesh = structure, tuple(keys), ending, mesh
+        self.model = build_model(structure)
+        self._build()
+
+    # ------------------------------------------------------------------ layout helpers
+    @property
+    def n_theta(self) -> int:
+        return len(self.keys)
+
+    def interval_offset(self, k: int) -> int:
+        d = self.mesh.degree
+        return self.n_theta + 1 + k * (NX + d * (NX + NZ))
+
+    def _build(self):
+        m, mesh = self.model, self.mesh
+        d, N = mesh.degree, mesh.intervals
+        tau = ca.collocation_points(d, "radau")
+        C, D, _ = ca.collocation_coeff(tau)
+        self.tau = np.asarray(tau)
+        frac = mesh.fractions()
+        self.fractions = frac
+
+        nw = self.interval_offset(N) + NX
+        W = ca.MX.sym("w", nw)
+        p_nlp = ca.MX.sym("p", len(PARAM_KEYS))
+        theta, T = W[: self.n_theta], W[self.n_theta]
+        entries = [p_nlp[i] for i in range(len(PARAM_KEYS))]
+        for j, key in enumerate(self.keys):
+            entries[PARAM_KEYS.index(key)] = theta[j]
+        p = ca.vertcat(*entries)
+
+        # one interval as a Function (mapped over N intervals: a small graph, fast to build)
+        Xk = ca.MX.sym("Xk", NX)
+        Xc = ca.MX.sym("Xc", NX, d)
+        Zc = ca.MX.sym("Zc", NZ, d)
+        hk = ca.MX.sym("h")
+        pk = ca.MX.sym("pk", len(PARAM_KEYS))
+        dae = m.dae_function.map(d)
+        ode, alg = dae(Xc, Zc, ca.repmat(pk, 1, d))
+        ev = m.events.map(d)(Xc, Zc, ca.repmat(pk, 1, d))
+        colloc = ca.horzcat(Xk, Xc) @ C - hk * ode
+        geo_lf = m.geometry_function(pk)[list(vars(m.geometry)).index("l_f")]
+        path = ca.vertcat(ev[0, :], ev[1, :], ev[3, :] * 180 / math.pi, (Xc[4, :] - geo_lf) / geo_lf)
+        g_int = ca.vertcat(ca.vertcat(colloc, alg, path))  # (NX + 1 + 4) x d
+        x_end = ca.horzcat(Xk, Xc) @ D
+        interval = ca.Function("interval", [Xk, Xc, Zc, hk, pk], [ca.vec(g_int), x_end])
+
+        xs, xcs, zcs = [], [], []
+        for k in range(N):
+            o = self.interval_offset(k)
+            xs.append(W[o: o + NX])
+            block = ca.reshape(W[o + NX: o + NX + d * (NX + NZ)], NX + NZ, d)
+            xcs.append(block[:NX, :])
+            zcs.append(block[NX:, :])
+        XN = W[nw - NX:]
+        self.w = W
+
+        x0 = m.initial(p)[0]
+        g_parts = [xs[0] - x0]
+        n_per = d * (NX + NZ + len(PATH))
+        for k in range(N):
+            gk, xe = interval(xs[k], xcs[k], zcs[k], T * frac[k], p)
+            nxt = xs[k + 1] if k + 1 < N else XN
+            g_parts += [gk, nxt - xe]
+        evN = m.events(XN, 0, p)
+        g_parts.append(evN[0] if self.ending == "tendon_slack" else evN[1])
+        self.g = ca.vertcat(*g_parts)
+        self.n_per_interval = n_per + NX
+
+        tq = takeoff_quantities(XN, p)
+        self.distance = tq["distance"]
+        self.p_nlp, self.theta, self.T, self.XN = p_nlp, theta, T, XN
+        self.outputs = ca.Function("takeoff", [self.w, p_nlp],
+                                   [tq["distance"], tq["takeoff_angle_deg"], tq["flight_distance"]])
+
+    # ------------------------------------------------------------------ bounds and guesses
+    def bounds(self, theta_lo, theta_hi, path_lo, path_hi, T_range=(0.005, 0.6)):
+        """(lbw, ubw, lbg, ubg) for decision bounds and path-constraint bounds (per ``PATH``)."""
+        nw, ng = self.w.shape[0], self.g.shape[0]
+        lbw, ubw = np.full(nw, -np.inf), np.full(nw, np.inf)
+        lbw[: self.n_theta], ubw[: self.n_theta] = theta_lo, theta_hi
+        lbw[self.n_theta], ubw[self.n_theta] = T_range
+        lbg, ubg = np.zeros(ng), np.zeros(ng)
+        d = self.mesh.degree
+        for k in range(self.mesh.intervals):
+            base = NX + k * self.n_per_interval
+            block = d * (NX + NZ + len(PATH))
+            rows = np.arange(block).reshape(d, NX + NZ + len(PATH))  # column-major vec of g_int
+            # vec() stacks columns: collocation point j occupies rows j*(n+1+m) .. (j+1)*(n+1+m)
+            for j in range(d):
+                r = base + rows[j, NX + NZ:]
+                lbg[r], ubg[r] = path_lo, path_hi
+        return lbw, ubw, lbg, ubg
+
+    def times(self, T: float) -> tuple[np.ndarray, np.ndarray]:
+        """Times [s] of the interval starts (N + 1, with T) and of the collocation points (N, d)."""
+        starts = np.concatenate([[0.0], np.cumsum(self.fractions)]) * T
+        h = self.fractions * T
+        return starts, starts[:-1, None] + h[:, None] * self.tau[None, :]
+
+    def guess_from(self, theta, T, series, z) -> np.ndarray:
+        """Initial guess from a simulated trajectory (``series`` with t, x, y, vx, vy, l_CE) and the
+        algebraic unknown ``z`` on the same times, interpolated onto the collocation times of
+        contact time ``T``."""
+        starts, tc = self.times(T)
+        names = ("x", "y", "vx", "vy", "l_CE")
+
+        def at(t):
+            return [float(np.interp(t, series["t"], series[n])) for n in names]
+
+        parts = [np.asarray(theta, dtype=float), [T]]
+        for k in range(self.mesh.intervals):
+            parts.append(at(starts[k]))
+            for j in range(self.mesh.degree):
+                parts.append(at(tc[k, j]))
+                parts.append([float(np.interp(tc[k, j], series["t"], z))])
+        parts.append(at(starts[-1]))
+        return np.concatenate([np.ravel(p) for p in parts])
+
+    def unpack(self, w: np.ndarray) -> dict:
+        """θ, T and the trajectory (times, states, v_CE at interval starts and collocation points)."""
+        w = np.asarray(w).ravel()
+        d, N = self.mesh.degree, self.mesh.intervals
+        theta, T = w[: self.n_theta], float(w[self.n_theta])
+        starts, tc = self.times(T)
+        t, X, Z = [], [], []
+        for k in range(N):
+            o = self.interval_offset(k)
+            t.append(starts[k])
+            X.append(w[o: o + NX])
+            Z.append(np.nan)
+            for j in range(d):
+                q = o + NX + j * (NX + NZ)
+                t.append(tc[k, j])
+                X.append(w[q: q + NX])
+                Z.append(w[q + NX])
+        return {"theta": theta, "T": T, "t": np.array(t), "X": np.array(X).T, "v_CE": np.array(Z),
+                "XN": w[-NX:]}

@@ -1,0 +1,410 @@
+"""Optimal technique and muscle design: the collocation NLP (collocation.py) solved by IPOPT, from
+simulated guesses, with multistart and built-in verification.
+
+A problem is a model config plus an ``optimize`` section::
+
+    optimize:
+      decision:                                  # any numeric model keys, config units
+        touchdown.angle_of_attack: {min: 45, max: 85, guess: 62}
+      ending: auto                               # tendon_slack, knee_extension, or auto
+      intervals: 40                              # collocation intervals N (degree 3, Radau)
+      max_tendon_strain: 1.0                     # path constraints
+      multistart: [{touchdown.angle_of_attack: 75}]
+
+How a start is solved. IPOPT from a distant guess wanders (the Lagrangian Hessian built from
+poor multiplier estimates sends the decision parameters ten degrees at a time into infeasible
+regions). So each start is solved in two stages: the *square* problem with the decisions fixed at
+the guess (a converged, feasible trajectory and its adjoint multipliers, 3-4 iterations), then the
+free problem warm-started from that primal-dual point, with each decision confined to a trust
+region around its current value (``trust_region`` of its range); the region is re-centred until the
+optimum falls strictly inside it. With ``ending: auto`` the ending is the one the simulation of the
+guess took; if that fails the other is tried.
+
+Nothing unconverged is returned as an answer: a start that fails reports IPOPT's status,
+iterations and constraint violation, and if no start converges the result has status "failed" and
+no distance. Every optimum is re-simulated with IDAS, and (``refine_check``) re-solved on twice the
+intervals; both differences are reported.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import yaml
+
+from .collocation import ENDINGS, NX, Mesh, Transcription
+from .config import PARAM_KEYS, Config, ConfigError, from_dict, parse_set
+from .model import ModelStructure
+from .results import SimulationResult, versions
+from .simulate import simulate
+
+# --------------------------------------------------------------------------- problem description
+
+@dataclass(frozen=True)
+class Decision:
+    key: str
+    lower: float
+    upper: float
+    guess: float
+
+
+@dataclass(frozen=True)
+class Problem:
+    decisions: tuple[Decision, ...]
+    ending: str = "auto"
+    intervals: int = 40
+    degree: int = 3
+    grading: float = 4.0
+    max_tendon_strain: float = 1.0
+    min_fibre_strain: float = -0.9
+    max_fibre_strain: float = 2.0
+    min_knee_angle: float | None = None  # None: simulation.min_knee_angle
+    trust_region: float = 0.05
+    multistart: tuple[tuple[tuple[str, float], ...], ...] = ()
+    refine_check: bool = True
+    max_iter: int = 150
+    tol: float = 1e-8
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(d.key for d in self.decisions)
+
+    def to_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+             if f.name not in ("decisions", "multistart")}
+        d["decision"] = {x.key: {"min": x.lower, "max": x.upper, "guess": x.guess} for x in self.decisions}
+        d["multistart"] = [dict(s) for s in self.multistart]
+        return d
+
+
+def _num(where: str, v) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
+        raise ConfigError(f"{where} = {v!r}: must be a number")
+    try:
+        x = float(v)
+    except ValueError:
+        raise ConfigError(f"{where} = {v!r}: must be a number") from None
+    if not math.isfinite(x):
+        raise ConfigError(f"{where} = {v!r}: must be a finite number")
+    return x
+
+
+_SCALARS = {"intervals": int, "degree": int, "grading": float, "max_tendon_strain": float,
+            "min_fibre_strain": float, "max_fibre_strain": float, "min_knee_angle": float,
+            "trust_region": float, "refine_check": bool, "max_iter": int, "tol": float}
+
+
+def parse_problem(data, cfg: Config) -> Problem:
+    """Validate the ``optimize`` section against ``cfg`` (one-line ConfigError on bad input)."""
+    if not isinstance(data, dict) or "decision" not in data:
+        raise ConfigError(f"optimize = {data!r}: must be a mapping with a 'decision' entry")
+    allowed = {"decision", "ending", "multistart", *_SCALARS}
+    extra = sorted(set(data) - allowed)
+    if extra:
+        raise ConfigError(f"optimize.{extra[0]}: unknown entry; allowed: {', '.join(sorted(allowed))}")
+    dec = data["decision"]
+    if not isinstance(dec, dict) or not dec:
+        raise ConfigError(f"optimize.decision = {dec!r}: must map config keys to {{min, max, guess}}")
+    decisions = []
+    for key, spec in dec.items():
+        where = f"optimize.decision.{key}"
+        if key not in PARAM_KEYS:
+            raise ConfigError(f"{where}: not a numeric model key; allowed: {', '.join(PARAM_KEYS)}")
+        if not isinstance(spec, dict) or not {"min", "max"} <= set(spec) \
+                or set(spec) - {"min", "max", "guess"}:
+            raise ConfigError(f"{where} = {spec!r}: must be {{min, max}} or {{min, max, guess}}")
+        lo, hi = _num(f"{where}.min", spec["min"]), _num(f"{where}.max", spec["max"])
+        guess = _num(f"{where}.guess", spec["guess"]) if "guess" in spec else float(cfg.get(key))
+        if not lo < hi:
+            raise ConfigError(f"{where}.min = {lo:g}: must be below max = {hi:g}")
+        if not lo <= guess <= hi:
+            raise ConfigError(f"{where}.guess = {guess:g}: must lie in [min, max] = [{lo:g}, {hi:g}]")
+        cfg.replace(**{key: lo})  # the bounds themselves must be valid values of the key
+        cfg.replace(**{key: hi})
+        decisions.append(Decision(key, lo, hi, guess))
+    kw: dict[str, Any] = {}
+    for name, kind in _SCALARS.items():
+        if name in data:
+            v = data[name]
+            if kind is bool:
+                if not isinstance(v, bool):
+                    raise ConfigError(f"optimize.{name} = {v!r}: must be true or false")
+                kw[name] = v
+            elif kind is int:
+                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                    raise ConfigError(f"optimize.{name} = {v!r}: must be an integer >= 1")
+                kw[name] = v
+            else:
+                kw[name] = _num(f"optimize.{name}", v)
+    ending = data.get("ending", "auto")
+    if ending not in ("auto", *ENDINGS):
+        raise ConfigError(f"optimize.ending = {ending!r}: must be auto, tendon_slack or knee_extension")
+    starts = []
+    for i, s in enumerate(data.get("multistart") or []):
+        if not isinstance(s, dict) or set(s) - {d.key for d in decisions}:
+            raise ConfigError(f"optimize.multistart[{i}] = {s!r}: must map decision keys to guesses")
+        starts.append(tuple((k, _num(f"optimize.multistart[{i}].{k}", v)) for k, v in s.items()))
+    if not 0 < kw.get("trust_region", 0.05) <= 1:
+        raise ConfigError(f"optimize.trust_region = {kw['trust_region']:g}: must be in (0, 1]")
+    return Problem(decisions=tuple(decisions), ending=ending, multistart=tuple(starts), **kw)
+
+
+def load_problem(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Problem]:
+    """Read an optimisation config: the model config (with ``--set``) and its ``optimize`` section."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r}: does not exist")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {str(path)!r}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict) or "optimize" not in data:
+        raise ConfigError(f"config file {str(path)!r}: has no 'optimize' section "
+                          "(see configs/optimal_technique.yaml)")
+    section = data.pop("optimize")
+    cfg = from_dict(data)
+    if overrides:
+        cfg = cfg.replace(**parse_set(overrides))
+    return cfg, parse_problem(section, cfg)
+
+
+# --------------------------------------------------------------------------- solving
+
+@dataclass
+class Attempt:
+    """One start: what IPOPT did, and (when it converged) the optimum."""
+
+    guess: dict
+    ending: str
+    success: bool
+    status: str
+    iterations: int
+    constraint_violation: float
+    solve_time: float
+    decision: dict = field(default_factory=dict)
+    distance: float | None = None
+    contact_time: float | None = None
+    w: np.ndarray | None = None
+
+    def summary(self) -> dict:
+        return {k: getattr(self, k) for k in ("guess", "ending", "success", "status", "iterations",
+                                              "constraint_violation", "solve_time", "decision",
+                                              "distance", "contact_time")}
+
+
+@lru_cache(maxsize=16)
+def _solvers(structure: ModelStructure, keys: tuple, ending: str, mesh: Mesh, max_iter: int, tol: float):
+    tr = Transcription(structure, keys, ending, mesh)
+    nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
+    base = {"print_level": 0, "tol": tol, "max_iter": max_iter, "sb": "yes"}
+    cold = ca.nlpsol("square", "ipopt", nlp, {"ipopt": base, "print_time": False})
+    warm = ca.nlpsol("free", "ipopt", nlp, {"ipopt": dict(
+        base, warm_start_init_point="yes", warm_start_bound_push=1e-9, warm_start_mult_bound_push=1e-9,
+        mu_init=1e-6), "print_time": False})
+    return tr, cold, warm
+
+
+def _violation(g, lbg, ubg) -> float:
+    g = np.asarray(g).ravel()
+    return float(np.max(np.concatenate([[0.0], lbg - g, g - ubg])))
+
+
+def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None = None,
+                intervals: int | None = None) -> Attempt:
+    """Solve the problem from one guess (decision values by key) for one ending."""
+    t0 = time.perf_counter()
+    keys = problem.keys
+    theta0 = np.array([guess[k] for k in keys], dtype=float)
+    start_cfg = cfg.replace(**dict(zip(keys, theta0, strict=True)))
+    sim = simulate(start_cfg)
+    if not sim.ok:
+        return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0, math.nan,
+                       time.perf_counter() - t0)
+    ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
+    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
+    mesh = Mesh(intervals or problem.intervals, problem.degree, problem.grading)
+    tr, cold, warm = _solvers(structure, keys, ending, mesh, problem.max_iter, problem.tol)
+
+    lo = np.array([d.lower for d in problem.decisions])
+    hi = np.array([d.upper for d in problem.decisions])
+    min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
+    lbw, ubw, lbg, ubg = tr.bounds(lo, hi, [0.0, 0.0, min_knee, problem.min_fibre_strain],
+                                   [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain])
+    g = cfg.geometry
+    G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
+    f_lo, f_hi = -1 / G + 1e-6, N + (N - 1) / (7.56 * G) - 1e-6
+    for k in range(mesh.intervals):  # the force variable is bounded by the law itself
+        o = tr.interval_offset(k)
+        for j in range(mesh.degree):
+            q = o + NX + j * (NX + 1)
+            lbw[q + NX], ubw[q + NX] = f_lo, f_hi
+    z = sim.series["F_CE"] / (g.F_max * _f_l(sim, cfg))
+    w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series, z)
+    p = np.asarray(cfg.vector())
+
+    iters = 0
+    fixed_lo, fixed_hi = lbw.copy(), ubw.copy()
+    fixed_lo[: len(keys)] = fixed_hi[: len(keys)] = theta0
+    r = cold(x0=w0, lbx=fixed_lo, ubx=fixed_hi, lbg=lbg, ubg=ubg, p=p)
+    st = cold.stats()
+    iters += st["iter_count"]
+    if not st["success"]:
+        return Attempt(guess, ending, False, f"square problem: {st['return_status']}", iters,
+                       _violation(r["g"], lbg, ubg), time.perf_counter() - t0)
+    theta = theta0.copy()
+    radius = problem.trust_region * (hi - lo)
+    for _ in range(60):
+        tlo, thi = np.maximum(lo, theta - radius), np.minimum(hi, theta + radius)
+        b_lo, b_hi = lbw.copy(), ubw.copy()
+        b_lo[: len(keys)], b_hi[: len(keys)] = tlo, thi
+        lam_x = np.asarray(r["lam_x"]).ravel().copy()
+        lam_x[: len(keys)] = 0.0
+        r = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
+        st = warm.stats()
+        iters += st["iter_count"]
+        if not st["success"]:
+            return Attempt(guess, ending, False, st["return_status"], iters, _violation(r["g"], lbg, ubg),
+                           time.perf_counter() - t0)
+        new = np.asarray(r["x"]).ravel()[: len(keys)]
+        on_region = ((np.abs(new - tlo) < 1e-7 * (hi - lo)) & (tlo > lo)) | \
+                    ((np.abs(new - thi) < 1e-7 * (hi - lo)) & (thi < hi))
+        theta = new
+        if not np.any(on_region):
+            break
+    else:
+        return Attempt(guess, ending, False, "trust region did not settle in 60 re-centrings", iters,
+                       _violation(r["g"], lbg, ubg), time.perf_counter() - t0)
+    w = np.asarray(r["x"]).ravel()
+    return Attempt(guess, ending, True, st["return_status"], iters, _violation(r["g"], lbg, ubg),
+                   time.perf_counter() - t0, decision=dict(zip(keys, map(float, theta), strict=True)),
+                   distance=-float(r["f"]), contact_time=float(w[len(keys)]), w=w)
+
+
+def _f_l(sim: SimulationResult, cfg: Config) -> np.ndarray:
+    """Force-length factor along a simulated trajectory (1 without the extension)."""
+    if not cfg.muscle.force_length:
+        return np.ones_like(sim.series["t"])
+    m, g = cfg.muscle, cfg.geometry
+    x = (sim.series["l_CE"] - m.optimal_length_ratio * g.l_f) / (m.force_length_width * m.optimal_length_ratio
+                                                                  * g.l_f)
+    return np.exp(math.log(0.05) * np.abs(x) ** 3)
+
+
+# --------------------------------------------------------------------------- the optimum
+
+@dataclass
+class OptimizationResult:
+    """The best converged optimum over the starts, its verification, and every start's record."""
+
+    config: Config  # with the optimal decision values applied
+    problem: Problem
+    status: str  # "optimal" or "failed"
+    summary: dict
+    attempts: list
+    trajectory: SimulationResult | None = None
+    collocation: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=versions)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "optimal"
+
+    def save(self, folder: str | Path) -> Path:
+        """``optimum.json`` (summary, attempts, problem, config, versions), ``collocation.npz``, and
+        the IDAS re-simulation of the optimum as a simulation result folder (loadable with
+        :meth:`SimulationResult.load`) with its Fig. 2-4 plots."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        doc = {"summary": self.summary, "attempts": [a.summary() for a in self.attempts],
+               "problem": self.problem.to_dict(), "config": self.config.to_dict(), "versions": self.meta}
+        (folder / "optimum.json").write_text(json.dumps(doc, indent=2, default=float))
+        if self.collocation:
+            np.savez(folder / "collocation.npz", **{k: np.asarray(v) for k, v in self.collocation.items()})
+        if self.trajectory is not None:
+            self.trajectory.save(folder)
+            from . import plots
+
+            plots.save_figures(self.trajectory, folder)
+        return folder
+
+
+def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
+    """Solve ``problem`` from its guess and every multistart guess; keep the best converged optimum,
+    re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals."""
+    t0 = time.perf_counter()
+    guesses = [{d.key: d.guess for d in problem.decisions}]
+    for s in problem.multistart:
+        g = dict(guesses[0])
+        g.update(dict(s))
+        guesses.append(g)
+    attempts = []
+    for guess in guesses:
+        a = solve_start(cfg, problem, guess)
+        if not a.success and problem.ending == "auto" and a.ending in ENDINGS:
+            other = ENDINGS[1 - ENDINGS.index(a.ending)]
+            b = solve_start(cfg, problem, guess, ending=other)
+            attempts.append(a)
+            a = b
+        attempts.append(a)
+    good = [a for a in attempts if a.success]
+    iters = sum(a.iterations for a in attempts)
+    if not good:
+        summary = {"status": "failed", "distance": None, "decision": None, "contact_time": None,
+                   "resimulated_distance": None, "iterations": iters,
+                   "solve_time": time.perf_counter() - t0,
+                   "reason": "; ".join(f"start {a.guess}: {a.status} after {a.iterations} iterations, "
+                                       f"constraint violation {a.constraint_violation:.2g}"
+                                       for a in attempts)}
+        return OptimizationResult(cfg, problem, "failed", summary, attempts)
+    best = max(good, key=lambda a: a.distance)
+    opt_cfg = cfg.replace(**best.decision)
+    resim = simulate(opt_cfg)
+    summary = {
+        "status": "optimal", "distance": best.distance, "decision": best.decision,
+        "ending": best.ending, "contact_time": best.contact_time,
+        "resimulated_distance": resim.summary["distance"],
+        "resimulation_difference": (None if resim.summary["distance"] is None
+                                    else resim.summary["distance"] / best.distance - 1),
+        "iterations": iters, "solve_time": None, "starts": len(attempts),
+        "converged_starts": len(good),
+    }
+    if problem.refine_check:
+        fine = solve_start(cfg, problem, best.decision, ending=best.ending, intervals=2 * problem.intervals)
+        summary["refined_distance"] = fine.distance if fine.success else None
+        summary["refinement_change"] = (fine.distance / best.distance - 1) if fine.success else None
+        summary["refined_decision"] = fine.decision if fine.success else None
+        summary["refinement_status"] = fine.status
+    summary["solve_time"] = time.perf_counter() - t0
+    tr = _solvers(dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force"), problem.keys,
+                  best.ending, Mesh(problem.intervals, problem.degree, problem.grading),
+                  problem.max_iter, problem.tol)[0]
+    traj = tr.unpack(best.w)
+    return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim,
+                              collocation={"t": traj["t"], "X": traj["X"], "f_CE": traj["v_CE"],
+                                           "T": traj["T"]})
+
+
+def continuation(cfg: Config, problem: Problem, key: str, values, progress=None) -> list[OptimizationResult]:
+    """Optimise at each value of ``key`` in turn, each solve started from its neighbour's optimum."""
+    out = []
+    prob = dataclasses.replace(problem, refine_check=False, multistart=())
+    for i, v in enumerate(values):
+        c = cfg.replace(**{key: float(v)})
+        res = optimize(c, prob)
+        out.append(res)
+        if res.ok:
+            prob = dataclasses.replace(prob, decisions=tuple(
+                dataclasses.replace(d, guess=min(max(res.summary["decision"][d.key], d.lower), d.upper))
+                for d in prob.decisions))
+        if progress is not None:
+            progress(i + 1, len(values), f"{key} = {v:g}")
+    return out
