@@ -1,0 +1,94 @@
+"""Direct-collocation optimum against independent checks: an IDAS scan of the same model, IDAS
+re-simulation, mesh refinement, multistart agreement, failure reporting, problem validation, CLI."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from longjump_ocp import SimulationResult, simulate
+from longjump_ocp.cli import main
+from longjump_ocp.config import ConfigError
+from longjump_ocp.optimize import load_problem, optimize, parse_problem
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+ALPHA = "touchdown.angle_of_attack"
+
+
+@pytest.fixture(scope="module")
+def technique():
+    cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
+    return cfg, problem, optimize(cfg, problem)
+
+
+def test_optimal_angle_of_attack_at_9_m_s(technique):
+    _, _, res = technique
+    assert res.ok and res.summary["status"] == "optimal"
+    assert res.summary["decision"][ALPHA] == pytest.approx(66.8, abs=0.5)  # issue 4
+
+
+def test_optimum_matches_a_fine_idas_scan_of_the_same_model(technique):
+    cfg, _, res = technique
+    alphas = np.arange(65.8, 67.81, 0.1)
+    scan = [simulate(cfg.replace(**{ALPHA: float(a)})).summary["distance"] for a in alphas]
+    assert res.summary["distance"] == pytest.approx(max(scan), rel=2e-3)
+    assert res.summary["distance"] >= max(scan) - 2e-4 * max(scan)  # it is the maximum, not just near
+    assert abs(res.summary["decision"][ALPHA] - alphas[int(np.argmax(scan))]) <= 0.15
+
+
+def test_optimum_is_verified_by_resimulation_and_refinement(technique):
+    _, _, res = technique
+    s = res.summary
+    assert abs(s["resimulation_difference"]) < 2e-3
+    assert abs(s["refinement_change"]) < 1e-3
+    assert s["resimulated_distance"] == pytest.approx(res.trajectory.summary["distance"])
+
+
+def test_starts_on_both_sides_agree_on_a_single_maximum(technique):
+    _, _, res = technique
+    found = [a.decision[ALPHA] for a in res.attempts if a.success]
+    assert len(found) >= 2
+    assert max(found) - min(found) < 0.1
+
+
+def test_a_failed_solve_reports_its_status_and_is_not_an_answer(technique):
+    cfg, problem, _ = technique
+    res = optimize(cfg, dataclasses.replace(problem, max_iter=2, multistart=(), refine_check=False))
+    assert not res.ok and res.summary["status"] == "failed"
+    assert res.summary["distance"] is None and res.summary["decision"] is None
+    assert "Maximum_Iterations_Exceeded" in res.summary["reason"] and "iterations" in res.summary["reason"]
+
+
+@pytest.mark.parametrize("section, words", [
+    ({"decision": {"touchdown.angle": {"min": 1, "max": 2}}}, "optimize.decision.touchdown.angle"),
+    ({"decision": {ALPHA: {"min": 70, "max": 60}}}, "must be below max"),
+    ({"decision": {ALPHA: {"min": 50, "max": 60, "guess": 65}}}, "guess = 65"),
+    ({"decision": {ALPHA: {"min": 50, "max": 95}}}, "touchdown.angle_of_attack = 95"),
+    ({"decision": {ALPHA: {"min": 50, "max": 80}}, "ending": "landing"}, "optimize.ending"),
+    ({"decision": {ALPHA: {"min": 50, "max": 80}}, "intervals": 0}, "optimize.intervals"),
+    ({"decision": {ALPHA: {"min": 50, "max": 80}}, "solver": 1}, "optimize.solver"),
+])
+def test_bad_problems_give_one_line_errors(section, words):
+    cfg, _ = load_problem(CONFIGS / "optimal_technique.yaml")
+    with pytest.raises(ConfigError) as err:
+        parse_problem(section, cfg)
+    assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_optimize_cli_json_and_output_folder(tmp_path, capsys):
+    out = tmp_path / "opt"
+    assert main(["optimize", str(CONFIGS / "optimal_technique.yaml"), "--json", "--out", str(out),
+                 "--set", "touchdown.speed=8"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    for key in ("distance", "decision", "contact_time", "resimulated_distance", "status", "iterations",
+                "solve_time"):
+        assert key in doc
+    assert doc["status"] == "optimal" and ALPHA in doc["decision"]
+    traj = SimulationResult.load(out)  # the optimal trajectory loads like a simulation result
+    assert traj.config.touchdown.speed == 8.0
+    assert traj.summary["distance"] == pytest.approx(doc["resimulated_distance"])
+    assert (out / "optimum.json").is_file() and (out / "fig2a.png").is_file()
