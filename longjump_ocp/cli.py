@@ -148,10 +148,43 @@ def _sweep(args) -> int:
     return EXIT_OK
 
 
+def _continuation(cfg, problem, args) -> int:
+    from .optimize import continuation
+
+    progress = _Progress("continuation")
+    runs = continuation(cfg, problem, problem.continuation_key, problem.continuation_values, progress)
+    progress.close()
+    key = problem.continuation_key
+    rows = [dict(r.summary, **{key: float(r.config.get(key)) if r.ok else v})
+            for r, v in zip(runs, problem.continuation_values, strict=True)]
+    if args.out:
+        from pathlib import Path
+
+        for r, v in zip(runs, problem.continuation_values, strict=True):
+            if r.ok:
+                r.save(Path(args.out) / f"{key.split('.')[-1]}_{v:g}")
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        (Path(args.out) / "continuation.json").write_text(json.dumps(rows, indent=2, default=float))
+    if args.json:
+        print(json.dumps({"continuation": {"key": key, "values": list(problem.continuation_values)},
+                          "results": rows}, default=float))
+    else:
+        names = list(problem.keys)
+        print(f"  {key:<22} " + "  ".join(f"{n:>26}" for n in names) + "  distance [m]  ending  status")
+        for row in rows:
+            dec = row["decision"] or {}
+            vals = "  ".join(f"{dec.get(n, float('nan')):>26.3f}" for n in names)
+            dist = "-" if row["distance"] is None else f"{row['distance']:.4f}"
+            print(f"  {row[key]:<22g} {vals}  {dist:>12}  {row.get('ending') or '-':<14} {row['status']}")
+    return EXIT_OK if all(r.ok for r in runs) else EXIT_NO_TAKEOFF
+
+
 def _optimize(args) -> int:
     from .optimize import load_problem, optimize
 
     cfg, problem = load_problem(args.config, args.overrides)
+    if problem.continuation_key:
+        return _continuation(cfg, problem, args)
     res = optimize(cfg, problem)
     if args.out:
         res.save(args.out)

@@ -50,6 +50,11 @@ NX, NZ = 5, 1
 #: Path constraints at every collocation point, each bounded [lower, upper] by the problem.
 PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
 ENDINGS = ("tendon_slack", "knee_extension")
+#: In the NLP, full knee extension means 1 - l_leg/(2l) = KNEE_GAP (knee at ~179.5 deg), and the gap
+#: stays at least this large along the path. Closer to 180 deg, d = l cos(phi/2) -> 0 makes
+#: F_G = r F_SE / d singular, and the collocation polynomial of the last interval can turn that
+#: integrable spike into a spurious impulse (seen: 3.5 m "optimum" re-simulating at 1.8 m).
+KNEE_GAP = 1e-5
 
 
 @dataclass(frozen=True)
@@ -138,7 +143,7 @@ class Transcription:
             nxt = xs[k + 1] if k + 1 < N else XN
             g_parts += [gk, nxt - xe]
         evN = m.events(XN, 0, p)
-        g_parts.append(evN[0] if self.ending == "tendon_slack" else evN[1])
+        g_parts.append(evN[0] if self.ending == "tendon_slack" else evN[1] - KNEE_GAP)
         self.g = ca.vertcat(*g_parts)
         self.n_per_interval = n_per + NX
 
@@ -150,7 +155,10 @@ class Transcription:
 
     # ------------------------------------------------------------------ bounds and guesses
     def bounds(self, theta_lo, theta_hi, path_lo, path_hi, T_range=(0.005, 0.6)):
-        """(lbw, ubw, lbg, ubg) for decision bounds and path-constraint bounds (per ``PATH``)."""
+        """(lbw, ubw, lbg, ubg) for decision bounds and path-constraint bounds (per ``PATH``; the
+        knee-gap lower bound is raised to at least KNEE_GAP)."""
+        path_lo = np.array(path_lo, dtype=float)
+        path_lo[PATH.index("knee_gap")] = max(path_lo[PATH.index("knee_gap")], KNEE_GAP)
         nw, ng = self.w.shape[0], self.g.shape[0]
         lbw, ubw = np.full(nw, -np.inf), np.full(nw, np.inf)
         lbw[: self.n_theta], ubw[: self.n_theta] = theta_lo, theta_hi

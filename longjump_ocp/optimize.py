@@ -71,6 +71,9 @@ class Problem:
     trust_region: float = 0.05
     multistart: tuple[tuple[tuple[str, float], ...], ...] = ()
     refine_check: bool = True
+    verify_tolerance: float = 0.005  # |IDAS re-simulation / collocation - 1| above this: not optimal
+    continuation_key: str | None = None  # optimise at each value in turn, warm-started from the last
+    continuation_values: tuple[float, ...] = ()
     max_iter: int = 150
     tol: float = 1e-8
 
@@ -83,6 +86,7 @@ class Problem:
              if f.name not in ("decisions", "multistart")}
         d["decision"] = {x.key: {"min": x.lower, "max": x.upper, "guess": x.guess} for x in self.decisions}
         d["multistart"] = [dict(s) for s in self.multistart]
+        d["continuation_values"] = list(self.continuation_values)
         return d
 
 
@@ -100,14 +104,15 @@ def _num(where: str, v) -> float:
 
 _SCALARS = {"intervals": int, "degree": int, "grading": float, "max_tendon_strain": float,
             "min_fibre_strain": float, "max_fibre_strain": float, "min_knee_angle": float,
-            "trust_region": float, "refine_check": bool, "max_iter": int, "tol": float}
+            "trust_region": float, "refine_check": bool, "verify_tolerance": float, "max_iter": int,
+            "tol": float}
 
 
 def parse_problem(data, cfg: Config) -> Problem:
     """Validate the ``optimize`` section against ``cfg`` (one-line ConfigError on bad input)."""
     if not isinstance(data, dict) or "decision" not in data:
         raise ConfigError(f"optimize = {data!r}: must be a mapping with a 'decision' entry")
-    allowed = {"decision", "ending", "multistart", *_SCALARS}
+    allowed = {"decision", "ending", "multistart", "continuation", *_SCALARS}
     extra = sorted(set(data) - allowed)
     if extra:
         raise ConfigError(f"optimize.{extra[0]}: unknown entry; allowed: {', '.join(sorted(allowed))}")
@@ -153,6 +158,17 @@ def parse_problem(data, cfg: Config) -> Problem:
         if not isinstance(s, dict) or set(s) - {d.key for d in decisions}:
             raise ConfigError(f"optimize.multistart[{i}] = {s!r}: must map decision keys to guesses")
         starts.append(tuple((k, _num(f"optimize.multistart[{i}].{k}", v)) for k, v in s.items()))
+    if "continuation" in data:
+        c = data["continuation"]
+        if not isinstance(c, dict) or set(c) != {"key", "values"} or not isinstance(c["values"], list) \
+                or not c["values"]:
+            raise ConfigError(f"optimize.continuation = {c!r}: must be {{key, values: [...]}}")
+        if c["key"] not in PARAM_KEYS:
+            raise ConfigError(f"optimize.continuation.key = {c['key']!r}: must be a numeric model key")
+        vals = tuple(_num("optimize.continuation.values", v) for v in c["values"])
+        for v in vals:
+            cfg.replace(**{c["key"]: v})
+        kw["continuation_key"], kw["continuation_values"] = c["key"], vals
     if not 0 < kw.get("trust_region", 0.05) <= 1:
         raise ConfigError(f"optimize.trust_region = {kw['trust_region']:g}: must be in (0, 1]")
     return Problem(decisions=tuple(decisions), ending=ending, multistart=tuple(starts), **kw)
@@ -368,6 +384,17 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     best = max(good, key=lambda a: a.distance)
     opt_cfg = cfg.replace(**best.decision)
     resim = simulate(opt_cfg)
+    resim_d = resim.summary["distance"]
+    if resim_d is None or abs(resim_d / best.distance - 1) > problem.verify_tolerance:
+        # a converged NLP whose trajectory IDAS does not reproduce is not an answer
+        shown = "no take-off" if resim_d is None else f"{resim_d:.4f} m"
+        summary = {"status": "failed", "distance": None, "decision": None, "contact_time": None,
+                   "resimulated_distance": resim_d, "iterations": iters,
+                   "solve_time": time.perf_counter() - t0,
+                   "reason": f"the best converged optimum ({best.distance:.4f} m at {best.decision}, ending "
+                             f"{best.ending}) re-simulates with IDAS at {shown}, beyond optimize."
+                             f"verify_tolerance = {problem.verify_tolerance:g}"}
+        return OptimizationResult(cfg, problem, "failed", summary, attempts)
     summary = {
         "status": "optimal", "distance": best.distance, "decision": best.decision,
         "ending": best.ending, "contact_time": best.contact_time,
