@@ -92,3 +92,43 @@ def test_optimize_cli_json_and_output_folder(tmp_path, capsys):
     assert traj.config.touchdown.speed == 8.0
     assert traj.summary["distance"] == pytest.approx(doc["resimulated_distance"])
     assert (out / "optimum.json").is_file() and (out / "fig2a.png").is_file()
+
+
+def test_multistart_keeps_the_best_of_two_local_optima(tmp_path):
+    """Literal PE reading at 7 m/s: distance over alpha0 has two maxima, near 56.5 and 67 deg
+    (a 0.25 deg batch scan shows them); the start at 68 finds the lower one, the start at 55 the
+    higher, and the result keeps the higher and reports both."""
+    path = tmp_path / "two.yaml"
+    path.write_text("muscle: {pe_slack_length: 1.0}\ntouchdown: {speed: 7.0, vertical_speed: 0.0}\n"
+                    "optimize:\n  decision:\n    touchdown.angle_of_attack: {min: 50, max: 75, guess: 68}\n"
+                    "  multistart: [{touchdown.angle_of_attack: 55}]\n  refine_check: false\n")
+    cfg, problem = load_problem(path)
+    res = optimize(cfg, problem)
+    found = sorted(a.decision[ALPHA] for a in res.attempts if a.success)
+    assert len(found) == 2 and found[1] - found[0] > 5
+    assert res.summary["decision"][ALPHA] == pytest.approx(found[0], abs=1e-6)  # lower angle: further
+    assert res.summary["distance"] == max(a.distance for a in res.attempts if a.success)
+    scan = {a: simulate(cfg.replace(**{ALPHA: a})).summary["distance"] for a in (found[0], found[1])}
+    assert scan[found[0]] > scan[found[1]]
+
+
+def test_continuation_over_speed_crosses_the_endings_and_matches_the_sweep():
+    from longjump_ocp.optimize import continuation
+    from longjump_ocp.studies import Axis, Study, run_study
+
+    cfg, problem = load_problem(CONFIGS / "optimal_speed_continuation.yaml")
+    speeds = problem.continuation_values
+    runs = continuation(cfg, problem, problem.continuation_key, speeds)
+    assert len(runs) >= 10 and all(r.ok for r in runs)
+    endings = {r.config.touchdown.speed: r.summary["ending"] for r in runs}
+    assert endings[9.0] == "tendon_slack" and endings[4.0] == "knee_extension"
+    alpha4 = next(r for r in runs if r.config.touchdown.speed == 4.0).summary["decision"][ALPHA]
+    assert alpha4 == pytest.approx(78.0, abs=1.0)  # MODEL.md: at 4 m/s near alpha0 = 78 deg
+    sweep = run_study(cfg, Study("grid", Axis(ALPHA, tuple(np.arange(60.0, 89.01, 0.5))),
+                                 Axis("touchdown.speed", tuple(speeds))))
+    for r, entry in zip(runs, sweep.alpha_opt, strict=True):
+        # knee-extension optima (v0 <= 5) sit on a very flat ridge: at 3 m/s IDAS puts 85.1 and
+        # 85.4 deg within 5e-5 of each other, so their angle is held to 0.5 deg, the rest to 0.2 deg
+        tol = 0.5 if r.summary["ending"] == "knee_extension" else 0.2
+        assert r.summary["decision"][ALPHA] == pytest.approx(entry["alpha_opt"], abs=tol)
+        assert r.summary["resimulated_distance"] == pytest.approx(entry["distance"], rel=1e-3)
