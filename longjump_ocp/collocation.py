@@ -9,7 +9,9 @@ through it and through the dynamics.
 
 Layout of the decision vector ``w`` (``nθ`` decision parameters, n = 5 states, one algebraic)::
 
-    w[0 : nθ]                       θ, the decision parameters, in config units, order of ``keys``
+    w[0 : nθ]                       s, the decision parameters scaled to their bounds, order of
+                                    ``keys``: θ = lower + (upper - lower) s, s in [0, 1] (IPOPT is
+                                    not scale invariant: R_A spans hundreds, R_ℓ tenths)
     w[nθ]                           T, contact time [s]
     then for each interval k = 0 .. N-1, at offset nθ + 1 + k (n + d (n + 1)):
         X_k         (n)             state at the start of interval k (x, y, vx, vy, l_CE)
@@ -75,10 +77,13 @@ class Mesh:
 class Transcription:
     """The collocation NLP for one model structure, ending, decision keys and mesh."""
 
-    def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh):
+    def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh,
+                 ranges: tuple[tuple[float, float], ...]):
         if ending not in ENDINGS:
             raise ValueError(f"ending {ending!r}: must be one of {ENDINGS}")
         self.structure, self.keys, self.ending, self.mesh = structure, tuple(keys), ending, mesh
+        self.lower = np.array([r[0] for r in ranges], dtype=float)
+        self.span = np.array([r[1] - r[0] for r in ranges], dtype=float)
         self.model = build_model(structure)
         self._build()
 
@@ -103,7 +108,8 @@ class Transcription:
         nw = self.interval_offset(N) + NX
         W = ca.MX.sym("w", nw)
         p_nlp = ca.MX.sym("p", len(PARAM_KEYS))
-        theta, T = W[: self.n_theta], W[self.n_theta]
+        theta = self.lower + self.span * W[: self.n_theta]
+        T = W[self.n_theta]
         entries = [p_nlp[i] for i in range(len(PARAM_KEYS))]
         for j, key in enumerate(self.keys):
             entries[PARAM_KEYS.index(key)] = theta[j]
@@ -154,14 +160,22 @@ class Transcription:
                                    [tq["distance"], tq["takeoff_angle_deg"], tq["flight_distance"]])
 
     # ------------------------------------------------------------------ bounds and guesses
-    def bounds(self, theta_lo, theta_hi, path_lo, path_hi, T_range=(0.005, 0.6)):
-        """(lbw, ubw, lbg, ubg) for decision bounds and path-constraint bounds (per ``PATH``; the
-        knee-gap lower bound is raised to at least KNEE_GAP)."""
+    def scaled(self, theta) -> np.ndarray:
+        """Decision values in config units -> the NLP's scaled s."""
+        return (np.asarray(theta, dtype=float) - self.lower) / self.span
+
+    def unscaled(self, s) -> np.ndarray:
+        """The NLP's scaled s -> decision values in config units."""
+        return self.lower + self.span * np.asarray(s, dtype=float)
+
+    def bounds(self, path_lo, path_hi, T_range=(0.005, 0.6)):
+        """(lbw, ubw, lbg, ubg): s in [0, 1], path-constraint bounds per ``PATH`` (the knee-gap
+        lower bound is raised to at least KNEE_GAP)."""
         path_lo = np.array(path_lo, dtype=float)
         path_lo[PATH.index("knee_gap")] = max(path_lo[PATH.index("knee_gap")], KNEE_GAP)
         nw, ng = self.w.shape[0], self.g.shape[0]
         lbw, ubw = np.full(nw, -np.inf), np.full(nw, np.inf)
-        lbw[: self.n_theta], ubw[: self.n_theta] = theta_lo, theta_hi
+        lbw[: self.n_theta], ubw[: self.n_theta] = 0.0, 1.0
         lbw[self.n_theta], ubw[self.n_theta] = T_range
         lbg, ubg = np.zeros(ng), np.zeros(ng)
         d = self.mesh.degree
@@ -191,7 +205,7 @@ class Transcription:
         def at(t):
             return [float(np.interp(t, series["t"], series[n])) for n in names]
 
-        parts = [np.asarray(theta, dtype=float), [T]]
+        parts = [self.scaled(theta), [T]]
         for k in range(self.mesh.intervals):
             parts.append(at(starts[k]))
             for j in range(self.mesh.degree):
@@ -204,7 +218,7 @@ class Transcription:
         """θ, T and the trajectory (times, states, v_CE at interval starts and collocation points)."""
         w = np.asarray(w).ravel()
         d, N = self.mesh.degree, self.mesh.intervals
-        theta, T = w[: self.n_theta], float(w[self.n_theta])
+        theta, T = self.unscaled(w[: self.n_theta]), float(w[self.n_theta])
         starts, tc = self.times(T)
         t, X, Z = [], [], []
         for k in range(N):

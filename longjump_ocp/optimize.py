@@ -218,8 +218,9 @@ class Attempt:
 
 
 @lru_cache(maxsize=16)
-def _solvers(structure: ModelStructure, keys: tuple, ending: str, mesh: Mesh, max_iter: int, tol: float):
-    tr = Transcription(structure, keys, ending, mesh)
+def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str, mesh: Mesh, max_iter: int,
+             tol: float):
+    tr = Transcription(structure, keys, ending, mesh, ranges)
     nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
     base = {"print_level": 0, "tol": tol, "max_iter": max_iter, "sb": "yes"}
     cold = ca.nlpsol("square", "ipopt", nlp, {"ipopt": base, "print_time": False})
@@ -229,14 +230,20 @@ def _solvers(structure: ModelStructure, keys: tuple, ending: str, mesh: Mesh, ma
     return tr, cold, warm
 
 
+def _ranges(problem: Problem) -> tuple:
+    return tuple((d.lower, d.upper) for d in problem.decisions)
+
+
 def _violation(g, lbg, ubg) -> float:
     g = np.asarray(g).ravel()
     return float(np.max(np.concatenate([[0.0], lbg - g, g - ubg])))
 
 
 def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None = None,
-                intervals: int | None = None) -> Attempt:
-    """Solve the problem from one guess (decision values by key) for one ending."""
+                intervals: int | None = None, log=None) -> Attempt:
+    """Solve the problem from one guess (decision values by key) for one ending.
+
+    ``log(message)``, if given, is told about every trust-region round."""
     t0 = time.perf_counter()
     keys = problem.keys
     theta0 = np.array([guess[k] for k in keys], dtype=float)
@@ -248,12 +255,10 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     mesh = Mesh(intervals or problem.intervals, problem.degree, problem.grading)
-    tr, cold, warm = _solvers(structure, keys, ending, mesh, problem.max_iter, problem.tol)
+    tr, cold, warm = _solvers(structure, keys, _ranges(problem), ending, mesh, problem.max_iter, problem.tol)
 
-    lo = np.array([d.lower for d in problem.decisions])
-    hi = np.array([d.upper for d in problem.decisions])
     min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
-    lbw, ubw, lbg, ubg = tr.bounds(lo, hi, [0.0, 0.0, min_knee, problem.min_fibre_strain],
+    lbw, ubw, lbg, ubg = tr.bounds([0.0, 0.0, min_knee, problem.min_fibre_strain],
                                    [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain])
     g = cfg.geometry
     G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
@@ -269,39 +274,51 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
 
     iters = 0
     fixed_lo, fixed_hi = lbw.copy(), ubw.copy()
-    fixed_lo[: len(keys)] = fixed_hi[: len(keys)] = theta0
+    s0 = tr.scaled(theta0)  # decisions live in [0, 1] inside the NLP
+    fixed_lo[: len(keys)] = fixed_hi[: len(keys)] = s0
     r = cold(x0=w0, lbx=fixed_lo, ubx=fixed_hi, lbg=lbg, ubg=ubg, p=p)
     st = cold.stats()
     iters += st["iter_count"]
     if not st["success"]:
         return Attempt(guess, ending, False, f"square problem: {st['return_status']}", iters,
                        _violation(r["g"], lbg, ubg), time.perf_counter() - t0)
-    theta = theta0.copy()
-    radius = problem.trust_region * (hi - lo)
+    sk, radius = s0.copy(), problem.trust_region
     for _ in range(60):
-        tlo, thi = np.maximum(lo, theta - radius), np.minimum(hi, theta + radius)
+        tlo, thi = np.maximum(0.0, sk - radius), np.minimum(1.0, sk + radius)
         b_lo, b_hi = lbw.copy(), ubw.copy()
         b_lo[: len(keys)], b_hi[: len(keys)] = tlo, thi
         lam_x = np.asarray(r["lam_x"]).ravel().copy()
         lam_x[: len(keys)] = 0.0
-        r = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
+        trial = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
         st = warm.stats()
         iters += st["iter_count"]
+        where = f"trust region {np.round(tr.unscaled(tlo), 4)}..{np.round(tr.unscaled(thi), 4)}"
         if not st["success"]:
-            return Attempt(guess, ending, False, st["return_status"], iters, _violation(r["g"], lbg, ubg),
-                           time.perf_counter() - t0)
+            # a failed round shrinks the region and retries from the last converged point
+            if log is not None:
+                log(f"{where}: {st['return_status']}; radius {radius:g} -> {radius / 4:g}")
+            radius /= 4
+            if radius < 1e-3:
+                return Attempt(guess, ending, False, st["return_status"], iters,
+                               _violation(trial["g"], lbg, ubg), time.perf_counter() - t0)
+            continue
+        r = trial
         new = np.asarray(r["x"]).ravel()[: len(keys)]
-        on_region = ((np.abs(new - tlo) < 1e-7 * (hi - lo)) & (tlo > lo)) | \
-                    ((np.abs(new - thi) < 1e-7 * (hi - lo)) & (thi < hi))
-        theta = new
+        if log is not None:
+            log(f"{where}: {st['return_status']}, {st['iter_count']} iterations, decision "
+                f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m")
+        on_region = ((np.abs(new - tlo) < 1e-7) & (tlo > 0)) | ((np.abs(new - thi) < 1e-7) & (thi < 1))
+        sk = new
         if not np.any(on_region):
             break
+        radius = min(2 * radius, problem.trust_region)  # a good round earns back the full radius
     else:
-        return Attempt(guess, ending, False, "trust region did not settle in 60 re-centrings", iters,
+        return Attempt(guess, ending, False, "trust region did not settle in 60 rounds", iters,
                        _violation(r["g"], lbg, ubg), time.perf_counter() - t0)
     w = np.asarray(r["x"]).ravel()
     return Attempt(guess, ending, True, st["return_status"], iters, _violation(r["g"], lbg, ubg),
-                   time.perf_counter() - t0, decision=dict(zip(keys, map(float, theta), strict=True)),
+                   time.perf_counter() - t0,
+                   decision=dict(zip(keys, map(float, tr.unscaled(sk)), strict=True)),
                    distance=-float(r["f"]), contact_time=float(w[len(keys)]), w=w)
 
 
@@ -412,7 +429,7 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
         summary["refinement_status"] = fine.status
     summary["solve_time"] = time.perf_counter() - t0
     tr = _solvers(dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force"), problem.keys,
-                  best.ending, Mesh(problem.intervals, problem.degree, problem.grading),
+                  _ranges(problem), best.ending, Mesh(problem.intervals, problem.degree, problem.grading),
                   problem.max_iter, problem.tol)[0]
     traj = tr.unpack(best.w)
     return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim,
