@@ -438,17 +438,24 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
 
 
 def continuation(cfg: Config, problem: Problem, key: str, values, progress=None) -> list[OptimizationResult]:
-    """Optimise at each value of ``key`` in turn, each solve started from its neighbour's optimum."""
+    """Optimise at each value of ``key`` in turn. Each solve starts from a prediction: the previous
+    optimum, or the secant through the previous two (first-order continuation)."""
     out = []
     prob = dataclasses.replace(problem, refine_check=False, multistart=())
+    done: list[tuple[float, dict]] = []  # (value, optimal decision) of converged solves
     for i, v in enumerate(values):
-        c = cfg.replace(**{key: float(v)})
-        res = optimize(c, prob)
+        if done:
+            guess = dict(done[-1][1])
+            if len(done) >= 2 and done[-1][0] != done[-2][0]:
+                (v1, d1), (v2, d2) = done[-2], done[-1]
+                guess = {k: d2[k] + (d2[k] - d1[k]) * (float(v) - v2) / (v2 - v1) for k in d2}
+            prob = dataclasses.replace(prob, decisions=tuple(
+                dataclasses.replace(d, guess=min(max(guess[d.key], d.lower), d.upper))
+                for d in prob.decisions))
+        res = optimize(cfg.replace(**{key: float(v)}), prob)
         out.append(res)
         if res.ok:
-            prob = dataclasses.replace(prob, decisions=tuple(
-                dataclasses.replace(d, guess=min(max(res.summary["decision"][d.key], d.lower), d.upper))
-                for d in prob.decisions))
+            done.append((float(v), res.summary["decision"]))
         if progress is not None:
             progress(i + 1, len(values), f"{key} = {v:g}")
     return out
