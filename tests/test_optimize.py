@@ -132,3 +132,27 @@ def test_continuation_over_speed_crosses_the_endings_and_matches_the_sweep():
         tol = 0.5 if r.summary["ending"] == "knee_extension" else 0.2
         assert r.summary["decision"][ALPHA] == pytest.approx(entry["alpha_opt"], abs=tol)
         assert r.summary["resimulated_distance"] == pytest.approx(entry["distance"], rel=1e-3)
+
+
+def test_a_muscle_design_decision_stops_where_the_tendon_strain_limit_binds(tmp_path):
+    """R_A free at alpha0 = 60 deg: a thinner tendon (larger R_A) jumps further, so the optimum is
+    where the tendon strain reaches its limit; IDAS locates that R_A independently by bisection."""
+    path = tmp_path / "ra.yaml"
+    path.write_text("touchdown: {speed: 9.0, vertical_speed: 0.0, angle_of_attack: 60}\noptimize:\n"
+                    "  decision:\n    muscle.area_ratio: {min: 40, max: 400, guess: 80}\n"
+                    "  max_tendon_strain: 0.05\n  refine_check: false\n")
+    cfg, problem = load_problem(path)
+    res = optimize(cfg, problem)
+    assert res.ok
+    ra = res.summary["decision"]["muscle.area_ratio"]
+
+    def strain(x):
+        return simulate(cfg.replace(**{"muscle.area_ratio": x})).summary["max_tendon_strain"]
+
+    lo, hi = 40.0, 400.0
+    while hi - lo > 0.05:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if strain(mid) < 0.05 else (lo, mid)
+    assert ra == pytest.approx(0.5 * (lo + hi), abs=0.5)
+    d = [simulate(cfg.replace(**{"muscle.area_ratio": x})).summary["distance"] for x in (ra - 5, ra)]
+    assert d[1] > d[0]  # the limit, not a maximum of the distance, stops the design
