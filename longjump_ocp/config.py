@@ -377,3 +377,36 @@ def load_config(path: str | Path | None = None, overrides: list[str] | dict | No
     if not changes:
         return base
     return from_dict(_merge(base.to_dict(), _nest(changes)))
+
+
+def parse_number(where: str, value) -> float:
+    """A finite number from a config entry (numbers, or text Python reads as one); one-line error."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise ConfigError(f"{where} = {value!r}: must be a number")
+    try:
+        v = float(value)
+    except ValueError:
+        raise ConfigError(f"{where} = {value!r}: must be a number") from None
+    if not math.isfinite(v):
+        raise ConfigError(f"{where} = {value!r}: must be a finite number")
+    return v
+
+
+def load_with_section(path: str | Path, section: str, example: str,
+                      overrides: list[str] | None = None) -> tuple[Config, Any]:
+    """A model config that carries an extra section (``study``, ``optimize``): the validated
+    model config with ``--set`` overrides applied, and the raw extra section for its own parser."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r}: does not exist")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {str(path)!r}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict) or section not in data:
+        raise ConfigError(f"config file {str(path)!r}: has no {section!r} section (see {example})")
+    extra = data.pop(section)
+    cfg = from_dict(data)
+    if overrides:
+        cfg = cfg.replace(**parse_set(overrides))
+    return cfg, extra

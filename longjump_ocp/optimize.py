@@ -39,10 +39,9 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-import yaml
 
 from .collocation import ENDINGS, NX, Mesh, Transcription
-from .config import PARAM_KEYS, Config, ConfigError, from_dict, parse_set
+from .config import PARAM_KEYS, Config, ConfigError, load_with_section, parse_number
 from .model import ModelStructure
 from .results import SimulationResult, versions
 from .simulate import simulate
@@ -90,18 +89,6 @@ class Problem:
         return d
 
 
-def _num(where: str, v) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-        raise ConfigError(f"{where} = {v!r}: must be a number")
-    try:
-        x = float(v)
-    except ValueError:
-        raise ConfigError(f"{where} = {v!r}: must be a number") from None
-    if not math.isfinite(x):
-        raise ConfigError(f"{where} = {v!r}: must be a finite number")
-    return x
-
-
 _SCALARS = {"intervals": int, "degree": int, "grading": float, "max_tendon_strain": float,
             "min_fibre_strain": float, "max_fibre_strain": float, "min_knee_angle": float,
             "trust_region": float, "refine_check": bool, "verify_tolerance": float, "max_iter": int,
@@ -127,8 +114,8 @@ def parse_problem(data, cfg: Config) -> Problem:
         if not isinstance(spec, dict) or not {"min", "max"} <= set(spec) \
                 or set(spec) - {"min", "max", "guess"}:
             raise ConfigError(f"{where} = {spec!r}: must be {{min, max}} or {{min, max, guess}}")
-        lo, hi = _num(f"{where}.min", spec["min"]), _num(f"{where}.max", spec["max"])
-        guess = _num(f"{where}.guess", spec["guess"]) if "guess" in spec else float(cfg.get(key))
+        lo, hi = parse_number(f"{where}.min", spec["min"]), parse_number(f"{where}.max", spec["max"])
+        guess = parse_number(f"{where}.guess", spec["guess"]) if "guess" in spec else float(cfg.get(key))
         if not lo < hi:
             raise ConfigError(f"{where}.min = {lo:g}: must be below max = {hi:g}")
         if not lo <= guess <= hi:
@@ -149,7 +136,7 @@ def parse_problem(data, cfg: Config) -> Problem:
                     raise ConfigError(f"optimize.{name} = {v!r}: must be an integer >= 1")
                 kw[name] = v
             else:
-                kw[name] = _num(f"optimize.{name}", v)
+                kw[name] = parse_number(f"optimize.{name}", v)
     ending = data.get("ending", "auto")
     if ending not in ("auto", *ENDINGS):
         raise ConfigError(f"optimize.ending = {ending!r}: must be auto, tendon_slack or knee_extension")
@@ -157,7 +144,7 @@ def parse_problem(data, cfg: Config) -> Problem:
     for i, s in enumerate(data.get("multistart") or []):
         if not isinstance(s, dict) or set(s) - {d.key for d in decisions}:
             raise ConfigError(f"optimize.multistart[{i}] = {s!r}: must map decision keys to guesses")
-        starts.append(tuple((k, _num(f"optimize.multistart[{i}].{k}", v)) for k, v in s.items()))
+        starts.append(tuple((k, parse_number(f"optimize.multistart[{i}].{k}", v)) for k, v in s.items()))
     if "continuation" in data:
         c = data["continuation"]
         if not isinstance(c, dict) or set(c) != {"key", "values"} or not isinstance(c["values"], list) \
@@ -165,7 +152,7 @@ def parse_problem(data, cfg: Config) -> Problem:
             raise ConfigError(f"optimize.continuation = {c!r}: must be {{key, values: [...]}}")
         if c["key"] not in PARAM_KEYS:
             raise ConfigError(f"optimize.continuation.key = {c['key']!r}: must be a numeric model key")
-        vals = tuple(_num("optimize.continuation.values", v) for v in c["values"])
+        vals = tuple(parse_number("optimize.continuation.values", v) for v in c["values"])
         for v in vals:
             cfg.replace(**{c["key"]: v})
         kw["continuation_key"], kw["continuation_values"] = c["key"], vals
@@ -176,20 +163,7 @@ def parse_problem(data, cfg: Config) -> Problem:
 
 def load_problem(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Problem]:
     """Read an optimisation config: the model config (with ``--set``) and its ``optimize`` section."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r}: does not exist")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {str(path)!r}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(data, dict) or "optimize" not in data:
-        raise ConfigError(f"config file {str(path)!r}: has no 'optimize' section "
-                          "(see configs/optimal_technique.yaml)")
-    section = data.pop("optimize")
-    cfg = from_dict(data)
-    if overrides:
-        cfg = cfg.replace(**parse_set(overrides))
+    cfg, section = load_with_section(path, "optimize", "configs/optimal_technique.yaml", overrides)
     return cfg, parse_problem(section, cfg)
 
 

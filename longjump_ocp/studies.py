@@ -31,7 +31,7 @@ import numpy as np
 import yaml
 
 from .batch import OUTPUTS, STATUS, TAKEOFF_CODES, BatchEngine
-from .config import PARAM_KEYS, Config, ConfigError, from_dict, parse_set
+from .config import PARAM_KEYS, Config, ConfigError, from_dict, load_with_section, parse_number
 from .results import versions
 
 ALPHA = "touchdown.angle_of_attack"
@@ -92,18 +92,6 @@ class Study:
         return d
 
 
-def _number(where: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ConfigError(f"{where} = {value!r}: must be a number")
-    try:
-        v = float(value)
-    except ValueError:
-        raise ConfigError(f"{where} = {value!r}: must be a number") from None
-    if not math.isfinite(v):
-        raise ConfigError(f"{where} = {value!r}: must be a finite number")
-    return v
-
-
 def _key(where: str, key) -> str:
     if key not in PARAM_KEYS:
         raise ConfigError(f"{where} = {key!r}: must be a numeric model key, one of {', '.join(PARAM_KEYS)}")
@@ -123,7 +111,7 @@ def _axis(name: str, spec) -> Axis:
         vals = spec["values"]
         if not isinstance(vals, list) or not vals:
             raise ConfigError(f"{where}.values = {vals!r}: must be a non-empty list of numbers")
-        values = tuple(_number(f"{where}.values", v) for v in vals)
+        values = tuple(parse_number(f"{where}.values", v) for v in vals)
     else:
         missing = [k for k in ("start", "stop", "num") if k not in spec]
         if missing:
@@ -131,7 +119,8 @@ def _axis(name: str, spec) -> Axis:
         num = spec["num"]
         if isinstance(num, bool) or not isinstance(num, int) or num < 1:
             raise ConfigError(f"{where}.num = {num!r}: must be an integer >= 1")
-        start, stop = _number(f"{where}.start", spec["start"]), _number(f"{where}.stop", spec["stop"])
+        start = parse_number(f"{where}.start", spec["start"])
+        stop = parse_number(f"{where}.stop", spec["stop"])
         values = tuple(float(v) for v in np.linspace(start, stop, num))
     return Axis(key, values)
 
@@ -142,8 +131,8 @@ def _change(i: int, spec) -> Change:
         raise ConfigError(f"{where} = {spec!r}: must be {{key, factor}} or {{key, value}}")
     key = _key(f"{where}.key", spec["key"])
     if "factor" in spec:
-        return Change(key, factor=_number(f"{where}.factor", spec["factor"]))
-    return Change(key, value=_number(f"{where}.value", spec["value"]))
+        return Change(key, factor=parse_number(f"{where}.factor", spec["factor"]))
+    return Change(key, value=parse_number(f"{where}.value", spec["value"]))
 
 
 def parse_study(data) -> Study:
@@ -169,20 +158,8 @@ def parse_study(data) -> Study:
 
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r}: does not exist")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {str(path)!r}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(data, dict) or "study" not in data:
-        raise ConfigError(f"config file {str(path)!r}: has no 'study' section (see configs/fig5.yaml)")
-    study = parse_study(data.pop("study"))
-    cfg = from_dict(data)
-    if overrides:
-        cfg = cfg.replace(**parse_set(overrides))
-    return cfg, study
+    cfg, section = load_with_section(path, "study", "configs/fig5.yaml", overrides)
+    return cfg, parse_study(section)
 
 
 # --------------------------------------------------------------------------- running
