@@ -1,11 +1,14 @@
-# Muscle design and technique: alpha0, R_A and R_l free at fixed m_MTC = 4 kg, tendon strain <= 8 %.
+# Muscle design and technique: alpha0, R_A and R_l free at fixed m_MTC = 4 kg, tendon strain <= 8 %,
+# v0 = 9 m/s, v0,y = 0. R_l is kept >= 0.05: shorter fibres are the regime the paper calls
+# unrealistic (they need large pennation angles, which the model leaves out), and the optimum
+# otherwise runs to the bound.
 touchdown:
   speed: 9.0
   vertical_speed: 0.0
 optimize:
   decision:
     touchdown.angle_of_attack: {min: 40, max: 89, guess: 65}
-    muscle.area_ratio: {min: 20, max: 300, guess: 100}          # R_A
-    muscle.fibre_length_ratio: {min: 0.02, max: 0.5, guess: 0.16}  # R_l
+    muscle.area_ratio: {min: 20, max: 1000, guess: 100}             # R_A
+    muscle.fibre_length_ratio: {min: 0.05, max: 0.5, guess: 0.16}   # R_l
   max_tendon_strain: 0.08
   intervals: 40
