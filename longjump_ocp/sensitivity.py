@@ -42,7 +42,7 @@ def _jump_function(structure: ModelStructure, rtol: float, atol: float, ending: 
     # calc_ic on here (unlike simulate): the augmented sensitivity system needs consistent initial
     # derivatives, and without them IDAS's first steps fail at h ~ 1e-11.
     opts = {"abstol": atol, "reltol": rtol, "suppress_algebraic": True, "calc_ic": True,
-            "max_num_steps": 100000, "fsens_err_con": False}
+            "max_num_steps": 100000}
     integ = ca.integrator("contact_sens", "idas", model.dae_dict(time_scaled=True), 0.0, 1.0, opts)
     out = integ(x0=x0, z0=z0, p=ca.vertcat(P, T))
     xe, ze = out["xf"], out["zf"]

@@ -45,7 +45,8 @@ class _Point:
 
 @lru_cache(maxsize=16)
 def _integrators(structure: ModelStructure, rtol: float, atol: float):
-    """(chunk integrator with _CHUNK equal outputs, single-output integrator), both time scaled."""
+    """(first-chunk integrator, chunk integrator with _CHUNK equal outputs, single-output
+    integrator), all time scaled."""
     model = build_model(structure)
     dae = model.dae_dict(time_scaled=True)
     # Step limits: a regular output step takes tens of IDAS steps, so a call that needs thousands
@@ -56,7 +57,11 @@ def _integrators(structure: ModelStructure, rtol: float, atol: float):
     grid = np.linspace(0, 1, _CHUNK + 1)[1:]
     chunk = ca.integrator("contact_chunk", "idas", dae, 0.0, grid, {**opts, "max_num_steps": 5000})
     step = ca.integrator("contact_step", "idas", dae, 0.0, 1.0, {**opts, "max_num_steps": 1000})
-    return chunk, step
+    # Touch-down is the one start without a consistent state derivative at hand: there calc_ic
+    # supplies it (without, the first steps fail the error test at tolerances below ~1e-10).
+    first = ca.integrator("contact_first", "idas", dae, 0.0, grid,
+                          {**opts, "calc_ic": True, "max_num_steps": 5000})
+    return first, chunk, step
 
 
 class _Run:
@@ -67,7 +72,7 @@ class _Run:
         self.structure = ModelStructure.from_config(cfg)
         self.model = build_model(self.structure)
         sim = cfg.simulation
-        self.chunk_int, self.step_int = _integrators(self.structure, sim.rtol, sim.atol)
+        self.first_int, self.chunk_int, self.step_int = _integrators(self.structure, sim.rtol, sim.atol)
         self.p = np.asarray(cfg.vector(), dtype=float)
         self.h = sim.output_step
         self.min_knee = math.radians(sim.min_knee_angle)
@@ -82,8 +87,9 @@ class _Run:
 
     def chunk(self, a: _Point) -> list[_Point]:
         """_CHUNK output steps from ``a``; if IDAS fails, single steps up to the failing one."""
+        integrator = self.first_int if a.t == 0.0 else self.chunk_int
         try:
-            r = self.chunk_int(x0=a.x, z0=a.z, p=np.r_[self.p, _CHUNK * self.h])
+            r = integrator(x0=a.x, z0=a.z, p=np.r_[self.p, _CHUNK * self.h])
         except RuntimeError:
             points, cur = [], a
             for _ in range(_CHUNK):

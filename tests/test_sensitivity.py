@@ -1,0 +1,85 @@
+"""AD sensitivities against central finite differences of independent IDAS simulations."""
+
+from __future__ import annotations
+
+import pytest
+
+from longjump_ocp import load_config, simulate
+from longjump_ocp.config import PARAM_KEYS
+from longjump_ocp.sensitivity import QUANTITIES, jump_sensitivities, ranking
+
+POINTS = {
+    "fig2": [],
+    "steep_slow_knee_ending": ["touchdown.vertical_speed=0", "touchdown.speed=4",
+                               "touchdown.angle_of_attack=83"],
+    "thick_tendon_fast": ["touchdown.vertical_speed=0", "touchdown.speed=11", "muscle.area_ratio=50",
+                          "touchdown.angle_of_attack=66"],
+    "literal_pe": ["muscle.pe_slack_length=1.0", "touchdown.angle_of_attack=55"],
+}
+KEYS = ["touchdown.angle_of_attack", "touchdown.knee_angle", "touchdown.speed", "touchdown.vertical_speed",
+        "muscle.mass", "muscle.area_ratio", "muscle.fibre_length_ratio", "muscle.max_stress",
+        "muscle.eccentric_enhancement", "muscle.max_strain_rate", "muscle.tendon_compliance",
+        "muscle.moment_arm", "body.mass", "elastic.exponent", "elastic.tendon_critical_strain"]
+
+
+def _central(cfg, key, rel=1e-3):
+    """Central difference of each quantity. A relative step of 1e-3 keeps the truncation error
+    near 1e-6 and stays above the simulation's own noise (event located to 1e-9 s; steps of 1e-4
+    and below were seen to be noisy at knee-extension endings); the simulations run at tightened
+    tolerances, since a weak dependence (d distance / d eps_C) divides their noise by a small h."""
+    v = cfg.get(key)
+    h = rel * max(abs(v), 1e-2)
+    tight = cfg.replace(**{"simulation.rtol": 1e-10, "simulation.atol": 1e-11})  # less noise / h
+    a = simulate(tight.replace(**{key: v + h})).summary
+    b = simulate(tight.replace(**{key: v - h})).summary
+    return {q: (a[q] - b[q]) / (2 * h) for q in QUANTITIES}
+
+
+@pytest.mark.parametrize("name", list(POINTS))
+def test_ad_gradients_match_central_differences(name):
+    cfg = load_config(None, POINTS[name])
+    sens = jump_sensitivities(cfg)
+    assert abs(sens["event_residual"]) < 1e-7
+    for q in QUANTITIES:
+        # one IDAS call over the whole contact against the chunked simulation: at knee-extension
+        # endings, where F_G spikes in the last microseconds, they differ by ~1e-5
+        assert sens[q]["value"] == pytest.approx(sens["simulated"][q], rel=1e-4)
+    # At the knee-extension ending F_G = r F_SE / d spikes as d -> 0 and the simulated distance
+    # carries ~1e-7 of noise from it: there a 1e-2 step (truncation still ~1e-4) is what resolves
+    # the derivative; 3e-2, 1e-2 and 3e-3 agree with AD to 1e-3, 1e-3 was seen 3 % off.
+    rel = 1e-2 if sens["ending"] == "knee_extension" else 1e-3
+    for key in (KEYS if name == "fig2" else KEYS[::2]):
+        fd = _central(cfg, key, rel)
+        for q in QUANTITIES:
+            ad = sens[q]["gradient"][key]
+            assert abs(ad - fd[q]) <= max(1e-2 * abs(fd[q]), 1e-6), (key, q, ad, fd[q])
+
+
+def test_every_numeric_key_has_a_gradient_and_unused_ones_are_zero():
+    sens = jump_sensitivities(load_config(None))
+    for q in QUANTITIES:
+        assert set(sens[q]["gradient"]) == set(PARAM_KEYS)
+    # the spring-mass stiffness is not part of the two-segment model
+    assert sens["distance"]["gradient"]["spring_mass.stiffness"] == 0.0
+    # the PE stays slack at the default slack length: its law matters only through the smoothed
+    # law's tail (~c3 w^2 / 4|eps - eps_C|), orders below the tendon's own critical strain
+    pe = abs(sens["distance"]["gradient"]["elastic.pe_critical_strain"])
+    assert pe < 1e-3 * abs(sens["distance"]["gradient"]["elastic.tendon_critical_strain"])
+
+
+def test_elasticities_are_scaled_gradients_and_rank_what_matters():
+    cfg = load_config(None)
+    sens = jump_sensitivities(cfg)
+    d = sens["distance"]
+    for key in ("muscle.mass", "muscle.max_stress", "touchdown.speed"):
+        assert d["elasticity"][key] == pytest.approx(d["gradient"][key] * cfg.get(key) / d["value"])
+    assert d["elasticity"]["touchdown.vertical_speed"] is not None
+    top = [k for k, _ in ranking(d, 6)]
+    # strength matters, muscle speed hardly (paper: sigma_max and m_MTC strong, v_max < 1 %)
+    assert "muscle.max_stress" in top and "muscle.mass" in top
+    assert abs(d["elasticity"]["muscle.max_strain_rate"]) < 0.1 * abs(d["elasticity"]["muscle.max_stress"])
+
+
+def test_a_jump_that_does_not_take_off_has_no_sensitivities():
+    with pytest.raises(ValueError, match="does not take off"):
+        jump_sensitivities(load_config(None, ["simulation.t_max=0.01"]))
