@@ -187,6 +187,13 @@ class Transcription:
             for j in range(d):
                 r = base + rows[j, NX + NZ:]
                 lbg[r], ubg[r] = path_lo, path_hi
+        # The last Radau point is the take-off state itself: there the path bound that the ending
+        # makes an equality (tendon strain >= 0, or knee gap >= KNEE_GAP) would duplicate the
+        # terminal constraint; dropping it keeps the active constraints independent (a singular
+        # KKT matrix otherwise makes the parametric sensitivities fail).
+        last = NX + (self.mesh.intervals - 1) * self.n_per_interval + (d - 1) * (NX + NZ + len(PATH))
+        dup = PATH.index("tendon_strain" if self.ending == "tendon_slack" else "knee_gap")
+        lbg[last + NX + NZ + dup] = -np.inf
         return lbw, ubw, lbg, ubg
 
     def times(self, T: float) -> tuple[np.ndarray, np.ndarray]:

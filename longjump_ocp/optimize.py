@@ -184,6 +184,9 @@ class Attempt:
     distance: float | None = None
     contact_time: float | None = None
     w: np.ndarray | None = None
+    lam_x: np.ndarray | None = None  # multipliers at the solution (bounds, constraints)
+    lam_g: np.ndarray | None = None
+    intervals: int | None = None
 
     def summary(self) -> dict:
         return {k: getattr(self, k) for k in ("guess", "ending", "success", "status", "iterations",
@@ -213,6 +216,22 @@ def _violation(g, lbg, ubg) -> float:
     return float(np.max(np.concatenate([[0.0], lbg - g, g - ubg])))
 
 
+def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
+    """(lbw, ubw, lbg, ubg) of the problem's NLP: decisions in [0, 1], the path limits, and the
+    fibre force variable within the open range of the force-velocity law."""
+    min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
+    lbw, ubw, lbg, ubg = tr.bounds([0.0, 0.0, min_knee, problem.min_fibre_strain],
+                                   [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain])
+    G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
+    f_lo, f_hi = -1 / G + 1e-6, N + (N - 1) / (7.56 * G) - 1e-6
+    for k in range(tr.mesh.intervals):
+        o = tr.interval_offset(k)
+        for j in range(tr.mesh.degree):
+            q = o + NX + j * (NX + 1)
+            lbw[q + NX], ubw[q + NX] = f_lo, f_hi
+    return lbw, ubw, lbg, ubg
+
+
 def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None = None,
                 intervals: int | None = None, log=None) -> Attempt:
     """Solve the problem from one guess (decision values by key) for one ending.
@@ -231,17 +250,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     mesh = Mesh(intervals or problem.intervals, problem.degree, problem.grading)
     tr, cold, warm = _solvers(structure, keys, _ranges(problem), ending, mesh, problem.max_iter, problem.tol)
 
-    min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
-    lbw, ubw, lbg, ubg = tr.bounds([0.0, 0.0, min_knee, problem.min_fibre_strain],
-                                   [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain])
+    lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
     g = cfg.geometry
-    G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
-    f_lo, f_hi = -1 / G + 1e-6, N + (N - 1) / (7.56 * G) - 1e-6
-    for k in range(mesh.intervals):  # the force variable is bounded by the law itself
-        o = tr.interval_offset(k)
-        for j in range(mesh.degree):
-            q = o + NX + j * (NX + 1)
-            lbw[q + NX], ubw[q + NX] = f_lo, f_hi
     z = sim.series["F_CE"] / (g.F_max * _f_l(sim, cfg))
     w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series, z)
     p = np.asarray(cfg.vector())
@@ -293,7 +303,9 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     return Attempt(guess, ending, True, st["return_status"], iters, _violation(r["g"], lbg, ubg),
                    time.perf_counter() - t0,
                    decision=dict(zip(keys, map(float, tr.unscaled(sk)), strict=True)),
-                   distance=-float(r["f"]), contact_time=float(w[len(keys)]), w=w)
+                   distance=-float(r["f"]), contact_time=float(w[len(keys)]), w=w,
+                   lam_x=np.asarray(r["lam_x"]).ravel(), lam_g=np.asarray(r["lam_g"]).ravel(),
+                   intervals=mesh.intervals)
 
 
 def _f_l(sim: SimulationResult, cfg: Config) -> np.ndarray:
@@ -318,6 +330,7 @@ class OptimizationResult:
     summary: dict
     attempts: list
     trajectory: SimulationResult | None = None
+    best: Attempt | None = None
     collocation: dict = field(default_factory=dict)
     meta: dict = field(default_factory=versions)
 
@@ -406,7 +419,7 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
                   _ranges(problem), best.ending, Mesh(problem.intervals, problem.degree, problem.grading),
                   problem.max_iter, problem.tol)[0]
     traj = tr.unpack(best.w)
-    return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim,
+    return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,
                               collocation={"t": traj["t"], "X": traj["X"], "f_CE": traj["v_CE"],
                                            "T": traj["T"]})
 

@@ -93,3 +93,94 @@ def ranking(entry: dict, top: int | None = None) -> list[tuple[str, float]]:
     items = [(k, v) for k, v in entry["elasticity"].items() if v is not None and math.isfinite(v)]
     items.sort(key=lambda kv: -abs(kv[1]))
     return items[:top] if top else items
+
+
+def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
+    """Derivatives of the optimal distance D* and of the optimal decisions theta* with respect to
+    every numeric parameter, at the optimum of ``problem`` (solved here unless ``result``, an
+    :class:`~longjump_ocp.optimize.OptimizationResult`, is given).
+
+    D*: envelope theorem, dD*/dp = -d/dp (f + lam_g' g) at the solution (f = -distance). theta*:
+    CasADi's parametric sensitivity of the IPOPT solution (KKT differentiation; ``min_lam`` set so
+    that inactive bounds are not read as active). A decision at a bound of its range has zero
+    derivative (it stays there under small changes). Raises ValueError without a converged optimum.
+    """
+    import dataclasses
+
+    from .optimize import _ranges, _solvers, nlp_bounds, optimize
+
+    res = result if result is not None else optimize(cfg, problem)
+    if not res.ok:
+        raise ValueError(f"no optimum sensitivities: the optimisation failed ({res.summary['reason']})")
+    best = res.best
+    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
+    from .collocation import Mesh
+
+    mesh = Mesh(best.intervals, problem.degree, problem.grading)
+    tr = _solvers(structure, problem.keys, _ranges(problem), best.ending, mesh, problem.max_iter,
+                  problem.tol)[0]
+    p = np.asarray(cfg.vector(), dtype=float)
+    lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
+
+    # envelope theorem
+    W, LG, P = ca.MX.sym("w", tr.w.shape[0]), ca.MX.sym("lg", tr.g.shape[0]), tr.p_nlp
+    lag = ca.Function("lag", [tr.w, tr.p_nlp], [-tr.distance, tr.g])
+    f, g = lag(W, P)
+    dL = ca.Function("dL", [W, LG, P], [ca.gradient(f + ca.dot(LG, g), P)])
+    d_dist = -np.asarray(dL(best.w, best.lam_g, p)).ravel()
+
+    # parametric sensitivity of the decisions: differentiate the KKT conditions on the active set.
+    # (CasADi's own nlpsol derivative failed to evaluate on this NLP, without saying why; this is
+    # the same computation, written out.)
+    dw = _kkt_sensitivity(tr, best, p, lbw, ubw, lbg, ubg)
+    n_th = len(problem.keys)
+    th = tr.unscaled(best.w[:n_th])
+    dth = tr.span[:, None] * dw[:n_th]
+    out = {"at": "optimum", "ending": best.ending,
+           "distance": _entry(best.distance, d_dist, p),
+           "decision": {k: _entry(float(th[i]), dth[i], p) for i, k in enumerate(problem.keys)}}
+    return out
+
+
+@lru_cache(maxsize=8)
+def _kkt_function(tr) -> ca.Function:
+    W, P = tr.w, tr.p_nlp
+    LG = ca.MX.sym("lg", tr.g.shape[0])
+    grad = ca.gradient(-tr.distance + ca.dot(LG, tr.g), W)
+    return ca.Function("kkt", [W, LG, P], [ca.jacobian(grad, W), ca.jacobian(grad, P),
+                                           ca.jacobian(tr.g, W), ca.jacobian(tr.g, P), tr.g])
+
+
+def _kkt_sensitivity(tr, best, p, lbw, ubw, lbg, ubg, tol: float = 1e-6) -> np.ndarray:
+    """dw*/dp (n_w x n_p) from the KKT system on the active set at the solution.
+
+    Active: every equality row, and inequality rows and variable bounds that sit on their bound
+    (within ``tol``) with a nonzero multiplier. Multipliers alone mislead: IPOPT leaves ~1e-6 on
+    constraints far from their bounds (seen: a knee-gap row 1e-3 above its 1e-5 bound with
+    |lambda| 1e-6), which would pin a free decision. The decisions are free unless they sit on a
+    bound of their range.
+    """
+    H, Hp, A, Ap, g = (np.asarray(ca.DM(m).full()) for m in _kkt_function(tr)(best.w, best.lam_g, p))
+    g = g.ravel()
+    lam_g, lam_x, w = best.lam_g, best.lam_x, best.w
+    on_bound = (np.abs(g - lbg) < tol) | (np.abs(g - ubg) < tol)
+    rows = (lbg == ubg) | (on_bound & (np.abs(lam_g) > 1e-12))
+    fixed = ((np.abs(w - lbw) < tol) | (np.abs(w - ubw) < tol)) & (np.abs(lam_x) > 1e-12)
+    n_th = len(tr.keys)
+    s = best.w[:n_th]
+    fixed[:n_th] = (s <= lbw[:n_th] + 1e-9) | (s >= ubw[:n_th] - 1e-9)
+    free = ~fixed
+    A_act, Ap_act = A[rows][:, free], Ap[rows]
+    n_f, n_a = int(free.sum()), int(rows.sum())
+    K = np.zeros((n_f + n_a, n_f + n_a))
+    K[:n_f, :n_f] = H[free][:, free]
+    K[:n_f, n_f:] = A_act.T
+    K[n_f:, :n_f] = A_act
+    rhs = -np.vstack([Hp[free], Ap_act])
+    try:
+        sol = np.linalg.solve(K, rhs)
+    except np.linalg.LinAlgError:  # degenerate active set: least squares keeps what is determined
+        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+    dw = np.zeros((len(best.w), len(p)))
+    dw[free] = sol[:n_f]
+    return dw
