@@ -3,6 +3,7 @@
     longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
     longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
+    longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
     longjump-ocp replicate [CONFIG] --out DIR [--set KEY=VALUE ...]
 
 Exit codes: 0 success; 2 bad input (the one-line error is on standard error); 3 ``simulate`` ran
@@ -45,6 +46,11 @@ def _parser() -> argparse.ArgumentParser:
                     help="override a model key (repeatable)")
     op.add_argument("--out", metavar="DIR", help="write optimum.json, the optimal trajectory and its figures")
     op.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    se = sub.add_parser("sensitivity", help="gradient report: which property buys how many centimetres")
+    se.add_argument("config", help="YAML config with a 'sensitivity' section (and 'optimize' for optima)")
+    se.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    se.add_argument("--out", metavar="DIR", help="write sensitivity.md, sensitivity.json, tornado.png")
+    se.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     rep = sub.add_parser("replicate", help="report every result of the paper beside the project's value")
     rep.add_argument("config", nargs="?", help="base config (default: the paper's Fig. 2 defaults)")
     rep.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -210,6 +216,22 @@ def _optimize(args) -> int:
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
 
 
+def _sensitivity(args) -> int:
+    from .sensitivity_report import build_report, load_sensitivity
+
+    cfg, spec = load_sensitivity(args.config, args.overrides)
+    try:
+        doc = build_report(cfg, spec, args.out)
+    except ValueError as exc:  # no take-off or no optimum: nothing to differentiate
+        print(f"longjump-ocp: {exc}", file=sys.stderr)
+        return EXIT_NO_TAKEOFF
+    if args.json:
+        print(json.dumps({k: v for k, v in doc.items() if k != "markdown"}, default=float))
+    else:
+        print(doc["markdown"])
+    return EXIT_OK
+
+
 def _replicate(args) -> int:
     from .report import replicate
 
@@ -224,7 +246,8 @@ def _replicate(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        commands = {"simulate": _simulate, "sweep": _sweep, "optimize": _optimize, "replicate": _replicate}
+        commands = {"simulate": _simulate, "sweep": _sweep, "optimize": _optimize,
+                    "sensitivity": _sensitivity, "replicate": _replicate}
         return commands[args.command](args)
     except ConfigError as exc:
         print(f"longjump-ocp: error: {exc}", file=sys.stderr)

@@ -392,6 +392,10 @@ def parse_number(where: str, value) -> float:
     return v
 
 
+#: Sections of a config that are not model parameters, each read by its own layer.
+EXTRA_SECTIONS = ("study", "optimize", "sensitivity")
+
+
 def load_with_section(path: str | Path, section: str, example: str,
                       overrides: list[str] | None = None) -> tuple[Config, Any]:
     """A model config that carries an extra section (``study``, ``optimize``): the validated
@@ -405,7 +409,9 @@ def load_with_section(path: str | Path, section: str, example: str,
         raise ConfigError(f"config file {str(path)!r}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict) or section not in data:
         raise ConfigError(f"config file {str(path)!r}: has no {section!r} section (see {example})")
-    extra = data.pop(section)
+    extra = data[section]
+    for name in EXTRA_SECTIONS:  # a sensitivity config also carries its optimize section
+        data.pop(name, None)
     cfg = from_dict(data)
     if overrides:
         cfg = cfg.replace(**parse_set(overrides))

@@ -83,3 +83,56 @@ def test_elasticities_are_scaled_gradients_and_rank_what_matters():
 def test_a_jump_that_does_not_take_off_has_no_sensitivities():
     with pytest.raises(ValueError, match="does not take off"):
         jump_sensitivities(load_config(None, ["simulation.t_max=0.01"]))
+
+
+def test_optimum_sensitivities_match_re_solved_optima():
+    """dD*/dp and d alpha_opt/dp against central differences of optima re-solved at p +- 1 %."""
+    import dataclasses
+    from pathlib import Path
+
+    from longjump_ocp.optimize import load_problem, optimize
+    from longjump_ocp.sensitivity import optimum_sensitivities
+
+    cfg, problem = load_problem(Path(__file__).resolve().parents[1] / "configs" / "optimal_technique.yaml")
+    problem = dataclasses.replace(problem, multistart=(), refine_check=False)
+    res = optimize(cfg, problem)
+    sens = optimum_sensitivities(cfg, problem, res)
+    alpha = "touchdown.angle_of_attack"
+    assert sens["distance"]["value"] == pytest.approx(res.summary["distance"])
+    assert sens["distance"]["gradient"][alpha] == 0.0  # alpha is chosen: no envelope term
+    for key in ("muscle.mass", "touchdown.speed", "muscle.fibre_length_ratio",
+                "muscle.eccentric_enhancement"):
+        v = cfg.get(key)
+        h = 1e-2 * v
+        up = optimize(cfg.replace(**{key: v + h}), problem)
+        down = optimize(cfg.replace(**{key: v - h}), problem)
+        fd_d = (up.summary["distance"] - down.summary["distance"]) / (2 * h)
+        fd_a = (up.summary["decision"][alpha] - down.summary["decision"][alpha]) / (2 * h)
+        assert sens["distance"]["gradient"][key] == pytest.approx(fd_d, rel=0.02), key
+        assert sens["decision"][alpha]["gradient"][key] == pytest.approx(fd_a, rel=0.02, abs=1e-4), key
+
+
+def test_sensitivity_cli_json_and_report(tmp_path, capsys):
+    import json
+    from pathlib import Path
+
+    from longjump_ocp.cli import main
+
+    cfgs = Path(__file__).resolve().parents[1] / "configs"
+    assert main(["sensitivity", str(cfgs / "sensitivity_fig2.yaml"), "--json", "--out", str(tmp_path)]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["quantity"] == "distance" and doc["at"] == "fixed_technique"
+    assert set(doc["gradient"]) == set(PARAM_KEYS) and set(doc["elasticity"]) == set(PARAM_KEYS)
+    ref = simulate(load_config(cfgs / "fig2.yaml")).summary["distance"]
+    assert doc["value"] == pytest.approx(ref, rel=1e-5)
+    rows = {(r["key"], r["change"]): r for r in doc["one_at_a_time"]}
+    # a small change is predicted well by the gradient; the paper's changes are not small, but the
+    # sign always agrees with the re-computed change
+    for r in rows.values():
+        assert r["linear_prediction_pct"] * r["recomputed_pct"] > 0 or abs(r["recomputed_pct"]) < 1.0
+    md = (tmp_path / "sensitivity.md").read_text()
+    assert "What matters" in md and "one-at-a-time" in md and (tmp_path / "tornado.png").stat().st_size > 0
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("sensitivity: {at: somewhere}\n")
+    assert main(["sensitivity", str(bad)]) == 2
+    assert "sensitivity.at = 'somewhere'" in capsys.readouterr().err
