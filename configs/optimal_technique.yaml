@@ -5,7 +5,7 @@ touchdown:
   knee_angle: 170
 optimize:
   decision:
-    touchdown.angle_of_attack: {min: 40, max: 89, guess: 62}   # alpha0 [deg]
+    touchdown.angle_of_attack: {min: 20, max: 89, guess: 62}   # alpha0 [deg]; low enough for the spring-mass optimum
   ending: auto          # the ending of the guess's simulation; the other is tried if that fails
   intervals: 40         # Radau collocation, degree 3, intervals graded finer near touch-down
   multistart:

@@ -52,6 +52,8 @@ NX, NZ = 5, 1
 #: Path constraints at every collocation point, each bounded [lower, upper] by the problem.
 PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
 ENDINGS = ("tendon_slack", "knee_extension")
+#: The spring-mass model's take-off is the same first event (its spring's compression).
+FIRST_EVENT_ENDINGS = ("tendon_slack", "spring_release")
 #: In the NLP, full knee extension means 1 - l_leg/(2l) = KNEE_GAP (knee at ~179.5 deg), and the gap
 #: stays at least this large along the path. Closer to 180 deg, d = l cos(phi/2) -> 0 makes
 #: F_G = r F_SE / d singular, and the collocation polynomial of the last interval can turn that
@@ -79,8 +81,8 @@ class Transcription:
 
     def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh,
                  ranges: tuple[tuple[float, float], ...]):
-        if ending not in ENDINGS:
-            raise ValueError(f"ending {ending!r}: must be one of {ENDINGS}")
+        if ending not in ENDINGS + FIRST_EVENT_ENDINGS:
+            raise ValueError(f"ending {ending!r}: must be one of {ENDINGS + FIRST_EVENT_ENDINGS}")
         self.structure, self.keys, self.ending, self.mesh = structure, tuple(keys), ending, mesh
         self.lower = np.array([r[0] for r in ranges], dtype=float)
         self.span = np.array([r[1] - r[0] for r in ranges], dtype=float)
@@ -149,7 +151,7 @@ class Transcription:
             nxt = xs[k + 1] if k + 1 < N else XN
             g_parts += [gk, nxt - xe]
         evN = m.events(XN, 0, p)
-        g_parts.append(evN[0] if self.ending == "tendon_slack" else evN[1] - KNEE_GAP)
+        g_parts.append(evN[0] if self.ending in FIRST_EVENT_ENDINGS else evN[1] - KNEE_GAP)
         self.g = ca.vertcat(*g_parts)
         self.n_per_interval = n_per + NX
 
@@ -192,7 +194,7 @@ class Transcription:
         # terminal constraint; dropping it keeps the active constraints independent (a singular
         # KKT matrix otherwise makes the parametric sensitivities fail).
         last = NX + (self.mesh.intervals - 1) * self.n_per_interval + (d - 1) * (NX + NZ + len(PATH))
-        dup = PATH.index("tendon_strain" if self.ending == "tendon_slack" else "knee_gap")
+        dup = PATH.index("tendon_strain" if self.ending in FIRST_EVENT_ENDINGS else "knee_gap")
         lbg[last + NX + NZ + dup] = -np.inf
         return lbw, ubw, lbg, ubg
 

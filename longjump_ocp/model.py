@@ -21,7 +21,7 @@ from functools import cached_property, lru_cache
 import casadi as ca
 
 from . import laws
-from .config import PARAM_KEYS, Config, ConfigError, muscle_geometry
+from .config import PARAM_KEYS, Config, muscle_geometry
 
 STATE_NAMES = ("x", "y", "vx", "vy", "l_CE")
 ALGEBRAIC_NAMES = ("v_CE",)
@@ -216,10 +216,55 @@ def takeoff_quantities(xe, p) -> dict:
             "energy": 0.5 * m * (vx_e * vx_e + vy_e * vy_e) + m * g * y_e}
 
 
+class SpringMassModel(TwoSegmentModel):
+    """The spring-mass comparison model (MODEL.md, paper Fig. 7 +): the point mass on a massless
+    linear leg spring of stiffness k and rest length l_leg0 (the two-segment touch-down leg
+    length), F_G = k (l_leg0 - l_leg) along the leg; take-off when the spring regains its rest length.
+
+    It keeps the two-segment layout so that every layer takes it unchanged: the fifth state (l_CE)
+    and the algebraic unknown are inert placeholders (l_CE' = 0, 0 = z), the first event is the
+    spring's relative compression (its zero crossing is the take-off, reported as
+    ``spring_release``), and the knee events never fire.
+    """
+
+    def _build(self):
+        par = self.par
+        px, py, vx, vy, l_dummy = (self.x[i] for i in range(self.nx))
+        m, l_seg, g = par("body.mass"), par("body.segment_length"), par("body.gravity")
+        k = par("spring_mass.stiffness")
+        phi0 = par("touchdown.knee_angle") * math.pi / 180
+        l0 = 2 * l_seg * ca.sin(phi0 / 2)
+        l_leg = ca.sqrt(px * px + py * py)
+        f_g = k * (l0 - l_leg)
+        self.ode = ca.vertcat(vx, vy, f_g * px / (m * l_leg), f_g * py / (m * l_leg) - g, 0)
+        self.alg = self.z[0]
+        self.v_ce = 0 * self.z[0]
+        zero = 0 * px
+        energy = 0.5 * m * (vx * vx + vy * vy) + m * g * py
+        leg_power = f_g * (px * vx + py * vy) / l_leg
+        self.named = {
+            "F_G": f_g, "F_MTC": zero, "F_SE": zero, "F_CE": zero, "F_PE": zero, "eps_CE": zero,
+            "eps_SE": (l0 - l_leg) / l0, "eps_PE": zero, "knee_angle": zero + 180.0, "leg_length": l_leg,
+            "leg_angle": ca.atan2(py, -px) * 180 / math.pi, "l_MTC": zero, "l_SE": zero,
+            "P_CE": zero, "P_SE": leg_power, "P_PE": zero, "P_MTC": leg_power, "energy": energy,
+        }
+        # the spring's work is the "SE" quadrature: E(t) - E(0) = W_SE(t) = -1/2 k (l0 - l_leg)^2
+        self.quad = ca.vertcat(zero, leg_power, zero)
+        self.event_expr = ca.vertcat((l0 - l_leg) / l0, 1 + zero, py, zero + math.pi)
+        alpha0 = par("touchdown.angle_of_attack") * math.pi / 180
+        self.geometry = muscle_geometry(par)
+        self.x0_expr = ca.vertcat(-l0 * ca.cos(alpha0), l0 * ca.sin(alpha0), par("touchdown.speed"),
+                                  par("touchdown.vertical_speed"), self.geometry.l_f)
+        self.z0_guess_expr = 0.0
+
+
+#: What the first event's zero crossing means, by model kind.
+RELEASE = {"two_segment": "tendon_slack", "spring_mass": "spring_release"}
+
+
 @lru_cache(maxsize=32)
 def build_model(structure: ModelStructure) -> TwoSegmentModel:
     """The model for ``structure``, built once and shared (building and compiling cost time)."""
-    if structure.kind != "two_segment":
-        raise ConfigError(f"model = {structure.kind!r}: not implemented yet (planned: issue 6); "
-                          "available: two_segment")
+    if structure.kind == "spring_mass":
+        return SpringMassModel(structure)
     return TwoSegmentModel(structure)

@@ -369,7 +369,7 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     attempts = []
     for guess in guesses:
         a = solve_start(cfg, problem, guess)
-        if not a.success and problem.ending == "auto" and a.ending in ENDINGS:
+        if not a.success and problem.ending == "auto" and a.ending in ENDINGS and cfg.model == "two_segment":
             other = ENDINGS[1 - ENDINGS.index(a.ending)]
             b = solve_start(cfg, problem, guess, ending=other)
             attempts.append(a)

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from .config import Config
-from .model import EVENT_NAMES, OUTPUT_NAMES, QUAD_NAMES, STATE_NAMES, ModelStructure, build_model
+from .model import EVENT_NAMES, OUTPUT_NAMES, QUAD_NAMES, RELEASE, STATE_NAMES, ModelStructure, build_model
 from .results import SimulationResult, summarize
 
 _CHUNK = 50  # output steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
@@ -161,6 +161,7 @@ def _idas_message(exc: Exception) -> str:
 
 _REASONS = {
     "tendon_slack": "take-off: the tendon returned to its slack length (F_G = 0)",
+    "spring_release": "take-off: the leg spring regained its rest length (F_G = 0)",
     "knee_extension": "take-off: the knee reached full extension (180 deg) before the tendon unloaded",
     "hip_on_ground": "no take-off: the hip reached the ground",
     "knee_collapse": "no take-off: the knee angle fell below simulation.min_knee_angle = {floor:g} deg",
@@ -231,7 +232,9 @@ def simulate(cfg: Config) -> SimulationResult:
 
 
 def _finish(run: _Run, points: list[_Point], name: str) -> SimulationResult:
-    if name in ("tendon_slack", "knee_extension"):
+    if name == "tendon_slack":
+        name = RELEASE[run.structure.kind]  # the first event: tendon slack, or the spring released
+    if name in ("tendon_slack", "spring_release", "knee_extension"):
         return _assemble(run, points, "takeoff", name, _REASONS[name])
     return _assemble(run, points, name, None,
                      _REASONS[name].format(floor=run.cfg.simulation.min_knee_angle))
