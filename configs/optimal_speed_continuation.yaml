@@ -6,7 +6,7 @@ touchdown:
   speed: 12.0
 optimize:
   decision:
-    touchdown.angle_of_attack: {min: 40, max: 89, guess: 66}
+    touchdown.angle_of_attack: {min: 20, max: 89, guess: 66}
   continuation:
     key: touchdown.speed
     values: [12, 11, 10, 9, 8, 7, 6, 5, 4, 3]

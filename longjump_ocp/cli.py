@@ -4,6 +4,7 @@
     longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
     longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
+    longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
     longjump-ocp replicate [CONFIG] --out DIR [--set KEY=VALUE ...]
 
 Exit codes: 0 success; 2 bad input (the one-line error is on standard error); 3 ``simulate`` ran
@@ -51,6 +52,11 @@ def _parser() -> argparse.ArgumentParser:
     se.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     se.add_argument("--out", metavar="DIR", help="write sensitivity.md, sensitivity.json, tornado.png")
     se.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    f7 = sub.add_parser("fig7", help="the paper's Fig. 7: alpha_opt against v0 for three models")
+    f7.add_argument("config", help="YAML config with 'optimize' (continuation over speed) and 'fig7'")
+    f7.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    f7.add_argument("--out", metavar="DIR", help="write fig7.json and fig7.png")
+    f7.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     rep = sub.add_parser("replicate", help="report every result of the paper beside the project's value")
     rep.add_argument("config", nargs="?", help="base config (default: the paper's Fig. 2 defaults)")
     rep.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -232,6 +238,31 @@ def _sensitivity(args) -> int:
     return EXIT_OK
 
 
+def _fig7(args) -> int:
+    from .fig7 import load_fig7, run_fig7, save
+
+    cfg, problem, variants = load_fig7(args.config, args.overrides)
+    progress = _Progress("fig7")
+    data = run_fig7(cfg, problem, variants, progress=progress)
+    progress.close()
+    if args.out:
+        save(data, args.out)
+    if args.json:
+        print(json.dumps(data, default=float))
+    else:
+        speeds = next(iter(data.values()))["speeds"]
+        print("  v0 [m/s]  " + "  ".join(f"{n + ' opt/sweep':>26}" for n in data))
+        for i, v in enumerate(speeds):
+            cells = []
+            for d in data.values():
+                a, b = d["optimisation"][i], d["sweep"][i]
+                ta, tb = ("-" if x is None else f"{x:.2f}" for x in (a, b))
+                cells.append(f"{ta:>12} / {tb:<11}")
+            print(f"  {v:<9g} " + "  ".join(cells))
+    ok = all(s == "optimal" for d in data.values() for s in d["status"])
+    return EXIT_OK if ok else EXIT_NO_TAKEOFF
+
+
 def _replicate(args) -> int:
     from .report import replicate
 
@@ -247,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         commands = {"simulate": _simulate, "sweep": _sweep, "optimize": _optimize,
-                    "sensitivity": _sensitivity, "replicate": _replicate}
+                    "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate}
         return commands[args.command](args)
     except ConfigError as exc:
         print(f"longjump-ocp: error: {exc}", file=sys.stderr)

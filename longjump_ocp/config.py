@@ -393,7 +393,7 @@ def parse_number(where: str, value) -> float:
 
 
 #: Sections of a config that are not model parameters, each read by its own layer.
-EXTRA_SECTIONS = ("study", "optimize", "sensitivity")
+EXTRA_SECTIONS = ("study", "optimize", "sensitivity", "fig7")
 
 
 def load_with_section(path: str | Path, section: str, example: str,

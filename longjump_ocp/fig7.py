@@ -1,0 +1,114 @@
+"""The paper's Fig. 7: the optimal angle of attack against the approach speed for the spring-mass
+model, the muscle model and the muscle model with force-length, from optimisation (continuation
+over v0) checked against the batch-engine sweeps, in one figure.
+
+Config (``configs/fig7.yaml``): a model config, an ``optimize`` section whose ``continuation`` gives
+the speeds, and a ``fig7`` section naming the variants as config overrides::
+
+    fig7:
+      variants:
+        spring_mass: {model: spring_mass, alpha_range: [20, 89]}
+        muscle: {alpha_range: [50, 89]}
+        force_length: {muscle.force_length: true, alpha_range: [50, 89]}
+
+``alpha_range`` (optional, default: the optimize section's bounds) bounds alpha0 for that variant,
+in the optimisation and the sweep alike. The muscle models need the paper's range (>= 50 deg): at
+flat angles (<= 30 deg) and high speeds the two-segment model has a second, higher maximum (at
+12 m/s, 9.66 m at 20 deg against 8.56 m at 67 deg) reached by folding the knee to ~46 deg, outside
+everything the paper studies.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .config import Config, ConfigError, load_with_section
+from .optimize import continuation, parse_problem
+from .studies import Axis, Study, run_study
+
+ALPHA = "touchdown.angle_of_attack"
+LABELS = {"spring_mass": "spring-mass (+)", "muscle": "muscle model (o)",
+          "force_length": "with force-length (x)"}
+MARKERS = {"spring_mass": "+", "muscle": "o", "force_length": "x"}
+
+
+def load_fig7(path, overrides=None):
+    cfg, section = load_with_section(path, "fig7", "configs/fig7.yaml", overrides)
+    variants = section.get("variants") if isinstance(section, dict) else None
+    if not isinstance(variants, dict) or not variants:
+        raise ConfigError(f"fig7 = {section!r}: must have 'variants', a mapping of name to overrides")
+    _, opt = load_with_section(path, "optimize", "configs/fig7.yaml", overrides)
+    problem = parse_problem(opt, cfg)
+    if problem.continuation_key != "touchdown.speed":
+        raise ConfigError("optimize.continuation: fig7 needs {key: touchdown.speed, values: [...]}")
+    out = {}
+    for name, ch in variants.items():
+        if ch is not None and not isinstance(ch, dict):
+            raise ConfigError(f"fig7.variants.{name} = {ch!r}: must be a mapping of config keys to values")
+        ch = dict(ch or {})
+        rng = ch.pop("alpha_range", None)
+        if rng is not None and (not isinstance(rng, list) or len(rng) != 2 or not rng[0] < rng[1]):
+            raise ConfigError(f"fig7.variants.{name}.alpha_range = {rng!r}: must be [min, max], min < max")
+        cfg.replace(**ch)
+        out[name] = {"changes": ch, "alpha_range": tuple(float(v) for v in rng) if rng else None}
+    return cfg, problem, out
+
+
+def run_fig7(cfg: Config, problem, variants: dict, alpha_step: float = 0.5, progress=None) -> dict:
+    """For each variant: alpha_opt(v0) by continuation of the collocation optimum, and by the
+    golden-refined sweep on the batch engine."""
+    speeds = problem.continuation_values
+    out = {}
+    for i, (name, spec) in enumerate(variants.items()):
+        changes = spec["changes"]
+        lo, hi = spec["alpha_range"] or (problem.decisions[0].lower, problem.decisions[0].upper)
+        d0 = problem.decisions[0]
+        prob = dataclasses.replace(problem, decisions=(dataclasses.replace(
+            d0, lower=lo, upper=hi, guess=min(max(d0.guess, lo), hi)),) + problem.decisions[1:])
+        c = cfg.replace(**changes)
+        runs = continuation(c, prob, "touchdown.speed", speeds)
+        sweep = run_study(c, Study("grid", Axis(ALPHA, tuple(np.arange(lo, hi + 1e-9, alpha_step))),
+                                   Axis("touchdown.speed", tuple(speeds))))
+        out[name] = {
+            "changes": changes, "alpha_range": [lo, hi], "speeds": list(speeds),
+            "optimisation": [r.summary["decision"][ALPHA] if r.ok else None for r in runs],
+            "optimisation_distance": [r.summary["distance"] if r.ok else None for r in runs],
+            "status": [r.summary["status"] for r in runs],
+            "ending": [r.summary.get("ending") for r in runs],
+            "sweep": [e["alpha_opt"] for e in sweep.alpha_opt],
+            "sweep_distance": [e["distance"] for e in sweep.alpha_opt],
+        }
+        if progress is not None:
+            progress(i + 1, len(variants), name)
+    return out
+
+
+def figure(data: dict) -> Figure:
+    fig = Figure(figsize=(6.5, 4.5), layout="constrained")
+    ax = fig.subplots()
+    for name, d in data.items():
+        v = np.array(d["speeds"], dtype=float)
+        opt = np.array([np.nan if a is None else a for a in d["optimisation"]], dtype=float)
+        line, = ax.plot(v, opt, "-", marker=MARKERS.get(name, "s"), label=f"{LABELS.get(name, name)}",
+                        gid=f"{name} optimisation")
+        ax.plot(v, np.array(d["sweep"], dtype=float), ":", color=line.get_color(), lw=1,
+                gid=f"{name} sweep")
+    ax.set_xlabel("approach speed v0 [m/s]")
+    ax.set_ylabel("optimal angle of attack α_opt [deg]")
+    ax.set_title("Fig. 7: α_opt against v0 (lines: optimisation; dotted: sweep)")
+    ax.legend(fontsize="small")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def save(data: dict, folder) -> Path:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "fig7.json").write_text(json.dumps(data, indent=2, default=float))
+    figure(data).savefig(folder / "fig7.png", dpi=150)
+    return folder
