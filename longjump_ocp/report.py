@@ -227,13 +227,13 @@ def _first_line(exc: BaseException) -> str:
     return text.splitlines()[0] if text else type(exc).__name__
 
 
-def _alpha_axis(step: float) -> Axis:
-    n = int(round((ALPHA_STOP - ALPHA_START) / step)) + 1
-    return Axis(ALPHA, tuple(float(v) for v in np.linspace(ALPHA_START, ALPHA_STOP, n)))
+def _alpha_axis(step: float, start: float = ALPHA_START) -> Axis:
+    n = int(round((ALPHA_STOP - start) / step)) + 1
+    return Axis(ALPHA, tuple(float(v) for v in np.linspace(start, ALPHA_STOP, n)))
 
 
-def _grid(cfg: Config, key: str, values, step: float) -> StudyResult:
-    return run_study(cfg, Study("grid", _alpha_axis(step), Axis(key, tuple(float(v) for v in values))))
+def _grid(cfg: Config, key: str, values, step: float, start: float = ALPHA_START) -> StudyResult:
+    return run_study(cfg, Study("grid", _alpha_axis(step, start), Axis(key, tuple(float(v) for v in values))))
 
 
 def _batch_points(cfg: Config, changes: list[dict]) -> dict:
@@ -284,10 +284,10 @@ def _compute(cfg: Config, alpha_step: float, tick: Callable[[str], None]) -> _Da
 
 
 def _spring_mass(cfg0: Config, alpha_step: float) -> StudyResult:
-    """Fig. 7 (+): alpha_opt against v0 of the spring-mass model, once it exists (issue 6)."""
+    """Fig. 7 (+): alpha_opt against v0 of the spring-mass model; its optimum falls below the
+    muscle models' 50 deg, so its alpha0 grid starts at 20 deg."""
     spring = cfg0.replace(model="spring_mass")
-    BatchEngine.for_config(spring)  # refuses an unimplemented model before any grid is built
-    return _grid(spring, "touchdown.speed", SPEEDS, alpha_step)
+    return _grid(spring, "touchdown.speed", SPEEDS, alpha_step, start=20.0)
 
 
 # --------------------------------------------------------------------------- rows

@@ -112,10 +112,13 @@ def test_module_entry_point_real_streams_and_exit_code():
     assert summary["distance"] == pytest.approx(FIG2_DISTANCE, rel=5e-3)
 
 
-def test_model_not_yet_implemented_is_a_one_line_error(capsys):
-    assert main(["simulate", FIG2, "--set", "model=spring_mass"]) == 2
+def test_spring_mass_model_runs_from_the_command_line_and_bad_models_are_errors(capsys):
+    assert main(["simulate", FIG2, "--set", "model=spring_mass", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["status"] == "takeoff" and doc["ending"] == "spring_release"
+    assert main(["simulate", FIG2, "--set", "model=three_segment"]) == 2
     captured = capsys.readouterr()
-    assert captured.out == "" and captured.err.count("\n") == 1 and "spring_mass" in captured.err
+    assert captured.out == "" and captured.err.count("\n") == 1 and "three_segment" in captured.err
 
 
 def test_replicate_with_a_bad_config_is_a_one_line_error(tmp_path, capsys):

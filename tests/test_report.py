@@ -177,8 +177,8 @@ def test_alpha_opt_at_9_m_s_default_reading(replication):
     assert entry["alpha_opt"] == pytest.approx(67.0, abs=1.0)
 
 
-def test_spring_mass_row_is_not_invented(replication):
+def test_spring_mass_row_is_computed_and_falls_with_speed(replication):
     _, rows, _ = replication
     row = rows["fig7.spring_mass"]
-    assert row["verdict_default"] == row["verdict_literal_pe"] == "not yet implemented (issue 6)"
-    assert not re.search(r"\d", row["project_default"])
+    assert row["verdict_default"] == "agrees"  # the spring-mass alpha_opt falls with speed
+    assert re.search(r"\d", row["project_default"])
