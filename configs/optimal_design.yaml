@@ -12,3 +12,4 @@ optimize:
     muscle.fibre_length_ratio: {min: 0.05, max: 0.5, guess: 0.16}   # R_l
   max_tendon_strain: 0.08
   intervals: 40
+  sweep_guess: 7        # start from the best of a 7 x 7 x 7 batch-engine grid within the strain limit

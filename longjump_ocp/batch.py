@@ -58,8 +58,8 @@ _BE = (_DELTA, 1 - _DELTA, 0.0)
 _AI = ((0.0, 0.0, 0.0), (0.0, _GAMMA, 0.0), (0.0, 1 - _GAMMA, _GAMMA))
 
 # state of a jump inside the kernel: x (5), v_CE, t, active, loaded, status code, last step
-_NS = 11
-_T, _ACTIVE, _LOADED, _CODE, _H = 6, 7, 8, 9, 10
+_NS = 12
+_T, _ACTIVE, _LOADED, _CODE, _H, _EPS = 6, 7, 8, 9, 10, 11  # _EPS: largest tendon strain so far
 
 
 def cache_dir() -> Path:
@@ -225,9 +225,9 @@ class BatchEngine:
             g1 <= 0, 2, ca.if_else(g2 <= 0, 3, ca.if_else(g3 <= 0, 4, 0)))))
         go_on = ca.logic_and(S[_ACTIVE] > 0, code == 0)
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
-        advanced = ca.vertcat(xn, vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h)
+        advanced = ca.vertcat(xn, vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h, ca.fmax(S[_EPS], g0))
         frozen = ca.vertcat(S[:_ACTIVE], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]))
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS])
         one = ca.Function("advance", [S, P, C], [ca.if_else(go_on, advanced, frozen)])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
         s_k = S
@@ -296,8 +296,9 @@ class BatchEngine:
     def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None) -> dict:
         """Simulate the jumps whose parameter vectors are the columns of ``P``.
 
-        Returns a dict of arrays: :data:`OUTPUTS` (NaN unless the jump took off) and ``status``
-        (codes of :data:`STATUS`). ``progress(done, total)`` is called after every chunk.
+        Returns a dict of arrays: :data:`OUTPUTS` (NaN unless the jump took off), ``status``
+        (codes of :data:`STATUS`) and ``max_tendon_strain`` (largest on the step grid).
+        ``progress(done, total)`` is called after every chunk.
         """
         P = np.asarray(P, dtype=float)
         n = P.shape[1]
@@ -321,6 +322,7 @@ class BatchEngine:
             for i, k in enumerate(OUTPUTS):
                 out[k][took] = R[i]
         out["status"] = code
+        out["max_tendon_strain"] = S[_EPS].copy()  # on the step grid (up to the step before take-off)
         return out
 
 

@@ -71,6 +71,7 @@ class Problem:
     multistart: tuple[tuple[tuple[str, float], ...], ...] = ()
     refine_check: bool = True
     verify_tolerance: float = 0.005  # |IDAS re-simulation / collocation - 1| above this: not optimal
+    sweep_guess: int = 0  # > 0: start from the best of a batch-engine grid with this many values per decision
     continuation_key: str | None = None  # optimise at each value in turn, warm-started from the last
     continuation_values: tuple[float, ...] = ()
     max_iter: int = 150
@@ -92,7 +93,7 @@ class Problem:
 _SCALARS = {"intervals": int, "degree": int, "grading": float, "max_tendon_strain": float,
             "min_fibre_strain": float, "max_fibre_strain": float, "min_knee_angle": float,
             "trust_region": float, "refine_check": bool, "verify_tolerance": float, "max_iter": int,
-            "tol": float}
+            "tol": float, "sweep_guess": int}
 
 
 def parse_problem(data, cfg: Config) -> Problem:
@@ -132,7 +133,7 @@ def parse_problem(data, cfg: Config) -> Problem:
                     raise ConfigError(f"optimize.{name} = {v!r}: must be true or false")
                 kw[name] = v
             elif kind is int:
-                if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                if isinstance(v, bool) or not isinstance(v, int) or v < (0 if name == "sweep_guess" else 1):
                     raise ConfigError(f"optimize.{name} = {v!r}: must be an integer >= 1")
                 kw[name] = v
             else:
@@ -357,11 +358,32 @@ class OptimizationResult:
         return folder
 
 
+def sweep_start(cfg: Config, problem: Problem, n: int) -> dict:
+    """The best jump of an n-per-decision grid over the decision ranges (inner points, so no
+    start sits on a bound), run on the batch engine: a start near the global optimum for the cost
+    of a few hundred jumps, where IPOPT from a hand-picked guess may crawl or find a local one."""
+    from .batch import BatchEngine
+
+    axes = [np.linspace(d.lower, d.upper, n + 2)[1:-1] for d in problem.decisions]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, mesh[0].size))
+    for d, values in zip(problem.decisions, mesh, strict=True):
+        P[PARAM_KEYS.index(d.key)] = values.ravel()
+    out = BatchEngine.for_config(cfg).run(P, cfg.simulation.t_max, cfg.simulation.min_knee_angle)
+    ok = ~np.isnan(out["distance"]) & (out["max_tendon_strain"] <= problem.max_tendon_strain)
+    if not np.any(ok):
+        return {d.key: d.guess for d in problem.decisions}
+    best = int(np.argmax(np.where(ok, out["distance"], -np.inf)))
+    return {d.key: float(P[PARAM_KEYS.index(d.key), best]) for d in problem.decisions}
+
+
 def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     """Solve ``problem`` from its guess and every multistart guess; keep the best converged optimum,
     re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals."""
     t0 = time.perf_counter()
     guesses = [{d.key: d.guess for d in problem.decisions}]
+    if problem.sweep_guess:
+        guesses[0] = sweep_start(cfg, problem, problem.sweep_guess)
     for s in problem.multistart:
         g = dict(guesses[0])
         g.update(dict(s))

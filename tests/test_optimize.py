@@ -156,3 +156,15 @@ def test_a_muscle_design_decision_stops_where_the_tendon_strain_limit_binds(tmp_
     assert ra == pytest.approx(0.5 * (lo + hi), abs=0.5)
     d = [simulate(cfg.replace(**{"muscle.area_ratio": x})).summary["distance"] for x in (ra - 5, ra)]
     assert d[1] > d[0]  # the limit, not a maximum of the distance, stops the design
+
+
+def test_sweep_guess_starts_near_the_optimum_within_the_limits():
+    from longjump_ocp.optimize import sweep_start
+
+    cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
+    start = sweep_start(cfg, problem, 15)
+    assert abs(start[ALPHA] - 66.8) < 0.5 * (problem.decisions[0].upper - problem.decisions[0].lower) / 16
+    limited = dataclasses.replace(problem, decisions=(dataclasses.replace(
+        problem.decisions[0], lower=40.0, upper=89.0),), max_tendon_strain=0.045)
+    s = sweep_start(cfg, limited, 15)
+    assert simulate(cfg.replace(**s)).summary["max_tendon_strain"] <= 0.045 + 1e-3
