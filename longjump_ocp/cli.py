@@ -26,41 +26,37 @@ from .simulate import simulate
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 2, 3
 
 
+def _command(sub, name: str, help: str, config_help: str, out_help: str, *, replicate: bool = False):
+    """A subcommand with the common arguments: CONFIG, --set (repeatable), --out, --json
+    (``replicate``: CONFIG optional, --out required, no --json)."""
+    cmd = sub.add_parser(name, help=help)
+    cmd.add_argument("config", help=config_help, **({"nargs": "?"} if replicate else {}))
+    cmd.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a model key, e.g. --set touchdown.angle_of_attack=65 (repeatable)")
+    cmd.add_argument("--out", metavar="DIR", help=out_help, required=replicate)
+    if not replicate:
+        cmd.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="longjump-ocp", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
-    sim = sub.add_parser("simulate", help="simulate one take-off with IDAS")
-    sim.add_argument("config", help="YAML config (keys as in MODEL.md; missing keys take defaults)")
-    sim.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a config key, e.g. --set touchdown.angle_of_attack=65 (repeatable)")
-    sim.add_argument("--out", metavar="DIR", help="write the result folder and the figures here")
-    sim.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    sw = sub.add_parser("sweep", help="run a parameter study (configs/fig5.yaml, ...) on the batch engine")
-    sw.add_argument("config", help="YAML config with a 'study' section")
-    sw.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a model key for every jump of the sweep (repeatable)")
-    sw.add_argument("--out", metavar="DIR", help="write study.json, study.npz, config.yaml and the figures")
-    sw.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    op = sub.add_parser("optimize", help="optimal technique / muscle design by direct collocation")
-    op.add_argument("config", help="YAML config with an 'optimize' section")
-    op.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                    help="override a model key (repeatable)")
-    op.add_argument("--out", metavar="DIR", help="write optimum.json, the optimal trajectory and its figures")
-    op.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    se = sub.add_parser("sensitivity", help="gradient report: which property buys how many centimetres")
-    se.add_argument("config", help="YAML config with a 'sensitivity' section (and 'optimize' for optima)")
-    se.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    se.add_argument("--out", metavar="DIR", help="write sensitivity.md, sensitivity.json, tornado.png")
-    se.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    f7 = sub.add_parser("fig7", help="the paper's Fig. 7: alpha_opt against v0 for three models")
-    f7.add_argument("config", help="YAML config with 'optimize' (continuation over speed) and 'fig7'")
-    f7.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    f7.add_argument("--out", metavar="DIR", help="write fig7.json and fig7.png")
-    f7.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    rep = sub.add_parser("replicate", help="report every result of the paper beside the project's value")
-    rep.add_argument("config", nargs="?", help="base config (default: the paper's Fig. 2 defaults)")
-    rep.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    rep.add_argument("--out", metavar="DIR", required=True, help="folder for replication.md and figures")
+    _command(sub, "simulate", "simulate one take-off with IDAS",
+             "YAML config (keys as in MODEL.md; missing keys take defaults)",
+             "write the result folder and the figures here")
+    _command(sub, "sweep", "run a parameter study (configs/fig5.yaml, ...) on the batch engine",
+             "YAML config with a 'study' section", "write study.json, study.npz, config.yaml, figures")
+    _command(sub, "optimize", "optimal technique / muscle design by direct collocation",
+             "YAML config with an 'optimize' section", "write optimum.json, the optimal trajectory, figures")
+    _command(sub, "sensitivity", "gradient report: which property buys how many centimetres",
+             "YAML config with a 'sensitivity' section (and 'optimize' for optima)",
+             "write sensitivity.md, sensitivity.json, tornado.png")
+    _command(sub, "fig7", "the paper's Fig. 7: alpha_opt against v0 for three models",
+             "YAML config with 'optimize' (continuation over speed) and 'fig7'",
+             "write fig7.json and fig7.png")
+    _command(sub, "replicate", "report every result of the paper beside the project's value",
+             "base config (default: the paper's Fig. 2 defaults)", "folder for replication.md and figures",
+             replicate=True)
     return ap
 
 
