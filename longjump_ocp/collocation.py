@@ -64,15 +64,23 @@ KNEE_GAP = 1e-5
 @dataclass(frozen=True)
 class Mesh:
     """N intervals, degree d, and the interval fractions (sum 1): finer near touch-down, where the
-    force rises from zero in a few milliseconds."""
+    force rises from zero in a few milliseconds. ``end_grading`` > 1 also refines the last quarter
+    toward take-off, where a knee-extension ending turns singular: graded 4x, the collocation
+    distance at 3-5 m/s came within 0.07 % of its re-simulation (0.3 % uniform), but the optimum's
+    dependence on parameters turned rough (d alpha_opt / d v0 from re-solved optima 3x off the KKT
+    value), so it is off by default."""
 
     intervals: int = 40
     degree: int = 3
     grading: float = 4.0  # first interval is this many times shorter than the last
+    end_grading: float = 1.0  # and the last this many times shorter than the middle ones
 
     def fractions(self) -> np.ndarray:
         r = self.grading ** (1.0 / max(self.intervals - 1, 1))
         f = r ** np.arange(self.intervals)
+        if self.end_grading > 1:
+            k = max(self.intervals // 4, 1)  # the last quarter shrinks geometrically to the end
+            f[-k:] /= self.end_grading ** (np.arange(1, k + 1) / k)
         return f / f.sum()
 
 

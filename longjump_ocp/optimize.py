@@ -63,6 +63,7 @@ class Problem:
     intervals: int = 40
     degree: int = 3
     grading: float = 4.0
+    end_grading: float = 1.0  # see collocation.Mesh
     max_tendon_strain: float = 1.0
     min_fibre_strain: float = -0.9
     max_fibre_strain: float = 2.0
@@ -81,6 +82,9 @@ class Problem:
     def keys(self) -> tuple[str, ...]:
         return tuple(d.key for d in self.decisions)
 
+    def mesh(self, intervals: int | None = None) -> Mesh:
+        return Mesh(intervals or self.intervals, self.degree, self.grading, self.end_grading)
+
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
              if f.name not in ("decisions", "multistart")}
@@ -90,7 +94,8 @@ class Problem:
         return d
 
 
-_SCALARS = {"intervals": int, "degree": int, "grading": float, "max_tendon_strain": float,
+_SCALARS = {"intervals": int, "degree": int, "grading": float, "end_grading": float,
+            "max_tendon_strain": float,
             "min_fibre_strain": float, "max_fibre_strain": float, "min_knee_angle": float,
             "trust_region": float, "refine_check": bool, "verify_tolerance": float, "max_iter": int,
             "tol": float, "sweep_guess": int}
@@ -248,7 +253,7 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
                        time.perf_counter() - t0)
     ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
-    mesh = Mesh(intervals or problem.intervals, problem.degree, problem.grading)
+    mesh = problem.mesh(intervals)
     tr, cold, warm = _solvers(structure, keys, _ranges(problem), ending, mesh, problem.max_iter, problem.tol)
 
     lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
@@ -438,7 +443,7 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
         summary["refinement_status"] = fine.status
     summary["solve_time"] = time.perf_counter() - t0
     tr = _solvers(dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force"), problem.keys,
-                  _ranges(problem), best.ending, Mesh(problem.intervals, problem.degree, problem.grading),
+                  _ranges(problem), best.ending, problem.mesh(),
                   problem.max_iter, problem.tol)[0]
     traj = tr.unpack(best.w)
     return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,

@@ -114,9 +114,7 @@ def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
         raise ValueError(f"no optimum sensitivities: the optimisation failed ({res.summary['reason']})")
     best = res.best
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
-    from .collocation import Mesh
-
-    mesh = Mesh(best.intervals, problem.degree, problem.grading)
+    mesh = problem.mesh(best.intervals)
     tr = _solvers(structure, problem.keys, _ranges(problem), best.ending, mesh, problem.max_iter,
                   problem.tol)[0]
     p = np.asarray(cfg.vector(), dtype=float)
