@@ -92,16 +92,23 @@ def compute(cfg: Config, spec: dict) -> dict:
             "optimum_time": t_opt, "optimum": res.summary, "config": res.config}
 
 
-def one_at_a_time(cfg: Config, entry: dict) -> list[dict]:
+def one_at_a_time(cfg: Config, entry: dict, problem=None) -> list[dict]:
     """The paper's finite changes: linear prediction from the gradient beside the re-computed change
-    (fixed technique, by IDAS)."""
+    (fixed technique: re-simulated by IDAS; at the optimum, with ``problem``: re-optimised, so the
+    technique adapts to the change)."""
+    from .optimize import optimize
+
     base = entry["value"]
     rows = []
     for key, kind, amount, paper in PAPER_CHANGES:
         v0 = cfg.get(key)
         v1 = v0 * amount if kind == "factor" else amount
         predicted = entry["gradient"][key] * (v1 - v0)
-        actual = simulate(cfg.replace(**{key: v1})).summary["distance"]
+        if problem is None:
+            actual = simulate(cfg.replace(**{key: v1})).summary["distance"]
+        else:
+            res = optimize(cfg.replace(**{key: v1}), problem)
+            actual = res.summary["distance"] if res.ok else None
         rows.append({"key": key, "change": f"x{amount:g}" if kind == "factor" else f"= {amount:g}",
                      "paper": paper, "linear_prediction_pct": 100 * predicted / base,
                      "recomputed_pct": None if actual is None else 100 * (actual / base - 1)})
@@ -184,11 +191,20 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None) -> dict
         for k, e in r["sens"]["decision"].items():
             top = ", ".join(f"{kk} {vv:+.3f}" for kk, vv in ranking(e, 4))
             lines.append(f"| {k} | {e['value']:.4f} | {top} |")
-    if spec["at"] == "fixed_technique" and q == "distance":
-        rows = one_at_a_time(at_cfg, entry)
+    if q == "distance":
+        at_opt = spec["at"] == "optimum"
+        if at_opt:  # re-optimise from the base config (its decisions start from the problem's guesses)
+            import dataclasses
+
+            problem = dataclasses.replace(spec["problem"], refine_check=False)
+            rows = one_at_a_time(cfg, entry, problem)
+        else:
+            rows = one_at_a_time(at_cfg, entry)
         doc["one_at_a_time"] = rows
+        how = "re-optimised (the technique adapts)" if at_opt else "re-computed (IDAS, same technique)"
         lines += ["", "## The paper's one-at-a-time changes", "",
-                  "Linear prediction (gradient x change) beside the re-computed change (IDAS) and the paper.",
+                  f"Linear prediction (gradient x change) beside the change {how}, and the paper's "
+                  "(which it reports at the fixed Fig. 2 technique).",
                   "", "| change | paper | linear prediction | re-computed |", "|---|---|---|---|"]
         for row in rows:
             rc = "no take-off" if row["recomputed_pct"] is None else f"{row['recomputed_pct']:+.1f} %"
