@@ -46,7 +46,8 @@ def _jump_function(structure: ModelStructure, rtol: float, atol: float, ending: 
     integ = ca.integrator("contact_sens", "idas", model.dae_dict(time_scaled=True), 0.0, 1.0, opts)
     out = integ(x0=x0, z0=z0, p=ca.vertcat(P, T))
     xe, ze = out["xf"], out["zf"]
-    g = model.events(xe, ze, P)[EVENT_NAMES.index(ending)]
+    # the spring-mass release is the same first event as the tendon going slack
+    g = model.events(xe, ze, P)[0 if ending == "spring_release" else EVENT_NAMES.index(ending)]
     tq = takeoff_quantities(xe, P)
     e0 = takeoff_quantities(x0, P)["energy"]
     y = ca.vertcat(tq["distance"], tq["takeoff_angle_deg"], tq["energy"] / e0, T)

@@ -136,3 +136,20 @@ def test_sensitivity_cli_json_and_report(tmp_path, capsys):
     bad.write_text("sensitivity: {at: somewhere}\n")
     assert main(["sensitivity", str(bad)]) == 2
     assert "sensitivity.at = 'somewhere'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("overrides, keys", [
+    (["model=spring_mass", "touchdown.vertical_speed=0", "touchdown.angle_of_attack=45"],
+     ["spring_mass.stiffness", "touchdown.angle_of_attack", "touchdown.speed", "body.mass"]),
+    (["muscle.force_length=true", "touchdown.angle_of_attack=58"],
+     ["muscle.optimal_length_ratio", "muscle.force_length_width", "muscle.max_stress", "touchdown.speed"]),
+])
+def test_variant_sensitivities_match_central_differences(overrides, keys):
+    """The spring-mass and force-length variants go through the same AD path."""
+    cfg = load_config(None, overrides)
+    sens = jump_sensitivities(cfg)
+    for key in keys:
+        fd = _central(cfg, key)
+        for q in ("distance", "contact_time"):
+            ad = sens[q]["gradient"][key]
+            assert abs(ad - fd[q]) <= max(1e-2 * abs(fd[q]), 1e-6), (key, q, ad, fd[q])
