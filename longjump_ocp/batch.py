@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from . import laws
-from .config import PARAM_KEYS, Config
+from .config import PARAM_KEYS, Config, ConfigError
 from .model import ModelStructure, build_model, takeoff_quantities
 
 #: Status codes of a batch jump.
@@ -130,6 +130,9 @@ class BatchEngine:
         smoothed ones; ``smoothing`` settings apply to the IDAS and collocation layers.
         """
         structure = dataclasses.replace(ModelStructure.from_config(cfg), exact=True)
+        if structure.activation:
+            raise ConfigError("activation.dynamics = true: not supported by the batch engine yet "
+                              "(issue 6); simulate and sensitivities at a fixed technique support it")
         return _engine(structure, float(h or cfg.batch.step))
 
     # ------------------------------------------------------------------ kernels

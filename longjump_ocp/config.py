@@ -117,6 +117,19 @@ class Simulation:
 
 
 @dataclass(frozen=True)
+class Activation:
+    dynamics: bool = _flag(False, "first-order activation dynamics (off: fully active from touch-down)")
+    preactivation: float = _num(1.0, lambda v: 0 <= v <= 1, "must be in [0, 1]",
+                                "a(0): activation at touch-down [-] (the paper discusses 0.6)")
+    excitation: float = _num(1.0, lambda v: 0 <= v <= 1, "must be in [0, 1]",
+                             "u: neural excitation during the contact [-]")
+    activation_time: float = _pos(0.015, "tau_act: time constant of rising activation [s]")
+    deactivation_time: float = _pos(0.05, "tau_deact: time constant of falling activation [s]")
+    min_activation: float = _num(0.01, lambda v: 0 <= v < 1, "must be in [0, 1)",
+                                 "a_min: floor of the effective activation [-]")
+
+
+@dataclass(frozen=True)
 class Batch:
     step: float = _num(1e-3, lambda v: 0 < v <= 5e-3, "must be in (0, 0.005] s",
                        "fixed step of the compiled batch kernel (IMEX RK, 2nd order) [s]")
@@ -125,10 +138,11 @@ class Batch:
 MODELS = ("two_segment", "spring_mass")
 SECTIONS: dict[str, type] = {
     "body": Body, "muscle": Muscle, "elastic": Elastic, "spring_mass": SpringMass,
-    "touchdown": Touchdown, "smoothing": Smoothing, "simulation": Simulation, "batch": Batch,
+    "touchdown": Touchdown, "activation": Activation, "smoothing": Smoothing, "simulation": Simulation,
+    "batch": Batch,
 }
 #: Sections whose numbers are model parameters (the vector ``p`` of the CasADi functions).
-MODEL_SECTIONS = ("body", "muscle", "elastic", "spring_mass", "touchdown")
+MODEL_SECTIONS = ("body", "muscle", "elastic", "spring_mass", "touchdown", "activation")
 
 
 def _section_keys(section: str, kind: str | None = None) -> list[str]:
@@ -151,6 +165,7 @@ class Config:
     elastic: Elastic = field(default_factory=Elastic)
     spring_mass: SpringMass = field(default_factory=SpringMass)
     touchdown: Touchdown = field(default_factory=Touchdown)
+    activation: Activation = field(default_factory=Activation)
     smoothing: Smoothing = field(default_factory=Smoothing)
     simulation: Simulation = field(default_factory=Simulation)
     batch: Batch = field(default_factory=Batch)

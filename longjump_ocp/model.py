@@ -28,7 +28,7 @@ ALGEBRAIC_NAMES = ("v_CE",)
 #: Named outputs of :attr:`TwoSegmentModel.outputs`, SI units, angles in degrees, powers delivered.
 OUTPUT_NAMES = (
     "F_G", "F_MTC", "F_SE", "F_CE", "F_PE", "eps_CE", "eps_SE", "eps_PE", "knee_angle", "leg_length",
-    "leg_angle", "l_MTC", "l_SE", "P_CE", "P_SE", "P_PE", "P_MTC", "energy",
+    "leg_angle", "l_MTC", "l_SE", "P_CE", "P_SE", "P_PE", "P_MTC", "energy", "activation",
 )
 #: Event functions, each positive during a regular contact: tendon strain (take-off when it returns
 #: to zero after loading), room to full knee extension, hip height, knee angle above the floor.
@@ -59,21 +59,26 @@ class ModelStructure:
     #: with v_CE from the inverse force-velocity law: bounded and well conditioned near the
     #: eccentric plateau, where v_CE is not; used by the collocation layer)
     algebraic: str = "velocity"
+    #: first-order activation dynamics: a sixth differential state a (config section ``activation``)
+    activation: bool = False
 
     @classmethod
     def from_config(cls, cfg: Config) -> ModelStructure:
         s = cfg.smoothing
         return cls(kind=cfg.model, exact=s.exact, strain_width=s.strain_width,
-                   velocity_width=s.velocity_width, force_length=cfg.muscle.force_length)
+                   velocity_width=s.velocity_width, force_length=cfg.muscle.force_length,
+                   activation=cfg.activation.dynamics and cfg.model == "two_segment")
 
 
 class TwoSegmentModel:
     """Symbols, expressions and CasADi Functions of the two-segment model for one structure."""
 
-    nx, nz = len(STATE_NAMES), len(ALGEBRAIC_NAMES)
+    nz = len(ALGEBRAIC_NAMES)
 
     def __init__(self, structure: ModelStructure):
         self.structure = structure
+        self.state_names = STATE_NAMES + (("a",) if structure.activation else ())
+        self.nx = len(self.state_names)
         self.x = ca.SX.sym("x", self.nx)
         self.z = ca.SX.sym("z", self.nz)
         self.p = ca.SX.sym("p", len(PARAM_KEYS))
@@ -87,7 +92,7 @@ class TwoSegmentModel:
         s, par = self.structure, self.par
         w_eps = None if s.exact else s.strain_width
         w_v = None if s.exact else s.velocity_width
-        px, py, vx, vy, l_ce = (self.x[i] for i in range(self.nx))
+        px, py, vx, vy, l_ce = (self.x[i] for i in range(5))
         G, N_ecc = par("muscle.hill_constant"), par("muscle.eccentric_enhancement")
         m, l_seg, g = par("body.mass"), par("body.segment_length"), par("body.gravity")
         r = par("muscle.moment_arm")
@@ -117,6 +122,16 @@ class TwoSegmentModel:
             f_v = laws.force_velocity(v_ce / geo.v_max, G, N_ecc, w_v)
         self.v_ce = v_ce
         f_act = f_v
+        if s.activation:
+            # a >= 0 from the dynamics; the floor a_min keeps dF_CE/dv_CE > 0 as a falls, so the
+            # equilibrium stays solvable for v_CE (a fibre damping would instead change the fully
+            # active model the paper uses; the floor leaves a = 1 exact)
+            a = self.x[5]
+            a_min = par("activation.min_activation")
+            self.activation_expr = a_min + (1 - a_min) * a
+            f_act = self.activation_expr * f_act
+        else:
+            self.activation_expr = 1.0 + 0 * px
         if s.force_length:
             f_act = f_act * laws.force_length(l_ce, par("muscle.optimal_length_ratio") * geo.l_f,
                                               par("muscle.force_length_width"), w_eps)
@@ -126,6 +141,11 @@ class TwoSegmentModel:
         ay = f_g * py / (m * l_leg) - g  # A7
 
         self.ode = ca.vertcat(vx, vy, ax, ay, v_ce)
+        if s.activation:
+            u = par("activation.excitation")
+            t_up, t_down = par("activation.activation_time"), par("activation.deactivation_time")
+            rising = 0.5 * (1 + ca.tanh((u - a) / 0.01))  # smooth switch of the time constant
+            self.ode = ca.vertcat(self.ode, (u - a) / (t_down + (t_up - t_down) * rising))
         self.alg = (f_ce + f_pe - f_se) / geo.F_max  # scaled to O(1) for the Newton iterations
 
         l_leg_dot = (px * vx + py * vy) / l_leg
@@ -139,6 +159,7 @@ class TwoSegmentModel:
             "knee_angle": phi * 180 / math.pi, "leg_length": l_leg,
             "leg_angle": ca.atan2(py, -px) * 180 / math.pi, "l_MTC": l_mtc, "l_SE": l_mtc - l_ce,
             "P_CE": p_ce, "P_SE": p_se, "P_PE": p_pe, "P_MTC": -f_se * l_mtc_dot, "energy": energy,
+            "activation": self.activation_expr,
         }
         self.named = named
         self.quad = ca.vertcat(p_ce, p_se, p_pe)
@@ -149,6 +170,8 @@ class TwoSegmentModel:
         l_leg0 = 2 * l_seg * ca.sin(phi0 / 2)
         self.x0_expr = ca.vertcat(-l_leg0 * ca.cos(alpha0), l_leg0 * ca.sin(alpha0),
                                   par("touchdown.speed"), par("touchdown.vertical_speed"), geo.l_f)
+        if s.activation:
+            self.x0_expr = ca.vertcat(self.x0_expr, par("activation.preactivation"))
         # F_SE = 0 and F_PE = 0 at touch-down: F_CE = 0 there, v_CE = -v_max
         self.z0_guess_expr = 0.0 if s.algebraic == "force" else -geo.v_max
         self.geometry = geo
@@ -247,6 +270,7 @@ class SpringMassModel(TwoSegmentModel):
             "eps_SE": (l0 - l_leg) / l0, "eps_PE": zero, "knee_angle": zero + 180.0, "leg_length": l_leg,
             "leg_angle": ca.atan2(py, -px) * 180 / math.pi, "l_MTC": zero, "l_SE": zero,
             "P_CE": zero, "P_SE": leg_power, "P_PE": zero, "P_MTC": leg_power, "energy": energy,
+            "activation": zero,
         }
         # the spring's work is the "SE" quadrature: E(t) - E(0) = W_SE(t) = -1/2 k (l0 - l_leg)^2
         self.quad = ca.vertcat(zero, leg_power, zero)

@@ -29,7 +29,7 @@ UNITS = {
     "F_G": "N", "F_MTC": "N", "F_SE": "N", "F_CE": "N", "F_PE": "N", "eps_CE": "-", "eps_SE": "-",
     "eps_PE": "-", "knee_angle": "deg", "leg_length": "m", "leg_angle": "deg", "l_MTC": "m", "l_SE": "m",
     "P_CE": "W", "P_SE": "W", "P_PE": "W", "P_MTC": "W", "energy": "J", "W_CE": "J", "W_SE": "J",
-    "W_PE": "J",
+    "W_PE": "J", "a": "-", "activation": "-",
 }
 
 #: Summary entries and their units (documented in the README).

@@ -23,7 +23,7 @@ import casadi as ca
 import numpy as np
 
 from .config import Config
-from .model import EVENT_NAMES, OUTPUT_NAMES, QUAD_NAMES, RELEASE, STATE_NAMES, ModelStructure, build_model
+from .model import EVENT_NAMES, OUTPUT_NAMES, QUAD_NAMES, RELEASE, ModelStructure, build_model
 from .results import SimulationResult, summarize
 
 _CHUNK = 50  # output steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
@@ -245,7 +245,7 @@ def _assemble(run: _Run, points: list[_Point], status: str, ending: str | None, 
     Z = np.column_stack([p.z for p in points])
     Y = np.asarray(run.model.outputs.map(len(points))(X, Z, run.p))
     series = {"t": np.array([p.t for p in points])}
-    series.update({n: X[i] for i, n in enumerate(STATE_NAMES)})
+    series.update({n: X[i] for i, n in enumerate(run.model.state_names)})
     series["v_CE"] = Z[0]
     series.update({n: Y[i] for i, n in enumerate(OUTPUT_NAMES)})
     Q = np.column_stack([p.q for p in points])

@@ -316,9 +316,14 @@ def test_replace_validates(changes):
         Config().replace(**changes)
 
 
+ACTIVATION_KEYS = ("activation.preactivation", "activation.excitation", "activation.activation_time",
+                   "activation.deactivation_time", "activation.min_activation")
+
+
 def test_param_keys_are_every_numeric_key_of_the_model_sections():
+    # MODEL.md's table, plus the activation section (a section MODEL.md allows configs to add)
     assert len(PARAM_KEYS) == len(set(PARAM_KEYS))
-    assert set(PARAM_KEYS) == set(SPEC_NUMERIC_KEYS)
+    assert set(PARAM_KEYS) == set(SPEC_NUMERIC_KEYS) | set(ACTIVATION_KEYS)
 
 
 def test_vector_follows_param_keys_order():

@@ -74,9 +74,11 @@ def test_elasticities_are_scaled_gradients_and_rank_what_matters():
     for key in ("muscle.mass", "muscle.max_stress", "touchdown.speed"):
         assert d["elasticity"][key] == pytest.approx(d["gradient"][key] * cfg.get(key) / d["value"])
     assert d["elasticity"]["touchdown.vertical_speed"] is not None
-    top = [k for k, _ in ranking(d, 6)]
-    # strength matters, muscle speed hardly (paper: sigma_max and m_MTC strong, v_max < 1 %)
-    assert "muscle.max_stress" in top and "muscle.mass" in top
+    sixth = abs(ranking(d, 6)[-1][1])
+    # strength matters, muscle speed hardly (paper: sigma_max and m_MTC strong, v_max < 1 %);
+    # m_MTC ties with rho_MTC and the body mass (|elasticity| equal), so compare magnitudes
+    for key in ("muscle.max_stress", "muscle.mass"):
+        assert abs(d["elasticity"][key]) >= sixth - 1e-6
     assert abs(d["elasticity"]["muscle.max_strain_rate"]) < 0.1 * abs(d["elasticity"]["muscle.max_stress"])
 
 

@@ -1,0 +1,67 @@
+"""Activation dynamics (issue 6, first part): the plain model as its limit, the first-order law,
+preactivation, AD sensitivities, and clear refusals where a layer does not support it yet."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from longjump_ocp import load_config, simulate
+from longjump_ocp.batch import BatchEngine
+from longjump_ocp.config import ConfigError
+from longjump_ocp.sensitivity import jump_sensitivities
+
+ON = ["activation.dynamics=true"]
+
+
+def test_full_excitation_and_activation_reproduce_the_plain_model():
+    plain = simulate(load_config(None)).summary
+    act = simulate(load_config(None, ON)).summary
+    for key in ("distance", "takeoff_angle_deg", "energy_ratio", "contact_time", "peak_grf"):
+        assert act[key] == pytest.approx(plain[key], rel=1e-7), key
+
+
+def test_activation_follows_the_first_order_law_while_it_rises():
+    """u = 1 from a(0) = 0.6: a(t) = 1 - 0.4 exp(-t / tau_act) while u - a >> the switch width."""
+    cfg = load_config(None, ON + ["activation.preactivation=0.6"])
+    s = simulate(cfg).series
+    tau = cfg.activation.activation_time
+    rising = (1 - s["a"]) > 0.05
+    expected = 1 - 0.4 * np.exp(-s["t"][rising] / tau)
+    assert np.max(np.abs(s["a"][rising] - expected)) < 2e-3
+    a_min = cfg.activation.min_activation
+    np.testing.assert_allclose(s["activation"], a_min + (1 - a_min) * s["a"], rtol=1e-12)
+
+
+def test_preactivation_weakens_the_first_force_peak():
+    """The paper: a realistic 60 % preactivation does not reproduce the measured 7-8 kN first peak."""
+    full = simulate(load_config(None, ON)).summary
+    pre = simulate(load_config(None, ON + ["activation.preactivation=0.6"])).summary
+    assert pre["peak_grf"] < full["peak_grf"] < 7000
+    assert pre["distance"] < full["distance"]
+
+
+@pytest.mark.parametrize("key", ["activation.preactivation", "activation.activation_time",
+                                 "activation.excitation"])
+def test_activation_sensitivities_match_central_differences(key):
+    cfg = load_config(None, ON + ["activation.preactivation=0.6", "activation.excitation=0.9"])
+    sens = jump_sensitivities(cfg)
+    v = cfg.get(key)
+    h = 1e-3 * v
+    tight = cfg.replace(**{"simulation.rtol": 1e-10, "simulation.atol": 1e-11})
+    a = simulate(tight.replace(**{key: v + h})).summary
+    b = simulate(tight.replace(**{key: v - h})).summary
+    for q in ("distance", "contact_time"):
+        fd = (a[q] - b[q]) / (2 * h)
+        ad = sens[q]["gradient"][key]
+        assert abs(ad - fd) <= max(1e-2 * abs(fd), 1e-6), (q, ad, fd)
+
+
+def test_layers_without_activation_support_refuse_it_in_one_line():
+    cfg = load_config(None, ON)
+    with pytest.raises(ConfigError, match="activation.dynamics = true: not supported by the batch engine"):
+        BatchEngine.for_config(cfg)
+    from longjump_ocp.optimize import parse_problem
+
+    with pytest.raises(ConfigError, match="not supported by the optimisation"):
+        parse_problem({"decision": {"touchdown.angle_of_attack": {"min": 50, "max": 80}}}, cfg)
