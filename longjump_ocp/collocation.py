@@ -7,7 +7,8 @@ holds at the Radau points. The touch-down state is the model's function of the p
 decision parameters (angle of attack, knee angle, muscle design: any numeric config key) enter
 through it and through the dynamics.
 
-Layout of the decision vector ``w`` (``nθ`` decision parameters, n = 5 states, one algebraic)::
+Layout of the decision vector ``w`` (``nθ`` decision parameters, n states: 5, or 6 with activation
+dynamics; one algebraic)::
 
     w[0 : nθ]                       s, the decision parameters scaled to their bounds, order of
                                     ``keys``: θ = lower + (upper - lower) s, s in [0, 1] (IPOPT is
@@ -48,7 +49,7 @@ import numpy as np
 from .config import PARAM_KEYS
 from .model import ModelStructure, build_model, takeoff_quantities
 
-NX, NZ = 5, 1
+NZ = 1  # one algebraic unknown (v_CE, or the fibre force in force form)
 #: Path constraints at every collocation point, each bounded [lower, upper] by the problem.
 PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
 ENDINGS = ("tendon_slack", "knee_extension")
@@ -95,6 +96,7 @@ class Transcription:
         self.lower = np.array([r[0] for r in ranges], dtype=float)
         self.span = np.array([r[1] - r[0] for r in ranges], dtype=float)
         self.model = build_model(structure)
+        self.nx = self.model.nx  # differential states (5; 6 with activation dynamics)
         self._build()
 
     # ------------------------------------------------------------------ layout helpers
@@ -104,7 +106,7 @@ class Transcription:
 
     def interval_offset(self, k: int) -> int:
         d = self.mesh.degree
-        return self.n_theta + 1 + k * (NX + d * (NX + NZ))
+        return self.n_theta + 1 + k * (self.nx + d * (self.nx + NZ))
 
     def _build(self):
         m, mesh = self.model, self.mesh
@@ -115,7 +117,7 @@ class Transcription:
         frac = mesh.fractions()
         self.fractions = frac
 
-        nw = self.interval_offset(N) + NX
+        nw = self.interval_offset(N) + self.nx
         W = ca.MX.sym("w", nw)
         p_nlp = ca.MX.sym("p", len(PARAM_KEYS))
         theta = self.lower + self.span * W[: self.n_theta]
@@ -126,8 +128,8 @@ class Transcription:
         p = ca.vertcat(*entries)
 
         # one interval as a Function (mapped over N intervals: a small graph, fast to build)
-        Xk = ca.MX.sym("Xk", NX)
-        Xc = ca.MX.sym("Xc", NX, d)
+        Xk = ca.MX.sym("Xk", self.nx)
+        Xc = ca.MX.sym("Xc", self.nx, d)
         Zc = ca.MX.sym("Zc", NZ, d)
         hk = ca.MX.sym("h")
         pk = ca.MX.sym("pk", len(PARAM_KEYS))
@@ -137,23 +139,23 @@ class Transcription:
         colloc = ca.horzcat(Xk, Xc) @ C - hk * ode
         geo_lf = m.geometry_function(pk)[list(vars(m.geometry)).index("l_f")]
         path = ca.vertcat(ev[0, :], ev[1, :], ev[3, :] * 180 / math.pi, (Xc[4, :] - geo_lf) / geo_lf)
-        g_int = ca.vertcat(ca.vertcat(colloc, alg, path))  # (NX + 1 + 4) x d
+        g_int = ca.vertcat(ca.vertcat(colloc, alg, path))  # (self.nx + 1 + 4) x d
         x_end = ca.horzcat(Xk, Xc) @ D
         interval = ca.Function("interval", [Xk, Xc, Zc, hk, pk], [ca.vec(g_int), x_end])
 
         xs, xcs, zcs = [], [], []
         for k in range(N):
             o = self.interval_offset(k)
-            xs.append(W[o: o + NX])
-            block = ca.reshape(W[o + NX: o + NX + d * (NX + NZ)], NX + NZ, d)
-            xcs.append(block[:NX, :])
-            zcs.append(block[NX:, :])
-        XN = W[nw - NX:]
+            xs.append(W[o: o + self.nx])
+            block = ca.reshape(W[o + self.nx: o + self.nx + d * (self.nx + NZ)], self.nx + NZ, d)
+            xcs.append(block[:self.nx, :])
+            zcs.append(block[self.nx:, :])
+        XN = W[nw - self.nx:]
         self.w = W
 
         x0 = m.initial(p)[0]
         g_parts = [xs[0] - x0]
-        n_per = d * (NX + NZ + len(PATH))
+        n_per = d * (self.nx + NZ + len(PATH))
         for k in range(N):
             gk, xe = interval(xs[k], xcs[k], zcs[k], T * frac[k], p)
             nxt = xs[k + 1] if k + 1 < N else XN
@@ -161,7 +163,7 @@ class Transcription:
         evN = m.events(XN, 0, p)
         g_parts.append(evN[0] if self.ending in FIRST_EVENT_ENDINGS else evN[1] - KNEE_GAP)
         self.g = ca.vertcat(*g_parts)
-        self.n_per_interval = n_per + NX
+        self.n_per_interval = n_per + self.nx
 
         tq = takeoff_quantities(XN, p)
         self.distance = tq["distance"]
@@ -190,20 +192,21 @@ class Transcription:
         lbg, ubg = np.zeros(ng), np.zeros(ng)
         d = self.mesh.degree
         for k in range(self.mesh.intervals):
-            base = NX + k * self.n_per_interval
-            block = d * (NX + NZ + len(PATH))
-            rows = np.arange(block).reshape(d, NX + NZ + len(PATH))  # column-major vec of g_int
+            base = self.nx + k * self.n_per_interval
+            block = d * (self.nx + NZ + len(PATH))
+            rows = np.arange(block).reshape(d, self.nx + NZ + len(PATH))  # column-major vec of g_int
             # vec() stacks columns: collocation point j occupies rows j*(n+1+m) .. (j+1)*(n+1+m)
             for j in range(d):
-                r = base + rows[j, NX + NZ:]
+                r = base + rows[j, self.nx + NZ:]
                 lbg[r], ubg[r] = path_lo, path_hi
         # The last Radau point is the take-off state itself: there the path bound that the ending
         # makes an equality (tendon strain >= 0, or knee gap >= KNEE_GAP) would duplicate the
         # terminal constraint; dropping it keeps the active constraints independent (a singular
         # KKT matrix otherwise makes the parametric sensitivities fail).
-        last = NX + (self.mesh.intervals - 1) * self.n_per_interval + (d - 1) * (NX + NZ + len(PATH))
+        per_point = self.nx + NZ + len(PATH)
+        last = self.nx + (self.mesh.intervals - 1) * self.n_per_interval + (d - 1) * per_point
         dup = PATH.index("tendon_strain" if self.ending in FIRST_EVENT_ENDINGS else "knee_gap")
-        lbg[last + NX + NZ + dup] = -np.inf
+        lbg[last + self.nx + NZ + dup] = -np.inf
         return lbw, ubw, lbg, ubg
 
     def times(self, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -217,7 +220,7 @@ class Transcription:
         algebraic unknown ``z`` on the same times, interpolated onto the collocation times of
         contact time ``T``."""
         starts, tc = self.times(T)
-        names = ("x", "y", "vx", "vy", "l_CE")
+        names = self.model.state_names
 
         def at(t):
             return [float(np.interp(t, series["t"], series[n])) for n in names]
@@ -241,12 +244,12 @@ class Transcription:
         for k in range(N):
             o = self.interval_offset(k)
             t.append(starts[k])
-            X.append(w[o: o + NX])
+            X.append(w[o: o + self.nx])
             Z.append(np.nan)
             for j in range(d):
-                q = o + NX + j * (NX + NZ)
+                q = o + self.nx + j * (self.nx + NZ)
                 t.append(tc[k, j])
-                X.append(w[q: q + NX])
-                Z.append(w[q + NX])
+                X.append(w[q: q + self.nx])
+                Z.append(w[q + self.nx])
         return {"theta": theta, "T": T, "t": np.array(t), "X": np.array(X).T, "v_CE": np.array(Z),
-                "XN": w[-NX:]}
+                "XN": w[-self.nx:]}

@@ -40,7 +40,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .collocation import ENDINGS, NX, Mesh, Transcription
+from .collocation import ENDINGS, Mesh, Transcription
 from .config import PARAM_KEYS, Config, ConfigError, load_with_section, parse_number
 from .model import ModelStructure
 from .results import SimulationResult, versions
@@ -236,8 +236,8 @@ def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
     for k in range(tr.mesh.intervals):
         o = tr.interval_offset(k)
         for j in range(tr.mesh.degree):
-            q = o + NX + j * (NX + 1)
-            lbw[q + NX], ubw[q + NX] = f_lo, f_hi
+            q = o + tr.nx + j * (tr.nx + 1)
+            lbw[q + tr.nx], ubw[q + tr.nx] = f_lo, f_hi
     return lbw, ubw, lbg, ubg
 
 
