@@ -103,9 +103,6 @@ _SCALARS = {"intervals": int, "degree": int, "grading": float, "end_grading": fl
 
 def parse_problem(data, cfg: Config) -> Problem:
     """Validate the ``optimize`` section against ``cfg`` (one-line ConfigError on bad input)."""
-    if cfg.activation.dynamics:
-        raise ConfigError("activation.dynamics = true: not supported by the optimisation yet (issue 6); "
-                          "simulate and sensitivities at a fixed technique support it")
     if not isinstance(data, dict) or "decision" not in data:
         raise ConfigError(f"optimize = {data!r}: must be a mapping with a 'decision' entry")
     allowed = {"decision", "ending", "multistart", "continuation", *_SCALARS}

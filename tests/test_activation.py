@@ -57,11 +57,27 @@ def test_activation_sensitivities_match_central_differences(key):
         assert abs(ad - fd) <= max(1e-2 * abs(fd), 1e-6), (q, ad, fd)
 
 
-def test_layers_without_activation_support_refuse_it_in_one_line():
-    cfg = load_config(None, ON)
+def test_the_batch_engine_refuses_activation_in_one_line():
     with pytest.raises(ConfigError, match="activation.dynamics = true: not supported by the batch engine"):
-        BatchEngine.for_config(cfg)
-    from longjump_ocp.optimize import parse_problem
+        BatchEngine.for_config(load_config(None, ON))
 
-    with pytest.raises(ConfigError, match="not supported by the optimisation"):
-        parse_problem({"decision": {"touchdown.angle_of_attack": {"min": 50, "max": 80}}}, cfg)
+
+def test_optimum_with_full_excitation_reproduces_the_plain_optimum_and_preactivation_costs():
+    """Issue 6: with excitation 1 and no preactivation lag the activation variant's optimum equals
+    the plain model's within 0.1 %; 60 % preactivation jumps shorter, and IDAS confirms it."""
+    import dataclasses
+    from pathlib import Path
+
+    from longjump_ocp.optimize import load_problem, optimize
+
+    cfg, problem = load_problem(Path(__file__).resolve().parents[1] / "configs" / "optimal_technique.yaml")
+    problem = dataclasses.replace(problem, multistart=(), refine_check=False)
+    plain = optimize(cfg, problem).summary
+    act = optimize(cfg.replace(**{"activation.dynamics": True}), problem).summary
+    assert act["status"] == "optimal"
+    assert act["distance"] == pytest.approx(plain["distance"], rel=1e-3)
+    alpha = "touchdown.angle_of_attack"
+    assert act["decision"][alpha] == pytest.approx(plain["decision"][alpha], abs=0.05)
+    pre = optimize(cfg.replace(**{"activation.dynamics": True, "activation.preactivation": 0.6}), problem)
+    assert pre.ok and pre.summary["distance"] < plain["distance"]
+    assert abs(pre.summary["resimulation_difference"]) < 2e-3
