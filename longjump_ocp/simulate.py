@@ -22,7 +22,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .config import Config
+from .config import PARAM_KEYS, Config
 from .model import EVENT_NAMES, OUTPUT_NAMES, QUAD_NAMES, RELEASE, ModelStructure, build_model
 from .results import SimulationResult, summarize
 
@@ -67,8 +67,12 @@ def _integrators(structure: ModelStructure, rtol: float, atol: float):
 class _Run:
     """The integration of one jump: holds the integrators, parameters and the sampled trajectory."""
 
-    def __init__(self, cfg: Config):
+    def __init__(self, cfg: Config, controls: dict | None = None):
         self.cfg = cfg
+        # piecewise-constant controls: key -> (knots t_0 = 0 < t_1 < ... < t_N, values for each
+        # [t_k, t_k+1)); the last value holds after t_N
+        self.controls = {k: (np.asarray(t, dtype=float), np.asarray(v, dtype=float))
+                         for k, (t, v) in (controls or {}).items()}
         self.structure = ModelStructure.from_config(cfg)
         self.model = build_model(self.structure)
         sim = cfg.simulation
@@ -77,16 +81,44 @@ class _Run:
         self.h = sim.output_step
         self.min_knee = math.radians(sim.min_knee_angle)
 
+    def p_at(self, t: float) -> np.ndarray:
+        """The parameter vector in force from time ``t`` on (controls at their value there)."""
+        if not self.controls:
+            return self.p
+        p = self.p.copy()
+        for key, (knots, values) in self.controls.items():
+            k = int(np.searchsorted(knots, t + 1e-12, side="right")) - 1
+            p[PARAM_KEYS.index(key)] = values[min(max(k, 0), len(values) - 1)]
+        return p
+
+    def next_knot(self, t: float) -> float | None:
+        later = [kn[kn > t + 1e-12] for kn, _ in self.controls.values()]
+        later = [float(x[0]) for x in later if len(x)]
+        return min(later) if later else None
+
     def step(self, a: _Point, T: float) -> _Point:
-        """Integrate from ``a`` over ``T`` seconds."""
+        """Integrate from ``a`` over ``T`` seconds (controls as in force at ``a``)."""
         try:
-            r = self.step_int(x0=a.x, z0=a.z, p=np.r_[self.p, T])
+            r = self.step_int(x0=a.x, z0=a.z, p=np.r_[self.p_at(a.t), T])
         except RuntimeError as exc:
             raise _StepFailed(_idas_message(exc)) from None
         return _Point(a.t + T, _col(r["xf"]), _col(r["zf"]), a.q + _col(r["qf"]))
 
     def chunk(self, a: _Point) -> list[_Point]:
-        """_CHUNK output steps from ``a``; if IDAS fails, single steps up to the failing one."""
+        """_CHUNK output steps from ``a``; if IDAS fails, single steps up to the failing one.
+        With controls, single steps that end on every knot (a control changes only between calls)."""
+        if self.controls:
+            points, cur = [], a
+            for _ in range(_CHUNK):
+                T, knot = self.h, self.next_knot(cur.t)
+                if knot is not None and knot - cur.t < T:
+                    T = knot - cur.t
+                try:
+                    cur = self.step(cur, T)
+                except _StepFailed:
+                    break
+                points.append(cur)
+            return points
         integrator = self.first_int if a.t == 0.0 else self.chunk_int
         try:
             r = integrator(x0=a.x, z0=a.z, p=np.r_[self.p, _CHUNK * self.h])
@@ -110,14 +142,15 @@ class _Run:
         G[3] -= self.min_knee  # knee angle above its floor
         return G
 
-    def locate(self, a: _Point, g_a: float, which: int, g_b: float | None) -> _Point | None:
+    def locate(self, a: _Point, g_a: float, which: int, g_b: float | None,
+               T_b: float | None = None) -> _Point | None:
         """The point where event ``which`` crosses zero in (a.t, a.t + h], to ``event_tol``.
 
         Illinois (false position that halves the stale end) on the step duration; where IDAS fails
         (``g_b`` None, or a failed trial) the bracket is bisected instead. Returns the first point
         at or just past the crossing, or None if IDAS fails before the event function vanishes.
         """
-        lo, hi, f_lo, f_hi = 0.0, self.h, g_a, g_b
+        lo, hi, f_lo, f_hi = 0.0, self.h if T_b is None else T_b, g_a, g_b
         side = 0
         while hi - lo > self.cfg.simulation.event_tol:
             if f_hi is None:
@@ -173,7 +206,7 @@ _REASONS = {
 _ECCENTRIC_U = 5.0
 
 
-def simulate(cfg: Config) -> SimulationResult:
+def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     """Simulate the contact phase of one jump from touch-down to take-off.
 
     Returns a :class:`~longjump_ocp.results.SimulationResult`; ``result.status`` is ``"takeoff"``
@@ -181,12 +214,15 @@ def simulate(cfg: Config) -> SimulationResult:
     ``"no_takeoff"``, ``"knee_collapse"``, ``"hip_on_ground"``, ``"integrator_failure"``, with a
     readable ``result.reason``. Only a take-off carries a distance.
 
+    ``controls`` (optional): ``{config key: (knots, values)}``, piecewise-constant values of numeric
+    keys over time, e.g. the excitation profile of an optimum (knots t_0 = 0 < ... < t_N [s]).
+
     >>> from longjump_ocp import load_config, simulate
     >>> res = simulate(load_config("configs/fig2.yaml"))  # doctest: +SKIP
     >>> round(res.summary["distance"], 2)  # doctest: +SKIP
     6.19
     """
-    run = _Run(cfg)
+    run = _Run(cfg, controls)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))
     z0 = _col(run.model.consistent_z(z0, x0, run.p))
     points = [_Point(0.0, x0, z0, np.zeros(len(QUAD_NAMES)))]
@@ -201,7 +237,7 @@ def simulate(cfg: Config) -> SimulationResult:
             crossed = [i for i in range(len(EVENT_NAMES)) if g[i] <= 0 < g_prev[i] and (i or loaded)]
             if crossed:
                 a = points[-1]
-                hits = [(run.locate(a, g_prev[i], i, g[i]), i) for i in crossed]
+                hits = [(run.locate(a, g_prev[i], i, g[i], pt.t - a.t), i) for i in crossed]
                 end, which = min(hits, key=lambda h: h[0].t)
                 return _finish(run, points + [end], EVENT_NAMES[which])
             loaded = loaded or g[0] > 0

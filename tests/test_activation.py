@@ -81,3 +81,16 @@ def test_optimum_with_full_excitation_reproduces_the_plain_optimum_and_preactiva
     pre = optimize(cfg.replace(**{"activation.dynamics": True, "activation.preactivation": 0.6}), problem)
     assert pre.ok and pre.summary["distance"] < plain["distance"]
     assert abs(pre.summary["resimulation_difference"]) < 2e-3
+
+
+def test_piecewise_constant_controls_in_simulate():
+    """A constant profile equals the constant parameter; a knot changes the excitation exactly there."""
+    cfg = load_config(None, ON)
+    const = simulate(cfg.replace(**{"activation.excitation": 0.7}))
+    prof = simulate(cfg, controls={"activation.excitation": ([0.0, 0.05], [0.7])})
+    assert prof.summary["distance"] == pytest.approx(const.summary["distance"], rel=1e-6)
+    switch = simulate(cfg, controls={"activation.excitation": ([0.0, 0.03, 0.06], [1.0, 0.5])})
+    s = switch.series
+    assert 0.03 in np.round(s["t"], 12)  # a sample lands on the knot
+    before, after = s["a"][s["t"] <= 0.03], s["a"][s["t"] > 0.0301]
+    assert np.all(before > 0.999) and after[-1] < 0.9  # full until the knot, decaying after it
