@@ -89,10 +89,11 @@ class Transcription:
     """The collocation NLP for one model structure, ending, decision keys and mesh."""
 
     def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh,
-                 ranges: tuple[tuple[float, float], ...]):
+                 ranges: tuple[tuple[float, float], ...], controls: tuple[str, ...] = ()):
         if ending not in ENDINGS + FIRST_EVENT_ENDINGS:
             raise ValueError(f"ending {ending!r}: must be one of {ENDINGS + FIRST_EVENT_ENDINGS}")
         self.structure, self.keys, self.ending, self.mesh = structure, tuple(keys), ending, mesh
+        self.controls = tuple(controls)  # keys held constant on each interval, free per interval
         self.lower = np.array([r[0] for r in ranges], dtype=float)
         self.span = np.array([r[1] - r[0] for r in ranges], dtype=float)
         self.model = build_model(structure)
@@ -104,9 +105,14 @@ class Transcription:
     def n_theta(self) -> int:
         return len(self.keys)
 
+    @property
+    def control_offset(self) -> int:
+        return self.n_theta + 1
+
     def interval_offset(self, k: int) -> int:
         d = self.mesh.degree
-        return self.n_theta + 1 + k * (self.nx + d * (self.nx + NZ))
+        n_u = len(self.controls) * self.mesh.intervals
+        return self.n_theta + 1 + n_u + k * (self.nx + d * (self.nx + NZ))
 
     def _build(self):
         m, mesh = self.model, self.mesh
@@ -157,7 +163,11 @@ class Transcription:
         g_parts = [xs[0] - x0]
         n_per = d * (self.nx + NZ + len(PATH))
         for k in range(N):
-            gk, xe = interval(xs[k], xcs[k], zcs[k], T * frac[k], p)
+            pk_entries = [p[i] for i in range(len(PARAM_KEYS))]
+            for c, key in enumerate(self.controls):  # this interval's control values
+                pk_entries[PARAM_KEYS.index(key)] = W[self.control_offset + k * len(self.controls) + c]
+            pk = ca.vertcat(*pk_entries) if self.controls else p
+            gk, xe = interval(xs[k], xcs[k], zcs[k], T * frac[k], pk)
             nxt = xs[k + 1] if k + 1 < N else XN
             g_parts += [gk, nxt - xe]
         evN = m.events(XN, 0, p)
@@ -180,7 +190,7 @@ class Transcription:
         """The NLP's scaled s -> decision values in config units."""
         return self.lower + self.span * np.asarray(s, dtype=float)
 
-    def bounds(self, path_lo, path_hi, T_range=(0.005, 0.6)):
+    def bounds(self, path_lo, path_hi, T_range=(0.005, 0.6), control_range=(0.0, 1.0)):
         """(lbw, ubw, lbg, ubg): s in [0, 1], path-constraint bounds per ``PATH`` (the knee-gap
         lower bound is raised to at least KNEE_GAP)."""
         path_lo = np.array(path_lo, dtype=float)
@@ -189,6 +199,9 @@ class Transcription:
         lbw, ubw = np.full(nw, -np.inf), np.full(nw, np.inf)
         lbw[: self.n_theta], ubw[: self.n_theta] = 0.0, 1.0
         lbw[self.n_theta], ubw[self.n_theta] = T_range
+        n_u = len(self.controls) * self.mesh.intervals
+        lbw[self.control_offset: self.control_offset + n_u] = control_range[0]
+        ubw[self.control_offset: self.control_offset + n_u] = control_range[1]
         lbg, ubg = np.zeros(ng), np.zeros(ng)
         d = self.mesh.degree
         for k in range(self.mesh.intervals):
@@ -215,7 +228,7 @@ class Transcription:
         h = self.fractions * T
         return starts, starts[:-1, None] + h[:, None] * self.tau[None, :]
 
-    def guess_from(self, theta, T, series, z) -> np.ndarray:
+    def guess_from(self, theta, T, series, z, control_values=()) -> np.ndarray:
         """Initial guess from a simulated trajectory (``series`` with t, x, y, vx, vy, l_CE) and the
         algebraic unknown ``z`` on the same times, interpolated onto the collocation times of
         contact time ``T``."""
@@ -225,7 +238,8 @@ class Transcription:
         def at(t):
             return [float(np.interp(t, series["t"], series[n])) for n in names]
 
-        parts = [self.scaled(theta), [T]]
+        parts = [self.scaled(theta), [T], np.tile(np.asarray(control_values, dtype=float),
+                                                  self.mesh.intervals) if self.controls else []]
         for k in range(self.mesh.intervals):
             parts.append(at(starts[k]))
             for j in range(self.mesh.degree):
@@ -251,5 +265,8 @@ class Transcription:
                 t.append(tc[k, j])
                 X.append(w[q: q + self.nx])
                 Z.append(w[q + self.nx])
+        n_u = len(self.controls) * N
+        u = w[self.control_offset: self.control_offset + n_u].reshape(N, len(self.controls))
         return {"theta": theta, "T": T, "t": np.array(t), "X": np.array(X).T, "v_CE": np.array(Z),
-                "XN": w[-self.nx:]}
+                "XN": w[-self.nx:], "knots": self.times(T)[0],
+                "controls": {key: u[:, c] for c, key in enumerate(self.controls)}}

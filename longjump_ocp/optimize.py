@@ -72,6 +72,8 @@ class Problem:
     multistart: tuple[tuple[tuple[str, float], ...], ...] = ()
     refine_check: bool = True
     verify_tolerance: float = 0.005  # |IDAS re-simulation / collocation - 1| above this: not optimal
+    #: piecewise-constant controls, one value per collocation interval (e.g. activation.excitation)
+    controls: tuple[Decision, ...] = ()
     sweep_guess: int = 0  # > 0: start from the best of a batch-engine grid with this many values per decision
     continuation_key: str | None = None  # optimise at each value in turn, warm-started from the last
     continuation_values: tuple[float, ...] = ()
@@ -87,8 +89,9 @@ class Problem:
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-             if f.name not in ("decisions", "multistart")}
+             if f.name not in ("decisions", "multistart", "controls")}
         d["decision"] = {x.key: {"min": x.lower, "max": x.upper, "guess": x.guess} for x in self.decisions}
+        d["controls"] = {x.key: {"min": x.lower, "max": x.upper} for x in self.controls}
         d["multistart"] = [dict(s) for s in self.multistart]
         d["continuation_values"] = list(self.continuation_values)
         return d
@@ -105,7 +108,7 @@ def parse_problem(data, cfg: Config) -> Problem:
     """Validate the ``optimize`` section against ``cfg`` (one-line ConfigError on bad input)."""
     if not isinstance(data, dict) or "decision" not in data:
         raise ConfigError(f"optimize = {data!r}: must be a mapping with a 'decision' entry")
-    allowed = {"decision", "ending", "multistart", "continuation", *_SCALARS}
+    allowed = {"decision", "ending", "multistart", "continuation", "controls", *_SCALARS}
     extra = sorted(set(data) - allowed)
     if extra:
         raise ConfigError(f"optimize.{extra[0]}: unknown entry; allowed: {', '.join(sorted(allowed))}")
@@ -151,6 +154,18 @@ def parse_problem(data, cfg: Config) -> Problem:
         if not isinstance(s, dict) or set(s) - {d.key for d in decisions}:
             raise ConfigError(f"optimize.multistart[{i}] = {s!r}: must map decision keys to guesses")
         starts.append(tuple((k, parse_number(f"optimize.multistart[{i}].{k}", v)) for k, v in s.items()))
+    controls = []
+    for key, spec in (data.get("controls") or {}).items():
+        where = f"optimize.controls.{key}"
+        if key not in PARAM_KEYS:
+            raise ConfigError(f"{where}: not a numeric model key; allowed: {', '.join(PARAM_KEYS)}")
+        if not isinstance(spec, dict) or set(spec) != {"min", "max"}:
+            raise ConfigError(f"{where} = {spec!r}: must be {{min, max}}")
+        lo, hi = parse_number(f"{where}.min", spec["min"]), parse_number(f"{where}.max", spec["max"])
+        cfg.replace(**{key: lo})
+        cfg.replace(**{key: hi})
+        controls.append(Decision(key, lo, hi, min(max(float(cfg.get(key)), lo), hi)))
+    kw["controls"] = tuple(controls)
     if "continuation" in data:
         c = data["continuation"]
         if not isinstance(c, dict) or set(c) != {"key", "values"} or not isinstance(c["values"], list) \
@@ -193,6 +208,8 @@ class Attempt:
     lam_x: np.ndarray | None = None  # multipliers at the solution (bounds, constraints)
     lam_g: np.ndarray | None = None
     intervals: int | None = None
+    controls: dict = field(default_factory=dict)  # control values per interval, by key
+    knots: list = field(default_factory=list)  # interval boundaries [s]
 
     def summary(self) -> dict:
         return {k: getattr(self, k) for k in ("guess", "ending", "success", "status", "iterations",
@@ -202,8 +219,8 @@ class Attempt:
 
 @lru_cache(maxsize=16)
 def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str, mesh: Mesh, max_iter: int,
-             tol: float):
-    tr = Transcription(structure, keys, ending, mesh, ranges)
+             tol: float, controls: tuple = ()):
+    tr = Transcription(structure, keys, ending, mesh, ranges, controls)
     nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
     base = {"print_level": 0, "tol": tol, "max_iter": max_iter, "sb": "yes"}
     cold = ca.nlpsol("square", "ipopt", nlp, {"ipopt": base, "print_time": False})
@@ -223,11 +240,13 @@ def _violation(g, lbg, ubg) -> float:
 
 
 def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
-    """(lbw, ubw, lbg, ubg) of the problem's NLP: decisions in [0, 1], the path limits, and the
-    fibre force variable within the open range of the force-velocity law."""
+    """(lbw, ubw, lbg, ubg) of the problem's NLP: decisions in [0, 1], controls in their range, the
+    path limits, and the fibre force variable within the open range of the force-velocity law."""
     min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
+    c_range = (problem.controls[0].lower, problem.controls[0].upper) if problem.controls else (0.0, 1.0)
     lbw, ubw, lbg, ubg = tr.bounds([0.0, 0.0, min_knee, problem.min_fibre_strain],
-                                   [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain])
+                                   [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain],
+                                   control_range=c_range)
     G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
     f_lo, f_hi = -1 / G + 1e-6, N + (N - 1) / (7.56 * G) - 1e-6
     for k in range(tr.mesh.intervals):
@@ -254,18 +273,23 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     mesh = problem.mesh(intervals)
-    tr, cold, warm = _solvers(structure, keys, _ranges(problem), ending, mesh, problem.max_iter, problem.tol)
+    tr, cold, warm = _solvers(structure, keys, _ranges(problem), ending, mesh, problem.max_iter, problem.tol,
+                              tuple(c.key for c in problem.controls))
 
     lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
     g = cfg.geometry
     z = sim.series["F_CE"] / (g.F_max * _f_l(sim, cfg))
-    w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series, z)
+    u0 = [c.guess for c in problem.controls]
+    w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series, z, u0)
+    n_u = len(problem.controls) * mesh.intervals
+    ctrl = slice(tr.control_offset, tr.control_offset + n_u)
     p = np.asarray(cfg.vector())
 
     iters = 0
     fixed_lo, fixed_hi = lbw.copy(), ubw.copy()
     s0 = tr.scaled(theta0)  # decisions live in [0, 1] inside the NLP
     fixed_lo[: len(keys)] = fixed_hi[: len(keys)] = s0
+    fixed_lo[ctrl] = fixed_hi[ctrl] = np.tile(u0, mesh.intervals) if n_u else []  # square: controls too
     r = cold(x0=w0, lbx=fixed_lo, ubx=fixed_hi, lbg=lbg, ubg=ubg, p=p)
     st = cold.stats()
     iters += st["iter_count"]
@@ -310,6 +334,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
                    time.perf_counter() - t0,
                    decision=dict(zip(keys, map(float, tr.unscaled(sk)), strict=True)),
                    distance=-float(r["f"]), contact_time=float(w[len(keys)]), w=w,
+                   controls={k: list(map(float, v)) for k, v in tr.unpack(w)["controls"].items()},
+                   knots=list(map(float, tr.unpack(w)["knots"])),
                    lam_x=np.asarray(r["lam_x"]).ravel(), lam_g=np.asarray(r["lam_g"]).ravel(),
                    intervals=mesh.intervals)
 
@@ -414,7 +440,8 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
         return OptimizationResult(cfg, problem, "failed", summary, attempts)
     best = max(good, key=lambda a: a.distance)
     opt_cfg = cfg.replace(**best.decision)
-    resim = simulate(opt_cfg)
+    profile = {k: (best.knots, v) for k, v in best.controls.items()}
+    resim = simulate(opt_cfg, controls=profile or None)
     resim_d = resim.summary["distance"]
     if resim_d is None or abs(resim_d / best.distance - 1) > problem.verify_tolerance:
         # a converged NLP whose trajectory IDAS does not reproduce is not an answer
@@ -429,6 +456,7 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     summary = {
         "status": "optimal", "distance": best.distance, "decision": best.decision,
         "ending": best.ending, "contact_time": best.contact_time,
+        **({"controls": best.controls, "control_knots": best.knots} if best.controls else {}),
         "resimulated_distance": resim.summary["distance"],
         "resimulation_difference": (None if resim.summary["distance"] is None
                                     else resim.summary["distance"] / best.distance - 1),
@@ -444,7 +472,7 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     summary["solve_time"] = time.perf_counter() - t0
     tr = _solvers(dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force"), problem.keys,
                   _ranges(problem), best.ending, problem.mesh(),
-                  problem.max_iter, problem.tol)[0]
+                  problem.max_iter, problem.tol, tuple(c.key for c in problem.controls))[0]
     traj = tr.unpack(best.w)
     return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,
                               collocation={"t": traj["t"], "X": traj["X"], "f_CE": traj["v_CE"],

@@ -94,3 +94,26 @@ def test_piecewise_constant_controls_in_simulate():
     assert 0.03 in np.round(s["t"], 12)  # a sample lands on the knot
     before, after = s["a"][s["t"] <= 0.03], s["a"][s["t"] > 0.0301]
     assert np.all(before > 0.999) and after[-1] < 0.9  # full until the knot, decaying after it
+
+
+def test_free_excitation_is_at_least_as_long_and_verified_by_idas():
+    """Issue 6: the optimiser chooses u(t) per interval; its optimum is at least as long as with the
+    excitation fixed, its control re-simulates with IDAS, and here it is full excitation throughout
+    (the paper's assumption) -- consistent with d distance / d excitation > 0 from IDAS AD."""
+    import dataclasses
+    from pathlib import Path
+
+    from longjump_ocp.optimize import load_problem, optimize
+
+    cfgs = Path(__file__).resolve().parents[1] / "configs"
+    cfg, problem = load_problem(cfgs / "optimal_excitation.yaml")
+    problem = dataclasses.replace(problem, refine_check=False)
+    free = optimize(cfg, problem)
+    assert free.ok
+    fixed = optimize(cfg, dataclasses.replace(problem, controls=()))  # u held at its 0.8 guess
+    assert free.summary["distance"] >= fixed.summary["distance"] - 1e-9
+    assert abs(free.summary["resimulation_difference"]) < 2e-3  # IDAS with the optimal u(t) profile
+    u = np.array(free.summary["controls"]["activation.excitation"])
+    assert len(u) == problem.intervals and u.min() > 0.99
+    at = free.config.replace(**{"activation.excitation": 1.0})
+    assert jump_sensitivities(at)["distance"]["gradient"]["activation.excitation"] > 0
