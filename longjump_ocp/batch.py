@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from . import laws
-from .config import PARAM_KEYS, Config, ConfigError
+from .config import PARAM_KEYS, Config
 from .model import ModelStructure, build_model, takeoff_quantities
 
 #: Status codes of a batch jump.
@@ -57,9 +57,9 @@ _AE = ((0.0, 0.0, 0.0), (_GAMMA, 0.0, 0.0), (_DELTA, 1 - _DELTA, 0.0))
 _BE = (_DELTA, 1 - _DELTA, 0.0)
 _AI = ((0.0, 0.0, 0.0), (0.0, _GAMMA, 0.0), (0.0, 1 - _GAMMA, _GAMMA))
 
-# state of a jump inside the kernel: x (5), v_CE, t, active, loaded, status code, last step
-_NS = 12
-_T, _ACTIVE, _LOADED, _CODE, _H, _EPS = 6, 7, 8, 9, 10, 11  # _EPS: largest tendon strain so far
+# state of a jump inside the kernel: v_CE, t, active, loaded, status code, last step, largest tendon
+# strain so far, then the nx differential states (5; 6 with activation dynamics)
+_V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _X = 0, 1, 2, 3, 4, 5, 6, 7
 
 
 def cache_dir() -> Path:
@@ -116,7 +116,10 @@ class BatchEngine:
     def __init__(self, structure: ModelStructure, h: float):
         self.structure, self.h = structure, float(h)
         self.model = build_model(structure)
-        sym = _Symbols(ca.SX.sym("x", 5), ca.SX.sym("v"), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("h"))
+        self.nx = self.model.nx
+        self.ns = _X + self.nx
+        sym = _Symbols(ca.SX.sym("x", self.nx), ca.SX.sym("v"), ca.SX.sym("p", len(PARAM_KEYS)),
+                       ca.SX.sym("h"))
         self._step_sx = self._build_step(sym)
         self._chunk = self._build_chunk()
         self._refine = self._build_refine()
@@ -130,9 +133,6 @@ class BatchEngine:
         smoothed ones; ``smoothing`` settings apply to the IDAS and collocation layers.
         """
         structure = dataclasses.replace(ModelStructure.from_config(cfg), exact=True)
-        if structure.activation:
-            raise ConfigError("activation.dynamics = true: not supported by the batch engine yet "
-                              "(issue 6); simulate and sensitivities at a fixed technique support it")
         return _engine(structure, float(h or cfg.batch.step))
 
     # ------------------------------------------------------------------ kernels
@@ -140,9 +140,11 @@ class BatchEngine:
         """One IMEX step (x, v_CE, p, h) -> (x_next, v_CE_next)."""
         m = self.model
         ode = m.dae_function(s.x, s.v, s.p)[0]
-        mech = ca.Function("mech", [s.x, s.p], [ode[:4]])
+        # explicit part: the point mass (and the activation, if any); implicit: the fibre l_CE
+        explicit = [0, 1, 2, 3] + list(range(5, self.nx))
+        mech = ca.Function("mech", [s.x, s.p], [ode[explicit]])
         solve = self._stage_solver(s)
-        y0, l0 = s.x[:4], s.x[4]
+        y0, l0 = s.x[explicit], s.x[4]
         vs, gs, ls = [s.v], [mech(s.x, s.p)], [l0]
         for i in (1, 2):
             yi = y0 + s.h * sum(_AE[i][j] * gs[j] for j in range(i))
@@ -151,9 +153,9 @@ class BatchEngine:
             li = bi + s.h * _GAMMA * vi
             vs.append(vi)
             ls.append(li)
-            gs.append(mech(ca.vertcat(yi, li), s.p))
+            gs.append(mech(_join(yi, li), s.p))
         y1 = y0 + s.h * sum(_BE[j] * gs[j] for j in range(3))
-        return ca.Function("imex_step", [s.x, s.v, s.p, s.h], [ca.vertcat(y1, ls[2]), vs[2]],
+        return ca.Function("imex_step", [s.x, s.v, s.p, s.h], [_join(y1, ls[2]), vs[2]],
                            ["x", "v", "p", "h"], ["xf", "vf"])
 
     def _stage_solver(self, s: _Symbols) -> ca.Function:
@@ -170,8 +172,8 @@ class BatchEngine:
         pi = PARAM_KEYS.index
         G, N = s.p[pi("muscle.hill_constant")], s.p[pi("muscle.eccentric_enhancement")]
         v_max = m.geometry_function(s.p)[list(vars(m.geometry)).index("v_max")]
-        y_b, base, v = ca.SX.sym("y", 4), ca.SX.sym("base"), ca.SX.sym("v")
-        r = m.dae_function(ca.vertcat(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
+        y_b, base, v = ca.SX.sym("y", self.nx - 1), ca.SX.sym("base"), ca.SX.sym("v")
+        r = m.dae_function(_join(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
         res = ca.Function("res", [v, y_b, base, s.p, s.h], [r, ca.jacobian(r, v)])
         res0 = ca.Function("res0", [v, y_b, base, s.p, s.h], [r])
 
@@ -210,16 +212,16 @@ class BatchEngine:
         One step with its event checks is a single compiled SX function; the fold over CHUNK steps
         is MX, so the loop stays a loop (an SX fold would inline every step into one huge graph).
         """
-        S, P, C = ca.SX.sym("s", _NS), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 2)
+        S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 2)
         h_max, min_knee = C[0], C[1]
         # Near full knee extension phi' ~ 1/sqrt(t_e - t): steps there cover at most half the
         # time left to the extension (linear estimate from the leg's lengthening rate), so the
         # kernel closes in on the singular ending geometrically instead of stepping across it.
-        xdot = self.model.dae_function(S[:5], S[5], P)[0]
-        g_knee = self.model.events(S[:5], S[5], P)[1]
-        rate = ca.jtimes(g_knee, S[:5], xdot)
+        xdot = self.model.dae_function(S[_X:], S[_V], P)[0]
+        g_knee = self.model.events(S[_X:], S[_V], P)[1]
+        rate = ca.jtimes(g_knee, S[_X:], xdot)
         h = ca.if_else(rate < 0, ca.fmin(h_max, ca.fmax(-0.5 * g_knee / rate, 1e-9)), h_max)
-        xn, vn = self._step_sx(S[:5], S[5], P, h)
+        xn, vn = self._step_sx(S[_X:], S[_V], P, h)
         g0, g1, g2, g3 = self._events(xn, vn, P, min_knee)
         loaded = S[_LOADED]
         finite = ca.fabs(ca.sum1(xn) + vn) < 1e300  # false for NaN or inf in any entry
@@ -228,9 +230,9 @@ class BatchEngine:
             g1 <= 0, 2, ca.if_else(g2 <= 0, 3, ca.if_else(g3 <= 0, 4, 0)))))
         go_on = ca.logic_and(S[_ACTIVE] > 0, code == 0)
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
-        advanced = ca.vertcat(xn, vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h, ca.fmax(S[_EPS], g0))
-        frozen = ca.vertcat(S[:_ACTIVE], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]), S[_EPS])
+        advanced = ca.vertcat(vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h, ca.fmax(S[_EPS], g0), xn)
+        frozen = ca.vertcat(S[_V], S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_X:])
         one = ca.Function("advance", [S, P, C], [ca.if_else(go_on, advanced, frozen)])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
         s_k = S
@@ -238,7 +240,7 @@ class BatchEngine:
             s_k = one(s_k, P, C)
         step = _compile(ca.Function("advance_n", [S, P, C], [s_k]))
         fold = step.fold(CHUNK // UNROLL)
-        Sm, Pm, Cm = ca.MX.sym("s", _NS), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 2)
+        Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 2)
         k = CHUNK // UNROLL
         return ca.Function("chunk", [Sm, Pm, Cm], [fold(Sm, ca.repmat(Pm, 1, k), ca.repmat(Cm, 1, k))])
 
@@ -248,8 +250,8 @@ class BatchEngine:
         The event lies within one step of the frozen state; its time is found by the Illinois
         variant of regula falsi on the length T of a partial step (REFINE iterations).
         """
-        S, P, C = ca.SX.sym("s", _NS), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 2)
-        x, v, code = S[:5], S[5], S[_CODE]
+        S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 2)
+        x, v, code = S[_X:], S[_V], S[_CODE]
 
         def g_of(T):
             g = self._events(*self._step_sx(x, v, P, T), P, C[1])
@@ -271,7 +273,7 @@ class BatchEngine:
         first = _compile(ca.Function("bracket0", [S, P, C], [ca.vertcat(g_of(0.0), g_of(S[_H]))]))
         finish = self._finish_function()
 
-        Sm, Pm, Cm = ca.MX.sym("s", _NS), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 2)
+        Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 2)
         g0 = first(Sm, Pm, Cm)
         b = ca.vertcat(0, Sm[_H], g0[0], g0[1], 0)
         b = it.fold(REFINE)(b, ca.repmat(Sm, 1, REFINE), ca.repmat(Pm, 1, REFINE), ca.repmat(Cm, 1, REFINE))
@@ -279,8 +281,8 @@ class BatchEngine:
 
     def _finish_function(self) -> ca.Function:
         """(frozen state, p, T) -> outputs at the state one partial step T further."""
-        S, P, T = ca.SX.sym("s", _NS), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("T")
-        xe, _ = self._step_sx(S[:5], S[5], P, T)
+        S, P, T = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("T")
+        xe, _ = self._step_sx(S[_X:], S[_V], P, T)
         tq = takeoff_quantities(xe, P)
         e0 = takeoff_quantities(self.model.initial(P)[0], P)["energy"]
         out = ca.vertcat(tq["distance"], tq["flight_distance"], tq["x_E"], tq["takeoff_angle_deg"],
@@ -292,8 +294,8 @@ class BatchEngine:
         n = P.shape[1]
         X0, Z0 = (np.asarray(a) for a in _mapped(self.model.initial, n)(P))
         Z0 = np.asarray(_mapped_alg(self.model, n)(Z0, X0, P))
-        S = np.zeros((_NS, n))
-        S[:5], S[5], S[_ACTIVE] = X0, Z0, 1.0
+        S = np.zeros((self.ns, n))
+        S[_X:], S[_V], S[_ACTIVE] = X0, Z0, 1.0
         return S
 
     def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None) -> dict:
@@ -329,6 +331,11 @@ class BatchEngine:
         return out
 
 
+def _join(y, l_ce):
+    """The state vector from its explicit part y (x, y, vx, vy[, a]) and the fibre length."""
+    return ca.vertcat(y[:4], l_ce, y[4:])
+
+
 @lru_cache(maxsize=64)
 def _mapped(f: ca.Function, n: int) -> ca.Function:
     return f.map(n, "thread", 2) if n > 1 else f
@@ -337,7 +344,7 @@ def _mapped(f: ca.Function, n: int) -> ca.Function:
 @lru_cache(maxsize=16)
 def _mapped_alg(model, n: int) -> ca.Function:
     """Consistent v_CE at touch-down for n jumps (the model's rootfinder, mapped)."""
-    zg, x, p = ca.MX.sym("z"), ca.MX.sym("x", 5), ca.MX.sym("p", len(PARAM_KEYS))
+    zg, x, p = ca.MX.sym("z"), ca.MX.sym("x", model.nx), ca.MX.sym("p", len(PARAM_KEYS))
     f = ca.Function("z0", [zg, x, p], [model._alg_solver(zg, ca.vertcat(x, p))])
     return f.map(n)
 

@@ -8,7 +8,6 @@ import pytest
 
 from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import BatchEngine
-from longjump_ocp.config import ConfigError
 from longjump_ocp.sensitivity import jump_sensitivities
 
 ON = ["activation.dynamics=true"]
@@ -57,9 +56,14 @@ def test_activation_sensitivities_match_central_differences(key):
         assert abs(ad - fd) <= max(1e-2 * abs(fd), 1e-6), (q, ad, fd)
 
 
-def test_the_batch_engine_refuses_activation_in_one_line():
-    with pytest.raises(ConfigError, match="activation.dynamics = true: not supported by the batch engine"):
-        BatchEngine.for_config(load_config(None, ON))
+def test_the_batch_engine_with_activation_agrees_with_idas():
+    base = load_config(None, ON + ["touchdown.vertical_speed=0", "activation.preactivation=0.4",
+                                   "activation.excitation=0.9"])
+    cfgs = [base.replace(**{"touchdown.angle_of_attack": a, "touchdown.speed": v})
+            for a in (55, 67, 80) for v in (5, 9, 12)]
+    out = BatchEngine.for_config(base).run(np.array([c.vector() for c in cfgs]).T, 0.5, 30.0)
+    for c, d in zip(cfgs, out["distance"], strict=True):
+        assert d == pytest.approx(simulate(c).summary["distance"], rel=1e-3)
 
 
 def test_optimum_with_full_excitation_reproduces_the_plain_optimum_and_preactivation_costs():
