@@ -123,6 +123,8 @@ class Activation:
                                 "a(0): activation at touch-down [-] (the paper discusses 0.6)")
     excitation: float = _num(1.0, lambda v: 0 <= v <= 1, "must be in [0, 1]",
                              "u: neural excitation during the contact [-]")
+    # literature values for first-order activation dynamics: tau_act ~ 10-20 ms, tau_deact ~ 40-60 ms
+    # (Zajac 1989, Crit. Rev. Biomed. Eng. 17; He, Levine & Loeb 1991, IEEE TAC 36)
     activation_time: float = _pos(0.015, "tau_act: time constant of rising activation [s]")
     deactivation_time: float = _pos(0.05, "tau_deact: time constant of falling activation [s]")
     min_activation: float = _num(0.01, lambda v: 0 <= v < 1, "must be in [0, 1)",
