@@ -44,6 +44,10 @@ SUMMARY_UNITS = {
 }
 
 
+#: Knee angle [deg] beyond which F_G samples are left out of ``peak_grf`` at knee-extension endings.
+KNEE_PEAK_LIMIT = 178.0
+
+
 def versions() -> dict:
     try:
         own = metadata.version("longjump-ocp")
@@ -78,14 +82,16 @@ def summarize(series: dict, p, status: str, ending: str | None, reason: str) -> 
     f_g = series["F_G"]
     if ending == "knee_extension":
         # F_G = r F_SE / d with d -> 0 as the knee straightens: an integrable spike in the last
-        # instants (the impulse stays finite). The peak reported is the one before that final rise.
-        j = len(f_g) - 1
-        while j > 0 and f_g[j - 1] < f_g[j]:
-            j -= 1
-        f_g = f_g[: j + 1]
+        # instants (the impulse stays finite). The reported peak leaves out the samples with the
+        # knee beyond 178 deg (d < l cos 89 deg ~ 1 cm, where r/d > 4 and the spike begins).
+        # (Stripping only the final monotone rise failed where F_G rises throughout: 0.14 N.)
+        keep = series["knee_angle"] <= KNEE_PEAK_LIMIT
+        f_g = f_g[keep] if np.any(keep) else f_g[:-1]
     i_g, i_m = int(np.argmax(f_g)), int(np.argmax(series["F_MTC"]))
+    t_g = t[series["knee_angle"] <= KNEE_PEAK_LIMIT] if ending == "knee_extension" and np.any(
+        series["knee_angle"] <= KNEE_PEAK_LIMIT) else t
     out.update({
-        "peak_grf": float(f_g[i_g]), "peak_grf_time": float(t[i_g]),
+        "peak_grf": float(f_g[i_g]), "peak_grf_time": float(t_g[i_g]),
         "peak_mtc_force": float(series["F_MTC"][i_m]), "peak_mtc_force_time": float(t[i_m]),
         "min_knee_angle": float(np.min(series["knee_angle"])),
         "max_tendon_strain": float(np.max(series["eps_SE"])),
