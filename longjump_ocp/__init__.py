@@ -21,18 +21,31 @@ The public API (the notebooks use only this)::
     opt = lj.optimize(cfg, problem)                # opt.summary["decision"], opt.trajectory
     lj.optimum_sensitivities(cfg, problem, opt)    # d D*/dp and d alpha_opt/dp by config key
     lj.jump_sensitivities(cfg)                     # d distance/dp at a fixed technique
+
+    cfg, spec = lj.load_sensitivity("configs/sensitivity_fig2.yaml")
+    lj.build_report(cfg, spec, "results/sens")     # the gradient report (markdown, json, tornado)
+    lj.replicate(lj.load_config(None), "results/replication")   # every row of the paper's table
+    cfg, problem, variants = lj.load_fig7("configs/fig7.yaml")
+    lj.save_fig7(lj.run_fig7(cfg, problem, variants), "results/fig7")
+
+The command line (``longjump-ocp``) is built on these names only.
 """
 
 from . import plots, study_plots
 from .config import Config, ConfigError, load_config
+from .fig7 import load_fig7, run_fig7
+from .fig7 import save as save_fig7
 from .optimize import OptimizationResult, continuation, load_problem, optimize
+from .report import replicate
 from .results import SimulationResult
 from .sensitivity import jump_sensitivities, optimum_sensitivities, ranking
+from .sensitivity_report import build_report, load_sensitivity
 from .simulate import simulate
 from .studies import Axis, Change, Study, StudyResult, load_study, run_study
 
 __all__ = [
     "Axis", "Change", "Config", "ConfigError", "OptimizationResult", "SimulationResult", "Study",
-    "StudyResult", "continuation", "jump_sensitivities", "load_config", "load_problem", "load_study",
-    "optimize", "optimum_sensitivities", "plots", "ranking", "run_study", "simulate", "study_plots",
+    "StudyResult", "build_report", "continuation", "jump_sensitivities", "load_config", "load_fig7",
+    "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "plots",
+    "ranking", "replicate", "run_fig7", "run_study", "save_fig7", "simulate", "study_plots",
 ]

@@ -19,9 +19,8 @@ import json
 import math
 import sys
 
-from . import plots
-from .config import ConfigError, load_config
-from .simulate import simulate
+import longjump_ocp as lj
+from longjump_ocp import ConfigError, load_config, plots, simulate
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 2, 3
 
@@ -110,20 +109,13 @@ class _Progress:
 
 
 def _sweep(args) -> int:
-    from .studies import load_study, run_study
-
-    cfg, study = load_study(args.config, args.overrides)
+    cfg, study = lj.load_study(args.config, args.overrides)
     progress = _Progress("sweep")
-    res = run_study(cfg, study, progress=progress)
+    res = lj.run_study(cfg, study, progress=progress)
     progress.close()
     if args.out:
         res.save(args.out)
-        try:
-            from .study_plots import save_study_figures
-        except ImportError:  # plots are optional for the numbers
-            save_study_figures = None
-        if save_study_figures is not None:
-            save_study_figures(res, args.out)
+        lj.study_plots.save_study_figures(res, args.out)
     doc = res.to_json_dict()
     if args.json:
         print(json.dumps(doc))
@@ -157,10 +149,8 @@ def _sweep(args) -> int:
 
 
 def _continuation(cfg, problem, args) -> int:
-    from .optimize import continuation
-
     progress = _Progress("continuation")
-    runs = continuation(cfg, problem, problem.continuation_key, problem.continuation_values, progress)
+    runs = lj.continuation(cfg, problem, problem.continuation_key, problem.continuation_values, progress)
     progress.close()
     key = problem.continuation_key
     rows = [dict(r.summary, **{key: float(r.config.get(key)) if r.ok else v})
@@ -188,12 +178,10 @@ def _continuation(cfg, problem, args) -> int:
 
 
 def _optimize(args) -> int:
-    from .optimize import load_problem, optimize
-
-    cfg, problem = load_problem(args.config, args.overrides)
+    cfg, problem = lj.load_problem(args.config, args.overrides)
     if problem.continuation_key:
         return _continuation(cfg, problem, args)
-    res = optimize(cfg, problem)
+    res = lj.optimize(cfg, problem)
     if args.out:
         res.save(args.out)
     s = res.summary
@@ -219,11 +207,9 @@ def _optimize(args) -> int:
 
 
 def _sensitivity(args) -> int:
-    from .sensitivity_report import build_report, load_sensitivity
-
-    cfg, spec = load_sensitivity(args.config, args.overrides)
+    cfg, spec = lj.load_sensitivity(args.config, args.overrides)
     try:
-        doc = build_report(cfg, spec, args.out)
+        doc = lj.build_report(cfg, spec, args.out)
     except ValueError as exc:  # no take-off or no optimum: nothing to differentiate
         print(f"longjump-ocp: {exc}", file=sys.stderr)
         return EXIT_NO_TAKEOFF
@@ -235,14 +221,12 @@ def _sensitivity(args) -> int:
 
 
 def _fig7(args) -> int:
-    from .fig7 import load_fig7, run_fig7, save
-
-    cfg, problem, variants = load_fig7(args.config, args.overrides)
+    cfg, problem, variants = lj.load_fig7(args.config, args.overrides)
     progress = _Progress("fig7")
-    data = run_fig7(cfg, problem, variants, progress=progress)
+    data = lj.run_fig7(cfg, problem, variants, progress=progress)
     progress.close()
     if args.out:
-        save(data, args.out)
+        lj.save_fig7(data, args.out)
     if args.json:
         print(json.dumps(data, default=float))
     else:
@@ -260,11 +244,9 @@ def _fig7(args) -> int:
 
 
 def _replicate(args) -> int:
-    from .report import replicate
-
     cfg = load_config(args.config, args.overrides)
     progress = _Progress("replicate")
-    rows = replicate(cfg, args.out, progress=progress)
+    rows = lj.replicate(cfg, args.out, progress=progress)
     progress.close()
     print(f"wrote {args.out}/replication.md ({len(rows)} rows)")
     return EXIT_OK
