@@ -7,7 +7,8 @@ Semi-explicit DAE, time t [s] from touch-down:
                                             vy' = F_G y / (m l_leg) - g, l_CE' = v_CE
     algebraic    z = (v_CE,):               0 = (F_CE(v_CE, l_CE) + F_PE(l_CE) - F_SE(l_CE, phi)) / F_max
 
-and the parameter vector ``p`` holds every numeric model key of the config in the order of
+(with ``activation.dynamics`` a sixth state a, a' = (u - a)/tau, scales F_CE), and the parameter
+vector ``p`` holds every numeric model key of the config in the order of
 :data:`longjump_ocp.config.PARAM_KEYS`, in config units (angles in degrees), so that derivatives with
 respect to ``p`` are derivatives with respect to the config keys a user writes.
 """
@@ -120,7 +121,6 @@ class TwoSegmentModel:
         else:
             v_ce = self.z[0]
             f_v = laws.force_velocity(v_ce / geo.v_max, G, N_ecc, w_v)
-        self.v_ce = v_ce
         f_act = f_v
         if s.activation:
             # a >= 0 from the dynamics; the floor a_min keeps dF_CE/dv_CE > 0 as a falls, so the
@@ -261,7 +261,6 @@ class SpringMassModel(TwoSegmentModel):
         f_g = k * (l0 - l_leg)
         self.ode = ca.vertcat(vx, vy, f_g * px / (m * l_leg), f_g * py / (m * l_leg) - g, 0)
         self.alg = self.z[0]
-        self.v_ce = 0 * self.z[0]
         zero = 0 * px
         energy = 0.5 * m * (vx * vx + vy * vy) + m * g * py
         leg_power = f_g * (px * vx + py * vy) / l_leg

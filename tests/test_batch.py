@@ -7,7 +7,6 @@ import pytest
 
 from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import STATUS, BatchEngine
-from longjump_ocp.config import PARAM_KEYS
 
 BASE = load_config(None, ["touchdown.vertical_speed=0", "smoothing.exact=true"])
 
@@ -80,7 +79,6 @@ def test_parameter_rows_are_independent(engine):
     alone = _run(engine, [a])["distance"][0]
     together = _run(engine, [b, a, b])["distance"][1]
     assert together == alone
-    assert PARAM_KEYS.index("touchdown.angle_of_attack") >= 0
 
 
 def test_compiled_kernels_are_cached_on_disk_and_agree_with_the_interpreted(tmp_path, monkeypatch):
