@@ -234,9 +234,25 @@ def takeoff_quantities(xe, p) -> dict:
     g, m = p[PARAM_KEYS.index("body.gravity")], p[PARAM_KEYS.index("body.mass")]
     x_e, y_e, vx_e, vy_e = xe[0], xe[1], xe[2], xe[3]
     flight = vx_e / g * (vy_e + ca.sqrt(vy_e * vy_e + 2 * g * y_e))
-    return {"distance": x_e + flight, "flight_distance": flight, "x_E": x_e,
+    return {"distance": x_e + flight, "flight_distance": flight, "x_E": x_e, "takeoff_vx": vx_e,
             "takeoff_angle_deg": ca.atan2(vy_e, vx_e) * 180 / math.pi,
             "energy": 0.5 * m * (vx_e * vx_e + vy_e * vy_e) + m * g * y_e}
+
+
+#: Status of a jump that leaves the ground but is not a long jump (every layer uses this name).
+NOT_LONG_JUMP = "not_long_jump"
+
+
+def not_long_jump_reason(tq: dict) -> str | None:
+    """Why a take-off with quantities ``tq`` (from :func:`takeoff_quantities`, floats) is not a long
+    jump, or None if it is one: the jumper must leave the ground moving forward (v_Ex > 0) and land
+    ahead of the foot's contact point (distance > 0)."""
+    vx, dist = float(tq["takeoff_vx"]), float(tq["distance"])
+    if not vx > 0:
+        return f"not a long jump: the jumper leaves the ground moving backward (v_Ex = {vx:.3g} m/s)"
+    if not dist > 0:
+        return f"not a long jump: the landing is behind the take-off foot (distance = {dist:.3g} m)"
+    return None
 
 
 class SpringMassModel(TwoSegmentModel):
