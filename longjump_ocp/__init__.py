@@ -9,7 +9,8 @@ The public API (the notebooks use only this)::
     cfg = lj.load_config("configs/fig2.yaml", ["touchdown.angle_of_attack=65"])
     res = lj.simulate(cfg)                         # one take-off, IDAS, take-off located to 1e-9 s
     res.summary["distance"], res.series["F_G"]     # [m], time series in SI units
-    res.save("results/a65"); lj.SimulationResult.load("results/a65")
+    res.save("results/a65"); lj.SimulationResult.load("results/a65")   # atomic; verified on load
+    lj.read_folder("results/a65")                  # any result folder, checked against its manifest
     lj.plots.figure_panel(res)                     # the paper's Figs. 2A, 2B, 3A, 3B, 4
 
     study = lj.Study("grid", lj.Axis("touchdown.angle_of_attack", (55, 60, 65, 70)),
@@ -35,6 +36,7 @@ from . import plots, study_plots
 from .config import Config, ConfigError, load_config
 from .fig7 import load_fig7, run_fig7
 from .fig7 import save as save_fig7
+from .folders import ResultFolderError, read_folder
 from .optimize import OptimizationResult, continuation, load_problem, optimize
 from .report import replicate
 from .results import SimulationResult
@@ -47,5 +49,6 @@ __all__ = [
     "Axis", "Change", "Config", "ConfigError", "OptimizationResult", "SimulationResult", "Study",
     "StudyResult", "build_report", "continuation", "jump_sensitivities", "load_config", "load_fig7",
     "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "plots",
-    "ranking", "replicate", "run_fig7", "run_study", "save_fig7", "simulate", "study_plots",
+    "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study", "save_fig7",
+    "simulate", "study_plots",
 ]

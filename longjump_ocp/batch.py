@@ -22,19 +22,15 @@ Every jump comes back with a status code (:data:`STATUS`); only take-offs carry 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
-import os
-import subprocess
-import warnings
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from . import laws
+from .compile_cache import _compile, cache_dir  # noqa: F401 - cache_dir: public here before
 from .config import PARAM_KEYS, Config
 from .model import ModelStructure, build_model, takeoff_quantities
 
@@ -60,41 +56,6 @@ _AI = ((0.0, 0.0, 0.0), (0.0, _GAMMA, 0.0), (0.0, 1 - _GAMMA, _GAMMA))
 # state of a jump inside the kernel: v_CE, t, active, loaded, status code, last step, largest tendon
 # strain so far, then the nx differential states (5; 6 with activation dynamics)
 _V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _X = 0, 1, 2, 3, 4, 5, 6, 7
-
-
-def cache_dir() -> Path:
-    """Where compiled kernels are kept between runs: $LONGJUMP_OCP_CACHE or ~/.cache/longjump_ocp."""
-    return Path(os.environ.get("LONGJUMP_OCP_CACHE", Path.home() / ".cache" / "longjump_ocp"))
-
-
-def _compile(f: ca.Function) -> ca.Function:
-    """``f`` as C compiled by gcc (-O2), cached on disk by a hash of its source.
-
-    The first run of a model structure compiles (a few seconds); later runs, in any process, load
-    the shared library. Without a working gcc the interpreted function is used (same numbers,
-    slower) and a warning says so.
-    """
-    cg = ca.CodeGenerator(f"{f.name()}.c")
-    cg.add(f)
-    source = cg.dump()
-    key = hashlib.sha256((source + ca.__version__).encode()).hexdigest()[:20]
-    folder = cache_dir()
-    lib = folder / f"{f.name()}_{key}.so"
-    try:
-        if not lib.exists():
-            folder.mkdir(parents=True, exist_ok=True)
-            c_file = folder / f"{f.name()}_{key}.c"
-            c_file.write_text(source)
-            tmp = folder / f".{lib.name}.{os.getpid()}.tmp"
-            subprocess.run(["gcc", "-O2", "-shared", "-fPIC", str(c_file), "-o", str(tmp), "-lm"],
-                           check=True, capture_output=True, text=True)
-            os.replace(tmp, lib)  # atomic: concurrent runs never load a half-written library
-        return ca.external(f.name(), str(lib))
-    except (OSError, subprocess.CalledProcessError, RuntimeError) as exc:
-        detail = getattr(exc, "stderr", None) or str(exc)
-        warnings.warn(f"batch kernel {f.name()} not compiled ({detail.strip().splitlines()[0]}); "
-                      "running interpreted", stacklevel=3)
-        return f
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from . import folders
 from .config import Config, ConfigError, load_with_section
 from .optimize import continuation, parse_problem
 from .studies import Axis, Study, run_study
@@ -107,8 +108,17 @@ def figure(data: dict) -> Figure:
 
 
 def save(data: dict, folder) -> Path:
+    """Write ``fig7.json`` and ``fig7.png`` into ``folder`` atomically (whole or not at all, see
+    :mod:`longjump_ocp.folders`); returns the folder."""
+    with folders.staging(folder) as tmp:
+        write(data, tmp)
+    return Path(folder)
+
+
+def write(data: dict, folder) -> Path:
+    """The files of :func:`save` and their manifest into the existing ``folder`` (not atomic)."""
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     (folder / "fig7.json").write_text(json.dumps(data, indent=2, default=float))
     figure(data).savefig(folder / "fig7.png", dpi=150)
+    folders.finish(folder, "fig7")
     return folder

@@ -40,6 +40,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from . import folders
 from .collocation import ENDINGS, Mesh, Transcription
 from .config import PARAM_KEYS, Config, ConfigError, load_with_section, parse_number
 from .model import ModelStructure
@@ -373,19 +374,27 @@ class OptimizationResult:
     def save(self, folder: str | Path) -> Path:
         """``optimum.json`` (summary, attempts, problem, config, versions), ``collocation.npz``, and
         the IDAS re-simulation of the optimum as a simulation result folder (loadable with
-        :meth:`SimulationResult.load`) with its Fig. 2-4 plots."""
+        :meth:`SimulationResult.load`) with its Fig. 2-4 plots, written atomically (whole or not at
+        all, see :mod:`longjump_ocp.folders`)."""
+        with folders.staging(folder) as tmp:
+            self.write(tmp)
+        return Path(folder)
+
+    def write(self, folder: str | Path) -> Path:
+        """The files of :meth:`save` and their manifest into the existing ``folder`` (not atomic)."""
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
         doc = {"summary": self.summary, "attempts": [a.summary() for a in self.attempts],
                "problem": self.problem.to_dict(), "config": self.config.to_dict(), "versions": self.meta}
         (folder / "optimum.json").write_text(json.dumps(doc, indent=2, default=float))
         if self.collocation:
             np.savez(folder / "collocation.npz", **{k: np.asarray(v) for k, v in self.collocation.items()})
         if self.trajectory is not None:
-            self.trajectory.save(folder)
             from . import plots
 
             plots.save_figures(self.trajectory, folder)
+            self.trajectory.write(folder, kind="optimization")  # its manifest covers optimum.json too
+        else:
+            folders.finish(folder, "optimization")
         return folder
 
 

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from . import folders
 from .batch import STATUS, TAKEOFF_CODES, BatchEngine
 from .config import Config, from_dict
 from .plots import save_figures
@@ -771,7 +772,8 @@ def _write_figures(out: Path, data: dict[str, _Data], notes: list[str]) -> list[
             if not isinstance(res, StudyResult):
                 continue
             folder = out / "studies" / reading / stage
-            res.save(folder)
+            folder.mkdir(parents=True)
+            res.write(folder)  # its own manifest: StudyResult.load reads it on its own
             if contour is None or res.study.kind != "grid":
                 continue
             try:
@@ -996,7 +998,8 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
 
     Args:
         cfg: base config (default: MODEL.md's defaults, the Fig. 2 case).
-        out_dir: folder for replication.md, replication.json, figures and study results (created).
+        out_dir: folder for replication.md, replication.json, figures and study results, written
+            atomically (whole or not at all, see :mod:`longjump_ocp.folders`); checked first.
         progress: optional ``progress(done, total, what)``, called after each computed stage.
         alpha_step: step of the alpha0 grids [deg] (alpha_opt is refined between grid points).
 
@@ -1006,8 +1009,7 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
     """
     t0 = time.perf_counter()
     cfg = from_dict(None) if cfg is None else cfg
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = folders.check_target(out_dir)  # before hours of computation, not after
     configs = {"default": cfg, "literal_pe": cfg.replace(**{"muscle.pe_slack_length": 1.0})}
     n_stages, done = 10, [0]
 
@@ -1021,9 +1023,11 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
     data = {r: _compute(c, alpha_step, tick(r)) for r, c in configs.items()}
     rows = build_rows(data)
     notes: list[str] = []
-    figures = _write_figures(out, data, notes)
-    cfg.save(out / "config.yaml")
-    (out / "replication.json").write_text(json.dumps(rows, indent=2, ensure_ascii=False))
-    runtime = time.perf_counter() - t0
-    (out / "replication.md").write_text(_markdown(rows, data, runtime, notes, figures, out, alpha_step))
+    with folders.staging(out) as tmp:  # whole or not at all: markdown, JSON and figures agree
+        figures = _write_figures(tmp, data, notes)
+        cfg.save(tmp / "config.yaml")
+        (tmp / "replication.json").write_text(json.dumps(rows, indent=2, ensure_ascii=False))
+        runtime = time.perf_counter() - t0
+        (tmp / "replication.md").write_text(_markdown(rows, data, runtime, notes, figures, tmp, alpha_step))
+        folders.finish(tmp, "replication")
     return rows

@@ -6,6 +6,7 @@ A result folder holds::
     config.yaml      the resolved config again, ready to re-run: ``longjump-ocp simulate DIR/config.yaml``
     timeseries.csv   one column per series (header row ``name [unit]``)
     timeseries.npz   the same arrays, exact
+    manifest.json    every file's size and SHA-256, written last (see :mod:`longjump_ocp.folders`)
 """
 
 from __future__ import annotations
@@ -19,8 +20,11 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import yaml
 
-from .config import Config, from_dict
+from . import folders
+from .config import Config, ConfigError, from_dict
+from .folders import ResultFolderError
 from .model import takeoff_quantities
 
 #: Units of the time series, for the CSV header and plot labels.
@@ -146,9 +150,19 @@ class SimulationResult:
         return self.status == "takeoff"
 
     def save(self, folder: str | Path) -> Path:
-        """Write the result folder (see module docstring); returns its path."""
+        """Write the result folder (see module docstring) atomically; returns its path.
+
+        The folder appears whole or not at all (see :mod:`longjump_ocp.folders`); an existing result
+        folder there is replaced, any other existing folder or file is refused (ResultFolderError).
+        """
+        with folders.staging(folder) as tmp:
+            self.write(tmp)
+        return Path(folder)
+
+    def write(self, folder: str | Path, kind: str = "simulation") -> Path:
+        """Write the files and the manifest into the existing folder ``folder`` (not atomic: for a
+        folder that is itself being staged, e.g. with the figures beside it)."""
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
         doc = {"summary": self.summary, "units": SUMMARY_UNITS, "config": self.config.to_dict(),
                "versions": self.meta}
         (folder / "summary.json").write_text(json.dumps(doc, indent=2))
@@ -158,15 +172,85 @@ class SimulationResult:
         data = np.column_stack([self.series[n] for n in names])
         header = ",".join(f"{n} [{UNITS.get(n, '-')}]" for n in names)
         np.savetxt(folder / "timeseries.csv", data, delimiter=",", header=header, comments="", fmt="%.10g")
+        folders.finish(folder, kind, samples=len(self.series["t"]), series=names)
         return folder
 
     @classmethod
     def load(cls, folder: str | Path) -> SimulationResult:
-        """Read a folder written by :meth:`save`."""
-        folder = Path(folder)
-        doc = json.loads((folder / "summary.json").read_text())
-        with np.load(folder / "timeseries.npz") as npz:
-            series = {k: npz[k] for k in npz.files}
-        return cls(config=from_dict(doc["config"]), series=series, summary=doc["summary"],
-                   meta=doc.get("versions", {}))
+        """Read a folder written by :meth:`save` (or an optimisation folder: its optimal trajectory).
 
+        The files are checked against the manifest, then the series against each other, the config
+        and the summary. Raises :class:`~longjump_ocp.folders.ResultFolderError`.
+        """
+        manifest, files = folders.read_folder(folder, LOADABLE_KINDS, SAVED_FILES)
+        doc = folders.json_file(folder, files, "summary.json", ("summary", "config"))
+        try:
+            config = from_dict(doc["config"])
+        except ConfigError as exc:
+            raise ResultFolderError(folder, f"config not valid ({exc})", "summary.json") from None
+        if load_config_text(files["config.yaml"]) != config:
+            raise ResultFolderError(folder, "differs from the config in summary.json", "config.yaml")
+        series = folders.npz_file(folder, files, "timeseries.npz")
+        summary = doc["summary"]
+        check_consistent(folder, series, summary, config, manifest)
+        _check_csv(folder, files["timeseries.csv"], series)
+        return cls(config=config, series=series, summary=summary, meta=doc.get("versions", {}))
+
+
+#: Manifest kinds whose folder holds a simulation result (an optimum carries its trajectory).
+LOADABLE_KINDS = ("simulation", "optimization")
+SAVED_FILES = ("summary.json", "config.yaml", "timeseries.csv", "timeseries.npz")
+_SUMMARY_KEYS = ("status", "ending", "reason", *SUMMARY_UNITS)
+
+
+def load_config_text(data: bytes) -> Config | None:
+    """The config of a ``config.yaml`` file's bytes; None when it does not parse."""
+    try:
+        return from_dict(yaml.safe_load(data.decode()))
+    except (ConfigError, ValueError, yaml.YAMLError):
+        return None
+
+
+def check_consistent(folder, series: dict, summary, config: Config, manifest: dict) -> None:
+    """Raise ResultFolderError unless series, summary and config describe one jump."""
+    def bad(problem: str, file: str = "timeseries.npz"):
+        raise ResultFolderError(folder, problem, file)
+
+    if not isinstance(summary, dict) or any(k not in summary for k in _SUMMARY_KEYS):
+        bad("summary lacks keys (status, ending, reason and every summary entry)", "summary.json")
+    if not series or "t" not in series:
+        bad("no time series 't'")
+    n = len(series["t"])
+    for name, v in series.items():
+        if v.ndim != 1 or len(v) != n or not np.issubdtype(v.dtype, np.number):
+            bad(f"series {name!r} has shape {v.shape}, expected ({n},) numbers like 't'")
+    if manifest.get("samples") not in (None, n) or set(manifest.get("series", series)) != set(series):
+        bad(f"{n} samples of {len(series)} series, the manifest says {manifest.get('samples')} of "
+            f"{len(manifest.get('series', []))}")
+    t = series["t"]
+    if n < 2 or not np.all(np.diff(t) > 0):
+        bad("time 't' does not increase")
+    # samples every output_step, then the exact end instant: n - 2 whole steps fit before t[-1]
+    h = config.simulation.output_step
+    if not (n - 2) * h <= t[-1] - t[0] + 1e-9 * h or (n - 1) * h < t[-1] - t[0] - 1e-9 * h:
+        bad(f"{n} samples over {t[-1] - t[0]:.6g} s do not fit the config's output_step {h:g} s")
+    if summary["status"] == "takeoff":
+        last = {"contact_time": t[-1], "takeoff_vx": series.get("vx", [np.nan])[-1],
+                "takeoff_vy": series.get("vy", [np.nan])[-1], "y_E": series.get("y", [np.nan])[-1]}
+        for key, v in last.items():
+            s = summary[key]
+            if not isinstance(s, float | int) or not np.isclose(s, v, rtol=1e-9, atol=1e-12):
+                bad(f"summary {key} = {s} but the last sample is {v:.10g}", "summary.json")
+
+
+def _check_csv(folder, data: bytes, series: dict) -> None:
+    """The CSV holds the same series: same header names, same sample count (values are %.10g)."""
+    lines = data.decode(errors="replace").splitlines()
+    names = [h.rsplit(" [", 1)[0] for h in lines[0].split(",")] if lines else []
+    if names != list(series) or len(lines) - 1 != len(series["t"]):
+        raise ResultFolderError(folder, f"{len(lines) - 1} rows of {len(names)} columns, the arrays have "
+                                f"{len(series['t'])} of {len(series)}", "timeseries.csv")
+    widths = {len(line.split(",")) for line in lines[1:]}
+    if widths != {len(names)}:
+        raise ResultFolderError(folder, f"rows of {sorted(widths)} columns, expected {len(names)}",
+                                "timeseries.csv")

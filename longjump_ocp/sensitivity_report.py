@@ -20,6 +20,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from . import folders
 from .config import Config, ConfigError, load_with_section
 from .sensitivity import QUANTITIES, jump_sensitivities, optimum_sensitivities, ranking
 from .simulate import simulate
@@ -215,10 +216,10 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None) -> dict
     lines += ["", "![tornado](tornado.png)", ""]
     doc["markdown"] = "\n".join(lines)
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        tornado(entry, f"{q} — {spec['at'].replace('_', ' ')}").savefig(out / "tornado.png", dpi=130)
-        (out / "sensitivity.md").write_text(doc["markdown"])
-        (out / "sensitivity.json").write_text(json.dumps(doc, indent=2, default=float))
+        with folders.staging(out) as tmp:  # whole or not at all: markdown and JSON always agree
+            tornado(entry, f"{q} — {spec['at'].replace('_', ' ')}").savefig(tmp / "tornado.png", dpi=130)
+            (tmp / "sensitivity.md").write_text(doc["markdown"])
+            (tmp / "sensitivity.json").write_text(json.dumps(doc, indent=2, default=float))
+            folders.finish(tmp, "sensitivity")
     return doc
 

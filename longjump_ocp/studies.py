@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from . import folders
 from .batch import OUTPUTS, STATUS, TAKEOFF_CODES, BatchEngine
 from .config import PARAM_KEYS, Config, ConfigError, from_dict, load_with_section, parse_number
 from .results import versions
@@ -248,9 +249,24 @@ class StudyResult:
             d["changes"] = ["baseline"] + [c.label() for c in self.study.changes]
         return d
 
+    def shape(self) -> tuple[int, ...]:
+        """Shape of every result array: (ny, nx), (nx,) or (n_changes + 1,)."""
+        if self.study.kind == "one_at_a_time":
+            return (len(self.study.changes) + 1,)
+        nx = len(self.study.x.values)
+        return (len(self.study.y.values), nx) if self.study.y else (nx,)
+
     def save(self, folder: str | Path) -> Path:
+        """Write ``study.json``, ``study.npz`` and ``config.yaml`` atomically (whole or not at all,
+        see :mod:`longjump_ocp.folders`); returns the folder."""
+        with folders.staging(folder) as tmp:
+            self.write(tmp)
+        return Path(folder)
+
+    def write(self, folder: str | Path) -> Path:
+        """The files and their manifest into the existing ``folder`` (not atomic: for a folder that
+        is itself staged, with figures or inside a larger result)."""
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
         doc = self.to_json_dict()
         doc.update({"config": self.config.to_dict(), "study": self.study.to_dict(), "versions": self.meta})
         (folder / "study.json").write_text(json.dumps(doc, indent=2))
@@ -258,17 +274,56 @@ class StudyResult:
         cfg = self.config.to_dict()
         cfg["study"] = self.study.to_dict()
         (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        folders.finish(folder, "study", shape=list(self.shape()))
         return folder
 
     @classmethod
     def load(cls, folder: str | Path) -> StudyResult:
-        folder = Path(folder)
-        doc = json.loads((folder / "study.json").read_text())
-        with np.load(folder / "study.npz") as z:
-            arrays = {k: z[k] for k in z.files}
-        status = arrays.pop("status")
-        return cls(config=from_dict(doc["config"]), study=parse_study(doc["study"]), results=arrays,
-                   status=status, alpha_opt=_none_to_nan(doc["alpha_opt"]), meta=doc.get("versions", {}))
+        """Read a folder written by :meth:`save`, checked against its manifest, the axes against the
+        array shapes and the JSON copy of the results against the arrays. Raises
+        :class:`~longjump_ocp.folders.ResultFolderError`."""
+        manifest, files = folders.read_folder(folder, ("study",), ("study.json", "study.npz", "config.yaml"))
+        doc = folders.json_file(folder, files, "study.json", ("config", "study", "results", "status",
+                                                              "alpha_opt"))
+        try:
+            res = cls(config=from_dict(doc["config"]), study=parse_study(doc["study"]), results={},
+                      status=np.zeros(0), alpha_opt=_none_to_nan(doc["alpha_opt"]),
+                      meta=doc.get("versions", {}))
+        except ConfigError as exc:
+            raise folders.ResultFolderError(folder, f"config or study not valid ({exc})",
+                                            "study.json") from None
+        arrays = folders.npz_file(folder, files, "study.npz")
+        _check_arrays(folder, arrays, res.shape(), manifest, doc)
+        res.status = arrays.pop("status")
+        res.results = arrays
+        return res
+
+
+def _check_arrays(folder, arrays: dict, shape: tuple, manifest: dict, doc: dict) -> None:
+    """Raise ResultFolderError unless the arrays have the study's shape and match the JSON copy."""
+    def bad(problem: str, file: str = "study.npz"):
+        raise folders.ResultFolderError(folder, problem, file)
+
+    missing = [k for k in ("status", *OUTPUTS) if k not in arrays]
+    if missing:
+        bad(f"missing arrays {', '.join(missing)}")
+    if manifest.get("shape") != list(shape):
+        bad(f"the axes give shape {shape}, the manifest says {manifest.get('shape')}", "study.json")
+    for k, a in arrays.items():
+        if a.shape != shape or not np.issubdtype(a.dtype, np.number):
+            bad(f"array {k!r} has shape {a.shape}, the study's axes give {shape}")
+    for k in OUTPUTS:
+        try:
+            copy = np.asarray(_none_to_nan(doc["results"][k]), dtype=float)
+        except (KeyError, TypeError, ValueError):
+            bad(f"results.{k} missing or not numbers", "study.json")
+        if copy.shape != shape or not np.array_equal(copy, arrays[k], equal_nan=True):
+            bad(f"results.{k} differs from study.npz", "study.json")
+    if np.asarray(doc["status"]).shape != shape or not np.array_equal(doc["status"], arrays["status"]):
+        bad("status differs from study.npz", "study.json")
+    rows = shape[0] if len(shape) == 2 else 1
+    if not isinstance(doc["alpha_opt"], list) or len(doc["alpha_opt"]) not in (0, rows):
+        bad(f"alpha_opt has {len(doc['alpha_opt'])} entries for shape {shape}", "study.json")
 
 
 def _nan_to_none(obj):
