@@ -1,28 +1,55 @@
 """Command line of longjump-ocp.
 
-    longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
-    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
-    longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
-    longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
-    longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json]
-    longjump-ocp replicate [CONFIG] --out DIR [--set KEY=VALUE ...]
+    longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
+    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
+    longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
+    longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
+    longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
+    longjump-ocp replicate [CONFIG] --out DIR [--set KEY=VALUE ...] [--debug]
 
-Exit codes: 0 success; 2 bad input (the one-line error is on standard error); 3 ``simulate`` ran
-but the jump did not take off, or ``optimize`` found no converged optimum (status and reason are
-reported as usual).
+Exit codes:
+    0    success
+    1    internal error (a bug): one line on standard error; ``--debug`` (or the environment variable
+         ``LONGJUMP_OCP_DEBUG=1``) shows the traceback
+    2    bad input: a config key or value, an ``--out`` folder that cannot be written (checked before
+         the computation starts), a damaged result folder, a file that cannot be read or written;
+         one line on standard error
+    3    ran, but there is no answer: ``simulate`` did not take off or the take-off is not a long jump,
+         ``optimize``/``fig7`` found no converged optimum, ``sensitivity`` had nothing to differentiate
+         (status and reason are reported as usual)
+    130  interrupted (Ctrl-C, SIGINT); 143 terminated (SIGTERM): a previous result folder at ``--out``
+         is left as it was, the temporary folder is removed, one line on standard error
+
+``--out`` folders are written whole or not at all and carry a manifest (see
+:mod:`longjump_ocp.folders`): an existing result folder there is replaced, any other existing file or
+folder is refused (exit 2) so that nothing of yours is deleted.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+import os
+import signal
 import sys
+import traceback
+import warnings
 
 import longjump_ocp as lj
-from longjump_ocp import ConfigError, load_config, plots, simulate
+from longjump_ocp import ConfigError, folders, load_config, plots, simulate
+from longjump_ocp.folders import ResultFolderError
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 2, 3
+EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 1, 2, 3
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+DEBUG_ENV = "LONGJUMP_OCP_DEBUG"
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so every ``finally`` and staging cleanup runs.
+
+    A BaseException, like KeyboardInterrupt, so no ``except Exception`` swallows it."""
 
 
 def _command(sub, name: str, help: str, config_help: str, out_help: str, *, replicate: bool = False):
@@ -35,10 +62,14 @@ def _command(sub, name: str, help: str, config_help: str, out_help: str, *, repl
     cmd.add_argument("--out", metavar="DIR", help=out_help, required=replicate)
     if not replicate:
         cmd.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    cmd.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                     help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
 
 
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="longjump-ocp", description=__doc__.splitlines()[0])
+    ap.add_argument("--debug", action="store_true",
+                    help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
     sub = ap.add_subparsers(dest="command", required=True)
     _command(sub, "simulate", "simulate one take-off with IDAS",
              "YAML config (keys as in MODEL.md; missing keys take defaults)",
@@ -78,10 +109,12 @@ def _print_summary(summary: dict) -> None:
 
 def _simulate(args) -> int:
     cfg = load_config(args.config, args.overrides)
+    _check_out(args)
     res = simulate(cfg)
     if args.out:
-        res.save(args.out)
-        plots.save_figures(res, args.out)
+        with folders.staging(args.out) as tmp:  # figures and result: one folder, whole or not at all
+            plots.save_figures(res, tmp)
+            res.write(tmp)
     if args.json:
         print(json.dumps({k: _jsonable(v) for k, v in res.summary.items()}))
     else:
@@ -110,12 +143,14 @@ class _Progress:
 
 def _sweep(args) -> int:
     cfg, study = lj.load_study(args.config, args.overrides)
+    _check_out(args)
     progress = _Progress("sweep")
     res = lj.run_study(cfg, study, progress=progress)
     progress.close()
     if args.out:
-        res.save(args.out)
-        lj.study_plots.save_study_figures(res, args.out)
+        with folders.staging(args.out) as tmp:
+            lj.study_plots.save_study_figures(res, tmp)
+            res.write(tmp)
     doc = res.to_json_dict()
     if args.json:
         print(json.dumps(doc))
@@ -155,14 +190,15 @@ def _continuation(cfg, problem, args) -> int:
     key = problem.continuation_key
     rows = [dict(r.summary, **{key: float(r.config.get(key)) if r.ok else v})
             for r, v in zip(runs, problem.continuation_values, strict=True)]
-    if args.out:
-        from pathlib import Path
-
-        for r, v in zip(runs, problem.continuation_values, strict=True):
-            if r.ok:
-                r.save(Path(args.out) / f"{key.split('.')[-1]}_{v:g}")
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-        (Path(args.out) / "continuation.json").write_text(json.dumps(rows, indent=2, default=float))
+    if args.out:  # one folder, whole or not at all; each optimum in it loads on its own
+        with folders.staging(args.out) as tmp:
+            for r, v in zip(runs, problem.continuation_values, strict=True):
+                if r.ok:
+                    sub = tmp / f"{key.split('.')[-1]}_{v:g}"
+                    sub.mkdir()
+                    r.write(sub)
+            (tmp / "continuation.json").write_text(json.dumps(rows, indent=2, default=float))
+            folders.finish(tmp, "continuation")
     if args.json:
         print(json.dumps({"continuation": {"key": key, "values": list(problem.continuation_values)},
                           "results": rows}, default=float))
@@ -179,6 +215,7 @@ def _continuation(cfg, problem, args) -> int:
 
 def _optimize(args) -> int:
     cfg, problem = lj.load_problem(args.config, args.overrides)
+    _check_out(args)
     if problem.continuation_key:
         return _continuation(cfg, problem, args)
     res = lj.optimize(cfg, problem)
@@ -208,8 +245,11 @@ def _optimize(args) -> int:
 
 def _sensitivity(args) -> int:
     cfg, spec = lj.load_sensitivity(args.config, args.overrides)
+    _check_out(args)
     try:
         doc = lj.build_report(cfg, spec, args.out)
+    except (ConfigError, ResultFolderError):
+        raise
     except ValueError as exc:  # no take-off or no optimum: nothing to differentiate
         print(f"longjump-ocp: {exc}", file=sys.stderr)
         return EXIT_NO_TAKEOFF
@@ -222,6 +262,7 @@ def _sensitivity(args) -> int:
 
 def _fig7(args) -> int:
     cfg, problem, variants = lj.load_fig7(args.config, args.overrides)
+    _check_out(args)
     progress = _Progress("fig7")
     data = lj.run_fig7(cfg, problem, variants, progress=progress)
     progress.close()
@@ -245,6 +286,7 @@ def _fig7(args) -> int:
 
 def _replicate(args) -> int:
     cfg = load_config(args.config, args.overrides)
+    _check_out(args)
     progress = _Progress("replicate")
     rows = lj.replicate(cfg, args.out, progress=progress)
     progress.close()
@@ -252,15 +294,80 @@ def _replicate(args) -> int:
     return EXIT_OK
 
 
+def _check_out(args) -> None:
+    """``--out`` problems found before the computation, not after it (ResultFolderError)."""
+    if args.out:
+        folders.check_target(args.out)
+
+
+def _error(message: str) -> None:
+    print(f"longjump-ocp: {message}", file=sys.stderr)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _os_error(exc: OSError) -> str:
+    names = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f)
+    what = exc.strerror or _one_line(exc)
+    return f"error: {names}: {what}" if names else f"error: {what}"
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _signals_and_warnings():
+    """SIGTERM raises :class:`Terminated`; warnings print as one line; both restored afterwards."""
+    previous = None
+    with contextlib.suppress(ValueError):  # not the main thread: leave SIGTERM alone
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    show = warnings.showwarning
+
+    def one_line(message, category, filename, lineno, file=None, line=None):
+        print(f"longjump-ocp: warning: {message}", file=sys.stderr)
+
+    warnings.showwarning = one_line
+    try:
+        yield
+    finally:
+        warnings.showwarning = show
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args) -> int:
+    commands = {"simulate": _simulate, "sweep": _sweep, "optimize": _optimize,
+                "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate}
+    return commands[args.command](args)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    try:
-        commands = {"simulate": _simulate, "sweep": _sweep, "optimize": _optimize,
-                    "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate}
-        return commands[args.command](args)
-    except ConfigError as exc:
-        print(f"longjump-ocp: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    debug = bool(getattr(args, "debug", False)) or os.environ.get(DEBUG_ENV, "") not in ("", "0")
+    untouched = f"; {args.out} left as it was" if getattr(args, "out", None) else ""
+    with _signals_and_warnings():
+        try:
+            return _run(args)
+        except (ConfigError, ResultFolderError) as exc:
+            code, message = EXIT_BAD_INPUT, f"error: {_one_line(exc)}"
+        except OSError as exc:
+            code, message = EXIT_BAD_INPUT, _os_error(exc)
+        except KeyboardInterrupt:
+            code, message = EXIT_SIGINT, f"interrupted{untouched}"
+        except Terminated:
+            code, message = EXIT_SIGTERM, f"terminated{untouched}"
+        except Exception as exc:  # noqa: BLE001 - the one place that turns a bug into one line
+            code = EXIT_INTERNAL
+            message = (f"internal error (a bug in longjump-ocp): {type(exc).__name__}: {_one_line(exc)}; "
+                       f"run again with --debug or {DEBUG_ENV}=1 for the traceback")
+        if debug:
+            traceback.print_exc()
+        _error(message)
+        return code
 
 
 if __name__ == "__main__":
