@@ -1,0 +1,333 @@
+"""Result folders: every edit, cut or removal of a saved file is detected; mixed folders are refused;
+folders are replaced whole; readers cope with a swap in progress.
+
+Small results only: a short IDAS simulation, a 3 x 2 study, a one-at-a-time study, a synthetic
+optimum and Fig. 7 document, a fixed-technique sensitivity report."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import longjump_ocp as lj
+from longjump_ocp import folders
+from longjump_ocp.fig7 import save as save_fig7
+from longjump_ocp.folders import MANIFEST, ResultFolderError
+from longjump_ocp.optimize import OptimizationResult
+
+REPO = Path(__file__).parents[1]
+FIG2 = REPO / "configs" / "fig2.yaml"
+ALPHA = "touchdown.angle_of_attack"
+
+
+# --------------------------------------------------------------------------- results and their loaders
+
+@pytest.fixture(scope="module")
+def sims():
+    """Two different take-offs and one jump without take-off."""
+    a = lj.simulate(lj.load_config(FIG2))
+    b = lj.simulate(lj.load_config(FIG2, [f"{ALPHA}=65"]))
+    c = lj.simulate(lj.load_config(FIG2, ["simulation.t_max=0.01"]))
+    assert a.ok and b.ok and not c.ok
+    return a, b, c
+
+
+@pytest.fixture(scope="module")
+def studies():
+    cfg = lj.load_config(FIG2)
+    grid = lj.run_study(cfg, lj.Study("grid", lj.Axis(ALPHA, (60, 65, 70)),
+                                      lj.Axis("touchdown.speed", (8.0, 9.0))))
+    other = lj.run_study(cfg, lj.Study("grid", lj.Axis(ALPHA, (58, 62, 66, 70)),
+                                       lj.Axis("touchdown.speed", (7.0, 8.0, 9.0))))
+    oat = lj.run_study(cfg, lj.Study("one_at_a_time", changes=(lj.Change("muscle.mass", factor=0.5),)))
+    return grid, other, oat
+
+
+def _optimum(sim) -> OptimizationResult:
+    """A synthetic optimum carrying a real trajectory (the files are what is tested, not IPOPT)."""
+    cfg, problem = lj.load_problem(REPO / "configs" / "optimal_technique.yaml")
+    summary = {"status": "optimal", "decision": {ALPHA: 60.0}, "distance": sim.summary["distance"]}
+    return OptimizationResult(sim.config, problem, "optimal", summary, [], trajectory=sim,
+                              collocation={"t": np.linspace(0, 0.1, 5)})
+
+
+FIG7_DATA = {"muscle": {"changes": {}, "alpha_range": [50, 80], "speeds": [6.0, 9.0],
+                        "optimisation": [61.0, 62.5], "optimisation_distance": [4.0, 6.2],
+                        "status": ["optimal", "optimal"], "ending": ["tendon_slack"] * 2,
+                        "sweep": [61.1, 62.4], "sweep_distance": [4.0, 6.2]}}
+
+
+def _same_sim(x, y) -> bool:
+    return (x.summary == y.summary and x.config == y.config and list(x.series) == list(y.series)
+            and all(np.array_equal(x.series[k], y.series[k]) for k in x.series))
+
+
+def _same_study(x, y) -> bool:
+    return (x.config == y.config and x.study == y.study and np.array_equal(x.status, y.status)
+            and set(x.results) == set(y.results)
+            and all(np.array_equal(x.results[k], y.results[k], equal_nan=True) for k in x.results))
+
+
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory, sims, studies):
+    """One folder of every kind, with the loader that reads it."""
+    root = tmp_path_factory.mktemp("saved")
+    sens_cfg = (REPO / "configs" / "sensitivity_fig2.yaml").read_text().replace(
+        "quantity: distance", "quantity: contact_time")  # no one-at-a-time re-runs: fast
+    (root / "sens.yaml").write_text(sens_cfg)
+    cfg, spec = lj.load_sensitivity(root / "sens.yaml")
+    lj.build_report(cfg, spec, root / "sensitivity")
+    sims[0].save(root / "simulation")
+    sims[2].save(root / "no_takeoff")
+    studies[0].save(root / "grid")
+    studies[2].save(root / "oat")
+    _optimum(sims[0]).save(root / "optimization")
+    save_fig7(FIG7_DATA, root / "fig7")
+    return {
+        "simulation": lj.SimulationResult.load, "no_takeoff": lj.SimulationResult.load,
+        "optimization": lj.SimulationResult.load, "grid": lj.StudyResult.load, "oat": lj.StudyResult.load,
+        "fig7": lambda f: lj.read_folder(f, ("fig7",)),
+        "sensitivity": lambda f: lj.read_folder(f, ("sensitivity",)),
+    }, root
+
+
+def _cases(root: Path) -> list[tuple[str, str]]:
+    return [(kind, p.relative_to(root / kind).as_posix()) for kind in sorted(os.listdir(root))
+            if (root / kind).is_dir() for p in sorted((root / kind).rglob("*")) if p.is_file()]
+
+
+def test_every_kind_loads_back_whole(saved, sims, studies):
+    loaders, root = saved
+    assert _same_sim(loaders["simulation"](root / "simulation"), sims[0])
+    assert _same_sim(loaders["no_takeoff"](root / "no_takeoff"), sims[2])
+    assert _same_sim(loaders["optimization"](root / "optimization"), sims[0])  # the optimum's trajectory
+    assert _same_study(loaders["grid"](root / "grid"), studies[0])
+    assert _same_study(loaders["oat"](root / "oat"), studies[2])
+    manifest, files = loaders["fig7"](root / "fig7")
+    assert json.loads(files["fig7.json"]) == FIG7_DATA and manifest["kind"] == "fig7"
+    manifest, files = loaders["sensitivity"](root / "sensitivity")
+    doc = json.loads(files["sensitivity.json"])
+    assert files["sensitivity.md"].decode() == doc["markdown"]  # markdown and JSON of one run
+
+
+def _damaged_copy(root: Path, tmp: Path, kind: str, rel: str, how: str, pos: float = 0.5) -> Path:
+    folder = tmp / f"{kind}-{how}"
+    shutil.rmtree(folder, ignore_errors=True)
+    shutil.copytree(root / kind, folder)
+    path = folder / rel
+    data = path.read_bytes()
+    i = min(int(pos * len(data)), len(data) - 1)
+    if how == "flip":
+        path.write_bytes(data[:i] + bytes([data[i] ^ 0x01]) + data[i + 1:])
+    elif how == "truncate":
+        path.write_bytes(data[:i])
+    elif how == "append":
+        path.write_bytes(data + b"\n")
+    elif how == "remove":
+        path.unlink()
+    elif how == "empty":
+        path.write_bytes(b"")
+    return folder
+
+
+@pytest.mark.parametrize("how", ["flip", "truncate", "append", "remove", "empty"])
+def test_every_damaged_file_of_every_kind_is_refused_naming_folder_and_file(saved, tmp_path, how):
+    loaders, root = saved
+    cases = _cases(root)
+    assert len(cases) > 30 and {k for k, _ in cases} == set(loaders)
+    for kind, rel in cases:
+        if kind not in loaders:
+            continue
+        folder = _damaged_copy(root, tmp_path, kind, rel, how)
+        with pytest.raises(ResultFolderError) as err:
+            loaders[kind](folder)
+        message = str(err.value)
+        assert len(message.splitlines()) == 1 and str(folder) in message, message
+        if rel != MANIFEST and how != "remove":
+            assert rel in message, message
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(case=st.integers(0, 10_000), pos=st.floats(0, 1), bit=st.integers(0, 7))
+def test_any_flipped_bit_anywhere_is_detected(saved, tmp_path, case, pos, bit):
+    loaders, root = saved
+    kind, rel = _cases(root)[case % len(_cases(root))]
+    folder = tmp_path / "flipped"
+    shutil.rmtree(folder, ignore_errors=True)
+    shutil.copytree(root / kind, folder)
+    data = (folder / rel).read_bytes()
+    i = min(int(pos * len(data)), len(data) - 1)
+    (folder / rel).write_bytes(data[:i] + bytes([data[i] ^ (1 << bit)]) + data[i + 1:])
+    with pytest.raises(ResultFolderError):
+        loaders[kind](folder)
+
+
+def test_an_edit_that_keeps_the_json_valid_is_detected(saved, tmp_path):
+    loaders, root = saved
+    for kind, rel in (("simulation", "summary.json"), ("grid", "study.json"), ("fig7", "fig7.json"),
+                      ("sensitivity", "sensitivity.json"), ("simulation", MANIFEST)):
+        folder = tmp_path / kind
+        shutil.rmtree(folder, ignore_errors=True)
+        shutil.copytree(root / kind, folder)
+        doc = json.loads((folder / rel).read_text())
+        doc["edited"] = 1
+        (folder / rel).write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+        with pytest.raises(ResultFolderError, match="edited"):
+            loaders[kind](folder)
+
+
+def test_a_summary_of_another_run_beside_the_series_is_refused(saved, sims, tmp_path):
+    """Was: a run killed during save left the new summary.json beside the old time series, and
+    SimulationResult.load accepted the mix."""
+    sims[1].save(tmp_path / "b")
+    mixed = tmp_path / "mixed"
+    shutil.copytree(saved[1] / "simulation", mixed)
+    shutil.copy(tmp_path / "b" / "summary.json", mixed / "summary.json")
+    with pytest.raises(ResultFolderError, match="summary.json"):
+        lj.SimulationResult.load(mixed)
+
+
+def test_a_small_study_json_beside_a_large_npz_is_refused(studies, tmp_path):
+    """Was: StudyResult.load accepted a 2 x 3 study.json beside a 3 x 4 study.npz."""
+    studies[0].save(tmp_path / "small")
+    studies[1].save(tmp_path / "large")
+    shutil.copy(tmp_path / "large" / "study.npz", tmp_path / "small" / "study.npz")
+    with pytest.raises(ResultFolderError, match="study.npz"):
+        lj.StudyResult.load(tmp_path / "small")
+
+
+# A mix whose manifest was re-written over it (so the checksums agree): the consistency checks of
+# the loaders alone must refuse it.
+
+def _remanifest(folder: Path, kind: str, **extra) -> None:
+    (folder / MANIFEST).unlink()
+    folders.finish(folder, kind, **extra)
+
+
+def test_consistency_checks_refuse_a_mixed_simulation_even_with_a_matching_manifest(sims, tmp_path):
+    a, b, _ = sims
+    a.save(tmp_path / "a")
+    b.save(tmp_path / "b")
+    n = len(a.series["t"])
+    for name, problem in (("summary.json", "summary"), ("timeseries.npz", "samples"),
+                          ("config.yaml", "config")):
+        folder = tmp_path / f"mix-{name}"
+        shutil.copytree(tmp_path / "a", folder)
+        shutil.copy(tmp_path / "b" / name, folder / name)
+        _remanifest(folder, "simulation", samples=n, series=list(a.series))
+        with pytest.raises(ResultFolderError) as err:
+            lj.SimulationResult.load(folder)
+        assert str(folder) in str(err.value), (name, problem)
+
+
+def test_consistency_checks_refuse_a_series_that_does_not_fit_the_config(sims, tmp_path):
+    a = sims[0]
+    for change in ("short", "step"):
+        series = dict(a.series)
+        if change == "short":
+            series = {k: v[:-10] for k, v in series.items()}  # the summary is no longer the last sample
+        else:
+            series["t"] = series["t"] * 2  # twice the config's output step
+        res = lj.SimulationResult(a.config, series, a.summary)
+        res.save(tmp_path / change)
+        with pytest.raises(ResultFolderError, match="summary|output_step"):
+            lj.SimulationResult.load(tmp_path / change)
+
+
+def test_consistency_checks_refuse_a_study_whose_arrays_do_not_fit_its_axes(studies, tmp_path):
+    small, large, _ = studies
+    small.save(tmp_path / "s")
+    large.save(tmp_path / "l")
+    folder = tmp_path / "mix"
+    shutil.copytree(tmp_path / "s", folder)
+    shutil.copy(tmp_path / "l" / "study.npz", folder / "study.npz")
+    _remanifest(folder, "study", shape=[2, 3])
+    with pytest.raises(ResultFolderError, match="shape"):
+        lj.StudyResult.load(folder)
+
+
+def test_a_folder_of_the_wrong_kind_is_refused(saved):
+    loaders, root = saved
+    with pytest.raises(ResultFolderError, match="'study' result"):
+        lj.SimulationResult.load(root / "grid")
+    with pytest.raises(ResultFolderError, match="'simulation' result"):
+        lj.StudyResult.load(root / "simulation")
+
+
+def test_a_folder_without_manifest_is_refused_with_a_clear_message(saved, tmp_path):
+    """Folders written before manifests existed cannot be told from half-written ones: refused."""
+    folder = tmp_path / "legacy"
+    shutil.copytree(saved[1] / "simulation", folder)
+    (folder / MANIFEST).unlink()
+    with pytest.raises(ResultFolderError, match="no manifest.json.*re-run"):
+        lj.SimulationResult.load(folder)
+    with pytest.raises(ResultFolderError, match="does not exist"):
+        lj.SimulationResult.load(tmp_path / "nothing")
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ResultFolderError, match="is a file"):
+        lj.SimulationResult.load(tmp_path / "file")
+
+
+# --------------------------------------------------------------------------- writing
+
+def test_saving_replaces_a_result_folder_whole_and_leaves_nothing_behind(sims, tmp_path):
+    a, b, _ = sims
+    target = tmp_path / "r"
+    a.save(target)
+    (target / "extra.txt").write_text("from an earlier run")  # not in the manifest: replaced with the rest
+    b.save(target)
+    assert _same_sim(lj.SimulationResult.load(target), b)
+    assert not (target / "extra.txt").exists()
+    assert sorted(os.listdir(tmp_path)) == [".r.lock", "r"]
+
+
+def test_a_folder_that_is_not_a_result_is_never_replaced(sims, tmp_path):
+    target = tmp_path / "mine"
+    target.mkdir()
+    (target / "thesis.tex").write_text("precious")
+    with pytest.raises(ResultFolderError, match="not a result folder"):
+        sims[0].save(target)
+    assert os.listdir(target) == ["thesis.tex"]
+    (tmp_path / "a_file").write_text("precious")
+    with pytest.raises(ResultFolderError, match="not a folder"):
+        sims[0].save(tmp_path / "a_file")
+    with pytest.raises(ResultFolderError, match="is a file"):
+        sims[0].save(tmp_path / "a_file" / "sub")
+    assert (tmp_path / "a_file").read_text() == "precious"
+
+
+def test_a_reader_in_the_instant_between_the_renames_gets_the_old_result(sims, tmp_path, monkeypatch):
+    a, b, _ = sims
+    target = tmp_path / "r"
+    a.save(target)
+    os.rename(target, tmp_path / ".r.old")  # a writer stopped between its two renames
+    monkeypatch.setattr(folders, "SWAP_WAIT", 0.05)
+    assert _same_sim(lj.SimulationResult.load(target), a)
+    b.save(target)  # the next writer supersedes the stranded old folder
+    assert _same_sim(lj.SimulationResult.load(target), b)
+    assert sorted(os.listdir(tmp_path)) == [".r.lock", "r"]
+
+
+def test_a_swap_in_the_middle_of_a_read_gives_one_whole_result(sims, tmp_path, monkeypatch):
+    a, b, _ = sims
+    target = tmp_path / "r"
+    a.save(target)
+    real, calls = folders._read_at, []
+
+    def swap_after_manifest(fd, rel):
+        calls.append(rel)
+        if len(calls) == 2:  # manifest of a read; now another writer replaces the folder
+            b.save(target)
+        return real(fd, rel)
+
+    monkeypatch.setattr(folders, "_read_at", swap_after_manifest)
+    got = lj.SimulationResult.load(target)
+    assert _same_sim(got, b)  # a was deleted under the first read
+    assert calls.count(MANIFEST) == 2  # the first read found its folder deleted and started again
