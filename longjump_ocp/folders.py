@@ -345,7 +345,12 @@ def _commit(tmp: Path, target: Path) -> None:
             os.rename(target, old)
         elif old.exists():
             shutil.rmtree(old)  # a writer died between its renames: the new folder supersedes it
-        os.rename(tmp, target)
+        try:
+            os.rename(tmp, target)
+        except BaseException:
+            if old.is_dir() and not target.exists():
+                os.rename(old, target)  # put the previous result back
+            raise
         shutil.rmtree(old, ignore_errors=True)
 
 

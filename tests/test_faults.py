@@ -1,0 +1,242 @@
+"""Fault injection: writers that fail at every step, writers killed by signals, concurrent writers.
+
+Afterwards every load returns one whole result (the old one or the new one) or raises the project's
+ResultFolderError; never a mix, never a raw KeyError/BadZipFile/EOFError."""
+
+from __future__ import annotations
+
+import builtins
+import io
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import longjump_ocp as lj
+from longjump_ocp import folders
+from longjump_ocp.fig7 import save as save_fig7
+from longjump_ocp.folders import ResultFolderError
+from longjump_ocp.optimize import OptimizationResult
+
+REPO = Path(__file__).parents[1]
+FIG2 = REPO / "configs" / "fig2.yaml"
+ALPHA = "touchdown.angle_of_attack"
+
+
+class Injected(Exception):
+    pass
+
+
+@pytest.fixture(scope="module")
+def pair():
+    """Two different short take-offs."""
+    a = lj.simulate(lj.load_config(FIG2))
+    b = lj.simulate(lj.load_config(FIG2, [f"{ALPHA}=66"]))
+    return a, b
+
+
+@pytest.fixture(scope="module")
+def study_pair():
+    cfg = lj.load_config(FIG2)
+    a = lj.run_study(cfg, lj.Study("grid", lj.Axis(ALPHA, (60, 65)), lj.Axis("touchdown.speed", (8.0, 9.0))))
+    b = lj.run_study(cfg, lj.Study("grid", lj.Axis(ALPHA, (58, 62, 66))))
+    return a, b
+
+
+def _same_sim(x, y) -> bool:
+    return (x.summary == y.summary and x.config == y.config and list(x.series) == list(y.series)
+            and all(np.array_equal(x.series[k], y.series[k]) for k in x.series))
+
+
+def _same_study(x, y) -> bool:
+    return (x.study == y.study and np.array_equal(x.status, y.status)
+            and all(np.array_equal(x.results[k], y.results[k], equal_nan=True) for k in x.results))
+
+
+class FailAt:
+    """Raise ``exc`` at the k-th file-system step of a save: opening a file for writing, a rename,
+    a replace or a mkdir."""
+
+    def __init__(self, monkeypatch, k: int, exc: type[BaseException]):
+        self.k, self.exc, self.n = k, exc, 0
+        real_open, real_rename, real_replace, real_mkdir = builtins.open, os.rename, os.replace, os.mkdir
+
+        def step():
+            self.n += 1
+            if self.n == self.k:
+                raise self.exc(f"injected fault at step {self.n}")
+
+        def fake_open(file, mode="r", *a, **kw):
+            if any(c in mode for c in "wax+"):
+                step()
+            return real_open(file, mode, *a, **kw)
+
+        def wrap(real):
+            def inner(*a, **kw):
+                step()
+                return real(*a, **kw)
+            return inner
+
+        monkeypatch.setattr(builtins, "open", fake_open)
+        monkeypatch.setattr(io, "open", fake_open)
+        monkeypatch.setattr(os, "rename", wrap(real_rename))
+        monkeypatch.setattr(os, "replace", wrap(real_replace))
+        monkeypatch.setattr(os, "mkdir", wrap(real_mkdir))
+
+
+def _leftovers(parent: Path, name: str) -> set[str]:
+    return {p for p in os.listdir(parent) if p not in (name, f".{name}.lock")}
+
+
+def _inject_everywhere(monkeypatch, tmp_path, first, second, save, load, same):
+    """Save ``second`` over ``first`` failing at step k = 1, 2, ... until a save passes every step."""
+    target = tmp_path / "r"
+    save(first, target)
+    monkeypatch.setattr(folders, "SWAP_WAIT", 0.01)
+    failures = 0
+    for k in range(1, 500):
+        with monkeypatch.context() as m:
+            fault = FailAt(m, k, (Injected, KeyboardInterrupt, OSError)[k % 3])
+            try:
+                save(second, target)
+                done = True
+            except (Injected, KeyboardInterrupt, OSError):
+                done, failures = False, failures + 1
+            steps = fault.n
+        got = load(target)  # whole: the old result after a failure, the new one after success
+        assert same(got, second if done else first), k
+        assert not [p for p in _leftovers(tmp_path, "r") if ".tmp-" in p], k  # no temporary folder
+        if done and k > steps:  # passed every step: all points of failure were tried
+            assert failures >= 3
+            break
+        save(first, target)  # back to the old result for the next k (a fault may have been absorbed,
+        # e.g. mkdir(exist_ok=True) of an existing parent: then the save succeeded, as it should)
+    else:
+        pytest.fail("the save never succeeded")
+    return failures
+
+
+def test_a_simulation_save_failing_at_any_step_leaves_the_old_result(pair, tmp_path, monkeypatch):
+    n = _inject_everywhere(monkeypatch, tmp_path, *pair, lambda r, f: r.save(f),
+                           lj.SimulationResult.load, _same_sim)
+    assert n >= 6  # summary, config, npz, csv, manifest, renames: every one was a point of failure
+
+
+def test_a_study_save_failing_at_any_step_leaves_the_old_result(study_pair, tmp_path, monkeypatch):
+    _inject_everywhere(monkeypatch, tmp_path, *study_pair, lambda r, f: r.save(f), lj.StudyResult.load,
+                       _same_study)
+
+
+def test_an_optimum_save_failing_at_any_step_leaves_the_old_result(pair, tmp_path, monkeypatch):
+    """Without its trajectory (the figures would make ~200 steps); the trajectory files are those of
+    a simulation folder, tested above."""
+    cfg, problem = lj.load_problem(REPO / "configs" / "optimal_technique.yaml")
+
+    def opt(distance):
+        return OptimizationResult(cfg, problem, "failed", {"status": "failed", "distance": distance}, [],
+                                  collocation={"t": np.linspace(0, 0.1, 5)})
+
+    def load(folder):
+        _, files = lj.read_folder(folder, ("optimization",), ("optimum.json", "collocation.npz"))
+        return folders.json_file(folder, files, "optimum.json")["summary"]
+
+    _inject_everywhere(monkeypatch, tmp_path, opt(1.0), opt(2.0), lambda r, f: r.save(f), load,
+                       lambda got, want: got == want.summary)
+
+
+def test_a_fig7_save_failing_at_any_step_leaves_the_old_result(tmp_path, monkeypatch):
+    def data(alpha):
+        return {"m": {"speeds": [9.0], "optimisation": [alpha], "sweep": [alpha]}}
+
+    _inject_everywhere(monkeypatch, tmp_path, data(60.0), data(61.0), save_fig7,
+                       lambda f: folders.json_file(f, lj.read_folder(f, ("fig7",))[1], "fig7.json"),
+                       lambda got, want: got == want)
+
+
+# --------------------------------------------------------------------------- processes
+
+WRITER = """
+import itertools, sys, time
+import longjump_ocp as lj
+a, b = lj.SimulationResult.load(sys.argv[1]), lj.SimulationResult.load(sys.argv[2])
+stop = time.monotonic() + float(sys.argv[4])
+print("ready", flush=True)
+for r in itertools.cycle([a, b]):
+    r.save(sys.argv[3])
+    if time.monotonic() > stop:
+        break
+"""
+
+
+def _writer(a_dir, b_dir, target, seconds=60.0):
+    proc = subprocess.Popen([sys.executable, "-c", WRITER, str(a_dir), str(b_dir), str(target), str(seconds)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return proc
+
+
+def _wait_ready(proc):
+    line = proc.stdout.readline()
+    assert line.strip() == "ready", proc.stderr.read()[-500:]
+
+
+@pytest.fixture(scope="module")
+def sources(pair, tmp_path_factory):
+    root = tmp_path_factory.mktemp("sources")
+    pair[0].save(root / "a")
+    pair[1].save(root / "b")
+    return root / "a", root / "b"
+
+
+def test_writers_killed_at_random_moments_leave_a_whole_result(pair, sources, tmp_path):
+    rng = random.Random(7)
+    kills = [signal.SIGINT, signal.SIGTERM, signal.SIGKILL] * 2
+    targets = [tmp_path / f"t{i}" / "r" for i in range(len(kills))]
+    procs = []
+    for t in targets:
+        t.parent.mkdir()
+        pair[0].save(t)
+        procs.append(_writer(*sources, t))
+    for proc in procs:
+        _wait_ready(proc)
+    for proc, sig in zip(procs, kills, strict=True):
+        time.sleep(rng.uniform(0.0, 0.25))
+        proc.send_signal(sig)
+    for proc, sig, t in zip(procs, kills, targets, strict=True):
+        assert proc.wait(timeout=60) != 0
+        got = lj.SimulationResult.load(t)
+        assert _same_sim(got, pair[0]) or _same_sim(got, pair[1]), sig
+        if sig == signal.SIGINT:  # KeyboardInterrupt: the staging folder is removed on the way out
+            assert not [p for p in _leftovers(t.parent, "r") if ".tmp-" in p]
+        pair[1].save(t)  # the next writer removes what a killed one left (its process is gone)
+        assert _leftovers(t.parent, "r") == set(), sig
+        assert _same_sim(lj.SimulationResult.load(t), pair[1])
+
+
+def test_concurrent_writers_and_a_reader_only_ever_see_whole_results(pair, sources, tmp_path):
+    """Was: two ``simulate --out R`` at once left a CSV whose column count changed mid-file."""
+    target = tmp_path / "r"
+    pair[0].save(target)
+    procs = [_writer(*sources, target, seconds=1.5) for _ in range(3)]
+    for proc in procs:
+        _wait_ready(proc)
+    loads, errors = 0, []
+    while any(p.poll() is None for p in procs):
+        try:
+            got = lj.SimulationResult.load(target)
+        except ResultFolderError as exc:  # allowed, though the reader retries across swaps
+            errors.append(str(exc))
+            continue
+        loads += 1
+        assert _same_sim(got, pair[0]) or _same_sim(got, pair[1])
+    for proc in procs:
+        assert proc.wait(timeout=30) == 0, proc.stderr.read()[-500:]
+    assert loads >= 5 and errors == []
+    got = lj.SimulationResult.load(target)
+    assert _same_sim(got, pair[0]) or _same_sim(got, pair[1])
+    assert _leftovers(tmp_path, "r") == set()
