@@ -352,23 +352,28 @@ def main(argv: list[str] | None = None) -> int:
     with _signals_and_warnings():
         try:
             return _run(args)
-        except (ConfigError, ResultFolderError) as exc:
-            code, message = EXIT_BAD_INPUT, f"error: {_one_line(exc)}"
-        except OSError as exc:
-            code, message = EXIT_BAD_INPUT, _os_error(exc)
-        except KeyboardInterrupt:
-            code, message = EXIT_SIGINT, f"interrupted{untouched}"
-        except Terminated:
-            code, message = EXIT_SIGTERM, f"terminated{untouched}"
-        except Exception as exc:  # noqa: BLE001 - the one place that turns a bug into one line
-            code = EXIT_INTERNAL
-            message = (f"internal error (a bug in longjump-ocp): {type(exc).__name__}: {_one_line(exc)}; "
-                       f"run again with --debug or {DEBUG_ENV}=1 for the traceback")
-        if debug:
-            traceback.print_exc()
-        _error(message)
-        return code
+        except BaseException as exc:  # noqa: BLE001 - the one place that turns any error into one line
+            code, message = _classify(exc, untouched)
+            if debug:
+                traceback.print_exception(exc)
+            _error(message)
+            return code
 
+
+def _classify(exc: BaseException, untouched: str) -> tuple[int, str]:
+    """Exit code and one-line message of an error that reached :func:`main`."""
+    if isinstance(exc, ConfigError | ResultFolderError):
+        return EXIT_BAD_INPUT, f"error: {_one_line(exc)}"
+    if isinstance(exc, OSError):
+        return EXIT_BAD_INPUT, _os_error(exc)
+    if isinstance(exc, KeyboardInterrupt):
+        return EXIT_SIGINT, f"interrupted{untouched}"
+    if isinstance(exc, Terminated):
+        return EXIT_SIGTERM, f"terminated{untouched}"
+    if isinstance(exc, SystemExit):
+        raise exc
+    return EXIT_INTERNAL, (f"internal error (a bug in longjump-ocp): {type(exc).__name__}: {_one_line(exc)}; "
+                           f"run again with --debug or {DEBUG_ENV}=1 for the traceback")
 
 if __name__ == "__main__":
     sys.exit(main())

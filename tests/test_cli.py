@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -126,3 +129,215 @@ def test_replicate_with_a_bad_config_is_a_one_line_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "muscle.area_ratio = 0" in err
     assert not (tmp_path / "r" / "replication.md").exists()
+
+
+# --------------------------------------------------------------------------- --out, errors, signals
+
+def _fail_if_called(*args, **kwargs):
+    raise AssertionError("the computation ran although --out cannot be written")
+
+
+def _one_error_line(err: str) -> str:
+    assert len(err.splitlines()) == 1 and err.endswith("\n") and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("command, config", [
+    ("simulate", FIG2), ("sweep", str(REPO / "configs" / "fig5.yaml")),
+    ("optimize", str(REPO / "configs" / "optimal_technique.yaml")),
+    ("sensitivity", str(REPO / "configs" / "sensitivity_fig2.yaml")),
+    ("fig7", str(REPO / "configs" / "fig7.yaml")), ("replicate", None)])
+def test_an_out_that_is_a_file_is_refused_before_the_computation(capsys, tmp_path, monkeypatch,
+                                                                  command, config):
+    """Was: a traceback after the whole run had finished, and the result was lost."""
+    import longjump_ocp as lj
+    from longjump_ocp import cli
+
+    for name in ("simulate", "run_study", "optimize", "continuation", "build_report", "run_fig7",
+                 "replicate"):
+        monkeypatch.setattr(lj, name, _fail_if_called)
+    monkeypatch.setattr(cli, "simulate", _fail_if_called)
+    (tmp_path / "afile").write_text("keep")
+    code = main([command, *([config] if config else []), "--out", str(tmp_path / "afile")])
+    err = _one_error_line(capsys.readouterr().err)
+    assert code == 2 and "afile" in err and "not a folder" in err
+    assert (tmp_path / "afile").read_text() == "keep"
+
+
+def test_out_problems_are_one_line_exit_2(capsys, tmp_path, monkeypatch):
+    from longjump_ocp import cli
+
+    monkeypatch.setattr(cli, "simulate", _fail_if_called)
+    (tmp_path / "afile").write_text("keep")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    for out, words in ((tmp_path / "afile" / "sub", "is a file"), (mine, "not a result folder")):
+        assert main(["simulate", FIG2, "--out", str(out)]) == 2
+        assert words in _one_error_line(capsys.readouterr().err)
+    assert os.listdir(mine) == ["notes.txt"]
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into any folder")
+def test_an_out_in_an_unwritable_folder_is_refused_before_the_computation(capsys, tmp_path, monkeypatch):
+    from longjump_ocp import cli
+
+    monkeypatch.setattr(cli, "simulate", _fail_if_called)
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        assert main(["simulate", FIG2, "--out", str(locked / "r")]) == 2
+    finally:
+        locked.chmod(0o755)
+    assert "cannot be created" in _one_error_line(capsys.readouterr().err)
+
+
+def test_an_out_that_cannot_be_created_is_refused_before_the_computation(capsys, tmp_path, monkeypatch):
+    """The unwritable case as root sees it: creating the entry fails (EACCES, read-only file system)."""
+    from longjump_ocp import cli, folders
+
+    monkeypatch.setattr(cli, "simulate", _fail_if_called)
+    real_mkdir = os.mkdir
+
+    def denied(path, *a, **kw):
+        if str(path).startswith(str(tmp_path)):
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_mkdir(path, *a, **kw)
+
+    monkeypatch.setattr(folders.os, "mkdir", denied)
+    assert main(["simulate", FIG2, "--out", str(tmp_path / "r")]) == 2
+    err = _one_error_line(capsys.readouterr().err)
+    assert "cannot be created" in err and "Permission denied" in err
+
+
+def _saved_result(tmp_path, capsys) -> tuple[Path, dict]:
+    folder = tmp_path / "r"
+    assert main(["simulate", FIG2, "--json", "--out", str(folder)]) == 0
+    capsys.readouterr()
+    return folder, {p.name: p.read_bytes() for p in folder.iterdir()}
+
+
+def _untouched(folder: Path, before: dict) -> None:
+    assert {p.name: p.read_bytes() for p in folder.iterdir()} == before
+    assert sorted(os.listdir(folder.parent)) == [".r.lock", "r"]  # no temporary folder left
+    SimulationResult.load(folder)
+
+
+@pytest.mark.parametrize("exc, code, words", [
+    (KeyboardInterrupt, 130, "interrupted"), (None, 143, "terminated"),
+    (ZeroDivisionError("float division by zero"), 1, "internal error"),
+    (PermissionError(13, "Permission denied", "/some/file"), 2, "/some/file: Permission denied")])
+def test_a_failure_while_writing_leaves_the_previous_result_and_one_line(capsys, tmp_path, monkeypatch,
+                                                                         exc, code, words):
+    from longjump_ocp import cli
+
+    folder, before = _saved_result(tmp_path, capsys)
+
+    def broken(res, where):  # fails half-way through writing the figures into the staging folder
+        (Path(where) / "fig2a.png").write_bytes(b"half")
+        raise cli.Terminated if exc is None else exc
+
+    monkeypatch.setattr(cli.plots, "save_figures", broken)
+    assert main(["simulate", FIG2, "--set", "touchdown.angle_of_attack=65", "--out", str(folder)]) == code
+    err = _one_error_line(capsys.readouterr().err)
+    assert words in err
+    _untouched(folder, before)
+
+
+def test_an_internal_error_says_bug_and_debug_shows_the_traceback(capsys, monkeypatch):
+    from longjump_ocp import cli
+
+    def bug(cfg):
+        return {}["missing"]
+
+    monkeypatch.setattr(cli, "simulate", bug)
+    assert main(["simulate", FIG2]) == 1
+    err = _one_error_line(capsys.readouterr().err)
+    assert "bug" in err and "KeyError" in err and "--debug" in err and "LONGJUMP_OCP_DEBUG=1" in err
+    for argv, env in ((["--debug", "simulate", FIG2], None), (["simulate", FIG2, "--debug"], None),
+                      (["simulate", FIG2], "1")):
+        if env:
+            monkeypatch.setenv("LONGJUMP_OCP_DEBUG", env)
+        assert main(argv) == 1
+        err = capsys.readouterr().err
+        assert "Traceback" in err and "in bug" in err
+        assert err.rstrip().splitlines()[-1].startswith("longjump-ocp: internal error")
+
+
+def test_a_damaged_result_folder_is_a_one_line_error(capsys, tmp_path, monkeypatch):
+    from longjump_ocp import cli
+
+    folder, _ = _saved_result(tmp_path, capsys)
+    (folder / "summary.json").write_text("{}")
+
+    def load_it(cfg):
+        return SimulationResult.load(folder)
+
+    monkeypatch.setattr(cli, "simulate", load_it)
+    assert main(["simulate", FIG2]) == 2
+    err = _one_error_line(capsys.readouterr().err)
+    assert str(folder) in err and "summary.json" in err
+
+
+WARNING = "cached kernel x.so is damaged (size is 3, recorded 9); rebuilding it"
+
+
+def test_a_warning_is_one_line_on_stderr(capsys, monkeypatch):
+    import warnings
+
+    from longjump_ocp import cli
+
+    real = cli.simulate
+
+    def warn_then_run(cfg):
+        warnings.warn(WARNING, stacklevel=1)
+        return real(cfg)
+
+    monkeypatch.setattr(cli, "simulate", warn_then_run)
+    assert main(["simulate", FIG2, "--json"]) == 0
+    err = capsys.readouterr().err
+    assert err == f"longjump-ocp: warning: {WARNING}\n"
+
+
+def _catches_sigterm(pid: int) -> bool:
+    """Whether the process has its SIGTERM handler installed (Linux: SigCgt in /proc)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (15 - 1) & 1)
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc")
+@pytest.mark.parametrize("sig, code, words", [(signal.SIGTERM, 143, "terminated"),
+                                              (signal.SIGINT, 130, "interrupted")])
+def test_a_signal_during_a_sweep_leaves_the_previous_result(capsys, tmp_path, sig, code, words):
+    folder, before = _saved_result(tmp_path, capsys)
+    sweep = ["sweep", str(REPO / "configs" / "fig5.yaml"), "--out", str(folder)]
+    proc = subprocess.Popen([sys.executable, "-m", "longjump_ocp.cli", *sweep], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=REPO)
+    deadline = time.monotonic() + 60
+    while not _catches_sigterm(proc.pid):  # main() is running: the sweep is about to start
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.02)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    assert _one_error_line(err) == f"longjump-ocp: {words}; {folder} left as it was\n"
+    _untouched(folder, before)
+
+
+def test_two_simulate_runs_into_one_out_leave_one_whole_result(tmp_path):
+    """Was: two ``simulate --out R`` at once left a CSV whose column count changed mid-file."""
+    folder = tmp_path / "r"
+    runs = [subprocess.Popen([sys.executable, "-m", "longjump_ocp.cli", "simulate", FIG2, "--json", "--out",
+                              str(folder), "--set", f"touchdown.angle_of_attack={a}"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, cwd=REPO) for a in (60, 66)]
+    printed = []
+    for p in runs:
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 0, err
+        printed.append(json.loads(out))
+    loaded = SimulationResult.load(folder)  # checks the CSV's rows and columns against the arrays
+    assert loaded.summary in printed
+    assert sorted(os.listdir(tmp_path)) == [".r.lock", "r"]
