@@ -16,9 +16,10 @@ any other point leaves the previous folder untouched and at most a temporary fol
 writer of that target removes when its process is gone. Not covered: power loss (no fsync) and writers
 on other machines sharing a network file system.
 
-Which folders are replaced. A target that does not exist, is an empty folder or holds a
-``manifest.json`` (a result folder) is replaced whole. Anything else (a file, a folder of other files,
-a folder written before manifests existed) is refused with :class:`ResultFolderError`, before any
+Which folders are replaced. A target that does not exist, is an empty folder, holds a
+``manifest.json`` (a result folder), or holds only files that longjump-ocp writes with one of its
+result files on top (a result folder of a version before manifests) is replaced whole. Anything else
+(a file, a folder with any other file in it) is refused with :class:`ResultFolderError`, before any
 computation when the command line checks ``--out``: nothing of the user's is deleted.
 
 Reading. ``manifest.json`` lists every file of the folder (sub-folders included) with its size [bytes]
@@ -265,6 +266,40 @@ def npz_file(folder, files: dict[str, bytes], rel: str) -> dict:
 
 # --------------------------------------------------------------------------- writing
 
+#: Files that versions before manifests wrote into result folders (and nothing else did).
+LEGACY_FILES = ("summary.json", "config.yaml", "timeseries.csv", "timeseries.npz", "study.json", "study.npz",
+                "optimum.json", "collocation.npz", "continuation.json", "sensitivity.md", "sensitivity.json",
+                "tornado.png", "fig7.json", "fig7.png", "replication.md", "replication.json", "fig2a.png",
+                "fig2b.png", "fig3a.png", "fig3b.png", "fig4.png", "distance.png", "energy_ratio.png",
+                "takeoff_angle.png", "alpha_opt.png", "one_at_a_time.png", "alpha_opt_vs_v0.png",
+                "fig6_distance_default.png", "fig6_distance_literal_pe.png")
+_LEGACY_MARKERS = ("summary.json", "study.json", "optimum.json", "continuation.json", "sensitivity.json",
+                   "fig7.json", "replication.json")
+
+
+def _only_result_files(folder: Path) -> bool:
+    """Every entry under ``folder`` is a file longjump-ocp writes (sub-folders alike)."""
+    for entry in os.scandir(folder):
+        if entry.is_symlink():
+            return False
+        if entry.is_dir():
+            if not _only_result_files(Path(entry.path)):
+                return False
+        elif entry.name not in LEGACY_FILES and entry.name != MANIFEST and not entry.name.endswith(".lock"):
+            return False
+    return True
+
+
+def replaceable(folder: Path) -> bool:
+    """Whether the existing folder may be replaced whole: empty, a result folder (manifest), or a result
+    folder of a version before manifests (only files longjump-ocp writes, one of its result files on
+    top). Anything else might hold the user's own files."""
+    entries = set(os.listdir(folder))
+    if not entries or MANIFEST in entries:
+        return True
+    return bool(entries & set(_LEGACY_MARKERS)) and _only_result_files(folder)
+
+
 def check_target(target: str | Path) -> Path:
     """Check that ``target`` can be written as a result folder, before any computation.
 
@@ -277,11 +312,11 @@ def check_target(target: str | Path) -> Path:
         raise ResultFolderError(target, "exists and is not a folder; choose another output folder")
     if target.is_dir():
         try:
-            entries = set(os.listdir(target))
+            ok = replaceable(target)
         except OSError as exc:
             raise ResultFolderError(target, f"cannot be listed ({exc.strerror})") from None
-        if entries and MANIFEST not in entries:
-            raise ResultFolderError(target, "exists and is not a result folder (no manifest.json): "
+        if not ok:
+            raise ResultFolderError(target, "exists and is not a result folder (it holds other files): "
                                     "not replaced, so nothing in it is lost; choose another output folder")
     parent = target.parent
     while not parent.exists():
@@ -336,9 +371,8 @@ def _commit(tmp: Path, target: Path) -> None:
         if target.is_symlink() or (target.exists() and not target.is_dir()):
             raise ResultFolderError(target, "exists and is not a folder; not replaced")
         if target.is_dir():
-            entries = set(os.listdir(target))
-            if entries and MANIFEST not in entries:
-                raise ResultFolderError(target, "exists and is not a result folder (no manifest.json); "
+            if not replaceable(target):
+                raise ResultFolderError(target, "exists and is not a result folder (it holds other files); "
                                         "not replaced")
             if old.exists():
                 shutil.rmtree(old)

@@ -331,3 +331,23 @@ def test_a_swap_in_the_middle_of_a_read_gives_one_whole_result(sims, tmp_path, m
     got = lj.SimulationResult.load(target)
     assert _same_sim(got, b)  # a was deleted under the first read
     assert calls.count(MANIFEST) == 2  # the first read found its folder deleted and started again
+
+
+def test_a_result_folder_of_a_version_before_manifests_is_replaced_but_not_one_with_other_files(
+        saved, sims, tmp_path):
+    """Re-running ``simulate --out results/fig2`` after an upgrade works; a user's file blocks it."""
+    legacy = tmp_path / "legacy"
+    shutil.copytree(saved[1] / "simulation", legacy)
+    (legacy / MANIFEST).unlink()
+    (legacy / "fig2a.png").write_bytes(b"old figure")
+    sims[1].save(legacy)
+    assert _same_sim(lj.SimulationResult.load(legacy), sims[1])
+    for extra in ("notes.txt", "sub/notes.txt"):
+        mixed = tmp_path / f"mixed-{extra.replace('/', '-')}"
+        shutil.copytree(saved[1] / "simulation", mixed)
+        (mixed / MANIFEST).unlink()
+        (mixed / extra).parent.mkdir(exist_ok=True)
+        (mixed / extra).write_text("mine")
+        with pytest.raises(ResultFolderError, match="other files"):
+            sims[1].save(mixed)
+        assert (mixed / extra).read_text() == "mine"
