@@ -308,7 +308,9 @@ def check_target(target: str | Path) -> Path:
     Raises :class:`ResultFolderError`; returns the absolute path.
     """
     target = Path(target).absolute()
-    if target.is_symlink() or (target.exists() and not target.is_dir()):
+    if target.is_symlink():
+        raise ResultFolderError(target, "is a symbolic link: give the folder itself (it is replaced whole)")
+    if target.exists() and not target.is_dir():
         raise ResultFolderError(target, "exists and is not a folder; choose another output folder")
     if target.is_dir():
         try:

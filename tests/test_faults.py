@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import builtins
 import io
+import json
 import os
 import random
 import signal
@@ -240,3 +241,26 @@ def test_concurrent_writers_and_a_reader_only_ever_see_whole_results(pair, sourc
     got = lj.SimulationResult.load(target)
     assert _same_sim(got, pair[0]) or _same_sim(got, pair[1])
     assert _leftovers(tmp_path, "r") == set()
+
+
+def test_a_replication_report_failing_half_way_leaves_the_previous_report(pair, tmp_path, monkeypatch):
+    """Was: a killed ``replicate`` left replication.json and replication.md that disagree. The stages
+    are replaced by one short simulation (the rows they feed say "not computed")."""
+    from longjump_ocp import report
+
+    monkeypatch.setattr(report, "_compute", lambda cfg, step, tick: report._Data(cfg, {"fig2": pair[0]}))
+    out = tmp_path / "rep"
+    rows = lj.replicate(None, out)
+    _, before = lj.read_folder(out, ("replication",), ("replication.md", "replication.json"))
+    assert json.loads(before["replication.json"]) == rows
+    assert "fig2/fig2a.png" in before  # the figures are part of the same verified folder
+
+    def fail(*args, **kwargs):
+        raise Injected("killed while writing the markdown")
+
+    monkeypatch.setattr(report, "_markdown", fail)
+    with pytest.raises(Injected):
+        lj.replicate(None, out)
+    _, after = lj.read_folder(out, ("replication",))
+    assert after == before
+    assert _leftovers(tmp_path, "rep") == set()
