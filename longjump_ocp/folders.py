@@ -126,6 +126,8 @@ def _check_manifest(folder: Path, raw: bytes, kinds: tuple[str, ...]) -> dict:
     if kinds and doc.get("kind") not in kinds:
         raise bad(f"holds a {doc.get('kind')!r} result, expected {' or '.join(map(repr, kinds))}")
     for rel, entry in doc["files"].items():
+        if rel.startswith("/") or ".." in rel.split("/") or rel == MANIFEST:
+            raise bad(f"lists {rel!r}, a path outside the folder")
         if not (isinstance(entry, dict) and isinstance(entry.get("size"), int)
                 and isinstance(entry.get("sha256"), str)):
             raise bad(f"entry of {rel!r} has no size and sha256")
