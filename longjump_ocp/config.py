@@ -1,13 +1,29 @@
-"""Configuration: YAML ⇄ typed, validated parameters, and ``--set`` overrides.
+"""Configuration: YAML <-> typed, validated parameters, and ``--set`` overrides.
 
-The key names are exactly those of MODEL.md's "Config keys" table (``section.key``); a config file
-holds only what differs from the defaults, and every saved result carries the fully resolved config.
-Units are SI, angles in degrees.
+A config is a YAML mapping of sections (``body``, ``muscle``, ``elastic``, ``spring_mass``,
+``touchdown``, ``activation``, ``smoothing``, ``simulation``, ``batch``) of ``key: value`` entries,
+plus ``model`` (``two_segment`` or ``spring_mass``); keys are written ``section.key``
+(``longjump-ocp simulate --set muscle.area_ratio=50``). A config file holds only what differs from
+the defaults, and every saved result carries the fully resolved config. Units are SI, angles in
+degrees.
 
-Every rejection is a :class:`ConfigError` whose message is one line naming the key, the value and
-what is allowed, e.g.::
+Every numeric key has a finite allowed range, wide enough for any plausible human or animal value
+and the studies around them, but finite, so that nonsense (``body.mass: 1e300``) and settings that
+could never finish (``simulation.event_tol: 1e-30``) are refused at once. The ranges are field
+metadata (``metadata["bounds"] = Bounds(lo, hi, lo_open, hi_open)``), listed by :data:`KEY_BOUNDS`
+and :func:`bounds`. Sections validate themselves when constructed (``Touchdown(speed=-5.0)``
+raises), from YAML and from Python alike; numpy scalars count as numbers, booleans do not.
 
-    muscle.area_ratio = -3: must be > 0 (R_A = A_f / A_t, dimensionless)
+Every rejection is a :class:`ConfigError` whose message is one line naming the key, the value (in a
+short form) and what is allowed, e.g.::
+
+    muscle.area_ratio = -3: must be in [0.01, 1e+05] (R_A = A_f / A_t: fibre to tendon ...)
+
+Config files are read by one guarded reader (:func:`read_config_file`): UTF-8 text of at most
+:data:`MAX_FILE_BYTES`, no duplicate keys, no YAML aliases (``*name``), at most
+:data:`MAX_NESTING` levels deep. The extra sections (``study``, ``optimize``, ``sensitivity``,
+``fig7``) are read by their own layers with the helpers of this module (:class:`Entry`,
+:func:`read_entries`, :func:`check_entries`), so they give the same errors.
 """
 
 from __future__ import annotations
@@ -15,10 +31,13 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import reprlib
+from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, NamedTuple
 
+import numpy as np
 import yaml
 
 
@@ -26,115 +45,328 @@ class ConfigError(ValueError):
     """A config value or key is not allowed. The message is one line: key, value, what is allowed."""
 
 
-def _num(default, check, allowed, doc):
-    """A numeric field: ``check(value) -> bool`` and the text ``allowed`` shown when it fails."""
-    return field(default=default, metadata={"kind": "number", "check": check, "allowed": allowed,
-                                            "doc": doc})
+# --------------------------------------------------------------------------- short values, numbers
+
+_REPR = reprlib.Repr()
+_REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxtuple = 40, 40, 6, 6
+_REPR.maxdict, _REPR.maxset, _REPR.maxlevel, _REPR.maxlong = 4, 6, 3, 24
+MAX_SHOWN = 80  #: longest value text shown in an error
+
+
+def short(value: Any) -> str:
+    """A short one-line ``repr`` of ``value`` for error messages (at most :data:`MAX_SHOWN` chars)."""
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a broken __repr__ must not hide the real error
+        text = f"<{type(value).__name__}>"
+    text = " ".join(text.split())
+    return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN - 3] + "..."
+
+
+def _real(value: Any) -> float | None:
+    """``value`` as a Python float if it is a real number (int, float, numpy scalar or 0-d array;
+    not bool), else None. May raise OverflowError for huge ints."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)):
+        return None
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return float(value)
+    return None
+
+
+def _read_real(where: str, value: Any, doc: str = "") -> float:
+    """A finite float from a number (or text Python reads as one: YAML 1.1 reads 3.0e5 as text)."""
+    about = f" ({doc})" if doc else ""
+    v = value
+    if isinstance(v, str):
+        try:
+            v = float(v)
+        except ValueError:
+            pass
+    try:
+        x = _real(v)
+    except OverflowError:
+        raise ConfigError(f"{where} = {short(value)}: must be a finite number{about}") from None
+    if x is None:
+        raise ConfigError(f"{where} = {short(value)}: must be a number{about}")
+    if not math.isfinite(x):
+        raise ConfigError(f"{where} = {x:g}: must be a finite number{about}")
+    return x
+
+
+class Bounds(NamedTuple):
+    """The allowed range of a numeric key: ``lo <= v <= hi``, ends excluded where ``*_open``."""
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def contains(self, v: float) -> bool:
+        return (self.lo < v if self.lo_open else self.lo <= v) and \
+            (v < self.hi if self.hi_open else v <= self.hi)
+
+    def closed(self) -> tuple[float, float]:
+        """The smallest and largest allowed float (open ends moved one float inwards)."""
+        lo = math.nextafter(self.lo, math.inf) if self.lo_open else self.lo
+        hi = math.nextafter(self.hi, -math.inf) if self.hi_open else self.hi
+        return lo, hi
+
+    def text(self, unit: str = "") -> str:
+        """``must be in (0, 90) degrees`` / ``must be > 1 and <= 10``."""
+        u = f" {unit}" if unit else ""
+        if self.lo_open and not self.hi_open:
+            return f"must be > {self.lo:g} and <= {self.hi:g}{u}"
+        return f"must be in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}" \
+               f"{')' if self.hi_open else ']'}{u}"
+
+
+def read_number(where: str, value: Any, bounds: Bounds, doc: str = "", unit: str = "") -> float:
+    """A finite float within ``bounds``; one-line ConfigError naming ``where`` otherwise."""
+    x = _read_real(where, value, doc)
+    if not bounds.contains(x):
+        about = f" ({doc})" if doc else ""
+        raise ConfigError(f"{where} = {x:g}: {bounds.text(unit)}{about}")
+    return x
+
+
+def read_int(where: str, value: Any, lo: int, hi: int, doc: str = "", why: str = "") -> int:
+    """An integer in [lo, hi] (an integral float such as 1e3 counts); ``why`` explains ``hi``."""
+    about = f" ({doc})" if doc else ""
+    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
+        n = int(value)
+    else:
+        x = _read_real(where, value, doc)
+        if not x.is_integer():
+            raise ConfigError(f"{where} = {short(value)}: must be an integer{about}")
+        n = int(x)
+    if n < lo:
+        raise ConfigError(f"{where} = {n}: must be an integer >= {lo}{about}")
+    if n > hi:
+        raise ConfigError(f"{where} = {short(n)}: {why + '; ' if why else ''}at most {hi} allowed{about}")
+    return n
+
+
+def read_bool(where: str, value: Any) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(f"{where} = {short(value)}: must be true or false")
+    return bool(value)
+
+
+def read_choice(where: str, value: Any, choices: Iterable[str]) -> str:
+    choices = tuple(choices)
+    if not isinstance(value, str) or value not in choices:
+        raise ConfigError(f"{where} = {short(value)}: must be one of {', '.join(choices)}")
+    return value
+
+
+def read_list(where: str, value: Any, max_len: int, what: str = "numbers", why: str = "") -> list:
+    """A non-empty list (or tuple) of at most ``max_len`` items."""
+    if not isinstance(value, (list, tuple)) or not value:
+        raise ConfigError(f"{where} = {short(value)}: must be a non-empty list of {what}")
+    if len(value) > max_len:
+        raise ConfigError(f"{where}: a list of {len(value)} {what}; {why + '; ' if why else ''}"
+                          f"at most {max_len} allowed")
+    return list(value)
+
+
+def check_entries(where: str, data: Any, allowed: Iterable[str], required: Iterable[str] = (),
+                  what: str = "") -> dict:
+    """``data`` as a mapping whose keys are all in ``allowed`` (did-you-mean otherwise) and that has
+    every ``required`` key; ``what`` describes the expected mapping for the not-a-mapping error."""
+    allowed = tuple(allowed)
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} = {short(data)}: must be a mapping{' ' + what if what else ''} "
+                          f"(entries: {', '.join(allowed)})")
+    for name in data:
+        if name not in allowed:
+            near = difflib.get_close_matches(str(name), allowed, n=1, cutoff=0.6)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise ConfigError(f"{where}.{short(name) if not isinstance(name, str) else name[:40]}: "
+                              f"unknown entry{hint}; allowed: {', '.join(allowed)}")
+    for name in required:
+        if name not in data:
+            raise ConfigError(f"{where}: missing {name!r}; entries: {', '.join(allowed)}")
+    return data
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One typed entry of an extra section: ``kind`` is number, int, bool or choice.
+
+    ``bounds`` (number), ``lo``/``hi`` (int; ``why`` explains the upper limit) or ``choices``
+    (choice) say what is allowed; ``doc`` says what it is, with units.
+    """
+
+    kind: str
+    doc: str = ""
+    bounds: Bounds | None = None
+    lo: int = 0
+    hi: int = 0
+    why: str = ""
+    choices: tuple[str, ...] = ()
+    optional: bool = False  # None allowed (means "the default")
+
+    def read(self, where: str, value: Any) -> Any:
+        if value is None and self.optional:
+            return None
+        if self.kind == "number":
+            return read_number(where, value, self.bounds, self.doc)
+        if self.kind == "int":
+            return read_int(where, value, self.lo, self.hi, self.doc, self.why)
+        if self.kind == "bool":
+            return read_bool(where, value)
+        if self.kind == "choice":
+            return read_choice(where, value, self.choices)
+        raise TypeError(f"Entry kind {self.kind!r}")
+
+
+def read_entries(where: str, data: dict, entries: dict[str, Entry]) -> dict:
+    """The values of the typed ``entries`` present in ``data`` (others are left to the caller)."""
+    return {name: spec.read(f"{where}.{name}", data[name]) for name, spec in entries.items()
+            if name in data}
+
+
+# --------------------------------------------------------------------------- the model sections
+
+def _num(default, lo, hi, doc, lo_open=False, hi_open=False, unit=""):
+    """A numeric field allowed in ``Bounds(lo, hi, lo_open, hi_open)``; ``doc`` gives symbol and unit."""
+    b = Bounds(float(lo), float(hi), lo_open, hi_open)
+    assert b.contains(default), (doc, default)
+    return field(default=default, metadata={"kind": "number", "bounds": b, "check": b.contains,
+                                            "allowed": b.text(unit), "doc": doc})
 
 
 def _flag(default, doc):
     return field(default=default, metadata={"kind": "bool", "doc": doc})
 
 
-def _positive(doc):
-    return {"check": lambda v: v > 0, "allowed": "must be > 0", "doc": doc}
+def _coerce(key: str, f: dataclasses.Field, value: Any) -> Any:
+    """The checked value of field ``f`` (float for numbers); one-line ConfigError otherwise."""
+    if f.metadata["kind"] == "bool":
+        return read_bool(key, value)
+    x = _read_real(key, value, f.metadata["doc"])
+    if not f.metadata["bounds"].contains(x):
+        raise ConfigError(f"{key} = {x:g}: {f.metadata['allowed']} ({f.metadata['doc']})")
+    return x
 
 
-def _pos(default, doc):
-    return _num(default, **_positive(doc))
+class _Section:
+    """Validates every field on construction (the same one-line errors as the YAML path)."""
+
+    NAME: ClassVar[str] = ""
+
+    def __post_init__(self):
+        for f in fields(self):
+            object.__setattr__(self, f.name, _coerce(f"{self.NAME}.{f.name}", f, getattr(self, f.name)))
 
 
 @dataclass(frozen=True)
-class Body:
-    mass: float = _pos(80.0, "m: point mass at the hip [kg]")
-    segment_length: float = _pos(0.6, "l: length of each of the two leg segments [m]")
-    gravity: float = _pos(9.81, "g: gravitational acceleration [m s^-2]")
+class Body(_Section):
+    NAME: ClassVar[str] = "body"
+    mass: float = _num(80.0, 0.01, 1e4, "m: point mass at the hip [kg]")
+    segment_length: float = _num(0.6, 0.01, 10, "l: length of each of the two leg segments [m]")
+    gravity: float = _num(9.81, 0.1, 100, "g: gravitational acceleration [m s^-2]")
 
 
 @dataclass(frozen=True)
-class Muscle:
-    moment_arm: float = _pos(0.04, "r: constant moment arm of the knee extensor [m]")
-    mass: float = _pos(4.0, "m_MTC: mass of the muscle-tendon complex [kg] (not accelerated)")
-    length: float = _pos(0.5, "l_MTC: reference length of the muscle-tendon complex [m]")
-    density: float = _pos(1100.0, "rho_MTC: mean MTC density [kg m^-3]")
-    max_stress: float = _pos(3.0e5, "sigma_max: maximum isometric fibre stress [Pa]")
-    area_ratio: float = _pos(100.0, "R_A = A_f / A_t: fibre to tendon cross-section ratio [-]")
-    fibre_length_ratio: float = _num(
-        0.16, lambda v: 0 < v < 1, "must be in (0, 1)", "R_l = l_f / l_MTC: relative fibre length [-]")
-    max_strain_rate: float = _pos(14.0, "eps_dot_max: max. fibre strain rate [s^-1], v_max = eps_dot_max l_f")
-    hill_constant: float = _pos(5.0, "G: Hill constant of the force-velocity relation [-]")
-    eccentric_enhancement: float = _num(
-        1.8, lambda v: v > 1, "must be > 1", "N_ECC = F_ECC / F_max: eccentric force enhancement [-]")
-    pe_area_fraction: float = _num(
-        0.01, lambda v: 0 <= v < 1, "must be in [0, 1)", "A_PE / A_f: area fraction of the PE [-]")
-    pe_slack_length: float = _pos(1.4, "lambda: PE slack length in units of l_f [-] (1.0 = literal reading)")
-    tendon_compliance: float = _pos(1.0, "kappa: tendon compliance factor [-] (2 = twice as compliant)")
+class Muscle(_Section):
+    NAME: ClassVar[str] = "muscle"
+    moment_arm: float = _num(0.04, 1e-4, 1, "r: constant moment arm of the knee extensor [m]")
+    mass: float = _num(4.0, 1e-3, 1e3, "m_MTC: mass of the muscle-tendon complex [kg] (not accelerated)")
+    length: float = _num(0.5, 0.01, 10, "l_MTC: reference length of the muscle-tendon complex [m]")
+    density: float = _num(1100.0, 100, 1e5, "rho_MTC: mean MTC density [kg m^-3]")
+    max_stress: float = _num(3.0e5, 1e3, 1e8, "sigma_max: maximum isometric fibre stress [Pa]")
+    area_ratio: float = _num(100.0, 0.01, 1e5, "R_A = A_f / A_t: fibre to tendon cross-section ratio [-]")
+    fibre_length_ratio: float = _num(0.16, 1e-3, 1, "R_l = l_f / l_MTC: relative fibre length [-]",
+                                     hi_open=True)
+    max_strain_rate: float = _num(14.0, 0.1, 1e3,
+                                  "eps_dot_max: max. fibre strain rate [s^-1], v_max = eps_dot_max l_f")
+    hill_constant: float = _num(5.0, 0.01, 100, "G: Hill constant of the force-velocity relation [-]")
+    eccentric_enhancement: float = _num(1.8, 1, 10,
+                                        "N_ECC = F_ECC / F_max: eccentric force enhancement [-]",
+                                        lo_open=True)
+    pe_area_fraction: float = _num(0.01, 0, 0.99, "A_PE / A_f: area fraction of the PE [-]")
+    pe_slack_length: float = _num(1.4, 0.01, 100,
+                                  "lambda: PE slack length in units of l_f [-] (1.0 = literal reading)")
+    tendon_compliance: float = _num(1.0, 0.01, 100,
+                                    "kappa: tendon compliance factor [-] (2 = twice as compliant)")
     force_length: bool = _flag(False, "multiply F_CE by the force-length factor f_L")
-    optimal_length_ratio: float = _pos(1.4, "l_opt / l_f: optimal fibre length in units of l_f [-]")
-    force_length_width: float = _pos(0.4, "w: width of the force-length curve in units of l_opt [-]")
+    optimal_length_ratio: float = _num(1.4, 0.01, 100,
+                                       "l_opt / l_f: optimal fibre length in units of l_f [-]")
+    force_length_width: float = _num(0.4, 0.01, 10,
+                                     "w: width of the force-length curve in units of l_opt [-]")
 
 
 @dataclass(frozen=True)
-class Elastic:
-    exponent: float = _num(1.75, lambda v: v > 1, "must be > 1", "c2: exponent of the toe region [-]")
-    modulus: float = _pos(1.5e9, "c3: tangent modulus of the linear region [Pa]")
-    tendon_critical_strain: float = _pos(0.035, "eps_C of the tendon (SE) [-]")
-    pe_critical_strain: float = _pos(0.1, "eps_C of the parallel element (PE) [-]")
+class Elastic(_Section):
+    NAME: ClassVar[str] = "elastic"
+    exponent: float = _num(1.75, 1, 10, "c2: exponent of the toe region [-]", lo_open=True)
+    modulus: float = _num(1.5e9, 1e5, 1e12, "c3: tangent modulus of the linear region [Pa]")
+    tendon_critical_strain: float = _num(0.035, 1e-4, 1, "eps_C of the tendon (SE) [-]")
+    pe_critical_strain: float = _num(0.1, 1e-4, 10, "eps_C of the parallel element (PE) [-]")
 
 
 @dataclass(frozen=True)
-class SpringMass:
-    stiffness: float = _pos(16000.0, "k: leg stiffness of the spring-mass model [N m^-1]")
+class SpringMass(_Section):
+    NAME: ClassVar[str] = "spring_mass"
+    stiffness: float = _num(16000.0, 1, 1e8, "k: leg stiffness of the spring-mass model [N m^-1]")
 
 
 @dataclass(frozen=True)
-class Touchdown:
-    speed: float = _pos(9.0, "v0,x: horizontal touch-down speed [m s^-1]")
-    vertical_speed: float = _num(-0.4, math.isfinite, "must be a finite number",
-                                 "v0,y: vertical touch-down velocity, up positive [m s^-1]")
-    angle_of_attack: float = _num(60.0, lambda v: 0 < v < 90, "must be in (0, 90) degrees",
-                                  "alpha0: leg angle to the horizontal at touch-down [deg]")
-    knee_angle: float = _num(170.0, lambda v: 0 < v < 180, "must be in (0, 180) degrees",
-                             "phi0: knee angle at touch-down, 180 = straight [deg]")
+class Touchdown(_Section):
+    NAME: ClassVar[str] = "touchdown"
+    speed: float = _num(9.0, 1e-3, 100, "v0,x: horizontal touch-down speed [m s^-1]")
+    vertical_speed: float = _num(-0.4, -100, 100, "v0,y: vertical touch-down velocity, up positive [m s^-1]")
+    angle_of_attack: float = _num(60.0, 0, 90, "alpha0: leg angle to the horizontal at touch-down [deg]",
+                                  lo_open=True, hi_open=True, unit="degrees")
+    knee_angle: float = _num(170.0, 0, 180, "phi0: knee angle at touch-down, 180 = straight [deg]",
+                             lo_open=True, hi_open=True, unit="degrees")
 
 
 @dataclass(frozen=True)
-class Smoothing:
+class Smoothing(_Section):
+    NAME: ClassVar[str] = "smoothing"
     exact: bool = _flag(False, "use the exact piecewise laws instead of the smoothed (C-infinity) forms")
-    strain_width: float = _pos(1e-4, "width of the smoothed kinks of the elastic law, in strain [-]")
-    velocity_width: float = _pos(1e-4, "width of the smoothed kink of F_CE at v_CE = 0, in v_max [-]")
+    strain_width: float = _num(1e-4, 1e-9, 0.1,
+                               "width of the smoothed kinks of the elastic law, in strain [-]")
+    velocity_width: float = _num(1e-4, 1e-9, 0.1,
+                                 "width of the smoothed kink of F_CE at v_CE = 0, in v_max [-]")
+
+
+# Solver settings are bounded by the time scale of a contact (~0.1-0.3 s): an event tolerance or
+# an output step below the float spacing of t could never be reached (the loop would not end), and
+# steps far below a microsecond only burn memory.
+@dataclass(frozen=True)
+class Simulation(_Section):
+    NAME: ClassVar[str] = "simulation"
+    t_max: float = _num(0.5, 1e-3, 5, "longest contact simulated before giving up [s]")
+    output_step: float = _num(1e-4, 1e-6, 0.05, "spacing of the stored time series [s]")
+    rtol: float = _num(1e-9, 1e-13, 1e-2, "IDAS relative tolerance [-]")
+    atol: float = _num(1e-11, 1e-15, 1e-2, "IDAS absolute tolerance")
+    event_tol: float = _num(1e-9, 1e-12, 1e-4, "accuracy of the take-off time [s]")
+    min_knee_angle: float = _num(30.0, 0, 180, "knee angle below which the leg counts as collapsed [deg]",
+                                 hi_open=True, unit="degrees")
 
 
 @dataclass(frozen=True)
-class Simulation:
-    t_max: float = _pos(0.5, "longest contact simulated before giving up [s]")
-    output_step: float = _pos(1e-4, "spacing of the stored time series [s]")
-    rtol: float = _num(1e-9, lambda v: 0 < v < 1e-2, "must be in (0, 1e-2)", "IDAS relative tolerance [-]")
-    atol: float = _num(1e-11, lambda v: 0 < v < 1e-2, "must be in (0, 1e-2)", "IDAS absolute tolerance")
-    event_tol: float = _pos(1e-9, "accuracy of the take-off time [s]")
-    min_knee_angle: float = _num(30.0, lambda v: 0 <= v < 180, "must be in [0, 180) degrees",
-                                 "knee angle below which the leg counts as collapsed [deg]")
-
-
-@dataclass(frozen=True)
-class Activation:
+class Activation(_Section):
+    NAME: ClassVar[str] = "activation"
     dynamics: bool = _flag(False, "first-order activation dynamics (off: fully active from touch-down)")
-    preactivation: float = _num(1.0, lambda v: 0 <= v <= 1, "must be in [0, 1]",
-                                "a(0): activation at touch-down [-] (the paper discusses 0.6)")
-    excitation: float = _num(1.0, lambda v: 0 <= v <= 1, "must be in [0, 1]",
-                             "u: neural excitation during the contact [-]")
+    preactivation: float = _num(1.0, 0, 1, "a(0): activation at touch-down [-] (the paper discusses 0.6)")
+    excitation: float = _num(1.0, 0, 1, "u: neural excitation during the contact [-]")
     # literature values for first-order activation dynamics: tau_act ~ 10-20 ms, tau_deact ~ 40-60 ms
     # (Zajac 1989, Crit. Rev. Biomed. Eng. 17; He, Levine & Loeb 1991, IEEE TAC 36)
-    activation_time: float = _pos(0.015, "tau_act: time constant of rising activation [s]")
-    deactivation_time: float = _pos(0.05, "tau_deact: time constant of falling activation [s]")
-    min_activation: float = _num(0.01, lambda v: 0 <= v < 1, "must be in [0, 1)",
-                                 "a_min: floor of the effective activation [-]")
+    activation_time: float = _num(0.015, 1e-3, 10, "tau_act: time constant of rising activation [s]")
+    deactivation_time: float = _num(0.05, 1e-3, 10, "tau_deact: time constant of falling activation [s]")
+    min_activation: float = _num(0.01, 0, 1, "a_min: floor of the effective activation [-]", hi_open=True)
 
 
 @dataclass(frozen=True)
-class Batch:
-    step: float = _num(1e-3, lambda v: 0 < v <= 5e-3, "must be in (0, 0.005] s",
-                       "fixed step of the compiled batch kernel (IMEX RK, 2nd order) [s]")
+class Batch(_Section):
+    NAME: ClassVar[str] = "batch"
+    step: float = _num(1e-3, 1e-5, 5e-3, "fixed step of the compiled batch kernel (IMEX RK, 2nd order) [s]")
 
 
 MODELS = ("two_segment", "spring_mass")
@@ -156,6 +388,23 @@ def _section_keys(section: str, kind: str | None = None) -> list[str]:
 PARAM_KEYS: tuple[str, ...] = tuple(k for s in MODEL_SECTIONS for k in _section_keys(s, "number"))
 ALL_KEYS: tuple[str, ...] = ("model",) + tuple(k for s in SECTIONS for k in _section_keys(s))
 
+#: The allowed range of every numeric key (model parameters and solver settings alike).
+#: Note the one combined rule: ``touchdown.knee_angle`` must also exceed ``simulation.min_knee_angle``.
+KEY_BOUNDS: dict[str, Bounds] = {
+    f"{s}.{f.name}": f.metadata["bounds"] for s in SECTIONS for f in fields(SECTIONS[s])
+    if f.metadata["kind"] == "number"}
+
+
+def bounds(key: str) -> Bounds:
+    """The allowed range of a numeric key: ``Bounds(lo, hi, lo_open, hi_open)``.
+
+    ``bounds(key).closed()`` gives the smallest and largest allowed floats, e.g. for drawing values
+    (``hypothesis.strategies.floats(*bounds(key).closed())``).
+    """
+    if key not in KEY_BOUNDS:
+        raise ConfigError(_unknown(key) if key not in ALL_KEYS else f"{key}: not a numeric key")
+    return KEY_BOUNDS[key]
+
 
 @dataclass(frozen=True)
 class Config:
@@ -173,6 +422,12 @@ class Config:
     batch: Batch = field(default_factory=Batch)
 
     def __post_init__(self):
+        if not isinstance(self.model, str) or self.model not in MODELS:
+            raise ConfigError(f"model = {short(self.model)}: must be one of {', '.join(MODELS)}")
+        for name, cls in SECTIONS.items():
+            value = getattr(self, name)
+            if not isinstance(value, cls):
+                raise TypeError(f"Config({name}=...): must be a {cls.__name__}, got {short(value)}")
         _check_combined(self)
 
     def get(self, key: str) -> Any:
@@ -252,36 +507,15 @@ def _unknown(key: str, value: Any = None) -> str:
     pool = ALL_KEYS if "." in key else ("model", *SECTIONS)
     near = difflib.get_close_matches(key, pool, n=1, cutoff=0.6)
     hint = f" (did you mean '{near[0]}'?)" if near else ""
-    shown = f"{key} = {value!r}" if value is not None else key
+    shown = f"{short(key)[1:-1][:60]} = {short(value)}" if value is not None else short(key)[1:-1][:60]
     what = "config key" if "." in key else "config section"
-    return f"{shown}: unknown {what}{hint}; allowed keys: 'model' and section.key for sections " \
-           f"{', '.join(SECTIONS)} (see MODEL.md 'Config keys')"
-
-
-def _coerce(key: str, f: dataclasses.Field, value: Any) -> Any:
-    kind = f.metadata["kind"]
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ConfigError(f"{key} = {value!r}: must be true or false")
-        return value
-    if isinstance(value, str):
-        # PyYAML (YAML 1.1) reads 3.0e5 as a string; accept any text Python reads as a number.
-        try:
-            value = float(value)
-        except ValueError:
-            pass
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{key} = {value!r}: must be a number ({f.metadata['doc']})")
-    try:
-        value = float(value)
-    except OverflowError:
-        shown = f"{str(value)[:12]}...({len(str(value))} digits)"
-        raise ConfigError(f"{key} = {shown}: must be a finite number ({f.metadata['doc']})") from None
-    if not math.isfinite(value):
-        raise ConfigError(f"{key} = {value:g}: must be a finite number ({f.metadata['doc']})")
-    if not f.metadata["check"](value):
-        raise ConfigError(f"{key} = {value:g}: {f.metadata['allowed']} ({f.metadata['doc']})")
-    return value
+    section = key.partition(".")[0]
+    if "." in key and section in SECTIONS:
+        listing = f"{section} keys: {', '.join(f.name for f in fields(SECTIONS[section]))}"
+    else:
+        listing = f"'model' and section.key for sections {', '.join(SECTIONS)}"
+    return f"{shown}: unknown {what}{hint}; allowed keys: {listing} (see 'longjump-ocp --help' " \
+           f"and the README)"
 
 
 def _check_combined(cfg: Config) -> None:
@@ -303,24 +537,21 @@ def from_dict(data: dict | None) -> Config:
     kwargs: dict[str, Any] = {}
     for section, values in data.items():
         if section == "model":
-            if values not in MODELS:
-                raise ConfigError(f"model = {values!r}: must be one of {', '.join(MODELS)}")
+            if not isinstance(values, str) or values not in MODELS:
+                raise ConfigError(f"model = {short(values)}: must be one of {', '.join(MODELS)}")
             kwargs["model"] = values
             continue
-        if section not in SECTIONS:
+        if not isinstance(section, str) or section not in SECTIONS:
             raise ConfigError(_unknown(str(section)))
         if values is None:
             continue
         if not isinstance(values, dict):
-            raise ConfigError(f"{section} = {values!r}: must be a mapping of keys to values")
-        by_name = {f.name: f for f in fields(SECTIONS[section])}
-        clean = {}
+            raise ConfigError(f"{section} = {short(values)}: must be a mapping of keys to values")
+        names = {f.name for f in fields(SECTIONS[section])}
         for name, value in values.items():
-            key = f"{section}.{name}"
-            if name not in by_name:
-                raise ConfigError(_unknown(key, value))
-            clean[name] = _coerce(key, by_name[name], value)
-        kwargs[section] = SECTIONS[section](**clean)
+            if name not in names:
+                raise ConfigError(_unknown(f"{section}.{name}", value))
+        kwargs[section] = SECTIONS[section](**values)  # each section checks its own values
     return Config(**kwargs)
 
 
@@ -345,6 +576,109 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+# --------------------------------------------------------------------------- reading YAML safely
+
+MAX_FILE_BYTES = 1_000_000  #: a config is a few hundred bytes; anything this large is not one
+MAX_NESTING = 20  #: deepest nesting of mappings and lists in a config (the deepest real one: 4)
+
+
+class _ConfigLoader(yaml.SafeLoader):
+    """SafeLoader that refuses aliases, duplicate keys and deep nesting, with the line."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            mark = self.peek_event().start_mark
+            raise _Refused(f"YAML aliases (*name) are not allowed in configs, line {mark.line + 1}; "
+                           "write the value out")
+        self._depth += 1
+        try:
+            if self._depth > MAX_NESTING:
+                mark = self.peek_event().start_mark
+                raise _Refused(f"nested deeper than {MAX_NESTING} levels at line {mark.line + 1}")
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                duplicate = key in seen
+            except TypeError:  # an unhashable key: let SafeLoader say so
+                break
+            if duplicate:
+                raise _Refused(f"duplicate key {short(key)} at line {key_node.start_mark.line + 1}")
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+class _Refused(Exception):
+    """A YAML construct the config reader does not accept (message without the file name)."""
+
+
+def _parse_yaml(text: str, where: str) -> Any:
+    """YAML text -> Python data via :class:`_ConfigLoader`; one-line ConfigError naming ``where``."""
+    try:
+        loader = _ConfigLoader(text)
+        try:
+            return loader.get_single_data()
+        finally:
+            loader.dispose()
+    except _Refused as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{where}: not valid YAML{at} ({short(str(problem))[1:-1]})") from None
+    except RecursionError:
+        raise ConfigError(f"{where}: nested too deeply to read") from None
+
+
+def _path_text(path: str | Path) -> str:
+    """A file name for messages: whole, unless absurdly long."""
+    text = repr(str(path))
+    return text if len(text) <= 300 else text[:150] + "..." + text[-147:]
+
+
+def read_config_file(path: str | Path) -> dict:
+    """The mapping in a YAML config file (empty file: ``{}``), read by the one guarded reader:
+    a one-line ConfigError naming the file if it is missing, a folder, unreadable, larger than
+    :data:`MAX_FILE_BYTES`, not UTF-8, not valid YAML, uses aliases or duplicate keys, is nested
+    deeper than :data:`MAX_NESTING`, or is not a mapping."""
+    path = Path(path)
+    where = f"config file {_path_text(path)}"
+    try:
+        if path.is_dir():
+            raise ConfigError(f"{where}: is a folder, not a file")
+        if not path.exists():
+            raise ConfigError(f"{where}: does not exist")
+        if not path.is_file():
+            raise ConfigError(f"{where}: is not a regular file")
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ConfigError(f"{where}: {size} bytes; a config is at most {MAX_FILE_BYTES} bytes")
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{where}: cannot be read ({exc.strerror or type(exc).__name__})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{where}: is not UTF-8 text (byte 0x{raw[exc.start]:02x} at position "
+                          f"{exc.start})") from None
+    data = _parse_yaml(text, where)
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: must be a mapping of sections, got {type(data).__name__}")
+    return data
+
+
 def parse_set(items: list[str] | None) -> dict[str, Any]:
     """Parse ``--set section.key=value`` items; values are read as YAML scalars (``1e5``, ``true``)."""
     changes: dict[str, Any] = {}
@@ -352,13 +686,13 @@ def parse_set(items: list[str] | None) -> dict[str, Any]:
         key, sep, text = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise ConfigError(f"--set {item!r}: must be KEY=VALUE, e.g. muscle.area_ratio=50")
+            raise ConfigError(f"--set {short(item)}: must be KEY=VALUE, e.g. muscle.area_ratio=50")
         if key != "model":
             _split_key(key)
         try:
-            changes[key] = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise ConfigError(f"{key} = {text!r}: not a readable value") from None
+            changes[key] = _parse_yaml(text, f"{key} = {short(text)}")
+        except ConfigError:
+            raise ConfigError(f"{key} = {short(text)}: not a readable value") from None
     return changes
 
 
@@ -371,25 +705,12 @@ def load_config(path: str | Path | None = None, overrides: list[str] | dict | No
     >>> cfg.touchdown.angle_of_attack
     65.0
     """
-    data: Any = {}
-    where = "config"
-    if path is not None:
-        path = Path(path)
-        where = f"config file {str(path)!r}"
-        if not path.exists():
-            raise ConfigError(f"{where}: does not exist")
-        if not path.is_file():
-            raise ConfigError(f"{where}: is not a file")
-        try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-            problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-            raise ConfigError(f"{where}: not valid YAML{at} ({problem})") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: must be a mapping of sections, got {type(data).__name__}")
-    base = from_dict(data)  # the file alone must be valid before overrides are laid over it
+    data = read_config_file(path) if path is not None else {}
+    return _with_overrides(from_dict(data), overrides)
+
+
+def _with_overrides(base: Config, overrides: list[str] | dict | None) -> Config:
+    """``base`` (valid on its own) with ``--set`` strings or a flat dict laid over it."""
     changes = parse_set(overrides) if isinstance(overrides, list) else dict(overrides or {})
     if not changes:
         return base
@@ -398,15 +719,27 @@ def load_config(path: str | Path | None = None, overrides: list[str] | dict | No
 
 def parse_number(where: str, value) -> float:
     """A finite number from a config entry (numbers, or text Python reads as one); one-line error."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ConfigError(f"{where} = {value!r}: must be a number")
-    try:
-        v = float(value)
-    except ValueError:
-        raise ConfigError(f"{where} = {value!r}: must be a number") from None
-    if not math.isfinite(v):
-        raise ConfigError(f"{where} = {value!r}: must be a finite number")
-    return v
+    return _read_real(where, value)
+
+
+def model_key(where: str, key: Any) -> str:
+    """``key`` if it is a numeric model key (an entry of :data:`PARAM_KEYS`), else a one-line error
+    with the nearest key."""
+    if not isinstance(key, str) or key not in PARAM_KEYS:
+        near = difflib.get_close_matches(str(key), PARAM_KEYS, n=1, cutoff=0.6)
+        hint = f" (did you mean '{near[0]}'?)" if near else ""
+        raise ConfigError(f"{where} = {short(key)}: must be a numeric model key{hint}, one of "
+                          f"{', '.join(PARAM_KEYS)}")
+    return key
+
+
+def key_value(where: str, key: str, value: Any) -> float:
+    """``value`` checked against the allowed range of the numeric ``key`` (error names ``where``)."""
+    f = next(f for f in fields(SECTIONS[key.partition(".")[0]]) if f.name == key.partition(".")[2])
+    x = _read_real(where, value, f.metadata["doc"])
+    if not f.metadata["bounds"].contains(x):
+        raise ConfigError(f"{where} = {x:g}: {key} {f.metadata['allowed']} ({f.metadata['doc']})")
+    return x
 
 
 #: Sections of a config that are not model parameters, each read by its own layer.
@@ -417,19 +750,58 @@ def load_with_section(path: str | Path, section: str, example: str,
                       overrides: list[str] | None = None) -> tuple[Config, Any]:
     """A model config that carries an extra section (``study``, ``optimize``): the validated
     model config with ``--set`` overrides applied, and the raw extra section for its own parser."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r}: does not exist")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {str(path)!r}: not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(data, dict) or section not in data:
-        raise ConfigError(f"config file {str(path)!r}: has no {section!r} section (see {example})")
+    data = read_config_file(path)
+    if section not in data:
+        raise ConfigError(f"config file {_path_text(path)}: has no {section!r} section (see {example})")
     extra = data[section]
-    for name in EXTRA_SECTIONS:  # a sensitivity config also carries its optimize section
-        data.pop(name, None)
-    cfg = from_dict(data)
-    if overrides:
-        cfg = cfg.replace(**parse_set(overrides))
-    return cfg, extra
+    model = {k: v for k, v in data.items() if k not in EXTRA_SECTIONS}
+    return _with_overrides(from_dict(model), overrides), extra
+
+
+# --------------------------------------------------------------------------- control profiles
+
+MAX_CONTROL_KNOTS = 100_000  #: knots of one control profile (a collocation mesh has ~100)
+
+
+def check_controls(cfg: Config, controls: dict | None, where: str = "controls") -> None:
+    """Check piecewise-constant control profiles ``{key: (knots, values)}`` for :func:`simulate`.
+
+    ``key`` must be a numeric model key; ``knots`` a 1-D list of finite times [s] strictly
+    increasing from 0 (at most :data:`MAX_CONTROL_KNOTS`); ``values`` 1-D with one value per knot or
+    one per interval (``len(knots) - 1``), each within the key's allowed range (and the config with
+    it must be valid). One-line ConfigError naming ``where`` otherwise.
+    """
+    if controls is None:
+        return
+    if not isinstance(controls, dict):
+        raise ConfigError(f"{where} = {short(controls)}: must be a mapping {{config key: (knots, values)}}")
+    for key, profile in controls.items():
+        at = f"{where}[{short(key)}]"
+        model_key(f"{where} key", key)
+        if not isinstance(profile, (tuple, list)) or len(profile) != 2:
+            raise ConfigError(f"{at} = {short(profile)}: must be a pair (knots, values)")
+        knots, values = _vector(f"{at} knots", profile[0]), _vector(f"{at} values", profile[1])
+        n = len(knots)
+        if not 1 <= n <= MAX_CONTROL_KNOTS:
+            raise ConfigError(f"{at} knots: {n} knots; must be 1 to {MAX_CONTROL_KNOTS}")
+        if knots[0] != 0 or np.any(np.diff(knots) <= 0):
+            raise ConfigError(f"{at} knots = {short(knots.tolist())}: must increase strictly from 0 [s]")
+        if len(values) not in (n, n - 1) or len(values) == 0:
+            raise ConfigError(f"{at} values: {len(values)} values for {n} knots; must be one per knot "
+                              f"({n}) or one per interval ({n - 1})")
+        for v in (float(values.min()), float(values.max())):
+            key_value(f"{at} values", key, v)
+            cfg.replace(**{key: v})  # the config with this value must be valid as a whole
+
+
+def _vector(where: str, value: Any) -> np.ndarray:
+    """A 1-D array of finite floats; one-line ConfigError otherwise."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{where} = {short(value)}: must be a 1-D list of numbers") from None
+    if a.ndim != 1 or (a.size and np.asarray(value).dtype == bool):
+        raise ConfigError(f"{where} = {short(value)}: must be a 1-D list of numbers (got {a.ndim}-D)")
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(f"{where} = {short(a.tolist())}: must be finite numbers")
+    return a

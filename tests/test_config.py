@@ -144,13 +144,15 @@ def test_exponent_notation_in_set_is_a_number():
 # --------------------------------------------------------------------------- bad input: one-line errors
 
 @pytest.mark.parametrize("yaml_text, key, value, allowed", [
-    ("body:\n  mass: 0\n", "body.mass", "0", "> 0"),
-    ("body:\n  mass: -80\n", "body.mass", "-80", "> 0"),
-    ("muscle:\n  fibre_length_ratio: 0\n", "muscle.fibre_length_ratio", "0", "(0, 1)"),
-    ("muscle:\n  fibre_length_ratio: 1\n", "muscle.fibre_length_ratio", "1", "(0, 1)"),
-    ("muscle:\n  fibre_length_ratio: 1.5\n", "muscle.fibre_length_ratio", "1.5", "(0, 1)"),
-    ("muscle:\n  area_ratio: 0\n", "muscle.area_ratio", "0", "> 0"),
-    ("muscle:\n  area_ratio: -3\n", "muscle.area_ratio", "-3", "> 0"),
+    ("body:\n  mass: 0\n", "body.mass", "0", "[0.01, 10000]"),
+    ("body:\n  mass: -80\n", "body.mass", "-80", "[0.01, 10000]"),
+    ("body:\n  mass: 1e-300\n", "body.mass", "1e-300", "[0.01, 10000]"),
+    ("body:\n  mass: 1e300\n", "body.mass", "1e+300", "[0.01, 10000]"),
+    ("muscle:\n  fibre_length_ratio: 0\n", "muscle.fibre_length_ratio", "0", "[0.001, 1)"),
+    ("muscle:\n  fibre_length_ratio: 1\n", "muscle.fibre_length_ratio", "1", "[0.001, 1)"),
+    ("muscle:\n  fibre_length_ratio: 1.5\n", "muscle.fibre_length_ratio", "1.5", "[0.001, 1)"),
+    ("muscle:\n  area_ratio: 0\n", "muscle.area_ratio", "0", "[0.01, 100000]"),
+    ("muscle:\n  area_ratio: -3\n", "muscle.area_ratio", "-3", "[0.01, 100000]"),
     ("touchdown:\n  angle_of_attack: 0\n", "touchdown.angle_of_attack", "0", "(0, 90)"),
     ("touchdown:\n  angle_of_attack: 90\n", "touchdown.angle_of_attack", "90", "(0, 90)"),
     ("touchdown:\n  angle_of_attack: 120\n", "touchdown.angle_of_attack", "120", "(0, 90)"),
@@ -168,8 +170,8 @@ def test_out_of_range_value_names_key_value_and_range(tmp_path, yaml_text, key, 
 
 
 @pytest.mark.parametrize("key, value, allowed", [
-    ("muscle.area_ratio", "-1", "> 0"),
-    ("muscle.fibre_length_ratio", "1", "(0, 1)"),
+    ("muscle.area_ratio", "-1", "[0.01, 100000]"),
+    ("muscle.fibre_length_ratio", "1", "[0.001, 1)"),
     ("touchdown.knee_angle", "200", "(0, 180)"),
 ])
 def test_out_of_range_set_override_names_key_value_and_range(key, value, allowed):
