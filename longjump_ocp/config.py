@@ -738,7 +738,7 @@ def key_value(where: str, key: str, value: Any) -> float:
     f = next(f for f in fields(SECTIONS[key.partition(".")[0]]) if f.name == key.partition(".")[2])
     x = _read_real(where, value, f.metadata["doc"])
     if not f.metadata["bounds"].contains(x):
-        raise ConfigError(f"{where} = {x:g}: {key} {f.metadata['allowed']} ({f.metadata['doc']})")
+        raise ConfigError(f"{where}: {key} = {x:g}: {f.metadata['allowed']} ({f.metadata['doc']})")
     return x
 
 
@@ -761,6 +761,7 @@ def load_with_section(path: str | Path, section: str, example: str,
 # --------------------------------------------------------------------------- control profiles
 
 MAX_CONTROL_KNOTS = 100_000  #: knots of one control profile (a collocation mesh has ~100)
+MIN_KNOT_SPACING = 1e-9  #: [s] closer knots than this cannot be told apart by the simulation
 
 
 def check_controls(cfg: Config, controls: dict | None, where: str = "controls") -> None:
@@ -784,8 +785,9 @@ def check_controls(cfg: Config, controls: dict | None, where: str = "controls") 
         n = len(knots)
         if not 1 <= n <= MAX_CONTROL_KNOTS:
             raise ConfigError(f"{at} knots: {n} knots; must be 1 to {MAX_CONTROL_KNOTS}")
-        if knots[0] != 0 or np.any(np.diff(knots) <= 0):
-            raise ConfigError(f"{at} knots = {short(knots.tolist())}: must increase strictly from 0 [s]")
+        if knots[0] != 0 or np.any(np.diff(knots) < MIN_KNOT_SPACING):
+            raise ConfigError(f"{at} knots = {short(knots.tolist())}: must increase strictly from 0 [s], "
+                              f"at least {MIN_KNOT_SPACING:g} s apart")
         if len(values) not in (n, n - 1) or len(values) == 0:
             raise ConfigError(f"{at} values: {len(values)} values for {n} knots; must be one per knot "
                               f"({n}) or one per interval ({n - 1})")

@@ -22,7 +22,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .config import PARAM_KEYS, Config
+from .config import PARAM_KEYS, Config, check_controls
 from .model import EVENT_NAMES, OUTPUT_NAMES, QUAD_NAMES, RELEASE, ModelStructure, build_model
 from .results import SimulationResult, summarize
 
@@ -222,6 +222,7 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     >>> round(res.summary["distance"], 2)  # doctest: +SKIP
     6.19
     """
+    check_controls(cfg, controls)
     run = _Run(cfg, controls)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))
     z0 = _col(run.model.consistent_z(z0, x0, run.p))

@@ -31,7 +31,22 @@ import numpy as np
 import yaml
 
 from .batch import OUTPUTS, STATUS, TAKEOFF_CODES, BatchEngine
-from .config import PARAM_KEYS, Config, ConfigError, from_dict, load_with_section, parse_number
+from .config import (
+    PARAM_KEYS,
+    Bounds,
+    Config,
+    ConfigError,
+    check_entries,
+    from_dict,
+    key_value,
+    load_with_section,
+    model_key,
+    read_choice,
+    read_int,
+    read_list,
+    read_number,
+    short,
+)
 from .results import versions
 
 ALPHA = "touchdown.angle_of_attack"
@@ -40,15 +55,33 @@ GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 
 
 # --------------------------------------------------------------------------- study description
 
+#: Largest study: jumps on the batch engine. Measured on the Fig. 5 grid (configs/fig5.yaml,
+#: 10^4 jumps, golden refinement included, batch.step = 1 ms): ~2.1 s, i.e. ~210 us per jump; the
+#: parameter vectors, per-jump changes and outputs take roughly 1 kB per jump.
+MAX_JUMPS = 1_000_000
+JUMP_SECONDS = 2.1e-4
+JUMP_BYTES = 1000
+MAX_CHANGES = 1000  #: one-at-a-time changes in one study
+
+
+def _cost(jumps: int) -> str:
+    """The up-front estimate of a study of ``jumps`` jumps, for the refusal message."""
+    return f"would need about {jumps * JUMP_BYTES / 1e9:.3g} GB / {jumps * JUMP_SECONDS / 60:.3g} min"
+
+
 @dataclass(frozen=True)
 class Axis:
-    """One swept config key and its values (config units)."""
+    """One swept config key and its values (config units), each within the key's allowed range."""
 
     key: str
     values: tuple[float, ...]
 
     def __post_init__(self):
-        object.__setattr__(self, "values", tuple(float(v) for v in self.values))  # plain floats: YAML
+        model_key("Axis.key", self.key)
+        vals = read_list(f"Axis({self.key}).values", list(self.values), MAX_JUMPS,
+                         why=_cost(len(self.values)))
+        object.__setattr__(self, "values", tuple(key_value(f"Axis({self.key}).values", self.key, v)
+                                                 for v in vals))  # plain floats: YAML
 
     def to_dict(self) -> dict:
         return {"key": self.key, "values": list(self.values)}
@@ -62,6 +95,17 @@ class Change:
     factor: float | None = None
     value: float | None = None
 
+    def __post_init__(self):
+        model_key("Change.key", self.key)
+        if (self.factor is None) == (self.value is None):
+            raise ConfigError(f"Change({self.key}): give exactly one of factor and value")
+        if self.factor is not None:
+            object.__setattr__(self, "factor", read_number(f"Change({self.key}).factor", self.factor,
+                                                           FACTOR_BOUNDS))
+        else:
+            object.__setattr__(self, "value", key_value(f"Change({self.key}).value", self.key,
+                                                        self.value))
+
     def apply(self, base: float) -> float:
         return base * self.factor if self.factor is not None else float(self.value)
 
@@ -74,12 +118,34 @@ class Change:
         return d
 
 
+#: A one-at-a-time factor (the result must also lie in the key's range; checked when run).
+FACTOR_BOUNDS = Bounds(1e-6, 1e6)
+KINDS = ("grid", "one_at_a_time")
+
+
 @dataclass(frozen=True)
 class Study:
     kind: str = "grid"
     x: Axis | None = None
     y: Axis | None = None
     changes: tuple[Change, ...] = ()
+
+    def __post_init__(self):
+        read_choice("study.kind", self.kind, KINDS)
+        if self.kind == "grid" and self.x is None:
+            raise ConfigError("study.x: missing; a grid study needs an x axis (and optionally y)")
+        if self.kind == "one_at_a_time" and not self.changes:
+            raise ConfigError("study.changes: missing; a one_at_a_time study needs changes")
+        jumps = self.jumps
+        if jumps > MAX_JUMPS:
+            raise ConfigError(f"study: {jumps} jumps; {_cost(jumps)}; at most {MAX_JUMPS} allowed")
+
+    @property
+    def jumps(self) -> int:
+        """How many jumps the study runs (before the golden refinement of alpha_opt)."""
+        if self.kind == "one_at_a_time":
+            return len(self.changes) + 1
+        return len(self.x.values) * (len(self.y.values) if self.y else 1)
 
     def to_dict(self) -> dict:
         d: dict[str, Any] = {"kind": self.kind}
@@ -93,67 +159,87 @@ class Study:
 
 
 def _key(where: str, key) -> str:
-    if key not in PARAM_KEYS:
-        raise ConfigError(f"{where} = {key!r}: must be a numeric model key, one of {', '.join(PARAM_KEYS)}")
-    return key
+    return model_key(where, key)
+
+
+AXIS_ENTRIES = ("key", "start", "stop", "num", "values")
 
 
 def _axis(name: str, spec) -> Axis:
     where = f"study.{name}"
-    if not isinstance(spec, dict):
-        raise ConfigError(f"{where} = {spec!r}: must be {{key, start, stop, num}} or {{key, values}}")
-    unknown = set(spec) - {"key", "start", "stop", "num", "values"}
-    if unknown:
-        raise ConfigError(f"{where}.{sorted(unknown)[0]}: unknown axis entry; "
-                          "allowed: key, start, stop, num, values")
-    key = _key(f"{where}.key", spec.get("key"))
+    spec = check_entries(where, spec, AXIS_ENTRIES, required=("key",),
+                         what="{key, start, stop, num} or {key, values}")
+    key = _key(f"{where}.key", spec["key"])
     if "values" in spec:
-        vals = spec["values"]
-        if not isinstance(vals, list) or not vals:
-            raise ConfigError(f"{where}.values = {vals!r}: must be a non-empty list of numbers")
-        values = tuple(parse_number(f"{where}.values", v) for v in vals)
+        if {"start", "stop", "num"} & set(spec):
+            raise ConfigError(f"{where}: give start, stop and num, or values, not both")
+        vals = read_list(f"{where}.values", spec["values"], MAX_JUMPS,
+                         why=_cost(_length(spec["values"])))
+        values = tuple(key_value(f"{where}.values[{i}]", key, v) for i, v in enumerate(vals))
     else:
         missing = [k for k in ("start", "stop", "num") if k not in spec]
         if missing:
             raise ConfigError(f"{where}: missing {missing[0]!r}; give start, stop and num, or values")
         num = spec["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise ConfigError(f"{where}.num = {num!r}: must be an integer >= 1")
-        start = parse_number(f"{where}.start", spec["start"])
-        stop = parse_number(f"{where}.stop", spec["stop"])
+        n = _length(num)
+        num = read_int(f"{where}.num", num, 1, MAX_JUMPS, "values along the axis", why=_cost(n))
+        start = key_value(f"{where}.start", key, spec["start"])
+        stop = key_value(f"{where}.stop", key, spec["stop"])
         values = tuple(float(v) for v in np.linspace(start, stop, num))
     return Axis(key, values)
 
 
+def _length(value) -> int:
+    """How many jumps an axis entry asks for (for the estimate in the refusal; 0 if unreadable)."""
+    if isinstance(value, (list, tuple)):
+        return len(value)
+    try:
+        return int(min(float(value), 1e18))
+    except (TypeError, ValueError, OverflowError):
+        return 0
+
+
+CHANGE_ENTRIES = ("key", "factor", "value")
+
+
 def _change(i: int, spec) -> Change:
     where = f"study.changes[{i}]"
-    if not isinstance(spec, dict) or "key" not in spec or ("factor" in spec) == ("value" in spec):
-        raise ConfigError(f"{where} = {spec!r}: must be {{key, factor}} or {{key, value}}")
+    spec = check_entries(where, spec, CHANGE_ENTRIES, required=("key",),
+                         what="{key, factor} or {key, value}")
+    if ("factor" in spec) == ("value" in spec):
+        raise ConfigError(f"{where} = {short(spec)}: must be {{key, factor}} or {{key, value}}")
     key = _key(f"{where}.key", spec["key"])
     if "factor" in spec:
-        return Change(key, factor=parse_number(f"{where}.factor", spec["factor"]))
-    return Change(key, value=parse_number(f"{where}.value", spec["value"]))
+        return Change(key, factor=read_number(f"{where}.factor", spec["factor"], FACTOR_BOUNDS,
+                                              "multiplies the key's value"))
+    return Change(key, value=key_value(f"{where}.value", key, spec["value"]))
+
+
+STUDY_ENTRIES = ("kind", "x", "y", "changes")
 
 
 def parse_study(data) -> Study:
     """Validate the ``study`` section (one-line :class:`ConfigError` on bad input)."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"study = {data!r}: must be a mapping with kind, x (and y) or changes")
-    unknown = set(data) - {"kind", "x", "y", "changes"}
-    if unknown:
-        raise ConfigError(f"study.{sorted(unknown)[0]}: unknown study entry; allowed: kind, x, y, changes")
-    kind = data.get("kind", "grid")
+    data = check_entries("study", data, STUDY_ENTRIES, what="with kind, x (and y) or changes")
+    kind = read_choice("study.kind", data.get("kind", "grid"), KINDS)
     if kind == "grid":
         if "x" not in data:
             raise ConfigError("study.x: missing; a grid study needs an x axis (and optionally y)")
-        return Study("grid", _axis("x", data["x"]), _axis("y", data["y"]) if "y" in data else None)
-    if kind == "one_at_a_time":
-        changes = data.get("changes")
-        if not isinstance(changes, list) or not changes:
-            raise ConfigError(f"study.changes = {changes!r}: must be a non-empty list of "
-                              "{key, factor} or {key, value}")
-        return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
-    raise ConfigError(f"study.kind = {kind!r}: must be grid or one_at_a_time")
+        if "changes" in data:
+            raise ConfigError("study.changes: only for kind: one_at_a_time")
+        x = _axis("x", data["x"])
+        y = _axis("y", data["y"]) if "y" in data else None
+        jumps = len(x.values) * (len(y.values) if y else 1)
+        if jumps > MAX_JUMPS:
+            raise ConfigError(f"study: x and y axes give {jumps} jumps; {_cost(jumps)}; "
+                              f"at most {MAX_JUMPS} allowed")
+        return Study("grid", x, y)
+    extra = sorted({"x", "y"} & set(data))
+    if extra:
+        raise ConfigError(f"study.{extra[0]}: only for kind: grid")
+    changes = read_list("study.changes", data.get("changes"), MAX_CHANGES,
+                        "{key, factor} or {key, value}")
+    return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
 
 
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:

@@ -102,9 +102,8 @@ def test_bad_study_sections_give_one_line_errors(section, words):
 
 
 def test_a_value_outside_its_range_in_a_sweep_names_the_key():
-    study = Study("grid", Axis(ALPHA, (60.0, 95.0)))
-    with pytest.raises(ConfigError, match="touchdown.angle_of_attack = 95"):
-        run_study(BASE, study)
+    with pytest.raises(ConfigError, match="touchdown.angle_of_attack = 95"):  # refused when built
+        run_study(BASE, Study("grid", Axis(ALPHA, (60.0, 95.0))))
 
 
 def test_every_named_config_is_a_valid_study():
