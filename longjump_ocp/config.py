@@ -131,8 +131,9 @@ def read_number(where: str, value: Any, bounds: Bounds, doc: str = "", unit: str
     return x
 
 
-def read_int(where: str, value: Any, lo: int, hi: int, doc: str = "", why: str = "") -> int:
-    """An integer in [lo, hi] (an integral float such as 1e3 counts); ``why`` explains ``hi``."""
+def read_int(where: str, value: Any, lo: int, hi: int, doc: str = "", why: Any = "") -> int:
+    """An integer in [lo, hi] (an integral float such as 1e3 counts); ``why`` explains ``hi``
+    (text, or a function of the value, e.g. an estimate of what it would cost)."""
     about = f" ({doc})" if doc else ""
     if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
         n = int(value)
@@ -144,6 +145,7 @@ def read_int(where: str, value: Any, lo: int, hi: int, doc: str = "", why: str =
     if n < lo:
         raise ConfigError(f"{where} = {n}: must be an integer >= {lo}{about}")
     if n > hi:
+        why = why(n) if callable(why) else why
         raise ConfigError(f"{where} = {short(n)}: {why + '; ' if why else ''}at most {hi} allowed{about}")
     return n
 
@@ -195,7 +197,8 @@ def check_entries(where: str, data: Any, allowed: Iterable[str], required: Itera
 class Entry:
     """One typed entry of an extra section: ``kind`` is number, int, bool or choice.
 
-    ``bounds`` (number), ``lo``/``hi`` (int; ``why`` explains the upper limit) or ``choices``
+    ``bounds`` (number), ``lo``/``hi`` (int; ``why``, text or a function of the value, explains the
+    upper limit) or ``choices``
     (choice) say what is allowed; ``doc`` says what it is, with units.
     """
 
@@ -204,7 +207,7 @@ class Entry:
     bounds: Bounds | None = None
     lo: int = 0
     hi: int = 0
-    why: str = ""
+    why: Any = ""
     choices: tuple[str, ...] = ()
     optional: bool = False  # None allowed (means "the default")
 

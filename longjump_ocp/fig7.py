@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .config import Config, ConfigError, load_with_section
+from .config import Config, ConfigError, check_entries, key_value, load_with_section, read_list, short
 from .optimize import continuation, parse_problem
 from .studies import Axis, Study, run_study
 
@@ -37,25 +37,44 @@ LABELS = {"spring_mass": "spring-mass (+)", "muscle": "muscle model (o)",
 MARKERS = {"spring_mass": "+", "muscle": "o", "force_length": "x"}
 
 
+MAX_VARIANTS = 10  #: each variant is a full continuation and a sweep
+
+
 def load_fig7(path, overrides=None):
+    """The model config, the ``optimize`` problem (a continuation over touchdown.speed) and the
+    validated ``fig7`` variants ``{name: {"changes": {key: value}, "alpha_range": (lo, hi) or None}}``."""
     cfg, section = load_with_section(path, "fig7", "configs/fig7.yaml", overrides)
-    variants = section.get("variants") if isinstance(section, dict) else None
+    section = check_entries("fig7", section, ("variants",), required=("variants",),
+                            what="with 'variants', a mapping of name to overrides")
+    variants = section["variants"]
     if not isinstance(variants, dict) or not variants:
-        raise ConfigError(f"fig7 = {section!r}: must have 'variants', a mapping of name to overrides")
+        raise ConfigError(f"fig7.variants = {short(variants)}: must be a mapping of name to overrides")
+    if len(variants) > MAX_VARIANTS:
+        raise ConfigError(f"fig7.variants: {len(variants)} variants; at most {MAX_VARIANTS} allowed")
     _, opt = load_with_section(path, "optimize", "configs/fig7.yaml", overrides)
     problem = parse_problem(opt, cfg)
     if problem.continuation_key != "touchdown.speed":
         raise ConfigError("optimize.continuation: fig7 needs {key: touchdown.speed, values: [...]}")
     out = {}
     for name, ch in variants.items():
+        where = f"fig7.variants.{str(name)[:40]}"
         if ch is not None and not isinstance(ch, dict):
-            raise ConfigError(f"fig7.variants.{name} = {ch!r}: must be a mapping of config keys to values")
+            raise ConfigError(f"{where} = {short(ch)}: must be a mapping of config keys to values")
         ch = dict(ch or {})
         rng = ch.pop("alpha_range", None)
-        if rng is not None and (not isinstance(rng, list) or len(rng) != 2 or not rng[0] < rng[1]):
-            raise ConfigError(f"fig7.variants.{name}.alpha_range = {rng!r}: must be [min, max], min < max")
-        cfg.replace(**ch)
-        out[name] = {"changes": ch, "alpha_range": tuple(float(v) for v in rng) if rng else None}
+        if rng is not None:
+            rng = read_list(f"{where}.alpha_range", rng, 2, "numbers [min, max]")
+            if len(rng) != 2:
+                raise ConfigError(f"{where}.alpha_range = {short(rng)}: must be [min, max], min < max")
+            lo, hi = (key_value(f"{where}.alpha_range[{i}]", ALPHA, v) for i, v in enumerate(rng))
+            if not lo < hi:
+                raise ConfigError(f"{where}.alpha_range = {short(rng)}: must be [min, max], min < max")
+            rng = (lo, hi)
+        try:
+            cfg.replace(**ch)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+        out[name] = {"changes": ch, "alpha_range": rng}
     return cfg, problem, out
 
 

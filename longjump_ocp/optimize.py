@@ -41,7 +41,21 @@ import casadi as ca
 import numpy as np
 
 from .collocation import ENDINGS, Mesh, Transcription
-from .config import PARAM_KEYS, Config, ConfigError, load_with_section, parse_number
+from .config import (
+    PARAM_KEYS,
+    Bounds,
+    Config,
+    ConfigError,
+    Entry,
+    check_entries,
+    key_value,
+    load_with_section,
+    model_key,
+    read_choice,
+    read_entries,
+    read_list,
+    short,
+)
 from .model import ModelStructure
 from .results import SimulationResult, versions
 from .simulate import simulate
@@ -54,6 +68,52 @@ class Decision:
     lower: float
     upper: float
     guess: float
+
+
+#: Size limits of a problem. The NLP grows with intervals x degree (collocation points). Measured on
+#: configs/optimal_technique.yaml (one start, no refine check): 40 x 3 points 0.4 s, 160 x 3 points
+#: 2.4 s and +43 MB, i.e. at least ~5 ms and ~0.12 MB per point and solve (more for larger NLPs; the
+#: refine check solves twice the intervals again, each start and continuation value solves anew).
+MAX_INTERVALS = 1000
+MAX_DEGREE = 9  # ca.collocation_points supports Radau degrees 1..9
+MAX_POINTS = 3 * MAX_INTERVALS  # intervals x degree (the refine check solves twice as many)
+MAX_STARTS = 20  # multistart guesses
+MAX_CONTINUATION = 500  # continuation values (one full solve each)
+MAX_SWEEP_JUMPS = 1_000_000  # sweep_guess ** (number of decisions): batch-engine jumps
+POINT_SECONDS, POINT_BYTES = 5e-3, 1.2e5
+
+
+def _nlp_cost(points: int) -> str:
+    return f"would need about {points * POINT_BYTES / 1e9:.3g} GB / {points * POINT_SECONDS / 60:.3g} min"
+
+
+#: The scalar entries of the ``optimize`` section: kind, allowed range, meaning (units).
+_SCALARS: dict[str, Entry] = {
+    "intervals": Entry("int", "collocation intervals N", lo=1, hi=MAX_INTERVALS,
+                       why=lambda n: _nlp_cost(3 * n)),
+    "degree": Entry("int", "Radau collocation degree", lo=1, hi=MAX_DEGREE,
+                    why="CasADi's Radau points go to degree 9"),
+    "grading": Entry("number", "first interval this many times shorter than the last [-]",
+                     Bounds(1.0, 1e3)),
+    "end_grading": Entry("number", "last interval this many times shorter than the middle [-]",
+                         Bounds(1.0, 1e3)),
+    "max_tendon_strain": Entry("number", "path limit on the tendon strain [-]", Bounds(0.0, 10.0, True)),
+    "min_fibre_strain": Entry("number", "path limit: least fibre strain (l - l_f) / l_f [-]",
+                              Bounds(-1.0, 0.0, True, True)),
+    "max_fibre_strain": Entry("number", "path limit: largest fibre strain (l - l_f) / l_f [-]",
+                              Bounds(0.0, 100.0, True)),
+    "min_knee_angle": Entry("number", "path limit on the knee angle [deg] (null: "
+                            "simulation.min_knee_angle)", Bounds(0.0, 180.0, False, True), optional=True),
+    "trust_region": Entry("number", "trust region of each decision, fraction of its range [-]",
+                          Bounds(0.0, 1.0, True)),
+    "refine_check": Entry("bool", "re-solve on twice the intervals and report the difference"),
+    "verify_tolerance": Entry("number", "largest |IDAS re-simulation / collocation - 1| [-]",
+                              Bounds(0.0, 1.0, True)),
+    "max_iter": Entry("int", "IPOPT iterations per stage", lo=1, hi=100_000),
+    "tol": Entry("number", "IPOPT tolerance [-]", Bounds(1e-14, 1e-2)),
+    "sweep_guess": Entry("int", "values per decision of the batch-engine start grid (0: off)", lo=0,
+                         hi=MAX_SWEEP_JUMPS, why=lambda n: _sweep_cost(n)),
+}
 
 
 @dataclass(frozen=True)
@@ -80,6 +140,38 @@ class Problem:
     max_iter: int = 150
     tol: float = 1e-8
 
+    def __post_init__(self):
+        """The same checks as the ``optimize`` section (one-line ConfigError), for Python callers."""
+        for name, spec in _SCALARS.items():
+            object.__setattr__(self, name, spec.read(f"optimize.{name}", getattr(self, name)))
+        read_choice("optimize.ending", self.ending, ("auto", *ENDINGS))
+        if not self.decisions:
+            raise ConfigError("optimize.decision: must name at least one decision key")
+        for d in (*self.decisions, *self.controls):
+            model_key("optimize decision key", d.key)
+            if not d.lower < d.upper or not d.lower <= d.guess <= d.upper:
+                raise ConfigError(f"optimize.decision.{d.key}: min = {d.lower:g}, max = {d.upper:g}, "
+                                  f"guess = {d.guess:g}: need min < max and guess in [min, max]")
+        if len(self.controls) > 1:
+            raise ConfigError(f"optimize.controls: {len(self.controls)} keys; at most 1 allowed")
+        points = self.intervals * self.degree
+        if points > MAX_POINTS:
+            raise ConfigError(f"optimize.intervals x degree = {self.intervals} x {self.degree} = {points} "
+                              f"collocation points; {_nlp_cost(points)}; at most {MAX_POINTS} allowed")
+        jumps = self.sweep_guess ** len(self.decisions)
+        if jumps > MAX_SWEEP_JUMPS:
+            raise ConfigError(f"optimize.sweep_guess = {self.sweep_guess}: a grid of {short(jumps)} jumps "
+                              f"over {len(self.decisions)} decisions; {_sweep_cost(jumps)}; at most "
+                              f"{MAX_SWEEP_JUMPS} allowed")
+        if len(self.multistart) > MAX_STARTS:
+            raise ConfigError(f"optimize.multistart: {len(self.multistart)} starts; at most {MAX_STARTS} "
+                              "allowed")
+        if len(self.continuation_values) > MAX_CONTINUATION:
+            raise ConfigError(f"optimize.continuation.values: {len(self.continuation_values)} values; "
+                              f"at most {MAX_CONTINUATION} allowed")
+        if self.continuation_key is not None:
+            model_key("optimize.continuation.key", self.continuation_key)
+
     @property
     def keys(self) -> tuple[str, ...]:
         return tuple(d.key for d in self.decisions)
@@ -97,88 +189,86 @@ class Problem:
         return d
 
 
-_SCALARS = {"intervals": int, "degree": int, "grading": float, "end_grading": float,
-            "max_tendon_strain": float,
-            "min_fibre_strain": float, "max_fibre_strain": float, "min_knee_angle": float,
-            "trust_region": float, "refine_check": bool, "verify_tolerance": float, "max_iter": int,
-            "tol": float, "sweep_guess": int}
+def _sweep_cost(jumps: int) -> str:
+    from .studies import JUMP_BYTES, JUMP_SECONDS
+
+    return f"would need about {jumps * JUMP_BYTES / 1e9:.3g} GB / {jumps * JUMP_SECONDS / 60:.3g} min"
+
+
+_ENTRIES = ("decision", "ending", "multistart", "continuation", "controls", *_SCALARS)
+
+
+def _bounds_of(where: str, key: str, spec, cfg: Config, entries=("min", "max", "guess")) -> tuple:
+    """(min, max, guess or None) of a decision or control, each a valid value of ``key``."""
+    spec = check_entries(where, spec, entries, required=("min", "max"),
+                         what="{" + ", ".join(entries) + "}")
+    lo, hi = key_value(f"{where}.min", key, spec["min"]), key_value(f"{where}.max", key, spec["max"])
+    if not lo < hi:
+        raise ConfigError(f"{where}.min = {lo:g}: must be below max = {hi:g}")
+    for v in (lo, hi):
+        cfg.replace(**{key: v})  # the bounds must be valid with the rest of the config too
+    guess = key_value(f"{where}.guess", key, spec["guess"]) if "guess" in spec else None
+    return lo, hi, guess
 
 
 def parse_problem(data, cfg: Config) -> Problem:
     """Validate the ``optimize`` section against ``cfg`` (one-line ConfigError on bad input)."""
-    if not isinstance(data, dict) or "decision" not in data:
-        raise ConfigError(f"optimize = {data!r}: must be a mapping with a 'decision' entry")
-    allowed = {"decision", "ending", "multistart", "continuation", "controls", *_SCALARS}
-    extra = sorted(set(data) - allowed)
-    if extra:
-        raise ConfigError(f"optimize.{extra[0]}: unknown entry; allowed: {', '.join(sorted(allowed))}")
+    data = check_entries("optimize", data, _ENTRIES, required=("decision",),
+                         what="with a 'decision' entry")
     dec = data["decision"]
     if not isinstance(dec, dict) or not dec:
-        raise ConfigError(f"optimize.decision = {dec!r}: must map config keys to {{min, max, guess}}")
+        raise ConfigError(f"optimize.decision = {short(dec)}: must map config keys to {{min, max, guess}}")
     decisions = []
     for key, spec in dec.items():
-        where = f"optimize.decision.{key}"
-        if key not in PARAM_KEYS:
-            raise ConfigError(f"{where}: not a numeric model key; allowed: {', '.join(PARAM_KEYS)}")
-        if not isinstance(spec, dict) or not {"min", "max"} <= set(spec) \
-                or set(spec) - {"min", "max", "guess"}:
-            raise ConfigError(f"{where} = {spec!r}: must be {{min, max}} or {{min, max, guess}}")
-        lo, hi = parse_number(f"{where}.min", spec["min"]), parse_number(f"{where}.max", spec["max"])
-        guess = parse_number(f"{where}.guess", spec["guess"]) if "guess" in spec else float(cfg.get(key))
-        if not lo < hi:
-            raise ConfigError(f"{where}.min = {lo:g}: must be below max = {hi:g}")
+        where = f"optimize.decision.{str(key)[:60]}"
+        model_key(where, key)
+        lo, hi, guess = _bounds_of(where, key, spec, cfg)
+        guess = float(cfg.get(key)) if guess is None else guess
         if not lo <= guess <= hi:
             raise ConfigError(f"{where}.guess = {guess:g}: must lie in [min, max] = [{lo:g}, {hi:g}]")
-        cfg.replace(**{key: lo})  # the bounds themselves must be valid values of the key
-        cfg.replace(**{key: hi})
         decisions.append(Decision(key, lo, hi, guess))
-    kw: dict[str, Any] = {}
-    for name, kind in _SCALARS.items():
-        if name in data:
-            v = data[name]
-            if kind is bool:
-                if not isinstance(v, bool):
-                    raise ConfigError(f"optimize.{name} = {v!r}: must be true or false")
-                kw[name] = v
-            elif kind is int:
-                if isinstance(v, bool) or not isinstance(v, int) or v < (0 if name == "sweep_guess" else 1):
-                    raise ConfigError(f"optimize.{name} = {v!r}: must be an integer >= 1")
-                kw[name] = v
-            else:
-                kw[name] = parse_number(f"optimize.{name}", v)
-    ending = data.get("ending", "auto")
-    if ending not in ("auto", *ENDINGS):
-        raise ConfigError(f"optimize.ending = {ending!r}: must be auto, tendon_slack or knee_extension")
+    kw: dict[str, Any] = read_entries("optimize", data, _SCALARS)
+    ending = read_choice("optimize.ending", data.get("ending", "auto"), ("auto", *ENDINGS))
+    by_key = {d.key: d for d in decisions}
     starts = []
-    for i, s in enumerate(data.get("multistart") or []):
-        if not isinstance(s, dict) or set(s) - {d.key for d in decisions}:
-            raise ConfigError(f"optimize.multistart[{i}] = {s!r}: must map decision keys to guesses")
-        starts.append(tuple((k, parse_number(f"optimize.multistart[{i}].{k}", v)) for k, v in s.items()))
+    multistart = data.get("multistart")
+    if multistart is not None:
+        multistart = read_list("optimize.multistart", multistart, MAX_STARTS, "{decision key: guess}")
+    for i, s in enumerate(multistart or []):
+        where = f"optimize.multistart[{i}]"
+        s = check_entries(where, s, tuple(by_key), what="of decision keys to guesses")
+        start = []
+        for k, v in s.items():
+            x = key_value(f"{where}.{k}", k, v)
+            if not by_key[k].lower <= x <= by_key[k].upper:
+                raise ConfigError(f"{where}.{k} = {x:g}: must lie in [min, max] = "
+                                  f"[{by_key[k].lower:g}, {by_key[k].upper:g}]")
+            start.append((k, x))
+        starts.append(tuple(start))
     controls = []
-    for key, spec in (data.get("controls") or {}).items():
-        where = f"optimize.controls.{key}"
-        if key not in PARAM_KEYS:
-            raise ConfigError(f"{where}: not a numeric model key; allowed: {', '.join(PARAM_KEYS)}")
-        if not isinstance(spec, dict) or set(spec) != {"min", "max"}:
-            raise ConfigError(f"{where} = {spec!r}: must be {{min, max}}")
-        lo, hi = parse_number(f"{where}.min", spec["min"]), parse_number(f"{where}.max", spec["max"])
-        cfg.replace(**{key: lo})
-        cfg.replace(**{key: hi})
+    ctrl = data.get("controls") or {}
+    if not isinstance(ctrl, dict):
+        raise ConfigError(f"optimize.controls = {short(ctrl)}: must map a config key to {{min, max}}")
+    if len(ctrl) > 1:
+        raise ConfigError(f"optimize.controls: {len(ctrl)} keys; at most 1 allowed")
+    for key, spec in ctrl.items():
+        where = f"optimize.controls.{str(key)[:60]}"
+        model_key(where, key)
+        if key in by_key:
+            raise ConfigError(f"{where}: already a decision; a key is a decision or a control")
+        lo, hi, _ = _bounds_of(where, key, spec, cfg, entries=("min", "max"))
         controls.append(Decision(key, lo, hi, min(max(float(cfg.get(key)), lo), hi)))
     kw["controls"] = tuple(controls)
     if "continuation" in data:
-        c = data["continuation"]
-        if not isinstance(c, dict) or set(c) != {"key", "values"} or not isinstance(c["values"], list) \
-                or not c["values"]:
-            raise ConfigError(f"optimize.continuation = {c!r}: must be {{key, values: [...]}}")
-        if c["key"] not in PARAM_KEYS:
-            raise ConfigError(f"optimize.continuation.key = {c['key']!r}: must be a numeric model key")
-        vals = tuple(parse_number("optimize.continuation.values", v) for v in c["values"])
+        c = check_entries("optimize.continuation", data["continuation"], ("key", "values"),
+                          required=("key", "values"), what="{key, values: [...]}")
+        key = model_key("optimize.continuation.key", c["key"])
+        vals = read_list("optimize.continuation.values", c["values"], MAX_CONTINUATION,
+                         why="one full solve each")
+        vals = tuple(key_value(f"optimize.continuation.values[{i}]", key, v) for i, v in enumerate(vals))
         for v in vals:
-            cfg.replace(**{c["key"]: v})
-        kw["continuation_key"], kw["continuation_values"] = c["key"], vals
-    if not 0 < kw.get("trust_region", 0.05) <= 1:
-        raise ConfigError(f"optimize.trust_region = {kw['trust_region']:g}: must be in (0, 1]")
+            cfg.replace(**{key: v})
+        kw["continuation_key"], kw["continuation_values"] = key, vals
     return Problem(decisions=tuple(decisions), ending=ending, multistart=tuple(starts), **kw)
 
 

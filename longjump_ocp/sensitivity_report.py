@@ -20,7 +20,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from .config import Config, ConfigError, load_with_section
+from .config import Config, check_entries, load_with_section, read_choice
 from .sensitivity import QUANTITIES, jump_sensitivities, optimum_sensitivities, ranking
 from .simulate import simulate
 
@@ -53,18 +53,11 @@ NAMES = {
 def load_sensitivity(path, overrides=None) -> tuple[Config, dict]:
     """The model config and the validated ``sensitivity`` section (with ``problem`` for optima)."""
     cfg, section = load_with_section(path, "sensitivity", "configs/sensitivity_fig2.yaml", overrides)
-    if not isinstance(section, dict):
-        raise ConfigError(f"sensitivity = {section!r}: must be a mapping with 'at' (and 'quantity')")
-    extra = sorted(set(section) - {"at", "quantity"})
-    if extra:
-        raise ConfigError(f"sensitivity.{extra[0]}: unknown entry; allowed: at, quantity")
-    at = section.get("at", "fixed_technique")
-    if at not in ("fixed_technique", "optimum"):
-        raise ConfigError(f"sensitivity.at = {at!r}: must be fixed_technique or optimum")
-    quantity = section.get("quantity", "distance")
+    section = check_entries("sensitivity", {} if section is None else section, ("at", "quantity"),
+                            what="with 'at' (and 'quantity')")
+    at = read_choice("sensitivity.at", section.get("at", "fixed_technique"), ("fixed_technique", "optimum"))
     allowed = QUANTITIES if at == "fixed_technique" else ("distance",)
-    if quantity not in allowed:
-        raise ConfigError(f"sensitivity.quantity = {quantity!r}: must be one of {', '.join(allowed)}")
+    quantity = read_choice("sensitivity.quantity", section.get("quantity", "distance"), allowed)
     spec = {"at": at, "quantity": quantity}
     if at == "optimum":
         from .optimize import load_problem
