@@ -731,8 +731,13 @@ def model_key(where: str, key: Any) -> str:
     if not isinstance(key, str) or key not in PARAM_KEYS:
         near = difflib.get_close_matches(str(key), PARAM_KEYS, n=1, cutoff=0.6)
         hint = f" (did you mean '{near[0]}'?)" if near else ""
-        raise ConfigError(f"{where} = {short(key)}: must be a numeric model key{hint}, one of "
-                          f"{', '.join(PARAM_KEYS)}")
+        section = str(key).partition(".")[0]
+        if section in MODEL_SECTIONS:
+            names = [k.partition(".")[2] for k in PARAM_KEYS if k.startswith(section + ".")]
+            listing = f"numeric keys of {section}: {', '.join(names)}"
+        else:
+            listing = f"section.key of the sections {', '.join(MODEL_SECTIONS)}"
+        raise ConfigError(f"{where} = {short(key)}: must be a numeric model key{hint}; {listing}")
     return key
 
 
