@@ -158,10 +158,11 @@ def test_an_unreadable_config_is_one_line(tmp_path, monkeypatch):
 
 
 def test_a_folder_given_as_config_says_folder(tmp_path):
+    (tmp_path / "d.yaml").mkdir()
     for load in (load_config, load_study, load_sensitivity):
         with pytest.raises(ConfigError) as info:
-            load(tmp_path)
-        _one_line(info, str(tmp_path), "folder")
+            load(tmp_path / "d.yaml")
+        _one_line(info, str(tmp_path / "d.yaml"), "is a folder, not a file")
 
 
 def test_thousands_of_nested_brackets_are_one_line(tmp_path):
