@@ -95,6 +95,11 @@ def _read_real(where: str, value: Any, doc: str = "") -> float:
     return x
 
 
+def _g(x: float) -> str:
+    """``x`` short (``%g``) where that is exact, else in full: 1.0000000020363702 must not read 1."""
+    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
+
+
 class Bounds(NamedTuple):
     """The allowed range of a numeric key: ``lo <= v <= hi``, ends excluded where ``*_open``."""
 
@@ -127,7 +132,7 @@ def read_number(where: str, value: Any, bounds: Bounds, doc: str = "", unit: str
     x = _read_real(where, value, doc)
     if not bounds.contains(x):
         about = f" ({doc})" if doc else ""
-        raise ConfigError(f"{where} = {x:g}: {bounds.text(unit)}{about}")
+        raise ConfigError(f"{where} = {_g(x)}: {bounds.text(unit)}{about}")
     return x
 
 
@@ -251,7 +256,7 @@ def _coerce(key: str, f: dataclasses.Field, value: Any) -> Any:
         return read_bool(key, value)
     x = _read_real(key, value, f.metadata["doc"])
     if not f.metadata["bounds"].contains(x):
-        raise ConfigError(f"{key} = {x:g}: {f.metadata['allowed']} ({f.metadata['doc']})")
+        raise ConfigError(f"{key} = {_g(x)}: {f.metadata['allowed']} ({f.metadata['doc']})")
     return x
 
 
@@ -517,8 +522,8 @@ def _unknown(key: str, value: Any = None) -> str:
         listing = f"{section} keys: {', '.join(f.name for f in fields(SECTIONS[section]))}"
     else:
         listing = f"'model' and section.key for sections {', '.join(SECTIONS)}"
-    return f"{shown}: unknown {what}{hint}; allowed keys: {listing} (see 'longjump-ocp --help' " \
-           f"and the README)"
+    return f"{shown}: unknown {what}{hint}; allowed keys: {listing} (see the README, " \
+           f"'Configs')"
 
 
 def _check_combined(cfg: Config) -> None:
@@ -746,7 +751,7 @@ def key_value(where: str, key: str, value: Any) -> float:
     f = next(f for f in fields(SECTIONS[key.partition(".")[0]]) if f.name == key.partition(".")[2])
     x = _read_real(where, value, f.metadata["doc"])
     if not f.metadata["bounds"].contains(x):
-        raise ConfigError(f"{where}: {key} = {x:g}: {f.metadata['allowed']} ({f.metadata['doc']})")
+        raise ConfigError(f"{where}: {key} = {_g(x)}: {f.metadata['allowed']} ({f.metadata['doc']})")
     return x
 
 

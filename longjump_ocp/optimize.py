@@ -530,7 +530,9 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
         return OptimizationResult(cfg, problem, "failed", summary, attempts)
     best = max(good, key=lambda a: a.distance)
     opt_cfg = cfg.replace(**best.decision)
-    profile = {k: (best.knots, v) for k, v in best.controls.items()}
+    # IPOPT may leave a control a few 1e-9 outside its bounds (bound_relax_factor): clip to them
+    ranges = {c.key: (c.lower, c.upper) for c in problem.controls}
+    profile = {k: (best.knots, np.clip(v, *ranges[k])) for k, v in best.controls.items()}
     resim = simulate(opt_cfg, controls=profile or None)
     resim_d = resim.summary["distance"]
     if resim_d is None or abs(resim_d / best.distance - 1) > problem.verify_tolerance:

@@ -1,7 +1,7 @@
 """The paper's parameter studies, run on the batch engine: grids over alpha0 and a second key, the
 optimal angle of attack along alpha0, and one-at-a-time changes.
 
-A study config is a model config (every section of MODEL.md, applied to every jump) plus a
+A study config is a model config (every model section, applied to every jump) plus a
 ``study`` section::
 
     study:
@@ -12,7 +12,10 @@ A study config is a model config (every section of MODEL.md, applied to every ju
       #                            {key: muscle.eccentric_enhancement, value: 1.4}]
 
 An axis is ``{key, start, stop, num}`` (evenly spaced, ends included) or ``{key, values: [...]}``;
-its key is any numeric model key. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
+its key is any numeric model key, and every value must lie in that key's allowed range
+(:data:`longjump_ocp.config.KEY_BOUNDS`). A study runs at most :data:`MAX_JUMPS` jumps (10^6, a few
+minutes and about a GB) and :data:`MAX_CHANGES` one-at-a-time changes; larger ones are refused with
+an estimate of their cost. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
 takeoff_angle_deg, energy_ratio [-] and contact_time [s]; cells without a take-off are NaN and
 their status says why. Along alpha0 (the x axis) the optimum is refined between grid points by a
 golden-section search on the batch engine, not read off the grid.

@@ -441,3 +441,9 @@ def test_good_control_profiles_pass():
     check_controls(Config(), {"activation.excitation": (np.array([0.0, 0.05, 0.1]), np.array([1.0, 0.5]))})
     check_controls(Config(), {"activation.excitation": ([0.0, 0.05, 0.1], [1.0, 0.5, 0.5])})
     check_controls(Config(), None)
+
+
+def test_a_value_just_outside_its_range_is_shown_in_full():
+    with pytest.raises(ConfigError) as info:
+        check_controls(Config(), {"activation.excitation": ([0.0, 0.1], [1.0000000020363702])})
+    _one_line(info, "activation.excitation = 1.0000000020363702")
