@@ -196,6 +196,8 @@ def _sweep_cost(jumps: int) -> str:
 
 
 _ENTRIES = ("decision", "ending", "multistart", "continuation", "controls", *_SCALARS)
+#: ``Problem.to_dict()`` writes the continuation as these two entries; they read back like it.
+_TO_DICT_ENTRIES = ("continuation_key", "continuation_values")
 
 
 def _bounds_of(where: str, key: str, spec, cfg: Config, entries=("min", "max", "guess")) -> tuple:
@@ -213,8 +215,16 @@ def _bounds_of(where: str, key: str, spec, cfg: Config, entries=("min", "max", "
 
 def parse_problem(data, cfg: Config) -> Problem:
     """Validate the ``optimize`` section against ``cfg`` (one-line ConfigError on bad input)."""
-    data = check_entries("optimize", data, _ENTRIES, required=("decision",),
+    data = check_entries("optimize", data, _ENTRIES + _TO_DICT_ENTRIES, required=("decision",),
                          what="with a 'decision' entry")
+    if any(k in data for k in _TO_DICT_ENTRIES):  # the layout of Problem.to_dict()
+        if "continuation" in data:
+            raise ConfigError("optimize.continuation_key: give continuation {key, values} or "
+                              "continuation_key and continuation_values, not both")
+        data = dict(data)
+        key, values = data.pop("continuation_key", None), data.pop("continuation_values", None)
+        if key is not None or values:
+            data["continuation"] = {"key": key, "values": values}
     dec = data["decision"]
     if not isinstance(dec, dict) or not dec:
         raise ConfigError(f"optimize.decision = {short(dec)}: must map config keys to {{min, max, guess}}")
@@ -232,7 +242,7 @@ def parse_problem(data, cfg: Config) -> Problem:
     by_key = {d.key: d for d in decisions}
     starts = []
     multistart = data.get("multistart")
-    if multistart is not None:
+    if multistart is not None and multistart != []:
         multistart = read_list("optimize.multistart", multistart, MAX_STARTS, "{decision key: guess}")
     for i, s in enumerate(multistart or []):
         where = f"optimize.multistart[{i}]"

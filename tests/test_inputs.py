@@ -447,3 +447,86 @@ def test_a_value_just_outside_its_range_is_shown_in_full():
     with pytest.raises(ConfigError) as info:
         check_controls(Config(), {"activation.excitation": ([0.0, 0.1], [1.0000000020363702])})
     _one_line(info, "activation.excitation = 1.0000000020363702")
+
+
+@pytest.mark.parametrize("name", ["optimal_technique", "optimal_design", "optimal_excitation",
+                                  "optimal_speed_continuation", "technique_and_knee"])
+def test_problem_to_dict_reads_back_through_the_parser(name):
+    cfg, problem = load_problem(CONFIGS / f"{name}.yaml")
+    assert parse_problem(problem.to_dict(), cfg) == problem
+
+
+def test_problem_dataclass_checks_itself():
+    from longjump_ocp.optimize import Decision, Problem
+
+    d = (Decision(ALPHA, 40.0, 89.0, 62.0),)
+    assert Problem(d, intervals=np.int64(40)).intervals == 40
+    for bad in ({"degree": 99}, {"tol": -1.0}, {"grading": -5.0}, {"refine_check": 1},
+                {"ending": "landing"}, {"intervals": 10**7}):
+        with pytest.raises(ConfigError) as info:
+            Problem(d, **bad)
+        _one_line(info, f"optimize.{next(iter(bad))}")
+    with pytest.raises(ConfigError) as info:
+        Problem((Decision(ALPHA, 89.0, 40.0, 62.0),))
+    _one_line(info, "min < max")
+
+
+# --------------------------------------------------------------------------- fuzzing the readers
+
+_JSONISH = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
+    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=12), children,
+                                                                       max_size=4),
+    max_leaves=20)
+_SECTION_NAMES = st.sampled_from(["model", "body", "muscle", "touchdown", "simulation", "batch", "x"])
+
+
+@settings(max_examples=150, deadline=None)
+@given(data=st.dictionaries(_SECTION_NAMES, _JSONISH | st.dictionaries(
+    st.sampled_from(["mass", "speed", "step", "event_tol", "area_ratio", "exact", "y"]), _JSONISH,
+    max_size=3), max_size=4))
+def test_any_data_gives_a_config_or_a_one_line_config_error(data):
+    from longjump_ocp.config import from_dict
+
+    try:
+        from_dict(data)
+    except ConfigError as exc:
+        assert "\n" not in str(exc) and len(str(exc)) < 600
+
+
+_AXIS = st.fixed_dictionaries(
+    {"key": st.sampled_from([ALPHA, "muscle.mass", "x"])},
+    optional={"start": _JSONISH, "stop": _JSONISH, "num": _JSONISH, "values": _JSONISH,
+              "factor": _JSONISH, "value": _JSONISH})
+
+
+@settings(max_examples=150, deadline=None)
+@given(data=_JSONISH | st.dictionaries(st.sampled_from(["kind", "x", "y", "changes", "z"]),
+                                       _JSONISH | _AXIS | st.lists(_AXIS, max_size=2), max_size=3))
+def test_any_study_section_gives_a_study_or_a_one_line_config_error(data):
+    try:
+        parse_study(data)
+    except ConfigError as exc:
+        assert "\n" not in str(exc) and len(str(exc)) < 600
+
+
+@settings(max_examples=150, deadline=None)
+@given(extra=st.dictionaries(st.sampled_from(["intervals", "degree", "multistart", "controls", "continuation",
+                                              "ending", "tol", "sweep_guess", "min_knee_angle", "bogus"]),
+                             _JSONISH, max_size=3))
+def test_any_optimize_section_gives_a_problem_or_a_one_line_config_error(extra):
+    try:
+        parse_problem({**DECISION, **extra}, Config())
+    except ConfigError as exc:
+        assert "\n" not in str(exc) and len(str(exc)) < 600
+
+
+@settings(max_examples=100, deadline=None)
+@given(text=st.text(max_size=200) | st.binary(max_size=200).map(lambda b: b.decode("latin-1")))
+def test_any_file_text_gives_a_config_or_a_one_line_config_error(tmp_path_factory, text):
+    path = tmp_path_factory.mktemp("fuzz") / "c.yaml"
+    path.write_text(text, encoding="utf-8", errors="surrogateescape")
+    try:
+        load_config(path)
+    except ConfigError as exc:
+        assert "\n" not in str(exc)
