@@ -63,6 +63,13 @@ def short(value: Any) -> str:
     return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN - 3] + "..."
 
 
+def label(name: Any) -> str:
+    """A mapping key as shown inside a dotted name: plain if it is short printable text, else short."""
+    if isinstance(name, str) and name.isprintable() and len(name) <= 60:
+        return name
+    return short(name)
+
+
 def _real(value: Any) -> float | None:
     """``value`` as a Python float if it is a real number (int, float, numpy scalar or 0-d array;
     not bool), else None. May raise OverflowError for huge ints."""
@@ -190,7 +197,7 @@ def check_entries(where: str, data: Any, allowed: Iterable[str], required: Itera
         if name not in allowed:
             near = difflib.get_close_matches(str(name), allowed, n=1, cutoff=0.6)
             hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise ConfigError(f"{where}.{short(name) if not isinstance(name, str) else name[:40]}: "
+            raise ConfigError(f"{where}.{label(name)}: "
                               f"unknown entry{hint}; allowed: {', '.join(allowed)}")
     for name in required:
         if name not in data:
@@ -345,12 +352,15 @@ class Smoothing(_Section):
 
 # Solver settings are bounded by the time scale of a contact (~0.1-0.3 s): an event tolerance or
 # an output step below the float spacing of t could never be reached (the loop would not end), and
-# steps far below a microsecond only burn memory.
+# tiny steps only burn memory: a stored point takes ~2.5 kB and ~37 us (measured on the Fig. 2 jump
+# at output_step = 2e-6 s, 54,000 points), so t_max <= 2 s and output_step >= 1e-5 s keep the
+# worst case at 2e5 points, ~0.5 GB and ~7 s.
+MAX_OUTPUT_POINTS = 200_000
 @dataclass(frozen=True)
 class Simulation(_Section):
     NAME: ClassVar[str] = "simulation"
-    t_max: float = _num(0.5, 1e-3, 5, "longest contact simulated before giving up [s]")
-    output_step: float = _num(1e-4, 1e-6, 0.05, "spacing of the stored time series [s]")
+    t_max: float = _num(0.5, 1e-3, 2, "longest contact simulated before giving up [s]")
+    output_step: float = _num(1e-4, 1e-5, 0.05, "spacing of the stored time series [s]")
     rtol: float = _num(1e-9, 1e-13, 1e-2, "IDAS relative tolerance [-]")
     atol: float = _num(1e-11, 1e-15, 1e-2, "IDAS absolute tolerance")
     event_tol: float = _num(1e-9, 1e-12, 1e-4, "accuracy of the take-off time [s]")
@@ -515,7 +525,7 @@ def _unknown(key: str, value: Any = None) -> str:
     pool = ALL_KEYS if "." in key else ("model", *SECTIONS)
     near = difflib.get_close_matches(key, pool, n=1, cutoff=0.6)
     hint = f" (did you mean '{near[0]}'?)" if near else ""
-    shown = f"{short(key)[1:-1][:60]} = {short(value)}" if value is not None else short(key)[1:-1][:60]
+    shown = f"{label(key)} = {short(value)}" if value is not None else label(key)
     what = "config key" if "." in key else "config section"
     section = key.partition(".")[0]
     if "." in key and section in SECTIONS:

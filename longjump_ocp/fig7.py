@@ -27,7 +27,16 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .config import Config, ConfigError, check_entries, key_value, load_with_section, read_list, short
+from .config import (
+    Config,
+    ConfigError,
+    check_entries,
+    key_value,
+    label,
+    load_with_section,
+    read_list,
+    short,
+)
 from .optimize import continuation, parse_problem
 from .studies import Axis, Study, run_study
 
@@ -57,7 +66,7 @@ def load_fig7(path, overrides=None):
         raise ConfigError("optimize.continuation: fig7 needs {key: touchdown.speed, values: [...]}")
     out = {}
     for name, ch in variants.items():
-        where = f"fig7.variants.{str(name)[:40]}"
+        where = f"fig7.variants.{label(name)}"
         if ch is not None and not isinstance(ch, dict):
             raise ConfigError(f"{where} = {short(ch)}: must be a mapping of config keys to values")
         ch = dict(ch or {})

@@ -49,6 +49,7 @@ from .config import (
     Entry,
     check_entries,
     key_value,
+    label,
     load_with_section,
     model_key,
     read_choice,
@@ -230,7 +231,7 @@ def parse_problem(data, cfg: Config) -> Problem:
         raise ConfigError(f"optimize.decision = {short(dec)}: must map config keys to {{min, max, guess}}")
     decisions = []
     for key, spec in dec.items():
-        where = f"optimize.decision.{str(key)[:60]}"
+        where = f"optimize.decision.{label(key)}"
         model_key(where, key)
         lo, hi, guess = _bounds_of(where, key, spec, cfg)
         guess = float(cfg.get(key)) if guess is None else guess
@@ -262,7 +263,7 @@ def parse_problem(data, cfg: Config) -> Problem:
     if len(ctrl) > 1:
         raise ConfigError(f"optimize.controls: {len(ctrl)} keys; at most 1 allowed")
     for key, spec in ctrl.items():
-        where = f"optimize.controls.{str(key)[:60]}"
+        where = f"optimize.controls.{label(key)}"
         model_key(where, key)
         if key in by_key:
             raise ConfigError(f"{where}: already a decision; a key is a decision or a control")

@@ -70,6 +70,12 @@ def test_solver_settings_that_could_not_finish_are_refused(item, key):
     _one_line(info, key, "must be in [")
 
 
+def test_the_stored_time_series_is_bounded_by_the_ranges_alone():
+    from longjump_ocp.config import MAX_OUTPUT_POINTS
+
+    assert bounds("simulation.t_max").hi / bounds("simulation.output_step").lo <= MAX_OUTPUT_POINTS
+
+
 @pytest.mark.parametrize("key, value", [("body.mass", 1e-300), ("body.mass", 1e300),
                                         ("muscle.max_stress", 1e300), ("elastic.modulus", 1e-300),
                                         ("touchdown.speed", 1e300), ("touchdown.vertical_speed", -1e300)])
