@@ -248,7 +248,22 @@ def parse_study(data) -> Study:
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
     cfg, section = load_with_section(path, "study", "configs/fig5.yaml", overrides)
-    return cfg, parse_study(section)
+    study = parse_study(section)
+    check_study_cost(cfg, study)
+    return cfg, study
+
+
+def check_study_cost(cfg: Config, study: Study) -> None:
+    """Refuse a study whose batch-engine run would take too long at ``cfg``'s ``batch.step``: the
+    time per jump grows as 1 / step (measured ~210 us per jump at 1 ms), so at most
+    ``MAX_JUMPS * step / 1 ms`` jumps are allowed below the default step."""
+    scale = max(1.0, 1e-3 / cfg.batch.step)
+    allowed = int(MAX_JUMPS / scale)
+    if study.jumps > allowed:
+        minutes = study.jumps * JUMP_SECONDS * scale / 60
+        raise ConfigError(f"study: {study.jumps} jumps at batch.step = {cfg.batch.step:g} s would need "
+                          f"about {study.jumps * JUMP_BYTES / 1e9:.3g} GB / {minutes:.3g} min; at most "
+                          f"{allowed} jumps allowed at this step")
 
 
 # --------------------------------------------------------------------------- running

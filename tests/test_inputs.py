@@ -102,6 +102,15 @@ def test_two_axes_whose_product_is_too_large_are_refused():
     _one_line(info, "10000000000 jumps", "GB", "at most")
 
 
+def test_a_study_at_a_tiny_batch_step_is_limited_by_its_run_time(tmp_path):
+    path = _write(tmp_path, "study:\n  x: {key: touchdown.angle_of_attack, start: 50, stop: 85, num: 1000}\n"
+                            "  y: {key: touchdown.speed, start: 3, stop: 12, num: 100}\n")
+    assert load_study(path)[1].jumps == 10**5  # allowed at the default step
+    with pytest.raises(ConfigError) as info:
+        load_study(path, ["batch.step=1e-5"])
+    _one_line(info, "100000 jumps at batch.step = 1e-05 s", "min", "at most 10000 jumps")
+
+
 def test_a_yaml_exponent_as_num_is_read_and_refused_with_the_estimate(tmp_path):
     path = _write(tmp_path, "study:\n  x: {key: touchdown.angle_of_attack, start: 50, stop: 60, num: 1e7}\n")
     with pytest.raises(ConfigError) as info:
