@@ -210,8 +210,7 @@ class Entry:
     """One typed entry of an extra section: ``kind`` is number, int, bool or choice.
 
     ``bounds`` (number), ``lo``/``hi`` (int; ``why``, text or a function of the value, explains the
-    upper limit) or ``choices``
-    (choice) say what is allowed; ``doc`` says what it is, with units.
+    upper limit) or ``choices`` (choice) say what is allowed; ``doc`` says what it is, with units.
     """
 
     kind: str
@@ -653,7 +652,8 @@ def _parse_yaml(text: str, where: str) -> Any:
         mark = getattr(exc, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{where}: not valid YAML{at} ({short(str(problem))[1:-1]})") from None
+        problem = " ".join(str(problem).split())[:MAX_SHOWN]
+        raise ConfigError(f"{where}: not valid YAML{at} ({problem})") from None
     except RecursionError:
         raise ConfigError(f"{where}: nested too deeply to read") from None
 
