@@ -433,7 +433,9 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     w = np.asarray(r["x"]).ravel()
     return Attempt(guess, ending, True, st["return_status"], iters, _violation(r["g"], lbg, ubg),
                    time.perf_counter() - t0,
-                   decision=dict(zip(keys, map(float, tr.unscaled(sk)), strict=True)),
+                   # IPOPT may end a few 1e-9 outside [0, 1] (bound_relax_factor); the decision
+                   # must be a valid config value even when its bound is the key's own limit
+                   decision=dict(zip(keys, map(float, tr.unscaled(np.clip(sk, 0.0, 1.0))), strict=True)),
                    distance=-float(r["f"]), contact_time=float(w[len(keys)]), w=w,
                    controls={k: list(map(float, v)) for k, v in tr.unpack(w)["controls"].items()},
                    knots=list(map(float, tr.unpack(w)["knots"])),
