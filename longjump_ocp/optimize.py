@@ -80,7 +80,7 @@ MAX_DEGREE = 9  # ca.collocation_points supports Radau degrees 1..9
 MAX_POINTS = 3 * MAX_INTERVALS  # intervals x degree (the refine check solves twice as many)
 MAX_STARTS = 20  # multistart guesses
 MAX_CONTINUATION = 500  # continuation values (one full solve each)
-MAX_SWEEP_JUMPS = 1_000_000  # sweep_guess ** (number of decisions): batch-engine jumps
+MAX_SWEEP_JUMPS = 200_000  # sweep_guess ** (number of decisions): batch-engine jumps (as studies.MAX_JUMPS)
 POINT_SECONDS, POINT_BYTES = 5e-3, 1.2e5
 
 

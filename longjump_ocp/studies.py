@@ -13,8 +13,8 @@ A study config is a model config (every model section, applied to every jump) pl
 
 An axis is ``{key, start, stop, num}`` (evenly spaced, ends included) or ``{key, values: [...]}``;
 its key is any numeric model key, and every value must lie in that key's allowed range
-(:data:`longjump_ocp.config.KEY_BOUNDS`). A study runs at most :data:`MAX_JUMPS` jumps (10^6, a few
-minutes and about a GB) and :data:`MAX_CHANGES` one-at-a-time changes; larger ones are refused with
+(:data:`longjump_ocp.config.KEY_BOUNDS`). A study runs at most :data:`MAX_JUMPS` jumps (2 x 10^5, about a
+minute and a GB) and :data:`MAX_CHANGES` one-at-a-time changes; larger ones are refused with
 an estimate of their cost. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
 takeoff_angle_deg, energy_ratio [-] and contact_time [s]; cells without a take-off are NaN and
 their status says why. Along alpha0 (the x axis) the optimum is refined between grid points by a
@@ -58,12 +58,12 @@ GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 
 
 # --------------------------------------------------------------------------- study description
 
-#: Largest study: jumps on the batch engine. Measured on the Fig. 5 grid (configs/fig5.yaml,
-#: 10^4 jumps, golden refinement included, batch.step = 1 ms): ~2.1 s, i.e. ~210 us per jump; the
-#: parameter vectors, per-jump changes and outputs take roughly 1 kB per jump.
-MAX_JUMPS = 1_000_000
-JUMP_SECONDS = 2.1e-4
-JUMP_BYTES = 1000
+#: Largest study: jumps on the batch engine. Measured (batch.step = 1 ms, golden refinement of
+#: alpha_opt included): 10^4 jumps of the Fig. 5 grid 2.1-3.3 s and 150 MB peak, 10^5 jumps 22 s and
+#: 660 MB peak, i.e. ~220 us and ~5.6 kB per jump; 2 x 10^5 jumps is about a GB and a minute.
+MAX_JUMPS = 200_000
+JUMP_SECONDS = 2.2e-4
+JUMP_BYTES = 5600
 MAX_CHANGES = 1000  #: one-at-a-time changes in one study
 
 

@@ -108,7 +108,7 @@ def test_a_study_at_a_tiny_batch_step_is_limited_by_its_run_time(tmp_path):
     assert load_study(path)[1].jumps == 10**5  # allowed at the default step
     with pytest.raises(ConfigError) as info:
         load_study(path, ["batch.step=1e-5"])
-    _one_line(info, "100000 jumps at batch.step = 1e-05 s", "min", "at most 10000 jumps")
+    _one_line(info, "100000 jumps at batch.step = 1e-05 s", "min", "at most 2000 jumps")
 
 
 def test_a_yaml_exponent_as_num_is_read_and_refused_with_the_estimate(tmp_path):
