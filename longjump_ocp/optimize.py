@@ -190,6 +190,17 @@ class Problem:
         return d
 
 
+def _length(value) -> int:
+    return len(value) if isinstance(value, (list, tuple)) else 0
+
+
+def _solves_cost(n: int, kw: dict) -> str:
+    """The time estimate of ``n`` full solves of the problem's NLP (entries ``kw`` read so far)."""
+    points = kw.get("intervals", 40) * kw.get("degree", 3)
+    points *= 3 if kw.get("refine_check", True) else 1  # the refine check solves 2N intervals again
+    return f"{n} solves would need about {n * points * POINT_SECONDS / 60:.3g} min"
+
+
 def _sweep_cost(jumps: int) -> str:
     from .studies import JUMP_BYTES, JUMP_SECONDS
 
@@ -244,7 +255,8 @@ def parse_problem(data, cfg: Config) -> Problem:
     starts = []
     multistart = data.get("multistart")
     if multistart is not None and multistart != []:
-        multistart = read_list("optimize.multistart", multistart, MAX_STARTS, "{decision key: guess}")
+        multistart = read_list("optimize.multistart", multistart, MAX_STARTS, "{decision key: guess}",
+                               why=_solves_cost(_length(multistart), kw))
     for i, s in enumerate(multistart or []):
         where = f"optimize.multistart[{i}]"
         s = check_entries(where, s, tuple(by_key), what="of decision keys to guesses")
@@ -275,7 +287,7 @@ def parse_problem(data, cfg: Config) -> Problem:
                           required=("key", "values"), what="{key, values: [...]}")
         key = model_key("optimize.continuation.key", c["key"])
         vals = read_list("optimize.continuation.values", c["values"], MAX_CONTINUATION,
-                         why="one full solve each")
+                         why=_solves_cost(_length(c["values"]), kw))
         vals = tuple(key_value(f"optimize.continuation.values[{i}]", key, v) for i, v in enumerate(vals))
         for v in vals:
             cfg.replace(**{key: v})
