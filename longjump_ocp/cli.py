@@ -41,7 +41,7 @@ def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="longjump-ocp", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     _command(sub, "simulate", "simulate one take-off with IDAS",
-             "YAML config (keys as in MODEL.md; missing keys take defaults)",
+             "YAML config (keys as in the README, 'Configs'; missing keys take defaults)",
              "write the result folder and the figures here")
     _command(sub, "sweep", "run a parameter study (configs/fig5.yaml, ...) on the batch engine",
              "YAML config with a 'study' section", "write study.json, study.npz, config.yaml, figures")
