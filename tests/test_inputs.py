@@ -415,11 +415,19 @@ def test_every_value_outside_a_keys_range_is_refused(key, below, gap):
 
 def test_open_ends_are_refused_and_closed_ends_accepted():
     for key, b in KEY_BOUNDS.items():
-        section, name = key.split(".")
         for end, is_open in ((b.lo, b.lo_open), (b.hi, b.hi_open)):
+            changes = {key: end}
+            if key == "touchdown.knee_angle":  # the combined rule: phi0 above the collapse floor
+                changes["simulation.min_knee_angle"] = 0.0
+            if key == "simulation.min_knee_angle":
+                changes["touchdown.knee_angle"] = bounds("touchdown.knee_angle").closed()[1]
+                if end >= changes["touchdown.knee_angle"]:
+                    continue
             if is_open:
-                with pytest.raises(ConfigError):
-                    Config().replace(**{key: end})
+                with pytest.raises(ConfigError, match=key):
+                    Config().replace(**changes)
+            else:
+                assert Config().replace(**changes).get(key) == end
 
 
 # --------------------------------------------------------------------------- control profiles
