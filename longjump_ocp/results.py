@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from .config import Config, from_dict
-from .model import takeoff_quantities
+from .model import NOT_LONG_JUMP, takeoff_quantities
 
 #: Units of the time series, for the CSV header and plot labels.
 UNITS = {
@@ -47,6 +47,16 @@ SUMMARY_UNITS = {
 #: Knee angle [deg] beyond which F_G samples are left out of ``peak_grf`` at knee-extension endings.
 KNEE_PEAK_LIMIT = 178.0
 
+#: The extrema of the summary: summary key -> (series, +1 for a maximum / -1 for a minimum, summary
+#: key of its instant or None).
+EXTREMA = {
+    "peak_grf": ("F_G", 1, "peak_grf_time"), "peak_mtc_force": ("F_MTC", 1, "peak_mtc_force_time"),
+    "min_knee_angle": ("knee_angle", -1, None), "max_tendon_strain": ("eps_SE", 1, None),
+    "max_fibre_strain": ("eps_CE", 1, None),
+}
+#: The fibre phase ends of the summary [s] (see :func:`phase_end_indices`).
+PHASE_ENDS = ("fibre_shortening_until", "fibre_lengthening_until")
+
 
 def versions() -> dict:
     try:
@@ -57,48 +67,72 @@ def versions() -> dict:
             "python": platform.python_version()}
 
 
-def _phase_ends(t: np.ndarray, v: np.ndarray) -> tuple[float | None, float | None]:
-    """End of the first shortening phase and of the following lengthening phase of the fibres [s]."""
+def extremum_score(series: dict, key: str, ending: str | None) -> np.ndarray:
+    """Per sample, the value whose largest entry gives summary extremum ``key`` (see :data:`EXTREMA`):
+    the series times its sense, ``-inf`` where a sample does not count.
+
+    At knee-extension endings F_G = r F_SE / d with d -> 0 as the knee straightens: an integrable
+    spike in the last instants (the impulse stays finite). ``peak_grf`` then leaves out the samples
+    with the knee beyond :data:`KNEE_PEAK_LIMIT` (d < l cos 89 deg ~ 1 cm, where r/d > 4 and the
+    spike begins); stripping only the final monotone rise failed where F_G rises throughout."""
+    name, sense, _ = EXTREMA[key]
+    score = sense * np.asarray(series[name], dtype=float)
+    if key == "peak_grf" and ending == "knee_extension":
+        keep = np.asarray(series["knee_angle"]) <= KNEE_PEAK_LIMIT
+        if np.any(keep):
+            score = np.where(keep, score, -np.inf)
+        elif len(score) > 1:
+            score = score.copy()
+            score[-1] = -np.inf  # never the final instant, where d = 0
+    return score
+
+
+def phase_end_indices(v: np.ndarray) -> tuple[int | None, int | None]:
+    """Sample indices i, j where the first fibre shortening phase (v_CE <= 0) and the following
+    lengthening phase (v_CE > 0) end: v[i] > 0 is the first lengthening sample, v[j] <= 0 the first
+    shortening sample after it (None where a phase does not end)."""
     short = np.nonzero(v > 0)[0]
     if len(short) == 0:
         return None, None
-    i = short[0]  # first lengthening sample
-    t_short = float(np.interp(0.0, [v[i - 1], v[i]], [t[i - 1], t[i]])) if i > 0 else float(t[0])
+    i = int(short[0])
     back = np.nonzero(v[i:] <= 0)[0]
-    if len(back) == 0:
+    return i, (i + int(back[0]) if len(back) else None)
+
+
+def _phase_ends(t: np.ndarray, v: np.ndarray) -> tuple[float | None, float | None]:
+    """End of the first shortening phase and of the following lengthening phase of the fibres [s],
+    by linear interpolation between the samples around the sign change of v_CE."""
+    i, j = phase_end_indices(v)
+    if i is None:
+        return None, None
+    t_short = float(np.interp(0.0, [v[i - 1], v[i]], [t[i - 1], t[i]])) if i > 0 else float(t[0])
+    if j is None:
         return t_short, None
-    j = i + back[0]
     return t_short, float(np.interp(0.0, [v[j], v[j - 1]], [t[j], t[j - 1]]))
 
 
-def summarize(series: dict, p, status: str, ending: str | None, reason: str) -> dict:
-    """The summary of a trajectory; take-off measures only when the jump took off."""
+def summarize(series: dict, p, status: str, ending: str | None, reason: str,
+              refined: dict | None = None) -> dict:
+    """The summary of a trajectory; take-off measures only when the jump left the ground.
+
+    Extrema (:data:`EXTREMA`) and fibre phase ends come from the samples of ``series``; ``refined``
+    (optional, summary key -> value) replaces them with values located between the samples (the
+    simulation does so, which makes them independent of the sampling). A take-off that is not a
+    long jump (status :data:`~longjump_ocp.model.NOT_LONG_JUMP`) keeps its take-off measures but
+    has no distance."""
     t = series["t"]
-    ok = status == "takeoff"
     out: dict = {"status": status, "ending": ending, "reason": reason}
     out.update({k: None for k in SUMMARY_UNITS})
     e0 = float(series["energy"][0])
     out["energy_touchdown"] = e0
-    f_g = series["F_G"]
-    if ending == "knee_extension":
-        # F_G = r F_SE / d with d -> 0 as the knee straightens: an integrable spike in the last
-        # instants (the impulse stays finite). The reported peak leaves out the samples with the
-        # knee beyond 178 deg (d < l cos 89 deg ~ 1 cm, where r/d > 4 and the spike begins).
-        # (Stripping only the final monotone rise failed where F_G rises throughout: 0.14 N.)
-        keep = series["knee_angle"] <= KNEE_PEAK_LIMIT
-        f_g = f_g[keep] if np.any(keep) else f_g[:-1]
-    i_g, i_m = int(np.argmax(f_g)), int(np.argmax(series["F_MTC"]))
-    t_g = t[series["knee_angle"] <= KNEE_PEAK_LIMIT] if ending == "knee_extension" and np.any(
-        series["knee_angle"] <= KNEE_PEAK_LIMIT) else t
-    out.update({
-        "peak_grf": float(f_g[i_g]), "peak_grf_time": float(t_g[i_g]),
-        "peak_mtc_force": float(series["F_MTC"][i_m]), "peak_mtc_force_time": float(t[i_m]),
-        "min_knee_angle": float(np.min(series["knee_angle"])),
-        "max_tendon_strain": float(np.max(series["eps_SE"])),
-        "max_fibre_strain": float(np.max(series["eps_CE"])),
-    })
+    for key, (name, _, time_key) in EXTREMA.items():
+        i = int(np.argmax(extremum_score(series, key, ending)))
+        out[key] = float(series[name][i])
+        if time_key:
+            out[time_key] = float(t[i])
     out["fibre_shortening_until"], out["fibre_lengthening_until"] = _phase_ends(t, series["v_CE"])
-    if not ok:
+    out.update(refined or {})
+    if status not in ("takeoff", NOT_LONG_JUMP):
         return out
     xe = [series[k][-1] for k in ("x", "y", "vx", "vy")]
     tq = {k: float(v) for k, v in takeoff_quantities(xe, list(p)).items()}
@@ -111,6 +145,8 @@ def summarize(series: dict, p, status: str, ending: str | None, reason: str) -> 
         "contact_time": float(t[-1]), "work_CE": w["W_CE"], "work_SE": w["W_SE"], "work_PE": w["W_PE"],
         "work_MTC": sum(w.values()),
     })
+    if status == NOT_LONG_JUMP:
+        out["distance"] = out["flight_distance"] = None  # not a long jump: no jump distance
     return out
 
 

@@ -1,11 +1,18 @@
 """One take-off, integrated with CasADi's IDAS from touch-down to take-off.
 
 IDAS in CasADi 3.8 ignores event functions, so events are found here: the DAE is integrated in short
-chunks (``_CHUNK`` output steps), every output point is checked for a sign change of the event
-functions (:data:`longjump_ocp.model.EVENT_NAMES`), and a crossing is located inside its output step
-by a safeguarded Illinois iteration on the duration of a single IDAS step from the last output point,
-to ``simulation.event_tol`` (default 1e-9 s). Chunks keep the integration from running far past the
-take-off, where the model is no longer valid (a straight knee makes 1/d blow up).
+chunks (``_CHUNK`` steps of the detection grid), every grid point is checked for a sign change of the
+event functions (:data:`longjump_ocp.model.EVENT_NAMES`), and a crossing is located inside its grid
+step by a safeguarded Illinois iteration on the duration of a single IDAS step from the last grid
+point, to ``simulation.event_tol`` (default 1e-9 s). Chunks keep the integration from running far
+past the take-off, where the model is no longer valid (a straight knee makes 1/d blow up).
+
+The detection grid does not depend on ``simulation.output_step``: its step is output_step / n with
+n = ceil(output_step / DETECTION_STEP), at most :data:`DETECTION_STEP` (0.1 ms), so the stored
+samples (every n-th grid point, plus the take-off instant as the last one) are a subset of it.
+The summary's extrema and fibre phase ends are bracketed on the grid and then narrowed by sampling
+the bracket again with IDAS (``_ZOOM_LEVELS`` times, ``_CHUNK`` samples each): the take-off, its
+ending and the summary are the same whatever the output step.
 
 Two settings matter for speed: ``suppress_algebraic`` keeps the algebraic fibre velocity v_CE out of
 IDAS's error test (near the eccentric force plateau v_CE is extremely sensitive to the tendon force,
@@ -22,11 +29,45 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .config import PARAM_KEYS, Config
-from .model import EVENT_NAMES, OUTPUT_NAMES, QUAD_NAMES, RELEASE, ModelStructure, build_model
-from .results import SimulationResult, summarize
+from .config import PARAM_KEYS, Config, ConfigError
+from .model import (
+    EVENT_NAMES,
+    NOT_LONG_JUMP,
+    OUTPUT_NAMES,
+    QUAD_NAMES,
+    RELEASE,
+    ModelStructure,
+    build_model,
+    not_long_jump_reason,
+    takeoff_quantities,
+)
+from .results import EXTREMA, KNEE_PEAK_LIMIT, SimulationResult, extremum_score, phase_end_indices, summarize
 
-_CHUNK = 50  # output steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
+_CHUNK = 50  # grid steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
+#: Coarsest step [s] of the grid on which events are detected and extrema bracketed.
+DETECTION_STEP = 1e-4
+#: Most samples a run may store (simulation.t_max / simulation.output_step): a memory bound.
+MAX_SAMPLES = 500_000
+# Event location: a hard cap on the iterations (the safeguarded iteration needs a few tens).
+_LOCATE_MAX_ITER = 300
+# Resampling rounds of a bracket around an extremum: each narrows it by _CHUNK / 2 (25x), so two
+# take a 0.2 ms grid bracket to 0.16 us samples.
+_ZOOM_LEVELS = 2
+
+
+def grid_step(output_step: float) -> tuple[float, int]:
+    """(detection grid step h [s], n): h = output_step / n with n = ceil(output_step /
+    :data:`DETECTION_STEP`), so h <= DETECTION_STEP and every n-th grid point is an output point."""
+    n = max(1, math.ceil(output_step / DETECTION_STEP * (1 - 1e-12)))  # 2e-3/1e-4 = 20.000000000000004
+    return output_step / n, n
+
+
+def _check_sample_count(sim) -> None:
+    """Refuse an output step that would store more than :data:`MAX_SAMPLES` samples."""
+    if sim.t_max / sim.output_step > MAX_SAMPLES:
+        raise ConfigError(f"simulation.output_step = {sim.output_step:.3g}: with simulation.t_max = "
+                          f"{sim.t_max:g} s it must be at least {sim.t_max / MAX_SAMPLES:.3g} s (at most "
+                          f"{MAX_SAMPLES} stored samples)")
 
 
 class _StepFailed(RuntimeError):
@@ -76,9 +117,10 @@ class _Run:
         self.structure = ModelStructure.from_config(cfg)
         self.model = build_model(self.structure)
         sim = cfg.simulation
+        _check_sample_count(sim)
         self.first_int, self.chunk_int, self.step_int = _integrators(self.structure, sim.rtol, sim.atol)
         self.p = np.asarray(cfg.vector(), dtype=float)
-        self.h = sim.output_step
+        self.h, self.every = grid_step(sim.output_step)  # detection grid step [s]; output every n-th
         self.min_knee = math.radians(sim.min_knee_angle)
 
     def p_at(self, t: float) -> np.ndarray:
@@ -104,35 +146,47 @@ class _Run:
             raise _StepFailed(_idas_message(exc)) from None
         return _Point(a.t + T, _col(r["xf"]), _col(r["zf"]), a.q + _col(r["qf"]))
 
-    def chunk(self, a: _Point) -> list[_Point]:
-        """_CHUNK output steps from ``a``; if IDAS fails, single steps up to the failing one.
-        With controls, single steps that end on every knot (a control changes only between calls)."""
-        if self.controls:
-            points, cur = [], a
-            for _ in range(_CHUNK):
-                T, knot = self.h, self.next_knot(cur.t)
-                if knot is not None and knot - cur.t < T:
-                    T = knot - cur.t
-                try:
-                    cur = self.step(cur, T)
-                except _StepFailed:
-                    break
-                points.append(cur)
-            return points
+    def samples(self, a: _Point, T: float) -> list[_Point]:
+        """Points at ``a.t + k T / _CHUNK``, k = 1 ... _CHUNK, from one IDAS call; with a control knot
+        inside, ``_CHUNK`` points on either side of it (a control changes only between calls). Fewer
+        (single steps up to the failing one) where IDAS fails."""
+        knot = self.next_knot(a.t) if self.controls else None
+        if knot is not None and knot < a.t + T * (1 - 1e-9):
+            first = self.samples(a, knot - a.t)
+            if len(first) < _CHUNK:
+                return first
+            return first + self.samples(first[-1], a.t + T - first[-1].t)
         integrator = self.first_int if a.t == 0.0 else self.chunk_int
         try:
-            r = integrator(x0=a.x, z0=a.z, p=np.r_[self.p, _CHUNK * self.h])
+            r = integrator(x0=a.x, z0=a.z, p=np.r_[self.p_at(a.t), T])
         except RuntimeError:
             points, cur = [], a
             for _ in range(_CHUNK):
                 try:
-                    cur = self.step(cur, self.h)
+                    cur = self.step(cur, T / _CHUNK)
                 except _StepFailed:
                     break
                 points.append(cur)
             return points
         X, Z, Q = (np.asarray(r[k]) for k in ("xf", "zf", "qf"))
-        return [_Point(a.t + (k + 1) * self.h, X[:, k], Z[:, k], a.q + Q[:, k]) for k in range(_CHUNK)]
+        return [_Point(a.t + (k + 1) * T / _CHUNK, X[:, k], Z[:, k], a.q + Q[:, k]) for k in range(_CHUNK)]
+
+    def chunk(self, a: _Point) -> list[_Point]:
+        """_CHUNK grid steps from ``a``; if IDAS fails, single steps up to the failing one.
+        With controls, single steps that end on every knot (a control changes only between calls)."""
+        if not self.controls:
+            return self.samples(a, _CHUNK * self.h)
+        points, cur = [], a
+        for _ in range(_CHUNK):
+            T, knot = self.h, self.next_knot(cur.t)
+            if knot is not None and knot - cur.t < T:
+                T = knot - cur.t
+            try:
+                cur = self.step(cur, T)
+            except _StepFailed:
+                break
+            points.append(cur)
+        return points
 
     def event_values(self, pts: list[_Point]) -> np.ndarray:
         """Event functions (rows: :data:`EVENT_NAMES`) at each point (columns); positive = contact."""
@@ -142,40 +196,73 @@ class _Run:
         G[3] -= self.min_knee  # knee angle above its floor
         return G
 
-    def locate(self, a: _Point, g_a: float, which: int, g_b: float | None,
-               T_b: float | None = None) -> _Point | None:
-        """The point where event ``which`` crosses zero in (a.t, a.t + h], to ``event_tol``.
+    def series(self, pts: list[_Point]) -> dict:
+        """The named time series (states, v_CE, outputs, quadratures) at ``pts``."""
+        X = np.column_stack([p.x for p in pts])
+        Z = np.column_stack([p.z for p in pts])
+        Y = np.asarray(_mapped(self.model.outputs, len(pts))(X, Z, self.p))
+        out = {"t": np.array([p.t for p in pts])}
+        out.update({n: X[i] for i, n in enumerate(self.model.state_names)})
+        out["v_CE"] = Z[0]
+        out.update({n: Y[i] for i, n in enumerate(OUTPUT_NAMES)})
+        Q = np.column_stack([p.q for p in pts])
+        out.update({n: Q[i] for i, n in enumerate(QUAD_NAMES)})
+        return out
 
-        Illinois (false position that halves the stale end) on the step duration; where IDAS fails
-        (``g_b`` None, or a failed trial) the bracket is bisected instead. Returns the first point
-        at or just past the crossing, or None if IDAS fails before the event function vanishes.
+    def locate(self, a: _Point, g_a: float, which: int, b: _Point | None, g_b: float | None,
+               T_b: float | None = None) -> _Point | None:
+        """The point where event ``which`` crosses zero in (a.t, a.t + T_b] (T_b default: the grid
+        step), to ``event_tol``; ``b`` is the point at a.t + T_b with event value ``g_b`` (both None
+        where IDAS failed to reach it).
+
+        Illinois (false position that halves the stale end) on the step duration, bisection where
+        IDAS fails (a failed trial) or where the bracket has not halved in three iterations. It
+        stops at ``event_tol``, or where the bracket no longer shrinks in floating point (a
+        tolerance below the spacing of t), and after at most ``_LOCATE_MAX_ITER`` iterations.
+        Returns the first point at or just past the crossing, or None if IDAS fails before the
+        event function vanishes; raises :class:`_StepFailed` if the bracket did not reach the
+        tolerance.
         """
         lo, hi, f_lo, f_hi = 0.0, self.h if T_b is None else T_b, g_a, g_b
-        side = 0
-        while hi - lo > self.cfg.simulation.event_tol:
-            if f_hi is None:
+        tol = max(self.cfg.simulation.event_tol, 4 * math.ulp(a.t + hi))
+        side, ref_width, stale = 0, hi - lo, 0
+        for _ in range(_LOCATE_MAX_ITER):
+            if hi - lo <= tol:
+                break
+            if f_hi is None or stale >= 3:
                 T = 0.5 * (lo + hi)
             else:
                 T = hi - f_hi * (hi - lo) / (f_hi - f_lo)
                 T = min(max(T, lo + 0.01 * (hi - lo)), hi - 0.01 * (hi - lo))
+            if not lo < T < hi:
+                break  # the bracket is a few ulps wide: it cannot shrink further
             try:
-                f = self.event_values([self.step(a, T)])[which, 0]
+                pt = self.step(a, T)
+                f = self.event_values([pt])[which, 0]
             except _StepFailed:
-                hi, f_hi, side = T, None, 0
-                continue
-            if f > 0:
-                lo, f_lo = T, f
-                if side == -1 and f_hi is not None:
-                    f_hi *= 0.5
-                side = -1
+                hi, b, f_hi, side = T, None, None, 0
             else:
-                hi, f_hi = T, f
-                if side == 1:
-                    f_lo *= 0.5
-                side = 1
+                if f > 0:
+                    lo, f_lo = T, f
+                    if side == -1 and f_hi is not None:
+                        f_hi *= 0.5
+                    side = -1
+                else:
+                    hi, b, f_hi = T, pt, f
+                    if side == 1:
+                        f_lo *= 0.5
+                    side = 1
+            if hi - lo <= 0.5 * ref_width:
+                ref_width, stale = hi - lo, 0
+            else:
+                stale += 1
+        else:
+            if hi - lo > tol:
+                raise _StepFailed(f"the {EVENT_NAMES[which]} event was not located to simulation.event_tol "
+                                  f"= {self.cfg.simulation.event_tol:g} s in {_LOCATE_MAX_ITER} iterations")
         if f_hi is None:
             return None
-        return self.step(a, hi)
+        return b if b is not None else self.step(a, hi)
 
 
 @lru_cache(maxsize=64)
@@ -210,9 +297,12 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     """Simulate the contact phase of one jump from touch-down to take-off.
 
     Returns a :class:`~longjump_ocp.results.SimulationResult`; ``result.status`` is ``"takeoff"``
-    (with ``result.ending`` ``"tendon_slack"`` or ``"knee_extension"``) or one of
-    ``"no_takeoff"``, ``"knee_collapse"``, ``"hip_on_ground"``, ``"integrator_failure"``, with a
-    readable ``result.reason``. Only a take-off carries a distance.
+    (with ``result.ending`` ``"tendon_slack"`` or ``"knee_extension"``), ``"not_long_jump"`` (it
+    left the ground, but backward or landing behind the foot: ending as for a take-off, no
+    distance) or one of ``"no_takeoff"``, ``"knee_collapse"``, ``"hip_on_ground"``,
+    ``"eccentric_limit"``, ``"integrator_failure"``, with a readable ``result.reason``. Only a
+    take-off carries a distance. Raises :class:`~longjump_ocp.config.ConfigError` if
+    ``simulation.output_step`` would store more than :data:`MAX_SAMPLES` samples.
 
     ``controls`` (optional): ``{config key: (knots, values)}``, piecewise-constant values of numeric
     keys over time, e.g. the excitation profile of an optimum (knots t_0 = 0 < ... < t_N [s]).
@@ -225,7 +315,7 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     run = _Run(cfg, controls)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))
     z0 = _col(run.model.consistent_z(z0, x0, run.p))
-    points = [_Point(0.0, x0, z0, np.zeros(len(QUAD_NAMES)))]
+    points = [_Point(0.0, x0, z0, np.zeros(len(QUAD_NAMES)))]  # every detection grid point
     g_prev = run.event_values(points)[:, 0]
     loaded = False  # the tendon-slack event is armed once the tendon has been stretched
     t_max = cfg.simulation.t_max
@@ -237,54 +327,145 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
             crossed = [i for i in range(len(EVENT_NAMES)) if g[i] <= 0 < g_prev[i] and (i or loaded)]
             if crossed:
                 a = points[-1]
-                hits = [(run.locate(a, g_prev[i], i, g[i], pt.t - a.t), i) for i in crossed]
-                end, which = min(hits, key=lambda h: h[0].t)
-                return _finish(run, points + [end], EVENT_NAMES[which])
+                try:
+                    hits = [(run.locate(a, g_prev[i], i, pt, g[i], pt.t - a.t), i) for i in crossed]
+                except _StepFailed as exc:
+                    return _assemble(run, points, "integrator_failure", None,
+                                     f"IDAS failed at t = {a.t * 1e3:.3f} ms: {exc}")
+                hits = [h for h in hits if h[0] is not None]
+                if hits:
+                    end, which = min(hits, key=lambda h: h[0].t)
+                    return _finish(run, points + [end], EVENT_NAMES[which])
+                return _assemble(run, points, "integrator_failure", None,
+                                 f"IDAS failed at t = {a.t * 1e3:.3f} ms while locating "
+                                 f"{', '.join(EVENT_NAMES[i] for i in crossed)}")
             loaded = loaded or g[0] > 0
             points.append(pt)
             g_prev = g
         if len(new) < _CHUNK:
-            # IDAS failed within the next output step. An event may sit right at the failure
-            # (a singularity the event guards against); otherwise report the failure.
-            a = points[-1]
-            for i in range(len(EVENT_NAMES)):
-                if i or loaded:
-                    end = run.locate(a, g_prev[i], i, None)
-                    if end is not None:
-                        return _finish(run, points + [end], EVENT_NAMES[i])
-            u = a.z[0] / float(run.model.geometry_function(p=run.p)["v_max"])
-            if u > _ECCENTRIC_U:
-                return _assemble(run, points, "eccentric_limit", None, _REASONS["eccentric_limit"].format(
-                    t=a.t * 1e3, u=u))
-            try:
-                run.step(a, run.h)
-                message = "IDAS failed"
-            except _StepFailed as exc:
-                message = str(exc)
-            return _assemble(run, points, "integrator_failure", None,
-                             f"IDAS failed at t = {a.t * 1e3:.3f} ms: {message}")
+            return _failed(run, points, g_prev, loaded)
     return _assemble(run, points, "no_takeoff", None,
                      f"no take-off within simulation.t_max = {t_max:g} s")
+
+
+def _failed(run: _Run, points: list[_Point], g_prev: np.ndarray, loaded: bool) -> SimulationResult:
+    """IDAS failed within the next grid step. An event may sit right at the failure (a
+    singularity the event guards against); otherwise report the failure."""
+    a = points[-1]
+    for i in range(len(EVENT_NAMES)):
+        if i or loaded:
+            try:
+                end = run.locate(a, g_prev[i], i, None, None)
+            except _StepFailed:
+                end = None
+            if end is not None:
+                return _finish(run, points + [end], EVENT_NAMES[i])
+    u = a.z[0] / float(run.model.geometry_function(p=run.p)["v_max"])
+    if u > _ECCENTRIC_U:
+        return _assemble(run, points, "eccentric_limit", None, _REASONS["eccentric_limit"].format(
+            t=a.t * 1e3, u=u))
+    try:
+        run.step(a, run.h)
+        message = "IDAS failed"
+    except _StepFailed as exc:
+        message = str(exc)
+    return _assemble(run, points, "integrator_failure", None,
+                     f"IDAS failed at t = {a.t * 1e3:.3f} ms: {message}")
 
 
 def _finish(run: _Run, points: list[_Point], name: str) -> SimulationResult:
     if name == "tendon_slack":
         name = RELEASE[run.structure.kind]  # the first event: tendon slack, or the spring released
     if name in ("tendon_slack", "spring_release", "knee_extension"):
+        tq = {k: float(v) for k, v in takeoff_quantities(points[-1].x[:4], list(run.p)).items()}
+        why = not_long_jump_reason(tq)
+        if why is not None:
+            return _assemble(run, points, NOT_LONG_JUMP, name, why)
         return _assemble(run, points, "takeoff", name, _REASONS[name])
     return _assemble(run, points, name, None,
                      _REASONS[name].format(floor=run.cfg.simulation.min_knee_angle))
 
 
 def _assemble(run: _Run, points: list[_Point], status: str, ending: str | None, reason: str):
-    X = np.column_stack([p.x for p in points])
-    Z = np.column_stack([p.z for p in points])
-    Y = np.asarray(run.model.outputs.map(len(points))(X, Z, run.p))
-    series = {"t": np.array([p.t for p in points])}
-    series.update({n: X[i] for i, n in enumerate(run.model.state_names)})
-    series["v_CE"] = Z[0]
-    series.update({n: Y[i] for i, n in enumerate(OUTPUT_NAMES)})
-    Q = np.column_stack([p.q for p in points])
-    series.update({n: Q[i] for i, n in enumerate(QUAD_NAMES)})
-    summary = summarize(series, run.p, status, ending, reason)
+    """The result from every grid point up to the end: the summary over all of them (extrema and
+    phase ends refined between them), the series on the output grid plus the final instant."""
+    grid = run.series(points)
+    refined = _refine_extrema(run, points, grid, ending)
+    refined.update(_refine_phase_ends(run, points, grid["v_CE"]))
+    summary = summarize(grid, run.p, status, ending, reason, refined)
+    keep = np.arange(len(points)) % run.every == 0
+    keep[-1] = True  # the take-off (or the last instant reached)
+    series = {k: v[keep] for k, v in grid.items()}
     return SimulationResult(config=run.cfg, series=series, summary=summary)
+
+
+def _refine_extrema(run: _Run, points: list[_Point], grid: dict, ending: str | None) -> dict:
+    """Each summary extremum (:data:`~longjump_ocp.results.EXTREMA`) located between the grid
+    points: its bracket (the grid points either side of the extreme one) is sampled again with IDAS
+    and narrowed ``_ZOOM_LEVELS`` times; the value [series unit] and instant [s] are those of the
+    extreme sample of the last round. Where IDAS cannot resample, the best sample so far stands."""
+    out = {}
+    for key, (_, _, time_key) in EXTREMA.items():
+        value, t = _zoom_max(run, points, grid, key, ending)
+        out[key] = value
+        if time_key:
+            out[time_key] = t
+    return out
+
+
+def _zoom_max(run: _Run, pts: list[_Point], sub: dict, key: str, ending: str | None) -> tuple[float, float]:
+    """(value, instant [s]) of extremum ``key`` over the samples ``pts`` (their series ``sub``),
+    narrowed by resampling the bracket around the extreme sample."""
+    name = EXTREMA[key][0]
+    best_score, best = -np.inf, (math.nan, math.nan)
+    for level in range(_ZOOM_LEVELS + 1):
+        score = extremum_score(sub, key, ending)
+        k = int(np.argmax(score))
+        if score[k] >= best_score:
+            best_score, best = score[k], (float(sub[name][k]), float(sub["t"][k]))
+        if key == "peak_grf" and ending == "knee_extension" and k + 1 < len(pts) and score[k + 1] == -np.inf:
+            best = max(best, _at_knee_limit(sub, k))  # F_G still rising where it stops counting
+        lo, hi = max(k - 1, 0), min(k + 1, len(pts) - 1)
+        if level == _ZOOM_LEVELS or hi <= lo:
+            break
+        new = run.samples(pts[lo], pts[hi].t - pts[lo].t)
+        if not new:
+            break
+        pts = [pts[lo]] + new
+        sub = run.series(pts)
+    return best
+
+
+def _at_knee_limit(sub: dict, k: int) -> tuple[float, float]:
+    """(F_G [N], t [s]) where the knee angle passes KNEE_PEAK_LIMIT between samples k and k + 1,
+    linearly interpolated (the samples are a fraction of a microsecond apart after zooming)."""
+    phi, f, t = (sub[n][k:k + 2] for n in ("knee_angle", "F_G", "t"))
+    w = (KNEE_PEAK_LIMIT - phi[0]) / (phi[1] - phi[0]) if phi[1] != phi[0] else 0.0
+    w = min(max(w, 0.0), 1.0)
+    return float(f[0] + w * (f[1] - f[0])), float(t[0] + w * (t[1] - t[0]))
+
+
+def _refine_phase_ends(run: _Run, points: list[_Point], v: np.ndarray) -> dict:
+    """The ends of the fibre shortening and lengthening phases [s], where v_CE changes sign,
+    located between the grid points by resampling the bracket (as the extrema)."""
+    i, j = phase_end_indices(v)
+    out = {}
+    if i is not None and i > 0:
+        out["fibre_shortening_until"] = _zoom_crossing(run, points[i - 1], points[i], lambda u: u > 0)
+    if j is not None:
+        out["fibre_lengthening_until"] = _zoom_crossing(run, points[j - 1], points[j], lambda u: u <= 0)
+    return out
+
+
+def _zoom_crossing(run: _Run, a: _Point, b: _Point, past) -> float:
+    """The instant [s] where v_CE = z[0] first satisfies ``past`` in (a.t, b.t] (``past(v(a))``
+    false, ``past(v(b))`` true), narrowed ``_ZOOM_LEVELS`` times, then linearly interpolated."""
+    for _ in range(_ZOOM_LEVELS):
+        pts = [a] + run.samples(a, b.t - a.t)
+        v = np.array([p.z[0] for p in pts])
+        hit = np.nonzero(past(v))[0]
+        if len(hit) == 0 or hit[0] == 0:
+            break  # IDAS stopped short of the crossing: keep the bracket
+        a, b = pts[hit[0] - 1], pts[hit[0]]
+    va, vb = a.z[0], b.z[0]
+    return float(np.interp(0.0, sorted([va, vb]), [a.t, b.t] if va < vb else [b.t, a.t]))
