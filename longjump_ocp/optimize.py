@@ -443,15 +443,17 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     profile = {k: (best.knots, v) for k, v in best.controls.items()}
     resim = simulate(opt_cfg, controls=profile or None)
     resim_d = resim.summary["distance"]
-    if resim_d is None or abs(resim_d / best.distance - 1) > problem.verify_tolerance:
-        # a converged NLP whose trajectory IDAS does not reproduce is not an answer
-        shown = "no take-off" if resim_d is None else f"{resim_d:.4f} m"
+    if not resim.ok or resim_d is None or abs(resim_d / best.distance - 1) > problem.verify_tolerance:
+        # a converged NLP whose trajectory IDAS does not reproduce (or that IDAS finds is no long
+        # jump) is not an answer
+        why = (f"re-simulates with IDAS at {resim_d:.4f} m, beyond optimize.verify_tolerance = "
+               f"{problem.verify_tolerance:g}" if resim.ok else
+               f"re-simulates with IDAS as {resim.status}: {resim.reason}")
         summary = {"status": "failed", "distance": None, "decision": None, "contact_time": None,
                    "resimulated_distance": resim_d, "iterations": iters,
                    "solve_time": time.perf_counter() - t0,
                    "reason": f"the best converged optimum ({best.distance:.4f} m at {best.decision}, ending "
-                             f"{best.ending}) re-simulates with IDAS at {shown}, beyond optimize."
-                             f"verify_tolerance = {problem.verify_tolerance:g}"}
+                             f"{best.ending}) {why}"}
         return OptimizationResult(cfg, problem, "failed", summary, attempts)
     summary = {
         "status": "optimal", "distance": best.distance, "decision": best.decision,
