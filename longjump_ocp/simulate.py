@@ -44,6 +44,7 @@ from .model import (
 from .results import EXTREMA, KNEE_PEAK_LIMIT, SimulationResult, extremum_score, phase_end_indices, summarize
 
 _CHUNK = 50  # grid steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
+_BLOCK = _CHUNK + 1  # points per call of a mapped output function (a chunk, a bracket)
 #: Coarsest step [s] of the grid on which events are detected and extrema bracketed.
 DETECTION_STEP = 1e-4
 #: Most samples a run may store (simulation.t_max / simulation.output_step): a memory bound.
@@ -188,25 +189,49 @@ class _Run:
             points.append(cur)
         return points
 
+    def evaluate(self, f: ca.Function, X: np.ndarray, Z: np.ndarray) -> np.ndarray:
+        """``f(x, z, p)`` at the columns of X, Z, in blocks of _BLOCK columns (the last one
+        padded): one mapped Function per f serves any number of points (mapping costs ~2 ms)."""
+        n = X.shape[1]
+        if n <= 4:
+            return _mapped(f, n)(X, Z, self.p).full()
+        m = -(-n // _BLOCK) * _BLOCK
+        if m > n:
+            X = np.concatenate([X, np.repeat(X[:, -1:], m - n, axis=1)], axis=1)
+            Z = np.concatenate([Z, np.repeat(Z[:, -1:], m - n, axis=1)], axis=1)
+        g = _mapped(f, _BLOCK)
+        return np.concatenate([g(X[:, k:k + _BLOCK], Z[:, k:k + _BLOCK], self.p).full()
+                               for k in range(0, m, _BLOCK)], axis=1)[:, :n]
+
     def event_values(self, pts: list[_Point]) -> np.ndarray:
         """Event functions (rows: :data:`EVENT_NAMES`) at each point (columns); positive = contact."""
-        X = np.column_stack([p.x for p in pts])
-        Z = np.column_stack([p.z for p in pts])
-        G = np.asarray(_mapped(self.model.events, len(pts))(X, Z, self.p))
+        X = np.array([p.x for p in pts]).T
+        Z = np.array([p.z for p in pts]).T
+        G = self.evaluate(self.model.events, X, Z)
         G[3] -= self.min_knee  # knee angle above its floor
         return G
 
     def series(self, pts: list[_Point]) -> dict:
         """The named time series (states, v_CE, outputs, quadratures) at ``pts``."""
-        X = np.column_stack([p.x for p in pts])
-        Z = np.column_stack([p.z for p in pts])
-        Y = np.asarray(_mapped(self.model.outputs, len(pts))(X, Z, self.p))
+        X = np.array([p.x for p in pts]).T
+        Z = np.array([p.z for p in pts]).T
+        Y = self.evaluate(self.model.outputs, X, Z)
         out = {"t": np.array([p.t for p in pts])}
         out.update({n: X[i] for i, n in enumerate(self.model.state_names)})
         out["v_CE"] = Z[0]
         out.update({n: Y[i] for i, n in enumerate(OUTPUT_NAMES)})
-        Q = np.column_stack([p.q for p in pts])
+        Q = np.array([p.q for p in pts]).T
         out.update({n: Q[i] for i, n in enumerate(QUAD_NAMES)})
+        return out
+
+    def extrema_series(self, pts: list[_Point]) -> dict:
+        """The series the summary extrema are taken from (and ``t``), at ``pts``: a light
+        version of :meth:`series` for resampled brackets."""
+        X = np.array([p.x for p in pts]).T
+        Z = np.array([p.z for p in pts]).T
+        Y = self.evaluate(_extrema_outputs(self.model), X, Z)
+        out = {"t": np.array([p.t for p in pts])}
+        out.update({n: Y[i] for i, n in enumerate(_EXTREMA_SERIES)})
         return out
 
     def locate(self, a: _Point, g_a: float, which: int, b: _Point | None, g_b: float | None,
@@ -263,6 +288,16 @@ class _Run:
         if f_hi is None:
             return None
         return b if b is not None else self.step(a, hi)
+
+
+_EXTREMA_SERIES = tuple(dict.fromkeys([name for name, _, _ in EXTREMA.values()] + ["knee_angle"]))
+
+
+@lru_cache(maxsize=8)
+def _extrema_outputs(model) -> ca.Function:
+    """(x, z, p) -> the outputs :data:`_EXTREMA_SERIES` (a subset of ``model.outputs``)."""
+    return ca.Function("extrema", [model.x, model.z, model.p],
+                       [ca.vertcat(*[model.named[n] for n in _EXTREMA_SERIES])], ["x", "z", "p"], ["y"])
 
 
 @lru_cache(maxsize=64)
@@ -404,18 +439,19 @@ def _refine_extrema(run: _Run, points: list[_Point], grid: dict, ending: str | N
     points: its bracket (the grid points either side of the extreme one) is sampled again with IDAS
     and narrowed ``_ZOOM_LEVELS`` times; the value [series unit] and instant [s] are those of the
     extreme sample of the last round. Where IDAS cannot resample, the best sample so far stands."""
-    out = {}
+    out, cache = {}, {}  # extrema in one bracket (F_MTC and eps_SE peak together) share its samples
     for key, (_, _, time_key) in EXTREMA.items():
-        value, t = _zoom_max(run, points, grid, key, ending)
+        value, t = _zoom_max(run, points, grid, key, ending, cache)
         out[key] = value
         if time_key:
             out[time_key] = t
     return out
 
 
-def _zoom_max(run: _Run, pts: list[_Point], sub: dict, key: str, ending: str | None) -> tuple[float, float]:
+def _zoom_max(run: _Run, pts: list[_Point], sub: dict, key: str, ending: str | None,
+              cache: dict) -> tuple[float, float]:
     """(value, instant [s]) of extremum ``key`` over the samples ``pts`` (their series ``sub``),
-    narrowed by resampling the bracket around the extreme sample."""
+    narrowed by resampling the bracket around the extreme sample (``cache``: bracket -> samples)."""
     name = EXTREMA[key][0]
     best_score, best = -np.inf, (math.nan, math.nan)
     for level in range(_ZOOM_LEVELS + 1):
@@ -428,11 +464,13 @@ def _zoom_max(run: _Run, pts: list[_Point], sub: dict, key: str, ending: str | N
         lo, hi = max(k - 1, 0), min(k + 1, len(pts) - 1)
         if level == _ZOOM_LEVELS or hi <= lo:
             break
-        new = run.samples(pts[lo], pts[hi].t - pts[lo].t)
-        if not new:
+        bracket = (pts[lo].t, pts[hi].t)
+        if bracket not in cache:
+            new = run.samples(pts[lo], pts[hi].t - pts[lo].t)
+            cache[bracket] = ([pts[lo]] + new, run.extrema_series([pts[lo]] + new)) if new else None
+        if cache[bracket] is None:
             break
-        pts = [pts[lo]] + new
-        sub = run.series(pts)
+        pts, sub = cache[bracket]
     return best
 
 
