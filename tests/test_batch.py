@@ -7,6 +7,7 @@ import pytest
 
 from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import STATUS, BatchEngine
+from longjump_ocp.model import NOT_LONG_JUMP
 
 BASE = load_config(None, ["touchdown.vertical_speed=0", "smoothing.exact=true"])
 
@@ -25,6 +26,8 @@ def _compare(engine, cfgs):
     out = _run(engine, cfgs)
     for i, cfg in enumerate(cfgs):
         ref = simulate(cfg).summary
+        if ref["status"] == NOT_LONG_JUMP:  # IDAS: leaves the ground backward or behind the foot
+            continue
         assert ref["status"] == "takeoff"
         code = int(out["status"][i])
         assert code in (1, 2), STATUS[code]
