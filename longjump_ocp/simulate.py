@@ -496,14 +496,27 @@ def _refine_phase_ends(run: _Run, points: list[_Point], v: np.ndarray) -> dict:
 
 
 def _zoom_crossing(run: _Run, a: _Point, b: _Point, past) -> float:
-    """The instant [s] where v_CE = z[0] first satisfies ``past`` in (a.t, b.t] (``past(v(a))``
-    false, ``past(v(b))`` true), narrowed ``_ZOOM_LEVELS`` times, then linearly interpolated."""
+    """The instant [s] where v_CE first satisfies ``past`` in (a.t, b.t] (``past(v(a))`` false,
+    ``past(v(b))`` true), narrowed ``_ZOOM_LEVELS`` times, then linearly interpolated.
+
+    v_CE is IDAS's algebraic unknown, left out of its error test: near zero it scatters by ~1e-6
+    m/s between calls. The sign change is found on IDAS's values and then checked (and moved) on
+    v_CE solved from the accurately integrated state by Newton's method."""
+    def v(pt: _Point) -> float:
+        return float(run.model.consistent_z(pt.z, pt.x, run.p)[0])
+
     for _ in range(_ZOOM_LEVELS):
         pts = [a] + run.samples(a, b.t - a.t)
-        v = np.array([p.z[0] for p in pts])
-        hit = np.nonzero(past(v))[0]
+        hit = np.nonzero(past(np.array([p.z[0] for p in pts])))[0]
         if len(hit) == 0 or hit[0] == 0:
             break  # IDAS stopped short of the crossing: keep the bracket
-        a, b = pts[hit[0] - 1], pts[hit[0]]
-    va, vb = a.z[0], b.z[0]
-    return float(np.interp(0.0, sorted([va, vb]), [a.t, b.t] if va < vb else [b.t, a.t]))
+        k = int(hit[0])
+        while k > 1 and past(v(pts[k - 1])):
+            k -= 1
+        while k < len(pts) - 1 and not past(v(pts[k])):
+            k += 1
+        a, b = pts[k - 1], pts[k]
+    va, vb = v(a), v(b)
+    if va == vb:
+        return float(b.t)
+    return float(a.t + (b.t - a.t) * min(max(va / (va - vb), 0.0), 1.0))

@@ -37,10 +37,9 @@ STEPS = (1e-5, 1e-4, 3.7e-4, 2e-3, 0.02, 0.05)
 
 # Stated tolerances of the grid independence. Measured spread over STEPS: distance 4e-8 (Fig. 2)
 # and 1.4e-6 (knee extension, near the singular straight knee) relative, contact time 2e-8 s,
-# extrema 2.3e-6 relative, peak instants 1e-6 s, phase ends 4e-7 s (v_CE is the algebraic
-# unknown, outside IDAS's error test: near zero it scatters by ~1e-6 m/s between IDAS calls).
+# extrema 2.3e-6 relative, peak instants 1e-6 s, fibre phase ends 1e-8 s.
 EXTREMA = ("peak_grf", "peak_mtc_force", "min_knee_angle", "max_tendon_strain", "max_fibre_strain")
-PEAK_REL, PEAK_TIME_ABS, CONTACT_ABS, DISTANCE_REL, PHASE_END_ABS = 2e-5, 1e-5, 1e-7, 1e-5, 2e-6
+PEAK_REL, PEAK_TIME_ABS, CONTACT_ABS, DISTANCE_REL, PHASE_END_ABS = 2e-5, 1e-5, 1e-7, 1e-5, 1e-7
 
 
 def _summary(case: dict, step: float) -> dict:
