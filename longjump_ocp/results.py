@@ -54,8 +54,6 @@ EXTREMA = {
     "min_knee_angle": ("knee_angle", -1, None), "max_tendon_strain": ("eps_SE", 1, None),
     "max_fibre_strain": ("eps_CE", 1, None),
 }
-#: The fibre phase ends of the summary [s] (see :func:`phase_end_indices`).
-PHASE_ENDS = ("fibre_shortening_until", "fibre_lengthening_until")
 
 
 def versions() -> dict:

@@ -52,8 +52,10 @@ MAX_SAMPLES = 500_000
 # Event location: a hard cap on the iterations (the safeguarded iteration needs a few tens).
 _LOCATE_MAX_ITER = 300
 # Resampling rounds of a bracket around an extremum: each narrows it by _CHUNK / 2 (25x), so two
-# take a 0.2 ms grid bracket to 0.16 us samples.
+# take a 0.2 ms grid bracket to 0.16 us samples. The sign changes of v_CE take as many (with one,
+# the linear interpolation over 2 us scatters by 3e-8 s near touch-down).
 _ZOOM_LEVELS = 2
+_CROSSING_LEVELS = 2
 
 
 def grid_step(output_step: float) -> tuple[float, int]:
@@ -497,15 +499,17 @@ def _refine_phase_ends(run: _Run, points: list[_Point], v: np.ndarray) -> dict:
 
 def _zoom_crossing(run: _Run, a: _Point, b: _Point, past) -> float:
     """The instant [s] where v_CE first satisfies ``past`` in (a.t, b.t] (``past(v(a))`` false,
-    ``past(v(b))`` true), narrowed ``_ZOOM_LEVELS`` times, then linearly interpolated.
+    ``past(v(b))`` true), narrowed ``_CROSSING_LEVELS`` times, then linearly interpolated.
 
     v_CE is IDAS's algebraic unknown, left out of its error test: near zero it scatters by ~1e-6
     m/s between calls. The sign change is found on IDAS's values and then checked (and moved) on
     v_CE solved from the accurately integrated state by Newton's method."""
-    def v(pt: _Point) -> float:
-        return float(run.model.consistent_z(pt.z, pt.x, run.p)[0])
+    solve = run.model._alg_solver
 
-    for _ in range(_ZOOM_LEVELS):
+    def v(pt: _Point) -> float:
+        return float(solve(pt.z, np.r_[pt.x, run.p]))
+
+    for _ in range(_CROSSING_LEVELS):
         pts = [a] + run.samples(a, b.t - a.t)
         hit = np.nonzero(past(np.array([p.z[0] for p in pts])))[0]
         if len(hit) == 0 or hit[0] == 0:
