@@ -461,10 +461,16 @@ def _zoom_max(run: _Run, pts: list[_Point], sub: dict, key: str, ending: str | N
         k = int(np.argmax(score))
         if score[k] >= best_score:
             best_score, best = score[k], (float(sub[name][k]), float(sub["t"][k]))
-        if key == "peak_grf" and ending == "knee_extension" and k + 1 < len(pts) and score[k + 1] == -np.inf:
-            best = max(best, _at_knee_limit(sub, k))  # F_G still rising where it stops counting
         lo, hi = max(k - 1, 0), min(k + 1, len(pts) - 1)
-        if level == _ZOOM_LEVELS or hi <= lo:
+        if level == _ZOOM_LEVELS:
+            at_limit = k + 1 < len(pts) and score[k + 1] == -np.inf
+            if key == "peak_grf" and ending == "knee_extension" and at_limit:
+                # F_G still rises where it stops counting: the peak is at the knee limit. Only
+                # here, where the samples are a fraction of a microsecond apart, is the linear
+                # interpolation accurate (over a grid step it overstates the convex F_G by 2 %).
+                best = max(best, _at_knee_limit(sub, k))
+            break
+        if hi <= lo:
             break
         bracket = (pts[lo].t, pts[hi].t)
         if bracket not in cache:
