@@ -86,6 +86,26 @@ def test_every_output_step_agrees_with_the_independent_integrator(by_step, name)
             assert s["peak_grf"] == pytest.approx(ref["peak_grf"], rel=2e-3), step
 
 
+VARIED = [
+    {"touchdown.angle_of_attack": 50, "touchdown.speed": 9, "touchdown.vertical_speed": -0.4},
+    {"touchdown.angle_of_attack": 80, "touchdown.speed": 9, "touchdown.vertical_speed": 0.0},
+    {"muscle.area_ratio": 40, "touchdown.angle_of_attack": 65}, {"muscle.fibre_length_ratio": 0.08},
+    {"touchdown.knee_angle": 150}, {"model": "spring_mass"},
+    {"activation.dynamics": True, "activation.preactivation": 0.6},
+]
+
+
+def _case_id(case: dict) -> str:
+    return ",".join(f"{k.split('.')[-1]}={v}" for k, v in case.items())
+
+
+@pytest.mark.parametrize("case", VARIED, ids=_case_id)
+def test_other_jumps_and_models_do_not_depend_on_output_step(case):
+    ref = _summary(case, 1e-4)
+    for step in (3.7e-4, 0.02):
+        _assert_same_jump(_summary(case, step), ref)
+
+
 @pytest.mark.parametrize("step", (1e-4, 3.7e-4, 0.02))
 def test_the_stored_series_is_the_output_grid_plus_the_takeoff_instant(step):
     res = simulate(load_config(None, {"simulation.output_step": step}))
