@@ -42,7 +42,7 @@ import numpy as np
 
 from .collocation import ENDINGS, Mesh, Transcription
 from .config import PARAM_KEYS, Config, ConfigError, load_with_section, parse_number
-from .model import ModelStructure
+from .model import NOT_LONG_JUMP, ModelStructure
 from .results import SimulationResult, versions
 from .simulate import simulate
 
@@ -268,8 +268,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     start_cfg = cfg.replace(**dict(zip(keys, theta0, strict=True)))
     sim = simulate(start_cfg)
     if not sim.ok:
-        return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0, math.nan,
-                       time.perf_counter() - t0)
+        why = f"is {sim.reason}" if sim.status == NOT_LONG_JUMP else f"does not take off: {sim.reason}"
+        return Attempt(guess, ending or "-", False, f"guess {why}", 0, math.nan, time.perf_counter() - t0)
     ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     mesh = problem.mesh(intervals)
