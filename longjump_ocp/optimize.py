@@ -267,9 +267,11 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     theta0 = np.array([guess[k] for k in keys], dtype=float)
     start_cfg = cfg.replace(**dict(zip(keys, theta0, strict=True)))
     sim = simulate(start_cfg)
-    if not sim.ok:
-        why = f"is {sim.reason}" if sim.status == NOT_LONG_JUMP else f"does not take off: {sim.reason}"
-        return Attempt(guess, ending or "-", False, f"guess {why}", 0, math.nan, time.perf_counter() - t0)
+    # a guess that leaves the ground, even backward, has the trajectory a warm start needs (whether
+    # the optimum is a long jump is decided by its re-simulation in optimize)
+    if not (sim.ok or sim.status == NOT_LONG_JUMP):
+        return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0, math.nan,
+                       time.perf_counter() - t0)
     ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     mesh = problem.mesh(intervals)

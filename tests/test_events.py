@@ -251,10 +251,15 @@ def test_an_optimum_that_resimulates_as_no_long_jump_is_not_an_answer(monkeypatc
 
 
 def test_a_tiny_speed_gives_no_optimum():
-    """At 0.1 m/s every start leaves the ground backward or lands behind the foot: no optimum."""
+    """At 0.1 m/s with alpha0 in [40, 80] deg every jump leaves the ground backward or lands behind
+    the foot. The collocation still converges (to -0.25 m at the bound, once reported as optimal);
+    its IDAS re-simulation is no long jump, so there is no optimum."""
     from longjump_ocp.optimize import load_problem, optimize
 
     cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
-    res = optimize(cfg.replace(**{"touchdown.speed": 0.1}), dataclasses.replace(problem, refine_check=False))
-    assert not res.ok and res.summary["distance"] is None
-    assert "not a long jump" in res.summary["reason"]
+    alpha = dataclasses.replace(problem.decisions[0], lower=40.0, upper=80.0, guess=62.0)
+    problem = dataclasses.replace(problem, decisions=(alpha,), multistart=(), refine_check=False)
+    res = optimize(cfg.replace(**{"touchdown.speed": 0.1}), problem)
+    assert not res.ok and res.summary["status"] == "failed"
+    assert res.summary["distance"] is None and res.summary["decision"] is None
+    assert "re-simulates with IDAS as not_long_jump: not a long jump" in res.summary["reason"]
