@@ -23,10 +23,13 @@ from hypothesis import strategies as st
 
 from longjump_ocp import load_config, simulate
 from longjump_ocp.cli import main
-from longjump_ocp.config import ConfigError
+from longjump_ocp.config import ConfigError, bounds
 from longjump_ocp.model import NOT_LONG_JUMP
 from longjump_ocp.results import KNEE_PEAK_LIMIT
 from longjump_ocp.simulate import DETECTION_STEP, MAX_SAMPLES, grid_step
+
+# the module (the package's name `simulate` is the function)
+simulate_module = sys.modules["longjump_ocp.simulate"]
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 FIG2: dict = {}  # the paper's Fig. 2 jump: every default
@@ -187,12 +190,16 @@ def test_event_location_terminates_below_the_float_spacing_of_t():
     assert abs(dt) < 1e-9 and abs(g) < 1e-12  # located as well as floating point allows
 
 
-def test_an_output_step_that_would_store_too_many_samples_is_refused():
-    cfg = load_config(None, {"simulation.t_max": 5.0, "simulation.output_step": 1e-6})
-    assert cfg.simulation.t_max / cfg.simulation.output_step > MAX_SAMPLES
-    with pytest.raises(ConfigError, match=r"simulation\.output_step = 1e-06") as exc:
+def test_the_config_ranges_keep_the_sample_count_bounded_and_simulate_guards_it(monkeypatch):
+    # the config's ranges alone bound t_max / output_step below MAX_SAMPLES ...
+    t_hi, step_lo = bounds("simulation.t_max").closed()[1], bounds("simulation.output_step").closed()[0]
+    assert t_hi / step_lo <= MAX_SAMPLES
+    # ... and simulate refuses by itself should a smaller limit (or wider ranges) ever apply
+    monkeypatch.setattr(simulate_module, "MAX_SAMPLES", 1000)
+    cfg = load_config(None, {"simulation.t_max": 0.5, "simulation.output_step": 1e-4})
+    with pytest.raises(ConfigError, match=r"simulation\.output_step = 0\.0001") as exc:
         simulate(cfg)
-    assert "\n" not in str(exc.value) and str(MAX_SAMPLES) in str(exc.value)
+    assert "\n" not in str(exc.value) and "1000" in str(exc.value)
 
 
 BACKWARD = {"touchdown.angle_of_attack": 30, "touchdown.speed": 3.0}
