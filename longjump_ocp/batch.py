@@ -36,11 +36,22 @@ import numpy as np
 
 from . import laws
 from .config import PARAM_KEYS, Config
-from .model import ModelStructure, build_model, takeoff_quantities
+from .model import (
+    NOT_LONG_JUMP,
+    OUTPUT_NAMES,
+    ModelStructure,
+    build_model,
+    not_long_jump_reason,
+    takeoff_quantities,
+)
 
-#: Status codes of a batch jump.
+#: Status codes of a batch jump. 7-10 come from the checks and the IDAS fallback of
+#: :func:`run_checked`: a take-off that is not a long jump, the fibres' eccentric limit (no
+#: solution of the force-velocity law), IDAS failing, and a jump whose error stayed out of control.
 STATUS = {0: "in_contact", 1: "tendon_slack", 2: "knee_extension", 3: "hip_on_ground",
-          4: "knee_collapse", 5: "numerical_failure", 6: "no_takeoff"}
+          4: "knee_collapse", 5: "numerical_failure", 6: "no_takeoff", 7: NOT_LONG_JUMP,
+          8: "eccentric_limit", 9: "integrator_failure", 10: "unresolved"}
+CODE = {name: code for code, name in STATUS.items()}
 TAKEOFF_CODES = (1, 2)
 #: Output rows of :meth:`BatchEngine.run`.
 OUTPUTS = ("distance", "flight_distance", "x_E", "takeoff_angle_deg", "energy_ratio", "contact_time")
@@ -58,8 +69,9 @@ _BE = (_DELTA, 1 - _DELTA, 0.0)
 _AI = ((0.0, 0.0, 0.0), (0.0, _GAMMA, 0.0), (0.0, 1 - _GAMMA, _GAMMA))
 
 # state of a jump inside the kernel: v_CE, t, active, loaded, status code, last step, largest tendon
-# strain so far, then the nx differential states (5; 6 with activation dynamics)
-_V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _X = 0, 1, 2, 3, 4, 5, 6, 7
+# strain so far, work delivered by the CE so far [J], then the nx differential states (5; 6 with
+# activation dynamics)
+_V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _W, _X = 0, 1, 2, 3, 4, 5, 6, 7, 8
 
 
 def cache_dir() -> Path:
@@ -123,6 +135,7 @@ class BatchEngine:
         self._step_sx = self._build_step(sym)
         self._chunk = self._build_chunk()
         self._refine = self._build_refine()
+        self._check = self._build_check()
 
     @classmethod
     def for_config(cls, cfg: Config, h: float | None = None) -> BatchEngine:
@@ -137,8 +150,16 @@ class BatchEngine:
 
     # ------------------------------------------------------------------ kernels
     def _build_step(self, s: _Symbols) -> ca.Function:
-        """One IMEX step (x, v_CE, p, h) -> (x_next, v_CE_next)."""
+        """One IMEX step (x, v_CE, p, h) -> (x_next, v_CE_next, work of the CE over the step [J]).
+
+        The CE work W_CE = int P_CE dt is a quadrature of the fibre's stage values, so it takes the
+        implicit tableau's weights (those of l_CE; stage 0 has weight 0 in the stiffly accurate
+        pair). P_CE = -F_CE v_CE with F_CE from the force-velocity law, not from the equilibrium, so
+        a stage equation left unsolved shows up in the energy balance (:meth:`_energy_error`).
+        """
         m = self.model
+        p_ce = m.outputs(s.x, s.v, s.p)[OUTPUT_NAMES.index("P_CE")]
+        power = ca.Function("p_ce", [s.x, s.v, s.p], [p_ce])
         ode = m.dae_function(s.x, s.v, s.p)[0]
         # explicit part: the point mass (and the activation, if any); implicit: the fibre l_CE
         explicit = [0, 1, 2, 3] + list(range(5, self.nx))
@@ -150,13 +171,18 @@ class BatchEngine:
             yi = y0 + s.h * sum(_AE[i][j] * gs[j] for j in range(i))
             bi = l0 + s.h * sum(_AI[i][j] * vs[j] for j in range(i))
             vi = solve(yi, bi, vs[-1], s.p, s.h)
+            if i == 1:
+                yi1 = yi
             li = bi + s.h * _GAMMA * vi
             vs.append(vi)
             ls.append(li)
             gs.append(mech(_join(yi, li), s.p))
         y1 = y0 + s.h * sum(_BE[j] * gs[j] for j in range(3))
-        return ca.Function("imex_step", [s.x, s.v, s.p, s.h], [_join(y1, ls[2]), vs[2]],
-                           ["x", "v", "p", "h"], ["xf", "vf"])
+        y_stage = [y0, yi1, yi]
+        work = s.h * sum(_AI[2][j] * power(_join(y_stage[j], ls[j]), vs[j], s.p)
+                         for j in (1, 2))
+        return ca.Function("imex_step", [s.x, s.v, s.p, s.h], [_join(y1, ls[2]), vs[2], work],
+                           ["x", "v", "p", "h"], ["xf", "vf", "wf"])
 
     def _stage_solver(self, s: _Symbols) -> ca.Function:
         """(y, base, v guess, p, h) -> v_CE solving the model's equilibrium with l_CE = base + h gamma v.
@@ -221,18 +247,19 @@ class BatchEngine:
         g_knee = self.model.events(S[_X:], S[_V], P)[1]
         rate = ca.jtimes(g_knee, S[_X:], xdot)
         h = ca.if_else(rate < 0, ca.fmin(h_max, ca.fmax(-0.5 * g_knee / rate, 1e-9)), h_max)
-        xn, vn = self._step_sx(S[_X:], S[_V], P, h)
+        xn, vn, wn = self._step_sx(S[_X:], S[_V], P, h)
         g0, g1, g2, g3 = self._events(xn, vn, P, min_knee)
         loaded = S[_LOADED]
-        finite = ca.fabs(ca.sum1(xn) + vn) < 1e300  # false for NaN or inf in any entry
+        finite = ca.fabs(ca.sum1(xn) + vn + wn) < 1e300  # false for NaN or inf in any entry
         slack = ca.logic_and(loaded > 0, g0 <= 0)
         code = ca.if_else(ca.logic_not(finite), 5, ca.if_else(slack, 1, ca.if_else(
             g1 <= 0, 2, ca.if_else(g2 <= 0, 3, ca.if_else(g3 <= 0, 4, 0)))))
         go_on = ca.logic_and(S[_ACTIVE] > 0, code == 0)
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
-        advanced = ca.vertcat(vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h, ca.fmax(S[_EPS], g0), xn)
+        advanced = ca.vertcat(vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h, ca.fmax(S[_EPS], g0),
+                              S[_W] + wn, xn)
         frozen = ca.vertcat(S[_V], S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_X:])
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_X:])
         one = ca.Function("advance", [S, P, C], [ca.if_else(go_on, advanced, frozen)])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
         s_k = S
@@ -254,7 +281,7 @@ class BatchEngine:
         x, v, code = S[_X:], S[_V], S[_CODE]
 
         def g_of(T):
-            g = self._events(*self._step_sx(x, v, P, T), P, C[1])
+            g = self._events(*self._step_sx(x, v, P, T)[:2], P, C[1])
             return ca.if_else(code == 1, g[0], ca.if_else(code == 2, g[1], ca.if_else(code == 3, g[2], g[3])))
 
         # bracket (lo, hi) with g(lo) > 0 >= g(hi); the step that froze the jump was at most h
@@ -280,14 +307,57 @@ class BatchEngine:
         return ca.Function("refine", [Sm, Pm, Cm], [finish(Sm, Pm, b[1])])
 
     def _finish_function(self) -> ca.Function:
-        """(frozen state, p, T) -> outputs at the state one partial step T further."""
+        """(frozen state, p, T) -> outputs at the state one partial step T further, then v_Ex and
+        the energy error there (:meth:`_energy_error`)."""
         S, P, T = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("T")
-        xe, _ = self._step_sx(S[_X:], S[_V], P, T)
+        xe, ve, we = self._step_sx(S[_X:], S[_V], P, T)
         tq = takeoff_quantities(xe, P)
         e0 = takeoff_quantities(self.model.initial(P)[0], P)["energy"]
         out = ca.vertcat(tq["distance"], tq["flight_distance"], tq["x_E"], tq["takeoff_angle_deg"],
-                         tq["energy"] / e0, S[_T] + T)
+                         tq["energy"] / e0, S[_T] + T, tq["takeoff_vx"],
+                         self._energy_error(xe, ve, S[_W] + we, P))
         return _compile(ca.Function("finish", [S, P, T], [out]))
+
+    def _stored_energy(self, x, v, p):
+        """Elastic energy stored in the leg at state (x, v_CE) [J], closed form (zero when slack)."""
+        y = self.model.outputs(x, v, p)
+        pi = PARAM_KEYS.index
+        eps_se, eps_pe = y[OUTPUT_NAMES.index("eps_SE")], y[OUTPUT_NAMES.index("eps_PE")]
+        if self.structure.kind == "spring_mass":
+            # eps_SE is the spring's relative compression (l0 - l_leg)/l0, F_G = k l0 eps_SE
+            l0 = 2 * p[pi("body.segment_length")] * ca.sin(p[pi("touchdown.knee_angle")] * math.pi / 360)
+            return 0.5 * p[pi("spring_mass.stiffness")] * (l0 * eps_se) ** 2
+        geo = self.model.geometry_function(p)
+        names = list(vars(self.model.geometry))
+        a_t, a_pe, l_t, l_f = (geo[names.index(k)] for k in ("A_t", "A_PE", "l_t", "l_f"))
+        c2, c3 = p[pi("elastic.exponent")], p[pi("elastic.modulus")]
+        comp = p[pi("muscle.tendon_compliance")]
+        # F_SE = A_t sigma(eps_SE / compliance): the energy is A_t l_t compliance U(eps_SE / compliance)
+        u_se = a_t * l_t * comp * elastic_energy_density(
+            eps_se / comp, c2, c3, p[pi("elastic.tendon_critical_strain")])
+        l_pe0 = p[pi("muscle.pe_slack_length")] * l_f
+        u_pe = a_pe * l_pe0 * elastic_energy_density(eps_pe, c2, c3, p[pi("elastic.pe_critical_strain")])
+        return u_se + u_pe
+
+    def _energy_error(self, x, v, w_ce, p):
+        """Relative energy-balance error of a trajectory at state (x, v_CE) with CE work ``w_ce``.
+
+        Exactly, E(t) + U(t) - E(0) - U(0) = W_CE(t): the body's mechanical energy E and the
+        elastic energy U of tendon and PE change only by the work the CE delivers. The fixed-step
+        scheme satisfies it only to its truncation error (and not at all where it is unstable or
+        where a stage equation has no solution), so the defect, divided by E(0) + U(0), is the
+        kernel's per-jump error estimate [-].
+        """
+        x0 = self.model.initial(p)[0]
+        total = takeoff_quantities(x, p)["energy"] + self._stored_energy(x, v, p)
+        total0 = takeoff_quantities(x0, p)["energy"] + self._stored_energy(x0, v, p)
+        return (total - total0 - w_ce) / ca.fmax(ca.fabs(total0), 1e-300)
+
+    def _build_check(self) -> ca.Function:
+        """(frozen state, p) -> energy error at the state itself (jumps that did not take off)."""
+        S, P = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS))
+        return _compile(ca.Function("energy_check", [S, P],
+                                    [self._energy_error(S[_X:], S[_V], S[_W], P)]))
 
     # ------------------------------------------------------------------ running
     def initial_states(self, P: np.ndarray) -> np.ndarray:
@@ -298,37 +368,66 @@ class BatchEngine:
         S[_X:], S[_V], S[_ACTIVE] = X0, Z0, 1.0
         return S
 
-    def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None) -> dict:
-        """Simulate the jumps whose parameter vectors are the columns of ``P``.
+    def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None,
+            h: float | None = None) -> dict:
+        """Simulate the jumps whose parameter vectors are the columns of ``P`` with step ``h`` [s]
+        (default: the engine's), unchecked: see :func:`run_checked` for results to rely on.
 
         Returns a dict of arrays: :data:`OUTPUTS` (NaN unless the jump took off), ``status``
-        (codes of :data:`STATUS`) and ``max_tendon_strain`` (largest on the step grid).
-        ``progress(done, total)`` is called after every chunk.
+        (codes of :data:`STATUS`), ``max_tendon_strain`` (largest on the step grid) and
+        ``energy_error`` (relative energy-balance defect at the end, the error estimate, for every
+        jump). A take-off backward or landing behind the foot is ``not_long_jump``; a take-off
+        with non-finite outputs is ``numerical_failure``. ``progress(done, total)`` is called
+        after every chunk.
         """
         P = np.asarray(P, dtype=float)
         n = P.shape[1]
-        C = np.array([self.h, math.radians(min_knee_angle)])
+        h = self.h if h is None else float(h)
+        C = np.array([h, math.radians(min_knee_angle)])
         S = self.initial_states(P)
         active = np.arange(n)
         while active.size:
             S[:, active] = np.asarray(_mapped(self._chunk, active.size)(S[:, active], P[:, active], C))
             still = S[_ACTIVE, active] > 0
-            timed_out = S[_T, active] >= t_max - 0.5 * self.h
-            S[_CODE, active[still & timed_out]] = 6
+            timed_out = S[_T, active] >= t_max - 0.5 * h
+            S[_CODE, active[still & timed_out]] = CODE["no_takeoff"]
             S[_ACTIVE, active[still & timed_out]] = 0
             active = active[still & ~timed_out]
             if progress is not None:
                 progress(n - active.size, n)
         code = S[_CODE].astype(int)
         out = {k: np.full(n, np.nan) for k in OUTPUTS}
+        error = np.asarray(_mapped(self._check, n)(S, P)).ravel() if n else np.zeros(0)
         took = np.nonzero(np.isin(code, TAKEOFF_CODES))[0]
         if took.size:
             R = np.asarray(_mapped(self._refine, took.size)(S[:, took], P[:, took], C))
             for i, k in enumerate(OUTPUTS):
                 out[k][took] = R[i]
+            error[took] = R[len(OUTPUTS) + 1]
+            vx, dist = R[len(OUTPUTS)], R[0]
+            finite = np.all(np.isfinite(R), axis=0)
+            backward = finite & ~((vx > 0) & (dist > 0))  # the shared rule of model.not_long_jump_reason
+            code[took[~finite]] = CODE["numerical_failure"]
+            code[took[backward]] = CODE[NOT_LONG_JUMP]
+            for k in OUTPUTS:
+                out[k][took[~finite | backward]] = np.nan
         out["status"] = code
         out["max_tendon_strain"] = S[_EPS].copy()  # on the step grid (up to the step before take-off)
+        out["energy_error"] = error
         return out
+
+
+def elastic_energy_density(eps, c2, c3, eps_c):
+    """Energy per unit volume [J/m^3] stored by an elastic element (A4) at strain ``eps`` [-]:
+    the integral of :func:`longjump_ocp.laws.elastic_stress` (exact law) from 0 to ``eps``.
+
+    c1 toe^(c2+1)/(c2+1) over the toe, then c3 (eps_C b + b^2/2) + c4 b for the part b beyond eps_C.
+    """
+    c1, c4 = laws.elastic_constants(c2, c3, eps_c)
+    beyond = ca.fmax(eps - eps_c, 0)
+    toe = ca.fmax(eps, 0) - beyond
+    toe_part = ca.if_else(toe > 0, c1 * ca.fmax(toe, 1e-200) ** (c2 + 1) / (c2 + 1), 0)
+    return toe_part + c3 * (eps_c * beyond + 0.5 * beyond * beyond) + c4 * beyond
 
 
 def _join(y, l_ce):
@@ -347,6 +446,124 @@ def _mapped_alg(model, n: int) -> ca.Function:
     zg, x, p = ca.MX.sym("z"), ca.MX.sym("x", model.nx), ca.MX.sym("p", len(PARAM_KEYS))
     f = ca.Function("z0", [zg, x, p], [model._alg_solver(zg, ca.vertcat(x, p))])
     return f.map(n)
+
+
+# --------------------------------------------------------------------------- checked runs
+
+#: Largest accepted relative energy-balance defect of a batch jump (:meth:`BatchEngine._energy_error`).
+#: With the default 1 ms step jumps on the paper's ranges stay below ~1e-4, and a defect of 1e-3
+#: went with distance errors below ~0.1 % wherever it was compared with IDAS (tests).
+ENERGY_TOL = 1e-3
+#: Step refinements tried, as divisors of the engine's step, before IDAS takes over.
+REFINEMENTS = (4, 16)
+#: How each jump's numbers were obtained (``method`` codes of :func:`run_checked`).
+METHODS = ("batch", "batch_h/4", "batch_h/16", "idas", "none")
+# IDAS statuses (simulate) that are not take-offs, onto batch codes
+_IDAS_STATUS = {"no_takeoff": CODE["no_takeoff"], "knee_collapse": CODE["knee_collapse"],
+                "hip_on_ground": CODE["hip_on_ground"], "eccentric_limit": CODE["eccentric_limit"],
+                "integrator_failure": CODE["integrator_failure"], NOT_LONG_JUMP: CODE[NOT_LONG_JUMP]}
+_KERNEL_REASONS = {
+    "tendon_slack": "take-off: the tendon returned to its slack length (F_G = 0)",
+    "knee_extension": "take-off: the knee reached full extension (180 deg) before the tendon unloaded",
+    "hip_on_ground": "no take-off: the hip reached the ground",
+    "knee_collapse": "no take-off: the knee angle fell below simulation.min_knee_angle",
+    "no_takeoff": "no take-off within simulation.t_max",
+}
+
+
+def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
+    """Which jumps ``i`` of a kernel result are under control: energy defect within
+    :data:`ENERGY_TOL` and no non-finite state (a NaN defect fails the comparison)."""
+    err = np.abs(out["energy_error"][i])
+    return (err <= ENERGY_TOL) & (out["status"][i] != CODE["numerical_failure"])
+
+
+def _kernel_reason(out: dict, j: int, method: str) -> str:
+    name = STATUS[int(out["status"][j])]
+    err = out["energy_error"][j]
+    if name == NOT_LONG_JUMP:
+        text = "not a long jump: the jumper leaves the ground backward or lands behind the take-off foot"
+    else:
+        text = _KERNEL_REASONS.get(name, name)
+    return f"{text} ({method}, energy defect {err:.1e})"
+
+
+def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True) -> dict:
+    """Jumps with parameter vectors the columns of ``P``, every reported number under error control.
+
+    The jumps run on the batch engine with ``cfg.batch.step`` h. A jump whose energy-balance
+    defect exceeds :data:`ENERGY_TOL` (or whose state became non-finite) is re-run with h/4, then
+    h/16, then by IDAS (:func:`longjump_ocp.simulate`, with ``cfg``'s settings). Only a jump IDAS
+    cannot settle either is ``unresolved`` (or carries IDAS's own status, e.g. ``eccentric_limit``
+    or ``integrator_failure``); everything that is not a take-off has NaN outputs.
+
+    Returns the dict of :meth:`BatchEngine.run` plus ``method`` (index into :data:`METHODS`: which
+    integration the numbers come from) and ``reason`` (a list of one readable line per jump).
+    ``checked=False`` returns the unchecked single-step result (for benchmarks), with method
+    ``batch`` everywhere.
+    """
+    P = np.asarray(P, dtype=float)
+    eng = BatchEngine.for_config(cfg)
+    sim = cfg.simulation
+    out = eng.run(P, t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, progress=progress)
+    n = P.shape[1]
+    method = np.zeros(n, dtype=int)
+    reason = [_kernel_reason(out, j, "batch") for j in range(n)]
+    out["method"], out["reason"] = method, reason
+    if not checked:
+        return out
+    todo = np.nonzero(~_accepted(out, np.arange(n)))[0]
+    for level, div in enumerate(REFINEMENTS, start=1):
+        if not todo.size:
+            break
+        fine = eng.run(P[:, todo], t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, h=eng.h / div)
+        ok = _accepted(fine, np.arange(todo.size))
+        for k, j in enumerate(todo):
+            _copy_jump(out, j, fine, k)
+            method[j] = level
+            reason[j] = _kernel_reason(fine, k, METHODS[level])
+        todo = todo[~ok]
+    for j in todo:
+        _idas_jump(cfg, P[:, j], out, j)
+    return out
+
+
+def _copy_jump(out: dict, j: int, src: dict, k: int) -> None:
+    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error"):
+        out[key][j] = src[key][k]
+
+
+def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
+    """Jump ``j`` (parameter vector ``p``) integrated by IDAS, its result written into ``out``."""
+    from .simulate import simulate  # deferred: simulate imports the results layer
+
+    base = np.asarray(cfg.vector(), dtype=float)
+    changes = {k: float(v) for k, v, b in zip(PARAM_KEYS, p, base, strict=True) if v != b}
+    for key in OUTPUTS:
+        out[key][j] = np.nan
+    out["method"][j] = METHODS.index("idas")
+    try:
+        s = simulate(cfg.replace(**changes)).summary
+    except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
+        out["status"][j] = CODE["unresolved"]
+        out["reason"][j] = (f"unresolved: the batch kernel's energy defect stayed above {ENERGY_TOL:g} "
+                            f"down to h/{REFINEMENTS[-1]}, and IDAS failed ({type(exc).__name__}: "
+                            f"{str(exc).strip().splitlines()[0] if str(exc).strip() else 'no message'})")
+        return
+    if s["status"] == "takeoff":
+        tq = {"takeoff_vx": s["takeoff_vx"], "distance": s["distance"]}
+        why = not_long_jump_reason(tq)
+        if why is not None:
+            out["status"][j], out["reason"][j] = CODE[NOT_LONG_JUMP], f"{why} (idas)"
+            return
+        out["status"][j] = CODE.get(s["ending"], CODE["tendon_slack"])  # spring_release: the first event
+        for key in OUTPUTS:
+            out[key][j] = s[key]
+        out["max_tendon_strain"][j] = s["max_tendon_strain"]
+        out["reason"][j] = f"{s['reason']} (idas)"
+        return
+    out["status"][j] = _IDAS_STATUS.get(s["status"], CODE["unresolved"])
+    out["reason"][j] = f"{s['reason']} (idas)"
 
 
 @lru_cache(maxsize=8)

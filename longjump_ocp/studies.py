@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .batch import OUTPUTS, STATUS, TAKEOFF_CODES, BatchEngine
+from .batch import METHODS, OUTPUTS, STATUS, TAKEOFF_CODES, run_checked
 from .config import PARAM_KEYS, Config, ConfigError, from_dict, load_with_section, parse_number
 from .results import versions
 
@@ -185,9 +185,8 @@ def _vectors(cfg: Config, changes: list[dict]) -> np.ndarray:
 
 
 def _run(cfg: Config, P: np.ndarray, progress=None) -> dict:
-    eng = BatchEngine.for_config(cfg)
-    return eng.run(P, t_max=cfg.simulation.t_max, min_knee_angle=cfg.simulation.min_knee_angle,
-                   progress=progress)
+    """The jumps of ``P`` with every number under error control (:func:`~longjump_ocp.batch.run_checked`)."""
+    return run_checked(cfg, P, progress)
 
 
 def _golden_alpha(cfg: Config, base_cols: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
@@ -228,11 +227,22 @@ class StudyResult:
     status: np.ndarray  # STATUS codes
     alpha_opt: list = field(default_factory=list)  # [{y, alpha_opt, distance, ...}] per y value
     meta: dict = field(default_factory=versions)
+    #: per cell, which integration the numbers come from (index into batch.METHODS); None if unknown
+    method: np.ndarray | None = None
+    #: per cell, one readable line: how the jump ended and how it was integrated
+    reasons: list | None = None
 
     def reason_counts(self) -> dict:
         """How many cells did not take off, by reason."""
         counts = Counter(STATUS[int(c)] for c in np.ravel(self.status) if int(c) not in TAKEOFF_CODES)
         return dict(counts)
+
+    def method_counts(self) -> dict:
+        """How many cells each integration settled (``batch`` on the paper's ranges; a step
+        refinement or IDAS where the fixed step lost control of its error)."""
+        if self.method is None:
+            return {}
+        return dict(Counter(METHODS[int(m)] for m in np.ravel(self.method)))
 
     def to_json_dict(self) -> dict:
         def clean(a):
@@ -296,7 +306,8 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
     if study.kind == "one_at_a_time":
         changes = [{}] + [{c.key: c.apply(cfg.get(c.key))} for c in study.changes]
         out = _run(cfg, _vectors(cfg, changes), progress)
-        return StudyResult(cfg, study, {k: out[k] for k in OUTPUTS}, out["status"])
+        return StudyResult(cfg, study, {k: out[k] for k in OUTPUTS}, out["status"],
+                           method=out["method"], reasons=out["reason"])
 
     xs = study.x.values
     ys = study.y.values if study.y else (None,)
@@ -313,7 +324,9 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
     results = {k: out[k].reshape(shape) for k in OUTPUTS}
     status = out["status"].reshape(shape)
     alpha_opt = _alpha_opt(cfg, study, P, results["distance"]) if study.x.key == ALPHA else []
-    return StudyResult(cfg, study, results, status, alpha_opt)
+    reasons = np.array(out["reason"], dtype=object).reshape(shape).tolist()
+    return StudyResult(cfg, study, results, status, alpha_opt, method=out["method"].reshape(shape),
+                       reasons=reasons)
 
 
 def _alpha_opt(cfg: Config, study: Study, P: np.ndarray, dist: np.ndarray) -> list:
