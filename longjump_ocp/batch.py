@@ -69,9 +69,9 @@ _BE = (_DELTA, 1 - _DELTA, 0.0)
 _AI = ((0.0, 0.0, 0.0), (0.0, _GAMMA, 0.0), (0.0, 1 - _GAMMA, _GAMMA))
 
 # state of a jump inside the kernel: v_CE, t, active, loaded, status code, last step, largest tendon
-# strain so far, work delivered by the CE so far [J], then the nx differential states (5; 6 with
-# activation dynamics)
-_V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _W, _X = 0, 1, 2, 3, 4, 5, 6, 7, 8
+# strain so far, work delivered by the CE so far [J], time integral of the force mismatch [s], then the
+# nx differential states (5; 6 with activation dynamics)
+_V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _W, _RES, _X = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 
 
 def cache_dir() -> Path:
@@ -228,6 +228,19 @@ class BatchEngine:
             vk = ca.if_else(inside, vn, v_of(0.5 * (lo + hi)))
         return ca.Function("stage_solve", [y_b, base, v, s.p, s.h], [vk])
 
+    def _mismatch(self, x, v, p):
+        """Force mismatch |F_CE + F_PE - F_SE| / (F_max + F_SE) at the end of a step [-].
+
+        The step is stiffly accurate: its end state solves the force equilibrium whenever the
+        Newton iteration of the last stage converged. Where it did not (the tendon force pushed
+        beyond what the fibres can hold on the eccentric plateau, where dF_CE/dv_CE -> 0), the
+        mismatch is O(1) while the energy balance can still look fine.
+        """
+        y = self.model.outputs(x, v, p)
+        f_ce, f_pe, f_se = (y[OUTPUT_NAMES.index(k)] for k in ("F_CE", "F_PE", "F_SE"))
+        f_max = self.model.geometry_function(p)[list(vars(self.model.geometry)).index("F_max")]
+        return ca.fabs(f_ce + f_pe - f_se) / (f_max + ca.fabs(f_se))
+
     def _events(self, x, v, p, min_knee):
         g = self.model.events(x, v, p)
         return g[0], g[1], g[2], g[3] - min_knee
@@ -248,6 +261,7 @@ class BatchEngine:
         rate = ca.jtimes(g_knee, S[_X:], xdot)
         h = ca.if_else(rate < 0, ca.fmin(h_max, ca.fmax(-0.5 * g_knee / rate, 1e-9)), h_max)
         xn, vn, wn = self._step_sx(S[_X:], S[_V], P, h)
+        rn = self._mismatch(xn, vn, P)
         g0, g1, g2, g3 = self._events(xn, vn, P, min_knee)
         loaded = S[_LOADED]
         finite = ca.fabs(ca.sum1(xn) + vn + wn) < 1e300  # false for NaN or inf in any entry
@@ -257,9 +271,9 @@ class BatchEngine:
         go_on = ca.logic_and(S[_ACTIVE] > 0, code == 0)
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
         advanced = ca.vertcat(vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h, ca.fmax(S[_EPS], g0),
-                              S[_W] + wn, xn)
+                              S[_W] + wn, S[_RES] + h * rn, xn)
         frozen = ca.vertcat(S[_V], S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_X:])
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_X:])
         one = ca.Function("advance", [S, P, C], [ca.if_else(go_on, advanced, frozen)])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
         s_k = S
@@ -414,6 +428,9 @@ class BatchEngine:
         out["status"] = code
         out["max_tendon_strain"] = S[_EPS].copy()  # on the step grid (up to the step before take-off)
         out["energy_error"] = error
+        # time-mean: the first steps after touch-down (a poor warm start) leave a transient
+        # mismatch that the L-stable stage damps within steps; a persistent one is a failure
+        out["force_mismatch"] = S[_RES] / np.maximum(S[_T], 1e-300)
         return out
 
 
@@ -454,6 +471,11 @@ def _mapped_alg(model, n: int) -> ca.Function:
 #: With the default 1 ms step jumps on the paper's ranges stay below ~1e-4, and a defect of 1e-3
 #: went with distance errors below ~0.1 % wherever it was compared with IDAS (tests).
 ENERGY_TOL = 1e-3
+#: Largest accepted time-mean force mismatch (:meth:`BatchEngine._mismatch`) [-]. The paper's
+#: ranges stay below ~1e-3 with the 1 ms step; a persistent O(1) mismatch means the fibre
+#: equilibrium was not solved (the energy balance can miss that: stage values that oscillate about
+#: the true fibre velocity leak little energy on average).
+MISMATCH_TOL = 1e-2
 #: Step refinements tried, as divisors of the engine's step, before IDAS takes over.
 REFINEMENTS = (4, 16)
 #: How each jump's numbers were obtained (``method`` codes of :func:`run_checked`).
@@ -473,19 +495,21 @@ _KERNEL_REASONS = {
 
 def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
     """Which jumps ``i`` of a kernel result are under control: energy defect within
-    :data:`ENERGY_TOL` and no non-finite state (a NaN defect fails the comparison)."""
+    :data:`ENERGY_TOL`, mean force mismatch within :data:`MISMATCH_TOL` and no non-finite state
+    (a NaN fails the comparisons)."""
     err = np.abs(out["energy_error"][i])
-    return (err <= ENERGY_TOL) & (out["status"][i] != CODE["numerical_failure"])
+    return ((err <= ENERGY_TOL) & (out["force_mismatch"][i] <= MISMATCH_TOL)
+            & (out["status"][i] != CODE["numerical_failure"]))
 
 
 def _kernel_reason(out: dict, j: int, method: str) -> str:
     name = STATUS[int(out["status"][j])]
-    err = out["energy_error"][j]
+    err, mis = out["energy_error"][j], out["force_mismatch"][j]
     if name == NOT_LONG_JUMP:
         text = "not a long jump: the jumper leaves the ground backward or lands behind the take-off foot"
     else:
         text = _KERNEL_REASONS.get(name, name)
-    return f"{text} ({method}, energy defect {err:.1e})"
+    return f"{text} ({method}; energy defect {err:.1e}, force mismatch {mis:.1e})"
 
 
 def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True) -> dict:
@@ -529,7 +553,7 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True)
 
 
 def _copy_jump(out: dict, j: int, src: dict, k: int) -> None:
-    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error"):
+    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error", "force_mismatch"):
         out[key][j] = src[key][k]
 
 
