@@ -7,8 +7,11 @@
    and by scipy's solve_ivp (LSODA, rtol 1e-8, atol 1e-10, exact laws, take-off event;
    tests/reference_impl.py). Prints jumps per second, the ratios and the largest distance
    differences.
-2. The Fig. 5 grid (configs/fig5.yaml: 100 x 100 jumps) on the batch engine, with the one-time kernel
-   compilation timed apart from the sweep itself.
+2. The Fig. 5 grid (configs/fig5.yaml: 100 x 100 jumps) on the checked batch engine
+   (longjump_ocp.batch.run_checked: error estimates, step refinement and IDAS fallback), against
+   the unchecked kernel of a baseline revision (``--baseline``, default ``main``: its batch.py is
+   loaded from git into this process), best of ``--repeat`` runs each, interleaved. Prints the
+   ratio, how many jumps each method settled and the whole study's time.
 Timings are ratios measured in the same process, not promises: load on the machine moves them all.
 """
 
@@ -16,13 +19,17 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import subprocess
+import sys
+import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from longjump_ocp import load_config, simulate
-from longjump_ocp.batch import BatchEngine
+from longjump_ocp.batch import METHODS, BatchEngine, run_checked
 from longjump_ocp.config import PARAM_KEYS
 from longjump_ocp.studies import load_study, run_study
 
@@ -39,10 +46,74 @@ def jumps(n: int) -> list[dict]:
             for a, v in zip(rng.uniform(50, 85, n), rng.uniform(3, 12, n), strict=True)]
 
 
+def baseline_engine_class(rev: str):
+    """BatchEngine of ``rev``'s longjump_ocp/batch.py, loaded as a module of this package (or None)."""
+    try:
+        source = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:longjump_ocp/batch.py"],
+                                check=True, capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        print(f"  (no baseline: git show {rev} failed: {exc})")
+        return None
+    path = Path(tempfile.mkdtemp()) / "batch_baseline.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location("longjump_ocp._batch_baseline", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module.BatchEngine
+
+
+def fig5(rev: str, repeat: int) -> None:
+    cfg, study = load_study(ROOT / "configs" / "fig5.yaml")
+    xs, ys = np.meshgrid(study.x.values, study.y.values)
+    P = np.tile(np.asarray(cfg.vector())[:, None], (1, xs.size))
+    P[PARAM_KEYS.index("touchdown.angle_of_attack")] = xs.ravel()
+    P[PARAM_KEYS.index("touchdown.speed")] = ys.ravel()
+    sim = cfg.simulation
+    t0 = time.perf_counter()
+    run_checked(cfg, P[:, :4])
+    t_build = time.perf_counter() - t0
+    Base = baseline_engine_class(rev)
+    base = Base.for_config(cfg) if Base else None
+    if base:
+        base.run(P[:, :4], sim.t_max, sim.min_knee_angle)
+    t_new, t_old = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = run_checked(cfg, P)
+        t_new.append(time.perf_counter() - t0)
+        if base:
+            t0 = time.perf_counter()
+            old = base.run(P, sim.t_max, sim.min_knee_angle)
+            t_old.append(time.perf_counter() - t0)
+    counts = Counter(METHODS[m] for m in out["method"])
+    print(f"Fig. 5 grid (configs/fig5.yaml), {P.shape[1]} jumps, best of {repeat}:")
+    print(f"  checked batch engine: {min(t_new):.2f} s (kernel compilation once: {t_build:.2f} s)")
+    if base:
+        took = np.isfinite(out["distance"]) & np.isfinite(old["distance"])
+        diff = float(np.max(np.abs(out["distance"][took] - old["distance"][took]))) if took.any() else 0.0
+        print(f"  unchecked kernel of {rev}: {min(t_old):.2f} s;  ratio checked / baseline = "
+              f"{min(t_new) / min(t_old):.3f}  (largest distance change {diff:.1e} m)")
+    print(f"  jumps settled by: {dict(counts)}")
+    t0 = time.perf_counter()
+    res = run_study(cfg, study)
+    t_study = time.perf_counter() - t0
+    a9 = next(e for e in res.alpha_opt if e["y"] == 9.0)
+    print(f"  the whole study with the golden-section alpha_opt per v0: {t_study:.2f} s;"
+          f" alpha_opt at 9 m/s = {a9['alpha_opt']:.2f} deg, distance {a9['distance']:.3f} m")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--jumps", type=int, default=100)
-    n = ap.parse_args().jumps
+    ap.add_argument("--baseline", default="main", help="git revision of the unchecked baseline kernel")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--fig5-only", action="store_true")
+    args = ap.parse_args()
+    if args.fig5_only:
+        fig5(args.baseline, args.repeat)
+        return
+    n = args.jumps
     cases = jumps(n)
     cfgs = [load_config(None, c) for c in cases]
 
@@ -76,22 +147,7 @@ def main() -> None:
           f" batch-scipy {rel(batch, scipy):.1e}, IDAS-scipy {rel(idas, scipy):.1e}")
     print(f"  batch kernel compilation (once per process and model structure): {t_build:.2f} s")
 
-    cfg, study = load_study(ROOT / "configs" / "fig5.yaml")
-    xs, ys = np.meshgrid(study.x.values, study.y.values)
-    P = np.tile(np.asarray(cfg.vector())[:, None], (1, xs.size))
-    P[PARAM_KEYS.index("touchdown.angle_of_attack")] = xs.ravel()
-    P[PARAM_KEYS.index("touchdown.speed")] = ys.ravel()
-    t0 = time.perf_counter()
-    BatchEngine.for_config(cfg).run(P, cfg.simulation.t_max, cfg.simulation.min_knee_angle)
-    t_kernel = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = run_study(cfg, study)
-    t_study = time.perf_counter() - t0
-    a9 = next(e for e in res.alpha_opt if e["y"] == 9.0)
-    print(f"Fig. 5 grid (configs/fig5.yaml), {P.shape[1]} jumps: {t_kernel:.2f} s on the batch engine;"
-          f" the whole study with the golden-section alpha_opt per v0: {t_study:.2f} s")
-    print(f"  alpha_opt at 9 m/s = {a9['alpha_opt']:.2f} deg, distance {a9['distance']:.3f} m")
-
+    fig5(args.baseline, args.repeat)
 
 if __name__ == "__main__":
     main()

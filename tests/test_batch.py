@@ -7,6 +7,7 @@ import pytest
 
 from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import STATUS, BatchEngine
+from longjump_ocp.model import NOT_LONG_JUMP, not_long_jump_reason
 
 BASE = load_config(None, ["touchdown.vertical_speed=0", "smoothing.exact=true"])
 
@@ -27,6 +28,9 @@ def _compare(engine, cfgs):
         ref = simulate(cfg).summary
         assert ref["status"] == "takeoff"
         code = int(out["status"][i])
+        if not_long_jump_reason(ref) is not None:  # leaves the ground, but backward or behind the foot
+            assert STATUS[code] == NOT_LONG_JUMP and np.isnan(out["distance"][i]), cfg.touchdown
+            continue
         assert code in (1, 2), STATUS[code]
         # within 0.1 % (of the distance, or of 1 m for jumps that barely leave the foot)
         scale = max(abs(ref["distance"]), 1.0)

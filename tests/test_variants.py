@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 
 from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import BatchEngine
+from longjump_ocp.model import not_long_jump_reason
 from longjump_ocp.optimize import load_problem, optimize
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -64,7 +65,11 @@ def test_spring_mass_batch_agrees_with_idas():
             for a in (30, 45, 60) for v in (5, 9, 12)]
     out = BatchEngine.for_config(base).run(np.array([c.vector() for c in cfgs]).T, 0.5, 30.0)
     for c, d in zip(cfgs, out["distance"], strict=True):
-        assert d == pytest.approx(simulate(c).summary["distance"], rel=1e-3)
+        ref = simulate(c).summary
+        if not_long_jump_reason(ref) is not None:  # backward: no distance, in every layer
+            assert np.isnan(d)
+            continue
+        assert d == pytest.approx(ref["distance"], rel=1e-3)
 
 
 def test_spring_mass_optimum_falls_below_40_deg_at_9_m_s_unclipped():
