@@ -7,7 +7,7 @@ stiffly accurate, L-stable pair ARS(2,2,2) of Ascher, Ruuth & Spiteri (1997): ex
 mechanics, diagonally implicit for the fibre. Every implicit stage solves the model's own algebraic
 equation (force equilibrium) for v_CE with l_CE = base + h gamma v_CE, a scalar monotone equation,
 by Newton's method warm-started from the previous stage. Second order, A-stable in the fibre: with
-the default 1 ms step the distance agrees with IDAS to ~1e-4 relative (tests and benchmark).
+the default 1 ms step the distance agrees with IDAS to ~1e-4 relative on the paper's ranges.
 
 The loop. One step is an SX function, expanded and compiled by CasADi's jit (gcc). A ``fold`` of
 ``CHUNK`` steps is wrapped in an MX function (so the loop stays a loop, not an inlined graph) and
@@ -15,6 +15,27 @@ mapped over jumps. A jump freezes at the last step before an event changes sign;
 from Python only while jumps are still in contact, and only for those jumps. The crossing inside the
 last step is then located by bisection on the length of a partial step, in a second compiled
 function that also evaluates the take-off quantities.
+
+What is checked. A fixed step is not stable everywhere in the allowed parameter space (stiff legs
+and light bodies make the explicit mechanics unstable; on the eccentric plateau the fibre
+equilibrium can go unsolved), so every jump carries two error indicators, computed in the kernel:
+
+- the energy-balance defect: E + U_SE + U_PE - (E + U)(0) - W_CE at the end, over (E + U)(0),
+  with the CE work W_CE integrated as one more kernel state by the same scheme and the elastic
+  energies U in closed form (:func:`elastic_energy_density`); it shrinks with h^2 where the
+  scheme is accurate and is O(1) where it is unstable;
+- the time-mean force mismatch |F_CE + F_PE - F_SE| / (F_max + F_SE) over the contact, zero for a
+  solved equilibrium, O(1) where the stage equations were not solved.
+
+A kernel take-off that leaves the ground backward or lands behind the foot is ``not_long_jump``
+(the shared rule of :func:`longjump_ocp.model.not_long_jump_reason`); one with a non-finite state
+or output is ``numerical_failure``. :func:`run_checked` (used by the studies) accepts a jump when
+its defect is within :data:`ENERGY_TOL`, its mismatch within :data:`MISMATCH_TOL` and its state
+finite; the others are re-integrated with h/4, then h/16, and what still fails by IDAS
+(:func:`longjump_ocp.simulate`). IDAS's answer is taken as it is: a take-off with its numbers, or
+its status (``eccentric_limit``, ``integrator_failure``, ``knee_collapse``, ...) with its reason;
+a jump IDAS cannot even start is ``unresolved``. Each jump's ``method`` says which integration its
+numbers come from (:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step.
 
 Every jump comes back with a status code (:data:`STATUS`); only take-offs carry numbers, the rest NaN.
 """

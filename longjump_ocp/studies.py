@@ -14,8 +14,11 @@ A study config is a model config (every section of MODEL.md, applied to every ju
 An axis is ``{key, start, stop, num}`` (evenly spaced, ends included) or ``{key, values: [...]}``;
 its key is any numeric model key. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
 takeoff_angle_deg, energy_ratio [-] and contact_time [s]; cells without a take-off are NaN and
-their status says why. Along alpha0 (the x axis) the optimum is refined between grid points by a
-golden-section search on the batch engine, not read off the grid.
+their status says why. Every number is under error control (:func:`longjump_ocp.batch.run_checked`):
+``method`` tells per cell whether it came from the batch kernel at its step, a refined step or IDAS,
+and ``reasons`` gives one line per cell. Along alpha0 (the x axis) the optimum is refined between
+grid points by a golden-section search on the batch engine, not read off the grid; a cell that is
+not a long jump is never the optimum.
 """
 
 from __future__ import annotations
@@ -253,6 +256,7 @@ class StudyResult:
              "results": {k: clean(v) for k, v in self.results.items()},
              "status": np.asarray(self.status).tolist(),
              "status_names": STATUS, "no_takeoff_reasons": self.reason_counts(),
+             "method_counts": self.method_counts(),
              "alpha_opt": _nan_to_none(self.alpha_opt)}
         if self.study.kind == "one_at_a_time":
             d["changes"] = ["baseline"] + [c.label() for c in self.study.changes]
