@@ -409,11 +409,11 @@ class BatchEngine:
         (default: the engine's), unchecked: see :func:`run_checked` for results to rely on.
 
         Returns a dict of arrays: :data:`OUTPUTS` (NaN unless the jump took off), ``status``
-        (codes of :data:`STATUS`), ``max_tendon_strain`` (largest on the step grid) and
-        ``energy_error`` (relative energy-balance defect at the end, the error estimate, for every
-        jump). A take-off backward or landing behind the foot is ``not_long_jump``; a take-off
-        with non-finite outputs is ``numerical_failure``. ``progress(done, total)`` is called
-        after every chunk.
+        (codes of :data:`STATUS`), ``max_tendon_strain`` (largest on the step grid) and the two
+        error indicators of every jump: ``energy_error`` (relative energy-balance defect at the
+        end) and ``force_mismatch`` (time-mean relative force mismatch). A take-off backward or
+        landing behind the foot is ``not_long_jump``; a take-off with non-finite outputs is
+        ``numerical_failure``. ``progress(done, total)`` is called after every chunk.
         """
         P = np.asarray(P, dtype=float)
         n = P.shape[1]
@@ -500,7 +500,7 @@ MISMATCH_TOL = 1e-2
 #: Step refinements tried, as divisors of the engine's step, before IDAS takes over.
 REFINEMENTS = (4, 16)
 #: How each jump's numbers were obtained (``method`` codes of :func:`run_checked`).
-METHODS = ("batch", "batch_h/4", "batch_h/16", "idas", "none")
+METHODS = ("batch", "batch_h/4", "batch_h/16", "idas")
 # IDAS statuses (simulate) that are not take-offs, onto batch codes
 _IDAS_STATUS = {"no_takeoff": CODE["no_takeoff"], "knee_collapse": CODE["knee_collapse"],
                 "hip_on_ground": CODE["hip_on_ground"], "eccentric_limit": CODE["eccentric_limit"],
@@ -537,10 +537,12 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True)
     """Jumps with parameter vectors the columns of ``P``, every reported number under error control.
 
     The jumps run on the batch engine with ``cfg.batch.step`` h. A jump whose energy-balance
-    defect exceeds :data:`ENERGY_TOL` (or whose state became non-finite) is re-run with h/4, then
-    h/16, then by IDAS (:func:`longjump_ocp.simulate`, with ``cfg``'s settings). Only a jump IDAS
-    cannot settle either is ``unresolved`` (or carries IDAS's own status, e.g. ``eccentric_limit``
-    or ``integrator_failure``); everything that is not a take-off has NaN outputs.
+    defect exceeds :data:`ENERGY_TOL`, whose force mismatch exceeds :data:`MISMATCH_TOL` or whose
+    state became non-finite is re-run with h/4, then h/16, then by IDAS
+    (:func:`longjump_ocp.simulate`, with ``cfg``'s settings), whose answer is taken: a take-off
+    with its numbers, or its own status with its reason (``eccentric_limit``,
+    ``integrator_failure``, ...); a jump on which IDAS raises is ``unresolved``. Everything that is
+    not a take-off has NaN outputs.
 
     Returns the dict of :meth:`BatchEngine.run` plus ``method`` (index into :data:`METHODS`: which
     integration the numbers come from) and ``reason`` (a list of one readable line per jump).

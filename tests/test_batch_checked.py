@@ -189,7 +189,7 @@ def _designs(draw):
 
 
 @given(design=_designs())
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=40, deadline=None)
 def test_random_wide_designs_agree_with_idas_or_are_flagged(design):
     cfg = EXACT.replace(**design)
     out = _one(cfg)
