@@ -9,9 +9,10 @@
    differences.
 2. The Fig. 5 grid (configs/fig5.yaml: 100 x 100 jumps) on the checked batch engine
    (longjump_ocp.batch.run_checked: error estimates, step refinement and IDAS fallback), against
-   the unchecked kernel of a baseline revision (``--baseline``, default ``main``: its batch.py is
-   loaded from git into this process), best of ``--repeat`` runs each, interleaved. Prints the
-   ratio, how many jumps each method settled and the whole study's time.
+   the unchecked kernel of a baseline revision (``--baseline``, default the last revision before
+   the checks: its batch.py is loaded from git into this process), best of ``--repeat`` runs
+   each, interleaved. Prints the ratio, how many jumps each method settled and the whole study's
+   time.
 Timings are ratios measured in the same process, not promises: load on the machine moves them all.
 """
 
@@ -46,6 +47,10 @@ def jumps(n: int) -> list[dict]:
             for a, v in zip(rng.uniform(50, 85, n), rng.uniform(3, 12, n), strict=True)]
 
 
+#: The last revision of batch.py before the checked kernel (its unchecked kernel is the baseline).
+BASELINE = "c79eb6c"
+
+
 def baseline_engine_class(rev: str):
     """BatchEngine of ``rev``'s longjump_ocp/batch.py, loaded as a module of this package (or None)."""
     try:
@@ -59,7 +64,11 @@ def baseline_engine_class(rev: str):
     spec = importlib.util.spec_from_file_location("longjump_ocp._batch_baseline", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
+    try:
+        spec.loader.exec_module(module)
+    except ImportError as exc:  # a revision whose batch.py needs modules this checkout lacks
+        print(f"  (no baseline: {rev}'s batch.py does not import here: {exc})")
+        return None
     return module.BatchEngine
 
 
@@ -106,7 +115,7 @@ def fig5(rev: str, repeat: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--jumps", type=int, default=100)
-    ap.add_argument("--baseline", default="main", help="git revision of the unchecked baseline kernel")
+    ap.add_argument("--baseline", default=BASELINE, help="git revision of the unchecked baseline kernel")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--fig5-only", action="store_true")
     args = ap.parse_args()

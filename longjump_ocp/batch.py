@@ -18,24 +18,29 @@ function that also evaluates the take-off quantities.
 
 What is checked. A fixed step is not stable everywhere in the allowed parameter space (stiff legs
 and light bodies make the explicit mechanics unstable; on the eccentric plateau the fibre
-equilibrium can go unsolved), so every jump carries two error indicators, computed in the kernel:
+equilibrium can go unsolved; slow, long contacts accumulate error), so every jump carries three
+error indicators, computed in the kernel:
 
 - the energy-balance defect: E + U_SE + U_PE - (E + U)(0) - W_CE at the end, over (E + U)(0),
   with the CE work W_CE integrated as one more kernel state by the same scheme and the elastic
   energies U in closed form (:func:`elastic_energy_density`); it shrinks with h^2 where the
   scheme is accurate and is O(1) where it is unstable;
 - the time-mean force mismatch |F_CE + F_PE - F_SE| / (F_max + F_SE) over the contact, zero for a
-  solved equilibrium, O(1) where the stage equations were not solved.
+  solved equilibrium, O(1) where the stage equations were not solved;
+- the sum over the steps of a local error estimate of the mechanics (the same stages with a
+  second set of second-order weights), in units of the leg length and the touch-down speed.
 
 A kernel take-off that leaves the ground backward or lands behind the foot is ``not_long_jump``
 (the shared rule of :func:`longjump_ocp.model.not_long_jump_reason`); one with a non-finite state
 or output is ``numerical_failure``. :func:`run_checked` (used by the studies) accepts a jump when
-its defect is within :data:`ENERGY_TOL`, its mismatch within :data:`MISMATCH_TOL` and its state
-finite; the others are re-integrated with h/4, then h/16, and what still fails by IDAS
-(:func:`longjump_ocp.simulate`). IDAS's answer is taken as it is: a take-off with its numbers, or
-its status (``eccentric_limit``, ``integrator_failure``, ``knee_collapse``, ...) with its reason;
-a jump IDAS cannot even start is ``unresolved``. Each jump's ``method`` says which integration its
-numbers come from (:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step.
+its defect and mismatch are within :data:`ENERGY_TOL` and :data:`MISMATCH_TOL`, its state is
+finite and, where its local error sum exceeds :data:`LOCAL_SCREEN`, a run at 2h gives the same
+ending and distance (step doubling, :data:`DOUBLING_TOL`); the others are re-integrated with h/4,
+then h/16, and what still fails by IDAS (:func:`longjump_ocp.simulate`). IDAS's answer is taken as it is: a
+take-off with its numbers, or its status (``eccentric_limit``, ``integrator_failure``,
+``knee_collapse``, ...) with its reason; a jump on which IDAS raises is ``unresolved``. Each jump's
+``method`` says which integration its numbers come from (:data:`METHODS`). On the Fig. 5 grid
+every jump is accepted at the 1 ms step.
 
 Every jump comes back with a status code (:data:`STATUS`); only take-offs carry numbers, the rest NaN.
 """
@@ -90,9 +95,9 @@ _BE = (_DELTA, 1 - _DELTA, 0.0)
 _AI = ((0.0, 0.0, 0.0), (0.0, _GAMMA, 0.0), (0.0, 1 - _GAMMA, _GAMMA))
 
 # state of a jump inside the kernel: v_CE, t, active, loaded, status code, last step, largest tendon
-# strain so far, work delivered by the CE so far [J], time integral of the force mismatch [s], then the
-# nx differential states (5; 6 with activation dynamics)
-_V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _W, _RES, _X = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+# strain so far, work delivered by the CE so far [J], time integral of the force mismatch [s], sum of
+# the local error estimates [-], then the nx differential states (5; 6 with activation dynamics)
+_V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _W, _RES, _LE, _X = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
 
 
 def cache_dir() -> Path:
@@ -202,8 +207,18 @@ class BatchEngine:
         y_stage = [y0, yi1, yi]
         work = s.h * sum(_AI[2][j] * power(_join(y_stage[j], ls[j]), vs[j], s.p)
                          for j in (1, 2))
-        return ca.Function("imex_step", [s.x, s.v, s.p, s.h], [_join(y1, ls[2]), vs[2], work],
-                           ["x", "v", "p", "h"], ["xf", "vf", "wf"])
+        # local error estimate of the mechanics: the same stages with the implicit weights (also
+        # second order, as sum b c = 1/2 holds for both) give a second solution; their difference
+        # is O(h^3) like the local error itself, free since every stage derivative is at hand
+        # (an indicator rather than an asymptotic estimate: it can miss the error by ~10x, so it
+        # only selects the jumps that step doubling verifies, LOCAL_SCREEN)
+        dy = s.h * sum((_BE[j] - _AI[2][j]) * gs[j] for j in range(3))
+        pi = PARAM_KEYS.index
+        v_scale = ca.sqrt(s.p[pi("touchdown.speed")] ** 2 + s.p[pi("touchdown.vertical_speed")] ** 2)
+        l_scale = 2 * s.p[pi("body.segment_length")]
+        local = (ca.fabs(dy[0]) + ca.fabs(dy[1])) / l_scale + (ca.fabs(dy[2]) + ca.fabs(dy[3])) / v_scale
+        return ca.Function("imex_step", [s.x, s.v, s.p, s.h], [_join(y1, ls[2]), vs[2], work, local],
+                           ["x", "v", "p", "h"], ["xf", "vf", "wf", "ef"])
 
     def _stage_solver(self, s: _Symbols) -> ca.Function:
         """(y, base, v guess, p, h) -> v_CE solving the model's equilibrium with l_CE = base + h gamma v.
@@ -281,7 +296,7 @@ class BatchEngine:
         g_knee = self.model.events(S[_X:], S[_V], P)[1]
         rate = ca.jtimes(g_knee, S[_X:], xdot)
         h = ca.if_else(rate < 0, ca.fmin(h_max, ca.fmax(-0.5 * g_knee / rate, 1e-9)), h_max)
-        xn, vn, wn = self._step_sx(S[_X:], S[_V], P, h)
+        xn, vn, wn, en = self._step_sx(S[_X:], S[_V], P, h)
         rn = self._mismatch(xn, vn, P)
         g0, g1, g2, g3 = self._events(xn, vn, P, min_knee)
         loaded = S[_LOADED]
@@ -292,10 +307,11 @@ class BatchEngine:
         go_on = ca.logic_and(S[_ACTIVE] > 0, code == 0)
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
         advanced = ca.vertcat(vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h, ca.fmax(S[_EPS], g0),
-                              S[_W] + wn, S[_RES] + h * rn, xn)
+                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn)
         frozen = ca.vertcat(S[_V], S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_X:])
-        one = ca.Function("advance", [S, P, C], [ca.if_else(go_on, advanced, frozen)])
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], S[_X:])
+        # common subexpressions (the stage solver, outputs and events share most of their graph)
+        one = ca.Function("advance", [S, P, C], [ca.cse(ca.if_else(go_on, advanced, frozen))])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
         s_k = S
         for _ in range(UNROLL):
@@ -345,7 +361,7 @@ class BatchEngine:
         """(frozen state, p, T) -> outputs at the state one partial step T further, then v_Ex and
         the energy error there (:meth:`_energy_error`)."""
         S, P, T = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("T")
-        xe, ve, we = self._step_sx(S[_X:], S[_V], P, T)
+        xe, ve, we = self._step_sx(S[_X:], S[_V], P, T)[:3]
         tq = takeoff_quantities(xe, P)
         e0 = takeoff_quantities(self.model.initial(P)[0], P)["energy"]
         out = ca.vertcat(tq["distance"], tq["flight_distance"], tq["x_E"], tq["takeoff_angle_deg"],
@@ -411,7 +427,8 @@ class BatchEngine:
         Returns a dict of arrays: :data:`OUTPUTS` (NaN unless the jump took off), ``status``
         (codes of :data:`STATUS`), ``max_tendon_strain`` (largest on the step grid) and the two
         error indicators of every jump: ``energy_error`` (relative energy-balance defect at the
-        end) and ``force_mismatch`` (time-mean relative force mismatch). A take-off backward or
+        end), ``force_mismatch`` (time-mean relative force mismatch) and ``local_error`` (sum of
+        the mechanics' local error estimates). A take-off backward or
         landing behind the foot is ``not_long_jump``; a take-off with non-finite outputs is
         ``numerical_failure``. ``progress(done, total)`` is called after every chunk.
         """
@@ -452,6 +469,7 @@ class BatchEngine:
         # time-mean: the first steps after touch-down (a poor warm start) leave a transient
         # mismatch that the L-stable stage damps within steps; a persistent one is a failure
         out["force_mismatch"] = S[_RES] / np.maximum(S[_T], 1e-300)
+        out["local_error"] = S[_LE].copy()
         return out
 
 
@@ -488,10 +506,18 @@ def _mapped_alg(model, n: int) -> ca.Function:
 
 # --------------------------------------------------------------------------- checked runs
 
+# The tolerances below were calibrated against IDAS on random designs over wide ranges (those
+# tests/test_batch_checked.py draws from); the paper's Fig. 5 grid passes all checks at 1 ms.
 #: Largest accepted relative energy-balance defect of a batch jump (:meth:`BatchEngine._energy_error`).
-#: With the default 1 ms step jumps on the paper's ranges stay below ~1e-4, and a defect of 1e-3
-#: went with distance errors below ~0.1 % wherever it was compared with IDAS (tests).
-ENERGY_TOL = 1e-3
+#: Fig. 5 at the 1 ms step: at most 1.9e-4.
+ENERGY_TOL = 2.5e-4
+#: Sum of the mechanics' local error estimates over the contact (the step's embedded second
+#: solution, :meth:`BatchEngine._build_step`) [-] above which a jump is verified by step doubling
+#: (:data:`DOUBLING_TOL`). Fig. 5 at 1 ms: median 3.7e-4, 90 % below 6.5e-4, at most 1.3e-3.
+LOCAL_SCREEN = 8e-4
+#: Largest accepted difference between the distances at h and 2h, over max(|d|, 1 m), for a
+#: jump verified by step doubling: for a second-order scheme the error at h is about a third of it.
+DOUBLING_TOL = 3e-3
 #: Largest accepted time-mean force mismatch (:meth:`BatchEngine._mismatch`) [-]. The paper's
 #: ranges stay below ~1e-3 with the 1 ms step; a persistent O(1) mismatch means the fibre
 #: equilibrium was not solved (the energy balance can miss that: stage values that oscillate about
@@ -515,7 +541,7 @@ _KERNEL_REASONS = {
 
 
 def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
-    """Which jumps ``i`` of a kernel result are under control: energy defect within
+    """Which jumps ``i`` of a kernel result pass the indicators: energy defect within
     :data:`ENERGY_TOL`, mean force mismatch within :data:`MISMATCH_TOL` and no non-finite state
     (a NaN fails the comparisons)."""
     err = np.abs(out["energy_error"][i])
@@ -523,22 +549,40 @@ def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
             & (out["status"][i] != CODE["numerical_failure"]))
 
 
+def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim) -> np.ndarray:
+    """Step doubling for the jumps (columns of ``P``, results ``out`` at step ``h``) whose local
+    error sum exceeds :data:`LOCAL_SCREEN`: each is run again at 2h and kept only if both runs end
+    the same way and their distances agree to :data:`DOUBLING_TOL`. The indicators can miss
+    an error that builds up slowly (long contacts, a grazing approach to full knee extension);
+    two step sizes cannot agree by accident."""
+    ok = np.ones(P.shape[1], dtype=bool)
+    need = np.nonzero(~(out["local_error"] <= LOCAL_SCREEN))[0]
+    if need.size:
+        coarse = eng.run(P[:, need], t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, h=2 * h)
+        d, d2 = out["distance"][need], coarse["distance"]
+        same = out["status"][need] == coarse["status"]
+        close = np.abs(d - d2) <= DOUBLING_TOL * np.maximum(np.abs(d), 1.0)
+        ok[need] = same & (close | (np.isnan(d) & np.isnan(d2)))
+    return ok
+
+
 def _kernel_reason(out: dict, j: int, method: str) -> str:
     name = STATUS[int(out["status"][j])]
-    err, mis = out["energy_error"][j], out["force_mismatch"][j]
+    err, mis, loc = out["energy_error"][j], out["force_mismatch"][j], out["local_error"][j]
     if name == NOT_LONG_JUMP:
         text = "not a long jump: the jumper leaves the ground backward or lands behind the take-off foot"
     else:
         text = _KERNEL_REASONS.get(name, name)
-    return f"{text} ({method}; energy defect {err:.1e}, force mismatch {mis:.1e})"
+    return f"{text} ({method}; energy defect {err:.1e}, force mismatch {mis:.1e}, local error {loc:.1e})"
 
 
 def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True) -> dict:
     """Jumps with parameter vectors the columns of ``P``, every reported number under error control.
 
     The jumps run on the batch engine with ``cfg.batch.step`` h. A jump whose energy-balance
-    defect exceeds :data:`ENERGY_TOL`, whose force mismatch exceeds :data:`MISMATCH_TOL` or whose
-    state became non-finite is re-run with h/4, then h/16, then by IDAS
+    defect exceeds :data:`ENERGY_TOL`, whose force mismatch exceeds :data:`MISMATCH_TOL`, whose
+    state became non-finite, or whose summed local error exceeds :data:`LOCAL_SCREEN` and whose
+    distance at 2h differs (:data:`DOUBLING_TOL`) is re-run with h/4, then h/16, then by IDAS
     (:func:`longjump_ocp.simulate`, with ``cfg``'s settings), whose answer is taken: a take-off
     with its numbers, or its own status with its reason (``eccentric_limit``,
     ``integrator_failure``, ...); a jump on which IDAS raises is ``unresolved``. Everything that is
@@ -559,12 +603,13 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True)
     out["method"], out["reason"] = method, reason
     if not checked:
         return out
-    todo = np.nonzero(~_accepted(out, np.arange(n)))[0]
+    todo = np.nonzero(~(_accepted(out, np.arange(n)) & _verified(eng, P, out, eng.h, sim)))[0]
     for level, div in enumerate(REFINEMENTS, start=1):
         if not todo.size:
             break
-        fine = eng.run(P[:, todo], t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, h=eng.h / div)
-        ok = _accepted(fine, np.arange(todo.size))
+        h = eng.h / div
+        fine = eng.run(P[:, todo], t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, h=h)
+        ok = _accepted(fine, np.arange(todo.size)) & _verified(eng, P[:, todo], fine, h, sim)
         for k, j in enumerate(todo):
             _copy_jump(out, j, fine, k)
             method[j] = level
@@ -576,7 +621,7 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True)
 
 
 def _copy_jump(out: dict, j: int, src: dict, k: int) -> None:
-    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error", "force_mismatch"):
+    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error", "force_mismatch", "local_error"):
         out[key][j] = src[key][k]
 
 

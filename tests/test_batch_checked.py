@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+import reference_impl  # tests/ is on sys.path (pytest's default rootdir-relative import)
 from corners import NEEDS, corners
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -32,15 +33,25 @@ EXACT = load_config(None, ["smoothing.exact=true"])
 
 
 def _reference(cfg):
-    """IDAS's summary for ``cfg`` (tighter tolerances if the default ones fail), or None if IDAS
-    cannot integrate it at all."""
+    """IDAS's summary for ``cfg`` (tighter tolerances if the default ones fail); where IDAS cannot
+    integrate it, scipy's LSODA on the independent implementation (tests/reference_impl.py, the
+    plain two-segment model); None if neither can."""
     try:
         s = simulate(cfg).summary
         if s["status"] == "integrator_failure":
             s = simulate(cfg.replace(**{"simulation.rtol": 1e-11})).summary
+        if s["status"] != "integrator_failure":
+            return s
+    except Exception:  # noqa: BLE001 - try the other reference
+        pass
+    if cfg.model != "two_segment" or cfg.activation.dynamics or cfg.muscle.force_length:
+        return None
+    try:
+        r = reference_impl.reference_jump({k: cfg.get(k) for k in reference_impl.DEFAULTS},
+                                          rtol=1e-10, atol=1e-12, t_max=cfg.simulation.t_max)
     except Exception:  # noqa: BLE001 - no reference to compare with
         return None
-    return s
+    return {**r, "takeoff_vx": r["vx_E"], "reason": f"reference_impl: {r['status']}"}
 
 
 def _assert_agrees(out: dict, j: int, cfg, what) -> None:
@@ -72,6 +83,7 @@ def test_stiff_tendon_cell_is_refined_instead_of_a_wrong_distance():
     assert res.results["energy_ratio"][1] == pytest.approx(ref["energy_ratio"], rel=5e-3)
     assert METHODS[int(res.method[0])] == "batch" and METHODS[int(res.method[1])] != "batch"
     assert res.method_counts() == {"batch": 1, METHODS[int(res.method[1])]: 1}
+    assert res.to_json_dict()["method_counts"] == res.method_counts()  # saved with the study
 
 
 @pytest.mark.parametrize("key, value", [("body.mass", 1e-3), ("muscle.max_stress", 1.0),
@@ -81,13 +93,12 @@ def test_out_of_control_jumps_get_the_idas_answer_or_a_failure_status(key, value
     # null distance and no reason
     cfg = DEFAULT.replace(**{key: value})
     out = _one(cfg)
-    ref = _reference(cfg)
+    ref = simulate(cfg).summary  # what the fallback ran
     status = STATUS[int(out["status"][0])]
-    if ref is not None and ref["status"] == "takeoff":
+    if ref["status"] == "takeoff":
         assert status == ref["ending"] and out["distance"][0] == pytest.approx(ref["distance"], rel=5e-3)
     else:
-        expected = ref["status"] if ref is not None else "unresolved"
-        assert status == expected and math.isnan(out["distance"][0])
+        assert status == ref["status"] and math.isnan(out["distance"][0])
     assert METHODS[int(out["method"][0])] == "idas"
     assert out["reason"][0] and "(idas)" in out["reason"][0]
 
@@ -119,6 +130,38 @@ def test_alpha_opt_never_picks_a_backward_takeoff():
     assert best["alpha_opt"] >= 55 and best["distance"] > 0
     ref = simulate(cfg.replace(**{ALPHA: best["alpha_opt"]})).summary
     assert best["distance"] == pytest.approx(ref["distance"], rel=5e-3)
+
+
+@pytest.mark.parametrize("idas_status, code", [
+    ("eccentric_limit", "eccentric_limit"), ("integrator_failure", "integrator_failure"),
+    ("no_takeoff", "no_takeoff"), ("knee_collapse", "knee_collapse"),
+    ("hip_on_ground", "hip_on_ground"), (NOT_LONG_JUMP, NOT_LONG_JUMP), ("something_new", "unresolved")])
+def test_every_idas_status_maps_onto_a_batch_status_with_its_reason(monkeypatch, idas_status, code):
+    import sys
+    from types import SimpleNamespace
+
+    def fake(cfg, controls=None):
+        summary = {"status": idas_status, "ending": None, "reason": f"why {idas_status}"}
+        return SimpleNamespace(summary=summary)
+
+    monkeypatch.setattr(sys.modules["longjump_ocp.simulate"], "simulate", fake)
+    cfg = DEFAULT.replace(**{"body.mass": 1e-3})  # out of control at every step: IDAS decides
+    out = _one(cfg)
+    assert STATUS[int(out["status"][0])] == code and METHODS[int(out["method"][0])] == "idas"
+    assert math.isnan(out["distance"][0])
+    assert out["reason"][0] == f"why {idas_status} (idas)"
+
+
+def test_an_idas_exception_leaves_the_jump_unresolved_with_its_cause(monkeypatch):
+    import sys
+
+    def broken(cfg, controls=None):
+        raise AttributeError("'NoneType' object has no attribute 't'")
+
+    monkeypatch.setattr(sys.modules["longjump_ocp.simulate"], "simulate", broken)
+    out = _one(DEFAULT.replace(**{"body.mass": 1e-3}))
+    assert STATUS[int(out["status"][0])] == "unresolved" and math.isnan(out["distance"][0])
+    assert "AttributeError" in out["reason"][0] and "h/16" in out["reason"][0]
 
 
 # --------------------------------------------------------------------------- the error estimate
