@@ -549,14 +549,14 @@ def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
             & (out["status"][i] != CODE["numerical_failure"]))
 
 
-def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim) -> np.ndarray:
+def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen: float) -> np.ndarray:
     """Step doubling for the jumps (columns of ``P``, results ``out`` at step ``h``) whose local
-    error sum exceeds :data:`LOCAL_SCREEN`: each is run again at 2h and kept only if both runs end
+    error sum exceeds ``screen``: each is run again at 2h and kept only if both runs end
     the same way and their distances agree to :data:`DOUBLING_TOL`. The indicators can miss
     an error that builds up slowly (long contacts, a grazing approach to full knee extension);
     two step sizes cannot agree by accident."""
     ok = np.ones(P.shape[1], dtype=bool)
-    need = np.nonzero(~(out["local_error"] <= LOCAL_SCREEN))[0]
+    need = np.nonzero(~(out["local_error"] <= screen))[0]
     if need.size:
         coarse = eng.run(P[:, need], t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, h=2 * h)
         d, d2 = out["distance"][need], coarse["distance"]
@@ -576,7 +576,8 @@ def _kernel_reason(out: dict, j: int, method: str) -> str:
     return f"{text} ({method}; energy defect {err:.1e}, force mismatch {mis:.1e}, local error {loc:.1e})"
 
 
-def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True) -> dict:
+def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
+                doubling: bool = False) -> dict:
     """Jumps with parameter vectors the columns of ``P``, every reported number under error control.
 
     The jumps run on the batch engine with ``cfg.batch.step`` h. A jump whose energy-balance
@@ -591,7 +592,10 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True)
     Returns the dict of :meth:`BatchEngine.run` plus ``method`` (index into :data:`METHODS`: which
     integration the numbers come from) and ``reason`` (a list of one readable line per jump).
     ``checked=False`` returns the unchecked single-step result (for benchmarks), with method
-    ``batch`` everywhere.
+    ``batch`` everywhere. ``doubling=True`` verifies every jump by step doubling, not only those
+    the local error screen selects: the indicators are calibrated, not bounds, and designs that
+    combine several extreme values (far outside the paper's ranges) can slip past them by ~1 %
+    in distance at the 1 ms step; step doubling costs about 1.5x the time.
     """
     P = np.asarray(P, dtype=float)
     eng = BatchEngine.for_config(cfg)
@@ -603,13 +607,14 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True)
     out["method"], out["reason"] = method, reason
     if not checked:
         return out
-    todo = np.nonzero(~(_accepted(out, np.arange(n)) & _verified(eng, P, out, eng.h, sim)))[0]
+    screen = -np.inf if doubling else LOCAL_SCREEN
+    todo = np.nonzero(~(_accepted(out, np.arange(n)) & _verified(eng, P, out, eng.h, sim, screen)))[0]
     for level, div in enumerate(REFINEMENTS, start=1):
         if not todo.size:
             break
         h = eng.h / div
         fine = eng.run(P[:, todo], t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, h=h)
-        ok = _accepted(fine, np.arange(todo.size)) & _verified(eng, P[:, todo], fine, h, sim)
+        ok = _accepted(fine, np.arange(todo.size)) & _verified(eng, P[:, todo], fine, h, sim, screen)
         for k, j in enumerate(todo):
             _copy_jump(out, j, fine, k)
             method[j] = level

@@ -212,7 +212,7 @@ def test_every_batch_takeoff_at_the_corners_agrees_with_idas_or_is_flagged(needs
         _assert_agrees(out, j, cfg, case)
 
 
-WIDE = {  # key: (low, high, log scale)
+WIDE = {  # key: (low, high, log scale); combinations far outside the paper's ranges
     "touchdown.angle_of_attack": (20.0, 89.0, False), "touchdown.speed": (0.5, 20.0, True),
     "touchdown.vertical_speed": (-2.0, 1.0, False), "body.mass": (5.0, 500.0, True),
     "muscle.area_ratio": (2.0, 1e4, True), "muscle.fibre_length_ratio": (0.005, 0.9, False),
@@ -223,17 +223,36 @@ WIDE = {  # key: (low, high, log scale)
 
 
 @st.composite
-def _designs(draw):
+def _designs(draw, ranges):
     out = {}
-    for key, (lo, hi, log) in WIDE.items():
+    for key, (lo, hi, log) in ranges.items():
         u = draw(st.floats(0.0, 1.0))
         out[key] = float(lo * (hi / lo) ** u if log else lo + (hi - lo) * u)
     return out
 
 
-@given(design=_designs())
+@given(design=_designs(WIDE))
 @settings(max_examples=40, deadline=None)
-def test_random_wide_designs_agree_with_idas_or_are_flagged(design):
+def test_random_extreme_designs_agree_with_idas_or_are_flagged_with_step_doubling(design):
+    cfg = EXACT.replace(**design)
+    out = run_checked(cfg, np.asarray(cfg.vector(), dtype=float)[:, None], doubling=True)
+    _assert_agrees(out, 0, cfg, design)
+    assert int(out["status"][0]) in CODE.values()
+
+
+MODERATE = {  # a factor ~4 around the defaults (and the paper's technique ranges)
+    "touchdown.angle_of_attack": (40.0, 85.0, False), "touchdown.speed": (2.0, 13.0, True),
+    "touchdown.vertical_speed": (-1.0, 0.5, False), "body.mass": (20.0, 320.0, True),
+    "muscle.area_ratio": (25.0, 400.0, True), "muscle.fibre_length_ratio": (0.04, 0.6, True),
+    "muscle.tendon_compliance": (0.25, 4.0, True), "elastic.modulus": (4e8, 6e9, True),
+    "muscle.max_stress": (7.5e4, 1.2e6, True), "muscle.eccentric_enhancement": (1.2, 2.6, False),
+    "muscle.pe_area_fraction": (0.0, 0.1, False), "muscle.mass": (1.0, 16.0, True),
+}
+
+
+@given(design=_designs(MODERATE))
+@settings(max_examples=40, deadline=None)
+def test_random_designs_agree_with_idas_or_are_flagged(design):
     cfg = EXACT.replace(**design)
     out = _one(cfg)
     _assert_agrees(out, 0, cfg, design)
