@@ -40,7 +40,10 @@ then h/16, and what still fails by IDAS (:func:`longjump_ocp.simulate`). IDAS's 
 take-off with its numbers, or its status (``eccentric_limit``, ``integrator_failure``,
 ``knee_collapse``, ...) with its reason; a jump on which IDAS raises is ``unresolved``. Each jump's
 ``method`` says which integration its numbers come from (:data:`METHODS`). On the Fig. 5 grid
-every jump is accepted at the 1 ms step.
+every jump is accepted at the 1 ms step. The tolerances are calibrated against IDAS, not error
+bounds: designs combining several values far outside the paper's ranges can slip past the
+indicators by ~1 % in distance; ``run_checked(..., doubling=True)`` verifies every jump by step
+doubling instead (about 1.5x the time).
 
 Every jump comes back with a status code (:data:`STATUS`); only take-offs carry numbers, the rest NaN.
 """
@@ -506,8 +509,9 @@ def _mapped_alg(model, n: int) -> ca.Function:
 
 # --------------------------------------------------------------------------- checked runs
 
-# The tolerances below were calibrated against IDAS on random designs over wide ranges (those
-# tests/test_batch_checked.py draws from); the paper's Fig. 5 grid passes all checks at 1 ms.
+# The tolerances below were calibrated against IDAS on ~3000 random designs (the ranges of
+# tests/test_batch_checked.py): within a factor ~4 of the defaults no accepted distance was off by
+# more than 0.5 %; the paper's Fig. 5 grid passes all checks at 1 ms.
 #: Largest accepted relative energy-balance defect of a batch jump (:meth:`BatchEngine._energy_error`).
 #: Fig. 5 at the 1 ms step: at most 1.9e-4.
 ENERGY_TOL = 2.5e-4
