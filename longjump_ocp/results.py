@@ -6,6 +6,7 @@ A result folder holds::
     config.yaml      the resolved config again, ready to re-run: ``longjump-ocp simulate DIR/config.yaml``
     timeseries.csv   one column per series (header row ``name [unit]``)
     timeseries.npz   the same arrays, exact
+    manifest.json    every file's size and SHA-256, written last (see :mod:`longjump_ocp.folders`)
 """
 
 from __future__ import annotations
@@ -19,9 +20,12 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
+import yaml
 
-from .config import Config, from_dict
-from .model import takeoff_quantities
+from . import folders
+from .config import Config, ConfigError, from_dict
+from .folders import ResultFolderError
+from .model import NOT_LONG_JUMP, takeoff_quantities
 
 #: Units of the time series, for the CSV header and plot labels.
 UNITS = {
@@ -47,6 +51,14 @@ SUMMARY_UNITS = {
 #: Knee angle [deg] beyond which F_G samples are left out of ``peak_grf`` at knee-extension endings.
 KNEE_PEAK_LIMIT = 178.0
 
+#: The extrema of the summary: summary key -> (series, +1 for a maximum / -1 for a minimum, summary
+#: key of its instant or None).
+EXTREMA = {
+    "peak_grf": ("F_G", 1, "peak_grf_time"), "peak_mtc_force": ("F_MTC", 1, "peak_mtc_force_time"),
+    "min_knee_angle": ("knee_angle", -1, None), "max_tendon_strain": ("eps_SE", 1, None),
+    "max_fibre_strain": ("eps_CE", 1, None),
+}
+
 
 def versions() -> dict:
     try:
@@ -57,48 +69,72 @@ def versions() -> dict:
             "python": platform.python_version()}
 
 
-def _phase_ends(t: np.ndarray, v: np.ndarray) -> tuple[float | None, float | None]:
-    """End of the first shortening phase and of the following lengthening phase of the fibres [s]."""
+def extremum_score(series: dict, key: str, ending: str | None) -> np.ndarray:
+    """Per sample, the value whose largest entry gives summary extremum ``key`` (see :data:`EXTREMA`):
+    the series times its sense, ``-inf`` where a sample does not count.
+
+    At knee-extension endings F_G = r F_SE / d with d -> 0 as the knee straightens: an integrable
+    spike in the last instants (the impulse stays finite). ``peak_grf`` then leaves out the samples
+    with the knee beyond :data:`KNEE_PEAK_LIMIT` (d < l cos 89 deg ~ 1 cm, where r/d > 4 and the
+    spike begins); stripping only the final monotone rise failed where F_G rises throughout."""
+    name, sense, _ = EXTREMA[key]
+    score = sense * np.asarray(series[name], dtype=float)
+    if key == "peak_grf" and ending == "knee_extension":
+        keep = np.asarray(series["knee_angle"]) <= KNEE_PEAK_LIMIT
+        if np.any(keep):
+            score = np.where(keep, score, -np.inf)
+        elif len(score) > 1:
+            score = score.copy()
+            score[-1] = -np.inf  # never the final instant, where d = 0
+    return score
+
+
+def phase_end_indices(v: np.ndarray) -> tuple[int | None, int | None]:
+    """Sample indices i, j where the first fibre shortening phase (v_CE <= 0) and the following
+    lengthening phase (v_CE > 0) end: v[i] > 0 is the first lengthening sample, v[j] <= 0 the first
+    shortening sample after it (None where a phase does not end)."""
     short = np.nonzero(v > 0)[0]
     if len(short) == 0:
         return None, None
-    i = short[0]  # first lengthening sample
-    t_short = float(np.interp(0.0, [v[i - 1], v[i]], [t[i - 1], t[i]])) if i > 0 else float(t[0])
+    i = int(short[0])
     back = np.nonzero(v[i:] <= 0)[0]
-    if len(back) == 0:
+    return i, (i + int(back[0]) if len(back) else None)
+
+
+def _phase_ends(t: np.ndarray, v: np.ndarray) -> tuple[float | None, float | None]:
+    """End of the first shortening phase and of the following lengthening phase of the fibres [s],
+    by linear interpolation between the samples around the sign change of v_CE."""
+    i, j = phase_end_indices(v)
+    if i is None:
+        return None, None
+    t_short = float(np.interp(0.0, [v[i - 1], v[i]], [t[i - 1], t[i]])) if i > 0 else float(t[0])
+    if j is None:
         return t_short, None
-    j = i + back[0]
     return t_short, float(np.interp(0.0, [v[j], v[j - 1]], [t[j], t[j - 1]]))
 
 
-def summarize(series: dict, p, status: str, ending: str | None, reason: str) -> dict:
-    """The summary of a trajectory; take-off measures only when the jump took off."""
+def summarize(series: dict, p, status: str, ending: str | None, reason: str,
+              refined: dict | None = None) -> dict:
+    """The summary of a trajectory; take-off measures only when the jump left the ground.
+
+    Extrema (:data:`EXTREMA`) and fibre phase ends come from the samples of ``series``; ``refined``
+    (optional, summary key -> value) replaces them with values located between the samples (the
+    simulation does so, which makes them independent of the sampling). A take-off that is not a
+    long jump (status :data:`~longjump_ocp.model.NOT_LONG_JUMP`) keeps its take-off measures but
+    has no distance."""
     t = series["t"]
-    ok = status == "takeoff"
     out: dict = {"status": status, "ending": ending, "reason": reason}
     out.update({k: None for k in SUMMARY_UNITS})
     e0 = float(series["energy"][0])
     out["energy_touchdown"] = e0
-    f_g = series["F_G"]
-    if ending == "knee_extension":
-        # F_G = r F_SE / d with d -> 0 as the knee straightens: an integrable spike in the last
-        # instants (the impulse stays finite). The reported peak leaves out the samples with the
-        # knee beyond 178 deg (d < l cos 89 deg ~ 1 cm, where r/d > 4 and the spike begins).
-        # (Stripping only the final monotone rise failed where F_G rises throughout: 0.14 N.)
-        keep = series["knee_angle"] <= KNEE_PEAK_LIMIT
-        f_g = f_g[keep] if np.any(keep) else f_g[:-1]
-    i_g, i_m = int(np.argmax(f_g)), int(np.argmax(series["F_MTC"]))
-    t_g = t[series["knee_angle"] <= KNEE_PEAK_LIMIT] if ending == "knee_extension" and np.any(
-        series["knee_angle"] <= KNEE_PEAK_LIMIT) else t
-    out.update({
-        "peak_grf": float(f_g[i_g]), "peak_grf_time": float(t_g[i_g]),
-        "peak_mtc_force": float(series["F_MTC"][i_m]), "peak_mtc_force_time": float(t[i_m]),
-        "min_knee_angle": float(np.min(series["knee_angle"])),
-        "max_tendon_strain": float(np.max(series["eps_SE"])),
-        "max_fibre_strain": float(np.max(series["eps_CE"])),
-    })
+    for key, (name, _, time_key) in EXTREMA.items():
+        i = int(np.argmax(extremum_score(series, key, ending)))
+        out[key] = float(series[name][i])
+        if time_key:
+            out[time_key] = float(t[i])
     out["fibre_shortening_until"], out["fibre_lengthening_until"] = _phase_ends(t, series["v_CE"])
-    if not ok:
+    out.update(refined or {})
+    if status not in ("takeoff", NOT_LONG_JUMP):
         return out
     xe = [series[k][-1] for k in ("x", "y", "vx", "vy")]
     tq = {k: float(v) for k, v in takeoff_quantities(xe, list(p)).items()}
@@ -111,6 +147,8 @@ def summarize(series: dict, p, status: str, ending: str | None, reason: str) -> 
         "contact_time": float(t[-1]), "work_CE": w["W_CE"], "work_SE": w["W_SE"], "work_PE": w["W_PE"],
         "work_MTC": sum(w.values()),
     })
+    if status == NOT_LONG_JUMP:
+        out["distance"] = out["flight_distance"] = None  # not a long jump: no jump distance
     return out
 
 
@@ -146,9 +184,19 @@ class SimulationResult:
         return self.status == "takeoff"
 
     def save(self, folder: str | Path) -> Path:
-        """Write the result folder (see module docstring); returns its path."""
+        """Write the result folder (see module docstring) atomically; returns its path.
+
+        The folder appears whole or not at all (see :mod:`longjump_ocp.folders`); an existing result
+        folder there is replaced, any other existing folder or file is refused (ResultFolderError).
+        """
+        with folders.staging(folder) as tmp:
+            self.write(tmp)
+        return Path(folder)
+
+    def write(self, folder: str | Path, kind: str = "simulation") -> Path:
+        """Write the files and the manifest into the existing folder ``folder`` (not atomic: for a
+        folder that is itself being staged, e.g. with the figures beside it)."""
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
         doc = {"summary": self.summary, "units": SUMMARY_UNITS, "config": self.config.to_dict(),
                "versions": self.meta}
         (folder / "summary.json").write_text(json.dumps(doc, indent=2))
@@ -158,15 +206,85 @@ class SimulationResult:
         data = np.column_stack([self.series[n] for n in names])
         header = ",".join(f"{n} [{UNITS.get(n, '-')}]" for n in names)
         np.savetxt(folder / "timeseries.csv", data, delimiter=",", header=header, comments="", fmt="%.10g")
+        folders.finish(folder, kind, samples=len(self.series["t"]), series=names)
         return folder
 
     @classmethod
     def load(cls, folder: str | Path) -> SimulationResult:
-        """Read a folder written by :meth:`save`."""
-        folder = Path(folder)
-        doc = json.loads((folder / "summary.json").read_text())
-        with np.load(folder / "timeseries.npz") as npz:
-            series = {k: npz[k] for k in npz.files}
-        return cls(config=from_dict(doc["config"]), series=series, summary=doc["summary"],
-                   meta=doc.get("versions", {}))
+        """Read a folder written by :meth:`save` (or an optimisation folder: its optimal trajectory).
 
+        The files are checked against the manifest, then the series against each other, the config
+        and the summary. Raises :class:`~longjump_ocp.folders.ResultFolderError`.
+        """
+        manifest, files = folders.read_folder(folder, LOADABLE_KINDS, SAVED_FILES)
+        doc = folders.json_file(folder, files, "summary.json", ("summary", "config"))
+        try:
+            config = from_dict(doc["config"])
+        except ConfigError as exc:
+            raise ResultFolderError(folder, f"config not valid ({exc})", "summary.json") from None
+        if load_config_text(files["config.yaml"]) != config:
+            raise ResultFolderError(folder, "differs from the config in summary.json", "config.yaml")
+        series = folders.npz_file(folder, files, "timeseries.npz")
+        summary = doc["summary"]
+        check_consistent(folder, series, summary, config, manifest)
+        _check_csv(folder, files["timeseries.csv"], series)
+        return cls(config=config, series=series, summary=summary, meta=doc.get("versions", {}))
+
+
+#: Manifest kinds whose folder holds a simulation result (an optimum carries its trajectory).
+LOADABLE_KINDS = ("simulation", "optimization")
+SAVED_FILES = ("summary.json", "config.yaml", "timeseries.csv", "timeseries.npz")
+_SUMMARY_KEYS = ("status", "ending", "reason", *SUMMARY_UNITS)
+
+
+def load_config_text(data: bytes) -> Config | None:
+    """The config of a ``config.yaml`` file's bytes; None when it does not parse."""
+    try:
+        return from_dict(yaml.safe_load(data.decode()))
+    except (ConfigError, ValueError, yaml.YAMLError):
+        return None
+
+
+def check_consistent(folder, series: dict, summary, config: Config, manifest: dict) -> None:
+    """Raise ResultFolderError unless series, summary and config describe one jump."""
+    def bad(problem: str, file: str = "timeseries.npz"):
+        raise ResultFolderError(folder, problem, file)
+
+    if not isinstance(summary, dict) or any(k not in summary for k in _SUMMARY_KEYS):
+        bad("summary lacks keys (status, ending, reason and every summary entry)", "summary.json")
+    if not series or "t" not in series:
+        bad("no time series 't'")
+    n = len(series["t"])
+    for name, v in series.items():
+        if v.ndim != 1 or len(v) != n or not np.issubdtype(v.dtype, np.number):
+            bad(f"series {name!r} has shape {v.shape}, expected ({n},) numbers like 't'")
+    if manifest.get("samples") not in (None, n) or set(manifest.get("series", series)) != set(series):
+        bad(f"{n} samples of {len(series)} series, the manifest says {manifest.get('samples')} of "
+            f"{len(manifest.get('series', []))}")
+    t = series["t"]
+    if n < 2 or not np.all(np.diff(t) > 0):
+        bad("time 't' does not increase")
+    # samples every output_step, then the exact end instant: n - 2 whole steps fit before t[-1]
+    h = config.simulation.output_step
+    if not (n - 2) * h <= t[-1] - t[0] + 1e-9 * h or (n - 1) * h < t[-1] - t[0] - 1e-9 * h:
+        bad(f"{n} samples over {t[-1] - t[0]:.6g} s do not fit the config's output_step {h:g} s")
+    if summary["status"] == "takeoff":
+        last = {"contact_time": t[-1], "takeoff_vx": series.get("vx", [np.nan])[-1],
+                "takeoff_vy": series.get("vy", [np.nan])[-1], "y_E": series.get("y", [np.nan])[-1]}
+        for key, v in last.items():
+            s = summary[key]
+            if not isinstance(s, float | int) or not np.isclose(s, v, rtol=1e-9, atol=1e-12):
+                bad(f"summary {key} = {s} but the last sample is {v:.10g}", "summary.json")
+
+
+def _check_csv(folder, data: bytes, series: dict) -> None:
+    """The CSV holds the same series: same header names, same sample count (values are %.10g)."""
+    lines = data.decode(errors="replace").splitlines()
+    names = [h.rsplit(" [", 1)[0] for h in lines[0].split(",")] if lines else []
+    if names != list(series) or len(lines) - 1 != len(series["t"]):
+        raise ResultFolderError(folder, f"{len(lines) - 1} rows of {len(names)} columns, the arrays have "
+                                f"{len(series['t'])} of {len(series)}", "timeseries.csv")
+    widths = {len(line.split(",")) for line in lines[1:]}
+    if widths != {len(names)}:
+        raise ResultFolderError(folder, f"rows of {sorted(widths)} columns, expected {len(names)}",
+                                "timeseries.csv")

@@ -1,7 +1,7 @@
 """The paper's parameter studies, run on the batch engine: grids over alpha0 and a second key, the
 optimal angle of attack along alpha0, and one-at-a-time changes.
 
-A study config is a model config (every section of MODEL.md, applied to every jump) plus a
+A study config is a model config (every model section, applied to every jump) plus a
 ``study`` section::
 
     study:
@@ -12,7 +12,10 @@ A study config is a model config (every section of MODEL.md, applied to every ju
       #                            {key: muscle.eccentric_enhancement, value: 1.4}]
 
 An axis is ``{key, start, stop, num}`` (evenly spaced, ends included) or ``{key, values: [...]}``;
-its key is any numeric model key. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
+its key is any numeric model key, and every value must lie in that key's allowed range
+(:data:`longjump_ocp.config.KEY_BOUNDS`). A study runs at most :data:`MAX_JUMPS` jumps (2 x 10^5, about a
+minute and a GB) and :data:`MAX_CHANGES` one-at-a-time changes; larger ones are refused with
+an estimate of their cost. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
 takeoff_angle_deg, energy_ratio [-] and contact_time [s]; cells without a take-off are NaN and
 their status says why. Every number is under error control (:func:`longjump_ocp.batch.run_checked`):
 ``method`` tells per cell whether it came from the batch kernel at its step, a refined step or IDAS,
@@ -33,8 +36,24 @@ from typing import Any
 import numpy as np
 import yaml
 
+from . import folders
 from .batch import METHODS, OUTPUTS, STATUS, TAKEOFF_CODES, run_checked
-from .config import PARAM_KEYS, Config, ConfigError, from_dict, load_with_section, parse_number
+from .config import (
+    PARAM_KEYS,
+    Bounds,
+    Config,
+    ConfigError,
+    check_entries,
+    from_dict,
+    key_value,
+    load_with_section,
+    model_key,
+    read_choice,
+    read_int,
+    read_list,
+    read_number,
+    short,
+)
 from .results import versions
 
 ALPHA = "touchdown.angle_of_attack"
@@ -43,15 +62,33 @@ GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 
 
 # --------------------------------------------------------------------------- study description
 
+#: Largest study: jumps on the batch engine. Measured (batch.step = 1 ms, golden refinement of
+#: alpha_opt included): 10^4 jumps of the Fig. 5 grid 2.1-3.3 s and 150 MB peak, 10^5 jumps 22 s and
+#: 660 MB peak, i.e. ~220 us and ~5.6 kB per jump; 2 x 10^5 jumps is about a GB and a minute.
+MAX_JUMPS = 200_000
+JUMP_SECONDS = 2.2e-4
+JUMP_BYTES = 5600
+MAX_CHANGES = 1000  #: one-at-a-time changes in one study
+
+
+def _cost(jumps: int) -> str:
+    """The up-front estimate of a study of ``jumps`` jumps, for the refusal message."""
+    return f"would need about {jumps * JUMP_BYTES / 1e9:.3g} GB / {jumps * JUMP_SECONDS / 60:.3g} min"
+
+
 @dataclass(frozen=True)
 class Axis:
-    """One swept config key and its values (config units)."""
+    """One swept config key and its values (config units), each within the key's allowed range."""
 
     key: str
     values: tuple[float, ...]
 
     def __post_init__(self):
-        object.__setattr__(self, "values", tuple(float(v) for v in self.values))  # plain floats: YAML
+        model_key("Axis.key", self.key)
+        vals = read_list(f"Axis({self.key}).values", list(self.values), MAX_JUMPS,
+                         why=_cost(len(self.values)))
+        object.__setattr__(self, "values", tuple(key_value(f"Axis({self.key}).values", self.key, v)
+                                                 for v in vals))  # plain floats: YAML
 
     def to_dict(self) -> dict:
         return {"key": self.key, "values": list(self.values)}
@@ -65,6 +102,17 @@ class Change:
     factor: float | None = None
     value: float | None = None
 
+    def __post_init__(self):
+        model_key("Change.key", self.key)
+        if (self.factor is None) == (self.value is None):
+            raise ConfigError(f"Change({self.key}): give exactly one of factor and value")
+        if self.factor is not None:
+            object.__setattr__(self, "factor", read_number(f"Change({self.key}).factor", self.factor,
+                                                           FACTOR_BOUNDS))
+        else:
+            object.__setattr__(self, "value", key_value(f"Change({self.key}).value", self.key,
+                                                        self.value))
+
     def apply(self, base: float) -> float:
         return base * self.factor if self.factor is not None else float(self.value)
 
@@ -77,12 +125,34 @@ class Change:
         return d
 
 
+#: A one-at-a-time factor (the result must also lie in the key's range; checked when run).
+FACTOR_BOUNDS = Bounds(1e-6, 1e6)
+KINDS = ("grid", "one_at_a_time")
+
+
 @dataclass(frozen=True)
 class Study:
     kind: str = "grid"
     x: Axis | None = None
     y: Axis | None = None
     changes: tuple[Change, ...] = ()
+
+    def __post_init__(self):
+        read_choice("study.kind", self.kind, KINDS)
+        if self.kind == "grid" and self.x is None:
+            raise ConfigError("study.x: missing; a grid study needs an x axis (and optionally y)")
+        if self.kind == "one_at_a_time" and not self.changes:
+            raise ConfigError("study.changes: missing; a one_at_a_time study needs changes")
+        jumps = self.jumps
+        if jumps > MAX_JUMPS:
+            raise ConfigError(f"study: {jumps} jumps; {_cost(jumps)}; at most {MAX_JUMPS} allowed")
+
+    @property
+    def jumps(self) -> int:
+        """How many jumps the study runs (before the golden refinement of alpha_opt)."""
+        if self.kind == "one_at_a_time":
+            return len(self.changes) + 1
+        return len(self.x.values) * (len(self.y.values) if self.y else 1)
 
     def to_dict(self) -> dict:
         d: dict[str, Any] = {"kind": self.kind}
@@ -96,73 +166,108 @@ class Study:
 
 
 def _key(where: str, key) -> str:
-    if key not in PARAM_KEYS:
-        raise ConfigError(f"{where} = {key!r}: must be a numeric model key, one of {', '.join(PARAM_KEYS)}")
-    return key
+    return model_key(where, key)
+
+
+AXIS_ENTRIES = ("key", "start", "stop", "num", "values")
 
 
 def _axis(name: str, spec) -> Axis:
     where = f"study.{name}"
-    if not isinstance(spec, dict):
-        raise ConfigError(f"{where} = {spec!r}: must be {{key, start, stop, num}} or {{key, values}}")
-    unknown = set(spec) - {"key", "start", "stop", "num", "values"}
-    if unknown:
-        raise ConfigError(f"{where}.{sorted(unknown)[0]}: unknown axis entry; "
-                          "allowed: key, start, stop, num, values")
-    key = _key(f"{where}.key", spec.get("key"))
+    spec = check_entries(where, spec, AXIS_ENTRIES, required=("key",),
+                         what="{key, start, stop, num} or {key, values}")
+    key = _key(f"{where}.key", spec["key"])
     if "values" in spec:
-        vals = spec["values"]
-        if not isinstance(vals, list) or not vals:
-            raise ConfigError(f"{where}.values = {vals!r}: must be a non-empty list of numbers")
-        values = tuple(parse_number(f"{where}.values", v) for v in vals)
+        if {"start", "stop", "num"} & set(spec):
+            raise ConfigError(f"{where}: give start, stop and num, or values, not both")
+        vals = read_list(f"{where}.values", spec["values"], MAX_JUMPS,
+                         why=_cost(_length(spec["values"])))
+        values = tuple(key_value(f"{where}.values[{i}]", key, v) for i, v in enumerate(vals))
     else:
         missing = [k for k in ("start", "stop", "num") if k not in spec]
         if missing:
             raise ConfigError(f"{where}: missing {missing[0]!r}; give start, stop and num, or values")
         num = spec["num"]
-        if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-            raise ConfigError(f"{where}.num = {num!r}: must be an integer >= 1")
-        start = parse_number(f"{where}.start", spec["start"])
-        stop = parse_number(f"{where}.stop", spec["stop"])
+        n = _length(num)
+        num = read_int(f"{where}.num", num, 1, MAX_JUMPS, "values along the axis", why=_cost(n))
+        start = key_value(f"{where}.start", key, spec["start"])
+        stop = key_value(f"{where}.stop", key, spec["stop"])
         values = tuple(float(v) for v in np.linspace(start, stop, num))
     return Axis(key, values)
 
 
+def _length(value) -> int:
+    """How many jumps an axis entry asks for (for the estimate in the refusal; 0 if unreadable)."""
+    if isinstance(value, (list, tuple)):
+        return len(value)
+    try:
+        return int(min(float(value), 1e18))
+    except (TypeError, ValueError, OverflowError):
+        return 0
+
+
+CHANGE_ENTRIES = ("key", "factor", "value")
+
+
 def _change(i: int, spec) -> Change:
     where = f"study.changes[{i}]"
-    if not isinstance(spec, dict) or "key" not in spec or ("factor" in spec) == ("value" in spec):
-        raise ConfigError(f"{where} = {spec!r}: must be {{key, factor}} or {{key, value}}")
+    spec = check_entries(where, spec, CHANGE_ENTRIES, required=("key",),
+                         what="{key, factor} or {key, value}")
+    if ("factor" in spec) == ("value" in spec):
+        raise ConfigError(f"{where} = {short(spec)}: must be {{key, factor}} or {{key, value}}")
     key = _key(f"{where}.key", spec["key"])
     if "factor" in spec:
-        return Change(key, factor=parse_number(f"{where}.factor", spec["factor"]))
-    return Change(key, value=parse_number(f"{where}.value", spec["value"]))
+        return Change(key, factor=read_number(f"{where}.factor", spec["factor"], FACTOR_BOUNDS,
+                                              "multiplies the key's value"))
+    return Change(key, value=key_value(f"{where}.value", key, spec["value"]))
+
+
+STUDY_ENTRIES = ("kind", "x", "y", "changes")
 
 
 def parse_study(data) -> Study:
     """Validate the ``study`` section (one-line :class:`ConfigError` on bad input)."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"study = {data!r}: must be a mapping with kind, x (and y) or changes")
-    unknown = set(data) - {"kind", "x", "y", "changes"}
-    if unknown:
-        raise ConfigError(f"study.{sorted(unknown)[0]}: unknown study entry; allowed: kind, x, y, changes")
-    kind = data.get("kind", "grid")
+    data = check_entries("study", data, STUDY_ENTRIES, what="with kind, x (and y) or changes")
+    kind = read_choice("study.kind", data.get("kind", "grid"), KINDS)
     if kind == "grid":
         if "x" not in data:
             raise ConfigError("study.x: missing; a grid study needs an x axis (and optionally y)")
-        return Study("grid", _axis("x", data["x"]), _axis("y", data["y"]) if "y" in data else None)
-    if kind == "one_at_a_time":
-        changes = data.get("changes")
-        if not isinstance(changes, list) or not changes:
-            raise ConfigError(f"study.changes = {changes!r}: must be a non-empty list of "
-                              "{key, factor} or {key, value}")
-        return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
-    raise ConfigError(f"study.kind = {kind!r}: must be grid or one_at_a_time")
+        if "changes" in data:
+            raise ConfigError("study.changes: only for kind: one_at_a_time")
+        x = _axis("x", data["x"])
+        y = _axis("y", data["y"]) if "y" in data else None
+        jumps = len(x.values) * (len(y.values) if y else 1)
+        if jumps > MAX_JUMPS:
+            raise ConfigError(f"study: x and y axes give {jumps} jumps; {_cost(jumps)}; "
+                              f"at most {MAX_JUMPS} allowed")
+        return Study("grid", x, y)
+    extra = sorted({"x", "y"} & set(data))
+    if extra:
+        raise ConfigError(f"study.{extra[0]}: only for kind: grid")
+    changes = read_list("study.changes", data.get("changes"), MAX_CHANGES,
+                        "{key, factor} or {key, value}")
+    return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
 
 
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
     cfg, section = load_with_section(path, "study", "configs/fig5.yaml", overrides)
-    return cfg, parse_study(section)
+    study = parse_study(section)
+    check_study_cost(cfg, study)
+    return cfg, study
+
+
+def check_study_cost(cfg: Config, study: Study) -> None:
+    """Refuse a study whose batch-engine run would take too long at ``cfg``'s ``batch.step``: the
+    time per jump grows as 1 / step (measured ~210 us per jump at 1 ms), so at most
+    ``MAX_JUMPS * step / 1 ms`` jumps are allowed below the default step."""
+    scale = max(1.0, 1e-3 / cfg.batch.step)
+    allowed = int(MAX_JUMPS / scale)
+    if study.jumps > allowed:
+        minutes = study.jumps * JUMP_SECONDS * scale / 60
+        raise ConfigError(f"study: {study.jumps} jumps at batch.step = {cfg.batch.step:g} s would need "
+                          f"about {study.jumps * JUMP_BYTES / 1e9:.3g} GB / {minutes:.3g} min; at most "
+                          f"{allowed} jumps allowed at this step")
 
 
 # --------------------------------------------------------------------------- running
@@ -262,9 +367,24 @@ class StudyResult:
             d["changes"] = ["baseline"] + [c.label() for c in self.study.changes]
         return d
 
+    def shape(self) -> tuple[int, ...]:
+        """Shape of every result array: (ny, nx), (nx,) or (n_changes + 1,)."""
+        if self.study.kind == "one_at_a_time":
+            return (len(self.study.changes) + 1,)
+        nx = len(self.study.x.values)
+        return (len(self.study.y.values), nx) if self.study.y else (nx,)
+
     def save(self, folder: str | Path) -> Path:
+        """Write ``study.json``, ``study.npz`` and ``config.yaml`` atomically (whole or not at all,
+        see :mod:`longjump_ocp.folders`); returns the folder."""
+        with folders.staging(folder) as tmp:
+            self.write(tmp)
+        return Path(folder)
+
+    def write(self, folder: str | Path) -> Path:
+        """The files and their manifest into the existing ``folder`` (not atomic: for a folder that
+        is itself staged, with figures or inside a larger result)."""
         folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
         doc = self.to_json_dict()
         doc.update({"config": self.config.to_dict(), "study": self.study.to_dict(), "versions": self.meta})
         (folder / "study.json").write_text(json.dumps(doc, indent=2))
@@ -272,17 +392,56 @@ class StudyResult:
         cfg = self.config.to_dict()
         cfg["study"] = self.study.to_dict()
         (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        folders.finish(folder, "study", shape=list(self.shape()))
         return folder
 
     @classmethod
     def load(cls, folder: str | Path) -> StudyResult:
-        folder = Path(folder)
-        doc = json.loads((folder / "study.json").read_text())
-        with np.load(folder / "study.npz") as z:
-            arrays = {k: z[k] for k in z.files}
-        status = arrays.pop("status")
-        return cls(config=from_dict(doc["config"]), study=parse_study(doc["study"]), results=arrays,
-                   status=status, alpha_opt=_none_to_nan(doc["alpha_opt"]), meta=doc.get("versions", {}))
+        """Read a folder written by :meth:`save`, checked against its manifest, the axes against the
+        array shapes and the JSON copy of the results against the arrays. Raises
+        :class:`~longjump_ocp.folders.ResultFolderError`."""
+        manifest, files = folders.read_folder(folder, ("study",), ("study.json", "study.npz", "config.yaml"))
+        doc = folders.json_file(folder, files, "study.json", ("config", "study", "results", "status",
+                                                              "alpha_opt"))
+        try:
+            res = cls(config=from_dict(doc["config"]), study=parse_study(doc["study"]), results={},
+                      status=np.zeros(0), alpha_opt=_none_to_nan(doc["alpha_opt"]),
+                      meta=doc.get("versions", {}))
+        except ConfigError as exc:
+            raise folders.ResultFolderError(folder, f"config or study not valid ({exc})",
+                                            "study.json") from None
+        arrays = folders.npz_file(folder, files, "study.npz")
+        _check_arrays(folder, arrays, res.shape(), manifest, doc)
+        res.status = arrays.pop("status")
+        res.results = arrays
+        return res
+
+
+def _check_arrays(folder, arrays: dict, shape: tuple, manifest: dict, doc: dict) -> None:
+    """Raise ResultFolderError unless the arrays have the study's shape and match the JSON copy."""
+    def bad(problem: str, file: str = "study.npz"):
+        raise folders.ResultFolderError(folder, problem, file)
+
+    missing = [k for k in ("status", *OUTPUTS) if k not in arrays]
+    if missing:
+        bad(f"missing arrays {', '.join(missing)}")
+    if manifest.get("shape") != list(shape):
+        bad(f"the axes give shape {shape}, the manifest says {manifest.get('shape')}", "study.json")
+    for k, a in arrays.items():
+        if a.shape != shape or not np.issubdtype(a.dtype, np.number):
+            bad(f"array {k!r} has shape {a.shape}, the study's axes give {shape}")
+    for k in OUTPUTS:
+        try:
+            copy = np.asarray(_none_to_nan(doc["results"][k]), dtype=float)
+        except (KeyError, TypeError, ValueError):
+            bad(f"results.{k} missing or not numbers", "study.json")
+        if copy.shape != shape or not np.array_equal(copy, arrays[k], equal_nan=True):
+            bad(f"results.{k} differs from study.npz", "study.json")
+    if np.asarray(doc["status"]).shape != shape or not np.array_equal(doc["status"], arrays["status"]):
+        bad("status differs from study.npz", "study.json")
+    rows = shape[0] if len(shape) == 2 else 1
+    if not isinstance(doc["alpha_opt"], list) or len(doc["alpha_opt"]) not in (0, rows):
+        bad(f"alpha_opt has {len(doc['alpha_opt'])} entries for shape {shape}", "study.json")
 
 
 def _nan_to_none(obj):

@@ -86,35 +86,38 @@ def test_stiff_tendon_cell_is_refined_instead_of_a_wrong_distance():
     assert res.to_json_dict()["method_counts"] == res.method_counts()  # saved with the study
 
 
-@pytest.mark.parametrize("key, value", [("body.mass", 1e-3), ("muscle.max_stress", 1.0),
-                                        ("body.mass", 1e-300)])
-def test_out_of_control_jumps_get_the_idas_answer_or_a_failure_status(key, value):
-    # was: -4070 m; a 3.28 m take-off where IDAS stops at the eccentric limit; a take-off with a
-    # null distance and no reason
-    cfg = DEFAULT.replace(**{key: value})
+@pytest.mark.parametrize("changes", [
+    {"body.mass": 0.01}, {"muscle.max_stress": 1000.0},
+    {"body.mass": 0.01, "elastic.modulus": 1e12, "muscle.tendon_compliance": 0.01, "touchdown.speed": 100}])
+def test_out_of_control_jumps_are_refined_or_get_the_idas_answer(changes):
+    # was (at values the config now refuses): -4070 m for body.mass = 1e-3, a 3.28 m take-off
+    # where IDAS stops for muscle.max_stress = 1; at the allowed ends the fixed step still fails:
+    # not_long_jump where IDAS jumps 5.54 m, 3.29 m for 3.39 m
+    cfg = DEFAULT.replace(**changes)
     out = _one(cfg)
-    ref = simulate(cfg).summary  # what the fallback ran
-    status = STATUS[int(out["status"][0])]
-    if ref["status"] == "takeoff":
-        assert status == ref["ending"] and out["distance"][0] == pytest.approx(ref["distance"], rel=5e-3)
-    else:
-        assert status == ref["status"] and math.isnan(out["distance"][0])
-    assert METHODS[int(out["method"][0])] == "idas"
-    assert out["reason"][0] and "(idas)" in out["reason"][0]
+    ref = simulate(cfg).summary
+    assert METHODS[int(out["method"][0])] != "batch"
+    assert STATUS[int(out["status"][0])] == ref["ending"]
+    assert out["distance"][0] == pytest.approx(ref["distance"], rel=5e-3)
 
 
 def test_a_non_finite_kernel_state_is_never_a_takeoff():
-    cfg = DEFAULT.replace(**{"body.mass": 1e-300})
-    out = BatchEngine.for_config(cfg).run(np.asarray(cfg.vector())[:, None], 0.5, 30.0)
+    # was: a take-off with a null (-inf) distance and no reason, for body.mass = 1e-300 (now
+    # refused by the config; the kernel takes raw parameter vectors, so it must still guard)
+    P = np.asarray(DEFAULT.vector(), dtype=float)[:, None]
+    P[PARAM_KEYS.index("body.mass")] = 1e-300
+    out = BatchEngine.for_config(DEFAULT).run(P, 0.5, 30.0)
     assert STATUS[int(out["status"][0])] == "numerical_failure" and math.isnan(out["distance"][0])
+    out = run_checked(DEFAULT, P)  # IDAS cannot take it either (not a valid config): unresolved
+    assert STATUS[int(out["status"][0])] == "unresolved" and math.isnan(out["distance"][0])
+    assert "ConfigError" in out["reason"][0]
 
 
 @pytest.mark.parametrize("speed", [3.0, 0.1])
 def test_backward_takeoffs_are_not_long_jumps(speed):
     # was: distance -1.72 m at 146 deg (3 m/s) and -1.03 m (0.1 m/s), counted as take-offs
     cfg = DEFAULT.replace(**{"touchdown.angle_of_attack": 30, "touchdown.speed": speed})
-    ref = simulate(cfg).summary
-    assert not_long_jump_reason(ref) is not None  # IDAS: it leaves the ground, but not forward
+    assert simulate(cfg).status == NOT_LONG_JUMP  # IDAS: it leaves the ground, but not forward
     for out in (_one(cfg), BatchEngine.for_config(cfg).run(np.asarray(cfg.vector())[:, None], 0.5, 30.0)):
         assert STATUS[int(out["status"][0])] == NOT_LONG_JUMP
         assert all(math.isnan(out[k][0]) for k in ("distance", "takeoff_angle_deg", "energy_ratio"))
@@ -145,7 +148,7 @@ def test_every_idas_status_maps_onto_a_batch_status_with_its_reason(monkeypatch,
         return SimpleNamespace(summary=summary)
 
     monkeypatch.setattr(sys.modules["longjump_ocp.simulate"], "simulate", fake)
-    cfg = DEFAULT.replace(**{"body.mass": 1e-3})  # out of control at every step: IDAS decides
+    cfg = DEFAULT.replace(**{"body.mass": 0.01})  # out of control at every step: IDAS decides
     out = _one(cfg)
     assert STATUS[int(out["status"][0])] == code and METHODS[int(out["method"][0])] == "idas"
     assert math.isnan(out["distance"][0])
@@ -159,7 +162,7 @@ def test_an_idas_exception_leaves_the_jump_unresolved_with_its_cause(monkeypatch
         raise AttributeError("'NoneType' object has no attribute 't'")
 
     monkeypatch.setattr(sys.modules["longjump_ocp.simulate"], "simulate", broken)
-    out = _one(DEFAULT.replace(**{"body.mass": 1e-3}))
+    out = _one(DEFAULT.replace(**{"body.mass": 0.01}))
     assert STATUS[int(out["status"][0])] == "unresolved" and math.isnan(out["distance"][0])
     assert "AttributeError" in out["reason"][0] and "h/16" in out["reason"][0]
 

@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 
 from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import BatchEngine
-from longjump_ocp.model import not_long_jump_reason
+from longjump_ocp.model import NOT_LONG_JUMP
 from longjump_ocp.optimize import load_problem, optimize
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -66,7 +66,7 @@ def test_spring_mass_batch_agrees_with_idas():
     out = BatchEngine.for_config(base).run(np.array([c.vector() for c in cfgs]).T, 0.5, 30.0)
     for c, d in zip(cfgs, out["distance"], strict=True):
         ref = simulate(c).summary
-        if not_long_jump_reason(ref) is not None:  # backward: no distance, in every layer
+        if ref["status"] == NOT_LONG_JUMP:  # backward: no distance, in every layer
             assert np.isnan(d)
             continue
         assert d == pytest.approx(ref["distance"], rel=1e-3)
