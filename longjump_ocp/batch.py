@@ -30,20 +30,20 @@ error indicators, computed in the kernel:
 - the sum over the steps of a local error estimate of the mechanics (the same stages with a
   second set of second-order weights), in units of the leg length and the touch-down speed.
 
-A kernel take-off that leaves the ground backward or lands behind the foot is ``not_long_jump``
-(the shared rule of :func:`longjump_ocp.model.not_long_jump_reason`); one with a non-finite state
-or output is ``numerical_failure``. :func:`run_checked` (used by the studies) accepts a jump when
-its defect and mismatch are within :data:`ENERGY_TOL` and :data:`MISMATCH_TOL`, its state is
-finite and, where its local error sum exceeds :data:`LOCAL_SCREEN`, a run at 2h gives the same
-ending and distance (step doubling, :data:`DOUBLING_TOL`); the others are re-integrated with h/4,
-then h/16, and what still fails by IDAS (:func:`longjump_ocp.simulate`). IDAS's answer is taken as it is: a
-take-off with its numbers, or its status (``eccentric_limit``, ``integrator_failure``,
-``knee_collapse``, ...) with its reason; a jump on which IDAS raises is ``unresolved``. Each jump's
-``method`` says which integration its numbers come from (:data:`METHODS`). On the Fig. 5 grid
-every jump is accepted at the 1 ms step. The tolerances are calibrated against IDAS, not error
-bounds: designs combining several values far outside the paper's ranges can slip past the
-indicators by ~1 % in distance; ``run_checked(..., doubling=True)`` verifies every jump by step
-doubling instead (about 1.5x the time).
+A kernel take-off that leaves the ground backward or lands behind the foot is ``not_long_jump`` (the
+shared rule of :func:`longjump_ocp.model.not_long_jump_reason`); one with a non-finite state or
+output is ``numerical_failure``. :func:`run_checked` (used by the studies) accepts a jump when its
+defect and mismatch are within :data:`ENERGY_TOL` and :data:`MISMATCH_TOL`, its state is finite and,
+where its local error sum exceeds :data:`LOCAL_SCREEN`, a run at 2h gives the same ending and
+distance (step doubling, :data:`DOUBLING_TOL`); the others are re-integrated with h/4, then h/16
+(each verified by step doubling), and what still fails by IDAS (:func:`longjump_ocp.simulate`).
+IDAS's answer is taken as it is: a take-off with its numbers, or its status (``eccentric_limit``,
+``integrator_failure``, ``knee_collapse``, ...) with its reason; a jump on which IDAS raises is
+``unresolved``. Each jump's ``method`` says which integration its numbers come from
+(:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step. The tolerances are
+calibrated against IDAS, not error bounds: designs combining several values far outside the paper's
+ranges can slip past the indicators by ~1 % in distance; ``run_checked(..., doubling=True)``
+verifies every jump by step doubling instead (about 1.5x the time).
 
 Every jump comes back with a status code (:data:`STATUS`); only take-offs carry numbers, the rest NaN.
 """
@@ -548,7 +548,8 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
     The jumps run on the batch engine with ``cfg.batch.step`` h. A jump whose energy-balance
     defect exceeds :data:`ENERGY_TOL`, whose force mismatch exceeds :data:`MISMATCH_TOL`, whose
     state became non-finite, or whose summed local error exceeds :data:`LOCAL_SCREEN` and whose
-    distance at 2h differs (:data:`DOUBLING_TOL`) is re-run with h/4, then h/16, then by IDAS
+    distance at 2h differs (:data:`DOUBLING_TOL`) is re-run with h/4, then h/16 (there every jump
+    is verified by step doubling), then by IDAS
     (:func:`longjump_ocp.simulate`, with ``cfg``'s settings), whose answer is taken: a take-off
     with its numbers, or its own status with its reason (``eccentric_limit``,
     ``integrator_failure``, ...); a jump on which IDAS raises is ``unresolved``. Everything that is
@@ -579,7 +580,8 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
             break
         h = eng.h / div
         fine = eng.run(P[:, todo], t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, h=h)
-        ok = _accepted(fine, np.arange(todo.size)) & _verified(eng, P[:, todo], fine, h, sim, screen)
+        # a jump that needed a finer step is suspect: it is always verified by step doubling
+        ok = _accepted(fine, np.arange(todo.size)) & _verified(eng, P[:, todo], fine, h, sim, -np.inf)
         for k, j in enumerate(todo):
             _copy_jump(out, j, fine, k)
             method[j] = level

@@ -113,6 +113,27 @@ def test_a_non_finite_kernel_state_is_never_a_takeoff():
     assert "ConfigError" in out["reason"][0]
 
 
+FOUND = [  # designs where the 1 ms step was off while energy and force balance looked fine
+    {"touchdown.angle_of_attack": 54.5, "touchdown.speed": 20.0, "touchdown.vertical_speed": -2.0,
+     "body.mass": 5.0, "muscle.area_ratio": 141.42, "muscle.fibre_length_ratio": 0.8440625,
+     "muscle.tendon_compliance": 0.05, "elastic.modulus": 1e7, "muscle.max_stress": 316227.8,
+     "muscle.eccentric_enhancement": 3.0, "muscle.pe_area_fraction": 0.375, "muscle.mass": 4.472},
+    {"touchdown.angle_of_attack": 76.77, "touchdown.speed": 1.205, "touchdown.vertical_speed": 0.2777,
+     "body.mass": 13.28, "muscle.area_ratio": 191.6, "muscle.fibre_length_ratio": 0.4693,
+     "muscle.tendon_compliance": 0.2841, "elastic.modulus": 2.528e9, "muscle.max_stress": 48102.0,
+     "muscle.eccentric_enhancement": 2.4387, "muscle.pe_area_fraction": 0.3674, "muscle.mass": 1.2826},
+]
+
+
+@pytest.mark.parametrize("design", FOUND, ids=["fast_light", "slow_knee_extension"])
+def test_slowly_built_errors_are_caught_by_step_doubling(design):
+    # was: 18.29 m for 17.87 m (2.4 %), and 0.41 m for 0.59 m (a knee extension 0.2 s early)
+    cfg = EXACT.replace(**design)
+    out = _one(cfg)
+    assert METHODS[int(out["method"][0])] != "batch"
+    _assert_agrees(out, 0, cfg, design)
+
+
 @pytest.mark.parametrize("speed", [3.0, 0.1])
 def test_backward_takeoffs_are_not_long_jumps(speed):
     # was: distance -1.72 m at 146 deg (3 m/s) and -1.03 m (0.1 m/s), counted as take-offs
