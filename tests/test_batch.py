@@ -26,10 +26,11 @@ def _compare(engine, cfgs):
     out = _run(engine, cfgs)
     for i, cfg in enumerate(cfgs):
         ref = simulate(cfg).summary
+        code = int(out["status"][i])
         if ref["status"] == NOT_LONG_JUMP:  # IDAS: leaves the ground backward or behind the foot
+            assert STATUS[code] == NOT_LONG_JUMP and np.isnan(out["distance"][i]), cfg.touchdown
             continue
         assert ref["status"] == "takeoff"
-        code = int(out["status"][i])
         assert code in (1, 2), STATUS[code]
         # within 0.1 % (of the distance, or of 1 m for jumps that barely leave the foot)
         scale = max(abs(ref["distance"]), 1.0)

@@ -66,7 +66,8 @@ def test_spring_mass_batch_agrees_with_idas():
     out = BatchEngine.for_config(base).run(np.array([c.vector() for c in cfgs]).T, 0.5, 30.0)
     for c, d in zip(cfgs, out["distance"], strict=True):
         ref = simulate(c).summary
-        if ref["status"] == NOT_LONG_JUMP:  # backward: IDAS gives no distance
+        if ref["status"] == NOT_LONG_JUMP:  # backward: no distance, in every layer
+            assert np.isnan(d)
             continue
         assert d == pytest.approx(ref["distance"], rel=1e-3)
 
