@@ -60,7 +60,8 @@ def _nest(flat: dict) -> dict:
 
 
 def _run(capsys, argv: list[str]) -> tuple[int, str, str]:
-    faulthandler.dump_traceback_later(TIME_LIMIT, exit=True, file=sys.__stderr__)  # a hang ends the test run, loudly
+    # a hang ends the whole test run, loudly, with the stacks of every thread
+    faulthandler.dump_traceback_later(TIME_LIMIT, exit=True, file=sys.__stderr__)
     try:
         code = main(argv)
     finally:
