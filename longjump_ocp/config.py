@@ -656,6 +656,11 @@ def _parse_yaml(text: str, where: str) -> Any:
         raise ConfigError(f"{where}: not valid YAML{at} ({problem})") from None
     except RecursionError:
         raise ConfigError(f"{where}: nested too deeply to read") from None
+    except ConfigError:
+        raise
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits (Python's conversion limit)
+        detail = " ".join(str(exc).split(":")[0].split())[:MAX_SHOWN]
+        raise ConfigError(f"{where}: a value cannot be read ({detail})") from None
 
 
 def _path_text(path: str | Path) -> str:
@@ -787,13 +792,25 @@ MAX_CONTROL_KNOTS = 100_000  #: knots of one control profile (a collocation mesh
 MIN_KNOT_SPACING = 1e-9  #: [s] closer knots than this cannot be told apart by the simulation
 
 
+def control_key(where: str, key: str, cfg: Config) -> None:
+    """Refuse a numeric model key that cannot vary over the contact (one-line ConfigError)."""
+    if key.startswith("touchdown.") or key == "activation.preactivation":
+        raise ConfigError(f"{where}: {key} sets the touch-down state only; a profile over the contact "
+                          "would have no effect")
+    if key.startswith("activation.") and not cfg.activation.dynamics:
+        raise ConfigError(f"{where}: {key} acts only with activation.dynamics = true (without it the "
+                          "muscle is fully active throughout)")
+
+
 def check_controls(cfg: Config, controls: dict | None, where: str = "controls") -> None:
     """Check piecewise-constant control profiles ``{key: (knots, values)}`` for :func:`simulate`.
 
-    ``key`` must be a numeric model key; ``knots`` a 1-D list of finite times [s] strictly
-    increasing from 0 (at most :data:`MAX_CONTROL_KNOTS`); ``values`` 1-D with one value per knot or
-    one per interval (``len(knots) - 1``), each within the key's allowed range (and the config with
-    it must be valid). One-line ConfigError naming ``where`` otherwise.
+    ``key`` must be a numeric model key that acts during the contact (not a touch-down value such as
+    ``touchdown.speed``; an ``activation`` key only with ``activation.dynamics``); ``knots`` a 1-D
+    list of finite times [s] strictly increasing from 0 (at most :data:`MAX_CONTROL_KNOTS`);
+    ``values`` 1-D with one value per knot or one per interval (``len(knots) - 1``), each within the
+    key's allowed range (and the config with it must be valid). One-line ConfigError naming
+    ``where`` otherwise.
     """
     if controls is None:
         return
@@ -802,6 +819,7 @@ def check_controls(cfg: Config, controls: dict | None, where: str = "controls") 
     for key, profile in controls.items():
         at = f"{where}[{short(key)}]"
         model_key(f"{where} key", key)
+        control_key(at, key, cfg)
         if not isinstance(profile, (tuple, list)) or len(profile) != 2:
             raise ConfigError(f"{at} = {short(profile)}: must be a pair (knots, values)")
         knots, values = _vector(f"{at} knots", profile[0]), _vector(f"{at} values", profile[1])
@@ -825,7 +843,9 @@ def _vector(where: str, value: Any) -> np.ndarray:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(f"{where} = {short(value)}: must be a 1-D list of numbers") from None
-    if a.ndim != 1 or (a.size and np.asarray(value).dtype == bool):
+    if a.size and np.asarray(value).dtype == bool:
+        raise ConfigError(f"{where} = {short(value)}: must be a 1-D list of numbers, not true/false")
+    if a.ndim != 1:
         raise ConfigError(f"{where} = {short(value)}: must be a 1-D list of numbers (got {a.ndim}-D)")
     if not np.all(np.isfinite(a)):
         raise ConfigError(f"{where} = {short(a.tolist())}: must be finite numbers")

@@ -49,6 +49,7 @@ from .config import (
     ConfigError,
     Entry,
     check_entries,
+    control_key,
     key_value,
     label,
     load_with_section,
@@ -278,6 +279,7 @@ def parse_problem(data, cfg: Config) -> Problem:
     for key, spec in ctrl.items():
         where = f"optimize.controls.{label(key)}"
         model_key(where, key)
+        control_key(where, key, cfg)
         if key in by_key:
             raise ConfigError(f"{where}: already a decision; a key is a decision or a control")
         lo, hi, _ = _bounds_of(where, key, spec, cfg, entries=("min", "max"))

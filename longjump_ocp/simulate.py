@@ -373,17 +373,26 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
                 hits = [h for h in hits if h[0] is not None]
                 if hits:
                     end, which = min(hits, key=lambda h: h[0].t)
+                    if end.t > t_max * (1 + 1e-12):  # the chunk ran past t_max: too late
+                        return _no_takeoff(run, points)
                     return _finish(run, points + [end], EVENT_NAMES[which])
                 return _assemble(run, points, "integrator_failure", None,
                                  f"IDAS failed at t = {a.t * 1e3:.3f} ms while locating "
                                  f"{', '.join(EVENT_NAMES[i] for i in crossed)}")
+            if pt.t > t_max * (1 + 1e-12):  # nothing happened up to t_max
+                return _no_takeoff(run, points)
             loaded = loaded or g[0] > 0
             points.append(pt)
             g_prev = g
         if len(new) < _CHUNK:
             return _failed(run, points, g_prev, loaded)
-    return _assemble(run, points, "no_takeoff", None,
-                     f"no take-off within simulation.t_max = {t_max:g} s")
+    return _no_takeoff(run, points)
+
+
+def _no_takeoff(run: _Run, points: list[_Point]) -> SimulationResult:
+    """No event up to simulation.t_max: the trajectory up to the last grid point before it."""
+    t_max = run.cfg.simulation.t_max
+    return _assemble(run, points, "no_takeoff", None, f"no take-off within simulation.t_max = {t_max:g} s")
 
 
 def _failed(run: _Run, points: list[_Point], g_prev: np.ndarray, loaded: bool) -> SimulationResult:

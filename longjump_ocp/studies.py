@@ -141,6 +141,9 @@ class Study:
         read_choice("study.kind", self.kind, KINDS)
         if self.kind == "grid" and self.x is None:
             raise ConfigError("study.x: missing; a grid study needs an x axis (and optionally y)")
+        if self.kind == "grid" and self.y is not None and self.y.key == self.x.key:
+            raise ConfigError(f"study.y.key = {self.y.key}: must differ from study.x.key (one key cannot "
+                              "take two values in one jump)")
         if self.kind == "one_at_a_time" and not self.changes:
             raise ConfigError("study.changes: missing; a one_at_a_time study needs changes")
         jumps = self.jumps

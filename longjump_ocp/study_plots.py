@@ -348,8 +348,9 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
 def save_study_figures(res, folder, fmt="png", dpi=150) -> list[Path]:
     """Write a study's figures as ``<name>.<fmt>`` into ``folder`` (created if missing).
 
-    2-D grid: ``distance``, ``energy_ratio``, ``takeoff_angle`` as contours (paper Fig. 5A/B/C) and
-    ``alpha_opt`` when the study has a finite alpha_opt; 1-D grid: the same three as lines;
+    2-D grid: ``distance``, ``energy_ratio``, ``takeoff_angle`` as contours (paper Fig. 5A/B/C; not
+    for a grid with a single row or column) and ``alpha_opt`` when the study has a finite alpha_opt;
+    1-D grid: the same three as lines;
     one-at-a-time: ``one_at_a_time``.
 
     Returns:
@@ -362,7 +363,9 @@ def save_study_figures(res, folder, fmt="png", dpi=150) -> list[Path]:
         jobs = [("one_at_a_time", lambda: one_at_a_time_bars(res))]
     else:
         draw = contour if res.study.y is not None else line
-        jobs = [(stem, lambda q=q: draw(res, q)) for q, stem in _FILES]
+        # a contour needs two values on each axis: a 2-D grid with a single row or column has none
+        flat = res.study.y is not None and min(len(res.study.x.values), len(res.study.y.values)) < 2
+        jobs = [] if flat else [(stem, lambda q=q: draw(res, q)) for q, stem in _FILES]
         if res.study.y is not None and res.study.x.key == ALPHA and _alpha_opt_points(res)[0].size:
             jobs.append(("alpha_opt", lambda: alpha_opt_curve(res)))
     paths = []

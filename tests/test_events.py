@@ -270,3 +270,12 @@ def test_a_tiny_speed_gives_no_optimum():
     assert not res.ok and res.summary["status"] == "failed"
     assert res.summary["distance"] is None and res.summary["decision"] is None
     assert "re-simulates with IDAS as not_long_jump: not a long jump" in res.summary["reason"]
+
+
+def test_a_takeoff_after_t_max_is_no_takeoff():
+    # Fig. 2 takes off at 108.136 ms; the detection chunks may run up to 5 ms past t_max
+    before = simulate(load_config(CONFIGS / "fig2.yaml", {"simulation.t_max": 0.1081}))
+    assert before.status == "no_takeoff" and before.summary["distance"] is None
+    assert before.series["t"][-1] <= 0.1081 + 1e-12
+    after = simulate(load_config(CONFIGS / "fig2.yaml", {"simulation.t_max": 0.1082}))
+    assert after.status == "takeoff" and after.summary["contact_time"] == pytest.approx(0.108136, abs=1e-6)

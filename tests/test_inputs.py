@@ -553,3 +553,48 @@ def test_any_file_text_gives_a_config_or_a_one_line_config_error(tmp_path_factor
         load_config(path)
     except ConfigError as exc:
         assert "\n" not in str(exc)
+
+
+# ----------------------------------------------------------------- found by a fresh-eyes trial
+
+def test_an_integer_beyond_pythons_conversion_limit_is_one_line(tmp_path):
+    digits = "9" + "0" * 4400  # int(str) refuses more than 4300 digits
+    path = _write(tmp_path, f"touchdown:\n  speed: {digits}\n")
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    _one_line(info, str(path), "cannot be read")
+    with pytest.raises(ConfigError) as info:
+        load_config(None, [f"touchdown.speed={digits}"])
+    _one_line(info, "touchdown.speed")
+
+
+def test_one_key_on_both_axes_is_refused():
+    with pytest.raises(ConfigError) as info:
+        parse_study({"kind": "grid", "x": {"key": "touchdown.angle_of_attack", "values": [50, 60]},
+                     "y": {"key": "touchdown.angle_of_attack", "values": [60]}})
+    _one_line(info, "study.y.key", "must differ")
+
+
+@pytest.mark.parametrize("key, dynamics", [("touchdown.speed", True), ("touchdown.angle_of_attack", False),
+                                           ("activation.preactivation", True),
+                                           ("activation.excitation", False)])
+def test_a_control_that_could_have_no_effect_is_refused(key, dynamics):
+    cfg = load_config(None, {"activation.dynamics": dynamics})
+    value = float(cfg.get(key))
+    with pytest.raises(ConfigError) as info:
+        simulate(cfg, controls={key: ([0.0, 0.05], [value])})
+    _one_line(info, key)
+    problem = {"decision": {"touchdown.angle_of_attack": {"min": 55, "max": 70}},
+               "controls": {key: {"min": value, "max": value + 0.5 * abs(value) + 0.1}}}
+    if key != "touchdown.angle_of_attack":
+        with pytest.raises(ConfigError) as info:
+            parse_problem(problem, cfg)
+        _one_line(info, "optimize.controls")
+
+
+def test_a_control_that_varies_during_the_contact_changes_the_jump():
+    # the one control the refusal above must not catch: with dynamics, the excitation acts
+    cfg = load_config(None, {"activation.dynamics": True})
+    plain = simulate(cfg).summary["distance"]
+    weak = simulate(cfg, controls={"activation.excitation": ([0.0, 0.02], [1.0, 0.3])}).summary["distance"]
+    assert weak < plain - 0.01

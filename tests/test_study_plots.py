@@ -328,3 +328,10 @@ def test_a_small_real_study_plots(tmp_path):
     assert [p.name for p in paths] == ["distance.png", "energy_ratio.png", "takeoff_angle.png",
                                        "alpha_opt.png"]
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_a_grid_with_a_single_row_writes_its_figures_without_contours(tmp_path):
+    study = Study("grid", Axis("touchdown.angle_of_attack", (55.0, 65.0)), Axis("touchdown.speed", (9.0,)))
+    res = run_study(load_config(None), study)
+    names = {p.stem for p in study_plots.save_study_figures(res, tmp_path)}
+    assert "distance" not in names and names <= {"alpha_opt"}
