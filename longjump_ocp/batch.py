@@ -50,7 +50,9 @@ Every jump comes back with a status code (:data:`STATUS`); only take-offs carry 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -378,7 +380,9 @@ class BatchEngine:
     def initial_states(self, P: np.ndarray) -> np.ndarray:
         n = P.shape[1]
         X0, Z0 = (np.asarray(a) for a in _mapped(self.model.initial, n)(P))
-        Z0 = np.asarray(_mapped_alg(self.model, n)(Z0, X0, P))
+        # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
+        # run_checked hands on; the rootfinder's console warnings would say no more
+        Z0 = np.asarray(_quietly(_mapped_alg(self.model, n), Z0, X0, P))
         S = np.zeros((self.ns, n))
         S[_X:], S[_V], S[_ACTIVE] = X0, Z0, 1.0
         return S
@@ -492,6 +496,62 @@ MISMATCH_TOL = 1e-2
 REFINEMENTS = (4, 16)
 #: How each jump's numbers were obtained (``method`` codes of :func:`run_checked`).
 METHODS = ("batch", "batch_h/4", "batch_h/16", "idas")
+#: The box of parameter values in which the indicators' tolerances were calibrated: ``key: (lo, hi)``
+#: over :data:`~longjump_ocp.config.PARAM_KEYS`, inclusive. The first twelve keys are the ranges
+#: varied jointly in the calibration (~3000 random designs against IDAS; the ``MODERATE`` ranges of
+#: tests/test_batch_checked.py: a factor ~4 about the defaults, the paper's ranges for the angle of
+#: attack and the speeds); the other keys were held at their defaults there, and their box is a
+#: factor ~4 about the default (scale parameters) or a plausible range for fractions and angles, as
+#: checked by the whole-range tests. A jump with any parameter outside the box is always verified
+#: by step doubling (:func:`run_checked`), whatever its local error screen says.
+CALIBRATED: dict[str, tuple[float, float]] = {
+    "touchdown.angle_of_attack": (40.0, 85.0),
+    "touchdown.speed": (2.0, 13.0),
+    "touchdown.vertical_speed": (-1.0, 0.5),
+    "body.mass": (20.0, 320.0),
+    "muscle.area_ratio": (25.0, 400.0),
+    "muscle.fibre_length_ratio": (0.04, 0.6),
+    "muscle.tendon_compliance": (0.25, 4.0),
+    "elastic.modulus": (4e8, 6e9),
+    "muscle.max_stress": (7.5e4, 1.2e6),
+    "muscle.eccentric_enhancement": (1.2, 2.6),
+    "muscle.pe_area_fraction": (0.0, 0.1),
+    "muscle.mass": (1.0, 16.0),
+    # held at the defaults in the calibration: a factor ~4 about them
+    "body.segment_length": (0.15, 2.4),
+    "body.gravity": (2.5, 40.0),
+    "muscle.moment_arm": (0.01, 0.16),
+    "muscle.length": (0.125, 2.0),
+    "muscle.density": (275.0, 4400.0),
+    "muscle.max_strain_rate": (3.5, 56.0),
+    "muscle.hill_constant": (1.25, 20.0),
+    "muscle.pe_slack_length": (1.0, 5.6),
+    "muscle.optimal_length_ratio": (0.35, 5.6),
+    "muscle.force_length_width": (0.1, 1.6),
+    "elastic.exponent": (1.2, 4.0),
+    "elastic.tendon_critical_strain": (0.009, 0.14),
+    "elastic.pe_critical_strain": (0.025, 0.4),
+    "spring_mass.stiffness": (4e3, 6.4e4),
+    "touchdown.knee_angle": (140.0, 175.0),
+    "activation.preactivation": (0.0, 1.0),
+    "activation.excitation": (0.0, 1.0),
+    "activation.activation_time": (0.004, 0.06),
+    "activation.deactivation_time": (0.0125, 0.2),
+    "activation.min_activation": (0.0, 0.1),
+}
+#: The kernel step [s] of the calibration: with a coarser ``batch.step`` every jump is verified by
+#: step doubling.
+CALIBRATED_STEP = 1e-3
+_BOX_LO = np.array([CALIBRATED[k][0] for k in PARAM_KEYS])
+_BOX_HI = np.array([CALIBRATED[k][1] for k in PARAM_KEYS])
+
+
+def outside_calibration(P: np.ndarray) -> np.ndarray:
+    """Per jump (column of ``P``, parameters in the order of :data:`PARAM_KEYS`), whether any
+    parameter lies outside the :data:`CALIBRATED` box (NaN counts as outside)."""
+    P = np.asarray(P, dtype=float)
+    inside = (P >= _BOX_LO[:, None]) & (P <= _BOX_HI[:, None])
+    return ~np.all(inside, axis=0)
 # IDAS statuses (simulate) that are not take-offs, onto batch codes
 _IDAS_STATUS = {"no_takeoff": CODE["no_takeoff"], "knee_collapse": CODE["knee_collapse"],
                 "hip_on_ground": CODE["hip_on_ground"], "eccentric_limit": CODE["eccentric_limit"],
@@ -514,10 +574,11 @@ def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
             & (out["status"][i] != CODE["numerical_failure"]))
 
 
-def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen: float) -> np.ndarray:
+def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen) -> np.ndarray:
     """Step doubling for the jumps (columns of ``P``, results ``out`` at step ``h``) whose local
-    error sum exceeds ``screen``: each is run again at 2h and kept only if both runs end
-    the same way and their distances agree to :data:`DOUBLING_TOL`. The indicators can miss
+    error sum exceeds ``screen`` (a number, or one per jump): each is run again at 2h and kept
+    only if both runs end the same way and their distances agree to :data:`DOUBLING_TOL`. The
+    indicators can miss
     an error that builds up slowly (long contacts, a grazing approach to full knee extension);
     two step sizes cannot agree by accident."""
     ok = np.ones(P.shape[1], dtype=bool)
@@ -573,7 +634,9 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
     out["method"], out["reason"] = method, reason
     if not checked:
         return out
-    screen = -np.inf if doubling else LOCAL_SCREEN
+    # outside the calibration box the screen is not trusted: those jumps are always verified
+    always = doubling or eng.h > CALIBRATED_STEP * (1 + 1e-9)
+    screen = np.where(always | outside_calibration(P), -np.inf, LOCAL_SCREEN)
     todo = np.nonzero(~(_accepted(out, np.arange(n)) & _verified(eng, P, out, eng.h, sim, screen)))[0]
     for level, div in enumerate(REFINEMENTS, start=1):
         if not todo.size:
@@ -597,8 +660,31 @@ def _copy_jump(out: dict, j: int, src: dict, k: int) -> None:
         out[key][j] = src[key][k]
 
 
+def _fallback_config(cfg: Config) -> Config:
+    """``cfg`` as the IDAS fallback integrates it: the exact laws (as the kernel) and IDAS's default
+    accuracy or tighter (the smaller of ``cfg``'s and the default rtol, atol and event_tol), so a
+    loose ``simulation.rtol`` set for quick looks cannot make a fallback less accurate than the
+    kernel it replaces."""
+    default = Config().simulation
+    sim = cfg.simulation
+    return cfg.replace(**{"smoothing.exact": True,
+                          "simulation.rtol": min(sim.rtol, default.rtol),
+                          "simulation.atol": min(sim.atol, default.atol),
+                          "simulation.event_tol": min(sim.event_tol, default.event_tol)})
+
+
+def _quietly(f, *args):
+    """``f(*args)`` with the solvers' console output suppressed: CasADi routes IDAS's warnings
+    ("the corrector convergence failed ...") through Python's ``sys.stdout``/``sys.stderr``, and a
+    fallback's status and reason carry what they say."""
+    sink = io.StringIO()
+    with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+        return f(*args)
+
+
 def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
-    """Jump ``j`` (parameter vector ``p``) integrated by IDAS, its result written into ``out``."""
+    """Jump ``j`` (parameter vector ``p``) integrated by IDAS (at the accuracy of
+    :func:`_fallback_config`, console output silenced), its result written into ``out``."""
     from .simulate import simulate  # deferred: simulate imports the results layer
 
     base = np.asarray(cfg.vector(), dtype=float)
@@ -607,7 +693,7 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
         out[key][j] = np.nan
     out["method"][j] = METHODS.index("idas")
     try:
-        s = simulate(cfg.replace(**changes)).summary
+        s = _quietly(simulate, _fallback_config(cfg.replace(**changes))).summary
     except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
         out["status"][j] = CODE["unresolved"]
         out["reason"][j] = (f"unresolved: the batch kernel's energy defect stayed above {ENERGY_TOL:g} "

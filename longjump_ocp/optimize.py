@@ -526,6 +526,8 @@ def sweep_start(cfg: Config, problem: Problem, n: int) -> dict:
     P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, mesh[0].size))
     for d, values in zip(problem.decisions, mesh, strict=True):
         P[PARAM_KEYS.index(d.key)] = values.ravel()
+    # unchecked on purpose: this only picks a starting guess for IPOPT, and the optimum it leads
+    # to is re-simulated by IDAS before it is reported; the checks would cost more than the sweep
     out = BatchEngine.for_config(cfg).run(P, cfg.simulation.t_max, cfg.simulation.min_knee_angle)
     ok = ~np.isnan(out["distance"]) & (out["max_tendon_strain"] <= problem.max_tendon_strain)
     if not np.any(ok):

@@ -42,7 +42,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from . import folders
-from .batch import STATUS, TAKEOFF_CODES, BatchEngine
+from .batch import STATUS, TAKEOFF_CODES, run_checked
 from .config import Config, from_dict
 from .plots import save_figures
 from .results import versions
@@ -238,10 +238,10 @@ def _grid(cfg: Config, key: str, values, step: float, start: float = ALPHA_START
 
 
 def _batch_points(cfg: Config, changes: list[dict]) -> dict:
-    """Single jumps on the batch engine, one per change dict."""
+    """Single jumps, one per change dict, on the checked batch path (:func:`run_checked`: every
+    reported number under error control, refined or re-run by IDAS where the kernel's is not)."""
     P = np.array([cfg.replace(**ch).vector() for ch in changes], dtype=float).T
-    return BatchEngine.for_config(cfg).run(P, t_max=cfg.simulation.t_max,
-                                           min_knee_angle=cfg.simulation.min_knee_angle)
+    return run_checked(cfg, P)
 
 
 def _energy_at_opt(cfg0: Config, res: StudyResult) -> np.ndarray:

@@ -95,7 +95,8 @@ def test_out_of_control_jumps_are_refined_or_get_the_idas_answer(changes):
     # not_long_jump where IDAS jumps 5.54 m, 3.29 m for 3.39 m
     cfg = DEFAULT.replace(**changes)
     out = _one(cfg)
-    ref = simulate(cfg).summary
+    # the truth: IDAS on the exact laws (the kernel's, and the fallback's whatever cfg's smoothing)
+    ref = simulate(cfg.replace(**{"smoothing.exact": True})).summary
     assert METHODS[int(out["method"][0])] != "batch"
     assert STATUS[int(out["status"][0])] == ref["ending"]
     assert out["distance"][0] == pytest.approx(ref["distance"], rel=5e-3)

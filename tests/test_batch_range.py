@@ -1,0 +1,77 @@
+"""The default checked batch path (batch.run_checked, no options) over the whole allowed range of every key.
+
+Configs are drawn as in tests/test_guarantees.py (log-uniform across wide positive ranges, plus the
+ends) for one to four keys of :data:`longjump_ocp.config.KEY_BOUNDS`, with the model kind and the
+structural switches; every accepted take-off must agree with IDAS on the exact laws at IDAS's
+default tolerances within 0.5 % of the distance (of 1 m below that), or be flagged with a status
+that is not a take-off. ``BATCH_RANGE_EXAMPLES`` (environment) sets the number of examples, and
+``BATCH_RANGE_RANDOM=1`` draws fresh ones instead of the fixed derandomized set.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import strategies as st
+from test_batch_checked import EXACT, _assert_agrees
+from test_guarantees import SOLVER_KEYS, _value
+
+from longjump_ocp.batch import (
+    CALIBRATED,
+    METHODS,
+    STATUS,
+    outside_calibration,
+    run_checked,
+)
+from longjump_ocp.config import KEY_BOUNDS, MODELS, PARAM_KEYS, Config, ConfigError
+
+EXAMPLES = int(os.environ.get("BATCH_RANGE_EXAMPLES", "12"))
+RANDOM = os.environ.get("BATCH_RANGE_RANDOM") == "1"
+
+
+def _changes() -> st.SearchStrategy[dict]:
+    pair = st.sampled_from(sorted(KEY_BOUNDS)).flatmap(lambda k: st.tuples(st.just(k), _value(k)))
+    return st.lists(pair, min_size=1, max_size=4).map(dict)
+
+
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=not RANDOM,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(changes=_changes(), model=st.sampled_from(MODELS), force_length=st.booleans(),
+       activation=st.booleans())
+def test_default_checked_takeoffs_agree_with_idas_over_the_whole_range(changes, model, force_length,
+                                                                      activation):
+    flat = {"model": model, "muscle.force_length": force_length, "activation.dynamics": activation,
+            **changes}
+    try:
+        cfg = EXACT.replace(**flat)
+    except ConfigError:  # a combination the config refuses (knee angle below the collapse floor)
+        assume(False)
+    out = run_checked(cfg, np.asarray(cfg.vector(), dtype=float)[:, None])
+    event(f"{METHODS[int(out['method'][0])]}: {STATUS[int(out['status'][0])]}")
+    reference = EXACT.replace(**{k: v for k, v in flat.items() if k not in SOLVER_KEYS})
+    _assert_agrees(out, 0, reference, flat)
+
+
+def test_the_calibration_box_covers_every_parameter_and_lies_in_the_allowed_range():
+    assert set(CALIBRATED) == set(PARAM_KEYS)
+    for key, (lo, hi) in CALIBRATED.items():
+        b = KEY_BOUNDS[key]
+        assert b.lo <= lo < hi <= b.hi, key
+    # the defaults and the Fig. 5 grid (50-85 deg, 3-12 m/s, no vertical speed) lie inside it
+    P = np.tile(np.asarray(Config().vector(), dtype=float)[:, None], (1, 4))
+    P[PARAM_KEYS.index("touchdown.vertical_speed")] = 0.0
+    P[PARAM_KEYS.index("touchdown.angle_of_attack")] = [50, 85, 50, 85]
+    P[PARAM_KEYS.index("touchdown.speed")] = [3, 3, 12, 12]
+    assert not outside_calibration(P).any()
+
+
+@pytest.mark.parametrize("key", ["muscle.tendon_compliance", "touchdown.speed", "activation.min_activation"])
+def test_a_jump_outside_the_box_is_outside(key):
+    P = np.tile(np.asarray(Config().vector(), dtype=float)[:, None], (1, 3))
+    lo, hi = CALIBRATED[key]
+    i = PARAM_KEYS.index(key)
+    P[i] = [0.5 * (lo + hi), hi * 1.01 + 1e-3, np.nan]
+    assert outside_calibration(P).tolist() == [False, True, True]
