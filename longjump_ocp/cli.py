@@ -178,9 +178,18 @@ def _sweep(args) -> int:
             print(f"  {label:<40} {'-' if v is None else f'{v:.3f} m':>10}  {change}")
     if doc["no_takeoff_reasons"]:
         print(f"  cells without take-off: {doc['no_takeoff_reasons']}")
+    _print_methods(doc["method_counts"], cfg.batch.step)
     if args.out:
         print(f"wrote {args.out}/")
     return EXIT_OK
+
+
+def _print_methods(counts: dict, step: float) -> None:
+    """How many cells each integration settled, when any cell needed more than the batch step."""
+    if set(counts) - {"batch"}:
+        text = ", ".join(f"{name} {n}" for name, n in counts.items())
+        print(f"  cells by integration: {text} (a finer step or IDAS where the {1e3 * step:g} ms "
+              f"step lost control of its error)")
 
 
 def _continuation(cfg, problem, args) -> int:

@@ -352,6 +352,20 @@ class StudyResult:
             return {}
         return dict(Counter(METHODS[int(m)] for m in np.ravel(self.method)))
 
+    def method_names(self) -> list | None:
+        """Per cell, the name of the integration its numbers come from (:data:`METHODS`), in the
+        study's shape as nested lists; None if unknown (a folder saved before methods were kept)."""
+        if self.method is None:
+            return None
+        names = np.array(METHODS, dtype=object)[np.asarray(self.method, dtype=int)]
+        return names.reshape(self.shape()).tolist()
+
+    def reasons_array(self) -> np.ndarray:
+        """The per-cell reasons in the study's shape (an object array of str)."""
+        flat = np.empty(int(np.prod(self.shape())), dtype=object)
+        flat[:] = list(_flatten(self.reasons))
+        return flat.reshape(self.shape())
+
     def to_json_dict(self) -> dict:
         def clean(a):
             return _nan_to_none(np.asarray(a, dtype=float).tolist())
@@ -361,7 +375,8 @@ class StudyResult:
              "results": {k: clean(v) for k, v in self.results.items()},
              "status": np.asarray(self.status).tolist(),
              "status_names": STATUS, "no_takeoff_reasons": self.reason_counts(),
-             "method_counts": self.method_counts(),
+             "method_counts": self.method_counts(), "method": self.method_names(),
+             "reasons": self.reasons_array().tolist() if self.reasons is not None else None,
              "alpha_opt": _nan_to_none(self.alpha_opt)}
         if self.study.kind == "one_at_a_time":
             d["changes"] = ["baseline"] + [c.label() for c in self.study.changes]
@@ -388,7 +403,8 @@ class StudyResult:
         doc = self.to_json_dict()
         doc.update({"config": self.config.to_dict(), "study": self.study.to_dict(), "versions": self.meta})
         (folder / "study.json").write_text(json.dumps(doc, indent=2))
-        np.savez(folder / "study.npz", status=self.status, **self.results)
+        extra = {} if self.method is None else {"method": np.asarray(self.method, dtype=np.int64)}
+        np.savez(folder / "study.npz", status=self.status, **extra, **self.results)
         cfg = self.config.to_dict()
         cfg["study"] = self.study.to_dict()
         (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
@@ -399,7 +415,12 @@ class StudyResult:
     def load(cls, folder: str | Path) -> StudyResult:
         """Read a folder written by :meth:`save`, checked against its manifest, the axes against the
         array shapes and the JSON copy of the results against the arrays. Raises
-        :class:`~longjump_ocp.folders.ResultFolderError`."""
+        :class:`~longjump_ocp.folders.ResultFolderError`.
+
+        The per-cell ``method`` (study.npz, with its names in study.json) and ``reasons``
+        (study.json) are checked for the study's shape, and the method codes against
+        :data:`METHODS`. A folder saved before they were kept (neither present) loads with both
+        None: method unknown, :meth:`method_counts` empty. One without the other is refused."""
         manifest, files = folders.read_folder(folder, ("study",), ("study.json", "study.npz", "config.yaml"))
         doc = folders.json_file(folder, files, "study.json", ("config", "study", "results", "status",
                                                               "alpha_opt"))
@@ -413,6 +434,8 @@ class StudyResult:
         arrays = folders.npz_file(folder, files, "study.npz")
         _check_arrays(folder, arrays, res.shape(), manifest, doc)
         res.status = arrays.pop("status")
+        method = arrays.pop("method", None)
+        res.method, res.reasons = _checked_method(folder, method, res.shape(), doc)
         res.results = arrays
         return res
 
@@ -442,6 +465,42 @@ def _check_arrays(folder, arrays: dict, shape: tuple, manifest: dict, doc: dict)
     rows = shape[0] if len(shape) == 2 else 1
     if not isinstance(doc["alpha_opt"], list) or len(doc["alpha_opt"]) not in (0, rows):
         bad(f"alpha_opt has {len(doc['alpha_opt'])} entries for shape {shape}", "study.json")
+
+
+def _checked_method(folder, method, shape: tuple, doc: dict) -> tuple:
+    """(method codes, reasons) of a loaded study, after checking them (see StudyResult.load)."""
+    def bad(problem: str, file: str = "study.json"):
+        raise folders.ResultFolderError(folder, problem, file)
+
+    names, reasons = doc.get("method"), doc.get("reasons")
+    if method is None and names is None and reasons is None:
+        return None, None  # saved before per-cell methods were kept: unknown
+    if method is None:
+        bad("study.json has per-cell methods or reasons but study.npz has no method array", "study.npz")
+    if not np.issubdtype(method.dtype, np.integer) or method.size and (
+            method.min() < 0 or method.max() >= len(METHODS)):
+        bad(f"array 'method' must hold codes 0..{len(METHODS) - 1} of {', '.join(METHODS)}", "study.npz")
+    try:
+        same = np.array_equal(np.array(names, dtype=object),
+                              np.array(METHODS, dtype=object)[method])
+    except (TypeError, ValueError, IndexError):
+        same = False
+    if not same:
+        bad("method differs from study.npz")
+    flat = list(_flatten(reasons)) if isinstance(reasons, list) else None
+    if (flat is None or len(flat) != int(np.prod(shape)) or not all(isinstance(r, str) for r in flat)
+            or np.array(reasons, dtype=object).shape != shape):
+        bad(f"reasons must be one line of text per cell, in the study's shape {shape}")
+    return method, reasons
+
+
+def _flatten(obj):
+    """The leaves of a nested list (a list of reasons per cell, in any shape), in order."""
+    if isinstance(obj, list):
+        for v in obj:
+            yield from _flatten(v)
+    else:
+        yield obj
 
 
 def _nan_to_none(obj):
