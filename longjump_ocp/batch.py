@@ -34,16 +34,19 @@ A kernel take-off that leaves the ground backward or lands behind the foot is ``
 shared rule of :func:`longjump_ocp.model.not_long_jump_reason`); one with a non-finite state or
 output is ``numerical_failure``. :func:`run_checked` (used by the studies) accepts a jump when its
 defect and mismatch are within :data:`ENERGY_TOL` and :data:`MISMATCH_TOL`, its state is finite and,
-where its local error sum exceeds :data:`LOCAL_SCREEN`, a run at 2h gives the same ending and
-distance (step doubling, :data:`DOUBLING_TOL`); the others are re-integrated with h/4, then h/16
+where its local error sum exceeds :data:`LOCAL_SCREEN` or any of its parameters lies outside the
+box :data:`CALIBRATED` where the tolerances were calibrated (or ``batch.step`` exceeds the
+calibration's 1 ms), a run at 2h gives the same ending and distance (step doubling,
+:data:`DOUBLING_TOL`); the others are re-integrated with h/4, then h/16
 (each verified by step doubling), and what still fails by IDAS (:func:`longjump_ocp.simulate`).
-IDAS's answer is taken as it is: a take-off with its numbers, or its status (``eccentric_limit``,
+IDAS (on the exact laws, at its default accuracy or tighter, console output silenced) is taken
+as it is: a take-off with its numbers, or its status (``eccentric_limit``,
 ``integrator_failure``, ``knee_collapse``, ...) with its reason; a jump on which IDAS raises is
 ``unresolved``. Each jump's ``method`` says which integration its numbers come from
-(:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step. The tolerances are
-calibrated against IDAS, not error bounds: designs combining several values far outside the paper's
-ranges can slip past the indicators by ~1 % in distance; ``run_checked(..., doubling=True)``
-verifies every jump by step doubling instead (about 1.5x the time).
+(:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step, without doubling.
+The tolerances are calibrated against IDAS, not error bounds: outside the calibration box designs
+combining several extreme values slipped past them by ~1 % in distance, hence the doubling there;
+``run_checked(..., doubling=True)`` verifies every jump (about 1.5x the time).
 
 Every jump comes back with a status code (:data:`STATUS`); only take-offs carry numbers, the rest NaN.
 """
@@ -578,9 +581,8 @@ def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen)
     """Step doubling for the jumps (columns of ``P``, results ``out`` at step ``h``) whose local
     error sum exceeds ``screen`` (a number, or one per jump): each is run again at 2h and kept
     only if both runs end the same way and their distances agree to :data:`DOUBLING_TOL`. The
-    indicators can miss
-    an error that builds up slowly (long contacts, a grazing approach to full knee extension);
-    two step sizes cannot agree by accident."""
+    indicators can miss an error that builds up slowly (long contacts, a grazing approach to full
+    knee extension); two step sizes cannot agree by accident."""
     ok = np.ones(P.shape[1], dtype=bool)
     need = np.nonzero(~(out["local_error"] <= screen))[0]
     if need.size:
@@ -610,8 +612,10 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
     defect exceeds :data:`ENERGY_TOL`, whose force mismatch exceeds :data:`MISMATCH_TOL`, whose
     state became non-finite, or whose summed local error exceeds :data:`LOCAL_SCREEN` and whose
     distance at 2h differs (:data:`DOUBLING_TOL`) is re-run with h/4, then h/16 (there every jump
-    is verified by step doubling), then by IDAS
-    (:func:`longjump_ocp.simulate`, with ``cfg``'s settings), whose answer is taken: a take-off
+    is verified by step doubling), then by IDAS (:func:`longjump_ocp.simulate` on ``cfg`` with
+    the exact laws and the smaller of ``cfg``'s and the default rtol, atol and event_tol, so its
+    numbers are as accurate as the kernel's whatever quick-look tolerances ``cfg`` sets; its
+    console warnings are silenced, the status and reason carry them), whose answer is taken: a take-off
     with its numbers, or its own status with its reason (``eccentric_limit``,
     ``integrator_failure``, ...); a jump on which IDAS raises is ``unresolved``. Everything that is
     not a take-off has NaN outputs.
@@ -619,10 +623,14 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
     Returns the dict of :meth:`BatchEngine.run` plus ``method`` (index into :data:`METHODS`: which
     integration the numbers come from) and ``reason`` (a list of one readable line per jump).
     ``checked=False`` returns the unchecked single-step result (for benchmarks), with method
-    ``batch`` everywhere. ``doubling=True`` verifies every jump by step doubling, not only those
-    the local error screen selects: the indicators are calibrated, not bounds, and designs that
-    combine several extreme values (far outside the paper's ranges) can slip past them by ~1 %
-    in distance at the 1 ms step; step doubling costs about 1.5x the time.
+    ``batch`` everywhere.
+
+    Which jumps are verified by step doubling at the engine's step: those whose local error sum
+    exceeds :data:`LOCAL_SCREEN`, and every jump with a parameter outside the box
+    :data:`CALIBRATED` (per jump, :func:`outside_calibration`; within a factor ~4 of the defaults
+    for scale parameters, the paper's ranges for the angle of attack and the speeds), or all of
+    them when ``cfg.batch.step`` exceeds :data:`CALIBRATED_STEP`: the indicators are calibrated
+    in that box, not bounds. ``doubling=True`` verifies every jump (about 1.5x the time).
     """
     P = np.asarray(P, dtype=float)
     eng = BatchEngine.for_config(cfg)

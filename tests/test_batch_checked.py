@@ -258,9 +258,10 @@ def _designs(draw, ranges):
 
 @given(design=_designs(WIDE))
 @settings(max_examples=40, deadline=None)
-def test_random_extreme_designs_agree_with_idas_or_are_flagged_with_step_doubling(design):
+def test_random_extreme_designs_agree_with_idas_or_are_flagged(design):
+    # on the default path: outside the calibration box every jump is verified by step doubling
     cfg = EXACT.replace(**design)
-    out = run_checked(cfg, np.asarray(cfg.vector(), dtype=float)[:, None], doubling=True)
+    out = _one(cfg)
     _assert_agrees(out, 0, cfg, design)
     assert int(out["status"][0]) in CODE.values()
 

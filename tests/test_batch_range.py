@@ -16,17 +16,20 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
-from test_batch_checked import EXACT, _assert_agrees
+from test_batch_checked import EXACT
 from test_guarantees import SOLVER_KEYS, _value
 
+from longjump_ocp import simulate
 from longjump_ocp.batch import (
     CALIBRATED,
     METHODS,
     STATUS,
+    TAKEOFF_CODES,
     outside_calibration,
     run_checked,
 )
 from longjump_ocp.config import KEY_BOUNDS, MODELS, PARAM_KEYS, Config, ConfigError
+from longjump_ocp.model import not_long_jump_reason
 
 EXAMPLES = int(os.environ.get("BATCH_RANGE_EXAMPLES", "12"))
 RANDOM = os.environ.get("BATCH_RANGE_RANDOM") == "1"
@@ -51,8 +54,34 @@ def test_default_checked_takeoffs_agree_with_idas_over_the_whole_range(changes, 
         assume(False)
     out = run_checked(cfg, np.asarray(cfg.vector(), dtype=float)[:, None])
     event(f"{METHODS[int(out['method'][0])]}: {STATUS[int(out['status'][0])]}")
-    reference = EXACT.replace(**{k: v for k, v in flat.items() if k not in SOLVER_KEYS})
-    _assert_agrees(out, 0, reference, flat)
+    code = int(out["status"][0])
+    if code not in TAKEOFF_CODES:
+        assert np.isnan(out["distance"][0]) and out["reason"][0], flat
+        return
+    ref = _idas(EXACT.replace(**{k: v for k, v in flat.items() if k not in SOLVER_KEYS}))
+    if ref is None:  # no independent truth here (seen: eccentric_enhancement within 1e-5 of 1)
+        event("no reference: IDAS fails")
+        return
+    assert ref["status"] == "takeoff" and not_long_jump_reason(ref) is None, (flat, ref["reason"])
+    d, d_ref = out["distance"][0], ref["distance"]
+    assert abs(d - d_ref) <= 5e-3 * max(abs(d_ref), 1.0), (flat, METHODS[int(out["method"][0])], d, d_ref)
+
+
+def _idas(cfg):
+    """IDAS's summary at the default tolerances, else at rtol 1e-11; None where it cannot integrate.
+
+    Not tests/reference_impl.py: its LSODA integration of the inverse force-velocity law is wrong
+    where the eccentric branch degenerates (eccentric_enhancement -> 1: 4.67 m where the kernel's
+    5.6045 m is the limit of IDAS's 5.6094, 5.6048 m at 1 + 1e-2, 1 + 1e-3, hill_constant 0.01).
+    """
+    for tight in ({}, {"simulation.rtol": 1e-11}):
+        try:
+            s = simulate(cfg.replace(**tight)).summary
+        except Exception:  # noqa: BLE001 - IDAS raising is IDAS failing
+            continue
+        if s["status"] != "integrator_failure":
+            return s
+    return None
 
 
 def test_the_calibration_box_covers_every_parameter_and_lies_in_the_allowed_range():
