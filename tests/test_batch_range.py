@@ -5,7 +5,8 @@ ends) for one to four keys of :data:`longjump_ocp.config.KEY_BOUNDS`, with the m
 structural switches; every accepted take-off must agree with IDAS on the exact laws at IDAS's
 default tolerances within 0.5 % of the distance (of 1 m below that), or be flagged with a status
 that is not a take-off. ``BATCH_RANGE_EXAMPLES`` (environment) sets the number of examples, and
-``BATCH_RANGE_RANDOM=1`` draws fresh ones instead of the fixed derandomized set.
+``BATCH_RANGE_RANDOM=1`` draws fresh ones instead of the fixed derandomized set,
+``BATCH_RANGE_KEYS`` the largest number of keys changed at once (default 4).
 """
 
 from __future__ import annotations
@@ -33,11 +34,12 @@ from longjump_ocp.model import not_long_jump_reason
 
 EXAMPLES = int(os.environ.get("BATCH_RANGE_EXAMPLES", "12"))
 RANDOM = os.environ.get("BATCH_RANGE_RANDOM") == "1"
+KEYS = int(os.environ.get("BATCH_RANGE_KEYS", "4"))  # at most this many keys changed at once
 
 
 def _changes() -> st.SearchStrategy[dict]:
     pair = st.sampled_from(sorted(KEY_BOUNDS)).flatmap(lambda k: st.tuples(st.just(k), _value(k)))
-    return st.lists(pair, min_size=1, max_size=4).map(dict)
+    return st.lists(pair, min_size=1, max_size=KEYS).map(dict)
 
 
 @settings(max_examples=EXAMPLES, deadline=None, derandomize=not RANDOM,
