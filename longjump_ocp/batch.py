@@ -33,7 +33,8 @@ error indicators, computed in the kernel:
 A kernel take-off that leaves the ground backward or lands behind the foot is ``not_long_jump`` (the
 shared rule of :func:`longjump_ocp.model.not_long_jump_reason`); one with a non-finite state or
 output is ``numerical_failure``. :func:`run_checked` (used by the studies) accepts a jump when its
-defect and mismatch are within :data:`ENERGY_TOL` and :data:`MISMATCH_TOL`, its state is finite and,
+defect and mismatch are within :data:`ENERGY_TOL` and :data:`MISMATCH_TOL`, its state is finite, it
+ended after at least :data:`MIN_STEPS` full steps and,
 where its local error sum exceeds :data:`LOCAL_SCREEN` or any of its parameters lies outside the
 box :data:`CALIBRATED` where the tolerances were calibrated (or ``batch.step`` exceeds the
 calibration's 1 ms), a run at 2h gives the same ending and distance (step doubling,
@@ -399,9 +400,10 @@ class BatchEngine:
         (codes of :data:`STATUS`), ``max_tendon_strain`` (largest on the step grid) and the two
         error indicators of every jump: ``energy_error`` (relative energy-balance defect at the
         end), ``force_mismatch`` (time-mean relative force mismatch) and ``local_error`` (sum of
-        the mechanics' local error estimates). A take-off backward or
-        landing behind the foot is ``not_long_jump``; a take-off with non-finite outputs is
-        ``numerical_failure``. ``progress(done, total)`` is called after every chunk.
+        the mechanics' local error estimates), and ``steps``, the number of full steps before the
+        ending (the indicators and step doubling say nothing about a contact of a step or two).
+        A take-off backward or landing behind the foot is ``not_long_jump``; a take-off with
+        non-finite outputs is ``numerical_failure``. ``progress(done, total)`` is called after every chunk.
         """
         P = np.asarray(P, dtype=float)
         n = P.shape[1]
@@ -441,6 +443,7 @@ class BatchEngine:
         # mismatch that the L-stable stage damps within steps; a persistent one is a failure
         out["force_mismatch"] = S[_RES] / np.maximum(S[_T], 1e-300)
         out["local_error"] = S[_LE].copy()
+        out["steps"] = np.rint(S[_T] / h)  # full steps before the ending (the last one is partial)
         return out
 
 
@@ -495,6 +498,11 @@ DOUBLING_TOL = 3e-3
 #: equilibrium was not solved (the energy balance can miss that: stage values that oscillate about
 #: the true fibre velocity leak little energy on average).
 MISMATCH_TOL = 1e-2
+#: Fewest full steps before its ending for a kernel jump to be accepted: a contact shorter than a
+#: few steps is one partial step from touch-down, whose error neither the indicators (summed over
+#: full steps: zero) nor step doubling (the same partial step at h and 2h) can see; seen: 1 cm legs,
+#: a 0.3 ms contact, 0.327 m for IDAS's 0.317 m with every indicator at zero.
+MIN_STEPS = 8
 #: Step refinements tried, as divisors of the engine's step, before IDAS takes over.
 REFINEMENTS = (4, 16)
 #: How each jump's numbers were obtained (``method`` codes of :func:`run_checked`).
@@ -570,10 +578,11 @@ _KERNEL_REASONS = {
 
 def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
     """Which jumps ``i`` of a kernel result pass the indicators: energy defect within
-    :data:`ENERGY_TOL`, mean force mismatch within :data:`MISMATCH_TOL` and no non-finite state
-    (a NaN fails the comparisons)."""
+    :data:`ENERGY_TOL`, mean force mismatch within :data:`MISMATCH_TOL`, no non-finite state
+    (a NaN fails the comparisons) and at least :data:`MIN_STEPS` full steps."""
     err = np.abs(out["energy_error"][i])
     return ((err <= ENERGY_TOL) & (out["force_mismatch"][i] <= MISMATCH_TOL)
+            & (out["steps"][i] >= MIN_STEPS)
             & (out["status"][i] != CODE["numerical_failure"]))
 
 
@@ -610,13 +619,14 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
 
     The jumps run on the batch engine with ``cfg.batch.step`` h. A jump whose energy-balance
     defect exceeds :data:`ENERGY_TOL`, whose force mismatch exceeds :data:`MISMATCH_TOL`, whose
-    state became non-finite, or whose summed local error exceeds :data:`LOCAL_SCREEN` and whose
-    distance at 2h differs (:data:`DOUBLING_TOL`) is re-run with h/4, then h/16 (there every jump
+    state became non-finite, which ended within :data:`MIN_STEPS` full steps, or whose summed
+    local error exceeds :data:`LOCAL_SCREEN` and whose distance at 2h differs
+    (:data:`DOUBLING_TOL`) is re-run with h/4, then h/16 (there every jump
     is verified by step doubling), then by IDAS (:func:`longjump_ocp.simulate` on ``cfg`` with
     the exact laws and the smaller of ``cfg``'s and the default rtol, atol and event_tol, so its
     numbers are as accurate as the kernel's whatever quick-look tolerances ``cfg`` sets; its
-    console warnings are silenced, the status and reason carry them), whose answer is taken: a take-off
-    with its numbers, or its own status with its reason (``eccentric_limit``,
+    console warnings are silenced, the status and reason carry them), whose answer is taken: a
+    take-off with its numbers, or its own status with its reason (``eccentric_limit``,
     ``integrator_failure``, ...); a jump on which IDAS raises is ``unresolved``. Everything that is
     not a take-off has NaN outputs.
 
@@ -664,7 +674,8 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
 
 
 def _copy_jump(out: dict, j: int, src: dict, k: int) -> None:
-    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error", "force_mismatch", "local_error"):
+    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error", "force_mismatch", "local_error",
+                "steps"):
         out[key][j] = src[key][k]
 
 
@@ -704,8 +715,8 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
         s = _quietly(simulate, _fallback_config(cfg.replace(**changes))).summary
     except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
         out["status"][j] = CODE["unresolved"]
-        out["reason"][j] = (f"unresolved: the batch kernel's energy defect stayed above {ENERGY_TOL:g} "
-                            f"down to h/{REFINEMENTS[-1]}, and IDAS failed ({type(exc).__name__}: "
+        out["reason"][j] = (f"unresolved: the batch kernel's error checks failed down to "
+                            f"h/{REFINEMENTS[-1]}, and IDAS failed ({type(exc).__name__}: "
                             f"{str(exc).strip().splitlines()[0] if str(exc).strip() else 'no message'})")
         return
     if s["status"] == "takeoff":

@@ -55,6 +55,19 @@ def test_a_jump_outside_the_calibration_box_is_verified_by_step_doubling(monkeyp
     assert out["distance"][0] == pytest.approx(ref["distance"], rel=5e-3)
 
 
+def test_a_contact_of_a_few_steps_is_never_accepted_at_that_step():
+    # was: 0.327 m for IDAS's 0.317 m (1 cm legs, a 0.3 ms contact inside the first step): every
+    # indicator zero, and step doubling repeated the same partial step
+    cfg = EXACT.replace(**{"body.segment_length": 0.01, "touchdown.angle_of_attack": 89.99})
+    P = np.asarray(cfg.vector(), dtype=float)[:, None]
+    raw = BatchEngine.for_config(cfg).run(P, 0.5, 30.0)
+    assert raw["steps"][0] == 0 and raw["local_error"][0] == 0.0
+    out = run_checked(cfg, P)
+    assert METHODS[int(out["method"][0])] == "idas"
+    ref = simulate(cfg).summary
+    assert out["distance"][0] == pytest.approx(ref["distance"], rel=5e-3)
+
+
 def test_inside_the_box_below_the_screen_there_is_no_second_run(monkeypatch):
     calls = _steps(monkeypatch)
     run_checked(EXACT, np.asarray(EXACT.vector(), dtype=float)[:, None])
