@@ -32,7 +32,7 @@ from longjump_ocp.batch import (
 from longjump_ocp.config import KEY_BOUNDS, MODELS, PARAM_KEYS, Config, ConfigError
 from longjump_ocp.model import not_long_jump_reason
 
-EXAMPLES = int(os.environ.get("BATCH_RANGE_EXAMPLES", "12"))
+EXAMPLES = int(os.environ.get("BATCH_RANGE_EXAMPLES", "40"))
 RANDOM = os.environ.get("BATCH_RANGE_RANDOM") == "1"
 KEYS = int(os.environ.get("BATCH_RANGE_KEYS", "4"))  # at most this many keys changed at once
 
