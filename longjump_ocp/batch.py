@@ -33,24 +33,30 @@ error indicators, computed in the kernel:
 A kernel take-off that leaves the ground backward or lands behind the foot is ``not_long_jump`` (the
 shared rule of :func:`longjump_ocp.model.not_long_jump_reason`); one with a non-finite state or
 output is ``numerical_failure``. :func:`run_checked` (used by the studies) accepts a jump when its
-defect and mismatch are within :data:`ENERGY_TOL` and :data:`MISMATCH_TOL`, its state is finite and,
-where its local error sum exceeds :data:`LOCAL_SCREEN`, a run at 2h gives the same ending and
-distance (step doubling, :data:`DOUBLING_TOL`); the others are re-integrated with h/4, then h/16
+defect and mismatch are within :data:`ENERGY_TOL` and :data:`MISMATCH_TOL`, its state is finite, it
+ended after at least :data:`MIN_STEPS` full steps and,
+where its local error sum exceeds :data:`LOCAL_SCREEN` or any of its parameters lies outside the
+box :data:`CALIBRATED` where the tolerances were calibrated (or ``batch.step`` exceeds the
+calibration's 1 ms), a run at 2h gives the same ending and distance (step doubling,
+:data:`DOUBLING_TOL`); the others are re-integrated with h/4, then h/16
 (each verified by step doubling), and what still fails by IDAS (:func:`longjump_ocp.simulate`).
-IDAS's answer is taken as it is: a take-off with its numbers, or its status (``eccentric_limit``,
+IDAS (on the exact laws, at its default accuracy or tighter, console output silenced) is taken
+as it is: a take-off with its numbers, or its status (``eccentric_limit``,
 ``integrator_failure``, ``knee_collapse``, ...) with its reason; a jump on which IDAS raises is
 ``unresolved``. Each jump's ``method`` says which integration its numbers come from
-(:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step. The tolerances are
-calibrated against IDAS, not error bounds: designs combining several values far outside the paper's
-ranges can slip past the indicators by ~1 % in distance; ``run_checked(..., doubling=True)``
-verifies every jump by step doubling instead (about 1.5x the time).
+(:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step, without doubling.
+The tolerances are calibrated against IDAS, not error bounds: outside the calibration box designs
+combining several extreme values slipped past them by ~1 % in distance, hence the doubling there;
+``run_checked(..., doubling=True)`` verifies every jump (about 1.5x the time).
 
 Every jump comes back with a status code (:data:`STATUS`); only take-offs carry numbers, the rest NaN.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -378,7 +384,9 @@ class BatchEngine:
     def initial_states(self, P: np.ndarray) -> np.ndarray:
         n = P.shape[1]
         X0, Z0 = (np.asarray(a) for a in _mapped(self.model.initial, n)(P))
-        Z0 = np.asarray(_mapped_alg(self.model, n)(Z0, X0, P))
+        # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
+        # run_checked hands on; the rootfinder's console warnings would say no more
+        Z0 = np.asarray(_quietly(_mapped_alg(self.model, n), Z0, X0, P))
         S = np.zeros((self.ns, n))
         S[_X:], S[_V], S[_ACTIVE] = X0, Z0, 1.0
         return S
@@ -392,9 +400,10 @@ class BatchEngine:
         (codes of :data:`STATUS`), ``max_tendon_strain`` (largest on the step grid) and the two
         error indicators of every jump: ``energy_error`` (relative energy-balance defect at the
         end), ``force_mismatch`` (time-mean relative force mismatch) and ``local_error`` (sum of
-        the mechanics' local error estimates). A take-off backward or
-        landing behind the foot is ``not_long_jump``; a take-off with non-finite outputs is
-        ``numerical_failure``. ``progress(done, total)`` is called after every chunk.
+        the mechanics' local error estimates), and ``steps``, the number of full steps before the
+        ending (the indicators and step doubling say nothing about a contact of a step or two).
+        A take-off backward or landing behind the foot is ``not_long_jump``; a take-off with
+        non-finite outputs is ``numerical_failure``. ``progress(done, total)`` is called after every chunk.
         """
         P = np.asarray(P, dtype=float)
         n = P.shape[1]
@@ -434,6 +443,7 @@ class BatchEngine:
         # mismatch that the L-stable stage damps within steps; a persistent one is a failure
         out["force_mismatch"] = S[_RES] / np.maximum(S[_T], 1e-300)
         out["local_error"] = S[_LE].copy()
+        out["steps"] = np.rint(S[_T] / h)  # full steps before the ending (the last one is partial)
         return out
 
 
@@ -488,10 +498,71 @@ DOUBLING_TOL = 3e-3
 #: equilibrium was not solved (the energy balance can miss that: stage values that oscillate about
 #: the true fibre velocity leak little energy on average).
 MISMATCH_TOL = 1e-2
+#: Fewest full steps before its ending for a kernel jump to be accepted: a contact shorter than a
+#: few steps is one partial step from touch-down, whose error neither the indicators (summed over
+#: full steps: zero) nor step doubling (the same partial step at h and 2h) can see; seen: 1 cm legs,
+#: a 0.3 ms contact, 0.327 m for IDAS's 0.317 m with every indicator at zero.
+MIN_STEPS = 8
 #: Step refinements tried, as divisors of the engine's step, before IDAS takes over.
 REFINEMENTS = (4, 16)
 #: How each jump's numbers were obtained (``method`` codes of :func:`run_checked`).
 METHODS = ("batch", "batch_h/4", "batch_h/16", "idas")
+#: The box of parameter values in which the indicators' tolerances were calibrated: ``key: (lo, hi)``
+#: over :data:`~longjump_ocp.config.PARAM_KEYS`, inclusive. The first twelve keys are the ranges
+#: varied jointly in the calibration (~3000 random designs against IDAS; the ``MODERATE`` ranges of
+#: tests/test_batch_checked.py: a factor ~4 about the defaults, the paper's ranges for the angle of
+#: attack and the speeds); the other keys were held at their defaults there, and their box is a
+#: factor ~4 about the default (scale parameters) or a plausible range for fractions and angles, as
+#: checked by the whole-range tests. A jump with any parameter outside the box is always verified
+#: by step doubling (:func:`run_checked`), whatever its local error screen says.
+CALIBRATED: dict[str, tuple[float, float]] = {
+    "touchdown.angle_of_attack": (40.0, 85.0),
+    "touchdown.speed": (2.0, 13.0),
+    "touchdown.vertical_speed": (-1.0, 0.5),
+    "body.mass": (20.0, 320.0),
+    "muscle.area_ratio": (25.0, 400.0),
+    "muscle.fibre_length_ratio": (0.04, 0.6),
+    "muscle.tendon_compliance": (0.25, 4.0),
+    "elastic.modulus": (4e8, 6e9),
+    "muscle.max_stress": (7.5e4, 1.2e6),
+    "muscle.eccentric_enhancement": (1.2, 2.6),
+    "muscle.pe_area_fraction": (0.0, 0.1),
+    "muscle.mass": (1.0, 16.0),
+    # held at the defaults in the calibration: a factor ~4 about them
+    "body.segment_length": (0.15, 2.4),
+    "body.gravity": (2.5, 40.0),
+    "muscle.moment_arm": (0.01, 0.16),
+    "muscle.length": (0.125, 2.0),
+    "muscle.density": (275.0, 4400.0),
+    "muscle.max_strain_rate": (3.5, 56.0),
+    "muscle.hill_constant": (1.25, 20.0),
+    "muscle.pe_slack_length": (1.0, 5.6),
+    "muscle.optimal_length_ratio": (0.35, 5.6),
+    "muscle.force_length_width": (0.1, 1.6),
+    "elastic.exponent": (1.2, 4.0),
+    "elastic.tendon_critical_strain": (0.009, 0.14),
+    "elastic.pe_critical_strain": (0.025, 0.4),
+    "spring_mass.stiffness": (4e3, 6.4e4),
+    "touchdown.knee_angle": (140.0, 175.0),
+    "activation.preactivation": (0.0, 1.0),
+    "activation.excitation": (0.0, 1.0),
+    "activation.activation_time": (0.004, 0.06),
+    "activation.deactivation_time": (0.0125, 0.2),
+    "activation.min_activation": (0.0, 0.1),
+}
+#: The kernel step [s] of the calibration: with a coarser ``batch.step`` every jump is verified by
+#: step doubling.
+CALIBRATED_STEP = 1e-3
+_BOX_LO = np.array([CALIBRATED[k][0] for k in PARAM_KEYS])
+_BOX_HI = np.array([CALIBRATED[k][1] for k in PARAM_KEYS])
+
+
+def outside_calibration(P: np.ndarray) -> np.ndarray:
+    """Per jump (column of ``P``, parameters in the order of :data:`PARAM_KEYS`), whether any
+    parameter lies outside the :data:`CALIBRATED` box (NaN counts as outside)."""
+    P = np.asarray(P, dtype=float)
+    inside = (P >= _BOX_LO[:, None]) & (P <= _BOX_HI[:, None])
+    return ~np.all(inside, axis=0)
 # IDAS statuses (simulate) that are not take-offs, onto batch codes
 _IDAS_STATUS = {"no_takeoff": CODE["no_takeoff"], "knee_collapse": CODE["knee_collapse"],
                 "hip_on_ground": CODE["hip_on_ground"], "eccentric_limit": CODE["eccentric_limit"],
@@ -507,19 +578,20 @@ _KERNEL_REASONS = {
 
 def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
     """Which jumps ``i`` of a kernel result pass the indicators: energy defect within
-    :data:`ENERGY_TOL`, mean force mismatch within :data:`MISMATCH_TOL` and no non-finite state
-    (a NaN fails the comparisons)."""
+    :data:`ENERGY_TOL`, mean force mismatch within :data:`MISMATCH_TOL`, no non-finite state
+    (a NaN fails the comparisons) and at least :data:`MIN_STEPS` full steps."""
     err = np.abs(out["energy_error"][i])
     return ((err <= ENERGY_TOL) & (out["force_mismatch"][i] <= MISMATCH_TOL)
+            & (out["steps"][i] >= MIN_STEPS)
             & (out["status"][i] != CODE["numerical_failure"]))
 
 
-def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen: float) -> np.ndarray:
+def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen) -> np.ndarray:
     """Step doubling for the jumps (columns of ``P``, results ``out`` at step ``h``) whose local
-    error sum exceeds ``screen``: each is run again at 2h and kept only if both runs end
-    the same way and their distances agree to :data:`DOUBLING_TOL`. The indicators can miss
-    an error that builds up slowly (long contacts, a grazing approach to full knee extension);
-    two step sizes cannot agree by accident."""
+    error sum exceeds ``screen`` (a number, or one per jump): each is run again at 2h and kept
+    only if both runs end the same way and their distances agree to :data:`DOUBLING_TOL`. The
+    indicators can miss an error that builds up slowly (long contacts, a grazing approach to full
+    knee extension); two step sizes cannot agree by accident."""
     ok = np.ones(P.shape[1], dtype=bool)
     need = np.nonzero(~(out["local_error"] <= screen))[0]
     if need.size:
@@ -547,21 +619,28 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
 
     The jumps run on the batch engine with ``cfg.batch.step`` h. A jump whose energy-balance
     defect exceeds :data:`ENERGY_TOL`, whose force mismatch exceeds :data:`MISMATCH_TOL`, whose
-    state became non-finite, or whose summed local error exceeds :data:`LOCAL_SCREEN` and whose
-    distance at 2h differs (:data:`DOUBLING_TOL`) is re-run with h/4, then h/16 (there every jump
-    is verified by step doubling), then by IDAS
-    (:func:`longjump_ocp.simulate`, with ``cfg``'s settings), whose answer is taken: a take-off
-    with its numbers, or its own status with its reason (``eccentric_limit``,
+    state became non-finite, which ended within :data:`MIN_STEPS` full steps, or whose summed
+    local error exceeds :data:`LOCAL_SCREEN` and whose distance at 2h differs
+    (:data:`DOUBLING_TOL`) is re-run with h/4, then h/16 (there every jump
+    is verified by step doubling), then by IDAS (:func:`longjump_ocp.simulate` on ``cfg`` with
+    the exact laws and the smaller of ``cfg``'s and the default rtol, atol and event_tol, so its
+    numbers are as accurate as the kernel's whatever quick-look tolerances ``cfg`` sets; its
+    console warnings are silenced, the status and reason carry them), whose answer is taken: a
+    take-off with its numbers, or its own status with its reason (``eccentric_limit``,
     ``integrator_failure``, ...); a jump on which IDAS raises is ``unresolved``. Everything that is
     not a take-off has NaN outputs.
 
     Returns the dict of :meth:`BatchEngine.run` plus ``method`` (index into :data:`METHODS`: which
     integration the numbers come from) and ``reason`` (a list of one readable line per jump).
     ``checked=False`` returns the unchecked single-step result (for benchmarks), with method
-    ``batch`` everywhere. ``doubling=True`` verifies every jump by step doubling, not only those
-    the local error screen selects: the indicators are calibrated, not bounds, and designs that
-    combine several extreme values (far outside the paper's ranges) can slip past them by ~1 %
-    in distance at the 1 ms step; step doubling costs about 1.5x the time.
+    ``batch`` everywhere.
+
+    Which jumps are verified by step doubling at the engine's step: those whose local error sum
+    exceeds :data:`LOCAL_SCREEN`, and every jump with a parameter outside the box
+    :data:`CALIBRATED` (per jump, :func:`outside_calibration`; within a factor ~4 of the defaults
+    for scale parameters, the paper's ranges for the angle of attack and the speeds), or all of
+    them when ``cfg.batch.step`` exceeds :data:`CALIBRATED_STEP`: the indicators are calibrated
+    in that box, not bounds. ``doubling=True`` verifies every jump (about 1.5x the time).
     """
     P = np.asarray(P, dtype=float)
     eng = BatchEngine.for_config(cfg)
@@ -573,7 +652,9 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
     out["method"], out["reason"] = method, reason
     if not checked:
         return out
-    screen = -np.inf if doubling else LOCAL_SCREEN
+    # outside the calibration box the screen is not trusted: those jumps are always verified
+    always = doubling or eng.h > CALIBRATED_STEP * (1 + 1e-9)
+    screen = np.where(always | outside_calibration(P), -np.inf, LOCAL_SCREEN)
     todo = np.nonzero(~(_accepted(out, np.arange(n)) & _verified(eng, P, out, eng.h, sim, screen)))[0]
     for level, div in enumerate(REFINEMENTS, start=1):
         if not todo.size:
@@ -593,12 +674,36 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
 
 
 def _copy_jump(out: dict, j: int, src: dict, k: int) -> None:
-    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error", "force_mismatch", "local_error"):
+    for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error", "force_mismatch", "local_error",
+                "steps"):
         out[key][j] = src[key][k]
 
 
+def _fallback_config(cfg: Config) -> Config:
+    """``cfg`` as the IDAS fallback integrates it: the exact laws (as the kernel) and IDAS's default
+    accuracy or tighter (the smaller of ``cfg``'s and the default rtol, atol and event_tol), so a
+    loose ``simulation.rtol`` set for quick looks cannot make a fallback less accurate than the
+    kernel it replaces."""
+    default = Config().simulation
+    sim = cfg.simulation
+    return cfg.replace(**{"smoothing.exact": True,
+                          "simulation.rtol": min(sim.rtol, default.rtol),
+                          "simulation.atol": min(sim.atol, default.atol),
+                          "simulation.event_tol": min(sim.event_tol, default.event_tol)})
+
+
+def _quietly(f, *args):
+    """``f(*args)`` with the solvers' console output suppressed: CasADi routes IDAS's warnings
+    ("the corrector convergence failed ...") through Python's ``sys.stdout``/``sys.stderr``, and a
+    fallback's status and reason carry what they say."""
+    sink = io.StringIO()
+    with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+        return f(*args)
+
+
 def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
-    """Jump ``j`` (parameter vector ``p``) integrated by IDAS, its result written into ``out``."""
+    """Jump ``j`` (parameter vector ``p``) integrated by IDAS (at the accuracy of
+    :func:`_fallback_config`, console output silenced), its result written into ``out``."""
     from .simulate import simulate  # deferred: simulate imports the results layer
 
     base = np.asarray(cfg.vector(), dtype=float)
@@ -607,11 +712,11 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
         out[key][j] = np.nan
     out["method"][j] = METHODS.index("idas")
     try:
-        s = simulate(cfg.replace(**changes)).summary
+        s = _quietly(simulate, _fallback_config(cfg.replace(**changes))).summary
     except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
         out["status"][j] = CODE["unresolved"]
-        out["reason"][j] = (f"unresolved: the batch kernel's energy defect stayed above {ENERGY_TOL:g} "
-                            f"down to h/{REFINEMENTS[-1]}, and IDAS failed ({type(exc).__name__}: "
+        out["reason"][j] = (f"unresolved: the batch kernel's error checks failed down to "
+                            f"h/{REFINEMENTS[-1]}, and IDAS failed ({type(exc).__name__}: "
                             f"{str(exc).strip().splitlines()[0] if str(exc).strip() else 'no message'})")
         return
     if s["status"] == "takeoff":
