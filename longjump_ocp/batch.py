@@ -432,10 +432,14 @@ class BatchEngine:
             vx, dist = R[len(OUTPUTS)], R[0]
             finite = np.all(np.isfinite(R), axis=0)
             backward = finite & ~((vx > 0) & (dist > 0))  # the shared rule of model.not_long_jump_reason
+            # a chunk runs up to CHUNK steps past t_max before the time-out is seen: an ending
+            # after t_max is no take-off, as in simulate
+            late = finite & (R[OUTPUTS.index("contact_time")] > t_max * (1 + 1e-12))
             code[took[~finite]] = CODE["numerical_failure"]
             code[took[backward]] = CODE[NOT_LONG_JUMP]
+            code[took[late]] = CODE["no_takeoff"]
             for k in OUTPUTS:
-                out[k][took[~finite | backward]] = np.nan
+                out[k][took[~finite | backward | late]] = np.nan
         out["status"] = code
         out["max_tendon_strain"] = S[_EPS].copy()  # on the step grid (up to the step before take-off)
         out["energy_error"] = error

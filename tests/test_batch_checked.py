@@ -283,3 +283,13 @@ def test_random_designs_agree_with_idas_or_are_flagged(design):
     out = _one(cfg)
     _assert_agrees(out, 0, cfg, design)
     assert int(out["status"][0]) in CODE.values()
+
+
+@pytest.mark.parametrize("t_max, status", [(0.1081, "no_takeoff"), (0.1082, "tendon_slack")])
+def test_an_ending_after_t_max_is_no_takeoff_as_in_simulate(t_max, status):
+    # Fig. 2 takes off at 108.136 ms; the kernel's chunks run up to 24 steps past t_max
+    cfg = load_config(None, {"simulation.t_max": t_max})
+    res = run_study(cfg, Study("grid", Axis(ALPHA, (60.0,))))
+    assert STATUS[int(res.status[0])] == status
+    assert (simulate(cfg).status == "takeoff") == (status == "tendon_slack")
+    assert np.isnan(res.results["distance"][0]) == (status == "no_takeoff")
