@@ -77,7 +77,10 @@ class Decision:
 #: configs/optimal_technique.yaml (one start, no refine check): 40 x 3 points 0.4 s, 160 x 3 points
 #: 2.4 s and +43 MB, i.e. at least ~5 ms and ~0.12 MB per point and solve (more for larger NLPs; the
 #: refine check solves twice the intervals again, each start and continuation value solves anew).
-MAX_INTERVALS = 1000
+#: The cost grows faster than linearly beyond that: configs/optimal_design.yaml at 400 x 3 points ran
+#: 93 s (and did not converge), at 1000 x 3 points it was still factorising after 13 min at 2.3 GB,
+#: so the limit stops where a solve stays within minutes.
+MAX_INTERVALS = 400
 MAX_DEGREE = 9  # ca.collocation_points supports Radau degrees 1..9
 MAX_POINTS = 3 * MAX_INTERVALS  # intervals x degree (the refine check solves twice as many)
 MAX_STARTS = 20  # multistart guesses
@@ -87,7 +90,9 @@ POINT_SECONDS, POINT_BYTES = 5e-3, 1.2e5
 
 
 def _nlp_cost(points: int) -> str:
-    return f"would need about {points * POINT_BYTES / 1e9:.3g} GB / {points * POINT_SECONDS / 60:.3g} min"
+    # linear in the points up to ~500 (measured), then at least quadratic (1200 points: 93 s)
+    seconds = points * POINT_SECONDS * max(1.0, points / 500) ** 2
+    return f"would need at least {points * POINT_BYTES / 1e9:.3g} GB / {seconds / 60:.3g} min per solve"
 
 
 #: The scalar entries of the ``optimize`` section: kind, allowed range, meaning (units).

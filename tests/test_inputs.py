@@ -119,7 +119,7 @@ def test_a_yaml_exponent_as_num_is_read_and_refused_with_the_estimate(tmp_path):
 
 
 @pytest.mark.parametrize("entry, value, words", [
-    ("intervals", 10**7, ["optimize.intervals", "GB", "at most 1000"]),
+    ("intervals", 10**7, ["optimize.intervals", "GB", "at most 400"]),
     ("sweep_guess", 10**8, ["optimize.sweep_guess", "GB", "at most"]),
     ("degree", 99, ["optimize.degree", "at most 9"]),
     ("degree", 0, ["optimize.degree", ">= 1"]),
@@ -432,6 +432,9 @@ def test_open_ends_are_refused_and_closed_ends_accepted():
 
 # --------------------------------------------------------------------------- control profiles
 
+DYNAMIC = load_config(None, {"activation.dynamics": True})  # the excitation acts over the contact
+
+
 @pytest.mark.parametrize("controls, words", [
     ({"body.mass": ([0.0, 0.1], [-80.0])}, ["controls['body.mass'] values", "body.mass = -80"]),
     ({"activation.excitation": ([0.0, 0.1], [1.0, 2.0])}, ["activation.excitation = 2"]),
@@ -447,7 +450,7 @@ def test_open_ends_are_refused_and_closed_ends_accepted():
 ])
 def test_bad_control_profiles_are_refused(controls, words):
     with pytest.raises(ConfigError) as info:
-        check_controls(Config(), controls)
+        check_controls(DYNAMIC, controls)
     _one_line(info, *words)
 
 
@@ -456,19 +459,19 @@ def test_simulate_refuses_bad_controls_before_integrating():
         simulate(Config(), {"body.mass": ([0.0, 0.1], [-80.0])})
     _one_line(info, "body.mass = -80")
     with pytest.raises(ConfigError) as info:
-        simulate(Config(), {"activation.excitation": ([0.0, 0.1], [2.0, 2.0])})
+        simulate(DYNAMIC, {"activation.excitation": ([0.0, 0.1], [2.0, 2.0])})
     _one_line(info, "activation.excitation = 2")
 
 
 def test_good_control_profiles_pass():
-    check_controls(Config(), {"activation.excitation": (np.array([0.0, 0.05, 0.1]), np.array([1.0, 0.5]))})
-    check_controls(Config(), {"activation.excitation": ([0.0, 0.05, 0.1], [1.0, 0.5, 0.5])})
-    check_controls(Config(), None)
+    check_controls(DYNAMIC, {"activation.excitation": (np.array([0.0, 0.05, 0.1]), np.array([1.0, 0.5]))})
+    check_controls(DYNAMIC, {"activation.excitation": ([0.0, 0.05, 0.1], [1.0, 0.5, 0.5])})
+    check_controls(DYNAMIC, None)
 
 
 def test_a_value_just_outside_its_range_is_shown_in_full():
     with pytest.raises(ConfigError) as info:
-        check_controls(Config(), {"activation.excitation": ([0.0, 0.1], [1.0000000020363702])})
+        check_controls(DYNAMIC, {"activation.excitation": ([0.0, 0.1], [1.0000000020363702])})
     _one_line(info, "activation.excitation = 1.0000000020363702")
 
 
