@@ -349,6 +349,9 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     >>> round(res.summary["distance"], 2)  # doctest: +SKIP
     6.19
     """
+    if not isinstance(cfg, Config):
+        raise TypeError(f"simulate: cfg must be a Config (load_config(...) or Config(...)), "
+                        f"got {type(cfg).__name__}")
     check_controls(cfg, controls)
     run = _Run(cfg, controls)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))

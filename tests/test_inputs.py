@@ -601,3 +601,8 @@ def test_a_control_that_varies_during_the_contact_changes_the_jump():
     plain = simulate(cfg).summary["distance"]
     weak = simulate(cfg, controls={"activation.excitation": ([0.0, 0.02], [1.0, 0.3])}).summary["distance"]
     assert weak < plain - 0.01
+
+
+def test_simulate_of_something_that_is_not_a_config_names_the_argument():
+    with pytest.raises(TypeError, match="simulate: cfg must be a Config"):
+        simulate({"touchdown": {"speed": 9.0}})
