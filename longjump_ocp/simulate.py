@@ -355,8 +355,14 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     check_controls(cfg, controls)
     run = _Run(cfg, controls)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))
-    z0 = _col(run.model.consistent_z(z0, x0, run.p))
-    points = [_Point(0.0, x0, z0, np.zeros(len(QUAD_NAMES)))]  # every detection grid point
+    q0 = np.zeros(len(QUAD_NAMES))
+    try:
+        z0 = _col(run.model.consistent_z(z0, x0, run.p))
+    except RuntimeError:  # the rootfinder found no force equilibrium of the fibres at touch-down
+        return _assemble(run, [_Point(0.0, x0, z0, q0)], "integrator_failure", None,
+                         "no consistent fibre velocity at touch-down: the force equilibrium of the "
+                         "fibres has no solution the rootfinder could find")
+    points = [_Point(0.0, x0, z0, q0)]  # every detection grid point
     g_prev = run.event_values(points)[:, 0]
     loaded = False  # the tendon-slack event is armed once the tendon has been stretched
     t_max = cfg.simulation.t_max

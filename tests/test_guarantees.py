@@ -17,7 +17,7 @@ import sys
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, event, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
 from longjump_ocp.cli import main
@@ -81,6 +81,9 @@ def _well_behaved(code: int, err: str, argv: list[str]) -> None:
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(changes=_changes(), model=st.sampled_from(MODELS), force_length=st.booleans(),
        activation=st.booleans())
+# found by this test: no fibre equilibrium at touch-down on the widest smoothing (was a RuntimeError)
+@example(changes={"muscle.length": 7.623609917712736, "smoothing.strain_width": 0.1}, model="two_segment",
+         force_length=True, activation=False)
 def test_the_cli_answers_or_refuses_and_batch_takeoffs_agree_with_idas(
         tmp_path_factory, capsys, changes, model, force_length, activation):
     folder = tmp_path_factory.mktemp("guarantee")
