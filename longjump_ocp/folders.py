@@ -16,30 +16,47 @@ any other point leaves the previous folder untouched and at most a temporary fol
 writer of that target removes when its process is gone. Not covered: power loss (no fsync) and writers
 on other machines sharing a network file system.
 
-Which folders are replaced. A target that does not exist, is an empty folder, holds a
-``manifest.json`` (a result folder), or holds only files that longjump-ocp writes with one of its
-result files on top (a result folder of a version before manifests) is replaced whole. Anything else
-(a file, a folder with any other file in it) is refused with :class:`ResultFolderError`, before any
-computation when the command line checks ``--out``: nothing of the user's is deleted.
+The lock file ``.<name>.lock`` stays beside the target after the write: deleting it would let a
+writer that already opened it and one that creates a new one hold "the" lock at the same time, so it
+is left in place (it is empty; deleting it by hand when no longjump-ocp runs is harmless).
+
+Signals. A process that received SIGINT or SIGTERM (recorded by :func:`note_signal`, which the
+command line's handlers call) never moves a result into place: :func:`staging` checks before its
+commit and raises :class:`KeyboardInterrupt` or :class:`Terminated` instead. This matters when the
+signal arrived while C code ran (CasADi turns an interrupt into an IPOPT status and returns).
+
+Which folders are replaced. A target that does not exist, is an empty folder, or is a result folder
+is replaced whole. A result folder has a ``manifest.json`` that passes its own checksum and holds
+nothing the manifest does not list (apart from this package's own ``.<name>.lock``,
+``.<name>.tmp-*``, ``.<name>.old`` and ``.manifest.json.tmp`` names); a folder of a version before
+manifests must hold one of its result files on top and nothing but file names longjump-ocp writes.
+Anything else (a file, a folder with any other file in it, a symbolic link) is refused with
+:class:`ResultFolderError` naming the first unexpected file, before any computation when the command
+line checks ``--out``: nothing of the user's is deleted.
 
 Reading. ``manifest.json`` lists every file of the folder (sub-folders included) with its size [bytes]
 and SHA-256, the kind of result, the format and the package versions, and carries a hash of itself.
-Readers check all of it, then the loaders check shapes and internal consistency. Folders without a
-manifest (written by versions before it existed) are refused with a message saying so: their files
-cannot be told apart from a half-written or mixed folder. Every problem is one
+Readers check all of it, then the loaders check shapes and internal consistency. Only regular
+files are read (a symbolic link, FIFO or device in the folder is refused, never followed or waited
+on), and never more than the manifest's size of each (one byte more detects a file that grew).
+Folders without a manifest (written by versions before it existed) are refused with a message
+saying so: their files cannot be told apart from a half-written or mixed folder. Every problem is one
 :class:`ResultFolderError` whose one-line message names the folder, the file and what is wrong.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import hashlib
 import io
 import json
 import os
+import re
 import secrets
 import shutil
+import stat
 import time
 from collections.abc import Iterator
 from datetime import datetime, timezone
@@ -59,6 +76,44 @@ class ResultFolderError(ValueError):
         where = f"{folder}" if file is None else f"{folder}: {file}"
         super().__init__(f"result folder {where}: {problem}")
         self.folder, self.file, self.problem = Path(folder), file, problem
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so every ``finally`` and staging cleanup runs.
+
+    A BaseException, like KeyboardInterrupt, so no ``except Exception`` swallows it."""
+
+
+_received: list[int] = []  # the signals this process received (SIGINT/SIGTERM), in order
+
+
+def note_signal(signum: int) -> None:
+    """Record that ``signum`` (SIGINT or SIGTERM) arrived: no result is committed after it."""
+    _received.append(int(signum))
+
+
+def signal_received() -> int | None:
+    """The first signal recorded by :func:`note_signal` (None: none)."""
+    return _received[0] if _received else None
+
+
+def clear_signal() -> None:
+    """Forget recorded signals (the command line calls it when a command has ended)."""
+    _received.clear()
+
+
+def signal_exception(signum: int) -> BaseException:
+    """The exception a signal stands for: KeyboardInterrupt (SIGINT) or :class:`Terminated`."""
+    import signal
+
+    return KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
+
+
+def raise_if_signalled() -> None:
+    """Raise the exception of a recorded signal, if any: call it before committing or printing."""
+    signum = signal_received()
+    if signum is not None:
+        raise signal_exception(signum)
 
 
 def sha256(data: bytes) -> str:
@@ -128,7 +183,7 @@ def _check_manifest(folder: Path, raw: bytes, kinds: tuple[str, ...]) -> dict:
     for rel, entry in doc["files"].items():
         if rel.startswith("/") or ".." in rel.split("/") or rel == MANIFEST:
             raise bad(f"lists {rel!r}, a path outside the folder")
-        if not (isinstance(entry, dict) and isinstance(entry.get("size"), int)
+        if not (isinstance(entry, dict) and type(entry.get("size")) is int and entry["size"] >= 0
                 and isinstance(entry.get("sha256"), str)):
             raise bad(f"entry of {rel!r} has no size and sha256")
     return doc
@@ -136,17 +191,50 @@ def _check_manifest(folder: Path, raw: bytes, kinds: tuple[str, ...]) -> dict:
 
 # --------------------------------------------------------------------------- reading
 
-def _read_at(dir_fd: int, rel: str) -> bytes:
-    """The bytes of ``rel`` under the open directory ``dir_fd`` (path components walked by fd)."""
+#: At most this many bytes [B] of a manifest are read (a real one is a few kB per file listed).
+MANIFEST_LIMIT = 64 * 2**20
+
+
+def _open_regular(name: str, dir_fd: int, folder, rel: str) -> int:
+    """An fd of the regular file ``name`` under ``dir_fd``: symbolic links are not followed and a
+    FIFO or device is not waited on (O_NONBLOCK), both refused."""
+    try:
+        fd = os.open(name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK, dir_fd=dir_fd)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ResultFolderError(folder, "is a symbolic link, not a file (not followed)", rel) from None
+        raise
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise ResultFolderError(folder, "is not a regular file (a folder, FIFO or device)", rel)
+    return fd
+
+
+def _read_at(dir_fd: int, rel: str, limit: int, folder="") -> bytes:
+    """At most ``limit + 1`` bytes of the regular file ``rel`` under the open directory ``dir_fd``
+    (path components walked by fd, none of them a symbolic link)."""
     *parts, name = rel.split("/")
     fds = []
     try:
         fd = dir_fd
         for part in parts:
-            fd = os.open(part, os.O_RDONLY | os.O_DIRECTORY, dir_fd=fd)
+            try:
+                fd = os.open(part, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW, dir_fd=fd)
+            except OSError as exc:
+                if exc.errno in (errno.ELOOP, errno.ENOTDIR):
+                    raise ResultFolderError(folder, f"{part!r} is not a folder (a symbolic link or file)",
+                                            rel) from None
+                raise
             fds.append(fd)
-        with open(name, "rb", opener=lambda p, flags: os.open(p, flags, dir_fd=fd)) as f:
-            return f.read()
+        fds.append(_open_regular(name, fd, folder, rel))
+        chunks, left = [], limit + 1
+        while left > 0:
+            chunk = os.read(fds[-1], min(left, 2**20))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+        return b"".join(chunks)
     finally:
         for fd in fds:
             os.close(fd)
@@ -190,21 +278,24 @@ def _open_folder(folder: Path) -> tuple[int, Path]:
 
 def _read_once(folder: Path, fd: int, kinds: tuple[str, ...]) -> tuple[dict, dict[str, bytes]]:
     try:
-        raw = _read_at(fd, MANIFEST)
+        raw = _read_at(fd, MANIFEST, MANIFEST_LIMIT, folder)
     except FileNotFoundError:
         raise ResultFolderError(folder, "no manifest.json: written by a version of longjump-ocp before "
                                 "result folders were verified, or never finished; re-run the command "
                                 "to write it again") from None
+    if len(raw) > MANIFEST_LIMIT:
+        raise ResultFolderError(folder, f"larger than {MANIFEST_LIMIT} bytes: not a manifest", MANIFEST)
     manifest = _check_manifest(folder, raw, kinds)
     files = {}
     for rel, entry in manifest["files"].items():
         try:
-            data = _read_at(fd, rel)
+            data = _read_at(fd, rel, entry["size"], folder)
         except FileNotFoundError:
             raise ResultFolderError(folder, "listed in the manifest but missing", rel) from None
         if len(data) != entry["size"]:
-            raise ResultFolderError(folder, f"{len(data)} bytes, the manifest says {entry['size']} "
-                                    "(cut short or edited)", rel)
+            size = f"more than {entry['size']}" if len(data) > entry["size"] else f"{len(data)}"
+            raise ResultFolderError(folder, f"{size} bytes, the manifest says {entry['size']} "
+                                    "(cut short, grown or edited)", rel)
         if sha256(data) != entry["sha256"]:
             raise ResultFolderError(folder, "content differs from the manifest's SHA-256 (edited or "
                                     "damaged)", rel)
@@ -279,34 +370,106 @@ _LEGACY_MARKERS = ("summary.json", "study.json", "optimum.json", "continuation.j
                    "fig7.json", "replication.json")
 
 
-def _only_result_files(folder: Path) -> bool:
-    """Every entry under ``folder`` is a file longjump-ocp writes (sub-folders alike)."""
-    for entry in os.scandir(folder):
-        if entry.is_symlink():
-            return False
-        if entry.is_dir():
-            if not _only_result_files(Path(entry.path)):
-                return False
-        elif entry.name not in LEGACY_FILES and entry.name != MANIFEST and not entry.name.endswith(".lock"):
-            return False
-    return True
+#: Names this package itself leaves in or beside a result folder: locks, temporary and old folders,
+#: the manifest being written.
+_OWN_NAMES = re.compile(r"\.(.+\.lock|.+\.tmp-\d+-[0-9a-f]+|.+\.old|manifest\.json\.tmp)")
+
+
+def _own_name(name: str) -> bool:
+    return _OWN_NAMES.fullmatch(name) is not None
+
+
+def _unlisted(folder: Path, listed: set[str], prefix: str = "") -> str | None:
+    """The first entry under ``folder`` (relative path) that is neither listed nor one of the package's
+    own names; a symbolic link or special file always counts. None: there is none."""
+    dirs = {rel.rsplit("/", 1)[0] for rel in listed if "/" in rel}
+    dirs |= {d.rsplit("/", i)[0] for d in list(dirs) for i in range(1, d.count("/") + 1)}
+    for entry in sorted(os.scandir(folder), key=lambda e: e.name):
+        rel = prefix + entry.name
+        if _own_name(entry.name) and not entry.is_symlink():
+            continue
+        if entry.is_dir(follow_symlinks=False):
+            if rel not in dirs:
+                return rel + "/"
+            found = _unlisted(Path(entry.path), listed, rel + "/")
+            if found:
+                return found
+        elif not (entry.is_file(follow_symlinks=False) and (rel in listed or rel == MANIFEST)):
+            return rel
+    return None
+
+
+def _legacy_extra(folder: Path, prefix: str = "") -> str | None:
+    """For a folder of a version before manifests: the first entry that is not a file name longjump-ocp
+    wrote, in sub-folders alike; one of its result files on top). None: there is none."""
+    entries = sorted(os.scandir(folder), key=lambda e: e.name)
+    if not prefix and not {e.name for e in entries} & set(_LEGACY_MARKERS):
+        return prefix or "."  # no result file on top: not a result folder
+    for entry in entries:
+        rel = prefix + entry.name
+        if _own_name(entry.name) and not entry.is_symlink():
+            continue
+        if entry.is_dir(follow_symlinks=False):
+            found = _legacy_extra(Path(entry.path), rel + "/")
+            if found:
+                return found
+        elif not (entry.is_file(follow_symlinks=False) and entry.name in LEGACY_FILES):
+            return rel
+    return None
+
+
+def _first_foreign(folder: Path) -> str | None:
+    """Why the existing ``folder`` may not be replaced whole: the first file in it that is not part of
+    a result (relative path), or None when it is empty or a result folder (see the module docstring)."""
+    entries = [e for e in os.listdir(folder) if not _own_name(e)]
+    if not entries:
+        return None
+    if MANIFEST not in entries:
+        return _legacy_extra(folder)
+    fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    try:
+        raw = _read_at(fd, MANIFEST, MANIFEST_LIMIT, folder)
+    finally:
+        os.close(fd)
+    if len(raw) > MANIFEST_LIMIT:
+        raise ResultFolderError(folder, "is not a result folder's manifest (too large)", MANIFEST)
+    manifest = _check_manifest(folder, raw, ())
+    return _unlisted(folder, set(manifest["files"]))
 
 
 def replaceable(folder: Path) -> bool:
-    """Whether the existing folder may be replaced whole: empty, a result folder (manifest), or a result
-    folder of a version before manifests (only files longjump-ocp writes, one of its result files on
-    top). Anything else might hold the user's own files."""
-    entries = set(os.listdir(folder))
-    if not entries or MANIFEST in entries:
-        return True
-    return bool(entries & set(_LEGACY_MARKERS)) and _only_result_files(folder)
+    """Whether the existing folder may be replaced whole (see :func:`_first_foreign`)."""
+    try:
+        return _first_foreign(folder) is None
+    except ResultFolderError:
+        return False
+
+
+def _refuse_foreign(target: Path, when: str = "") -> None:
+    """Raise :class:`ResultFolderError` unless the existing folder ``target`` may be replaced whole."""
+    try:
+        first = _first_foreign(target)
+    except ResultFolderError as exc:
+        raise ResultFolderError(target, f"exists and is not a result folder ({exc.problem}){when}: not "
+                                "replaced, so nothing in it is lost; choose another output folder",
+                                exc.file) from None
+    except OSError as exc:
+        raise ResultFolderError(target, f"cannot be listed ({exc.strerror})") from None
+    if first == ".":
+        raise ResultFolderError(target, f"exists and is not a result folder (it holds other files){when}: "
+                                "not replaced, so nothing in it is lost; choose another output folder")
+    if first is not None:
+        raise ResultFolderError(target, f"exists and holds {first!r}, which is not part of a result{when}: "
+                                "not replaced, so nothing in it is lost; move it or choose another "
+                                "output folder")
 
 
 def check_target(target: str | Path) -> Path:
     """Check that ``target`` can be written as a result folder, before any computation.
 
-    It must not exist, or be an empty folder or a result folder (with a manifest); the nearest existing
-    ancestor must be a folder we can create entries in (tested by creating and removing a probe).
+    It must not exist, or be an empty folder or a result folder (see the module docstring); the
+    nearest existing ancestor must be a folder we can create entries in (tested by creating and
+    removing a probe).
     Raises :class:`ResultFolderError`; returns the absolute path.
     """
     target = Path(target).absolute()
@@ -315,13 +478,7 @@ def check_target(target: str | Path) -> Path:
     if target.exists() and not target.is_dir():
         raise ResultFolderError(target, "exists and is not a folder; choose another output folder")
     if target.is_dir():
-        try:
-            ok = replaceable(target)
-        except OSError as exc:
-            raise ResultFolderError(target, f"cannot be listed ({exc.strerror})") from None
-        if not ok:
-            raise ResultFolderError(target, "exists and is not a result folder (it holds other files): "
-                                    "not replaced, so nothing in it is lost; choose another output folder")
+        _refuse_foreign(target)
     parent = target.parent
     while not parent.exists():
         parent = parent.parent
@@ -374,10 +531,9 @@ def _commit(tmp: Path, target: Path) -> None:
             shutil.rmtree(old)  # left by a writer that died after its second rename
         if target.is_symlink() or (target.exists() and not target.is_dir()):
             raise ResultFolderError(target, "exists and is not a folder; not replaced")
+        raise_if_signalled()  # the lock may have taken a while: a signal since then still wins
         if target.is_dir():
-            if not replaceable(target):
-                raise ResultFolderError(target, "exists and is not a result folder (it holds other files); "
-                                        "not replaced")
+            _refuse_foreign(target, " now")
             if old.exists():
                 shutil.rmtree(old)
             os.rename(target, old)
@@ -407,11 +563,13 @@ def staging(target: str | Path) -> Iterator[Path]:
         yield tmp
         if not (tmp / MANIFEST).is_file():
             raise RuntimeError(f"result for {target} written without a manifest (a bug)")
+        raise_if_signalled()  # interrupted while C code ran: whatever came back is not a result
         _commit(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
-__all__ = ["MANIFEST", "ResultFolderError", "check_target", "finish", "json_file", "npz_file", "read_folder",
+__all__ = ["MANIFEST", "ResultFolderError", "Terminated", "check_target", "clear_signal", "note_signal",
+           "raise_if_signalled", "signal_received", "finish", "json_file", "npz_file", "read_folder",
            "staging"]

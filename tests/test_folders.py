@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -281,11 +282,75 @@ def test_saving_replaces_a_result_folder_whole_and_leaves_nothing_behind(sims, t
     a, b, _ = sims
     target = tmp_path / "r"
     a.save(target)
-    (target / "extra.txt").write_text("from an earlier run")  # not in the manifest: replaced with the rest
     b.save(target)
     assert _same_sim(lj.SimulationResult.load(target), b)
-    assert not (target / "extra.txt").exists()
     assert sorted(os.listdir(tmp_path)) == [".r.lock", "r"]
+
+
+@pytest.mark.parametrize("extra", ["notes.txt", "mywork/data.csv", "fig2a.png.bak"])
+def test_a_file_the_user_added_to_a_result_folder_stops_its_replacement(sims, tmp_path, extra):
+    """Was: files a user added to a result folder (notes.txt, mywork/data.csv) were silently deleted by
+    the next run into it."""
+    a, b, _ = sims
+    target = tmp_path / "r"
+    a.save(target)
+    (target / extra).parent.mkdir(exist_ok=True)
+    (target / extra).write_text("my own notes")
+    before = _tree(target)
+    with pytest.raises(ResultFolderError, match=re.escape(extra.split("/")[0])):
+        b.save(target)
+    assert _tree(target) == before
+    assert _same_sim(lj.SimulationResult.load(target), a)
+
+
+def _tree(folder: Path) -> dict:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() if p.is_file() else None
+            for p in sorted(folder.rglob("*"))}
+
+
+@pytest.mark.parametrize("manifest", ["{}", '{"files": {}}', "not json"])
+def test_a_folder_with_a_file_called_manifest_json_is_not_a_result_folder(sims, tmp_path, manifest):
+    """Was: ``--out T`` deleted T (thesis.tex, chapters/) because it held a file called manifest.json."""
+    target = tmp_path / "T"
+    (target / "chapters").mkdir(parents=True)
+    (target / "thesis.tex").write_text("x")
+    (target / "chapters" / "ch1.tex").write_text("x")
+    (target / "manifest.json").write_text(manifest)
+    before = _tree(target)
+    with pytest.raises(ResultFolderError, match="not a result folder"):
+        folders.check_target(target)
+    with pytest.raises(ResultFolderError, match="not a result folder"):
+        sims[0].save(target)
+    assert _tree(target) == before
+
+
+def test_a_copied_manifest_does_not_make_a_folder_replaceable(sims, tmp_path):
+    """A genuine manifest beside files it does not list: the first unlisted file is named."""
+    a = sims[0]
+    a.save(tmp_path / "r")
+    target = tmp_path / "T"
+    (target / "chapters").mkdir(parents=True)
+    (target / "chapters" / "ch1.tex").write_text("x")
+    shutil.copy(tmp_path / "r" / "manifest.json", target / "manifest.json")
+    with pytest.raises(ResultFolderError, match="'chapters/'"):
+        folders.check_target(target)
+    assert (target / "chapters" / "ch1.tex").exists()
+
+
+def test_a_pre_manifest_folder_is_replaced_only_if_it_holds_nothing_but_known_names(sims, tmp_path):
+    target = tmp_path / "old"
+    (target / "sub").mkdir(parents=True)
+    for name in ("summary.json", "config.yaml", "timeseries.csv", "sub/fig2a.png"):
+        (target / name).write_text("x")
+    folders.check_target(target)  # a result folder of a version before manifests
+    (target / "sub" / "notes.txt").write_text("mine")
+    with pytest.raises(ResultFolderError, match="sub/notes.txt"):
+        folders.check_target(target)
+    (target / "sub" / "notes.txt").unlink()
+    (target / "summary.json").unlink()
+    (target / "config.yaml").unlink()
+    with pytest.raises(ResultFolderError, match="not a result folder"):  # no result file on top
+        folders.check_target(target)
 
 
 def test_a_folder_that_is_not_a_result_is_never_replaced(sims, tmp_path):
@@ -321,11 +386,16 @@ def test_a_swap_in_the_middle_of_a_read_gives_one_whole_result(sims, tmp_path, m
     a.save(target)
     real, calls = folders._read_at, []
 
-    def swap_after_manifest(fd, rel):
-        calls.append(rel)
-        if len(calls) == 2:  # manifest of a read; now another writer replaces the folder
+    saving = []
+
+    def swap_after_manifest(fd, rel, *args):
+        if not saving or not saving[-1]:  # the writer's own checks of the old folder's manifest are not the reader's
+            calls.append(rel)
+        if len(calls) == 2 and not saving:  # manifest of a read; now another writer replaces the folder
+            saving.append(True)
             b.save(target)
-        return real(fd, rel)
+            saving.append(False)
+        return real(fd, rel, *args)
 
     monkeypatch.setattr(folders, "_read_at", swap_after_manifest)
     got = lj.SimulationResult.load(target)
@@ -348,6 +418,49 @@ def test_a_result_folder_of_a_version_before_manifests_is_replaced_but_not_one_w
         (mixed / MANIFEST).unlink()
         (mixed / extra).parent.mkdir(exist_ok=True)
         (mixed / extra).write_text("mine")
-        with pytest.raises(ResultFolderError, match="other files"):
+        with pytest.raises(ResultFolderError, match=f"holds '{extra}'"):
             sims[1].save(mixed)
         assert (mixed / extra).read_text() == "mine"
+
+
+@pytest.mark.parametrize("name", ["summary.json", "manifest.json"])
+def test_a_fifo_in_a_result_folder_is_refused_not_waited_on(saved, tmp_path, name):
+    """Was: a FIFO in place of summary.json or manifest.json made ``SimulationResult.load`` hang."""
+    folder = tmp_path / "r"
+    shutil.copytree(saved[1] / "simulation", folder)
+    (folder / name).unlink()
+    os.mkfifo(folder / name)
+    with pytest.raises(ResultFolderError, match=f"{name}: is not a regular file"):
+        lj.SimulationResult.load(folder)  # a hang here is the bug (the test run would time out)
+    with pytest.raises(ResultFolderError):
+        folders.check_target(folder)  # nor replaced: a FIFO is not part of a result
+
+
+@pytest.mark.parametrize("link", ["/dev/zero", "config.yaml.real"])
+def test_a_symlink_in_a_result_folder_is_not_followed(saved, tmp_path, link):
+    """Was: config.yaml as a symbolic link to /dev/zero read without limit (MemoryError)."""
+    folder = tmp_path / "r"
+    shutil.copytree(saved[1] / "simulation", folder)
+    os.rename(folder / "config.yaml", folder / "config.yaml.real")
+    os.symlink(link, folder / "config.yaml")
+    with pytest.raises(ResultFolderError, match="config.yaml: is a symbolic link"):
+        lj.SimulationResult.load(folder)
+
+
+def test_a_file_that_grew_is_read_only_to_its_size_plus_one(saved, tmp_path, monkeypatch):
+    folder = tmp_path / "r"
+    shutil.copytree(saved[1] / "simulation", folder)
+    size = (folder / "config.yaml").stat().st_size
+    with open(folder / "config.yaml", "ab") as f:
+        f.write(b"#" * 10_000_000)
+    got = []
+    real = os.read
+
+    def counted(fd, n):
+        got.append(len(data := real(fd, n)))
+        return data
+
+    monkeypatch.setattr(folders.os, "read", counted)
+    with pytest.raises(ResultFolderError, match=f"config.yaml: more than {size} bytes"):
+        lj.SimulationResult.load(folder)
+    assert sum(got) < 5_000_000  # the 10 MB it grew by were not read
