@@ -18,7 +18,12 @@ Exit codes:
          ``optimize``/``fig7`` found no converged optimum, ``sensitivity`` had nothing to differentiate
          (status and reason are reported as usual)
     130  interrupted (Ctrl-C, SIGINT); 143 terminated (SIGTERM): a previous result folder at ``--out``
-         is left as it was, the temporary folder is removed, one line on standard error
+         is left as it was, nothing is written or printed on standard output (even when the signal
+         arrived inside a solver that then returned), one line on standard error
+    141  standard output was closed by its reader (``longjump-ocp ... | head -1``): nothing more is
+         printed; a result folder at ``--out`` was written whole as usual
+
+A command's standard output is printed when it has finished.
 
 ``--out`` folders are written whole or not at all and carry a manifest (see
 :mod:`longjump_ocp.folders`): an existing result folder there is replaced, any other existing file or
@@ -29,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import io
 import json
 import math
 import os
@@ -46,16 +52,23 @@ EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 DEBUG_ENV = "LONGJUMP_OCP_DEBUG"
 
 
-class Terminated(BaseException):
-    """SIGTERM, raised in the main thread so every ``finally`` and staging cleanup runs.
+Terminated = folders.Terminated  # SIGTERM as an exception (a BaseException, like KeyboardInterrupt)
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE: standard output was closed by its reader (``| head``)
+#: How often [s] a signal that C code swallowed (CasADi turns it into an IPOPT status) is raised again.
+REARM = 0.1
 
-    A BaseException, like KeyboardInterrupt, so no ``except Exception`` swallows it."""
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``longjump-ocp: error: ... (longjump-ocp COMMAND --help)``."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"longjump-ocp: error: {message} ({self.prog} --help)\n")
 
 
 def _command(sub, name: str, help: str, config_help: str, out_help: str, *, replicate: bool = False):
     """A subcommand with the common arguments: CONFIG, --set (repeatable), --out, --json
     (``replicate``: CONFIG optional, --out required, no --json)."""
-    cmd = sub.add_parser(name, help=help)
+    cmd = sub.add_parser(name, help=help)  # a _Parser too (argparse uses the parent's class)
     cmd.add_argument("config", help=config_help, **({"nargs": "?"} if replicate else {}))
     cmd.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a model key, e.g. --set touchdown.angle_of_attack=65 (repeatable)")
@@ -67,7 +80,7 @@ def _command(sub, name: str, help: str, config_help: str, out_help: str, *, repl
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="longjump-ocp", description=__doc__.splitlines()[0])
+    ap = _Parser(prog="longjump-ocp", description=__doc__.splitlines()[0])
     ap.add_argument("--debug", action="store_true",
                     help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -315,16 +328,42 @@ def _os_error(exc: OSError) -> str:
     return f"error: {names}: {what}" if names else f"error: {what}"
 
 
-def _on_sigterm(signum, frame):
-    raise Terminated
+_rearmed = [False]  # whether the SIGALRM timer of :func:`_on_signal` is running
+
+
+def _on_signal(signum, frame):
+    """SIGINT/SIGTERM: record it (no result is committed or printed after it), raise its exception, and
+    raise it again every ``REARM`` seconds until it gets through: C code (CasADi's IPOPT) that catches
+    it returns a made-up status instead."""
+    folders.note_signal(signum)
+    if not _rearmed[0]:
+        _rearmed[0] = True
+        signal.signal(signal.SIGALRM, _on_rearm)
+        signal.setitimer(signal.ITIMER_REAL, REARM, REARM)
+    raise folders.signal_exception(signum)
+
+
+def _on_rearm(signum, frame):
+    first = folders.signal_received()
+    if _rearmed[0] and first is not None:
+        raise folders.signal_exception(first)
+
+
+def _disarm() -> None:
+    if _rearmed[0]:
+        _rearmed[0] = False
+        signal.setitimer(signal.ITIMER_REAL, 0, 0)
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)
 
 
 @contextlib.contextmanager
 def _signals_and_warnings():
-    """SIGTERM raises :class:`Terminated`; warnings print as one line; both restored afterwards."""
-    previous = None
-    with contextlib.suppress(ValueError):  # not the main thread: leave SIGTERM alone
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    """SIGINT and SIGTERM are recorded and raise (:func:`_on_signal`); warnings print as one line;
+    everything restored afterwards."""
+    previous = {}
+    with contextlib.suppress(ValueError):  # not the main thread: leave the signals alone
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, _on_signal)
     show = warnings.showwarning
 
     def one_line(message, category, filename, lineno, file=None, line=None):
@@ -334,30 +373,84 @@ def _signals_and_warnings():
     try:
         yield
     finally:
+        _disarm()
         warnings.showwarning = show
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        folders.clear_signal()
 
 
-def _run(args) -> int:
+class _QuietAfterSignal:
+    """Standard error that goes silent once a signal was recorded: what libraries print while the
+    signal unwinds them (CasADi: ``WARNING("KeyboardInterruptException")``) is not the one line."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        if folders.signal_received() is None:
+            return self._stream.write(text)
+        return len(text)
+
+    def __getattr__(self, name):  # flush, isatty, fileno, encoding, ... of the real stream
+        return getattr(self._stream, name)
+
+
+def _run(args) -> tuple[int, str]:
+    """Run the command with its standard output held back: ``(exit code, what it printed)``. A signal
+    received meanwhile raises here, so nothing of an interrupted run is printed."""
     commands = {"simulate": _simulate, "sweep": _sweep, "optimize": _optimize,
                 "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate}
-    return commands[args.command](args)
+    held = io.StringIO()
+    with contextlib.redirect_stdout(held), contextlib.redirect_stderr(_QuietAfterSignal(sys.stderr)):
+        code = commands[args.command](args)
+    folders.raise_if_signalled()
+    return code, held.getvalue()
+
+
+def _print_out(text: str) -> int:
+    """Write ``text`` to standard output; a reader that closed it (``| head -1``) ends the run quietly
+    with :data:`EXIT_BROKEN_PIPE`, not an error."""
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        with contextlib.suppress(OSError, ValueError):  # no second error when Python flushes at exit
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
+    return EXIT_OK
+
+
+def _parse(argv: list[str] | None) -> argparse.Namespace:
+    """The command line, every error one line (exit 2); ``--out ""`` is an error too."""
+    ap = _parser()
+    args, extra = ap.parse_known_args(argv)
+    if extra:
+        ap.exit(EXIT_BAD_INPUT, f"longjump-ocp: error: unrecognized arguments: {' '.join(extra)} "
+                f"(longjump-ocp {args.command} --help)\n")
+    out = getattr(args, "out", None)
+    if out is not None and not out.strip():
+        ap.exit(EXIT_BAD_INPUT, f"longjump-ocp: error: --out {out!r}: an empty folder name; give the "
+                f"folder to write the result into (longjump-ocp {args.command} --help)\n")
+    return args
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args = _parse(argv)
     debug = bool(getattr(args, "debug", False)) or os.environ.get(DEBUG_ENV, "") not in ("", "0")
     untouched = f"; {args.out} left as it was" if getattr(args, "out", None) else ""
     with _signals_and_warnings():
         try:
-            return _run(args)
+            code, text = _run(args)
         except BaseException as exc:  # noqa: BLE001 - the one place that turns any error into one line
+            _disarm()
             code, message = _classify(exc, untouched)
             if debug:
                 traceback.print_exception(exc)
             _error(message)
             return code
+    return _print_out(text) or code
 
 
 def _classify(exc: BaseException, untouched: str) -> tuple[int, str]:

@@ -341,3 +341,95 @@ def test_two_simulate_runs_into_one_out_leave_one_whole_result(tmp_path):
     loaded = SimulationResult.load(folder)  # checks the CSV's rows and columns against the arrays
     assert loaded.summary in printed
     assert sorted(os.listdir(tmp_path)) == [".r.lock", "r"]
+
+
+class _FailedOptimum:
+    """What CasADi hands back when it turned a signal into an IPOPT status: a "failed" result."""
+
+    ok = False
+    summary = {"status": "failed", "reason": "Restoration_Failed", "decision": None}
+
+    def save(self, out):
+        from longjump_ocp import folders
+
+        with folders.staging(out) as tmp:
+            (tmp / "optimum.json").write_text(json.dumps(self.summary))
+            folders.finish(tmp, "optimum")
+
+
+def _swallowed(sig, result):
+    """A stand-in for a C solver that catches the exception a signal raised and returns ``result``."""
+    def run(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), sig)
+            time.sleep(0.5)  # the handler raises in here; the solver swallows it
+        except BaseException:  # noqa: BLE001 - exactly what CasADi does with KeyboardInterrupt
+            pass
+        return result
+    return run
+
+
+FIG7_DATA = {"muscle": {"speeds": [9.0], "optimisation": [20.0], "sweep": [20.0], "status": ["failed"],
+                        "changes": {}, "alpha_range": [50, 80], "optimisation_distance": [None],
+                        "ending": [None], "sweep_distance": [6.0]}}
+
+
+@pytest.mark.parametrize("sig, code, words", [(signal.SIGINT, 130, "interrupted"),
+                                              (signal.SIGTERM, 143, "terminated")])
+@pytest.mark.parametrize("command", ["optimize", "fig7"])
+def test_a_signal_swallowed_by_the_solver_still_wins_over_its_result(capsys, tmp_path, monkeypatch,
+                                                                     sig, code, words, command):
+    """Was: Ctrl-C or SIGTERM during ``optimize``/``fig7`` gave exit 3 (or 0) with a made-up IPOPT status,
+    printed the result and replaced the previous folder."""
+    from longjump_ocp import cli
+
+    folder, before = _saved_result(tmp_path, capsys)
+    if command == "optimize":
+        monkeypatch.setattr(cli.lj, "optimize", _swallowed(sig, _FailedOptimum()))
+        config = REPO / "configs" / "optimal_design.yaml"
+    else:
+        monkeypatch.setattr(cli.lj, "run_fig7", _swallowed(sig, FIG7_DATA))
+        config = REPO / "configs" / "fig7.yaml"
+    assert main([command, str(config), "--json", "--out", str(folder)]) == code
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert _one_error_line(err) == f"longjump-ocp: {words}; {folder} left as it was\n"
+    _untouched(folder, before)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["simulate", FIG2, "--sett", "x=1"],
+     "unrecognized arguments: --sett x=1 (longjump-ocp simulate --help)"),
+    (["simulate"], "required: config (longjump-ocp simulate --help)"),
+    (["jump", FIG2], "invalid choice: 'jump'"), ([], "required: command (longjump-ocp --help)"),
+    (["sweep", FIG2, "--set"], "expected one argument (longjump-ocp sweep --help)"),
+    (["simulate", FIG2, "--out", ""], "--out '': an empty folder name"),
+    (["replicate", "--out", " "], "--out ' ': an empty folder name")])
+def test_every_command_line_error_is_one_line_and_exit_2(capsys, argv, words):
+    """Was: argparse errors were a 3-4 line usage block; ``--out ""`` exited 0 and wrote nothing."""
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert _one_error_line(err).startswith("longjump-ocp: error: ") and words in err, err
+
+
+def test_help_is_still_the_full_usage(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["simulate", "--help"])
+    assert stop.value.code == 0
+    assert "--set KEY=VALUE" in capsys.readouterr().out
+
+
+def test_a_closed_stdout_ends_the_run_quietly(capsys, monkeypatch, tmp_path):
+    """Was: ``simulate ... | head -1`` exited 2 with "error: Broken pipe" when head had gone."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader (head) has exited
+    closed = os.fdopen(write_end, "w")
+    monkeypatch.setattr(sys, "stdout", closed)
+    folder = tmp_path / "r"
+    assert main(["simulate", FIG2, "--out", str(folder)]) == 141
+    assert capsys.readouterr().err == ""
+    SimulationResult.load(folder)  # the result folder was written whole before the printing

@@ -389,7 +389,7 @@ def test_a_swap_in_the_middle_of_a_read_gives_one_whole_result(sims, tmp_path, m
     saving = []
 
     def swap_after_manifest(fd, rel, *args):
-        if not saving or not saving[-1]:  # the writer's own checks of the old folder's manifest are not the reader's
+        if not saving or not saving[-1]:  # the writer's checks of the old manifest are not the reader's
             calls.append(rel)
         if len(calls) == 2 and not saving:  # manifest of a read; now another writer replaces the folder
             saving.append(True)
