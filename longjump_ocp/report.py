@@ -773,17 +773,19 @@ def _write_figures(out: Path, data: dict[str, _Data], notes: list[str]) -> list[
                 continue
             folder = out / "studies" / reading / stage
             folder.mkdir(parents=True)
-            res.write(folder)  # its own manifest: StudyResult.load reads it on its own
-            if contour is None or res.study.kind != "grid":
-                continue
-            try:
-                fig = contour(res, "distance")
-                fig.savefig(folder / "distance.png", dpi=120)
-                fig.clear()
-                paths.append(folder / "distance.png")
-            except Exception as exc:  # noqa: BLE001 - the plots are extras
-                notes.append(f"study_plots.contour failed for {reading}/{stage}: {_first_line(exc)}")
-                contour = None
+            if contour is not None and res.study.kind == "grid":
+                try:
+                    fig = contour(res, "distance")
+                    fig.savefig(folder / "distance.png", dpi=120)
+                    fig.clear()
+                    paths.append(folder / "distance.png")
+                except Exception as exc:  # noqa: BLE001 - the plots are extras
+                    notes.append(f"study_plots.contour failed for {reading}/{stage}: {_first_line(exc)}")
+                    (folder / "distance.png").unlink(missing_ok=True)
+                    contour = None
+            # Its own manifest, written after the figure so that it lists it: StudyResult.load reads
+            # the sub-folder on its own.
+            res.write(folder)
     if contour is None and sp is None:
         notes.append("longjump_ocp.study_plots not available: no contour plots, only the simple figures.")
     return paths

@@ -464,3 +464,39 @@ def test_a_file_that_grew_is_read_only_to_its_size_plus_one(saved, tmp_path, mon
     with pytest.raises(ResultFolderError, match=f"config.yaml: more than {size} bytes"):
         lj.SimulationResult.load(folder)
     assert sum(got) < 5_000_000  # the 10 MB it grew by were not read
+
+
+def _manifests_list_exactly_their_files(root: Path) -> int:
+    """Assert that every manifest.json under ``root`` lists exactly the files of its folder (sub-folders
+    included); returns how many manifests were checked."""
+    checked = 0
+    for manifest in sorted(root.rglob(MANIFEST)):
+        folder = manifest.parent
+        present = {p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file()} - {MANIFEST}
+        listed = set(json.loads(manifest.read_text())["files"])
+        assert listed == present, (folder, sorted(present ^ listed))
+        lj.read_folder(folder)  # and each verifies on its own
+        checked += 1
+    return checked
+
+
+def test_every_manifest_of_a_replication_lists_every_file_of_its_folder(sims, studies, tmp_path, monkeypatch):
+    """Was: the sub-folders ``studies/*/fig7_fl`` of a replication did not list their distance.png
+    (written after the sub-folder's manifest). The stages are replaced by small results."""
+    from longjump_ocp import report
+
+    _, _, oat = studies
+    grid = lj.run_study(lj.load_config(FIG2), lj.Study("grid", lj.Axis(ALPHA, (60, 65, 70)),
+                                                       lj.Axis("touchdown.speed", tuple(report.SPEEDS))))
+    values = {"fig2": sims[0], "fig5": grid, "fig7_fl": grid, "one_at_a_time": oat}
+    monkeypatch.setattr(report, "_compute", lambda cfg, step, tick: report._Data(cfg, dict(values)))
+    out = tmp_path / "rep"
+    lj.replicate(None, out)
+    assert (out / "studies" / "default" / "fig7_fl" / "distance.png").is_file()
+    assert _manifests_list_exactly_their_files(out) == 1 + 2 * 3  # top + 3 studies of each reading
+    lj.StudyResult.load(out / "studies" / "default" / "fig7_fl")
+
+
+def test_every_manifest_of_every_kind_of_folder_lists_exactly_its_files(saved):
+    loaders, root = saved
+    assert _manifests_list_exactly_their_files(root) == len(loaders)
