@@ -399,18 +399,19 @@ def _unlisted(folder: Path, listed: set[str], prefix: str = "") -> str | None:
     return None
 
 
-def _legacy_extra(folder: Path, prefix: str = "") -> str | None:
+def _legacy_extra(folder: Path, prefix: str = "", top: bool = True) -> str | None:
     """For a folder of a version before manifests: the first entry that is not a file name longjump-ocp
-    wrote, in sub-folders alike; one of its result files on top). None: there is none."""
+    wrote, in sub-folders alike; ``"."`` when ``top`` and none of its result files is on top. None:
+    there is none."""
     entries = sorted(os.scandir(folder), key=lambda e: e.name)
-    if not prefix and not {e.name for e in entries} & set(_LEGACY_MARKERS):
+    if top and not prefix and not {e.name for e in entries} & set(_LEGACY_MARKERS):
         return prefix or "."  # no result file on top: not a result folder
     for entry in entries:
         rel = prefix + entry.name
         if _own_name(entry.name) and not entry.is_symlink():
             continue
         if entry.is_dir(follow_symlinks=False):
-            found = _legacy_extra(Path(entry.path), rel + "/")
+            found = _legacy_extra(Path(entry.path), rel + "/", top)
             if found:
                 return found
         elif not (entry.is_file(follow_symlinks=False) and entry.name in LEGACY_FILES):
@@ -450,13 +451,19 @@ def _refuse_foreign(target: Path, when: str = "") -> None:
     try:
         first = _first_foreign(target)
     except ResultFolderError as exc:
-        raise ResultFolderError(target, f"exists and is not a result folder ({exc.problem}){when}: not "
-                                "replaced, so nothing in it is lost; choose another output folder",
-                                exc.file) from None
+        other = None
+        with contextlib.suppress(OSError):
+            other = _legacy_extra(target, top=False)
+        other = f", and it holds {other!r}" if other else ""
+        raise ResultFolderError(target, f"exists and is not a result folder ({exc.file}: {exc.problem}"
+                                f"{other}){when}: not replaced, so nothing in it is lost; choose another "
+                                "output folder") from None
     except OSError as exc:
         raise ResultFolderError(target, f"cannot be listed ({exc.strerror})") from None
     if first == ".":
-        raise ResultFolderError(target, f"exists and is not a result folder (it holds other files){when}: "
+        other = _legacy_extra(target, top=False)
+        held = f"it holds {other!r}" if other else "no result file such as summary.json in it"
+        raise ResultFolderError(target, f"exists and is not a result folder ({held}){when}: "
                                 "not replaced, so nothing in it is lost; choose another output folder")
     if first is not None:
         raise ResultFolderError(target, f"exists and holds {first!r}, which is not part of a result{when}: "

@@ -433,3 +433,35 @@ def test_a_closed_stdout_ends_the_run_quietly(capsys, monkeypatch, tmp_path):
     assert main(["simulate", FIG2, "--out", str(folder)]) == 141
     assert capsys.readouterr().err == ""
     SimulationResult.load(folder)  # the result folder was written whole before the printing
+
+
+@pytest.mark.parametrize("extra, named", [("manifest.json", "chapters/ch1.tex"), (None, "chapters/ch1.tex")])
+def test_out_refuses_a_folder_of_the_users_before_the_computation(capsys, tmp_path, monkeypatch,
+                                                                  extra, named):
+    """Was: ``simulate --out T`` deleted T/thesis.tex and T/chapters/ because T held a manifest.json."""
+    from longjump_ocp import cli
+
+    target = tmp_path / "T"
+    (target / "chapters").mkdir(parents=True)
+    (target / "thesis.tex").write_text("x")
+    (target / "chapters" / "ch1.tex").write_text("x")
+    if extra:
+        (target / extra).write_text("{}")
+    monkeypatch.setattr(cli, "simulate", lambda cfg: pytest.fail("computed before checking --out"))
+    assert main(["simulate", FIG2, "--out", str(target)]) == 2
+    err = _one_error_line(capsys.readouterr().err)
+    assert str(target) in err and named in err
+    assert sorted(p.relative_to(target).as_posix() for p in target.rglob("*")) == sorted(
+        ["chapters", "chapters/ch1.tex", "thesis.tex"] + ([extra] if extra else []))
+
+
+def test_out_refuses_a_result_folder_the_user_added_a_file_to(capsys, tmp_path):
+    folder, before = _saved_result(tmp_path, capsys)
+    (folder / "mywork").mkdir()
+    (folder / "mywork" / "data.csv").write_text("1,2\n")
+    assert main(["simulate", FIG2, "--set", "touchdown.angle_of_attack=65", "--out", str(folder)]) == 2
+    assert "mywork/" in _one_error_line(capsys.readouterr().err)
+    assert (folder / "mywork" / "data.csv").read_text() == "1,2\n"
+    (folder / "mywork" / "data.csv").unlink()
+    (folder / "mywork").rmdir()
+    _untouched(folder, before)
