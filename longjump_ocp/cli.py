@@ -344,9 +344,13 @@ def _on_signal(signum, frame):
 
 
 def _on_rearm(signum, frame):
+    """Raise the recorded signal's exception again, unless one is already on its way out (cleanups in
+    ``except``/``finally`` blocks, such as removing the staging folder, are not cut short)."""
     first = folders.signal_received()
-    if _rearmed[0] and first is not None:
-        raise folders.signal_exception(first)
+    handling = sys.exc_info()[1]
+    if not _rearmed[0] or first is None or isinstance(handling, KeyboardInterrupt | Terminated):
+        return
+    raise folders.signal_exception(first)
 
 
 def _disarm() -> None:

@@ -264,3 +264,39 @@ def test_a_replication_report_failing_half_way_leaves_the_previous_report(pair, 
     _, after = lj.read_folder(out, ("replication",))
     assert after == before
     assert _leftovers(tmp_path, "rep") == set()
+
+
+def _handles_sigterm(pid: int) -> bool:
+    """Whether the process has its SIGTERM handler installed (Linux: SigCgt in /proc): main() runs."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs /proc")
+@pytest.mark.parametrize("sig, code, words", [(signal.SIGINT, 130, "interrupted"),
+                                              (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_inside_ipopt_is_not_reported_as_an_optimum(pair, tmp_path, sig, code, words):
+    """Was: Ctrl-C/SIGTERM while IPOPT ran gave exit 3 with a made-up IPOPT status ("Restoration_Failed"),
+    CasADi's WARNING("KeyboardInterruptException") lines, and replaced the previous result folder. The
+    signal is sent 2 s after main() started: inside the solve of the muscle design (it takes far longer)
+    or before it; either way it must win."""
+    target = tmp_path / "od"
+    pair[0].save(target)
+    before = {p.name: p.read_bytes() for p in target.iterdir()}
+    proc = subprocess.Popen([sys.executable, "-m", "longjump_ocp.cli", "optimize",
+                             str(REPO / "configs" / "optimal_design.yaml"), "--json", "--out", str(target)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO)
+    deadline = time.monotonic() + 60
+    while not _handles_sigterm(proc.pid):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.02)
+    time.sleep(2.0)
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    assert (proc.returncode, out) == (code, ""), err
+    assert err == f"longjump-ocp: {words}; {target} left as it was\n"
+    assert {p.name: p.read_bytes() for p in target.iterdir()} == before
+    assert sorted(os.listdir(tmp_path)) == [".od.lock", "od"]
+    assert _same_sim(lj.SimulationResult.load(target), pair[0])
