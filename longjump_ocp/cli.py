@@ -340,7 +340,8 @@ def _on_signal(signum, frame):
         _rearmed[0] = True
         signal.signal(signal.SIGALRM, _on_rearm)
         signal.setitimer(signal.ITIMER_REAL, REARM, REARM)
-    raise folders.signal_exception(signum)
+    if not isinstance(sys.exc_info()[1], KeyboardInterrupt | Terminated):  # else one is on its way out
+        raise folders.signal_exception(signum)
 
 
 def _on_rearm(signum, frame):
