@@ -54,9 +54,7 @@ Every jump comes back with a status code (:data:`STATUS`); only take-offs carry 
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import math
 from dataclasses import dataclass
 from functools import lru_cache
@@ -67,6 +65,7 @@ import numpy as np
 from . import laws
 from .compile_cache import _compile, cache_dir  # noqa: F401 - cache_dir: public here before
 from .config import PARAM_KEYS, Config
+from .console import quietly
 from .model import (
     NOT_LONG_JUMP,
     OUTPUT_NAMES,
@@ -386,7 +385,7 @@ class BatchEngine:
         X0, Z0 = (np.asarray(a) for a in _mapped(self.model.initial, n)(P))
         # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
         # run_checked hands on; the rootfinder's console warnings would say no more
-        Z0 = np.asarray(_quietly(_mapped_alg(self.model, n), Z0, X0, P))
+        Z0 = np.asarray(quietly(_mapped_alg(self.model, n), Z0, X0, P))
         S = np.zeros((self.ns, n))
         S[_X:], S[_V], S[_ACTIVE] = X0, Z0, 1.0
         return S
@@ -696,15 +695,6 @@ def _fallback_config(cfg: Config) -> Config:
                           "simulation.event_tol": min(sim.event_tol, default.event_tol)})
 
 
-def _quietly(f, *args):
-    """``f(*args)`` with the solvers' console output suppressed: CasADi routes IDAS's warnings
-    ("the corrector convergence failed ...") through Python's ``sys.stdout``/``sys.stderr``, and a
-    fallback's status and reason carry what they say."""
-    sink = io.StringIO()
-    with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
-        return f(*args)
-
-
 def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
     """Jump ``j`` (parameter vector ``p``) integrated by IDAS (at the accuracy of
     :func:`_fallback_config`, console output silenced), its result written into ``out``."""
@@ -716,7 +706,7 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
         out[key][j] = np.nan
     out["method"][j] = METHODS.index("idas")
     try:
-        s = _quietly(simulate, _fallback_config(cfg.replace(**changes))).summary
+        s = quietly(simulate, _fallback_config(cfg.replace(**changes))).summary
     except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
         out["status"][j] = CODE["unresolved"]
         out["reason"][j] = (f"unresolved: the batch kernel's error checks failed down to "

@@ -45,11 +45,11 @@ import warnings
 
 import longjump_ocp as lj
 from longjump_ocp import ConfigError, folders, load_config, plots, simulate
+from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
-DEBUG_ENV = "LONGJUMP_OCP_DEBUG"
 
 
 Terminated = folders.Terminated  # SIGTERM as an exception (a BaseException, like KeyboardInterrupt)
@@ -454,7 +454,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parse(argv)
     debug = bool(getattr(args, "debug", False)) or os.environ.get(DEBUG_ENV, "") not in ("", "0")
     untouched = f"; {args.out} left as it was" if getattr(args, "out", None) else ""
-    with _signals_and_warnings():
+    with _signals_and_warnings(), _debug_environment(debug):
         try:
             code, text = _run(args)
         except BaseException as exc:  # noqa: BLE001 - the one place that turns any error into one line
@@ -465,6 +465,21 @@ def main(argv: list[str] | None = None) -> int:
             _error(message)
             return code
     return _print_out(text) or code
+
+
+@contextlib.contextmanager
+def _debug_environment(debug: bool):
+    """With ``--debug``, :data:`DEBUG_ENV` set for the run (the solvers' console output is shown)."""
+    before = os.environ.get(DEBUG_ENV)
+    if debug:
+        os.environ[DEBUG_ENV] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(DEBUG_ENV, None)
+        else:
+            os.environ[DEBUG_ENV] = before
 
 
 def _classify(exc: BaseException, untouched: str) -> tuple[int, str]:

@@ -30,6 +30,7 @@ import casadi as ca
 import numpy as np
 
 from .config import PARAM_KEYS, Config, ConfigError, check_controls
+from .console import solver_output_hidden
 from .model import (
     EVENT_NAMES,
     NOT_LONG_JUMP,
@@ -349,6 +350,11 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     >>> round(res.summary["distance"], 2)  # doctest: +SKIP
     6.19
     """
+    with solver_output_hidden():  # IDAS's messages: its failures become the status and reason
+        return _simulate(cfg, controls)
+
+
+def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
     if not isinstance(cfg, Config):
         raise TypeError(f"simulate: cfg must be a Config (load_config(...) or Config(...)), "
                         f"got {type(cfg).__name__}")

@@ -20,8 +20,10 @@ import yaml
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
+from longjump_ocp import load_config, simulate
 from longjump_ocp.cli import main
 from longjump_ocp.config import KEY_BOUNDS, MODELS, bounds
+from longjump_ocp.console import DEBUG_ENV
 
 # settings that shape how IDAS integrates, not the jump: the reference run keeps its defaults there
 SOLVER_KEYS = ("simulation.rtol", "simulation.atol", "simulation.event_tol", "simulation.output_step",
@@ -129,3 +131,14 @@ def test_the_cli_answers_or_refuses_and_batch_takeoffs_agree_with_idas(
 def test_a_missing_config_is_one_line_exit_2(tmp_path, capsys, command):
     code, _, err = _run(capsys, [command, str(tmp_path / "nothing.yaml"), "--out", str(tmp_path / "r")])
     assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_the_solvers_console_output_is_hidden_unless_debugging(capsys, monkeypatch):
+    # the exact laws' kink at touch-down makes IDAS report two failed (and recovered) first steps
+    cfg = load_config(None, {"smoothing.exact": True})
+    monkeypatch.setenv(DEBUG_ENV, "1")
+    assert simulate(cfg).ok
+    assert "corrector convergence failed" in "".join(capsys.readouterr())
+    monkeypatch.delenv(DEBUG_ENV)
+    assert simulate(cfg).ok
+    assert capsys.readouterr() == ("", "")
