@@ -351,6 +351,16 @@ def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str,
     return tr, cold, warm
 
 
+def problem_solvers(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
+    """(transcription, cold-start solver, warm-start solver) of ``problem`` for ``cfg``'s model
+    structure, one ending and a mesh of ``intervals`` (default: the problem's): the one place the NLP
+    of a problem is built, so that its solve, its trajectory and its sensitivities share one layout
+    (controls included)."""
+    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
+    return _solvers(structure, problem.keys, _ranges(problem), ending, problem.mesh(intervals),
+                    problem.max_iter, problem.tol, tuple(c.key for c in problem.controls))
+
+
 def _ranges(problem: Problem) -> tuple:
     return tuple((d.lower, d.upper) for d in problem.decisions)
 
@@ -394,10 +404,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
         return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0, math.nan,
                        time.perf_counter() - t0)
     ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
-    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     mesh = problem.mesh(intervals)
-    tr, cold, warm = _solvers(structure, keys, _ranges(problem), ending, mesh, problem.max_iter, problem.tol,
-                              tuple(c.key for c in problem.controls))
+    tr, cold, warm = problem_solvers(cfg, problem, ending, intervals)
 
     lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
     g = cfg.geometry
@@ -609,9 +617,7 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
         summary["refined_decision"] = fine.decision if fine.success else None
         summary["refinement_status"] = fine.status
     summary["solve_time"] = time.perf_counter() - t0
-    tr = _solvers(dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force"), problem.keys,
-                  _ranges(problem), best.ending, problem.mesh(),
-                  problem.max_iter, problem.tol, tuple(c.key for c in problem.controls))[0]
+    tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
     traj = tr.unpack(best.w)
     return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,
                               collocation={"t": traj["t"], "X": traj["X"], "f_CE": traj["v_CE"],

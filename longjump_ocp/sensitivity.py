@@ -106,18 +106,15 @@ def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
     that inactive bounds are not read as active). A decision at a bound of its range has zero
     derivative (it stays there under small changes). Raises ValueError without a converged optimum.
     """
-    import dataclasses
 
-    from .optimize import _ranges, _solvers, nlp_bounds, optimize
+    from .optimize import nlp_bounds, optimize, problem_solvers
 
     res = result if result is not None else optimize(cfg, problem)
     if not res.ok:
         raise ValueError(f"no optimum sensitivities: the optimisation failed ({res.summary['reason']})")
     best = res.best
-    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
-    mesh = problem.mesh(best.intervals)
-    tr = _solvers(structure, problem.keys, _ranges(problem), best.ending, mesh, problem.max_iter,
-                  problem.tol)[0]
+    # the transcription the optimum was solved in (controls included): its layout is best.w's
+    tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
     p = np.asarray(cfg.vector(), dtype=float)
     lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
 

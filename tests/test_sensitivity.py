@@ -155,3 +155,31 @@ def test_variant_sensitivities_match_central_differences(overrides, keys):
         for q in ("distance", "contact_time"):
             ad = sens[q]["gradient"][key]
             assert abs(ad - fd[q]) <= max(1e-2 * abs(fd[q]), 1e-6), (key, q, ad, fd[q])
+
+
+def test_optimum_sensitivities_with_a_control_match_re_solved_optima():
+    """configs/optimal_excitation.yaml: alpha0 and the excitation profile u(t) free. The sensitivities
+    must be taken in the NLP the optimum was solved in (controls included: that NLP failed to evaluate
+    on a transcription rebuilt without them); against optima re-solved at p +- 1 %, within 1 %."""
+    import dataclasses
+    from pathlib import Path
+
+    from longjump_ocp.optimize import load_problem, optimize
+    from longjump_ocp.sensitivity import optimum_sensitivities
+
+    cfg, problem = load_problem(Path(__file__).resolve().parents[1] / "configs" / "optimal_excitation.yaml")
+    assert problem.controls
+    problem = dataclasses.replace(problem, multistart=(), refine_check=False)
+    res = optimize(cfg, problem)
+    sens = optimum_sensitivities(cfg, problem, res)
+    alpha = "touchdown.angle_of_attack"
+    for key in ("muscle.mass", "touchdown.speed", "muscle.max_stress"):
+        v = cfg.get(key)
+        h = 1e-2 * v
+        up = optimize(cfg.replace(**{key: v + h}), problem)
+        down = optimize(cfg.replace(**{key: v - h}), problem)
+        assert up.ok and down.ok, key
+        fd_d = (up.summary["distance"] - down.summary["distance"]) / (2 * h)
+        fd_a = (up.summary["decision"][alpha] - down.summary["decision"][alpha]) / (2 * h)
+        assert sens["distance"]["gradient"][key] == pytest.approx(fd_d, rel=0.01), key
+        assert sens["decision"][alpha]["gradient"][key] == pytest.approx(fd_a, rel=0.01), key
