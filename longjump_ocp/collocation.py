@@ -190,18 +190,23 @@ class Transcription:
         """The NLP's scaled s -> decision values in config units."""
         return self.lower + self.span * np.asarray(s, dtype=float)
 
-    def bounds(self, path_lo, path_hi, T_range=(0.005, 0.6), control_range=(0.0, 1.0)):
-        """(lbw, ubw, lbg, ubg): s in [0, 1], path-constraint bounds per ``PATH`` (the knee-gap
-        lower bound is raised to at least KNEE_GAP)."""
+    def bounds(self, path_lo, path_hi, T_range=(0.005, 0.6), control_ranges=()):
+        """(lbw, ubw, lbg, ubg): s in [0, 1], each control within its own ``(lower, upper)`` of
+        ``control_ranges`` (one pair per control key, in the order of ``controls``), path-constraint
+        bounds per ``PATH`` (the knee-gap lower bound is raised to at least KNEE_GAP)."""
         path_lo = np.array(path_lo, dtype=float)
         path_lo[PATH.index("knee_gap")] = max(path_lo[PATH.index("knee_gap")], KNEE_GAP)
         nw, ng = self.w.shape[0], self.g.shape[0]
         lbw, ubw = np.full(nw, -np.inf), np.full(nw, np.inf)
         lbw[: self.n_theta], ubw[: self.n_theta] = 0.0, 1.0
         lbw[self.n_theta], ubw[self.n_theta] = T_range
+        if len(control_ranges) != len(self.controls):
+            raise ValueError(f"{len(control_ranges)} control ranges for {len(self.controls)} controls")
         n_u = len(self.controls) * self.mesh.intervals
-        lbw[self.control_offset: self.control_offset + n_u] = control_range[0]
-        ubw[self.control_offset: self.control_offset + n_u] = control_range[1]
+        if n_u:  # interval-major: interval k holds one value per control
+            lo, hi = np.array(control_ranges, dtype=float).T
+            lbw[self.control_offset: self.control_offset + n_u] = np.tile(lo, self.mesh.intervals)
+            ubw[self.control_offset: self.control_offset + n_u] = np.tile(hi, self.mesh.intervals)
         lbg, ubg = np.zeros(ng), np.zeros(ng)
         d = self.mesh.degree
         for k in range(self.mesh.intervals):

@@ -84,6 +84,7 @@ MAX_INTERVALS = 400
 MAX_DEGREE = 9  # ca.collocation_points supports Radau degrees 1..9
 MAX_POINTS = 3 * MAX_INTERVALS  # intervals x degree (the refine check solves twice as many)
 MAX_STARTS = 20  # multistart guesses
+MAX_CONTROLS = 4  # control keys (each adds one unknown per interval)
 MAX_CONTINUATION = 500  # continuation values (one full solve each)
 MAX_SWEEP_JUMPS = 200_000  # sweep_guess ** (number of decisions): batch-engine jumps (as studies.MAX_JUMPS)
 POINT_SECONDS, POINT_BYTES = 5e-3, 1.2e5
@@ -160,8 +161,8 @@ class Problem:
             if not d.lower < d.upper or not d.lower <= d.guess <= d.upper:
                 raise ConfigError(f"optimize.decision.{d.key}: min = {d.lower:g}, max = {d.upper:g}, "
                                   f"guess = {d.guess:g}: need min < max and guess in [min, max]")
-        if len(self.controls) > 1:
-            raise ConfigError(f"optimize.controls: {len(self.controls)} keys; at most 1 allowed")
+        if len(self.controls) > MAX_CONTROLS:
+            raise ConfigError(f"optimize.controls: {len(self.controls)} keys; at most {MAX_CONTROLS} allowed")
         points = self.intervals * self.degree
         if points > MAX_POINTS:
             raise ConfigError(f"optimize.intervals x degree = {self.intervals} x {self.degree} = {points} "
@@ -279,8 +280,8 @@ def parse_problem(data, cfg: Config) -> Problem:
     ctrl = data.get("controls") or {}
     if not isinstance(ctrl, dict):
         raise ConfigError(f"optimize.controls = {short(ctrl)}: must map a config key to {{min, max}}")
-    if len(ctrl) > 1:
-        raise ConfigError(f"optimize.controls: {len(ctrl)} keys; at most 1 allowed")
+    if len(ctrl) > MAX_CONTROLS:
+        raise ConfigError(f"optimize.controls: {len(ctrl)} keys; at most {MAX_CONTROLS} allowed")
     for key, spec in ctrl.items():
         where = f"optimize.controls.{label(key)}"
         model_key(where, key)
@@ -374,10 +375,9 @@ def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
     """(lbw, ubw, lbg, ubg) of the problem's NLP: decisions in [0, 1], controls in their range, the
     path limits, and the fibre force variable within the open range of the force-velocity law."""
     min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
-    c_range = (problem.controls[0].lower, problem.controls[0].upper) if problem.controls else (0.0, 1.0)
     lbw, ubw, lbg, ubg = tr.bounds([0.0, 0.0, min_knee, problem.min_fibre_strain],
                                    [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain],
-                                   control_range=c_range)
+                                   control_ranges=[(c.lower, c.upper) for c in problem.controls])
     G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
     f_lo, f_hi = -1 / G + 1e-6, N + (N - 1) / (7.56 * G) - 1e-6
     for k in range(tr.mesh.intervals):

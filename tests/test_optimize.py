@@ -168,3 +168,20 @@ def test_sweep_guess_starts_near_the_optimum_within_the_limits():
         problem.decisions[0], lower=40.0, upper=89.0),), max_tendon_strain=0.045)
     s = sweep_start(cfg, limited, 15)
     assert simulate(cfg.replace(**s)).summary["max_tendon_strain"] <= 0.045 + 1e-3
+
+
+def test_every_control_gets_its_own_bounds_in_the_nlp():
+    # two controls with different ranges; read back through unpack, the other reader of the layout
+    from longjump_ocp.config import load_config
+    from longjump_ocp.optimize import nlp_bounds, problem_solvers
+
+    cfg = load_config(None, {"activation.dynamics": True})
+    problem = parse_problem({"decision": {"touchdown.angle_of_attack": {"min": 55, "max": 75}},
+                             "controls": {"activation.excitation": {"min": 0.2, "max": 1.0},
+                                          "muscle.max_stress": {"min": 2.0e5, "max": 4.0e5}},
+                             "intervals": 6}, cfg)
+    tr = problem_solvers(cfg, problem, "tendon_slack")[0]
+    lbw, ubw, _, _ = nlp_bounds(tr, cfg, problem)
+    lo, hi = tr.unpack(lbw)["controls"], tr.unpack(ubw)["controls"]
+    assert np.all(lo["activation.excitation"] == 0.2) and np.all(hi["activation.excitation"] == 1.0)
+    assert np.all(lo["muscle.max_stress"] == 2.0e5) and np.all(hi["muscle.max_stress"] == 4.0e5)
