@@ -69,6 +69,7 @@ from .console import quietly
 from .model import (
     NOT_LONG_JUMP,
     OUTPUT_NAMES,
+    REASONS,
     ModelStructure,
     build_model,
     not_long_jump_reason,
@@ -566,18 +567,12 @@ def outside_calibration(P: np.ndarray) -> np.ndarray:
     P = np.asarray(P, dtype=float)
     inside = (P >= _BOX_LO[:, None]) & (P <= _BOX_HI[:, None])
     return ~np.all(inside, axis=0)
+
+
 # IDAS statuses (simulate) that are not take-offs, onto batch codes
 _IDAS_STATUS = {"no_takeoff": CODE["no_takeoff"], "knee_collapse": CODE["knee_collapse"],
                 "hip_on_ground": CODE["hip_on_ground"], "eccentric_limit": CODE["eccentric_limit"],
                 "integrator_failure": CODE["integrator_failure"], NOT_LONG_JUMP: CODE[NOT_LONG_JUMP]}
-_KERNEL_REASONS = {
-    "tendon_slack": "take-off: the tendon returned to its slack length (F_G = 0)",
-    "knee_extension": "take-off: the knee reached full extension (180 deg) before the tendon unloaded",
-    "hip_on_ground": "no take-off: the hip reached the ground",
-    "knee_collapse": "no take-off: the knee angle fell below simulation.min_knee_angle",
-    "no_takeoff": "no take-off within simulation.t_max",
-}
-
 
 def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
     """Which jumps ``i`` of a kernel result pass the indicators: energy defect within
@@ -606,13 +601,16 @@ def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen)
     return ok
 
 
-def _kernel_reason(out: dict, j: int, method: str) -> str:
+def _kernel_reason(out: dict, j: int, method: str, sim) -> str:
+    """One line: why kernel jump ``j`` ended (``sim``: the simulation settings), how, and its indicators."""
     name = STATUS[int(out["status"][j])]
     err, mis, loc = out["energy_error"][j], out["force_mismatch"][j], out["local_error"][j]
     if name == NOT_LONG_JUMP:
         text = "not a long jump: the jumper leaves the ground backward or lands behind the take-off foot"
+    elif name in REASONS and name != "eccentric_limit":  # (the kernel never ends there itself)
+        text = REASONS[name].format(floor=sim.min_knee_angle, t_max=sim.t_max)
     else:
-        text = _KERNEL_REASONS.get(name, name)
+        text = name
     return f"{text} ({method}; energy defect {err:.1e}, force mismatch {mis:.1e}, local error {loc:.1e})"
 
 
@@ -651,7 +649,7 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
     out = eng.run(P, t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, progress=progress)
     n = P.shape[1]
     method = np.zeros(n, dtype=int)
-    reason = [_kernel_reason(out, j, "batch") for j in range(n)]
+    reason = [_kernel_reason(out, j, "batch", sim) for j in range(n)]
     out["method"], out["reason"] = method, reason
     if not checked:
         return out
@@ -669,7 +667,7 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
         for k, j in enumerate(todo):
             _copy_jump(out, j, fine, k)
             method[j] = level
-            reason[j] = _kernel_reason(fine, k, METHODS[level])
+            reason[j] = _kernel_reason(fine, k, METHODS[level], sim)
         todo = todo[~ok]
     for j in todo:
         _idas_jump(cfg, P[:, j], out, j)

@@ -239,6 +239,20 @@ def takeoff_quantities(xe, p) -> dict:
             "energy": 0.5 * m * (vx_e * vx_e + vy_e * vy_e) + m * g * y_e}
 
 
+#: Why a jump ended, by ending or status (shared by the IDAS layer and the batch kernel); the
+#: placeholders are filled where the numbers are known.
+REASONS = {
+    "tendon_slack": "take-off: the tendon returned to its slack length (F_G = 0)",
+    "spring_release": "take-off: the leg spring regained its rest length (F_G = 0)",
+    "knee_extension": "take-off: the knee reached full extension (180 deg) before the tendon unloaded",
+    "hip_on_ground": "no take-off: the hip reached the ground",
+    "knee_collapse": "no take-off: the knee angle fell below simulation.min_knee_angle = {floor:g} deg",
+    "no_takeoff": "no take-off within simulation.t_max = {t_max:g} s",
+    "eccentric_limit": "no take-off: at t = {t:.3f} ms the tendon force reached the fibres' eccentric "
+                       "limit F_max (N + (N - 1)/(7.56 G)) (v_CE = {u:.3g} v_max): beyond it the "
+                       "force-velocity law has no solution",
+}
+
 #: Status of a jump that leaves the ground but is not a long jump (every layer uses this name).
 NOT_LONG_JUMP = "not_long_jump"
 

@@ -36,6 +36,7 @@ from .model import (
     NOT_LONG_JUMP,
     OUTPUT_NAMES,
     QUAD_NAMES,
+    REASONS,
     RELEASE,
     ModelStructure,
     build_model,
@@ -208,16 +209,14 @@ class _Run:
 
     def event_values(self, pts: list[_Point]) -> np.ndarray:
         """Event functions (rows: :data:`EVENT_NAMES`) at each point (columns); positive = contact."""
-        X = np.array([p.x for p in pts]).T
-        Z = np.array([p.z for p in pts]).T
+        X, Z = _stack(pts)
         G = self.evaluate(self.model.events, X, Z)
         G[3] -= self.min_knee  # knee angle above its floor
         return G
 
     def series(self, pts: list[_Point]) -> dict:
         """The named time series (states, v_CE, outputs, quadratures) at ``pts``."""
-        X = np.array([p.x for p in pts]).T
-        Z = np.array([p.z for p in pts]).T
+        X, Z = _stack(pts)
         Y = self.evaluate(self.model.outputs, X, Z)
         out = {"t": np.array([p.t for p in pts])}
         out.update({n: X[i] for i, n in enumerate(self.model.state_names)})
@@ -230,8 +229,7 @@ class _Run:
     def extrema_series(self, pts: list[_Point]) -> dict:
         """The series the summary extrema are taken from (and ``t``), at ``pts``: a light
         version of :meth:`series` for resampled brackets."""
-        X = np.array([p.x for p in pts]).T
-        Z = np.array([p.z for p in pts]).T
+        X, Z = _stack(pts)
         Y = self.evaluate(_extrema_outputs(self.model), X, Z)
         out = {"t": np.array([p.t for p in pts])}
         out.update({n: Y[i] for i, n in enumerate(_EXTREMA_SERIES)})
@@ -308,6 +306,11 @@ def _mapped(f: ca.Function, n: int) -> ca.Function:
     return f.map(n)
 
 
+def _stack(pts: list[_Point]) -> tuple[np.ndarray, np.ndarray]:
+    """Differential and algebraic states of ``pts`` as columns."""
+    return np.array([p.x for p in pts]).T, np.array([p.z for p in pts]).T
+
+
 def _col(v) -> np.ndarray:
     return np.asarray(v, dtype=float).ravel()
 
@@ -317,16 +320,6 @@ def _idas_message(exc: Exception) -> str:
     return text[-1].split(":")[-1].strip() if text else "IDAS failed"
 
 
-_REASONS = {
-    "tendon_slack": "take-off: the tendon returned to its slack length (F_G = 0)",
-    "spring_release": "take-off: the leg spring regained its rest length (F_G = 0)",
-    "knee_extension": "take-off: the knee reached full extension (180 deg) before the tendon unloaded",
-    "hip_on_ground": "no take-off: the hip reached the ground",
-    "knee_collapse": "no take-off: the knee angle fell below simulation.min_knee_angle = {floor:g} deg",
-    "eccentric_limit": "no take-off: at t = {t:.3f} ms the tendon force reached the fibres' eccentric "
-                       "limit F_max (N + (N - 1)/(7.56 G)) (v_CE = {u:.3g} v_max): beyond it the "
-                       "force-velocity law has no solution",
-}
 # Lengthening faster than this (in v_max) puts F_CE within 0.25 % of its eccentric limit.
 _ECCENTRIC_U = 5.0
 
@@ -407,7 +400,7 @@ def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
 def _no_takeoff(run: _Run, points: list[_Point]) -> SimulationResult:
     """No event up to simulation.t_max: the trajectory up to the last grid point before it."""
     t_max = run.cfg.simulation.t_max
-    return _assemble(run, points, "no_takeoff", None, f"no take-off within simulation.t_max = {t_max:g} s")
+    return _assemble(run, points, "no_takeoff", None, REASONS["no_takeoff"].format(t_max=t_max))
 
 
 def _failed(run: _Run, points: list[_Point], g_prev: np.ndarray, loaded: bool) -> SimulationResult:
@@ -424,7 +417,7 @@ def _failed(run: _Run, points: list[_Point], g_prev: np.ndarray, loaded: bool) -
                 return _finish(run, points + [end], EVENT_NAMES[i])
     u = a.z[0] / float(run.model.geometry_function(p=run.p)["v_max"])
     if u > _ECCENTRIC_U:
-        return _assemble(run, points, "eccentric_limit", None, _REASONS["eccentric_limit"].format(
+        return _assemble(run, points, "eccentric_limit", None, REASONS["eccentric_limit"].format(
             t=a.t * 1e3, u=u))
     try:
         run.step(a, run.h)
@@ -443,9 +436,9 @@ def _finish(run: _Run, points: list[_Point], name: str) -> SimulationResult:
         why = not_long_jump_reason(tq)
         if why is not None:
             return _assemble(run, points, NOT_LONG_JUMP, name, why)
-        return _assemble(run, points, "takeoff", name, _REASONS[name])
+        return _assemble(run, points, "takeoff", name, REASONS[name])
     return _assemble(run, points, name, None,
-                     _REASONS[name].format(floor=run.cfg.simulation.min_knee_angle))
+                     REASONS[name].format(floor=run.cfg.simulation.min_knee_angle))
 
 
 def _assemble(run: _Run, points: list[_Point], status: str, ending: str | None, reason: str):
