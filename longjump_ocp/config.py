@@ -740,11 +740,6 @@ def _with_overrides(base: Config, overrides: list[str] | dict | None) -> Config:
     return from_dict(_merge(base.to_dict(), _nest(changes)))
 
 
-def parse_number(where: str, value) -> float:
-    """A finite number from a config entry (numbers, or text Python reads as one); one-line error."""
-    return _read_real(where, value)
-
-
 def model_key(where: str, key: Any) -> str:
     """``key`` if it is a numeric model key (an entry of :data:`PARAM_KEYS`), else a one-line error
     with the nearest key."""

@@ -438,14 +438,6 @@ def _first_foreign(folder: Path) -> str | None:
     return _unlisted(folder, set(manifest["files"]))
 
 
-def replaceable(folder: Path) -> bool:
-    """Whether the existing folder may be replaced whole (see :func:`_first_foreign`)."""
-    try:
-        return _first_foreign(folder) is None
-    except ResultFolderError:
-        return False
-
-
 def _refuse_foreign(target: Path, when: str = "") -> None:
     """Raise :class:`ResultFolderError` unless the existing folder ``target`` may be replaced whole."""
     try:
