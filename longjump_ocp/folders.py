@@ -463,6 +463,16 @@ def _refuse_foreign(target: Path, when: str = "") -> None:
                                 "output folder")
 
 
+def _refuse_foreign_locked(target: Path) -> None:
+    """:func:`_refuse_foreign` under the writers' lock: a concurrent writer swaps the folder under that
+    lock, so without it the listing can meet the moment between its two renames (ENOENT)."""
+    with contextlib.ExitStack() as stack:
+        with contextlib.suppress(OSError):  # no lock (read-only parent): then no writer can swap it
+            stack.enter_context(_locked(target))
+        if target.is_dir():
+            _refuse_foreign(target)
+
+
 def check_target(target: str | Path) -> Path:
     """Check that ``target`` can be written as a result folder, before any computation.
 
@@ -477,7 +487,7 @@ def check_target(target: str | Path) -> Path:
     if target.exists() and not target.is_dir():
         raise ResultFolderError(target, "exists and is not a folder; choose another output folder")
     if target.is_dir():
-        _refuse_foreign(target)
+        _refuse_foreign_locked(target)
     parent = target.parent
     while not parent.exists():
         parent = parent.parent
