@@ -21,9 +21,10 @@ short form) and what is allowed, e.g.::
 
 Config files are read by one guarded reader (:func:`read_config_file`): UTF-8 text of at most
 :data:`MAX_FILE_BYTES`, no duplicate keys, no YAML aliases (``*name``), at most
-:data:`MAX_NESTING` levels deep. The extra sections (``study``, ``optimize``, ``sensitivity``,
-``fig7``) are read by their own layers with the helpers of this module (:class:`Entry`,
-:func:`read_entries`, :func:`check_entries`), so they give the same errors.
+:data:`MAX_NESTING` levels deep. Task sections (``study``, ``optimize``, ...) are declared by the
+layers that read them (:func:`register_section`; this module names none of them) and read with the
+helpers of this module (:class:`Entry`, :func:`read_entries`, :func:`check_entries`), so they give
+the same errors.
 """
 
 from __future__ import annotations
@@ -474,9 +475,18 @@ class Config:
         """Derived muscle geometry (A8, A9) at this config's values."""
         return muscle_geometry(lambda k: self.get(k))
 
-    def save(self, path: str | Path) -> None:
-        """Write the fully resolved config as YAML (round-trips through :func:`load_config`)."""
-        Path(path).write_text(yaml.safe_dump(self.to_dict(), sort_keys=False))
+    def save(self, path: str | Path, sections: dict[str, Any] | None = None) -> None:
+        """Write the fully resolved config as YAML (round-trips through :func:`load_config`), with
+        the task ``sections`` ({name: the section as a dict}) after it, so that the file re-runs the
+        command that made it."""
+        Path(path).write_text(self.yaml(sections))
+
+    def yaml(self, sections: dict[str, Any] | None = None) -> str:
+        """The YAML text :meth:`save` writes."""
+        unknown = sorted(set(sections or {}) - set(_TASK_SECTIONS))
+        if unknown:
+            raise ValueError(f"not a declared task section: {unknown[0]!r}")
+        return yaml.safe_dump({**self.to_dict(), **(sections or {})}, sort_keys=False)
 
 
 @dataclass(frozen=True)
@@ -531,6 +541,8 @@ def _unknown(key: str, value: Any = None) -> str:
         listing = f"{section} keys: {', '.join(f.name for f in fields(SECTIONS[section]))}"
     else:
         listing = f"'model' and section.key for sections {', '.join(SECTIONS)}"
+        if _TASK_SECTIONS:
+            listing += f"; task sections {', '.join(_TASK_SECTIONS)}"
     return f"{shown}: unknown {what}{hint}; allowed keys: {listing} (see the README, " \
            f"'Configs')"
 
@@ -729,7 +741,7 @@ def load_config(path: str | Path | None = None, overrides: list[str] | dict | No
     65.0
     """
     data = read_config_file(path) if path is not None else {}
-    return _with_overrides(from_dict(data), overrides)
+    return _with_overrides(from_dict(_model_part(data)), overrides)
 
 
 def _with_overrides(base: Config, overrides: list[str] | dict | None) -> Config:
@@ -765,20 +777,45 @@ def key_value(where: str, key: str, value: Any) -> float:
     return x
 
 
-#: Sections of a config that are not model parameters, each read by its own layer.
-EXTRA_SECTIONS = ("study", "optimize", "sensitivity", "fig7")
+#: Task sections (name -> a shipped config that shows one): sections that are not model
+#: parameters, each declared by the layer that reads it with :func:`register_section`.
+_TASK_SECTIONS: dict[str, str] = {}
 
 
-def load_with_section(path: str | Path, section: str, example: str,
-                      overrides: list[str] | None = None) -> tuple[Config, Any]:
-    """A model config that carries an extra section (``study``, ``optimize``): the validated
-    model config with ``--set`` overrides applied, and the raw extra section for its own parser."""
+def register_section(name: str, example: str) -> str:
+    """Declare the task section ``name`` (``study``, ``optimize``, ...), read by the calling layer.
+
+    A model config may carry any declared section: :func:`load_config` leaves it aside, so a study's
+    or an optimisation's config also simulates its base jump, and :func:`load_with_section` hands it
+    to its layer raw. ``example`` names a config file that has one (for the error when it is missing).
+    Returns ``name``.
+    """
+    if name in SECTIONS or name == "model":
+        raise ValueError(f"{name!r} is a model section")
+    _TASK_SECTIONS[name] = example
+    return name
+
+
+def task_sections() -> tuple[str, ...]:
+    """The declared task sections (see :func:`register_section`)."""
+    return tuple(_TASK_SECTIONS)
+
+
+def _model_part(data: dict) -> dict:
+    """``data`` without its task sections."""
+    return {k: v for k, v in data.items() if k not in _TASK_SECTIONS}
+
+
+def load_with_section(path: str | Path, section: str, overrides: list[str] | None = None,
+                      example: str | None = None) -> tuple[Config, Any]:
+    """A model config that carries the task section ``section`` (declared with
+    :func:`register_section`): the validated model config with ``--set`` overrides applied, and the
+    raw section for its layer's parser; ``example`` overrides the config named when it is missing."""
     data = read_config_file(path)
     if section not in data:
-        raise ConfigError(f"config file {_path_text(path)}: has no {section!r} section (see {example})")
-    extra = data[section]
-    model = {k: v for k, v in data.items() if k not in EXTRA_SECTIONS}
-    return _with_overrides(from_dict(model), overrides), extra
+        raise ConfigError(f"config file {_path_text(path)}: has no {section!r} section "
+                          f"(see {example or _TASK_SECTIONS[section]})")
+    return _with_overrides(from_dict(_model_part(data)), overrides), data[section]
 
 
 # --------------------------------------------------------------------------- control profiles

@@ -36,10 +36,14 @@ from .config import (
     label,
     load_with_section,
     read_list,
+    register_section,
     short,
 )
 from .optimize import continuation, parse_problem
 from .studies import Axis, Study, run_study
+
+#: The config section this layer reads (declared with the schema machinery).
+SECTION = register_section("fig7", "configs/fig7.yaml")
 
 ALPHA = "touchdown.angle_of_attack"
 LABELS = {"spring_mass": "spring-mass (+)", "muscle": "muscle model (o)",
@@ -53,7 +57,7 @@ MAX_VARIANTS = 10  #: each variant is a full continuation and a sweep
 def load_fig7(path, overrides=None):
     """The model config, the ``optimize`` problem (a continuation over touchdown.speed) and the
     validated ``fig7`` variants ``{name: {"changes": {key: value}, "alpha_range": (lo, hi) or None}}``."""
-    cfg, section = load_with_section(path, "fig7", "configs/fig7.yaml", overrides)
+    cfg, section = load_with_section(path, SECTION, overrides)
     section = check_entries("fig7", section, ("variants",), required=("variants",),
                             what="with 'variants', a mapping of name to overrides")
     variants = section["variants"]
@@ -61,7 +65,7 @@ def load_fig7(path, overrides=None):
         raise ConfigError(f"fig7.variants = {short(variants)}: must be a mapping of name to overrides")
     if len(variants) > MAX_VARIANTS:
         raise ConfigError(f"fig7.variants: {len(variants)} variants; at most {MAX_VARIANTS} allowed")
-    _, opt = load_with_section(path, "optimize", "configs/fig7.yaml", overrides)
+    _, opt = load_with_section(path, "optimize", overrides, example="configs/fig7.yaml")
     problem = parse_problem(opt, cfg)
     if problem.continuation_key != "touchdown.speed":
         raise ConfigError("optimize.continuation: fig7 needs {key: touchdown.speed, values: [...]}")

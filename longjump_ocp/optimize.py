@@ -57,11 +57,15 @@ from .config import (
     read_choice,
     read_entries,
     read_list,
+    register_section,
     short,
 )
 from .model import NOT_LONG_JUMP, ModelStructure
 from .results import SimulationResult, versions
 from .simulate import simulate
+
+#: The config section this layer reads (declared with the schema machinery).
+SECTION = register_section("optimize", "configs/optimal_technique.yaml")
 
 # --------------------------------------------------------------------------- problem description
 
@@ -306,7 +310,7 @@ def parse_problem(data, cfg: Config) -> Problem:
 
 def load_problem(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Problem]:
     """Read an optimisation config: the model config (with ``--set``) and its ``optimize`` section."""
-    cfg, section = load_with_section(path, "optimize", "configs/optimal_technique.yaml", overrides)
+    cfg, section = load_with_section(path, SECTION, overrides)
     return cfg, parse_problem(section, cfg)
 
 

@@ -21,9 +21,12 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from . import folders
-from .config import Config, check_entries, load_with_section, read_choice
+from .config import Config, check_entries, load_with_section, read_choice, register_section
 from .sensitivity import QUANTITIES, jump_sensitivities, optimum_sensitivities, ranking
 from .simulate import simulate
+
+#: The config section this layer reads (declared with the schema machinery).
+SECTION = register_section("sensitivity", "configs/sensitivity_fig2.yaml")
 
 #: The paper's one-at-a-time changes (MODEL.md's table), at the Fig. 2 case.
 PAPER_CHANGES = [
@@ -53,7 +56,7 @@ NAMES = {
 
 def load_sensitivity(path, overrides=None) -> tuple[Config, dict]:
     """The model config and the validated ``sensitivity`` section (with ``problem`` for optima)."""
-    cfg, section = load_with_section(path, "sensitivity", "configs/sensitivity_fig2.yaml", overrides)
+    cfg, section = load_with_section(path, SECTION, overrides)
     section = check_entries("sensitivity", {} if section is None else section, ("at", "quantity"),
                             what="with 'at' (and 'quantity')")
     at = read_choice("sensitivity.at", section.get("at", "fixed_technique"), ("fixed_technique", "optimum"))

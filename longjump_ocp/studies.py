@@ -52,9 +52,13 @@ from .config import (
     read_int,
     read_list,
     read_number,
+    register_section,
     short,
 )
 from .results import versions
+
+#: The config section this layer reads (declared with the schema machinery).
+SECTION = register_section("study", "configs/fig5.yaml")
 
 ALPHA = "touchdown.angle_of_attack"
 GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 ~ 2e-4 of two cells
@@ -254,7 +258,7 @@ def parse_study(data) -> Study:
 
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
-    cfg, section = load_with_section(path, "study", "configs/fig5.yaml", overrides)
+    cfg, section = load_with_section(path, SECTION, overrides)
     study = parse_study(section)
     check_study_cost(cfg, study)
     return cfg, study

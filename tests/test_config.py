@@ -340,3 +340,34 @@ def test_vector_follows_param_keys_order():
     for key, value in changes.items():
         assert vec[PARAM_KEYS.index(key)] == value
     assert all(isinstance(v, float) and math.isfinite(v) for v in vec)
+
+
+def test_config_module_names_no_task_section_and_a_task_config_simulates_its_base_jump():
+    """The schema machinery knows no consumer: every task section is declared by the layer reading it."""
+    import longjump_ocp as lj
+    from longjump_ocp import config
+
+    source = Path(config.__file__).read_text()
+    for name in config.task_sections():
+        assert f'"{name}"' not in source and f"'{name}'" not in source, name
+    assert set(config.task_sections()) >= {"study", "optimize", "sensitivity", "fig7"}
+    root = Path(__file__).parent.parent / "configs"
+    study_cfg = lj.load_config(root / "fig5.yaml")
+    assert study_cfg == lj.load_study(root / "fig5.yaml")[0]
+    with pytest.raises(ValueError):
+        config.register_section("muscle", "x.yaml")
+
+
+def test_a_saved_config_with_its_task_section_reloads_both():
+    import longjump_ocp as lj
+
+    root = Path(__file__).parent.parent / "configs"
+    cfg, problem = lj.load_problem(root / "optimal_technique.yaml")
+    text = cfg.yaml({"optimize": problem.to_dict()})
+    with pytest.raises(ValueError):
+        cfg.yaml({"nonsense": {}})
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "config.yaml"
+        path.write_text(text)
+        assert lj.load_problem(path) == (cfg, problem)
