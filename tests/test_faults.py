@@ -107,7 +107,8 @@ def _inject_everywhere(monkeypatch, tmp_path, first, second, save, load, same):
             try:
                 save(second, target)
                 done = True
-            except (Injected, KeyboardInterrupt, OSError):
+            except (Injected, KeyboardInterrupt, OSError, ResultFolderError):
+                # (a fault in the pre-run check of the target refuses the save: nothing written)
                 done, failures = False, failures + 1
             steps = fault.n
         got = load(target)  # whole: the old result after a failure, the new one after success

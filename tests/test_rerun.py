@@ -31,7 +31,8 @@ def test_a_sweep_folder_reloads_and_its_config_re_runs_the_same_study(tmp_path, 
     source = tmp_path / "study.yaml"
     source.write_text(yaml.safe_dump({
         "muscle": {"area_ratio": 80},
-        "study": {"kind": "grid", "x": {"key": "touchdown.angle_of_attack", "start": 55, "stop": 75, "num": 6},
+        "study": {"kind": "grid",
+                  "x": {"key": "touchdown.angle_of_attack", "start": 55, "stop": 75, "num": 6},
                   "y": {"key": "touchdown.speed", "start": 7, "stop": 10, "num": 3}}}))
     first, second = tmp_path / "a", tmp_path / "b"
     assert main(["sweep", str(source), "--out", str(first)]) == 0
