@@ -24,31 +24,31 @@ The public API (the notebooks use only this)::
     lj.jump_sensitivities(cfg)                     # d distance/dp at a fixed technique
 
     cfg, spec = lj.load_sensitivity("configs/sensitivity_fig2.yaml")
-    lj.build_report(cfg, spec, "results/sens")     # the gradient report (markdown, json, tornado)
-    lj.replicate(lj.load_config(None), "results/replication")   # every row of the paper's table
+    lj.build_report(cfg, spec, "results/sens")     # the gradient report, the paper's changes beside it
+    lj.replicate(lj.load_config(None), "results/replication")   # every number the paper reports
     cfg, problem, variants = lj.load_fig7("configs/fig7.yaml")
-    lj.save_fig7(lj.run_fig7(cfg, problem, variants), "results/fig7")
+    lj.save_fig7(lj.run_fig7(cfg, problem, variants), "results/fig7", cfg, problem)
+    lj.paper.targets.TARGETS["fig2.distance"]      # a paper number: value, unit, where in the paper
 
 The command line (``longjump-ocp``) is built on these names only.
 """
 
-from . import plots, study_plots
+from . import paper, plots, study_plots
 from .config import Config, ConfigError, load_config
-from .fig7 import load_fig7, run_fig7
-from .fig7 import save as save_fig7
 from .folders import ResultFolderError, read_folder
 from .optimize import OptimizationResult, continuation, load_problem, optimize
-from .report import replicate
+from .paper import build_report, load_fig7, run_fig7, save_fig7
+from .paper.replicate import replicate
 from .results import SimulationResult
 from .sensitivity import jump_sensitivities, optimum_sensitivities, ranking
-from .sensitivity_report import build_report, load_sensitivity
+from .sensitivity_report import load_sensitivity
 from .simulate import simulate
 from .studies import Axis, Change, Study, StudyResult, load_study, run_study
 
 __all__ = [
     "Axis", "Change", "Config", "ConfigError", "OptimizationResult", "SimulationResult", "Study",
     "StudyResult", "build_report", "continuation", "jump_sensitivities", "load_config", "load_fig7",
-    "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "plots",
+    "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "paper", "plots",
     "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study", "save_fig7",
     "simulate", "study_plots",
 ]

@@ -5,7 +5,7 @@
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
-    longjump-ocp replicate [CONFIG] --out DIR [--set KEY=VALUE ...] [--debug]
+    longjump-ocp replicate [CONFIG] --out DIR [--alpha-step DEG] [--set KEY=VALUE ...] [--debug]
 
 Exit codes:
     0    success
@@ -47,6 +47,8 @@ import longjump_ocp as lj
 from longjump_ocp import ConfigError, folders, load_config, plots, simulate
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
+from longjump_ocp.paper.replicate import load_replicate
+from longjump_ocp.paper.replicate import parse_section as parse_replicate
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -77,6 +79,7 @@ def _command(sub, name: str, help: str, config_help: str, out_help: str, *, repl
         cmd.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     cmd.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                      help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
+    return cmd
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -93,13 +96,15 @@ def _parser() -> argparse.ArgumentParser:
              "YAML config with an 'optimize' section", "write optimum.json, the optimal trajectory, figures")
     _command(sub, "sensitivity", "gradient report: which property buys how many centimetres",
              "YAML config with a 'sensitivity' section (and 'optimize' for optima)",
-             "write sensitivity.md, sensitivity.json, tornado.png")
+             "write sensitivity.md, sensitivity.json, tornado.png, config.yaml")
     _command(sub, "fig7", "the paper's Fig. 7: alpha_opt against v0 for three models",
              "YAML config with 'optimize' (continuation over speed) and 'fig7'",
-             "write fig7.json and fig7.png")
-    _command(sub, "replicate", "report every result of the paper beside the project's value",
-             "base config (default: the paper's Fig. 2 defaults)", "folder for replication.md and figures",
-             replicate=True)
+             "write fig7.json, fig7.png and config.yaml")
+    rep = _command(sub, "replicate", "report every result of the paper beside the project's value",
+                   "base config (default: the paper's Fig. 2 defaults; a replication folder's config.yaml "
+                   "re-runs it)", "folder for replication.md and figures", replicate=True)
+    rep.add_argument("--alpha-step", type=float, metavar="DEG",
+                     help="step of the alpha0 grids [deg] (default: the config's replicate section, else 0.5)")
     return ap
 
 
@@ -289,7 +294,7 @@ def _fig7(args) -> int:
     data = lj.run_fig7(cfg, problem, variants, progress=progress)
     progress.close()
     if args.out:
-        lj.save_fig7(data, args.out)
+        lj.save_fig7(data, args.out, cfg, problem)
     if args.json:
         print(json.dumps(data, default=float))
     else:
@@ -307,10 +312,12 @@ def _fig7(args) -> int:
 
 
 def _replicate(args) -> int:
-    cfg = load_config(args.config, args.overrides)
+    cfg, settings = load_replicate(args.config, args.overrides)
+    if args.alpha_step is not None:
+        settings = parse_replicate({**settings, "alpha_step": args.alpha_step})
     _check_out(args)
     progress = _Progress("replicate")
-    rows = lj.replicate(cfg, args.out, progress=progress)
+    rows = lj.replicate(cfg, args.out, progress=progress, alpha_step=settings["alpha_step"])
     progress.close()
     print(f"wrote {args.out}/replication.md ({len(rows)} rows)")
     return EXIT_OK

@@ -6,39 +6,45 @@ A config with a ``sensitivity`` section::
       at: fixed_technique        # or optimum (then the config also needs an ``optimize`` section)
       quantity: distance         # the headline quantity (all four are tabulated at fixed technique)
 
-``build_report`` computes the AD derivatives, the elasticities d ln y / d ln p, the paper's finite
-one-at-a-time changes beside the local linear prediction (gradient x change) and the actually
-re-computed change, and writes ``sensitivity.md``, ``sensitivity.json`` and ``tornado.png``.
+``build_report`` computes the AD derivatives, the elasticities d ln y / d ln p and, when given, finite
+changes (:class:`FiniteChanges`, e.g. a paper's one-at-a-time changes) beside the local linear
+prediction (gradient x change) and the actually re-computed change, and writes ``sensitivity.md``,
+``sensitivity.json``, ``tornado.png`` and a ``config.yaml`` that re-runs it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
 from . import folders
 from .config import Config, check_entries, load_with_section, read_choice, register_section
+from .studies import Change
 from .sensitivity import QUANTITIES, jump_sensitivities, optimum_sensitivities, ranking
 from .simulate import simulate
 
 #: The config section this layer reads (declared with the schema machinery).
 SECTION = register_section("sensitivity", "configs/sensitivity_fig2.yaml")
 
-#: The paper's one-at-a-time changes (MODEL.md's table), at the Fig. 2 case.
-PAPER_CHANGES = [
-    ("muscle.mass", "factor", 0.5, "-24 %"), ("muscle.mass", "factor", 2.0, "+25 %"),
-    ("muscle.max_stress", "factor", 0.5, "-22 %"), ("muscle.max_stress", "factor", 2.0, "+35 %"),
-    ("muscle.eccentric_enhancement", "value", 1.4, "-8 %"),
-    ("muscle.eccentric_enhancement", "value", 2.2, "+8 %"),
-    ("muscle.max_strain_rate", "factor", 0.5, "< 1 %"),
-    ("muscle.max_strain_rate", "factor", 2.0, "< 1 %"),
-    ("muscle.tendon_compliance", "factor", 0.5, "< 3 %"),
-    ("muscle.tendon_compliance", "factor", 2.0, "< 3 %"),
-]
+
+
+@dataclass(frozen=True)
+class FiniteChanges:
+    """Finite changes to set beside the gradient's linear prediction, each with what a source (a
+    paper, an experiment) reports for it: ``changes`` are ``(Change, reported text)`` pairs. The
+    report shows them under ``title``, the reported column headed ``source``, ``note`` after the lead."""
+
+    changes: tuple[tuple[Change, str], ...]
+    source: str = "reported"
+    title: str = "Finite changes"
+    note: str = ""
+
 
 #: Plain names for the ranking sentences.
 NAMES = {
@@ -89,25 +95,26 @@ def compute(cfg: Config, spec: dict) -> dict:
             "optimum_time": t_opt, "optimum": res.summary, "config": res.config}
 
 
-def one_at_a_time(cfg: Config, entry: dict, problem=None) -> list[dict]:
-    """The paper's finite changes: linear prediction from the gradient beside the re-computed change
-    (fixed technique: re-simulated by IDAS; at the optimum, with ``problem``: re-optimised, so the
-    technique adapts to the change)."""
+def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=None) -> list[dict]:
+    """Finite changes: linear prediction from the gradient beside the re-computed change (fixed
+    technique: re-simulated by IDAS; at the optimum, with ``problem``: re-optimised, so the technique
+    adapts to the change)."""
     from .optimize import optimize
 
     base = entry["value"]
     rows = []
-    for key, kind, amount, paper in PAPER_CHANGES:
-        v0 = cfg.get(key)
-        v1 = v0 * amount if kind == "factor" else amount
-        predicted = entry["gradient"][key] * (v1 - v0)
+    for change, reported in changes.changes:
+        v0 = cfg.get(change.key)
+        v1 = change.apply(v0)
+        predicted = entry["gradient"][change.key] * (v1 - v0)
         if problem is None:
-            actual = simulate(cfg.replace(**{key: v1})).summary["distance"]
+            actual = simulate(cfg.replace(**{change.key: v1})).summary["distance"]
         else:
-            res = optimize(cfg.replace(**{key: v1}), problem)
+            res = optimize(cfg.replace(**{change.key: v1}), problem)
             actual = res.summary["distance"] if res.ok else None
-        rows.append({"key": key, "change": f"x{amount:g}" if kind == "factor" else f"= {amount:g}",
-                     "paper": paper, "linear_prediction_pct": 100 * predicted / base,
+        label = f"x{change.factor:g}" if change.factor is not None else f"= {change.value:g}"
+        rows.append({"key": change.key, "change": label, "reported": reported,
+                     "linear_prediction_pct": 100 * predicted / base,
                      "recomputed_pct": None if actual is None else 100 * (actual / base - 1)})
     return rows
 
@@ -149,8 +156,14 @@ def sentences(entry: dict, cfg: Config, quantity: str, n: int = 6, muscle: bool 
     return lines
 
 
-def build_report(cfg: Config, spec: dict, out: str | Path | None = None) -> dict:
-    """Compute the report; write it to ``out`` when given. Returns the JSON document."""
+def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
+                 changes: FiniteChanges | None = None) -> dict:
+    """Compute the report; write it to ``out`` when given. Returns the JSON document.
+
+    ``changes``: finite changes to set beside the linear prediction (of the distance only). The
+    folder's config.yaml holds ``cfg`` and the ``sensitivity`` section (and ``optimize`` at an
+    optimum): it re-runs the report.
+    """
     r = compute(cfg, spec)
     entry, at_cfg = r["entry"], r["config"]
     q = spec["quantity"] if spec["at"] == "fixed_technique" else "distance"
@@ -188,24 +201,22 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None) -> dict
         for k, e in r["sens"]["decision"].items():
             top = ", ".join(f"{kk} {vv:+.3f}" for kk, vv in ranking(e, 4))
             lines.append(f"| {k} | {e['value']:.4f} | {top} |")
-    if q == "distance":
+    if q == "distance" and changes is not None and changes.changes:
         at_opt = spec["at"] == "optimum"
         if at_opt:  # re-optimise from the base config (its decisions start from the problem's guesses)
-            import dataclasses
-
             problem = dataclasses.replace(spec["problem"], refine_check=False)
-            rows = one_at_a_time(cfg, entry, problem)
+            rows = finite_changes(cfg, entry, changes, problem)
         else:
-            rows = one_at_a_time(at_cfg, entry)
-        doc["one_at_a_time"] = rows
+            rows = finite_changes(at_cfg, entry, changes)
+        doc["finite_changes"] = rows
         how = "re-optimised (the technique adapts)" if at_opt else "re-computed (IDAS, same technique)"
-        lines += ["", "## The paper's one-at-a-time changes", "",
-                  f"Linear prediction (gradient x change) beside the change {how}, and the paper's "
-                  "(which it reports at the fixed Fig. 2 technique).",
-                  "", "| change | paper | linear prediction | re-computed |", "|---|---|---|---|"]
+        lines += ["", f"## {changes.title}", "",
+                  f"Linear prediction (gradient x change) beside the change {how}, and the {changes.source} "
+                  f"value.{' ' + changes.note if changes.note else ''}",
+                  "", f"| change | {changes.source} | linear prediction | re-computed |", "|---|---|---|---|"]
         for row in rows:
             rc = "no take-off" if row["recomputed_pct"] is None else f"{row['recomputed_pct']:+.1f} %"
-            lines.append(f"| {row['key']} {row['change']} | {row['paper']} | "
+            lines.append(f"| {row['key']} {row['change']} | {row['reported']} | "
                          f"{row['linear_prediction_pct']:+.1f} % | {rc} |")
         lines += ["", "Where prediction and re-computation part, the response is non-linear over the "
                   "change (a factor 2 is not small)."]
@@ -216,6 +227,21 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None) -> dict
             tornado(entry, f"{q} — {spec['at'].replace('_', ' ')}").savefig(tmp / "tornado.png", dpi=130)
             (tmp / "sensitivity.md").write_text(doc["markdown"])
             (tmp / "sensitivity.json").write_text(json.dumps(doc, indent=2, default=float))
+            cfg.save(tmp / "config.yaml", task_sections(spec))
             folders.finish(tmp, "sensitivity")
     return doc
+
+
+def task_sections(spec: dict) -> dict:
+    """The config sections that re-run the report of ``spec`` (see :func:`load_sensitivity`)."""
+    sections = {SECTION: {"at": spec["at"], "quantity": spec["quantity"]}}
+    if spec["at"] == "optimum":
+        sections["optimize"] = spec["problem"].to_dict()
+    return sections
+
+
+def load_report(folder) -> dict:
+    """The JSON document of a sensitivity report folder (verified against its manifest)."""
+    _, files = folders.read_folder(folder, ("sensitivity",), ("sensitivity.json", "config.yaml"))
+    return folders.json_file(folder, files, "sensitivity.json", ("quantity", "at", "value", "gradient"))
 

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from . import folders
-from .config import (
+from .. import folders
+from ..config import (
     Config,
     ConfigError,
     check_entries,
@@ -39,13 +39,12 @@ from .config import (
     register_section,
     short,
 )
-from .optimize import continuation, parse_problem
-from .studies import Axis, Study, run_study
+from ..optimize import continuation, parse_problem
+from ..studies import ALPHA, Axis, Study, run_study
 
 #: The config section this layer reads (declared with the schema machinery).
 SECTION = register_section("fig7", "configs/fig7.yaml")
 
-ALPHA = "touchdown.angle_of_attack"
 LABELS = {"spring_mass": "spring-mass (+)", "muscle": "muscle model (o)",
           "force_length": "with force-length (x)"}
 MARKERS = {"spring_mass": "+", "muscle": "o", "force_length": "x"}
@@ -139,10 +138,22 @@ def figure(data: dict) -> Figure:
     return fig
 
 
-def save(data: dict, folder) -> Path:
+def task_sections(data: dict, problem) -> dict:
+    """The ``fig7`` and ``optimize`` sections that re-run :func:`run_fig7` for ``data``: the variants
+    with the alpha0 range each was run with."""
+    variants = {name: {**d["changes"], "alpha_range": list(d["alpha_range"])} for name, d in data.items()}
+    return {SECTION: {"variants": variants}, "optimize": problem.to_dict()}
+
+
+def save(data: dict, folder, cfg: Config | None = None, problem=None) -> Path:
     """Write ``fig7.json`` and ``fig7.png`` into ``folder`` atomically (whole or not at all, see
-    :mod:`longjump_ocp.folders`); returns the folder."""
+    :mod:`longjump_ocp.folders`); returns the folder. With the ``cfg`` and ``problem`` that made
+    ``data`` it also writes a ``config.yaml`` that re-runs it (``longjump-ocp fig7 FOLDER/config.yaml``)."""
+    if (cfg is None) != (problem is None):
+        raise ValueError("save: give both cfg and problem (for config.yaml) or neither")
     with folders.staging(folder) as tmp:
+        if cfg is not None:
+            cfg.save(tmp / "config.yaml", task_sections(data, problem))
         write(data, tmp)
     return Path(folder)
 
@@ -154,3 +165,9 @@ def write(data: dict, folder) -> Path:
     figure(data).savefig(folder / "fig7.png", dpi=150)
     folders.finish(folder, "fig7")
     return folder
+
+
+def load(folder) -> dict:
+    """The data of a Fig. 7 folder (``fig7.json``, verified against its manifest)."""
+    _, files = folders.read_folder(folder, ("fig7",), ("fig7.json",))
+    return folders.json_file(folder, files, "fig7.json")

@@ -1,0 +1,24 @@
+"""The sensitivity report with the paper's one-at-a-time changes beside the gradient's prediction.
+
+The changes are :data:`~longjump_ocp.paper.targets.ONE_AT_A_TIME` (reported at the Fig. 2
+technique); the report itself is the generic :func:`~longjump_ocp.sensitivity_report.build_report`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .. import sensitivity_report
+from ..config import Config
+from .targets import ONE_AT_A_TIME
+
+#: The paper's one-at-a-time changes, each with the change in distance it reports.
+PAPER_CHANGES = sensitivity_report.FiniteChanges(
+    changes=tuple((o.change, o.target.paper) for o in ONE_AT_A_TIME),
+    source="paper", title="The paper's one-at-a-time changes",
+    note="The paper reports them at the fixed Fig. 2 technique.")
+
+
+def build_report(cfg: Config, spec: dict, out: str | Path | None = None) -> dict:
+    """:func:`~longjump_ocp.sensitivity_report.build_report` with :data:`PAPER_CHANGES`."""
+    return sensitivity_report.build_report(cfg, spec, out, PAPER_CHANGES)
