@@ -104,7 +104,8 @@ def _parser() -> argparse.ArgumentParser:
                    "base config (default: the paper's Fig. 2 defaults; a replication folder's config.yaml "
                    "re-runs it)", "folder for replication.md and figures", replicate=True)
     rep.add_argument("--alpha-step", type=float, metavar="DEG",
-                     help="step of the alpha0 grids [deg] (default: the config's replicate section, else 0.5)")
+                     help="step of the alpha0 grids [deg] (default: the config's replicate section, "
+                          "else 0.5)")
     return ap
 
 

@@ -25,9 +25,9 @@ from matplotlib.figure import Figure
 
 from . import folders
 from .config import Config, check_entries, load_with_section, read_choice, register_section
-from .studies import Change
 from .sensitivity import QUANTITIES, jump_sensitivities, optimum_sensitivities, ranking
 from .simulate import simulate
+from .studies import Change
 
 #: The config section this layer reads (declared with the schema machinery).
 SECTION = register_section("sensitivity", "configs/sensitivity_fig2.yaml")

@@ -128,7 +128,7 @@ def test_fallbacks_print_nothing(capsys):
 
 def test_the_report_numbers_come_from_the_checked_path():
     # was: the unchecked kernel (energy ratio 6.7 and a negative distance for this tendon)
-    from longjump_ocp.report import _batch_points
+    from longjump_ocp.paper.replicate import batch_points as _batch_points
 
     pts = _batch_points(DEFAULT, [{"elastic.modulus": 1e12}])
     ref = simulate(EXACT.replace(**{"elastic.modulus": 1e12})).summary

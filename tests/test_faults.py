@@ -21,7 +21,7 @@ import pytest
 
 import longjump_ocp as lj
 from longjump_ocp import folders
-from longjump_ocp.fig7 import save as save_fig7
+from longjump_ocp.paper.fig7 import save as save_fig7
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.optimize import OptimizationResult
 
@@ -246,9 +246,10 @@ def test_concurrent_writers_and_a_reader_only_ever_see_whole_results(pair, sourc
 def test_a_replication_report_failing_half_way_leaves_the_previous_report(pair, tmp_path, monkeypatch):
     """Was: a killed ``replicate`` left replication.json and replication.md that disagree. The stages
     are replaced by one short simulation (the rows they feed say "not computed")."""
-    from longjump_ocp import report
+    from longjump_ocp.paper import markdown, replicate
+    from longjump_ocp.paper.cases import Data
 
-    monkeypatch.setattr(report, "_compute", lambda cfg, step, tick: report._Data(cfg, {"fig2": pair[0]}))
+    monkeypatch.setattr(replicate, "compute", lambda cfg, step, tick: Data(cfg, {"fig2": pair[0]}))
     out = tmp_path / "rep"
     rows = lj.replicate(None, out)
     _, before = lj.read_folder(out, ("replication",), ("replication.md", "replication.json"))
@@ -258,7 +259,7 @@ def test_a_replication_report_failing_half_way_leaves_the_previous_report(pair, 
     def fail(*args, **kwargs):
         raise Injected("killed while writing the markdown")
 
-    monkeypatch.setattr(report, "_markdown", fail)
+    monkeypatch.setattr(markdown, "report", fail)
     with pytest.raises(Injected):
         lj.replicate(None, out)
     _, after = lj.read_folder(out, ("replication",))

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 import longjump_ocp as lj
 from longjump_ocp import folders
-from longjump_ocp.fig7 import save as save_fig7
+from longjump_ocp.paper.fig7 import save as save_fig7
 from longjump_ocp.folders import MANIFEST, ResultFolderError
 from longjump_ocp.optimize import OptimizationResult
 
@@ -483,13 +483,14 @@ def _manifests_list_exactly_their_files(root: Path) -> int:
 def test_every_manifest_of_a_replication_lists_every_file_of_its_folder(sims, studies, tmp_path, monkeypatch):
     """Was: the sub-folders ``studies/*/fig7_fl`` of a replication did not list their distance.png
     (written after the sub-folder's manifest). The stages are replaced by small results."""
-    from longjump_ocp import report
+    from longjump_ocp.paper import replicate, targets
+    from longjump_ocp.paper.cases import Data
 
     _, _, oat = studies
     grid = lj.run_study(lj.load_config(FIG2), lj.Study("grid", lj.Axis(ALPHA, (60, 65, 70)),
-                                                       lj.Axis("touchdown.speed", tuple(report.SPEEDS))))
+                                                       lj.Axis("touchdown.speed", tuple(targets.SPEEDS))))
     values = {"fig2": sims[0], "fig5": grid, "fig7_fl": grid, "one_at_a_time": oat}
-    monkeypatch.setattr(report, "_compute", lambda cfg, step, tick: report._Data(cfg, dict(values)))
+    monkeypatch.setattr(replicate, "compute", lambda cfg, step, tick: Data(cfg, dict(values)))
     out = tmp_path / "rep"
     lj.replicate(None, out)
     assert (out / "studies" / "default" / "fig7_fl" / "distance.png").is_file()

@@ -1,4 +1,5 @@
-"""The replication report: verdict helpers (made-up numbers) and one full run of replicate()."""
+"""The replication report: verdict helpers (made-up numbers), the rows when stages fail, and one full
+run of ``longjump-ocp replicate`` whose folder loads back and whose config.yaml re-runs it."""
 
 from __future__ import annotations
 
@@ -7,9 +8,10 @@ import re
 
 import pytest
 
-from longjump_ocp import load_config, report
-from longjump_ocp.config import ConfigError
-from longjump_ocp.report import (
+from longjump_ocp import load_config
+from longjump_ocp.cli import main
+from longjump_ocp.paper import cases, replicate, targets, verdicts
+from longjump_ocp.paper.compare import (
     combine,
     count_verdicts,
     difference,
@@ -21,7 +23,7 @@ from longjump_ocp.report import (
 )
 from longjump_ocp.studies import StudyResult
 
-#: The items of MODEL.md's table "What the paper reports (replication targets)".
+#: The groups of the paper's reported results, in the report's order.
 MODEL_TABLE_ITEMS = ("Fig. 2 case", "φ0 = 160° / 150° vs 170°", "Fig. 5, v0,y = 0", "Fig. 6A m_MTC",
                      "Fig. 6B R_A", "Fig. 6C R_ℓ", "one at a time, Fig. 2 case", "Fig. 7")
 ALPHA_STEP = 0.5  # the report's own grid; a full run takes ~10 s on two cores
@@ -94,46 +96,38 @@ def test_verdict_kind_and_counts():
     assert verdict_kind("agrees") == "agrees"
     assert verdict_kind("differs: 1 vs 2") == "differs"
     assert verdict_kind("not computed: IDAS failed") == "not computed"
-    assert verdict_kind(report.SPRING_MASS_TODO) == "not computed"
     rows = {"a": {"verdict_default": "agrees", "verdict_literal_pe": "differs: x"},
-            "b": {"verdict_default": "agrees", "verdict_literal_pe": "not yet implemented (issue 6)"}}
+            "b": {"verdict_default": "agrees", "verdict_literal_pe": "not computed: IDAS failed"}}
     assert count_verdicts(rows, "default") == {"agrees": 2, "differs": 0, "not computed": 0}
     assert count_verdicts(rows, "literal_pe") == {"agrees": 0, "differs": 1, "not computed": 1}
 
 
 def test_failed_stages_give_not_computed_rows_not_a_crash():
-    """Every stage failing (and the spring-mass model missing) still yields every row, each 'not computed'."""
+    """Every stage failing still yields every row, each 'not computed' with the stage's error."""
     cfg = load_config(None)
-    failed = {name: RuntimeError("IDAS failed") for name in (
-        "fig2", "phi0", "fig5", "fig5_energy", "fig6a", "fig6b", "fig6c", "one_at_a_time", "fig7_fl")}
-    # the missing model as the model layer once raised it, and as the config layer raises it now
-    missing = {"default": NotImplementedError("model = 'spring_mass': not available yet (issue 6)"),
-               "literal_pe": ConfigError("model = 'spring_mass': not implemented yet (planned: issue 6)")}
-    data = {r: report._Data(cfg, {**failed, "fig7_sm": missing[r]}) for r in report.READINGS}
-    rows = report.build_rows(data)
+    failed = {name: RuntimeError("IDAS failed") for name in replicate.STAGES}
+    data = {r: cases.Data(cfg, dict(failed)) for r in cases.READINGS}
+    rows = verdicts.build_rows(data)
+    assert list(rows) == list(targets.TARGETS)
     assert {row["group"] for row in rows.values()} == set(MODEL_TABLE_ITEMS)
     for rid, row in rows.items():
-        for r in report.READINGS:
-            v = row[f"verdict_{r}"]
-            if rid == "fig7.spring_mass":
-                assert v == "not yet implemented (issue 6)"
-            else:
-                assert v == "not computed: RuntimeError: IDAS failed", rid
+        for r in cases.READINGS:
+            assert row[f"verdict_{r}"] == "not computed: RuntimeError: IDAS failed", rid
 
 
-def test_missing_study_plots_module_is_tolerated(monkeypatch):
-    monkeypatch.setattr(report.importlib.util, "find_spec", lambda name: None)
-    assert report._study_plots() is None
+def test_a_missing_stage_says_which():
+    rows = verdicts.build_rows({r: cases.Data(load_config(None), {}) for r in cases.READINGS})
+    assert rows["fig2.distance"]["verdict_default"] == "not computed: fig2 missing"
 
 
 # --------------------------------------------------------------------------- full run
 
 @pytest.fixture(scope="module")
 def replication(tmp_path_factory):
-    out = tmp_path_factory.mktemp("replication")
+    out = tmp_path_factory.mktemp("replication") / "rep"
     calls = []
-    rows = report.replicate(load_config(None), out, progress=lambda *a: calls.append(a),
-                            alpha_step=ALPHA_STEP)
+    rows = replicate.replicate(load_config(None), out, progress=lambda *a: calls.append(a),
+                               alpha_step=ALPHA_STEP)
     return out, rows, calls
 
 
@@ -182,3 +176,23 @@ def test_spring_mass_row_is_computed_and_falls_with_speed(replication):
     row = rows["fig7.spring_mass"]
     assert row["verdict_default"] == "agrees"  # the spring-mass alpha_opt falls with speed
     assert re.search(r"\d", row["project_default"])
+
+
+def test_replication_folder_loads_back_and_its_config_reruns_it(replication, tmp_path, capsys):
+    """The folder's config.yaml (base config + replicate section) re-runs the command: same rows."""
+    out, rows, _ = replication
+    assert replicate.load(out) == rows
+    assert replicate.load_replicate(out / "config.yaml") == (load_config(None), {"alpha_step": ALPHA_STEP})
+    again = tmp_path / "again"
+    assert main(["replicate", str(out / "config.yaml"), "--out", str(again)]) == 0
+    assert f"({len(rows)} rows)" in capsys.readouterr().out
+    assert replicate.load(again) == rows
+
+
+def test_replicate_alpha_step_is_checked(tmp_path, capsys):
+    assert main(["replicate", "--out", str(tmp_path / "r"), "--alpha-step", "0"]) == 2
+    assert "replicate.alpha_step = 0: must be in [0.01, 35] deg" in capsys.readouterr().err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("replicate: {alpha_stp: 1}\n")
+    assert main(["replicate", str(bad), "--out", str(tmp_path / "r")]) == 2
+    assert "alpha_stp" in capsys.readouterr().err

@@ -127,7 +127,7 @@ def test_sensitivity_cli_json_and_report(tmp_path, capsys):
     assert set(doc["gradient"]) == set(PARAM_KEYS) and set(doc["elasticity"]) == set(PARAM_KEYS)
     ref = simulate(load_config(cfgs / "fig2.yaml")).summary["distance"]
     assert doc["value"] == pytest.approx(ref, rel=1e-5)
-    rows = {(r["key"], r["change"]): r for r in doc["one_at_a_time"]}
+    rows = {(r["key"], r["change"]): r for r in doc["finite_changes"]}
     # a small change is predicted well by the gradient; the paper's changes are not small, but the
     # sign always agrees with the re-computed change
     for r in rows.values():

@@ -83,7 +83,7 @@ def test_spring_mass_optimum_falls_below_40_deg_at_9_m_s_unclipped():
 
 
 def test_fig7_spring_mass_falls_and_the_muscle_stays_put():
-    from longjump_ocp.fig7 import load_fig7, run_fig7
+    from longjump_ocp.paper.fig7 import load_fig7, run_fig7
 
     cfg, problem, variants = load_fig7(CONFIGS / "fig7.yaml")
     import dataclasses

@@ -133,4 +133,5 @@ def judge_range(value: float, t: Target, digits: int = 1) -> str:
 
 def judge_bound(value: float, t: Target, digits: int = 2) -> str:
     """:func:`verdict_bound` against the target's bound (``"> "``: above it, else below it)."""
-    return verdict_bound(value, t.value, t.relation.startswith(">"), t.tolerance, t.judged_in or t.unit, digits)
+    above = t.relation.startswith(">")
+    return verdict_bound(value, t.value, above, t.tolerance, t.judged_in or t.unit, digits)

@@ -14,7 +14,16 @@ from .. import laws
 from ..results import versions
 from ..studies import StudyResult
 from . import targets as T
-from .cases import ALPHA_START, ALPHA_STOP, LITERAL_PE_SLACK, READING_TITLES, READINGS, Data, alpha_text, on_edge
+from .cases import (
+    ALPHA_START,
+    ALPHA_STOP,
+    LITERAL_PE_SLACK,
+    READING_TITLES,
+    READINGS,
+    Data,
+    alpha_text,
+    on_edge,
+)
 from .compare import count_verdicts, fmt, verdict_kind
 
 #: Result of an independent implementation of the exact laws for the default config (distance [m],
@@ -126,6 +135,7 @@ def notes(data: dict[str, Data]) -> list[str]:
     bands = [T.PHI0[0], T.PHI0[1], T.PHI0[2], T.ONE_AT_A_TIME[0].target]
     flat, low = T.TARGETS["fig5.alpha_opt_above_6"], T.TARGETS["fig5.alpha_opt_low"]
     ref_d, ref_a = REFERENCE_FIG2
+    off = abs(100 * (ref_d / dist.value - 1))
     step_ms = 1e3 * cfg.batch.step
     return [
         "## Notes: known reasons for differences",
@@ -144,7 +154,7 @@ def notes(data: dict[str, Data]) -> list[str]:
         "- **The distance includes x_E**, the hip ahead of the foot at take-off (the model's reading of "
         "A10, which as printed is the flight part only)." + fig2_text,
         f"- **{dist.number} vs {ref_d:g} m.** For the default config an independent implementation of the "
-        f"exact laws also gives {ref_d:g} m ({ref_a:g}°), so the −{abs(100 * (ref_d / dist.value - 1)):.1f} % "
+        f"exact laws also gives {ref_d:g} m ({ref_a:g}°), so the −{off:.1f} % "
         "(and the flatter take-off angle) come from the readings (r, λ, the A1/A2 constants N and N − 1), "
         "not from the numerics.",
         "- **Energy.** E_E/E_0 uses the total mechanical energy ½ m |v|² + m g y"
@@ -198,8 +208,9 @@ def report(rows: dict, data: dict[str, Data], runtime: float, figures: list[Path
     lines = [
         "# Replication of Seyfarth, Blickhan & Van Leeuwen (2000)",
         "",
-        "Every number the paper reports that the replication checks (longjump_ocp.paper.targets), computed "
-        f"for the base config and for the literal PE reading (muscle.pe_slack_length = {LITERAL_PE_SLACK:g}). "
+        "Every number the paper reports that the replication checks (longjump_ocp.paper.targets), "
+        "computed for the base config and for the literal PE reading "
+        f"(muscle.pe_slack_length = {LITERAL_PE_SLACK:g}). "
         f"Of {n} rows, {summary_of('default')}; {summary_of('literal_pe')}. "
         f"Rows agreeing by item (default/literal): {'; '.join(by_group)}. "
         "Where the default reading differs: " + ("; ".join(differing) if differing else "nowhere") + ".",

@@ -57,7 +57,8 @@ from .verdicts import build_rows
 
 #: The config section of a replication folder's config.yaml (declared with the schema machinery).
 SECTION = register_section("replicate", "a replication folder's config.yaml")
-ALPHA_STEP_BOUNDS = Bounds(0.01, ALPHA_STOP - ALPHA_START)  #: [deg] a finer grid costs more, not more precision
+#: [deg] a finer grid costs more time, not more precision (alpha_opt is refined between grid points)
+ALPHA_STEP_BOUNDS = Bounds(0.01, ALPHA_STOP - ALPHA_START)
 SPRING_MASS_ALPHA_START = 20.0  #: [deg] the spring-mass optimum falls below the muscle models' grid
 
 
@@ -113,7 +114,8 @@ def compute(cfg: Config, alpha_step: float, tick: Callable[[str], None]) -> Data
                                                       changes=tuple(o.change for o in T.ONE_AT_A_TIME))),
         "fig7_fl": lambda: _grid(cfg0.replace(**{"muscle.force_length": True}), "touchdown.speed", T.SPEEDS,
                                  alpha_step),
-        "fig7_sm": lambda: _grid(spring, "touchdown.speed", T.SPEEDS, alpha_step, start=SPRING_MASS_ALPHA_START),
+        "fig7_sm": lambda: _grid(spring, "touchdown.speed", T.SPEEDS, alpha_step,
+                                 start=SPRING_MASS_ALPHA_START),
     }
     for name in STAGES:
         try:
@@ -131,7 +133,7 @@ def parse_section(section: Any) -> dict:
     section = check_entries("replicate", {} if section is None else section, ("alpha_step",),
                             what="with 'alpha_step'")
     step = read_number("replicate.alpha_step", section.get("alpha_step", ALPHA_STEP), ALPHA_STEP_BOUNDS,
-                       "step of the alpha0 grids", " deg")
+                       "step of the alpha0 grids", "deg")
     return {"alpha_step": step}
 
 

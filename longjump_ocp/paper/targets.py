@@ -55,7 +55,8 @@ class Target:
     tolerance: float | tuple[float, float] = 0.0
     band: str = "±{tol:g}{unit}"
     at: float | None = None
-    judged_in: str = ""  #: the verdict's unit where it is not the printed one (" pp" for a "%" read as points)
+    #: the verdict's unit where it is not the printed one (" pp" for a "%" read as points)
+    judged_in: str = ""
 
     @property
     def number(self) -> str:
@@ -99,7 +100,8 @@ FIG2 = (
            tolerance=1.0),
     Target("fig2.peak_grf", "peak ground reaction force F_G", f"{_FORCES}, Fig. 3B", " kN", 5.0,
            relation="≈ ", words="up to {}", tolerance=0.5),
-    Target("fig2.energy_lost", "energy lost", f"{_FORCES}, Fig. 4", " J", 280.0, relation="≈ ", tolerance=20.0),
+    Target("fig2.energy_lost", "energy lost", f"{_FORCES}, Fig. 4", " J", 280.0, relation="≈ ",
+           tolerance=20.0),
     Target("fig2.energy_lost_share", "energy lost / initial kinetic energy", f"{_FORCES}, Fig. 4", " %", 9.0,
            relation="≈ ", tolerance=1.0, band="±{tol:g} pp"),
     Target("fig2.lengthening", "fibres lengthen", f"{_FORCES}, Fig. 2B", " ms", low=10.0, high=80.0,
@@ -113,6 +115,7 @@ FIG2 = (
 
 # --------------------------------------------------------------------------- the knee angle at touch-down
 
+FIG2_KNEE_ANGLE = 170.0  #: φ0 of the Fig. 2 case [deg], against which the variants are compared
 #: (φ0 [deg], Δ distance [cm], Δ take-off angle [deg], Δ E_E/E_0 [percentage points]) against φ0 = 170°
 _PHI0 = ((160.0, -19.0, -2.0, 1.7), (150.0, -38.0, -4.0, 3.2))
 KNEE_ANGLES = tuple(p[0] for p in _PHI0)  #: the φ0 variants of the Fig. 2 case [deg]
@@ -123,8 +126,8 @@ PHI0 = tuple(t for phi, dd, da, de in _PHI0 for t in (
     Target(f"phi0_{phi:.0f}.takeoff_angle", "φ0 = {at:.0f}°: Δ take-off angle", _KNEE, "°", da, signed=True,
            tolerance=0.5, at=phi),
     # the paper's "+1.7 %" is read as percentage points of E_E/E_0
-    Target(f"phi0_{phi:.0f}.energy_ratio", "φ0 = {at:.0f}°: Δ energy ratio E_E/E_0 (percentage points)", _KNEE,
-           " %", de, signed=True, tolerance=0.3, band="±{tol:g} pp", at=phi, judged_in=" pp"),
+    Target(f"phi0_{phi:.0f}.energy_ratio", "φ0 = {at:.0f}°: Δ energy ratio E_E/E_0 (percentage points)",
+           _KNEE, " %", de, signed=True, tolerance=0.3, band="±{tol:g} pp", at=phi, judged_in=" pp"),
 ))
 
 # --------------------------------------------------------------------------- Fig. 5
@@ -164,8 +167,8 @@ FIG6B = (
            relation="> ", tolerance=1.0, band="{relation}{value:g}{unit} − {tol:g}{unit}", at=30.0),
     # "slightly higher distances": read as a gain of at most tol per cent, at alpha0 = 60 deg
     Target("fig6b.longer_high_ra", "longer jumps at R_A > {at:g} and α0 < 65° (α0 = 60°, R_A = 200 vs 100)",
-           f"{_DESIGN}, Fig. 6B", " %", words="slightly longer", tolerance=10.0, band="0 < gain ≤ {tol:g}{unit}",
-           at=140.0),
+           f"{_DESIGN}, Fig. 6B", " %", words="slightly longer", tolerance=10.0,
+           band="0 < gain ≤ {tol:g}{unit}", at=140.0),
 )
 _RL_005 = Target("fig6c.rl005_alpha", "R_ℓ = {at:g}: α_opt", f"{_DESIGN}, Fig. 6C", "°", 60.0, relation="≈ ",
                  tolerance=2.0, at=0.05)
@@ -205,8 +208,8 @@ def _oat(key: str, label: str, change: Change, pct: float, bound: bool = False) 
     t = (Target(f"one_at_a_time.{key}", f"{label}: Δ distance", _DESIGN, " %", pct, relation="< ",
                 band="|Δ| {relation}{value:g}{unit}")
          if bound else
-         Target(f"one_at_a_time.{key}", f"{label}: Δ distance", _DESIGN, " %", pct, signed=True, tolerance=2.0,
-                band="±{tol:g} pp"))
+         Target(f"one_at_a_time.{key}", f"{label}: Δ distance", _DESIGN, " %", pct, signed=True,
+                tolerance=2.0, band="±{tol:g} pp"))
     return OneAtATime(key, label, change, t)
 
 
@@ -219,8 +222,10 @@ ONE_AT_A_TIME = (
     _oat("necc_22", "N_ECC = 2.2", Change("muscle.eccentric_enhancement", value=2.2), 8.0),
     _oat("vmax_half", "v_max x0.5", Change("muscle.max_strain_rate", factor=0.5), 1.0, bound=True),
     _oat("vmax_double", "v_max x2", Change("muscle.max_strain_rate", factor=2.0), 1.0, bound=True),
-    _oat("tendon_half", "tendon compliance x0.5", Change("muscle.tendon_compliance", factor=0.5), 3.0, bound=True),
-    _oat("tendon_double", "tendon compliance x2", Change("muscle.tendon_compliance", factor=2.0), 3.0, bound=True),
+    _oat("tendon_half", "tendon compliance x0.5", Change("muscle.tendon_compliance", factor=0.5), 3.0,
+         bound=True),
+    _oat("tendon_double", "tendon compliance x2", Change("muscle.tendon_compliance", factor=2.0), 3.0,
+         bound=True),
 )
 
 # --------------------------------------------------------------------------- Fig. 7
@@ -237,8 +242,8 @@ FIG7 = (
            _FIG7, "°", words="slightly more speed-dependent", tolerance=5.0,
            band="spread over v0 = {at:g}–12 m/s 0–{tol:g}{unit} larger", at=_FLAT.at),
     Target("fig7.spring_mass", f"spring–mass (k = {SPRING_STIFFNESS / 1e3:g} kN/m): α_opt against v0", _FIG7,
-           "°", words="falls with speed", tolerance=2.0, band="α_opt falls by > {tol:g}{unit} over v0 = {at:g}–12 m/s",
-           at=_FLAT.at),
+           "°", words="falls with speed", tolerance=2.0,
+           band="α_opt falls by > {tol:g}{unit} over v0 = {at:g}–12 m/s", at=_FLAT.at),
 )
 
 # --------------------------------------------------------------------------- all of them
@@ -246,7 +251,7 @@ FIG7 = (
 #: The groups of the report, in order, each with its targets.
 GROUPS: dict[str, tuple[Target, ...]] = {
     "Fig. 2 case": FIG2,
-    "φ0 = {0:.0f}° / {1:.0f}° vs 170°".format(*KNEE_ANGLES): PHI0,
+    f"φ0 = {KNEE_ANGLES[0]:.0f}° / {KNEE_ANGLES[1]:.0f}° vs {FIG2_KNEE_ANGLE:.0f}°": PHI0,
     "Fig. 5, v0,y = 0": FIG5,
     "Fig. 6A m_MTC": FIG6A,
     "Fig. 6B R_A": FIG6B,

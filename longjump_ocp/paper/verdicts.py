@@ -135,7 +135,7 @@ def _fig2_rows(group: str) -> list[Row]:
     def conc_start(d):
         a = _ms(_fig2(d)["fibre_shortening_until"])
         r = t["concentric_start"]
-        return f"first {a:.1f} ms", verdict_bound(a, r.value, above=False, tol=r.tolerance, unit=r.unit, digits=1)
+        return f"first {a:.1f} ms", judge_bound(a, r, 1)  # "≈ 10 ms": a bound from below
 
     def conc_end(d):
         x = _fig2(d)
@@ -202,8 +202,7 @@ def _fig5_rows(group: str) -> list[Row]:
             raise NotComputed("not computed: no take-off at any alpha_opt")
         dev = 100 * np.abs(ok - 1)
         text = f"E_E/E_0 at α_opt {ok.min():.3f}–{ok.max():.3f} (largest change {dev.max():.1f} %)"
-        t = energy_t
-        return text, verdict_bound(float(dev.max()), t.value, above=False, tol=t.tolerance, unit=t.unit, digits=1)
+        return text, judge_bound(float(dev.max()), energy_t, 1)  # "≈ ±5 %": |change| from below
 
     def positive_work(d: Data):
         res, r = d["fig5"], np.asarray(d["fig5_energy"])
@@ -269,8 +268,8 @@ def _fig6b_rows(group: str) -> list[Row]:
         gain = 100 * (d200 / d100 - 1)
         text = (f"at α0 = {xs[i]:g}°: R_A = 200 {d200:.3f} m, 140 {d140:.3f} m, 100 {d100:.3f} m "
                 f"(200 vs 100: {100 * (d200 - d100):+.0f} cm, {gain:+.1f} %)")
-        return text, verdict_check(0 < gain <= high_t.tolerance, f"R_A = 200 vs 100 at α0 = 60°: {gain:+.1f} % "
-                                   "(not slightly longer)")
+        detail = f"R_A = 200 vs 100 at α0 = 60°: {gain:+.1f} % (not slightly longer)"
+        return text, verdict_check(0 < gain <= high_t.tolerance, detail)
 
     return [Row(group, ra_t, ra_100), Row(group, low_t, ra_low), Row(group, high_t, ra_high)]
 
@@ -344,11 +343,11 @@ def _fig7_rows(group: str) -> list[Row]:
             raise NotComputed("not computed: no take-off for some v0")
         s_b, s_f = max(base) - min(base), max(fl) - min(fl)
         at9 = _opt(d["fig7_fl"], 9.0)
-        text = (f"v0 = {fl_t.at:g}–12 m/s: {_span_text(fl)} vs {s_b:.1f}° without; at 9 m/s {alpha_text(at9)}, "
-                f"{at9['distance']:.2f} m")
-        more = s_f - s_b
-        return text, verdict_check(0 < more <= fl_t.tolerance, f"spread {s_f:.1f}° vs {s_b:.1f}° without "
-                                   f"force–length ({more:+.1f}°; 'slightly more' taken as 0–{fl_t.tolerance:g}° more)")
+        text = (f"v0 = {fl_t.at:g}–12 m/s: {_span_text(fl)} vs {s_b:.1f}° without; "
+                f"at 9 m/s {alpha_text(at9)}, {at9['distance']:.2f} m")
+        more, tol = s_f - s_b, fl_t.tolerance
+        return text, verdict_check(0 < more <= tol, f"spread {s_f:.1f}° vs {s_b:.1f}° without force–length "
+                                   f"({more:+.1f}°; 'slightly more' taken as 0–{tol:g}° more)")
 
     def spring_mass(d):
         res = d["fig7_sm"]
