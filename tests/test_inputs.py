@@ -26,8 +26,8 @@ from longjump_ocp.config import (
     load_config,
     short,
 )
-from longjump_ocp.paper.fig7 import load_fig7
 from longjump_ocp.optimize import load_problem, parse_problem
+from longjump_ocp.paper.fig7 import load_fig7
 from longjump_ocp.sensitivity_report import load_sensitivity
 from longjump_ocp.simulate import simulate
 from longjump_ocp.studies import Axis, Change, Study, load_study, parse_study

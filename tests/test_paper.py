@@ -1,0 +1,231 @@
+"""The paper apart from the engine: the core never imports ``longjump_ocp.paper``, the paper's numbers
+live only in ``paper/targets.py``, the targets are well formed, and the Fig. 7 and sensitivity result
+folders load back and re-run from their config.yaml with the same numbers (the replication folder's
+re-run is in test_report.py)."""
+
+from __future__ import annotations
+
+import ast
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+import longjump_ocp as lj
+from longjump_ocp import sensitivity_report
+from longjump_ocp.cli import main
+from longjump_ocp.paper import fig7, targets
+from longjump_ocp.paper.sensitivity import PAPER_CHANGES
+
+PACKAGE = Path(lj.__file__).resolve().parent
+REPO = PACKAGE.parent
+#: The top layer may import the paper package; nothing else outside it may.
+TOP_LAYER = {"cli.py", "__init__.py"}
+
+
+# --------------------------------------------------------------------------- direction of imports
+
+def paper_imports(source: str, module: str) -> list[str]:
+    """The imports of ``longjump_ocp.paper`` (absolute or relative) in ``source``, the text of the
+    module named ``module`` (e.g. ``"longjump_ocp.ocp.solver"``), as ``"line: import text"``."""
+    package = module.rsplit(".", 1)[0]
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                anchor = ".".join(parts[:len(parts) - node.level + 1])
+                base = f"{anchor}.{base}" if base else anchor
+            names = [base] + [f"{base}.{a.name}" for a in node.names]
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):  # importlib.import_module(...)
+            names = [node.value] if node.value.startswith("longjump_ocp.paper") else []
+        else:
+            continue
+        if any(n == "longjump_ocp.paper" or n.startswith("longjump_ocp.paper.") for n in names):
+            found.append(f"{node.lineno}: {ast.unparse(node)}")
+    return found
+
+
+def _core_modules() -> list[Path]:
+    return [p for p in sorted(PACKAGE.rglob("*.py"))
+            if "paper" not in p.relative_to(PACKAGE).parts[:1] and str(p.relative_to(PACKAGE)) not in TOP_LAYER]
+
+
+@pytest.mark.parametrize("source, module", [
+    ("from .paper import targets", "longjump_ocp.studies"),
+    ("from . import paper", "longjump_ocp.studies"),
+    ("from .paper.targets import TARGETS", "longjump_ocp.report"),
+    ("from ..paper import fig7", "longjump_ocp.ocp.solver"),
+    ("import longjump_ocp.paper.fig7", "longjump_ocp.batch"),
+    ("importlib.import_module('longjump_ocp.paper.targets')", "longjump_ocp.batch"),
+])
+def test_the_import_check_finds_every_way_of_importing_the_paper(source, module):
+    assert paper_imports(source, module)
+
+
+@pytest.mark.parametrize("source, module", [
+    ("from .papers import x", "longjump_ocp.studies"),
+    ("from . import plots", "longjump_ocp.studies"),
+    ("from ..studies import Change", "longjump_ocp.paper.targets"),
+])
+def test_the_import_check_passes_other_imports(source, module):
+    assert paper_imports(source, module) == []
+
+
+def test_the_core_never_imports_the_paper():
+    modules = _core_modules()
+    assert len(modules) > 10 and PACKAGE / "simulate.py" in modules
+    bad = {}
+    for path in modules:
+        rel = path.relative_to(PACKAGE).with_suffix("")
+        name = ".".join(("longjump_ocp", *rel.parts)).removesuffix(".__init__")
+        if rel.name == "__init__":
+            name += ".__init__"  # a package's own relative imports start at the package
+        found = paper_imports(path.read_text(), name)
+        if found:
+            bad[str(path.relative_to(PACKAGE))] = found
+    assert bad == {}
+
+
+# --------------------------------------------------------------------------- paper numbers, once
+
+def numbers(source: str) -> list[tuple[float, int]]:
+    """(value, line) of every numeric literal in ``source``, a negative literal with its sign."""
+    tree = ast.parse(source)
+    negative = {id(n.operand) for n in ast.walk(tree)
+                if isinstance(n, ast.UnaryOp) and isinstance(n.op, ast.USub) and isinstance(n.operand, ast.Constant)}
+    return [(-float(n.value) if id(n) in negative else float(n.value), n.lineno) for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, (int, float)) and not isinstance(n.value, bool)]
+
+
+#: Target numbers that also mean other things in the engine (defaults, grid values, step counts,
+#: unit factors), so their literals elsewhere are not paper numbers.
+ORDINARY = {-4.0, -2.0, 0.05, 1.0, 3.0, 5.0, 8.0, 9.0, 10.0, 14.0, 25.0, 30.0, 60.0, 80.0}
+
+
+def _distinctive() -> set[float]:
+    vals = {float(v) for t in targets.TARGETS.values() for v in (t.value, t.low, t.high) if v is not None}
+    return vals - ORDINARY
+
+
+def test_the_check_for_paper_numbers_finds_them():
+    """The old report held the phi0 changes as literals inside a closure: the check finds them."""
+    assert {-19.0, -38.0, 6.3, 280.0} <= _distinctive()
+    old = "paper = {160.0: -19.0, 150.0: -38.0}[phi]\nverdict_value(x, 6.3, 0.05)\n"
+    assert {x for x, _ in numbers(old)} & _distinctive() == {-19.0, -38.0, 6.3}
+
+
+def test_no_paper_number_outside_the_targets():
+    """Every module but paper/targets.py (the replication code included) reads the paper's numbers
+    from the targets."""
+    distinctive = _distinctive()
+    hits = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path == PACKAGE / "paper" / "targets.py":
+            continue
+        found = [f"{line}: {x:g}" for x, line in numbers(path.read_text()) if x in distinctive]
+        if found:
+            hits[str(path.relative_to(PACKAGE))] = found
+    assert hits == {}
+
+
+def test_every_target_is_well_formed_and_says_where_it_is():
+    seen = set()
+    for group, ts in targets.GROUPS.items():
+        assert ts, group
+        for t in ts:
+            assert t.id not in seen
+            seen.add(t.id)
+            assert "Fig." in t.where or "Results" in t.where, t.id
+            assert (t.low is None) == (t.high is None), t.id
+            if t.low is not None:
+                assert t.value is None and t.low < t.high, t.id
+            if "{}" in t.words:  # the paper's statement quotes the number: it has one
+                assert t.number and t.number in t.paper, t.id
+            assert "{" not in t.paper + t.item + t.band_text, t.id
+    assert seen == set(targets.TARGETS)
+    assert targets.TARGETS["phi0_160.distance"].paper == "-19 cm"
+    assert targets.TARGETS["phi0_150.distance"].paper == "-38 cm"
+    assert targets.TARGETS["fig2.distance"].paper == "6.3 m"
+
+
+def test_an_unknown_target_names_the_known_ones():
+    with pytest.raises(KeyError, match="no paper target 'fig9.x'; known: fig2.distance"):
+        targets.target("fig9.x")
+
+
+def test_the_one_at_a_time_table_exists_once():
+    """The replication's one-at-a-time rows and the sensitivity report's paper column are the same
+    records."""
+    assert [c for c, _ in PAPER_CHANGES.changes] == [o.change for o in targets.ONE_AT_A_TIME]
+    assert [p for _, p in PAPER_CHANGES.changes] == [o.target.paper for o in targets.ONE_AT_A_TIME]
+    assert PAPER_CHANGES.changes[0][1] == "-24 %" and PAPER_CHANGES.changes[-1][1] == "< 3 %"
+    assert not hasattr(sensitivity_report, "PAPER_CHANGES")
+
+
+# --------------------------------------------------------------------------- result folders re-run
+
+FIG7_SMALL = """\
+touchdown: {vertical_speed: 0.0, speed: 9.0}
+optimize:
+  decision:
+    touchdown.angle_of_attack: {min: 50, max: 89, guess: 65}
+  intervals: 20
+  refine_check: false
+  continuation: {key: touchdown.speed, values: [9, 8]}
+fig7:
+  variants:
+    muscle: {alpha_range: [50, 89]}
+"""
+
+
+def test_fig7_folder_loads_back_and_its_config_reruns_it(tmp_path, capsys):
+    (tmp_path / "f7.yaml").write_text(FIG7_SMALL)
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert main(["fig7", str(tmp_path / "f7.yaml"), "--out", str(first), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    data = fig7.load(first)
+    assert data == json.loads(json.dumps(printed))
+    assert data["muscle"]["status"] == ["optimal", "optimal"]
+    assert math.isclose(data["muscle"]["optimisation"][0], data["muscle"]["sweep"][0], abs_tol=0.5)
+    cfg, problem, variants = lj.load_fig7(first / "config.yaml")
+    assert cfg == lj.load_fig7(tmp_path / "f7.yaml")[0]
+    assert variants == {"muscle": {"changes": {}, "alpha_range": (50.0, 89.0)}}
+    assert main(["fig7", str(first / "config.yaml"), "--out", str(again)]) == 0
+    assert fig7.load(again) == data
+
+
+def test_fig7_save_needs_both_config_and_problem(tmp_path):
+    cfg, problem, _ = lj.load_fig7(REPO / "configs" / "fig7.yaml")
+    with pytest.raises(ValueError, match="give both cfg and problem"):
+        lj.save_fig7({}, tmp_path / "x", cfg)
+
+
+def test_sensitivity_folder_loads_back_and_its_config_reruns_it(tmp_path):
+    src = (REPO / "configs" / "sensitivity_fig2.yaml").read_text().replace(
+        "quantity: distance", "quantity: contact_time")  # no finite changes: quick
+    (tmp_path / "s.yaml").write_text(src)
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert main(["sensitivity", str(tmp_path / "s.yaml"), "--out", str(first)]) == 0
+    doc = sensitivity_report.load_report(first)
+    assert doc["quantity"] == "contact_time" and "finite_changes" not in doc
+    cfg, spec = lj.load_sensitivity(first / "config.yaml")
+    assert (cfg, spec) == lj.load_sensitivity(tmp_path / "s.yaml")
+    assert main(["sensitivity", str(first / "config.yaml"), "--out", str(again)]) == 0
+    doc2 = sensitivity_report.load_report(again)
+    assert doc2["value"] == doc["value"] and doc2["gradient"] == doc["gradient"]
+
+
+def test_sensitivity_folder_at_the_optimum_reruns_it(tmp_path):
+    """At the optimum (the optimize section in config.yaml): the same optimum and derivatives (~25 s:
+    two optimisations, each with ten re-optimised one-at-a-time changes)."""
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert main(["sensitivity", str(REPO / "configs" / "sensitivity_optimum.yaml"), "--out", str(first)]) == 0
+    assert main(["sensitivity", str(first / "config.yaml"), "--out", str(again)]) == 0
+    a, b = sensitivity_report.load_report(first), sensitivity_report.load_report(again)
+    assert b["value"] == a["value"] and b["gradient"] == a["gradient"]
+    assert [r["reported"] for r in a["finite_changes"]] == [p for _, p in PAPER_CHANGES.changes]
