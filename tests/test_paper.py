@@ -51,8 +51,11 @@ def paper_imports(source: str, module: str) -> list[str]:
 
 
 def _core_modules() -> list[Path]:
-    return [p for p in sorted(PACKAGE.rglob("*.py"))
-            if "paper" not in p.relative_to(PACKAGE).parts[:1] and str(p.relative_to(PACKAGE)) not in TOP_LAYER]
+    def core(p: Path) -> bool:
+        rel = p.relative_to(PACKAGE)
+        return rel.parts[0] != "paper" and str(rel) not in TOP_LAYER
+
+    return [p for p in sorted(PACKAGE.rglob("*.py")) if core(p)]
 
 
 @pytest.mark.parametrize("source, module", [
@@ -96,10 +99,11 @@ def test_the_core_never_imports_the_paper():
 def numbers(source: str) -> list[tuple[float, int]]:
     """(value, line) of every numeric literal in ``source``, a negative literal with its sign."""
     tree = ast.parse(source)
-    negative = {id(n.operand) for n in ast.walk(tree)
-                if isinstance(n, ast.UnaryOp) and isinstance(n.op, ast.USub) and isinstance(n.operand, ast.Constant)}
-    return [(-float(n.value) if id(n) in negative else float(n.value), n.lineno) for n in ast.walk(tree)
-            if isinstance(n, ast.Constant) and isinstance(n.value, (int, float)) and not isinstance(n.value, bool)]
+    negative = {id(n.operand) for n in ast.walk(tree) if isinstance(n, ast.UnaryOp)
+                and isinstance(n.op, ast.USub) and isinstance(n.operand, ast.Constant)}
+    literals = [n for n in ast.walk(tree) if isinstance(n, ast.Constant)
+                and isinstance(n.value, (int, float)) and not isinstance(n.value, bool)]
+    return [(-float(n.value) if id(n) in negative else float(n.value), n.lineno) for n in literals]
 
 
 #: Target numbers that also mean other things in the engine (defaults, grid values, step counts,
