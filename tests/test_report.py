@@ -24,7 +24,7 @@ from longjump_ocp.paper.compare import (
 from longjump_ocp.studies import StudyResult
 
 #: The groups of the paper's reported results, in the report's order.
-MODEL_TABLE_ITEMS = ("Fig. 2 case", "φ0 = 160° / 150° vs 170°", "Fig. 5, v0,y = 0", "Fig. 6A m_MTC",
+PAPER_GROUPS = ("Fig. 2 case", "φ0 = 160° / 150° vs 170°", "Fig. 5, v0,y = 0", "Fig. 6A m_MTC",
                      "Fig. 6B R_A", "Fig. 6C R_ℓ", "one at a time, Fig. 2 case", "Fig. 7")
 ALPHA_STEP = 0.5  # the report's own grid; a full run takes ~10 s on two cores
 
@@ -109,7 +109,7 @@ def test_failed_stages_give_not_computed_rows_not_a_crash():
     data = {r: cases.Data(cfg, dict(failed)) for r in cases.READINGS}
     rows = verdicts.build_rows(data)
     assert list(rows) == list(targets.TARGETS)
-    assert {row["group"] for row in rows.values()} == set(MODEL_TABLE_ITEMS)
+    assert {row["group"] for row in rows.values()} == set(PAPER_GROUPS)
     for rid, row in rows.items():
         for r in cases.READINGS:
             assert row[f"verdict_{r}"] == "not computed: RuntimeError: IDAS failed", rid
@@ -139,7 +139,7 @@ def test_replication_writes_markdown_json_and_figures(replication):
     out, rows, calls = replication
     md = (out / "replication.md").read_text()
     assert json.loads((out / "replication.json").read_text()) == rows
-    for item in MODEL_TABLE_ITEMS:
+    for item in PAPER_GROUPS:
         assert f"## {item}\n" in md, item
         assert any(row["group"] == item for row in rows.values()), item
     assert "λ = 1.4 (default)" in md and "λ = 1 (literal PE)" in md
@@ -156,10 +156,10 @@ def test_replication_writes_markdown_json_and_figures(replication):
 def test_fig2_case_of_both_readings(replication):
     _, rows, _ = replication
     row = rows["fig2.distance"]
-    assert _number(row["project_default"]) == pytest.approx(6.194, abs=2e-3)  # MODEL.md
-    assert _number(row["project_literal_pe"]) == pytest.approx(7.5, abs=0.05)  # MODEL.md: 7.5 m
+    assert _number(row["project_default"]) == pytest.approx(6.194, abs=2e-3)  # the exact laws, independently
+    assert _number(row["project_literal_pe"]) == pytest.approx(7.5, abs=0.05)  # the literal reading: 7.5 m
     angle = rows["fig2.takeoff_angle"]
-    assert _number(angle["project_literal_pe"]) == pytest.approx(21.0, abs=0.5)  # MODEL.md: 21 deg
+    assert _number(angle["project_literal_pe"]) == pytest.approx(21.0, abs=0.5)  # the literal reading: 21 deg
     assert _number(angle["project_default"]) == pytest.approx(12.83, abs=0.05)
     assert row["verdict_literal_pe"].startswith("differs: 7.49 m vs 6.3 m (+")
 

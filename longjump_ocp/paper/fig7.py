@@ -16,6 +16,10 @@ in the optimisation and the sweep alike. The muscle models need the paper's rang
 flat angles (<= 30 deg) and high speeds the two-segment model has a second, higher maximum (at
 12 m/s, 9.66 m at 20 deg against 8.56 m at 67 deg) reached by folding the knee to ~46 deg, outside
 everything the paper studies.
+
+:func:`save` writes ``fig7.json``, ``fig7.png`` and, given the config and problem, a ``config.yaml``
+(the model config with its ``fig7`` and ``optimize`` sections) that re-runs the figure; :func:`load`
+reads the data back.
 """
 
 from __future__ import annotations
@@ -121,6 +125,7 @@ def run_fig7(cfg: Config, problem, variants: dict, alpha_step: float = 0.5, prog
 
 
 def figure(data: dict) -> Figure:
+    """alpha_opt against v0 of every variant: optimisation (lines, markers) and sweep (dotted)."""
     fig = Figure(figsize=(6.5, 4.5), layout="constrained")
     ax = fig.subplots()
     for name, d in data.items():
