@@ -84,10 +84,8 @@ def test_the_core_never_imports_the_paper():
     assert len(modules) > 10 and PACKAGE / "simulate.py" in modules
     bad = {}
     for path in modules:
-        rel = path.relative_to(PACKAGE).with_suffix("")
-        name = ".".join(("longjump_ocp", *rel.parts)).removesuffix(".__init__")
-        if rel.name == "__init__":
-            name += ".__init__"  # a package's own relative imports start at the package
+        # "longjump_ocp.ocp.__init__" for a package: its relative imports start at the package
+        name = ".".join(("longjump_ocp", *path.relative_to(PACKAGE).with_suffix("").parts))
         found = paper_imports(path.read_text(), name)
         if found:
             bad[str(path.relative_to(PACKAGE))] = found
