@@ -231,3 +231,29 @@ def test_sensitivity_folder_at_the_optimum_reruns_it(tmp_path):
     a, b = sensitivity_report.load_report(first), sensitivity_report.load_report(again)
     assert b["value"] == a["value"] and b["gradient"] == a["gradient"]
     assert [r["reported"] for r in a["finite_changes"]] == [p for _, p in PAPER_CHANGES.changes]
+
+
+# --------------------------------------------------------------------------- verdicts read the targets
+
+def _fig2_rows_for(distance: float, angle: float) -> dict:
+    from types import SimpleNamespace
+
+    from longjump_ocp.paper import cases, verdicts
+
+    summary = {"distance": distance, "flight_distance": distance - 0.3, "x_E": 0.3,
+               "takeoff_angle_deg": angle}
+    fig2 = SimpleNamespace(ok=True, summary=summary, reason="")
+    data = {r: cases.Data(lj.load_config(None), {"fig2": fig2}) for r in cases.READINGS}
+    return verdicts.build_rows(data)
+
+
+def test_the_verdicts_use_the_targets_value_and_tolerance():
+    d, a = targets.TARGETS["fig2.distance"], targets.TARGETS["fig2.takeoff_angle"]
+    inside = _fig2_rows_for(d.value + 0.9 * d.tolerance, a.value - 0.9 * a.tolerance)
+    outside = _fig2_rows_for(d.value - 2 * d.tolerance, a.value + 2 * a.tolerance)
+    assert inside["fig2.distance"]["verdict_default"] == "agrees"
+    assert inside["fig2.takeoff_angle"]["verdict_default"] == "agrees"
+    assert outside["fig2.distance"]["verdict_default"].startswith(f"differs: 6.20 m vs {d.value:g} m (")
+    assert outside["fig2.takeoff_angle"]["verdict_default"].startswith(f"differs: 16.0° vs {a.value:g}° (")
+    # a row whose stage has no result says why, the others are unaffected
+    assert inside["fig2.peak_grf"]["verdict_default"] == "not computed: KeyError: 'peak_grf'"
