@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from longjump_ocp import simulate
-from longjump_ocp.optimize import continuation, load_problem, optimize
+from longjump_ocp.ocp import continuation, load_problem, optimize
 
 ROOT = Path(__file__).resolve().parents[1]
 ALPHA = "touchdown.angle_of_attack"
@@ -49,7 +49,7 @@ def golden(cfg, lo=40.0, hi=89.0, tol=0.01):
 
 def main() -> None:
     cfg, problem = load_problem(ROOT / "configs" / "optimal_technique.yaml")
-    single = dataclasses.replace(problem, multistart=(), refine_check=False)
+    single = problem.with_settings(multistart=(), refine_check=False)
     t0 = time.perf_counter()
     first = optimize(cfg, single)
     t_first = time.perf_counter() - t0

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from longjump_ocp import simulate
 from longjump_ocp.config import PARAM_KEYS
-from longjump_ocp.optimize import optimize
+from longjump_ocp.ocp import optimize
 from longjump_ocp.sensitivity import jump_sensitivities, optimum_sensitivities
 from longjump_ocp.sensitivity_report import load_sensitivity
 

@@ -37,7 +37,7 @@ from .config import Config, ConfigError, load_config
 from .fig7 import load_fig7, run_fig7
 from .fig7 import save as save_fig7
 from .folders import ResultFolderError, read_folder
-from .optimize import OptimizationResult, continuation, load_problem, optimize
+from .ocp import OptimizationResult, continuation, load_problem, optimize
 from .report import replicate
 from .results import SimulationResult
 from .sensitivity import jump_sensitivities, optimum_sensitivities, ranking

@@ -39,7 +39,7 @@ from .config import (
     register_section,
     short,
 )
-from .optimize import continuation, parse_problem
+from .ocp import continuation, parse_problem
 from .studies import Axis, Study, run_study
 
 #: The config section this layer reads (declared with the schema machinery).

@@ -129,6 +129,11 @@ def force_velocity_inverse_smooth(f, G, N, w):
     return concentric + eccentric
 
 
+def concentric_limit(G):
+    """Least F_CE / F_max the concentric branch approaches as v_CE -> -infinity [-]: -1/G."""
+    return -1 / G
+
+
 def eccentric_limit(G, N):
     """Largest F_CE / F_max the eccentric branch approaches as v_CE -> infinity [-]."""
     return N + (N - 1) / (7.56 * G)
@@ -147,3 +152,11 @@ def force_length(l_ce, l_opt, width, w=None):
     x = (l_ce - l_opt) / (width * l_opt)
     a3 = ca.fabs(x) ** 3 if w is None else (x * x + w * w) ** 1.5 - w ** 3
     return ca.exp(LN_005 * a3)
+
+
+def force_length_factor(l_ce, l_opt, width):
+    """The exact :func:`force_length` of numeric fibre lengths ``l_ce`` (an array) [-], as an array."""
+    import numpy as np
+
+    l_ce = np.asarray(l_ce, dtype=float)
+    return np.asarray(force_length(ca.DM(l_ce.ravel()), l_opt, width)).reshape(l_ce.shape)

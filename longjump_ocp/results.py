@@ -23,7 +23,7 @@ import numpy as np
 import yaml
 
 from . import folders
-from .config import Config, ConfigError, from_dict
+from .config import Config, ConfigError, from_dict, task_sections
 from .folders import ResultFolderError
 from .model import NOT_LONG_JUMP, takeoff_quantities
 
@@ -193,14 +193,15 @@ class SimulationResult:
             self.write(tmp)
         return Path(folder)
 
-    def write(self, folder: str | Path, kind: str = "simulation") -> Path:
+    def write(self, folder: str | Path, kind: str = "simulation", sections: dict | None = None) -> Path:
         """Write the files and the manifest into the existing folder ``folder`` (not atomic: for a
-        folder that is itself being staged, e.g. with the figures beside it)."""
+        folder that is itself being staged, e.g. with the figures beside it); ``sections`` (task
+        sections by name) go into its config.yaml, so that it re-runs the command that made it."""
         folder = Path(folder)
         doc = {"summary": self.summary, "units": SUMMARY_UNITS, "config": self.config.to_dict(),
                "versions": self.meta}
         (folder / "summary.json").write_text(json.dumps(doc, indent=2))
-        self.config.save(folder / "config.yaml")
+        self.config.save(folder / "config.yaml", sections)
         names = list(self.series)
         np.savez(folder / "timeseries.npz", **self.series)
         data = np.column_stack([self.series[n] for n in names])
@@ -240,7 +241,9 @@ _SUMMARY_KEYS = ("status", "ending", "reason", *SUMMARY_UNITS)
 def load_config_text(data: bytes) -> Config | None:
     """The config of a ``config.yaml`` file's bytes; None when it does not parse."""
     try:
-        return from_dict(yaml.safe_load(data.decode()))
+        doc = yaml.safe_load(data.decode())
+        return from_dict({k: v for k, v in doc.items() if k not in task_sections()}
+                         if isinstance(doc, dict) else doc)
     except (ConfigError, ValueError, yaml.YAMLError):
         return None
 

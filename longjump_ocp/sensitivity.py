@@ -99,24 +99,24 @@ def ranking(entry: dict, top: int | None = None) -> list[tuple[str, float]]:
 def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
     """Derivatives of the optimal distance D* and of the optimal decisions theta* with respect to
     every numeric parameter, at the optimum of ``problem`` (solved here unless ``result``, an
-    :class:`~longjump_ocp.optimize.OptimizationResult`, is given).
+    :class:`~longjump_ocp.ocp.OptimizationResult` of it, is given).
 
-    D*: envelope theorem, dD*/dp = -d/dp (f + lam_g' g) at the solution (f = -distance). theta*:
-    CasADi's parametric sensitivity of the IPOPT solution (KKT differentiation; ``min_lam`` set so
-    that inactive bounds are not read as active). A decision at a bound of its range has zero
+    Taken in the NLP the optimum was solved in (``result.nlp``: the one builder, with the result's
+    own problem and settings, controls included). D*: envelope theorem, dD*/dp = -d/dp (f + lam_g' g)
+    at the solution (f = -distance). theta*: the parametric sensitivity of the IPOPT solution (KKT
+    differentiation; see :func:`kkt_sensitivity`). A decision at a bound of its range has zero
     derivative (it stays there under small changes). Raises ValueError without a converged optimum.
     """
-
-    from .optimize import nlp_bounds, optimize, problem_solvers
+    from .ocp import optimize
 
     res = result if result is not None else optimize(cfg, problem)
     if not res.ok:
         raise ValueError(f"no optimum sensitivities: the optimisation failed ({res.summary['reason']})")
+    if res.problem != problem:
+        raise ValueError("optimum_sensitivities: the result was solved for another problem")
     best = res.best
-    # the transcription the optimum was solved in (controls included): its layout is best.w's
-    tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
+    tr, (lbw, ubw, lbg, ubg) = res.nlp(cfg)
     p = np.asarray(cfg.vector(), dtype=float)
-    lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
 
     # envelope theorem
     W, LG, P = ca.MX.sym("w", tr.w.shape[0]), ca.MX.sym("lg", tr.g.shape[0]), tr.p_nlp
@@ -128,14 +128,13 @@ def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
     # parametric sensitivity of the decisions: differentiate the KKT conditions on the active set.
     # (CasADi's own nlpsol derivative failed to evaluate on this NLP, without saying why; this is
     # the same computation, written out.)
-    dw = _kkt_sensitivity(tr, best, p, lbw, ubw, lbg, ubg)
-    n_th = len(problem.keys)
-    th = tr.unscaled(best.w[:n_th])
-    dth = tr.span[:, None] * dw[:n_th]
-    out = {"at": "optimum", "ending": best.ending,
-           "distance": _entry(best.distance, d_dist, p),
-           "decision": {k: _entry(float(th[i]), dth[i], p) for i, k in enumerate(problem.keys)}}
-    return out
+    dw = kkt_sensitivity(tr, best, p, lbw, ubw, lbg, ubg)
+    th = tr.layout.w["theta"]
+    theta = tr.unscaled(best.w[th])
+    dth = tr.span[:, None] * dw[th]
+    return {"at": "optimum", "ending": best.ending,
+            "distance": _entry(best.distance, d_dist, p),
+            "decision": {k: _entry(float(theta[i]), dth[i], p) for i, k in enumerate(problem.keys)}}
 
 
 @lru_cache(maxsize=8)
@@ -147,8 +146,9 @@ def _kkt_function(tr) -> ca.Function:
                                            ca.jacobian(tr.g, W), ca.jacobian(tr.g, P), tr.g])
 
 
-def _kkt_sensitivity(tr, best, p, lbw, ubw, lbg, ubg, tol: float = 1e-6) -> np.ndarray:
-    """dw*/dp (n_w x n_p) from the KKT system on the active set at the solution.
+def kkt_sensitivity(tr, best, p, lbw, ubw, lbg, ubg, tol: float = 1e-6) -> np.ndarray:
+    """dw*/dp (n_w x n_p) from the KKT system on the active set at the solution ``best`` (an
+    ``ocp.Attempt`` with ``w``, ``lam_x``, ``lam_g``) of the transcription ``tr`` with its bounds.
 
     Active: every equality row, and inequality rows and variable bounds that sit on their bound
     (within ``tol``) with a nonzero multiplier. Multipliers alone mislead: IPOPT leaves ~1e-6 on
@@ -162,9 +162,8 @@ def _kkt_sensitivity(tr, best, p, lbw, ubw, lbg, ubg, tol: float = 1e-6) -> np.n
     on_bound = (np.abs(g - lbg) < tol) | (np.abs(g - ubg) < tol)
     rows = (lbg == ubg) | (on_bound & (np.abs(lam_g) > 1e-12))
     fixed = ((np.abs(w - lbw) < tol) | (np.abs(w - ubw) < tol)) & (np.abs(lam_x) > 1e-12)
-    n_th = len(tr.keys)
-    s = best.w[:n_th]
-    fixed[:n_th] = (s <= lbw[:n_th] + 1e-9) | (s >= ubw[:n_th] - 1e-9)
+    th = tr.layout.w["theta"]
+    fixed[th] = (w[th] <= lbw[th] + 1e-9) | (w[th] >= ubw[th] - 1e-9)
     free = ~fixed
     A_act, Ap_act = A[rows][:, free], Ap[rows]
     n_f, n_a = int(free.sum()), int(rows.sum())

@@ -64,7 +64,7 @@ def load_sensitivity(path, overrides=None) -> tuple[Config, dict]:
     quantity = read_choice("sensitivity.quantity", section.get("quantity", "distance"), allowed)
     spec = {"at": at, "quantity": quantity}
     if at == "optimum":
-        from .optimize import load_problem
+        from .ocp import load_problem
 
         _, spec["problem"] = load_problem(path, overrides)
     return cfg, spec
@@ -77,7 +77,7 @@ def compute(cfg: Config, spec: dict) -> dict:
         sens = jump_sensitivities(cfg)
         return {"sens": sens, "entry": sens[spec["quantity"]], "time": time.perf_counter() - t0,
                 "config": cfg}
-    from .optimize import optimize
+    from .ocp import optimize
 
     res = optimize(cfg, spec["problem"])
     t_opt = time.perf_counter() - t0
@@ -93,7 +93,7 @@ def one_at_a_time(cfg: Config, entry: dict, problem=None) -> list[dict]:
     """The paper's finite changes: linear prediction from the gradient beside the re-computed change
     (fixed technique: re-simulated by IDAS; at the optimum, with ``problem``: re-optimised, so the
     technique adapts to the change)."""
-    from .optimize import optimize
+    from .ocp import optimize
 
     base = entry["value"]
     rows = []

@@ -72,10 +72,10 @@ def test_optimum_with_full_excitation_reproduces_the_plain_optimum_and_preactiva
     import dataclasses
     from pathlib import Path
 
-    from longjump_ocp.optimize import load_problem, optimize
+    from longjump_ocp.ocp import load_problem, optimize
 
     cfg, problem = load_problem(Path(__file__).resolve().parents[1] / "configs" / "optimal_technique.yaml")
-    problem = dataclasses.replace(problem, multistart=(), refine_check=False)
+    problem = problem.with_settings(multistart=(), refine_check=False)
     plain = optimize(cfg, problem).summary
     act = optimize(cfg.replace(**{"activation.dynamics": True}), problem).summary
     assert act["status"] == "optimal"
@@ -107,17 +107,17 @@ def test_free_excitation_is_at_least_as_long_and_verified_by_idas():
     import dataclasses
     from pathlib import Path
 
-    from longjump_ocp.optimize import load_problem, optimize
+    from longjump_ocp.ocp import load_problem, optimize
 
     cfgs = Path(__file__).resolve().parents[1] / "configs"
     cfg, problem = load_problem(cfgs / "optimal_excitation.yaml")
-    problem = dataclasses.replace(problem, refine_check=False)
+    problem = problem.with_settings(refine_check=False)
     free = optimize(cfg, problem)
     assert free.ok
     fixed = optimize(cfg, dataclasses.replace(problem, controls=()))  # u held at its 0.8 guess
     assert free.summary["distance"] >= fixed.summary["distance"] - 1e-9
     assert abs(free.summary["resimulation_difference"]) < 2e-3  # IDAS with the optimal u(t) profile
     u = np.array(free.summary["controls"]["activation.excitation"])
-    assert len(u) == problem.intervals and u.min() > 0.99
+    assert len(u) == problem.settings.intervals and u.min() > 0.99
     at = free.config.replace(**{"activation.excitation": 1.0})
     assert jump_sensitivities(at)["distance"]["gradient"]["activation.excitation"] > 0

@@ -232,12 +232,12 @@ def test_the_cli_exits_3_on_a_jump_that_is_not_a_long_jump(capsys):
 def test_an_optimum_that_resimulates_as_no_long_jump_is_not_an_answer(monkeypatch):
     """The IDAS re-simulation of a converged optimum decides: if IDAS finds no long jump there,
     the optimisation fails with that reason (here the re-simulation is made one)."""
-    from longjump_ocp.optimize import load_problem, optimize
+    from longjump_ocp.ocp import load_problem, optimize
 
-    opt_mod = sys.modules["longjump_ocp.optimize"]
+    opt_mod = sys.modules["longjump_ocp.ocp.solver"]
     real = opt_mod.simulate
     cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
-    problem = dataclasses.replace(problem, multistart=(), refine_check=False)
+    problem = problem.with_settings(multistart=(), refine_check=False)
     calls = []
 
     def spy(cfg, controls=None):
@@ -261,11 +261,11 @@ def test_a_tiny_speed_gives_no_optimum():
     """At 0.1 m/s with alpha0 in [40, 80] deg every jump leaves the ground backward or lands behind
     the foot. The collocation still converges (to -0.25 m at the bound, once reported as optimal);
     its IDAS re-simulation is no long jump, so there is no optimum."""
-    from longjump_ocp.optimize import load_problem, optimize
+    from longjump_ocp.ocp import load_problem, optimize
 
     cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
     alpha = dataclasses.replace(problem.decisions[0], lower=40.0, upper=80.0, guess=62.0)
-    problem = dataclasses.replace(problem, decisions=(alpha,), multistart=(), refine_check=False)
+    problem = dataclasses.replace(problem, decisions=(alpha,)).with_settings(multistart=(), refine_check=False)
     res = optimize(cfg.replace(**{"touchdown.speed": 0.1}), problem)
     assert not res.ok and res.summary["status"] == "failed"
     assert res.summary["distance"] is None and res.summary["decision"] is None

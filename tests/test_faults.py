@@ -23,7 +23,7 @@ import longjump_ocp as lj
 from longjump_ocp import folders
 from longjump_ocp.fig7 import save as save_fig7
 from longjump_ocp.folders import ResultFolderError
-from longjump_ocp.optimize import OptimizationResult
+from longjump_ocp.ocp import OptimizationResult
 
 REPO = Path(__file__).parents[1]
 FIG2 = REPO / "configs" / "fig2.yaml"

@@ -27,7 +27,7 @@ from longjump_ocp.config import (
     short,
 )
 from longjump_ocp.fig7 import load_fig7
-from longjump_ocp.optimize import load_problem, parse_problem
+from longjump_ocp.ocp import load_problem, parse_problem
 from longjump_ocp.sensitivity_report import load_sensitivity
 from longjump_ocp.simulate import simulate
 from longjump_ocp.studies import Axis, Change, Study, load_study, parse_study
@@ -483,12 +483,16 @@ def test_problem_to_dict_reads_back_through_the_parser(name):
 
 
 def test_problem_dataclass_checks_itself():
-    from longjump_ocp.optimize import Decision, Problem
+    from longjump_ocp.ocp import Decision, Problem, Settings
 
     d = (Decision(ALPHA, 40.0, 89.0, 62.0),)
-    assert Problem(d, intervals=np.int64(40)).intervals == 40
-    for bad in ({"degree": 99}, {"tol": -1.0}, {"grading": -5.0}, {"refine_check": 1},
-                {"ending": "landing"}, {"intervals": 10**7}):
+    assert Problem(d, settings=Settings(intervals=np.int64(40))).settings.intervals == 40
+    for bad in ({"degree": 99}, {"tol": -1.0}, {"grading": -5.0}, {"refine_check": 1}, {"intervals": 10**7},
+                {"trust_region_rounds": 0}):
+        with pytest.raises(ConfigError) as info:
+            Settings(**bad)
+        _one_line(info, f"optimize.{next(iter(bad))}")
+    for bad in ({"ending": "landing"}, {"max_tendon_strain": -1.0}):
         with pytest.raises(ConfigError) as info:
             Problem(d, **bad)
         _one_line(info, f"optimize.{next(iter(bad))}")

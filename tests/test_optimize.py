@@ -13,7 +13,7 @@ import pytest
 from longjump_ocp import SimulationResult, simulate
 from longjump_ocp.cli import main
 from longjump_ocp.config import ConfigError
-from longjump_ocp.optimize import load_problem, optimize, parse_problem
+from longjump_ocp.ocp import load_problem, optimize, parse_problem
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 ALPHA = "touchdown.angle_of_attack"
@@ -57,7 +57,7 @@ def test_starts_on_both_sides_agree_on_a_single_maximum(technique):
 
 def test_a_failed_solve_reports_its_status_and_is_not_an_answer(technique):
     cfg, problem, _ = technique
-    res = optimize(cfg, dataclasses.replace(problem, max_iter=2, multistart=(), refine_check=False))
+    res = optimize(cfg, problem.with_settings(max_iter=2, multistart=(), refine_check=False))
     assert not res.ok and res.summary["status"] == "failed"
     assert res.summary["distance"] is None and res.summary["decision"] is None
     assert "Maximum_Iterations_Exceeded" in res.summary["reason"] and "iterations" in res.summary["reason"]
@@ -113,7 +113,7 @@ def test_multistart_keeps_the_best_of_two_local_optima(tmp_path):
 
 
 def test_continuation_over_speed_crosses_the_endings_and_matches_the_sweep():
-    from longjump_ocp.optimize import continuation
+    from longjump_ocp.ocp import continuation
     from longjump_ocp.studies import Axis, Study, run_study
 
     cfg, problem = load_problem(CONFIGS / "optimal_speed_continuation.yaml")
@@ -159,7 +159,7 @@ def test_a_muscle_design_decision_stops_where_the_tendon_strain_limit_binds(tmp_
 
 
 def test_sweep_guess_starts_near_the_optimum_within_the_limits():
-    from longjump_ocp.optimize import sweep_start
+    from longjump_ocp.ocp import sweep_start
 
     cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
     start = sweep_start(cfg, problem, 15)
@@ -173,7 +173,7 @@ def test_sweep_guess_starts_near_the_optimum_within_the_limits():
 def test_every_control_gets_its_own_bounds_in_the_nlp():
     # two controls with different ranges; read back through unpack, the other reader of the layout
     from longjump_ocp.config import load_config
-    from longjump_ocp.optimize import nlp_bounds, problem_solvers
+    from longjump_ocp.ocp import nlp_bounds, problem_solvers
 
     cfg = load_config(None, {"activation.dynamics": True})
     problem = parse_problem({"decision": {"touchdown.angle_of_attack": {"min": 55, "max": 75}},

@@ -92,11 +92,11 @@ def test_optimum_sensitivities_match_re_solved_optima():
     import dataclasses
     from pathlib import Path
 
-    from longjump_ocp.optimize import load_problem, optimize
+    from longjump_ocp.ocp import load_problem, optimize
     from longjump_ocp.sensitivity import optimum_sensitivities
 
     cfg, problem = load_problem(Path(__file__).resolve().parents[1] / "configs" / "optimal_technique.yaml")
-    problem = dataclasses.replace(problem, multistart=(), refine_check=False)
+    problem = problem.with_settings(multistart=(), refine_check=False)
     res = optimize(cfg, problem)
     sens = optimum_sensitivities(cfg, problem, res)
     alpha = "touchdown.angle_of_attack"
@@ -164,12 +164,12 @@ def test_optimum_sensitivities_with_a_control_match_re_solved_optima():
     import dataclasses
     from pathlib import Path
 
-    from longjump_ocp.optimize import load_problem, optimize
+    from longjump_ocp.ocp import load_problem, optimize
     from longjump_ocp.sensitivity import optimum_sensitivities
 
     cfg, problem = load_problem(Path(__file__).resolve().parents[1] / "configs" / "optimal_excitation.yaml")
     assert problem.controls
-    problem = dataclasses.replace(problem, multistart=(), refine_check=False)
+    problem = problem.with_settings(multistart=(), refine_check=False)
     res = optimize(cfg, problem)
     sens = optimum_sensitivities(cfg, problem, res)
     alpha = "touchdown.angle_of_attack"

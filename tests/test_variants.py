@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import BatchEngine
 from longjump_ocp.model import NOT_LONG_JUMP
-from longjump_ocp.optimize import load_problem, optimize
+from longjump_ocp.ocp import load_problem, optimize
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 SM = ["model=spring_mass", "touchdown.vertical_speed=0"]

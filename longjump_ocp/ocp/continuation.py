@@ -1,0 +1,31 @@
+"""Optimal solutions along a parameter: each solve warm-started from a prediction of its optimum."""
+
+from __future__ import annotations
+
+from ..config import Config
+from .problem import Problem
+from .solution import OptimizationResult
+from .solver import optimize
+
+
+def continuation(cfg: Config, problem: Problem, key: str, values, progress=None) -> list[OptimizationResult]:
+    """Optimise at each value of ``key`` in turn (no multistart, no refine check). Each solve starts
+    from a prediction: the previous optimum, or the secant through the previous two (first-order
+    continuation). ``progress(done, total, text)``, if given, is told after each value."""
+    out = []
+    prob = problem.with_settings(refine_check=False, multistart=())
+    done: list[tuple[float, dict]] = []  # (value, optimal decision) of converged solves
+    for i, v in enumerate(values):
+        if done:
+            guess = dict(done[-1][1])
+            if len(done) >= 2 and done[-1][0] != done[-2][0]:
+                (v1, d1), (v2, d2) = done[-2], done[-1]
+                guess = {k: d2[k] + (d2[k] - d1[k]) * (float(v) - v2) / (v2 - v1) for k in d2}
+            prob = prob.with_guess(guess)
+        res = optimize(cfg.replace(**{key: float(v)}), prob)
+        out.append(res)
+        if res.ok:
+            done.append((float(v), res.decision))
+        if progress is not None:
+            progress(i + 1, len(values), f"{key} = {v:g}")
+    return out

@@ -1,0 +1,209 @@
+"""The result of an optimisation: the best verified optimum, every start's record, the problem and
+its settings; written to a result folder and read back from it.
+
+A folder (written atomically, verified on load against its manifest, see :mod:`..folders`)::
+
+    optimum.json      status, summary, every start, the problem (its ``optimize`` section), config
+    collocation.npz   the collocation trajectory, the NLP solution w and its multipliers
+    config.yaml       the config with its ``optimize`` section: ``longjump-ocp optimize DIR/config.yaml``
+                      solves the same problem again
+    summary.json ...  the IDAS re-simulation of the optimum (a simulation result folder) and its figures
+
+A failed result is *sealed*: it has a status and a reason, but asking it for a decision, a
+distance or the NLP solution raises :class:`OptimizationFailed` instead of handing out a number
+that is no answer.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .. import folders
+from ..config import Config, ConfigError, from_dict, task_sections
+from ..folders import ResultFolderError
+from ..results import SimulationResult, versions
+from .problem import SECTION, Problem, parse_problem
+
+KIND = "optimization"  #: the manifest kind of an optimisation folder
+#: Arrays of the best start kept in collocation.npz beside the trajectory (for sensitivities).
+SOLUTION_ARRAYS = ("w", "lam_x", "lam_g")
+
+
+class OptimizationFailed(ValueError):
+    """A failed optimisation was asked for its answer (one line: the status and why)."""
+
+
+@dataclass
+class Attempt:
+    """One start: what IPOPT did, and (when it converged) the optimum."""
+
+    guess: dict
+    ending: str
+    success: bool
+    status: str
+    iterations: int
+    constraint_violation: float
+    solve_time: float
+    decision: dict = field(default_factory=dict)
+    distance: float | None = None
+    contact_time: float | None = None
+    w: np.ndarray | None = None
+    lam_x: np.ndarray | None = None  # multipliers at the solution (bounds, constraints)
+    lam_g: np.ndarray | None = None
+    intervals: int | None = None
+    controls: dict = field(default_factory=dict)  # control values per interval, by key
+    knots: list = field(default_factory=list)  # interval boundaries [s]
+
+    def summary(self) -> dict:
+        """Everything but the NLP arrays, JSON-ready (:meth:`from_summary` reads it back)."""
+        return {k: getattr(self, k) for k in RECORD}
+
+    @classmethod
+    def from_summary(cls, doc: dict, **arrays) -> Attempt:
+        return cls(**{k: doc[k] for k in RECORD if k in doc}, **arrays)
+
+
+#: The entries of a start's record in optimum.json.
+RECORD = ("guess", "ending", "success", "status", "iterations", "constraint_violation", "solve_time",
+          "decision", "distance", "contact_time", "intervals", "controls", "knots")
+
+
+def failed_summary(reason: str, iterations: int, t0: float, resimulated: float | None = None) -> dict:
+    """The summary of a failed optimisation: its reason, and no answer."""
+    return {"status": "failed", "distance": None, "decision": None, "contact_time": None,
+            "resimulated_distance": resimulated, "iterations": iterations,
+            "solve_time": time.perf_counter() - t0, "reason": reason}
+
+
+@dataclass
+class OptimizationResult:
+    """The best converged optimum over the starts, its verification, and every start's record."""
+
+    config: Config  # with the optimal decision values applied
+    problem: Problem  # with its solver settings (``problem.settings``)
+    status: str  # "optimal" or "failed"
+    summary: dict
+    attempts: list
+    trajectory: SimulationResult | None = None
+    best: Attempt | None = None
+    collocation: dict = field(default_factory=dict)
+    meta: dict = field(default_factory=versions)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "optimal"
+
+    def answer(self) -> Attempt:
+        """The best start (decision, distance, NLP solution); raises OptimizationFailed if the
+        optimisation failed."""
+        if not self.ok or self.best is None:
+            raise OptimizationFailed(f"optimisation {self.status}: no optimum "
+                                     f"({self.summary.get('reason', 'no reason recorded')})")
+        return self.best
+
+    @property
+    def decision(self) -> dict[str, float]:
+        """The optimal decision values by key [config units] (sealed when failed)."""
+        return dict(self.answer().decision)
+
+    @property
+    def distance(self) -> float:
+        """The optimal distance D* [m] of the collocation (sealed when failed)."""
+        return float(self.answer().distance)
+
+    @property
+    def settings(self):
+        return self.problem.settings
+
+    def nlp(self, cfg: Config | None = None):
+        """(transcription, (lbw, ubw, lbg, ubg)) of the NLP the optimum was solved in, from the one
+        builder (``solver.problem_solvers``) with this result's problem and settings; ``cfg`` (default:
+        the result's) gives the model structure and the limits' config values."""
+        from .solver import nlp_bounds, problem_solvers
+
+        best, cfg = self.answer(), cfg or self.config
+        tr = problem_solvers(cfg, self.problem, best.ending, best.intervals)[0]
+        return tr, nlp_bounds(tr, cfg, self.problem)
+
+    def section(self) -> dict:
+        """The ``optimize`` section that re-runs this problem."""
+        return self.problem.to_dict()
+
+    def save(self, folder: str | Path) -> Path:
+        """The folder of the module docstring, written atomically (whole or not at all)."""
+        with folders.staging(folder) as tmp:
+            self.write(tmp)
+        return Path(folder)
+
+    def write(self, folder: str | Path) -> Path:
+        """The files of :meth:`save` and their manifest into the existing ``folder`` (not atomic)."""
+        folder = Path(folder)
+        doc = {"status": self.status, "summary": self.summary,
+               "attempts": [a.summary() for a in self.attempts],
+               "best": self.attempts.index(self.best) if self.best in self.attempts else None,
+               "problem": self.section(), "config": self.config.to_dict(), "versions": self.meta}
+        (folder / "optimum.json").write_text(json.dumps(doc, indent=2, default=float))
+        arrays = dict(self.collocation)
+        if self.best is not None:
+            arrays.update({k: getattr(self.best, k) for k in SOLUTION_ARRAYS})
+        if arrays:
+            np.savez(folder / "collocation.npz", **{k: np.asarray(v) for k, v in arrays.items()})
+        sections = {SECTION: self.section()}
+        if self.trajectory is not None:
+            from .. import plots
+
+            plots.save_figures(self.trajectory, folder)
+            # its config.yaml carries the optimize section, its manifest covers optimum.json too
+            self.trajectory.write(folder, kind=KIND, sections=sections)
+        else:
+            self.config.save(folder / "config.yaml", sections)
+            folders.finish(folder, KIND)
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> OptimizationResult:
+        """Read a folder written by :meth:`save`, every file checked against its manifest, the
+        config and problem against config.yaml. Raises :class:`ResultFolderError`."""
+        _, files = folders.read_folder(folder, (KIND,), ("optimum.json", "config.yaml"))
+        doc = folders.json_file(folder, files, "optimum.json",
+                                ("status", "summary", "attempts", "best", "problem", "config"))
+        try:
+            config = from_dict(doc["config"])
+            problem = parse_problem(doc["problem"], config)
+        except ConfigError as exc:
+            raise ResultFolderError(folder, f"problem or config not valid ({exc})", "optimum.json") from None
+        if _config_file(files["config.yaml"]) != (config, problem):
+            raise ResultFolderError(folder, "differs from the problem and config in optimum.json",
+                                    "config.yaml")
+        arrays = folders.npz_file(folder, files, "collocation.npz") if "collocation.npz" in files else {}
+        attempts = [Attempt.from_summary(a) for a in doc["attempts"]]
+        best = None
+        if doc["best"] is not None:
+            best = attempts[doc["best"]]
+            for k in SOLUTION_ARRAYS:
+                setattr(best, k, arrays.pop(k, None))
+        ok = doc["status"] == "optimal"
+        if ok != (best is not None and best.w is not None):
+            raise ResultFolderError(folder, f"status {doc['status']!r} does not match its solution",
+                                    "optimum.json")
+        trajectory = SimulationResult.load(folder) if ok else None
+        return cls(config, problem, doc["status"], doc["summary"], attempts, trajectory=trajectory, best=best,
+                   collocation={k: (float(v) if v.ndim == 0 else v) for k, v in arrays.items()},
+                   meta=doc.get("versions", {}))
+
+
+def _config_file(data: bytes) -> tuple[Config, Problem] | None:
+    """The config and problem of a config.yaml's bytes; None when they do not parse."""
+    try:
+        doc = yaml.safe_load(data.decode())
+        config = from_dict({k: v for k, v in doc.items() if k not in task_sections()})
+        return config, parse_problem(doc[SECTION], config)
+    except (ConfigError, ValueError, KeyError, AttributeError, yaml.YAMLError):
+        return None
+

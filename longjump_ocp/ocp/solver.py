@@ -1,0 +1,270 @@
+"""The collocation NLP of a problem solved by IPOPT, from simulated guesses, with multistart and
+built-in verification.
+
+How a start is solved. IPOPT from a distant guess wanders (the Lagrangian Hessian built from
+poor multiplier estimates sends the decision parameters ten degrees at a time into infeasible
+regions). So each start is solved in two stages: the *square* problem with the decisions fixed at
+the guess (a converged, feasible trajectory and its adjoint multipliers, 3-4 iterations), then the
+free problem warm-started from that primal-dual point, with each decision confined to a trust
+region around its current value (``Settings.trust_region`` of its range); the region is re-centred
+until the optimum falls strictly inside it. With ``ending: auto`` the ending is the one the
+simulation of the guess took; if that fails the model's other take-off events are tried.
+
+Nothing unconverged is returned as an answer: a start that fails reports IPOPT's status,
+iterations and constraint violation, and if no start converges the result has status "failed" and
+is sealed (no distance, no decision). Every optimum is re-simulated with IDAS, and
+(``refine_check``) re-solved on twice the intervals; both differences are reported.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .. import laws
+from ..config import PARAM_KEYS, Config
+from ..model import NOT_LONG_JUMP, ModelStructure, build_model
+from ..simulate import simulate
+from .problem import Problem
+from .settings import Settings
+from .solution import Attempt, OptimizationResult, failed_summary
+from .transcription import Mesh, Transcription, takeoff_events
+
+#: IPOPT options of the warm-started free problem: keep the square problem's primal-dual point
+#: (bound pushes this small leave it where it is) and start the barrier near its end.
+WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
+              "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-6}
+#: The fibre-force unknown is kept this far [F_max] inside the open range of the force-velocity
+#: law, (-1/G, N + (N - 1)/(7.56 G)), where its inverse (the fibre velocity) is finite.
+FORCE_MARGIN = 1e-6
+
+
+def mesh_of(settings: Settings, intervals: int | None = None) -> Mesh:
+    """The collocation mesh of ``settings`` (with ``intervals`` instead of its own, if given)."""
+    return Mesh(intervals or settings.intervals, settings.degree, settings.grading, settings.end_grading)
+
+
+@lru_cache(maxsize=16)
+def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str, mesh: Mesh, max_iter: int,
+             tol: float, controls: tuple = ()):
+    tr = Transcription(structure, keys, ending, mesh, ranges, controls)
+    nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
+    base = {"print_level": 0, "tol": tol, "max_iter": max_iter, "sb": "yes"}
+    cold = ca.nlpsol("square", "ipopt", nlp, {"ipopt": base, "print_time": False})
+    warm = ca.nlpsol("free", "ipopt", nlp, {"ipopt": dict(base, **WARM_START), "print_time": False})
+    return tr, cold, warm
+
+
+def problem_solvers(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
+    """(transcription, cold-start solver, warm-start solver) of ``problem`` for ``cfg``'s model
+    structure, one ending and a mesh of ``intervals`` (default: the settings'): the one place the NLP
+    of a problem is built, so that its solve, its trajectory and its sensitivities share one layout
+    (controls included)."""
+    s = problem.settings
+    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
+    return _solvers(structure, problem.keys, tuple((d.lower, d.upper) for d in problem.decisions), ending,
+                    mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys)
+
+
+def violation(g, lbg, ubg) -> float:
+    """Largest violation of lbg <= g <= ubg (0 when feasible)."""
+    g = np.asarray(g).ravel()
+    return float(np.max(np.concatenate([[0.0], lbg - g, g - ubg])))
+
+
+def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
+    """(lbw, ubw, lbg, ubg) of the problem's NLP: decisions in [0, 1], controls in their range, the
+    path limits, and the fibre force variable within the open range of the force-velocity law."""
+    min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
+    G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
+    return tr.bounds([0.0, 0.0, min_knee, problem.min_fibre_strain],
+                     [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain],
+                     control_ranges=[(c.lower, c.upper) for c in problem.controls],
+                     z_range=(laws.concentric_limit(G) + FORCE_MARGIN, laws.eccentric_limit(G, N) - FORCE_MARGIN))
+
+
+def fibre_force_guess(sim, cfg: Config) -> np.ndarray:
+    """The collocation's algebraic unknown f = F_CE / (F_max f_L) along a simulated trajectory."""
+    m = cfg.muscle
+    f_l = (laws.force_length_factor(sim.series["l_CE"], m.optimal_length_ratio * cfg.geometry.l_f,
+                                    m.force_length_width) if m.force_length else 1.0)
+    return sim.series["F_CE"] / (cfg.geometry.F_max * f_l)
+
+
+def _failed(guess, ending, why, iters, g, lbg, ubg, t0) -> Attempt:
+    return Attempt(guess, ending, False, why, iters, violation(g, lbg, ubg), time.perf_counter() - t0)
+
+
+def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None = None,
+                intervals: int | None = None, log=None) -> Attempt:
+    """Solve the problem from one guess (decision values by key) for one ending.
+
+    ``log(message)``, if given, is told about every trust-region round."""
+    t0 = time.perf_counter()
+    s = problem.settings
+    keys = problem.keys
+    theta0 = np.array([guess[k] for k in keys], dtype=float)
+    sim = simulate(cfg.replace(**dict(zip(keys, theta0, strict=True))))
+    # a guess that leaves the ground, even backward, has the trajectory a warm start needs (whether
+    # the optimum is a long jump is decided by its re-simulation in optimize)
+    if not (sim.ok or sim.status == NOT_LONG_JUMP):
+        return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0, math.nan,
+                       time.perf_counter() - t0)
+    ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
+    tr, cold, warm = problem_solvers(cfg, problem, ending, intervals)
+    lay = tr.layout
+    th, ctrl = lay.w["theta"], lay.w["controls"]
+
+    lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
+    u0 = [c.guess for c in problem.controls]
+    w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series, fibre_force_guess(sim, cfg), u0)
+    p = np.asarray(cfg.vector())
+
+    iters = 0
+    fixed_lo, fixed_hi = lbw.copy(), ubw.copy()
+    s0 = tr.scaled(theta0)  # decisions live in [0, 1] inside the NLP
+    fixed_lo[th] = fixed_hi[th] = s0
+    fixed_lo[ctrl] = fixed_hi[ctrl] = np.asarray(u0, dtype=float)  # the square problem fixes the controls too
+    r = cold(x0=w0, lbx=fixed_lo, ubx=fixed_hi, lbg=lbg, ubg=ubg, p=p)
+    st = cold.stats()
+    iters += st["iter_count"]
+    if not st["success"]:
+        return _failed(guess, ending, f"square problem: {st['return_status']}", iters, r["g"], lbg, ubg, t0)
+    sk, radius = s0.copy(), s.trust_region
+    for _ in range(s.trust_region_rounds):
+        tlo, thi = np.maximum(0.0, sk - radius), np.minimum(1.0, sk + radius)
+        b_lo, b_hi = lbw.copy(), ubw.copy()
+        b_lo[th], b_hi[th] = tlo, thi
+        lam_x = np.asarray(r["lam_x"]).ravel().copy()
+        lam_x[th] = 0.0
+        trial = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
+        st = warm.stats()
+        iters += st["iter_count"]
+        where = f"trust region {np.round(tr.unscaled(tlo), 4)}..{np.round(tr.unscaled(thi), 4)}"
+        if not st["success"]:
+            # a failed round shrinks the region and retries from the last converged point
+            smaller = radius / s.trust_region_shrink
+            if log is not None:
+                log(f"{where}: {st['return_status']}; radius {radius:g} -> {smaller:g}")
+            radius = smaller
+            if radius < s.trust_region_min:
+                return _failed(guess, ending, st["return_status"], iters, trial["g"], lbg, ubg, t0)
+            continue
+        r = trial
+        new = np.asarray(r["x"]).ravel()[th]
+        if log is not None:
+            log(f"{where}: {st['return_status']}, {st['iter_count']} iterations, decision "
+                f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m")
+        edge = s.trust_region_edge
+        on_region = ((np.abs(new - tlo) < edge) & (tlo > 0)) | ((np.abs(new - thi) < edge) & (thi < 1))
+        sk = new
+        if not np.any(on_region):
+            break
+        radius = min(2 * radius, s.trust_region)  # a good round earns back the full radius
+    else:
+        return _failed(guess, ending, f"trust region did not settle in {s.trust_region_rounds} rounds",
+                       iters, r["g"], lbg, ubg, t0)
+    w = np.asarray(r["x"]).ravel()
+    sol = tr.unpack(w)
+    return Attempt(guess, ending, True, st["return_status"], iters, violation(r["g"], lbg, ubg),
+                   time.perf_counter() - t0,
+                   # IPOPT may end a few 1e-9 outside [0, 1] (bound_relax_factor); the decision
+                   # must be a valid config value even when its bound is the key's own limit
+                   decision=dict(zip(keys, map(float, tr.unscaled(np.clip(sk, 0.0, 1.0))), strict=True)),
+                   distance=-float(r["f"]), contact_time=sol["T"], w=w,
+                   controls={k: list(map(float, v)) for k, v in sol["controls"].items()},
+                   knots=list(map(float, sol["knots"])),
+                   lam_x=np.asarray(r["lam_x"]).ravel(), lam_g=np.asarray(r["lam_g"]).ravel(),
+                   intervals=tr.mesh.intervals)
+
+
+def sweep_start(cfg: Config, problem: Problem, n: int) -> dict:
+    """The best jump of an n-per-decision grid over the decision ranges (inner points, so no
+    start sits on a bound), run on the batch engine: a start near the global optimum for the cost
+    of a few hundred jumps, where IPOPT from a hand-picked guess may crawl or find a local one."""
+    from ..batch import BatchEngine
+
+    axes = [np.linspace(d.lower, d.upper, n + 2)[1:-1] for d in problem.decisions]
+    mesh = np.meshgrid(*axes, indexing="ij")
+    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, mesh[0].size))
+    for d, values in zip(problem.decisions, mesh, strict=True):
+        P[PARAM_KEYS.index(d.key)] = values.ravel()
+    # unchecked on purpose: this only picks a starting guess for IPOPT, and the optimum it leads
+    # to is re-simulated by IDAS before it is reported; the checks would cost more than the sweep
+    out = BatchEngine.for_config(cfg).run(P, cfg.simulation.t_max, cfg.simulation.min_knee_angle)
+    ok = ~np.isnan(out["distance"]) & (out["max_tendon_strain"] <= problem.max_tendon_strain)
+    if not np.any(ok):
+        return problem.guess()
+    best = int(np.argmax(np.where(ok, out["distance"], -np.inf)))
+    return {d.key: float(P[PARAM_KEYS.index(d.key), best]) for d in problem.decisions}
+
+
+def _guesses(cfg: Config, problem: Problem) -> list[dict]:
+    s = problem.settings
+    first = sweep_start(cfg, problem, s.sweep_guess) if s.sweep_guess else problem.guess()
+    return [first] + [{**first, **dict(start)} for start in s.multistart]
+
+
+def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
+    """Solve ``problem`` from its guess and every multistart guess; keep the best converged optimum,
+    re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals."""
+    t0 = time.perf_counter()
+    s = problem.settings
+    endings = takeoff_events(build_model(ModelStructure.from_config(cfg)))
+    attempts = []
+    for guess in _guesses(cfg, problem):
+        a = solve_start(cfg, problem, guess)
+        if not a.success and problem.ending == "auto" and a.ending in endings:
+            for other in (e for e in endings if e != a.ending):  # the model's other take-offs
+                attempts.append(a)
+                a = solve_start(cfg, problem, guess, ending=other)
+                if a.success:
+                    break
+        attempts.append(a)
+    good = [a for a in attempts if a.success]
+    iters = sum(a.iterations for a in attempts)
+    if not good:
+        reason = "; ".join(f"start {a.guess}: {a.status} after {a.iterations} iterations, "
+                           f"constraint violation {a.constraint_violation:.2g}" for a in attempts)
+        return OptimizationResult(cfg, problem, "failed", failed_summary(reason, iters, t0), attempts)
+    best = max(good, key=lambda a: a.distance)
+    opt_cfg = cfg.replace(**best.decision)
+    # IPOPT may leave a control a few 1e-9 outside its bounds (bound_relax_factor): clip to them
+    ranges = {c.key: (c.lower, c.upper) for c in problem.controls}
+    profile = {k: (best.knots, np.clip(v, *ranges[k])) for k, v in best.controls.items()}
+    resim = simulate(opt_cfg, controls=profile or None)
+    resim_d = resim.summary["distance"]
+    if not resim.ok or resim_d is None or abs(resim_d / best.distance - 1) > s.verify_tolerance:
+        # a converged NLP whose trajectory IDAS does not reproduce (or that IDAS finds is no long
+        # jump) is not an answer
+        why = (f"re-simulates with IDAS at {resim_d:.4f} m, beyond optimize.verify_tolerance = "
+               f"{s.verify_tolerance:g}" if resim.ok else
+               f"re-simulates with IDAS as {resim.status}: {resim.reason}")
+        reason = (f"the best converged optimum ({best.distance:.4f} m at {best.decision}, ending "
+                  f"{best.ending}) {why}")
+        return OptimizationResult(cfg, problem, "failed", failed_summary(reason, iters, t0, resim_d), attempts)
+    summary = {
+        "status": "optimal", "distance": best.distance, "decision": best.decision,
+        "ending": best.ending, "contact_time": best.contact_time,
+        **({"controls": best.controls, "control_knots": best.knots} if best.controls else {}),
+        "resimulated_distance": resim_d, "resimulation_difference": resim_d / best.distance - 1,
+        "iterations": iters, "solve_time": None, "starts": len(attempts),
+        "converged_starts": len(good),
+    }
+    if s.refine_check:
+        fine = solve_start(cfg, problem, best.decision, ending=best.ending, intervals=2 * s.intervals)
+        summary["refined_distance"] = fine.distance if fine.success else None
+        summary["refinement_change"] = (fine.distance / best.distance - 1) if fine.success else None
+        summary["refined_decision"] = fine.decision if fine.success else None
+        summary["refinement_status"] = fine.status
+    summary["solve_time"] = time.perf_counter() - t0
+    tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
+    traj = tr.unpack(best.w)
+    return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,
+                              collocation={"t": traj["t"], "X": traj["X"], tr.z_name: traj[tr.z_name],
+                                           "T": traj["T"]})

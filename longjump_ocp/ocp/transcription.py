@@ -1,0 +1,409 @@
+"""Direct collocation of the contact phase: the take-off as a nonlinear program for IPOPT.
+
+The contact phase [0, T] is cut into N intervals whose lengths are fixed fractions of the free
+contact time T (time scaling); on each, the states are polynomials of degree d through the
+interval start and d Radau points, and the model's DAE (the same CasADi expressions IDAS integrates)
+holds at the Radau points. The touch-down state is the model's function of the parameters, so the
+decision parameters (angle of attack, knee angle, muscle design: any numeric config key) enter
+through it and through the dynamics. The algebraic unknown Z is the normalised fibre force
+f = F_CE / (F_max f_L) (the model's force formulation: bounded and well conditioned where v_CE is not).
+
+The NLP's vectors, as :class:`Layout` lays them out (nθ decisions, n_u controls, n_x states: 5, or 6
+with activation dynamics, n_z = 1 algebraic unknown, n_path path constraints; this text is
+:meth:`Layout.describe`, and a test holds the two equal)::
+
+{layout}
+
+The decisions are scaled to their bounds, θ = lower + (upper - lower) s with s in [0, 1] (IPOPT is
+not scale invariant: R_A spans hundreds, R_ℓ tenths). The NLP parameter is the full model parameter
+vector ``p`` (layout ``PARAM_KEYS``); the entries named in ``keys`` are replaced by θ, those of the
+controls by each interval's value. So the optimum's sensitivity to any fixed parameter is the NLP's
+parametric sensitivity with respect to its parameter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..config import PARAM_KEYS
+from ..model import EVENT_NAMES, RELEASE, ModelStructure, build_model, takeoff_quantities
+
+#: Path constraints at every collocation point, each bounded [lower, upper] by the problem.
+PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
+#: In the NLP, full knee extension means 1 - l_leg/(2l) = KNEE_GAP (knee at ~179.5 deg), and the gap
+#: stays at least this large along the path. Closer to 180 deg, d = l cos(phi/2) -> 0 makes
+#: F_G = r F_SE / d singular, and the collocation polynomial of the last interval can turn that
+#: integrable spike into a spurious impulse (seen: 3.5 m "optimum" re-simulating at 1.8 m).
+KNEE_GAP = 1e-5
+#: Bounds of the contact time T [s]: a take-off needs a few ms of loading; no contact of this model
+#: lasts 0.6 s (at 3 m/s it is under 0.3 s).
+CONTACT_TIME_RANGE = (0.005, 0.6)
+
+
+# --------------------------------------------------------------------------- model adapter
+# ADAPTER (to be swapped at merge for the model interface's ``model.takeoff_events`` and
+# ``model.event_expression(name)``): the take-off events of today's model, derived from its kind.
+
+def takeoff_events(model) -> tuple[str, ...]:
+    """The names of the events that end a contact with a take-off, the regular one first."""
+    first = RELEASE[model.structure.kind]
+    return ("tendon_slack", "knee_extension") if first == "tendon_slack" else (first,)
+
+
+def event_expression(model, name: str, x, z, p):
+    """The value of the event ``name`` at (x, z, p): positive during contact, zero at the event."""
+    index = 0 if name == RELEASE[model.structure.kind] else EVENT_NAMES.index(name)
+    return model.events(x, z, p)[index]
+
+
+#: Every take-off event any model has (the problem parser checks ``ending`` against these; the
+#: transcription against its model's own).
+ALL_ENDINGS = ("tendon_slack", "knee_extension", "spring_release")
+#: The path constraint that an ending turns into the terminal equality (its event at X_N).
+ENDING_PATH = {"tendon_slack": "tendon_strain", "spring_release": "tendon_strain",
+               "knee_extension": "knee_gap"}
+
+
+# --------------------------------------------------------------------------- the layout
+
+@dataclass(frozen=True)
+class Part:
+    """A block of ``size`` consecutive entries of an NLP vector, named ``name``."""
+
+    name: str
+    size: str  # a key of Layout.sizes
+    doc: str
+
+
+@dataclass(frozen=True)
+class Loop:
+    """``body`` repeated for ``index`` = first .. first + count - 1 (``count`` a key of Layout.sizes)."""
+
+    index: str
+    first: int
+    count: str
+    body: tuple
+
+
+#: The decision vector w, in order.
+W_SPEC = (
+    Part("theta", "n_theta", "s: the decisions scaled to [0, 1], in the order of ``keys``"),
+    Part("T", "1", "T: contact time [s]"),
+    Loop("k", 0, "N", (Part("controls", "n_u", "U_k: the controls on interval k, order of ``controls``"),)),
+    Loop("k", 0, "N", (
+        Part("X", "n_x", "X_k: state at the start of interval k (x, y, vx, vy, l_CE[, a])"),
+        Loop("j", 1, "d", (
+            Part("Xc", "n_x", "X_kj: state at Radau point j"),
+            Part("Z", "n_z", "Z_kj: fibre force f = F_CE / (F_max f_L) at Radau point j"),
+        )),
+    )),
+    Part("XN", "n_x", "X_N: state at take-off"),
+)
+#: The constraint vector g, in order.
+G_SPEC = (
+    Part("initial", "n_x", "X_0 - x0(p): touch-down state, = 0"),
+    Loop("k", 0, "N", (
+        Loop("j", 1, "d", (
+            Part("collocation", "n_x", "sum_i C_ij X_ki - h_k f(X_kj, Z_kj, p), = 0"),
+            Part("algebraic", "n_z", "force equilibrium at X_kj, Z_kj, = 0"),
+            Part("path", "n_path", "path constraints at X_kj (``PATH``), bounded"),
+        )),
+        Part("continuity", "n_x", "X_{k+1} - sum_i D_i X_ki, = 0 (X_N after the last)"),
+    )),
+    Part("ending", "1", "the ending's event at X_N (tendon strain, or knee gap - KNEE_GAP), = 0"),
+)
+
+
+def _walk(spec, visit, loops=()):
+    """Call ``visit(part, loops)`` for every part in vector order; ``loops`` holds (index, value)."""
+    for item in spec:
+        if isinstance(item, Part):
+            visit(item, loops)
+        else:
+            for i in range(item.first, item.first + visit.sizes[item.count]):
+                _walk(item.body, visit, loops + ((item.index, i),))
+
+
+def _describe(spec, indent: str = "    ") -> list[str]:
+    lines = []
+    for item in spec:
+        if isinstance(item, Part):
+            lines.append(f"{indent}{item.name:<12} ({item.size}) ".ljust(40) + item.doc)
+        else:
+            last = f"{item.count}-1" if item.first == 0 else item.count
+            lines.append(f"{indent}for {item.index} = {item.first} .. {last}:")
+            lines += _describe(item.body, indent + "    ")
+    return lines
+
+
+class _Allocator:
+    """Hands out consecutive indices to the parts, in the order ``_walk`` visits them."""
+
+    def __init__(self, sizes: dict[str, int]):
+        self.sizes, self.next, self.index = sizes, 0, {}
+
+    def __call__(self, part: Part, loops):
+        n = self.sizes[part.size]
+        self.index.setdefault(part.name, []).append(np.arange(self.next, self.next + n))
+        self.next += n
+
+
+class Layout:
+    """Where every block of the decision vector ``w`` and the constraint vector ``g`` sits: the one
+    set of extraction indices that every reader (bounds, guess, unpack, sensitivities) uses.
+
+    ``w[name]`` and ``g[name]`` are integer index arrays shaped (loops..., size): e.g. ``w["Xc"]``
+    is (N, d, n_x), ``w["XN"]`` is (n_x,), ``g["path"]`` is (N, d, n_path).
+    """
+
+    def __init__(self, n_theta: int, n_u: int, N: int, d: int, n_x: int, n_z: int, n_path: int):
+        self.sizes = {"n_theta": n_theta, "n_u": n_u, "N": N, "d": d, "n_x": n_x, "n_z": n_z,
+                      "n_path": n_path, "1": 1}
+        self.w, self.nw = self._allocate(W_SPEC)
+        self.g, self.ng = self._allocate(G_SPEC)
+
+    def _allocate(self, spec) -> tuple[dict[str, np.ndarray], int]:
+        alloc = _Allocator(self.sizes)
+        _walk(spec, alloc)
+        shapes = {}
+        for item in spec:  # the loop counts around each part give its leading dimensions
+            _shapes(item, (), self.sizes, shapes)
+        out = {name: np.concatenate(parts).reshape(*shapes[name], self.sizes_of(spec, name))
+               for name, parts in alloc.index.items()}
+        for name in _names(spec):  # parts of size 0 (no controls) still have their (empty) indices
+            out.setdefault(name, np.zeros((*shapes[name], 0), dtype=int))
+        return out, alloc.next
+
+    def sizes_of(self, spec, name: str) -> int:
+        return self.sizes[next(p.size for p in _parts(spec) if p.name == name)]
+
+    @staticmethod
+    def describe() -> str:
+        """The layout of ``w`` and ``g`` as text (in the module docstring)."""
+        return "\n".join(["    w (decisions):", *_describe(W_SPEC, "        "),
+                          "    g (constraints):", *_describe(G_SPEC, "        ")])
+
+
+def _parts(spec):
+    for item in spec:
+        if isinstance(item, Part):
+            yield item
+        else:
+            yield from _parts(item.body)
+
+
+def _names(spec) -> list[str]:
+    return [p.name for p in _parts(spec)]
+
+
+def _shapes(item, dims, sizes, out):
+    if isinstance(item, Part):
+        out[item.name] = dims
+    else:
+        for sub in item.body:
+            _shapes(sub, dims + (sizes[item.count],), sizes, out)
+
+
+__doc__ = __doc__.format(layout=Layout.describe())
+
+
+# --------------------------------------------------------------------------- the mesh
+
+@dataclass(frozen=True)
+class Mesh:
+    """N intervals, degree d, and the interval fractions (sum 1): finer near touch-down, where the
+    force rises from zero in a few milliseconds. ``end_grading`` > 1 also refines the last quarter
+    toward take-off, where a knee-extension ending turns singular: graded 4x, the collocation
+    distance at 3-5 m/s came within 0.07 % of its re-simulation (0.3 % uniform), but the optimum's
+    dependence on parameters turned rough (d alpha_opt / d v0 from re-solved optima 3x off the KKT
+    value), so it is off by default."""
+
+    intervals: int = 40
+    degree: int = 3
+    grading: float = 4.0  # first interval is this many times shorter than the last
+    end_grading: float = 1.0  # and the last this many times shorter than the middle ones
+
+    def fractions(self) -> np.ndarray:
+        r = self.grading ** (1.0 / max(self.intervals - 1, 1))
+        f = r ** np.arange(self.intervals)
+        if self.end_grading > 1:
+            k = max(self.intervals // 4, 1)  # the last quarter shrinks geometrically to the end
+            f[-k:] /= self.end_grading ** (np.arange(1, k + 1) / k)
+        return f / f.sum()
+
+
+# --------------------------------------------------------------------------- the transcription
+
+class Transcription:
+    """The collocation NLP for one model structure, ending, decision keys, controls and mesh."""
+
+    def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh,
+                 ranges: tuple[tuple[float, float], ...], controls: tuple[str, ...] = ()):
+        self.model = build_model(structure)
+        endings = takeoff_events(self.model)
+        if ending not in endings:
+            raise ValueError(f"ending {ending!r}: must be one of {endings}")
+        self.structure, self.keys, self.ending, self.mesh = structure, tuple(keys), ending, mesh
+        self.controls = tuple(controls)  # keys held constant on each interval, free per interval
+        self.lower = np.array([r[0] for r in ranges], dtype=float)
+        self.span = np.array([r[1] - r[0] for r in ranges], dtype=float)
+        self.nx = self.model.nx  # differential states (5; 6 with activation dynamics)
+        self.layout = Layout(len(self.keys), len(self.controls), mesh.intervals, mesh.degree, self.nx,
+                             self.model.nz, len(PATH))
+        self._build()
+
+    @property
+    def n_theta(self) -> int:
+        return len(self.keys)
+
+    def _build(self):
+        m, mesh, lay = self.model, self.mesh, self.layout
+        d, N = mesh.degree, mesh.intervals
+        tau = ca.collocation_points(d, "radau")
+        C, D, _ = ca.collocation_coeff(tau)
+        self.tau = np.asarray(tau)
+        frac = mesh.fractions()
+        self.fractions = frac
+
+        W = ca.MX.sym("w", lay.nw)
+        p_nlp = ca.MX.sym("p", len(PARAM_KEYS))
+
+        def at(name, *index):  # the entries of block ``name`` at ``index`` as a column
+            return W[lay.w[name][index].ravel().tolist()]
+
+        theta = self.lower + self.span * at("theta")
+        T = at("T")
+        entries = [p_nlp[i] for i in range(len(PARAM_KEYS))]
+        for j, key in enumerate(self.keys):
+            entries[PARAM_KEYS.index(key)] = theta[j]
+        p = ca.vertcat(*entries)
+
+        # one interval as a Function (mapped over N intervals: a small graph, fast to build)
+        Xk = ca.MX.sym("Xk", self.nx)
+        Xc = ca.MX.sym("Xc", self.nx, d)
+        Zc = ca.MX.sym("Zc", m.nz, d)
+        hk = ca.MX.sym("h")
+        pk = ca.MX.sym("pk", len(PARAM_KEYS))
+        ode, alg = m.dae_function.map(d)(Xc, Zc, ca.repmat(pk, 1, d))
+        ev = m.events.map(d)(Xc, Zc, ca.repmat(pk, 1, d))
+        colloc = ca.horzcat(Xk, Xc) @ C - hk * ode
+        geo_lf = m.geometry_function(pk)[list(vars(m.geometry)).index("l_f")]
+        l_ce = Xc[m.state_names.index("l_CE"), :]
+        path = ca.vertcat(ev[EVENT_NAMES.index("tendon_slack"), :], ev[EVENT_NAMES.index("knee_extension"), :],
+                          ev[EVENT_NAMES.index("knee_collapse"), :] * 180 / math.pi, (l_ce - geo_lf) / geo_lf)
+        # the column-major vec of (collocation; algebraic; path) x d is G_SPEC's order per interval
+        g_int = ca.vec(ca.vertcat(colloc, alg, path))
+        x_end = ca.horzcat(Xk, Xc) @ D
+        interval = ca.Function("interval", [Xk, Xc, Zc, hk, pk], [g_int, x_end])
+
+        XN = at("XN")
+        x0 = m.initial(p)[0]
+        g_parts = [at("X", 0) - x0]
+        for k in range(N):
+            pk_entries = [p[i] for i in range(len(PARAM_KEYS))]
+            u = at("controls", k)
+            for c, key in enumerate(self.controls):  # this interval's control values
+                pk_entries[PARAM_KEYS.index(key)] = u[c]
+            pk_k = ca.vertcat(*pk_entries) if self.controls else p
+            xc = ca.reshape(at("Xc", k), self.nx, d)  # lay.w["Xc"][k] is (d, n_x): column j = point j
+            zc = ca.reshape(at("Z", k), m.nz, d)
+            gk, xe = interval(at("X", k), xc, zc, T * frac[k], pk_k)
+            nxt = at("X", k + 1) if k + 1 < N else XN
+            g_parts += [gk, nxt - xe]
+        ending = event_expression(m, self.ending, XN, 0, p)
+        g_parts.append(ending - KNEE_GAP if self.ending == "knee_extension" else ending)
+        self.w, self.g = W, ca.vertcat(*g_parts)
+        if self.g.shape[0] != lay.ng:
+            raise AssertionError(f"g has {self.g.shape[0]} rows, the layout {lay.ng}")
+
+        tq = takeoff_quantities(XN, p)
+        self.distance = tq["distance"]
+        self.p_nlp, self.theta, self.T, self.XN = p_nlp, theta, T, XN
+        self.outputs = ca.Function("takeoff", [self.w, p_nlp],
+                                   [tq["distance"], tq["takeoff_angle_deg"], tq["flight_distance"]])
+
+    # ------------------------------------------------------------------ bounds and guesses
+    def scaled(self, theta) -> np.ndarray:
+        """Decision values in config units -> the NLP's scaled s."""
+        return (np.asarray(theta, dtype=float) - self.lower) / self.span
+
+    def unscaled(self, s) -> np.ndarray:
+        """The NLP's scaled s -> decision values in config units."""
+        return self.lower + self.span * np.asarray(s, dtype=float)
+
+    def bounds(self, path_lo, path_hi, T_range=CONTACT_TIME_RANGE, control_ranges=(), z_range=None):
+        """(lbw, ubw, lbg, ubg): s in [0, 1], T in ``T_range`` [s], each control within its own
+        ``(lower, upper)`` of ``control_ranges`` (one pair per control key, in the order of
+        ``controls``), Z within ``z_range`` (None: free), path-constraint bounds per ``PATH`` (the
+        knee-gap lower bound is raised to at least KNEE_GAP)."""
+        lay = self.layout
+        path_lo = np.array(path_lo, dtype=float)
+        path_lo[PATH.index("knee_gap")] = max(path_lo[PATH.index("knee_gap")], KNEE_GAP)
+        lbw, ubw = np.full(lay.nw, -np.inf), np.full(lay.nw, np.inf)
+        lbw[lay.w["theta"]], ubw[lay.w["theta"]] = 0.0, 1.0
+        lbw[lay.w["T"]], ubw[lay.w["T"]] = T_range
+        if len(control_ranges) != len(self.controls):
+            raise ValueError(f"{len(control_ranges)} control ranges for {len(self.controls)} controls")
+        if self.controls:  # (N, n_u) indices: each column gets its control's range
+            lo, hi = np.array(control_ranges, dtype=float).T
+            lbw[lay.w["controls"]], ubw[lay.w["controls"]] = lo, hi
+        if z_range is not None:
+            lbw[lay.w["Z"]], ubw[lay.w["Z"]] = z_range
+        lbg, ubg = np.zeros(lay.ng), np.zeros(lay.ng)
+        lbg[lay.g["path"]], ubg[lay.g["path"]] = path_lo, path_hi
+        # The last Radau point is the take-off state itself: there the path bound that the ending
+        # makes an equality (tendon strain >= 0, or knee gap >= KNEE_GAP) would duplicate the
+        # terminal constraint; dropping it keeps the active constraints independent (a singular
+        # KKT matrix otherwise makes the parametric sensitivities fail).
+        lbg[lay.g["path"][-1, -1, PATH.index(ENDING_PATH[self.ending])]] = -np.inf
+        return lbw, ubw, lbg, ubg
+
+    def times(self, T: float) -> tuple[np.ndarray, np.ndarray]:
+        """Times [s] of the interval starts (N + 1, with T) and of the collocation points (N, d)."""
+        starts = np.concatenate([[0.0], np.cumsum(self.fractions)]) * T
+        h = self.fractions * T
+        return starts, starts[:-1, None] + h[:, None] * self.tau[None, :]
+
+    def guess_from(self, theta, T, series, z, control_values=()) -> np.ndarray:
+        """Initial guess from a simulated trajectory (``series`` with t and the states) and the
+        algebraic unknown ``z`` on the same times, interpolated onto the collocation times of
+        contact time ``T``; each control at its ``control_values`` entry on every interval."""
+        lay = self.layout
+        starts, tc = self.times(T)
+
+        def at(t):  # states at the times t (any shape) -> (..., n_x)
+            return np.stack([np.interp(t, series["t"], series[n]) for n in self.model.state_names], -1)
+
+        w = np.zeros(lay.nw)
+        w[lay.w["theta"]], w[lay.w["T"]] = self.scaled(theta), T
+        w[lay.w["controls"]] = np.asarray(control_values, dtype=float)
+        w[lay.w["X"]], w[lay.w["XN"]] = at(starts[:-1]), at(starts[-1])
+        w[lay.w["Xc"]] = at(tc)
+        w[lay.w["Z"]] = np.interp(tc, series["t"], z)[..., None]
+        return w
+
+    @property
+    def z_name(self) -> str:
+        """The name of the algebraic unknown Z (the force formulation's f_CE = F_CE/(F_max f_L))."""
+        return "f_CE" if self.structure.algebraic == "force" else "v_CE"
+
+    def unpack(self, w: np.ndarray) -> dict:
+        """θ, T and the trajectory: times [s], states X (n_x, N (d + 1)) at the interval starts and
+        collocation points, the algebraic unknown (named :attr:`z_name`; NaN at interval starts),
+        the take-off state, the knots and the controls per interval by key."""
+        lay = self.layout
+        w = np.asarray(w).ravel()
+        N, d = self.mesh.intervals, self.mesh.degree
+        T = float(w[lay.w["T"]][0])
+        starts, tc = self.times(T)
+        t = np.concatenate([starts[:-1, None], tc], axis=1).ravel()
+        X = np.concatenate([w[lay.w["X"]][:, None, :], w[lay.w["Xc"]]], axis=1).reshape(N * (d + 1), -1)
+        Z = np.concatenate([np.full((N, 1), np.nan), w[lay.w["Z"]][..., 0]], axis=1).ravel()
+        u = w[lay.w["controls"]]
+        return {"theta": self.unscaled(w[lay.w["theta"]]), "T": T, "t": t, "X": X.T, self.z_name: Z,
+                "XN": w[lay.w["XN"]], "knots": starts,
+                "controls": {key: u[:, c] for c, key in enumerate(self.controls)}}
