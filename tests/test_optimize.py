@@ -185,3 +185,244 @@ def test_every_control_gets_its_own_bounds_in_the_nlp():
     lo, hi = tr.unpack(lbw)["controls"], tr.unpack(ubw)["controls"]
     assert np.all(lo["activation.excitation"] == 0.2) and np.all(hi["activation.excitation"] == 1.0)
     assert np.all(lo["muscle.max_stress"] == 2.0e5) and np.all(hi["muscle.max_stress"] == 4.0e5)
+
+
+# --------------------------------------------------------------------------- the layout
+
+def _all_indices(blocks: dict) -> np.ndarray:
+    return np.sort(np.concatenate([np.ravel(v) for v in blocks.values()]))
+
+
+@pytest.mark.parametrize("n_u, d, n_x", [(0, 3, 5), (1, 3, 6), (2, 1, 6), (2, 3, 5), (0, 1, 5)])
+def test_the_layout_blocks_are_disjoint_and_tile_w_and_g(n_u, d, n_x):
+    from longjump_ocp.ocp import Layout
+
+    N, n_theta = 4, 2
+    lay = Layout(n_theta, n_u, N, d, n_x, 1, 4)
+    for blocks, n in ((lay.w, lay.nw), (lay.g, lay.ng)):
+        assert np.array_equal(_all_indices(blocks), np.arange(n))  # disjoint and nothing left out
+    assert lay.nw == n_theta + 1 + N * n_u + N * (n_x + d * (n_x + 1)) + n_x
+    assert lay.ng == n_x + N * (d * (n_x + 1 + 4) + n_x) + 1
+    assert lay.w["Xc"].shape == (N, d, n_x) and lay.w["controls"].shape == (N, n_u)
+    assert lay.g["path"].shape == (N, d, 4) and lay.w["XN"].shape == (n_x,)
+
+
+@pytest.mark.parametrize("overrides, controls, degree", [
+    ({}, {}, 3),
+    ({"activation.dynamics": True}, {"activation.excitation": {"min": 0.2, "max": 1.0}}, 1),
+    ({"activation.dynamics": True}, {"activation.excitation": {"min": 0.2, "max": 1.0},
+                                     "muscle.max_stress": {"min": 2.0e5, "max": 4.0e5}}, 3),
+])
+def test_the_nlp_is_laid_out_as_its_layout_says(overrides, controls, degree):
+    """The transcription's w and g have the layout's sizes, and the blocks of g read through the
+    layout are what they are named: the touch-down residual X_0 - x0(p), the ending's event at X_N,
+    the path constraints at a collocation point, the continuity at an interval's end."""
+    import casadi as ca
+
+    from longjump_ocp.config import PARAM_KEYS, load_config
+    from longjump_ocp.model import EVENT_NAMES
+    from longjump_ocp.ocp import nlp_bounds, problem_solvers
+
+    cfg = load_config(None, overrides)
+    problem = parse_problem({"decision": {ALPHA: {"min": 55, "max": 75}}, "controls": controls,
+                             "intervals": 5, "degree": degree}, cfg)
+    tr = problem_solvers(cfg, problem, "tendon_slack")[0]
+    lay = tr.layout
+    assert tr.w.shape[0] == lay.nw and tr.g.shape[0] == lay.ng
+    sim = simulate(cfg)
+    w = tr.guess_from([cfg.get(ALPHA)], sim.summary["contact_time"], sim.series,
+                      np.linspace(0.1, 0.9, len(sim.series["t"])), [c.guess for c in problem.controls])
+    w = w + 1e-3 * np.sin(np.arange(lay.nw))  # off the guess: every residual is nonzero
+    p = np.asarray(cfg.vector())
+    g = np.asarray(ca.Function("g", [tr.w, tr.p_nlp], [tr.g])(w, p)).ravel()
+    model = tr.model
+    p_theta = p.copy()
+    p_theta[PARAM_KEYS.index(ALPHA)] = tr.unscaled(w[lay.w["theta"]])[0]
+    x0 = np.asarray(model.initial(p_theta)[0]).ravel()
+    assert np.allclose(g[lay.g["initial"]], w[lay.w["X"][0]] - x0, atol=1e-12)
+    ev = np.asarray(model.events(w[lay.w["XN"]], 0, p_theta)).ravel()
+    assert g[lay.g["ending"]][0] == pytest.approx(ev[EVENT_NAMES.index("tendon_slack")], abs=1e-12)
+    k, j = 2, degree - 1
+    p_k = p_theta.copy()
+    for c, key in enumerate(problem.control_keys):
+        p_k[PARAM_KEYS.index(key)] = w[lay.w["controls"][k, c]]
+    ev = np.asarray(model.events(w[lay.w["Xc"][k, j]], w[lay.w["Z"][k, j]], p_k)).ravel()
+    assert g[lay.g["path"][k, j, 0]] == pytest.approx(ev[0], abs=1e-12)  # tendon strain
+    assert g[lay.g["path"][k, j, 1]] == pytest.approx(ev[1], abs=1e-12)  # knee gap
+    _, D, _ = ca.collocation_coeff(ca.collocation_points(degree, "radau"))
+    end = np.column_stack([w[lay.w["X"][k]], *w[lay.w["Xc"][k]]]) @ np.asarray(D).ravel()
+    assert np.allclose(g[lay.g["continuity"][k]], w[lay.w["X"][k + 1]] - end, atol=1e-12)
+    # every bound reads back where it was put, through the layout's reader
+    lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
+    lo, hi = tr.unpack(lbw), tr.unpack(ubw)
+    assert np.allclose(tr.scaled(lo["theta"]), 0.0) and np.allclose(tr.scaled(hi["theta"]), 1.0)
+    assert (lo["T"], hi["T"]) == (0.005, 0.6)
+    for c in problem.controls:
+        assert np.all(lo["controls"][c.key] == c.lower) and np.all(hi["controls"][c.key] == c.upper)
+    G = cfg.muscle.hill_constant
+    f_lo = lo[tr.z_name].reshape(5, degree + 1)
+    assert np.all(np.isnan(f_lo[:, 0])) and np.allclose(f_lo[:, 1:], -1 / G + 1e-6)
+    assert np.all(np.isinf(lo["X"])) and np.all(np.isinf(lo["XN"]))
+    assert np.all(lbg[lay.g["path"]][..., 3] == problem.min_fibre_strain)
+    assert np.all(ubg[lay.g["collocation"]] == 0) and np.all(lbg[lay.g["continuity"]] == 0)
+
+
+def test_the_layout_text_in_the_docstring_is_the_layout():
+    from longjump_ocp.ocp import Layout, transcription
+
+    text = Layout.describe()
+    assert text in transcription.__doc__
+    lay = Layout(2, 1, 3, 2, 5, 1, 4)
+    for vector, blocks in (("w (decisions):", lay.w), ("g (constraints):", lay.g)):
+        part = text.split("g (constraints):")[0 if vector.startswith("w") else 1]
+        named = [line.split()[0] for line in part.splitlines() if line.strip()
+                 and not line.strip().startswith("for ") and "(" in line]
+        named = [n for n in named if n in blocks]
+        by_start = sorted(blocks, key=lambda n: np.min(blocks[n]) if blocks[n].size else -1)
+        assert named == by_start, vector  # the text lists the blocks in the order they sit in
+
+
+def test_no_offset_arithmetic_on_the_nlp_vectors_outside_the_layout():
+    import re
+
+    root = Path(__file__).resolve().parents[1] / "longjump_ocp"
+    readers = [*(root / "ocp").glob("*.py"), root / "sensitivity.py"]  # every reader of the NLP vectors
+    pattern = re.compile(r"\b(w|g|lbw|ubw|lbg|ubg|lam_x|lam_g|best\.w)\[[^\]]*(\d|n_th|offset|:)")
+    found = [f"{p.name}:{i + 1}: {line.strip()}" for p in readers
+             for i, line in enumerate(p.read_text().splitlines()) if pattern.search(line)]
+    assert not found, found
+
+
+# --------------------------------------------------------------------------- round trips
+
+OPTIMIZE_CONFIGS = sorted(p.name for p in CONFIGS.glob("*.yaml") if "\noptimize:" in "\n" + p.read_text())
+
+
+@pytest.mark.parametrize("name", OPTIMIZE_CONFIGS)
+def test_problem_and_settings_round_trip_through_yaml_for_every_shipped_config(name):
+    import yaml
+
+    from longjump_ocp.ocp import Settings
+
+    cfg, problem = load_problem(CONFIGS / name)
+    text = yaml.safe_dump(problem.to_dict(), sort_keys=False)
+    again = parse_problem(yaml.safe_load(text), cfg)
+    assert again == problem and again.settings == problem.settings
+    assert Settings(**{**problem.settings.to_dict(), "multistart": problem.settings.multistart}) == \
+        problem.settings
+
+
+def test_generated_problems_round_trip_through_yaml():
+    import yaml
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from longjump_ocp.config import Config
+
+    cfg = Config()
+    keys = {ALPHA: (20.0, 89.0), "touchdown.knee_angle": (120.0, 179.0), "muscle.area_ratio": (40.0, 400.0)}
+
+    @st.composite
+    def sections(draw):
+        chosen = draw(st.lists(st.sampled_from(sorted(keys)), min_size=1, max_size=3, unique=True))
+        dec = {}
+        for k in chosen:
+            lo, hi = sorted(draw(st.floats(*keys[k])) for _ in range(2))
+            if hi - lo < 1e-3:
+                hi = lo + 1e-3
+            dec[k] = {"min": lo, "max": hi, "guess": draw(st.floats(lo, hi))}
+        sec = {"decision": dec, "ending": draw(st.sampled_from(["auto", "tendon_slack", "knee_extension"])),
+               "intervals": draw(st.integers(1, 400)), "degree": draw(st.integers(1, 3)),
+               "tol": draw(st.floats(1e-12, 1e-3)), "trust_region": draw(st.floats(1e-3, 1.0)),
+               "refine_check": draw(st.booleans()), "max_tendon_strain": draw(st.floats(0.01, 10.0)),
+               "min_knee_angle": draw(st.one_of(st.none(), st.floats(0.0, 179.0))),
+               "multistart": [{chosen[0]: dec[chosen[0]]["min"]}] * draw(st.integers(0, 3))}
+        if draw(st.booleans()):
+            sec["continuation"] = {"key": "touchdown.speed",
+                                   "values": draw(st.lists(st.floats(1.0, 12.0), min_size=1, max_size=5))}
+        return sec
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(sections())
+    def check(section):
+        problem = parse_problem(section, cfg)
+        assert parse_problem(yaml.safe_load(yaml.safe_dump(problem.to_dict())), cfg) == problem
+
+    check()
+
+
+def _same_result(a, b):
+    assert a.status == b.status and a.problem == b.problem and a.settings == b.settings
+    assert a.config == b.config and a.summary == json.loads(json.dumps(b.summary, default=float))
+    assert a.decision == b.decision and a.distance == b.distance
+    for k in ("w", "lam_x", "lam_g"):
+        assert np.array_equal(getattr(a.best, k), getattr(b.best, k))
+    assert set(a.collocation) == set(b.collocation) == {"t", "X", "f_CE", "T"}
+    for k, v in a.collocation.items():
+        assert np.array_equal(v, b.collocation[k], equal_nan=True)
+    for k, v in a.trajectory.series.items():
+        assert np.array_equal(v, b.trajectory.series[k])
+    assert [x.summary() for x in a.attempts] == [json.loads(json.dumps(x.summary(), default=float))
+                                                 for x in b.attempts]
+
+
+def test_an_optimum_saves_and_loads_back_equal(technique, tmp_path):
+    from longjump_ocp.ocp import OptimizationResult
+
+    _, _, res = technique
+    loaded = OptimizationResult.load(res.save(tmp_path / "opt"))
+    _same_result(loaded, res)
+
+
+def test_a_failed_optimum_saves_and_loads_sealed(technique, tmp_path):
+    from longjump_ocp.ocp import OptimizationFailed, OptimizationResult
+
+    cfg, problem, _ = technique
+    res = optimize(cfg, problem.with_settings(max_iter=2, multistart=(), refine_check=False))
+    loaded = OptimizationResult.load(res.save(tmp_path / "failed"))
+    for r in (res, loaded):
+        assert r.status == "failed" and not r.ok and r.best is None and r.trajectory is None
+        for name in ("decision", "distance"):
+            with pytest.raises(OptimizationFailed, match="optimisation failed: no optimum .*Maximum_Iter"):
+                getattr(r, name)
+    assert loaded.problem == res.problem and loaded.summary["reason"] == res.summary["reason"]
+
+
+def test_a_tampered_optimum_folder_is_refused(technique, tmp_path):
+    from longjump_ocp.folders import ResultFolderError
+    from longjump_ocp.ocp import OptimizationResult
+
+    _, _, res = technique
+    folder = res.save(tmp_path / "opt")
+    text = (folder / "config.yaml").read_text()
+    (folder / "config.yaml").write_text(text.replace("guess: 62.0", "guess: 63.0"))
+    with pytest.raises(ResultFolderError, match="config.yaml"):
+        OptimizationResult.load(folder)
+
+
+def test_an_optimum_folder_re_runs_to_the_same_optimum(tmp_path, capsys):
+    """``longjump-ocp optimize RESULT/config.yaml`` solves the same problem again: same decision and
+    distance (a small mesh so that it is quick)."""
+    from longjump_ocp.ocp import OptimizationResult
+
+    path = tmp_path / "small.yaml"
+    text = (CONFIGS / "optimal_technique.yaml").read_text().replace("intervals: 40", "intervals: 16")
+    path.write_text(text + "  refine_check: false\n")
+    assert main(["optimize", str(path), "--json", "--out", str(tmp_path / "a")]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert main(["optimize", str(tmp_path / "a" / "config.yaml"), "--json", "--out", str(tmp_path / "b")]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["decision"][ALPHA] == pytest.approx(first["decision"][ALPHA], abs=1e-6)
+    assert again["distance"] == pytest.approx(first["distance"], abs=1e-6)
+    a, b = OptimizationResult.load(tmp_path / "a"), OptimizationResult.load(tmp_path / "b")
+    assert a.problem == b.problem and a.problem.settings.intervals == 16
+
+
+def test_sensitivities_of_a_loaded_optimum_equal_those_of_the_solved_one(technique, tmp_path):
+    from longjump_ocp.ocp import OptimizationResult
+    from longjump_ocp.sensitivity import optimum_sensitivities
+
+    cfg, problem, res = technique
+    loaded = OptimizationResult.load(res.save(tmp_path / "opt"))
+    a, b = optimum_sensitivities(cfg, problem, res), optimum_sensitivities(cfg, loaded.problem, loaded)
+    assert a == b
