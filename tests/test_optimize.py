@@ -346,7 +346,7 @@ def test_generated_problems_round_trip_through_yaml():
     @given(sections())
     def check(section):
         problem = parse_problem(section, cfg)
-        assert parse_problem(yaml.safe_load(yaml.safe_dump(problem.to_dict())), cfg) == problem
+        assert parse_problem(yaml.safe_load(yaml.safe_dump(problem.to_dict(), sort_keys=False)), cfg) == problem
 
     check()
 
