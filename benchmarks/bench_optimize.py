@@ -11,7 +11,6 @@ simulation-based way to find alpha_opt) in the same process.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from pathlib import Path

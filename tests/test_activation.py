@@ -69,7 +69,6 @@ def test_the_batch_engine_with_activation_agrees_with_idas():
 def test_optimum_with_full_excitation_reproduces_the_plain_optimum_and_preactivation_costs():
     """Issue 6: with excitation 1 and no preactivation lag the activation variant's optimum equals
     the plain model's within 0.1 %; 60 % preactivation jumps shorter, and IDAS confirms it."""
-    import dataclasses
     from pathlib import Path
 
     from longjump_ocp.ocp import load_problem, optimize

@@ -265,7 +265,8 @@ def test_a_tiny_speed_gives_no_optimum():
 
     cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
     alpha = dataclasses.replace(problem.decisions[0], lower=40.0, upper=80.0, guess=62.0)
-    problem = dataclasses.replace(problem, decisions=(alpha,)).with_settings(multistart=(), refine_check=False)
+    problem = dataclasses.replace(problem, decisions=(alpha,))
+    problem = problem.with_settings(multistart=(), refine_check=False)
     res = optimize(cfg.replace(**{"touchdown.speed": 0.1}), problem)
     assert not res.ok and res.summary["status"] == "failed"
     assert res.summary["distance"] is None and res.summary["decision"] is None

@@ -346,7 +346,8 @@ def test_generated_problems_round_trip_through_yaml():
     @given(sections())
     def check(section):
         problem = parse_problem(section, cfg)
-        assert parse_problem(yaml.safe_load(yaml.safe_dump(problem.to_dict(), sort_keys=False)), cfg) == problem
+        text = yaml.safe_dump(problem.to_dict(), sort_keys=False)
+        assert parse_problem(yaml.safe_load(text), cfg) == problem
 
     check()
 
@@ -410,7 +411,8 @@ def test_an_optimum_folder_re_runs_to_the_same_optimum(tmp_path, capsys):
     path.write_text(text + "  refine_check: false\n")
     assert main(["optimize", str(path), "--json", "--out", str(tmp_path / "a")]) == 0
     first = json.loads(capsys.readouterr().out)
-    assert main(["optimize", str(tmp_path / "a" / "config.yaml"), "--json", "--out", str(tmp_path / "b")]) == 0
+    rerun = tmp_path / "a" / "config.yaml"
+    assert main(["optimize", str(rerun), "--json", "--out", str(tmp_path / "b")]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["decision"][ALPHA] == pytest.approx(first["decision"][ALPHA], abs=1e-6)
     assert again["distance"] == pytest.approx(first["distance"], abs=1e-6)

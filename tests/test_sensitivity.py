@@ -89,7 +89,6 @@ def test_a_jump_that_does_not_take_off_has_no_sensitivities():
 
 def test_optimum_sensitivities_match_re_solved_optima():
     """dD*/dp and d alpha_opt/dp against central differences of optima re-solved at p +- 1 %."""
-    import dataclasses
     from pathlib import Path
 
     from longjump_ocp.ocp import load_problem, optimize
@@ -161,7 +160,6 @@ def test_optimum_sensitivities_with_a_control_match_re_solved_optima():
     """configs/optimal_excitation.yaml: alpha0 and the excitation profile u(t) free. The sensitivities
     must be taken in the NLP the optimum was solved in (controls included: that NLP failed to evaluate
     on a transcription rebuilt without them); against optima re-solved at p +- 1 %, within 1 %."""
-    import dataclasses
     from pathlib import Path
 
     from longjump_ocp.ocp import load_problem, optimize

@@ -85,7 +85,8 @@ def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
     return tr.bounds([0.0, 0.0, min_knee, problem.min_fibre_strain],
                      [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain],
                      control_ranges=[(c.lower, c.upper) for c in problem.controls],
-                     z_range=(laws.concentric_limit(G) + FORCE_MARGIN, laws.eccentric_limit(G, N) - FORCE_MARGIN))
+                     z_range=(laws.concentric_limit(G) + FORCE_MARGIN,
+                              laws.eccentric_limit(G, N) - FORCE_MARGIN))
 
 
 def fibre_force_guess(sim, cfg: Config) -> np.ndarray:
@@ -247,7 +248,8 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
                f"re-simulates with IDAS as {resim.status}: {resim.reason}")
         reason = (f"the best converged optimum ({best.distance:.4f} m at {best.decision}, ending "
                   f"{best.ending}) {why}")
-        return OptimizationResult(cfg, problem, "failed", failed_summary(reason, iters, t0, resim_d), attempts)
+        summary = failed_summary(reason, iters, t0, resim_d)
+        return OptimizationResult(cfg, problem, "failed", summary, attempts)
     summary = {
         "status": "optimal", "distance": best.distance, "decision": best.decision,
         "ending": best.ending, "contact_time": best.contact_time,

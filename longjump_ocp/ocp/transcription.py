@@ -293,8 +293,9 @@ class Transcription:
         colloc = ca.horzcat(Xk, Xc) @ C - hk * ode
         geo_lf = m.geometry_function(pk)[list(vars(m.geometry)).index("l_f")]
         l_ce = Xc[m.state_names.index("l_CE"), :]
-        path = ca.vertcat(ev[EVENT_NAMES.index("tendon_slack"), :], ev[EVENT_NAMES.index("knee_extension"), :],
-                          ev[EVENT_NAMES.index("knee_collapse"), :] * 180 / math.pi, (l_ce - geo_lf) / geo_lf)
+        event = {name: ev[EVENT_NAMES.index(name), :] for name in EVENT_NAMES}
+        path = ca.vertcat(event["tendon_slack"], event["knee_extension"],
+                          event["knee_collapse"] * 180 / math.pi, (l_ce - geo_lf) / geo_lf)
         # the column-major vec of (collocation; algebraic; path) x d is G_SPEC's order per interval
         g_int = ca.vec(ca.vertcat(colloc, alg, path))
         x_end = ca.horzcat(Xk, Xc) @ D
