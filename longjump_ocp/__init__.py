@@ -19,7 +19,8 @@ The public API (the notebooks use only this)::
     lj.study_plots.contour(sweep)
 
     cfg, problem = lj.load_problem("configs/optimal_technique.yaml")
-    opt = lj.optimize(cfg, problem)                # opt.summary["decision"], opt.trajectory
+    opt = lj.optimize(cfg, problem)                # opt.decision, opt.distance, opt.trajectory
+    opt.save("results/opt"); lj.OptimizationResult.load("results/opt")   # re-runs from its config.yaml
     lj.optimum_sensitivities(cfg, problem, opt)    # d D*/dp and d alpha_opt/dp by config key
     lj.jump_sensitivities(cfg)                     # d distance/dp at a fixed technique
 

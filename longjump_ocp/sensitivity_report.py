@@ -191,9 +191,7 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None) -> dict
     if q == "distance":
         at_opt = spec["at"] == "optimum"
         if at_opt:  # re-optimise from the base config (its decisions start from the problem's guesses)
-            import dataclasses
-
-            problem = dataclasses.replace(spec["problem"], refine_check=False)
+            problem = spec["problem"].with_settings(refine_check=False)
             rows = one_at_a_time(cfg, entry, problem)
         else:
             rows = one_at_a_time(at_cfg, entry)
