@@ -99,7 +99,8 @@ def ranking(entry: dict, top: int | None = None) -> list[tuple[str, float]]:
 def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
     """Derivatives of the optimal distance D* and of the optimal decisions theta* with respect to
     every numeric parameter, at the optimum of ``problem`` (solved here unless ``result``, an
-    :class:`~longjump_ocp.ocp.OptimizationResult` of it, is given).
+    :class:`~longjump_ocp.ocp.OptimizationResult`, is given: then its own problem and settings are
+    used, whatever ``problem`` says).
 
     Taken in the NLP the optimum was solved in (``result.nlp``: the one builder, with the result's
     own problem and settings, controls included). D*: envelope theorem, dD*/dp = -d/dp (f + lam_g' g)
@@ -112,8 +113,6 @@ def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
     res = result if result is not None else optimize(cfg, problem)
     if not res.ok:
         raise ValueError(f"no optimum sensitivities: the optimisation failed ({res.summary['reason']})")
-    if res.problem != problem:
-        raise ValueError("optimum_sensitivities: the result was solved for another problem")
     best = res.best
     tr, (lbw, ubw, lbg, ubg) = res.nlp(cfg)
     p = np.asarray(cfg.vector(), dtype=float)
@@ -134,7 +133,7 @@ def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
     dth = tr.span[:, None] * dw[th]
     return {"at": "optimum", "ending": best.ending,
             "distance": _entry(best.distance, d_dist, p),
-            "decision": {k: _entry(float(theta[i]), dth[i], p) for i, k in enumerate(problem.keys)}}
+            "decision": {k: _entry(float(theta[i]), dth[i], p) for i, k in enumerate(res.problem.keys)}}
 
 
 @lru_cache(maxsize=8)
