@@ -146,7 +146,8 @@ class OptimizationResult:
         folder = Path(folder)
         doc = {"status": self.status, "summary": self.summary,
                "attempts": [a.summary() for a in self.attempts],
-               "best": self.attempts.index(self.best) if self.best in self.attempts else None,
+               # by identity: Attempts hold arrays, so == between two of them is no bool
+               "best": next((i for i, a in enumerate(self.attempts) if a is self.best), None),
                "problem": self.section(), "config": self.config.to_dict(), "versions": self.meta}
         (folder / "optimum.json").write_text(json.dumps(doc, indent=2, default=float))
         arrays = dict(self.collocation)
