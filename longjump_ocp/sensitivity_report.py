@@ -14,7 +14,6 @@ prediction (gradient x change) and the actually re-computed change, and writes `
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time
@@ -70,7 +69,7 @@ def load_sensitivity(path, overrides=None) -> tuple[Config, dict]:
     quantity = read_choice("sensitivity.quantity", section.get("quantity", "distance"), allowed)
     spec = {"at": at, "quantity": quantity}
     if at == "optimum":
-        from .optimize import load_problem
+        from .ocp import load_problem
 
         _, spec["problem"] = load_problem(path, overrides)
     return cfg, spec
@@ -83,7 +82,7 @@ def compute(cfg: Config, spec: dict) -> dict:
         sens = jump_sensitivities(cfg)
         return {"sens": sens, "entry": sens[spec["quantity"]], "time": time.perf_counter() - t0,
                 "config": cfg}
-    from .optimize import optimize
+    from .ocp import optimize
 
     res = optimize(cfg, spec["problem"])
     t_opt = time.perf_counter() - t0
@@ -99,7 +98,7 @@ def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=Non
     """Finite changes: linear prediction from the gradient beside the re-computed change (fixed
     technique: re-simulated by IDAS; at the optimum, with ``problem``: re-optimised, so the technique
     adapts to the change)."""
-    from .optimize import optimize
+    from .ocp import optimize
 
     base = entry["value"]
     rows = []
@@ -204,7 +203,7 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
     if q == "distance" and changes is not None and changes.changes:
         at_opt = spec["at"] == "optimum"
         if at_opt:  # re-optimise from the base config (its decisions start from the problem's guesses)
-            problem = dataclasses.replace(spec["problem"], refine_check=False)
+            problem = spec["problem"].with_settings(refine_check=False)
             rows = finite_changes(cfg, entry, changes, problem)
         else:
             rows = finite_changes(at_cfg, entry, changes)

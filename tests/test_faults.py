@@ -22,7 +22,7 @@ import pytest
 import longjump_ocp as lj
 from longjump_ocp import folders
 from longjump_ocp.folders import ResultFolderError
-from longjump_ocp.optimize import OptimizationResult
+from longjump_ocp.ocp import OptimizationResult
 from longjump_ocp.paper.fig7 import save as save_fig7
 
 REPO = Path(__file__).parents[1]
