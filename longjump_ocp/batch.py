@@ -58,32 +58,30 @@ import dataclasses
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from types import SimpleNamespace
 
 import casadi as ca
 import numpy as np
 
-from . import laws
 from .compile_cache import _compile, cache_dir  # noqa: F401 - cache_dir: public here before
 from .config import PARAM_KEYS, Config
 from .console import quietly
 from .model import (
-    NOT_LONG_JUMP,
-    OUTPUT_NAMES,
-    REASONS,
+    CODE,
+    STATUS,
+    TAKEOFF_CODES,
     ModelStructure,
+    Status,
     build_model,
     not_long_jump_reason,
     takeoff_quantities,
 )
 
-#: Status codes of a batch jump. 7-10 come from the checks and the IDAS fallback of
-#: :func:`run_checked`: a take-off that is not a long jump, the fibres' eccentric limit (no
-#: solution of the force-velocity law), IDAS failing, and a jump whose error stayed out of control.
-STATUS = {0: "in_contact", 1: "tendon_slack", 2: "knee_extension", 3: "hip_on_ground",
-          4: "knee_collapse", 5: "numerical_failure", 6: "no_takeoff", 7: NOT_LONG_JUMP,
-          8: "eccentric_limit", 9: "integrator_failure", 10: "unresolved"}
-CODE = {name: code for code, name in STATUS.items()}
-TAKEOFF_CODES = (1, 2)
+# The status codes of a batch jump are those of the one vocabulary (:class:`~longjump_ocp.model.Status`,
+# ``Status.X.code``; :data:`STATUS` maps code -> Status, :data:`CODE` name -> code). Besides the
+# model's events the kernel itself gives ``numerical_failure`` and ``no_takeoff``; the checks and the
+# IDAS fallback of :func:`run_checked` give ``not_long_jump``, IDAS's own statuses and ``unresolved``.
+RE_EXPORTED = (CODE, STATUS, TAKEOFF_CODES)  # importers read them from here too
 #: Output rows of :meth:`BatchEngine.run`.
 OUTPUTS = ("distance", "flight_distance", "x_E", "takeoff_angle_deg", "energy_ratio", "contact_time")
 
@@ -99,16 +97,18 @@ _AE = ((0.0, 0.0, 0.0), (_GAMMA, 0.0, 0.0), (_DELTA, 1 - _DELTA, 0.0))
 _BE = (_DELTA, 1 - _DELTA, 0.0)
 _AI = ((0.0, 0.0, 0.0), (0.0, _GAMMA, 0.0), (0.0, 1 - _GAMMA, _GAMMA))
 
-# state of a jump inside the kernel: v_CE, t, active, loaded, status code, last step, largest tendon
-# strain so far, work delivered by the CE so far [J], time integral of the force mismatch [s], sum of
-# the local error estimates [-], then the nx differential states (5; 6 with activation dynamics)
-_V, _T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _W, _RES, _LE, _X = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10
+# state of a jump inside the kernel: t, active, loaded (the regular take-off event has been
+# positive), status code, last step, largest value of the regular take-off event so far (the tendon
+# strain), work delivered by the model's actuator so far [J], time integral of the equilibrium
+# mismatch [s], sum of the local error estimates [-], then the model's nx differential states and its
+# nz algebraic unknowns
+_T, _ACTIVE, _LOADED, _CODE, _H, _EPS, _W, _RES, _LE, _X = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 
 
 @dataclass(frozen=True)
 class _Symbols:
     x: ca.SX
-    v: ca.SX
+    z: ca.SX
     p: ca.SX
     h: ca.SX
 
@@ -123,10 +123,20 @@ class BatchEngine:
 
     def __init__(self, structure: ModelStructure, h: float):
         self.structure, self.h = structure, float(h)
-        self.model = build_model(structure)
-        self.nx = self.model.nx
-        self.ns = _X + self.nx
-        sym = _Symbols(ca.SX.sym("x", self.nx), ca.SX.sym("v"), ca.SX.sym("p", len(PARAM_KEYS)),
+        self.model = m = build_model(structure)
+        if m.nz and (m.stiff is None or m.nz != 1):
+            raise ValueError(f"the batch kernel integrates models without algebraic unknowns or with one "
+                             f"that is a stiff state's derivative; the {m.name} model has "
+                             f"{', '.join(m.algebraic_names)} ({structure.algebraic} form)")
+        self.nx, self.nz = m.nx, m.nz
+        self.iz = _X + self.nx  # the algebraic unknowns in the kernel state
+        self.ns = self.iz + self.nz
+        self.ne = len(m.event_names)
+        self.armed = m.event_names.index(m.takeoff_events[0])
+        # the stiff state (integrated implicitly) and the others (explicitly)
+        self.k_stiff = m.state_names.index(m.stiff.state) if m.stiff else None
+        self.explicit = [i for i in range(self.nx) if i != self.k_stiff]
+        sym = _Symbols(ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", len(PARAM_KEYS)),
                        ca.SX.sym("h"))
         self._step_sx = self._build_step(sym)
         self._chunk = self._build_chunk()
@@ -146,76 +156,84 @@ class BatchEngine:
 
     # ------------------------------------------------------------------ kernels
     def _build_step(self, s: _Symbols) -> ca.Function:
-        """One IMEX step (x, v_CE, p, h) -> (x_next, v_CE_next, work of the CE over the step [J]).
+        """One IMEX step (x, z, p, h) -> (x_next, z_next, work of the actuator over the step [J],
+        local error estimate); without a stiff part, the explicit tableau alone.
 
-        The CE work W_CE = int P_CE dt is a quadrature of the fibre's stage values, so it takes the
-        implicit tableau's weights (those of l_CE; stage 0 has weight 0 in the stiffly accurate
-        pair). P_CE = -F_CE v_CE with F_CE from the force-velocity law, not from the equilibrium, so
-        a stage equation left unsolved shows up in the energy balance (:meth:`_energy_error`).
+        The actuator's work W = int P dt (``model.source_power``, the CE) is a quadrature of the
+        stiff state's stage values, so it takes the implicit tableau's weights (those of l_CE;
+        stage 0 has weight 0 in the stiffly accurate pair). P_CE = -F_CE v_CE with F_CE from the
+        force-velocity law, not from the equilibrium, so a stage equation left unsolved shows up in
+        the energy balance (:meth:`_energy_error`).
         """
-        m = self.model
-        p_ce = m.outputs(s.x, s.v, s.p)[OUTPUT_NAMES.index("P_CE")]
-        power = ca.Function("p_ce", [s.x, s.v, s.p], [p_ce])
-        ode = m.dae_function(s.x, s.v, s.p)[0]
-        # explicit part: the point mass (and the activation, if any); implicit: the fibre l_CE
-        explicit = [0, 1, 2, 3] + list(range(5, self.nx))
-        mech = ca.Function("mech", [s.x, s.p], [ode[explicit]])
-        solve = self._stage_solver(s)
-        y0, l0 = s.x[explicit], s.x[4]
-        vs, gs, ls = [s.v], [mech(s.x, s.p)], [l0]
+        m, k = self.model, self.k_stiff
+        ode = m.dae_function(s.x, s.z, s.p)[0]
+        # explicit part: the point mass (and the activation, if any); implicit: the stiff state
+        mech = ca.Function("mech", [s.x, s.p], [ode[self.explicit]])
+        y0 = s.x[self.explicit]
+        zs, gs, ls = [s.z], [mech(s.x, s.p)], [s.x[k] if k is not None else None]
+        ys = [y0]
+        solve = self._stage_solver(s) if k is not None else None
         for i in (1, 2):
             yi = y0 + s.h * sum(_AE[i][j] * gs[j] for j in range(i))
-            bi = l0 + s.h * sum(_AI[i][j] * vs[j] for j in range(i))
-            vi = solve(yi, bi, vs[-1], s.p, s.h)
-            if i == 1:
-                yi1 = yi
-            li = bi + s.h * _GAMMA * vi
-            vs.append(vi)
-            ls.append(li)
-            gs.append(mech(_join(yi, li), s.p))
+            xi = yi
+            if k is not None:
+                bi = ls[0] + s.h * sum(_AI[i][j] * zs[j] for j in range(i))
+                vi = solve(yi, bi, zs[-1], s.p, s.h)
+                li = bi + s.h * _GAMMA * vi
+                zs.append(vi)
+                ls.append(li)
+                xi = self._join(yi, li)
+            ys.append(yi)
+            gs.append(mech(xi, s.p))
         y1 = y0 + s.h * sum(_BE[j] * gs[j] for j in range(3))
-        y_stage = [y0, yi1, yi]
-        work = s.h * sum(_AI[2][j] * power(_join(y_stage[j], ls[j]), vs[j], s.p)
-                         for j in (1, 2))
+        x1, z1 = (self._join(y1, ls[2]), zs[2]) if k is not None else (y1, s.z)
+        work = 0
+        if m.source_power is not None:
+            power = ca.Function("power", [m.x, m.z, m.p], [m.output_expression(m.source_power)])
+            work = s.h * sum(_AI[2][j] * power(self._join(ys[j], ls[j]), zs[j], s.p) for j in (1, 2))
         # local error estimate of the mechanics: the same stages with the implicit weights (also
         # second order, as sum b c = 1/2 holds for both) give a second solution; their difference
         # is O(h^3) like the local error itself, free since every stage derivative is at hand
         # (an indicator rather than an asymptotic estimate: it can miss the error by ~10x, so it
-        # only selects the jumps that step doubling verifies, LOCAL_SCREEN)
+        # only selects the jumps that step doubling verifies, LOCAL_SCREEN). Entries 0-3 of the
+        # explicit part are the point mass (the first four states of every model).
         dy = s.h * sum((_BE[j] - _AI[2][j]) * gs[j] for j in range(3))
         pi = PARAM_KEYS.index
         v_scale = ca.sqrt(s.p[pi("touchdown.speed")] ** 2 + s.p[pi("touchdown.vertical_speed")] ** 2)
         l_scale = 2 * s.p[pi("body.segment_length")]
         local = (ca.fabs(dy[0]) + ca.fabs(dy[1])) / l_scale + (ca.fabs(dy[2]) + ca.fabs(dy[3])) / v_scale
-        return ca.Function("imex_step", [s.x, s.v, s.p, s.h], [_join(y1, ls[2]), vs[2], work, local],
-                           ["x", "v", "p", "h"], ["xf", "vf", "wf", "ef"])
+        return ca.Function("imex_step", [s.x, s.z, s.p, s.h], [x1, z1, work, local],
+                           ["x", "z", "p", "h"], ["xf", "zf", "wf", "ef"])
+
+    def _join(self, y, l_stiff):
+        """The state vector from its explicit part ``y`` and the stiff state's value."""
+        k = self.k_stiff
+        return ca.vertcat(y[:k], l_stiff, y[k:])
 
     def _stage_solver(self, s: _Symbols) -> ca.Function:
-        """(y, base, v guess, p, h) -> v_CE solving the model's equilibrium with l_CE = base + h gamma v.
+        """(y, base, z guess, p, h) -> z solving the model's algebraic equation with the stiff state
+        at base + h gamma z (the fibre: v_CE with l_CE = base + h gamma v_CE).
 
-        Newton's method in v_CE (quadratic from the warm start of the previous stage), safeguarded
-        by a bracket kept in the force variable f = f_v(v_CE / v_max), which is bounded in
-        (-1/G, N + (N - 1)/(7.56 G)): the residual increases with v_CE, so each iterate narrows the
-        bracket, and a Newton step that leaves it is replaced by bisection in f (mapped back by the
-        exact inverse law). Plain Newton diverges where the force-velocity curve flattens (thick or
-        stiff tendons, the first step after touch-down).
+        Newton's method in z (quadratic from the warm start of the previous stage), safeguarded
+        by a bracket kept in the model's bounded variable f (``model.stiff``: for the fibre the
+        force f = f_v(v_CE / v_max) in (-1/G, N + (N - 1)/(7.56 G))): the residual increases with z,
+        so each iterate narrows the bracket, and a Newton step that leaves it is replaced by
+        bisection in f (mapped back by the exact inverse). Plain Newton diverges where the
+        force-velocity curve flattens (thick or stiff tendons, the first step after touch-down).
         """
-        m = self.model
-        pi = PARAM_KEYS.index
-        G, N = s.p[pi("muscle.hill_constant")], s.p[pi("muscle.eccentric_enhancement")]
-        v_max = m.geometry_function(s.p)[list(vars(m.geometry)).index("v_max")]
+        m, stiff = self.model, self.model.stiff
         y_b, base, v = ca.SX.sym("y", self.nx - 1), ca.SX.sym("base"), ca.SX.sym("v")
-        r = m.dae_function(_join(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
+        r = m.dae_function(self._join(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
         res = ca.Function("res", [v, y_b, base, s.p, s.h], [r, ca.jacobian(r, v)])
         res0 = ca.Function("res0", [v, y_b, base, s.p, s.h], [r])
 
         def v_of(f):
-            return v_max * laws.force_velocity_inverse(f, G, N)
+            return stiff.from_bounded(f, s.p)
 
         def f_of(vv):
-            return laws.force_velocity(vv / v_max, G, N)
+            return stiff.to_bounded(vv, s.p)
 
-        lo, hi = -1 / G + 1e-12, laws.eccentric_limit(G, N) - 1e-12
+        lo, hi = stiff.bounds(s.p)
         vk = v
         for it in range(NEWTON):
             # the slope is refreshed on the first two iterations only (simplified Newton after
@@ -234,22 +252,22 @@ class BatchEngine:
             vk = ca.if_else(inside, vn, v_of(0.5 * (lo + hi)))
         return ca.Function("stage_solve", [y_b, base, v, s.p, s.h], [vk])
 
-    def _mismatch(self, x, v, p):
-        """Force mismatch |F_CE + F_PE - F_SE| / (F_max + F_SE) at the end of a step [-].
+    def _mismatch(self, x, z, p):
+        """The model's equilibrium mismatch at the end of a step [-] (for the fibre
+        |F_CE + F_PE - F_SE| / (F_max + F_SE)).
 
         The step is stiffly accurate: its end state solves the force equilibrium whenever the
         Newton iteration of the last stage converged. Where it did not (the tendon force pushed
         beyond what the fibres can hold on the eccentric plateau, where dF_CE/dv_CE -> 0), the
         mismatch is O(1) while the energy balance can still look fine.
         """
-        y = self.model.outputs(x, v, p)
-        f_ce, f_pe, f_se = (y[OUTPUT_NAMES.index(k)] for k in ("F_CE", "F_PE", "F_SE"))
-        f_max = self.model.geometry_function(p)[list(vars(self.model.geometry)).index("F_max")]
-        return ca.fabs(f_ce + f_pe - f_se) / (f_max + ca.fabs(f_se))
+        return self.model.equilibrium_mismatch(x, z, p)
 
-    def _events(self, x, v, p, min_knee):
-        g = self.model.events(x, v, p)
-        return g[0], g[1], g[2], g[3] - min_knee
+    def _events(self, x, z, p, floors) -> list:
+        """The model's event functions at (x, z), less their floors (``floors``: one symbol per
+        event, used only by the events that have a floor setting)."""
+        g = self.model.events(x, z, p)
+        return [g[i] - floors[i] if e.floor else g[i] for i, e in enumerate(self.model.event_records)]
 
     def _build_chunk(self) -> ca.Function:
         """(state, p, [h, min_knee]) -> state after CHUNK steps, frozen before any event.
@@ -257,29 +275,37 @@ class BatchEngine:
         One step with its event checks is a single compiled SX function; the fold over CHUNK steps
         is MX, so the loop stays a loop (an SX fold would inline every step into one huge graph).
         """
-        S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 2)
-        h_max, min_knee = C[0], C[1]
-        # Near full knee extension phi' ~ 1/sqrt(t_e - t): steps there cover at most half the
-        # time left to the extension (linear estimate from the leg's lengthening rate), so the
-        # kernel closes in on the singular ending geometrically instead of stepping across it.
-        xdot = self.model.dae_function(S[_X:], S[_V], P)[0]
-        g_knee = self.model.events(S[_X:], S[_V], P)[1]
-        rate = ca.jtimes(g_knee, S[_X:], xdot)
-        h = ca.if_else(rate < 0, ca.fmin(h_max, ca.fmax(-0.5 * g_knee / rate, 1e-9)), h_max)
-        xn, vn, wn, en = self._step_sx(S[_X:], S[_V], P, h)
-        rn = self._mismatch(xn, vn, P)
-        g0, g1, g2, g3 = self._events(xn, vn, P, min_knee)
+        S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 1 + self.ne)
+        h_max, floors = C[0], C[1:]
+        x, z = S[_X:self.iz], S[self.iz:]
+        # Near a singular ending (full knee extension: phi' ~ 1/sqrt(t_e - t)) steps cover at most
+        # half the time left to it (linear estimate from the event function's rate), so the
+        # kernel closes in on it geometrically instead of stepping across it.
+        xdot = self.model.dae_function(x, z, P)[0]
+        g_now = self.model.events(x, z, P)
+        h = h_max
+        for i, e in enumerate(self.model.event_records):
+            if e.singular:
+                rate = ca.jtimes(g_now[i], x, xdot)
+                h = ca.if_else(rate < 0, ca.fmin(h, ca.fmax(-0.5 * g_now[i] / rate, 1e-9)), h)
+        xn, zn, wn, en = self._step_sx(x, z, P, h)
+        rn = self._mismatch(xn, zn, P)
+        g = self._events(xn, zn, P, floors)
         loaded = S[_LOADED]
-        finite = ca.fabs(ca.sum1(xn) + vn + wn) < 1e300  # false for NaN or inf in any entry
-        slack = ca.logic_and(loaded > 0, g0 <= 0)
-        code = ca.if_else(ca.logic_not(finite), 5, ca.if_else(slack, 1, ca.if_else(
-            g1 <= 0, 2, ca.if_else(g2 <= 0, 3, ca.if_else(g3 <= 0, 4, 0)))))
+        finite = ca.fabs(ca.sum1(xn) + ca.sum1(zn) + wn) < 1e300  # false for NaN or inf in any entry
+        # the first event (in the model's order) that has crossed gives the status
+        code = 0
+        for i in reversed(range(self.ne)):
+            crossed = g[i] <= 0 if i != self.armed else ca.logic_and(loaded > 0, g[i] <= 0)
+            code = ca.if_else(crossed, self.model.event_records[i].status.code, code)
+        code = ca.if_else(ca.logic_not(finite), Status.NUMERICAL_FAILURE.code, code)
         go_on = ca.logic_and(S[_ACTIVE] > 0, code == 0)
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
-        advanced = ca.vertcat(vn, S[_T] + h, 1, ca.fmax(loaded, g0 > 0), 0, h, ca.fmax(S[_EPS], g0),
-                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn)
-        frozen = ca.vertcat(S[_V], S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], S[_X:])
+        g_arm = g[self.armed]
+        advanced = ca.vertcat(S[_T] + h, 1, ca.fmax(loaded, g_arm > 0), 0, h, ca.fmax(S[_EPS], g_arm),
+                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn, zn)
+        frozen = ca.vertcat(S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], x, z)
         # common subexpressions (the stage solver, outputs and events share most of their graph)
         one = ca.Function("advance", [S, P, C], [ca.cse(ca.if_else(go_on, advanced, frozen))])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
@@ -288,7 +314,7 @@ class BatchEngine:
             s_k = one(s_k, P, C)
         step = _compile(ca.Function("advance_n", [S, P, C], [s_k]))
         fold = step.fold(CHUNK // UNROLL)
-        Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 2)
+        Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 1 + self.ne)
         k = CHUNK // UNROLL
         return ca.Function("chunk", [Sm, Pm, Cm], [fold(Sm, ca.repmat(Pm, 1, k), ca.repmat(Cm, 1, k))])
 
@@ -298,12 +324,16 @@ class BatchEngine:
         The event lies within one step of the frozen state; its time is found by the Illinois
         variant of regula falsi on the length T of a partial step (REFINE iterations).
         """
-        S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 2)
-        x, v, code = S[_X:], S[_V], S[_CODE]
+        S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 1 + self.ne)
+        x, z, code = S[_X:self.iz], S[self.iz:], S[_CODE]
+        codes = [e.status.code for e in self.model.event_records]
 
         def g_of(T):
-            g = self._events(*self._step_sx(x, v, P, T)[:2], P, C[1])
-            return ca.if_else(code == 1, g[0], ca.if_else(code == 2, g[1], ca.if_else(code == 3, g[2], g[3])))
+            g = self._events(*self._step_sx(x, z, P, T)[:2], P, C[1:])
+            out = g[-1]  # the event whose status the jump froze with
+            for i in reversed(range(self.ne - 1)):
+                out = ca.if_else(code == codes[i], g[i], out)
+            return out
 
         # bracket (lo, hi) with g(lo) > 0 >= g(hi); the step that froze the jump was at most h
         B = ca.SX.sym("bracket", 5)  # lo, hi, g(lo), g(hi), side of the last update
@@ -321,7 +351,7 @@ class BatchEngine:
         first = _compile(ca.Function("bracket0", [S, P, C], [ca.vertcat(g_of(0.0), g_of(S[_H]))]))
         finish = self._finish_function()
 
-        Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 2)
+        Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 1 + self.ne)
         g0 = first(Sm, Pm, Cm)
         b = ca.vertcat(0, Sm[_H], g0[0], g0[1], 0)
         b = it.fold(REFINE)(b, ca.repmat(Sm, 1, REFINE), ca.repmat(Pm, 1, REFINE), ca.repmat(Cm, 1, REFINE))
@@ -331,64 +361,45 @@ class BatchEngine:
         """(frozen state, p, T) -> outputs at the state one partial step T further, then v_Ex and
         the energy error there (:meth:`_energy_error`)."""
         S, P, T = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("T")
-        xe, ve, we = self._step_sx(S[_X:], S[_V], P, T)[:3]
+        xe, ze, we = self._step_sx(S[_X:self.iz], S[self.iz:], P, T)[:3]
         tq = takeoff_quantities(xe, P)
         e0 = takeoff_quantities(self.model.initial(P)[0], P)["energy"]
         out = ca.vertcat(tq["distance"], tq["flight_distance"], tq["x_E"], tq["takeoff_angle_deg"],
                          tq["energy"] / e0, S[_T] + T, tq["takeoff_vx"],
-                         self._energy_error(xe, ve, S[_W] + we, P))
+                         self._energy_error(xe, ze, S[_W] + we, P))
         return _compile(ca.Function("finish", [S, P, T], [out]))
 
-    def _stored_energy(self, x, v, p):
-        """Elastic energy stored in the leg at state (x, v_CE) [J], closed form (zero when slack)."""
-        y = self.model.outputs(x, v, p)
-        pi = PARAM_KEYS.index
-        eps_se, eps_pe = y[OUTPUT_NAMES.index("eps_SE")], y[OUTPUT_NAMES.index("eps_PE")]
-        if self.structure.kind == "spring_mass":
-            # eps_SE is the spring's relative compression (l0 - l_leg)/l0, F_G = k l0 eps_SE
-            l0 = 2 * p[pi("body.segment_length")] * ca.sin(p[pi("touchdown.knee_angle")] * math.pi / 360)
-            return 0.5 * p[pi("spring_mass.stiffness")] * (l0 * eps_se) ** 2
-        geo = self.model.geometry_function(p)
-        names = list(vars(self.model.geometry))
-        a_t, a_pe, l_t, l_f = (geo[names.index(k)] for k in ("A_t", "A_PE", "l_t", "l_f"))
-        c2, c3 = p[pi("elastic.exponent")], p[pi("elastic.modulus")]
-        comp = p[pi("muscle.tendon_compliance")]
-        # F_SE = A_t sigma(eps_SE / compliance): the energy is A_t l_t compliance U(eps_SE / compliance)
-        u_se = a_t * l_t * comp * elastic_energy_density(
-            eps_se / comp, c2, c3, p[pi("elastic.tendon_critical_strain")])
-        l_pe0 = p[pi("muscle.pe_slack_length")] * l_f
-        u_pe = a_pe * l_pe0 * elastic_energy_density(eps_pe, c2, c3, p[pi("elastic.pe_critical_strain")])
-        return u_se + u_pe
-
-    def _energy_error(self, x, v, w_ce, p):
-        """Relative energy-balance error of a trajectory at state (x, v_CE) with CE work ``w_ce``.
+    def _energy_error(self, x, z, w_ce, p):
+        """Relative energy-balance error of a trajectory at state (x, z) with actuator work ``w_ce``.
 
         Exactly, E(t) + U(t) - E(0) - U(0) = W_CE(t): the body's mechanical energy E and the
-        elastic energy U of tendon and PE change only by the work the CE delivers. The fixed-step
+        elastic energy U stored in the leg (``model.elastic_energy``: tendon and PE, or the
+        spring) change only by the work the actuator (the CE) delivers. The fixed-step
         scheme satisfies it only to its truncation error (and not at all where it is unstable or
         where a stage equation has no solution), so the defect, divided by E(0) + U(0), is the
         kernel's per-jump error estimate [-].
         """
         x0 = self.model.initial(p)[0]
-        total = takeoff_quantities(x, p)["energy"] + self._stored_energy(x, v, p)
-        total0 = takeoff_quantities(x0, p)["energy"] + self._stored_energy(x0, v, p)
+        total = takeoff_quantities(x, p)["energy"] + self.model.elastic_energy(x, z, p)
+        total0 = takeoff_quantities(x0, p)["energy"] + self.model.elastic_energy(x0, z, p)
         return (total - total0 - w_ce) / ca.fmax(ca.fabs(total0), 1e-300)
 
     def _build_check(self) -> ca.Function:
         """(frozen state, p) -> energy error at the state itself (jumps that did not take off)."""
         S, P = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS))
         return _compile(ca.Function("energy_check", [S, P],
-                                    [self._energy_error(S[_X:], S[_V], S[_W], P)]))
+                                    [self._energy_error(S[_X:self.iz], S[self.iz:], S[_W], P)]))
 
     # ------------------------------------------------------------------ running
     def initial_states(self, P: np.ndarray) -> np.ndarray:
         n = P.shape[1]
         X0, Z0 = (np.asarray(a) for a in _mapped(self.model.initial, n)(P))
-        # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
-        # run_checked hands on; the rootfinder's console warnings would say no more
-        Z0 = np.asarray(quietly(_mapped_alg(self.model, n), Z0, X0, P))
         S = np.zeros((self.ns, n))
-        S[_X:], S[_V], S[_ACTIVE] = X0, Z0, 1.0
+        if self.nz:
+            # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
+            # run_checked hands on; the rootfinder's console warnings would say no more
+            S[self.iz:] = np.asarray(quietly(_mapped_alg(self.model, n), Z0, X0, P))
+        S[_X:self.iz], S[_ACTIVE] = X0, 1.0
         return S
 
     def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None,
@@ -408,14 +419,15 @@ class BatchEngine:
         P = np.asarray(P, dtype=float)
         n = P.shape[1]
         h = self.h if h is None else float(h)
-        C = np.array([h, math.radians(min_knee_angle)])
+        floors = self.model.event_floors(SimpleNamespace(min_knee_angle=min_knee_angle))
+        C = np.array([h, *floors])
         S = self.initial_states(P)
         active = np.arange(n)
         while active.size:
             S[:, active] = np.asarray(_mapped(self._chunk, active.size)(S[:, active], P[:, active], C))
             still = S[_ACTIVE, active] > 0
             timed_out = S[_T, active] >= t_max - 0.5 * h
-            S[_CODE, active[still & timed_out]] = CODE["no_takeoff"]
+            S[_CODE, active[still & timed_out]] = Status.NO_TAKEOFF.code
             S[_ACTIVE, active[still & timed_out]] = 0
             active = active[still & ~timed_out]
             if progress is not None:
@@ -435,9 +447,9 @@ class BatchEngine:
             # a chunk runs up to CHUNK steps past t_max before the time-out is seen: an ending
             # after t_max is no take-off, as in simulate
             late = finite & (R[OUTPUTS.index("contact_time")] > t_max * (1 + 1e-12))
-            code[took[~finite]] = CODE["numerical_failure"]
-            code[took[backward]] = CODE[NOT_LONG_JUMP]
-            code[took[late]] = CODE["no_takeoff"]
+            code[took[~finite]] = Status.NUMERICAL_FAILURE.code
+            code[took[backward]] = Status.NOT_LONG_JUMP.code
+            code[took[late]] = Status.NO_TAKEOFF.code
             for k in OUTPUTS:
                 out[k][took[~finite | backward | late]] = np.nan
         out["status"] = code
@@ -451,24 +463,6 @@ class BatchEngine:
         return out
 
 
-def elastic_energy_density(eps, c2, c3, eps_c):
-    """Energy per unit volume [J/m^3] stored by an elastic element (A4) at strain ``eps`` [-]:
-    the integral of :func:`longjump_ocp.laws.elastic_stress` (exact law) from 0 to ``eps``.
-
-    c1 toe^(c2+1)/(c2+1) over the toe, then c3 (eps_C b + b^2/2) + c4 b for the part b beyond eps_C.
-    """
-    c1, c4 = laws.elastic_constants(c2, c3, eps_c)
-    beyond = ca.fmax(eps - eps_c, 0)
-    toe = ca.fmax(eps, 0) - beyond
-    toe_part = ca.if_else(toe > 0, c1 * ca.fmax(toe, 1e-200) ** (c2 + 1) / (c2 + 1), 0)
-    return toe_part + c3 * (eps_c * beyond + 0.5 * beyond * beyond) + c4 * beyond
-
-
-def _join(y, l_ce):
-    """The state vector from its explicit part y (x, y, vx, vy[, a]) and the fibre length."""
-    return ca.vertcat(y[:4], l_ce, y[4:])
-
-
 @lru_cache(maxsize=64)
 def _mapped(f: ca.Function, n: int) -> ca.Function:
     return f.map(n, "thread", 2) if n > 1 else f
@@ -476,9 +470,9 @@ def _mapped(f: ca.Function, n: int) -> ca.Function:
 
 @lru_cache(maxsize=16)
 def _mapped_alg(model, n: int) -> ca.Function:
-    """Consistent v_CE at touch-down for n jumps (the model's rootfinder, mapped)."""
-    zg, x, p = ca.MX.sym("z"), ca.MX.sym("x", model.nx), ca.MX.sym("p", len(PARAM_KEYS))
-    f = ca.Function("z0", [zg, x, p], [model._alg_solver(zg, ca.vertcat(x, p))])
+    """Consistent algebraic unknowns at touch-down for n jumps (the model's rootfinder, mapped)."""
+    zg, x, p = ca.MX.sym("z", model.nz), ca.MX.sym("x", model.nx), ca.MX.sym("p", len(PARAM_KEYS))
+    f = ca.Function("z0", [zg, x, p], [model.consistent_z_function(zg, ca.vertcat(x, p))])
     return f.map(n)
 
 
@@ -569,10 +563,6 @@ def outside_calibration(P: np.ndarray) -> np.ndarray:
     return ~np.all(inside, axis=0)
 
 
-# IDAS statuses (simulate) that are not take-offs, onto batch codes
-_IDAS_STATUS = {"no_takeoff": CODE["no_takeoff"], "knee_collapse": CODE["knee_collapse"],
-                "hip_on_ground": CODE["hip_on_ground"], "eccentric_limit": CODE["eccentric_limit"],
-                "integrator_failure": CODE["integrator_failure"], NOT_LONG_JUMP: CODE[NOT_LONG_JUMP]}
 
 def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
     """Which jumps ``i`` of a kernel result pass the indicators: energy defect within
@@ -581,7 +571,7 @@ def _accepted(out: dict, i: np.ndarray) -> np.ndarray:
     err = np.abs(out["energy_error"][i])
     return ((err <= ENERGY_TOL) & (out["force_mismatch"][i] <= MISMATCH_TOL)
             & (out["steps"][i] >= MIN_STEPS)
-            & (out["status"][i] != CODE["numerical_failure"]))
+            & (out["status"][i] != Status.NUMERICAL_FAILURE.code))
 
 
 def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen) -> np.ndarray:
@@ -603,14 +593,10 @@ def _verified(eng: BatchEngine, P: np.ndarray, out: dict, h: float, sim, screen)
 
 def _kernel_reason(out: dict, j: int, method: str, sim) -> str:
     """One line: why kernel jump ``j`` ended (``sim``: the simulation settings), how, and its indicators."""
-    name = STATUS[int(out["status"][j])]
+    status = STATUS[int(out["status"][j])]
     err, mis, loc = out["energy_error"][j], out["force_mismatch"][j], out["local_error"][j]
-    if name == NOT_LONG_JUMP:
-        text = "not a long jump: the jumper leaves the ground backward or lands behind the take-off foot"
-    elif name in REASONS and name != "eccentric_limit":  # (the kernel never ends there itself)
-        text = REASONS[name].format(floor=sim.min_knee_angle, t_max=sim.t_max)
-    else:
-        text = name
+    # the kernel's own endings need at most these numbers (it never ends at the eccentric limit)
+    text = status.explain(floor=sim.min_knee_angle, t_max=sim.t_max)
     return f"{text} ({method}; energy defect {err:.1e}, force mismatch {mis:.1e}, local error {loc:.1e})"
 
 
@@ -706,24 +692,25 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
     try:
         s = quietly(simulate, _fallback_config(cfg.replace(**changes))).summary
     except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
-        out["status"][j] = CODE["unresolved"]
+        out["status"][j] = Status.UNRESOLVED.code
         out["reason"][j] = (f"unresolved: the batch kernel's error checks failed down to "
                             f"h/{REFINEMENTS[-1]}, and IDAS failed ({type(exc).__name__}: "
                             f"{str(exc).strip().splitlines()[0] if str(exc).strip() else 'no message'})")
         return
-    if s["status"] == "takeoff":
+    if s["status"] == Status.TAKEOFF:
         tq = {"takeoff_vx": s["takeoff_vx"], "distance": s["distance"]}
         why = not_long_jump_reason(tq)
         if why is not None:
-            out["status"][j], out["reason"][j] = CODE[NOT_LONG_JUMP], f"{why} (idas)"
+            out["status"][j], out["reason"][j] = Status.NOT_LONG_JUMP.code, f"{why} (idas)"
             return
-        out["status"][j] = CODE.get(s["ending"], CODE["tendon_slack"])  # spring_release: the first event
+        out["status"][j] = Status(s["ending"]).code
         for key in OUTPUTS:
             out[key][j] = s[key]
-        out["max_tendon_strain"][j] = s["max_tendon_strain"]
+        peak = s["max_tendon_strain"]
+        out["max_tendon_strain"][j] = np.nan if peak is None else peak
         out["reason"][j] = f"{s['reason']} (idas)"
         return
-    out["status"][j] = _IDAS_STATUS.get(s["status"], CODE["unresolved"])
+    out["status"][j] = Status(s["status"]).code  # IDAS's own status (one vocabulary)
     out["reason"][j] = f"{s['reason']} (idas)"
 
 

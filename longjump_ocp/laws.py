@@ -80,6 +80,19 @@ def elastic_stress_piecewise(eps, c2, c3, eps_c):
     return c3 * eps + c4
 
 
+def elastic_energy_density(eps, c2, c3, eps_c):
+    """Energy per unit volume [J/m^3] stored by an elastic element (A4) at strain ``eps`` [-]:
+    the integral of :func:`elastic_stress` (exact law) from 0 to ``eps``.
+
+    c1 toe^(c2+1)/(c2+1) over the toe, then c3 (eps_C b + b^2/2) + c4 b for the part b beyond eps_C.
+    """
+    c1, c4 = elastic_constants(c2, c3, eps_c)
+    beyond = ca.fmax(eps - eps_c, 0)
+    toe = ca.fmax(eps, 0) - beyond
+    toe_part = ca.if_else(toe > 0, c1 * ca.fmax(toe, 1e-200) ** (c2 + 1) / (c2 + 1), 0)
+    return toe_part + c3 * (eps_c * beyond + 0.5 * beyond * beyond) + c4 * beyond
+
+
 def force_velocity(u, G, N, w=None):
     """F_CE / F_max at fibre lengthening velocity ``u = v_CE / v_max`` [-] (A1, A2).
 

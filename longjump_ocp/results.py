@@ -25,7 +25,7 @@ import yaml
 from . import folders
 from .config import Config, ConfigError, from_dict
 from .folders import ResultFolderError
-from .model import NOT_LONG_JUMP, takeoff_quantities
+from .model import Status, takeoff_quantities
 
 #: Units of the time series, for the CSV header and plot labels.
 UNITS = {
@@ -33,7 +33,7 @@ UNITS = {
     "F_G": "N", "F_MTC": "N", "F_SE": "N", "F_CE": "N", "F_PE": "N", "eps_CE": "-", "eps_SE": "-",
     "eps_PE": "-", "knee_angle": "deg", "leg_length": "m", "leg_angle": "deg", "l_MTC": "m", "l_SE": "m",
     "P_CE": "W", "P_SE": "W", "P_PE": "W", "P_MTC": "W", "energy": "J", "W_CE": "J", "W_SE": "J",
-    "W_PE": "J", "a": "-", "activation": "-",
+    "W_PE": "J", "a": "-", "activation": "-", "leg_compression": "-", "P_leg": "W", "W_leg": "J",
 }
 
 #: Summary entries and their units (documented in the README).
@@ -120,34 +120,38 @@ def summarize(series: dict, p, status: str, ending: str | None, reason: str,
     Extrema (:data:`EXTREMA`) and fibre phase ends come from the samples of ``series``; ``refined``
     (optional, summary key -> value) replaces them with values located between the samples (the
     simulation does so, which makes them independent of the sampling). A take-off that is not a
-    long jump (status :data:`~longjump_ocp.model.NOT_LONG_JUMP`) keeps its take-off measures but
-    has no distance."""
+    long jump (status :data:`~longjump_ocp.model.Status.NOT_LONG_JUMP`) keeps its take-off measures
+    but has no distance. Entries whose series the model does not have (the spring-mass model has no
+    tendon, knee or fibres) stay None."""
     t = series["t"]
     out: dict = {"status": status, "ending": ending, "reason": reason}
     out.update({k: None for k in SUMMARY_UNITS})
     e0 = float(series["energy"][0])
     out["energy_touchdown"] = e0
     for key, (name, _, time_key) in EXTREMA.items():
+        if name not in series:
+            continue
         i = int(np.argmax(extremum_score(series, key, ending)))
         out[key] = float(series[name][i])
         if time_key:
             out[time_key] = float(t[i])
-    out["fibre_shortening_until"], out["fibre_lengthening_until"] = _phase_ends(t, series["v_CE"])
+    if "v_CE" in series:
+        out["fibre_shortening_until"], out["fibre_lengthening_until"] = _phase_ends(t, series["v_CE"])
     out.update(refined or {})
-    if status not in ("takeoff", NOT_LONG_JUMP):
+    if status not in (Status.TAKEOFF, Status.NOT_LONG_JUMP):
         return out
     xe = [series[k][-1] for k in ("x", "y", "vx", "vy")]
     tq = {k: float(v) for k, v in takeoff_quantities(xe, list(p)).items()}
-    w = {k: float(series[k][-1]) for k in ("W_CE", "W_SE", "W_PE")}
+    w = {k: float(series[k][-1]) for k in ("W_CE", "W_SE", "W_PE") if k in series}
     out.update({
         "distance": tq["distance"], "flight_distance": tq["flight_distance"], "x_E": tq["x_E"],
         "y_E": float(xe[1]), "takeoff_vx": float(xe[2]), "takeoff_vy": float(xe[3]),
         "takeoff_speed": math.hypot(xe[2], xe[3]), "takeoff_angle_deg": tq["takeoff_angle_deg"],
         "energy_takeoff": tq["energy"], "energy_ratio": tq["energy"] / e0, "energy_lost": e0 - tq["energy"],
-        "contact_time": float(t[-1]), "work_CE": w["W_CE"], "work_SE": w["W_SE"], "work_PE": w["W_PE"],
-        "work_MTC": sum(w.values()),
+        "contact_time": float(t[-1]), "work_CE": w.get("W_CE"), "work_SE": w.get("W_SE"),
+        "work_PE": w.get("W_PE"), "work_MTC": sum(w.values()) if w else None,
     })
-    if status == NOT_LONG_JUMP:
+    if status == Status.NOT_LONG_JUMP:
         out["distance"] = out["flight_distance"] = None  # not a long jump: no jump distance
     return out
 
@@ -181,7 +185,7 @@ class SimulationResult:
     @property
     def ok(self) -> bool:
         """True when the jump took off (and so has a distance)."""
-        return self.status == "takeoff"
+        return self.status == Status.TAKEOFF
 
     def save(self, folder: str | Path) -> Path:
         """Write the result folder (see module docstring) atomically; returns its path.
@@ -268,7 +272,7 @@ def check_consistent(folder, series: dict, summary, config: Config, manifest: di
     h = config.simulation.output_step
     if not (n - 2) * h <= t[-1] - t[0] + 1e-9 * h or (n - 1) * h < t[-1] - t[0] - 1e-9 * h:
         bad(f"{n} samples over {t[-1] - t[0]:.6g} s do not fit the config's output_step {h:g} s")
-    if summary["status"] == "takeoff":
+    if summary["status"] == Status.TAKEOFF:
         last = {"contact_time": t[-1], "takeoff_vx": series.get("vx", [np.nan])[-1],
                 "takeoff_vy": series.get("vy", [np.nan])[-1], "y_E": series.get("y", [np.nan])[-1]}
         for key, v in last.items():

@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .config import PARAM_KEYS, Config
-from .model import EVENT_NAMES, ModelStructure, build_model, takeoff_quantities
+from .model import ModelStructure, build_model, takeoff_quantities
 from .simulate import simulate
 
 QUANTITIES = ("distance", "takeoff_angle_deg", "energy_ratio", "contact_time")
@@ -34,11 +34,11 @@ QUANTITIES = ("distance", "takeoff_angle_deg", "energy_ratio", "contact_time")
 
 @lru_cache(maxsize=8)
 def _jump_function(structure: ModelStructure, rtol: float, atol: float, ending: str) -> ca.Function:
-    """(p, T) -> (y, g, dy/dp, dy/dT, dg/dp, dg/dT) for the given ending's event g."""
+    """(p, T) -> (y, g, dy/dp, dy/dT, dg/dp, dg/dT) for the model's take-off event ``ending``, g."""
     model = build_model(structure)
     P, T = ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("T")
     x0, zg = model.initial(P)
-    z0 = model._alg_solver(zg, ca.vertcat(x0, P))
+    z0 = model.consistent_z_function(zg, ca.vertcat(x0, P))
     # calc_ic on here (unlike simulate): the augmented sensitivity system needs consistent initial
     # derivatives, and without them IDAS's first steps fail at h ~ 1e-11.
     opts = {"abstol": atol, "reltol": rtol, "suppress_algebraic": True, "calc_ic": True,
@@ -46,8 +46,7 @@ def _jump_function(structure: ModelStructure, rtol: float, atol: float, ending: 
     integ = ca.integrator("contact_sens", "idas", model.dae_dict(time_scaled=True), 0.0, 1.0, opts)
     out = integ(x0=x0, z0=z0, p=ca.vertcat(P, T))
     xe, ze = out["xf"], out["zf"]
-    # the spring-mass release is the same first event as the tendon going slack
-    g = model.events(xe, ze, P)[0 if ending == "spring_release" else EVENT_NAMES.index(ending)]
+    g = model.events(xe, ze, P)[model.event_names.index(ending)]
     tq = takeoff_quantities(xe, P)
     e0 = takeoff_quantities(x0, P)["energy"]
     y = ca.vertcat(tq["distance"], tq["takeoff_angle_deg"], tq["energy"] / e0, T)

@@ -2,7 +2,7 @@
 
 IDAS in CasADi 3.8 ignores event functions, so events are found here: the DAE is integrated in short
 chunks (``_CHUNK`` steps of the detection grid), every grid point is checked for a sign change of the
-event functions (:data:`longjump_ocp.model.EVENT_NAMES`), and a crossing is located inside its grid
+event functions (the model's ``event_names``), and a crossing is located inside its grid
 step by a safeguarded Illinois iteration on the duration of a single IDAS step from the last grid
 point, to ``simulation.event_tol`` (default 1e-9 s). Chunks keep the integration from running far
 past the take-off, where the model is no longer valid (a straight knee makes 1/d blow up).
@@ -31,18 +31,7 @@ import numpy as np
 
 from .config import PARAM_KEYS, Config, ConfigError, check_controls
 from .console import solver_output_hidden
-from .model import (
-    EVENT_NAMES,
-    NOT_LONG_JUMP,
-    OUTPUT_NAMES,
-    QUAD_NAMES,
-    REASONS,
-    RELEASE,
-    ModelStructure,
-    build_model,
-    not_long_jump_reason,
-    takeoff_quantities,
-)
+from .model import ModelStructure, Status, build_model, not_long_jump_reason, takeoff_quantities
 from .results import EXTREMA, KNEE_PEAK_LIMIT, SimulationResult, extremum_score, phase_end_indices, summarize
 
 _CHUNK = 50  # grid steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
@@ -126,7 +115,10 @@ class _Run:
         self.first_int, self.chunk_int, self.step_int = _integrators(self.structure, sim.rtol, sim.atol)
         self.p = np.asarray(cfg.vector(), dtype=float)
         self.h, self.every = grid_step(sim.output_step)  # detection grid step [s]; output every n-th
-        self.min_knee = math.radians(sim.min_knee_angle)
+        self.floors = np.asarray(self.model.event_floors(sim), dtype=float)[:, None]
+        # the regular take-off event ends a contact only once it has been positive (the tendon
+        # or spring loaded): it starts at zero at touch-down
+        self.armed = self.model.event_names.index(self.model.takeoff_events[0])
 
     def p_at(self, t: float) -> np.ndarray:
         """The parameter vector in force from time ``t`` on (controls at their value there)."""
@@ -208,11 +200,10 @@ class _Run:
                                for k in range(0, m, _BLOCK)], axis=1)[:, :n]
 
     def event_values(self, pts: list[_Point]) -> np.ndarray:
-        """Event functions (rows: :data:`EVENT_NAMES`) at each point (columns); positive = contact."""
+        """Event functions (rows: the model's ``event_names``, less their floors from the
+        simulation settings) at each point (columns); positive = contact."""
         X, Z = _stack(pts)
-        G = self.evaluate(self.model.events, X, Z)
-        G[3] -= self.min_knee  # knee angle above its floor
-        return G
+        return self.evaluate(self.model.events, X, Z) - self.floors
 
     def series(self, pts: list[_Point]) -> dict:
         """The named time series (states, v_CE, outputs, quadratures) at ``pts``."""
@@ -220,19 +211,20 @@ class _Run:
         Y = self.evaluate(self.model.outputs, X, Z)
         out = {"t": np.array([p.t for p in pts])}
         out.update({n: X[i] for i, n in enumerate(self.model.state_names)})
-        out["v_CE"] = Z[0]
-        out.update({n: Y[i] for i, n in enumerate(OUTPUT_NAMES)})
-        Q = np.array([p.q for p in pts]).T
-        out.update({n: Q[i] for i, n in enumerate(QUAD_NAMES)})
+        out.update({n: Z[i] for i, n in enumerate(self.model.algebraic_names)})
+        out.update({n: Y[i] for i, n in enumerate(self.model.output_names)})
+        Q = np.array([p.q for p in pts]).T.reshape(len(self.model.quad_names), len(pts))
+        out.update({n: Q[i] for i, n in enumerate(self.model.quad_names)})
         return out
 
     def extrema_series(self, pts: list[_Point]) -> dict:
         """The series the summary extrema are taken from (and ``t``), at ``pts``: a light
         version of :meth:`series` for resampled brackets."""
         X, Z = _stack(pts)
+        names = _extrema_series(self.model)
         Y = self.evaluate(_extrema_outputs(self.model), X, Z)
         out = {"t": np.array([p.t for p in pts])}
-        out.update({n: Y[i] for i, n in enumerate(_EXTREMA_SERIES)})
+        out.update({n: Y[i] for i, n in enumerate(names)})
         return out
 
     def locate(self, a: _Point, g_a: float, which: int, b: _Point | None, g_b: float | None,
@@ -284,21 +276,30 @@ class _Run:
                 stale += 1
         else:
             if hi - lo > tol:
-                raise _StepFailed(f"the {EVENT_NAMES[which]} event was not located to simulation.event_tol "
-                                  f"= {self.cfg.simulation.event_tol:g} s in {_LOCATE_MAX_ITER} iterations")
+                raise _StepFailed(f"the {self.model.event_names[which]} event was not located to "
+                                  f"simulation.event_tol = {self.cfg.simulation.event_tol:g} s in "
+                                  f"{_LOCATE_MAX_ITER} iterations")
         if f_hi is None:
             return None
         return b if b is not None else self.step(a, hi)
 
 
-_EXTREMA_SERIES = tuple(dict.fromkeys([name for name, _, _ in EXTREMA.values()] + ["knee_angle"]))
+def _extrema_series(model) -> tuple[str, ...]:
+    """The outputs the summary extrema of ``model`` are taken from (and the knee angle, for the
+    peak force at a knee-extension ending), as far as the model has them."""
+    wanted = [name for name, _, _ in EXTREMA.values()] + ["knee_angle"]
+    return tuple(n for n in dict.fromkeys(wanted) if n in model.output_names)
+
+
+def _extrema(model) -> dict:
+    """The summary extrema (:data:`~longjump_ocp.results.EXTREMA`) whose series ``model`` has."""
+    return {k: v for k, v in EXTREMA.items() if v[0] in model.output_names}
 
 
 @lru_cache(maxsize=8)
 def _extrema_outputs(model) -> ca.Function:
-    """(x, z, p) -> the outputs :data:`_EXTREMA_SERIES` (a subset of ``model.outputs``)."""
-    return ca.Function("extrema", [model.x, model.z, model.p],
-                       [ca.vertcat(*[model.named[n] for n in _EXTREMA_SERIES])], ["x", "z", "p"], ["y"])
+    """(x, z, p) -> the outputs :func:`_extrema_series` (a subset of ``model.outputs``)."""
+    return model.outputs_of(_extrema_series(model))
 
 
 @lru_cache(maxsize=64)
@@ -320,15 +321,12 @@ def _idas_message(exc: Exception) -> str:
     return text[-1].split(":")[-1].strip() if text else "IDAS failed"
 
 
-# Lengthening faster than this (in v_max) puts F_CE within 0.25 % of its eccentric limit.
-_ECCENTRIC_U = 5.0
-
-
 def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     """Simulate the contact phase of one jump from touch-down to take-off.
 
     Returns a :class:`~longjump_ocp.results.SimulationResult`; ``result.status`` is ``"takeoff"``
-    (with ``result.ending`` ``"tendon_slack"`` or ``"knee_extension"``), ``"not_long_jump"`` (it
+    (with ``result.ending`` one of the model's ``takeoff_events``: ``"tendon_slack"`` or
+    ``"knee_extension"``, ``"spring_release"`` for the spring-mass model), ``"not_long_jump"`` (it
     left the ground, but backward or landing behind the foot: ending as for a take-off, no
     distance) or one of ``"no_takeoff"``, ``"knee_collapse"``, ``"hip_on_ground"``,
     ``"eccentric_limit"``, ``"integrator_failure"``, with a readable ``result.reason``. Only a
@@ -354,42 +352,44 @@ def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
     check_controls(cfg, controls)
     run = _Run(cfg, controls)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))
-    q0 = np.zeros(len(QUAD_NAMES))
+    q0 = np.zeros(len(run.model.quad_names))
     try:
         z0 = _col(run.model.consistent_z(z0, x0, run.p))
-    except RuntimeError:  # the rootfinder found no force equilibrium of the fibres at touch-down
-        return _assemble(run, [_Point(0.0, x0, z0, q0)], "integrator_failure", None,
-                         "no consistent fibre velocity at touch-down: the force equilibrium of the "
-                         "fibres has no solution the rootfinder could find")
+    except RuntimeError:  # the rootfinder found no solution of the algebraic equations at touch-down
+        return _assemble(run, [_Point(0.0, x0, z0, q0)], Status.INTEGRATOR_FAILURE, None,
+                         f"no consistent {', '.join(run.model.algebraic_names)} at touch-down: the "
+                         f"algebraic equations have no solution the rootfinder could find")
     points = [_Point(0.0, x0, z0, q0)]  # every detection grid point
     g_prev = run.event_values(points)[:, 0]
-    loaded = False  # the tendon-slack event is armed once the tendon has been stretched
+    names = run.model.event_names
+    loaded = False  # the regular take-off event is armed once it has been positive
     t_max = cfg.simulation.t_max
     while points[-1].t < t_max - 1e-12:
         new = run.chunk(points[-1])
-        G = run.event_values(new) if new else np.zeros((len(EVENT_NAMES), 0))
+        G = run.event_values(new) if new else np.zeros((len(names), 0))
         for k, pt in enumerate(new):
             g = G[:, k]
-            crossed = [i for i in range(len(EVENT_NAMES)) if g[i] <= 0 < g_prev[i] and (i or loaded)]
+            crossed = [i for i in range(len(names))
+                       if g[i] <= 0 < g_prev[i] and (i != run.armed or loaded)]
             if crossed:
                 a = points[-1]
                 try:
                     hits = [(run.locate(a, g_prev[i], i, pt, g[i], pt.t - a.t), i) for i in crossed]
                 except _StepFailed as exc:
-                    return _assemble(run, points, "integrator_failure", None,
+                    return _assemble(run, points, Status.INTEGRATOR_FAILURE, None,
                                      f"IDAS failed at t = {a.t * 1e3:.3f} ms: {exc}")
                 hits = [h for h in hits if h[0] is not None]
                 if hits:
                     end, which = min(hits, key=lambda h: h[0].t)
                     if end.t > t_max * (1 + 1e-12):  # the chunk ran past t_max: too late
                         return _no_takeoff(run, points)
-                    return _finish(run, points + [end], EVENT_NAMES[which])
-                return _assemble(run, points, "integrator_failure", None,
+                    return _finish(run, points + [end], names[which])
+                return _assemble(run, points, Status.INTEGRATOR_FAILURE, None,
                                  f"IDAS failed at t = {a.t * 1e3:.3f} ms while locating "
-                                 f"{', '.join(EVENT_NAMES[i] for i in crossed)}")
+                                 f"{', '.join(names[i] for i in crossed)}")
             if pt.t > t_max * (1 + 1e-12):  # nothing happened up to t_max
                 return _no_takeoff(run, points)
-            loaded = loaded or g[0] > 0
+            loaded = loaded or g[run.armed] > 0
             points.append(pt)
             g_prev = g
         if len(new) < _CHUNK:
@@ -400,53 +400,52 @@ def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
 def _no_takeoff(run: _Run, points: list[_Point]) -> SimulationResult:
     """No event up to simulation.t_max: the trajectory up to the last grid point before it."""
     t_max = run.cfg.simulation.t_max
-    return _assemble(run, points, "no_takeoff", None, REASONS["no_takeoff"].format(t_max=t_max))
+    return _assemble(run, points, Status.NO_TAKEOFF, None, Status.NO_TAKEOFF.explain(t_max=t_max))
 
 
 def _failed(run: _Run, points: list[_Point], g_prev: np.ndarray, loaded: bool) -> SimulationResult:
     """IDAS failed within the next grid step. An event may sit right at the failure (a
     singularity the event guards against); otherwise report the failure."""
     a = points[-1]
-    for i in range(len(EVENT_NAMES)):
-        if i or loaded:
+    for i, name in enumerate(run.model.event_names):
+        if i != run.armed or loaded:
             try:
                 end = run.locate(a, g_prev[i], i, None, None)
             except _StepFailed:
                 end = None
             if end is not None:
-                return _finish(run, points + [end], EVENT_NAMES[i])
-    u = a.z[0] / float(run.model.geometry_function(p=run.p)["v_max"])
-    if u > _ECCENTRIC_U:
-        return _assemble(run, points, "eccentric_limit", None, REASONS["eccentric_limit"].format(
-            t=a.t * 1e3, u=u))
+                return _finish(run, points + [end], name)
+    known = run.model.diagnose_failure(a.t, a.x, a.z, run.p)
+    if known is not None:
+        return _assemble(run, points, known[0], None, known[1])
     try:
         run.step(a, run.h)
         message = "IDAS failed"
     except _StepFailed as exc:
         message = str(exc)
-    return _assemble(run, points, "integrator_failure", None,
+    return _assemble(run, points, Status.INTEGRATOR_FAILURE, None,
                      f"IDAS failed at t = {a.t * 1e3:.3f} ms: {message}")
 
 
 def _finish(run: _Run, points: list[_Point], name: str) -> SimulationResult:
-    if name == "tendon_slack":
-        name = RELEASE[run.structure.kind]  # the first event: tendon slack, or the spring released
-    if name in ("tendon_slack", "spring_release", "knee_extension"):
+    """The result of a contact ended by the model's event ``name``."""
+    status = run.model.event(name).status
+    if status.takeoff:
         tq = {k: float(v) for k, v in takeoff_quantities(points[-1].x[:4], list(run.p)).items()}
         why = not_long_jump_reason(tq)
         if why is not None:
-            return _assemble(run, points, NOT_LONG_JUMP, name, why)
-        return _assemble(run, points, "takeoff", name, REASONS[name])
-    return _assemble(run, points, name, None,
-                     REASONS[name].format(floor=run.cfg.simulation.min_knee_angle))
+            return _assemble(run, points, Status.NOT_LONG_JUMP, status, why)
+        return _assemble(run, points, Status.TAKEOFF, status, status.reason)
+    return _assemble(run, points, status, None, status.explain(floor=run.cfg.simulation.min_knee_angle))
 
 
-def _assemble(run: _Run, points: list[_Point], status: str, ending: str | None, reason: str):
+def _assemble(run: _Run, points: list[_Point], status: Status, ending: Status | None, reason: str):
     """The result from every grid point up to the end: the summary over all of them (extrema and
     phase ends refined between them), the series on the output grid plus the final instant."""
     grid = run.series(points)
     refined = _refine_extrema(run, points, grid, ending)
-    refined.update(_refine_phase_ends(run, points, grid["v_CE"]))
+    if "v_CE" in grid:  # the fibre phases, for a model with a fibre velocity
+        refined.update(_refine_phase_ends(run, points, grid["v_CE"]))
     summary = summarize(grid, run.p, status, ending, reason, refined)
     keep = np.arange(len(points)) % run.every == 0
     keep[-1] = True  # the take-off (or the last instant reached)
@@ -460,7 +459,7 @@ def _refine_extrema(run: _Run, points: list[_Point], grid: dict, ending: str | N
     and narrowed ``_ZOOM_LEVELS`` times; the value [series unit] and instant [s] are those of the
     extreme sample of the last round. Where IDAS cannot resample, the best sample so far stands."""
     out, cache = {}, {}  # extrema in one bracket (F_MTC and eps_SE peak together) share its samples
-    for key, (_, _, time_key) in EXTREMA.items():
+    for key, (_, _, time_key) in _extrema(run.model).items():
         value, t = _zoom_max(run, points, grid, key, ending, cache)
         out[key] = value
         if time_key:
@@ -528,14 +527,15 @@ def _zoom_crossing(run: _Run, a: _Point, b: _Point, past) -> float:
     v_CE is IDAS's algebraic unknown, left out of its error test: near zero it scatters by ~1e-6
     m/s between calls. The sign change is found on IDAS's values and then checked (and moved) on
     v_CE solved from the accurately integrated state by Newton's method."""
-    solve = run.model._alg_solver
+    solve = run.model.consistent_z_function
+    iv = run.model.algebraic_names.index("v_CE")
 
     def v(pt: _Point) -> float:
-        return float(solve(pt.z, np.r_[pt.x, run.p]))
+        return float(np.asarray(solve(pt.z, np.r_[pt.x, run.p])).ravel()[iv])
 
     for _ in range(_CROSSING_LEVELS):
         pts = [a] + run.samples(a, b.t - a.t)
-        hit = np.nonzero(past(np.array([p.z[0] for p in pts])))[0]
+        hit = np.nonzero(past(np.array([p.z[iv] for p in pts])))[0]
         if len(hit) == 0 or hit[0] == 0:
             break  # IDAS stopped short of the crossing: keep the bracket
         k = int(hit[0])

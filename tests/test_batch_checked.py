@@ -21,10 +21,10 @@ from longjump_ocp.batch import (
     STATUS,
     TAKEOFF_CODES,
     BatchEngine,
-    elastic_energy_density,
     run_checked,
 )
 from longjump_ocp.config import PARAM_KEYS
+from longjump_ocp.laws import elastic_energy_density
 from longjump_ocp.model import NOT_LONG_JUMP, not_long_jump_reason
 from longjump_ocp.studies import ALPHA, Axis, Study, run_study
 
