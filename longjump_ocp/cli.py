@@ -109,13 +109,16 @@ def _jsonable(value):
     return value
 
 
-def _print_summary(summary: dict) -> None:
+def _print_summary(summary: dict, keys=None) -> None:
+    """The summary's main rows; ``keys``: the entries the jump's model has (default: all)."""
     print(f"status: {summary['status']} ({summary['reason']})")
     rows = [("distance", "m", 1), ("flight_distance", "m", 1), ("x_E", "m", 1),
             ("takeoff_angle_deg", "deg", 1), ("energy_ratio", "-", 1), ("energy_lost", "J", 1),
             ("peak_grf", "kN", 1e-3), ("peak_mtc_force", "kN", 1e-3), ("contact_time", "ms", 1e3),
             ("min_knee_angle", "deg", 1), ("max_tendon_strain", "%", 1e2), ("max_fibre_strain", "%", 1e2)]
     for key, unit, scale in rows:
+        if keys is not None and key not in keys:
+            continue  # the model has no such quantity (e.g. no tendon in the spring-mass model)
         v = summary.get(key)
         print(f"  {key:<20} {'-' if v is None else format(v * scale, '.4f'):>12} {unit}")
 
@@ -131,7 +134,7 @@ def _simulate(args) -> int:
     if args.json:
         print(json.dumps({k: _jsonable(v) for k, v in res.summary.items()}))
     else:
-        _print_summary(res.summary)
+        _print_summary(res.summary, res.summary_keys())
         if args.out:
             print(f"wrote {args.out}/ (summary.json, config.yaml, timeseries.csv/.npz, fig2a-fig4.png)")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF

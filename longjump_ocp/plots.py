@@ -41,6 +41,18 @@ PANEL_FIGSIZE = (16.0, 9.0)  # inches
 
 # Name of each saved file (without extension) and the function that draws it.
 _SAVED = ("fig2a", "fig2b", "fig3a", "fig3b", "fig4")
+#: The series each figure draws: a model without them (the spring-mass model has no muscle) has
+#: no such figure; :func:`save_figures` and :func:`figure_panel` leave it out.
+FIGURE_SERIES = {
+    "fig2a": ("t", "F_G", "F_MTC"), "fig2b": ("t", "eps_CE", "eps_SE"),
+    "fig3a": ("l_MTC", "l_CE", "l_SE", "F_MTC", "F_CE", "F_SE", "F_PE"), "fig3b": ("leg_length", "F_G"),
+    "fig4": ("t", "P_MTC", "P_CE", "P_SE", "P_PE"),
+}
+
+
+def available_figures(res) -> tuple[str, ...]:
+    """The figures (:data:`FIGURE_SERIES` names) whose series ``res`` has."""
+    return tuple(n for n, keys in FIGURE_SERIES.items() if all(k in res.series for k in keys))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -54,7 +66,7 @@ def _series(res, *keys):
     return tuple(np.asarray(res.series[k], dtype=float) for k in keys)
 
 
-def _figure_and_axes(ax):
+def figure_and_axes(ax):
     """A new single-axes figure when ``ax`` is None, else ``ax`` and the top-level figure it is in."""
     if ax is None:
         fig = Figure(figsize=SINGLE_FIGSIZE, layout="constrained")
@@ -167,7 +179,7 @@ def fig2a_forces(res, ax=None, annotate=True):
     Returns:
         The figure holding the axes.
     """
-    fig, ax = _figure_and_axes(ax)
+    fig, ax = figure_and_axes(ax)
     t, f_g, f_mtc = _series(res, "t", "F_G", "F_MTC")
     ax.plot(t * MS_PER_S, f_g * KN_PER_N, color=COLORS["F_G"], label="$F_G$ (ground)", gid="F_G")
     ax.plot(t * MS_PER_S, f_mtc * KN_PER_N, color=COLORS["MTC"], linestyle="--",
@@ -185,7 +197,7 @@ def fig2b_strains(res, ax=None):
 
     Plotted: time [ms] on x, strain [%] on y (series ``t`` [s], ``eps_CE``, ``eps_SE`` as fractions).
     """
-    fig, ax = _figure_and_axes(ax)
+    fig, ax = figure_and_axes(ax)
     t, eps_ce, eps_se = _series(res, "t", "eps_CE", "eps_SE")
     ax.plot(t * MS_PER_S, eps_ce * PERCENT, color=COLORS["CE"], label="CE (fibres)", gid="eps_CE")
     ax.plot(t * MS_PER_S, eps_se * PERCENT, color=COLORS["SE"], label="SE (tendon)", gid="eps_SE")
@@ -203,7 +215,7 @@ def fig3a_mtc_work_loops(res, ax=None):
     parallel with the fibres). Open circles mark the transitions between shortening and lengthening
     of each element's length (see :func:`transition_indices`).
     """
-    fig, ax = _figure_and_axes(ax)
+    fig, ax = figure_and_axes(ax)
     l_mtc, l_ce, l_se = _series(res, "l_MTC", "l_CE", "l_SE")
     f_mtc, f_ce, f_se, f_pe = _series(res, "F_MTC", "F_CE", "F_SE", "F_PE")
     loops = (("MTC", l_mtc, f_mtc), ("CE", l_ce, f_ce), ("SE", l_se, f_se), ("PE", l_ce, f_pe))
@@ -222,7 +234,7 @@ def fig3b_leg_work_loop(res, ax=None):
     Plotted: leg shortening ``leg_length[0] - leg_length`` [cm] on x, F_G [kN] on y. Open circles
     mark the transitions between shortening and lengthening of the leg.
     """
-    fig, ax = _figure_and_axes(ax)
+    fig, ax = figure_and_axes(ax)
     leg, f_g = _series(res, "leg_length", "F_G")
     _plot_loop(ax, (leg[0] - leg) * CM_PER_M, f_g * KN_PER_N, "F_G", "leg")
     _transition_legend_entry(ax)
@@ -238,7 +250,7 @@ def fig4_power(res, ax=None):
     Plotted: time [ms] on x, power [kW] on y (series ``P_MTC``, ``P_CE``, ``P_SE``, ``P_PE`` [W],
     positive = the element does work on the rest of the system, negative = it absorbs).
     """
-    fig, ax = _figure_and_axes(ax)
+    fig, ax = figure_and_axes(ax)
     t, = _series(res, "t")
     for name in ("MTC", "CE", "SE", "PE"):
         power, = _series(res, f"P_{name}")
@@ -275,11 +287,19 @@ def figure_panel(res):
     """
     fig = Figure(figsize=PANEL_FIGSIZE, layout="constrained")
     axes = fig.subplots(2, 3)
-    fig2a_forces(res, ax=axes[0, 0], annotate=False)  # the summary cell says it already
-    fig2b_strains(res, ax=axes[0, 1])
-    fig4_power(res, ax=axes[0, 2])
-    fig3a_mtc_work_loops(res, ax=axes[1, 0])
-    fig3b_leg_work_loop(res, ax=axes[1, 1])
+    have = available_figures(res)
+    cells = (("fig2a", axes[0, 0], lambda ax: fig2a_forces(res, ax=ax, annotate=False)),  # summary says it
+             ("fig2b", axes[0, 1], lambda ax: fig2b_strains(res, ax=ax)),
+             ("fig4", axes[0, 2], lambda ax: fig4_power(res, ax=ax)),
+             ("fig3a", axes[1, 0], lambda ax: fig3a_mtc_work_loops(res, ax=ax)),
+             ("fig3b", axes[1, 1], lambda ax: fig3b_leg_work_loop(res, ax=ax)))
+    for name, ax, draw in cells:
+        if name in have:
+            draw(ax)
+        else:  # the model has no such quantities: say so instead of an empty frame
+            ax.axis("off")
+            ax.text(0.5, 0.5, f"{name}: not available for this model", transform=ax.transAxes,
+                    ha="center", va="center", gid=f"{name}_unavailable")
     _summary_axes(axes[1, 2], res.summary)
     # The time series share one time axis, so that events line up by eye across them.
     axes[0, 1].sharex(axes[0, 0])
@@ -288,7 +308,8 @@ def figure_panel(res):
 
 
 def save_figures(res, folder, fmt="png", dpi=150):
-    """Write fig2a, fig2b, fig3a, fig3b and fig4 as ``<name>.<fmt>`` into ``folder``.
+    """Write fig2a, fig2b, fig3a, fig3b and fig4 as ``<name>.<fmt>`` into ``folder`` (those the
+    jump's model has the series for, :func:`available_figures`).
 
     Args:
         res: result with ``series`` and ``summary``.
@@ -304,7 +325,10 @@ def save_figures(res, folder, fmt="png", dpi=150):
     fmt = fmt.lstrip(".")
     drawers = (fig2a_forces, fig2b_strains, fig3a_mtc_work_loops, fig3b_leg_work_loop, fig4_power)
     paths = []
+    have = available_figures(res)
     for name, draw in zip(_SAVED, drawers, strict=True):
+        if name not in have:
+            continue
         path = folder / f"{name}.{fmt}"
         fig = draw(res)
         fig.savefig(path, format=fmt, dpi=dpi)

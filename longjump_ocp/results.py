@@ -48,6 +48,23 @@ SUMMARY_UNITS = {
 }
 
 
+#: The series each model-specific summary entry is computed from: a model without that output
+#: (the spring-mass model has no tendon, knee or fibres) has no such entry (None, not shown).
+SUMMARY_SOURCES = {
+    "peak_grf": "F_G", "peak_grf_time": "F_G", "peak_mtc_force": "F_MTC", "peak_mtc_force_time": "F_MTC",
+    "min_knee_angle": "knee_angle", "max_tendon_strain": "eps_SE", "max_fibre_strain": "eps_CE",
+    "fibre_shortening_until": "v_CE", "fibre_lengthening_until": "v_CE", "work_CE": "W_CE",
+    "work_SE": "W_SE", "work_PE": "W_PE", "work_MTC": "W_SE",
+}
+
+
+def summary_keys(series_names) -> tuple[str, ...]:
+    """The summary entries (:data:`SUMMARY_UNITS`) that mean something for a model whose series
+    (states, algebraic unknowns, outputs, quadratures) are ``series_names``."""
+    names = set(series_names)
+    return tuple(k for k in SUMMARY_UNITS if SUMMARY_SOURCES.get(k, "t") in names | {"t"})
+
+
 #: Knee angle [deg] beyond which F_G samples are left out of ``peak_grf`` at knee-extension endings.
 KNEE_PEAK_LIMIT = 178.0
 
@@ -181,6 +198,10 @@ class SimulationResult:
     @property
     def reason(self) -> str:
         return self.summary["reason"]
+
+    def summary_keys(self) -> tuple[str, ...]:
+        """The summary entries that mean something for this jump's model (:func:`summary_keys`)."""
+        return summary_keys(self.series)
 
     @property
     def ok(self) -> bool:

@@ -37,7 +37,7 @@ import numpy as np
 import yaml
 
 from . import folders
-from .batch import METHODS, OUTPUTS, STATUS, TAKEOFF_CODES, run_checked
+from .batch import METHODS, OUTPUTS, run_checked
 from .config import (
     PARAM_KEYS,
     Bounds,
@@ -55,6 +55,7 @@ from .config import (
     register_section,
     short,
 )
+from .model import STATUS, TAKEOFF_CODES
 from .results import versions
 
 #: The config section this layer reads (declared with the schema machinery).

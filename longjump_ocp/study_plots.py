@@ -28,8 +28,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
-from .batch import STATUS, TAKEOFF_CODES
-from .plots import _figure_and_axes
+from .model import TAKEOFF_CODES, from_code
+from .plots import figure_and_axes
 from .studies import ALPHA
 
 CONTOUR_FIGSIZE = (6.5, 5.0)  # inches
@@ -239,7 +239,7 @@ def alpha_opt_curve(res, ax=None) -> Figure:
     _require_grid(res, 2, "alpha_opt_curve")
     if res.study.x.key != ALPHA or not res.alpha_opt:
         raise ValueError(f"alpha_opt_curve needs a study with x = {ALPHA} and alpha_opt entries")
-    fig, ax = _figure_and_axes(ax)
+    fig, ax = figure_and_axes(ax)
     y, alpha, edge = _alpha_opt_points(res)
     ax.plot(y, alpha, color="black", marker="o", markerfacecolor="white", label="α_opt (refined)",
             gid="alpha_opt")
@@ -266,7 +266,7 @@ def line(res, quantity="distance", ax=None) -> Figure:
     shape = (xs.size,)
     z = _quantity(res, quantity, shape)
     mask = _no_takeoff(res, shape)
-    fig, ax = _figure_and_axes(ax)
+    fig, ax = figure_and_axes(ax)
     ax.plot(xs, z, color="black", marker="." if xs.size <= 50 else None, gid=quantity,
             label=_title(res, quantity))
     handles = []
@@ -326,7 +326,7 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
                         textcoords="offset points", ha="left" if p >= 0 else "right", va="center",
                         fontsize="small", gid=f"value {i}")
         else:
-            why = "baseline did not take off" if not took[0] else STATUS.get(int(status[i]), "?")
+            why = "baseline did not take off" if not took[0] else str(from_code(status[i]))
             text = "no take-off" if why == "no_takeoff" else f"no take-off ({why.replace('_', ' ')})"
             ax.annotate(text, (0, i - 1), ha="center", va="center", fontsize="small", color="0.3",
                         bbox={"facecolor": NO_TAKEOFF_FACE, "edgecolor": "0.6"},
