@@ -710,7 +710,9 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
         out["max_tendon_strain"][j] = np.nan if peak is None else peak
         out["reason"][j] = f"{s['reason']} (idas)"
         return
-    out["status"][j] = Status(s["status"]).code  # IDAS's own status (one vocabulary)
+    # IDAS's own status (one vocabulary); anything else is no answer the kernel can vouch for
+    known = s["status"] in Status.__members__.values()
+    out["status"][j] = Status(s["status"]).code if known else Status.UNRESOLVED.code
     out["reason"][j] = f"{s['reason']} (idas)"
 
 

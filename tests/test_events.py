@@ -59,10 +59,14 @@ def _assert_same_jump(s: dict, ref: dict) -> None:
     assert (s["status"], s["ending"]) == (ref["status"], ref["ending"])
     assert s["contact_time"] == pytest.approx(ref["contact_time"], abs=CONTACT_ABS)
     assert s["distance"] == pytest.approx(ref["distance"], rel=DISTANCE_REL)
-    for key in EXTREMA:
-        assert s[key] == pytest.approx(ref[key], rel=PEAK_REL, abs=1e-9), key
+    for key in EXTREMA:  # (None where the model has no such series: the same at every step)
+        assert (s[key] is None) == (ref[key] is None), key
+        if ref[key] is not None:
+            assert s[key] == pytest.approx(ref[key], rel=PEAK_REL, abs=1e-9), key
     for key in ("peak_grf_time", "peak_mtc_force_time"):
-        assert s[key] == pytest.approx(ref[key], abs=PEAK_TIME_ABS), key
+        assert (s[key] is None) == (ref[key] is None), key
+        if ref[key] is not None:
+            assert s[key] == pytest.approx(ref[key], abs=PEAK_TIME_ABS), key
     for key in ("fibre_shortening_until", "fibre_lengthening_until"):
         assert (s[key] is None) == (ref[key] is None), key
         if ref[key] is not None:

@@ -56,7 +56,7 @@ def test_spring_mass_conserves_energy():
     total = s["energy"] + 0.5 * k * (l0 - s["leg_length"]) ** 2
     assert np.max(np.abs(total - total[0])) < 1e-7 * total[0]
     assert res.summary["energy_ratio"] == pytest.approx(1.0, abs=1e-7)
-    assert np.allclose(s["W_SE"], s["energy"] - s["energy"][0], atol=1e-6 * total[0])
+    assert np.allclose(s["W_leg"], s["energy"] - s["energy"][0], atol=1e-6 * total[0])
 
 
 def test_spring_mass_batch_agrees_with_idas():

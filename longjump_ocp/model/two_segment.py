@@ -217,3 +217,9 @@ class TwoSegmentModel(Model):
             return -1 / G + 1e-12, laws.eccentric_limit(G, N) - 1e-12
 
         return StiffPart("l_CE", to_bounded, from_bounded, bounds)
+
+    @property
+    def _alg_solver(self) -> ca.Function:
+        """Old name of :attr:`consistent_z_function`, read only by the baseline kernel that
+        ``benchmarks/bench_batch.py`` loads from an old revision of ``batch.py``."""
+        return self.consistent_z_function
