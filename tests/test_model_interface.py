@@ -168,7 +168,8 @@ def test_studies_produce_enum_codes_only():
 def test_no_layer_outside_the_models_branches_on_the_model_kind():
     """The model kind is looked at only by the model registry (model/) and the config schema."""
     # (a study's kind, ``study.kind``, is something else)
-    pattern = re.compile(r"""[=!]=\s*["'](spring_mass|two_segment)["']|["'](spring_mass|two_segment)["']\s*[=!]=|"""
+    kinds = "(spring_mass|two_segment)"
+    pattern = re.compile(rf"""[=!]=\s*["']{kinds}["']|["']{kinds}["']\s*[=!]=|"""
                          r"""(structure|model)\.kind\b|\bcfg\.model\s*(==|!=|in\b)|\.model\]|"""
                          r"""RELEASE\[|isinstance\([^)]*(SpringMass|TwoSegment)Model""")
     offenders = []
