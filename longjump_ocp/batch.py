@@ -8,6 +8,10 @@ mechanics, diagonally implicit for the fibre. Every implicit stage solves the mo
 equation (force equilibrium) for v_CE with l_CE = base + h gamma v_CE, a scalar monotone equation,
 by Newton's method warm-started from the previous stage. Second order, A-stable in the fibre: with
 the default 1 ms step the distance agrees with IDAS to ~1e-4 relative on the paper's ranges.
+The kernel takes the split, the events, the energies and the mismatch from the model interface
+(``model.stiff``, ``event_records``, ``elastic_energy``, ``equilibrium_mismatch``): a model without a
+stiff part (the spring-mass model) is stepped by the explicit tableau alone, and each jump ends
+with the status of the model's event that crossed.
 
 The loop. One step is an SX function, expanded and compiled by CasADi's jit (gcc). A ``fold`` of
 ``CHUNK`` steps is wrapped in an MX function (so the loop stays a loop, not an inlined graph) and
@@ -408,7 +412,9 @@ class BatchEngine:
         (default: the engine's), unchecked: see :func:`run_checked` for results to rely on.
 
         Returns a dict of arrays: :data:`OUTPUTS` (NaN unless the jump took off), ``status``
-        (codes of :data:`STATUS`), ``max_tendon_strain`` (largest on the step grid) and the two
+        (codes of :data:`STATUS`), ``max_tendon_strain`` (the largest value on the step grid of the
+        model's regular take-off event function: the tendon strain; for the spring-mass model the
+        leg compression) and the two
         error indicators of every jump: ``energy_error`` (relative energy-balance defect at the
         end), ``force_mismatch`` (time-mean relative force mismatch) and ``local_error`` (sum of
         the mechanics' local error estimates), and ``steps``, the number of full steps before the
