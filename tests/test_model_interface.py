@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from longjump_ocp import load_config, simulate
-from longjump_ocp.batch import STATUS, BatchEngine, run_checked
+from longjump_ocp.batch import METHODS, STATUS, BatchEngine, run_checked
 from longjump_ocp.config import PARAM_KEYS, Config
 from longjump_ocp.model import (
     CODE,
@@ -147,6 +147,9 @@ def test_every_status_simulate_and_run_checked_produce_is_an_enum_member_with_it
     out = run_checked(cfg, np.array([cfg.vector()]).T)
     kernel = from_code(out["status"][0])
     assert kernel == (s["ending"] if status == Status.TAKEOFF else status)
+    if METHODS[int(out["method"][0])] != "idas":  # the kernel's reason is the enum's text
+        sim = cfg.simulation
+        assert out["reason"][0].startswith(kernel.explain(floor=sim.min_knee_angle, t_max=sim.t_max) + " (")
     _PRODUCED.add(status if status != Status.TAKEOFF else s["ending"])
 
 
