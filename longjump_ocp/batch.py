@@ -206,7 +206,9 @@ class BatchEngine:
         v_scale = ca.sqrt(s.p[pi("touchdown.speed")] ** 2 + s.p[pi("touchdown.vertical_speed")] ** 2)
         l_scale = 2 * s.p[pi("body.segment_length")]
         local = (ca.fabs(dy[0]) + ca.fabs(dy[1])) / l_scale + (ca.fabs(dy[2]) + ca.fabs(dy[3])) / v_scale
-        return ca.Function("imex_step", [s.x, s.z, s.p, s.h], [x1, z1, work, local],
+        # (common subexpressions: the model's callables recompute derived constants such as v_max)
+        outs = ca.cse([ca.SX(x1), ca.SX(z1), ca.SX(work), ca.SX(local)])
+        return ca.Function("imex_step", [s.x, s.z, s.p, s.h], outs,
                            ["x", "z", "p", "h"], ["xf", "zf", "wf", "ef"])
 
     def _join(self, y, l_stiff):
