@@ -29,7 +29,12 @@ A model (a subclass of :class:`Model`) provides
   :meth:`equilibrium_mismatch` (relative residual of ``alg``, 0 without algebraic unknowns), and
   :meth:`diagnose_failure` (why an integrator fails at a state, where the model knows);
 - for the batch kernel's IMEX step: ``stiff`` (a :class:`StiffPart`, or None for a model
-  integrated explicitly).
+  integrated explicitly; its state is never one of the first four).
+
+A new model subclasses :class:`Model`, sets the class attributes (``name``, the names, the
+``event_records``), implements ``_build`` and ``elastic_energy``, and is added to
+``longjump_ocp.model.MODELS``; every layer then takes it as it is (``tests/test_model_interface.py``
+checks the interface for every registered model).
 """
 
 from __future__ import annotations
