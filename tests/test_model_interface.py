@@ -183,8 +183,6 @@ def test_no_layer_outside_the_models_branches_on_the_model_kind():
         for i, line in enumerate(path.read_text().splitlines(), 1):
             if pattern.search(line):
                 offenders.append(f"{rel}:{i}: {line.strip()}")
-    # the collocation and optimisation layers are being rebuilt on the interface elsewhere
-    offenders = [o for o in offenders if not o.startswith(("collocation.py", "optimize.py"))]
     assert not offenders, "\n".join(offenders)
 
 

@@ -231,7 +231,7 @@ def test_the_nlp_is_laid_out_as_its_layout_says(overrides, controls, degree):
     assert tr.w.shape[0] == lay.nw and tr.g.shape[0] == lay.ng
     sim = simulate(cfg)
     w = tr.guess_from([cfg.get(ALPHA)], sim.summary["contact_time"], sim.series,
-                      np.linspace(0.1, 0.9, len(sim.series["t"])), [c.guess for c in problem.controls])
+                      [np.linspace(0.1, 0.9, len(sim.series["t"]))], [c.guess for c in problem.controls])
     w = w + 1e-3 * np.sin(np.arange(lay.nw))  # off the guess: every residual is nonzero
     p = np.asarray(cfg.vector())
     g = np.asarray(ca.Function("g", [tr.w, tr.p_nlp], [tr.g])(w, p)).ravel()
@@ -260,7 +260,7 @@ def test_the_nlp_is_laid_out_as_its_layout_says(overrides, controls, degree):
     for c in problem.controls:
         assert np.all(lo["controls"][c.key] == c.lower) and np.all(hi["controls"][c.key] == c.upper)
     G = cfg.muscle.hill_constant
-    f_lo = lo[tr.z_name].reshape(5, degree + 1)
+    f_lo = lo["f_CE"].reshape(5, degree + 1)
     assert np.all(np.isnan(f_lo[:, 0])) and np.allclose(f_lo[:, 1:], -1 / G + 1e-6)
     assert np.all(np.isinf(lo["X"])) and np.all(np.isinf(lo["XN"]))
     assert np.all(lbg[lay.g["path"]][..., 3] == problem.min_fibre_strain)

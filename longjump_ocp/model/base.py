@@ -158,6 +158,17 @@ class Model:
         for a reason the model knows (e.g. its algebraic equation losing its solution), else None."""
         return None
 
+    # ------------------------------------------------------------------ for the collocation layer
+    def algebraic_range(self, cfg: Config) -> tuple[float, float] | None:
+        """Bounds (lower, upper) of every algebraic unknown in an NLP for ``cfg``'s values, or None
+        (free)."""
+        return None
+
+    def algebraic_series(self, series: dict, cfg: Config):
+        """The algebraic unknowns (nz, len(t)) along a simulated trajectory ``series`` (the
+        :class:`~longjump_ocp.results.SimulationResult` series) in this structure's formulation."""
+        return [series[name] for name in self.algebraic_names]
+
     # ------------------------------------------------------------------ derived, shared
     #: The position of a config key in ``p`` (:data:`~longjump_ocp.config.PARAM_KEYS`).
     param_index = staticmethod(PARAM_KEYS.index)

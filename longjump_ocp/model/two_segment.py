@@ -22,7 +22,7 @@ import math
 import casadi as ca
 
 from .. import laws
-from ..config import muscle_geometry
+from ..config import Config, muscle_geometry
 from .base import Event, Model, StiffPart
 from .status import Status
 
@@ -49,6 +49,9 @@ KNEE_EXTENSION_GAP = 1e-9
 _MAX_RATIO = 1 - KNEE_EXTENSION_GAP
 #: Lengthening faster than this (in v_max) puts F_CE within 0.25 % of its eccentric limit.
 ECCENTRIC_U = 5.0
+#: In the force form, the fibre-force unknown is kept this far [F_max] inside the open range of the
+#: force-velocity law, (-1/G, N + (N - 1)/(7.56 G)), where its inverse (the fibre velocity) is finite.
+FORCE_MARGIN = 1e-6
 
 
 class TwoSegmentModel(Model):
@@ -71,6 +74,11 @@ class TwoSegmentModel(Model):
         Event("knee_collapse", "knee angle [rad] above simulation.min_knee_angle", Status.KNEE_COLLAPSE,
               floor="min_knee_angle", floor_scale=math.pi / 180),
     )
+
+    def __init__(self, structure):
+        if structure.algebraic == "force":  # the unknown is then f = F_CE / (F_max f_L)
+            self.algebraic_names = ("f_CE",)
+        super().__init__(structure)
 
     def _state_names(self) -> tuple[str, ...]:
         return STATE_NAMES + (("a",) if self.structure.activation else ())
@@ -194,6 +202,24 @@ class TwoSegmentModel(Model):
         if u > ECCENTRIC_U:
             return Status.ECCENTRIC_LIMIT, Status.ECCENTRIC_LIMIT.explain(t=t * 1e3, u=u)
         return None
+
+    def algebraic_range(self, cfg: Config) -> tuple[float, float] | None:
+        """The force form's f within the open range of the force-velocity law,
+        (-1/G, N + (N - 1)/(7.56 G)), kept :data:`FORCE_MARGIN` inside it (the inverse law is
+        singular at both ends); the velocity form's v_CE is free."""
+        if self.structure.algebraic != "force":
+            return None
+        G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
+        return laws.concentric_limit(G) + FORCE_MARGIN, laws.eccentric_limit(G, N) - FORCE_MARGIN
+
+    def algebraic_series(self, series: dict, cfg: Config):
+        """v_CE, or in the force form f = F_CE / (F_max f_L), along a simulated trajectory."""
+        if self.structure.algebraic != "force":
+            return [series["v_CE"]]
+        m = cfg.muscle
+        f_l = (laws.force_length_factor(series["l_CE"], m.optimal_length_ratio * cfg.geometry.l_f,
+                                        m.force_length_width) if m.force_length else 1.0)
+        return [series["F_CE"] / (cfg.geometry.F_max * f_l)]
 
     @property
     def stiff(self) -> StiffPart | None:

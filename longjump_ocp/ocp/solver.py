@@ -26,22 +26,18 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .. import laws
 from ..config import PARAM_KEYS, Config
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
 from ..simulate import simulate
 from .problem import Problem
 from .settings import Settings
 from .solution import Attempt, OptimizationResult, failed_summary
-from .transcription import Mesh, Transcription, takeoff_events
+from .transcription import Mesh, Transcription
 
 #: IPOPT options of the warm-started free problem: keep the square problem's primal-dual point
 #: (bound pushes this small leave it where it is) and start the barrier near its end.
 WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
               "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-6}
-#: The fibre-force unknown is kept this far [F_max] inside the open range of the force-velocity
-#: law, (-1/G, N + (N - 1)/(7.56 G)), where its inverse (the fibre velocity) is finite.
-FORCE_MARGIN = 1e-6
 
 
 def mesh_of(settings: Settings, intervals: int | None = None) -> Mesh:
@@ -79,22 +75,14 @@ def violation(g, lbg, ubg) -> float:
 
 def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
     """(lbw, ubw, lbg, ubg) of the problem's NLP: decisions in [0, 1], controls in their range, the
-    path limits, and the fibre force variable within the open range of the force-velocity law."""
+    path limits (those of them the model has), and the algebraic unknowns within the model's range
+    (the fibre force within the open range of the force-velocity law)."""
     min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
-    G, N = cfg.muscle.hill_constant, cfg.muscle.eccentric_enhancement
-    return tr.bounds([0.0, 0.0, min_knee, problem.min_fibre_strain],
-                     [problem.max_tendon_strain, np.inf, 180.0, problem.max_fibre_strain],
+    return tr.bounds({"tendon_strain": (0.0, problem.max_tendon_strain), "knee_gap": (0.0, np.inf),
+                      "knee_angle_deg": (min_knee, 180.0),
+                      "fibre_strain": (problem.min_fibre_strain, problem.max_fibre_strain)},
                      control_ranges=[(c.lower, c.upper) for c in problem.controls],
-                     z_range=(laws.concentric_limit(G) + FORCE_MARGIN,
-                              laws.eccentric_limit(G, N) - FORCE_MARGIN))
-
-
-def fibre_force_guess(sim, cfg: Config) -> np.ndarray:
-    """The collocation's algebraic unknown f = F_CE / (F_max f_L) along a simulated trajectory."""
-    m = cfg.muscle
-    f_l = (laws.force_length_factor(sim.series["l_CE"], m.optimal_length_ratio * cfg.geometry.l_f,
-                                    m.force_length_width) if m.force_length else 1.0)
-    return sim.series["F_CE"] / (cfg.geometry.F_max * f_l)
+                     z_range=tr.model.algebraic_range(cfg))
 
 
 def _failed(guess, ending, why, iters, g, lbg, ubg, t0) -> Attempt:
@@ -123,7 +111,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
 
     lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
     u0 = [c.guess for c in problem.controls]
-    w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series, fibre_force_guess(sim, cfg), u0)
+    w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series,
+                       tr.model.algebraic_series(sim.series, cfg), u0)
     p = np.asarray(cfg.vector())
 
     iters = 0
@@ -216,7 +205,7 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals."""
     t0 = time.perf_counter()
     s = problem.settings
-    endings = takeoff_events(build_model(ModelStructure.from_config(cfg)))
+    endings = build_model(ModelStructure.from_config(cfg)).takeoff_events
     attempts = []
     for guess in _guesses(cfg, problem):
         a = solve_start(cfg, problem, guess)
@@ -268,5 +257,5 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
     traj = tr.unpack(best.w)
     return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,
-                              collocation={"t": traj["t"], "X": traj["X"], tr.z_name: traj[tr.z_name],
-                                           "T": traj["T"]})
+                              collocation={"t": traj["t"], "X": traj["X"], "T": traj["T"],
+                                           **{z: traj[z] for z in tr.model.algebraic_names}})

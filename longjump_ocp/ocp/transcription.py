@@ -23,17 +23,14 @@ parametric sensitivity with respect to its parameter.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from ..config import PARAM_KEYS
-from ..model import EVENT_NAMES, RELEASE, ModelStructure, build_model, takeoff_quantities
+from ..model import ModelStructure, build_model, takeoff_quantities
 
-#: Path constraints at every collocation point, each bounded [lower, upper] by the problem.
-PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
 #: In the NLP, full knee extension means 1 - l_leg/(2l) = KNEE_GAP (knee at ~179.5 deg), and the gap
 #: stays at least this large along the path. Closer to 180 deg, d = l cos(phi/2) -> 0 makes
 #: F_G = r F_SE / d singular, and the collocation polynomial of the last interval can turn that
@@ -44,20 +41,30 @@ KNEE_GAP = 1e-5
 CONTACT_TIME_RANGE = (0.005, 0.6)
 
 
-# --------------------------------------------------------------------------- model adapter
-# ADAPTER (to be swapped at merge for the model interface's ``model.takeoff_events`` and
-# ``model.event_expression(name)``): the take-off events of today's model, derived from its kind.
+# --------------------------------------------------------------------------- path constraints
 
-def takeoff_events(model) -> tuple[str, ...]:
-    """The names of the events that end a contact with a take-off, the regular one first."""
-    first = RELEASE[model.structure.kind]
-    return ("tendon_slack", "knee_extension") if first == "tendon_slack" else (first,)
+#: Path constraints at the collocation points, each bounded [lower, upper] by the problem; a model
+#: gets those of them it has (:func:`path_sources`).
+PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
+#: Where each path quantity comes from: ("event", name) or ("output", name); "takeoff" stands for
+#: the model's regular take-off event (the tendon strain, or a spring's compression), which is
+#: positive while the leg is loaded.
+PATH_SOURCE = {"tendon_strain": ("event", "takeoff"), "knee_gap": ("event", "knee_extension"),
+               "knee_angle_deg": ("output", "knee_angle"), "fibre_strain": ("output", "eps_CE")}
 
 
-def event_expression(model, name: str, x, z, p):
-    """The value of the event ``name`` at (x, z, p): positive during contact, zero at the event."""
-    index = 0 if name == RELEASE[model.structure.kind] else EVENT_NAMES.index(name)
-    return model.events(x, z, p)[index]
+def path_sources(model) -> dict[str, object]:
+    """{path name: SX expression of (x, z, p)} for the entries of :data:`PATH` that ``model`` has."""
+    out = {}
+    for name in PATH:
+        kind, source = PATH_SOURCE[name]
+        if kind == "event":
+            source = model.takeoff_events[0] if source == "takeoff" else source
+            if source in model.event_names:
+                out[name] = model.event_expression(source)
+        elif source in model.output_names:
+            out[name] = model.output_expression(source)
+    return out
 
 
 #: Every take-off event any model has (the problem parser checks ``ending`` against these; the
@@ -244,7 +251,7 @@ class Transcription:
     def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh,
                  ranges: tuple[tuple[float, float], ...], controls: tuple[str, ...] = ()):
         self.model = build_model(structure)
-        endings = takeoff_events(self.model)
+        endings = self.model.takeoff_events
         if ending not in endings:
             raise ValueError(f"ending {ending!r}: must be one of {endings}")
         self.structure, self.keys, self.ending, self.mesh = structure, tuple(keys), ending, mesh
@@ -252,8 +259,10 @@ class Transcription:
         self.lower = np.array([r[0] for r in ranges], dtype=float)
         self.span = np.array([r[1] - r[0] for r in ranges], dtype=float)
         self.nx = self.model.nx  # differential states (5; 6 with activation dynamics)
+        self.path_exprs = path_sources(self.model)
+        self.path = tuple(self.path_exprs)  # the path constraints of this model, order of PATH
         self.layout = Layout(len(self.keys), len(self.controls), mesh.intervals, mesh.degree, self.nx,
-                             self.model.nz, len(PATH))
+                             self.model.nz, len(self.path))
         self._build()
 
     @property
@@ -289,13 +298,9 @@ class Transcription:
         hk = ca.MX.sym("h")
         pk = ca.MX.sym("pk", len(PARAM_KEYS))
         ode, alg = m.dae_function.map(d)(Xc, Zc, ca.repmat(pk, 1, d))
-        ev = m.events.map(d)(Xc, Zc, ca.repmat(pk, 1, d))
+        path_fn = ca.Function("path", [m.x, m.z, m.p], [ca.vertcat(*self.path_exprs.values())])
+        path = path_fn.map(d)(Xc, Zc, ca.repmat(pk, 1, d))
         colloc = ca.horzcat(Xk, Xc) @ C - hk * ode
-        geo_lf = m.geometry_function(pk)[list(vars(m.geometry)).index("l_f")]
-        l_ce = Xc[m.state_names.index("l_CE"), :]
-        event = {name: ev[EVENT_NAMES.index(name), :] for name in EVENT_NAMES}
-        path = ca.vertcat(event["tendon_slack"], event["knee_extension"],
-                          event["knee_collapse"] * 180 / math.pi, (l_ce - geo_lf) / geo_lf)
         # the column-major vec of (collocation; algebraic; path) x d is G_SPEC's order per interval
         g_int = ca.vec(ca.vertcat(colloc, alg, path))
         x_end = ca.horzcat(Xk, Xc) @ D
@@ -315,7 +320,8 @@ class Transcription:
             gk, xe = interval(at("X", k), xc, zc, T * frac[k], pk_k)
             nxt = at("X", k + 1) if k + 1 < N else XN
             g_parts += [gk, nxt - xe]
-        ending = event_expression(m, self.ending, XN, 0, p)
+        ending = ca.Function("ending", [m.x, m.z, m.p], [m.event_expression(self.ending)])(
+            XN, ca.DM.zeros(m.nz), p)  # (take-off events do not depend on z)
         g_parts.append(ending - KNEE_GAP if self.ending == "knee_extension" else ending)
         self.w, self.g = W, ca.vertcat(*g_parts)
         if self.g.shape[0] != lay.ng:
@@ -336,14 +342,20 @@ class Transcription:
         """The NLP's scaled s -> decision values in config units."""
         return self.lower + self.span * np.asarray(s, dtype=float)
 
-    def bounds(self, path_lo, path_hi, T_range=CONTACT_TIME_RANGE, control_ranges=(), z_range=None):
+    def bounds(self, path_ranges: dict, T_range=CONTACT_TIME_RANGE, control_ranges=(), z_range=None):
         """(lbw, ubw, lbg, ubg): s in [0, 1], T in ``T_range`` [s], each control within its own
         ``(lower, upper)`` of ``control_ranges`` (one pair per control key, in the order of
-        ``controls``), Z within ``z_range`` (None: free), path-constraint bounds per ``PATH`` (the
-        knee-gap lower bound is raised to at least KNEE_GAP)."""
+        ``controls``), Z within ``z_range`` (None: free), and each path constraint of the model
+        within its ``path_ranges[name] = (lower, upper)`` (names of :data:`PATH`; the knee-gap lower
+        bound is raised to at least KNEE_GAP)."""
         lay = self.layout
-        path_lo = np.array(path_lo, dtype=float)
-        path_lo[PATH.index("knee_gap")] = max(path_lo[PATH.index("knee_gap")], KNEE_GAP)
+        missing = [name for name in self.path if name not in path_ranges]
+        if missing:
+            raise ValueError(f"no range for the path constraint {missing[0]!r}")
+        path_lo = np.array([path_ranges[name][0] for name in self.path], dtype=float)
+        path_hi = np.array([path_ranges[name][1] for name in self.path], dtype=float)
+        if "knee_gap" in self.path:
+            path_lo[self.path.index("knee_gap")] = max(path_lo[self.path.index("knee_gap")], KNEE_GAP)
         lbw, ubw = np.full(lay.nw, -np.inf), np.full(lay.nw, np.inf)
         lbw[lay.w["theta"]], ubw[lay.w["theta"]] = 0.0, 1.0
         lbw[lay.w["T"]], ubw[lay.w["T"]] = T_range
@@ -360,7 +372,7 @@ class Transcription:
         # makes an equality (tendon strain >= 0, or knee gap >= KNEE_GAP) would duplicate the
         # terminal constraint; dropping it keeps the active constraints independent (a singular
         # KKT matrix otherwise makes the parametric sensitivities fail).
-        lbg[lay.g["path"][-1, -1, PATH.index(ENDING_PATH[self.ending])]] = -np.inf
+        lbg[lay.g["path"][-1, -1, self.path.index(ENDING_PATH[self.ending])]] = -np.inf
         return lbw, ubw, lbg, ubg
 
     def times(self, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -371,7 +383,7 @@ class Transcription:
 
     def guess_from(self, theta, T, series, z, control_values=()) -> np.ndarray:
         """Initial guess from a simulated trajectory (``series`` with t and the states) and the
-        algebraic unknown ``z`` on the same times, interpolated onto the collocation times of
+        algebraic unknowns ``z`` (nz series) on the same times, interpolated onto the collocation times of
         contact time ``T``; each control at its ``control_values`` entry on every interval."""
         lay = self.layout
         starts, tc = self.times(T)
@@ -384,17 +396,14 @@ class Transcription:
         w[lay.w["controls"]] = np.asarray(control_values, dtype=float)
         w[lay.w["X"]], w[lay.w["XN"]] = at(starts[:-1]), at(starts[-1])
         w[lay.w["Xc"]] = at(tc)
-        w[lay.w["Z"]] = np.interp(tc, series["t"], z)[..., None]
+        if self.model.nz:
+            w[lay.w["Z"]] = np.stack([np.interp(tc, series["t"], zi) for zi in z], -1)
         return w
-
-    @property
-    def z_name(self) -> str:
-        """The name of the algebraic unknown Z (the force formulation's f_CE = F_CE/(F_max f_L))."""
-        return "f_CE" if self.structure.algebraic == "force" else "v_CE"
 
     def unpack(self, w: np.ndarray) -> dict:
         """θ, T and the trajectory: times [s], states X (n_x, N (d + 1)) at the interval starts and
-        collocation points, the algebraic unknown (named :attr:`z_name`; NaN at interval starts),
+        collocation points, each algebraic unknown by the model's name for it (the force form's
+        f_CE = F_CE/(F_max f_L); NaN at interval starts),
         the take-off state, the knots and the controls per interval by key."""
         lay = self.layout
         w = np.asarray(w).ravel()
@@ -403,8 +412,9 @@ class Transcription:
         starts, tc = self.times(T)
         t = np.concatenate([starts[:-1, None], tc], axis=1).ravel()
         X = np.concatenate([w[lay.w["X"]][:, None, :], w[lay.w["Xc"]]], axis=1).reshape(N * (d + 1), -1)
-        Z = np.concatenate([np.full((N, 1), np.nan), w[lay.w["Z"]][..., 0]], axis=1).ravel()
+        Z = {name: np.concatenate([np.full((N, 1), np.nan), w[lay.w["Z"]][..., i]], axis=1).ravel()
+             for i, name in enumerate(self.model.algebraic_names)}
         u = w[lay.w["controls"]]
-        return {"theta": self.unscaled(w[lay.w["theta"]]), "T": T, "t": t, "X": X.T, self.z_name: Z,
+        return {"theta": self.unscaled(w[lay.w["theta"]]), "T": T, "t": t, "X": X.T, **Z,
                 "XN": w[lay.w["XN"]], "knots": starts,
                 "controls": {key: u[:, c] for c, key in enumerate(self.controls)}}
