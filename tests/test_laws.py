@@ -488,3 +488,31 @@ def test_force_form_of_the_model_matches_the_velocity_form():
         ode_f, alg_f = (np.asarray(a).ravel() for a in force.dae_function(x, f, p))
         np.testing.assert_allclose(ode_f, ode_v, rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(alg_f, alg_v, rtol=1e-10, atol=1e-12)
+
+
+def test_the_laws_are_coded_only_in_laws_py():
+    """The force-velocity constants (7.56), the force-length law (ln 0.05) and the limits of the
+    force-velocity law are written only in laws.py (in code: text may quote them); every other
+    module calls it."""
+    import io
+    import re
+    import tokenize
+    from pathlib import Path
+
+    package = Path(__file__).parent.parent / "longjump_ocp"
+    law = re.compile(r"7\.56|log \( 0\.05 \)|- 1 / G\b|\( N - 1 \)")
+    text = {tokenize.STRING, tokenize.COMMENT, tokenize.NL, tokenize.NEWLINE,
+            *(getattr(tokenize, n) for n in ("FSTRING_START", "FSTRING_MIDDLE", "FSTRING_END")
+              if hasattr(tokenize, n))}
+    offenders = []
+    for path in sorted(package.rglob("*.py")):
+        if path.name == "laws.py":
+            continue
+        lines: dict[int, list[str]] = {}
+        for tok in tokenize.generate_tokens(io.StringIO(path.read_text()).readline):
+            if tok.type not in text:
+                lines.setdefault(tok.start[0], []).append(tok.string)
+        offenders += [f"{path.relative_to(package)}:{n}: {' '.join(toks)}" for n, toks in lines.items()
+                      if law.search(" ".join(toks))]
+    assert not offenders, "\n".join(offenders)
+    assert law.search(" ".join(["return", "-", "1", "/", "G"]))  # the pattern finds a re-coded limit

@@ -240,7 +240,7 @@ class TwoSegmentModel(Model):
 
         def bounds(p):
             G, N = hill(p)
-            return -1 / G + 1e-12, laws.eccentric_limit(G, N) - 1e-12
+            return laws.concentric_limit(G) + 1e-12, laws.eccentric_limit(G, N) - 1e-12
 
         return StiffPart("l_CE", to_bounded, from_bounded, bounds)
 
