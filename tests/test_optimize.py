@@ -428,3 +428,13 @@ def test_sensitivities_of_a_loaded_optimum_equal_those_of_the_solved_one(techniq
     loaded = OptimizationResult.load(res.save(tmp_path / "opt"))
     a, b = optimum_sensitivities(cfg, problem, res), optimum_sensitivities(cfg, loaded.problem, loaded)
     assert a == b
+
+
+def test_the_layout_in_the_docs_is_the_layout():
+    """docs/architecture.md shows the NLP layout; it must be the one the code builds."""
+    import textwrap
+
+    from longjump_ocp.ocp.transcription import Layout
+
+    docs = (Path(__file__).parent.parent / "docs" / "architecture.md").read_text()
+    assert textwrap.dedent(Layout.describe()) in docs

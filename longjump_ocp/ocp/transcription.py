@@ -5,12 +5,16 @@ contact time T (time scaling); on each, the states are polynomials of degree d t
 interval start and d Radau points, and the model's DAE (the same CasADi expressions IDAS integrates)
 holds at the Radau points. The touch-down state is the model's function of the parameters, so the
 decision parameters (angle of attack, knee angle, muscle design: any numeric config key) enter
-through it and through the dynamics. The algebraic unknown Z is the normalised fibre force
-f = F_CE / (F_max f_L) (the model's force formulation: bounded and well conditioned where v_CE is not).
+through it and through the dynamics. Everything model-specific comes through the model interface
+(:mod:`longjump_ocp.model.base`): its states, its algebraic unknowns (for the two-segment model the
+normalised fibre force f_CE = F_CE / (F_max f_L) of its force formulation, bounded and well
+conditioned where v_CE is not; the spring-mass model has none), its take-off events (the endings)
+and the path constraints of :data:`PATH` that it has.
 
-The NLP's vectors, as :class:`Layout` lays them out (nθ decisions, n_u controls, n_x states: 5, or 6
-with activation dynamics, n_z = 1 algebraic unknown, n_path path constraints; this text is
-:meth:`Layout.describe`, and a test holds the two equal)::
+The NLP's vectors, as :class:`Layout` lays them out (nθ decisions, n_u controls, n_x states: 5 for
+the two-segment model, 6 with activation dynamics, 4 for the spring-mass model; n_z algebraic
+unknowns; n_path path constraints; this text is :meth:`Layout.describe`, and a test holds the two
+equal)::
 
 {layout}
 
@@ -102,10 +106,10 @@ W_SPEC = (
     Part("T", "1", "T: contact time [s]"),
     Loop("k", 0, "N", (Part("controls", "n_u", "U_k: the controls on interval k, order of ``controls``"),)),
     Loop("k", 0, "N", (
-        Part("X", "n_x", "X_k: state at the start of interval k (x, y, vx, vy, l_CE[, a])"),
+        Part("X", "n_x", "X_k: state at the start of interval k (the model's states)"),
         Loop("j", 1, "d", (
             Part("Xc", "n_x", "X_kj: state at Radau point j"),
-            Part("Z", "n_z", "Z_kj: fibre force f = F_CE / (F_max f_L) at Radau point j"),
+            Part("Z", "n_z", "Z_kj: algebraic unknowns at Radau point j (the fibre force f_CE)"),
         )),
     )),
     Part("XN", "n_x", "X_N: state at take-off"),
@@ -116,12 +120,12 @@ G_SPEC = (
     Loop("k", 0, "N", (
         Loop("j", 1, "d", (
             Part("collocation", "n_x", "sum_i C_ij X_ki - h_k f(X_kj, Z_kj, p), = 0"),
-            Part("algebraic", "n_z", "force equilibrium at X_kj, Z_kj, = 0"),
-            Part("path", "n_path", "path constraints at X_kj (``PATH``), bounded"),
+            Part("algebraic", "n_z", "the model's algebraic equations at X_kj, Z_kj, = 0"),
+            Part("path", "n_path", "the model's path constraints at X_kj (of ``PATH``), bounded"),
         )),
         Part("continuity", "n_x", "X_{k+1} - sum_i D_i X_ki, = 0 (X_N after the last)"),
     )),
-    Part("ending", "1", "the ending's event at X_N (tendon strain, or knee gap - KNEE_GAP), = 0"),
+    Part("ending", "1", "the ending's take-off event at X_N (knee gap - KNEE_GAP), = 0"),
 )
 
 
