@@ -2,11 +2,12 @@
 
     python benchmarks/bench_sensitivity.py
 
-1. Fixed technique (configs/sensitivity_fig2.yaml): all 27 parameter derivatives of the four
-   quantities by AD through IDAS, against central finite differences (2 x 27 IDAS simulations).
+1. Fixed technique (configs/sensitivity_fig2.yaml): the derivatives of the four quantities with
+   respect to every numeric parameter by AD through IDAS, against central finite differences
+   (two IDAS simulations per parameter, each within the parameter's allowed range).
 2. At the optimum (configs/sensitivity_optimum.yaml): the derivatives of D* and alpha_opt with
-   respect to all 27 parameters, in units of one optimum solve (the issue asks for < 3), against
-   re-solving perturbed optima (2 x 27 solves) as the finite-difference baseline.
+   respect to every parameter, in units of one optimum solve, against re-solving perturbed
+   optima (two solves per parameter) as the finite-difference baseline.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import time
 from pathlib import Path
 
 from longjump_ocp import simulate
-from longjump_ocp.config import PARAM_KEYS
+from longjump_ocp.config import PARAM_KEYS, bounds
 from longjump_ocp.ocp import optimize
 from longjump_ocp.sensitivity import jump_sensitivities, optimum_sensitivities
 from longjump_ocp.sensitivity_report import load_sensitivity
@@ -32,9 +33,9 @@ def main() -> None:
     t0 = time.perf_counter()
     for key in PARAM_KEYS:
         v = cfg.get(key)
-        h = 1e-3 * max(abs(v), 1e-2)
-        simulate(cfg.replace(**{key: v + h}))
-        simulate(cfg.replace(**{key: v - h}))
+        h, b = 1e-3 * max(abs(v), 1e-2), bounds(key)
+        for x in (v + h, v - h):  # one-sided where a bound is nearer than h (preactivation = 1)
+            simulate(cfg.replace(**{key: x if b.contains(x) else 2 * v - x}))
     t_fd = time.perf_counter() - t0
     print(f"fixed technique, {len(PARAM_KEYS)} parameters x 4 quantities: AD {t_ad:.2f} s,"
           f" central differences {t_fd:.2f} s ({t_fd / t_ad:.1f}x)")
