@@ -1,5 +1,5 @@
-# The paper's Fig. 2 jump (Seyfarth, Blickhan & Van Leeuwen 2000): every value is the default of
-# MODEL.md, written out here so the case reads like the figure caption. Units SI, angles in degrees.
+# The paper's Fig. 2 jump (Seyfarth, Blickhan & Van Leeuwen 2000): every value is the default,
+# written out here so the case reads like the figure caption. Units SI, angles in degrees.
 model: two_segment
 body:
   mass: 80.0            # m [kg]

@@ -34,7 +34,9 @@ The public API (the notebooks use only this)::
 The command line (``longjump-ocp``) is built on these names only.
 """
 
-from . import paper, plots, study_plots
+from importlib import metadata as _metadata
+
+from . import paper, plots, shipped, study_plots
 from .config import Config, ConfigError, load_config
 from .folders import ResultFolderError, read_folder
 from .ocp import OptimizationResult, continuation, load_problem, optimize
@@ -46,10 +48,15 @@ from .sensitivity_report import load_sensitivity
 from .simulate import simulate
 from .studies import Axis, Change, Study, StudyResult, load_study, run_study
 
+try:
+    __version__ = _metadata.version("longjump-ocp")  #: from the installed package's metadata
+except _metadata.PackageNotFoundError:  # imported from a source tree that was never installed
+    __version__ = "0+unknown"
+
 __all__ = [
     "Axis", "Change", "Config", "ConfigError", "OptimizationResult", "SimulationResult", "Study",
     "StudyResult", "build_report", "continuation", "jump_sensitivities", "load_config", "load_fig7",
     "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "paper", "plots",
     "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study", "save_fig7",
-    "simulate", "study_plots",
+    "shipped", "simulate", "study_plots", "__version__",
 ]

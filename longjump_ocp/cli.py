@@ -1,11 +1,16 @@
 """Command line of longjump-ocp.
 
+    longjump-ocp --version
+    longjump-ocp configs [--copy NAME FILE]
     longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp replicate [CONFIG] --out DIR [--alpha-step DEG] [--set KEY=VALUE ...] [--debug]
+
+CONFIG is a YAML file, or the name of a shipped config (``fig2``, ``fig5``, ...: ``longjump-ocp
+configs`` lists them), which works from any folder.
 
 Exit codes:
     0    success
@@ -44,7 +49,7 @@ import traceback
 import warnings
 
 import longjump_ocp as lj
-from longjump_ocp import ConfigError, folders, load_config, plots, simulate
+from longjump_ocp import ConfigError, folders, load_config, plots, shipped, simulate
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.paper.replicate import load_replicate
@@ -86,7 +91,14 @@ def _parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="longjump-ocp", description=__doc__.splitlines()[0])
     ap.add_argument("--debug", action="store_true",
                     help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
+    ap.add_argument("--version", action="version", version=f"longjump-ocp {lj.__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
+    shipped_cmd = sub.add_parser("configs", help="list the shipped configs (each usable by name, e.g. "
+                                 "longjump-ocp simulate fig2) or copy one out to edit")
+    shipped_cmd.add_argument("--copy", nargs=2, metavar=("NAME", "FILE"),
+                             help="copy the shipped config NAME to FILE (which must not exist)")
+    shipped_cmd.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                             help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
     _command(sub, "simulate", "simulate one take-off with IDAS",
              "YAML config (keys as in the README, 'Configs'; missing keys take defaults)",
              "write the result folder and the figures here")
@@ -127,6 +139,33 @@ def _print_summary(summary: dict, keys=None) -> None:
             continue  # the model has no such quantity (e.g. no tendon in the spring-mass model)
         v = summary.get(key)
         print(f"  {key:<20} {'-' if v is None else format(v * scale, '.4f'):>12} {unit}")
+
+
+def _configs(args) -> int:
+    """List the shipped configs with their purpose, or copy one out (never over an existing file)."""
+    if args.copy is None:
+        names = shipped.names()
+        if not names:
+            raise ConfigError(f"no shipped configs in {shipped.folder()} (the installation is incomplete)")
+        width = max(map(len, names))
+        print(f"shipped configs (use a name in place of a file, e.g. longjump-ocp simulate fig2; "
+              f"they are in {shipped.folder()}):")
+        for name in names:
+            print(f"  {name:<{width}}  {shipped.purpose(name)}")
+        return EXIT_OK
+    name, target = args.copy
+    try:
+        source = shipped.path(name)
+    except ValueError as exc:
+        raise ConfigError(f"configs --copy {name}: {exc}") from None
+    try:
+        with open(target, "xb") as f:  # "x": an existing file is refused, never overwritten
+            f.write(source.read_bytes())
+    except FileExistsError:
+        raise ConfigError(f"configs --copy {name} {target}: {target} exists; not overwritten") from None
+    print(f"wrote {target} (a copy of the shipped config {name}; edit it and run "
+          f"longjump-ocp COMMAND {target})")
+    return EXIT_OK
 
 
 def _simulate(args) -> int:
@@ -424,7 +463,7 @@ class _QuietAfterSignal:
 def _run(args) -> tuple[int, str]:
     """Run the command with its standard output held back: ``(exit code, what it printed)``. A signal
     received meanwhile raises here, so nothing of an interrupted run is printed."""
-    commands = {"simulate": _simulate, "sweep": _sweep, "optimize": _optimize,
+    commands = {"configs": _configs, "simulate": _simulate, "sweep": _sweep, "optimize": _optimize,
                 "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate}
     held = io.StringIO()
     with contextlib.redirect_stdout(held), contextlib.redirect_stderr(_QuietAfterSignal(sys.stderr)):

@@ -682,17 +682,22 @@ def _path_text(path: str | Path) -> str:
 
 
 def read_config_file(path: str | Path) -> dict:
-    """The mapping in a YAML config file (empty file: ``{}``), read by the one guarded reader:
+    """The mapping in a YAML config file (empty file: ``{}``; a bare name such as ``fig2`` that is
+    not a file: the shipped config of that name), read by the one guarded reader:
     a one-line ConfigError naming the file if it is missing, a folder, unreadable, larger than
     :data:`MAX_FILE_BYTES`, not UTF-8, not valid YAML, uses aliases or duplicate keys, is nested
     deeper than :data:`MAX_NESTING`, or is not a mapping."""
-    path = Path(path)
+    from . import shipped  # (configs that ship with the package: a bare name works anywhere)
+
+    given, path = path, shipped.resolve(path)
     where = f"config file {_path_text(path)}"
     try:
         if path.is_dir():
             raise ConfigError(f"{where}: is a folder, not a file")
         if not path.exists():
-            raise ConfigError(f"{where}: does not exist")
+            hint = (f"; the shipped configs are {', '.join(shipped.names())} (longjump-ocp configs)"
+                    if shipped.is_bare_name(str(given)) else "")
+            raise ConfigError(f"{where}: does not exist{hint}")
         if not path.is_file():
             raise ConfigError(f"{where}: is not a regular file")
         size = path.stat().st_size
