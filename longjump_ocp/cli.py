@@ -1,6 +1,7 @@
 """Command line of longjump-ocp.
 
     longjump-ocp --version
+    longjump-ocp keys [PATTERN] [--json]
     longjump-ocp configs [--copy NAME FILE]
     longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
@@ -50,6 +51,7 @@ import warnings
 
 import longjump_ocp as lj
 from longjump_ocp import ConfigError, folders, load_config, plots, shipped, simulate
+from longjump_ocp.config import SECTIONS, key_reference
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.paper.replicate import load_replicate
@@ -93,6 +95,12 @@ def _parser() -> argparse.ArgumentParser:
                     help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
     ap.add_argument("--version", action="version", version=f"longjump-ocp {lj.__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
+    keys = sub.add_parser("keys", help="list the config keys (default, allowed range, meaning); PATTERN "
+                          "filters by name, e.g. longjump-ocp keys muscle")
+    keys.add_argument("pattern", nargs="?", default="", help="show the keys whose name contains this")
+    keys.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    keys.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                      help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
     shipped_cmd = sub.add_parser("configs", help="list the shipped configs (each usable by name, e.g. "
                                  "longjump-ocp simulate fig2) or copy one out to edit")
     shipped_cmd.add_argument("--copy", nargs=2, metavar=("NAME", "FILE"),
@@ -100,7 +108,8 @@ def _parser() -> argparse.ArgumentParser:
     shipped_cmd.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
     _command(sub, "simulate", "simulate one take-off with IDAS",
-             "YAML config (keys as in the README, 'Configs'; missing keys take defaults)",
+             "YAML config or a shipped config's name (longjump-ocp keys lists the keys; missing keys "
+             "take defaults)",
              "write the result folder and the figures here")
     _command(sub, "sweep", "run a parameter study (configs/fig5.yaml, ...) on the batch engine",
              "YAML config with a 'study' section", "write study.json, study.npz, config.yaml, figures")
@@ -139,6 +148,22 @@ def _print_summary(summary: dict, keys=None) -> None:
             continue  # the model has no such quantity (e.g. no tendon in the spring-mass model)
         v = summary.get(key)
         print(f"  {key:<20} {'-' if v is None else format(v * scale, '.4f'):>12} {unit}")
+
+
+def _keys(args) -> int:
+    """The key reference (generated from the config schema), filtered by name."""
+    rows = key_reference(args.pattern)
+    if not rows:
+        raise ConfigError(f"keys {args.pattern!r}: no config key contains it; sections: "
+                          f"{', '.join(SECTIONS)} (longjump-ocp keys lists every key)")
+    if args.json:
+        print(json.dumps({r.key: r._asdict() for r in rows}))
+        return EXIT_OK
+    width = max(len(r.key) for r in rows)
+    for r in rows:
+        print(f"{r.key:<{width}}  default {r.default!s:<10} {r.allowed}")
+        print(f"{'':<{width}}  {r.doc}")
+    return EXIT_OK
 
 
 def _configs(args) -> int:
@@ -463,8 +488,8 @@ class _QuietAfterSignal:
 def _run(args) -> tuple[int, str]:
     """Run the command with its standard output held back: ``(exit code, what it printed)``. A signal
     received meanwhile raises here, so nothing of an interrupted run is printed."""
-    commands = {"configs": _configs, "simulate": _simulate, "sweep": _sweep, "optimize": _optimize,
-                "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate}
+    commands = {"keys": _keys, "configs": _configs, "simulate": _simulate, "sweep": _sweep,
+                "optimize": _optimize, "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate}
     held = io.StringIO()
     with contextlib.redirect_stdout(held), contextlib.redirect_stderr(_QuietAfterSignal(sys.stderr)):
         code = commands[args.command](args)

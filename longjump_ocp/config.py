@@ -413,6 +413,30 @@ KEY_BOUNDS: dict[str, Bounds] = {
     if f.metadata["kind"] == "number"}
 
 
+class KeyInfo(NamedTuple):
+    """One row of the key reference: the key, its kind, default, what is allowed and its meaning
+    (symbol and unit)."""
+
+    key: str
+    kind: str
+    default: Any
+    allowed: str
+    doc: str
+
+
+def key_reference(pattern: str = "") -> list[KeyInfo]:
+    """The model config keys whose name contains ``pattern`` (all for ""), in section order: the
+    table ``longjump-ocp keys`` prints, generated from the fields' metadata."""
+    rows = [KeyInfo("model", "choice", Config().model, f"one of {', '.join(MODELS)}",
+                    "which take-off model every layer runs")]
+    for name, cls in SECTIONS.items():
+        for f in fields(cls):
+            meta = f.metadata
+            allowed = meta.get("allowed") or ("true or false" if meta["kind"] == "bool" else "")
+            rows.append(KeyInfo(f"{name}.{f.name}", meta["kind"], f.default, allowed, meta.get("doc", "")))
+    return [r for r in rows if pattern.lower() in r.key.lower()]
+
+
 def bounds(key: str) -> Bounds:
     """The allowed range of a numeric key: ``Bounds(lo, hi, lo_open, hi_open)``.
 
@@ -543,8 +567,8 @@ def _unknown(key: str, value: Any = None) -> str:
         listing = f"'model' and section.key for sections {', '.join(SECTIONS)}"
         if _TASK_SECTIONS:
             listing += f"; task sections {', '.join(_TASK_SECTIONS)}"
-    return f"{shown}: unknown {what}{hint}; allowed keys: {listing} (see the README, " \
-           f"'Configs')"
+    command = f"longjump-ocp keys {section}" if section in SECTIONS else "longjump-ocp keys"
+    return f"{shown}: unknown {what}{hint}; allowed keys: {listing} ({command} lists them with their ranges)"
 
 
 def _check_combined(cfg: Config) -> None:

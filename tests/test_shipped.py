@@ -89,3 +89,27 @@ def test_an_installed_copy_runs_a_shipped_config_by_name_from_an_empty_folder(tm
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-500:]
     assert '"distance": 6.19424' in run.stdout
+
+
+def test_keys_lists_every_model_key_with_its_default_and_range(capsys):
+    from longjump_ocp.config import KEY_BOUNDS, PARAM_KEYS, Config
+
+    assert main(["keys", "--json"]) == 0
+    table = __import__("json").loads(capsys.readouterr().out)
+    cfg = Config()
+    for key in PARAM_KEYS:  # every numeric model key, its default the config's, its range the schema's
+        assert table[key]["default"] == cfg.get(key)
+        assert table[key]["allowed"].startswith(KEY_BOUNDS[key].text("").rstrip())
+        assert table[key]["doc"]
+    assert table["model"]["default"] == "two_segment" and "smoothing.exact" in table
+    assert main(["keys", "muscle"]) == 0
+    out = capsys.readouterr().out
+    keys = [ln.split()[0] for ln in out.splitlines() if ln and not ln.startswith(" ")]
+    assert keys and all(k.startswith("muscle.") for k in keys) and "muscle.area_ratio" in keys
+    assert main(["keys", "nothing_like_this"]) == 2
+
+
+def test_an_unknown_key_points_to_the_key_reference(capsys):
+    assert main(["simulate", "fig2", "--set", "muscle.aera_ratio=3"]) == 2
+    err = capsys.readouterr().err
+    assert "did you mean 'muscle.area_ratio'" in err and "longjump-ocp keys muscle" in err
