@@ -158,7 +158,7 @@ LN_005 = math.log(0.05)
 def force_length(l_ce, l_opt, width, w=None):
     """Force-length factor f_L = exp(ln(0.05) |(l_CE - l_opt) / (width l_opt)|^3) [-].
 
-    ``width`` is w of MODEL.md (in units of l_opt); ``w`` is the smoothing width of |x| in the
+    ``width`` is the law's width w (in units of l_opt); ``w`` is the smoothing width of |x| in the
     normalised length x = (l_CE - l_opt)/(width l_opt) (None: exact; |x|^3 is already C2, the
     smoothed form is C-infinity; the model passes ``smoothing.strain_width``).
     """
