@@ -211,26 +211,36 @@ def _simulate(args) -> int:
 
 
 class _Progress:
-    """Progress on standard error, only when it is a terminal (CI logs and --json stay clean)."""
+    """A progress bar on standard error (tqdm), only on a terminal and never with ``--json`` (CI logs
+    and JSON output stay clean). Called as ``progress(done, total, text)`` by the long runs."""
 
-    def __init__(self, label: str):
-        self.label, self.on = label, sys.stderr.isatty()
+    def __init__(self, label: str, args=None):
+        self.label, self.bar = label, None
+        self.on = sys.stderr.isatty() and not getattr(args, "json", False)
 
     def __call__(self, done: int, total: int, what: str = "jumps") -> None:
-        if self.on:
-            bar = "#" * int(30 * done / max(total, 1))
-            print(f"\r{self.label} [{bar:<30}] {done}/{total} {what:<30}", end="", file=sys.stderr,
-                  flush=True)
+        if not self.on:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=self.label, file=sys.stderr, leave=False, dynamic_ncols=True,
+                            bar_format="{desc} {bar} {n_fmt}/{total_fmt} [{elapsed}] {postfix}")
+        self.bar.total = total
+        self.bar.n = done
+        self.bar.set_postfix_str(what, refresh=False)
+        self.bar.refresh()
 
     def close(self) -> None:
-        if self.on:
-            print(file=sys.stderr)
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
 
 
 def _sweep(args) -> int:
     cfg, study = lj.load_study(args.config, args.overrides)
     _check_out(args)
-    progress = _Progress("sweep")
+    progress = _Progress("sweep", args)
     res = lj.run_study(cfg, study, progress=progress)
     progress.close()
     if args.out:
@@ -279,7 +289,7 @@ def _print_methods(counts: dict, step: float) -> None:
 
 
 def _continuation(cfg, problem, args) -> int:
-    progress = _Progress("continuation")
+    progress = _Progress("continuation", args)
     runs = lj.continuation(cfg, problem, problem.continuation_key, problem.continuation_values, progress)
     progress.close()
     key = problem.continuation_key
@@ -313,7 +323,11 @@ def _optimize(args) -> int:
     _check_out(args)
     if problem.continuation_key:
         return _continuation(cfg, problem, args)
-    res = lj.optimize(cfg, problem)
+    progress = _Progress("optimize", args)
+    try:
+        res = lj.optimize(cfg, problem, progress=progress)
+    finally:
+        progress.close()
     if args.out:
         res.save(args.out)
     s = res.summary
@@ -358,7 +372,7 @@ def _sensitivity(args) -> int:
 def _fig7(args) -> int:
     cfg, problem, variants = lj.load_fig7(args.config, args.overrides)
     _check_out(args)
-    progress = _Progress("fig7")
+    progress = _Progress("fig7", args)
     data = lj.run_fig7(cfg, problem, variants, progress=progress)
     progress.close()
     if args.out:
@@ -384,7 +398,7 @@ def _replicate(args) -> int:
     if args.alpha_step is not None:
         settings = parse_replicate({**settings, "alpha_step": args.alpha_step})
     _check_out(args)
-    progress = _Progress("replicate")
+    progress = _Progress("replicate", args)
     rows = lj.replicate(cfg, args.out, progress=progress, alpha_step=settings["alpha_step"])
     progress.close()
     print(f"wrote {args.out}/replication.md ({len(rows)} rows)")

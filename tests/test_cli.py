@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import signal
@@ -465,3 +466,32 @@ def test_out_refuses_a_result_folder_the_user_added_a_file_to(capsys, tmp_path):
     (folder / "mywork" / "data.csv").unlink()
     (folder / "mywork").rmdir()
     _untouched(folder, before)
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def _small_optimum_config(tmp_path):
+    text = (REPO / "configs" / "optimal_technique.yaml").read_text().replace("intervals: 40", "intervals: 16")
+    path = tmp_path / "small.yaml"
+    path.write_text(text + "  refine_check: false\n")
+    return path
+
+
+def test_optimize_shows_its_rounds_on_a_terminal_and_nothing_with_json(tmp_path, capsys, monkeypatch):
+    """Was: ``optimize`` ran for up to 20 s in silence."""
+    config = _small_optimum_config(tmp_path)
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(["optimize", str(config)]) == 0
+    shown = terminal.getvalue()
+    assert "optimize" in shown and "start 1" in shown and "iterations" in shown and "violation" in shown
+    assert "re-simulat" in shown
+    capsys.readouterr()
+    quiet = _Terminal()
+    monkeypatch.setattr(sys, "stderr", quiet)
+    assert main(["optimize", str(config), "--json"]) == 0
+    assert quiet.getvalue() == ""
+    assert json.loads(capsys.readouterr().out)["status"] == "optimal"

@@ -126,7 +126,7 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     if not st["success"]:
         return _failed(guess, ending, f"square problem: {st['return_status']}", iters, r["g"], lbg, ubg, t0)
     sk, radius = s0.copy(), s.trust_region
-    for _ in range(s.trust_region_rounds):
+    for round_ in range(1, s.trust_region_rounds + 1):
         tlo, thi = np.maximum(0.0, sk - radius), np.minimum(1.0, sk + radius)
         b_lo, b_hi = lbw.copy(), ubw.copy()
         b_lo[th], b_hi[th] = tlo, thi
@@ -135,12 +135,12 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
         trial = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
         st = warm.stats()
         iters += st["iter_count"]
-        where = f"trust region {np.round(tr.unscaled(tlo), 4)}..{np.round(tr.unscaled(thi), 4)}"
+        where = f"round {round_}"
         if not st["success"]:
             # a failed round shrinks the region and retries from the last converged point
             smaller = radius / s.trust_region_shrink
             if log is not None:
-                log(f"{where}: {st['return_status']}; radius {radius:g} -> {smaller:g}")
+                log(f"{where}: {st['return_status']}; trust radius {radius:g} -> {smaller:g}")
             radius = smaller
             if radius < s.trust_region_min:
                 return _failed(guess, ending, st["return_status"], iters, trial["g"], lbg, ubg, t0)
@@ -149,7 +149,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
         new = np.asarray(r["x"]).ravel()[th]
         if log is not None:
             log(f"{where}: {st['return_status']}, {st['iter_count']} iterations, decision "
-                f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m")
+                f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m, "
+                f"violation {violation(r['g'], lbg, ubg):.1e}")
         edge = s.trust_region_edge
         on_region = ((np.abs(new - tlo) < edge) & (tlo > 0)) | ((np.abs(new - thi) < edge) & (thi < 1))
         sk = new
@@ -200,22 +201,37 @@ def _guesses(cfg: Config, problem: Problem) -> list[dict]:
     return [first] + [{**first, **dict(start)} for start in s.multistart]
 
 
-def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
+def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult:
     """Solve ``problem`` from its guess and every multistart guess; keep the best converged optimum,
-    re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals."""
+    re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals.
+
+    ``progress(done, total, text)``, if given, is told at every stage (starts, the re-simulation,
+    the refinement) and after every trust-region round (IPOPT's status, iterations, decision,
+    distance, constraint violation)."""
     t0 = time.perf_counter()
     s = problem.settings
     endings = build_model(ModelStructure.from_config(cfg)).takeoff_events
+    guesses = _guesses(cfg, problem)
+    stage = [0, len(guesses) + 1 + bool(s.refine_check)]  # done, total
+
+    def tell(text: str, step: int = 0) -> None:
+        stage[0] += step
+        if progress is not None:
+            progress(stage[0], stage[1], text)
+
     attempts = []
-    for guess in _guesses(cfg, problem):
-        a = solve_start(cfg, problem, guess)
+    for i, guess in enumerate(guesses):
+        tell(f"start {i + 1}/{len(guesses)}")
+        a = solve_start(cfg, problem, guess, log=lambda m, i=i: tell(f"start {i + 1}: {m}"))
         if not a.success and problem.ending == "auto" and a.ending in endings:
             for other in (e for e in endings if e != a.ending):  # the model's other take-offs
                 attempts.append(a)
-                a = solve_start(cfg, problem, guess, ending=other)
+                a = solve_start(cfg, problem, guess, ending=other,
+                                log=lambda m, i=i, o=other: tell(f"start {i + 1} ({o}): {m}"))
                 if a.success:
                     break
         attempts.append(a)
+        tell(f"start {i + 1}: {a.status}", 1)
     good = [a for a in attempts if a.success]
     iters = sum(a.iterations for a in attempts)
     if not good:
@@ -227,7 +243,9 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
     # IPOPT may leave a control a few 1e-9 outside its bounds (bound_relax_factor): clip to them
     ranges = {c.key: (c.lower, c.upper) for c in problem.controls}
     profile = {k: (best.knots, np.clip(v, *ranges[k])) for k, v in best.controls.items()}
+    tell("re-simulating the optimum with IDAS")
     resim = simulate(opt_cfg, controls=profile or None)
+    tell("re-simulated", 1)
     resim_d = resim.summary["distance"]
     if not resim.ok or resim_d is None or abs(resim_d / best.distance - 1) > s.verify_tolerance:
         # a converged NLP whose trajectory IDAS does not reproduce (or that IDAS finds is no long
@@ -248,7 +266,9 @@ def optimize(cfg: Config, problem: Problem) -> OptimizationResult:
         "converged_starts": len(good),
     }
     if s.refine_check:
-        fine = solve_start(cfg, problem, best.decision, ending=best.ending, intervals=2 * s.intervals)
+        fine = solve_start(cfg, problem, best.decision, ending=best.ending, intervals=2 * s.intervals,
+                           log=lambda m: tell(f"refinement ({2 * s.intervals} intervals): {m}"))
+        tell("refined", 1)
         summary["refined_distance"] = fine.distance if fine.success else None
         summary["refinement_change"] = (fine.distance / best.distance - 1) if fine.success else None
         summary["refined_decision"] = fine.decision if fine.success else None
