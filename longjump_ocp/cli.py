@@ -56,6 +56,7 @@ from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.paper.replicate import load_replicate
 from longjump_ocp.paper.replicate import parse_section as parse_replicate
+from longjump_ocp.sensitivity import NothingToDifferentiate
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -357,9 +358,7 @@ def _sensitivity(args) -> int:
     _check_out(args)
     try:
         doc = lj.build_report(cfg, spec, args.out)
-    except (ConfigError, ResultFolderError):
-        raise
-    except ValueError as exc:  # no take-off or no optimum: nothing to differentiate
+    except NothingToDifferentiate as exc:  # no take-off or no optimum (any other error is a bug)
         print(f"longjump-ocp: {exc}", file=sys.stderr)
         return EXIT_NO_TAKEOFF
     if args.json:

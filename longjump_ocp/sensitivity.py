@@ -32,6 +32,11 @@ from .simulate import simulate
 QUANTITIES = ("distance", "takeoff_angle_deg", "energy_ratio", "contact_time")
 
 
+class NothingToDifferentiate(ValueError):
+    """The jump does not take off, or the optimisation found no optimum: there is no answer to
+    differentiate (the message says which, with the status's reason)."""
+
+
 @lru_cache(maxsize=8)
 def _jump_function(structure: ModelStructure, rtol: float, atol: float, ending: str) -> ca.Function:
     """(p, T) -> (y, g, dy/dp, dy/dT, dg/dp, dg/dT) for the model's take-off event ``ending``, g."""
@@ -63,10 +68,11 @@ def _jump_function(structure: ModelStructure, rtol: float, atol: float, ending: 
 
 def jump_sensitivities(cfg: Config) -> dict:
     """Value, gradient (d y / d p, per config key) and elasticity (d ln y / d ln p) of each of
-    :data:`QUANTITIES` at ``cfg``'s technique. Raises ValueError if the jump does not take off."""
+    :data:`QUANTITIES` at ``cfg``'s technique. Raises :class:`NothingToDifferentiate` if the jump
+    does not take off."""
     res = simulate(cfg)
     if not res.ok:
-        raise ValueError(f"no sensitivities: the jump does not take off ({res.reason})")
+        raise NothingToDifferentiate(f"no sensitivities: the jump does not take off ({res.reason})")
     structure = ModelStructure.from_config(cfg)
     f = _jump_function(structure, cfg.simulation.rtol, cfg.simulation.atol, res.ending)
     p = np.asarray(cfg.vector(), dtype=float)
@@ -105,13 +111,15 @@ def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
     own problem and settings, controls included). D*: envelope theorem, dD*/dp = -d/dp (f + lam_g' g)
     at the solution (f = -distance). theta*: the parametric sensitivity of the IPOPT solution (KKT
     differentiation; see :func:`kkt_sensitivity`). A decision at a bound of its range has zero
-    derivative (it stays there under small changes). Raises ValueError without a converged optimum.
+    derivative (it stays there under small changes). Raises :class:`NothingToDifferentiate` without
+    a converged optimum.
     """
     from .ocp import optimize
 
     res = result if result is not None else optimize(cfg, problem)
     if not res.ok:
-        raise ValueError(f"no optimum sensitivities: the optimisation failed ({res.summary['reason']})")
+        raise NothingToDifferentiate(f"no optimum sensitivities: the optimisation failed "
+                                     f"({res.summary['reason']})")
     best = res.best
     tr, (lbw, ubw, lbg, ubg) = res.nlp(cfg)
     p = np.asarray(cfg.vector(), dtype=float)

@@ -24,7 +24,13 @@ from matplotlib.figure import Figure
 
 from . import folders
 from .config import Config, check_entries, load_with_section, read_choice, register_section
-from .sensitivity import QUANTITIES, jump_sensitivities, optimum_sensitivities, ranking
+from .sensitivity import (
+    QUANTITIES,
+    NothingToDifferentiate,
+    jump_sensitivities,
+    optimum_sensitivities,
+    ranking,
+)
 from .simulate import simulate
 from .studies import Change
 
@@ -87,7 +93,7 @@ def compute(cfg: Config, spec: dict) -> dict:
     res = optimize(cfg, spec["problem"])
     t_opt = time.perf_counter() - t0
     if not res.ok:
-        raise ValueError(f"no optimum: {res.summary['reason']}")
+        raise NothingToDifferentiate(f"no optimum: {res.summary['reason']}")
     t1 = time.perf_counter()
     sens = optimum_sensitivities(cfg, spec["problem"], res)
     return {"sens": sens, "entry": sens["distance"], "time": time.perf_counter() - t1,

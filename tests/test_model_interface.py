@@ -217,3 +217,28 @@ def test_spring_mass_figures_skip_the_muscle_panels(tmp_path):
     fig = plots.figure_panel(res)
     gids = {t.get_gid() for ax in fig.axes for t in ax.texts}
     assert {"fig2a_unavailable", "fig2b_unavailable", "fig4_unavailable", "fig3a_unavailable"} <= gids
+
+
+def test_a_take_off_event_must_be_named_by_its_status():
+    """Was (found by adding a model): a take-off event named unlike its status made optimize and the
+    sensitivities look the event up by the status and fail with a raw ValueError."""
+    from longjump_ocp.model import Event, SpringMassModel, Status
+
+    class Renamed(SpringMassModel):
+        event_records = (Event("my_release", "leg compression", Status.SPRING_RELEASE),
+                         SpringMassModel.event_records[1])
+
+    with pytest.raises(TypeError, match="named by its status"):
+        Renamed(ModelStructure(kind="spring_mass"))
+
+
+def test_an_ending_the_model_does_not_have_is_refused_in_one_line():
+    from longjump_ocp.config import ConfigError, load_config
+    from longjump_ocp.ocp import parse_problem
+
+    cfg = load_config(None, ["model=spring_mass"])
+    with pytest.raises(ConfigError, match="optimize.ending.*knee_extension"):
+        parse_problem({"decision": {"touchdown.angle_of_attack": {"min": 20, "max": 80}},
+                       "ending": "knee_extension"}, cfg)
+    assert parse_problem({"decision": {"touchdown.angle_of_attack": {"min": 20, "max": 80}},
+                          "ending": "spring_release"}, cfg).ending == "spring_release"

@@ -17,7 +17,11 @@ A model (a subclass of :class:`Model`) provides
   :meth:`Model.dae_dict`;
 - named events (``event_names``, one :class:`Event` record each in ``event_records``): functions
   positive during a regular contact whose zero crossing ends it; :attr:`takeoff_events` names the
-  take-off events, the regular one first (it is armed only once it has been positive);
+  take-off events, the regular one first (it is armed only once it has been positive); a take-off
+  event is named by the :class:`~longjump_ocp.model.status.Status` it gives (a jump's ``ending``
+  is that status, and every layer finds the event by it), so a new take-off adds its member to
+  ``Status``; an event that is ``singular`` (the model is singular at its crossing) is approached,
+  not reached, by the fixed-step kernel and the collocation;
   :meth:`event_expression` gives each one's SX expression, :attr:`Model.events` all of them as one
   Function, :meth:`event_floors` what the simulation settings subtract from them;
 - outputs: ``output_names`` (only the outputs the model really has; SI units, angles in degrees),
@@ -135,6 +139,10 @@ class Model:
         missing = set(self.output_names) ^ set(self.named)
         if missing:
             raise TypeError(f"{type(self).__name__}: outputs and output_names differ in {sorted(missing)}")
+        for e in self.event_records:  # a jump's ``ending`` is the status: it must name its event
+            if e.takeoff and e.name != e.status.value:
+                raise TypeError(f"{type(self).__name__}: take-off event {e.name!r} gives status "
+                                f"{e.status.value!r}; a take-off event is named by its status")
 
     # ------------------------------------------------------------------ what a model fills in
     def _state_names(self) -> tuple[str, ...]:

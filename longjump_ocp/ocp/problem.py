@@ -44,6 +44,7 @@ from ..config import (
     register_section,
     short,
 )
+from ..model import ModelStructure, build_model
 from .settings import ENTRIES as SETTINGS_ENTRIES
 from .settings import MAX_STARTS, MAX_SWEEP_JUMPS, Settings, read_settings, solves_cost, sweep_cost
 from .transcription import ALL_ENDINGS
@@ -250,7 +251,8 @@ def parse_problem(data, cfg: Config) -> Problem:
     decisions = _read_ranges("decision", dec, cfg)
     limits = read_entries("optimize", data, LIMITS)
     read_entries("optimize", data, SETTINGS_ENTRIES)  # the scalar settings' errors before the lists'
-    ending = read_choice("optimize.ending", data.get("ending", "auto"), ("auto", *ALL_ENDINGS))
+    ending = read_choice("optimize.ending", data.get("ending", "auto"),
+                         ("auto", *build_model(ModelStructure.from_config(cfg)).takeoff_events))
     starts = _read_multistart(data, decisions)
     ctrl = data.get("controls") or {}
     if isinstance(ctrl, dict) and len(ctrl) > MAX_CONTROLS:

@@ -33,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 from ..config import PARAM_KEYS
-from ..model import ModelStructure, build_model, takeoff_quantities
+from ..model import MODELS, ModelStructure, build_model, takeoff_quantities
 
 #: In the NLP, full knee extension means 1 - l_leg/(2l) = KNEE_GAP (knee at ~179.5 deg), and the gap
 #: stays at least this large along the path. Closer to 180 deg, d = l cos(phi/2) -> 0 makes
@@ -71,12 +71,18 @@ def path_sources(model) -> dict[str, object]:
     return out
 
 
-#: Every take-off event any model has (the problem parser checks ``ending`` against these; the
-#: transcription against its model's own).
-ALL_ENDINGS = ("tendon_slack", "knee_extension", "spring_release")
-#: The path constraint that an ending turns into the terminal equality (its event at X_N).
-ENDING_PATH = {"tendon_slack": "tendon_strain", "spring_release": "tendon_strain",
-               "knee_extension": "knee_gap"}
+#: Every take-off event of any registered model (the problem checks ``ending`` against these; the
+#: parser, which knows the config, against its model's own).
+ALL_ENDINGS = tuple(dict.fromkeys(e.name for cls in MODELS.values() for e in cls.event_records if e.takeoff))
+
+
+def path_of_event(model, event: str) -> str | None:
+    """The path constraint (of :data:`PATH`) that is ``model``'s event ``event``, or None."""
+    for name in PATH:
+        kind, source = PATH_SOURCE[name]
+        if kind == "event" and (model.takeoff_events[0] if source == "takeoff" else source) == event:
+            return name
+    return None
 
 
 # --------------------------------------------------------------------------- the layout
@@ -125,7 +131,7 @@ G_SPEC = (
         )),
         Part("continuity", "n_x", "X_{k+1} - sum_i D_i X_ki, = 0 (X_N after the last)"),
     )),
-    Part("ending", "1", "the ending's take-off event at X_N (knee gap - KNEE_GAP), = 0"),
+    Part("ending", "1", "the ending's take-off event at X_N (- KNEE_GAP if singular), = 0"),
 )
 
 
@@ -326,7 +332,8 @@ class Transcription:
             g_parts += [gk, nxt - xe]
         ending = ca.Function("ending", [m.x, m.z, m.p], [m.event_expression(self.ending)])(
             XN, ca.DM.zeros(m.nz), p)  # (take-off events do not depend on z)
-        g_parts.append(ending - KNEE_GAP if self.ending == "knee_extension" else ending)
+        # a singular ending (full knee extension) is met KNEE_GAP short of the singularity
+        g_parts.append(ending - KNEE_GAP if m.event(self.ending).singular else ending)
         self.w, self.g = W, ca.vertcat(*g_parts)
         if self.g.shape[0] != lay.ng:
             raise AssertionError(f"g has {self.g.shape[0]} rows, the layout {lay.ng}")
@@ -358,8 +365,10 @@ class Transcription:
             raise ValueError(f"no range for the path constraint {missing[0]!r}")
         path_lo = np.array([path_ranges[name][0] for name in self.path], dtype=float)
         path_hi = np.array([path_ranges[name][1] for name in self.path], dtype=float)
-        if "knee_gap" in self.path:
-            path_lo[self.path.index("knee_gap")] = max(path_lo[self.path.index("knee_gap")], KNEE_GAP)
+        for i, name in enumerate(self.path):  # a singular event keeps at least KNEE_GAP of room
+            kind, source = PATH_SOURCE[name]
+            if kind == "event" and source in self.model.event_names and self.model.event(source).singular:
+                path_lo[i] = max(path_lo[i], KNEE_GAP)
         lbw, ubw = np.full(lay.nw, -np.inf), np.full(lay.nw, np.inf)
         lbw[lay.w["theta"]], ubw[lay.w["theta"]] = 0.0, 1.0
         lbw[lay.w["T"]], ubw[lay.w["T"]] = T_range
@@ -376,7 +385,9 @@ class Transcription:
         # makes an equality (tendon strain >= 0, or knee gap >= KNEE_GAP) would duplicate the
         # terminal constraint; dropping it keeps the active constraints independent (a singular
         # KKT matrix otherwise makes the parametric sensitivities fail).
-        lbg[lay.g["path"][-1, -1, self.path.index(ENDING_PATH[self.ending])]] = -np.inf
+        own = path_of_event(self.model, self.ending)
+        if own is not None:
+            lbg[lay.g["path"][-1, -1, self.path.index(own)]] = -np.inf
         return lbw, ubw, lbg, ubg
 
     def times(self, T: float) -> tuple[np.ndarray, np.ndarray]:
