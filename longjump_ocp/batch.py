@@ -194,7 +194,10 @@ class BatchEngine:
         work = 0
         if m.source_power is not None:
             power = ca.Function("power", [m.x, m.z, m.p], [m.output_expression(m.source_power)])
-            work = s.h * sum(_AI[2][j] * power(self._join(ys[j], ls[j]), zs[j], s.p) for j in (1, 2))
+            if k is not None:
+                work = s.h * sum(_AI[2][j] * power(self._join(ys[j], ls[j]), zs[j], s.p) for j in (1, 2))
+            else:  # an explicit model (a damped leg): the explicit weights, as its mechanics take
+                work = s.h * sum(_BE[j] * power(ys[j], s.z, s.p) for j in range(3))
         # local error estimate of the mechanics: the same stages with the implicit weights (also
         # second order, as sum b c = 1/2 holds for both) give a second solution; their difference
         # is O(h^3) like the local error itself, free since every stage derivative is at hand
@@ -559,8 +562,10 @@ CALIBRATED: dict[str, tuple[float, float]] = {
 #: The kernel step [s] of the calibration: with a coarser ``batch.step`` every jump is verified by
 #: step doubling.
 CALIBRATED_STEP = 1e-3
-_BOX_LO = np.array([CALIBRATED[k][0] for k in PARAM_KEYS])
-_BOX_HI = np.array([CALIBRATED[k][1] for k in PARAM_KEYS])
+# a key without a calibrated range (a new model's parameter) is outside the box at every value: its
+# jumps are always verified by step doubling until a range is calibrated for it
+_BOX_LO = np.array([CALIBRATED.get(k, (math.nan, math.nan))[0] for k in PARAM_KEYS])
+_BOX_HI = np.array([CALIBRATED.get(k, (math.nan, math.nan))[1] for k in PARAM_KEYS])
 
 
 def outside_calibration(P: np.ndarray) -> np.ndarray:

@@ -242,3 +242,56 @@ def test_an_ending_the_model_does_not_have_is_refused_in_one_line():
                        "ending": "knee_extension"}, cfg)
     assert parse_problem({"decision": {"touchdown.angle_of_attack": {"min": 20, "max": 80}},
                           "ending": "spring_release"}, cfg).ending == "spring_release"
+
+
+class _DampedSpring:
+    """A test-only model: the spring-mass leg with a damper, F_G = k (l0 - l) - c l', its damping
+    c = 50 N s/m per unit of ``muscle.hill_constant`` (a key the spring-mass model does not use,
+    borrowed so that no config key has to be added). Dissipative: its damper is the model's
+    ``source_power``, the work the energy check accounts for."""
+
+    @staticmethod
+    def make():
+        from longjump_ocp.model import SpringMassModel
+
+        class DampedSpring(SpringMassModel):
+            name = "damped_spring_test"
+            output_names = (*SpringMassModel.output_names, "P_damper")
+            source_power = "P_damper"
+
+            def _build(self):
+                super()._build()
+                px, py, vx, vy = (self.x[i] for i in range(4))
+                m, g = self.par("body.mass"), self.par("body.gravity")
+                c = 50.0 * self.par("muscle.hill_constant")
+                l_leg = ca.sqrt(px * px + py * py)
+                l_dot = (px * vx + py * vy) / l_leg
+                f_g = self.named["F_G"] - c * l_dot
+                self.ode = ca.vertcat(vx, vy, f_g * px / (m * l_leg), f_g * py / (m * l_leg) - g)
+                self.named["F_G"] = f_g
+                self.named["P_leg"] = self.quad = f_g * l_dot
+                self.named["P_damper"] = -c * l_dot * l_dot
+
+        return DampedSpring
+
+
+def test_a_dissipative_explicit_model_passes_the_batch_energy_check(monkeypatch):
+    """Was (found by adding a damped model): an explicit model with a ``source_power`` crashed the
+    batch kernel (IndexError); without one every jump failed the energy check and fell back to IDAS."""
+    from longjump_ocp import config, model
+
+    cls = _DampedSpring.make()
+    monkeypatch.setitem(model.MODELS, cls.name, cls)
+    monkeypatch.setattr(config, "MODELS", (*config.MODELS, cls.name))
+    cfg = load_config(None, [f"model={cls.name}", "touchdown.vertical_speed=0"])
+    alphas = np.array([45.0, 55.0, 65.0])
+    P = np.tile(np.asarray(cfg.vector())[:, None], (1, len(alphas)))
+    P[PARAM_KEYS.index("touchdown.angle_of_attack")] = alphas
+    out = run_checked(cfg, P)
+    assert [METHODS[int(i)] for i in out["method"]] == ["batch"] * 3  # settled by the kernel itself
+    for j, a in enumerate(alphas):
+        ref = simulate(cfg.replace(**{"touchdown.angle_of_attack": float(a)}))
+        assert ref.ok and ref.ending == "spring_release"
+        assert out["distance"][j] == pytest.approx(ref.summary["distance"], rel=1e-3)
+        # the damper took energy out, and IDAS's balance shows the same loss as the kernel's
+        assert ref.summary["energy_ratio"] < 0.99
