@@ -274,7 +274,8 @@ def _sweep(args) -> int:
             change = "-" if v is None or d[0] is None else f"{100 * (v / d[0] - 1):+.1f} %"
             print(f"  {label:<40} {'-' if v is None else f'{v:.3f} m':>10}  {change}")
     if doc["no_takeoff_reasons"]:
-        print(f"  cells without take-off: {doc['no_takeoff_reasons']}")
+        counts = ", ".join(f"{status} {n}" for status, n in doc["no_takeoff_reasons"].items())
+        print(f"  cells without take-off: {counts}")
     _print_methods(doc["method_counts"], cfg.batch.step)
     if args.out:
         print(f"wrote {args.out}/")

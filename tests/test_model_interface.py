@@ -295,3 +295,45 @@ def test_a_dissipative_explicit_model_passes_the_batch_energy_check(monkeypatch)
         assert out["distance"][j] == pytest.approx(ref.summary["distance"], rel=1e-3)
         # the damper took energy out, and IDAS's balance shows the same loss as the kernel's
         assert ref.summary["energy_ratio"] < 0.99
+
+
+def test_a_path_limit_on_a_quantity_the_model_lacks_is_refused():
+    """Was: ``optimize.max_tendon_strain`` with the spring-mass model silently bounded the spring's
+    compression instead."""
+    from longjump_ocp.config import ConfigError
+    from longjump_ocp.ocp import parse_problem
+
+    cfg = load_config(None, ["model=spring_mass"])
+    section = {"decision": {"touchdown.angle_of_attack": {"min": 20, "max": 80}}, "max_tendon_strain": 0.05}
+    with pytest.raises(ConfigError, match="optimize.max_tendon_strain = 0.05: the spring_mass model has no"):
+        parse_problem(section, cfg)
+    assert parse_problem(section, load_config(None)).max_tendon_strain == 0.05
+
+
+@pytest.mark.parametrize("kind", sorted(MODELS))
+def test_every_model_is_twice_differentiable_at_touch_down(kind):
+    """The collocation's IPOPT needs the Hessian of the DAE at touch-down, where the leg is unloaded
+    (found by adding a model with F ~ compression^1.5: IDAS and the sweeps ran, the optimisation
+    stopped at once with Invalid_Number_Detected)."""
+    model = build_model(ModelStructure(kind=kind, algebraic="force"))
+    p = np.asarray(load_config(None, [f"model={kind}"]).vector())
+    x0, z0 = (np.asarray(v, dtype=float).ravel() for v in model.initial(p))
+    xz = ca.vertcat(model.x, model.z)
+    f = ca.sum1(ca.vertcat(model.ode, model.alg))
+    hess = ca.Function("h", [model.x, model.z, model.p], [ca.hessian(f, xz)[0]])
+    assert np.all(np.isfinite(np.asarray(hess(x0, z0, p))))
+
+
+def test_activation_dynamics_with_the_spring_mass_model_is_refused(capsys):
+    """Was: ``--set model=spring_mass --set activation.dynamics=true`` ran without the activation."""
+    from longjump_ocp.cli import main
+
+    assert main(["simulate", "fig2", "--set", "model=spring_mass", "--set", "activation.dynamics=true"]) == 2
+    assert "the spring_mass model has no muscle to activate" in capsys.readouterr().err
+
+
+def test_the_two_model_registries_agree():
+    """config.MODELS (what the ``model`` key accepts) and model.MODELS (what builds them)."""
+    from longjump_ocp import config
+
+    assert set(config.MODELS) == set(MODELS)

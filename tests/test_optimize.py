@@ -438,3 +438,18 @@ def test_the_layout_in_the_docs_is_the_layout():
 
     docs = (Path(__file__).parent.parent / "docs" / "architecture.md").read_text()
     assert textwrap.dedent(Layout.describe()) in docs
+
+
+def test_a_stored_solution_that_does_not_fit_the_nlp_is_refused_with_a_reason(technique, tmp_path):
+    """Was (found with a folder saved before a path constraint was added): sensitivities of such an
+    optimum failed with a raw CasADi shape error."""
+    import dataclasses
+
+    from longjump_ocp.ocp import OptimizationFailed, OptimizationResult
+    from longjump_ocp.sensitivity import optimum_sensitivities
+
+    cfg, problem, res = technique
+    loaded = OptimizationResult.load(res.save(tmp_path / "opt"))
+    loaded.best = dataclasses.replace(loaded.best, lam_g=loaded.best.lam_g[:-7])
+    with pytest.raises(OptimizationFailed, match="does not fit the NLP"):
+        optimum_sensitivities(cfg, loaded.problem, loaded)

@@ -196,3 +196,12 @@ def test_replicate_alpha_step_is_checked(tmp_path, capsys):
     bad.write_text("replicate: {alpha_stp: 1}\n")
     assert main(["replicate", str(bad), "--out", str(tmp_path / "r")]) == 2
     assert "alpha_stp" in capsys.readouterr().err
+
+
+def test_replicate_refuses_a_model_the_paper_did_not_replicate_with(tmp_path, capsys):
+    """Was: ``replicate --set model=<a spring model>`` graded it against the muscle paper (7 of 44)."""
+    from longjump_ocp.cli import main
+
+    assert main(["replicate", "--set", "model=spring_mass", "--out", str(tmp_path / "r")]) == 2
+    assert "the replication checks the paper's two-segment" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()

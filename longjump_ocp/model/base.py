@@ -74,7 +74,7 @@ class ModelStructure:
         s = cfg.smoothing
         return cls(kind=cfg.model, exact=s.exact, strain_width=s.strain_width,
                    velocity_width=s.velocity_width, force_length=cfg.muscle.force_length,
-                   activation=cfg.activation.dynamics and cfg.model == "two_segment")
+                   activation=cfg.activation.dynamics)
 
 
 @dataclass(frozen=True)

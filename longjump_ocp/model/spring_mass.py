@@ -14,6 +14,7 @@ import math
 
 import casadi as ca
 
+from ..config import ConfigError
 from .base import Event, Model
 from .status import Status
 
@@ -39,6 +40,9 @@ class SpringMassModel(Model):
     )
 
     def _build(self):
+        if self.structure.activation:  # (refused, not ignored: the run would not be what was asked)
+            raise ConfigError("activation.dynamics = true: the spring_mass model has no muscle to "
+                              "activate; set it false or use model: two_segment")
         par = self.par
         px, py, vx, vy = (self.x[i] for i in range(4))
         m, g, k = par("body.mass"), par("body.gravity"), par("spring_mass.stiffness")

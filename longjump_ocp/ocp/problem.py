@@ -65,6 +65,9 @@ LIMITS: dict[str, Entry] = {
     "min_knee_angle": Entry("number", "path limit on the knee angle [deg] (null: "
                             "simulation.min_knee_angle)", Bounds(0.0, 180.0, False, True), optional=True),
 }
+#: The model output each path limit bounds: a limit is refused for a model without that output.
+LIMIT_OUTPUT = {"max_tendon_strain": "eps_SE", "min_fibre_strain": "eps_CE", "max_fibre_strain": "eps_CE",
+                "min_knee_angle": "knee_angle"}
 #: The entries of the section that describe the problem (the rest are solver settings).
 PROBLEM_ENTRIES = ("decision", "controls", "ending", "continuation", *LIMITS)
 ENTRY_NAMES = (*PROBLEM_ENTRIES, "multistart", *SETTINGS_ENTRIES)
@@ -251,8 +254,12 @@ def parse_problem(data, cfg: Config) -> Problem:
     decisions = _read_ranges("decision", dec, cfg)
     limits = read_entries("optimize", data, LIMITS)
     read_entries("optimize", data, SETTINGS_ENTRIES)  # the scalar settings' errors before the lists'
-    ending = read_choice("optimize.ending", data.get("ending", "auto"),
-                         ("auto", *build_model(ModelStructure.from_config(cfg)).takeoff_events))
+    model = build_model(ModelStructure.from_config(cfg))
+    for name in limits:
+        if LIMIT_OUTPUT[name] not in model.output_names:
+            raise ConfigError(f"optimize.{name} = {short(limits[name])}: the {model.name} model has no "
+                              f"{LIMIT_OUTPUT[name]} to limit; remove the entry")
+    ending = read_choice("optimize.ending", data.get("ending", "auto"), ("auto", *model.takeoff_events))
     starts = _read_multistart(data, decisions)
     ctrl = data.get("controls") or {}
     if isinstance(ctrl, dict) and len(ctrl) > MAX_CONTROLS:

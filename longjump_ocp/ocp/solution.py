@@ -129,6 +129,12 @@ class OptimizationResult:
 
         best, cfg = self.answer(), cfg or self.config
         tr = problem_solvers(cfg, self.problem, best.ending, best.intervals)[0]
+        saved = {"w": np.size(best.w), "lam_g": np.size(best.lam_g)}
+        if saved != {"w": tr.layout.nw, "lam_g": tr.layout.ng}:  # (e.g. saved by another version)
+            raise OptimizationFailed(
+                f"the stored solution ({saved['w']} unknowns, {saved['lam_g']} constraints) does not fit "
+                f"the NLP this version builds for its problem ({tr.layout.nw}, {tr.layout.ng}): solve it "
+                "again (longjump-ocp optimize FOLDER/config.yaml)")
         return tr, nlp_bounds(tr, cfg, self.problem)
 
     def section(self) -> dict:

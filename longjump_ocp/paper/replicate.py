@@ -40,6 +40,7 @@ from ..batch import run_checked
 from ..config import (
     Bounds,
     Config,
+    ConfigError,
     check_entries,
     from_dict,
     load_config,
@@ -165,6 +166,10 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
     """
     t0 = time.perf_counter()
     cfg = from_dict(None) if cfg is None else cfg
+    if cfg.model != from_dict(None).model:  # the paper's targets are those of its muscle model
+        raise ConfigError(f"model = {cfg.model}: the replication checks the paper's two-segment "
+                          "muscle model (its spring-mass results are part of it: Fig. 7); use "
+                          "model: two_segment")
     settings = parse_section({"alpha_step": alpha_step})
     out = folders.check_target(out_dir)  # before hours of computation, not after
     configs = {"default": cfg, "literal_pe": cfg.replace(**{"muscle.pe_slack_length": LITERAL_PE_SLACK})}
