@@ -30,7 +30,7 @@ from longjump_ocp.batch import (
     run_checked,
 )
 from longjump_ocp.config import KEY_BOUNDS, MODELS, PARAM_KEYS, Config, ConfigError
-from longjump_ocp.model import not_long_jump_reason
+from longjump_ocp.model import ModelStructure, build_model, not_long_jump_reason
 
 EXAMPLES = int(os.environ.get("BATCH_RANGE_EXAMPLES", "40"))
 RANDOM = os.environ.get("BATCH_RANGE_RANDOM") == "1"
@@ -52,7 +52,8 @@ def test_default_checked_takeoffs_agree_with_idas_over_the_whole_range(changes, 
             **changes}
     try:
         cfg = EXACT.replace(**flat)
-    except ConfigError:  # a combination the config refuses (knee angle below the collapse floor)
+        build_model(ModelStructure.from_config(cfg))  # (the model refuses what it lacks: activation)
+    except ConfigError:  # a combination the config or model refuses (knee angle below the floor)
         assume(False)
     out = run_checked(cfg, np.asarray(cfg.vector(), dtype=float)[:, None])
     event(f"{METHODS[int(out['method'][0])]}: {STATUS[int(out['status'][0])]}")

@@ -49,6 +49,7 @@ from ..config import (
     read_number,
     register_section,
 )
+from ..model import ModelStructure, build_model
 from ..simulate import simulate
 from ..studies import ALPHA, Axis, Study, StudyResult, run_study
 from . import figures, markdown
@@ -149,6 +150,10 @@ def load_replicate(path, overrides=None) -> tuple[Config, dict]:
 
 # --------------------------------------------------------------------------- entry point
 
+#: What the replication's targets read besides the point mass: the muscle-tendon outputs.
+MUSCLE_OUTPUTS = ("F_MTC", "F_CE", "eps_SE", "knee_angle", "P_CE")
+
+
 def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", progress=None,
               alpha_step: float = ALPHA_STEP) -> dict:
     """Compute every replication target for ``cfg`` and its literal PE variant; write the report.
@@ -166,10 +171,12 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
     """
     t0 = time.perf_counter()
     cfg = from_dict(None) if cfg is None else cfg
-    if cfg.model != from_dict(None).model:  # the paper's targets are those of its muscle model
+    model = build_model(ModelStructure.from_config(cfg))
+    lacking = [name for name in MUSCLE_OUTPUTS if name not in model.output_names]
+    if lacking:  # the paper's targets are those of its muscle model
         raise ConfigError(f"model = {cfg.model}: the replication checks the paper's two-segment "
-                          "muscle model (its spring-mass results are part of it: Fig. 7); use "
-                          "model: two_segment")
+                          f"muscle model, whose outputs ({', '.join(lacking)}) this model lacks (the "
+                          "spring-mass results are part of it: Fig. 7); use model: two_segment")
     settings = parse_section({"alpha_step": alpha_step})
     out = folders.check_target(out_dir)  # before hours of computation, not after
     configs = {"default": cfg, "literal_pe": cfg.replace(**{"muscle.pe_slack_length": LITERAL_PE_SLACK})}
