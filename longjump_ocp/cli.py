@@ -8,7 +8,7 @@
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
-    longjump-ocp replicate [CONFIG] --out DIR [--alpha-step DEG] [--set KEY=VALUE ...] [--debug]
+    longjump-ocp replicate [CONFIG] [--out DIR] [--alpha-step DEG] [--set KEY=VALUE ...] [--debug]
 
 CONFIG is a YAML file, or the name of a shipped config (``fig2``, ``fig5``, ...: ``longjump-ocp
 configs`` lists them), which works from any folder.
@@ -54,6 +54,8 @@ from longjump_ocp import ConfigError, folders, load_config, plots, shipped, simu
 from longjump_ocp.config import SECTIONS, key_reference
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
+from longjump_ocp.paper.cases import READING_TITLES, READINGS
+from longjump_ocp.paper.compare import count_verdicts, verdict_kind
 from longjump_ocp.paper.replicate import load_replicate
 from longjump_ocp.paper.replicate import parse_section as parse_replicate
 from longjump_ocp.sensitivity import NothingToDifferentiate
@@ -82,7 +84,11 @@ def _command(sub, name: str, help: str, config_help: str, out_help: str, *, repl
     cmd.add_argument("config", help=config_help, **({"nargs": "?"} if replicate else {}))
     cmd.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                      help="override a model key, e.g. --set touchdown.angle_of_attack=65 (repeatable)")
-    cmd.add_argument("--out", metavar="DIR", help=out_help, required=replicate)
+    if replicate:  # a report is always written: its folder has a default
+        cmd.add_argument("--out", metavar="DIR", default="replication",
+                         help=out_help + " (default: replication)")
+    else:
+        cmd.add_argument("--out", metavar="DIR", help=out_help)
     if not replicate:
         cmd.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     cmd.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
@@ -389,6 +395,8 @@ def _fig7(args) -> int:
                 ta, tb = ("-" if x is None else f"{x:.2f}" for x in (a, b))
                 cells.append(f"{ta:>12} / {tb:<11}")
             print(f"  {v:<9g} " + "  ".join(cells))
+        if args.out:
+            print(f"wrote {args.out}/ (fig7.json, fig7.png, config.yaml)")
     ok = all(s == "optimal" for d in data.values() for s in d["status"])
     return EXIT_OK if ok else EXIT_NO_TAKEOFF
 
@@ -401,7 +409,15 @@ def _replicate(args) -> int:
     progress = _Progress("replicate", args)
     rows = lj.replicate(cfg, args.out, progress=progress, alpha_step=settings["alpha_step"])
     progress.close()
-    print(f"wrote {args.out}/replication.md ({len(rows)} rows)")
+    for reading in READINGS:
+        n = count_verdicts(rows, reading)
+        print(f"{READING_TITLES[reading]}: {n['agrees']} of {len(rows)} rows agree with the paper, "
+              f"{n['differs']} differ" + (f", {n['not computed']} not computed" if n["not computed"] else ""))
+    differ = [rid for rid, row in rows.items() if verdict_kind(row[f"verdict_{READINGS[0]}"]) == "differs"]
+    if differ:
+        print(f"differ in the {READING_TITLES[READINGS[0]]}: {', '.join(differ)}")
+    print(f"wrote {args.out}/ (replication.md with every row and its difference, replication.json, "
+          "figures, studies, config.yaml)")
     return EXIT_OK
 
 

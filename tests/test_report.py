@@ -205,3 +205,19 @@ def test_replicate_refuses_a_model_the_paper_did_not_replicate_with(tmp_path, ca
     assert main(["replicate", "--set", "model=spring_mass", "--out", str(tmp_path / "r")]) == 2
     assert "the replication checks the paper's two-segment" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_replicate_says_how_many_rows_agree_and_writes_to_a_default_folder(tmp_path, monkeypatch, capsys):
+    """Was: ``replicate`` printed only the path, and needed --out where other commands do not."""
+    import json
+
+    from longjump_ocp.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["replicate", "--alpha-step", "2"]) == 0
+    out = capsys.readouterr().out
+    doc = json.loads((tmp_path / "replication" / "replication.json").read_text())
+    rows = doc
+    agree = sum(1 for row in rows.values() if str(row["verdict_default"]).startswith("agrees"))
+    assert f"default reading (λ = 1.4): {agree} of {len(rows)} rows agree" in out
+    assert "wrote replication/" in out
