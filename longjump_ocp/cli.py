@@ -118,8 +118,11 @@ def _parser() -> argparse.ArgumentParser:
              "YAML config or a shipped config's name (longjump-ocp keys lists the keys; missing keys "
              "take defaults)",
              "write the result folder and the figures here")
-    _command(sub, "sweep", "run a parameter study (configs/fig5.yaml, ...) on the batch engine",
-             "YAML config with a 'study' section", "write study.json, study.npz, config.yaml, figures")
+    sweep = _command(sub, "sweep", "run a parameter study (configs/fig5.yaml, ...) on the batch engine",
+                     "YAML config with a 'study' section",
+                     "write study.json, study.npz, config.yaml, figures")
+    sweep.add_argument("--table", action="store_true",
+                       help="print the table of values even with --out (without --out it is printed)")
     _command(sub, "optimize", "optimal technique / muscle design by direct collocation",
              "YAML config with an 'optimize' section", "write optimum.json, the optimal trajectory, figures")
     _command(sub, "sensitivity", "gradient report: which property buys how many centimetres",
@@ -260,32 +263,38 @@ def _sweep(args) -> int:
         return EXIT_OK
     axes = ", ".join(f"{n} = {a['key']} ({len(a['values'])} values)" for n, a in doc["axes"].items())
     print(f"{study.kind} study: {axes or len(doc['changes'])} ")
+    if args.table or not args.out:
+        _print_study_table(study, doc)
+    if doc["no_takeoff_reasons"]:
+        counts = ", ".join(f"{status} {n}" for status, n in doc["no_takeoff_reasons"].items())
+        print(f"  cells without take-off: {counts}")
+    _print_methods(doc["method_counts"], cfg.batch.step)
+    if args.out:
+        print(f"wrote {args.out}/ (study.json, study.npz, config.yaml, figures)")
+    return EXIT_OK
+
+
+def _print_study_table(study, doc: dict) -> None:
+    """The α_opt per y value, the 1-D grid, or the one-at-a-time changes, rounded for reading."""
     if doc["alpha_opt"]:
         y_key = study.y.key if study.y else "-"
         print(f"  {y_key:<28} alpha_opt [deg]  distance [m]")
         for e in doc["alpha_opt"]:
             a, d = e["alpha_opt"], e["distance"]
-            print(f"  {e['y'] if e['y'] is not None else '-':<28} {'-' if a is None else f'{a:.2f}':>14}"
-                  f"  {'-' if d is None else f'{d:.3f}':>12}")
+            y = "-" if e["y"] is None else f"{e['y']:.4g}"
+            print(f"  {y:<28} {'-' if a is None else f'{a:.2f}':>14}  {'-' if d is None else f'{d:.3f}':>12}")
     if study.kind == "grid" and study.y is None:
         r = doc["results"]
         print(f"  {study.x.key:<28} distance [m]  take-off angle [deg]  energy ratio")
         for i, xv in enumerate(study.x.values):
             cells = [r["distance"][i], r["takeoff_angle_deg"][i], r["energy_ratio"][i]]
             text = ["-" if c is None else f"{c:.4f}" for c in cells]
-            print(f"  {xv:<28g} {text[0]:>12}  {text[1]:>20}  {text[2]:>12}")
+            print(f"  {xv:<28.4g} {text[0]:>12}  {text[1]:>20}  {text[2]:>12}")
     if study.kind == "one_at_a_time":
         d = doc["results"]["distance"]
         for label, v in zip(doc["changes"], d, strict=True):
             change = "-" if v is None or d[0] is None else f"{100 * (v / d[0] - 1):+.1f} %"
             print(f"  {label:<40} {'-' if v is None else f'{v:.3f} m':>10}  {change}")
-    if doc["no_takeoff_reasons"]:
-        counts = ", ".join(f"{status} {n}" for status, n in doc["no_takeoff_reasons"].items())
-        print(f"  cells without take-off: {counts}")
-    _print_methods(doc["method_counts"], cfg.batch.step)
-    if args.out:
-        print(f"wrote {args.out}/")
-    return EXIT_OK
 
 
 def _print_methods(counts: dict, step: float) -> None:

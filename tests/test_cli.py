@@ -495,3 +495,19 @@ def test_optimize_shows_its_rounds_on_a_terminal_and_nothing_with_json(tmp_path,
     assert main(["optimize", str(config), "--json"]) == 0
     assert quiet.getvalue() == ""
     assert json.loads(capsys.readouterr().out)["status"] == "optimal"
+
+
+def test_sweep_rounds_its_table_and_leaves_it_out_with_out_unless_asked(tmp_path, capsys):
+    """Was: 100 rows of raw floats (3.090909090909091), printed even with --out."""
+    config = tmp_path / "s.yaml"
+    config.write_text("study:\n  kind: grid\n"
+                      "  x: {key: touchdown.angle_of_attack, start: 55, stop: 75, num: 5}\n"
+                      "  y: {key: touchdown.speed, start: 3, stop: 12, num: 12}\n")
+    assert main(["sweep", str(config)]) == 0
+    table = capsys.readouterr().out
+    assert "3.818" in table and "3.8181818" not in table  # 3 + 9/11 m/s, rounded
+    assert main(["sweep", str(config), "--out", str(tmp_path / "a")]) == 0
+    quiet = capsys.readouterr().out
+    assert "alpha_opt [deg]" not in quiet and "wrote" in quiet
+    assert main(["sweep", str(config), "--out", str(tmp_path / "b"), "--table"]) == 0
+    assert "alpha_opt [deg]" in capsys.readouterr().out
