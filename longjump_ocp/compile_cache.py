@@ -90,6 +90,10 @@ def _warn(message: str) -> None:
     warnings.warn(message, stacklevel=4)
 
 
+#: Set when gcc was not found: later kernels run interpreted without another attempt or warning.
+_NO_COMPILER: list[str] = []
+
+
 def _compile(f: ca.Function) -> ca.Function:
     """``f`` as C compiled by gcc (-O2), cached on disk by a hash of its source.
 
@@ -102,6 +106,8 @@ def _compile(f: ca.Function) -> ca.Function:
     source = cg.dump()
     key = hashlib.sha256((source + ca.__version__ + platform.machine()).encode()).hexdigest()[:20]
     lib = cache_dir() / f"{f.name()}_{key}.so"
+    if _NO_COMPILER and not lib.exists():
+        return f
     try:
         if not lib.exists():
             _build(lib, source)
@@ -116,6 +122,11 @@ def _compile(f: ca.Function) -> ca.Function:
             _build(lib, source)
             return ca.external(f.name(), str(lib))
     except (OSError, subprocess.CalledProcessError, RuntimeError) as exc:
+        if isinstance(exc, FileNotFoundError) and exc.filename == "gcc":  # one line, once
+            _NO_COMPILER.append("gcc")
+            _warn("gcc not found: the batch kernels run interpreted (the same numbers, several times "
+                  "slower); install gcc (e.g. apt install gcc) for compiled kernels")
+            return f
         detail = getattr(exc, "stderr", None) or str(exc)
         _warn(f"batch kernel {f.name()} not compiled ({detail.strip().splitlines()[0]}); running interpreted")
         return f

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import warnings
 
+import casadi as ca
 import pytest
 
 # In a fresh interpreter: compile the probe through batch._compile (the path the kernels take) and
@@ -138,8 +139,12 @@ def test_without_gcc_the_interpreted_function_is_used_with_one_warning(tmp_path,
 
     monkeypatch.setenv("LONGJUMP_OCP_CACHE", str(tmp_path))
     monkeypatch.setenv("PATH", str(tmp_path / "nowhere"))
+    monkeypatch.setattr(compile_cache, "_NO_COMPILER", [])
     f = _probe_function()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         g = compile_cache._compile(f)
-    assert g is f and len(caught) == 1 and "interpreted" in str(caught[0].message)
+        h = compile_cache._compile(ca.Function("other", [x := ca.SX.sym("x")], [2 * x]))
+    # one warning for the whole process, naming gcc (was: one raw warning per kernel)
+    assert g is f and h.name() == "other" and len(caught) == 1
+    assert "gcc not found" in str(caught[0].message) and "interpreted" in str(caught[0].message)
