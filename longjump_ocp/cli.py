@@ -106,6 +106,8 @@ def _parser() -> argparse.ArgumentParser:
                           "filters by name, e.g. longjump-ocp keys muscle")
     keys.add_argument("pattern", nargs="?", default="", help="show the keys whose name contains this")
     keys.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    keys.add_argument("--markdown", action="store_true",
+                      help="print the table as a Markdown page (the documentation's key reference)")
     keys.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                       help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
     shipped_cmd = sub.add_parser("configs", help="list the shipped configs (each usable by name, e.g. "
@@ -169,11 +171,56 @@ def _keys(args) -> int:
     if args.json:
         print(json.dumps({r.key: r._asdict() for r in rows}))
         return EXIT_OK
+    if args.markdown:
+        print(keys_markdown(rows), end="")
+        return EXIT_OK
     width = max(len(r.key) for r in rows)
     for r in rows:
-        print(f"{r.key:<{width}}  default {r.default!s:<10} {r.allowed}")
+        print(f"{r.key:<{width}}  default {_default_text(r)!s:<10} {r.allowed}")
         print(f"{'':<{width}}  {r.doc}")
     return EXIT_OK
+
+
+def _default_text(row) -> str:
+    """A key's default as the table shows it: ``-`` for a structured entry without one."""
+    if row.default is None:
+        return "-" if row.kind == "mapping" else "null"
+    return str(row.default).lower() if isinstance(row.default, bool) else str(row.default)
+
+
+KEYS_HEADER = """# Config keys
+
+Every key a config file may set, generated from the code by `longjump-ocp keys --markdown` (a test
+keeps this page equal to that output; `longjump-ocp keys PATTERN` prints the same table on the
+terminal). A config is a YAML file of sections; `--set section.key=value` overrides one key.
+
+The model sections (`body` to `activation`) are the parameters of the jump; `smoothing`,
+`simulation` and `batch` say how it is computed. Their meaning gives the paper's symbol first and
+the unit last, in brackets (`[-]`: dimensionless). The task sections (`study`, `optimize`,
+`sensitivity`, `fig7`, `replicate`) are read only by the command that needs them; a model config
+may carry any of them. A structured entry (kind `mapping`) is described in words.
+"""
+
+
+def _md(text: str) -> str:
+    """``text`` safe in a Markdown table cell."""
+    for ch in "\\|*_<":
+        text = text.replace(ch, "\\" + ch)
+    return text
+
+
+def keys_markdown(rows=None) -> str:
+    """The key reference as a Markdown page, one table per section (the docs' ``keys.md``)."""
+    rows = key_reference() if rows is None else rows
+    out = [KEYS_HEADER]
+    section = None
+    for r in rows:
+        name = r.key.partition(".")[0] if "." in r.key else "model"
+        if name != section:
+            section = name
+            out.append(f"\n## `{name}`\n\n| Key | Kind | Default | Allowed | Meaning |\n|---|---|---|---|---|")
+        out.append(f"| `{r.key}` | {r.kind} | `{_default_text(r)}` | {_md(r.allowed)} | {_md(r.doc)} |")
+    return "\n".join(out) + "\n"
 
 
 def _configs(args) -> int:

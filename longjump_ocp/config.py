@@ -425,8 +425,9 @@ class KeyInfo(NamedTuple):
 
 
 def key_reference(pattern: str = "") -> list[KeyInfo]:
-    """The model config keys whose name contains ``pattern`` (all for ""), in section order: the
-    table ``longjump-ocp keys`` prints, generated from the fields' metadata."""
+    """The config keys whose name contains ``pattern`` (all for ""): the model sections' keys in
+    section order, generated from the fields' metadata, then the entries of every declared task
+    section (see :func:`register_section`): the table ``longjump-ocp keys`` prints."""
     rows = [KeyInfo("model", "choice", Config().model, f"one of {', '.join(MODELS)}",
                     "which take-off model every layer runs")]
     for name, cls in SECTIONS.items():
@@ -434,7 +435,28 @@ def key_reference(pattern: str = "") -> list[KeyInfo]:
             meta = f.metadata
             allowed = meta.get("allowed") or ("true or false" if meta["kind"] == "bool" else "")
             rows.append(KeyInfo(f"{name}.{f.name}", meta["kind"], f.default, allowed, meta.get("doc", "")))
+    for section, entries in _TASK_ENTRIES.items():
+        defaults = _TASK_DEFAULTS.get(section, {})
+        for name, spec in entries.items():
+            default = defaults.get(name)
+            if isinstance(spec, Entry):
+                rows.append(KeyInfo(f"{section}.{name}", spec.kind, default, _entry_allowed(spec), spec.doc))
+            else:  # a structured entry: its short doc says what it holds
+                rows.append(KeyInfo(f"{section}.{name}", "mapping", default, "see meaning", spec))
     return [r for r in rows if pattern.lower() in r.key.lower()]
+
+
+def _entry_allowed(spec: Entry) -> str:
+    """What a typed task entry allows, in the words of its error message."""
+    if spec.kind == "number":
+        text = spec.bounds.text()
+    elif spec.kind == "int":
+        text = f"integer in [{spec.lo}, {spec.hi}]"
+    elif spec.kind == "bool":
+        text = "true or false"
+    else:
+        text = f"one of {', '.join(spec.choices)}"
+    return text + (" or null" if spec.optional else "")
 
 
 def bounds(key: str) -> Bounds:
@@ -809,19 +831,27 @@ def key_value(where: str, key: str, value: Any) -> float:
 #: Task sections (name -> a shipped config that shows one): sections that are not model
 #: parameters, each declared by the layer that reads it with :func:`register_section`.
 _TASK_SECTIONS: dict[str, str] = {}
+#: The documented entries of each task section (name -> Entry, or a short doc of a structured entry).
+_TASK_ENTRIES: dict[str, dict[str, Entry | str]] = {}
+_TASK_DEFAULTS: dict[str, dict[str, Any]] = {}
 
 
-def register_section(name: str, example: str) -> str:
+def register_section(name: str, example: str, entries: dict[str, Entry | str] | None = None,
+                     defaults: dict[str, Any] | None = None) -> str:
     """Declare the task section ``name`` (``study``, ``optimize``, ...), read by the calling layer.
 
     A model config may carry any declared section: :func:`load_config` leaves it aside, so a study's
     or an optimisation's config also simulates its base jump, and :func:`load_with_section` hands it
     to its layer raw. ``example`` names a config file that has one (for the error when it is missing).
-    Returns ``name``.
+    ``entries`` documents the section's entries for :func:`key_reference`: an :class:`Entry` for a
+    typed one, a short text for a structured one (a mapping or a list, such as ``optimize.decision``);
+    ``defaults`` gives the value an absent entry takes, where it has one. Returns ``name``.
     """
     if name in SECTIONS or name == "model":
         raise ValueError(f"{name!r} is a model section")
     _TASK_SECTIONS[name] = example
+    _TASK_ENTRIES[name] = dict(entries or {})
+    _TASK_DEFAULTS[name] = dict(defaults or {})
     return name
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from . import folders
-from .config import Config, check_entries, load_with_section, read_choice, register_section
+from .config import Config, Entry, check_entries, load_with_section, read_choice, register_section
 from .sensitivity import (
     QUANTITIES,
     NothingToDifferentiate,
@@ -34,8 +34,14 @@ from .sensitivity import (
 from .simulate import simulate
 from .studies import Change
 
-#: The config section this layer reads (declared with the schema machinery).
-SECTION = register_section("sensitivity", "configs/sensitivity_fig2.yaml")
+AT = ("fixed_technique", "optimum")  #: where the derivatives are taken
+#: The config section this layer reads (declared with the schema machinery, its entries documented).
+SECTION = register_section("sensitivity", "configs/sensitivity_fig2.yaml", entries={
+    "at": Entry("choice", "fixed_technique: d quantity / d p of one jump at the config's technique; "
+                "optimum: d D* / d p of the optimum of the config's optimize section", choices=AT),
+    "quantity": Entry("choice", "what is differentiated (at: optimum allows distance only)",
+                      choices=QUANTITIES),
+}, defaults={"at": AT[0], "quantity": "distance"})
 
 
 
@@ -70,7 +76,7 @@ def load_sensitivity(path, overrides=None) -> tuple[Config, dict]:
     cfg, section = load_with_section(path, SECTION, overrides)
     section = check_entries("sensitivity", {} if section is None else section, ("at", "quantity"),
                             what="with 'at' (and 'quantity')")
-    at = read_choice("sensitivity.at", section.get("at", "fixed_technique"), ("fixed_technique", "optimum"))
+    at = read_choice("sensitivity.at", section.get("at", AT[0]), AT)
     allowed = QUANTITIES if at == "fixed_technique" else ("distance",)
     quantity = read_choice("sensitivity.quantity", section.get("quantity", "distance"), allowed)
     spec = {"at": at, "quantity": quantity}

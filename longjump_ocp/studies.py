@@ -43,6 +43,7 @@ from .config import (
     Bounds,
     Config,
     ConfigError,
+    Entry,
     check_entries,
     from_dict,
     key_value,
@@ -57,9 +58,6 @@ from .config import (
 )
 from .model import STATUS, TAKEOFF_CODES
 from .results import versions
-
-#: The config section this layer reads (declared with the schema machinery).
-SECTION = register_section("study", "configs/fig5.yaml")
 
 ALPHA = "touchdown.angle_of_attack"
 GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 ~ 2e-4 of two cells
@@ -231,6 +229,19 @@ def _change(i: int, spec) -> Change:
 
 
 STUDY_ENTRIES = ("kind", "x", "y", "changes")
+
+
+_AXIS_DOC = ("{key, start, stop, num} (num values from start to stop) or {key, values: [...]}: a model "
+             "config key and its values, each within the key's allowed range")
+#: The config section this layer reads (declared with the schema machinery, its entries documented).
+SECTION = register_section("study", "configs/fig5.yaml", entries={
+    "kind": Entry("choice", "grid: every combination of x (and y); one_at_a_time: the base jump and one "
+                  "jump per change", choices=KINDS),
+    "x": f"grid: the first axis, {_AXIS_DOC}",
+    "y": f"grid, optional: the second axis, {_AXIS_DOC}; its key differs from x's",
+    "changes": f"one_at_a_time: a list of {{key, factor}} (the key's value times factor, factor "
+               f"{FACTOR_BOUNDS.text()}) or {{key, value}} (at most {MAX_CHANGES})",
+}, defaults={"kind": "grid"})
 
 
 def parse_study(data) -> Study:

@@ -23,7 +23,7 @@ problem (every entry explicit, the control guesses included).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -48,9 +48,6 @@ from ..model import ModelStructure, build_model
 from .settings import ENTRIES as SETTINGS_ENTRIES
 from .settings import MAX_STARTS, MAX_SWEEP_JUMPS, Settings, read_settings, solves_cost, sweep_cost
 from .transcription import ALL_ENDINGS
-
-#: The config section this layer reads (declared with the schema machinery).
-SECTION = register_section("optimize", "configs/optimal_technique.yaml")
 
 MAX_CONTROLS = 4  # control keys (each adds one unknown per interval)
 MAX_CONTINUATION = 500  # continuation values (one full solve each)
@@ -167,6 +164,25 @@ class Problem:
             d["continuation"] = {"key": self.continuation_key, "values": list(self.continuation_values)}
         d.update(self.settings.to_dict())
         return d
+
+
+#: The config section this layer reads (declared with the schema machinery, its entries documented).
+SECTION = register_section("optimize", "configs/optimal_technique.yaml", entries={
+    "decision": "the decisions: a mapping of model config keys to {min, max, guess} in config units "
+                "(guess defaults to the config's value, clipped to [min, max]); at least one",
+    "controls": f"piecewise-constant controls, one value per collocation interval: a mapping of model "
+                f"config keys to {{min, max, guess}} (at most {MAX_CONTROLS}; touch-down keys refused)",
+    "ending": Entry("choice", "the take-off event that ends the contact; auto: the one the guess's "
+                    "simulation takes", choices=("auto", *ALL_ENDINGS)),
+    "continuation": f"optimise at each value in turn, warm-started from the last: {{key, values: [...]}} "
+                    f"(at most {MAX_CONTINUATION} values)",
+    **LIMITS,
+    "multistart": f"further starts: a list of {{decision key: guess}} (at most {MAX_STARTS})",
+    **SETTINGS_ENTRIES,
+}, defaults={
+    **{f.name: f.default for f in fields(Problem) if f.name in ("ending", *LIMITS)},
+    **{f.name: f.default for f in fields(Settings) if f.name in SETTINGS_ENTRIES},
+})
 
 
 def _length(value) -> int:

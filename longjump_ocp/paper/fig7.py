@@ -46,15 +46,19 @@ from ..config import (
 from ..ocp import continuation, parse_problem
 from ..studies import ALPHA, Axis, Study, run_study
 
-#: The config section this layer reads (declared with the schema machinery).
-SECTION = register_section("fig7", "configs/fig7.yaml")
-
 LABELS = {"spring_mass": "spring-mass (+)", "muscle": "muscle model (o)",
           "force_length": "with force-length (x)"}
 MARKERS = {"spring_mass": "+", "muscle": "o", "force_length": "x"}
 
 
 MAX_VARIANTS = 10  #: each variant is a full continuation and a sweep
+#: The config section this layer reads (declared with the schema machinery, its entries documented).
+SECTION = register_section("fig7", "configs/fig7.yaml", entries={
+    "variants": f"a mapping of variant name to model config overrides {{key: value}} (at most "
+                f"{MAX_VARIANTS}), each optionally with alpha_range: [min, max] [deg], the "
+                "touchdown.angle_of_attack range of its decision and sweep; the section also needs an "
+                "optimize section whose continuation is over touchdown.speed",
+})
 
 
 def load_fig7(path, overrides=None):

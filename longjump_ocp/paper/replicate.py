@@ -41,6 +41,7 @@ from ..config import (
     Bounds,
     Config,
     ConfigError,
+    Entry,
     check_entries,
     from_dict,
     load_config,
@@ -57,10 +58,13 @@ from . import targets as T
 from .cases import ALPHA_START, ALPHA_STEP, ALPHA_STOP, LITERAL_PE_SLACK, Data
 from .verdicts import build_rows
 
-#: The config section of a replication folder's config.yaml (declared with the schema machinery).
-SECTION = register_section("replicate", "a replication folder's config.yaml")
 #: [deg] a finer grid costs more time, not more precision (alpha_opt is refined between grid points)
 ALPHA_STEP_BOUNDS = Bounds(0.01, ALPHA_STOP - ALPHA_START)
+#: The config section of a replication folder's config.yaml (declared with the schema machinery).
+SECTION = register_section("replicate", "a replication folder's config.yaml", entries={
+    "alpha_step": Entry("number", "step of the alpha0 grids [deg] (alpha_opt is refined between grid "
+                        "points)", ALPHA_STEP_BOUNDS),
+}, defaults={"alpha_step": ALPHA_STEP})
 SPRING_MASS_ALPHA_START = 20.0  #: [deg] the spring-mass optimum falls below the muscle models' grid
 
 
