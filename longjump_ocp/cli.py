@@ -218,7 +218,8 @@ def keys_markdown(rows=None) -> str:
         name = r.key.partition(".")[0] if "." in r.key else "model"
         if name != section:
             section = name
-            out.append(f"\n## `{name}`\n\n| Key | Kind | Default | Allowed | Meaning |\n|---|---|---|---|---|")
+            out.append(f"\n## `{name}`\n\n| Key | Kind | Default | Allowed | Meaning |\n"
+                       "|---|---|---|---|---|")
         out.append(f"| `{r.key}` | {r.kind} | `{_default_text(r)}` | {_md(r.allowed)} | {_md(r.doc)} |")
     return "\n".join(out) + "\n"
 
