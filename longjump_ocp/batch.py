@@ -27,7 +27,7 @@ error indicators, computed in the kernel:
 
 - the energy-balance defect: E + U_SE + U_PE - (E + U)(0) - W_CE at the end, over (E + U)(0),
   with the CE work W_CE integrated as one more kernel state by the same scheme and the elastic
-  energies U in closed form (:func:`elastic_energy_density`); it shrinks with h^2 where the
+  energies U in closed form (:func:`~longjump_ocp.laws.elastic_energy_density`); it shrinks with h^2 where the
   scheme is accurate and is O(1) where it is unstable;
 - the time-mean force mismatch |F_CE + F_PE - F_SE| / (F_max + F_SE) over the contact, zero for a
   solved equilibrium, O(1) where the stage equations were not solved;

@@ -204,7 +204,7 @@ may carry any of them. A structured entry (kind `mapping`) is described in words
 
 def _md(text: str) -> str:
     """``text`` safe in a Markdown table cell."""
-    for ch in "\\|*_<":
+    for ch in "\\|*_<[":
         text = text.replace(ch, "\\" + ch)
     return text
 

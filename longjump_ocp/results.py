@@ -137,7 +137,7 @@ def summarize(series: dict, p, status: str, ending: str | None, reason: str,
     Extrema (:data:`EXTREMA`) and fibre phase ends come from the samples of ``series``; ``refined``
     (optional, summary key -> value) replaces them with values located between the samples (the
     simulation does so, which makes them independent of the sampling). A take-off that is not a
-    long jump (status :data:`~longjump_ocp.model.Status.NOT_LONG_JUMP`) keeps its take-off measures
+    long jump (status :data:`~longjump_ocp.model.status.Status.NOT_LONG_JUMP`) keeps its take-off measures
     but has no distance. Entries whose series the model does not have (the spring-mass model has no
     tendon, knee or fibres) stay None."""
     t = series["t"]

@@ -16,22 +16,22 @@ A model (a subclass of :class:`Model`) provides
   ``quad`` (named ``quad_names``, work [J]), with :attr:`Model.dae_function` and
   :meth:`Model.dae_dict`;
 - named events (``event_names``, one :class:`Event` record each in ``event_records``): functions
-  positive during a regular contact whose zero crossing ends it; :attr:`takeoff_events` names the
+  positive during a regular contact whose zero crossing ends it; :attr:`Model.takeoff_events` names the
   take-off events, the regular one first (it is armed only once it has been positive); a take-off
   event is named by the :class:`~longjump_ocp.model.status.Status` it gives (a jump's ``ending``
   is that status, and every layer finds the event by it), so a new take-off adds its member to
   ``Status``; an event that is ``singular`` (the model is singular at its crossing) is approached,
   not reached, by the fixed-step kernel and the collocation;
-  :meth:`event_expression` gives each one's SX expression, :attr:`Model.events` all of them as one
-  Function, :meth:`event_floors` what the simulation settings subtract from them;
+  :meth:`Model.event_expression` gives each one's SX expression, :attr:`Model.events` all of them as one
+  Function, :meth:`Model.event_floors` what the simulation settings subtract from them;
 - outputs: ``output_names`` (only the outputs the model really has; SI units, angles in degrees),
-  :meth:`output_expression` and the Function :attr:`Model.outputs`;
-- ``initial`` (p -> touch-down x0 and a z0 guess), :meth:`consistent_z` and the Function
-  :attr:`consistent_z_function` (Newton on ``alg``), ``geometry_function`` (p -> derived constants);
-- for checkers: :meth:`elastic_energy` (energy stored in the leg [J]), ``source_power`` (the
+  :meth:`Model.output_expression` and the Function :attr:`Model.outputs`;
+- ``initial`` (p -> touch-down x0 and a z0 guess), :meth:`Model.consistent_z` and the Function
+  :attr:`Model.consistent_z_function` (Newton on ``alg``), ``geometry_function`` (p -> derived constants);
+- for checkers: :meth:`Model.elastic_energy` (energy stored in the leg [J]), ``source_power`` (the
   output that is the power of the model's actuator, or None) and
-  :meth:`equilibrium_mismatch` (relative residual of ``alg``, 0 without algebraic unknowns), and
-  :meth:`diagnose_failure` (why an integrator fails at a state, where the model knows);
+  :meth:`Model.equilibrium_mismatch` (relative residual of ``alg``, 0 without algebraic unknowns), and
+  :meth:`Model.diagnose_failure` (why an integrator fails at a state, where the model knows);
 - for the batch kernel's IMEX step: ``stiff`` (a :class:`StiffPart`, or None for a model
   integrated explicitly; its state is never one of the first four).
 
@@ -115,7 +115,7 @@ class StiffPart:
 
 class Model:
     """Shared machinery of every model; a subclass fills in its symbols and expressions in
-    :meth:`_build` (see the module docstring for the interface)."""
+    ``_build`` (see the module docstring for the interface)."""
 
     name: str = ""
     state_names: tuple[str, ...] = ()

@@ -1,0 +1,58 @@
+site_name: longjump-ocp
+site_description: The long-jump take-off model of Seyfarth, Blickhan & Van Leeuwen (2000) as CasADi DAEs
+docs_dir: docs
+site_dir: site
+strict: true
+exclude_docs: |
+  hooks/
+theme:
+  name: readthedocs
+nav:
+  - Home: index.md
+  - Tutorials: tutorials.md
+  - The model: model.md
+  - Config keys: keys.md
+  - What it guarantees: guarantees.md
+  - Architecture: architecture.md
+  - API reference:
+      - Public API: api/index.md
+      - Configs: api/config.md
+      - Simulation and results: api/simulate.md
+      - Models: api/model.md
+      - Studies: api/studies.md
+      - Optimisation: api/ocp.md
+      - Sensitivities: api/sensitivity.md
+      - The paper: api/paper.md
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            extensions:
+              - docs/hooks/sphinx_roles.py:SphinxRoles
+            scoped_crossrefs: true
+            show_if_no_docstring: true
+            docstring_style: sphinx
+            show_source: false
+            show_root_heading: true
+            show_signature_annotations: true
+            separate_signature: true
+            members_order: source
+            filters: ["!^_"]
+            heading_level: 2
+validation:
+  links:
+    not_found: warn
+    anchors: warn
+    absolute_links: warn
+    unrecognized_links: warn
