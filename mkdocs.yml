@@ -11,6 +11,7 @@ nav:
   - Home: index.md
   - Tutorials: tutorials.md
   - The model: model.md
+  - Writing a config: configs.md
   - Config keys: keys.md
   - What it guarantees: guarantees.md
   - Architecture: architecture.md
