@@ -23,7 +23,15 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from . import folders
-from .config import Config, check_entries, load_with_section, read_choice, register_section
+from .config import (
+    Config,
+    bounds,
+    check_entries,
+    key_reference,
+    load_with_section,
+    read_choice,
+    register_section,
+)
 from .sensitivity import (
     QUANTITIES,
     NothingToDifferentiate,
@@ -144,21 +152,69 @@ def _fmt(x, digits=4):
     return f"{x:.{digits}g}"
 
 
+#: The unit of each quantity as reported, and the factor from SI.
+QUANTITY_UNITS = {"distance": ("m", 1.0), "takeoff_angle_deg": ("deg", 1.0), "energy_ratio": ("", 1.0),
+                  "contact_time": ("s", 1.0)}
+#: The unit of a change of each quantity in the sentences, and the factor from SI.
+CHANGE_UNITS = {"distance": ("cm", 100), "takeoff_angle_deg": ("deg", 1), "energy_ratio": ("%-points", 100),
+                "contact_time": ("ms", 1e3)}
+
+
+def key_doc(key: str) -> str:
+    """The schema's documentation of config key ``key`` (symbol: meaning [unit])."""
+    return next((r.doc for r in key_reference(key) if r.key == key), "")
+
+
+def readable(key: str) -> str:
+    """A plain name of config key ``key``: :data:`NAMES`, else its meaning and symbol from the
+    schema's documentation (``mean MTC density rho_MTC``)."""
+    if key in NAMES:
+        return NAMES[key]
+    symbol, _, meaning = key_doc(key).partition(":")
+    meaning = meaning.split("[")[0].strip().rstrip(",")
+    return f"{meaning} {symbol.strip()}" if meaning else symbol.strip() or key
+
+
+def unit_of(key: str) -> str:
+    """The unit of config key ``key`` from its documentation (``kg``, ``m s^-1``; ``-``: none)."""
+    doc = key_doc(key)
+    return doc[doc.index("[") + 1:doc.index("]")] if "[" in doc and "]" in doc else ""
+
+
+def ten_percent(key: str, v: float) -> tuple[float, str]:
+    """The relative change "10 % more" of ``key`` from ``v`` may make, clipped to the key's allowed
+    range, and how to say it: ``(0.1, "10 % more")`` or ``(0.0588, "5.9 % more (170 -> 180 deg, the
+    most it allows)")``."""
+    b = bounds(key)
+    if b.contains(1.1 * v):
+        return 0.1, "10 % more"
+    top = b.closed()[1]
+    frac = (top - v) / v if v else 0.0
+    unit = unit_of(key)
+    unit = "" if unit in ("", "-") else f" {unit}"
+    return frac, f"{100 * frac:.2g} % more ({v:g} -> {top:.4g}{unit}, the most it allows)"
+
+
 def sentences(entry: dict, cfg: Config, quantity: str, n: int = 6, muscle: bool | None = None) -> list[str]:
     """Plain-language ranking: what a 10 % change of each of the top parameters buys (only the
-    muscle and tendon properties with ``muscle=True``, only the others with ``False``)."""
-    unit = {"distance": ("cm", 100), "takeoff_angle_deg": ("deg", 1), "energy_ratio": ("%-points", 100),
-            "contact_time": ("ms", 1e3)}[quantity]
+    muscle and tendon properties with ``muscle=True``, only the others with ``False``); a change is
+    clipped to the key's allowed range and says so; keys the quantity does not depend on (gradient
+    exactly 0: the model has no such property) are left out."""
+    unit, scale = CHANGE_UNITS[quantity]
     lines = []
     keep = [(k, e) for k, e in ranking(entry)
-            if muscle is None or k.startswith(("muscle.", "elastic.")) == muscle][:n]
+            if (muscle is None or k.startswith(("muscle.", "elastic.")) == muscle)
+            and entry["gradient"][k] != 0][:n]
     for key, e in keep:
         v = cfg.get(key)
-        buy = entry["gradient"][key] * 0.1 * v * unit[1]
-        more = "more" if e > 0 else "less"
-        lines.append(f"- 10 % more **{NAMES.get(key, key)}** ({key}) gives {abs(buy):.3g} {unit[0]} {more} "
+        frac, how = ten_percent(key, v)
+        if frac <= 0:
+            continue  # at the top of its range: no "more" to speak of
+        buy = entry["gradient"][key] * frac * v * scale
+        more = "more" if buy > 0 else "less"
+        lines.append(f"- {how} **{readable(key)}** ({key}) gives {abs(buy):.3g} {unit} {more} "
                      f"{quantity.replace('_', ' ')} (elasticity {e:+.3f}).")
-    return lines
+    return lines or ["- none: the quantity does not depend on them here."]
 
 
 def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
@@ -186,17 +242,21 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
                   f"Cost: the optimum {r['optimum_time']:.2f} s, all sensitivities {r['time']:.2f} s "
                   f"({r['time'] / r['optimum_time']:.2f} optimum solves).", ""]
     else:
-        lines += [f"At the fixed technique of the config: {q} = {entry['value']:.5g}. Derivatives by AD "
-                  "through IDAS and the take-off event (implicit-function derivative of the contact "
+        q_unit = QUANTITY_UNITS[q][0]
+        lines += [f"At the fixed technique of the config: {q} = {entry['value']:.5g} {q_unit}. Derivatives "
+                  "by AD through IDAS and the take-off event (implicit-function derivative of the contact "
                   f"time); all {len(entry['gradient'])} parameters in {r['time']:.2f} s.", ""]
     lines += ["## What matters", "", "Muscle and tendon properties, by elasticity:", ""]
     lines += sentences(entry, at_cfg, q, muscle=True)
     lines += ["", "Technique, body and environment:", ""]
     lines += sentences(entry, at_cfg, q, 4, muscle=False) + [""]
-    lines += ["## Derivatives and elasticities", "", "| key | value | d y / d p | d ln y / d ln p |",
-              "|---|---|---|---|"]
+    y_unit = QUANTITY_UNITS[q][0] or "1"
+    lines += ["## Derivatives and elasticities", "",
+              f"| key | name | value | unit | d y / d p [{y_unit} per unit of p] | d ln y / d ln p |",
+              "|---|---|---|---|---|---|"]
     for key, e in ranking(entry):
-        lines.append(f"| {key} | {_fmt(at_cfg.get(key))} | {_fmt(entry['gradient'][key])} | {e:+.4f} |")
+        lines.append(f"| {key} | {readable(key)} | {_fmt(at_cfg.get(key))} | {unit_of(key) or '-'} | "
+                     f"{_fmt(entry['gradient'][key])} | {e:+.4f} |")
     zero = [k for k, v in entry["elasticity"].items() if v is None]
     if zero:
         lines += ["", f"No elasticity (parameter value 0): {', '.join(zero)}."]

@@ -181,3 +181,22 @@ def test_optimum_sensitivities_with_a_control_match_re_solved_optima():
         fd_a = (up.summary["decision"][alpha] - down.summary["decision"][alpha]) / (2 * h)
         assert sens["distance"]["gradient"][key] == pytest.approx(fd_d, rel=0.01), key
         assert sens["decision"][alpha]["gradient"][key] == pytest.approx(fd_a, rel=0.01), key
+
+
+def test_the_report_sentences_stay_in_the_allowed_range_name_keys_readably_and_skip_what_does_not_act():
+    """Was: "10 % more knee angle phi0 gives 36.7 cm" (170 -> 187 deg, past a straight leg),
+    "10 % more muscle.density (muscle.density)", and muscle keys listed for a model without a muscle."""
+    from longjump_ocp.config import PARAM_KEYS, Config
+    from longjump_ocp.sensitivity_report import readable, sentences
+
+    cfg = Config()
+    grad = {k: 0.0 for k in PARAM_KEYS}
+    grad.update({"touchdown.knee_angle": 0.02, "muscle.density": -0.002})
+    entry = {"gradient": grad, "elasticity": {k: (g * cfg.get(k) or None) for k, g in grad.items()}}
+    text = "\n".join(sentences(entry, cfg, "distance", muscle=None))
+    # phi0 = 170 deg may rise to 180 deg only: (180/170 - 1) = 5.9 %, buying 0.02 m/deg x 10 deg = 20 cm
+    assert "5.9 % more (170 -> 180 deg, the most it allows) **knee angle phi0**" in text
+    assert "gives 20 cm more distance" in text
+    assert "10 % more **mean MTC density rho_MTC** (muscle.density) gives 22 cm less" in text
+    assert "muscle.mass" not in text  # gradient exactly 0: the quantity does not depend on it
+    assert all(readable(k) != k and readable(k).strip() for k in PARAM_KEYS)
