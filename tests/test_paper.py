@@ -257,3 +257,16 @@ def test_the_verdicts_use_the_targets_value_and_tolerance():
     assert outside["fig2.takeoff_angle"]["verdict_default"].startswith(f"differs: 16.0° vs {a.value:g}° (")
     # a row whose stage has no result says why, the others are unaffected
     assert inside["fig2.peak_grf"]["verdict_default"] == "not computed: KeyError: 'peak_grf'"
+
+
+def test_fig7_draws_the_sweep_where_it_can_be_seen():
+    """Was: the dotted sweep lines the title promised lay hidden under the optimisation's lines."""
+    from longjump_ocp.paper.fig7 import figure
+
+    data = {"muscle": {"speeds": [6, 9, 12], "optimisation": [67.4, 66.9, 67.2], "sweep": [67.5, 66.9, 67.1]}}
+    ax = figure(data).axes[0]
+    by_gid = {line.get_gid(): line for line in ax.lines}
+    opt, sweep = by_gid["muscle optimisation"], by_gid["muscle sweep"]
+    assert sweep.get_zorder() > opt.get_zorder() and sweep.get_linestyle() == "None"
+    assert sweep.get_marker() not in (None, "None", "") and sweep.get_markersize() > opt.get_markersize()
+    assert "open squares: sweep" in ax.get_title()

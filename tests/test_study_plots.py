@@ -335,3 +335,16 @@ def test_a_grid_with_a_single_row_writes_its_figures_without_contours(tmp_path):
     res = run_study(load_config(None), study)
     names = {p.stem for p in study_plots.save_study_figures(res, tmp_path)}
     assert "distance" not in names and names <= {"alpha_opt"}
+
+
+def test_contour_labels_are_never_clipped_at_the_frame():
+    """Was: the Fig. 5 label "8" sat on the top edge, half cut off."""
+    import longjump_ocp as lj
+    from longjump_ocp.studies import Axis, Study
+
+    cfg = lj.load_config(None, ["touchdown.vertical_speed=0"])
+    res = lj.run_study(cfg, Study("grid", Axis("touchdown.angle_of_attack", tuple(np.linspace(50, 85, 15))),
+                                  Axis("touchdown.speed", tuple(np.linspace(3, 12, 12)))))
+    ax = lj.study_plots.contour(res).axes[0]
+    labels = [t for t in ax.texts if t.get_text().replace(".", "", 1).isdigit()]
+    assert labels and not any(t.get_clip_on() for t in labels)

@@ -125,7 +125,9 @@ def run_fig7(cfg: Config, problem, variants: dict, alpha_step: float = 0.5, prog
 
 
 def figure(data: dict) -> Figure:
-    """alpha_opt against v0 of every variant: optimisation (lines, markers) and sweep (dotted)."""
+    """alpha_opt against v0 of every variant: optimisation (lines with the variant's marker) and
+    sweep (large open squares drawn on top: the two agree within a few tenths of a degree, so a line
+    for the sweep would hide under the optimisation's)."""
     fig = Figure(figsize=(6.5, 4.5), layout="constrained")
     ax = fig.subplots()
     for name, d in data.items():
@@ -133,11 +135,12 @@ def figure(data: dict) -> Figure:
         opt = np.array([np.nan if a is None else a for a in d["optimisation"]], dtype=float)
         line, = ax.plot(v, opt, "-", marker=MARKERS.get(name, "s"), label=f"{LABELS.get(name, name)}",
                         gid=f"{name} optimisation")
-        ax.plot(v, np.array(d["sweep"], dtype=float), ":", color=line.get_color(), lw=1,
-                gid=f"{name} sweep")
+        ax.plot(v, np.array(d["sweep"], dtype=float), linestyle="none", marker="s", ms=9, mfc="none",
+                mew=1.0, color=line.get_color(), zorder=3, gid=f"{name} sweep")
     ax.set_xlabel("approach speed v0 [m/s]")
     ax.set_ylabel("optimal angle of attack α_opt [deg]")
-    ax.set_title("Fig. 7: α_opt against v0 (lines: optimisation; dotted: sweep)")
+    ax.set_title("Fig. 7: α_opt against v0 (lines: optimisation; open squares: sweep)")
+    ax.plot([], [], linestyle="none", marker="s", ms=9, mfc="none", color="0.3", label="sweep (batch kernel)")
     ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
     return fig
