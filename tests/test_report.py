@@ -185,7 +185,7 @@ def test_replication_folder_loads_back_and_its_config_reruns_it(replication, tmp
     assert replicate.load_replicate(out / "config.yaml") == (load_config(None), {"alpha_step": ALPHA_STEP})
     again = tmp_path / "again"
     assert main(["replicate", str(out / "config.yaml"), "--out", str(again)]) == 0
-    assert f"({len(rows)} rows)" in capsys.readouterr().out
+    assert f"of {len(rows)} rows agree" in capsys.readouterr().out
     assert replicate.load(again) == rows
 
 
