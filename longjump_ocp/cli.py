@@ -51,7 +51,7 @@ import warnings
 
 import longjump_ocp as lj
 from longjump_ocp import ConfigError, folders, load_config, plots, shipped, simulate
-from longjump_ocp.config import SECTIONS, key_reference
+from longjump_ocp.config import SECTIONS, key_reference, task_sections
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.paper.cases import READING_TITLES, READINGS
@@ -167,7 +167,7 @@ def _keys(args) -> int:
     rows = key_reference(args.pattern)
     if not rows:
         raise ConfigError(f"keys {args.pattern!r}: no config key contains it; sections: "
-                          f"{', '.join(SECTIONS)} (longjump-ocp keys lists every key)")
+                          f"{', '.join((*SECTIONS, *task_sections()))} (longjump-ocp keys lists every key)")
     if args.json:
         print(json.dumps({r.key: r._asdict() for r in rows}))
         return EXIT_OK
@@ -184,7 +184,7 @@ def _keys(args) -> int:
 def _default_text(row) -> str:
     """A key's default as the table shows it: ``-`` for a structured entry without one."""
     if row.default is None:
-        return "-" if row.kind == "mapping" else "null"
+        return "-" if row.kind == "structured" else "null"
     return str(row.default).lower() if isinstance(row.default, bool) else str(row.default)
 
 
@@ -198,13 +198,14 @@ The model sections (`body` to `activation`) are the parameters of the jump; `smo
 `simulation` and `batch` say how it is computed. Their meaning gives the paper's symbol first and
 the unit last, in brackets (`[-]`: dimensionless). The task sections (`study`, `optimize`,
 `sensitivity`, `fig7`, `replicate`) are read only by the command that needs them; a model config
-may carry any of them. A structured entry (kind `mapping`) is described in words.
+may carry any of them. A structured entry (kind `structured`: a mapping or a list) is described in
+words, and has no default unless its meaning gives one.
 """
 
 
 def _md(text: str) -> str:
     """``text`` safe in a Markdown table cell."""
-    for ch in "\\|*_<[":
+    for ch in "\\|*_[":
         text = text.replace(ch, "\\" + ch)
     return text
 

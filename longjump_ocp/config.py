@@ -442,7 +442,7 @@ def key_reference(pattern: str = "") -> list[KeyInfo]:
             if isinstance(spec, Entry):
                 rows.append(KeyInfo(f"{section}.{name}", spec.kind, default, _entry_allowed(spec), spec.doc))
             else:  # a structured entry: its short doc says what it holds
-                rows.append(KeyInfo(f"{section}.{name}", "mapping", default, "see meaning", spec))
+                rows.append(KeyInfo(f"{section}.{name}", "structured", default, "see meaning", spec))
     return [r for r in rows if pattern.lower() in r.key.lower()]
 
 
