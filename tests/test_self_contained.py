@@ -12,7 +12,8 @@ import pytest
 from longjump_ocp.cli import main
 
 ROOT = Path(__file__).parent.parent
-OUTSIDE = re.compile(r"MODEL\.md|DESIGN\.md|\.\./shared|(?<!casadi )\bissues? #?\d+|open issue", re.I)
+# the team files in capitals only: the repository has its own docs/model.md
+OUTSIDE = re.compile(r"(?-i:MODEL\.md|DESIGN\.md)|\.\./shared|(?<!casadi )\bissues? #?\d+|open issue", re.I)
 
 
 def _user_visible_files():
@@ -28,6 +29,7 @@ def test_the_pattern_finds_what_it_is_for():
     for text in ("see MODEL.md", "../shared/paper", "(open issue 7)", "issue 11 asks", "DESIGN.md"):
         assert OUTSIDE.search(text), text
     assert not OUTSIDE.search("casadi issue 4393")  # an upstream bug report is a public reference
+    assert not OUTSIDE.search("see [docs/model.md](docs/model.md)")  # the repository's own page
 
 
 def test_no_user_visible_file_refers_outside_the_repository():
