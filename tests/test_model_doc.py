@@ -157,3 +157,19 @@ def test_the_readings_effects_stated_are_the_simulations():
 
 def test_the_page_names_nothing_outside_the_repository():
     assert not re.search(r"(?-i:MODEL\.md|DESIGN\.md)|\.\./shared|\bissues? #?\d+", TEXT, re.I)
+
+
+def test_the_paper_column_is_the_paper_targets():
+    """The Fig. 2 table's "paper" column says what the replication's targets say."""
+    from longjump_ocp.paper.targets import FIG2
+
+    targets = {t.id: t for t in FIG2}
+    paper_of = {"distance": targets["fig2.distance"].value,
+                "takeoff_angle_deg": targets["fig2.takeoff_angle"].value,
+                "peak_grf": targets["fig2.peak_grf"].value, "energy_lost": targets["fig2.energy_lost"].value,
+                "fibre_shortening_until": targets["fig2.concentric_start"].value,
+                "fibre_lengthening_until": targets["fig2.lengthening"].high}
+    rows = {_key(row[1]): row[4] for row in _tables("| quantity | summary key | project | unit | paper |")[0]}
+    for key, value in paper_of.items():
+        stated = re.search(r"[\d.]+", rows[key])
+        assert stated and float(stated.group()) == pytest.approx(value), (key, rows[key], value)
