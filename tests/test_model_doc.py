@@ -14,7 +14,8 @@ import pytest
 import longjump_ocp as lj
 from longjump_ocp import laws
 from longjump_ocp.config import ALL_KEYS, PARAM_KEYS, Config
-from longjump_ocp.model.two_segment import KNEE_EXTENSION_GAP
+from longjump_ocp.model.two_segment import ECCENTRIC_U, FORCE_MARGIN, KNEE_EXTENSION_GAP
+from longjump_ocp.simulate import DETECTION_STEP
 
 DOC = Path(__file__).parent.parent / "docs" / "model.md"
 TEXT = DOC.read_text(encoding="utf-8")
@@ -123,6 +124,10 @@ def test_the_numbers_in_the_text_are_the_code(fig2):
     dev = abs(float(laws.force_velocity(0.0, m.hill_constant, m.eccentric_enhancement, w)) - 1)
     assert "about $12.5\\,w$" in FLAT and dev / w == pytest.approx(12.5, rel=0.02)
     assert "0.00125 $F_{max}$ at the default width" in FLAT and round(dev, 5) == 0.00125
+    # the constants of the model and the event search
+    assert "$v_{CE}$ exceeds $5\\,v_{max}$" in FLAT and ECCENTRIC_U == 5
+    assert "$f$ is kept $10^{-6}$ inside the open range" in FLAT and FORCE_MARGIN == 1e-6
+    assert "on a grid of at most 0.1 ms" in FLAT and DETECTION_STEP == 1e-4
     # the knee-extension gap: within about 0.005 deg of 180 deg
     assert "10^{-9}" in FLAT and KNEE_EXTENSION_GAP == 1e-9
     gap_deg = 180 - 2 * math.degrees(math.asin(1 - KNEE_EXTENSION_GAP))
