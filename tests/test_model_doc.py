@@ -144,6 +144,11 @@ def test_the_numbers_in_the_text_are_the_code(fig2):
     assert "$x_E$ = 0.309 m of the 6.194 m" in FLAT
     assert round(s["x_E"], 3) == 0.309 and round(s["distance"], 3) == 6.194
     assert s["energy_lost"] == pytest.approx(-s["work_CE"], rel=1e-6)
+    # the PE (slack length 1.4 l_f) stays slack in the Fig. 2 jump
+    slack = cfg.muscle.pe_slack_length - 1
+    assert "the fibres stretch by at most 15.3 %, short of the 40 %" in FLAT
+    assert round(s["max_fibre_strain"], 3) == 0.153 and round(slack, 2) == 0.40
+    assert s["max_fibre_strain"] < slack
     exact = lj.simulate(lj.load_config("fig2", ["smoothing.exact=true"]))
     assert "agrees with the exact laws to 1e-5 m" in FLAT
     assert abs(exact.summary["distance"] - s["distance"]) < 1e-5
