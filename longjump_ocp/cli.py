@@ -414,22 +414,28 @@ def _optimize(args) -> int:
         else:
             print(f"  {s['reason']}")
         if args.out:
-            print(f"wrote {args.out}/")
+            print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, the re-simulation "
+                  "and its figures)")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
 
 
 def _sensitivity(args) -> int:
     cfg, spec = lj.load_sensitivity(args.config, args.overrides)
     _check_out(args)
+    progress = _Progress("sensitivity", args)
     try:
-        doc = lj.build_report(cfg, spec, args.out)
+        doc = lj.build_report(cfg, spec, args.out, progress=progress)
     except NothingToDifferentiate as exc:  # no take-off or no optimum (any other error is a bug)
         print(f"longjump-ocp: {exc}", file=sys.stderr)
         return EXIT_NO_TAKEOFF
+    finally:
+        progress.close()
     if args.json:
         print(json.dumps({k: v for k, v in doc.items() if k != "markdown"}, default=float))
     else:
         print(doc["markdown"])
+        if args.out:
+            print(f"wrote {args.out}/ (sensitivity.md, sensitivity.json, tornado.png, config.yaml)")
     return EXIT_OK
 
 

@@ -96,17 +96,21 @@ def load_sensitivity(path, overrides=None) -> tuple[Config, dict]:
     return cfg, spec
 
 
-def compute(cfg: Config, spec: dict) -> dict:
-    """Derivatives for the spec, plus timings (and, at the optimum, the optimisation summary)."""
+def compute(cfg: Config, spec: dict, progress=None) -> dict:
+    """Derivatives for the spec, plus timings (and, at the optimum, the optimisation summary);
+    ``progress(text)``, if given, is told what runs (the optimisation's own rounds included)."""
+    tell = progress or (lambda text: None)
     t0 = time.perf_counter()
+    tell("derivatives" if spec["at"] == "fixed_technique" else "the optimum")
     if spec["at"] == "fixed_technique":
         sens = jump_sensitivities(cfg)
         return {"sens": sens, "entry": sens[spec["quantity"]], "time": time.perf_counter() - t0,
                 "config": cfg}
     from .ocp import optimize
 
-    res = optimize(cfg, spec["problem"])
+    res = optimize(cfg, spec["problem"], progress=lambda done, total, text: tell(f"the optimum: {text}"))
     t_opt = time.perf_counter() - t0
+    tell("derivatives at the optimum")
     if not res.ok:
         raise NothingToDifferentiate(f"no optimum: {res.summary['reason']}")
     t1 = time.perf_counter()
@@ -115,17 +119,20 @@ def compute(cfg: Config, spec: dict) -> dict:
             "optimum_time": t_opt, "optimum": res.summary, "config": res.config}
 
 
-def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=None) -> list[dict]:
+def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=None,
+                   progress=None) -> list[dict]:
     """Finite changes: linear prediction from the gradient beside the re-computed change (fixed
     technique: re-simulated by IDAS; at the optimum, with ``problem``: re-optimised, so the technique
-    adapts to the change)."""
+    adapts to the change). ``progress(text)``, if given, is told before each change."""
     from .ocp import optimize
 
     base = entry["value"]
     rows = []
-    for change, reported in changes.changes:
+    for i, (change, reported) in enumerate(changes.changes):
         v0 = cfg.get(change.key)
         v1 = change.apply(v0)
+        if progress is not None:
+            progress(f"finite change {i + 1}/{len(changes.changes)}: {change.key} = {v1:g}")
         predicted = entry["gradient"][change.key] * (v1 - v0)
         if problem is None:
             actual = simulate(cfg.replace(**{change.key: v1})).summary["distance"]
@@ -225,14 +232,26 @@ def sentences(entry: dict, cfg: Config, quantity: str, n: int = 6, muscle: bool 
 
 
 def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
-                 changes: FiniteChanges | None = None) -> dict:
+                 changes: FiniteChanges | None = None, progress=None) -> dict:
     """Compute the report; write it to ``out`` when given. Returns the JSON document.
+
+    ``progress(done, total, text)``, if given, is told at every stage (the optimum, the
+    derivatives, each finite change).
 
     ``changes``: finite changes to set beside the linear prediction (of the distance only). The
     folder's config.yaml holds ``cfg`` and the ``sensitivity`` section (and ``optimize`` at an
     optimum): it re-runs the report.
     """
-    r = compute(cfg, spec)
+    n_changes = len(changes.changes) if changes is not None and spec["quantity"] == "distance" else 0
+    stage = [0, 1 + n_changes]
+
+    def tell(text: str, step: int = 0) -> None:
+        stage[0] += step
+        if progress is not None:
+            progress(stage[0], stage[1], text)
+
+    r = compute(cfg, spec, tell)
+    tell("derivatives done", 1)
     entry, at_cfg = r["entry"], r["config"]
     q = spec["quantity"] if spec["at"] == "fixed_technique" else "distance"
     doc = {"quantity": q, "at": spec["at"], "value": entry["value"], "gradient": entry["gradient"],
@@ -277,9 +296,9 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
         at_opt = spec["at"] == "optimum"
         if at_opt:  # re-optimise from the base config (its decisions start from the problem's guesses)
             problem = spec["problem"].with_settings(refine_check=False)
-            rows = finite_changes(cfg, entry, changes, problem)
+            rows = finite_changes(cfg, entry, changes, problem, lambda t: tell(t, 1))
         else:
-            rows = finite_changes(at_cfg, entry, changes)
+            rows = finite_changes(at_cfg, entry, changes, progress=lambda t: tell(t, 1))
         doc["finite_changes"] = rows
         how = "re-optimised (the technique adapts)" if at_opt else "re-computed (IDAS, same technique)"
         lines += ["", f"## {changes.title}", "",

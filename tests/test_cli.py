@@ -511,3 +511,13 @@ def test_sweep_rounds_its_table_and_leaves_it_out_with_out_unless_asked(tmp_path
     assert "alpha_opt [deg]" not in quiet and "wrote" in quiet
     assert main(["sweep", str(config), "--out", str(tmp_path / "b"), "--table"]) == 0
     assert "alpha_opt [deg]" in capsys.readouterr().out
+
+
+def test_sensitivity_shows_its_stages_on_a_terminal_and_says_what_it_wrote(tmp_path, capsys, monkeypatch):
+    """Was: the sensitivity commands ran in silence and did not say what they wrote."""
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(["sensitivity", "sensitivity_fig2", "--out", str(tmp_path / "s")]) == 0
+    shown = terminal.getvalue()
+    assert "sensitivity" in shown and "derivatives" in shown and "finite change 1/" in shown
+    assert f"wrote {tmp_path / 's'}/ (sensitivity.md" in capsys.readouterr().out

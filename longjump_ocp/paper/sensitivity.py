@@ -19,6 +19,6 @@ PAPER_CHANGES = sensitivity_report.FiniteChanges(
     note="The paper reports them at the fixed Fig. 2 technique.")
 
 
-def build_report(cfg: Config, spec: dict, out: str | Path | None = None) -> dict:
+def build_report(cfg: Config, spec: dict, out: str | Path | None = None, progress=None) -> dict:
     """:func:`~longjump_ocp.sensitivity_report.build_report` with :data:`PAPER_CHANGES`."""
-    return sensitivity_report.build_report(cfg, spec, out, PAPER_CHANGES)
+    return sensitivity_report.build_report(cfg, spec, out, PAPER_CHANGES, progress)
