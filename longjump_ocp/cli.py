@@ -77,6 +77,12 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"longjump-ocp: error: {message} ({self.prog} --help)\n")
 
 
+def _debug_flag(parser) -> None:
+    """``--debug`` on a subcommand (absent unless given, so the top-level flag is not overwritten)."""
+    parser.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
+
+
 def _command(sub, name: str, help: str, config_help: str, out_help: str, *, replicate: bool = False):
     """A subcommand with the common arguments: CONFIG, --set (repeatable), --out, --json
     (``replicate``: CONFIG optional, --out required, no --json)."""
@@ -91,8 +97,7 @@ def _command(sub, name: str, help: str, config_help: str, out_help: str, *, repl
         cmd.add_argument("--out", metavar="DIR", help=out_help)
     if not replicate:
         cmd.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
-    cmd.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                     help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
+    _debug_flag(cmd)
     return cmd
 
 
@@ -108,14 +113,12 @@ def _parser() -> argparse.ArgumentParser:
     keys.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     keys.add_argument("--markdown", action="store_true",
                       help="print the table as a Markdown page (the documentation's key reference)")
-    keys.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                      help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
+    _debug_flag(keys)
     shipped_cmd = sub.add_parser("configs", help="list the shipped configs (each usable by name, e.g. "
                                  "longjump-ocp simulate fig2) or copy one out to edit")
     shipped_cmd.add_argument("--copy", nargs=2, metavar=("NAME", "FILE"),
                              help="copy the shipped config NAME to FILE (which must not exist)")
-    shipped_cmd.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                             help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
+    _debug_flag(shipped_cmd)
     _command(sub, "simulate", "simulate one take-off with IDAS",
              "YAML config or a shipped config's name (longjump-ocp keys lists the keys; missing keys "
              "take defaults)",

@@ -37,3 +37,16 @@ def quietly(f, *args, **kwargs):
     """``f(*args, **kwargs)`` with the solvers' console output hidden."""
     with solver_output_hidden():
         return f(*args, **kwargs)
+
+
+class Stages:
+    """Counts the stages of a long run for a ``progress(done, total, text)`` callback (None: silent):
+    ``tell(text)`` reports the current stage, ``tell(text, 1)`` one stage done."""
+
+    def __init__(self, progress, total: int):
+        self.progress, self.done, self.total = progress, 0, total
+
+    def tell(self, text: str, step: int = 0) -> None:
+        self.done += step
+        if self.progress is not None:
+            self.progress(self.done, self.total, text)

@@ -14,6 +14,7 @@ prediction (gradient x change) and the actually re-computed change, and writes `
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -33,6 +34,7 @@ from .config import (
     read_choice,
     register_section,
 )
+from .console import Stages
 from .sensitivity import (
     QUANTITIES,
     NothingToDifferentiate,
@@ -174,9 +176,14 @@ CHANGE_UNITS = {"distance": ("cm", 100), "takeoff_angle_deg": ("deg", 1), "energ
                 "contact_time": ("ms", 1e3)}
 
 
+@functools.cache
+def _key_docs() -> dict[str, str]:
+    return {r.key: r.doc for r in key_reference()}
+
+
 def key_doc(key: str) -> str:
     """The schema's documentation of config key ``key`` (symbol: meaning [unit])."""
-    return next((r.doc for r in key_reference(key) if r.key == key), "")
+    return _key_docs().get(key, "")
 
 
 def readable(key: str) -> str:
@@ -243,12 +250,7 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
     optimum): it re-runs the report.
     """
     n_changes = len(changes.changes) if changes is not None and spec["quantity"] == "distance" else 0
-    stage = [0, 1 + n_changes]
-
-    def tell(text: str, step: int = 0) -> None:
-        stage[0] += step
-        if progress is not None:
-            progress(stage[0], stage[1], text)
+    tell = Stages(progress, 1 + n_changes).tell
 
     r = compute(cfg, spec, tell)
     tell("derivatives done", 1)

@@ -156,7 +156,7 @@ def _title(res, quantity: str) -> str:
 # --------------------------------------------------------------------------------------------------
 # grid studies
 
-def _labels_inside(ax, cs, texts) -> None:
+def _draw_unclipped(texts) -> None:
     """Contour labels are drawn whole: matplotlib places some at the frame, where the axes clip
     them (a label cannot move without leaving a gap in its line, so it is drawn unclipped)."""
     for text in texts:
@@ -203,7 +203,7 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
         cs = ax.contour(X, Y, np.ma.masked_invalid(z), levels=_levels(finite, levels), colors="black",
                         linewidths=0.8)
         cs.set_gid(quantity)
-        _labels_inside(ax, cs, ax.clabel(cs, fmt=CLABEL_FORMAT, fontsize="small"))
+        _draw_unclipped(ax.clabel(cs, fmt=CLABEL_FORMAT, fontsize="small"))
     else:  # nothing to contour: say so rather than leave an empty frame
         msg = "no take-off in any cell" if not finite.size else f"constant {finite[0]:.4g}"
         ax.text(0.5, 0.5, msg, transform=ax.transAxes, ha="center", va="center", gid="empty")

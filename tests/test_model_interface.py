@@ -244,35 +244,32 @@ def test_an_ending_the_model_does_not_have_is_refused_in_one_line():
                           "ending": "spring_release"}, cfg).ending == "spring_release"
 
 
-class _DampedSpring:
+def _damped_spring():
     """A test-only model: the spring-mass leg with a damper, F_G = k (l0 - l) - c l', its damping
     c = 50 N s/m per unit of ``muscle.hill_constant`` (a key the spring-mass model does not use,
     borrowed so that no config key has to be added). Dissipative: its damper is the model's
     ``source_power``, the work the energy check accounts for."""
+    from longjump_ocp.model import SpringMassModel
 
-    @staticmethod
-    def make():
-        from longjump_ocp.model import SpringMassModel
+    class DampedSpring(SpringMassModel):
+        name = "damped_spring_test"
+        output_names = (*SpringMassModel.output_names, "P_damper")
+        source_power = "P_damper"
 
-        class DampedSpring(SpringMassModel):
-            name = "damped_spring_test"
-            output_names = (*SpringMassModel.output_names, "P_damper")
-            source_power = "P_damper"
+        def _build(self):
+            super()._build()
+            px, py, vx, vy = (self.x[i] for i in range(4))
+            m, g = self.par("body.mass"), self.par("body.gravity")
+            c = 50.0 * self.par("muscle.hill_constant")
+            l_leg = ca.sqrt(px * px + py * py)
+            l_dot = (px * vx + py * vy) / l_leg
+            f_g = self.named["F_G"] - c * l_dot
+            self.ode = ca.vertcat(vx, vy, f_g * px / (m * l_leg), f_g * py / (m * l_leg) - g)
+            self.named["F_G"] = f_g
+            self.named["P_leg"] = self.quad = f_g * l_dot
+            self.named["P_damper"] = -c * l_dot * l_dot
 
-            def _build(self):
-                super()._build()
-                px, py, vx, vy = (self.x[i] for i in range(4))
-                m, g = self.par("body.mass"), self.par("body.gravity")
-                c = 50.0 * self.par("muscle.hill_constant")
-                l_leg = ca.sqrt(px * px + py * py)
-                l_dot = (px * vx + py * vy) / l_leg
-                f_g = self.named["F_G"] - c * l_dot
-                self.ode = ca.vertcat(vx, vy, f_g * px / (m * l_leg), f_g * py / (m * l_leg) - g)
-                self.named["F_G"] = f_g
-                self.named["P_leg"] = self.quad = f_g * l_dot
-                self.named["P_damper"] = -c * l_dot * l_dot
-
-        return DampedSpring
+    return DampedSpring
 
 
 def test_a_dissipative_explicit_model_passes_the_batch_energy_check(monkeypatch):
@@ -280,7 +277,7 @@ def test_a_dissipative_explicit_model_passes_the_batch_energy_check(monkeypatch)
     batch kernel (IndexError); without one every jump failed the energy check and fell back to IDAS."""
     from longjump_ocp import config, model
 
-    cls = _DampedSpring.make()
+    cls = _damped_spring()
     monkeypatch.setitem(model.MODELS, cls.name, cls)
     monkeypatch.setattr(config, "MODELS", (*config.MODELS, cls.name))
     cfg = load_config(None, [f"model={cls.name}", "touchdown.vertical_speed=0"])

@@ -27,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from ..config import PARAM_KEYS, Config
+from ..console import Stages
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
 from ..simulate import simulate
 from .problem import Problem
@@ -212,12 +213,7 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     s = problem.settings
     endings = build_model(ModelStructure.from_config(cfg)).takeoff_events
     guesses = _guesses(cfg, problem)
-    stage = [0, len(guesses) + 1 + bool(s.refine_check)]  # done, total
-
-    def tell(text: str, step: int = 0) -> None:
-        stage[0] += step
-        if progress is not None:
-            progress(stage[0], stage[1], text)
+    tell = Stages(progress, len(guesses) + 1 + bool(s.refine_check)).tell
 
     attempts = []
     for i, guess in enumerate(guesses):

@@ -57,16 +57,24 @@ PATH_SOURCE = {"tendon_strain": ("event", "takeoff"), "knee_gap": ("event", "kne
                "knee_angle_deg": ("output", "knee_angle"), "fibre_strain": ("output", "eps_CE")}
 
 
+def path_event(model, name: str) -> str | None:
+    """The event of ``model`` that path quantity ``name`` is, or None (an output, or an event the
+    model lacks)."""
+    kind, source = PATH_SOURCE[name]
+    if kind != "event":
+        return None
+    source = model.takeoff_events[0] if source == "takeoff" else source
+    return source if source in model.event_names else None
+
+
 def path_sources(model) -> dict[str, object]:
     """{path name: SX expression of (x, z, p)} for the entries of :data:`PATH` that ``model`` has."""
     out = {}
     for name in PATH:
-        kind, source = PATH_SOURCE[name]
-        if kind == "event":
-            source = model.takeoff_events[0] if source == "takeoff" else source
-            if source in model.event_names:
-                out[name] = model.event_expression(source)
-        elif source in model.output_names:
+        event, (kind, source) = path_event(model, name), PATH_SOURCE[name]
+        if event is not None:
+            out[name] = model.event_expression(event)
+        elif kind == "output" and source in model.output_names:
             out[name] = model.output_expression(source)
     return out
 
@@ -78,11 +86,7 @@ ALL_ENDINGS = tuple(dict.fromkeys(e.name for cls in MODELS.values() for e in cls
 
 def path_of_event(model, event: str) -> str | None:
     """The path constraint (of :data:`PATH`) that is ``model``'s event ``event``, or None."""
-    for name in PATH:
-        kind, source = PATH_SOURCE[name]
-        if kind == "event" and (model.takeoff_events[0] if source == "takeoff" else source) == event:
-            return name
-    return None
+    return next((name for name in PATH if path_event(model, name) == event), None)
 
 
 # --------------------------------------------------------------------------- the layout
@@ -366,8 +370,8 @@ class Transcription:
         path_lo = np.array([path_ranges[name][0] for name in self.path], dtype=float)
         path_hi = np.array([path_ranges[name][1] for name in self.path], dtype=float)
         for i, name in enumerate(self.path):  # a singular event keeps at least KNEE_GAP of room
-            kind, source = PATH_SOURCE[name]
-            if kind == "event" and source in self.model.event_names and self.model.event(source).singular:
+            event = path_event(self.model, name)
+            if event is not None and self.model.event(event).singular:
                 path_lo[i] = max(path_lo[i], KNEE_GAP)
         lbw, ubw = np.full(lay.nw, -np.inf), np.full(lay.nw, np.inf)
         lbw[lay.w["theta"]], ubw[lay.w["theta"]] = 0.0, 1.0
