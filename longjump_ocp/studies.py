@@ -61,6 +61,14 @@ from .results import versions
 
 ALPHA = "touchdown.angle_of_attack"
 GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 ~ 2e-4 of two cells
+#: The vertex fit after the golden section: VERTEX_POINTS kernel jumps within +-VERTEX_HALF_WIDTH
+#: [deg] of its result. Why: the fixed-step kernel's distance carries a noise of ~0.2 mm from one
+#: alpha0 to the next (the last partial step), and near the flat optimum (curvature ~5.5 mm/deg^2 at
+#: 9 m/s) a search by comparisons wanders by sqrt(0.2/5.5) ~ 0.2 deg: the ridge of Fig. 5 zig-zagged
+#: by that much from speed to speed. A least-squares parabola over +-1.5 deg (where the distance falls
+#: by ~12 mm, sixty times the noise) averages the noise out.
+VERTEX_POINTS = 13
+VERTEX_HALF_WIDTH = 1.5
 
 
 # --------------------------------------------------------------------------- study description
@@ -341,7 +349,32 @@ def _golden_alpha(cfg: Config, base_cols: np.ndarray, lo: np.ndarray, hi: np.nda
         fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
         c, d = c_new, d_new
     alpha = 0.5 * (a + b)
-    return alpha, dist(alpha)
+    return _vertex(dist, alpha, lo, hi)
+
+
+def _vertex(dist, alpha: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
+    """The golden-section results ``alpha`` replaced by the vertex of a least-squares parabola through
+    the distances at :data:`VERTEX_POINTS` angles around them (see :data:`VERTEX_HALF_WIDTH`), where the
+    fit can be trusted: every point a take-off, the vertex a maximum inside the sampled window and
+    within ``[lo, hi]``, and its distance within 1 mm of the golden section's. Elsewhere (an optimum at
+    a kink between two endings, at a bound, or a window that leaves the take-offs) the golden-section
+    result stands. Returns (alpha, distance at alpha)."""
+    offsets = np.linspace(-VERTEX_HALF_WIDTH, VERTEX_HALF_WIDTH, VERTEX_POINTS)
+    samples = np.array([dist(alpha + o) for o in offsets])  # (points, searches)
+    best = dist(alpha)
+    vertex = alpha.copy()
+    for k in range(alpha.size):
+        f = samples[:, k]
+        if not np.all(np.isfinite(f)):
+            continue
+        c2, c1, _ = np.polyfit(offsets, f, 2)
+        if c2 < 0:
+            vertex[k] = alpha[k] - c1 / (2 * c2)
+    inside = (np.abs(vertex - alpha) < VERTEX_HALF_WIDTH) & (vertex >= lo) & (vertex <= hi)
+    vertex = np.where(inside, vertex, alpha)
+    at_vertex = dist(vertex)
+    keep = inside & (at_vertex >= best - 1e-3)
+    return np.where(keep, vertex, alpha), np.where(keep, at_vertex, best)
 
 
 @dataclass
@@ -595,7 +628,9 @@ def _alpha_opt(cfg: Config, study: Study, P: np.ndarray, dist: np.ndarray) -> li
         if i is None:
             entry.update(alpha_opt=float("nan"), distance=float("nan"), grid_alpha=float("nan"))
         else:
-            refined = float(best[k]) >= float(D[j, i])
+            # the refinement stands unless the grid's best cell is clearly better (the kernel's
+            # distance is noisy by ~0.2 mm from one angle to the next: see VERTEX_HALF_WIDTH)
+            refined = float(best[k]) >= float(D[j, i]) - 1e-3
             entry.update(alpha_opt=float(alpha[k]) if refined else float(xs[i]),
                          distance=float(best[k]) if refined else float(D[j, i]),
                          grid_alpha=float(xs[i]), at_grid_edge=i in (0, nx - 1))

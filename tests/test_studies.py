@@ -37,12 +37,30 @@ def test_grid_cells_are_the_jumps_of_their_axis_values(small_grid):
 def test_alpha_opt_is_refined_between_grid_points_and_is_a_true_maximum(small_grid):
     """The refined alpha_opt beats the grid's best cell and its IDAS neighbours at +-0.25 deg."""
     for entry, row in zip(small_grid.alpha_opt, small_grid.results["distance"], strict=True):
-        assert entry["distance"] >= np.nanmax(row) - 1e-9
+        assert entry["distance"] >= np.nanmax(row) - 1e-3  # the kernel's noise: VERTEX_HALF_WIDTH
         a = entry["alpha_opt"]
         assert abs(a - entry["grid_alpha"]) <= 2.0 + 1e-9  # within a grid cell of the best cell
         cfg = BASE.replace(**{"touchdown.speed": entry["y"]})
         d = [simulate(cfg.replace(**{ALPHA: a + da})).summary["distance"] for da in (-0.25, 0.0, 0.25)]
         assert d[1] >= max(d[0], d[2]) - 2e-4 * d[1]
+
+
+def test_the_alpha_opt_ridge_is_smooth_in_speed_and_agrees_with_idas():
+    """Was: the refined alpha_opt zig-zagged by +-0.2 deg from speed to speed above 7 m/s (a search
+    by comparisons on the kernel's 0.2 mm noise). Truth: the vertex of a parabola fitted to exact-law
+    IDAS distances over +-1.5 deg (residuals ~0.4 mm), and a ridge whose second differences over
+    0.25 m/s steps stay at the level of its curvature."""
+    speeds = tuple(np.arange(7.0, 12.01, 0.25))
+    study = Study("grid", Axis(ALPHA, tuple(np.linspace(50, 85, 100))), Axis("touchdown.speed", speeds))
+    ridge = np.array([e["alpha_opt"] for e in run_study(BASE, study).alpha_opt])
+    assert np.abs(np.diff(ridge, 2)).max() < 0.05  # was 0.23
+    exact = BASE.replace(**{"smoothing.exact": True})
+    for v in (9.0, 11.0):
+        cfg = exact.replace(**{"touchdown.speed": v})
+        offsets = np.linspace(-1.5, 1.5, 13)
+        d = [simulate(cfg.replace(**{ALPHA: 66.7 + o})).summary["distance"] for o in offsets]
+        c2, c1, _ = np.polyfit(offsets, d, 2)
+        assert ridge[speeds.index(v)] == pytest.approx(66.7 - c1 / (2 * c2), abs=0.05)
 
 
 def test_alpha_opt_at_9_m_s_is_67_deg(small_grid):
