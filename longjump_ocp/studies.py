@@ -20,8 +20,8 @@ takeoff_angle_deg, energy_ratio [-] and contact_time [s]; cells without a take-o
 their status says why. Every number is under error control (:func:`longjump_ocp.batch.run_checked`):
 ``method`` tells per cell whether it came from the batch kernel at its step, a refined step or IDAS,
 and ``reasons`` gives one line per cell. Along alpha0 (the x axis) the optimum is refined between
-grid points by a golden-section search on the batch engine, not read off the grid; a cell that is
-not a long jump is never the optimum.
+grid points on the batch engine (a golden section, then a least-squares parabola's vertex), not
+read off the grid; a cell that is not a long jump is never the optimum.
 """
 
 from __future__ import annotations
@@ -65,10 +65,11 @@ GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 
 #: [deg] of its result. Why: the fixed-step kernel's distance carries a noise of ~0.2 mm from one
 #: alpha0 to the next (the last partial step), and near the flat optimum (curvature ~5.5 mm/deg^2 at
 #: 9 m/s) a search by comparisons wanders by sqrt(0.2/5.5) ~ 0.2 deg: the ridge of Fig. 5 zig-zagged
-#: by that much from speed to speed. A least-squares parabola over +-1.5 deg (where the distance falls
-#: by ~12 mm, sixty times the noise) averages the noise out.
+#: by that much from speed to speed. A least-squares parabola over +-0.75 deg (where the distance
+#: falls by ~3 mm, fifteen times the noise) averages the noise out; a wider window biases the vertex,
+#: as the distance is skewed about its maximum (over +-1.5 deg by 0.12 deg at 9 m/s).
 VERTEX_POINTS = 13
-VERTEX_HALF_WIDTH = 1.5
+VERTEX_HALF_WIDTH = 0.75
 
 
 # --------------------------------------------------------------------------- study description

@@ -45,22 +45,39 @@ def test_alpha_opt_is_refined_between_grid_points_and_is_a_true_maximum(small_gr
         assert d[1] >= max(d[0], d[2]) - 2e-4 * d[1]
 
 
+def _golden_on_idas(cfg, lo: float, hi: float, tol: float = 0.005) -> float:
+    """alpha_opt of ``cfg`` by a golden section on exact-law IDAS jumps (an independent search)."""
+    invphi = (np.sqrt(5) - 1) / 2
+
+    def f(a):
+        return simulate(cfg.replace(**{ALPHA: a})).summary["distance"]
+
+    c, d = hi - invphi * (hi - lo), lo + invphi * (hi - lo)
+    fc, fd = f(c), f(d)
+    while hi - lo > tol:
+        if fc >= fd:
+            hi, d, fd = d, c, fc
+            c = hi - invphi * (hi - lo)
+            fc = f(c)
+        else:
+            lo, c, fc = c, d, fd
+            d = lo + invphi * (hi - lo)
+            fd = f(d)
+    return 0.5 * (lo + hi)
+
+
 def test_the_alpha_opt_ridge_is_smooth_in_speed_and_agrees_with_idas():
     """Was: the refined alpha_opt zig-zagged by +-0.2 deg from speed to speed above 7 m/s (a search
-    by comparisons on the kernel's 0.2 mm noise). Truth: the vertex of a parabola fitted to exact-law
-    IDAS distances over +-1.5 deg (residuals ~0.4 mm), and a ridge whose second differences over
-    0.25 m/s steps stay at the level of its curvature."""
+    by comparisons on the kernel's 0.2 mm noise). Truth: a golden section on exact-law IDAS jumps,
+    and a ridge whose second differences over 0.25 m/s steps stay at the level of its curvature."""
     speeds = tuple(np.arange(7.0, 12.01, 0.25))
     study = Study("grid", Axis(ALPHA, tuple(np.linspace(50, 85, 100))), Axis("touchdown.speed", speeds))
     ridge = np.array([e["alpha_opt"] for e in run_study(BASE, study).alpha_opt])
     assert np.abs(np.diff(ridge, 2)).max() < 0.05  # was 0.23
     exact = BASE.replace(**{"smoothing.exact": True})
     for v in (9.0, 11.0):
-        cfg = exact.replace(**{"touchdown.speed": v})
-        offsets = np.linspace(-1.5, 1.5, 13)
-        d = [simulate(cfg.replace(**{ALPHA: 66.7 + o})).summary["distance"] for o in offsets]
-        c2, c1, _ = np.polyfit(offsets, d, 2)
-        assert ridge[speeds.index(v)] == pytest.approx(66.7 - c1 / (2 * c2), abs=0.05)
+        idas = _golden_on_idas(exact.replace(**{"touchdown.speed": v}), 65.5, 68.0)
+        assert ridge[speeds.index(v)] == pytest.approx(idas, abs=0.03)
 
 
 def test_alpha_opt_at_9_m_s_is_67_deg(small_grid):
