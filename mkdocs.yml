@@ -10,10 +10,14 @@ theme:
 nav:
   - Home: index.md
   - Tutorials: tutorials.md
+  - The command line: commands.md
+  - What it finds: results.md
   - The model: model.md
   - Writing a config: configs.md
   - Config keys: keys.md
   - What it guarantees: guarantees.md
+  - How the numbers are computed: numerics.md
+  - Speed: performance.md
   - Architecture: architecture.md
   - API reference:
       - Public API: api/index.md

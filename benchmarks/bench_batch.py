@@ -108,7 +108,7 @@ def fig5(rev: str, repeat: int) -> None:
     res = run_study(cfg, study)
     t_study = time.perf_counter() - t0
     a9 = next(e for e in res.alpha_opt if e["y"] == 9.0)
-    print(f"  the whole study with the golden-section alpha_opt per v0: {t_study:.2f} s;"
+    print(f"  the whole study with the refined alpha_opt per v0: {t_study:.2f} s;"
           f" alpha_opt at 9 m/s = {a9['alpha_opt']:.2f} deg, distance {a9['distance']:.3f} m")
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import sys
 import time
 from pathlib import Path
 
@@ -21,6 +22,10 @@ ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("reference_impl", ROOT / "tests" / "reference_impl.py")
 reference_impl = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(reference_impl)
+
+
+SIMULATE = sys.modules["longjump_ocp.simulate"]  # the module (the package's name is the function)
+REF_RTOL = 1e-10
 
 
 def cases(n: int) -> list[dict]:
@@ -41,10 +46,11 @@ def main() -> None:
     ours = [simulate(load_config(None, c)).summary["distance"] for c in jumps]
     t_idas = time.perf_counter() - t0
     t0 = time.perf_counter()
-    ref = [reference_impl.reference_jump(c)["distance"] for c in jumps]
+    ref = [reference_impl.reference_jump(c, rtol=REF_RTOL)["distance"] for c in jumps]
     t_scipy = time.perf_counter() - t0
     worst = max(abs(a / b - 1) for a, b in zip(ours, ref, strict=True))
-    print(f"jumps: {n}")
+    print(f"jumps: {n} (IDAS events on a detection grid of {1e3 * SIMULATE.DETECTION_STEP:g} ms; "
+          f"scipy LSODA at rtol {REF_RTOL:g})")
     print(f"IDAS (longjump_ocp.simulate): {n / t_idas:8.1f} jumps/s  ({1e3 * t_idas / n:.1f} ms/jump)")
     print(f"scipy LSODA reference:        {n / t_scipy:8.1f} jumps/s  ({1e3 * t_scipy / n:.1f} ms/jump)")
     print(f"speed ratio IDAS / scipy:     {t_scipy / t_idas:8.2f}x")

@@ -74,8 +74,8 @@ def shown(text: str) -> tuple[float, int]:
 
 def find(page: str, template: str) -> tuple[list[str], re.Match]:
     """The numbers at the ``{}`` of ``template`` in ``page`` (whitespace-insensitive), and the match."""
-    flat = " ".join(page.split())
-    parts = [re.escape(" ".join(p.split())) for p in template.split("{}")]
+    flat = re.sub(r"\s+", " ", page)
+    parts = [re.escape(re.sub(r"\s+", " ", p)) for p in template.split("{}")]
     pattern = f"({NUMBER})".join(parts)
     m = re.search(pattern, flat)
     assert m, f"not found on the page: {template!r}"
