@@ -48,8 +48,21 @@ def reference_fig2() -> dict:
     return reference_jump()
 
 
+@cache
+def replication_run() -> tuple[Path, list]:
+    """The replication report with the defaults (as ``longjump-ocp replicate``): its folder and the
+    progress calls it made."""
+    from longjump_ocp import load_config
+    from longjump_ocp.paper import replicate
+
+    out = Path(tempfile.mkdtemp(prefix="stated-")) / "rep"
+    calls: list = []
+    replicate.replicate(load_config(None), out, progress=lambda *a: calls.append(a))
+    return out, calls
+
+
 def replication() -> dict:
-    return json.loads((folder("replicate") / "replication.json").read_text(encoding="utf-8"))
+    return json.loads((replication_run()[0] / "replication.json").read_text(encoding="utf-8"))
 
 
 def sensitivity_at_optimum() -> dict:

@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 
 import pytest
+import stated
 
 import longjump_ocp as lj
 from longjump_ocp import sensitivity_report
@@ -225,8 +226,7 @@ def test_sensitivity_folder_loads_back_and_its_config_reruns_it(tmp_path):
 def test_sensitivity_folder_at_the_optimum_reruns_it(tmp_path):
     """At the optimum (the optimize section in config.yaml): the same optimum and derivatives (~25 s:
     two optimisations, each with ten re-optimised one-at-a-time changes)."""
-    first, again = tmp_path / "first", tmp_path / "again"
-    assert main(["sensitivity", str(REPO / "configs" / "sensitivity_optimum.yaml"), "--out", str(first)]) == 0
+    first, again = stated.folder("sensitivity", "sensitivity_optimum"), tmp_path / "again"  # shared run
     assert main(["sensitivity", str(first / "config.yaml"), "--out", str(again)]) == 0
     a, b = sensitivity_report.load_report(first), sensitivity_report.load_report(again)
     assert b["value"] == a["value"] and b["gradient"] == a["gradient"]

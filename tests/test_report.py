@@ -7,6 +7,7 @@ import json
 import re
 
 import pytest
+import stated
 
 from longjump_ocp import load_config
 from longjump_ocp.cli import main
@@ -26,7 +27,7 @@ from longjump_ocp.studies import StudyResult
 #: The groups of the paper's reported results, in the report's order.
 PAPER_GROUPS = ("Fig. 2 case", "φ0 = 160° / 150° vs 170°", "Fig. 5, v0,y = 0", "Fig. 6A m_MTC",
                      "Fig. 6B R_A", "Fig. 6C R_ℓ", "one at a time, Fig. 2 case", "Fig. 7")
-ALPHA_STEP = 0.5  # the report's own grid; a full run takes ~10 s on two cores
+ALPHA_STEP = cases.ALPHA_STEP  # the default grid, as the shared run uses
 
 
 # --------------------------------------------------------------------------- verdict helpers
@@ -123,12 +124,10 @@ def test_a_missing_stage_says_which():
 # --------------------------------------------------------------------------- full run
 
 @pytest.fixture(scope="module")
-def replication(tmp_path_factory):
-    out = tmp_path_factory.mktemp("replication") / "rep"
-    calls = []
-    rows = replicate.replicate(load_config(None), out, progress=lambda *a: calls.append(a),
-                               alpha_step=ALPHA_STEP)
-    return out, rows, calls
+def replication():
+    """The default report, run once for the session (shared with the results page's checks)."""
+    out, calls = stated.replication_run()
+    return out, stated.replication(), calls
 
 
 def _number(text: str) -> float:
