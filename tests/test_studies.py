@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -45,25 +46,14 @@ def test_alpha_opt_is_refined_between_grid_points_and_is_a_true_maximum(small_gr
         assert d[1] >= max(d[0], d[2]) - 2e-4 * d[1]
 
 
-def _golden_on_idas(cfg, lo: float, hi: float, tol: float = 0.005) -> float:
-    """alpha_opt of ``cfg`` by a golden section on exact-law IDAS jumps (an independent search)."""
-    invphi = (np.sqrt(5) - 1) / 2
-
-    def f(a):
-        return simulate(cfg.replace(**{ALPHA: a})).summary["distance"]
-
-    c, d = hi - invphi * (hi - lo), lo + invphi * (hi - lo)
-    fc, fd = f(c), f(d)
-    while hi - lo > tol:
-        if fc >= fd:
-            hi, d, fd = d, c, fc
-            c = hi - invphi * (hi - lo)
-            fc = f(c)
-        else:
-            lo, c, fc = c, d, fd
-            d = lo + invphi * (hi - lo)
-            fd = f(d)
-    return 0.5 * (lo + hi)
+def _golden_on_idas(cfg, lo: float, hi: float) -> float:
+    """alpha_opt of ``cfg`` by a golden section on IDAS jumps to 0.005 deg (an independent search:
+    the benchmarks' baseline)."""
+    path = CONFIGS.parent / "benchmarks" / "bench_optimize.py"
+    spec = importlib.util.spec_from_file_location("bench_optimize", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    return bench.golden(cfg, lo, hi, tol=0.005)[0]
 
 
 def test_the_alpha_opt_ridge_is_smooth_in_speed_and_agrees_with_idas():
