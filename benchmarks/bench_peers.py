@@ -206,21 +206,25 @@ def _timed(fn):
     return out, time.perf_counter() - t0
 
 
-def compare(name: str, grid: dict) -> dict:
-    """Both methods on ``configs/<name>.yaml``, each timed twice, both answers re-simulated by IDAS."""
+def compare(name: str, grid: dict, repeat: bool = True) -> dict:
+    """Both methods on ``configs/<name>.yaml`` (``grid``: values per decision by number of
+    decisions), each timed twice (once if not ``repeat``: the first call's time is then reported
+    as the time as well), both answers re-simulated by IDAS."""
     cfg, problem = load_problem(ROOT / "configs" / f"{name}.yaml")
     if problem.continuation_key:
-        return compare_continuation(name, cfg, problem, grid[len(problem.decisions)])
+        return compare_continuation(name, cfg, problem, grid[len(problem.decisions)], repeat)
     decisions = problem.decisions
     note = ""
     if problem.controls:  # a profile: the peer can only search a constant value of each control
         decisions = decisions + tuple(Decision(c.key, c.lower, c.upper, c.guess) for c in problem.controls)
         note = "peer: constant u (the kernel takes no profile)"
     n = grid[len(decisions)]
-    _, t_peer_first = _timed(lambda: peer(cfg, problem, n, decisions))
-    peer_run, t_peer = _timed(lambda: peer(cfg, problem, n, decisions))
-    _, t_coll_first = _timed(lambda: optimize(cfg, problem))
-    coll, t_coll = _timed(lambda: optimize(cfg, problem))
+    peer_run, t_peer_first = _timed(lambda: peer(cfg, problem, n, decisions))
+    coll, t_coll_first = _timed(lambda: optimize(cfg, problem))
+    t_peer, t_coll = t_peer_first, t_coll_first
+    if repeat:
+        peer_run, t_peer = _timed(lambda: peer(cfg, problem, n, decisions))
+        coll, t_coll = _timed(lambda: optimize(cfg, problem))
     rows = []
     if coll.ok:
         s = coll.summary
@@ -248,12 +252,14 @@ def compare(name: str, grid: dict) -> dict:
     return {"config": name, "rows": rows, "note": note, "decisions": len(decisions)}
 
 
-def compare_continuation(name: str, cfg: Config, problem: Problem, n: int) -> dict:
+def compare_continuation(name: str, cfg: Config, problem: Problem, n: int, repeat: bool = True) -> dict:
     key, values = problem.continuation_key, problem.continuation_values
-    _, t_peer_first = _timed(lambda: peer_continuation(cfg, problem, n))
-    peer_run, t_peer = _timed(lambda: peer_continuation(cfg, problem, n))
-    _, t_coll_first = _timed(lambda: continuation(cfg, problem, key, values))
-    runs, t_coll = _timed(lambda: continuation(cfg, problem, key, values))
+    peer_run, t_peer_first = _timed(lambda: peer_continuation(cfg, problem, n))
+    runs, t_coll_first = _timed(lambda: continuation(cfg, problem, key, values))
+    t_peer, t_coll = t_peer_first, t_coll_first
+    if repeat:
+        peer_run, t_peer = _timed(lambda: peer_continuation(cfg, problem, n))
+        runs, t_coll = _timed(lambda: continuation(cfg, problem, key, values))
     speeds = []
     for v, r, p in zip(values, runs, peer_run["per"], strict=True):
         cv = cfg.replace(**{key: float(v)})
