@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from longjump_ocp import simulate
 from longjump_ocp.config import Config
 from longjump_ocp.ocp import OptimizationFailed, Problem, load_problem, optimize
 
@@ -43,8 +44,12 @@ QUICK_CONFIGS = ("optimal_technique", "technique_and_knee")
 SEED = 13
 #: two optima are one when every decision agrees within this fraction of its range ...
 SAME_DECISION = 0.01
-#: ... and their IDAS distances within this [m]
+#: ... and their IDAS distances within this [m] (and they end with the same take-off event)
 SAME_DISTANCE = 1e-3
+#: the local-maximum check: each decision moved by this fraction of its range either way ...
+PERTURB = 0.005
+#: ... must not gain more than this IDAS distance [m]
+GAIN_TOL = 1e-3
 SYMBOL = {"touchdown.angle_of_attack": "α0", "touchdown.knee_angle": "φ0", "muscle.area_ratio": "R_A",
           "muscle.fibre_length_ratio": "R_ℓ"}
 UNIT = {"touchdown.angle_of_attack": "°", "touchdown.knee_angle": "°"}
@@ -65,6 +70,8 @@ class Start:
     decision: dict = field(default_factory=dict)
     distance: float = math.nan  # the collocation's [m]
     idas: float = math.nan  # the IDAS re-simulation's [m]
+    ending: str = ""  # the take-off event the optimum ends with
+    profile: dict = field(default_factory=dict)  # the control profiles {key: (knots, values)}, if any
     statuses: list = field(default_factory=list)  # IPOPT's status of each attempt
     reason: str = ""
     sealed: bool = True  # a failure: no distance, and asking for one raises OptimizationFailed
@@ -106,8 +113,11 @@ def solve_start(cfg: Config, problem: Problem, guess: dict) -> Start:
     statuses = [a.status for a in res.attempts]
     iters = int(res.summary.get("iterations") or 0)
     if res.ok:
+        ranges = {c.key: (c.lower, c.upper) for c in problem.controls}
+        profile = {k: (res.summary["control_knots"], np.clip(v, *ranges[k]))
+                   for k, v in res.summary.get("controls", {}).items()}
         return Start(guess, True, t, iters, res.decision, res.distance, res.summary["resimulated_distance"],
-                     statuses)
+                     res.summary["ending"], profile, statuses)
     return Start(guess, False, t, iters, statuses=statuses, reason=res.summary.get("reason", ""),
                  sealed=is_sealed(res))
 
@@ -120,18 +130,44 @@ def clusters(problem: Problem, starts: list[Start]) -> list[dict]:
         x = np.array([s.decision[k] for k in problem.keys])
         for c in found:
             same_x = np.all(np.abs(x - c["x"]) <= SAME_DECISION * span)
-            if same_x and abs(s.idas - c["idas"]) <= SAME_DISTANCE:
+            if same_x and abs(s.idas - c["idas"]) <= SAME_DISTANCE and s.ending == c["ending"]:
                 c["count"] += 1
                 break
         else:
-            found.append({"x": x, "decision": s.decision, "distance": s.distance, "idas": s.idas, "count": 1})
+            found.append({"x": x, "decision": s.decision, "distance": s.distance, "idas": s.idas, "count": 1,
+                          "ending": s.ending, "profile": s.profile})
     return found
+
+
+def local_check(cfg: Config, problem: Problem, optimum: dict) -> str:
+    """Whether an optimum is a local maximum of the IDAS distance: each decision moved by
+    ``PERTURB`` of its range either way (within its bounds; a control profile held), re-simulated by
+    IDAS; no move may gain more than ``GAIN_TOL``. "yes", or which move gains how much."""
+    best_gain, best_move = -math.inf, ""
+    for d in problem.decisions:
+        step = PERTURB * (d.upper - d.lower)
+        for sign in (-1, 1):
+            v = min(max(optimum["decision"][d.key] + sign * step, d.lower), d.upper)
+            if v == optimum["decision"][d.key]:
+                continue
+            moved_cfg = cfg.replace(**{**optimum["decision"], d.key: v})
+            res = simulate(moved_cfg, controls=optimum["profile"] or None)
+            moved = res.summary["distance"]
+            if moved is not None and moved - optimum["idas"] > best_gain:
+                best_gain = moved - optimum["idas"]
+                best_move = f"{SYMBOL.get(d.key, d.key)} {sign * step:+.3g}{UNIT.get(d.key, '')}"
+    if best_gain <= GAIN_TOL:
+        return "yes"
+    return f"no: {best_move} gains {1e3 * best_gain:.1f} mm"
 
 
 def run(name: str, n: int, seed: int) -> dict:
     cfg, problem = load_problem(ROOT / "configs" / f"{name}.yaml")
     starts = [solve_start(cfg, problem, g) for g in random_starts(problem, n, seed)]
-    return {"config": name, "problem": problem, "starts": starts, "optima": clusters(problem, starts)}
+    found = clusters(problem, starts)
+    for c in found:
+        c["local"] = local_check(cfg, problem, c)
+    return {"config": name, "problem": problem, "starts": starts, "optima": found}
 
 
 def _pct(k: int, n: int) -> str:
@@ -140,8 +176,9 @@ def _pct(k: int, n: int) -> str:
 
 def summary_table(results: list[dict]) -> str:
     lines = ["| config | decisions | starts | converged | to the best optimum | distinct optima | "
-             "time per start [s] (median, max) | failures sealed |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "reported optima that are no local maximum | time per start [s] (median, max) | "
+             "failures sealed |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in results:
         st, opt = r["starts"], r["optima"]
         n, ok = len(st), sum(s.ok for s in st)
@@ -149,19 +186,23 @@ def summary_table(results: list[dict]) -> str:
         times = np.array([s.time for s in st])
         fails = [s for s in st if not s.ok]
         sealed = f"{sum(s.sealed for s in fails)}/{len(fails)}" if fails else "–"
+        false = sum(c["count"] for c in opt if c.get("local", "yes") != "yes")
         lines.append(f"| {r['config']} | {len(r['problem'].decisions)} | {n} | {_pct(ok, n)} | "
-                     f"{_pct(best, n)} | {len(opt)} | {np.median(times):.2f}, {times.max():.2f} | {sealed} |")
+                     f"{_pct(best, n)} | {len(opt)} | {_pct(false, n)} | "
+                     f"{np.median(times):.2f}, {times.max():.2f} | {sealed} |")
     return "\n".join(lines)
 
 
 def optima_table(results: list[dict]) -> str:
-    lines = ["| config | optimum | decisions | distance, collocation [m] | distance, IDAS [m] | starts |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    lines = ["| config | optimum | decisions | ending | distance, collocation [m] | distance, IDAS [m] | "
+             f"starts | local maximum of the IDAS distance (±{100 * PERTURB:g} % of each range) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in results:
         for i, c in enumerate(r["optima"]):
             label = "best" if i == 0 else f"local {i}"
-            lines.append(f"| {r['config']} | {label} | {fmt_decision(c['decision'])} | {c['distance']:.5f} | "
-                         f"{c['idas']:.5f} | {c['count']} |")
+            dec = fmt_decision(c["decision"]) + (" and a profile" if c.get("profile") else "")
+            lines.append(f"| {r['config']} | {label} | {dec} | {c['ending']} | {c['distance']:.5f} | "
+                         f"{c['idas']:.5f} | {c['count']} | {c.get('local', '–')} |")
     return "\n".join(lines)
 
 
