@@ -249,7 +249,8 @@ def compare(name: str, grid: dict, repeat: bool = True) -> dict:
         rows.append({"method": "grid + Nelder-Mead", "time": t_peer, "first": t_peer_first, "failed": True,
                      "work": f"{peer_run['jumps']} jumps, none feasible", "decision": {},
                      "distance": math.nan, "idas": math.nan})
-    return {"config": name, "rows": rows, "note": note, "decisions": len(decisions)}
+    return {"config": name, "rows": rows, "note": note, "decisions": len(decisions),
+            "decision_ranges": decisions}
 
 
 def compare_continuation(name: str, cfg: Config, problem: Problem, n: int, repeat: bool = True) -> dict:
@@ -276,7 +277,7 @@ def compare_continuation(name: str, cfg: Config, problem: Problem, n: int, repea
             {"method": "grid + Nelder-Mead", "time": t_peer, "first": t_peer_first,
              "work": f"{peer_run['jumps']} jumps", "speeds": speeds, "side": "peer"}]
     return {"config": name, "rows": rows, "note": f"{len(values)} speeds", "speeds": speeds,
-            "key": key, "decisions": len(problem.decisions)}
+            "key": key, "decisions": len(problem.decisions), "decision_ranges": problem.decisions}
 
 
 # --------------------------------------------------------------------------- tables
@@ -320,20 +321,39 @@ def speed_table(res: dict) -> str:
     return "\n".join(lines)
 
 
+def on_bounds(decision: dict | None, decisions) -> list[str]:
+    """The decisions of ``decision`` that sit on a bound of their range, as "α0 = 20° (lower)"."""
+    out = []
+    for d in decisions:
+        v = (decision or {}).get(d.key)
+        for bound, name in ((d.lower, "lower"), (d.upper, "upper")):
+            if v is not None and abs(v - bound) <= 1e-6 * (d.upper - d.lower):
+                out.append(f"{SYMBOL.get(d.key, d.key)} = {bound:g}{UNIT.get(d.key, '')} ({name})")
+    return out
+
+
 def verdict(results: list[dict]) -> str:
-    """One line per config: which is faster (repeat calls) and by how much, and the IDAS difference."""
-    lines = ["| config | decisions | time collocation / peer | IDAS distance collocation − peer [mm] |",
-             "| --- | --- | --- | --- |"]
+    """One line per config: which is faster (repeat calls) and by how much, the IDAS difference,
+    and where the two answers sit on different bounds (different maxima)."""
+    lines = ["| config | decisions | time collocation / peer | IDAS distance collocation − peer [mm] | "
+             "decisions on a bound (collocation; peer) |", "| --- | --- | --- | --- | --- |"]
     for res in results:
         c, p = res["rows"]
+        decs = res["decision_ranges"]
         if "speeds" in c:
             diffs = [1e3 * (s["coll_idas"] - s["peer_idas"]) for s in res["speeds"]]
             dd = f"{np.nanmin(diffs):+.3f} … {np.nanmax(diffs):+.3f} ({res['note']})"
+            nc = sum(bool(on_bounds(s["coll"], decs)) for s in res["speeds"])
+            npr = sum(bool(on_bounds(s["peer"], decs)) for s in res["speeds"])
+            where = f"{nc} of {len(diffs)} speeds; {npr} of {len(diffs)} speeds"
         else:
             dd = f"{1e3 * (c['idas'] - p['idas']):+.3f}"
             if res["note"]:
                 dd += f" ({res['note']})"
-        lines.append(f"| {res['config']} | {res['decisions']} | {c['time'] / p['time']:.2f} | {dd} |")
+            where = (f"{', '.join(on_bounds(c['decision'], decs)) or 'none'}; "
+                     f"{', '.join(on_bounds(p['decision'], decs)) or 'none'}")
+        ratio = c["time"] / p["time"]
+        lines.append(f"| {res['config']} | {res['decisions']} | {ratio:.2f} | {dd} | {where} |")
     return "\n".join(lines)
 
 
