@@ -72,7 +72,7 @@ class Start:
     idas: float = math.nan  # the IDAS re-simulation's [m]
     ending: str = ""  # the take-off event the optimum ends with
     profile: dict = field(default_factory=dict)  # the control profiles {key: (knots, values)}, if any
-    statuses: list = field(default_factory=list)  # IPOPT's status of each attempt
+    statuses: list = field(default_factory=list)  # "ending: IPOPT's status" of each attempt
     reason: str = ""
     sealed: bool = True  # a failure: no distance, and asking for one raises OptimizationFailed
 
@@ -110,7 +110,7 @@ def solve_start(cfg: Config, problem: Problem, guess: dict) -> Start:
     t0 = time.perf_counter()
     res = optimize(cfg, single(problem).with_guess(guess))
     t = time.perf_counter() - t0
-    statuses = [a.status for a in res.attempts]
+    statuses = [f"{a.ending}: {a.status}" for a in res.attempts]
     iters = int(res.summary.get("iterations") or 0)
     if res.ok:
         ranges = {c.key: (c.lower, c.upper) for c in problem.controls}
@@ -207,13 +207,13 @@ def optima_table(results: list[dict]) -> str:
 
 
 def failures_table(results: list[dict]) -> str:
-    lines = ["| config | start | IPOPT status of each attempt | time [s] | sealed |",
+    lines = ["| config | start | ending: IPOPT status of each attempt | time [s] | sealed |",
              "| --- | --- | --- | --- | --- |"]
     for r in results:
         for s in r["starts"]:
             if not s.ok:
                 what = "; ".join(s.statuses) or s.reason
-                if not s.statuses or all(a == "Solve_Succeeded" for a in s.statuses):
+                if not s.statuses or all(a.endswith("Solve_Succeeded") for a in s.statuses):
                     what = s.reason  # converged, but not verified by IDAS: say why
                 lines.append(f"| {r['config']} | {fmt_decision(s.guess)} | {what} | {s.time:.2f} | "
                              f"{'yes' if s.sealed else 'NO'} |")
