@@ -14,6 +14,7 @@ nav:
   - Writing a config: configs.md
   - Config keys: keys.md
   - What it guarantees: guarantees.md
+  - Collocation against grid search: peers.md
   - Architecture: architecture.md
   - API reference:
       - Public API: api/index.md

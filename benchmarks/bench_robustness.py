@@ -42,6 +42,7 @@ CONFIGS = ("optimal_technique", "technique_and_knee", "optimal_design", "optimal
            "optimal_speed_continuation")
 QUICK_CONFIGS = ("optimal_technique", "technique_and_knee")
 SEED = 13
+STARTS = 20  #: starts per config (--quick: 5)
 #: two optima are one when every decision agrees within this fraction of its range ...
 SAME_DECISION = 0.01
 #: ... and their IDAS distances within this [m] (and they end with the same take-off event)
@@ -223,11 +224,11 @@ def failures_table(results: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> list[dict]:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="5 starts on two configs")
-    ap.add_argument("--starts", type=int, help="starts per config (default 20, --quick 5)")
+    ap.add_argument("--starts", type=int, help=f"starts per config (default {STARTS}, --quick 5)")
     ap.add_argument("--seed", type=int, default=SEED, help=f"seed of the starts (default {SEED})")
     ap.add_argument("--config", action="append", choices=CONFIGS, help="only this config (repeatable)")
     args = ap.parse_args(argv)
-    n = args.starts or (5 if args.quick else 20)
+    n = args.starts or (5 if args.quick else STARTS)
     names = args.config or (QUICK_CONFIGS if args.quick else CONFIGS)
     t0 = time.perf_counter()
     results = [run(name, n, args.seed) for name in names]

@@ -126,3 +126,23 @@ def test_distinct_optima_are_counted_apart_best_first():
     found = robust.clusters(problem, starts)
     assert [c["count"] for c in found] == [2, 1] and found[0]["idas"] == 6.847
     assert "local 1" in robust.optima_table([{"config": "x", "optima": found}])
+
+
+def test_the_peers_page_states_the_benchmarks_settings_and_pastes_their_tables():
+    text = (ROOT / "docs" / "peers.md").read_text(encoding="utf-8")
+    flat = " ".join(text.split())
+    g, q = peers.GRID, peers.QUICK_GRID
+    assert f"({g[1]}, {g[2]} and {g[3]} values per decision for 1, 2 and 3 decisions)" in flat
+    assert f"grids of {q[1]}, {q[2]} and {q[3]} values per decision" in flat
+    assert f"stopping tolerances {peers.XATOL:.0e} (scaled decisions) and {peers.FATOL:.0e} m".replace(
+        "e-0", "e-") in flat
+    assert f"draws {robust.STARTS} starts" in flat and f"(seed {robust.SEED})" in flat
+    assert f"within {100 * robust.SAME_DECISION:g} % of its range, the IDAS distances within " \
+           f"{1e3 * robust.SAME_DISTANCE:g} mm" in flat
+    assert f"±{100 * robust.PERTURB:g} % of its range" in flat
+    assert f"gains more than {1e3 * robust.GAIN_TOL:g} mm" in flat
+    assert f"within {100 * DECISION_TOL:g} % of each range and the same IDAS distance within " \
+           f"{1e3 * DISTANCE_TOL:g} mm" in flat
+    # the tables are the scripts' own output: their headers as printed
+    for header in (peers.table([]), peers.verdict([]), robust.summary_table([]), robust.optima_table([])):
+        assert header.splitlines()[0] in text
