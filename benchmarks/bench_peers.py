@@ -73,9 +73,22 @@ def fmt_decision(decision: dict) -> str:
     return ", ".join(f"{SYMBOL.get(k, k)} = {v:.4g}{UNIT.get(k, '')}" for k, v in decision.items())
 
 
+#: the least and largest fibre strain eps_CE [-] over every IDAS re-simulation of an answer: the
+#: peer does not check the collocation's fibre-strain limits (the kernel does not report it)
+FIBRE_STRAIN = [math.inf, -math.inf]
+
+
+def _seen(res) -> None:
+    if res is not None and "eps_CE" in res.series:
+        e = np.asarray(res.series["eps_CE"], dtype=float)
+        FIBRE_STRAIN[0], FIBRE_STRAIN[1] = min(FIBRE_STRAIN[0], e.min()), max(FIBRE_STRAIN[1], e.max())
+
+
 def idas_distance(cfg: Config, decision: dict) -> float:
     """The distance [m] of ``cfg`` with ``decision`` applied, simulated by IDAS (NaN: no take-off)."""
-    d = simulate(cfg.replace(**decision)).summary["distance"]
+    res = simulate(cfg.replace(**decision))
+    _seen(res)
+    d = res.summary["distance"]
     return math.nan if d is None else float(d)
 
 
@@ -227,6 +240,7 @@ def compare(name: str, grid: dict, repeat: bool = True) -> dict:
         coll, t_coll = _timed(lambda: optimize(cfg, problem))
     rows = []
     if coll.ok:
+        _seen(coll.trajectory)
         s = coll.summary
         rows.append({"method": "collocation", "time": t_coll, "first": t_coll_first,
                      "work": f"{s['iterations']} IPOPT iterations, {s['starts']} start"
@@ -264,6 +278,7 @@ def compare_continuation(name: str, cfg: Config, problem: Problem, n: int, repea
     speeds = []
     for v, r, p in zip(values, runs, peer_run["per"], strict=True):
         cv = cfg.replace(**{key: float(v)})
+        _seen(r.trajectory if r.ok else None)
         speeds.append({"value": float(v),
                        "coll": r.decision if r.ok else None, "coll_idas": r.summary["resimulated_distance"]
                        if r.ok else math.nan, "coll_status": r.status,
@@ -378,6 +393,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
             print(speed_table(res))
     print("\nSummary (repeat calls):\n")
     print(verdict(results))
+    _, problem = load_problem(ROOT / "configs" / f"{names[0]}.yaml")
+    print(f"\nFibre strain over every IDAS re-simulation of an answer: {FIBRE_STRAIN[0]:.3f} … "
+          f"{FIBRE_STRAIN[1]:.3f} (the collocation's limits, not checked by the peer: "
+          f"{problem.min_fibre_strain:g} … {problem.max_fibre_strain:g}).")
     print(f"\n(benchmark total {time.perf_counter() - t0:.1f} s)")
     return results
 
