@@ -18,6 +18,7 @@ nav:
   - What it guarantees: guarantees.md
   - How the numbers are computed: numerics.md
   - Speed: performance.md
+  - Collocation against grid search: peers.md
   - Architecture: architecture.md
   - API reference:
       - Public API: api/index.md
