@@ -54,7 +54,7 @@ from longjump_ocp import simulate
 from longjump_ocp.config import PARAM_KEYS
 from longjump_ocp.model import ModelStructure, build_model, takeoff_quantities
 from longjump_ocp.ocp import load_problem, optimize
-from longjump_ocp.ocp.transcription import KNEE_GAP, path_sources
+from longjump_ocp.ocp.transcription import KNEE_GAP, Mesh, path_sources
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "optimal_technique.yaml"
@@ -87,6 +87,7 @@ class Row:
     status: str = "ok"
     idas: float = math.nan
     detail: str = ""
+    size: str = "-"  #: NLP variables / constraints (bounds on variables not counted as constraints)
 
 
 def options_name(options: dict) -> str:
@@ -186,6 +187,8 @@ def rockit_row(cfg, problem, N: int, expand: bool, graded: bool, options=START_O
     a = float(sol.value(alpha))
     dist = float(sol.value(takeoff_quantities(ocp.at_tf(x), p)["distance"]))
     grid_name = f"geometric {problem.settings.grading:g}" if graded else "uniform"
+    opti = ocp._method.opti
+    size = f"{opti.nx} / {opti.ng}"
     scaled = ", alpha0 scaled" if scale else ""
     return Row(f"rockit, {grid_name} grid{scaled}, {options_name(options)}", N, "on" if expand else "off",
                t1 - t0, t2 - t1,
@@ -194,7 +197,7 @@ def rockit_row(cfg, problem, N: int, expand: bool, graded: bool, options=START_O
                detail=f"build = {t_define - t0:.2f} s defining (incl. the IDAS guess) + "
                       f"{t1 - t_guess:.2f} s transcribing and evaluating the guess; solve = "
                       f"{t2 - t1 - float(st.get('t_wall_total', 0.0)):.2f} s creating the solver"
-                      f"{' (expanding to SX)' if expand else ''} + IPOPT")
+                      f"{' (expanding to SX)' if expand else ''} + IPOPT", size=size)
 
 
 # --------------------------------------------------------------------------- this project
@@ -256,7 +259,8 @@ def project_nlp_row(cfg, problem, N: int, expand: bool, options=START_OPTIONS) -
     return Row(f"project NLP, one IPOPT solve, {options_name(options)}", N, "on" if expand else "off",
                t1 - t0, t2 - t1, float(st.get("t_wall_total", math.nan)), evals_of(st),
                int(st["iter_count"]), a, -float(r["f"]),
-               "ok" if st["success"] else f"failed: {st['return_status']}")
+               "ok" if st["success"] else f"failed: {st['return_status']}",
+               size=f"{tr.layout.nw} / {tr.layout.ng}")
 
 
 # --------------------------------------------------------------------------- the table
@@ -266,35 +270,57 @@ def fmt(v, spec):
 
 
 def table(rows: list[Row]) -> str:
-    head = ("| tool | N | expand | build s | solve s | in IPOPT s | evals s | iterations | alpha_opt deg "
-            "| distance m | IDAS distance m | IDAS - collocation mm | status |")
+    head = ("| tool | N | expand | NLP vars / constraints | build s | solve s | in IPOPT s | evals s "
+            "| iterations | alpha_opt deg | distance m | IDAS distance m | IDAS - collocation mm | status |")
     lines = [head, "|" + " --- |" * (head.count("|") - 1)]
     for r in rows:
         diff = (r.idas - r.distance) * 1e3
-        cells = [r.tool, r.N, r.expand, fmt(r.build, ".2f"), fmt(r.solve, ".3f"), fmt(r.ipopt, ".3f"),
+        cells = [r.tool, r.N, r.expand, r.size, fmt(r.build, ".2f"), fmt(r.solve, ".3f"), fmt(r.ipopt, ".3f"),
                  fmt(r.evals, ".3f"), r.iterations, fmt(r.alpha, ".3f"), fmt(r.distance, ".5f"),
                  fmt(r.idas, ".5f"), fmt(diff, "+.2f"), r.status]
         lines.append("| " + " | ".join(map(str, cells)) + " |")
     return "\n".join(lines)
 
 
-def footer(rows: list[Row]) -> str:
+def footer(rows: list[Row], reference: tuple[float, float] | None, grading: float) -> str:
+    """Which answers IDAS confirms best, from the rows' numbers (and the golden section on IDAS)."""
     ok = [r for r in rows if r.status == "ok" and not math.isnan(r.idas)]
     if not ok:
         return "No converged row to compare against IDAS."
-    best = min(ok, key=lambda r: abs(r.idas - r.distance))
-    out = [f"Closest to IDAS: {best.tool}, N = {best.N} ({(best.idas - best.distance) * 1e3:+.2f} mm)."]
+    out = ["Against IDAS (converged rows at the best optimum only):"]
     for n in sorted({r.N for r in ok}):
-        by = {r.tool: r for r in ok if r.N == n}
-        parts = [f"{t}: {(r.idas - r.distance) * 1e3:+.2f} mm" for t, r in by.items()]
-        out.append(f"N = {n}, IDAS re-simulation minus collocation distance: " + "; ".join(parts) + ".")
-    out.append("Why: every row solves the same DAE to the same tendon-slack ending, so the differences are "
-               "the mesh's. The uniform grid spends as many intervals on the last milliseconds as on the first, "
-               "where the force rises from zero in a few milliseconds; the graded mesh (first interval 4x "
-               "shorter than the last) resolves that rise, so its take-off state is closer to the IDAS "
-               "trajectory. Rows on the same mesh agree to IPOPT's tolerance: the formulations only differ in "
-               "the duplicated eps_SE >= 0 at the last Radau point (rockit keeps it; the project drops it), "
-               "which does not move the optimum.")
+        first = {}
+        for mesh in ("uniform", "graded"):
+            group = [r for r in ok if r.N == n and ("uniform" in r.tool) == (mesh == "uniform")]
+            if not group:
+                continue
+            first[mesh] = group[0]
+            a = [r.alpha for r in group]
+            d = [r.distance for r in group]
+            e = [(r.idas - r.distance) * 1e3 for r in group]
+            vs = f" ({a[0] - reference[0]:+.3f} deg from IDAS's own)" if reference else ""
+            out.append(f"- N = {n}, {mesh} mesh, {len(group)} rows: alpha_opt {min(a):.4f}-{max(a):.4f} deg"
+                       f"{vs}, distance {min(d):.6f}-{max(d):.6f} m, IDAS minus collocation "
+                       f"{min(e):+.2f} to {max(e):+.2f} mm")
+        if len(first) == 2:
+            u, g = first["uniform"], first["graded"]
+            closer = "graded" if abs(g.idas - g.distance) < abs(u.idas - u.distance) else "uniform"
+            out.append(f"- N = {n}: the {closer} mesh's distance is the closer to its IDAS re-simulation")
+    if reference is not None:
+        out.append(f"- IDAS's own alpha_opt (golden section on IDAS simulations, to 0.01 deg): "
+                   f"{reference[0]:.3f} deg, {reference[1]:.5f} m")
+    fr = {n: Mesh(n, 3, grading).fractions() for n in sorted({r.N for r in ok})}
+    sizes = "; ".join(f"N = {n}: first {f[0]:.1%} of T, last {f[-1]:.1%}, uniform {1 / n:.1%}"
+                      for n, f in fr.items())
+    out.append(
+        "\nWhy: every row integrates the same DAE (the model's one definition) to the same ending, the "
+        "tendon strain = 0 at the take-off state X_N, so rows on one mesh give one answer (the ranges above) "
+        "and what separates it from IDAS is the mesh. The meshes put their resolution at opposite ends of "
+        f"the contact ({sizes}): the graded one resolves the fibre-force rise after touch-down, the uniform "
+        "one the last milliseconds before take-off, which fix the take-off state and so the distance; "
+        "which weighs more changes with N (above). The one formulation difference, eps_SE >= 0 kept at "
+        "the last Radau point (rockit; it duplicates the ending there) or dropped (this project), does not "
+        "move the optimum: on the graded mesh rockit and this project agree.")
     return "\n".join(out)
 
 
@@ -333,15 +359,29 @@ def main(argv=None) -> int:
     for r in rows:
         if math.isnan(r.idas) and not math.isnan(r.alpha):
             r.idas = idas_distance(cfg, r.alpha)
-    print(f"alpha_opt of {CONFIG.relative_to(ROOT)} (rockit {version('rockit-meco')}, CasADi {ca.__version__}; "
-          f"one process, times as ratios):\n")
+    for n in {r.N for r in rows}:  # a converged answer 1 cm or more short of the best: a local optimum
+        best = max((r.distance for r in rows if r.N == n and r.status == "ok"), default=math.nan)
+        for r in rows:
+            if r.N == n and r.status == "ok" and r.distance < best - 0.01:
+                r.status = "ok: a local optimum"
+    t0 = time.perf_counter()
+    simulate(cfg.replace(**{ALPHA: problem.decisions[0].guess}))
+    t_sim = time.perf_counter() - t0
+    reference = None
+    if not args.quick:  # alpha_opt of IDAS itself, as benchmarks/bench_optimize.py finds it
+        from bench_optimize import golden
+
+        a_ref, d_ref, _ = golden(cfg, lo=60.0, hi=72.0)
+        reference = (a_ref, d_ref)
+    print(f"alpha_opt of {CONFIG.relative_to(ROOT)} (rockit {version('rockit-meco')}, "
+          f"CasADi {ca.__version__}; one process, times as ratios):\n")
     print(table(rows))
     print()
     for i, r in enumerate(rows, 1):
         if r.detail:
             print(f"{i}. {r.tool}, N = {r.N}, expand {r.expand}: {r.detail}")
-    print()
-    print(footer(rows))
+    print(f"\nOne IDAS simulation (the guess; the re-simulation costs the same): {t_sim:.3f} s.\n")
+    print(footer(rows, reference, problem.settings.grading))
     return 0
 
 
