@@ -147,9 +147,7 @@ def rockit_row(cfg, problem, N: int, expand: bool, graded: bool, options=START_O
     for name, expr in path_sources(m).items():
         lo, hi = path_limits(cfg, problem)[name]
         f = ca.Function(name, [m.x, m.z, m.p], [expr])(x, z, p)
-        ocp.subject_to(f >= lo, grid="integrator_roots")
-        if hi < math.inf:
-            ocp.subject_to(f <= hi, grid="integrator_roots")
+        ocp.subject_to(lo <= (f <= hi) if hi < math.inf else f >= lo, grid="integrator_roots")
     strain = ca.Function("strain", [m.x, m.z, m.p], [m.event_expression(ENDING)])
     ocp.subject_to(ocp.at_tf(strain(x, ca.DM.zeros(m.nz), p)) == 0)
     z_lo, z_hi = m.algebraic_range(cfg)
