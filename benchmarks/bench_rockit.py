@@ -218,7 +218,7 @@ def project_optimize_rows(cfg, problem, N: int) -> list[Row]:
         t2 = time.perf_counter()
         s = again.summary
         ph, ph1 = s.get("phases") or {}, first.summary.get("phases") or {}
-        build = float(ph1["build"]) if "build" in ph1 else (t1 - t0) - (t2 - t1)
+        build = float(ph1["build"]) if "build" in ph1 else max(0.0, (t1 - t0) - (t2 - t1))
         ok = first.ok and again.ok
         row = Row("optimize (square problem + trust region)", N,
                   "default" if expand is None else ("on" if expand else "off"), build, t2 - t1,
