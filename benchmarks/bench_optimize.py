@@ -1,17 +1,30 @@
-"""Speed of the collocation optimum, against a golden-section search on IDAS simulations (the
-simulation-based way to find alpha_opt) in the same process.
+"""Where the time of an optimum goes, for every optimisation config, and the collocation against a
+golden-section search on IDAS simulations (the simulation-based way to find alpha_opt).
 
-    python benchmarks/bench_optimize.py
+    python benchmarks/bench_optimize.py              # phase table per config, in this process
+    python benchmarks/bench_optimize.py --process    # and the whole process from the shell
+    python benchmarks/bench_optimize.py --only optimal_design --repeat 3
 
-1. configs/optimal_technique.yaml, one start (guess 62 deg), no multistart, no refinement check:
-   first solve (building the NLP and its derivatives) and a repeat solve; the golden-section search
-   over alpha0 in [40, 89] deg on IDAS to 0.01 deg as the baseline.
-2. configs/optimal_speed_continuation.yaml: 10 speeds, each warm-started from its neighbour.
+1. For each optimisation config (and the sensitivity report at the optimum): the first solve in
+   this process, split into its phases (``summary["phases"]`` of :func:`longjump_ocp.ocp.optimize`):
+   building the NLP, the starting guesses (batch-engine sweep, IDAS simulation of the guess),
+   IPOPT (and of that the time in the NLP's function evaluations), the IDAS re-simulation, the 2N
+   refinement check; then IPOPT's iterations and a repeat solve (the NLP already built).
+2. ``--process``: the same configs as ``longjump-ocp optimize CONFIG --out DIR`` (and
+   ``longjump-ocp sensitivity``), timed from the shell, best of ``--repeat`` runs.
+3. configs/optimal_technique.yaml, one start, no refinement check, against the golden-section
+   search over alpha0 in [40, 89] deg on IDAS to 0.01 deg (the baseline).
+
+Times depend on the machine and its load: compare ratios within one run.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -20,6 +33,11 @@ from longjump_ocp.ocp import continuation, load_problem, optimize
 
 ROOT = Path(__file__).resolve().parents[1]
 ALPHA = "touchdown.angle_of_attack"
+#: The optimisation configs benchmarked, and the report at the optimum.
+CONFIGS = ("optimal_technique", "technique_and_knee", "optimal_design", "optimal_excitation",
+           "optimal_speed_continuation")
+REPORT = "sensitivity_optimum"
+COLUMNS = ("build", "guess", "ipopt", "ipopt_functions", "resimulation", "refinement")
 
 
 def golden(cfg, lo=40.0, hi=89.0, tol=0.01):
@@ -46,12 +64,98 @@ def golden(cfg, lo=40.0, hi=89.0, tol=0.01):
     return a, f(a), n
 
 
-def main() -> None:
+def _add(total: dict, phases: dict) -> None:
+    for k, v in phases.items():
+        total[k] = total.get(k, 0) + v
+
+
+def solve_config(name: str) -> dict:
+    """One run of config ``name`` in this process: wall time, summed phases, iterations, answer."""
+    cfg, problem = load_problem(ROOT / "configs" / f"{name}.yaml")
+    t0 = time.perf_counter()
+    if problem.continuation_key:
+        runs = continuation(cfg, problem, problem.continuation_key, problem.continuation_values)
+    else:
+        runs = [optimize(cfg, problem)]
+    wall = time.perf_counter() - t0
+    phases: dict = {}
+    for r in runs:
+        _add(phases, r.summary.get("phases", {}))
+    ok = sum(r.ok for r in runs)
+    last = runs[-1] if len(runs) == 1 else None
+    return {"wall": wall, "phases": phases, "ok": f"{ok}/{len(runs)}",
+            "iterations": sum(r.summary["iterations"] for r in runs),
+            "refinement_iterations": sum(r.summary.get("refinement_iterations", 0) for r in runs),
+            "answer": "" if last is None or not last.ok else
+            f"{last.distance:.5f} m at " + ", ".join(f"{k.split('.')[-1]} {v:.4g}"
+                                                     for k, v in last.decision.items())}
+
+
+def report_run() -> dict:
+    """The sensitivity report at the optimum as the command line makes it (with the paper's
+    one-at-a-time changes, each re-optimised), in this process: optimum, derivatives, the rest."""
+    from longjump_ocp.paper.sensitivity import build_report
+    from longjump_ocp.sensitivity_report import load_sensitivity
+
+    cfg, spec = load_sensitivity(ROOT / "configs" / f"{REPORT}.yaml")
+    t0 = time.perf_counter()
+    doc = build_report(cfg, spec)
+    wall = time.perf_counter() - t0
+    return {"wall": wall, "optimum": doc["optimum_time"], "derivatives": doc["time"],
+            "finite_changes": wall - doc["optimum_time"] - doc["time"],
+            "iterations": doc["optimum"]["iterations"], "changes": len(doc.get("finite_changes", []))}
+
+
+def process_time(name: str, repeat: int) -> float:
+    """Best of ``repeat`` whole processes of the command-line run of config ``name`` [s]."""
+    command = "sensitivity" if name == REPORT else "optimize"
+    best = math.inf
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "longjump_ocp.cli", command,
+                            str(ROOT / "configs" / f"{name}.yaml"), "--out", str(Path(tmp) / "out")],
+                           check=True, stdout=subprocess.DEVNULL)
+            best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def phase_table(names, repeat: int) -> None:
+    print("phases of the first solve in this process [s] (ipopt_functions is part of ipopt):")
+    print(f"  {'config':<28}{'wall':>7}" + "".join(f"{c:>16}" for c in COLUMNS)
+          + f"{'iterations':>12}{'2N iter.':>10}{'repeat':>8}  verified  answer")
+    for name in names:
+        first = solve_config(name)
+        again = min(solve_config(name)["wall"] for _ in range(repeat))
+        ph = first["phases"]
+        print(f"  {name:<28}{first['wall']:>7.2f}" + "".join(f"{ph.get(c, 0):>16.3f}" for c in COLUMNS)
+              + f"{first['iterations']:>12}{first['refinement_iterations']:>10}{again:>8.2f}  "
+              f"{first['ok']:<8}  {first['answer']}")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--process", action="store_true", help="also time each config from the shell")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per timing (the best is shown)")
+    ap.add_argument("--only", nargs="*", help="these configs only (names without .yaml)")
+    ap.add_argument("--no-golden", action="store_true", help="leave out the golden-section baseline")
+    args = ap.parse_args(argv)
+    names = [n for n in CONFIGS if not args.only or n in args.only]
+    phase_table(names, args.repeat)
+    if not args.only or REPORT in args.only:
+        r = report_run()
+        print(f"  {REPORT} report: {r['wall']:.2f} s in process = optimum {r['optimum']:.2f} s "
+              f"({r['iterations']} iterations) + derivatives {r['derivatives']:.2f} s + "
+              f"{r['changes']} finite changes re-optimised and the rest {r['finite_changes']:.2f} s")
+    if args.process:
+        print(f"whole process from the shell [s], best of {args.repeat}:")
+        for name in names + ([REPORT] if not args.only or REPORT in args.only else []):
+            print(f"  {name:<28}{process_time(name, args.repeat):>7.2f}")
+    if args.no_golden or (args.only and "optimal_technique" not in args.only):
+        return
     cfg, problem = load_problem(ROOT / "configs" / "optimal_technique.yaml")
     single = problem.with_settings(multistart=(), refine_check=False)
-    t0 = time.perf_counter()
-    first = optimize(cfg, single)
-    t_first = time.perf_counter() - t0
+    optimize(cfg, single)
     t0 = time.perf_counter()
     again = optimize(cfg, single)
     t_again = time.perf_counter() - t0
@@ -59,23 +163,15 @@ def main() -> None:
     a_g, d_g, n_g = golden(cfg)
     t_golden = time.perf_counter() - t0
     s = again.summary
-    print("one optimum (configs/optimal_technique.yaml, one start from 62 deg, incl. IDAS guess and "
-          "IDAS re-simulation):")
-    print(f"  collocation: first solve {t_first:.2f} s (builds the NLP), repeat {t_again:.2f} s;"
+    print("one optimum (configs/optimal_technique.yaml, one start from 62 deg, no refinement check, "
+          "incl. the IDAS guess and re-simulation):")
+    print(f"  collocation (NLP built): {t_again:.3f} s, IPOPT {s['phases']['ipopt']:.3f} s;"
           f" alpha_opt {s['decision'][ALPHA]:.3f} deg, {s['distance']:.5f} m"
           f" (IDAS re-simulation {s['resimulated_distance']:.5f} m), {s['iterations']} IPOPT iterations")
     print(f"  golden section on IDAS to 0.01 deg: {t_golden:.2f} s, {n_g} simulations,"
           f" alpha_opt {a_g:.3f} deg, {d_g:.5f} m")
-    print(f"  ratio golden / collocation (repeat): {t_golden / t_again:.1f}x")
-    assert first.ok and again.ok
-
-    cfg, problem = load_problem(ROOT / "configs" / "optimal_speed_continuation.yaml")
-    t0 = time.perf_counter()
-    runs = continuation(cfg, problem, problem.continuation_key, problem.continuation_values)
-    t_cont = time.perf_counter() - t0
-    ok = sum(r.ok for r in runs)
-    print(f"continuation over v0 = {', '.join(f'{v:g}' for v in problem.continuation_values)} m/s:"
-          f" {t_cont:.2f} s in total, {ok}/{len(runs)} converged and verified")
+    print(f"  ratio golden / collocation: {t_golden / t_again:.1f}x")
+    assert again.ok
 
 
 if __name__ == "__main__":

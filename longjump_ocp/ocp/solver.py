@@ -41,6 +41,29 @@ WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
               "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-6}
 
 
+#: The phases of :func:`optimize` timed in its summary's ``phases`` [s]: building the NLP (and its
+#: derivatives), the starting guesses (the batch-engine sweep, the IDAS simulation of each guess and
+#: its interpolation), IPOPT (in total, and of that the time in the NLP's function evaluations), the
+#: IDAS re-simulation of the optimum and the 2N refinement check.
+PHASES = ("build", "guess", "ipopt", "ipopt_functions", "resimulation", "refinement")
+#: IPOPT's timers of the NLP's function evaluations (CasADi's ``solver.stats()``).
+FUNCTION_TIMERS = ("t_wall_nlp_f", "t_wall_nlp_g", "t_wall_nlp_grad_f", "t_wall_nlp_jac_g",
+                   "t_wall_nlp_hess_l")
+
+
+class Phases(dict):
+    """Seconds by phase (of :data:`PHASES`) and IPOPT's counts, accumulated over a run."""
+
+    def __init__(self):
+        super().__init__({name: 0.0 for name in PHASES}, ipopt_calls=0)
+
+    def ipopt(self, stats: dict, seconds: float) -> None:
+        """Add one IPOPT call of ``seconds`` (wall) and its function timers (``solver.stats()``)."""
+        self["ipopt"] += seconds
+        self["ipopt_functions"] += sum(float(stats.get(k, 0.0)) for k in FUNCTION_TIMERS)
+        self["ipopt_calls"] += 1
+
+
 def mesh_of(settings: Settings, intervals: int | None = None) -> Mesh:
     """The collocation mesh of ``settings`` (with ``intervals`` instead of its own, if given)."""
     return Mesh(intervals or settings.intervals, settings.degree, settings.grading, settings.end_grading)
@@ -91,22 +114,28 @@ def _failed(guess, ending, why, iters, g, lbg, ubg, t0) -> Attempt:
 
 
 def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None = None,
-                intervals: int | None = None, log=None) -> Attempt:
+                intervals: int | None = None, log=None, phases: Phases | None = None) -> Attempt:
     """Solve the problem from one guess (decision values by key) for one ending.
 
-    ``log(message)``, if given, is told about every trust-region round."""
+    ``log(message)``, if given, is told about every trust-region round; ``phases``, if given,
+    accumulates the time of each phase (:class:`Phases`)."""
     t0 = time.perf_counter()
+    ph = Phases() if phases is None else phases
     s = problem.settings
     keys = problem.keys
     theta0 = np.array([guess[k] for k in keys], dtype=float)
     sim = simulate(cfg.replace(**dict(zip(keys, theta0, strict=True))))
+    ph["guess"] += time.perf_counter() - t0
     # a guess that leaves the ground, even backward, has the trajectory a warm start needs (whether
     # the optimum is a long jump is decided by its re-simulation in optimize)
     if not (sim.ok or sim.status == NOT_LONG_JUMP):
         return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0, math.nan,
                        time.perf_counter() - t0)
     ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
+    t1 = time.perf_counter()
     tr, cold, warm = problem_solvers(cfg, problem, ending, intervals)
+    ph["build"] += time.perf_counter() - t1
+    t1 = time.perf_counter()
     lay = tr.layout
     th, ctrl = lay.w["theta"], lay.w["controls"]
 
@@ -115,14 +144,17 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series,
                        tr.model.algebraic_series(sim.series, cfg), u0)
     p = np.asarray(cfg.vector())
+    ph["guess"] += time.perf_counter() - t1
 
     iters = 0
     fixed_lo, fixed_hi = lbw.copy(), ubw.copy()
     s0 = tr.scaled(theta0)  # decisions live in [0, 1] inside the NLP
     fixed_lo[th] = fixed_hi[th] = s0
     fixed_lo[ctrl] = fixed_hi[ctrl] = np.asarray(u0, dtype=float)  # the square problem fixes the controls too
+    t1 = time.perf_counter()
     r = cold(x0=w0, lbx=fixed_lo, ubx=fixed_hi, lbg=lbg, ubg=ubg, p=p)
     st = cold.stats()
+    ph.ipopt(st, time.perf_counter() - t1)
     iters += st["iter_count"]
     if not st["success"]:
         return _failed(guess, ending, f"square problem: {st['return_status']}", iters, r["g"], lbg, ubg, t0)
@@ -133,8 +165,10 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
         b_lo[th], b_hi[th] = tlo, thi
         lam_x = np.asarray(r["lam_x"]).ravel().copy()
         lam_x[th] = 0.0
+        t1 = time.perf_counter()
         trial = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
         st = warm.stats()
+        ph.ipopt(st, time.perf_counter() - t1)
         iters += st["iter_count"]
         where = f"round {round_}"
         if not st["success"]:
@@ -211,19 +245,21 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     distance, constraint violation)."""
     t0 = time.perf_counter()
     s = problem.settings
+    ph = Phases()
     endings = build_model(ModelStructure.from_config(cfg)).takeoff_events
     guesses = _guesses(cfg, problem)
+    ph["guess"] += time.perf_counter() - t0
     tell = Stages(progress, len(guesses) + 1 + bool(s.refine_check)).tell
 
     attempts = []
     for i, guess in enumerate(guesses):
         tell(f"start {i + 1}/{len(guesses)}")
-        a = solve_start(cfg, problem, guess, log=lambda m, i=i: tell(f"start {i + 1}: {m}"))
+        a = solve_start(cfg, problem, guess, log=lambda m, i=i: tell(f"start {i + 1}: {m}"), phases=ph)
         if not a.success and problem.ending == "auto" and a.ending in endings:
             for other in (e for e in endings if e != a.ending):  # the model's other take-offs
                 attempts.append(a)
                 a = solve_start(cfg, problem, guess, ending=other,
-                                log=lambda m, i=i, o=other: tell(f"start {i + 1} ({o}): {m}"))
+                                log=lambda m, i=i, o=other: tell(f"start {i + 1} ({o}): {m}"), phases=ph)
                 if a.success:
                     break
         attempts.append(a)
@@ -240,7 +276,9 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     ranges = {c.key: (c.lower, c.upper) for c in problem.controls}
     profile = {k: (best.knots, np.clip(v, *ranges[k])) for k, v in best.controls.items()}
     tell("re-simulating the optimum with IDAS")
+    t1 = time.perf_counter()
     resim = simulate(opt_cfg, controls=profile or None)
+    ph["resimulation"] += time.perf_counter() - t1
     tell("re-simulated", 1)
     resim_d = resim.summary["distance"]
     if not resim.ok or resim_d is None or abs(resim_d / best.distance - 1) > s.verify_tolerance:
@@ -262,14 +300,20 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
         "converged_starts": len(good),
     }
     if s.refine_check:
+        t1, fine_ph = time.perf_counter(), Phases()
         fine = solve_start(cfg, problem, best.decision, ending=best.ending, intervals=2 * s.intervals,
-                           log=lambda m: tell(f"refinement ({2 * s.intervals} intervals): {m}"))
+                           log=lambda m: tell(f"refinement ({2 * s.intervals} intervals): {m}"),
+                           phases=fine_ph)
+        ph["refinement"] += time.perf_counter() - t1
+        ph["refinement_build"], ph["refinement_ipopt"] = fine_ph["build"], fine_ph["ipopt"]
+        summary["refinement_iterations"] = fine.iterations
         tell("refined", 1)
         summary["refined_distance"] = fine.distance if fine.success else None
         summary["refinement_change"] = (fine.distance / best.distance - 1) if fine.success else None
         summary["refined_decision"] = fine.decision if fine.success else None
         summary["refinement_status"] = fine.status
     summary["solve_time"] = time.perf_counter() - t0
+    summary["phases"] = dict(ph)
     tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
     traj = tr.unpack(best.w)
     return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,
