@@ -69,14 +69,18 @@ def mesh_of(settings: Settings, intervals: int | None = None) -> Mesh:
     return Mesh(intervals or settings.intervals, settings.degree, settings.grading, settings.end_grading)
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=32)
 def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str, mesh: Mesh, max_iter: int,
-             tol: float, controls: tuple = ()):
-    tr = Transcription(structure, keys, ending, mesh, ranges, controls)
+             tol: float, controls: tuple = (), expand: bool = False, hessian: str = "exact"):
+    tr = Transcription(structure, keys, ending, mesh, ranges, controls, expand=expand)
     nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
     base = {"print_level": 0, "tol": tol, "max_iter": max_iter, "sb": "yes"}
-    cold = ca.nlpsol("square", "ipopt", nlp, {"ipopt": base, "print_time": False})
-    warm = ca.nlpsol("free", "ipopt", nlp, {"ipopt": dict(base, **WARM_START), "print_time": False})
+    # (CasADi's nlpsol expand, the whole NLP as SX, evaluates faster still but takes ~1 s to build
+    # at N = 40 and ~3 s at 2N: more than it saves on these problems)
+    opts = {"print_time": False}
+    cold = ca.nlpsol("square", "ipopt", nlp, {"ipopt": base, **opts})
+    free = dict(base, **WARM_START, hessian_approximation=hessian)
+    warm = ca.nlpsol("free", "ipopt", nlp, {"ipopt": free, **opts})
     return tr, cold, warm
 
 
@@ -88,7 +92,7 @@ def problem_solvers(cfg: Config, problem: Problem, ending: str, intervals: int |
     s = problem.settings
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     return _solvers(structure, problem.keys, tuple((d.lower, d.upper) for d in problem.decisions), ending,
-                    mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys)
+                    mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys, s.expand, s.hessian)
 
 
 def violation(g, lbg, ubg) -> float:
@@ -113,24 +117,40 @@ def _failed(guess, ending, why, iters, g, lbg, ubg, t0) -> Attempt:
     return Attempt(guess, ending, False, why, iters, violation(g, lbg, ubg), time.perf_counter() - t0)
 
 
+def _series_of(tr: Transcription, w) -> tuple[dict, list, float]:
+    """A collocation solution ``w`` of ``tr`` as a trajectory (series with t and the states, the
+    algebraic unknowns on the same times, T), for :meth:`Transcription.guess_from` on another mesh."""
+    sol = tr.unpack(w)
+    keep = np.isfinite(sol[tr.model.algebraic_names[0]]) if tr.model.nz else np.ones(len(sol["t"]), bool)
+    t = np.append(sol["t"][keep], sol["T"])
+    X = np.concatenate([sol["X"][:, keep], np.asarray(sol["XN"])[:, None]], axis=1)
+    series = {"t": t, **{n: X[i] for i, n in enumerate(tr.model.state_names)}}
+    z = [np.append(sol[n][keep], sol[n][keep][-1]) for n in tr.model.algebraic_names]
+    return series, z, sol["T"]
+
+
 def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None = None,
-                intervals: int | None = None, log=None, phases: Phases | None = None) -> Attempt:
+                intervals: int | None = None, log=None, phases: Phases | None = None,
+                start: Attempt | None = None) -> Attempt:
     """Solve the problem from one guess (decision values by key) for one ending.
 
     ``log(message)``, if given, is told about every trust-region round; ``phases``, if given,
-    accumulates the time of each phase (:class:`Phases`)."""
+    accumulates the time of each phase (:class:`Phases`). ``start``, a converged solution of the
+    same problem and ending on another mesh (the refinement check's coarse optimum), gives the
+    starting trajectory instead of an IDAS simulation of the guess, interpolated onto this mesh."""
     t0 = time.perf_counter()
     ph = Phases() if phases is None else phases
     s = problem.settings
     keys = problem.keys
     theta0 = np.array([guess[k] for k in keys], dtype=float)
-    sim = simulate(cfg.replace(**dict(zip(keys, theta0, strict=True))))
-    ph["guess"] += time.perf_counter() - t0
-    # a guess that leaves the ground, even backward, has the trajectory a warm start needs (whether
-    # the optimum is a long jump is decided by its re-simulation in optimize)
-    if not (sim.ok or sim.status == NOT_LONG_JUMP):
-        return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0, math.nan,
-                       time.perf_counter() - t0)
+    if start is None:
+        sim = simulate(cfg.replace(**dict(zip(keys, theta0, strict=True))))
+        ph["guess"] += time.perf_counter() - t0
+        # a guess that leaves the ground, even backward, has the trajectory a warm start needs
+        # (whether the optimum is a long jump is decided by its re-simulation in optimize)
+        if not (sim.ok or sim.status == NOT_LONG_JUMP):
+            return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0,
+                           math.nan, time.perf_counter() - t0)
     ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
     t1 = time.perf_counter()
     tr, cold, warm = problem_solvers(cfg, problem, ending, intervals)
@@ -141,8 +161,18 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
 
     lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
     u0 = [c.guess for c in problem.controls]
-    w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series,
-                       tr.model.algebraic_series(sim.series, cfg), u0)
+    if start is None:
+        w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series,
+                           tr.model.algebraic_series(sim.series, cfg), u0)
+    else:
+        coarse = problem_solvers(cfg, problem, start.ending, start.intervals)[0]
+        series, z, T = _series_of(coarse, start.w)
+        w0 = tr.guess_from(theta0, T, series, z, u0)
+        if problem.controls:  # each fine interval takes the control of the coarse one it lies in
+            mid = 0.5 * (tr.times(T)[0][:-1] + tr.times(T)[0][1:])
+            k = np.clip(np.searchsorted(np.asarray(start.knots), mid) - 1, 0, start.intervals - 1)
+            cu = coarse.unpack(start.w)["controls"]
+            w0[lay.w["controls"]] = np.stack([cu[key][k] for key in tr.controls], -1)
     p = np.asarray(cfg.vector())
     ph["guess"] += time.perf_counter() - t1
 
@@ -301,9 +331,10 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     }
     if s.refine_check:
         t1, fine_ph = time.perf_counter(), Phases()
+        # from the coarse optimum interpolated onto the finer mesh (no IDAS simulation)
         fine = solve_start(cfg, problem, best.decision, ending=best.ending, intervals=2 * s.intervals,
                            log=lambda m: tell(f"refinement ({2 * s.intervals} intervals): {m}"),
-                           phases=fine_ph)
+                           phases=fine_ph, start=best)
         ph["refinement"] += time.perf_counter() - t1
         ph["refinement_build"], ph["refinement_ipopt"] = fine_ph["build"], fine_ph["ipopt"]
         summary["refinement_iterations"] = fine.iterations

@@ -263,8 +263,10 @@ class Transcription:
     """The collocation NLP for one model structure, ending, decision keys, controls and mesh."""
 
     def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh,
-                 ranges: tuple[tuple[float, float], ...], controls: tuple[str, ...] = ()):
+                 ranges: tuple[tuple[float, float], ...], controls: tuple[str, ...] = (),
+                 expand: bool = True):
         self.model = build_model(structure)
+        self.expand = expand  # each interval's equations evaluated as SX inside the MX graph
         endings = self.model.takeoff_events
         if ending not in endings:
             raise ValueError(f"ending {ending!r}: must be one of {endings}")
@@ -319,6 +321,8 @@ class Transcription:
         g_int = ca.vec(ca.vertcat(colloc, alg, path))
         x_end = ca.horzcat(Xk, Xc) @ D
         interval = ca.Function("interval", [Xk, Xc, Zc, hk, pk], [g_int, x_end])
+        if self.expand:  # one SX function per interval inside the MX graph: its evaluation and its
+            interval = interval.expand()  # derivatives run as SX, the NLP stays quick to build
 
         XN = at("XN")
         x0 = m.initial(p)[0]
