@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from functools import lru_cache
 
@@ -27,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from ..config import PARAM_KEYS, Config
-from ..console import Stages
+from ..console import DEBUG_ENV, Stages
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
 from ..simulate import simulate
 from .problem import Problem
@@ -71,10 +72,11 @@ def mesh_of(settings: Settings, intervals: int | None = None) -> Mesh:
 
 @lru_cache(maxsize=32)
 def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str, mesh: Mesh, max_iter: int,
-             tol: float, controls: tuple = (), expand: bool = False, hessian: str = "exact"):
+             tol: float, controls: tuple = (), expand: bool = False, hessian: str = "exact",
+             print_level: int = 0):
     tr = Transcription(structure, keys, ending, mesh, ranges, controls, expand=expand)
     nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
-    base = {"print_level": 0, "tol": tol, "max_iter": max_iter, "sb": "yes"}
+    base = {"print_level": print_level, "tol": tol, "max_iter": max_iter, "sb": "yes"}
     # (CasADi's nlpsol expand, the whole NLP as SX, evaluates faster still but takes ~1 s to build
     # at N = 40 and ~3 s at 2N: more than it saves on these problems)
     opts = {"print_time": False}
@@ -88,11 +90,13 @@ def problem_solvers(cfg: Config, problem: Problem, ending: str, intervals: int |
     """(transcription, cold-start solver, warm-start solver) of ``problem`` for ``cfg``'s model
     structure, one ending and a mesh of ``intervals`` (default: the settings'): the one place the NLP
     of a problem is built, so that its solve, its trajectory and its sensitivities share one layout
-    (controls included)."""
+    (controls included). With ``--debug`` (:data:`~longjump_ocp.console.DEBUG_ENV` set) IPOPT prints
+    its iterations (print_level 5)."""
     s = problem.settings
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     return _solvers(structure, problem.keys, tuple((d.lower, d.upper) for d in problem.decisions), ending,
-                    mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys, s.expand, s.hessian)
+                    mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys, s.expand, s.hessian,
+                    5 if os.environ.get(DEBUG_ENV, "") not in ("", "0") else 0)
 
 
 def violation(g, lbg, ubg) -> float:
