@@ -121,16 +121,18 @@ def process_time(name: str, repeat: int) -> float:
 
 
 def phase_table(names, repeat: int) -> None:
-    print("phases of the first solve in this process [s] (ipopt_functions is part of ipopt):")
-    print(f"  {'config':<28}{'wall':>7}" + "".join(f"{c:>16}" for c in COLUMNS)
-          + f"{'iterations':>12}{'2N iter.':>10}{'repeat':>8}  verified  answer")
+    print("Phases of the first solve in this process [s] (IPOPT's function evaluations are part of "
+          "its time; 2N: the refinement check's re-solve), IPOPT iterations, and a repeat solve:\n")
+    print("| config | wall | NLP build | guesses | IPOPT | of it functions | IDAS re-simulation | 2N check "
+          "| iterations | 2N iterations | repeat | verified | optimum |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
     for name in names:
         first = solve_config(name)
         again = min(solve_config(name)["wall"] for _ in range(repeat))
         ph = first["phases"]
-        print(f"  {name:<28}{first['wall']:>7.2f}" + "".join(f"{ph.get(c, 0):>16.3f}" for c in COLUMNS)
-              + f"{first['iterations']:>12}{first['refinement_iterations']:>10}{again:>8.2f}  "
-              f"{first['ok']:<8}  {first['answer']}")
+        print(f"| {name} | {first['wall']:.2f} | " + " | ".join(f"{ph.get(c, 0):.2f}" for c in COLUMNS)
+              + f" | {first['iterations']} | {first['refinement_iterations']} | {again:.2f} | "
+              f"{first['ok']} | {first['answer']} |", flush=True)
 
 
 def main(argv=None) -> None:
@@ -144,13 +146,16 @@ def main(argv=None) -> None:
     phase_table(names, args.repeat)
     if not args.only or REPORT in args.only:
         r = report_run()
-        print(f"  {REPORT} report: {r['wall']:.2f} s in process = optimum {r['optimum']:.2f} s "
-              f"({r['iterations']} iterations) + derivatives {r['derivatives']:.2f} s + "
-              f"{r['changes']} finite changes re-optimised and the rest {r['finite_changes']:.2f} s")
+        print(f"\n{REPORT} report in process: {r['wall']:.2f} s = the optimum {r['optimum']:.2f} s "
+              f"({r['iterations']} iterations) + the derivatives {r['derivatives']:.2f} s + "
+              f"{r['changes']} finite changes, each re-optimised, and the rest {r['finite_changes']:.2f} s",
+              flush=True)
     if args.process:
-        print(f"whole process from the shell [s], best of {args.repeat}:")
+        print(f"\nWhole process from the shell (longjump-ocp optimize/sensitivity CONFIG --out DIR), "
+              f"best of {args.repeat} [s]:\n")
+        print("| config | process |\n|---|---:|")
         for name in names + ([REPORT] if not args.only or REPORT in args.only else []):
-            print(f"  {name:<28}{process_time(name, args.repeat):>7.2f}")
+            print(f"| {name} | {process_time(name, args.repeat):.2f} |", flush=True)
     if args.no_golden or (args.only and "optimal_technique" not in args.only):
         return
     cfg, problem = load_problem(ROOT / "configs" / "optimal_technique.yaml")
@@ -163,7 +168,7 @@ def main(argv=None) -> None:
     a_g, d_g, n_g = golden(cfg)
     t_golden = time.perf_counter() - t0
     s = again.summary
-    print("one optimum (configs/optimal_technique.yaml, one start from 62 deg, no refinement check, "
+    print("\none optimum (configs/optimal_technique.yaml, one start from 62 deg, no refinement check, "
           "incl. the IDAS guess and re-simulation):")
     print(f"  collocation (NLP built): {t_again:.3f} s, IPOPT {s['phases']['ipopt']:.3f} s;"
           f" alpha_opt {s['decision'][ALPHA]:.3f} deg, {s['distance']:.5f} m"
