@@ -3,16 +3,23 @@ golden-section search on IDAS simulations (the simulation-based way to find alph
 
     python benchmarks/bench_optimize.py              # phase table per config, in this process
     python benchmarks/bench_optimize.py --process    # and the whole process from the shell
+    python benchmarks/bench_optimize.py --before     # beside the solver as it was (BEFORE)
     python benchmarks/bench_optimize.py --only optimal_design --repeat 3
+    python benchmarks/bench_optimize.py --diagnose   # why the design problem was slow
 
 1. For each optimisation config (and the sensitivity report at the optimum): the first solve in
    this process, split into its phases (``summary["phases"]`` of :func:`longjump_ocp.ocp.optimize`):
    building the NLP, the starting guesses (batch-engine sweep, IDAS simulation of the guess),
    IPOPT (and of that the time in the NLP's function evaluations), the IDAS re-simulation, the 2N
    refinement check; then IPOPT's iterations and a repeat solve (the NLP already built).
+   ``--before``: each config also solved with the solver as it was before its fast paths, as
+   settings (:data:`BEFORE`: MX evaluation, the exact Hessian, the 2N check from an IDAS
+   simulation), alternating with the solver as it is, in the same process.
 2. ``--process``: the same configs as ``longjump-ocp optimize CONFIG --out DIR`` (and
    ``longjump-ocp sensitivity``), timed from the shell, best of ``--repeat`` runs.
-3. configs/optimal_technique.yaml, one start, no refinement check, against the golden-section
+3. ``--diagnose``: IPOPT's log of the design problem's first free round with the exact and the
+   limited-memory Hessian, and the design problem from hand-picked starts.
+4. configs/optimal_technique.yaml, one start, no refinement check, against the golden-section
    search over alpha0 in [40, 89] deg on IDAS to 0.01 deg (the baseline).
 
 Times depend on the machine and its load: compare ratios within one run.
@@ -38,6 +45,9 @@ CONFIGS = ("optimal_technique", "technique_and_knee", "optimal_design", "optimal
            "optimal_speed_continuation")
 REPORT = "sensitivity_optimum"
 COLUMNS = ("build", "guess", "ipopt", "ipopt_functions", "resimulation", "refinement")
+#: The solver as it was before the fast paths, as settings: MX evaluation, IPOPT's exact Hessian,
+#: the 2N check started from an IDAS simulation (``--before`` runs every config this way too).
+BEFORE = {"expand": False, "hessian": "exact", "refine_from": "simulation"}
 
 
 def golden(cfg, lo=40.0, hi=89.0, tol=0.01):
@@ -69,9 +79,12 @@ def _add(total: dict, phases: dict) -> None:
         total[k] = total.get(k, 0) + v
 
 
-def solve_config(name: str) -> dict:
-    """One run of config ``name`` in this process: wall time, summed phases, iterations, answer."""
+def solve_config(name: str, before: bool = False) -> dict:
+    """One run of config ``name`` in this process (``before``: with :data:`BEFORE`): wall time,
+    summed phases, iterations, answer."""
     cfg, problem = load_problem(ROOT / "configs" / f"{name}.yaml")
+    if before:
+        problem = problem.with_settings(**BEFORE)
     t0 = time.perf_counter()
     if problem.continuation_key:
         runs = continuation(cfg, problem, problem.continuation_key, problem.continuation_values)
@@ -91,19 +104,92 @@ def solve_config(name: str) -> dict:
                                                      for k, v in last.decision.items())}
 
 
-def report_run() -> dict:
+def report_run(before: bool = False) -> dict:
     """The sensitivity report at the optimum as the command line makes it (with the paper's
     one-at-a-time changes, each re-optimised), in this process: optimum, derivatives, the rest."""
     from longjump_ocp.paper.sensitivity import build_report
     from longjump_ocp.sensitivity_report import load_sensitivity
 
     cfg, spec = load_sensitivity(ROOT / "configs" / f"{REPORT}.yaml")
+    if before:
+        spec = {**spec, "problem": spec["problem"].with_settings(**BEFORE)}
     t0 = time.perf_counter()
     doc = build_report(cfg, spec)
     wall = time.perf_counter() - t0
     return {"wall": wall, "optimum": doc["optimum_time"], "derivatives": doc["time"],
             "finite_changes": wall - doc["optimum_time"] - doc["time"],
             "iterations": doc["optimum"]["iterations"], "changes": len(doc.get("finite_changes", []))}
+
+
+def diagnose_design() -> None:
+    """Why configs/optimal_design.yaml was slow: IPOPT's log (print_level 5) of the first free round
+    from the sweep start (the decisions free within +-0.05 of their range, warm-started from the
+    square problem as the solver does), with the exact and with the limited-memory Hessian:
+    iterations, restoration-phase iterations, iterations whose Hessian IPOPT had to regularise and
+    the largest regularisation delta_w, and how the round ended."""
+    import re
+
+    import casadi as ca
+    import numpy as np
+
+    from longjump_ocp.ocp import nlp_bounds, problem_solvers, sweep_start
+    from longjump_ocp.ocp.solver import WARM_START
+
+    cfg, problem = load_problem(ROOT / "configs" / "optimal_design.yaml")
+    guess = sweep_start(cfg, problem, problem.settings.sweep_guess)
+    sim = simulate(cfg.replace(**guess))
+    tr, cold, _ = problem_solvers(cfg, problem, sim.ending)
+    lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
+    theta0 = np.array([guess[k] for k in problem.keys])
+    w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series,
+                       tr.model.algebraic_series(sim.series, cfg))
+    th, p, s0 = tr.layout.w["theta"], np.asarray(cfg.vector()), tr.scaled(theta0)
+    lo, hi = lbw.copy(), ubw.copy()
+    lo[th] = hi[th] = s0
+    sq = cold(x0=w0, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, p=p)
+    radius = problem.settings.trust_region
+    lo[th], hi[th] = np.maximum(0, s0 - radius), np.minimum(1, s0 + radius)
+    lam_x = np.asarray(sq["lam_x"]).ravel().copy()
+    lam_x[th] = 0.0
+    nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
+    print(f"\nconfigs/optimal_design.yaml, first free round from the sweep start "
+          f"{ {k.split('.')[-1]: round(v, 4) for k, v in guess.items()} } "
+          f"(square problem: {cold.stats()['iter_count']} iterations):\n")
+    print("| Hessian | status | iterations | restoration iterations | regularised iterations | "
+          "largest delta_w | distance [m] |\n|---|---|---:|---:|---:|---:|---:|")
+    for hessian in ("exact", "limited-memory"):
+        with tempfile.TemporaryDirectory() as tmp:
+            log = Path(tmp) / "ipopt.txt"
+            opts = {"print_level": 0, "file_print_level": 5, "output_file": str(log), "sb": "yes",
+                    "tol": problem.settings.tol, "max_iter": problem.settings.max_iter,
+                    "hessian_approximation": hessian, **WARM_START}
+            free = ca.nlpsol("free", "ipopt", nlp, {"ipopt": opts, "print_time": False})
+            r = free(x0=sq["x"], lam_x0=lam_x, lam_g0=sq["lam_g"], lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, p=p)
+            rows = [ln.split() for ln in log.read_text().splitlines() if re.match(r"^\s*\d+r?\s+-?\d", ln)]
+        rg = [float(x[6]) for x in rows if x[6] != "-"]
+        st = free.stats()
+        print(f"| {hessian} | {st['return_status']} | {st['iter_count']} | "
+              f"{sum(x[0].endswith('r') for x in rows)} | {len(rg)} | "
+              f"{f'1e{max(rg):.0f}' if rg else '-'} | {-float(r['f']):.5f} |")
+
+
+def design_starts() -> None:
+    """configs/optimal_design.yaml from five hand-picked starts (no sweep, no refinement check), with
+    the exact and the limited-memory Hessian: how many converge, to what, in how many iterations."""
+    cfg, problem = load_problem(ROOT / "configs" / "optimal_design.yaml")
+    starts = [(65, 100, 0.16), (60, 500, 0.3), (45, 50, 0.1), (75, 800, 0.45), (55, 300, 0.06)]
+    print("\nconfigs/optimal_design.yaml from hand-picked starts (alpha0, R_A, R_l), sweep off:\n")
+    print("| start | Hessian | status | distance [m] | alpha0, R_A, R_l | iterations |")
+    print("|---|---|---|---:|---|---:|")
+    for hessian in ("exact", "limited-memory"):
+        for g in starts:
+            pr = problem.with_settings(sweep_guess=0, refine_check=False, hessian=hessian)
+            r = optimize(cfg, pr.with_guess(dict(zip(problem.keys, g, strict=True))))
+            s = r.summary
+            dec = ", ".join(f"{v:.4g}" for v in s["decision"].values()) if r.ok else "-"
+            why = "" if r.ok else " (" + s["reason"].split(": ", 2)[-1].split(" after")[0][:60] + ")"
+            print(f"| {g} | {hessian} | {s['status']}{why} | "
+                  f"{'-' if not r.ok else f'{r.distance:.6f}'} | {dec} | {s['iterations']} |", flush=True)
 
 
 def process_time(name: str, repeat: int) -> float:
@@ -120,19 +206,22 @@ def process_time(name: str, repeat: int) -> float:
     return best
 
 
-def phase_table(names, repeat: int) -> None:
+def phase_table(names, repeat: int, before: bool) -> None:
     print("Phases of the first solve in this process [s] (IPOPT's function evaluations are part of "
-          "its time; 2N: the refinement check's re-solve), IPOPT iterations, and a repeat solve:\n")
-    print("| config | wall | NLP build | guesses | IPOPT | of it functions | IDAS re-simulation | 2N check "
-          "| iterations | 2N iterations | repeat | verified | optimum |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
+          "its time; 2N: the refinement check's re-solve), IPOPT iterations, and the best of "
+          f"{repeat} repeat solves" + (" (before: the solver settings of BEFORE)" if before else "") + ":\n")
+    print("| config | solver | wall | NLP build | guesses | IPOPT | of it functions | IDAS re-simulation "
+          "| 2N check | iterations | 2N iterations | repeat | verified | optimum |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
     for name in names:
-        first = solve_config(name)
-        again = min(solve_config(name)["wall"] for _ in range(repeat))
-        ph = first["phases"]
-        print(f"| {name} | {first['wall']:.2f} | " + " | ".join(f"{ph.get(c, 0):.2f}" for c in COLUMNS)
-              + f" | {first['iterations']} | {first['refinement_iterations']} | {again:.2f} | "
-              f"{first['ok']} | {first['answer']} |", flush=True)
+        for old in (True, False) if before else (False,):
+            first = solve_config(name, old)
+            again = min((solve_config(name, old)["wall"] for _ in range(repeat)), default=math.nan)
+            ph = first["phases"]
+            print(f"| {name} | {'before' if old else 'now'} | {first['wall']:.2f} | "
+                  + " | ".join(f"{ph.get(c, 0):.2f}" for c in COLUMNS)
+                  + f" | {first['iterations']} | {first['refinement_iterations']} | {again:.2f} | "
+                  f"{first['ok']} | {first['answer']} |", flush=True)
 
 
 def main(argv=None) -> None:
@@ -141,15 +230,24 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=1, help="runs per timing (the best is shown)")
     ap.add_argument("--only", nargs="*", help="these configs only (names without .yaml)")
     ap.add_argument("--no-golden", action="store_true", help="leave out the golden-section baseline")
+    ap.add_argument("--before", action="store_true",
+                    help="also solve every config with the solver as it was (BEFORE), alternating")
+    ap.add_argument("--diagnose", action="store_true",
+                    help="only IPOPT's log of the design problem, and its hand-picked starts")
     args = ap.parse_args(argv)
+    if args.diagnose:
+        diagnose_design()
+        design_starts()
+        return
     names = [n for n in CONFIGS if not args.only or n in args.only]
-    phase_table(names, args.repeat)
+    phase_table(names, args.repeat, args.before)
     if not args.only or REPORT in args.only:
-        r = report_run()
-        print(f"\n{REPORT} report in process: {r['wall']:.2f} s = the optimum {r['optimum']:.2f} s "
-              f"({r['iterations']} iterations) + the derivatives {r['derivatives']:.2f} s + "
-              f"{r['changes']} finite changes, each re-optimised, and the rest {r['finite_changes']:.2f} s",
-              flush=True)
+        for old in (True, False) if args.before else (False,):
+            r = report_run(old)
+            print(f"\n{REPORT} report in process ({'before' if old else 'now'}): {r['wall']:.2f} s = the "
+                  f"optimum {r['optimum']:.2f} s ({r['iterations']} iterations) + the derivatives "
+                  f"{r['derivatives']:.2f} s + {r['changes']} finite changes, each re-optimised, and the "
+                  f"rest {r['finite_changes']:.2f} s", flush=True)
     if args.process:
         print(f"\nWhole process from the shell (longjump-ocp optimize/sensitivity CONFIG --out DIR), "
               f"best of {args.repeat} [s]:\n")

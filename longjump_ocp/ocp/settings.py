@@ -28,6 +28,7 @@ MAX_STARTS = 20  # multistart guesses
 MAX_SWEEP_JUMPS = 200_000  # sweep_guess ** (number of decisions): batch-engine jumps (as studies.MAX_JUMPS)
 POINT_SECONDS, POINT_BYTES = 5e-3, 1.2e5
 HESSIANS = ("exact", "limited-memory")  #: IPOPT's hessian_approximation
+REFINE_FROM = ("coarse", "simulation")  #: where the refinement check's re-solve starts
 
 
 def nlp_cost(points: int) -> str:
@@ -70,6 +71,8 @@ ENTRIES: dict[str, Entry] = {
     "verify_tolerance": Entry("number", "largest |IDAS re-simulation / collocation - 1| [-]",
                               Bounds(0.0, 1.0, True)),
     "refine_check": Entry("bool", "re-solve on twice the intervals and report the difference"),
+    "refine_from": Entry("choice", "where the 2N re-solve starts: the coarse optimum interpolated onto the "
+                         "finer mesh, or an IDAS simulation of its decision", choices=REFINE_FROM),
     "expand": Entry("bool", "evaluate each collocation interval as SX (CasADi's expand) inside the "
                     "MX graph: the same values, faster evaluation"),
     "hessian": Entry("choice", "IPOPT's Hessian of the Lagrangian: exact (second derivatives) or "
@@ -99,6 +102,7 @@ class Settings:
     sweep_guess: int = 0  #: > 0: start from the best of a batch-engine grid, this many values per decision
     verify_tolerance: float = 0.005  #: |IDAS re-simulation / collocation - 1| above this: not optimal
     refine_check: bool = True  #: re-solve on twice the intervals and report the change
+    refine_from: str = "coarse"  #: the 2N re-solve starts from the coarse optimum (or a simulation)
     expand: bool = True  #: each interval's equations as SX (CasADi's expand) inside the MX graph
     hessian: str = "exact"  #: IPOPT's hessian_approximation (exact or limited-memory)
 

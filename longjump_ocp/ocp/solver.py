@@ -335,10 +335,11 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     }
     if s.refine_check:
         t1, fine_ph = time.perf_counter(), Phases()
-        # from the coarse optimum interpolated onto the finer mesh (no IDAS simulation)
+        # from the coarse optimum interpolated onto the finer mesh (no IDAS simulation): 36 instead
+        # of 89 iterations on configs/optimal_design.yaml
         fine = solve_start(cfg, problem, best.decision, ending=best.ending, intervals=2 * s.intervals,
                            log=lambda m: tell(f"refinement ({2 * s.intervals} intervals): {m}"),
-                           phases=fine_ph, start=best)
+                           phases=fine_ph, start=best if s.refine_from == "coarse" else None)
         ph["refinement"] += time.perf_counter() - t1
         ph["refinement_build"], ph["refinement_ipopt"] = fine_ph["build"], fine_ph["ipopt"]
         summary["refinement_iterations"] = fine.iterations
