@@ -15,6 +15,7 @@ nav:
   - Config keys: keys.md
   - What it guarantees: guarantees.md
   - Architecture: architecture.md
+  - "Optimisation: speed": optimisation.md
   - API reference:
       - Public API: api/index.md
       - Configs: api/config.md

@@ -187,7 +187,7 @@ def design_starts() -> None:
             r = optimize(cfg, pr.with_guess(dict(zip(problem.keys, g, strict=True))))
             s = r.summary
             dec = ", ".join(f"{v:.4g}" for v in s["decision"].values()) if r.ok else "-"
-            why = "" if r.ok else " (" + s["reason"].split(": ", 2)[-1].split(" after")[0][:60] + ")"
+            why = "" if r.ok else " (" + s["reason"].split("}: ")[-1].split(" after")[0] + ")"
             print(f"| {g} | {hessian} | {s['status']}{why} | "
                   f"{'-' if not r.ok else f'{r.distance:.6f}'} | {dec} | {s['iterations']} |", flush=True)
 

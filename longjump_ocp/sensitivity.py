@@ -74,9 +74,17 @@ def jump_sensitivities(cfg: Config) -> dict:
     if not res.ok:
         raise NothingToDifferentiate(f"no sensitivities: the jump does not take off ({res.reason})")
     structure = ModelStructure.from_config(cfg)
-    f = _jump_function(structure, cfg.simulation.rtol, cfg.simulation.atol, res.ending)
     p = np.asarray(cfg.vector(), dtype=float)
-    y, g, yp, yT, gp, gT = (np.asarray(a) for a in f(p, res.summary["contact_time"]))
+    rtol, atol = cfg.simulation.rtol, cfg.simulation.atol
+    try:
+        out = _jump_function(structure, rtol, atol, res.ending)(p, res.summary["contact_time"])
+    except RuntimeError:
+        # IDAS's corrector can fail on the stiff start of the sensitivity system at isolated
+        # parameter values (seen: IDA_CONV_FAIL at alpha0 = 66.1282673297028 deg, not 5e-13 deg
+        # away); ten times tighter tolerances take other steps and pass
+        rtol, atol = rtol / 10, atol / 10
+        out = _jump_function(structure, rtol, atol, res.ending)(p, res.summary["contact_time"])
+    y, g, yp, yT, gp, gT = (np.asarray(a) for a in out)
     dT = -gp.ravel() / float(gT.ravel()[0])
     grad = yp + yT.reshape(-1, 1) @ dT[None, :]
     out = {"at": "fixed_technique", "ending": res.ending, "event_residual": float(g.ravel()[0])}
