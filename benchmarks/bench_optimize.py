@@ -230,6 +230,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=1, help="runs per timing (the best is shown)")
     ap.add_argument("--only", nargs="*", help="these configs only (names without .yaml)")
     ap.add_argument("--no-golden", action="store_true", help="leave out the golden-section baseline")
+    ap.add_argument("--process-only", action="store_true", help="only the whole-process timings")
     ap.add_argument("--before", action="store_true",
                     help="also solve every config with the solver as it was (BEFORE), alternating")
     ap.add_argument("--diagnose", action="store_true",
@@ -240,21 +241,22 @@ def main(argv=None) -> None:
         design_starts()
         return
     names = [n for n in CONFIGS if not args.only or n in args.only]
-    phase_table(names, args.repeat, args.before)
-    if not args.only or REPORT in args.only:
+    if not args.process_only:
+        phase_table(names, args.repeat, args.before)
+    if (not args.only or REPORT in args.only) and not args.process_only:
         for old in (True, False) if args.before else (False,):
             r = report_run(old)
             print(f"\n{REPORT} report in process ({'before' if old else 'now'}): {r['wall']:.2f} s = the "
                   f"optimum {r['optimum']:.2f} s ({r['iterations']} iterations) + the derivatives "
                   f"{r['derivatives']:.2f} s + {r['changes']} finite changes, each re-optimised, and the "
                   f"rest {r['finite_changes']:.2f} s", flush=True)
-    if args.process:
+    if args.process or args.process_only:
         print(f"\nWhole process from the shell (longjump-ocp optimize/sensitivity CONFIG --out DIR), "
               f"best of {args.repeat} [s]:\n")
         print("| config | process |\n|---|---:|")
         for name in names + ([REPORT] if not args.only or REPORT in args.only else []):
             print(f"| {name} | {process_time(name, args.repeat):.2f} |", flush=True)
-    if args.no_golden or (args.only and "optimal_technique" not in args.only):
+    if args.no_golden or args.process_only or (args.only and "optimal_technique" not in args.only):
         return
     cfg, problem = load_problem(ROOT / "configs" / "optimal_technique.yaml")
     single = problem.with_settings(multistart=(), refine_check=False)
