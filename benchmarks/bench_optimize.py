@@ -113,12 +113,26 @@ def report_run(before: bool = False) -> dict:
     cfg, spec = load_sensitivity(ROOT / "configs" / f"{REPORT}.yaml")
     if before:
         spec = {**spec, "problem": spec["problem"].with_settings(**BEFORE)}
-    t0 = time.perf_counter()
-    doc = build_report(cfg, spec)
-    wall = time.perf_counter() - t0
+    import longjump_ocp.ocp as ocp
+
+    iterations, solve = [], ocp.optimize
+
+    def counted(*args, **kw):  # every optimum the report solves, with its IPOPT iterations
+        res = solve(*args, **kw)
+        iterations.append(res.summary["iterations"])
+        return res
+
+    ocp.optimize = counted
+    try:
+        t0 = time.perf_counter()
+        doc = build_report(cfg, spec)
+        wall = time.perf_counter() - t0
+    finally:
+        ocp.optimize = solve
     return {"wall": wall, "optimum": doc["optimum_time"], "derivatives": doc["time"],
             "finite_changes": wall - doc["optimum_time"] - doc["time"],
-            "iterations": doc["optimum"]["iterations"], "changes": len(doc.get("finite_changes", []))}
+            "iterations": doc["optimum"]["iterations"], "changes": len(doc.get("finite_changes", [])),
+            "change_iterations": iterations[1:]}
 
 
 def diagnose_design() -> None:
@@ -249,7 +263,8 @@ def main(argv=None) -> None:
             print(f"\n{REPORT} report in process ({'before' if old else 'now'}): {r['wall']:.2f} s = the "
                   f"optimum {r['optimum']:.2f} s ({r['iterations']} iterations) + the derivatives "
                   f"{r['derivatives']:.2f} s + {r['changes']} finite changes, each re-optimised, and the "
-                  f"rest {r['finite_changes']:.2f} s", flush=True)
+                  f"rest {r['finite_changes']:.2f} s; the changes' IPOPT iterations "
+                  f"{r['change_iterations']} = {sum(r['change_iterations'])}", flush=True)
     if args.process or args.process_only:
         print(f"\nWhole process from the shell (longjump-ocp optimize/sensitivity CONFIG --out DIR), "
               f"best of {args.repeat} [s]:\n")

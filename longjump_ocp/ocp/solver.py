@@ -13,7 +13,14 @@ simulation of the guess took; if that fails the model's other take-off events ar
 Nothing unconverged is returned as an answer: a start that fails reports IPOPT's status,
 iterations and constraint violation, and if no start converges the result has status "failed" and
 is sealed (no distance, no decision). Every optimum is re-simulated with IDAS, and
-(``refine_check``) re-solved on twice the intervals; both differences are reported.
+(``refine_check``) re-solved on twice the intervals, started from the coarse optimum interpolated
+onto the finer mesh (``refine_from``); both differences are reported.
+
+The free rounds use IPOPT's exact Hessian of the Lagrangian unless ``Settings.hessian`` says
+``limited-memory``: where the exact one is indefinite on the constraints' null space (the muscle
+design problem's flat alpha0-R_A ridge), IPOPT regularises it by up to 1e18 and its steps collapse,
+while the quasi-Newton (L-BFGS) Hessian is positive definite by construction. Each phase's time
+is in the summary's ``phases`` (see docs/optimisation.md and benchmarks/bench_optimize.py).
 """
 
 from __future__ import annotations
@@ -155,7 +162,10 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
         if not (sim.ok or sim.status == NOT_LONG_JUMP):
             return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0,
                            math.nan, time.perf_counter() - t0)
-    ending = ending or (sim.ending if problem.ending == "auto" else problem.ending)
+    else:
+        sim = None
+    auto = start.ending if start is not None else sim.ending  # the ending the trajectory took
+    ending = ending or (auto if problem.ending == "auto" else problem.ending)
     t1 = time.perf_counter()
     tr, cold, warm = problem_solvers(cfg, problem, ending, intervals)
     ph["build"] += time.perf_counter() - t1
