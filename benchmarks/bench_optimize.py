@@ -206,6 +206,20 @@ def design_starts() -> None:
                   f"{'-' if not r.ok else f'{r.distance:.6f}'} | {dec} | {s['iterations']} |", flush=True)
 
 
+def folder_time() -> None:
+    """What the command line spends after the solve: writing one optimum's result folder (its
+    figures, the IDAS trajectory, optimum.json), which a continuation does once per value."""
+    cfg, problem = load_problem(ROOT / "configs" / "optimal_technique.yaml")
+    res = optimize(cfg, problem.with_settings(multistart=(), refine_check=False))
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res.save(Path(tmp) / "out")
+        t_save = time.perf_counter() - t0
+        figures = len(list((Path(tmp) / "out").glob("*.png")))
+    print(f"\nwriting one optimum's result folder ({figures} figures): {t_save:.2f} s, against "
+          f"{res.summary['solve_time']:.2f} s for its solve (one start, no 2N check)", flush=True)
+
+
 def process_time(name: str, repeat: int) -> float:
     """Best of ``repeat`` whole processes of the command-line run of config ``name`` [s]."""
     command = "sensitivity" if name == REPORT else "optimize"
@@ -266,6 +280,7 @@ def main(argv=None) -> None:
                   f"rest {r['finite_changes']:.2f} s; the changes' IPOPT iterations "
                   f"{r['change_iterations']} = {sum(r['change_iterations'])}", flush=True)
     if args.process or args.process_only:
+        folder_time()
         print(f"\nWhole process from the shell (longjump-ocp optimize/sensitivity CONFIG --out DIR), "
               f"best of {args.repeat} [s]:\n")
         print("| config | process |\n|---|---:|")
