@@ -20,6 +20,7 @@ nav:
   - Speed: performance.md
   - Collocation against grid search: peers.md
   - Architecture: architecture.md
+  - "Optimisation: speed": optimisation.md
   - API reference:
       - Public API: api/index.md
       - Configs: api/config.md
