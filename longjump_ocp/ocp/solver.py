@@ -41,7 +41,7 @@ from ..simulate import simulate
 from .problem import Problem
 from .settings import Settings
 from .solution import Attempt, OptimizationResult, failed_summary
-from .transcription import Mesh, Transcription
+from .transcription import Mesh, Transcription, path_of_event
 
 #: IPOPT options of the warm-started free problem: keep the square problem's primal-dual point
 #: (bound pushes this small leave it where it is) and start the barrier near its end.
@@ -280,6 +280,51 @@ def _guesses(cfg: Config, problem: Problem) -> list[dict]:
     return [first] + [{**first, **dict(start)} for start in s.multistart]
 
 
+def _g_function(tr: Transcription) -> ca.Function:
+    """g(w, p) of ``tr``'s NLP (built once per transcription)."""
+    if not hasattr(tr, "_g_fn"):
+        tr._g_fn = ca.Function("g", [tr.w, tr.p_nlp], [tr.g])
+    return tr._g_fn
+
+
+def boundary_endings(cfg: Config, problem: Problem, a: Attempt, tol: float = 1e-6) -> list[str]:
+    """The model's other take-off events whose path constraint is active in ``a``'s converged optimum.
+
+    With the ending fixed, the NLP keeps every other take-off event from happening first (the tendon
+    taut until the knee is straight, or the knee short of straight until the tendon goes slack). Where
+    that constraint is active the optimum sits on the boundary between the two endings: a corner of the
+    fixed-ending problem, not a maximum of the jump, whose distance may still rise across the boundary
+    (seen: from a steep start, 74.57 deg and 6.116 m by knee extension, where the tendon-slack side
+    reaches 66.81 deg and 6.699 m)."""
+    tr = problem_solvers(cfg, problem, a.ending, a.intervals)[0]
+    g = np.asarray(_g_function(tr)(a.w, np.asarray(cfg.vector()))).ravel()
+    _, _, lbg, _ = nlp_bounds(tr, cfg, problem)
+    out = []
+    for other in tr.model.takeoff_events:
+        name = path_of_event(tr.model, other)
+        if other == a.ending or name is None:
+            continue
+        rows = tr.layout.g["path"][..., tr.path.index(name)].ravel()
+        if np.any(g[rows] - lbg[rows] <= tol * np.maximum(1.0, np.abs(lbg[rows]))):
+            out.append(other)
+    return out
+
+
+def _across_boundaries(cfg: Config, problem: Problem, attempts: list, tell, ph) -> list:
+    """For every converged start whose optimum lies on the boundary between endings
+    (:func:`boundary_endings`), the problem solved again with the other ending, started at that
+    boundary (where both endings coincide, so its first, fixed-decision solve is feasible)."""
+    out = []
+    for a in [a for a in attempts if a.success]:
+        for other in boundary_endings(cfg, problem, a):
+            if any(b.success and b.ending == other for b in attempts + out):
+                continue  # that side is solved already
+            tell(f"{a.ending} optimum on the boundary with {other}: solving for {other} from it")
+            out.append(solve_start(cfg, problem, a.decision, ending=other,
+                                   log=lambda m, o=other: tell(f"({o}): {m}"), phases=ph))
+    return out
+
+
 def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult:
     """Solve ``problem`` from its guess and every multistart guess; keep the best converged optimum,
     re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals.
@@ -308,6 +353,8 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
                     break
         attempts.append(a)
         tell(f"start {i + 1}: {a.status}", 1)
+    if problem.ending == "auto":
+        attempts += _across_boundaries(cfg, problem, attempts, tell, ph)
     good = [a for a in attempts if a.success]
     iters = sum(a.iterations for a in attempts)
     if not good:
