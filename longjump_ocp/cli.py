@@ -129,7 +129,8 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--table", action="store_true",
                        help="print the table of values even with --out (without --out it is printed)")
     _command(sub, "optimize", "optimal technique / muscle design by direct collocation",
-             "YAML config with an 'optimize' section", "write optimum.json, the optimal trajectory, figures")
+             "YAML config with an 'optimize' section (and 'scenarios' for a design shared by several)",
+             "write optimum.json, the optimal trajectory, figures (scenarios.json and each scenario's)")
     _command(sub, "sensitivity", "gradient report: which property buys how many centimetres",
              "YAML config with a 'sensitivity' section (and 'optimize' for optima)",
              "write sensitivity.md, sensitivity.json, tornado.png, config.yaml")
@@ -387,7 +388,62 @@ def _continuation(cfg, problem, args) -> int:
     return EXIT_OK if all(r.ok for r in runs) else EXIT_NO_TAKEOFF
 
 
+def _optimize_scenarios(args) -> int:
+    """``optimize`` of a config with a ``scenarios`` section: shared decisions over several
+    scenarios (see :mod:`longjump_ocp.ocp.scenarios`)."""
+    from .ocp import scenarios
+
+    cfg, design = scenarios.load_scenarios(args.config, args.overrides)
+    _check_out(args)
+    progress = _Progress("optimize", args)
+    try:
+        res = scenarios.optimize_scenarios(cfg, design, progress=progress)
+    finally:
+        progress.close()
+    if args.out:
+        res.save(args.out)
+    s = res.summary
+    if args.json:
+        print(json.dumps(_jsonable_tree(s), default=float))
+        return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
+    print(f"status: {s['status']}")
+    if not res.ok:
+        print(f"  {s['reason']}")
+        return EXIT_NO_TAKEOFF
+    print("  shared decisions")
+    for k, v in s["shared"].items():
+        print(f"    {k:<30} {v:.4f}")
+    own = list(design.own)
+    print("  " + f"{'scenario':<14} {'weight':>6}  " + "  ".join(f"{k:>26}" for k in own)
+          + "  distance [m]  IDAS [m]  ending")
+    for row in s["scenarios"]:
+        vals = "  ".join(f"{row['decision'][k]:>26.4f}" for k in own)
+        print(f"  {row['name']:<14} {row['weight']:>6.3f}  {vals}  {row['distance']:>12.5f}  "
+              f"{row['resimulated_distance']:>8.5f}  {row['ending']}")
+    print(f"  weighted mean distance           {s['objective']:.5f} m (collocation), "
+          f"{s['resimulated_objective']:.5f} m (IDAS)")
+    if s.get("refinement_change") is not None:
+        print(f"  2N intervals change the objective {100 * s['refinement_change']:+.4f} %")
+    print(f"  {s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
+    if args.out:
+        print(f"wrote {args.out}/ (scenarios.json, collocation.npz, config.yaml, each scenario's "
+              "re-simulation in scenario_N/)")
+    return EXIT_OK
+
+
+def _jsonable_tree(value):
+    if isinstance(value, dict):
+        return {k: _jsonable_tree(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_jsonable_tree(v) for v in value]
+    return _jsonable(value)
+
+
 def _optimize(args) -> int:
+    from .ocp import scenarios
+
+    if scenarios.has_scenarios(args.config):
+        return _optimize_scenarios(args)
     cfg, problem = lj.load_problem(args.config, args.overrides)
     _check_out(args)
     if problem.continuation_key:

@@ -62,7 +62,6 @@ from ..config import (
     PARAM_KEYS,
     Config,
     ConfigError,
-    Entry,
     check_entries,
     from_dict,
     key_value,
@@ -81,9 +80,8 @@ from ..folders import ResultFolderError
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
 from ..results import SimulationResult, versions
 from ..simulate import simulate
-from .problem import LIMITS
+from .problem import LIMITS, Problem, parse_problem
 from .problem import SECTION as OPTIMIZE
-from .problem import Problem, parse_problem
 from .settings import MAX_SWEEP_JUMPS, sweep_cost
 from .solution import OptimizationFailed
 from .solver import WARM_START, mesh_of, nlp_bounds, violation
@@ -150,7 +148,8 @@ class ScenarioProblem:
                 raise ConfigError(f"scenarios.shared: {k} is not a decision (optimize.decision: "
                                   f"{', '.join(keys)})")
         if not self.scenarios or len(self.scenarios) > MAX_SCENARIOS:
-            raise ConfigError(f"scenarios.cases: {len(self.scenarios)} scenarios; 1 to {MAX_SCENARIOS} allowed")
+            raise ConfigError(f"scenarios.cases: {len(self.scenarios)} scenarios; 1 to {MAX_SCENARIOS} "
+                              "allowed")
         if self.problem.controls:
             raise ConfigError("optimize.controls: not available with scenarios (decisions only)")
         if self.problem.continuation_key is not None:
@@ -198,7 +197,8 @@ class ScenarioProblem:
         """The start: {"shared": {key: value}, "own": [{key: value} per scenario]}."""
         base = self.problem.guess()
         return {"shared": {k: base[k] for k in self.shared},
-                "own": [{k: self.problem_of(i).guess()[k] for k in self.own} for i in range(len(self.scenarios))]}
+                "own": [{k: self.problem_of(i).guess()[k] for k in self.own}
+                        for i in range(len(self.scenarios))]}
 
     def sections(self) -> dict:
         """The ``optimize`` and ``scenarios`` sections that re-run this problem."""
@@ -291,7 +291,8 @@ def parse_scenarios(section, optimize_section, cfg: Config) -> ScenarioProblem:
     jumps = s.sweep_guess ** len(problem.keys) * len(scenarios)
     if jumps > MAX_SWEEP_JUMPS:
         raise ConfigError(f"optimize.sweep_guess = {s.sweep_guess}: a grid of {short(jumps)} jumps over "
-                          f"{len(problem.keys)} decisions and {len(scenarios)} scenarios; {sweep_cost(jumps)}; "
+                          f"{len(problem.keys)} decisions and {len(scenarios)} scenarios; "
+                          f"{sweep_cost(jumps)}; "
                           f"at most {MAX_SWEEP_JUMPS} allowed")
     return ScenarioProblem(problem, shared, scenarios)
 
@@ -352,7 +353,8 @@ def _stacked(structure: ModelStructure, keys: tuple, n_shared: int, ranges: tupl
     # each ending's transcription expanded to scalar operations (SX) once: IPOPT's evaluations run
     # several times faster than on the MX graph, and the scenarios of one ending share the function
     # and its derivatives (so building K scenarios costs about one)
-    fns = {e: ca.Function(f"scenario_{e}", [t.w, t.p_nlp], [t.distance, t.g]).expand() for e, t in trs.items()}
+    fns = {e: ca.Function(f"scenario_{e}", [t.w, t.p_nlp], [t.distance, t.g]).expand()
+           for e, t in trs.items()}
     W = ca.MX.sym("w", lay.nw)
     P = ca.MX.sym("p", len(PARAM_KEYS), len(endings))
     weights = ca.MX.sym("weights", len(endings))
@@ -469,7 +471,8 @@ def solve_scenarios_start(cfg: Config, design: ScenarioProblem, guess: dict, end
         theta = np.array([{**guess["shared"], **guess["own"][i]}[k] for k in design.keys], dtype=float)
         sim = simulate(cfgs[i].replace(**dict(zip(design.keys, theta, strict=True))))
         if not (sim.ok or sim.status == NOT_LONG_JUMP):
-            return _failed_attempt(guess, endings or ["-"] * K, f"scenario {design.names[i]!r}: guess does not "
+            return _failed_attempt(guess, endings or ["-"] * K,
+                                   f"scenario {design.names[i]!r}: guess does not "
                                    f"take off: {sim.reason}", 0, math.nan, t0)
         own = design.problem_of(i).ending
         chosen.append(endings[i] if endings else (sim.ending if own == "auto" else own))
@@ -526,7 +529,8 @@ def solve_scenarios_start(cfg: Config, design: ScenarioProblem, guess: dict, end
             break
         radius = min(2 * radius, s.trust_region)
     else:
-        return _failed_attempt(guess, chosen, f"trust region did not settle in {s.trust_region_rounds} rounds",
+        return _failed_attempt(guess, chosen,
+                               f"trust region did not settle in {s.trust_region_rounds} rounds",
                                iters, violation(r["g"], lbg, ubg), t0)
     w = np.asarray(r["x"]).ravel()
     w[th] = np.clip(w[th], 0.0, 1.0)  # IPOPT may end a few 1e-9 outside [0, 1] (bound_relax_factor)
@@ -534,7 +538,8 @@ def solve_scenarios_start(cfg: Config, design: ScenarioProblem, guess: dict, end
     decisions = [dict(zip(design.keys, map(float, tr.unscaled(w[lay.w_of[i]][tr.layout.w["theta"]])),
                           strict=True)) for i, tr in enumerate(scen)]
     return ScenarioAttempt(
-        guess, chosen, True, st["return_status"], iters, violation(r["g"], lbg, ubg), time.perf_counter() - t0,
+        guess, chosen, True, st["return_status"], iters, violation(r["g"], lbg, ubg),
+        time.perf_counter() - t0,
         shared={k: decisions[0][k] for k in design.shared},
         own=[{k: d[k] for k in design.own} for d in decisions],
         distances=[float(x) for x in dist],
@@ -602,7 +607,8 @@ def _guesses(cfg: Config, design: ScenarioProblem) -> list[dict]:
     for start in s.multistart:
         start = dict(start)
         out.append({"shared": {**first["shared"], **{k: v for k, v in start.items() if k in design.shared}},
-                    "own": [{**o, **{k: v for k, v in start.items() if k in design.own}} for o in first["own"]]})
+                    "own": [{**o, **{k: v for k, v in start.items() if k in design.own}}
+                            for o in first["own"]]})
     return out
 
 
@@ -699,9 +705,11 @@ class ScenarioResult:
             config = from_dict(doc["config"])
             design = parse_scenarios(doc["sections"].get(SECTION), doc["sections"].get(OPTIMIZE), config)
         except (ConfigError, AttributeError) as exc:
-            raise ResultFolderError(folder, f"problem or config not valid ({exc})", "scenarios.json") from None
+            raise ResultFolderError(folder, f"problem or config not valid ({exc})",
+                                    "scenarios.json") from None
         if _config_file(files["config.yaml"]) != (config, design):
-            raise ResultFolderError(folder, "differs from the problem and config in scenarios.json", "config.yaml")
+            raise ResultFolderError(folder, "differs from the problem and config in scenarios.json",
+                                    "config.yaml")
         attempts = [ScenarioAttempt.from_summary(a) for a in doc["attempts"]]
         best = None
         ok = doc["status"] == "optimal"
@@ -712,7 +720,8 @@ class ScenarioResult:
                 for k in ARRAYS:
                     setattr(best, k, arrays.get(k))
         if ok != (best is not None and best.w is not None):
-            raise ResultFolderError(folder, f"status {doc['status']!r} does not match its solution", "scenarios.json")
+            raise ResultFolderError(folder, f"status {doc['status']!r} does not match its solution",
+                                    "scenarios.json")
         trajectories = []
         if ok:
             for i in range(len(design.scenarios)):
@@ -752,7 +761,8 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
     attempts = []
     for i, guess in enumerate(guesses):
         tell(f"start {i + 1}/{len(guesses)}")
-        attempts.append(solve_scenarios_start(cfg, design, guess, log=lambda m, i=i: tell(f"start {i + 1}: {m}")))
+        attempts.append(solve_scenarios_start(cfg, design, guess,
+                                              log=lambda m, i=i: tell(f"start {i + 1}: {m}")))
     tell(f"{len(guesses)} starts", 1)
     good = [a for a in attempts if a.success]
     iters = sum(a.iterations for a in attempts)
@@ -771,7 +781,8 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
         dist = best.distances[i]
         if not res.ok or d is None or abs(d / dist - 1) > s.verify_tolerance:
             why = (f"re-simulates with IDAS at {d:.4f} m, beyond optimize.verify_tolerance = "
-                   f"{s.verify_tolerance:g}" if res.ok else f"re-simulates with IDAS as {res.status}: {res.reason}")
+                   f"{s.verify_tolerance:g}" if res.ok else
+                   f"re-simulates with IDAS as {res.status}: {res.reason}")
             reason = f"scenario {sc.name!r} of the best converged optimum ({dist:.4f} m at {decision}) {why}"
             return ScenarioResult(cfg, design, "failed", _failed_summary(reason, iters, t0), attempts)
         trajectories.append(res)
@@ -786,7 +797,8 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
                "starts": len(attempts), "converged_starts": len(good)}
     if s.refine_check:
         tell(f"refinement ({2 * s.intervals} intervals)")
-        fine = solve_scenarios_start(cfg, design, {"shared": best.shared, "own": best.own}, endings=best.endings,
+        fine = solve_scenarios_start(cfg, design, {"shared": best.shared, "own": best.own},
+                                     endings=best.endings,
                                      intervals=2 * s.intervals,
                                      log=lambda m: tell(f"refinement ({2 * s.intervals} intervals): {m}"))
         tell("refined", 1)

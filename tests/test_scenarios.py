@@ -1,0 +1,210 @@
+"""Multi-scenario design problems (shared decisions over several touch-down speeds) against
+independent checks: each scenario's own single-speed optimum bounds it, the shared design is a local
+optimum under perturbation with the technique re-optimised, a one-scenario problem is the
+single-scenario problem, every optimum re-simulates with IDAS, bad sections and failed solves."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from longjump_ocp.cli import main
+from longjump_ocp.config import ConfigError, from_dict
+from longjump_ocp.ocp import OptimizationFailed, optimize
+from longjump_ocp.ocp.scenarios import (
+    ScenarioResult,
+    load_scenarios,
+    optimize_scenarios,
+    parse_scenarios,
+    per_scenario_optima,
+)
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+ALPHA, R_A = "touchdown.angle_of_attack", "muscle.area_ratio"
+
+#: Two speeds, R_A shared, alpha0 per speed, tendon strain <= 8 %: small enough to solve in seconds.
+SMALL = """
+touchdown: {speed: 9.0, vertical_speed: 0.0}
+optimize:
+  decision:
+    touchdown.angle_of_attack: {min: 40, max: 89, guess: 60}
+    muscle.area_ratio: {min: 20, max: 1000, guess: 100}
+  max_tendon_strain: 0.08
+  intervals: 16
+  sweep_guess: 5
+  refine_check: false
+scenarios:
+  shared: [muscle.area_ratio]
+  cases:
+    - {name: slow, set: {touchdown.speed: 8}}
+    - {name: fast, set: {touchdown.speed: 10}, weight: 3}
+"""
+
+
+def _read(text: str):
+    doc = yaml.safe_load(text)
+    cfg = from_dict({k: v for k, v in doc.items() if k not in ("optimize", "scenarios")})
+    return cfg, doc
+
+
+def _design(text: str = SMALL):
+    cfg, doc = _read(text)
+    return cfg, parse_scenarios(doc["scenarios"], doc["optimize"], cfg)
+
+
+@pytest.fixture(scope="module")
+def small():
+    cfg, design = _design()
+    res = optimize_scenarios(cfg, design)
+    assert res.ok, res.summary.get("reason")
+    return cfg, design, res
+
+
+def test_every_scenario_is_reproduced_by_idas(small):
+    _, design, res = small
+    s = res.summary
+    assert [r["name"] for r in s["scenarios"]] == ["slow", "fast"]
+    for row, traj in zip(s["scenarios"], res.trajectories, strict=True):
+        assert abs(row["resimulation_difference"]) <= design.settings.verify_tolerance
+        assert row["resimulated_distance"] == pytest.approx(traj.summary["distance"])
+        assert traj.summary["max_tendon_strain"] <= 0.08 + 1e-3
+    w = np.array([1.0, 3.0]) / 4
+    assert s["objective"] == pytest.approx(float(w @ [r["distance"] for r in s["scenarios"]]), rel=1e-12)
+    assert res.decisions[0][R_A] == res.decisions[1][R_A] == s["shared"][R_A]  # one value for all
+
+
+def test_no_scenario_beats_its_own_single_speed_optimum(small):
+    cfg, design, res = small
+    singles = per_scenario_optima(cfg, design)
+    for row, single in zip(res.summary["scenarios"], singles, strict=True):
+        assert single.ok
+        assert row["distance"] <= single.distance * (1 + 1e-6)
+    # and the shared design is no worse in the weighted mean than any one speed's design used at both
+    for single in singles:
+        shared = {R_A: single.decision[R_A]}
+        again = [optimize(design.config_of(cfg, i).replace(**shared), _technique(design, i, res))
+                 for i in range(2)]
+        assert all(a.ok for a in again)
+        mean = float(design.weights @ [a.distance for a in again])
+        assert mean <= res.objective * (1 + 1e-6)
+
+
+def _technique(design, i, res):
+    """Scenario i's technique-only problem (alpha0 free, the design held), started at its optimum."""
+    prob = design.problem_of(i)
+    alpha = next(d for d in prob.decisions if d.key == ALPHA)
+    guess = res.decisions[i][ALPHA]
+    return dataclasses.replace(prob, decisions=(dataclasses.replace(alpha, guess=guess),))
+
+
+def test_the_shared_design_is_a_local_optimum_under_perturbation(small):
+    """R_A moved by +-2 % of its range, each speed's alpha0 re-optimised (collocation, verified by
+    IDAS): the weighted mean distance does not improve, on the collocation or on IDAS."""
+    cfg, design, res = small
+    base_idas = res.summary["resimulated_objective"]
+    r_a = res.summary["shared"][R_A]
+    for step in (-19.6, 19.6):
+        again = [optimize(design.config_of(cfg, i).replace(**{R_A: r_a + step}), _technique(design, i, res))
+                 for i in range(2)]
+        assert all(a.ok for a in again)
+        colloc = float(design.weights @ [a.distance for a in again])
+        idas = float(design.weights @ [a.summary["resimulated_distance"] for a in again])
+        assert colloc <= res.objective * (1 + 1e-7), step
+        assert idas <= base_idas * (1 + 2e-4), step
+
+
+def test_one_scenario_is_the_single_scenario_problem():
+    text = SMALL.split("  cases:")[0] + "  cases:\n    - {name: nine, set: {touchdown.speed: 9}}\n"
+    cfg, design = _design(text)
+    res = optimize_scenarios(cfg, design)
+    single = optimize(cfg, design.problem_of(0))
+    assert res.ok and single.ok
+    assert res.objective == pytest.approx(single.distance, rel=1e-6)
+    for k in (ALPHA, R_A):
+        assert res.decisions[0][k] == pytest.approx(single.decision[k], rel=1e-4, abs=1e-3)
+
+
+def test_a_failed_solve_is_sealed_and_saves_as_failed(tmp_path):
+    cfg, design = _design()
+    design = dataclasses.replace(design, problem=design.problem.with_settings(max_iter=2))
+    res = optimize_scenarios(cfg, design)
+    assert not res.ok and res.summary["status"] == "failed"
+    assert res.summary["objective"] is None and res.summary["shared"] is None
+    assert "Maximum_Iterations_Exceeded" in res.summary["reason"]
+    for ask in ("objective", "shared", "decisions", "distances"):
+        with pytest.raises(OptimizationFailed):
+            getattr(res, ask)
+    res.save(tmp_path / "failed")
+    again = ScenarioResult.load(tmp_path / "failed")
+    assert not again.ok and again.summary["reason"] == res.summary["reason"]
+
+
+def test_command_line_saves_a_folder_that_loads_and_reruns(tmp_path, capsys):
+    config = tmp_path / "small.yaml"
+    config.write_text(SMALL)
+    out = tmp_path / "run"
+    assert main(["optimize", str(config), "--json", "--out", str(out)]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    loaded = ScenarioResult.load(out)
+    assert loaded.ok and loaded.summary["objective"] == pytest.approx(printed["objective"])
+    assert [r["name"] for r in printed["scenarios"]] == ["slow", "fast"]
+    assert len(loaded.trajectories) == 2 and loaded.best.w is not None
+    cfg, design = _design()
+    assert load_scenarios(out / "config.yaml") == (cfg, design)  # re-runs the same problem
+    assert main(["optimize", str(config)]) == 0
+    text = capsys.readouterr().out
+    assert "shared decisions" in text and "weighted mean distance" in text and "fast" in text
+
+
+def test_the_shipped_config_parses_and_round_trips():
+    cfg, design = load_scenarios(CONFIGS / "design_across_speeds.yaml")
+    assert design.shared == (R_A, "muscle.fibre_length_ratio") and design.own == (ALPHA,)
+    assert [dict(s.values)["touchdown.speed"] for s in design.scenarios] == [6, 8, 10, 12]
+    assert np.allclose(design.weights, 0.25) and design.problem.max_tendon_strain == 0.08
+    sections = yaml.safe_load(yaml.safe_dump(design.sections(), sort_keys=False))
+    assert parse_scenarios(sections["scenarios"], sections["optimize"], cfg) == design
+
+
+BAD = [
+    ({"shared": [R_A], "cases": []}, "scenarios.cases"),
+    ({"shared": ["muscle.mass"], "cases": [{"set": {"touchdown.speed": 8}}]}, "scenarios.shared"),
+    ({"shared": R_A, "cases": [{}]}, "scenarios.shared"),
+    ({"cases": [{"set": {"touchdown.sped": 8}}]}, "scenarios.cases[0].set.touchdown.sped"),
+    ({"cases": [{"set": {"touchdown.speed": 0}}]}, "scenarios.cases[0].set.touchdown.speed"),
+    ({"cases": [{"set": {ALPHA: 60}}]}, "a decision of optimize.decision"),
+    ({"cases": [{"weight": 0}]}, "scenarios.cases[0].weight = 0"),
+    ({"cases": [{"weight": "heavy"}]}, "scenarios.cases[0].weight"),
+    ({"cases": [{"name": "a"}, {"name": "a"}]}, "two scenarios are named 'a'"),
+    ({"shared": [R_A], "cases": [{"guess": {R_A: 50}}]}, "a shared decision has one guess"),
+    ({"cases": [{"guess": {ALPHA: 95}}]}, "scenarios.cases[0].guess.touchdown.angle_of_attack"),
+    ({"cases": [{"guess": {ALPHA: 30}}]}, "must lie in [min, max]"),
+    ({"cases": [{"max_tendon_strain": -1}]}, "scenarios.cases[0].max_tendon_strain"),
+    ({"cases": [{"ending": "landing"}]}, "scenarios.cases[0].ending"),
+    ({"cases": [{"speed": 8}]}, "scenarios.cases[0].speed"),
+    ({"cases": [{}], "weights": [1]}, "scenarios.weights"),
+    ({"cases": [{}] * 17}, "at most 16"),
+    ([1, 2], "scenarios = [1, 2]"),
+]
+
+
+@pytest.mark.parametrize("section, words", BAD)
+def test_bad_scenario_sections_give_one_line_errors(section, words):
+    cfg, doc = _read(SMALL)
+    with pytest.raises(ConfigError) as err:
+        parse_scenarios(section, doc["optimize"], cfg)
+    assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
+
+
+def test_problems_the_scenarios_do_not_take_are_refused():
+    cfg, doc = _read(SMALL)
+    for extra, words in (({"controls": {"activation.excitation": {"min": 0, "max": 1}}}, "optimize.controls"),
+                         ({"continuation": {"key": "touchdown.speed", "values": [8, 9]}},
+                          "optimize.continuation")):
+        with pytest.raises(ConfigError) as err:
+            parse_scenarios(doc["scenarios"], {**doc["optimize"], **extra}, cfg)
+        assert words in str(err.value) and "\n" not in str(err.value)
