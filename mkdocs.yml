@@ -14,6 +14,7 @@ nav:
   - Writing a config: configs.md
   - Config keys: keys.md
   - What it guarantees: guarantees.md
+  - One design across speeds: design_across_speeds.md
   - Architecture: architecture.md
   - API reference:
       - Public API: api/index.md

@@ -14,6 +14,7 @@ from longjump_ocp import sensitivity_report, studies
 from longjump_ocp.cli import keys_markdown, main
 from longjump_ocp.config import ALL_KEYS, ConfigError, Entry, key_reference, task_sections
 from longjump_ocp.ocp import problem as ocp_problem
+from longjump_ocp.ocp import scenarios as ocp_scenarios
 from longjump_ocp.ocp import settings as ocp_settings
 from longjump_ocp.paper import fig7, replicate
 
@@ -27,6 +28,7 @@ ACCEPTED = {
     "sensitivity": ("at", "quantity"),
     "fig7": ("variants",),
     "replicate": ("alpha_step",),
+    "scenarios": ocp_scenarios.SCENARIO_ENTRIES,
 }
 
 

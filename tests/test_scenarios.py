@@ -208,3 +208,51 @@ def test_problems_the_scenarios_do_not_take_are_refused():
         with pytest.raises(ConfigError) as err:
             parse_scenarios(doc["scenarios"], {**doc["optimize"], **extra}, cfg)
         assert words in str(err.value) and "\n" not in str(err.value)
+
+
+# --------------------------------------------------------------------------- the docs page
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+
+
+def _answer() -> dict:
+    return json.loads((DOCS / "design_across_speeds.json").read_text())
+
+
+def test_the_docs_page_shows_the_generated_answer_and_the_shipped_problem():
+    import re
+
+    from longjump_ocp.ocp.scenarios import answer_table
+
+    page = (DOCS / "design_across_speeds.md").read_text(encoding="utf-8")
+    table = page.split("<!-- table -->\n", 1)[1].split("\n<!-- /table -->", 1)[0]
+    assert table == answer_table(_answer())
+    assert (DOCS / "img" / "design_across_speeds.png").stat().st_size > 10_000
+    block = yaml.safe_load(re.findall(r"^```yaml\n(.*?)^```$", page, re.S | re.M)[0])
+    shipped = yaml.safe_load((CONFIGS / "design_across_speeds.yaml").read_text())
+    assert block["scenarios"] == shipped["scenarios"]
+    assert {k: v for k, v in block["optimize"].items() if k != "intervals"} == \
+        {k: v for k, v in shipped["optimize"].items() if k != "intervals"}
+    cfg, design = load_scenarios(CONFIGS / "design_across_speeds.yaml")
+    assert f"m_MTC = {cfg.muscle.mass:g} kg" in page and "ε_SE ≤ 8 %" in page
+    assert _answer()["speeds"] == [dict(s.values)["touchdown.speed"] for s in design.scenarios]
+
+
+def test_the_docs_numbers_are_this_models_and_consistent():
+    """The stored optima re-simulate with IDAS to the stored distances; no speed beats its own best
+    design; the all-round design's mean beats every speed's own design used at all speeds."""
+    from longjump_ocp import simulate
+
+    cfg, design = load_scenarios(CONFIGS / "design_across_speeds.yaml")
+    data = _answer()
+    ar = data["all_round"]
+    for i in range(len(data["speeds"])):
+        c = design.config_of(cfg, i)
+        shared = c.replace(**ar["shared"], **{ALPHA: ar["alpha"][i]})
+        assert simulate(shared).summary["distance"] == pytest.approx(ar["resimulated"][i], rel=1e-6)
+        own = data["per_speed"][i]
+        assert simulate(c.replace(**own["decision"])).summary["distance"] == \
+            pytest.approx(own["resimulated"], rel=1e-6)
+        assert ar["distance"][i] <= own["distance"] * (1 + 1e-6)
+    for row in data["cross"]:
+        assert float(np.dot(data["weights"], row)) <= ar["resimulated_objective"] * (1 + 2e-4)

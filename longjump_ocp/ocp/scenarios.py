@@ -193,6 +193,10 @@ class ScenarioProblem:
                                    **dict(s.limits), **({"ending": s.ending} if s.ending else {}))
         return prob.with_guess(dict(s.guess)) if s.guess else prob
 
+    def alone(self, i: int) -> ScenarioProblem:
+        """Scenario ``i`` alone with nothing shared: its own best design, as a problem of this module."""
+        return ScenarioProblem(self.problem, (), (self.scenarios[i],))
+
     def guess(self) -> dict:
         """The start: {"shared": {key: value}, "own": [{key: value} per scenario]}."""
         base = self.problem.guess()
@@ -810,15 +814,45 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
     return ScenarioResult(cfg, design, "optimal", summary, attempts, trajectories, best)
 
 
-def per_scenario_optima(cfg: Config, design: ScenarioProblem, progress=None) -> list:
-    """Each scenario's own best design: the single-scenario problem of every decision
-    (:meth:`ScenarioProblem.problem_of`), solved by :func:`.solver.optimize` (an
-    :class:`.OptimizationResult` per scenario). No scenario of the shared design can beat these."""
+def per_scenario_optima(cfg: Config, design: ScenarioProblem, progress=None, stacked: bool = False) -> list:
+    """Each scenario's own best design: every decision free for that scenario alone
+    (:meth:`ScenarioProblem.problem_of`). No scenario of the shared design can beat these.
+
+    ``stacked=False``: each solved by :func:`.solver.optimize` (an :class:`.OptimizationResult`
+    each); ``stacked=True``: each as a one-scenario problem of this module with nothing shared
+    (:meth:`ScenarioProblem.alone`; a :class:`ScenarioResult` each), the same NLP with this
+    module's start and guess."""
     from .solver import optimize
 
     out = []
     for i, sc in enumerate(design.scenarios):
-        out.append(optimize(design.config_of(cfg, i), design.problem_of(i)))
+        if stacked:
+            out.append(optimize_scenarios(cfg, design.alone(i)))
+        else:
+            out.append(optimize(design.config_of(cfg, i), design.problem_of(i)))
         if progress is not None:
             progress(i + 1, len(design.scenarios), sc.name)
     return out
+
+
+def answer_table(data: dict) -> str:
+    """The markdown table of the docs page on designs across speeds, from the numbers that
+    ``benchmarks/design_across_speeds.py`` computes (``docs/design_across_speeds.json``): each speed's
+    own best design beside the all-round design, IDAS distances, and what each speed gives up."""
+    ar = data["all_round"]
+    lines = ["| v0 [m/s] | own best R_A | own best R_ℓ | own best α0 [°] | own best D [m] | all-round α0 [°] "
+             "| all-round D [m] | given up [cm] | tendon strain, all-round [%] |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for i, v in enumerate(data["speeds"]):
+        own = data["per_speed"][i]
+        dec = own["decision"]
+        lost = 100 * (ar["resimulated"][i] - own["resimulated"])
+        lines.append(f"| {v:g} | {dec['muscle.area_ratio']:.1f} | {dec['muscle.fibre_length_ratio']:.3f} | "
+                     f"{dec['touchdown.angle_of_attack']:.2f} | {own['resimulated']:.3f} | {ar['alpha'][i]:.2f} | "
+                     f"{ar['resimulated'][i]:.3f} | {lost:+.1f} | {100 * ar['max_tendon_strain'][i]:.2f} |")
+    own_mean = sum(w * p["resimulated"] for w, p in zip(data["weights"], data["per_speed"], strict=True))
+    lines += ["", f"All-round design: R_A = {ar['shared']['muscle.area_ratio']:.1f}, "
+              f"R_ℓ = {ar['shared']['muscle.fibre_length_ratio']:.3f}; mean distance {ar['resimulated_objective']:.3f} m "
+              f"(IDAS; collocation {ar['objective']:.3f} m), against {own_mean:.3f} m if every speed had its own "
+              f"muscle. Solved in {ar['iterations']} IPOPT iterations."]
+    return "\n".join(lines)
