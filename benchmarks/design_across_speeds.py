@@ -46,22 +46,28 @@ def main() -> None:
     # each speed alone, all three decisions free: the same NLP with one scenario and nothing shared
     # (optimize() of one speed's problem is the same NLP; tests/test_scenarios.py holds the two equal)
     singles = per_scenario_optima(cfg, design, stacked=True)
-    for s in singles:
-        if not s.ok:
-            raise SystemExit(f"a single-speed optimum failed: {s.summary['reason']}")
+    per_speed = []
+    for i, s in enumerate(singles):
+        if s.ok:
+            per_speed.append({"decision": s.decisions[0], "distance": s.objective, "method": "collocation",
+                              "resimulated": s.summary["scenarios"][0]["resimulated_distance"]})
+        else:  # (seen at 6 m/s: the own optimum ends by full knee extension, where IPOPT fails)
+            per_speed.append(idas_search(cfg, design, i, s.summary["reason"]))
     speeds = [dict(sc.values)["touchdown.speed"] for sc in design.scenarios]
     # each speed's own design at every speed, alpha0 re-optimised (technique only)
     cross = []
-    for single in singles:
-        design_values = {k: single.decisions[0][k] for k in design.shared}
+    for single in per_speed:
+        design_values = {k: single["decision"][k] for k in design.shared}
         row = []
         for i in range(len(speeds)):
             prob = design.problem_of(i)
             alpha = next(d for d in prob.decisions if d.key == ALPHA)
             guess = res.decisions[i][ALPHA]
             prob = dataclasses.replace(prob, decisions=(dataclasses.replace(alpha, guess=guess),))
-            r = optimize(design.config_of(cfg, i).replace(**design_values), prob.with_settings(refine_check=False))
-            row.append(r.summary["resimulated_distance"] if r.ok else None)
+            c = design.config_of(cfg, i).replace(**design_values)
+            r = optimize(c, prob.with_settings(refine_check=False))
+            row.append(r.summary["resimulated_distance"] if r.ok else
+                       alpha_scan(c, alpha, prob.max_tendon_strain))
         cross.append(row)
     data = {
         "speeds": speeds,
@@ -78,8 +84,7 @@ def main() -> None:
             "iterations": res.summary["iterations"],
             "seconds": elapsed,
         },
-        "per_speed": [{"decision": s.decisions[0], "distance": s.objective,
-                       "resimulated": s.summary["scenarios"][0]["resimulated_distance"]} for s in singles],
+        "per_speed": per_speed,
         "cross": cross,
     }
     (DOCS / "design_across_speeds.json").write_text(json.dumps(data, indent=2) + "\n")
@@ -90,7 +95,64 @@ def main() -> None:
     page.write_text(f"{head}<!-- table -->\n{answer_table(data)}\n<!-- /table -->{tail}", encoding="utf-8")
     figure(data, DOCS / "img" / "design_across_speeds.png")
     print(answer_table(data))
-    print(f"four-scenario problem: {elapsed:.1f} s in this process, {data['all_round']['iterations']} iterations")
+    print(f"four-scenario problem: {elapsed:.1f} s in this process, "
+          f"{data['all_round']['iterations']} iterations")
+
+
+def alpha_scan(c, alpha, limit: float) -> float | None:
+    """The best IDAS distance over alpha0 within the tendon-strain limit, where the technique-only
+    collocation did not converge: a 0.5 deg scan of alpha0's range, then 0.02 deg around its best."""
+    import numpy as np
+
+    from longjump_ocp import simulate
+
+    def best(values):
+        out = []
+        for a in values:
+            r = simulate(c.replace(**{ALPHA: float(a)}))
+            ok = r.ok and r.summary["max_tendon_strain"] <= limit
+            out.append((r.summary["distance"] if ok else -np.inf, float(a)))
+        return max(out)
+
+    d, a = best(np.arange(alpha.lower, alpha.upper + 1e-9, 0.5))
+    if not np.isfinite(d):
+        return None
+    d, _ = best(np.arange(max(alpha.lower, a - 0.5), min(alpha.upper, a + 0.5) + 1e-9, 0.02))
+    return float(d)
+
+
+def idas_search(cfg, design, i: int, why: str) -> dict:
+    """Speed i's own best design where the collocation did not converge: Nelder-Mead on IDAS
+    simulations over the decisions (scaled to [0, 1]), the tendon-strain limit and the bounds as
+    rejections, from the best point of the batch-kernel grid of every decision at that speed."""
+    import numpy as np
+    from scipy.optimize import minimize
+
+    from longjump_ocp import simulate
+    from longjump_ocp.ocp.scenarios import sweep_scenarios_start
+
+    alone = design.alone(i)
+    c = design.config_of(cfg, i)
+    dec = {d.key: d for d in alone.problem.decisions}
+    keys = alone.keys
+    lo = np.array([dec[k].lower for k in keys])
+    span = np.array([dec[k].upper - dec[k].lower for k in keys])
+    limit = alone.problem_of(0).max_tendon_strain
+
+    def distance(s):
+        if np.any(s < 0) or np.any(s > 1):
+            return np.inf
+        r = simulate(c.replace(**dict(zip(keys, map(float, lo + span * s), strict=True))))
+        if not r.ok or r.summary["max_tendon_strain"] > limit:
+            return np.inf
+        return -r.summary["distance"]
+
+    start = sweep_scenarios_start(cfg, alone, design.settings.sweep_guess or 7)["own"][0]
+    s0 = (np.array([start[k] for k in keys]) - lo) / span
+    best = minimize(distance, s0, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-6, "maxfev": 600})
+    theta = dict(zip(keys, map(float, lo + span * best.x), strict=True))
+    return {"decision": theta, "distance": -float(best.fun), "resimulated": -float(best.fun),
+            "method": f"Nelder-Mead on IDAS ({best.nfev} simulations); the collocation: {why}"}
 
 
 def figure(data: dict, path: Path) -> None:

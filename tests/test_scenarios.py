@@ -254,5 +254,35 @@ def test_the_docs_numbers_are_this_models_and_consistent():
         assert simulate(c.replace(**own["decision"])).summary["distance"] == \
             pytest.approx(own["resimulated"], rel=1e-6)
         assert ar["distance"][i] <= own["distance"] * (1 + 1e-6)
+    slow = design.config_of(cfg, 0).replace(**data["per_speed"][0]["decision"])
+    assert simulate(slow).ending == "knee_extension"  # (the page: it ends by full knee extension)
+    for i, a in enumerate(ar["alpha"]):  # the all-round design ends by the tendon going slack
+        jump = simulate(design.config_of(cfg, i).replace(**ar["shared"], **{ALPHA: a}))
+        assert jump.ending == "tendon_slack"
     for row in data["cross"]:
-        assert float(np.dot(data["weights"], row)) <= ar["resimulated_objective"] * (1 + 2e-4)
+        if None not in row:
+            assert float(np.dot(data["weights"], row)) <= ar["resimulated_objective"] * (1 + 2e-4)
+
+
+def test_the_docs_findings_are_what_the_numbers_say():
+    data = _answer()
+    ar, own, speeds = data["all_round"], data["per_speed"], data["speeds"]
+    page = " ".join((DOCS / "design_across_speeds.md").read_text(encoding="utf-8").split())
+    fastest = int(np.argmax(speeds))
+    assert abs(ar["shared"][R_A] / own[fastest]["decision"][R_A] - 1) < 0.01
+    assert all(abs(o["decision"]["muscle.fibre_length_ratio"] - 0.05) < 1e-4 for o in own)
+    assert abs(ar["shared"]["muscle.fibre_length_ratio"] - 0.05) < 1e-4
+    assert ar["max_tendon_strain"][fastest] == pytest.approx(0.08, abs=2e-4)
+    lost = [o["resimulated"] - d for o, d in zip(own, ar["resimulated"], strict=True)]
+    assert all(a > b for a, b in zip(lost, lost[1:], strict=False)) and abs(lost[fastest]) < 5e-4
+    r_a = [o["decision"][R_A] for o in own]
+    assert all(a > b for a, b in zip(r_a, r_a[1:], strict=False))
+    assert all(a >= o["decision"][ALPHA] for a, o in zip(ar["alpha"], own, strict=True))
+    for j, row in enumerate(data["cross"]):
+        if j != fastest and row[fastest] is not None:
+            assert own[fastest]["resimulated"] - row[fastest] > max(lost)
+    slow = int(np.argmin(speeds))
+    assert own[slow]["method"].startswith("Nelder-Mead")
+    assert "Error_In_Step_Computation" in own[slow]["method"]
+    assert all(o["method"] == "collocation" for i, o in enumerate(own) if i != slow)
+    assert "At 6 m/s the own best design ends differently" in page

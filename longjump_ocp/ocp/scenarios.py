@@ -568,8 +568,10 @@ def sweep_scenarios_start(cfg: Config, design: ScenarioProblem, n: int) -> dict:
         return design.guess()
     spacing = {k: (dec[k].upper - dec[k].lower) / (n + 1) for k in design.keys}
 
-    def around(x, k):
-        return np.clip(np.linspace(x - spacing[k], x + spacing[k], n), dec[k].lower, dec[k].upper)
+    def around(x, k):  # inner points only (a start on a bound sits 1e-9 from it in the warm start)
+        margin = spacing[k] / 4
+        return np.clip(np.linspace(x - spacing[k], x + spacing[k], n), dec[k].lower + margin,
+                       dec[k].upper - margin)
 
     zoom = [{k: around(x, k) for k, x in {**best["shared"], **own}.items()} for own in best["own"]]
     return _grid_best(cfg, design, zoom) or best
@@ -848,11 +850,13 @@ def answer_table(data: dict) -> str:
         dec = own["decision"]
         lost = 100 * (ar["resimulated"][i] - own["resimulated"])
         lines.append(f"| {v:g} | {dec['muscle.area_ratio']:.1f} | {dec['muscle.fibre_length_ratio']:.3f} | "
-                     f"{dec['touchdown.angle_of_attack']:.2f} | {own['resimulated']:.3f} | {ar['alpha'][i]:.2f} | "
-                     f"{ar['resimulated'][i]:.3f} | {lost:+.1f} | {100 * ar['max_tendon_strain'][i]:.2f} |")
+                     f"{dec['touchdown.angle_of_attack']:.2f} | {own['resimulated']:.3f} | "
+                     f"{ar['alpha'][i]:.2f} | {ar['resimulated'][i]:.3f} | {lost:+.1f} | "
+                     f"{100 * ar['max_tendon_strain'][i]:.2f} |")
     own_mean = sum(w * p["resimulated"] for w, p in zip(data["weights"], data["per_speed"], strict=True))
     lines += ["", f"All-round design: R_A = {ar['shared']['muscle.area_ratio']:.1f}, "
-              f"R_ℓ = {ar['shared']['muscle.fibre_length_ratio']:.3f}; mean distance {ar['resimulated_objective']:.3f} m "
-              f"(IDAS; collocation {ar['objective']:.3f} m), against {own_mean:.3f} m if every speed had its own "
-              f"muscle. Solved in {ar['iterations']} IPOPT iterations."]
+              f"R_ℓ = {ar['shared']['muscle.fibre_length_ratio']:.3f}; mean distance "
+              f"{ar['resimulated_objective']:.3f} m (IDAS; collocation {ar['objective']:.3f} m), against "
+              f"{own_mean:.3f} m if every speed had its own muscle. Solved in {ar['iterations']} IPOPT "
+              "iterations."]
     return "\n".join(lines)
