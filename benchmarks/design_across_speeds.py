@@ -163,7 +163,7 @@ def figure(data: dict, path: Path) -> None:
 
     v = data["speeds"]
     own = [p["resimulated"] for p in data["per_speed"]]
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
     a.plot(v, own, "ko", ms=7, label="each speed's own best design")
     a.plot(v, data["all_round"]["resimulated"], "C3s-", label="all-round design (R_A, R_l shared)")
     for j, row in enumerate(data["cross"]):
@@ -179,8 +179,9 @@ def figure(data: dict, path: Path) -> None:
         b.plot(v, [100 * (x - o) if x is not None else float("nan") for x, o in zip(row, own, strict=True)],
                "--", color=f"C{j}", lw=0.8, label=f"design best at {v[j]:g} m/s")
     b.set_xlabel("touch-down speed v0 [m/s]")
-    b.set_ylabel("distance given up against that speed's own best design [cm]")
-    b.set_title("what each speed gives up", fontsize=9)
+    b.set_ylabel("against that speed's own best design [cm]")
+    b.set_yscale("symlog", linthresh=1.0)  # the all-round losses are cm, a slow design's at 12 m/s m
+    b.set_title("what each speed gives up (symmetric log scale)", fontsize=9)
     b.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

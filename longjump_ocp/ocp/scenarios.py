@@ -512,6 +512,12 @@ def solve_scenarios_start(cfg: Config, design: ScenarioProblem, guess: dict, end
         trial = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
         st = warm.stats()
         iters += st["iter_count"]
+        if not st["success"] and st["return_status"] == "Error_In_Step_Computation":
+            # the warm start's barrier (mu 1e-6, pushes 1e-9) can leave IPOPT no usable step;
+            # the same round from the same point with the cold start's barrier often has one
+            trial = cold(x0=r["x"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
+            st = cold.stats()
+            iters += st["iter_count"]
         if not st["success"]:
             smaller = radius / s.trust_region_shrink
             if log is not None:
