@@ -18,9 +18,10 @@ nav:
   - What it guarantees: guarantees.md
   - How the numbers are computed: numerics.md
   - Speed: performance.md
+  - "Optimisation: where the time goes": optimisation.md
   - Collocation against grid search: peers.md
+  - One design across speeds: design_across_speeds.md
   - Architecture: architecture.md
-  - "Optimisation: speed": optimisation.md
   - API reference:
       - Public API: api/index.md
       - Configs: api/config.md
