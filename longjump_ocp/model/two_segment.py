@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 import casadi as ca
+import numpy as np
 
 from .. import laws
 from ..config import Config, muscle_geometry
@@ -213,13 +214,19 @@ class TwoSegmentModel(Model):
         return laws.concentric_limit(G) + FORCE_MARGIN, laws.eccentric_limit(G, N) - FORCE_MARGIN
 
     def algebraic_series(self, series: dict, cfg: Config):
-        """v_CE, or in the force form f = F_CE / (F_max f_L), along a simulated trajectory."""
+        """v_CE, or in the force form f = f_V(v_CE / v_max) (A1, A2), along a simulated trajectory.
+
+        f is taken from the simulated v_CE through the law, not recovered as F_CE / (F_max a_eff f_L):
+        that division by a force-length factor near zero (a short fibre stretched past its working
+        range) put the collocation's guess far outside the law's range (seen: 5 against at most
+        1.82), which cost IPOPT a restoration phase, and it left out the activation."""
         if self.structure.algebraic != "force":
             return [series["v_CE"]]
-        m = cfg.muscle
-        f_l = (laws.force_length_factor(series["l_CE"], m.optimal_length_ratio * cfg.geometry.l_f,
-                                        m.force_length_width) if m.force_length else 1.0)
-        return [series["F_CE"] / (cfg.geometry.F_max * f_l)]
+        m, s = cfg.muscle, cfg.smoothing
+        u = np.asarray(series["v_CE"], dtype=float) / cfg.geometry.v_max
+        f_v = laws.force_velocity(ca.DM(u), m.hill_constant, m.eccentric_enhancement,
+                                  None if s.exact else s.velocity_width)
+        return [np.asarray(f_v).ravel()]
 
     @property
     def stiff(self) -> StiffPart | None:

@@ -57,7 +57,7 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from .. import folders, laws
+from .. import folders
 from ..config import (
     PARAM_KEYS,
     Config,
@@ -440,22 +440,6 @@ ATTEMPT_RECORD = ("guess", "endings", "success", "status", "iterations", "constr
 ARRAYS = ("w", "lam_x", "lam_g")
 
 
-def _algebraic_guess(tr: Transcription, series: dict, cfg: Config) -> list:
-    """The algebraic unknowns of the collocation along a simulated trajectory. For the two-segment
-    model's force form the unknown is the force-velocity factor f_v(v_CE / v_max) (A1, A2), which
-    the simulated v_CE gives directly; recovering it as F_CE / (F_max f_L) instead divides by a
-    force-length factor near zero where a short fibre is stretched past its working range, and
-    puts the guess far outside the law's range (seen: f_v = 5 against at most 1.82), which costs
-    IPOPT a restoration phase."""
-    if tr.model.algebraic_names == ("f_CE",) and "v_CE" in series:
-        m, s = cfg.muscle, cfg.smoothing
-        u = np.asarray(series["v_CE"]) / cfg.geometry.v_max
-        f_v = laws.force_velocity(ca.DM(u), m.hill_constant, m.eccentric_enhancement,
-                                  None if s.exact else s.velocity_width)
-        return [np.asarray(f_v).ravel()]
-    return tr.model.algebraic_series(series, cfg)
-
-
 def _failed_attempt(guess, endings, why, iters, viol, t0) -> ScenarioAttempt:
     return ScenarioAttempt(guess, list(endings), False, why, iters, viol, time.perf_counter() - t0)
 
@@ -488,7 +472,7 @@ def solve_scenarios_start(cfg: Config, design: ScenarioProblem, guess: dict, end
     for i, tr in enumerate(scen):
         sim = sims[i]
         w0[lay.w_of[i]] = tr.guess_from(thetas[i], sim.summary["contact_time"], sim.series,
-                                        _algebraic_guess(tr, sim.series, cfgs[i]))
+                                        tr.model.algebraic_series(sim.series, cfgs[i]))
     p = _parameters(cfgs, design.weights)
     th = lay.theta(scen)
     s0 = w0[th].copy()
