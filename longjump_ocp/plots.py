@@ -18,9 +18,12 @@ from __future__ import annotations
 
 import textwrap
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn: a command that draws none
+    from matplotlib.figure import Figure  # starts half a second sooner
 
 # Conversion factors from the SI series to the plotted units.
 MS_PER_S = 1e3
@@ -50,6 +53,13 @@ FIGURE_SERIES = {
 }
 
 
+
+def new_figure(**kwargs) -> Figure:
+    """A matplotlib Figure (no pyplot, so no global state), importing matplotlib on first use."""
+    from matplotlib.figure import Figure
+
+    return Figure(**kwargs)
+
 def available_figures(res) -> tuple[str, ...]:
     """The figures (:data:`FIGURE_SERIES` names) whose series ``res`` has."""
     return tuple(n for n, keys in FIGURE_SERIES.items() if all(k in res.series for k in keys))
@@ -69,7 +79,7 @@ def _series(res, *keys):
 def figure_and_axes(ax):
     """A new single-axes figure when ``ax`` is None, else ``ax`` and the top-level figure it is in."""
     if ax is None:
-        fig = Figure(figsize=SINGLE_FIGSIZE, layout="constrained")
+        fig = new_figure(figsize=SINGLE_FIGSIZE, layout="constrained")
         return fig, fig.add_subplot()
     # root=True: for an axes inside a SubFigure, return the Figure that can be saved.
     return ax.get_figure(root=True), ax
@@ -285,7 +295,7 @@ def figure_panel(res):
     Returns:
         The figure; ``fig.axes`` are in the order above (six axes, the last without frame).
     """
-    fig = Figure(figsize=PANEL_FIGSIZE, layout="constrained")
+    fig = new_figure(figsize=PANEL_FIGSIZE, layout="constrained")
     axes = fig.subplots(2, 3)
     have = available_figures(res)
     cells = (("fig2a", axes[0, 0], lambda ax: fig2a_forces(res, ax=ax, annotate=False)),  # summary says it

@@ -20,8 +20,10 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from matplotlib.figure import Figure
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 from . import folders
 from .config import (
@@ -35,6 +37,7 @@ from .config import (
     register_section,
 )
 from .console import Stages
+from .plots import new_figure
 from .sensitivity import (
     QUANTITIES,
     NothingToDifferentiate,
@@ -151,7 +154,7 @@ def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=Non
 def tornado(entry: dict, title: str, top: int = 14) -> Figure:
     """Elasticities, largest |d ln y / d ln p| at the top."""
     items = ranking(entry, top)[::-1]
-    fig = Figure(figsize=(7.5, 0.4 * len(items) + 1.5), layout="constrained")
+    fig = new_figure(figsize=(7.5, 0.4 * len(items) + 1.5), layout="constrained")
     ax = fig.subplots()
     vals = [v for _, v in items]
     ax.barh(range(len(items)), vals, color=["tab:blue" if v >= 0 else "tab:red" for v in vals])

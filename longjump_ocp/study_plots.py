@@ -22,14 +22,16 @@ bracketed by it, ``"alpha_opt at grid edge"``), one-at-a-time bars ``"change <i>
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
-from matplotlib.patches import Patch
-from matplotlib.ticker import MaxNLocator
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
 
 from .model import TAKEOFF_CODES, from_code
-from .plots import figure_and_axes
+from .plots import figure_and_axes, new_figure
 from .studies import ALPHA
 
 CONTOUR_FIGSIZE = (6.5, 5.0)  # inches
@@ -103,6 +105,8 @@ def _no_takeoff_label(res, mask: np.ndarray) -> str:
 
 
 def _no_takeoff_handle(label: str) -> Patch:
+    from matplotlib.patches import Patch
+
     return Patch(facecolor=NO_TAKEOFF_FACE, edgecolor="0.4", hatch=NO_TAKEOFF_HATCH, label=label)
 
 
@@ -125,6 +129,8 @@ def _levels(finite: np.ndarray, levels):
         return np.asarray(levels, dtype=float)
     lo, hi = float(finite.min()), float(finite.max())
     nbins = N_LEVELS if levels is None else max(int(levels), 1)
+    from matplotlib.ticker import MaxNLocator
+
     ticks = MaxNLocator(nbins=nbins + 1, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
     inside = ticks[(ticks > lo) & (ticks < hi)]
     return inside if inside.size else np.array([0.5 * (lo + hi)])
@@ -191,7 +197,7 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
     z = _quantity(res, quantity, shape)
     mask = _no_takeoff(res, shape)
     if ax is None:
-        fig = Figure(figsize=CONTOUR_FIGSIZE, layout="constrained")
+        fig = new_figure(figsize=CONTOUR_FIGSIZE, layout="constrained")
         ax = fig.add_subplot()
     else:
         fig = ax.get_figure(root=True)
@@ -319,7 +325,7 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
     d = np.where(took, d, np.nan)
     pct = 100.0 * (d[1:] / d[0] - 1.0)
     if ax is None:  # wide enough for the change labels, tall enough for the bars
-        fig = Figure(figsize=(7.5, max(3.0, 1.5 + 0.45 * pct.size)), layout="constrained")
+        fig = new_figure(figsize=(7.5, max(3.0, 1.5 + 0.45 * pct.size)), layout="constrained")
         ax = fig.add_subplot()
     else:
         fig = ax.get_figure(root=True)

@@ -27,9 +27,12 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 from .. import folders
 from ..config import (
@@ -44,6 +47,7 @@ from ..config import (
     short,
 )
 from ..ocp import continuation, parse_problem
+from ..plots import new_figure
 from ..studies import ALPHA, Axis, Study, run_study
 
 LABELS = {"spring_mass": "spring-mass (+)", "muscle": "muscle model (o)",
@@ -132,7 +136,7 @@ def figure(data: dict) -> Figure:
     """alpha_opt against v0 of every variant: optimisation (lines with the variant's marker) and
     sweep (large open squares drawn on top: the two agree within a few tenths of a degree, so a line
     for the sweep would hide under the optimisation's)."""
-    fig = Figure(figsize=(6.5, 4.5), layout="constrained")
+    fig = new_figure(figsize=(6.5, 4.5), layout="constrained")
     ax = fig.subplots()
     for name, d in data.items():
         v = np.array(d["speeds"], dtype=float)

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 from .. import study_plots
-from ..plots import save_figures
+from ..plots import new_figure, save_figures
 from ..studies import StudyResult
 from . import targets as T
 from .cases import ALPHA_START, ALPHA_STOP, READING_TITLES, READINGS, Data, first_line
@@ -23,7 +26,7 @@ def alpha_opt_figure(data: dict[str, Data]) -> Figure:
     """alpha_opt against v0 of the muscle model without and with force-length, both readings, over
     the paper's band."""
     band = T.TARGETS["fig5.alpha_opt_above_6"]
-    fig = Figure(figsize=(6.5, 4.5), layout="constrained")
+    fig = new_figure(figsize=(6.5, 4.5), layout="constrained")
     ax = fig.add_subplot()
     ax.axhspan(band.low, band.high, color="0.9", label=f"paper: {band.low:g}–{band.high:g}{band.unit}")
     styles = {("default", "fig5"): ("black", "-", "o"), ("literal_pe", "fig5"): ("tab:red", "-", "s"),
@@ -45,7 +48,7 @@ def alpha_opt_figure(data: dict[str, Data]) -> Figure:
 
 def fig6_figure(d: Data, reading: str) -> Figure:
     """Distance against alpha0 for each design of Figs. 6A-C, alpha_opt marked."""
-    fig = Figure(figsize=(15, 4.5), layout="constrained")
+    fig = new_figure(figsize=(15, 4.5), layout="constrained")
     axes = fig.subplots(1, 3)
     for ax, (stage, label, unit) in zip(axes, (("fig6a", "m_MTC", " kg"), ("fig6b", "R_A", ""),
                                                ("fig6c", "R_ℓ", "")), strict=True):
