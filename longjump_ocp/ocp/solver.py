@@ -345,7 +345,9 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
         tell(f"start {i + 1}/{len(guesses)}")
         a = solve_start(cfg, problem, guess, log=lambda m, i=i: tell(f"start {i + 1}: {m}"), phases=ph)
         if not a.success and problem.ending == "auto" and a.ending in endings:
-            for other in (e for e in endings if e != a.ending):  # the model's other take-offs
+            # the model's other take-offs (a list: the loop rebinds ``a``, and a lazy filter on
+            # a.ending tried the first ending again)
+            for other in [e for e in endings if e != a.ending]:
                 attempts.append(a)
                 a = solve_start(cfg, problem, guess, ending=other,
                                 log=lambda m, i=i, o=other: tell(f"start {i + 1} ({o}): {m}"), phases=ph)
