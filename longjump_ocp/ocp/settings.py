@@ -75,6 +75,10 @@ ENTRIES: dict[str, Entry] = {
                          "finer mesh, or an IDAS simulation of its decision", choices=REFINE_FROM),
     "expand": Entry("bool", "evaluate each collocation interval as SX (CasADi's expand) inside the "
                     "MX graph: the same values, faster evaluation"),
+    "fast_start": Entry("bool", "try one free IPOPT solve from the guess first (barrier from 1e-3), "
+                        "taken only if it converged, does not jump shorter than the guess and moved no "
+                        "decision onto a bound the distance falls towards; else the square problem and "
+                        "the trust region"),
     "hessian": Entry("choice", "IPOPT's Hessian of the Lagrangian: exact (second derivatives) or "
                      "limited-memory (quasi-Newton, L-BFGS)", choices=HESSIANS),
 }
@@ -105,6 +109,9 @@ class Settings:
     refine_from: str = "coarse"  #: the 2N re-solve starts from the coarse optimum (or a simulation)
     expand: bool = True  #: each interval's equations as SX (CasADi's expand) inside the MX graph
     hessian: str = "exact"  #: IPOPT's hessian_approximation (exact or limited-memory)
+    #: one free solve from the guess first; the square problem and the trust region only if its
+    #: answer fails the checks of solver.solve_start
+    fast_start: bool = True
 
     def __post_init__(self):
         """The same checks as the ``optimize`` section (one-line ConfigError), for Python callers."""

@@ -49,6 +49,18 @@ WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
               "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-6}
 
 
+#: IPOPT options of the one free solve that :func:`solve_start` tries first (``Settings.fast_start``),
+#: from the simulated guess with the decisions within their whole range. IPOPT's default barrier
+#: start (mu_init = 0.1) pushes the start off its nearly feasible trajectory, and IPOPT then wanders
+#: (restorations, 150 iterations, or the local optimum near alpha0 = 24 deg); started at 1e-3 the
+#: barrier keeps the guess and converges in 13-18 iterations on configs/optimal_technique.yaml.
+FAST_START = {"mu_init": 1e-3}
+FAST_EXPAND = True
+#: A decision this close to a bound of its range (scaled to [0, 1]) is on it (the fast solve's
+#: bound guard).
+ON_BOUND = 1e-6
+
+
 #: The phases of :func:`optimize` timed in its summary's ``phases`` [s]: building the NLP (and its
 #: derivatives), the starting guesses (the batch-engine sweep, the IDAS simulation of each guess and
 #: its interpolation), IPOPT (in total, and of that the time in the NLP's function evaluations), the
@@ -93,17 +105,39 @@ def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str,
     return tr, cold, warm
 
 
+@lru_cache(maxsize=32)
+def _fast_solver(key: tuple, options: tuple):
+    """The IPOPT solver of the one free solve (:data:`FAST_START` as ``options``) of the NLP that
+    :func:`_solvers` builds for ``key`` (its arguments): built once per structure, as the others."""
+    tr = _solvers(*key)[0]
+    *_, max_iter, tol, _controls, _expand, hessian, print_level = key
+    nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
+    base = {"print_level": print_level, "tol": tol, "max_iter": max_iter, "sb": "yes",
+            "hessian_approximation": hessian, **dict(options)}
+    return ca.nlpsol("one", "ipopt", nlp, {"ipopt": base, "print_time": False, "expand": FAST_EXPAND})
+
+
+def _solver_key(cfg: Config, problem: Problem, ending: str, intervals: int | None) -> tuple:
+    s = problem.settings
+    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
+    return (structure, problem.keys, tuple((d.lower, d.upper) for d in problem.decisions), ending,
+            mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys, s.expand, s.hessian,
+            5 if os.environ.get(DEBUG_ENV, "") not in ("", "0") else 0)
+
+
+def fast_solver(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
+    """The IPOPT solver of :func:`solve_start`'s one free solve of the NLP of
+    :func:`problem_solvers` (the same transcription; IPOPT options :data:`FAST_START`)."""
+    return _fast_solver(_solver_key(cfg, problem, ending, intervals), tuple(sorted(FAST_START.items())))
+
+
 def problem_solvers(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
     """(transcription, cold-start solver, warm-start solver) of ``problem`` for ``cfg``'s model
     structure, one ending and a mesh of ``intervals`` (default: the settings'): the one place the NLP
     of a problem is built, so that its solve, its trajectory and its sensitivities share one layout
     (controls included). With ``--debug`` (:data:`~longjump_ocp.console.DEBUG_ENV` set) IPOPT prints
     its iterations (print_level 5)."""
-    s = problem.settings
-    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
-    return _solvers(structure, problem.keys, tuple((d.lower, d.upper) for d in problem.decisions), ending,
-                    mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys, s.expand, s.hessian,
-                    5 if os.environ.get(DEBUG_ENV, "") not in ("", "0") else 0)
+    return _solvers(*_solver_key(cfg, problem, ending, intervals))
 
 
 def violation(g, lbg, ubg) -> float:
@@ -195,11 +229,46 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     s0 = tr.scaled(theta0)  # decisions live in [0, 1] inside the NLP
     fixed_lo[th] = fixed_hi[th] = s0
     fixed_lo[ctrl] = fixed_hi[ctrl] = np.asarray(u0, dtype=float)  # the square problem fixes the controls too
-    t1 = time.perf_counter()
-    r = cold(x0=w0, lbx=fixed_lo, ubx=fixed_hi, lbg=lbg, ubg=ubg, p=p)
-    st = cold.stats()
-    ph.ipopt(st, time.perf_counter() - t1)
-    iters += st["iter_count"]
+
+    def square_problem():
+        t1 = time.perf_counter()
+        out = cold(x0=w0, lbx=fixed_lo, ubx=fixed_hi, lbg=lbg, ubg=ubg, p=p)
+        stats = cold.stats()
+        ph.ipopt(stats, time.perf_counter() - t1)
+        return out, stats
+
+    square = None
+    if s.fast_start and start is None:
+        # the reference the optimum must not fall below: the guess's own jump (IDAS), or the
+        # coarse optimum the trajectory comes from
+        ref = start.distance if start is not None else sim.summary.get("distance") if sim.ok else None
+        one = fast_solver(cfg, problem, ending, intervals)
+        t1 = time.perf_counter()
+        r = one(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, p=p)
+        st = one.stats()
+        ph.ipopt(st, time.perf_counter() - t1)
+        iters += st["iter_count"]
+        new = np.asarray(r["x"]).ravel()[th]
+        why = _fast_rejected(st, -float(r["f"]), ref, s.verify_tolerance)
+        if why is None and (landed := _new_bounds(s0, new)).any():
+            # a decision that jumped onto a bound: the trust-region walk leaves the guess uphill,
+            # so the distance at the guess must rise towards that bound (the sign of the square
+            # problem's multiplier of the decision: d distance / d s at the guess, the trajectory
+            # kept feasible); the square problem is the fallback's first step anyway
+            square = square_problem()
+            iters += square[1]["iter_count"]
+            why = _bound_rejected(square, th, new, landed)
+        if why is None:
+            if log is not None:
+                log(f"one solve: {st['return_status']}, {st['iter_count']} iterations, decision "
+                    f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m")
+            return _answer(guess, ending, tr, r, st, new, lbg, ubg, iters, t0, keys)
+        if log is not None:
+            log(f"one solve not taken ({why}): the square problem and the trust region instead")
+    if square is None:
+        square = square_problem()
+        iters += square[1]["iter_count"]
+    r, st = square
     if not st["success"]:
         return _failed(guess, ending, f"square problem: {st['return_status']}", iters, r["g"], lbg, ubg, t0)
     sk, radius = s0.copy(), s.trust_region
@@ -239,6 +308,47 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     else:
         return _failed(guess, ending, f"trust region did not settle in {s.trust_region_rounds} rounds",
                        iters, r["g"], lbg, ubg, t0)
+    return _answer(guess, ending, tr, r, st, sk, lbg, ubg, iters, t0, keys)
+
+
+def _fast_rejected(st: dict, distance: float, ref: float | None, tolerance: float) -> str | None:
+    """Why the one free solve is not an answer (None: it may be): IPOPT did not converge, there is
+    no guess distance to hold it to, or its distance is below the guess's (beyond ``tolerance``,
+    relative: collocation against IDAS), i.e. it climbed into another basin or not at all."""
+    if not st["success"]:
+        return f"IPOPT: {st['return_status']}"
+    if ref is None or not math.isfinite(ref):
+        return "the guess has no forward distance to compare with"
+    if distance < ref - tolerance * abs(ref):
+        return f"distance {distance:.5f} m below the guess's {ref:.5f} m"
+    return None
+
+
+def _new_bounds(s0, new) -> np.ndarray:
+    """Which decisions (scaled to [0, 1]) ended on a bound of their range that the guess was not on:
+    -1 on the lower, +1 on the upper, 0 elsewhere."""
+    s0, new = np.asarray(s0), np.asarray(new)
+    lo = (new < ON_BOUND) & (s0 >= ON_BOUND)
+    hi = (new > 1 - ON_BOUND) & (s0 <= 1 - ON_BOUND)
+    return hi.astype(int) - lo.astype(int)
+
+
+def _bound_rejected(square, th, new, landed) -> str | None:
+    """Why a one-solve optimum with decisions on new bounds (``landed``) is not an answer: the square
+    problem failed, or at the guess the distance falls towards such a bound (the multiplier of the
+    fixed decision, d distance / d s, has the other sign)."""
+    r, st = square
+    if not st["success"]:
+        return f"square problem: {st['return_status']}"
+    slope = np.asarray(r["lam_x"]).ravel()[th]
+    wrong = (landed != 0) & (np.sign(slope) != landed)
+    if np.any(wrong):
+        return f"decision {int(np.flatnonzero(wrong)[0])} jumped to the bound the distance falls towards"
+    return None
+
+
+def _answer(guess, ending, tr, r, st, sk, lbg, ubg, iters, t0, keys) -> Attempt:
+    """The converged solution ``r`` (IPOPT's result, ``sk`` its scaled decisions) as an Attempt."""
     w = np.asarray(r["x"]).ravel()
     sol = tr.unpack(w)
     return Attempt(guess, ending, True, st["return_status"], iters, violation(r["g"], lbg, ubg),
