@@ -4,6 +4,7 @@ golden-section search on IDAS simulations (the simulation-based way to find alph
     python benchmarks/bench_optimize.py              # phase table per config, in this process
     python benchmarks/bench_optimize.py --process    # and the whole process from the shell
     python benchmarks/bench_optimize.py --before     # beside the solver as it was (BEFORE)
+    python benchmarks/bench_optimize.py --fast       # trust region against one solve first (fast_start)
     python benchmarks/bench_optimize.py --only optimal_design --repeat 3
     python benchmarks/bench_optimize.py --diagnose   # why the design problem was slow
 
@@ -14,7 +15,9 @@ golden-section search on IDAS simulations (the simulation-based way to find alph
    refinement check; then IPOPT's iterations and a repeat solve (the NLP already built).
    ``--before``: each config also solved with the solver as it was before its fast paths, as
    settings (:data:`BEFORE`: MX evaluation, the exact Hessian, the 2N check from an IDAS
-   simulation), alternating with the solver as it is, in the same process.
+   simulation), alternating with the solver as it is, in the same process. ``--fast``: instead,
+   each config with ``fast_start`` off (square problem and trust region) and on (one free solve
+   from the guess first, the trust region as its fallback), alternating, the rest as configured.
 2. ``--process``: the same configs as ``longjump-ocp optimize CONFIG --out DIR`` (and
    ``longjump-ocp sensitivity``), timed from the shell, best of ``--repeat`` runs.
 3. ``--diagnose``: IPOPT's log of the design problem's first free round with the exact and the
@@ -48,6 +51,8 @@ COLUMNS = ("build", "guess", "ipopt", "ipopt_functions", "resimulation", "refine
 #: The solver as it was before the fast paths, as settings: MX evaluation, IPOPT's exact Hessian,
 #: the 2N check started from an IDAS simulation (``--before`` runs every config this way too).
 BEFORE = {"expand": False, "hessian": "exact", "refine_from": "simulation"}
+#: ``--fast``: the two ways a start is solved, as settings (the rest as each config says).
+FAST = {"trust region": {"fast_start": False}, "one solve": {"fast_start": True}}
 
 
 def golden(cfg, lo=40.0, hi=89.0, tol=0.01):
@@ -79,12 +84,12 @@ def _add(total: dict, phases: dict) -> None:
         total[k] = total.get(k, 0) + v
 
 
-def solve_config(name: str, before: bool = False) -> dict:
-    """One run of config ``name`` in this process (``before``: with :data:`BEFORE`): wall time,
-    summed phases, iterations, answer."""
+def solve_config(name: str, before: bool | dict = False) -> dict:
+    """One run of config ``name`` in this process (``before``: with :data:`BEFORE`, or with these
+    settings): wall time, summed phases, iterations, answer."""
     cfg, problem = load_problem(ROOT / "configs" / f"{name}.yaml")
     if before:
-        problem = problem.with_settings(**BEFORE)
+        problem = problem.with_settings(**(BEFORE if before is True else before))
     t0 = time.perf_counter()
     if problem.continuation_key:
         runs = continuation(cfg, problem, problem.continuation_key, problem.continuation_values)
@@ -104,7 +109,7 @@ def solve_config(name: str, before: bool = False) -> dict:
                                                      for k, v in last.decision.items())}
 
 
-def report_run(before: bool = False) -> dict:
+def report_run(before: bool | dict = False) -> dict:
     """The sensitivity report at the optimum as the command line makes it (with the paper's
     one-at-a-time changes, each re-optimised), in this process: optimum, derivatives, the rest."""
     from longjump_ocp.paper.sensitivity import build_report
@@ -112,7 +117,7 @@ def report_run(before: bool = False) -> dict:
 
     cfg, spec = load_sensitivity(ROOT / "configs" / f"{REPORT}.yaml")
     if before:
-        spec = {**spec, "problem": spec["problem"].with_settings(**BEFORE)}
+        spec = {**spec, "problem": spec["problem"].with_settings(**(BEFORE if before is True else before))}
     import longjump_ocp.ocp as ocp
 
     iterations, solve = [], ocp.optimize
@@ -234,19 +239,22 @@ def process_time(name: str, repeat: int) -> float:
     return best
 
 
-def phase_table(names, repeat: int, before: bool) -> None:
+def phase_table(names, repeat: int, before: bool, fast: bool = False) -> None:
+    variants = ([(k, v) for k, v in FAST.items()] if fast else
+                [("before", True), ("now", False)] if before else [("now", False)])
     print("Phases of the first solve in this process [s] (IPOPT's function evaluations are part of "
           "its time; 2N: the refinement check's re-solve), IPOPT iterations, and the best of "
-          f"{repeat} repeat solves" + (" (before: the solver settings of BEFORE)" if before else "") + ":\n")
+          f"{repeat} repeat solves" + (" (before: the solver settings of BEFORE)" if before else "")
+          + (" (fast_start off: trust region; on: one solve first)" if fast else "") + ":\n")
     print("| config | solver | wall | NLP build | guesses | IPOPT | of it functions | IDAS re-simulation "
           "| 2N check | iterations | 2N iterations | repeat | verified | optimum |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
     for name in names:
-        for old in (True, False) if before else (False,):
+        for label, old in variants:
             first = solve_config(name, old)
             again = min((solve_config(name, old)["wall"] for _ in range(repeat)), default=math.nan)
             ph = first["phases"]
-            print(f"| {name} | {'before' if old else 'now'} | {first['wall']:.2f} | "
+            print(f"| {name} | {label} | {first['wall']:.2f} | "
                   + " | ".join(f"{ph.get(c, 0):.2f}" for c in COLUMNS)
                   + f" | {first['iterations']} | {first['refinement_iterations']} | {again:.2f} | "
                   f"{first['ok']} | {first['answer']} |", flush=True)
@@ -263,6 +271,8 @@ def main(argv=None) -> None:
                     help="also solve every config with the solver as it was (BEFORE), alternating")
     ap.add_argument("--diagnose", action="store_true",
                     help="only IPOPT's log of the design problem, and its hand-picked starts")
+    ap.add_argument("--fast", action="store_true",
+                    help="solve every config with fast_start off and on, alternating (instead of --before)")
     args = ap.parse_args(argv)
     if args.diagnose:
         diagnose_design()
@@ -270,11 +280,13 @@ def main(argv=None) -> None:
         return
     names = [n for n in CONFIGS if not args.only or n in args.only]
     if not args.process_only:
-        phase_table(names, args.repeat, args.before)
+        phase_table(names, args.repeat, args.before, args.fast)
     if (not args.only or REPORT in args.only) and not args.process_only:
-        for old in (True, False) if args.before else (False,):
+        variants = (list(FAST.items()) if args.fast else
+                    [("before", True), ("now", False)] if args.before else [("now", False)])
+        for label, old in variants:
             r = report_run(old)
-            print(f"\n{REPORT} report in process ({'before' if old else 'now'}): {r['wall']:.2f} s = the "
+            print(f"\n{REPORT} report in process ({label}): {r['wall']:.2f} s = the "
                   f"optimum {r['optimum']:.2f} s ({r['iterations']} iterations) + the derivatives "
                   f"{r['derivatives']:.2f} s + {r['changes']} finite changes, each re-optimised, and the "
                   f"rest {r['finite_changes']:.2f} s; the changes' IPOPT iterations "

@@ -7,3 +7,4 @@ optimize:
     touchdown.angle_of_attack: {min: 40, max: 89, guess: 64}
     touchdown.knee_angle: {min: 150, max: 175, guess: 165}
   intervals: 40
+  fast_start: true      # one free IPOPT solve from the guess first (fewer iterations here); trust region as fallback

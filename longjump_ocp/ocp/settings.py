@@ -111,7 +111,7 @@ class Settings:
     hessian: str = "exact"  #: IPOPT's hessian_approximation (exact or limited-memory)
     #: one free solve from the guess first; the square problem and the trust region only if its
     #: answer fails the checks of solver.solve_start
-    fast_start: bool = True
+    fast_start: bool = False
 
     def __post_init__(self):
         """The same checks as the ``optimize`` section (one-line ConfigError), for Python callers."""
