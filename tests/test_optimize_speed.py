@@ -129,3 +129,94 @@ def test_no_idas_perturbation_of_a_design_decision_improves_the_distance(design)
         moved = at.replace(**{key: x})
         _, d = _on_the_strain_limit(moved, problem.max_tendon_strain, ra - 60, ra + 60)
         assert d <= base["distance"] * (1 + 1e-5), (key, x, d, base["distance"])
+
+
+# ----------------------------------------------------------------- one free solve first (fast_start)
+
+def _both_ways(cfg, problem):
+    """The optimum with fast_start off and on (one start, no 2N check), and what the fast one logged."""
+    msgs = []
+    tr = optimize(cfg, _single(problem, fast_start=False))
+    one = optimize(cfg, _single(problem, fast_start=True), progress=lambda d, t, m: msgs.append(m))
+    return tr, one, [m for m in msgs if "one solve" in m]
+
+
+@pytest.mark.parametrize("name, overrides", [("optimal_technique", None), ("technique_and_knee", None),
+                                             ("optimal_technique", ["model=spring_mass"])],
+                         ids=["technique", "technique_and_knee", "spring_mass"])
+def test_one_free_solve_finds_the_trust_region_optimum(name, overrides):
+    cfg, problem = load_problem(CONFIGS / f"{name}.yaml", overrides)
+    tr, one, msgs = _both_ways(cfg, problem)
+    assert tr.ok and one.ok
+    assert msgs and msgs[0].startswith("start 1: one solve: Solve_Succeeded")  # the fast path was taken
+    assert one.distance == pytest.approx(tr.distance, abs=1e-7)
+    for key, value in tr.decision.items():
+        assert one.decision[key] == pytest.approx(value, abs=1e-6)
+    assert one.summary["iterations"] < tr.summary["iterations"]
+
+
+def test_a_one_solve_optimum_in_another_basin_falls_back_to_the_trust_region(technique, monkeypatch):
+    # IPOPT's default barrier start (mu_init 0.1) from 62 deg leaves the guess's trajectory and finds
+    # the local optimum near 24 deg, shorter than the guess's own jump: that answer must be refused
+    cfg, problem = technique
+    monkeypatch.setattr(solver_module, "FAST_START", {"mu_init": 0.1})
+    tr, one, msgs = _both_ways(cfg, problem)
+    assert msgs and "not taken" in msgs[0] and "below the guess" in msgs[0]
+    assert one.ok and one.distance == pytest.approx(tr.distance, abs=1e-9)
+    assert one.decision[ALPHA] == pytest.approx(tr.decision[ALPHA], abs=1e-7) and one.decision[ALPHA] > 60
+
+
+def test_a_failed_one_solve_never_becomes_the_answer(technique, monkeypatch):
+    cfg, problem = technique
+    monkeypatch.setattr(solver_module, "FAST_START", {"mu_init": 1e-3, "max_iter": 3})
+    tr, one, msgs = _both_ways(cfg, problem)
+    assert msgs and "not taken (IPOPT: Maximum_Iterations_Exceeded)" in msgs[0]
+    assert one.ok and one.distance == pytest.approx(tr.distance, abs=1e-9)
+    assert one.decision[ALPHA] == pytest.approx(tr.decision[ALPHA], abs=1e-7)
+    assert one.summary["iterations"] == tr.summary["iterations"] + 3  # the failed solve is counted
+
+
+def test_the_bound_guard_refuses_a_jump_to_the_bound_the_distance_falls_towards():
+    s0 = np.array([0.5, 0.3, 0.0])
+    new = np.array([1.0, 0.0, 0.0])  # decision 0 onto its upper bound, 1 onto its lower, 2 stays
+    landed = solver_module._new_bounds(s0, new)
+    assert list(landed) == [1, -1, 0]
+    th = slice(0, 3)
+    ok = {"success": True}
+
+    def square(slope):  # the square problem's multipliers of the fixed decisions: d distance / d s
+        return {"lam_x": np.array(slope)}, ok
+
+    assert solver_module._bound_rejected(square([2.0, -1.0, 5.0]), th, new, landed) is None
+    assert "decision 0" in solver_module._bound_rejected(square([-2.0, -1.0, 5.0]), th, new, landed)
+    assert "decision 1" in solver_module._bound_rejected(square([2.0, 1.0, 5.0]), th, new, landed)
+    assert "square problem" in solver_module._bound_rejected(({}, {"success": False, "return_status": "x"}),
+                                                             th, new, landed)
+
+
+def test_the_square_problem_multiplier_is_the_slope_of_the_distance(technique):
+    """The sign the bound guard reads: the square problem's multiplier of the fixed alpha0 against a
+    finite difference of the square problem's distance (the trajectory feasible at each alpha0)."""
+    cfg, problem = technique
+    single = _single(problem)
+    tr, cold, _ = problem_solvers(cfg, single, "tendon_slack")
+    lbw, ubw, lbg, ubg = solver_module.nlp_bounds(tr, cfg, single)
+    th, p = tr.layout.w["theta"], np.asarray(cfg.vector())
+
+    def square(alpha):
+        sim = simulate(cfg.replace(**{ALPHA: alpha}))
+        w0 = tr.guess_from([alpha], sim.summary["contact_time"], sim.series,
+                           tr.model.algebraic_series(sim.series, cfg))
+        lo, hi = lbw.copy(), ubw.copy()
+        lo[th] = hi[th] = tr.scaled(np.array([alpha]))
+        r = cold(x0=w0, lbx=lo, ubx=hi, lbg=lbg, ubg=ubg, p=p)
+        assert cold.stats()["success"]
+        return -float(r["f"]), float(np.asarray(r["lam_x"]).ravel()[th][0])
+
+    for alpha in (55.0, 75.0):  # below and above alpha_opt (66.8 deg)
+        h = 1e-3
+        slope = (square(alpha + h)[0] - square(alpha - h)[0]) / (2 * h) * (problem.decisions[0].upper
+                                                                           - problem.decisions[0].lower)
+        lam = square(alpha)[1]
+        assert np.sign(lam) == np.sign(slope) == (1 if alpha < 66.8 else -1)
+        assert lam == pytest.approx(slope, rel=1e-3)
