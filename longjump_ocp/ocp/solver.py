@@ -7,7 +7,13 @@ regions). So each start is solved in two stages: the *square* problem with the d
 the guess (a converged, feasible trajectory and its adjoint multipliers, 3-4 iterations), then the
 free problem warm-started from that primal-dual point, with each decision confined to a trust
 region around its current value (``Settings.trust_region`` of its range); the region is re-centred
-until the optimum falls strictly inside it. With ``ending: auto`` the ending is the one the
+until the optimum falls strictly inside it. With ``Settings.fast_start`` one free solve from the
+guess comes first (decisions within their whole range, IPOPT's barrier started at 1e-3,
+:data:`FAST_START`); its answer is taken only if IPOPT converged, its distance is not below the
+guess's own (IDAS) jump beyond ``verify_tolerance``, and no decision jumped onto a bound that the
+distance at the guess falls towards (the sign of the square problem's multiplier of that
+decision); otherwise the square problem and the trust region solve the start as before. With
+``ending: auto`` the ending is the one the
 simulation of the guess took; if that fails the model's other take-off events are tried.
 
 Nothing unconverged is returned as an answer: a start that fails reports IPOPT's status,
@@ -242,7 +248,9 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
         # the reference the optimum must not fall below: the guess's own jump (IDAS), or the
         # coarse optimum the trajectory comes from
         ref = start.distance if start is not None else sim.summary.get("distance") if sim.ok else None
+        t1 = time.perf_counter()
         one = fast_solver(cfg, problem, ending, intervals)
+        ph["build"] += time.perf_counter() - t1
         t1 = time.perf_counter()
         r = one(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, p=p)
         st = one.stats()
