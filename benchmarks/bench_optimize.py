@@ -4,7 +4,8 @@ golden-section search on IDAS simulations (the simulation-based way to find alph
     python benchmarks/bench_optimize.py              # phase table per config, in this process
     python benchmarks/bench_optimize.py --process    # and the whole process from the shell
     python benchmarks/bench_optimize.py --before     # beside the solver as it was (BEFORE)
-    python benchmarks/bench_optimize.py --fast       # trust region against one solve first (fast_start)
+    python benchmarks/bench_optimize.py --fast       # trust region against one solve first (fast_start),
+                                                     # and that solve on the expanded NLP against MX
     python benchmarks/bench_optimize.py --only optimal_design --repeat 3
     python benchmarks/bench_optimize.py --diagnose   # why the design problem was slow
 
@@ -211,6 +212,34 @@ def design_starts() -> None:
                   f"{'-' if not r.ok else f'{r.distance:.6f}'} | {dec} | {s['iterations']} |", flush=True)
 
 
+def fast_expand() -> None:
+    """The one free solve (fast_start) on the whole NLP expanded to SX (as the solver builds it)
+    against the MX NLP, on the configs that use it (one start, no 2N check): the first solve with
+    that solver's build, a repeat, the build and IPOPT's iterations."""
+    import longjump_ocp.ocp.solver as solver
+
+    print("\none solve first on the expanded NLP (SX) and on the MX NLP (one start, no 2N check) [s]:\n")
+    print("| config | NLP | first solve | of it the build | repeat | iterations |")
+    print("|---|---|---:|---:|---:|---:|")
+    for name in ("optimal_technique", "technique_and_knee", "optimal_excitation"):
+        cfg, problem = load_problem(ROOT / "configs" / f"{name}.yaml")
+        pr = problem.with_settings(multistart=(), refine_check=False, fast_start=True)
+        optimize(cfg, pr.with_settings(fast_start=False))  # the square and trust-region NLP built
+        for expand in (False, True):
+            solver.FAST_EXPAND = expand
+            solver._fast_solver.cache_clear()
+            t0 = time.perf_counter()
+            first = optimize(cfg, pr)
+            t1 = time.perf_counter()
+            optimize(cfg, pr)
+            t2 = time.perf_counter()
+            print(f"| {name} | {'SX (expanded)' if expand else 'MX'} | {t1 - t0:.2f} | "
+                  f"{first.summary['phases']['build']:.2f} | {t2 - t1:.2f} | {first.summary['iterations']} |",
+                  flush=True)
+    solver.FAST_EXPAND = True
+    solver._fast_solver.cache_clear()
+
+
 def folder_time() -> None:
     """What the command line spends after the solve: writing one optimum's result folder (its
     figures, the IDAS trajectory, optimum.json), which a continuation does once per value."""
@@ -274,6 +303,8 @@ def main(argv=None) -> None:
     ap.add_argument("--fast", action="store_true",
                     help="solve every config with fast_start off and on, alternating (instead of --before)")
     args = ap.parse_args(argv)
+    if args.fast and not args.process_only:
+        fast_expand()
     if args.diagnose:
         diagnose_design()
         design_starts()

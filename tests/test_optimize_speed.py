@@ -220,3 +220,22 @@ def test_the_square_problem_multiplier_is_the_slope_of_the_distance(technique):
         lam = square(alpha)[1]
         assert np.sign(lam) == np.sign(slope) == (1 if alpha < 66.8 else -1)
         assert lam == pytest.approx(slope, rel=1e-3)
+
+
+def test_the_optimisation_page_names_the_configs_that_solve_once_first():
+    """docs/optimisation.md says which shipped configs set fast_start (the default is off)."""
+    from longjump_ocp.ocp.settings import Settings
+
+    assert Settings().fast_start is False
+    page = (CONFIGS.parent / "docs" / "optimisation.md").read_text()
+    said = page[page.index("is therefore off by default and on in"):].split("Where it loses")[0]
+    named = {n for n in (p.stem for p in CONFIGS.glob("*.yaml")) if f"configs/{n}.yaml" in said}
+    on = set()
+    for path in CONFIGS.glob("*.yaml"):
+        try:
+            _, problem = load_problem(path)
+        except Exception:  # not an optimisation config
+            continue
+        if problem.settings.fast_start:
+            on.add(path.stem)
+    assert on and named == on
