@@ -269,7 +269,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
         if why is None:
             if log is not None:
                 log(f"one solve: {st['return_status']}, {st['iter_count']} iterations, decision "
-                    f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m")
+                    f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m, "
+                    f"violation {violation(r['g'], lbg, ubg):.1e}")
             return _answer(guess, ending, tr, r, st, new, lbg, ubg, iters, t0, keys)
         if log is not None:
             log(f"one solve not taken ({why}): the square problem and the trust region instead")
