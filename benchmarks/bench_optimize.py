@@ -218,6 +218,8 @@ def fast_expand() -> None:
     that solver's build, a repeat, the build and IPOPT's iterations."""
     import longjump_ocp.ocp.solver as solver
 
+    expand_default = solver.FAST_EXPAND
+
     print("\none solve first on the expanded NLP (SX) and on the MX NLP (one start, no 2N check) [s]:\n")
     print("| config | NLP | first solve | of it the build | repeat | iterations |")
     print("|---|---|---:|---:|---:|---:|")
@@ -236,7 +238,7 @@ def fast_expand() -> None:
             print(f"| {name} | {'SX (expanded)' if expand else 'MX'} | {t1 - t0:.2f} | "
                   f"{first.summary['phases']['build']:.2f} | {t2 - t1:.2f} | {first.summary['iterations']} |",
                   flush=True)
-    solver.FAST_EXPAND = True
+    solver.FAST_EXPAND = expand_default
     solver._fast_solver.cache_clear()
 
 

@@ -61,7 +61,7 @@ WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
 #: (restorations, 150 iterations, or the local optimum near alpha0 = 24 deg); started at 1e-3 the
 #: barrier keeps the guess and converges in 13-18 iterations on configs/optimal_technique.yaml.
 FAST_START = {"mu_init": 1e-3}
-FAST_EXPAND = True
+FAST_EXPAND = False  #: the one solve on the MX NLP (True: the whole NLP expanded to SX; see docs)
 #: A decision this close to a bound of its range (scaled to [0, 1]) is on it (the fast solve's
 #: bound guard).
 ON_BOUND = 1e-6
