@@ -14,4 +14,3 @@ optimize:
   controls:
     activation.excitation: {min: 0, max: 1}
   max_iter: 300
-  fast_start: true      # one free IPOPT solve from the guess first (fewer iterations here); trust region as fallback

@@ -156,11 +156,28 @@ def test_one_free_solve_finds_the_trust_region_optimum(name, overrides):
 
 
 def test_a_one_solve_optimum_in_another_basin_falls_back_to_the_trust_region(technique, monkeypatch):
-    # IPOPT's default barrier start (mu_init 0.1) from 62 deg leaves the guess's trajectory and finds
-    # the local optimum near 24 deg, shorter than the guess's own jump: that answer must be refused
+    # a one solve that converges to an optimum shorter than the guess's own jump, as IPOPT's default
+    # barrier start did in the peer benchmark (the local optimum near 24 deg, 6.29 m): here IPOPT's
+    # real solve of the same NLP at v0 = 8 m/s, a converged optimum 0.7 m shorter than the guess
     cfg, problem = technique
-    monkeypatch.setattr(solver_module, "FAST_START", {"mu_init": 0.1})
+    real, slower = solver_module.fast_solver, np.asarray(cfg.replace(**{"touchdown.speed": 8.0}).vector())
+
+    class OtherBasin:
+        def __init__(self, *args):
+            self.solver = real(*args)
+
+        def __call__(self, **kw):
+            self.result = self.solver(**{**kw, "p": slower})
+            return self.result
+
+        def stats(self):
+            return self.solver.stats()
+
+    made = []
+    monkeypatch.setattr(solver_module, "fast_solver", lambda *a: made.append(OtherBasin(*a)) or made[-1])
     tr, one, msgs = _both_ways(cfg, problem)
+    guess = simulate(cfg.replace(**{ALPHA: problem.decisions[0].guess})).summary["distance"]
+    assert made[0].stats()["success"] and -float(made[0].result["f"]) < guess - 0.1
     assert msgs and "not taken" in msgs[0] and "below the guess" in msgs[0]
     assert one.ok and one.distance == pytest.approx(tr.distance, abs=1e-9)
     assert one.decision[ALPHA] == pytest.approx(tr.decision[ALPHA], abs=1e-7) and one.decision[ALPHA] > 60
@@ -174,6 +191,15 @@ def test_a_failed_one_solve_never_becomes_the_answer(technique, monkeypatch):
     assert one.ok and one.distance == pytest.approx(tr.distance, abs=1e-9)
     assert one.decision[ALPHA] == pytest.approx(tr.decision[ALPHA], abs=1e-7)
     assert one.summary["iterations"] == tr.summary["iterations"] + 3  # the failed solve is counted
+
+
+def test_the_distance_guard_refuses_an_answer_shorter_than_the_guess():
+    ok, failed = {"success": True}, {"success": False, "return_status": "Maximum_Iterations_Exceeded"}
+    assert solver_module._fast_rejected(ok, 6.69, 6.60, 0.005) is None
+    assert solver_module._fast_rejected(ok, 6.59, 6.60, 0.005) is None  # within the tolerance
+    assert "below the guess" in solver_module._fast_rejected(ok, 6.29, 6.60, 0.005)
+    assert "no forward distance" in solver_module._fast_rejected(ok, 6.69, None, 0.005)
+    assert "Maximum_Iterations" in solver_module._fast_rejected(failed, 6.69, 6.60, 0.005)
 
 
 def test_the_bound_guard_refuses_a_jump_to_the_bound_the_distance_falls_towards():

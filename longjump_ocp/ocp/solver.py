@@ -112,7 +112,7 @@ def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str,
 
 
 @lru_cache(maxsize=32)
-def _fast_solver(key: tuple, options: tuple):
+def _fast_solver(key: tuple, options: tuple, expand: bool):
     """The IPOPT solver of the one free solve (:data:`FAST_START` as ``options``) of the NLP that
     :func:`_solvers` builds for ``key`` (its arguments): built once per structure, as the others."""
     tr = _solvers(*key)[0]
@@ -120,7 +120,7 @@ def _fast_solver(key: tuple, options: tuple):
     nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
     base = {"print_level": print_level, "tol": tol, "max_iter": max_iter, "sb": "yes",
             "hessian_approximation": hessian, **dict(options)}
-    return ca.nlpsol("one", "ipopt", nlp, {"ipopt": base, "print_time": False, "expand": FAST_EXPAND})
+    return ca.nlpsol("one", "ipopt", nlp, {"ipopt": base, "print_time": False, "expand": expand})
 
 
 def _solver_key(cfg: Config, problem: Problem, ending: str, intervals: int | None) -> tuple:
@@ -134,7 +134,8 @@ def _solver_key(cfg: Config, problem: Problem, ending: str, intervals: int | Non
 def fast_solver(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
     """The IPOPT solver of :func:`solve_start`'s one free solve of the NLP of
     :func:`problem_solvers` (the same transcription; IPOPT options :data:`FAST_START`)."""
-    return _fast_solver(_solver_key(cfg, problem, ending, intervals), tuple(sorted(FAST_START.items())))
+    return _fast_solver(_solver_key(cfg, problem, ending, intervals), tuple(sorted(FAST_START.items())),
+                        FAST_EXPAND)
 
 
 def problem_solvers(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
