@@ -265,3 +265,12 @@ def test_the_optimisation_page_names_the_configs_that_solve_once_first():
         if problem.settings.fast_start:
             on.add(path.stem)
     assert on and named == on
+
+
+def test_the_key_reference_states_the_one_solve_barrier_the_solver_uses():
+    import re
+
+    from longjump_ocp.ocp.settings import ENTRIES
+
+    said = re.search(r"barrier from ([\d.e+-]+)\)", ENTRIES["fast_start"].doc)
+    assert said and float(said.group(1)) == solver_module.FAST_START["mu_init"]
