@@ -17,7 +17,7 @@ from pathlib import Path
 import casadi
 
 HERE = Path(__file__).resolve().parent
-ARGS = {"bench_output_step": ["configs/fig2.yaml"]}
+ARGS = {"bench_output_step": ["configs/fig2.yaml"], "bench_optimize": ["--process"]}
 
 
 def header() -> str:
