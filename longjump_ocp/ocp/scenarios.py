@@ -83,8 +83,8 @@ from ..simulate import simulate
 from .problem import LIMITS, Problem, parse_problem
 from .problem import SECTION as OPTIMIZE
 from .settings import MAX_SWEEP_JUMPS, sweep_cost
-from .solution import OptimizationFailed
-from .solver import WARM_START, mesh_of, nlp_bounds, violation
+from .solution import sealed_answer
+from .solver import WARM_START, mesh_of, nlp_bounds, round_bounds, violation
 from .transcription import Mesh, Transcription
 
 #: MUMPS with the QAMD ordering, which detects the quasi-dense rows and columns of the decisions
@@ -488,11 +488,8 @@ def solve_scenarios_start(cfg: Config, design: ScenarioProblem, guess: dict, end
                                violation(r["g"], lbg, ubg), t0)
     sk, radius = s0.copy(), s.trust_region
     for round_ in range(1, s.trust_region_rounds + 1):
-        tlo, thi = np.maximum(0.0, sk - radius), np.minimum(1.0, sk + radius)
-        b_lo, b_hi = lbw.copy(), ubw.copy()
-        b_lo[th], b_hi[th] = tlo, thi
-        lam_x = np.asarray(r["lam_x"]).ravel().copy()
-        lam_x[th] = 0.0
+        b_lo, b_hi, lam_x = round_bounds(lbw, ubw, th, sk, radius, r)
+        tlo, thi = b_lo[th], b_hi[th]
         trial = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
         st = warm.stats()
         iters += st["iter_count"]
@@ -631,10 +628,7 @@ class ScenarioResult:
 
     def answer(self) -> ScenarioAttempt:
         """The best start; raises OptimizationFailed if the optimisation failed."""
-        if not self.ok or self.best is None:
-            raise OptimizationFailed(f"optimisation {self.status}: no optimum "
-                                     f"({self.summary.get('reason', 'no reason recorded')})")
-        return self.best
+        return sealed_answer(self)
 
     @property
     def shared(self) -> dict[str, float]:

@@ -81,6 +81,15 @@ def failed_summary(reason: str, iterations: int, t0: float, resimulated: float |
             "solve_time": time.perf_counter() - t0, "reason": reason}
 
 
+def sealed_answer(result):
+    """``result.best`` of an optimal result; raises OptimizationFailed (with the result's status and
+    reason) otherwise, so that a failed optimisation never hands out a number."""
+    if not result.ok or result.best is None:
+        raise OptimizationFailed(f"optimisation {result.status}: no optimum "
+                                 f"({result.summary.get('reason', 'no reason recorded')})")
+    return result.best
+
+
 @dataclass
 class OptimizationResult:
     """The best converged optimum over the starts, its verification, and every start's record."""
@@ -102,10 +111,7 @@ class OptimizationResult:
     def answer(self) -> Attempt:
         """The best start (decision, distance, NLP solution); raises OptimizationFailed if the
         optimisation failed."""
-        if not self.ok or self.best is None:
-            raise OptimizationFailed(f"optimisation {self.status}: no optimum "
-                                     f"({self.summary.get('reason', 'no reason recorded')})")
-        return self.best
+        return sealed_answer(self)
 
     @property
     def decision(self) -> dict[str, float]:

@@ -181,6 +181,17 @@ def _series_of(tr: Transcription, w) -> tuple[dict, list, float]:
     return series, z, sol["T"]
 
 
+def round_bounds(lbw, ubw, th, sk, radius, r):
+    """(lower, upper bounds on w, warm-start bound multipliers) of one trust-region round: the scaled
+    decisions ``th`` confined to ``sk`` +- ``radius`` within [0, 1], their multipliers from the
+    previous solution ``r`` reset (their bounds moved)."""
+    b_lo, b_hi = lbw.copy(), ubw.copy()
+    b_lo[th], b_hi[th] = np.maximum(0.0, sk - radius), np.minimum(1.0, sk + radius)
+    lam_x = np.asarray(r["lam_x"]).ravel().copy()
+    lam_x[th] = 0.0
+    return b_lo, b_hi, lam_x
+
+
 def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None = None,
                 intervals: int | None = None, log=None, phases: Phases | None = None,
                 start: Attempt | None = None) -> Attempt:
@@ -286,11 +297,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
         return _failed(guess, ending, f"square problem: {st['return_status']}", iters, r["g"], lbg, ubg, t0)
     sk, radius = s0.copy(), s.trust_region
     for round_ in range(1, s.trust_region_rounds + 1):
-        tlo, thi = np.maximum(0.0, sk - radius), np.minimum(1.0, sk + radius)
-        b_lo, b_hi = lbw.copy(), ubw.copy()
-        b_lo[th], b_hi[th] = tlo, thi
-        lam_x = np.asarray(r["lam_x"]).ravel().copy()
-        lam_x[th] = 0.0
+        b_lo, b_hi, lam_x = round_bounds(lbw, ubw, th, sk, radius, r)
+        tlo, thi = b_lo[th], b_hi[th]
         t1 = time.perf_counter()
         trial = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
         st = warm.stats()
