@@ -189,7 +189,7 @@ def _length(value) -> int:
     return len(value) if isinstance(value, (list, tuple)) else 0
 
 
-def _bounds_of(where: str, key: str, spec, cfg: Config) -> tuple[float, float, float]:
+def read_range(where: str, key: str, spec, cfg: Config) -> tuple[float, float, float]:
     """(min, max, guess) of a decision or control, each a valid value of ``key``; the guess defaults
     to the config's value (clipped to the range)."""
     spec = check_entries(where, spec, ("min", "max", "guess"), required=("min", "max"),
@@ -219,7 +219,7 @@ def _read_ranges(name: str, value, cfg: Config, taken: tuple[str, ...] = ()) -> 
             raise ConfigError(f"{where}: already a decision; a key is a decision or a control")
         if name == "controls":
             control_key(where, key, cfg)
-        out.append(Decision(key, *_bounds_of(where, key, spec, cfg)))
+        out.append(Decision(key, *read_range(where, key, spec, cfg)))
     return tuple(out)
 
 
