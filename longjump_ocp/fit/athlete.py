@@ -1,0 +1,207 @@
+"""One athlete's fit, end to end: the measured take-off, the estimate with its uncertainty and
+identifiability, the fitted athlete's optimum with error bars, and (optionally) a parametric
+bootstrap that checks them. :func:`fit_athlete` runs it; :class:`FitResult` holds it, is *sealed*
+when the fit failed (asking for an estimate raises :class:`FitFailed`), and writes the summary that
+``longjump-ocp fit --json`` prints.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..config import Config, ConfigError
+from ..ocp import Problem, optimize
+from .advice import bootstrap, optimum_with_errors, problem_from
+from .data import Measured, read_measured
+from .estimate import Fit, FitFailed, Uncertainty, fit_channels, symbol, uncertainty
+from .section import CHANNELS, FitSpec, load_fit
+
+
+@dataclass
+class FitResult:
+    """A fit of ``spec``'s parameters to ``measured`` at ``cfg`` (the measured touch-down and body),
+    and what follows from it."""
+
+    cfg: Config
+    spec: FitSpec
+    problem: Problem
+    measured: Measured
+    names: tuple[str, ...]  #: the channels that entered the fit
+    fit: Fit
+    uncertainty: Uncertainty | None = None
+    optimum: dict | None = None
+    bootstrap: dict | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.fit.ok
+
+    def _sealed(self):
+        if not self.ok:
+            raise FitFailed(f"the fit failed ({self.fit.reason}): it has no estimate")
+
+    @property
+    def estimate(self) -> dict[str, float]:
+        """The fitted parameters [config units] (FitFailed if the fit failed)."""
+        self._sealed()
+        return {k: float(v) for k, v in zip(self.fit.keys, self.fit.theta, strict=True)}
+
+    @property
+    def base(self) -> Config:
+        """``cfg`` with the fixed parameters at their values (what the fit varied the others in)."""
+        fixed = {p.key: p.guess for p in self.spec.parameters if p.key in self.spec.fix}
+        return self.cfg.replace(**fixed) if fixed else self.cfg
+
+    def fitted_config(self) -> Config:
+        """The config of the fitted athlete: ``cfg`` with the fixed and the fitted values."""
+        return self.base.replace(**self.estimate)
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.measured.t
+
+    def fitted(self) -> dict[str, np.ndarray]:
+        """The model's channels at the sample times, at the estimate."""
+        self._sealed()
+        return {c: self.fit.evaluation.values[c] for c in self.names}
+
+    def residuals(self) -> dict[str, np.ndarray]:
+        """Fitted minus measured, per channel [N or m]."""
+        f = self.fitted()
+        return {c: f[c] - self.measured.channels[c] for c in self.names}
+
+    @property
+    def summary(self) -> dict:
+        """Everything ``--json`` prints: plain JSON types, null where a value is undetermined."""
+        s: dict = {"status": "converged" if self.ok else "failed", "reason": self.fit.reason,
+                   "data": {"file": self.spec.data, "samples": int(len(self.t)), "channels": list(self.names),
+                            "synthetic": bool(self.measured.synthetic),
+                            "contact_end": float(self.measured.contact_end())},
+                   "parameters": list(self.fit.keys),
+                   "fixed": {p.key: p.guess for p in self.spec.parameters if p.key in self.spec.fix},
+                   "starts": [vars(st) for st in self.fit.starts],
+                   "evaluations": self.fit.evaluations, "seconds": self.fit.seconds}
+        if not self.ok:
+            return s
+        u, ev = self.uncertainty, self.fit.evaluation
+        keys = self.fit.keys
+        res = self.residuals()
+        n = sum(len(v) for v in res.values())
+        chi2 = float(sum(np.sum((res[c] / self.fit.sigma[c]) ** 2) for c in self.names))
+        se_T = math.sqrt(float(ev.dT @ _finite_or_inf(u.covariance) @ ev.dT)) if ev.dT is not None else None
+        s.update({
+            "estimate": self.estimate,
+            "std_error": {k: _num(u.std_error[i]) for i, k in enumerate(keys)},
+            "relative_std_error": {k: _num(u.std_error[i] / abs(self.fit.theta[i]))
+                                   if self.fit.theta[i] else None for i, k in enumerate(keys)},
+            "ci95": {k: [_num(u.ci95[i, 0]), _num(u.ci95[i, 1])] for i, k in enumerate(keys)},
+            "correlation": {k: {m: _num(u.correlation[i, j]) for j, m in enumerate(keys)}
+                            for i, k in enumerate(keys)},
+            "identifiable": {k: bool(u.identifiable[i]) for i, k in enumerate(keys)},
+            "at_bound": {k: bool(u.at_bound[i]) for i, k in enumerate(keys)},
+            "identifiability": {"statements": u.statements,
+                                "singular_values": [float(x) for x in u.singular_values],
+                                "directions": [[float(x) for x in u.directions[:, j]]
+                                               for j in range(len(keys))],
+                                "max_relative_error": self.spec.max_relative_error},
+            "symbols": {k: symbol(k) for k in keys},
+            "residual_rms": {c: float(np.sqrt(np.mean(res[c] ** 2))) for c in self.names},
+            "noise": {c: {"sigma": float(self.fit.sigma[c]), "estimated": c in self.fit.estimated_noise}
+                      for c in self.names},
+            "chi2": chi2, "dof": int(u.dof), "reduced_chi2": chi2 / u.dof, "n_residuals": n,
+            "contact_time": {"model": float(ev.contact_time), "std_error": _num(se_T),
+                             "data": float(self.measured.contact_end())},
+            "ending": ev.ending,
+        })
+        if self.optimum is not None:
+            s["optimum"] = self.optimum
+        if self.bootstrap is not None:
+            s["bootstrap"] = self.bootstrap
+        return s
+
+
+def _num(x) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def _finite_or_inf(c: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(c), c, 1e300)
+
+
+def channels_of(measured: Measured, spec: FitSpec) -> tuple[str, ...]:
+    """The channels the fit uses: ``fit.channels``, or every channel the data have."""
+    have = tuple(c for c in CHANNELS if c in measured.channels)
+    if spec.channels is None:
+        return have
+    for c in spec.channels:
+        if c not in measured.channels:
+            raise ConfigError(f"fit.channels: {c!r} is not a column of {measured.path or 'the data'} "
+                              f"(its channels: {', '.join(have)})")
+    return spec.channels
+
+
+def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured | None = None,
+                progress=None) -> FitResult:
+    """Fit, then (``spec.optimum``) the athlete's optimum with error bars, then (``spec.bootstrap``)
+    the bootstrap check. ``measured`` defaults to reading ``spec.data_path``."""
+    tell = progress or (lambda msg: None)
+    if measured is None:
+        measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
+    names = channels_of(measured, spec)
+    data = {c: measured.channels[c] for c in names}
+    fit = fit_channels(cfg.replace(**{p.key: p.guess for p in spec.parameters if p.key in spec.fix})
+                       if spec.fix else cfg, spec, measured.t, data, progress=tell)
+    result = FitResult(cfg=cfg, spec=spec, problem=problem, measured=measured, names=names, fit=fit)
+    if not fit.ok:
+        return result
+    result.uncertainty = uncertainty(fit, spec)
+    if spec.optimum:
+        tell("the fitted athlete's optimum")
+        result.optimum = optimum_with_errors(result.fitted_config(), problem, fit.keys,
+                                             result.uncertainty.covariance)
+    if spec.bootstrap:
+        result.bootstrap = _bootstrap(result, tell)
+    return result
+
+
+def _bootstrap(result: FitResult, tell) -> dict:
+    spec, fit = result.spec, result.fit
+    start = {k: v for k, v in result.estimate.items()}
+    one = replace(spec, starts=1, noise=tuple(fit.sigma.items()), parameters=tuple(
+        replace(p, guess=start.get(p.key, p.guess)) for p in spec.parameters))
+    base = result.base
+    opt = result.optimum if result.optimum and result.optimum.get("status") == "converged" else None
+    decisions = tuple(opt["decision"]) if opt else ()
+
+    def fit_again(data):
+        f = fit_channels(base, one, result.t, data)
+        return f.theta if f.ok else None
+
+    def optimum_at(theta):
+        if not opt:
+            return ((), 0.0)
+        cfg = base.replace(**dict(zip(fit.keys, map(float, theta), strict=True)))
+        res = optimize(cfg, problem_from(result.problem, opt["decision"]))
+        if not res.ok:
+            return None
+        return [res.decision[d] for d in decisions], float(res.distance)
+
+    out = bootstrap(fit_again, optimum_at, result.fitted(), fit.sigma, spec.bootstrap, spec.seed + 1,
+                    fit.keys, decisions, progress=tell)
+    if not opt:
+        for part in ("std", "mean"):
+            out.get(part, {}).pop("distance", None)
+    return out
+
+
+def run_fit(path: str | Path, overrides: list[str] | None = None, progress=None) -> FitResult:
+    """Read a fit config (and its data) and fit: what ``longjump-ocp fit CONFIG`` runs."""
+    cfg, spec, problem = load_fit(path, overrides)
+    return fit_athlete(cfg, spec, problem, progress=progress)
+
+
+__all__ = ["FitFailed", "FitResult", "fit_athlete", "run_fit"]
