@@ -143,6 +143,23 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--alpha-step", type=float, metavar="DEG",
                      help="step of the alpha0 grids [deg] (default: the config's replicate section, "
                           "else 0.5)")
+    synth = sub.add_parser("synth", help="make synthetic take-off data (a CSV of forces and positions, "
+                           "marked synthetic): the config's jump sampled with Gaussian noise")
+    synth.add_argument("config", help="YAML config or a shipped config's name: the true parameters")
+    synth.add_argument("--out", metavar="FILE.csv", required=True, help="write the CSV file here")
+    synth.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a model key, e.g. --set muscle.max_stress=2.5e5 (repeatable)")
+    synth.add_argument("--rate", type=float, metavar="HZ", help="sampling rate [Hz] (default: 1000)")
+    synth.add_argument("--noise", type=float, metavar="FRACTION",
+                       help="force noise: standard deviation as a fraction of the peak force (default: 0.03)")
+    synth.add_argument("--position-noise", type=float, metavar="M",
+                       help="position noise: standard deviation [m] of x and y (default: 0.002)")
+    synth.add_argument("--channels", metavar="Fx,Fy,x,y",
+                       help="the columns besides t: Fx and Fy, optionally x and y (default: Fx,Fy)")
+    synth.add_argument("--after", type=float, metavar="S",
+                       help="how long [s] to sample after take-off, force ~0 (default: 0.02)")
+    synth.add_argument("--seed", type=int, metavar="N", help="seed of the noise (default: 0)")
+    _debug_flag(synth)
     return ap
 
 
@@ -544,6 +561,37 @@ def _replicate(args) -> int:
     return EXIT_OK
 
 
+def _synth(args) -> int:
+    """Synthetic take-off data from the config's jump, written atomically to ``--out``; the command
+    that made them is the last comment line."""
+    from pathlib import Path
+
+    from .fit.data import write_measured
+    from .fit.synthetic import NoTakeoff, synthesize
+
+    cfg = load_config(args.config, args.overrides)
+    out = Path(args.out)
+    if out.is_dir():
+        raise ConfigError(f"--out {args.out}: a folder; give the CSV file to write")
+    if not out.resolve().parent.is_dir():
+        raise ConfigError(f"--out {args.out}: its folder does not exist")
+    options = {"rate": args.rate, "noise": args.noise, "position_noise": args.position_noise,
+               "channels": args.channels, "after": args.after, "seed": args.seed}
+    given = {k: v for k, v in options.items() if v is not None}
+    try:
+        data = synthesize(cfg, **given)
+    except NoTakeoff as exc:
+        print(f"longjump-ocp: {exc}", file=sys.stderr)
+        return EXIT_NO_TAKEOFF
+    words = ["longjump-ocp synth", args.config, "--out", args.out, *(f"--set {s}" for s in args.overrides)]
+    for k, v in given.items():
+        words.append(f"--{k.replace('_', '-')} {v:.10g}" if isinstance(v, float) else f"--{k.replace('_', '-')} {v}")
+    write_measured(out, data, comments=(*data.comments, f"made with: {' '.join(words)}"))
+    print(f"wrote {args.out} (synthetic take-off data, marked so in its comments: t,{','.join(data.channels)}, "
+          f"{len(data.t)} samples from t = 0 to {data.t[-1]:.6g} s)")
+    return EXIT_OK
+
+
 def _check_out(args) -> None:
     """``--out`` problems found before the computation, not after it (ResultFolderError)."""
     if args.out:
@@ -642,7 +690,8 @@ def _run(args) -> tuple[int, str]:
     """Run the command with its standard output held back: ``(exit code, what it printed)``. A signal
     received meanwhile raises here, so nothing of an interrupted run is printed."""
     commands = {"keys": _keys, "configs": _configs, "simulate": _simulate, "sweep": _sweep,
-                "optimize": _optimize, "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate}
+                "optimize": _optimize, "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate,
+                "synth": _synth}
     held = io.StringIO()
     with contextlib.redirect_stdout(held), contextlib.redirect_stderr(_QuietAfterSignal(sys.stderr)):
         code = commands[args.command](args)
