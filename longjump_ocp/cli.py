@@ -585,10 +585,10 @@ def _synth(args) -> int:
         return EXIT_NO_TAKEOFF
     words = ["longjump-ocp synth", args.config, "--out", args.out, *(f"--set {s}" for s in args.overrides)]
     for k, v in given.items():
-        words.append(f"--{k.replace('_', '-')} {v:.10g}" if isinstance(v, float) else f"--{k.replace('_', '-')} {v}")
+        words.append(f"--{k.replace('_', '-')} " + (f"{v:.10g}" if isinstance(v, float) else str(v)))
     write_measured(out, data, comments=(*data.comments, f"made with: {' '.join(words)}"))
-    print(f"wrote {args.out} (synthetic take-off data, marked so in its comments: t,{','.join(data.channels)}, "
-          f"{len(data.t)} samples from t = 0 to {data.t[-1]:.6g} s)")
+    print(f"wrote {args.out} (synthetic take-off data, marked so in its comments: "
+          f"t,{','.join(data.channels)}, {len(data.t)} samples from t = 0 to {data.t[-1]:.6g} s)")
     return EXIT_OK
 
 
