@@ -109,7 +109,7 @@ class Measured:
         for name, values in (("t", t), *channels.items()):
             bad = np.flatnonzero(~np.isfinite(values))
             if len(bad):
-                raise DataError(f"{where}: sample {bad[0] + 1}, {name} = {values[bad[0]]}: every sample "
+                raise DataError(f"{where}: sample {bad[0] + 1}, {name} = {float(values[bad[0]])}: every sample "
                                 f"must be a finite number")
         if t[0] < 0:
             raise DataError(f"{where}: the first time t = {t[0]:g} s is before touch-down; t is the time "
@@ -117,8 +117,8 @@ class Measured:
         steps = np.flatnonzero(np.diff(t) <= 0)
         if len(steps):
             k = steps[0]
-            raise DataError(f"{where}: sample {k + 2}, t = {t[k + 1]!r} s is not after the sample before "
-                            f"it ({t[k]!r} s); time must increase strictly")
+            raise DataError(f"{where}: sample {k + 2}, t = {float(t[k + 1])!r} s is not after the sample before "
+                            f"it ({float(t[k])!r} s); time must increase strictly")
         comments = tuple(str(c) for c in self.comments)
         for c in comments:
             if "\n" in c or "\r" in c:
@@ -184,6 +184,8 @@ class Measured:
         :class:`DataError` otherwise."""
         where = _where(self.path)
         if body_weight is not None:
+            if not (isinstance(body_weight, int | float) and math.isfinite(body_weight) and body_weight > 0):
+                raise ValueError(f"body_weight = {body_weight!r}: must be m g > 0 [N]")
             ratio = float(np.max(self.resultant)) / float(body_weight)
             lo, hi = PLAUSIBLE_PEAK
             if not math.isfinite(ratio) or ratio <= 0 or not lo <= ratio <= hi:
@@ -212,8 +214,8 @@ def _read_text(path: Path, where: str) -> str:
     except OSError as exc:
         raise DataError(f"{where}: cannot be read ({exc.strerror or exc})") from None
     if size > MAX_BYTES:
-        raise DataError(f"{where}: {size / 2**20:.0f} MB; at most {MAX_BYTES // 2**20} MB are read "
-                        f"(a take-off at 10 kHz is well under 1 MB)")
+        raise DataError(f"{where}: {size} bytes; at most {MAX_BYTES} ({MAX_BYTES / 2**20:g} MB) are "
+                        f"read (a take-off at 10 kHz is well under 1 MB)")
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -268,7 +270,8 @@ def read_measured(path: str | Path, body_weight: float | None = None, *, check: 
     """
     where = _where(str(path))
     text = _read_text(Path(path), where)
-    lines = text.splitlines()
+    # lines end at "\n" (and "\r\n") only: any other character is the line's text (a comment's)
+    lines = [ln[:-1] if ln.endswith("\r") else ln for ln in text.split("\n")]
     if not any(ln.strip() for ln in lines):
         raise DataError(f"{where}: empty; expected a header row (t,Fx,Fy[,x,y]) and one row per sample")
     comments, k = [], 0
