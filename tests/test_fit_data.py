@@ -106,7 +106,8 @@ def _edit(good, tmp_path, edit, name="bad.csv"):
 # line 1 is the comment, line 2 the header, line 3 the sample at t = 0, line k + 3 the sample k
 BAD = {
     "lowercase column": (lambda ln: [ln[0], "t,fx,Fy", *ln[2:]],
-                         "line 2, column 2 'fx': not a known column (did you mean 'Fx'?); allowed: t, Fx, Fy"),
+                         "line 2, column 2 'fx': not a known column (did you mean 'Fx'?); "
+                         "allowed: t, Fx, Fy"),
     "unknown column": (lambda ln: [ln[0], "t,Fz,Fy", *ln[2:]], "column 2 'Fz': not a known column"),
     "missing column": (lambda ln: [ln[0], "t,Fx", *[r.rsplit(",", 1)[0] for r in ln[2:]]],
                        "line 2: no column 'Fy'; required: t, Fx, Fy"),
@@ -115,17 +116,18 @@ BAD = {
     "wrong field count": (lambda ln: [*ln[:6], ln[6] + ",1.0", *ln[7:]], "line 7: 4 fields; expected 3"),
     "not a number": (lambda ln: [*ln[:6], "0.004,abc,1.0", *ln[7:]],
                      "line 7, column Fx: 'abc' is not a number; expected Fx in N"),
-    "NaN": (lambda ln: [*ln[:6], "0.004,1.0,nan", *ln[7:]], "line 7, column Fy: nan; every sample must be finite"),
+    "NaN": (lambda ln: [*ln[:6], "0.004,1.0,nan", *ln[7:]],
+            "line 7, column Fy: nan; every sample must be a finite number"),
     "inf": (lambda ln: [*ln[:6], "0.004,-inf,1.0", *ln[7:]], "line 7, column Fx: -inf"),
     "time repeats": (lambda ln: [*ln[:6], "0.003,1.0,1.0", *ln[7:]],
                      "line 7: t = 0.003 s is not after the row before it (line 6, t = 0.003 s)"),
     "time goes back": (lambda ln: [*ln[:6], "0.001,1.0,1.0", *ln[7:]], "line 7: t = 0.001 s is not after"),
-    "negative first time": (lambda ln: [*ln[:2], "-0.001,0.0,0.0", *ln[2:]], "line 3: t = -0.001 s is before"),
+    "negative first time": (lambda ln: [*ln[:2], "-0.001,0.0,0.0", *ln[2:]],
+                            "line 3: t = -0.001 s is before touch-down"),
     "ends before take-off": (lambda ln: ln[:100], "the data end before take-off"),
     "comments only": (lambda ln: [ln[0], "# another comment"], "no header row after the comments"),
     "no samples": (lambda ln: ln[:2], "no samples after the header row (line 2)"),
 }
-BAD["NaN"] = (BAD["NaN"][0], "line 7, column Fy: nan; every sample must be a finite number")
 
 
 @pytest.mark.parametrize("case", sorted(BAD))

@@ -109,16 +109,16 @@ class Measured:
         for name, values in (("t", t), *channels.items()):
             bad = np.flatnonzero(~np.isfinite(values))
             if len(bad):
-                raise DataError(f"{where}: sample {bad[0] + 1}, {name} = {float(values[bad[0]])}: every sample "
-                                f"must be a finite number")
+                raise DataError(f"{where}: sample {bad[0] + 1}, {name} = {float(values[bad[0]])}: every "
+                                f"sample must be a finite number")
         if t[0] < 0:
             raise DataError(f"{where}: the first time t = {t[0]:g} s is before touch-down; t is the time "
                             f"from touch-down (t >= 0)")
         steps = np.flatnonzero(np.diff(t) <= 0)
         if len(steps):
             k = steps[0]
-            raise DataError(f"{where}: sample {k + 2}, t = {float(t[k + 1])!r} s is not after the sample before "
-                            f"it ({float(t[k])!r} s); time must increase strictly")
+            raise DataError(f"{where}: sample {k + 2}, t = {float(t[k + 1])!r} s is not after the sample "
+                            f"before it ({float(t[k])!r} s); time must increase strictly")
         comments = tuple(str(c) for c in self.comments)
         for c in comments:
             if "\n" in c or "\r" in c:
