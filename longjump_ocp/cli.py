@@ -143,8 +143,13 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--alpha-step", type=float, metavar="DEG",
                      help="step of the alpha0 grids [deg] (default: the config's replicate section, "
                           "else 0.5)")
-    synth = sub.add_parser("synth", help="make synthetic take-off data (a CSV of forces and positions, "
-                           "marked synthetic): the config's jump sampled with Gaussian noise")
+    synth = sub.add_parser(
+        "synth", help="make synthetic take-off data (a CSV of forces and positions, marked synthetic): "
+        "the config's jump sampled with Gaussian noise",
+        description="Simulate the config's jump and write it as take-off data, sampled like a force plate "
+        "at t = k / rate from touch-down to a little after take-off: t [s], the ground reaction force Fx, "
+        "Fy [N] and optionally the hip position x, y [m] (relative to the foot), with Gaussian noise. The "
+        "comment lines mark the file synthetic and say how it was made.")
     synth.add_argument("config", help="YAML config or a shipped config's name: the true parameters")
     synth.add_argument("--out", metavar="FILE.csv", required=True, help="write the CSV file here")
     synth.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
