@@ -29,6 +29,8 @@ The public API (the notebooks use only this)::
     lj.replicate(lj.load_config(None), "results/replication")   # every number the paper reports
     cfg, problem, variants = lj.load_fig7("configs/fig7.yaml")
     lj.save_fig7(lj.run_fig7(cfg, problem, variants), "results/fig7", cfg, problem)
+    cfg, spec, problem = lj.load_fit("configs/athlete.yaml")   # a measured take-off, what to fit
+    fit = lj.fit_athlete(cfg, spec, problem)       # fit.estimate, fit.summary["std_error"], ["optimum"]
     lj.paper.targets.TARGETS["fig2.distance"]      # a paper number: value, unit, where in the paper
 
 The command line (``longjump-ocp``) is built on these names only.
@@ -38,6 +40,7 @@ from importlib import metadata as _metadata
 
 from . import paper, plots, shipped, study_plots
 from .config import Config, ConfigError, load_config
+from .fit import FitResult, fit_athlete, load_fit, read_measured, run_fit, synthesize
 from .folders import ResultFolderError, read_folder
 from .ocp import OptimizationResult, continuation, load_problem, optimize
 from .paper import build_report, load_fig7, run_fig7, save_fig7
@@ -54,9 +57,10 @@ except _metadata.PackageNotFoundError:  # imported from a source tree that was n
     __version__ = "0+unknown"
 
 __all__ = [
-    "Axis", "Change", "Config", "ConfigError", "OptimizationResult", "SimulationResult", "Study",
+    "Axis", "Change", "Config", "ConfigError", "FitResult", "OptimizationResult", "SimulationResult", "Study",
     "StudyResult", "build_report", "continuation", "jump_sensitivities", "load_config", "load_fig7",
     "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "paper", "plots",
+    "fit_athlete", "load_fit", "read_measured", "run_fit", "synthesize",
     "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study", "save_fig7",
     "shipped", "simulate", "study_plots", "__version__",
 ]

@@ -137,6 +137,11 @@ def _parser() -> argparse.ArgumentParser:
     _command(sub, "fig7", "the paper's Fig. 7: alpha_opt against v0 for three models",
              "YAML config with 'optimize' (continuation over speed) and 'fig7'",
              "write fig7.json, fig7.png and config.yaml")
+    _command(sub, "fit", "fit muscle and tendon properties to a measured take-off (force plate, motion "
+             "capture), with uncertainties, then the fitted athlete's optimal technique",
+             "YAML config with a 'fit' section (the data file, the parameters with bounds; "
+             "see configs/athlete.yaml)",
+             "write fit.json, channels.npz, the data, config.yaml, report.md and figures")
     rep = _command(sub, "replicate", "report every result of the paper beside the project's value",
                    "base config (default: the paper's Fig. 2 defaults; a replication folder's config.yaml "
                    "re-runs it)", "folder for replication.md and figures", replicate=True)
@@ -597,6 +602,71 @@ def _synth(args) -> int:
     return EXIT_OK
 
 
+def _fit(args) -> int:
+    """Fit, then the athlete's optimum with propagated error bars (and the bootstrap, if asked)."""
+    from .fit import load_fit, read_measured
+    from .fit.athlete import fit_athlete
+
+    cfg, spec, problem = load_fit(args.config, args.overrides)
+    # the data are read and checked before anything is computed, like the --out folder
+    measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
+    _check_out(args)
+    progress = _Progress("fit", args)
+    try:
+        res = fit_athlete(cfg, spec, problem, measured, progress=progress)
+    finally:
+        progress.close()
+    if args.out:
+        res.save(args.out)
+    s = res.summary
+    if args.json:
+        print(json.dumps(_jsonable_tree(s), default=float))
+    else:
+        print(_fit_text(s))
+        if args.out:
+            print(f"wrote {args.out}/ (fit.json, channels.npz, the data, config.yaml, report.md, figures)")
+    return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
+
+
+def _fit_text(s: dict) -> str:
+    lines = [f"status: {s['status']}"]
+    if s["status"] != "converged":
+        return "\n".join([*lines, f"  {s['reason']}"])
+    lines.append(f"  {s['data']['samples']} samples of {', '.join(s['data']['channels'])}"
+                 + (" (synthetic data)" if s["data"]["synthetic"] else "")
+                 + f"; reduced chi^2 {s['reduced_chi2']:.3f}, {s['evaluations']} evaluations, "
+                 f"{s['seconds']:.2f} s")
+    for k, v in s["estimate"].items():
+        se, (lo, hi) = s["std_error"][k], s["ci95"][k]
+        band = f"± {se:.4g}  95 % [{lo:.6g}, {hi:.6g}]" if se is not None else "not determined"
+        flag = "" if s["identifiable"][k] else "  (not identifiable)"
+        lines.append(f"  {k:<32} {v:.6g} {band}{flag}")
+    lines += [f"  {t}" for t in s["identifiability"]["statements"]]
+    for c, r in s["residual_rms"].items():
+        n = s["noise"][c]
+        lines.append(f"  {c}: residual rms {r:.4g}, noise {n['sigma']:.4g}"
+                     + (" (estimated)" if n["estimated"] else " (given)"))
+    opt = s.get("optimum")
+    if opt:
+        if opt["status"] != "converged":
+            lines.append(f"  optimum: {opt['status']} ({opt.get('reason', '')})")
+        else:
+            lines.append("  the fitted athlete's optimum (± propagated standard error):")
+            for k, v in opt["decision"].items():
+                se = opt["std_error"][k]
+                lines.append(f"    {k:<30} {v:.4f}"
+                             + (f" ± {se:.3g}" if se is not None else " ± undetermined"))
+            se = opt["std_error"]["distance"]
+            lines.append(f"    {'distance [m]':<30} {opt['distance']:.4f}"
+                         + (f" ± {se:.3g}" if se is not None else " ± undetermined"))
+    boot = s.get("bootstrap")
+    if boot and "std" in boot:
+        lines.append(f"  bootstrap ({boot['replicates'] - boot['failed']} of {boot['replicates']} "
+                     "replicates) standard deviations: "
+                     + ", ".join(f"{k} {v:.3g}" for k, v in boot["std"].items()))
+    return "\n".join(lines)
+
+
 def _check_out(args) -> None:
     """``--out`` problems found before the computation, not after it (ResultFolderError)."""
     if args.out:
@@ -696,7 +766,7 @@ def _run(args) -> tuple[int, str]:
     received meanwhile raises here, so nothing of an interrupted run is printed."""
     commands = {"keys": _keys, "configs": _configs, "simulate": _simulate, "sweep": _sweep,
                 "optimize": _optimize, "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate,
-                "synth": _synth}
+                "synth": _synth, "fit": _fit}
     held = io.StringIO()
     with contextlib.redirect_stdout(held), contextlib.redirect_stderr(_QuietAfterSignal(sys.stderr)):
         code = commands[args.command](args)

@@ -15,6 +15,7 @@ re-optimised; the spread of those answers is compared with the propagated standa
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from ..config import Config
@@ -82,7 +83,7 @@ def bootstrap(fit_again, optimum_at, fitted: dict[str, np.ndarray], sigma: dict[
             thetas.append(theta)
             optima.append(opt)
         if progress:
-            progress(f"bootstrap {b + 1}/{n}")
+            progress(b + 1, n, "bootstrap replicates")
     out = {"replicates": n, "failed": failed}
     if len(thetas) >= 2:
         th = np.array(thetas)

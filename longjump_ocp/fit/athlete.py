@@ -17,7 +17,7 @@ from ..config import Config, ConfigError
 from ..ocp import Problem, optimize
 from .advice import bootstrap, optimum_with_errors, problem_from
 from .data import Measured, read_measured
-from .estimate import Fit, FitFailed, Uncertainty, fit_channels, symbol, uncertainty
+from .estimate import Fit, FitFailed, Uncertainty, fit_channels, silent, symbol, uncertainty
 from .section import CHANNELS, FitSpec, load_fit
 
 
@@ -148,7 +148,7 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
                 progress=None) -> FitResult:
     """Fit, then (``spec.optimum``) the athlete's optimum with error bars, then (``spec.bootstrap``)
     the bootstrap check. ``measured`` defaults to reading ``spec.data_path``."""
-    tell = progress or (lambda msg: None)
+    tell = progress or silent
     if measured is None:
         measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
     names = channels_of(measured, spec)
@@ -160,9 +160,9 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
         return result
     result.uncertainty = uncertainty(fit, spec)
     if spec.optimum:
-        tell("the fitted athlete's optimum")
+        tell(0, 1, "the fitted athlete's optimum")
         result.optimum = optimum_with_errors(result.fitted_config(), problem, fit.keys,
-                                             result.uncertainty.covariance)
+                                             result.uncertainty.covariance, progress=progress)
     if spec.bootstrap:
         result.bootstrap = _bootstrap(result, tell)
     return result

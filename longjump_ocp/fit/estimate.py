@@ -175,7 +175,9 @@ def _named(keys, values) -> dict[str, float]:
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
-    return bool(np.max(np.abs(a - b)) < 1e-4)
+    """Two searches ended at the same minimum: within 1e-3 of the box (a standard error is ~1e-3 of
+    a range at 1 kHz data; distinct minima lie much further apart)."""
+    return bool(np.max(np.abs(a - b)) < 1e-3)
 
 
 def _round(obj: _Objective, spec: FitSpec, starts: list[np.ndarray],
@@ -189,10 +191,11 @@ def _round(obj: _Objective, spec: FitSpec, starts: list[np.ndarray],
         records.append(Start(guess=_named(spec.keys, obj.theta(s0)),
                              estimate=None if s is None else _named(spec.keys, obj.theta(s)),
                              cost=cost, status=status, evaluations=used))
-        tell(f"start {i + 1}/{len(starts)}: {status}" + (f", chi^2 {cost:.6g}" if cost is not None else ""))
+        tell(i + 1, len(starts), f"starts (last: {status}" + (f", chi^2 {cost:.6g})" if cost is not None
+                                                                else ")"))
         if status != "converged":
             continue
-        if best is not None and _same(s, best[0]) and cost <= best[1] * (1 + 1e-9) + 1e-9:
+        if best is not None and _same(s, best[0]) and cost <= best[1] + 1e-2:
             break  # a second start reached the best minimum: more starts are unlikely to beat it
         found.append((s, cost))
         best = min(found, key=lambda sc: sc[1])
@@ -201,9 +204,10 @@ def _round(obj: _Objective, spec: FitSpec, starts: list[np.ndarray],
 
 def fit_channels(cfg: Config, spec: FitSpec, t: np.ndarray, data: dict[str, np.ndarray],
                  progress=None) -> Fit:
-    """Fit ``spec``'s free parameters to the measured ``data`` (channel -> samples at times ``t``)."""
+    """Fit ``spec``'s free parameters to the measured ``data`` (channel -> samples at times ``t``);
+    ``progress(done, total, what)`` is told after each start."""
     t0 = time.perf_counter()
-    tell = progress or (lambda msg: None)
+    tell = progress or silent
     names = tuple(data)
     given = spec.sigma()
     estimated = tuple(c for c in names if c not in given)
@@ -232,7 +236,7 @@ def fit_channels(cfg: Config, spec: FitSpec, t: np.ndarray, data: dict[str, np.n
         if change < 1e-3:
             break
         s, cost, status, used = _search(obj, best)
-        tell(f"refit with estimated noise: {status}")
+        tell(1, 1, f"refit with the estimated noise: {status}")
         if status != "converged":
             out.reason = f"the refit with the estimated noise failed: {status}"
             out.seconds, out.evaluations = time.perf_counter() - t0, obj.count
@@ -244,6 +248,10 @@ def fit_channels(cfg: Config, spec: FitSpec, t: np.ndarray, data: dict[str, np.n
     out.jacobian = weighted_jacobian(ev, names, sigma)
     out.seconds, out.evaluations = time.perf_counter() - t0, obj.count
     return out
+
+
+def silent(done: int, total: int, what: str = "") -> None:
+    """No progress shown (``progress(done, total, what)`` is the toolkit's progress signature)."""
 
 
 def _provisional(y: np.ndarray) -> float:
