@@ -41,10 +41,10 @@ INVOLVED = 0.2
 #: noise re-estimations (each a warm-started refit) at most
 NOISE_ROUNDS = 4
 MAX_EVALUATIONS = 60  #: per start
-#: the search stops when chi^2 changes by less than this fraction (chi^2 ~ n, so ~1e-5 in chi^2 at
+#: the search stops when chi^2 changes by less than this fraction (chi^2 ~ n, so ~1e-3 in chi^2 at
 #: 1 kHz: a change of 1 is what is significant) or the scaled step is below XTOL (a parameter's
 #: standard error is ~1e-3 of its range at such data)
-FTOL, XTOL = 1e-8, 1e-6
+FTOL, XTOL = 1e-6, 1e-5
 
 
 class FitFailed(RuntimeError):

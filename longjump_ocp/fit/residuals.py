@@ -31,6 +31,7 @@ import numpy as np
 
 from ..config import PARAM_KEYS, Config
 from ..model import ModelStructure, build_model
+from ..console import quietly
 from ..simulate import simulate
 
 FORCES = ("Fx", "Fy")
@@ -84,31 +85,51 @@ def _parts(structure: ModelStructure, keys: tuple[str, ...]):
     return model, TH, P0, P, x0, z0, channels, rates
 
 
-@lru_cache(maxsize=4)
+def _forward(y, theta, k: int):
+    """d y / d theta by forward directional derivatives, one per parameter. Forward mode on purpose:
+    CasADi may pick adjoints for a Jacobian this shape, and IDAS's backward problem fails on the stiff
+    start of the contact (corrector failures at h ~ 1e-10)."""
+    return ca.jtimes(y, theta, ca.DM.eye(k))
+
+
+@lru_cache(maxsize=8)
 def _grid_function(structure: ModelStructure, keys: tuple[str, ...], grid: tuple[float, ...],
                    ending: int, derivatives: bool = True) -> ca.Function:
-    """(theta, p0) -> (channels at the grid [4 x n], d/dtheta [4n x k], state at the last grid point,
-    its d/dtheta, its rate, event g at the last point, dg/dtheta, dg/dt there, channels at
-    touch-down, their d/dtheta); without ``derivatives`` only the channels (one plain integration:
-    the search's trial points need no Jacobian)."""
+    """(theta, p0, T) -> (channels at the grid [4 x n], d/dtheta [4n x k], take-off state x(T), its
+    d/dtheta at fixed T, its rate x'(T), event g at T, dg/dtheta at fixed T, dg/dt there, channels
+    at touch-down, their d/dtheta); without ``derivatives`` only the channels, x(T) and those at
+    touch-down (one plain integration: the search's trial points need no Jacobian).
+
+    ``grid`` holds the sample times inside the contact, so the function depends only on how many
+    samples the contact spans (it is built again only when T crosses a sample); the stretch from
+    the last sample to T is a time-scaled integration whose duration T - t_n is an input."""
     model, TH, P0, P, x0, z0, channels, rates = _parts(structure, keys)
+    T = ca.MX.sym("T")
     opts = {"abstol": ATOL, "reltol": RTOL, "suppress_algebraic": True, "calc_ic": True,
             "max_num_steps": 100000}
     integ = ca.integrator("fit_grid", "idas", model.dae_dict(), 0.0, list(grid), opts)
     out = integ(x0=x0, z0=z0, p=P)
     X, Z = out["xf"], out["zf"]
+    tail = ca.integrator("fit_tail", "idas", model.dae_dict(time_scaled=True), 0.0, 1.0, opts)
+    end = tail(x0=X[:, -1], z0=Z[:, -1], p=ca.vertcat(P, T - grid[-1]))
+    xe, ze = end["xf"], end["zf"]
     n = len(grid)
     Y = channels.map(n)(X, Z, ca.repmat(P, 1, n))
-    xe, ze = X[:, -1], Z[:, -1]
+    y0 = channels(x0, z0, P)
+    if not derivatives:
+        return ca.Function("fit_grid_values", [TH, P0, T], [Y, xe, y0])
     ge = model.events(xe, ze, P)[ending]
     ge_dot = rates(xe, ze, P)[ending]
     xdot = model.dae_function(xe, ze, P)[0]
     Yv = ca.vec(Y.T)  # channel-major: all samples of Fx, then Fy, x, y
-    y0 = channels(x0, z0, P)
-    if not derivatives:
-        return ca.Function("fit_grid_values", [TH, P0], [Y, xe, y0])
-    return ca.Function("fit_grid", [TH, P0], [Y, ca.jacobian(Yv, TH), xe, ca.jacobian(xe, TH), xdot,
-                                              ge, ca.jacobian(ge, TH), ge_dot, y0, ca.jacobian(y0, TH)])
+    k = len(keys)
+    # one forward sweep for every output: separate Jacobians would integrate the sensitivities again
+    # for each of them
+    allv = ca.vertcat(Yv, xe, ge, y0)
+    D = _forward(allv, TH, k)
+    a, b, c = Yv.shape[0], Yv.shape[0] + xe.shape[0], Yv.shape[0] + xe.shape[0] + 1
+    return ca.Function("fit_grid", [TH, P0, T], [Y, D[:a, :], xe, D[a:b, :], xdot, ge, D[b:c, :], ge_dot,
+                                                 y0, D[c:, :]])
 
 
 class Channels:
@@ -122,18 +143,24 @@ class Channels:
         self.model = build_model(self.structure)
         self.p0 = np.asarray(cfg.vector(), dtype=float)
         self._sim = replace(cfg.simulation, output_step=max(cfg.simulation.output_step, EVENT_OUTPUT_STEP))
+        self._last_takeoff = None
 
     def config(self, theta) -> Config:
         """``cfg`` with the fitted keys at ``theta`` (validated: a value outside a key's range raises)."""
         return self.cfg.replace(**{k: float(v) for k, v in zip(self.keys, theta, strict=True)})
 
     def takeoff(self, theta) -> tuple[float, str]:
-        """(T, ending) of the jump at ``theta``; :class:`NoTakeoff` if it does not take off."""
+        """(T, ending) of the jump at ``theta``; :class:`NoTakeoff` if it does not take off. The last
+        answer is kept: a search asks for the residuals at a point, then for its Jacobian."""
+        key = np.asarray(theta, dtype=float).tobytes()
+        if self._last_takeoff is not None and self._last_takeoff[0] == key:
+            return self._last_takeoff[1]
         cfg = self.config(theta)
         res = simulate(replace(cfg, simulation=self._sim))
         if not res.ok:
             raise NoTakeoff(f"the model does not take off at {self.describe(theta)}: {res.reason}")
-        return float(res.summary["contact_time"]), str(res.ending)
+        self._last_takeoff = (key, (float(res.summary["contact_time"]), str(res.ending)))
+        return self._last_takeoff[1]
 
     def describe(self, theta) -> str:
         return ", ".join(f"{k} = {v:.6g}" for k, v in zip(self.keys, theta, strict=True))
@@ -144,17 +171,17 @@ class Channels:
         T, ending = self.takeoff(theta)
         inside = self.t < T - 1e-9  # strictly before T: the grid ends at T itself
         n = int(inside.sum())
-        grid = tuple(float(v) for v in self.t[inside]) + (T,)
-        if grid[0] <= 0.0:  # a sample at touch-down: the integrator's first output must be later
-            grid = grid[1:]
+        grid = tuple(float(v) for v in self.t[inside] if v > 0.0)  # t = 0 is the touch-down state
+        if not grid:
+            raise NoTakeoff(f"no sample inside the model's contact (T = {T:.6g} s) at {self.describe(theta)}")
         which = self.model.event_names.index(ending)
         if not jacobian:
             return self._values(theta, T, ending, n, grid, which)
-        Y, J, xe, dxe, xdot, ge, dge, gdot, y0, j0 = (np.asarray(a) for a in _grid_function(
-            self.structure, self.keys, grid, which)(theta, self.p0))
+        Y, J, xe, dxe, xdot, ge, dge, gdot, y0, j0 = (np.asarray(a) for a in quietly(_grid_function(
+            self.structure, self.keys, grid, which), theta, self.p0, T))
         k = len(self.keys)
         J = J.reshape(4, len(grid), k)  # channel-major rows
-        if len(grid) == n:  # the touch-down sample was dropped: put it back from x0
+        if len(grid) < n:  # the touch-down sample was dropped: put it back from x0
             Y, J = np.hstack([y0, Y]), np.concatenate([j0[:, None, :], J], axis=1)
         dT = -dge.ravel() / float(gdot.ravel()[0])
         xe = xe.ravel()
@@ -178,9 +205,9 @@ class Channels:
                           contact_time=T, dT=dT, ending=ending, in_contact=n)
 
     def _values(self, theta, T, ending, n, grid, which) -> Evaluation:
-        Y, xe, y0 = (np.asarray(a) for a in _grid_function(
-            self.structure, self.keys, grid, which, False)(theta, self.p0))
-        if len(grid) == n:
+        Y, xe, y0 = (np.asarray(a) for a in quietly(_grid_function(
+            self.structure, self.keys, grid, which, False), theta, self.p0, T))
+        if len(grid) < n:
             Y = np.hstack([y0, Y])
         xe = xe.ravel()
         after = self.t[n:] - T
