@@ -30,8 +30,8 @@ import casadi as ca
 import numpy as np
 
 from ..config import PARAM_KEYS, Config
-from ..model import ModelStructure, build_model
 from ..console import quietly
+from ..model import ModelStructure, build_model
 from ..simulate import simulate
 
 FORCES = ("Fx", "Fy")
