@@ -337,26 +337,29 @@ def _statements(spec, theta, s, V, singular, at_bound) -> list[str]:
         if not (singular[j] or 1.0 / s[j] > limit):
             continue
         v = V[:, j]
-        inv = [i for i in np.argsort(-np.abs(v)) if abs(v[i]) >= INVOLVED]
+        inv = sorted(i for i in range(len(keys)) if abs(v[i]) >= INVOLVED)  # in the section's order
         names = [keys[i] for i in inv]
-        how = ("structurally: they enter the model only together" if singular[j] else
-               f"a change along this combination by ±{100 * min(1.0 / s[j], 9.99):.0f} % (one standard "
-               f"error) stays within the noise")
+        size = "" if singular[j] else (f"±{100 / s[j]:.0f} %" if 1.0 / s[j] < 10 else "more than ±1000 %")
         if len(inv) == 1:
+            how = ("exactly: no channel changes with it" if singular[j] else
+                   f"a change of {size} (one standard error) stays within the noise")
             out.append(f"{names[0]} ({symbol(names[0])}) is not determined by these data ({how}); "
                        f"fix it (fit.fix: [{names[0]}]) or add data that it changes")
             continue
-        # the data determine the combinations orthogonal to v; for two parameters that is one
-        # product of powers
+        listed = " and ".join(f"{symbol(n)} ({n})" for n in names) if len(inv) == 2 else \
+            ", ".join(f"{symbol(n)} ({n})" for n in names)
         if len(inv) == 2:
+            # the data determine the combination orthogonal to v: one product of powers
             a, b = inv
             comb = _combination(names, np.array([-v[b], v[a]]))
-            text = (f"{' and '.join(f'{symbol(n)} ({n})' for n in names)} enter these data only "
-                    f"through {comb}")
+            how = (f"exactly: no channel changes while {comb} is held" if singular[j] else
+                   f"with {comb} held, a change of {size} (one standard error) stays within the noise")
+            text = f"{listed} enter these data only through {comb}"
         else:
-            text = (f"{', '.join(f'{symbol(n)} ({n})' for n in names)} cannot be separated by these "
-                    f"data: changing ln θ along ({', '.join(f'{v[i]:+.2f}' for i in inv)}) leaves "
-                    "them unchanged")
+            direction = ", ".join(f"{v[i]:+.2f}" for i in inv)
+            how = ("exactly: no channel changes along it" if singular[j] else
+                   f"a change of {size} along it (one standard error) stays within the noise")
+            text = f"{listed} cannot be separated by these data along the direction ({direction}) of ln θ"
         out.append(f"{text} ({how}); fix one of them (fit.fix: [{names[-1]}]) or add data that "
                    "separate them")
     for i in np.flatnonzero(at_bound):
