@@ -84,6 +84,7 @@ class FitResult:
                    "parameters": list(self.fit.keys),
                    "fixed": {p.key: p.guess for p in self.spec.parameters if p.key in self.spec.fix},
                    "starts": [vars(st) for st in self.fit.starts],
+                   "minima": [{"estimate": e, "chi2": c} for e, c in self.fit.minima],
                    "evaluations": self.fit.evaluations, "seconds": self.fit.seconds}
         if not self.ok:
             return s
@@ -103,7 +104,7 @@ class FitResult:
                             for i, k in enumerate(keys)},
             "identifiable": {k: bool(u.identifiable[i]) for i, k in enumerate(keys)},
             "at_bound": {k: bool(u.at_bound[i]) for i, k in enumerate(keys)},
-            "identifiability": {"statements": u.statements,
+            "identifiability": {"statements": [*u.statements, *_minima_statement(self.fit)],
                                 "singular_values": [float(x) for x in u.singular_values],
                                 "directions": [[float(x) for x in u.directions[:, j]]
                                                for j in range(len(keys))],
@@ -122,6 +123,16 @@ class FitResult:
         if self.bootstrap is not None:
             s["bootstrap"] = self.bootstrap
         return s
+
+
+def _minima_statement(fit: Fit) -> list[str]:
+    if len(fit.minima) < 2:
+        return []
+    (_, best), others = fit.minima[0], fit.minima[1:]
+    return [f"the starts ended at {len(fit.minima)} distinct minima; the best (chi^2 {best:.6g}) is the "
+            f"estimate, the others are worse by chi^2 "
+            + ", ".join(f"{c - best:.4g}" for _, c in others)
+            + " (a difference below ~4 means the data hardly prefer the best)"]
 
 
 def _num(x) -> float | None:

@@ -93,6 +93,8 @@ class Fit:
     estimated_noise: tuple[str, ...] = ()
     jacobian: np.ndarray | None = None  #: weighted, d r / d theta (config units)
     starts: list[Start] = field(default_factory=list)
+    #: the distinct minima the converged starts ended at, best first: (estimate by key, chi^2)
+    minima: list[tuple[dict, float]] = field(default_factory=list)
     seconds: float = 0.0
     evaluations: int = 0
 
@@ -217,7 +219,7 @@ def fit_channels(cfg: Config, spec: FitSpec, t: np.ndarray, data: dict[str, np.n
     channels = Channels(base, spec.keys, t)
     obj = _Objective(channels, spec, data, names, sigma)
     records, best = _round(obj, spec, _starts(spec, obj), tell)
-    out = Fit(ok=False, reason="", keys=spec.keys, starts=records)
+    out = Fit(ok=False, reason="", keys=spec.keys, starts=records, minima=_minima(records, obj))
     if best is None:
         out.reason = "no start converged: " + "; ".join(sorted({r.status for r in records}))
         out.seconds, out.evaluations = time.perf_counter() - t0, obj.count
@@ -248,6 +250,16 @@ def fit_channels(cfg: Config, spec: FitSpec, t: np.ndarray, data: dict[str, np.n
     out.jacobian = weighted_jacobian(ev, names, sigma)
     out.seconds, out.evaluations = time.perf_counter() - t0, obj.count
     return out
+
+
+def _minima(records: list[Start], obj: _Objective) -> list[tuple[dict, float]]:
+    """The distinct end points of the converged starts (same minimum: :func:`_same`), best first."""
+    found: list[tuple[np.ndarray, dict, float]] = []
+    for r in sorted((r for r in records if r.status == "converged"), key=lambda r: r.cost):
+        s = obj.scaled(list(r.estimate.values()))
+        if not any(_same(s, f[0]) for f in found):
+            found.append((s, r.estimate, r.cost))
+    return [(e, c) for _, e, c in found]
 
 
 def silent(done: int, total: int, what: str = "") -> None:

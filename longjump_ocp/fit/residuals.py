@@ -94,7 +94,7 @@ def _forward(y, theta, k: int):
 
 @lru_cache(maxsize=8)
 def _grid_function(structure: ModelStructure, keys: tuple[str, ...], grid: tuple[float, ...],
-                   ending: int, derivatives: bool = True) -> ca.Function:
+                   ending: int, derivatives: bool = True, tightened: int = 0) -> ca.Function:
     """(theta, p0, T) -> (channels at the grid [4 x n], d/dtheta [4n x k], take-off state x(T), its
     d/dtheta at fixed T, its rate x'(T), event g at T, dg/dtheta at fixed T, dg/dt there, channels
     at touch-down, their d/dtheta); without ``derivatives`` only the channels, x(T) and those at
@@ -105,7 +105,8 @@ def _grid_function(structure: ModelStructure, keys: tuple[str, ...], grid: tuple
     the last sample to T is a time-scaled integration whose duration T - t_n is an input."""
     model, TH, P0, P, x0, z0, channels, rates = _parts(structure, keys)
     T = ca.MX.sym("T")
-    opts = {"abstol": ATOL, "reltol": RTOL, "suppress_algebraic": True, "calc_ic": True,
+    opts = {"abstol": ATOL / 10 ** tightened, "reltol": RTOL / 10 ** tightened, "suppress_algebraic": True,
+            "calc_ic": True,
             "max_num_steps": 100000}
     integ = ca.integrator("fit_grid", "idas", model.dae_dict(), 0.0, list(grid), opts)
     out = integ(x0=x0, z0=z0, p=P)
@@ -177,8 +178,7 @@ class Channels:
         which = self.model.event_names.index(ending)
         if not jacobian:
             return self._values(theta, T, ending, n, grid, which)
-        Y, J, xe, dxe, xdot, ge, dge, gdot, y0, j0 = (np.asarray(a) for a in quietly(_grid_function(
-            self.structure, self.keys, grid, which), theta, self.p0, T))
+        Y, J, xe, dxe, xdot, ge, dge, gdot, y0, j0 = self._call(grid, which, True, theta, T)
         k = len(self.keys)
         J = J.reshape(4, len(grid), k)  # channel-major rows
         if len(grid) < n:  # the touch-down sample was dropped: put it back from x0
@@ -205,8 +205,7 @@ class Channels:
                           contact_time=T, dT=dT, ending=ending, in_contact=n)
 
     def _values(self, theta, T, ending, n, grid, which) -> Evaluation:
-        Y, xe, y0 = (np.asarray(a) for a in quietly(_grid_function(
-            self.structure, self.keys, grid, which, False), theta, self.p0, T))
+        Y, xe, y0 = self._call(grid, which, False, theta, T)
         if len(grid) < n:
             Y = np.hstack([y0, Y])
         xe = xe.ravel()
@@ -218,3 +217,16 @@ class Channels:
                   for c, name in enumerate(("Fx", "Fy", "x", "y"))}
         return Evaluation(theta=theta, values=values, jacobian=None, contact_time=T, dT=None,
                           ending=ending, in_contact=n)
+
+    def _call(self, grid, which, derivatives, theta, T) -> list[np.ndarray]:
+        """The grid function's outputs; IDAS's corrector can fail at isolated parameter values (seen:
+        with 4 sensitivities, at t = 90 ms): ten and a hundred times tighter tolerances take other
+        steps. A failure at all three raises (the search then treats the point as failed)."""
+        for tightened in range(3):
+            f = _grid_function(self.structure, self.keys, grid, which, derivatives, tightened)
+            try:
+                return [np.asarray(a) for a in quietly(f, theta, self.p0, T)]
+            except RuntimeError:
+                if tightened == 2:
+                    raise
+        raise AssertionError("unreachable")

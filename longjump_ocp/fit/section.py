@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import shipped
 from ..config import (
     Bounds,
     Config,
@@ -189,6 +190,7 @@ def parse_optimum(raw: dict, cfg: Config, spec: FitSpec) -> Problem:
 def load_fit(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, FitSpec, Problem]:
     """Read a fit config: the model config (with ``--set``), its ``fit`` section and the problem of the
     athlete's optimum."""
+    path = shipped.resolve(path)  # a shipped config by name: its data lie beside it
     cfg, section = load_with_section(path, SECTION, overrides)
     spec = parse_fit(section, cfg, Path(path).resolve().parent)
     return cfg, spec, parse_optimum(read_config_file(path), cfg, spec)
