@@ -21,6 +21,7 @@ import numpy as np
 from longjump_ocp.config import load_config
 from longjump_ocp.fit import estimate, synthesize
 from longjump_ocp.fit.athlete import fit_athlete
+from longjump_ocp.fit.residuals import Channels
 from longjump_ocp.fit.section import parse_fit, parse_optimum
 
 TRUTH = {"muscle.max_stress": 2.6e5, "muscle.area_ratio": 140.0, "muscle.max_strain_rate": 12.0,
@@ -42,8 +43,6 @@ def case(k: int):
 def fd_fit(cfg, spec, data) -> tuple[float, int]:
     """The same search with a forward-difference Jacobian: (seconds, model evaluations)."""
     from scipy import optimize
-
-    from longjump_ocp.fit.residuals import Channels
 
     names = ("Fx", "Fy")
     sigma = {c: estimate._provisional(data.channels[c]) for c in names}
@@ -79,7 +78,24 @@ def main() -> None:
               f"with error bars {total:.2f} s; largest |estimate - truth| / standard error {z:.2f}")
         print(f"  one start: exact Jacobian {t_one:.2f} s ({single.evaluations} evaluations), "
               f"forward differences {t_fd:.2f} s ({n_fd} evaluations): {t_fd / t_one:.2f}x")
-    print(f"evaluation at {np.mean([len(data.t)]):.0f} samples: see the evaluations above")
+    ch = Channels(cfg, spec.keys, data.t)
+    theta = np.array([TRUTH[k] for k in spec.keys])
+    ch.evaluate(theta)
+    reps = 10
+    t0 = time.perf_counter()
+    for i in range(reps):  # a new theta each time: no cached take-off
+        ch.evaluate(theta * (1 + 1e-6 * (i + 1)), jacobian=False)
+    t_val = (time.perf_counter() - t0) / reps
+    t0 = time.perf_counter()
+    for i in range(reps):
+        ch.takeoff(theta * (1 + 1e-6 * (i + 1) + 1e-9))
+    t_sim = (time.perf_counter() - t0) / reps
+    t0 = time.perf_counter()
+    for i in range(reps):
+        ch.evaluate(theta * (1 + 1e-6 * (i + 1) + 2e-9))
+    t_jac = (time.perf_counter() - t0) / reps
+    print(f"one evaluation at {len(data.t)} samples, 4 parameters: channels {1e3 * t_val:.1f} ms (of which "
+          f"the take-off simulation {1e3 * t_sim:.1f} ms), with the exact Jacobian {1e3 * t_jac:.1f} ms")
 
 
 if __name__ == "__main__":
