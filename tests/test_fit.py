@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from longjump_ocp import cli
 from longjump_ocp.config import ConfigError, load_config
@@ -212,3 +214,19 @@ def test_the_optimum_error_bars_agree_with_a_parametric_bootstrap():
              "distance": s["optimum"]["std_error"]["distance"]}
     for k, se in pairs.items():
         assert 0.5 <= boot["std"][k] / se <= 2.0, (k, boot["std"][k], se)
+
+
+@settings(max_examples=5, deadline=None, derandomize=True)
+@given(stress=st.floats(1.5e5, 5.0e5), ratio=st.floats(40.0, 250.0), alpha=st.floats(55.0, 70.0))
+def test_noise_free_data_give_back_the_parameters_they_were_made_from(stress, ratio, alpha):
+    """Over the muscle range the paper studies and a span of angles of attack: with no noise the
+    fit from the default start returns the truth (to the integration's accuracy), whatever ending
+    the jump has."""
+    cfg = BASE.replace(**{"touchdown.angle_of_attack": alpha})
+    truth = {"muscle.max_stress": stress, "muscle.area_ratio": ratio}
+    data = synthesize(cfg.replace(**truth), noise=0.0, channels=("Fx", "Fy"))
+    spec = spec_of(tuple(truth), starts=1, noise={"Fx": 1.0, "Fy": 1.0})
+    f = estimate.fit_channels(cfg, spec, data.t, {c: data.channels[c] for c in ("Fx", "Fy")})
+    assert f.ok, f.reason
+    for i, k in enumerate(spec.keys):
+        assert f.theta[i] == pytest.approx(truth[k], rel=1e-3), (k, f.evaluation.ending)
