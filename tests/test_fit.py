@@ -230,3 +230,21 @@ def test_noise_free_data_give_back_the_parameters_they_were_made_from(stress, ra
     assert f.ok, f.reason
     for i, k in enumerate(spec.keys):
         assert f.theta[i] == pytest.approx(truth[k], rel=1e-3), (k, f.evaluation.ending)
+
+
+def test_the_fit_command_refuses_bad_data_in_one_line_before_computing(tmp_path, capsys):
+    """Forces written in kN: the plausibility check against body weight names the file and the
+    likely cause; exit 2, nothing fitted, no folder written."""
+    text = (SHIPPED / "athlete.csv").read_text(encoding="utf-8").splitlines()
+    rows = [line for line in text if not line.startswith("#")]
+    head, body = rows[0], rows[1:]
+    kn = [",".join([f[0], *(f"{float(v) / 1000:.6f}" for v in f[1:3]), *f[3:]])
+          for f in (r.split(",") for r in body)]
+    (tmp_path / "kn.csv").write_text("\n".join([head, *kn]) + "\n", encoding="utf-8")
+    cfg = (SHIPPED / "athlete.yaml").read_text(encoding="utf-8").replace("data: athlete.csv", "data: kn.csv")
+    (tmp_path / "kn.yaml").write_text(cfg, encoding="utf-8")
+    code = cli.main(["fit", str(tmp_path / "kn.yaml"), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip()
+    assert code == cli.EXIT_BAD_INPUT and "\n" not in err, err
+    assert "kn.csv" in err and "kN" in err
+    assert not (tmp_path / "out").exists()
