@@ -180,3 +180,39 @@ def test_the_help_says_what_synth_does(capsys):
         main(["synth", "--help"])
     text = capsys.readouterr().out
     assert "usage: longjump-ocp synth" in text and "--position-noise" in text and "synthetic" in text
+
+
+def test_the_docs_and_the_help_state_the_defaults_and_limits_the_code_has(capsys):
+    """The `synth` section of docs/commands.md and `synth --help` state numbers: each is the code's."""
+    import inspect
+    import re
+
+    from longjump_ocp.fit import data, synthetic
+
+    page = (ROOT / "docs" / "commands.md").read_text()
+    section = page[page.index("## Synthetic take-off data: `synth`"):page.index("## Python API")]
+    with pytest.raises(SystemExit):
+        main(["synth", "--help"])
+    helptext = " ".join(capsys.readouterr().out.split("options:")[1].split())
+    for name, p in inspect.signature(synthesize).parameters.items():
+        if p.default is inspect.Parameter.empty:
+            continue
+        value = ",".join(p.default) if isinstance(p.default, tuple) else f"{p.default:g}"
+        flag = "--" + name.replace("_", "-")
+        assert f"`{flag} {value}`" in section, flag
+        said = re.search(re.escape(flag) + r" \S+ [^()]*\(default: ([^)]+)\)", helptext)
+        assert said and said.group(1) == value, (flag, said and said.group(1))
+    stated = {f"fewer than {data.MIN_CONTACT_SAMPLES} samples", f"{data.END_FRACTION:.0%}".replace("%", " %"),
+              f"{data.NOISE_MULTIPLE:g} times the force noise", f"more than {data.MAX_SAMPLES} samples",
+              f"{data.MAX_BYTES / 2**20:g} MB", "{:g}–{:g} body weights".format(*data.PLAUSIBLE_PEAK),
+              f"rounded to {10.0 ** -synthetic.DECIMALS['Fx'] * 1e3:g} mN and "
+              f"{10.0 ** -synthetic.DECIMALS['x'] * 1e6:g} µm", "exit code 3"}
+    flat = " ".join(section.split())
+    for text in stated:
+        assert text in flat, text
+    truth = lj.load_config(TRUTH)
+    td = truth.touchdown
+    for text in (f"body mass {truth.body.mass:g} kg", f"σ_max = {truth.muscle.max_stress:.1e}",
+                 f"R_A = {truth.muscle.area_ratio:g}", f"{td.speed:g} m/s", f"−{-td.vertical_speed:g} m/s",
+                 f"α0 = {td.angle_of_attack:g}°", f"φ0 = {td.knee_angle:g}°"):
+        assert text.replace("e+0", "e") in flat, text
