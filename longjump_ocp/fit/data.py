@@ -40,7 +40,8 @@ from ..config import ConfigError
 
 #: The data channels a file may have besides ``t``, and their units.
 CHANNELS = ("Fx", "Fy", "x", "y")
-UNITS = {"t": "s", "Fx": "N", "Fy": "N", "x": "m", "y": "m"}
+UNITS = {"Fx": "N", "Fy": "N", "x": "m", "y": "m"}
+_UNIT = {"t": "s", **UNITS}  # every column's unit
 REQUIRED = ("t", "Fx", "Fy")
 #: Largest file read [bytes] and most samples: bounds on memory, far above any take-off
 #: (a 0.3 s contact at 10 kHz is 3,000 samples).
@@ -248,7 +249,7 @@ def _header(fields: list[str], where: str, line: int) -> list[str]:
     for name in REQUIRED:
         if name not in seen:
             raise DataError(f"{where}: line {line}: no column {name!r}; required: {', '.join(REQUIRED)} "
-                            f"[{', '.join(UNITS[n] for n in REQUIRED)}], optional: x, y [m]")
+                            f"[{', '.join(_UNIT[n] for n in REQUIRED)}], optional: x, y [m]")
     return names
 
 
@@ -303,7 +304,7 @@ def read_measured(path: str | Path, body_weight: float | None = None, *, check: 
                 v = float(text_value)
             except ValueError:
                 raise DataError(f"{where}: line {line}, column {name}: {_clip(repr(text_value.strip()), 40)} "
-                                f"is not a number; expected {name} in {UNITS[name]}") from None
+                                f"is not a number; expected {name} in {_UNIT[name]}") from None
             if not math.isfinite(v):
                 raise DataError(f"{where}: line {line}, column {name}: {text_value.strip()}; every sample "
                                 f"must be a finite number (a gap in the recording: remove the row)")

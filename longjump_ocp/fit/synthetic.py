@@ -41,20 +41,24 @@ class NoTakeoff(ValueError):
     """The jump of the config does not take off, so there are no take-off data to make. One line."""
 
 
+def _flat(cfg: Config) -> dict:
+    """Every config key (``model``, ``section.key``) and its value."""
+    out = {}
+    for name, values in cfg.to_dict().items():
+        if isinstance(values, dict):
+            out.update({f"{name}.{k}": v for k, v in values.items()})
+        else:
+            out[name] = values
+    return out
+
+
 def _changed_keys(cfg: Config) -> list[str]:
     """``key=value`` for every config key (model and settings) that differs from the defaults, except
     ``simulation.output_step`` (set from the rate)."""
-    default, out = Config(), []
-    if cfg.model != default.model:
-        out.append(f"model={cfg.model}")
-    for section, values in cfg.to_dict().items():
-        if not isinstance(values, dict):
-            continue
-        for name, value in values.items():
-            key = f"{section}.{name}"
-            if key != "simulation.output_step" and value != default.get(key):
-                out.append(f"{key}={value:.10g}" if isinstance(value, float) else f"{key}={value}")
-    return out
+    default = _flat(Config())
+    return [f"{key}={value:.10g}" if isinstance(value, float) else f"{key}={value}"
+            for key, value in _flat(cfg).items()
+            if key != "simulation.output_step" and value != default.get(key)]
 
 
 def _check_arguments(rate, noise, position_noise, channels, after, seed) -> tuple[str, ...]:
