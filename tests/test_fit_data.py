@@ -166,6 +166,15 @@ def test_forces_in_the_wrong_unit_are_refused_against_body_weight(scale, cause, 
     read_measured(path)  # without the body weight the unit cannot be judged
 
 
+def test_a_last_sample_still_loaded_is_refused_even_after_a_dip(tmp_path):
+    """The force returns to zero, then rises again until the data end (a second contact cut off)."""
+    t, ch = half_sine(end=0.2)
+    late = t > 0.18
+    path = tmp_path / "second.csv"
+    path.write_text(csv_text(t, {k: np.where(late, 0.5 * v.max(), v) for k, v in ch.items()}))
+    one_line(path, "the data end before take-off: the last sample (t = 0.2 s) still has a resultant force")
+
+
 def test_all_zero_force_is_no_take_off(tmp_path):
     path = tmp_path / "zero.csv"
     path.write_text("t,Fx,Fy\n" + "".join(f"{k / 1000!r},0.0,0.0\n" for k in range(50)))

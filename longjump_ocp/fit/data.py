@@ -159,14 +159,14 @@ class Measured:
 
     def contact_end_index(self) -> int:
         """Index of the sample where the measured contact ends (see :meth:`contact_end`); a
-        :class:`DataError` if the data end before it."""
+        :class:`DataError` if the data end before it (the last sample is not below the threshold)."""
         r = self.resultant
         peak = int(np.argmax(r))
         below = np.flatnonzero(r[peak:] < self.threshold)
         if r[peak] <= 0:
             raise DataError(f"{_where(self.path)}: columns Fx, Fy: the force is zero at every sample; "
                             f"expected a take-off (a contact that loads and unloads the leg)")
-        if len(below) == 0:
+        if len(below) == 0 or r[-1] >= self.threshold:
             raise DataError(f"{_where(self.path)}: the data end before take-off: the last sample (t = "
                             f"{self.t[-1]:g} s) still has a resultant force of {r[-1]:.4g} N, above the "
                             f"{self.threshold:.4g} N where the contact counts as ended; expected samples "
