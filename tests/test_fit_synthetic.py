@@ -180,6 +180,9 @@ def test_the_help_says_what_synth_does(capsys):
         main(["synth", "--help"])
     text = capsys.readouterr().out
     assert "usage: longjump-ocp synth" in text and "--position-noise" in text and "synthetic" in text
+    from test_self_contained import OUTSIDE
+
+    assert not OUTSIDE.search(text)  # (as every other command's help: nothing outside the repository)
 
 
 def test_the_docs_and_the_help_state_the_defaults_and_limits_the_code_has(capsys):
