@@ -123,6 +123,21 @@ class FitResult:
             s["bootstrap"] = self.bootstrap
         return s
 
+    def save(self, folder: str | Path) -> Path:
+        """Write the fit's result folder atomically (see :mod:`.folder`): the summary, the channels,
+        the data, the config that re-runs the fit, the report and its figures."""
+        from .folder import save
+
+        return save(self, folder)
+
+    @classmethod
+    def load(cls, folder: str | Path):
+        """A fit's folder read back, verified against its manifest: a :class:`.folder.LoadedFit`
+        (sealed like a failed FitResult when the fit failed). Raises ResultFolderError."""
+        from .folder import load
+
+        return load(folder)
+
 
 def _num(x) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
