@@ -95,6 +95,18 @@ class LoadedFit:
         f = self.fitted()
         return {c: f[c] - self.measured.channels[c] for c in self.names}
 
+    def figures(self) -> dict:
+        """The report's figures as matplotlib Figures, {file name: Figure} (see :mod:`.report`)."""
+        from . import report
+
+        return report.figures(self)
+
+    def report(self) -> str:
+        """The text of report.md (markdown)."""
+        from . import report
+
+        return report.markdown(self.summary, report.figure_names(self))
+
     def save(self, folder: str | Path) -> Path:
         """Write this fit's folder (see the module docstring) atomically; returns its path."""
         return save(self, folder)

@@ -154,16 +154,24 @@ def optimum_figure(summary: dict):
     return fig
 
 
+def figure_names(rec) -> tuple[str, ...]:
+    """The figures ``rec`` (a LoadedFit record) has: channels.png always; correlation.png for a
+    converged fit; optimum.png when its optimum converged too."""
+    names = ["channels.png"]
+    if rec.ok:
+        names.append("correlation.png")
+        if (rec.summary.get("optimum") or {}).get("status") == "converged":
+            names.append("optimum.png")
+    return tuple(names)
+
+
 def figures(rec) -> dict:
     """The figures of ``rec`` (a LoadedFit record): {file name: Figure}."""
     s = rec.summary
-    fitted = rec.fitted_channels if rec.ok else None
-    out = {"channels.png": channels_figure(rec.t, rec.measured.channels, fitted, rec.names, s)}
-    if rec.ok:
-        out["correlation.png"] = correlation_figure(s)
-        if s.get("optimum", {}).get("status") == "converged":
-            out["optimum.png"] = optimum_figure(s)
-    return out
+    draw = {"channels.png": lambda: channels_figure(rec.t, rec.measured.channels,
+                                                    rec.fitted_channels if rec.ok else None, rec.names, s),
+            "correlation.png": lambda: correlation_figure(s), "optimum.png": lambda: optimum_figure(s)}
+    return {name: draw[name]() for name in figure_names(rec)}
 
 
 # --------------------------------------------------------------------------- markdown
@@ -279,5 +287,5 @@ def write(rec, folder: str | Path) -> list[Path]:
     return [*paths, folder / "report.md"]
 
 
-__all__ = ["FIGURES", "channels_figure", "correlation_figure", "figures", "markdown", "optimum_figure",
-           "write"]
+__all__ = ["FIGURES", "channels_figure", "correlation_figure", "figure_names", "figures", "markdown",
+           "optimum_figure", "write"]
