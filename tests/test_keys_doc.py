@@ -13,6 +13,7 @@ import longjump_ocp  # noqa: F401 - registers every task section
 from longjump_ocp import sensitivity_report, studies
 from longjump_ocp.cli import keys_markdown, main
 from longjump_ocp.config import ALL_KEYS, ConfigError, Entry, key_reference, task_sections
+from longjump_ocp.fit import section as fit_section
 from longjump_ocp.ocp import problem as ocp_problem
 from longjump_ocp.ocp import scenarios as ocp_scenarios
 from longjump_ocp.ocp import settings as ocp_settings
@@ -29,6 +30,7 @@ ACCEPTED = {
     "fig7": ("variants",),
     "replicate": ("alpha_step",),
     "scenarios": ocp_scenarios.SCENARIO_ENTRIES,
+    "fit": ("data", "parameters", "channels", "noise", "fix", *fit_section.ENTRIES),
 }
 
 
