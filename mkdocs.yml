@@ -21,6 +21,7 @@ nav:
   - "Optimisation: where the time goes": optimisation.md
   - Collocation against grid search: peers.md
   - One design across speeds: design_across_speeds.md
+  - Fitting an athlete: fitting.md
   - Architecture: architecture.md
   - API reference:
       - Public API: api/index.md
@@ -30,6 +31,7 @@ nav:
       - Studies: api/studies.md
       - Optimisation: api/ocp.md
       - Sensitivities: api/sensitivity.md
+      - Fitting an athlete: api/fit.md
       - The paper: api/paper.md
 markdown_extensions:
   - admonition

@@ -225,3 +225,37 @@ def test_data_given_in_memory_are_written_so_that_they_read_back_exactly(fresh, 
     for c in m.channels:
         np.testing.assert_array_equal(again.channels[c], m.channels[c])
     assert again.synthetic
+
+
+# --------------------------------------------------------------------------- the docs page
+
+PAGE = (REPO / "docs" / "fitting.md").read_text(encoding="utf-8")
+
+
+def test_the_fitting_page_lists_the_fit_entries_as_generated():
+    from longjump_ocp.cli import keys_markdown
+    from longjump_ocp.config import key_reference
+
+    generated = keys_markdown(key_reference("fit."))
+    table = generated[generated.index("| Key |"):].strip()
+    block = PAGE.split("<!-- fit-keys:", 1)[1].split("-->", 1)[1].split("<!-- end fit-keys -->", 1)[0]
+    assert block.strip() == table, "regenerate the fit table of docs/fitting.md from key_reference('fit.')"
+
+
+def test_the_fitting_page_states_the_codes_default_optimum_and_labels():
+    from longjump_ocp.fit.section import DEFAULT_OPTIMUM
+
+    text = " ".join(PAGE.split())
+    d = DEFAULT_OPTIMUM["decision"]
+    a, k = d["touchdown.angle_of_attack"], d["touchdown.knee_angle"]
+    assert f"α0 ∈ [{a['min']:g}°, {a['max']:g}°]" in text and f"φ0 ∈ [{k['min']:g}°, {k['max']:g}°]" in text
+    first = read_measured(REPO / "configs" / "athlete.csv").comments[0]
+    assert f"**{first}**" in text
+    for name in (*fitfolder.FILES, *report.FIGURES):
+        assert f"| `{name}` |" in text, name
+
+
+def test_a_shipped_fit_config_by_name_reads_the_data_beside_it(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no athlete.csv here
+    _, spec, _ = lj.load_fit("athlete")
+    assert spec.data_path.read_bytes() == (REPO / "configs" / "athlete.csv").read_bytes()

@@ -189,6 +189,8 @@ def parse_optimum(raw: dict, cfg: Config, spec: FitSpec) -> Problem:
 def load_fit(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, FitSpec, Problem]:
     """Read a fit config: the model config (with ``--set``), its ``fit`` section and the problem of the
     athlete's optimum."""
+    from ..shipped import resolve  # a bare name (``athlete``): the data beside the shipped config
+
     cfg, section = load_with_section(path, SECTION, overrides)
-    spec = parse_fit(section, cfg, Path(path).resolve().parent)
+    spec = parse_fit(section, cfg, resolve(path).resolve().parent)
     return cfg, spec, parse_optimum(read_config_file(path), cfg, spec)
