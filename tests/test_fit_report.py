@@ -259,3 +259,13 @@ def test_a_shipped_fit_config_by_name_reads_the_data_beside_it(tmp_path, monkeyp
     monkeypatch.chdir(tmp_path)  # no athlete.csv here
     _, spec, _ = lj.load_fit("athlete")
     assert spec.data_path.read_bytes() == (REPO / "configs" / "athlete.csv").read_bytes()
+
+
+def test_the_commands_page_states_the_fit_commands_exit_codes():
+    from longjump_ocp.cli import EXIT_BAD_INPUT, EXIT_NO_TAKEOFF
+
+    text = (REPO / "docs" / "commands.md").read_text(encoding="utf-8")
+    part = " ".join(text.split("## Fitting an athlete: `fit`", 1)[1].split("\n## ", 1)[0].split())
+    assert f"(exit code {EXIT_BAD_INPUT})" in part and f"sealed (exit code {EXIT_NO_TAKEOFF})" in part
+    for key in JSON_KEYS:
+        assert f"`{key}`" in part, key
