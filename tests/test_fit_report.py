@@ -269,3 +269,12 @@ def test_the_commands_page_states_the_fit_commands_exit_codes():
     assert f"(exit code {EXIT_BAD_INPUT})" in part and f"sealed (exit code {EXIT_NO_TAKEOFF})" in part
     for key in JSON_KEYS:
         assert f"`{key}`" in part, key
+
+
+def test_a_failed_optimum_is_reported_without_numbers_or_figure(fresh):
+    s = json.loads(json.dumps(fitfolder.plain(fresh.summary)))
+    s["optimum"] = {"status": "failed", "reason": "no start converged"}
+    text = report.markdown(s, ("channels.png", "correlation.png"))
+    assert "Not found: failed (no start converged)" in text and "optimum.png" not in text
+    rec = dataclasses.replace(fitfolder.record(fresh), summary=s)
+    assert report.figure_names(rec) == ("channels.png", "correlation.png")
