@@ -68,15 +68,19 @@ def main() -> None:
         total = time.perf_counter() - t0
         s = res.summary
         one = replace(spec, starts=1)
-        t0 = time.perf_counter()
-        single = estimate.fit_channels(cfg, one, data.t, {c: data.channels[c] for c in ("Fx", "Fy")})
-        t_one = time.perf_counter() - t0
-        t_fd, n_fd = fd_fit(cfg, one, data)
+        t_one, t_fd = [], []
+        for _ in range(3):  # the best of three: single runs on a shared machine scatter by ~30 %
+            t0 = time.perf_counter()
+            single = estimate.fit_channels(cfg, one, data.t, {c: data.channels[c] for c in ("Fx", "Fy")})
+            t_one.append(time.perf_counter() - t0)
+            seconds, n_fd = fd_fit(cfg, one, data)
+            t_fd.append(seconds)
+        t_one, t_fd = min(t_one), min(t_fd)
         z = max(abs(s["estimate"][key] - TRUTH[key]) / s["std_error"][key] for key in spec.keys)
         print(f"{k} parameters: fit {s['seconds']:.2f} s ({s['evaluations']} evaluations, "
               f"{sum(1 for st in s['starts'] if st['status'] == 'converged')} starts), fit + optimum "
               f"with error bars {total:.2f} s; largest |estimate - truth| / standard error {z:.2f}")
-        print(f"  one start: exact Jacobian {t_one:.2f} s ({single.evaluations} evaluations), "
+        print(f"  one start (best of 3): exact Jacobian {t_one:.2f} s ({single.evaluations} evaluations), "
               f"forward differences {t_fd:.2f} s ({n_fd} evaluations): {t_fd / t_one:.2f}x")
     ch = Channels(cfg, spec.keys, data.t)
     theta = np.array([TRUTH[k] for k in spec.keys])
@@ -88,14 +92,10 @@ def main() -> None:
     t_val = (time.perf_counter() - t0) / reps
     t0 = time.perf_counter()
     for i in range(reps):
-        ch.takeoff(theta * (1 + 1e-6 * (i + 1) + 1e-9))
-    t_sim = (time.perf_counter() - t0) / reps
-    t0 = time.perf_counter()
-    for i in range(reps):
         ch.evaluate(theta * (1 + 1e-6 * (i + 1) + 2e-9))
     t_jac = (time.perf_counter() - t0) / reps
-    print(f"one evaluation at {len(data.t)} samples, 4 parameters: channels {1e3 * t_val:.1f} ms (of which "
-          f"the take-off simulation {1e3 * t_sim:.1f} ms), with the exact Jacobian {1e3 * t_jac:.1f} ms")
+    print(f"one evaluation at {len(data.t)} samples, 4 parameters (each with its take-off simulation): "
+          f"channels {1e3 * t_val:.1f} ms, channels and the exact Jacobian {1e3 * t_jac:.1f} ms")
 
 
 if __name__ == "__main__":
