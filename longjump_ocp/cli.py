@@ -327,6 +327,18 @@ class _Progress:
             self.bar = None
 
 
+def _computed(label: str, args, run):
+    """``run(progress)`` with a progress bar, its result saved to ``--out`` if given."""
+    progress = _Progress(label, args)
+    try:
+        res = run(progress)
+    finally:
+        progress.close()
+    if args.out:
+        res.save(args.out)
+    return res
+
+
 def _sweep(args) -> int:
     cfg, study = lj.load_study(args.config, args.overrides)
     _check_out(args)
@@ -422,13 +434,8 @@ def _optimize_scenarios(args) -> int:
 
     cfg, design = scenarios.load_scenarios(args.config, args.overrides)
     _check_out(args)
-    progress = _Progress("optimize", args)
-    try:
-        res = scenarios.optimize_scenarios(cfg, design, progress=progress)
-    finally:
-        progress.close()
-    if args.out:
-        res.save(args.out)
+    res = _computed("optimize", args, lambda progress: scenarios.optimize_scenarios(cfg, design,
+                                                                                     progress=progress))
     s = res.summary
     if args.json:
         print(json.dumps(_jsonable_tree(s), default=float))
@@ -475,13 +482,7 @@ def _optimize(args) -> int:
     _check_out(args)
     if problem.continuation_key:
         return _continuation(cfg, problem, args)
-    progress = _Progress("optimize", args)
-    try:
-        res = lj.optimize(cfg, problem, progress=progress)
-    finally:
-        progress.close()
-    if args.out:
-        res.save(args.out)
+    res = _computed("optimize", args, lambda progress: lj.optimize(cfg, problem, progress=progress))
     s = res.summary
     if args.json:
         print(json.dumps({k: _jsonable(v) for k, v in s.items()}, default=float))
@@ -611,13 +612,8 @@ def _fit(args) -> int:
     # the data are read and checked before anything is computed, like the --out folder
     measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
     _check_out(args)
-    progress = _Progress("fit", args)
-    try:
-        res = fit_athlete(cfg, spec, problem, measured, progress=progress)
-    finally:
-        progress.close()
-    if args.out:
-        res.save(args.out)
+    res = _computed("fit", args, lambda progress: fit_athlete(cfg, spec, problem, measured,
+                                                               progress=progress))
     s = res.summary
     if args.json:
         print(json.dumps(_jsonable_tree(s), default=float))
