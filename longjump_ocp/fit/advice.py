@@ -50,9 +50,12 @@ def optimum_with_errors(cfg: Config, problem: Problem, keys: tuple[str, ...], co
                  + [[sens["distance"]["gradient"][k] for k in keys]])
     C = propagate(G, cov)
     se = np.sqrt(np.diag(C))
+    ranges = {d.key: (d.lower, d.upper) for d in res.problem.decisions}
     return {
         "status": "converged",
         "decision": {d: float(res.decision[d]) for d in names},
+        "at_bound": {d: bool(min(abs(res.decision[d] - b) for b in ranges[d])
+                             <= 1e-6 * (ranges[d][1] - ranges[d][0])) for d in names},
         "distance": float(res.distance),
         "resimulated_distance": float(res.summary["resimulated_distance"]),
         "ending": res.summary["ending"],

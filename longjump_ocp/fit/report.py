@@ -231,8 +231,11 @@ def markdown(summary: dict, figure_names=()) -> str:
         n = s["noise"][c]
         out.append(f"| {c} | {n['sigma']:.4g} {UNITS[c]} | {'estimated' if n['estimated'] else 'given'} | "
                    f"{s['residual_rms'][c]:.4g} {UNITS[c]} |")
+    estimated = all(n["estimated"] for n in s["noise"].values())
+    why = ("1 by construction: every channel's noise was estimated from these residuals" if estimated
+           else "near 1 when the model explains the data down to the given noise")
     out += ["", f"χ² = {s['chi2']:.4g} with {s['dof']} degrees of freedom (reduced χ² = "
-            f"{s['reduced_chi2']:.4g}; near 1 when the model explains the data down to the noise).", ""]
+            f"{s['reduced_chi2']:.4g}; {why}).", ""]
     ct = s["contact_time"]
     se = "" if ct["std_error"] is None else f" ± {ct['std_error'] * 1e3:.3g}"
     out += ["## Contact time", "",
@@ -251,7 +254,8 @@ def markdown(summary: dict, figure_names=()) -> str:
                     "covariance by the optimum's sensitivities (valid while the changes are small).", "",
                     "| quantity | optimum | standard error |", "| --- | --- | --- |"]
             for k, v in opt["decision"].items():
-                out.append(f"| `{k}` | {v:.5g} | {_g(opt['std_error'][k], 3)} |")
+                bound = " (on a bound of its range: stays there)" if opt.get("at_bound", {}).get(k) else ""
+                out.append(f"| `{k}` | {v:.5g}{bound} | {_g(opt['std_error'][k], 3)} |")
             out.append(f"| distance [m] | {opt['distance']:.5g} | {_g(opt['std_error']['distance'], 3)} |")
             out += ["", f"Re-simulated by IDAS: {opt['resimulated_distance']:.5g} m ({opt['ending']}).", ""]
             if "optimum.png" in figure_names:
