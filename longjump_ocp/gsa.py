@@ -1,0 +1,437 @@
+"""Global (variance-based) sensitivity analysis of the jump, and its comparison with the gradients.
+
+A config with a ``gsa`` section::
+
+    gsa:
+      method: sobol              # or morris (screening: mu*, sigma)
+      keys:                      # the uncertain keys and their ranges (uniform over each range)
+        muscle.area_ratio: {min: 50, max: 150}           # absolute, config units
+        muscle.max_strain_rate: {factor: [0.8, 1.2]}    # relative to the config's value
+      samples: 256               # Sobol: N base samples (a power of 2); Morris: trajectories
+      outputs: [distance, takeoff_angle_deg]
+
+The keys are sampled with SALib (Saltelli's scheme on a scrambled Sobol' sequence: N (k + 2) jumps for k
+keys, N (2k + 2) with ``second_order``; Morris: N (k + 1) jumps on a grid of ``levels`` levels), every
+jump runs on the checked batch engine (:func:`~longjump_ocp.batch.run_checked`, one batch), and SALib
+estimates the indices: first-order S1 and total ST with bootstrap confidence intervals (Sobol'), the
+mean absolute elementary effect mu* with its interval and the spread sigma (Morris).
+
+Jumps that do not take off have no outputs (NaN), and the estimators need every jump of a block
+(one base sample's k + 2 jumps, one Morris trajectory). ``failed: drop`` (the default) drops the
+blocks that hold such a jump, with a warning and the count in the report: the indices are then those of
+the take-offs only (conditional on taking off). ``failed: refuse`` raises :class:`GsaFailed` instead.
+
+The comparison with the local view (:func:`compare`): the AD gradient g_i = dy/dp_i at the config's
+base point (:func:`~longjump_ocp.sensitivity.jump_sensitivities`) times the width w_i of the key's
+range is the change of y the gradient predicts across the range; for a model linear in the keys,
+S1_i = ST_i = (g_i w_i)^2 / sum_j (g_j w_j)^2 (uniform inputs have variance w^2 / 12) and mu*_i =
+|g_i| w_i. Where the global indices part from these, the local view misleads: the response is
+non-linear over the range, or the key acts through interactions (ST - S1 large).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .batch import METHODS as INTEGRATIONS
+from .batch import OUTPUTS, TAKEOFF_CODES, run_checked
+from .config import (
+    PARAM_KEYS,
+    Bounds,
+    Config,
+    ConfigError,
+    Entry,
+    check_entries,
+    key_value,
+    label,
+    load_with_section,
+    model_key,
+    read_bool,
+    read_choice,
+    read_int,
+    read_list,
+    read_number,
+    register_section,
+    short,
+)
+from .console import Stages
+from .model import from_code
+from .sensitivity import QUANTITIES, NothingToDifferentiate, jump_sensitivities
+
+METHODS = ("sobol", "morris")  #: the estimators
+FAILED = ("drop", "refuse")  #: what to do with the blocks that hold a jump without take-off
+#: Largest analysis: jumps on the batch engine, as for a study (~220 us and ~5.6 kB per jump measured
+#: on the Fig. 5 grid at batch.step = 1 ms: 2 x 10^5 jumps is about a minute and a GB).
+MAX_JUMPS = 200_000
+JUMP_SECONDS = 2.2e-4
+JUMP_BYTES = 5600
+MAX_SAMPLES = 2 ** 16  #: base samples (Sobol) or trajectories (Morris)
+MAX_LEVELS = 16  #: levels of the Morris grid
+#: A global index this far from its local-linear prediction (and beyond its confidence half-width)
+#: makes the comparison say that the local view misleads for that key (Morris: relative to the
+#: largest mu*).
+DISAGREE = 0.05
+#: ST - S1 above this (and above the confidence half-widths of both): the key acts through interactions.
+INTERACTION = 0.05
+FACTOR_BOUNDS = Bounds(1e-3, 1e3)  #: allowed relative range factors
+CONFIDENCE_BOUNDS = Bounds(0.5, 1.0, hi_open=True)
+RESAMPLES = 100  #: bootstrap resamples of the confidence intervals
+
+DEFAULTS = {"method": "sobol", "samples": 256, "levels": 4, "second_order": False,
+            "outputs": ("distance",), "failed": "drop", "seed": 1, "confidence": 0.95}
+ENTRIES = ("method", "keys", "samples", "levels", "second_order", "outputs", "failed", "seed", "confidence")
+SECTION = register_section("gsa", "configs/global_sensitivity.yaml", entries={
+    "method": Entry("choice", "sobol: first-order and total Sobol' indices with confidence intervals; "
+                    "morris: screening by elementary effects (mu*, sigma)", choices=METHODS),
+    "keys": "the uncertain numeric model keys, each {min, max} (config units) or {factor: [lo, hi]} "
+            "(relative to the config's value); each sampled uniformly over its range",
+    "samples": Entry("int", "Sobol: N base samples, a power of 2, N (k + 2) jumps for k keys; Morris: "
+                     "trajectories, N (k + 1) jumps", lo=2, hi=MAX_SAMPLES),
+    "levels": Entry("int", "Morris only: levels of the grid (even)", lo=2, hi=MAX_LEVELS),
+    "second_order": Entry("bool", "Sobol only: also the second-order indices S2 (N (2k + 2) jumps)"),
+    "outputs": f"outputs analysed: a list of {', '.join(OUTPUTS)}",
+    "failed": Entry("choice", "jumps without take-off: drop their blocks (base samples or trajectories) "
+                    "with a warning, or refuse the analysis", choices=FAILED),
+    "seed": Entry("int", "seed of the sampling and of the bootstrap", lo=0, hi=2 ** 31 - 1),
+    "confidence": Entry("number", "level of the confidence intervals [-]", bounds=CONFIDENCE_BOUNDS),
+}, defaults={**DEFAULTS, "outputs": list(DEFAULTS["outputs"])})
+
+
+class GsaFailed(ValueError):
+    """No analysis: jumps without take-off under ``failed: refuse``, too few blocks left after
+    dropping, or an output that is constant over the ranges (the message says which)."""
+
+
+@dataclass(frozen=True)
+class Factor:
+    """One uncertain key: its range [lo, hi] in config units; ``factor`` the relative range it came
+    from, if it was given so."""
+
+    key: str
+    lo: float
+    hi: float
+    factor: tuple[float, float] | None = None
+
+    @property
+    def width(self) -> float:
+        return self.hi - self.lo
+
+    def to_dict(self) -> dict:
+        return {"factor": list(self.factor)} if self.factor else {"min": self.lo, "max": self.hi}
+
+
+@dataclass(frozen=True)
+class GsaSpec:
+    """A validated ``gsa`` section (see the module docstring); built by :func:`parse_gsa`. The
+    sampling and analysis functions take any names, so a spec of synthetic factors can test them."""
+
+    factors: tuple[Factor, ...]
+    method: str = "sobol"
+    samples: int = 256
+    levels: int = 4
+    second_order: bool = False
+    outputs: tuple[str, ...] = ("distance",)
+    failed: str = "drop"
+    seed: int = 1
+    confidence: float = 0.95
+    base: dict = field(default_factory=dict, compare=False)  # the config values the factors came from
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(f.key for f in self.factors)
+
+    @property
+    def block(self) -> int:
+        """Jumps per block: one base sample (Sobol) or one trajectory (Morris)."""
+        k = len(self.factors)
+        if self.method == "morris":
+            return k + 1
+        return 2 * k + 2 if self.second_order else k + 2
+
+    @property
+    def jumps(self) -> int:
+        return self.samples * self.block
+
+    def problem(self) -> dict:
+        """The SALib problem."""
+        return {"num_vars": len(self.factors), "names": list(self.keys),
+                "bounds": [[f.lo, f.hi] for f in self.factors]}
+
+    def to_dict(self) -> dict:
+        """The ``gsa`` section that re-runs this analysis."""
+        d = {"method": self.method, "keys": {f.key: f.to_dict() for f in self.factors},
+             "samples": self.samples, "outputs": list(self.outputs), "failed": self.failed,
+             "seed": self.seed, "confidence": self.confidence}
+        if self.method == "morris":
+            d["levels"] = self.levels
+        else:
+            d["second_order"] = self.second_order
+        return d
+
+
+def _cost(jumps: int) -> str:
+    return f"would need about {jumps * JUMP_BYTES / 1e9:.3g} GB / {jumps * JUMP_SECONDS / 60:.3g} min"
+
+
+def _factor(cfg: Config, key: Any, spec: Any) -> Factor:
+    where = f"gsa.keys.{label(key)}"
+    key = model_key("gsa.keys", key)
+    if not isinstance(spec, dict):
+        raise ConfigError(f"{where} = {short(spec)}: must be {{min: LO, max: HI}} or {{factor: [LO, HI]}}")
+    if "factor" in spec:
+        check_entries(where, spec, ("factor",))
+        lohi = read_list(f"{where}.factor", spec["factor"], 2)
+        if len(lohi) != 2:
+            raise ConfigError(f"{where}.factor = {short(lohi)}: must be two numbers [LO, HI]")
+        flo, fhi = (read_number(f"{where}.factor", v, FACTOR_BOUNDS) for v in lohi)
+        v = cfg.get(key)
+        lo, hi = sorted((flo * v, fhi * v))
+        if not flo < fhi or lo == hi:
+            raise ConfigError(f"{where}.factor = {short(lohi)}: must give a range LO < HI about "
+                              f"{key} = {v:g}")
+        key_value(f"{where}.factor", key, lo)
+        key_value(f"{where}.factor", key, hi)
+        return Factor(key, lo, hi, (flo, fhi))
+    check_entries(where, spec, ("min", "max", "factor"), ("min", "max"))
+    lo, hi = key_value(f"{where}.min", key, spec["min"]), key_value(f"{where}.max", key, spec["max"])
+    if not lo < hi:
+        raise ConfigError(f"{where}: min = {lo:g} must be below max = {hi:g}")
+    return Factor(key, lo, hi)
+
+
+def parse_gsa(data: Any, cfg: Config) -> GsaSpec:
+    """The validated ``gsa`` section (one-line :class:`ConfigError` for anything wrong)."""
+    data = check_entries("gsa", data, ENTRIES, ("keys",), what="with 'keys' (and 'method', 'samples', ...)")
+    d = {**DEFAULTS, **{k: v for k, v in data.items() if k != "keys"}}
+    method = read_choice("gsa.method", d["method"], METHODS)
+    keys = data["keys"]
+    if not isinstance(keys, dict) or not keys:
+        raise ConfigError(f"gsa.keys = {short(keys)}: must be a non-empty mapping of model keys to "
+                          "{min, max} or {factor: [lo, hi]}")
+    factors = tuple(_factor(cfg, k, v) for k, v in keys.items())
+    k = len(factors)
+    if method == "morris" and "second_order" in data:
+        raise ConfigError("gsa.second_order: Sobol only (method: morris has no second-order indices)")
+    if method == "sobol" and "levels" in data:
+        raise ConfigError("gsa.levels: Morris only (method: sobol samples a Sobol' sequence)")
+    second = read_bool("gsa.second_order", d["second_order"])
+    block = (k + 1) if method == "morris" else (2 * k + 2 if second else k + 2)
+    samples = read_int("gsa.samples", d["samples"], 2, min(MAX_SAMPLES, MAX_JUMPS // block),
+                       "base samples" if method == "sobol" else "trajectories",
+                       why=lambda n: f"{n} x {block} = {n * block} jumps {_cost(n * block)}")
+    if method == "sobol" and samples & (samples - 1):
+        raise ConfigError(f"gsa.samples = {samples}: must be a power of 2 for Sobol' sampling "
+                          f"(e.g. {1 << (samples.bit_length() - 1)} or {1 << samples.bit_length()})")
+    levels = read_int("gsa.levels", d["levels"], 2, MAX_LEVELS, "levels of the Morris grid")
+    if levels % 2:
+        raise ConfigError(f"gsa.levels = {levels}: must be even (SALib's Morris step needs it)")
+    outs = read_list("gsa.outputs", list(d["outputs"]), len(OUTPUTS), "output names")
+    outputs = tuple(read_choice("gsa.outputs", o, OUTPUTS) for o in outs)
+    if len(set(outputs)) != len(outputs):
+        raise ConfigError(f"gsa.outputs = {short(outs)}: an output is listed twice")
+    seed = read_int("gsa.seed", d["seed"], 0, 2 ** 31 - 1, "seed")
+    conf = read_number("gsa.confidence", d["confidence"], CONFIDENCE_BOUNDS, "confidence level")
+    failed = read_choice("gsa.failed", d["failed"], FAILED)
+    return GsaSpec(factors, method, samples, levels, second, outputs, failed, seed, conf,
+                   base={f.key: cfg.get(f.key) for f in factors})
+
+
+def load_gsa(path, overrides=None) -> tuple[Config, GsaSpec]:
+    """The model config (``--set`` overrides applied) and its validated ``gsa`` section; relative
+    ranges are taken about the overridden values."""
+    cfg, section = load_with_section(path, SECTION, overrides)
+    return cfg, parse_gsa(section, cfg)
+
+
+# --------------------------------------------------------------------------- sampling and analysis
+
+def sample(spec: GsaSpec) -> np.ndarray:
+    """The sample (jumps x keys, config units), in blocks of :attr:`GsaSpec.block` rows."""
+    if spec.method == "sobol":
+        from SALib.sample import sobol
+
+        return sobol.sample(spec.problem(), spec.samples, calc_second_order=spec.second_order,
+                            seed=spec.seed)
+    from SALib.sample import morris
+
+    return morris.sample(spec.problem(), spec.samples, num_levels=spec.levels, seed=spec.seed)
+
+
+def complete_blocks(spec: GsaSpec, ok: np.ndarray) -> np.ndarray:
+    """Per row: whether every row of its block is ``ok`` (rows come in blocks of ``spec.block``)."""
+    blocks = np.asarray(ok, dtype=bool).reshape(-1, spec.block).all(axis=1)
+    return np.repeat(blocks, spec.block)
+
+
+def analyze(spec: GsaSpec, X: np.ndarray, y: np.ndarray) -> dict:
+    """SALib's indices of one output ``y`` (one value per row of ``X``, every value finite, whole
+    blocks). Sobol: ``S1``, ``S1_conf``, ``ST``, ``ST_conf`` per key (``S2`` with second order);
+    Morris: ``mu``, ``mu_star``, ``mu_star_conf``, ``sigma``. The ``_conf`` entries are half-widths of
+    the ``spec.confidence`` intervals (bootstrap). Raises :class:`GsaFailed` if ``y`` is constant."""
+    y = np.asarray(y, dtype=float)
+    if not np.all(np.isfinite(y)):
+        raise ValueError("analyze: every output must be finite (drop or refuse the failed blocks first)")
+    if y.size < 2 * spec.block:
+        raise GsaFailed(f"{y.size // spec.block} block(s) of jumps: too few for an analysis")
+    if np.ptp(y) == 0:
+        raise GsaFailed("the output is the same at every sample: nothing to apportion")
+    keys = list(spec.keys)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # SALib's own divisions at tiny variance
+        if spec.method == "sobol":
+            from SALib.analyze import sobol
+
+            r = sobol.analyze(spec.problem(), y, calc_second_order=spec.second_order,
+                              num_resamples=RESAMPLES, conf_level=spec.confidence, seed=spec.seed)
+            out = {name: dict(zip(keys, map(float, r[name]), strict=True))
+                   for name in ("S1", "S1_conf", "ST", "ST_conf")}
+            if spec.second_order:
+                out["S2"] = {f"{a} x {b}": float(r["S2"][i, j]) for i, a in enumerate(keys)
+                             for j, b in enumerate(keys) if j > i}
+            return out
+        from SALib.analyze import morris
+
+        r = morris.analyze(spec.problem(), np.asarray(X, dtype=float), y, num_resamples=RESAMPLES,
+                           conf_level=spec.confidence, num_levels=spec.levels, seed=spec.seed)
+        return {name: dict(zip(keys, map(float, r[name]), strict=True))
+                for name in ("mu", "mu_star", "mu_star_conf", "sigma")}
+
+
+def global_index(spec: GsaSpec) -> str:
+    """The index the global ranking is by: ST (Sobol) or mu* (Morris)."""
+    return "ST" if spec.method == "sobol" else "mu_star"
+
+
+def ranks(values: dict[str, float]) -> dict[str, int]:
+    """1 for the largest |value|, 2 for the next, ... (ties in the order given)."""
+    order = sorted(values, key=lambda k: -abs(values[k]))
+    return {k: i + 1 for i, k in enumerate(order)}
+
+
+# --------------------------------------------------------------------------- the run
+
+def _columns(cfg: Config, spec: GsaSpec, X: np.ndarray) -> np.ndarray:
+    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, X.shape[0]))
+    for j, key in enumerate(spec.keys):
+        P[PARAM_KEYS.index(key)] = X[:, j]
+    return P
+
+
+def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
+    """Sample, run every jump (one checked batch), drop or refuse the failed blocks, analyse each
+    output, and compare with the local gradients (:func:`compare`). Returns the JSON document of the
+    report (without its markdown). ``progress(done, total, text)``, if given, is told of the jumps."""
+    t0 = time.perf_counter()
+    X = sample(spec)
+    stage = Stages(progress, X.shape[0])
+    out = run_checked(cfg, _columns(cfg, spec, X),
+                      None if progress is None else lambda done, total: progress(done, total, "jumps"))
+    stage.tell("analysis")
+    t_jumps = time.perf_counter() - t0
+    took = np.isin(out["status"], TAKEOFF_CODES)
+    finite = took & np.all([np.isfinite(out[o]) for o in spec.outputs], axis=0)
+    keep = complete_blocks(spec, finite)
+    n_failed = int((~finite).sum())
+    statuses: dict[str, int] = {}
+    for code in out["status"][~finite]:
+        name = from_code(int(code)).value
+        statuses[name] = statuses.get(name, 0) + 1
+    dropped = int(X.shape[0] // spec.block - keep.sum() // spec.block)
+    if n_failed:
+        counts = ", ".join(f"{s} {n}" for s, n in sorted(statuses.items()))
+        what = "base samples" if spec.method == "sobol" else "trajectories"
+        if spec.failed == "refuse":
+            raise GsaFailed(f"{n_failed} of {X.shape[0]} jumps do not take off ({counts}); "
+                            "narrow the ranges or set gsa.failed: drop")
+        warnings.warn(f"gsa: {n_failed} of {X.shape[0]} jumps do not take off ({counts}): "
+                      f"{dropped} of {spec.samples} {what} dropped; the indices are those of the "
+                      "take-offs", stacklevel=2)
+    indices = {o: analyze(spec, X[keep], out[o][keep]) for o in spec.outputs}
+    t_total = time.perf_counter() - t0
+    doc = {"method": spec.method, "keys": {f.key: [f.lo, f.hi] for f in spec.factors},
+           "base": {k: cfg.get(k) for k in spec.keys}, "samples": spec.samples,
+           "jumps": int(X.shape[0]), "failed_jumps": n_failed, "failed_statuses": statuses,
+           "dropped_blocks": dropped, "analysed_jumps": int(keep.sum()),
+           "confidence": spec.confidence, "outputs": list(spec.outputs), "indices": indices,
+           "methods": {m: int((out["method"] == i).sum()) for i, m in enumerate(INTEGRATIONS)},
+           "time": {"jumps": t_jumps, "analysis": t_total - t_jumps}}
+    t1 = time.perf_counter()
+    doc["local"] = compare(cfg, spec, indices)
+    doc["time"]["local"] = time.perf_counter() - t1
+    return doc
+
+
+# --------------------------------------------------------------------------- global against local
+
+def _verdict(spec: GsaSpec, key: str, idx: dict, lin: float) -> str:
+    """What the global index says beside its local-linear prediction ``lin``, in words: a difference
+    counts when it exceeds :data:`DISAGREE` (Sobol: ST - S1 above :data:`INTERACTION`; Morris:
+    relative to the largest mu*) and the confidence half-widths of the indices it compares."""
+    if spec.method == "sobol":
+        st, st_c, s1, s1_c = idx["ST"][key], idx["ST_conf"][key], idx["S1"][key], idx["S1_conf"][key]
+        words = []
+        if st - s1 > max(INTERACTION, st_c, s1_c):
+            words.append(f"acts through interactions (ST - S1 = {st - s1:.2f}), which a gradient cannot see")
+        if st - lin > max(DISAGREE, st_c):
+            words.append("matters more over the range than its gradient at the base point says")
+        elif lin - st > max(DISAGREE, st_c):
+            words.append("matters less over the range than its gradient at the base point says")
+        return "; ".join(words) or "agrees"
+    mu, mu_c = idx["mu_star"][key], idx["mu_star_conf"][key]
+    top = max(max(abs(v) for v in idx["mu_star"].values()), 1e-300)
+    if mu - lin > max(DISAGREE * top, mu_c):
+        return "larger effect over the range than its gradient at the base point predicts"
+    if lin - mu > max(DISAGREE * top, mu_c):
+        return "smaller effect over the range than its gradient at the base point predicts"
+    return "agrees"
+
+
+def compare(cfg: Config, spec: GsaSpec, indices: dict) -> dict:
+    """The local view beside the global one, per output that has AD gradients
+    (:data:`~longjump_ocp.sensitivity.QUANTITIES`): for each key the gradient and elasticity at the
+    config's base point, the gradient's prediction over the range (Sobol: the linear index
+    (g w)^2 / sum (g w)^2; Morris: |g| w, comparable to mu*), both ranks and a verdict in words.
+    ``{"error": reason}`` when the base jump does not take off."""
+    outs = [o for o in spec.outputs if o in QUANTITIES]
+    if not outs:
+        return {}
+    try:
+        sens = jump_sensitivities(cfg)
+    except NothingToDifferentiate as exc:
+        return {"error": str(exc)}
+    result = {}
+    gi = global_index(spec)
+    for o in outs:
+        entry, idx = sens[o], indices[o]
+        effect = {f.key: entry["gradient"][f.key] * f.width for f in spec.factors}
+        if spec.method == "sobol":
+            total = sum(e * e for e in effect.values())
+            lin = {k: (e * e / total if total else 0.0) for k, e in effect.items()}
+        else:
+            lin = {k: abs(e) for k, e in effect.items()}
+        r_local, r_global = ranks(lin), ranks(idx[gi])
+        rows = {k: {"gradient": entry["gradient"][k], "elasticity": entry["elasticity"][k],
+                    "range_effect": effect[k], "linear": lin[k], "local_rank": r_local[k],
+                    "global_rank": r_global[k], "verdict": _verdict(spec, k, idx, lin[k])}
+                for k in spec.keys}
+        el = {k: (v["elasticity"] or 0.0) for k, v in rows.items()}
+        for k, r in ranks(el).items():
+            rows[k]["elasticity_rank"] = r
+        result[o] = {"value": entry["value"], "rows": rows,
+                     "same_top": min(r_local, key=r_local.get) == min(r_global, key=r_global.get)}
+    return result
+
+
+def spearman(a: dict[str, int], b: dict[str, int]) -> float:
+    """Spearman's rank correlation of two rankings of the same keys (nan for fewer than 2 keys)."""
+    n = len(a)
+    if n < 2:
+        return math.nan
+    d2 = sum((a[k] - b[k]) ** 2 for k in a)
+    return 1 - 6 * d2 / (n * (n * n - 1))
