@@ -26,6 +26,8 @@ The public API (the notebooks use only this)::
 
     cfg, spec = lj.load_sensitivity("configs/sensitivity_fig2.yaml")
     lj.build_report(cfg, spec, "results/sens")     # the gradient report, the paper's changes beside it
+    cfg, spec = lj.load_gsa("configs/global_sensitivity.yaml")   # keys, ranges, method
+    doc = lj.build_gsa_report(cfg, spec, "results/gsa")   # Sobol' S1, ST beside the gradient ranking
     lj.replicate(lj.load_config(None), "results/replication")   # every number the paper reports
     cfg, problem, variants = lj.load_fig7("configs/fig7.yaml")
     lj.save_fig7(lj.run_fig7(cfg, problem, variants), "results/fig7", cfg, problem)
@@ -42,6 +44,9 @@ from . import paper, plots, shipped, study_plots
 from .config import Config, ConfigError, load_config
 from .fit import FitResult, fit_athlete, load_fit, read_measured, run_fit, synthesize
 from .folders import ResultFolderError, read_folder
+from .gsa import GsaFailed, GsaSpec, load_gsa, run_gsa
+from .gsa_report import bar_chart as gsa_chart
+from .gsa_report import build_gsa_report, load_gsa_report
 from .ocp import OptimizationResult, continuation, load_problem, optimize
 from .paper import build_report, load_fig7, run_fig7, save_fig7
 from .paper.replicate import replicate
@@ -60,6 +65,7 @@ __all__ = [
     "Axis", "Change", "Config", "ConfigError", "FitResult", "OptimizationResult", "SimulationResult", "Study",
     "StudyResult", "build_report", "continuation", "jump_sensitivities", "load_config", "load_fig7",
     "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "paper", "plots",
+    "GsaFailed", "GsaSpec", "build_gsa_report", "gsa_chart", "load_gsa", "load_gsa_report", "run_gsa",
     "fit_athlete", "load_fit", "read_measured", "run_fit", "synthesize",
     "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study", "save_fig7",
     "shipped", "simulate", "study_plots", "__version__",

@@ -7,6 +7,7 @@
     longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
+    longjump-ocp gsa CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp replicate [CONFIG] [--out DIR] [--alpha-step DEG] [--set KEY=VALUE ...] [--debug]
 
@@ -21,7 +22,8 @@ Exit codes:
          the computation starts), a damaged result folder, a file that cannot be read or written;
          one line on standard error
     3    ran, but there is no answer: ``simulate`` did not take off or the take-off is not a long jump,
-         ``optimize``/``fig7`` found no converged optimum, ``sensitivity`` had nothing to differentiate
+         ``optimize``/``fig7`` found no converged optimum, ``sensitivity`` had nothing to differentiate,
+         ``gsa`` had no analysis (jumps without take-off under ``failed: refuse``, a constant output)
          (status and reason are reported as usual)
     130  interrupted (Ctrl-C, SIGINT); 143 terminated (SIGTERM): a previous result folder at ``--out``
          is left as it was, nothing is written or printed on standard output (even when the signal
@@ -134,6 +136,10 @@ def _parser() -> argparse.ArgumentParser:
     _command(sub, "sensitivity", "gradient report: which property buys how many centimetres",
              "YAML config with a 'sensitivity' section (and 'optimize' for optima)",
              "write sensitivity.md, sensitivity.json, tornado.png, config.yaml")
+    _command(sub, "gsa", "global sensitivity: Sobol' indices or Morris screening over ranges of keys, "
+             "beside the gradient ranking",
+             "YAML config with a 'gsa' section (keys and ranges, method, samples, outputs)",
+             "write gsa.md, gsa.json, gsa.png, config.yaml")
     _command(sub, "fig7", "the paper's Fig. 7: alpha_opt against v0 for three models",
              "YAML config with 'optimize' (continuation over speed) and 'fig7'",
              "write fig7.json, fig7.png and config.yaml")
@@ -526,6 +532,26 @@ def _sensitivity(args) -> int:
     return EXIT_OK
 
 
+def _gsa(args) -> int:
+    cfg, spec = lj.load_gsa(args.config, args.overrides)
+    _check_out(args)
+    progress = _Progress("gsa", args)
+    try:
+        doc = lj.build_gsa_report(cfg, spec, args.out, progress=progress)
+    except lj.GsaFailed as exc:  # no take-offs to analyse, or a constant output
+        print(f"longjump-ocp: {exc}", file=sys.stderr)
+        return EXIT_NO_TAKEOFF
+    finally:
+        progress.close()
+    if args.json:
+        print(json.dumps({k: v for k, v in doc.items() if k != "markdown"}, default=float))
+    else:
+        print(doc["markdown"])
+        if args.out:
+            print(f"wrote {args.out}/ (gsa.md, gsa.json, gsa.png, config.yaml)")
+    return EXIT_OK
+
+
 def _fig7(args) -> int:
     cfg, problem, variants = lj.load_fig7(args.config, args.overrides)
     _check_out(args)
@@ -762,7 +788,7 @@ def _run(args) -> tuple[int, str]:
     received meanwhile raises here, so nothing of an interrupted run is printed."""
     commands = {"keys": _keys, "configs": _configs, "simulate": _simulate, "sweep": _sweep,
                 "optimize": _optimize, "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate,
-                "synth": _synth, "fit": _fit}
+                "synth": _synth, "fit": _fit, "gsa": _gsa}
     held = io.StringIO()
     with contextlib.redirect_stdout(held), contextlib.redirect_stderr(_QuietAfterSignal(sys.stderr)):
         code = commands[args.command](args)
