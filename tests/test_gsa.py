@@ -1,0 +1,254 @@
+"""Global sensitivity analysis: the estimators recover known indices (an additive surrogate, the
+Ishigami function, a Morris screen), keys that do not enter the model have zero indices, the
+gradient's linear prediction matches the indices where the model is nearly linear, jumps without
+take-off are dropped with a warning or refused, the section is checked, and the command writes a
+folder that loads and re-runs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import longjump_ocp as lj
+from longjump_ocp import gsa
+from longjump_ocp.cli import main
+from longjump_ocp.config import ConfigError
+from longjump_ocp.gsa import Factor, GsaSpec
+
+BASE = "model: two_segment\n"
+
+
+def _spec(n: int, lo=0.0, hi=1.0, **kw) -> GsaSpec:
+    return GsaSpec(tuple(Factor(f"x{i + 1}", lo, hi) for i in range(n)), **kw)
+
+
+def _within(value: float, truth: float, conf: float, slack: float = 0.0) -> bool:
+    return abs(value - truth) <= conf + slack
+
+
+# --------------------------------------------------------------------------- known answers
+
+
+def test_an_additive_surrogate_has_its_analytic_indices():
+    """y = a x1 + b x2, x uniform on ranges of widths w: S1_i = ST_i = (a_i w_i)^2 / sum (a_j w_j)^2."""
+    a, b = 3.0, -1.0
+    spec = GsaSpec((Factor("x1", 0.0, 1.0), Factor("x2", -1.0, 2.0)), samples=512, seed=7)
+    X = gsa.sample(spec)
+    assert X.shape == (512 * 4, 2) and spec.jumps == X.shape[0]
+    r = gsa.analyze(spec, X, a * X[:, 0] + b * X[:, 1])
+    va, vb = (a * 1.0) ** 2, (b * 3.0) ** 2
+    truth = {"x1": va / (va + vb), "x2": vb / (va + vb)}
+    for k, t in truth.items():
+        assert _within(r["S1"][k], t, r["S1_conf"][k]), (k, r)
+        assert _within(r["ST"][k], t, r["ST_conf"][k]), (k, r)
+
+
+def test_the_ishigami_function_has_its_known_indices():
+    """The standard test of variance-based estimators (Ishigami & Homma 1990; a = 7, b = 0.1,
+    x uniform on [-pi, pi]): x3 has no first-order effect but a total one through x1."""
+    A, B = 7.0, 0.1
+    spec = _spec(3, -math.pi, math.pi, samples=1024, seed=3)
+    X = gsa.sample(spec)
+    y = np.sin(X[:, 0]) + A * np.sin(X[:, 1]) ** 2 + B * X[:, 2] ** 4 * np.sin(X[:, 0])
+    r = gsa.analyze(spec, X, y)
+    V = 0.5 + A ** 2 / 8 + B * math.pi ** 4 / 5 + B ** 2 * math.pi ** 8 / 18
+    V1, V2 = 0.5 * (1 + B * math.pi ** 4 / 5) ** 2, A ** 2 / 8
+    V13 = B ** 2 * math.pi ** 8 * (1 / 18 - 1 / 50)
+    s1 = {"x1": V1 / V, "x2": V2 / V, "x3": 0.0}
+    st = {"x1": (V1 + V13) / V, "x2": V2 / V, "x3": V13 / V}
+    for k in s1:
+        assert _within(r["S1"][k], s1[k], r["S1_conf"][k]), (k, r)
+        assert _within(r["ST"][k], st[k], r["ST_conf"][k], 0.01), (k, r)
+
+
+def test_second_order_indices_find_the_one_interaction():
+    spec = _spec(3, samples=512, seed=2, second_order=True)
+    X = gsa.sample(spec)
+    assert X.shape[0] == 512 * (2 * 3 + 2)
+    r = gsa.analyze(spec, X, X[:, 0] * X[:, 1] + 0.1 * X[:, 2])
+    assert max(r["S2"], key=lambda k: abs(r["S2"][k])) == "x1 x x2"
+
+
+def test_morris_ranks_the_dominant_key_first_and_mu_star_is_the_effect_over_the_range():
+    """For y = 5 x3 + x1^2 + 0.1 x2 (x4 inert) mu* of a linear key is |slope| x width of its range."""
+    spec = GsaSpec((Factor("x1", 0, 1), Factor("x2", 0, 1), Factor("x3", 0, 2), Factor("x4", 0, 1)),
+                   method="morris", samples=20, seed=3)
+    X = gsa.sample(spec)
+    assert X.shape == (20 * 5, 4)
+    r = gsa.analyze(spec, X, 5 * X[:, 2] + X[:, 0] ** 2 + 0.1 * X[:, 1])
+    assert gsa.ranks(r["mu_star"])["x3"] == 1
+    assert r["mu_star"]["x3"] == pytest.approx(10.0) and r["mu_star"]["x2"] == pytest.approx(0.1)
+    assert r["mu_star"]["x4"] == 0 and r["sigma"]["x3"] == pytest.approx(0, abs=1e-9)
+    assert r["sigma"]["x1"] > 0  # x1^2: the effect depends on where it is taken
+
+
+def test_a_constant_output_and_non_finite_outputs_are_refused():
+    spec = _spec(2, samples=16)
+    X = gsa.sample(spec)
+    with pytest.raises(gsa.GsaFailed, match="same at every sample"):
+        gsa.analyze(spec, X, np.ones(X.shape[0]))
+    y = X[:, 0].copy()
+    y[3] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        gsa.analyze(spec, X, y)
+
+
+def test_a_failed_jump_drops_its_whole_block():
+    spec = _spec(2, samples=4)  # blocks of k + 2 = 4 rows
+    ok = np.ones(16, dtype=bool)
+    ok[5] = False
+    assert gsa.complete_blocks(spec, ok).tolist() == [True] * 4 + [False] * 4 + [True] * 8
+
+
+def test_the_verdicts_name_interactions_and_non_linearity():
+    spec = _spec(2)
+    idx = {"S1": {"x1": 0.5, "x2": 0.1}, "S1_conf": {"x1": 0.02, "x2": 0.02},
+           "ST": {"x1": 0.52, "x2": 0.5}, "ST_conf": {"x1": 0.02, "x2": 0.02}}
+    assert gsa._verdict(spec, "x1", idx, 0.5) == "agrees"
+    words = gsa._verdict(spec, "x2", idx, 0.05)
+    assert "interactions" in words and "more over the range" in words
+    assert "less over the range" in gsa._verdict(spec, "x1", idx, 0.9)
+    assert gsa.spearman({"a": 1, "b": 2, "c": 3}, {"a": 3, "b": 2, "c": 1}) == -1
+
+
+# --------------------------------------------------------------------------- the model
+
+
+def _config(tmp_path, section: str, name: str = "g.yaml"):
+    path = tmp_path / name
+    path.write_text(BASE + "gsa:\n" + section)
+    return path
+
+
+@pytest.fixture(scope="module")
+def inert(tmp_path_factory):
+    """Two keys that matter and two that do not enter the two-segment model's distance at all: the
+    spring-mass stiffness (another model's key) and the preactivation (activation dynamics off)."""
+    path = _config(tmp_path_factory.mktemp("gsa"), (
+        "  keys:\n"
+        "    muscle.max_stress: {factor: [0.9, 1.1]}\n"
+        "    spring_mass.stiffness: {min: 1000, max: 100000}\n"
+        "    muscle.fibre_length_ratio: {factor: [0.9, 1.1]}\n"
+        "    activation.preactivation: {min: 0.2, max: 1.0}\n"
+        "  samples: 64\n  outputs: [distance, contact_time]\n"))
+    cfg, spec = lj.load_gsa(path)
+    return lj.run_gsa(cfg, spec)
+
+
+def test_keys_that_do_not_enter_the_model_have_zero_indices(inert):
+    assert inert["jumps"] == 64 * 6 and inert["failed_jumps"] == 0
+    for out in ("distance", "contact_time"):
+        r = inert["indices"][out]
+        for k in ("spring_mass.stiffness", "activation.preactivation"):
+            assert abs(r["S1"][k]) <= r["S1_conf"][k] + 1e-12 and abs(r["ST"][k]) <= r["ST_conf"][k] + 1e-12
+            assert inert["local"][out]["rows"][k]["gradient"] == 0
+        for k in ("muscle.max_stress", "muscle.fibre_length_ratio"):
+            assert r["ST"][k] > 0.1 and r["ST"][k] > 3 * r["ST_conf"][k]
+
+
+def test_over_a_narrow_range_the_gradient_predicts_the_indices(tmp_path):
+    """Over +-2 % the jump is nearly linear in the keys: the linear index (g w)^2 / sum (g w)^2 from
+    the AD gradient at the base point (IDAS) matches S1 and ST of the batch jumps, and the
+    comparison says so."""
+    path = _config(tmp_path, (
+        "  keys:\n"
+        "    muscle.max_stress: {factor: [0.98, 1.02]}\n"
+        "    muscle.fibre_length_ratio: {factor: [0.98, 1.02]}\n"
+        "    muscle.eccentric_enhancement: {factor: [0.98, 1.02]}\n"
+        "  samples: 128\n"))
+    cfg, spec = lj.load_gsa(path)
+    doc = lj.run_gsa(cfg, spec)
+    r, local = doc["indices"]["distance"], doc["local"]["distance"]["rows"]
+    for k, row in local.items():
+        assert _within(r["S1"][k], row["linear"], r["S1_conf"][k], 0.02), (k, r, row)
+        assert _within(r["ST"][k], row["linear"], r["ST_conf"][k], 0.02), (k, r, row)
+        assert row["verdict"] == "agrees" and row["local_rank"] == row["global_rank"]
+
+
+def test_jumps_without_take_off_are_dropped_with_a_warning_or_refused(tmp_path):
+    section = ("  keys:\n    touchdown.speed: {min: 0.5, max: 9}\n"
+               "    muscle.max_stress: {factor: [0.9, 1.1]}\n  samples: 32\n")
+    cfg, spec = lj.load_gsa(_config(tmp_path, section))
+    with pytest.warns(UserWarning, match=r"jumps do not take off .* dropped"):
+        doc = lj.run_gsa(cfg, spec)
+    assert doc["failed_jumps"] > 0 and sum(doc["failed_statuses"].values()) == doc["failed_jumps"]
+    assert 0 < doc["dropped_blocks"] < 32
+    assert doc["analysed_jumps"] == (32 - doc["dropped_blocks"]) * spec.block
+    cfg, spec = lj.load_gsa(_config(tmp_path, section + "  failed: refuse\n", "r.yaml"))
+    with pytest.raises(lj.GsaFailed, match="do not take off"):
+        lj.run_gsa(cfg, spec)
+
+
+# --------------------------------------------------------------------------- the section
+
+
+@pytest.mark.parametrize("section, message", [
+    ("  keys: {touchdown.speed: {min: 8, max: 10}}\n  sample: 16\n", "did you mean 'samples'"),
+    ("  samples: 16\n", "missing 'keys'"),
+    ("  keys: {}\n", "non-empty mapping"),
+    ("  keys: {touchdown.sped: {min: 8, max: 10}}\n", "did you mean 'touchdown.speed'"),
+    ("  keys: {touchdown.speed: {min: 10, max: 8}}\n", "must be below max"),
+    ("  keys: {touchdown.speed: {min: 8, max: 1000}}\n", "gsa.keys.touchdown.speed.max"),
+    ("  keys: {touchdown.speed: {min: 8}}\n", "missing 'max'"),
+    ("  keys: {touchdown.speed: [8, 10]}\n", "{min: LO, max: HI} or {factor: [LO, HI]}"),
+    ("  keys: {touchdown.speed: {factor: [0.9]}}\n", "two numbers"),
+    ("  keys: {touchdown.speed: {factor: [1.1, 0.9]}}\n", "LO < HI"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  samples: 100\n", "power of 2"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  samples: 131072\n", "would need about"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  method: fast\n", "sobol, morris"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  method: morris\n  levels: 5\n", "even"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  method: morris\n  second_order: true\n",
+     "Sobol only"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  levels: 4\n", "Morris only"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [distance, height]\n", "must be one of"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [distance, distance]\n", "twice"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  confidence: 1.0\n", "gsa.confidence"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  failed: ignore\n", "drop, refuse"),
+])
+def test_a_bad_section_is_one_line_naming_what_is_wrong(tmp_path, section, message):
+    with pytest.raises(ConfigError) as err:
+        lj.load_gsa(_config(tmp_path, section))
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_relative_range_is_taken_about_the_overridden_value(tmp_path):
+    path = _config(tmp_path, "  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n")
+    _, spec = lj.load_gsa(path, ["touchdown.speed=8"])
+    assert (spec.factors[0].lo, spec.factors[0].hi) == pytest.approx((7.2, 8.8))
+    assert spec.to_dict()["keys"] == {"touchdown.speed": {"factor": [0.9, 1.1]}}
+
+
+# --------------------------------------------------------------------------- the command
+
+
+def test_the_command_prints_json_and_writes_a_folder_that_loads_and_reruns(tmp_path, capsys):
+    path = _config(tmp_path, (
+        "  method: morris\n  keys:\n    muscle.max_stress: {factor: [0.8, 1.2]}\n"
+        "    touchdown.angle_of_attack: {min: 55, max: 65}\n"
+        "    spring_mass.stiffness: {factor: [0.5, 2]}\n  samples: 8\n  outputs: [distance, x_E]\n"))
+    out = tmp_path / "report"
+    assert main(["gsa", str(path), "--json", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    doc = json.loads(printed)  # exactly one JSON object
+    assert doc["method"] == "morris" and doc["jumps"] == 8 * 4
+    loaded = lj.load_gsa_report(out)
+    assert loaded["indices"] == doc["indices"]
+    assert loaded["indices"]["distance"]["mu_star"]["spring_mass.stiffness"] == 0
+    assert "x_E" not in loaded["local"]  # no AD gradient of x_E: no comparison
+    md = (out / "gsa.md").read_text()
+    assert "## distance" in md and "the local view" in md and "No AD gradient" in md
+    assert (out / "gsa.png").stat().st_size > 0
+    assert main(["gsa", str(out / "config.yaml"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["indices"] == doc["indices"]
+
+
+def test_the_command_refuses_a_bad_section_and_says_when_there_is_no_analysis(tmp_path, capsys):
+    bad = _config(tmp_path, "  keys: {touchdown.speed: {min: 8, max: 10}}\n  samples: 3\n")
+    assert main(["gsa", str(bad)]) == 2
+    assert "power of 2" in capsys.readouterr().err
+    none = _config(tmp_path, "  keys: {touchdown.speed: {min: 0.5, max: 1.5}}\n  samples: 4\n", "n.yaml")
+    assert main(["gsa", str(none)]) == 3
+    assert "too few" in capsys.readouterr().err
