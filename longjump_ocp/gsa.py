@@ -63,6 +63,7 @@ from .config import (
 from .console import Stages
 from .model import from_code
 from .sensitivity import QUANTITIES, NothingToDifferentiate, jump_sensitivities
+from .studies import ALPHA, GOLDEN_ITERATIONS, VERTEX_POINTS, _golden_alpha
 
 METHODS = ("sobol", "morris")  #: the estimators
 FAILED = ("drop", "refuse")  #: what to do with the blocks that hold a jump without take-off
@@ -82,10 +83,20 @@ INTERACTION = 0.05
 FACTOR_BOUNDS = Bounds(1e-3, 1e3)  #: allowed relative range factors
 CONFIDENCE_BOUNDS = Bounds(0.5, 1.0, hi_open=True)
 RESAMPLES = 100  #: bootstrap resamples of the confidence intervals
+#: The outputs: the batch engine's, and alpha_opt, the angle of attack of the longest jump per sample.
+OUTPUT_NAMES = (*OUTPUTS, "alpha_opt")
+#: alpha_opt per sample: the distance on ALPHA_GRID angles across ``alpha_range``, then the golden
+#: section between the best one's neighbours and its parabola vertex (the machinery of a study's
+#: alpha_opt ridge): ALPHA_JUMPS batch jumps per sample.
+ALPHA_GRID = 11
+ALPHA_JUMPS = ALPHA_GRID + 2 + GOLDEN_ITERATIONS + VERTEX_POINTS + 2
+ALPHA_RANGE = (50.0, 75.0)  #: default bracket of alpha_opt [deg]
 
 DEFAULTS = {"method": "sobol", "samples": 256, "levels": 4, "second_order": False,
-            "outputs": ("distance",), "failed": "drop", "seed": 1, "confidence": 0.95}
-ENTRIES = ("method", "keys", "samples", "levels", "second_order", "outputs", "failed", "seed", "confidence")
+            "outputs": ("distance",), "failed": "drop", "seed": 1, "confidence": 0.95,
+            "alpha_range": list(ALPHA_RANGE)}
+ENTRIES = ("method", "keys", "samples", "levels", "second_order", "outputs", "alpha_range", "failed", "seed",
+           "confidence")
 SECTION = register_section("gsa", "configs/global_sensitivity.yaml", entries={
     "method": Entry("choice", "sobol: first-order and total Sobol' indices with confidence intervals; "
                     "morris: screening by elementary effects (mu*, sigma)", choices=METHODS),
@@ -95,7 +106,9 @@ SECTION = register_section("gsa", "configs/global_sensitivity.yaml", entries={
                      "trajectories, N (k + 1) jumps", lo=2, hi=MAX_SAMPLES),
     "levels": Entry("int", "Morris only: levels of the grid (even)", lo=2, hi=MAX_LEVELS),
     "second_order": Entry("bool", "Sobol only: also the second-order indices S2 (N (2k + 2) jumps)"),
-    "outputs": f"outputs analysed: a list of {', '.join(OUTPUTS)}",
+    "outputs": f"outputs analysed: a list of {', '.join(OUTPUT_NAMES)} (alpha_opt: the angle of attack of "
+               f"the longest jump per sample, {ALPHA_JUMPS} batch jumps each)",
+    "alpha_range": "[lo, hi]: the angles of attack [deg] searched for alpha_opt (its maximum inside)",
     "failed": Entry("choice", "jumps without take-off: drop their blocks (base samples or trajectories) "
                     "with a warning, or refuse the analysis", choices=FAILED),
     "seed": Entry("int", "seed of the sampling and of the bootstrap", lo=0, hi=2 ** 31 - 1),
@@ -140,6 +153,7 @@ class GsaSpec:
     failed: str = "drop"
     seed: int = 1
     confidence: float = 0.95
+    alpha_range: tuple[float, float] = ALPHA_RANGE
     base: dict = field(default_factory=dict, compare=False)  # the config values the factors came from
 
     @property
@@ -156,7 +170,13 @@ class GsaSpec:
 
     @property
     def jumps(self) -> int:
+        """Rows of the sample (one jump each, and :data:`ALPHA_JUMPS` more each for alpha_opt)."""
         return self.samples * self.block
+
+    @property
+    def cost(self) -> int:
+        """Batch jumps the analysis runs."""
+        return self.jumps * (1 + (ALPHA_JUMPS if "alpha_opt" in self.outputs else 0))
 
     def problem(self) -> dict:
         """The SALib problem."""
@@ -168,6 +188,8 @@ class GsaSpec:
         d = {"method": self.method, "keys": {f.key: f.to_dict() for f in self.factors},
              "samples": self.samples, "outputs": list(self.outputs), "failed": self.failed,
              "seed": self.seed, "confidence": self.confidence}
+        if "alpha_opt" in self.outputs:
+            d["alpha_range"] = list(self.alpha_range)
         if self.method == "morris":
             d["levels"] = self.levels
         else:
@@ -221,24 +243,36 @@ def parse_gsa(data: Any, cfg: Config) -> GsaSpec:
     if method == "sobol" and "levels" in data:
         raise ConfigError("gsa.levels: Morris only (method: sobol samples a Sobol' sequence)")
     second = read_bool("gsa.second_order", d["second_order"])
+    outs = read_list("gsa.outputs", list(d["outputs"]), len(OUTPUT_NAMES), "output names")
+    outputs = tuple(read_choice("gsa.outputs", o, OUTPUT_NAMES) for o in outs)
+    if len(set(outputs)) != len(outputs):
+        raise ConfigError(f"gsa.outputs = {short(outs)}: an output is listed twice")
+    alpha_range = ALPHA_RANGE
+    if "alpha_range" in data:
+        if "alpha_opt" not in outputs:
+            raise ConfigError("gsa.alpha_range: only with alpha_opt among the outputs")
+        lohi = read_list("gsa.alpha_range", data["alpha_range"], 2)
+        alpha_range = tuple(key_value("gsa.alpha_range", ALPHA, v) for v in lohi)
+        if len(lohi) != 2 or not alpha_range[0] < alpha_range[1]:
+            raise ConfigError(f"gsa.alpha_range = {short(lohi)}: must be [LO, HI] with LO < HI [deg]")
+    if "alpha_opt" in outputs and ALPHA in {f.key for f in factors}:
+        raise ConfigError(f"gsa.keys.{ALPHA}: alpha_opt is the best angle of attack, which cannot also be "
+                          "an uncertain key")
     block = (k + 1) if method == "morris" else (2 * k + 2 if second else k + 2)
-    samples = read_int("gsa.samples", d["samples"], 2, min(MAX_SAMPLES, MAX_JUMPS // block),
+    per_row = block * (1 + (ALPHA_JUMPS if "alpha_opt" in outputs else 0))
+    samples = read_int("gsa.samples", d["samples"], 2, max(2, min(MAX_SAMPLES, MAX_JUMPS // per_row)),
                        "base samples" if method == "sobol" else "trajectories",
-                       why=lambda n: f"{n} x {block} = {n * block} jumps {_cost(n * block)}")
+                       why=lambda n: f"{n} x {per_row} = {n * per_row} batch jumps {_cost(n * per_row)}")
     if method == "sobol" and samples & (samples - 1):
         raise ConfigError(f"gsa.samples = {samples}: must be a power of 2 for Sobol' sampling "
                           f"(e.g. {1 << (samples.bit_length() - 1)} or {1 << samples.bit_length()})")
     levels = read_int("gsa.levels", d["levels"], 2, MAX_LEVELS, "levels of the Morris grid")
     if levels % 2:
         raise ConfigError(f"gsa.levels = {levels}: must be even (SALib's Morris step needs it)")
-    outs = read_list("gsa.outputs", list(d["outputs"]), len(OUTPUTS), "output names")
-    outputs = tuple(read_choice("gsa.outputs", o, OUTPUTS) for o in outs)
-    if len(set(outputs)) != len(outputs):
-        raise ConfigError(f"gsa.outputs = {short(outs)}: an output is listed twice")
     seed = read_int("gsa.seed", d["seed"], 0, 2 ** 31 - 1, "seed")
     conf = read_number("gsa.confidence", d["confidence"], CONFIDENCE_BOUNDS, "confidence level")
     failed = read_choice("gsa.failed", d["failed"], FAILED)
-    return GsaSpec(factors, method, samples, levels, second, outputs, failed, seed, conf,
+    return GsaSpec(factors, method, samples, levels, second, outputs, failed, seed, conf, alpha_range,
                    base={f.key: cfg.get(f.key) for f in factors})
 
 
@@ -330,17 +364,21 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
     t0 = time.perf_counter()
     X = sample(spec)
     stage = Stages(progress, X.shape[0])
-    out = run_checked(cfg, _columns(cfg, spec, X),
-                      None if progress is None else lambda done, total: progress(done, total, "jumps"))
+    P = _columns(cfg, spec, X)
+    tell = None if progress is None else (lambda done, total: progress(done, total, "jumps"))
+    out = run_checked(cfg, P, tell)
+    if "alpha_opt" in spec.outputs:
+        stage.tell("alpha_opt per sample")
+        out["alpha_opt"], at_edge = alpha_opt(cfg, P, *spec.alpha_range)
     stage.tell("analysis")
     t_jumps = time.perf_counter() - t0
-    took = np.isin(out["status"], TAKEOFF_CODES)
-    finite = took & np.all([np.isfinite(out[o]) for o in spec.outputs], axis=0)
+    finite = np.all([np.isfinite(out[o]) for o in spec.outputs], axis=0)
     keep = complete_blocks(spec, finite)
     n_failed = int((~finite).sum())
     statuses: dict[str, int] = {}
-    for code in out["status"][~finite]:
-        name = from_code(int(code)).value
+    took = np.isin(out["status"], TAKEOFF_CODES)
+    for j in np.nonzero(~finite)[0]:
+        name = "alpha_opt: no take-off in alpha_range" if took[j] else from_code(int(out["status"][j])).value
         statuses[name] = statuses.get(name, 0) + 1
     dropped = int(X.shape[0] // spec.block - keep.sum() // spec.block)
     if n_failed:
@@ -359,12 +397,36 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
            "jumps": int(X.shape[0]), "failed_jumps": n_failed, "failed_statuses": statuses,
            "dropped_blocks": dropped, "analysed_jumps": int(keep.sum()),
            "confidence": spec.confidence, "outputs": list(spec.outputs), "indices": indices,
+           "batch_jumps": spec.cost,
            "methods": {m: int((out["method"] == i).sum()) for i, m in enumerate(INTEGRATIONS)},
            "time": {"jumps": t_jumps, "analysis": t_total - t_jumps}}
+    if "alpha_opt" in spec.outputs:
+        doc["alpha_opt_at_edge"] = int(at_edge[keep].sum())
     t1 = time.perf_counter()
     doc["local"] = compare(cfg, spec, indices)
     doc["time"]["local"] = time.perf_counter() - t1
     return doc
+
+
+def alpha_opt(cfg: Config, P: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per column of ``P``: the angle of attack in [lo, hi] of the longest jump (NaN if none of the
+    :data:`ALPHA_GRID` angles takes off), refined by golden section between the best grid angle's
+    neighbours and a parabola's vertex, all columns advanced together on the batch engine; and
+    whether the best grid angle was an end of the range (the optimum may lie beyond it)."""
+    n, ia = P.shape[1], PARAM_KEYS.index(ALPHA)
+    grid = np.linspace(lo, hi, ALPHA_GRID)
+    PP = np.repeat(P, ALPHA_GRID, axis=1)
+    PP[ia] = np.tile(grid, n)
+    D = run_checked(cfg, PP)["distance"].reshape(n, ALPHA_GRID)
+    alpha, edge = np.full(n, np.nan), np.zeros(n, dtype=bool)
+    rows = np.nonzero(~np.all(np.isnan(D), axis=1))[0]
+    if rows.size:
+        best = np.nanargmax(D[rows], axis=1)
+        edge[rows] = (best == 0) | (best == ALPHA_GRID - 1)
+        a, _ = _golden_alpha(cfg, P[:, rows], grid[np.maximum(best - 1, 0)],
+                             grid[np.minimum(best + 1, ALPHA_GRID - 1)])
+        alpha[rows] = a
+    return alpha, edge
 
 
 # --------------------------------------------------------------------------- global against local

@@ -14,8 +14,9 @@ import pytest
 
 import longjump_ocp as lj
 from longjump_ocp import gsa
+from longjump_ocp.batch import run_checked
 from longjump_ocp.cli import main
-from longjump_ocp.config import ConfigError
+from longjump_ocp.config import PARAM_KEYS, ConfigError
 from longjump_ocp.gsa import Factor, GsaSpec
 
 BASE = "model: two_segment\n"
@@ -182,6 +183,26 @@ def test_jumps_without_take_off_are_dropped_with_a_warning_or_refused(tmp_path):
         lj.run_gsa(cfg, spec)
 
 
+def test_alpha_opt_per_sample_is_the_best_angle_of_a_fine_scan(tmp_path):
+    """alpha_opt of each sample against a brute-force scan at 0.1 deg of the same batch jumps."""
+    path = _config(tmp_path, (
+        "  keys:\n    muscle.max_stress: {factor: [0.8, 1.2]}\n    touchdown.speed: {min: 7, max: 10}\n"
+        "  samples: 4\n  outputs: [alpha_opt]\n  alpha_range: [55, 75]\n"))
+    cfg, spec = lj.load_gsa(path)
+    assert spec.cost == 4 * 4 * (1 + gsa.ALPHA_JUMPS)
+    doc = lj.run_gsa(cfg, spec)
+    assert doc["failed_jumps"] == 0 and "alpha_opt" not in doc["local"]  # no AD gradient of alpha_opt
+    assert doc["indices"]["alpha_opt"]["ST"]["touchdown.speed"] > 0
+    P = gsa._columns(cfg, spec, gsa.sample(spec)[:3])
+    alpha, _ = gsa.alpha_opt(cfg, P, 55, 75)
+    grid = np.arange(55, 75.0001, 0.1)
+    ia = PARAM_KEYS.index("touchdown.angle_of_attack")
+    for j in range(P.shape[1]):
+        scan = np.repeat(P[:, j:j + 1], grid.size, axis=1)
+        scan[ia] = grid
+        assert alpha[j] == pytest.approx(grid[np.nanargmax(run_checked(cfg, scan)["distance"])], abs=0.15)
+
+
 # --------------------------------------------------------------------------- the section
 
 
@@ -207,6 +228,12 @@ def test_jumps_without_take_off_are_dropped_with_a_warning_or_refused(tmp_path):
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [distance, distance]\n", "twice"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  confidence: 1.0\n", "gsa.confidence"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  failed: ignore\n", "drop, refuse"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  alpha_range: [50, 70]\n", "only with alpha_opt"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [alpha_opt]\n  alpha_range: [70, 50]\n",
+     "LO < HI"),
+    ("  keys: {touchdown.angle_of_attack: {min: 50, max: 70}}\n  outputs: [alpha_opt]\n", "cannot also be"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [alpha_opt]\n  samples: 2048\n",
+     "batch jumps would need about"),
 ])
 def test_a_bad_section_is_one_line_naming_what_is_wrong(tmp_path, section, message):
     with pytest.raises(ConfigError) as err:
