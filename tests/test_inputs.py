@@ -26,6 +26,7 @@ from longjump_ocp.config import (
     load_config,
     short,
 )
+from longjump_ocp.gsa import load_gsa
 from longjump_ocp.ocp import load_problem, parse_problem
 from longjump_ocp.paper.fig7 import load_fig7
 from longjump_ocp.sensitivity_report import load_sensitivity
@@ -248,7 +249,9 @@ def test_every_shipped_config_is_valid():
             load_fig7(path)
         elif "optimize:" in text:
             load_problem(path)
-        if not any(s in text for s in ("study:", "optimize:", "sensitivity:", "fig7:")):
+        if "gsa:" in text:
+            load_gsa(path)
+        if not any(s in text for s in ("study:", "optimize:", "sensitivity:", "fig7:", "gsa:")):
             load_config(path)
 
 

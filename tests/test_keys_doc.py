@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import longjump_ocp  # noqa: F401 - registers every task section
-from longjump_ocp import sensitivity_report, studies
+from longjump_ocp import gsa, sensitivity_report, studies
 from longjump_ocp.cli import keys_markdown, main
 from longjump_ocp.config import ALL_KEYS, ConfigError, Entry, key_reference, task_sections
 from longjump_ocp.fit import section as fit_section
@@ -31,6 +31,7 @@ ACCEPTED = {
     "replicate": ("alpha_step",),
     "scenarios": ocp_scenarios.SCENARIO_ENTRIES,
     "fit": ("data", "parameters", "channels", "noise", "fix", *fit_section.ENTRIES),
+    "gsa": gsa.ENTRIES,
 }
 
 

@@ -41,7 +41,8 @@ def test_no_user_visible_file_refers_outside_the_repository():
 
 
 @pytest.mark.parametrize("command", [[], ["keys"], ["configs"], ["simulate"], ["sweep"], ["optimize"],
-                                     ["sensitivity"], ["fig7"], ["replicate"], ["synth"], ["fit"]])
+                                     ["sensitivity"], ["gsa"], ["fig7"], ["replicate"], ["synth"],
+                                     ["fit"]])
 def test_no_help_text_refers_outside_the_repository(command, capsys):
     with pytest.raises(SystemExit):
         main([*command, "--help"])
