@@ -22,6 +22,7 @@ nav:
   - Collocation against grid search: peers.md
   - One design across speeds: design_across_speeds.md
   - Fitting an athlete: fitting.md
+  - Global sensitivity: global_sensitivity.md
   - Architecture: architecture.md
   - API reference:
       - Public API: api/index.md
