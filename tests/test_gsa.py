@@ -8,14 +8,17 @@ from __future__ import annotations
 
 import json
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 import longjump_ocp as lj
 from longjump_ocp import gsa
 from longjump_ocp.batch import run_checked
-from longjump_ocp.cli import main
+from longjump_ocp.cli import EXIT_NO_TAKEOFF, main
 from longjump_ocp.config import PARAM_KEYS, ConfigError
 from longjump_ocp.gsa import Factor, GsaSpec
 
@@ -279,3 +282,35 @@ def test_the_command_refuses_a_bad_section_and_says_when_there_is_no_analysis(tm
     none = _config(tmp_path, "  keys: {touchdown.speed: {min: 0.5, max: 1.5}}\n  samples: 4\n", "n.yaml")
     assert main(["gsa", str(none)]) == 3
     assert "too few" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- the docs page
+
+ROOT = Path(__file__).parent.parent
+PAGE = ROOT / "docs" / "global_sensitivity.md"
+
+
+def test_the_page_shows_the_shipped_section_and_names_constants_that_exist():
+    text = PAGE.read_text(encoding="utf-8")
+    block = re.search(r"```yaml\n(gsa:.*?)```", text, re.S).group(1)
+    shipped = yaml.safe_load((ROOT / "configs" / "global_sensitivity.yaml").read_text())
+    assert yaml.safe_load(block) == {"gsa": shipped["gsa"]}
+    for name in re.findall(r"`gsa\.([A-Z_]+)`", text):
+        assert hasattr(gsa, name), name
+    assert f"exit code {EXIT_NO_TAKEOFF}" in text
+
+
+def test_what_the_page_says_of_the_shipped_config_is_the_run():
+    cfg, spec = lj.load_gsa("global_sensitivity")
+    doc = lj.run_gsa(cfg, spec)
+    assert doc["failed_jumps"] == 0
+    for out in ("distance", "takeoff_angle_deg"):
+        rows = doc["local"][out]["rows"]
+        for key, row in rows.items():
+            if key.startswith("muscle."):
+                assert row["verdict"] == "agrees", (out, key, row)
+        r = doc["indices"][out]
+        assert r["ST"]["spring_mass.stiffness"] == 0 and r["S1"]["spring_mass.stiffness"] == 0
+    angle = doc["local"]["takeoff_angle_deg"]["rows"]["touchdown.angle_of_attack"]
+    assert abs(angle["elasticity"]) < 0.05  # "nearly zero"
+    assert "interactions" in angle["verdict"] and "more over the range" in angle["verdict"]
