@@ -60,7 +60,6 @@ from .config import (
     register_section,
     short,
 )
-from .console import Stages
 from .model import from_code
 from .sensitivity import QUANTITIES, NothingToDifferentiate, jump_sensitivities
 from .studies import ALPHA, GOLDEN_ITERATIONS, VERTEX_POINTS, _golden_alpha
@@ -363,14 +362,18 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
     report (without its markdown). ``progress(done, total, text)``, if given, is told of the jumps."""
     t0 = time.perf_counter()
     X = sample(spec)
-    stage = Stages(progress, X.shape[0])
+    n = X.shape[0]
+
+    def tell(text: str, done: int = n) -> None:
+        if progress is not None:
+            progress(done, n, text)
+
     P = _columns(cfg, spec, X)
-    tell = None if progress is None else (lambda done, total: progress(done, total, "jumps"))
-    out = run_checked(cfg, P, tell)
+    out = run_checked(cfg, P, None if progress is None else (lambda done, total: tell("jumps", done)))
     if "alpha_opt" in spec.outputs:
-        stage.tell("alpha_opt per sample")
+        tell("alpha_opt per sample")
         out["alpha_opt"], at_edge = alpha_opt(cfg, P, *spec.alpha_range)
-    stage.tell("analysis")
+    tell("analysis")
     t_jumps = time.perf_counter() - t0
     finite = np.all([np.isfinite(out[o]) for o in spec.outputs], axis=0)
     keep = complete_blocks(spec, finite)

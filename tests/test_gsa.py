@@ -193,7 +193,10 @@ def test_alpha_opt_per_sample_is_the_best_angle_of_a_fine_scan(tmp_path):
         "  samples: 4\n  outputs: [alpha_opt]\n  alpha_range: [55, 75]\n"))
     cfg, spec = lj.load_gsa(path)
     assert spec.cost == 4 * 4 * (1 + gsa.ALPHA_JUMPS)
-    doc = lj.run_gsa(cfg, spec)
+    told = []
+    doc = lj.run_gsa(cfg, spec, progress=lambda done, total, text: told.append((done, total, text)))
+    n = spec.jumps
+    assert told[-1] == (n, n, "analysis") and (n, n, "alpha_opt per sample") in told
     assert doc["failed_jumps"] == 0 and "alpha_opt" not in doc["local"]  # no AD gradient of alpha_opt
     assert doc["indices"]["alpha_opt"]["ST"]["touchdown.speed"] > 0
     P = gsa._columns(cfg, spec, gsa.sample(spec)[:3])
