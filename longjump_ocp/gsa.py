@@ -462,14 +462,14 @@ def compare(cfg: Config, spec: GsaSpec, indices: dict) -> dict:
     (:data:`~longjump_ocp.sensitivity.QUANTITIES`): for each key the gradient and elasticity at the
     config's base point, the gradient's prediction over the range (Sobol: the linear index
     (g w)^2 / sum (g w)^2; Morris: |g| w, comparable to mu*), both ranks and a verdict in words.
-    ``{"error": reason}`` when the base jump does not take off."""
+    ``{output: {"error": reason}}`` when the base jump does not take off."""
     outs = [o for o in spec.outputs if o in QUANTITIES]
     if not outs:
         return {}
     try:
         sens = jump_sensitivities(cfg)
     except NothingToDifferentiate as exc:
-        return {"error": str(exc)}
+        return {o: {"error": str(exc)} for o in outs}
     result = {}
     gi = global_index(spec)
     for o in outs:

@@ -21,6 +21,7 @@ from longjump_ocp.batch import run_checked
 from longjump_ocp.cli import EXIT_NO_TAKEOFF, main
 from longjump_ocp.config import PARAM_KEYS, ConfigError
 from longjump_ocp.gsa import Factor, GsaSpec
+from longjump_ocp.gsa_report import markdown
 
 BASE = "model: two_segment\n"
 
@@ -181,6 +182,9 @@ def test_jumps_without_take_off_are_dropped_with_a_warning_or_refused(tmp_path):
     assert doc["failed_jumps"] > 0 and sum(doc["failed_statuses"].values()) == doc["failed_jumps"]
     assert 0 < doc["dropped_blocks"] < 32
     assert doc["analysed_jumps"] == (32 - doc["dropped_blocks"]) * spec.block
+    text = markdown(doc)
+    assert f"{doc['failed_jumps']} of {doc['jumps']} jumps do not take off" in text
+    assert f"{doc['dropped_blocks']} of 32 base samples were dropped" in text
     cfg, spec = lj.load_gsa(_config(tmp_path, section + "  failed: refuse\n", "r.yaml"))
     with pytest.raises(lj.GsaFailed, match="do not take off"):
         lj.run_gsa(cfg, spec)
@@ -207,6 +211,15 @@ def test_alpha_opt_per_sample_is_the_best_angle_of_a_fine_scan(tmp_path):
         scan = np.repeat(P[:, j:j + 1], grid.size, axis=1)
         scan[ia] = grid
         assert alpha[j] == pytest.approx(grid[np.nanargmax(run_checked(cfg, scan)["distance"])], abs=0.15)
+
+
+def test_a_base_point_without_take_off_leaves_the_comparison_out_and_says_why(tmp_path):
+    path = _config(tmp_path, "  keys: {touchdown.speed: {min: 8, max: 9.5}}\n  samples: 8\n")
+    cfg, spec = lj.load_gsa(path, ["touchdown.speed=1"])  # the base jump does not take off
+    doc = lj.run_gsa(cfg, spec)
+    assert doc["failed_jumps"] == 0 and "does not take off" in doc["local"]["distance"]["error"]
+    doc["index"] = "ST"
+    assert "No comparison with the local view: no sensitivities" in markdown(doc)
 
 
 # --------------------------------------------------------------------------- the section
