@@ -104,6 +104,13 @@ def fig5(rev: str, repeat: int) -> None:
         print(f"  unchecked kernel of {rev}: {min(t_old):.2f} s;  ratio checked / baseline = "
               f"{min(t_new) / min(t_old):.3f}  (largest distance change {diff:.1e} m)")
     print(f"  jumps settled by: {dict(counts)}")
+    # where the kernel's time goes: the size of one compiled step and the cost per jump-step
+    eng = BatchEngine.for_config(cfg)
+    steps = float(np.sum(out["steps"]))
+    print(f"  kernel: {eng._step_sx.n_instructions()} SX instructions per step, "
+          f"{steps / P.shape[1]:.1f} full steps per jump on average; "
+          f"{1e6 * min(t_new) / P.shape[1]:.1f} us per jump, {1e6 * min(t_new) / steps:.3f} us per jump-step "
+          f"(checked engine, all cores)")
     t0 = time.perf_counter()
     res = run_study(cfg, study)
     t_study = time.perf_counter() - t0
