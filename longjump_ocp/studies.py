@@ -39,6 +39,7 @@ import yaml
 from . import folders
 from .batch import METHODS, OUTPUTS, run_checked
 from .config import (
+    KEY_BOUNDS,
     PARAM_KEYS,
     Bounds,
     Config,
@@ -139,15 +140,84 @@ class Change:
 
 #: A one-at-a-time factor (the result must also lie in the key's range; checked when run).
 FACTOR_BOUNDS = Bounds(1e-6, 1e6)
-KINDS = ("grid", "one_at_a_time")
+SAMPLED = ("random", "latin_hypercube", "sobol")  #: designs over ranges, sampled in the unit cube
+KINDS = ("grid", "one_at_a_time", "factorial", *SAMPLED, "monte_carlo")
+#: Largest study written to a store (``sweep --store``): jumps run chunk by chunk, memory is one
+#: chunk's; the limit is time (~220 us per jump on one core at batch.step = 1 ms: 10^7 jumps ~ 40 min
+#: on two cores).
+MAX_STORE_JUMPS = 10_000_000
+#: A Latin hypercube is drawn whole (scipy's LatinHypercube): samples x keys x 8 bytes at once.
+MAX_LHS_SAMPLES = 1_000_000
+MAX_CHUNK = 1_000_000
+DEFAULT_CHUNK = 4096
+FAMILIES = ("normal", "lognormal", "uniform")
+
+
+def _store_cost(jumps: int) -> str:
+    """The estimate of a stored study's cost (memory is one chunk's: only time counts)."""
+    return f"would need about {jumps * JUMP_SECONDS / 60:.3g} min on one core"
+
+
+@dataclass(frozen=True)
+class Range:
+    """A sampled key and its range [lo, hi] (config units), both ends within the key's allowed range."""
+
+    key: str
+    lo: float
+    hi: float
+
+    def to_dict(self) -> dict:
+        return {"min": self.lo, "max": self.hi}
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """A Monte Carlo key's distribution, truncated to [lo, hi] (the key's allowed range unless the
+    entry narrows it with ``min``/``max``). ``a, b``: mean and sd (normal, lognormal: of the value
+    itself, not of its logarithm) or min and max (uniform)."""
+
+    key: str
+    family: str
+    a: float
+    b: float
+    lo: float
+    hi: float
+    narrowed: tuple = ()  #: which of "min", "max" the entry gave (written back by to_dict)
+
+    def frozen(self):
+        """The scipy.stats distribution (untruncated)."""
+        from scipy import stats
+
+        if self.family == "normal":
+            return stats.norm(self.a, self.b)
+        if self.family == "uniform":
+            return stats.uniform(self.a, self.b - self.a)
+        s2 = math.log1p((self.b / self.a) ** 2)  # lognormal with mean a and sd b
+        return stats.lognorm(math.sqrt(s2), scale=self.a * math.exp(-s2 / 2))
+
+    def to_dict(self) -> dict:
+        names = ("min", "max") if self.family == "uniform" else ("mean", "sd")
+        d: dict[str, Any] = {self.family: {names[0]: self.a, names[1]: self.b}}
+        for n in self.narrowed:
+            d[n] = self.lo if n == "min" else self.hi
+        return d
 
 
 @dataclass(frozen=True)
 class Study:
+    """A study design (see the module docstring); built by :func:`parse_study` from the ``study``
+    section, which checks every entry."""
+
     kind: str = "grid"
     x: Axis | None = None
     y: Axis | None = None
     changes: tuple[Change, ...] = ()
+    axes: tuple[Axis, ...] = ()  #: factorial: every combination, the first axis varying slowest
+    ranges: tuple[Range, ...] = ()  #: random, latin_hypercube, sobol
+    distributions: tuple[Distribution, ...] = ()  #: monte_carlo
+    samples: int = 0  #: sampled designs: how many jumps
+    seed: int = 0  #: sampled designs: the seed of the generator
+    chunk: int = DEFAULT_CHUNK  #: factorial and sampled designs: jumps per chunk of a store
 
     def __post_init__(self):
         read_choice("study.kind", self.kind, KINDS)
@@ -158,15 +228,52 @@ class Study:
                               "take two values in one jump)")
         if self.kind == "one_at_a_time" and not self.changes:
             raise ConfigError("study.changes: missing; a one_at_a_time study needs changes")
+        if self.kind == "factorial" and not self.axes:
+            raise ConfigError("study.axes: missing; a factorial study needs a list of axes")
+        if self.kind in SAMPLED and not self.ranges:
+            raise ConfigError(f"study.ranges: missing; a {self.kind} study needs ranges")
+        if self.kind == "monte_carlo" and not self.distributions:
+            raise ConfigError("study.distributions: missing; a monte_carlo study needs distributions")
+        if self.designed and len(set(self.keys)) != len(self.keys):
+            dup = next(k for k in self.keys if self.keys.count(k) > 1)
+            raise ConfigError(f"study: {dup} appears twice (one key cannot take two values in one jump)")
         jumps = self.jumps
-        if jumps > MAX_JUMPS:
-            raise ConfigError(f"study: {jumps} jumps; {_cost(jumps)}; at most {MAX_JUMPS} allowed")
+        limit = MAX_STORE_JUMPS if self.designed else MAX_JUMPS
+        if jumps > limit:
+            cost = _store_cost(jumps) if self.designed else _cost(jumps)
+            raise ConfigError(f"study: {jumps} jumps; {cost}; at most {limit} allowed")
+
+    @property
+    def designed(self) -> bool:
+        """A factorial or sampled design (results as an xarray Dataset, storable chunk by chunk)."""
+        return self.kind not in ("grid", "one_at_a_time")
+
+    @property
+    def sampled(self) -> bool:
+        return self.kind in SAMPLED or self.kind == "monte_carlo"
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The keys a factorial or sampled design varies, in the order of the section."""
+        items = self.axes or self.ranges or self.distributions
+        return tuple(i.key for i in items)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Factorial: one length per axis; sampled: (samples,)."""
+        if self.kind == "factorial":
+            return tuple(len(a.values) for a in self.axes)
+        return (self.samples,)
 
     @property
     def jumps(self) -> int:
         """How many jumps the study runs (before the golden refinement of alpha_opt)."""
         if self.kind == "one_at_a_time":
             return len(self.changes) + 1
+        if self.kind == "factorial":
+            return math.prod(len(a.values) for a in self.axes)
+        if self.sampled:
+            return self.samples
         return len(self.x.values) * (len(self.y.values) if self.y else 1)
 
     def to_dict(self) -> dict:
@@ -177,6 +284,16 @@ class Study:
             d["y"] = self.y.to_dict()
         if self.changes:
             d["changes"] = [c.to_dict() for c in self.changes]
+        if self.axes:
+            d["axes"] = [a.to_dict() for a in self.axes]
+        if self.ranges:
+            d["ranges"] = {r.key: r.to_dict() for r in self.ranges}
+        if self.distributions:
+            d["distributions"] = {m.key: m.to_dict() for m in self.distributions}
+        if self.sampled:
+            d.update(samples=self.samples, seed=self.seed)
+        if self.designed:
+            d["chunk"] = self.chunk
         return d
 
 
@@ -237,7 +354,16 @@ def _change(i: int, spec) -> Change:
     return Change(key, value=key_value(f"{where}.value", key, spec["value"]))
 
 
-STUDY_ENTRIES = ("kind", "x", "y", "changes")
+STUDY_ENTRIES = ("kind", "x", "y", "changes", "axes", "ranges", "distributions", "samples", "seed",
+                 "chunk")
+#: The entries each kind takes besides ``kind`` (and which of them it requires).
+KIND_ENTRIES = {"grid": ("x", "y"), "one_at_a_time": ("changes",), "factorial": ("axes", "chunk"),
+                **{k: ("ranges", "samples", "seed", "chunk") for k in SAMPLED},
+                "monte_carlo": ("distributions", "samples", "seed", "chunk")}
+KIND_REQUIRED = {"grid": ("x",), "one_at_a_time": ("changes",), "factorial": ("axes",),
+                 **{k: ("ranges", "samples") for k in SAMPLED},
+                 "monte_carlo": ("distributions", "samples")}
+MAX_SEED = 2**63 - 1
 
 
 _AXIS_DOC = ("{key, start, stop, num} (num values from start to stop) or {key, values: [...]}: a model "
@@ -245,23 +371,40 @@ _AXIS_DOC = ("{key, start, stop, num} (num values from start to stop) or {key, v
 #: The config section this layer reads (declared with the schema machinery, its entries documented).
 SECTION = register_section("study", "configs/fig5.yaml", entries={
     "kind": Entry("choice", "grid: every combination of x (and y); one_at_a_time: the base jump and one "
-                  "jump per change", choices=KINDS),
+                  "jump per change; factorial: every combination of any number of axes; random, "
+                  "latin_hypercube, sobol: samples over ranges; monte_carlo: samples from distributions",
+                  choices=KINDS),
     "x": f"grid: the first axis, {_AXIS_DOC}",
     "y": f"grid, optional: the second axis, {_AXIS_DOC}; its key differs from x's",
     "changes": f"one_at_a_time: a list of {{key, factor}} (the key's value times factor, factor "
                f"{FACTOR_BOUNDS.text()}) or {{key, value}} (at most {MAX_CHANGES})",
-}, defaults={"kind": "grid"})
+    "axes": f"factorial: a list of axes, each {_AXIS_DOC}; the first varies slowest",
+    "ranges": "random, latin_hypercube, sobol: {key: {min, max}}, each key sampled in [min, max] "
+              "(within its allowed range)",
+    "distributions": "monte_carlo: {key: {normal: {mean, sd}} | {lognormal: {mean, sd}} | "
+                     "{uniform: {min, max}}}, each truncated to the key's allowed range (or to the "
+                     "entry's own min and max, within it); lognormal's mean and sd are the value's",
+    "samples": Entry("int", f"sampled designs: how many jumps (at most {MAX_STORE_JUMPS}; a "
+                     f"latin_hypercube at most {MAX_LHS_SAMPLES})", lo=1, hi=MAX_STORE_JUMPS),
+    "seed": Entry("int", "sampled designs: the seed of the generator (the same seed, the same samples)",
+                  lo=0, hi=MAX_SEED),
+    "chunk": Entry("int", "factorial and sampled designs: jumps per chunk written to a store "
+                   "(sweep --store)", lo=1, hi=MAX_CHUNK),
+}, defaults={"kind": "grid", "seed": 0, "chunk": DEFAULT_CHUNK})
 
 
 def parse_study(data) -> Study:
     """Validate the ``study`` section (one-line :class:`ConfigError` on bad input)."""
-    data = check_entries("study", data, STUDY_ENTRIES, what="with kind, x (and y) or changes")
+    data = check_entries("study", data, STUDY_ENTRIES, what="with kind and the entries of that kind")
     kind = read_choice("study.kind", data.get("kind", "grid"), KINDS)
+    for name in data:
+        if name != "kind" and name not in KIND_ENTRIES[kind]:
+            takes = [k for k, v in KIND_ENTRIES.items() if name in v]
+            raise ConfigError(f"study.{name}: only for kind: {' or '.join(takes)} (this study is {kind})")
+    for name in KIND_REQUIRED[kind]:
+        if name not in data:
+            raise ConfigError(f"study.{name}: missing; a {kind} study needs {name}")
     if kind == "grid":
-        if "x" not in data:
-            raise ConfigError("study.x: missing; a grid study needs an x axis (and optionally y)")
-        if "changes" in data:
-            raise ConfigError("study.changes: only for kind: one_at_a_time")
         x = _axis("x", data["x"])
         y = _axis("y", data["y"]) if "y" in data else None
         jumps = len(x.values) * (len(y.values) if y else 1)
@@ -269,12 +412,93 @@ def parse_study(data) -> Study:
             raise ConfigError(f"study: x and y axes give {jumps} jumps; {_cost(jumps)}; "
                               f"at most {MAX_JUMPS} allowed")
         return Study("grid", x, y)
-    extra = sorted({"x", "y"} & set(data))
-    if extra:
-        raise ConfigError(f"study.{extra[0]}: only for kind: grid")
-    changes = read_list("study.changes", data.get("changes"), MAX_CHANGES,
-                        "{key, factor} or {key, value}")
-    return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
+    if kind == "one_at_a_time":
+        changes = read_list("study.changes", data.get("changes"), MAX_CHANGES,
+                            "{key, factor} or {key, value}")
+        return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
+    chunk = read_int("study.chunk", data.get("chunk", DEFAULT_CHUNK), 1, MAX_CHUNK, "jumps per chunk")
+    if kind == "factorial":
+        specs = read_list("study.axes", data["axes"], len(PARAM_KEYS), "axes")
+        axes = tuple(_axis(f"axes[{i}]", a) for i, a in enumerate(specs))
+        jumps = math.prod(len(a.values) for a in axes)
+        if jumps > MAX_STORE_JUMPS:
+            raise ConfigError(f"study.axes: {' x '.join(str(len(a.values)) for a in axes)} = {jumps} "
+                              f"jumps; {_store_cost(jumps)}; at most {MAX_STORE_JUMPS} allowed")
+        return Study("factorial", axes=axes, chunk=chunk)
+    cap = MAX_LHS_SAMPLES if kind == "latin_hypercube" else MAX_STORE_JUMPS
+    why = ("a Latin hypercube is drawn whole, samples x keys x 8 bytes" if kind == "latin_hypercube"
+           else _store_cost)
+    samples = read_int("study.samples", data["samples"], 1, cap, "jumps", why=why)
+    seed = read_int("study.seed", data.get("seed", 0), 0, MAX_SEED, "the generator's seed")
+    if kind == "monte_carlo":
+        dists = _mapping("study.distributions", data["distributions"], "{key: {normal: {mean, sd}}, ...}")
+        return Study(kind, distributions=tuple(_distribution(k, v) for k, v in dists.items()),
+                     samples=samples, seed=seed, chunk=chunk)
+    ranges = _mapping("study.ranges", data["ranges"], "{key: {min, max}, ...}")
+    return Study(kind, ranges=tuple(_range(k, v) for k, v in ranges.items()), samples=samples, seed=seed,
+                 chunk=chunk)
+
+
+def _mapping(where: str, data, what: str) -> dict:
+    if not isinstance(data, dict) or not data:
+        raise ConfigError(f"{where} = {short(data)}: must be a non-empty mapping {what}")
+    if len(data) > len(PARAM_KEYS):
+        raise ConfigError(f"{where}: {len(data)} keys; there are only {len(PARAM_KEYS)} numeric keys")
+    return data
+
+
+def _range(key, spec) -> Range:
+    where = f"study.ranges.{key}"
+    key = _key(f"study.ranges: key {key}", key)
+    spec = check_entries(where, spec, ("min", "max"), required=("min", "max"), what="{min, max}")
+    lo = key_value(f"{where}.min", key, spec["min"])
+    hi = key_value(f"{where}.max", key, spec["max"])
+    if not lo < hi:
+        raise ConfigError(f"{where}: min = {lo:g} must be below max = {hi:g}")
+    return Range(key, lo, hi)
+
+
+#: Monte Carlo truncation: at least this share of a distribution must lie inside its interval.
+MIN_MASS = 1e-6
+
+
+def _distribution(key, spec) -> Distribution:
+    where = f"study.distributions.{key}"
+    key = _key(f"study.distributions: key {key}", key)
+    spec = check_entries(where, spec, (*FAMILIES, "min", "max"),
+                         what="{normal: {mean, sd}} | {lognormal: {mean, sd}} | {uniform: {min, max}}")
+    families = [f for f in FAMILIES if f in spec]
+    if len(families) != 1:
+        raise ConfigError(f"{where}: give exactly one of {', '.join(FAMILIES)}")
+    family = families[0]
+    names = ("min", "max") if family == "uniform" else ("mean", "sd")
+    params = check_entries(f"{where}.{family}", spec[family], names, required=names,
+                           what="{" + ", ".join(names) + "}")
+    a = read_number(f"{where}.{family}.{names[0]}", params[names[0]], Bounds(-math.inf, math.inf))
+    b = read_number(f"{where}.{family}.{names[1]}", params[names[1]], Bounds(-math.inf, math.inf))
+    if family == "uniform":
+        a = key_value(f"{where}.uniform.min", key, a)
+        b = key_value(f"{where}.uniform.max", key, b)
+        if not a < b:
+            raise ConfigError(f"{where}.uniform: min = {a:g} must be below max = {b:g}")
+    elif b <= 0:
+        raise ConfigError(f"{where}.{family}.sd = {b:g}: must be > 0")
+    elif family == "lognormal" and a <= 0:
+        raise ConfigError(f"{where}.lognormal.mean = {a:g}: must be > 0 (a log-normal value is positive)")
+    lo, hi = KEY_BOUNDS[key].closed()
+    narrowed = tuple(n for n in ("min", "max") if n in spec)
+    if "min" in spec:
+        lo = key_value(f"{where}.min", key, spec["min"])
+    if "max" in spec:
+        hi = key_value(f"{where}.max", key, spec["max"])
+    if not lo < hi:
+        raise ConfigError(f"{where}: min = {lo:g} must be below max = {hi:g}")
+    dist = Distribution(key, family, a, b, lo, hi, narrowed)
+    mass = float(dist.frozen().cdf(hi) - dist.frozen().cdf(lo))
+    if not mass >= MIN_MASS:
+        raise ConfigError(f"{where}: only {mass:.2g} of the distribution lies in [{lo:g}, {hi:g}] (the "
+                          f"key's allowed range or the entry's min/max); at least {MIN_MASS:g} needed")
+    return dist
 
 
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
@@ -288,14 +512,100 @@ def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Co
 def check_study_cost(cfg: Config, study: Study) -> None:
     """Refuse a study whose batch-engine run would take too long at ``cfg``'s ``batch.step``: the
     time per jump grows as 1 / step (measured ~210 us per jump at 1 ms), so at most
-    ``MAX_JUMPS * step / 1 ms`` jumps are allowed below the default step."""
+    ``MAX_JUMPS * step / 1 ms`` jumps are allowed below the default step (``MAX_STORE_JUMPS`` for
+    factorial and sampled designs, which run chunk by chunk). A design's keys are also checked at
+    the ends of their ranges against ``cfg`` (the checks that involve more than one key)."""
     scale = max(1.0, 1e-3 / cfg.batch.step)
-    allowed = int(MAX_JUMPS / scale)
+    allowed = int((MAX_STORE_JUMPS if study.designed else MAX_JUMPS) / scale)
     if study.jumps > allowed:
         minutes = study.jumps * JUMP_SECONDS * scale / 60
+        memory = "" if study.designed else f"{study.jumps * JUMP_BYTES / 1e9:.3g} GB / "
         raise ConfigError(f"study: {study.jumps} jumps at batch.step = {cfg.batch.step:g} s would need "
-                          f"about {study.jumps * JUMP_BYTES / 1e9:.3g} GB / {minutes:.3g} min; at most "
-                          f"{allowed} jumps allowed at this step")
+                          f"about {memory}{minutes:.3g} min; at most {allowed} jumps allowed at this step")
+    if study.designed:
+        for key, (lo, hi) in design_bounds(study).items():
+            for v in (lo, hi):
+                try:
+                    cfg.replace(**{key: v})
+                except ConfigError as exc:
+                    raise ConfigError(f"study: {key} = {v:g} (an end of its range) with this config: "
+                                      f"{exc}") from None
+
+
+def design_bounds(study: Study) -> dict[str, tuple[float, float]]:
+    """Per key of a factorial or sampled design, the smallest and largest value it can take."""
+    if study.kind == "factorial":
+        return {a.key: (min(a.values), max(a.values)) for a in study.axes}
+    return {r.key: (r.lo, r.hi) for r in study.ranges or study.distributions}
+
+
+def design_points(study: Study, start: int, stop: int) -> np.ndarray:
+    """The values (config units) of the design's keys for jumps ``start .. stop - 1``: an array
+    (stop - start, len(study.keys)). A pure function of the study: any chunk of jumps is computed
+    on its own and equals the same rows of the whole design.
+
+    - factorial: jump ``i`` is the C-order multi-index of ``study.shape`` (the first axis slowest);
+    - random: ``numpy.random.default_rng(seed).random((samples, keys))`` scaled to the ranges (a
+      chunk advances the PCG64 stream by start x keys draws, one per number);
+    - sobol: scrambled Sobol' points (``scipy.stats.qmc.Sobol``, seeded; a chunk fast-forwards);
+    - latin_hypercube: ``scipy.stats.qmc.LatinHypercube`` (seeded), drawn whole, cached;
+    - monte_carlo: the uniform stream of ``random`` mapped through each truncated distribution's
+      inverse CDF: u -> F^-1(F(lo) + u (F(hi) - F(lo))), exact truncation without resampling.
+    """
+    n, d = stop - start, len(study.keys)
+    if study.kind == "factorial":
+        idx = np.unravel_index(np.arange(start, stop), study.shape)
+        return np.column_stack([np.asarray(a.values)[i] for a, i in zip(study.axes, idx, strict=True)])
+    if study.kind == "latin_hypercube":
+        u = _lhs(d, study.seed, study.samples)[start:stop]
+    elif study.kind == "sobol":
+        import warnings
+
+        from scipy.stats import qmc
+
+        engine = qmc.Sobol(d, scramble=True, rng=np.random.default_rng(study.seed))
+        if start:
+            engine.fast_forward(start)
+        with warnings.catch_warnings():  # the balance warning for n not a power of 2 (see the docs)
+            warnings.simplefilter("ignore", UserWarning)
+            u = engine.random(n)
+    else:
+        bits = np.random.PCG64(study.seed)
+        bits.advance(start * d)
+        u = np.random.Generator(bits).random((n, d))
+    if study.kind == "monte_carlo":
+        cols = []
+        for j, m in enumerate(study.distributions):
+            dist = m.frozen()
+            flo, fhi = dist.cdf(m.lo), dist.cdf(m.hi)
+            cols.append(np.clip(dist.ppf(flo + u[:, j] * (fhi - flo)), m.lo, m.hi))
+        return np.column_stack(cols)
+    lo = np.array([r.lo for r in study.ranges])
+    hi = np.array([r.hi for r in study.ranges])
+    return lo + u * (hi - lo)
+
+
+_LHS_CACHE: dict = {}
+
+
+def _lhs(d: int, seed: int, samples: int) -> np.ndarray:
+    key = (d, seed, samples)
+    if key not in _LHS_CACHE:
+        from scipy.stats import qmc
+
+        _LHS_CACHE.clear()  # one design at a time: it is samples x keys x 8 bytes
+        _LHS_CACHE[key] = qmc.LatinHypercube(d, rng=np.random.default_rng(seed)).random(samples)
+    return _LHS_CACHE[key]
+
+
+def design_vectors(cfg: Config, study: Study, start: int, stop: int) -> np.ndarray:
+    """Parameter vectors (columns, the order of :data:`PARAM_KEYS`) of jumps ``start .. stop - 1``:
+    ``cfg``'s vector with the design's keys set (their ranges were checked by :func:`check_study_cost`)."""
+    pts = design_points(study, start, stop)
+    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, stop - start))
+    for j, key in enumerate(study.keys):
+        P[PARAM_KEYS.index(key)] = pts[:, j]
+    return P
 
 
 # --------------------------------------------------------------------------- running

@@ -1,0 +1,370 @@
+"""Factorial and sampled studies as labelled :class:`xarray.Dataset` results, in memory or streamed
+chunk by chunk to a Zarr store that a killed run resumes.
+
+A design (``kind: factorial``, ``random``, ``latin_hypercube``, ``sobol`` or ``monte_carlo``, see
+:mod:`longjump_ocp.studies`) numbers its jumps 0 .. N-1 and cuts them into chunks of
+``study.chunk`` jumps. Each chunk is a pure function of the study
+(:func:`~longjump_ocp.studies.design_points`), run by :func:`~longjump_ocp.batch.run_checked`
+(every number under error control), so it can be computed on its own, in any order, in any
+process, with the same numbers.
+
+**The Dataset** (:func:`run_design`, :func:`open_study`): a factorial design has one dimension per
+axis, named by the axis's key, with the axis values as its coordinate (the first axis first); a
+sampled design has one dimension ``sample``, with each sampled key as a coordinate along it. The
+variables are the batch outputs (:data:`~longjump_ocp.batch.OUTPUTS`, each with its ``units``),
+``status`` (the status code, with CF ``flag_values`` / ``flag_meanings`` naming each code) and
+``method`` (which integration the numbers come from, flags likewise). The attributes hold the
+resolved config with its ``study`` section as YAML (``config``: it re-runs the study), the kind,
+and the versions (``versions``, JSON).
+
+**The store** (:func:`run_to_store`, ``longjump-ocp sweep CONFIG --store DIR.zarr``): a Zarr group
+of flat arrays along ``jump`` (chunked as the study), written chunk by chunk (memory is one chunk's),
+with an array ``done`` (one entry per chunk, written after that chunk's data) and the config in its
+attributes. Zarr writes every file atomically, so a killed run leaves whole chunks; running the same
+command again computes only the chunks not done, and ends with the numbers of an uninterrupted run.
+A store made by another config, or by other versions, is refused. :func:`open_study` checks that every
+chunk is done and that the stored design is the config's, then returns the Dataset.
+
+Not here (yet): alpha_opt refinement per sample (the ``grid`` kind keeps it), per-jump reason texts
+(the status and method codes are kept), netCDF export (``Dataset.to_netcdf`` with a netCDF backend
+installed works on the result).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .batch import METHODS, OUTPUTS, run_checked
+from .config import Config, ConfigError, from_dict
+from .folders import ResultFolderError
+from .model import STATUS
+from .results import SUMMARY_UNITS, versions
+from .studies import MAX_JUMPS, Study, check_study_cost, design_points, design_vectors, parse_study
+
+#: The marker of a store's format (root attribute ``format``).
+FORMAT = "longjump-ocp study store 1"
+#: The versions that must agree for a store to be resumed (the kernel's numbers depend on them).
+RESUME_VERSIONS = ("longjump_ocp", "casadi", "numpy")
+#: Test hook: seconds to sleep after each chunk is recorded (lets a test kill a run between chunks).
+_PAUSE_ENV = "LONGJUMP_OCP_STORE_PAUSE"
+
+
+class StoreError(ResultFolderError):
+    """A study store that cannot be written, resumed or read: one line naming the store."""
+
+    def __init__(self, store, problem: str):
+        ValueError.__init__(self, f"study store {store}: {problem}")
+        self.folder, self.file, self.problem = Path(store), None, problem
+
+
+def config_text(cfg: Config, study: Study) -> str:
+    """The resolved config with its ``study`` section, as YAML (what a store and a Dataset hold)."""
+    d = cfg.to_dict()
+    d["study"] = study.to_dict()
+    return yaml.safe_dump(d, sort_keys=False)
+
+
+def chunks(study: Study) -> list[tuple[int, int]]:
+    """The (start, stop) jump ranges of the study's chunks."""
+    n, c = study.jumps, study.chunk
+    return [(s, min(s + c, n)) for s in range(0, n, c)]
+
+
+def run_chunk(cfg: Config, study: Study, start: int, stop: int) -> dict:
+    """Jumps ``start .. stop - 1`` of the design: the outputs, ``status`` (int16), ``method`` (int8)
+    and ``points`` (the design's values, (stop - start, keys))."""
+    out = run_checked(cfg, design_vectors(cfg, study, start, stop))
+    res = {k: np.asarray(out[k], dtype=float) for k in OUTPUTS}
+    res["status"] = np.asarray(out["status"], dtype=np.int16)
+    res["method"] = np.asarray(out["method"], dtype=np.int8)
+    res["points"] = design_points(study, start, stop)
+    return res
+
+
+# --------------------------------------------------------------------------- the Dataset
+
+def _flags(names) -> dict:
+    codes = sorted(names)
+    return {"flag_values": [int(c) for c in codes], "flag_meanings": " ".join(str(names[c]) for c in codes)}
+
+
+def dataset(cfg: Config, study: Study, flat: dict, meta: dict | None = None):
+    """The labelled Dataset of a design from its flat per-jump arrays (jump order, see the module
+    docstring); ``flat`` holds the outputs, ``status``, ``method`` and, for a sampled design,
+    ``points``."""
+    import xarray as xr
+
+    if study.kind == "factorial":
+        dims = study.keys
+        coords = {a.key: (a.key, np.asarray(a.values)) for a in study.axes}
+    else:
+        dims = ("sample",)
+        pts = np.asarray(flat["points"])
+        coords = {"sample": np.arange(study.samples)}
+        coords.update({k: ("sample", pts[:, j]) for j, k in enumerate(study.keys)})
+    shape = study.shape
+    data = {k: (dims, np.asarray(flat[k], dtype=float).reshape(shape), {"units": SUMMARY_UNITS[k]})
+            for k in OUTPUTS}
+    data["status"] = (dims, np.asarray(flat["status"], dtype=np.int16).reshape(shape),
+                      {"long_name": "how the jump ended", **_flags({c: s.value for c, s in STATUS.items()})})
+    data["method"] = (dims, np.asarray(flat["method"], dtype=np.int8).reshape(shape),
+                      {"long_name": "which integration the numbers come from",
+                       **_flags(dict(enumerate(METHODS)))})
+    attrs = {"kind": study.kind, "config": config_text(cfg, study),
+             "versions": json.dumps(meta if meta is not None else versions())}
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def status_names(ds) -> np.ndarray:
+    """The status of every jump of a Dataset as names (an object array in the Dataset's shape)."""
+    names = dict(zip(ds.status.attrs["flag_values"], ds.status.attrs["flag_meanings"].split(), strict=True))
+    lookup = np.vectorize(lambda c: names[int(c)], otypes=[object])
+    return lookup(ds.status.values)
+
+
+def from_dataset(ds) -> tuple[Config, Study]:
+    """The config and study a Dataset (or a store) was made by, from its ``config`` attribute."""
+    d = yaml.safe_load(ds.attrs["config"])
+    study = parse_study(d.pop("study"))
+    return from_dict(d), study
+
+
+def run_design(cfg: Config, study: Study, progress=None):
+    """A factorial or sampled study in memory (at most :data:`~longjump_ocp.studies.MAX_JUMPS`
+    jumps; a larger one goes to a store, :func:`run_to_store`): its Dataset."""
+    _check_designed(study)
+    check_study_cost(cfg, study)
+    if study.jumps > MAX_JUMPS:
+        raise ConfigError(f"study: {study.jumps} jumps; in memory at most {MAX_JUMPS} allowed; write "
+                          f"it to a store chunk by chunk (sweep --store DIR.zarr, or run_to_store)")
+    parts = []
+    for start, stop in chunks(study):
+        parts.append(run_chunk(cfg, study, start, stop))
+        if progress is not None:
+            progress(stop, study.jumps)
+    flat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    return dataset(cfg, study, flat)
+
+
+def _check_designed(study: Study) -> None:
+    if not study.designed:
+        raise ConfigError(f"study.kind = {study.kind}: a Dataset or a store needs a factorial or sampled "
+                          f"design (kind: factorial with axes, or random, latin_hypercube, sobol, "
+                          f"monte_carlo); StudyResult.to_xarray converts a {study.kind} result")
+
+
+# --------------------------------------------------------------------------- the store
+
+def _zarr():
+    import zarr
+
+    return zarr
+
+
+def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None) -> dict:
+    """Run the design into the Zarr store ``store`` chunk by chunk, computing only the chunks it does
+    not have yet (a new store is created; an existing one must have been made by the same config and
+    versions). Returns ``{"chunks", "computed", "already"}``: how many chunks the study has, how many
+    this call computed, how many were in the store before."""
+    _check_designed(study)
+    check_study_cost(cfg, study)
+    store = Path(store)
+    text = config_text(cfg, study)
+    root = _open(store, text) if store.exists() else _create(store, cfg, study, text)
+    done = root["done"]
+    flags = np.asarray(done[:], dtype=bool)
+    spans = chunks(study)
+    already = int(flags.sum())
+    pause = float(os.environ.get(_PAUSE_ENV, "0") or 0)
+    arrays = {k: root[k] for k in (*OUTPUTS, "status", "method")}
+    keyed = {k: root[k] for k in study.keys} if study.sampled else {}
+    count = already * study.chunk
+    for i, (start, stop) in enumerate(spans):
+        if flags[i]:
+            continue
+        res = run_chunk(cfg, study, start, stop)
+        for k, arr in arrays.items():
+            arr[start:stop] = res[k]
+        for j, (_, arr) in enumerate(keyed.items()):
+            arr[start:stop] = res["points"][:, j]
+        done[i] = 1  # after the data: a chunk marked done is whole
+        count += stop - start
+        if progress is not None:
+            progress(min(count, study.jumps), study.jumps)
+        if pause:
+            time.sleep(pause)
+    return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
+
+
+def _create(store: Path, cfg: Config, study: Study, text: str):
+    """A new, empty store for ``study``, made in a sibling folder and renamed (whole or not at all)."""
+    zarr = _zarr()
+    tmp = store.with_name(f".{store.name}.partial-{os.getpid()}")
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        root = zarr.open_group(str(tmp), mode="w-")
+        n, c = study.jumps, study.chunk
+        for k in OUTPUTS:
+            root.create_array(k, shape=(n,), chunks=(c,), dtype="f8", fill_value=np.nan,
+                              dimension_names=["jump"], attributes={"units": SUMMARY_UNITS[k]})
+        root.create_array("status", shape=(n,), chunks=(c,), dtype="i2", fill_value=-1,
+                          dimension_names=["jump"])
+        root.create_array("method", shape=(n,), chunks=(c,), dtype="i1", fill_value=-1,
+                          dimension_names=["jump"])
+        if study.sampled:
+            for k in study.keys:
+                root.create_array(k, shape=(n,), chunks=(c,), dtype="f8", fill_value=np.nan,
+                                  dimension_names=["jump"])
+        root.create_array("done", shape=(len(chunks(study)),), chunks=(1,), dtype="u1", fill_value=0,
+                          dimension_names=["chunk"], compressors=None)
+        root.attrs.update({"format": FORMAT, "config": text, "kind": study.kind, "jumps": n,
+                           "chunk": c, "versions": json.dumps(versions())})
+        os.replace(tmp, store)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return zarr.open_group(str(store), mode="r+")
+
+
+def _open(store: Path, text: str | None = None, mode: str = "r+"):
+    """An existing store, checked: its format, and (``text`` given) that it was made by that config
+    and by this version of the toolkit."""
+    zarr = _zarr()
+    try:
+        root = zarr.open_group(str(store), mode=mode)
+        attrs = dict(root.attrs)
+    except Exception as exc:  # noqa: BLE001 - any unreadable store is one line
+        raise StoreError(store, f"not a study store ({type(exc).__name__}: {exc})") from None
+    if attrs.get("format") != FORMAT:
+        raise StoreError(store, f"not a study store (format {attrs.get('format')!r}, expected {FORMAT!r})")
+    if text is not None:
+        if attrs.get("config") != text:
+            raise StoreError(store, f"made by a different config ({_difference(attrs.get('config'), text)}); "
+                             "give another --store, or delete this one to start again")
+        made = json.loads(attrs.get("versions", "{}"))
+        now = versions()
+        other = [k for k in RESUME_VERSIONS if made.get(k) != now.get(k)]
+        if other:
+            k = other[0]
+            raise StoreError(store, f"made by {k} {made.get(k)}, this is {k} {now.get(k)}: its chunks would "
+                             "not be comparable; give another --store, or delete this one")
+    return root
+
+
+def _difference(stored, text: str) -> str:
+    """The first key whose value differs between two config texts (for the refusal)."""
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in (d or {}).items():
+            if isinstance(v, dict):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    try:
+        a, b = flat(yaml.safe_load(stored)), flat(yaml.safe_load(text))
+    except (yaml.YAMLError, AttributeError):
+        return "its config is not readable"
+    for k in list(a) + [k for k in b if k not in a]:
+        if a.get(k) != b.get(k):
+            return f"{k}: {_short(a.get(k))} in the store, {_short(b.get(k))} now"
+    return "the texts differ"
+
+
+def _short(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def missing_chunks(store: str | Path) -> list[int]:
+    """The chunks of a store not computed yet (empty when it is complete)."""
+    root = _open(Path(store), mode="r")
+    return [int(i) for i in np.nonzero(np.asarray(root["done"][:]) == 0)[0]]
+
+
+def _ranges(idx: list[int]) -> str:
+    """[0, 1, 2, 5] -> '0-2, 5'."""
+    out, i = [], 0
+    while i < len(idx):
+        j = i
+        while j + 1 < len(idx) and idx[j + 1] == idx[j] + 1:
+            j += 1
+        out.append(f"{idx[i]}" if i == j else f"{idx[i]}-{idx[j]}")
+        i = j + 1
+    return ", ".join(out[:8]) + (", ..." if len(out) > 8 else "")
+
+
+def open_study(store: str | Path):
+    """The Dataset of a complete store (see the module docstring), after checking it: its format, that
+    its config is valid and its arrays have the design's length, that every chunk is done (else a
+    one-line :class:`StoreError` naming the missing chunks), and, for a sampled design, that the
+    stored samples are the config's design (recomputed chunk by chunk)."""
+    store = Path(store)
+    if not store.exists():
+        raise StoreError(store, "no such store")
+    root = _open(store, mode="r")
+    attrs = dict(root.attrs)
+    try:
+        d = yaml.safe_load(attrs["config"])
+        study = parse_study(d.pop("study"))
+        cfg = from_dict(d)
+    except (ConfigError, KeyError, AttributeError, yaml.YAMLError) as exc:
+        raise StoreError(store, f"its config is not valid ({exc})") from None
+    names = (*OUTPUTS, "status", "method", *(study.keys if study.sampled else ()))
+    for k in names:
+        if k not in root or root[k].shape != (study.jumps,):
+            raise StoreError(store, f"array {k!r} missing or not of the design's {study.jumps} jumps")
+    spans = chunks(study)
+    if root["done"].shape != (len(spans),):
+        raise StoreError(store, f"array 'done' has {root['done'].shape} entries for {len(spans)} chunks")
+    missing = [int(i) for i in np.nonzero(np.asarray(root["done"][:]) == 0)[0]]
+    if missing:
+        raise StoreError(store, f"chunks {_ranges(missing)} of {len(spans)} not computed; run the same "
+                         "sweep --store again to compute them")
+    flat = {k: np.asarray(root[k][:]) for k in (*OUTPUTS, "status", "method")}
+    if study.sampled:
+        pts = np.column_stack([np.asarray(root[k][:]) for k in study.keys])
+        for start, stop in spans:
+            if not np.array_equal(pts[start:stop], design_points(study, start, stop)):
+                raise StoreError(store, f"the samples of jumps {start}-{stop - 1} are not the "
+                                 "config's design")
+        flat["points"] = pts
+    codes = set(np.unique(flat["status"]).tolist())
+    if not codes <= set(STATUS) or not set(np.unique(flat["method"]).tolist()) <= set(range(len(METHODS))):
+        raise StoreError(store, "status or method codes outside their vocabularies")
+    return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
+
+
+def store_summary(store: str | Path) -> dict:
+    """:func:`summary` of a complete store, reading only its distance, status and method arrays
+    (11 bytes per jump)."""
+    root = _open(Path(store), mode="r")
+    status = np.asarray(root["status"][:])
+    method = np.asarray(root["method"][:])
+    dist = np.asarray(root["distance"][:])
+    return _counts(status, method, dist)
+
+
+def _counts(status, method, dist) -> dict:
+    names = Counter(STATUS[int(c)].value if int(c) in STATUS else "not computed" for c in np.ravel(status))
+    methods = Counter(METHODS[int(m)] if 0 <= int(m) < len(METHODS) else "not computed"
+                      for m in np.ravel(method))
+    finite = np.isfinite(dist)
+    return {"jumps": int(np.size(dist)), "takeoffs": int(finite.sum()), "status_counts": dict(names),
+            "method_counts": dict(methods),
+            "distance_max": float(np.nanmax(dist)) if finite.any() else None}
+
+
+def summary(ds) -> dict:
+    """Counts of a Dataset's jumps: by status name and by integration method, the take-offs and the
+    longest distance [m] (None without a take-off)."""
+    return _counts(ds.status.values, ds.method.values, ds.distance.values)
