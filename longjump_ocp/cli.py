@@ -4,7 +4,7 @@
     longjump-ocp keys [PATTERN] [--json]
     longjump-ocp configs [--copy NAME FILE]
     longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
-    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
+    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR | --store DIR.zarr] [--json] [--debug]
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
@@ -128,6 +128,10 @@ def _parser() -> argparse.ArgumentParser:
                      "write study.json, study.npz, config.yaml, figures")
     sweep.add_argument("--table", action="store_true",
                        help="print the table of values even with --out (without --out it is printed)")
+    sweep.add_argument("--store", metavar="DIR.zarr",
+                       help="factorial and sampled designs: write the study chunk by chunk to this Zarr "
+                       "store; run the same command again to compute only the chunks it does not have "
+                       "(a killed run resumes); open it with longjump_ocp.study_store.open_study")
     _command(sub, "optimize", "optimal technique / muscle design by direct collocation",
              "YAML config with an 'optimize' section (and 'scenarios' for a design shared by several)",
              "write optimum.json, the optimal trajectory, figures (scenarios.json and each scenario's)")
@@ -341,6 +345,11 @@ def _computed(label: str, args, run):
 
 def _sweep(args) -> int:
     cfg, study = lj.load_study(args.config, args.overrides)
+    if study.designed:
+        return _design_sweep(cfg, study, args)
+    if args.store:
+        raise ConfigError(f"--store: for factorial and sampled designs, not kind: {study.kind} (a grid is "
+                          "kind: factorial with its axes, y first, then x)")
     _check_out(args)
     progress = _Progress("sweep", args)
     res = lj.run_study(cfg, study, progress=progress)
@@ -363,6 +372,40 @@ def _sweep(args) -> int:
     _print_methods(doc["method_counts"], cfg.batch.step)
     if args.out:
         print(f"wrote {args.out}/ (study.json, study.npz, config.yaml, figures)")
+    return EXIT_OK
+
+
+def _design_sweep(cfg, study, args) -> int:
+    """A factorial or sampled design: in memory (a summary), or chunk by chunk into ``--store``."""
+    from longjump_ocp import study_store
+
+    if args.out:
+        raise ConfigError(f"--out: a {study.kind} study is written with --store DIR.zarr (chunk by chunk, "
+                          "resumable), not to a result folder")
+    progress = _Progress("sweep", args)
+    try:
+        if args.store:
+            run = study_store.run_to_store(cfg, study, args.store, progress)
+            doc = {"store": args.store, **run, **study_store.store_summary(args.store)}
+        else:
+            doc = study_store.summary(study_store.run_design(cfg, study, progress))
+    finally:
+        progress.close()
+    doc = {"kind": study.kind, "keys": list(study.keys), "shape": list(study.shape), **doc}
+    if args.json:
+        print(json.dumps(doc))
+        return EXIT_OK
+    size = (f"{' x '.join(map(str, study.shape))} = {study.jumps} jumps" if study.kind == "factorial"
+            else f"{study.jumps} samples")
+    print(f"{study.kind} study: {size} over {', '.join(study.keys)}")
+    best = doc["distance_max"]
+    print(f"  take-offs: {doc['takeoffs']} of {doc['jumps']}"
+          + ("" if best is None else f", longest distance {best:.3f} m"))
+    print("  statuses: " + ", ".join(f"{k} {n}" for k, n in doc["status_counts"].items()))
+    _print_methods(doc["method_counts"], cfg.batch.step)
+    if args.store:
+        print(f"wrote {args.store} ({doc['computed']} of {doc['chunks']} chunks computed now, "
+              f"{doc['already']} already there)")
     return EXIT_OK
 
 
