@@ -745,6 +745,36 @@ class StudyResult:
             d["changes"] = ["baseline"] + [c.label() for c in self.study.changes]
         return d
 
+    def to_xarray(self):
+        """The result as an :class:`xarray.Dataset` (the layout of :mod:`longjump_ocp.study_store`):
+        a grid has the dimensions (y key, x key), or (x key,), with the axis values as coordinates; a
+        one-at-a-time study the dimension ``change`` with the labels (``baseline`` first). The
+        variables are the outputs (with units), ``status`` and ``method`` (CF flags name the codes;
+        ``method`` is -1 where unknown) and, where refined, ``alpha_opt`` [deg] and
+        ``alpha_opt_distance`` [m] along y; the attributes the config with its study section (YAML)
+        and the versions."""
+        from .study_store import labelled
+
+        if self.study.kind == "one_at_a_time":
+            dims = ("change",)
+            coords = {"change": ["baseline"] + [c.label() for c in self.study.changes]}
+        else:
+            axes = (self.study.y, self.study.x) if self.study.y else (self.study.x,)
+            dims = tuple(a.key for a in axes)
+            coords = {a.key: (a.key, np.asarray(a.values)) for a in axes}
+        flat = {k: np.ravel(v) for k, v in self.results.items()}
+        flat["status"] = np.ravel(self.status)
+        flat["method"] = np.full(flat["status"].size, -1) if self.method is None else np.ravel(self.method)
+        text = yaml.safe_dump({**self.config.to_dict(), "study": self.study.to_dict()}, sort_keys=False)
+        ds = labelled(text, self.study.kind, dims, coords, self.shape(), flat, self.meta)
+        if self.alpha_opt:  # along y, or a scalar for a grid without y
+            ydim = dims[:1] if self.study.y else ()
+            for name, entry, unit in (("alpha_opt", "alpha_opt", "deg"),
+                                      ("alpha_opt_distance", "distance", "m")):
+                vals = np.array([e[entry] for e in self.alpha_opt], dtype=float)
+                ds[name] = (ydim, vals if self.study.y else vals[0], {"units": unit})
+        return ds
+
     def shape(self) -> tuple[int, ...]:
         """Shape of every result array: (ny, nx), (nx,) or (n_changes + 1,)."""
         if self.study.kind == "one_at_a_time":

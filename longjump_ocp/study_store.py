@@ -100,8 +100,6 @@ def dataset(cfg: Config, study: Study, flat: dict, meta: dict | None = None):
     """The labelled Dataset of a design from its flat per-jump arrays (jump order, see the module
     docstring); ``flat`` holds the outputs, ``status``, ``method`` and, for a sampled design,
     ``points``."""
-    import xarray as xr
-
     if study.kind == "factorial":
         dims = study.keys
         coords = {a.key: (a.key, np.asarray(a.values)) for a in study.axes}
@@ -110,7 +108,16 @@ def dataset(cfg: Config, study: Study, flat: dict, meta: dict | None = None):
         pts = np.asarray(flat["points"])
         coords = {"sample": np.arange(study.samples)}
         coords.update({k: ("sample", pts[:, j]) for j, k in enumerate(study.keys)})
-    shape = study.shape
+    return labelled(config_text(cfg, study), study.kind, dims, coords, study.shape, flat, meta)
+
+
+def labelled(config: str, kind: str, dims: tuple, coords: dict, shape: tuple, flat: dict,
+             meta: dict | None = None):
+    """The Dataset of per-jump arrays ``flat`` (outputs, ``status``, ``method``) reshaped to ``shape``
+    along ``dims``, with ``coords`` and the attributes ``kind``, ``config`` (YAML text) and
+    ``versions`` (JSON)."""
+    import xarray as xr
+
     data = {k: (dims, np.asarray(flat[k], dtype=float).reshape(shape), {"units": SUMMARY_UNITS[k]})
             for k in OUTPUTS}
     data["status"] = (dims, np.asarray(flat["status"], dtype=np.int16).reshape(shape),
@@ -118,8 +125,7 @@ def dataset(cfg: Config, study: Study, flat: dict, meta: dict | None = None):
     data["method"] = (dims, np.asarray(flat["method"], dtype=np.int8).reshape(shape),
                       {"long_name": "which integration the numbers come from",
                        **_flags(dict(enumerate(METHODS)))})
-    attrs = {"kind": study.kind, "config": config_text(cfg, study),
-             "versions": json.dumps(meta if meta is not None else versions())}
+    attrs = {"kind": kind, "config": config, "versions": json.dumps(meta if meta is not None else versions())}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
