@@ -528,8 +528,8 @@ def check_study_cost(cfg: Config, study: Study) -> None:
                 try:
                     cfg.replace(**{key: v})
                 except ConfigError as exc:
-                    raise ConfigError(f"study: {key} = {v:g} (an end of its range) with this config: "
-                                      f"{exc}") from None
+                    raise ConfigError(f"study: at an end of its range, {exc} (narrow the range, or "
+                                      "give the distribution its own min and max)") from None
 
 
 def design_bounds(study: Study) -> dict[str, tuple[float, float]]:
