@@ -1,0 +1,169 @@
+"""Zarr study stores: streamed chunk by chunk, refused when made by another config, loaded back as
+xarray Datasets with their checks, and resumed after a SIGKILL with the numbers of an uninterrupted
+run."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+import yaml
+import zarr
+
+from longjump_ocp import load_config
+from longjump_ocp.batch import OUTPUTS
+from longjump_ocp.cli import main
+from longjump_ocp.studies import load_study, parse_study
+from longjump_ocp.study_store import (
+    _PAUSE_ENV,
+    StoreError,
+    missing_chunks,
+    open_study,
+    run_design,
+    run_to_store,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = load_config(None, ["touchdown.vertical_speed=0"])
+SOBOL = {"kind": "sobol", "samples": 96, "seed": 4, "chunk": 16,
+         "ranges": {"muscle.mass": {"min": 2, "max": 8}, "touchdown.speed": {"min": 7, "max": 11}}}
+
+
+def write_config(path: Path, study: dict) -> Path:
+    path.write_text(yaml.safe_dump({"touchdown": {"vertical_speed": 0.0}, "study": study}))
+    return path
+
+
+def same(a: xr.Dataset, b: xr.Dataset) -> None:
+    """Equal arrays (NaN where NaN), coordinates and attributes."""
+    xr.testing.assert_identical(a, b)
+    for k in (*OUTPUTS, "status", "method"):
+        assert np.array_equal(a[k].values, b[k].values, equal_nan=True), k
+
+
+def test_a_store_loads_back_as_the_in_memory_dataset_and_a_second_run_computes_nothing(tmp_path):
+    study = parse_study(SOBOL)
+    store = tmp_path / "s.zarr"
+    first = run_to_store(BASE, study, store)
+    assert first == {"chunks": 6, "computed": 6, "already": 0}
+    same(open_study(store), run_design(BASE, study))
+    assert run_to_store(BASE, study, store) == {"chunks": 6, "computed": 0, "already": 6}
+    lazy = xr.open_zarr(store, consolidated=False)  # the flat arrays, for any xarray reader
+    assert lazy.distance.dims == ("jump",) and lazy.distance.attrs["units"] == "m"
+
+
+def test_a_store_made_by_another_config_is_refused_in_one_line(tmp_path):
+    store = tmp_path / "s.zarr"
+    run_to_store(BASE, parse_study(dict(SOBOL, samples=16)), store)
+    with pytest.raises(StoreError) as err:
+        run_to_store(BASE, parse_study(dict(SOBOL, samples=16, seed=5)), store)
+    assert str(err.value) == (f"study store {store}: made by a different config (study.seed: 4 in the store, "
+                              "5 now); give another --store, or delete this one to start again")
+    with pytest.raises(StoreError, match=r"body.mass: 80.0 in the store, 70.0 now"):
+        run_to_store(BASE.replace(**{"body.mass": 70.0}), parse_study(dict(SOBOL, samples=16)), store)
+    (tmp_path / "other").mkdir()
+    with pytest.raises(StoreError, match="not a study store"):
+        open_study(tmp_path / "other")
+    with pytest.raises(StoreError, match="no such store"):
+        open_study(tmp_path / "none.zarr")
+
+
+def test_a_store_with_missing_chunks_or_changed_samples_does_not_load(tmp_path):
+    study = parse_study(SOBOL)
+    store = tmp_path / "s.zarr"
+    run_to_store(BASE, study, store)
+    root = zarr.open_group(str(store), mode="r+")
+    root["done"][2:4] = 0
+    root["done"][5] = 0
+    assert missing_chunks(store) == [2, 3, 5]
+    with pytest.raises(StoreError, match=r"chunks 2-3, 5 of 6 not computed; run the same sweep --store"):
+        open_study(store)
+    run_to_store(BASE, study, store)
+    root["muscle.mass"][0] = 2.5
+    with pytest.raises(StoreError, match="the samples of jumps 0-15 are not the config's design"):
+        open_study(store)
+
+
+def test_a_killed_study_resumes_with_the_numbers_of_an_uninterrupted_run(tmp_path):
+    """A real SIGKILL of ``sweep --store`` after some chunks are recorded (a test hook sleeps after
+    each chunk so that the kill lands mid-run), then the same command again: it computes only the
+    missing chunks and the store equals the uninterrupted run, NaN-aware."""
+    study = dict(SOBOL, samples=80)
+    config = write_config(tmp_path / "study.yaml", study)
+    store = tmp_path / "killed.zarr"
+    env = dict(os.environ, **{_PAUSE_ENV: "0.4"})
+    proc = subprocess.Popen([sys.executable, "-m", "longjump_ocp.cli", "sweep", str(config), "--store",
+                             str(store)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    done = 0
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            done = int(np.sum(zarr.open_group(str(store), mode="r")["done"][:]))
+        except Exception:  # noqa: BLE001 - not created yet
+            done = 0
+        if done >= 2:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    missing = missing_chunks(store)
+    assert 0 < len(missing) <= 3, missing  # killed mid-run: 2 or 3 of 5 chunks recorded
+    with pytest.raises(StoreError, match="not computed"):
+        open_study(store)
+    assert main(["sweep", str(config), "--store", str(store), "--json"]) == 0
+    assert missing_chunks(store) == []
+    cfg, parsed = load_study(config)
+    same(open_study(store), run_design(cfg, parsed))
+
+
+def test_resuming_computes_only_the_missing_chunks(tmp_path, capsys):
+    config = write_config(tmp_path / "study.yaml", SOBOL)
+    store = tmp_path / "s.zarr"
+    assert main(["sweep", str(config), "--store", str(store), "--json"]) == 0
+    root = zarr.open_group(str(store), mode="r+")
+    root["done"][1] = 0
+    root["distance"][16:32] = -1.0  # a chunk not recorded is recomputed, whatever it holds
+    capsys.readouterr()
+    assert main(["sweep", str(config), "--store", str(store), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert (doc["computed"], doc["already"], doc["chunks"]) == (1, 5, 6)
+    cfg, parsed = load_study(config)
+    same(open_study(store), run_design(cfg, parsed))
+
+
+@pytest.mark.parametrize("name, dims", [
+    ("factorial_4d", ("touchdown.angle_of_attack", "touchdown.speed", "muscle.mass", "muscle.max_stress")),
+    ("latin_hypercube", ("sample",)),
+    ("monte_carlo", ("sample",)),
+])
+def test_the_shipped_designs_run_into_a_store_and_load_back_as_datasets(name, dims, tmp_path, capsys):
+    store = tmp_path / f"{name}.zarr"
+    assert main(["sweep", name, "--store", str(store)]) == 0
+    out = capsys.readouterr().out
+    assert f"wrote {store} (" in out
+    ds = open_study(store)
+    cfg, study = load_study(name)
+    assert ds.distance.dims == dims and ds.distance.size == study.jumps
+    assert ds.attrs["kind"] == study.kind
+    assert parse_study(yaml.safe_load(ds.attrs["config"])["study"]) == study
+    assert np.isfinite(ds.distance.values).mean() > 0.9  # the shipped designs take off almost everywhere
+    if study.sampled:
+        for key in study.keys:
+            assert ds[key].dims == ("sample",)
+
+
+def test_the_command_line_keeps_stores_and_result_folders_apart(tmp_path, capsys):
+    assert main(["sweep", "fig5", "--store", str(tmp_path / "x.zarr")]) == 2
+    assert "--store: for factorial and sampled designs, not kind: grid" in capsys.readouterr().err
+    assert main(["sweep", "latin_hypercube", "--out", str(tmp_path / "out")]) == 2
+    assert "is written with --store DIR.zarr" in capsys.readouterr().err
+    assert not (tmp_path / "x.zarr").exists() and not (tmp_path / "out").exists()
