@@ -12,6 +12,7 @@ nav:
   - Tutorials: tutorials.md
   - The command line: commands.md
   - What it finds: results.md
+  - Studies at any scale: studies.md
   - The model: model.md
   - Writing a config: configs.md
   - Config keys: keys.md

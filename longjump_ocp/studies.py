@@ -746,7 +746,7 @@ class StudyResult:
         return d
 
     def to_xarray(self):
-        """The result as an :class:`xarray.Dataset` (the layout of :mod:`longjump_ocp.study_store`):
+        """The result as an ``xarray.Dataset`` (the layout of :mod:`longjump_ocp.study_store`):
         a grid has the dimensions (y key, x key), or (x key,), with the axis values as coordinates; a
         one-at-a-time study the dimension ``change`` with the labels (``baseline`` first). The
         variables are the outputs (with units), ``status`` and ``method`` (CF flags name the codes;

@@ -1,4 +1,4 @@
-"""Factorial and sampled studies as labelled :class:`xarray.Dataset` results, in memory or streamed
+"""Factorial and sampled studies as labelled ``xarray.Dataset`` results, in memory or streamed
 chunk by chunk to a Zarr store that a killed run resumes.
 
 A design (``kind: factorial``, ``random``, ``latin_hypercube``, ``sobol`` or ``monte_carlo``, see

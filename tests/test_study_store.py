@@ -167,3 +167,23 @@ def test_the_command_line_keeps_stores_and_result_folders_apart(tmp_path, capsys
     assert main(["sweep", "latin_hypercube", "--out", str(tmp_path / "out")]) == 2
     assert "is written with --store DIR.zarr" in capsys.readouterr().err
     assert not (tmp_path / "x.zarr").exists() and not (tmp_path / "out").exists()
+
+
+def test_the_studies_page_states_the_limits_and_its_examples_are_valid_designs():
+    import re
+
+    from longjump_ocp import studies
+    from longjump_ocp.studies import check_study_cost
+
+    page = (ROOT / "docs" / "studies.md").read_text(encoding="utf-8")
+    text = " ".join(page.split())
+    for stated in (f"at most {studies.MAX_JUMPS} jumps", f"at most {studies.MAX_STORE_JUMPS}",
+                   f"at most {studies.MAX_LHS_SAMPLES} samples", f"default {studies.DEFAULT_CHUNK}",
+                   f"about {studies.JUMP_SECONDS * 1e6:.0f} µs per jump", "`seed` (default 0)"):
+        assert stated in text, stated
+    blocks = re.findall(r"```yaml\n(.*?)```", page, re.S)
+    assert len(blocks) == 3
+    for block in blocks:
+        check_study_cost(BASE, parse_study(yaml.safe_load(block)["study"]))
+    refusal = re.search(r"```\n(longjump-ocp: error: study store .*?)\n```", page).group(1)
+    assert "study.seed: 4 in the store, 5 now" in refusal  # the message the refusal test checks
