@@ -170,8 +170,11 @@ def _check_designed(study: Study) -> None:
 # --------------------------------------------------------------------------- the store
 
 def _zarr():
-    import zarr
-
+    try:
+        import zarr
+    except ImportError:  # zarr 3 needs Python >= 3.11: installed there only
+        raise ConfigError("a study store needs zarr >= 3 (Python >= 3.11): pip install 'zarr>=3'; "
+                          "without it, run the study in memory (no --store)") from None
     return zarr
 
 
