@@ -555,13 +555,14 @@ def _optimize(args) -> int:
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
 
 
-def _sensitivity(args) -> int:
-    cfg, spec = lj.load_sensitivity(args.config, args.overrides)
+def _report(args, label: str, build, failure, files: str) -> int:
+    """A report command: ``build(progress)`` -> the report document (its markdown printed, the rest
+    with ``--json``); ``failure`` (no answer to report) is one line and exit code 3."""
     _check_out(args)
-    progress = _Progress("sensitivity", args)
+    progress = _Progress(label, args)
     try:
-        doc = lj.build_report(cfg, spec, args.out, progress=progress)
-    except NothingToDifferentiate as exc:  # no take-off or no optimum (any other error is a bug)
+        doc = build(progress)
+    except failure as exc:
         print(f"longjump-ocp: {exc}", file=sys.stderr)
         return EXIT_NO_TAKEOFF
     finally:
@@ -571,28 +572,24 @@ def _sensitivity(args) -> int:
     else:
         print(doc["markdown"])
         if args.out:
-            print(f"wrote {args.out}/ (sensitivity.md, sensitivity.json, tornado.png, config.yaml)")
+            print(f"wrote {args.out}/ ({files})")
     return EXIT_OK
+
+
+def _sensitivity(args) -> int:
+    cfg, spec = lj.load_sensitivity(args.config, args.overrides)
+    # NothingToDifferentiate: no take-off or no optimum (any other error is a bug)
+    return _report(args, "sensitivity",
+                   lambda progress: lj.build_report(cfg, spec, args.out, progress=progress),
+                   NothingToDifferentiate, "sensitivity.md, sensitivity.json, tornado.png, config.yaml")
 
 
 def _gsa(args) -> int:
     cfg, spec = lj.load_gsa(args.config, args.overrides)
-    _check_out(args)
-    progress = _Progress("gsa", args)
-    try:
-        doc = lj.build_gsa_report(cfg, spec, args.out, progress=progress)
-    except lj.GsaFailed as exc:  # no take-offs to analyse, or a constant output
-        print(f"longjump-ocp: {exc}", file=sys.stderr)
-        return EXIT_NO_TAKEOFF
-    finally:
-        progress.close()
-    if args.json:
-        print(json.dumps({k: v for k, v in doc.items() if k != "markdown"}, default=float))
-    else:
-        print(doc["markdown"])
-        if args.out:
-            print(f"wrote {args.out}/ (gsa.md, gsa.json, gsa.png, config.yaml)")
-    return EXIT_OK
+    # GsaFailed: no take-offs to analyse, or a constant output
+    return _report(args, "gsa",
+                   lambda progress: lj.build_gsa_report(cfg, spec, args.out, progress=progress),
+                   lj.GsaFailed, "gsa.md, gsa.json, gsa.png, config.yaml")
 
 
 def _fig7(args) -> int:

@@ -62,15 +62,21 @@ from .config import (
 )
 from .model import from_code
 from .sensitivity import QUANTITIES, NothingToDifferentiate, jump_sensitivities
-from .studies import ALPHA, GOLDEN_ITERATIONS, VERTEX_POINTS, _golden_alpha
+
+# the studies' budget (MAX_JUMPS jumps, ~JUMP_SECONDS and ~JUMP_BYTES each, measured on the Fig. 5
+# grid at batch.step = 1 ms): an analysis runs on the same batch engine
+from .studies import (
+    ALPHA,
+    GOLDEN_ITERATIONS,
+    JUMP_BYTES,
+    JUMP_SECONDS,
+    MAX_JUMPS,
+    VERTEX_POINTS,
+    _golden_alpha,
+)
 
 METHODS = ("sobol", "morris")  #: the estimators
 FAILED = ("drop", "refuse")  #: what to do with the blocks that hold a jump without take-off
-#: Largest analysis: jumps on the batch engine, as for a study (~220 us and ~5.6 kB per jump measured
-#: on the Fig. 5 grid at batch.step = 1 ms: 2 x 10^5 jumps is about a minute and a GB).
-MAX_JUMPS = 200_000
-JUMP_SECONDS = 2.2e-4
-JUMP_BYTES = 5600
 MAX_SAMPLES = 2 ** 16  #: base samples (Sobol) or trajectories (Morris)
 MAX_LEVELS = 16  #: levels of the Morris grid
 #: A global index this far from its local-linear prediction (and beyond its confidence half-width)
