@@ -473,6 +473,9 @@ def _refuse_foreign_locked(target: Path) -> None:
             _refuse_foreign(target)
 
 
+PROBE = ".longjump-ocp-probe-"  #: name prefix of check_target's writability probe (then pid-random)
+
+
 def check_target(target: str | Path) -> Path:
     """Check that ``target`` can be written as a result folder, before any computation.
 
@@ -493,7 +496,7 @@ def check_target(target: str | Path) -> Path:
         parent = parent.parent
     if not parent.is_dir():
         raise ResultFolderError(target, f"cannot be created: {parent} is a file")
-    probe = parent / f".longjump-ocp-probe-{os.getpid()}-{secrets.token_hex(4)}"
+    probe = parent / f"{PROBE}{os.getpid()}-{secrets.token_hex(4)}"
     try:
         os.mkdir(probe)
     except OSError as exc:
@@ -523,12 +526,14 @@ def _alive(pid: int) -> bool:
 
 
 def _remove_orphans(target: Path) -> None:
-    """Temporary folders of writers of ``target`` that were killed (their process is gone)."""
-    prefix = f".{target.name}.tmp-"
-    for path in target.parent.glob(prefix + "*"):
-        pid = path.name[len(prefix):].split("-")[0]
-        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
-            shutil.rmtree(path, ignore_errors=True)
+    """Temporary folders of writers of ``target`` that were killed (their process is gone), and the
+    writability probes of :func:`check_target` that a writer killed between creating and removing
+    one left beside it."""
+    for prefix in (f".{target.name}.tmp-", PROBE):
+        for path in target.parent.glob(prefix + "*"):
+            pid = path.name[len(prefix):].split("-")[0]
+            if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+                shutil.rmtree(path, ignore_errors=True)
 
 
 def _commit(tmp: Path, target: Path) -> None:
