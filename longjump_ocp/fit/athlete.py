@@ -53,8 +53,7 @@ class FitResult:
     @property
     def base(self) -> Config:
         """``cfg`` with the fixed parameters at their values (what the fit varied the others in)."""
-        fixed = {p.key: p.guess for p in self.spec.parameters if p.key in self.spec.fix}
-        return self.cfg.replace(**fixed) if fixed else self.cfg
+        return self.cfg.replace(**self.spec.fixed) if self.spec.fix else self.cfg
 
     def fitted_config(self) -> Config:
         """The config of the fitted athlete: ``cfg`` with the fixed and the fitted values."""
@@ -82,7 +81,7 @@ class FitResult:
                             "synthetic": bool(self.measured.synthetic),
                             "contact_end": float(self.measured.contact_end())},
                    "parameters": list(self.fit.keys),
-                   "fixed": {p.key: p.guess for p in self.spec.parameters if p.key in self.spec.fix},
+                   "fixed": self.spec.fixed,
                    "starts": [vars(st) for st in self.fit.starts],
                    "minima": [{"estimate": e, "chi2": c} for e, c in self.fit.minima],
                    "evaluations": self.fit.evaluations, "seconds": self.fit.seconds}
@@ -179,8 +178,7 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
         measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
     names = channels_of(measured, spec)
     data = {c: measured.channels[c] for c in names}
-    fit = fit_channels(cfg.replace(**{p.key: p.guess for p in spec.parameters if p.key in spec.fix})
-                       if spec.fix else cfg, spec, measured.t, data, progress=tell)
+    fit = fit_channels(cfg, spec, measured.t, data, progress=tell)  # it holds spec.fix at their guesses
     result = FitResult(cfg=cfg, spec=spec, problem=problem, measured=measured, names=names, fit=fit)
     if not fit.ok:
         return result
@@ -196,7 +194,7 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
 
 def _bootstrap(result: FitResult, tell) -> dict:
     spec, fit = result.spec, result.fit
-    start = {k: v for k, v in result.estimate.items()}
+    start = result.estimate
     one = replace(spec, starts=1, noise=tuple(fit.sigma.items()), parameters=tuple(
         replace(p, guess=start.get(p.key, p.guess)) for p in spec.parameters))
     base = result.base

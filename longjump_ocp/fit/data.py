@@ -74,6 +74,18 @@ def _where(path: str) -> str:
     return _clip(path, 120) if path else "measured data"
 
 
+def second_difference_noise(*signals: np.ndarray) -> float:
+    """White-noise standard deviation of smooth ``signals`` sampled densely, from their pooled second
+    differences: Var(y[i+1] - 2 y[i] + y[i-1]) = 6 sigma^2 for white noise, and a smooth force at
+    ~1 kHz changes its slope far less than that between samples; the median absolute value (x 1.4826,
+    a standard deviation for Gaussian noise) is robust to the kinks at touch-down and take-off. 0 for
+    fewer than 5 samples."""
+    if min(len(y) for y in signals) < 5:
+        return 0.0
+    d2 = np.concatenate([np.diff(np.asarray(y, dtype=float), 2) for y in signals])
+    return float(1.4826 * np.median(np.abs(d2)) / math.sqrt(6.0))
+
+
 @dataclass(frozen=True, eq=False)
 class Measured:
     """One take-off's samples: time ``t`` [s] and the ``channels`` (``Fx``, ``Fy`` [N] always;
@@ -146,10 +158,7 @@ class Measured:
         absolute second difference of Fx and Fy (pooled), scaled to a standard deviation for
         Gaussian noise (MAD x 1.4826 / sqrt(6)). A smooth force changes little between samples, so
         the estimate is the noise; with fewer than 5 samples it is 0."""
-        if len(self.t) < 5:
-            return 0.0
-        d2 = np.concatenate([np.diff(self.channels[n], 2) for n in ("Fx", "Fy")])
-        return float(1.4826 * np.median(np.abs(d2)) / math.sqrt(6.0))
+        return second_difference_noise(self.channels["Fx"], self.channels["Fy"])
 
     @property
     def threshold(self) -> float:

@@ -31,6 +31,7 @@ from scipy import optimize, stats
 from scipy.stats import qmc
 
 from ..config import Config, ConfigError, key_reference
+from .data import second_difference_noise
 from .residuals import Channels, Evaluation, NoTakeoff
 from .section import FitSpec
 
@@ -56,17 +57,6 @@ def symbol(key: str) -> str:
     doc = next((r.doc for r in key_reference(key) if r.key == key), "")
     head = doc.split(":", 1)[0].strip()
     return head if head and len(head) < 20 and ":" in doc else key
-
-
-def noise_of(y: np.ndarray) -> float:
-    """A robust estimate of white noise on a smooth signal from its second differences:
-    Var(y[i+1] - 2 y[i] + y[i-1]) = 6 sigma^2 for white noise, and a smooth force sampled at ~1 kHz
-    changes its slope far less than that between samples (MAD: robust to the kinks at touch-down
-    and take-off)."""
-    d2 = np.diff(np.asarray(y, dtype=float), 2)
-    if len(d2) < 3:
-        return float("nan")
-    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0))
 
 
 @dataclass
@@ -214,8 +204,7 @@ def fit_channels(cfg: Config, spec: FitSpec, t: np.ndarray, data: dict[str, np.n
     given = spec.sigma()
     estimated = tuple(c for c in names if c not in given)
     sigma = {c: given.get(c) or _provisional(data[c]) for c in names}
-    fixed = {p.key: p.guess for p in spec.parameters if p.key in spec.fix}
-    base = cfg.replace(**fixed) if fixed else cfg
+    base = cfg.replace(**spec.fixed) if spec.fix else cfg
     channels = Channels(base, spec.keys, t)
     obj = _Objective(channels, spec, data, names, sigma)
     records, best = _round(obj, spec, _starts(spec, obj), tell)
@@ -268,9 +257,9 @@ def silent(done: int, total: int, what: str = "") -> None:
 
 def _provisional(y: np.ndarray) -> float:
     """A first weight for a channel without a given noise (replaced by the residuals' own estimate)."""
-    s = noise_of(y)
+    s = second_difference_noise(y)
     floor = 1e-3 * float(np.max(np.abs(y))) or 1.0
-    return s if math.isfinite(s) and s > floor else floor
+    return max(s, floor)
 
 
 # --------------------------------------------------------------------------- uncertainty

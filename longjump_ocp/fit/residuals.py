@@ -34,8 +34,8 @@ from ..console import quietly
 from ..model import ModelStructure, build_model
 from ..simulate import simulate
 
-FORCES = ("Fx", "Fy")
-POSITIONS = ("x", "y")
+#: the rows of the channels function, in order
+CHANNEL_ORDER = ("Fx", "Fy", "x", "y")
 #: IDAS tolerances of the sensitivity integration: measured noise is ~1e1 N; 1e-7 relative gives
 #: channels within ~0.05 N of a 1e-10 integration (at 4 kN peak force), far below any noise, at
 #: three quarters of the cost of 1e-8.
@@ -186,47 +186,49 @@ class Channels:
         dT = -dge.ravel() / float(gdot.ravel()[0])
         xe = xe.ravel()
         dxe_total = dxe + np.outer(xdot.ravel(), dT)  # the take-off state moves with T
-        values, jac = {}, {}
-        after = self.t[~inside] - T
-        g = float(self.config(theta).body.gravity)
-        flight = {"x": (xe[0] + xe[2] * after, dxe_total[0] + np.outer(after, dxe_total[2]) - np.outer(
-                        np.full_like(after, xe[2]), dT)),
-                  "y": (xe[1] + xe[3] * after - 0.5 * g * after ** 2,
-                        dxe_total[1] + np.outer(after, dxe_total[3])
-                        - np.outer(xe[3] - g * after, dT))}
-        for c, name in enumerate(("Fx", "Fy", "x", "y")):
-            if name in FORCES:
-                v_after, j_after = np.zeros(len(after)), np.zeros((len(after), k))
-            else:
-                v_after, j_after = flight[name]
-            values[name] = np.concatenate([Y[c, :n], v_after])
-            jac[name] = np.vstack([J[c, :n, :], j_after])
-        return Evaluation(theta=theta, values=values, jacobian=jac if jacobian else None,
-                          contact_time=T, dT=dT, ending=ending, in_contact=n)
+        after = self.t[n:] - T
+        g = self._gravity(theta)
+        values = self._assemble(Y, n, xe, after, g)
+        # the derivative of the flight after take-off: the take-off state and T both move with theta
+        zeros = np.zeros((len(after), k))
+        tail = {"Fx": zeros, "Fy": zeros,
+                "x": dxe_total[0] + np.outer(after, dxe_total[2]) - np.outer(np.full_like(after, xe[2]), dT),
+                "y": dxe_total[1] + np.outer(after, dxe_total[3]) - np.outer(xe[3] - g * after, dT)}
+        jac = {name: np.vstack([J[c, :n, :], tail[name]]) for c, name in enumerate(CHANNEL_ORDER)}
+        return Evaluation(theta=theta, values=values, jacobian=jac, contact_time=T, dT=dT, ending=ending,
+                          in_contact=n)
 
     def _values(self, theta, T, ending, n, grid, which) -> Evaluation:
         Y, xe, y0 = self._call(grid, which, False, theta, T)
         if len(grid) < n:
             Y = np.hstack([y0, Y])
-        xe = xe.ravel()
-        after = self.t[n:] - T
-        g = float(self.config(theta).body.gravity)
-        tail = {"Fx": np.zeros(len(after)), "Fy": np.zeros(len(after)), "x": xe[0] + xe[2] * after,
-                "y": xe[1] + xe[3] * after - 0.5 * g * after ** 2}
-        values = {name: np.concatenate([Y[c, :n], tail[name]])
-                  for c, name in enumerate(("Fx", "Fy", "x", "y"))}
+        values = self._assemble(Y, n, xe.ravel(), self.t[n:] - T, self._gravity(theta))
         return Evaluation(theta=theta, values=values, jacobian=None, contact_time=T, dT=None,
                           ending=ending, in_contact=n)
+
+    def _gravity(self, theta) -> float:
+        """g [m s^-2] at ``theta`` (a fitted key or the config's)."""
+        key = "body.gravity"
+        if key in self.keys:
+            return float(theta[self.keys.index(key)])
+        return float(self.p0[PARAM_KEYS.index(key)])
+
+    @staticmethod
+    def _assemble(Y, n: int, xe, after, g: float) -> dict[str, np.ndarray]:
+        """Each channel: its n values in contact (rows of ``Y``), then the flight after take-off from
+        the take-off state ``xe`` at the times ``after`` past T: no force, ballistic positions."""
+        tail = {"Fx": np.zeros(len(after)), "Fy": np.zeros(len(after)), "x": xe[0] + xe[2] * after,
+                "y": xe[1] + xe[3] * after - 0.5 * g * after ** 2}
+        return {name: np.concatenate([Y[c, :n], tail[name]]) for c, name in enumerate(CHANNEL_ORDER)}
 
     def _call(self, grid, which, derivatives, theta, T) -> list[np.ndarray]:
         """The grid function's outputs; IDAS's corrector can fail at isolated parameter values (seen:
         with 4 sensitivities, at t = 90 ms): ten and a hundred times tighter tolerances take other
         steps. A failure at all three raises (the search then treats the point as failed)."""
-        for tightened in range(3):
+        for tightened in (0, 1, 2):
             f = _grid_function(self.structure, self.keys, grid, which, derivatives, tightened)
             try:
                 return [np.asarray(a) for a in quietly(f, theta, self.p0, T)]
             except RuntimeError:
                 if tightened == 2:
                     raise
-        raise AssertionError("unreachable")

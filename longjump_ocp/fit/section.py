@@ -107,6 +107,11 @@ class FitSpec:
         return tuple(p for p in self.parameters if p.key not in self.fix)
 
     @property
+    def fixed(self) -> dict[str, float]:
+        """The parameters of ``fix`` at the values they are held at (their guesses)."""
+        return {p.key: p.guess for p in self.parameters if p.key in self.fix}
+
+    @property
     def keys(self) -> tuple[str, ...]:
         return tuple(p.key for p in self.free)
 
