@@ -254,7 +254,7 @@ def test_the_readme_states_no_result():
     (those are on the results page, checked above)."""
     prose = re.sub(r"```.*?```", "", README, flags=re.S)
     prose = re.sub(r"Figs?\. \d+(–\d+)?", " ", prose)  # the paper's figures, by name
-    for text in ("(2000)", "J. Exp. Biol. 203, 741–750", "Python ≥ 3.10"):
+    for text in ("(2000)", "J. Exp. Biol. 203, 741–750", "Python ≥ 3.10", "Python ≥ 3.11"):
         assert text in prose, text
         prose = prose.replace(text, " ")
     left = re.findall(r".{0,30}(?<![\w.])\d.{0,10}", prose)
