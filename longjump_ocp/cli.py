@@ -897,7 +897,12 @@ def _debug_environment(debug: bool):
 
 
 def _classify(exc: BaseException, untouched: str) -> tuple[int, str]:
-    """Exit code and one-line message of an error that reached :func:`main`."""
+    """Exit code and one-line message of an error that reached :func:`main`. A signal received during
+    the run wins over the error it caused: C code interrupted by it (CasADi's IPOPT callbacks) may
+    turn it into its own ``RuntimeError``."""
+    received = folders.signal_received()
+    if received is not None and not isinstance(exc, KeyboardInterrupt | Terminated):
+        exc = folders.signal_exception(received)
     if isinstance(exc, ConfigError | ResultFolderError):
         return EXIT_BAD_INPUT, f"error: {_one_line(exc)}"
     if isinstance(exc, OSError):

@@ -302,3 +302,20 @@ def test_a_signal_inside_ipopt_is_not_reported_as_an_optimum(pair, tmp_path, sig
     assert {p.name: p.read_bytes() for p in target.iterdir()} == before
     assert sorted(os.listdir(tmp_path)) == [".od.lock", "od"]
     assert _same_sim(lj.SimulationResult.load(target), pair[0])
+
+
+@pytest.mark.parametrize("sig, code, words", [(signal.SIGINT, 130, "interrupted"),
+                                              (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_that_c_code_turned_into_its_own_error_still_wins(monkeypatch, capsys, sig, code, words):
+    """Was (seen once in CI): SIGTERM inside IPOPT came out of CasADi as ``RuntimeError: Error in
+    Function::call for 'free' [IpoptInterface]`` and was reported as an internal error, exit 1."""
+    from longjump_ocp import cli
+
+    def interrupted_solve(args):
+        folders.note_signal(sig)
+        raise RuntimeError("Error in Function::call for 'free' [IpoptInterface]")
+
+    monkeypatch.setattr(cli, "_run", interrupted_solve)
+    assert cli.main(["simulate", str(REPO / "configs" / "fig2.yaml")]) == code
+    assert capsys.readouterr().err == f"longjump-ocp: {words}\n"
+    assert folders.signal_received() is None  # cleared for the next run in this process
