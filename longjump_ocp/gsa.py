@@ -63,21 +63,26 @@ from .config import (
 from .model import from_code
 from .sensitivity import QUANTITIES, NothingToDifferentiate, jump_sensitivities
 
-# the studies' budget (MAX_JUMPS jumps, ~JUMP_SECONDS and ~JUMP_BYTES each, measured on the Fig. 5
-# grid at batch.step = 1 ms): an analysis runs on the same batch engine
+# the studies' budget (MAX_STORE_JUMPS batch jumps, ~JUMP_SECONDS each, measured on the Fig. 5 grid
+# at batch.step = 1 ms) and their alpha_opt per jump: an analysis runs on the same batch engine
 from .studies import (
     ALPHA,
-    GOLDEN_ITERATIONS,
-    JUMP_BYTES,
+    ALPHA_JUMPS,
+    ALPHA_RANGE,
     JUMP_SECONDS,
-    MAX_JUMPS,
-    VERTEX_POINTS,
-    _golden_alpha,
+    MAX_STORE_JUMPS,
+    best_alpha,
+    read_alpha_range,
 )
 
 METHODS = ("sobol", "morris")  #: the estimators
 FAILED = ("drop", "refuse")  #: what to do with the blocks that hold a jump without take-off
-MAX_SAMPLES = 2 ** 16  #: base samples (Sobol) or trajectories (Morris)
+MAX_SAMPLES = 2 ** 20  #: base samples (Sobol) or trajectories (Morris)
+#: Rows of a sample (jumps before alpha_opt): the sample and the analysed outputs are held in memory,
+#: about rows x (keys + outputs) x 8 bytes, and SALib's estimators copy them; the jumps themselves run
+#: CHUNK rows at a time (memory flat), so time is the other limit (MAX_STORE_JUMPS batch jumps).
+MAX_ROWS = 4_000_000
+CHUNK = 8192  #: rows run on the batch engine at a time
 MAX_LEVELS = 16  #: levels of the Morris grid
 #: A global index this far from its local-linear prediction (and beyond its confidence half-width)
 #: makes the comparison say that the local view misleads for that key (Morris: relative to the
@@ -90,12 +95,7 @@ CONFIDENCE_BOUNDS = Bounds(0.5, 1.0, hi_open=True)
 RESAMPLES = 100  #: bootstrap resamples of the confidence intervals
 #: The outputs: the batch engine's, and alpha_opt, the angle of attack of the longest jump per sample.
 OUTPUT_NAMES = (*OUTPUTS, "alpha_opt")
-#: alpha_opt per sample: the distance on ALPHA_GRID angles across ``alpha_range``, then the golden
-#: section between the best one's neighbours and its parabola vertex (the machinery of a study's
-#: alpha_opt ridge): ALPHA_JUMPS batch jumps per sample.
-ALPHA_GRID = 11
-ALPHA_JUMPS = ALPHA_GRID + 2 + GOLDEN_ITERATIONS + VERTEX_POINTS + 2
-ALPHA_RANGE = (50.0, 75.0)  #: default bracket of alpha_opt [deg]
+# alpha_opt per sample: :func:`~longjump_ocp.studies.best_alpha` (ALPHA_JUMPS batch jumps per sample)
 
 DEFAULTS = {"method": "sobol", "samples": 256, "levels": 4, "second_order": False,
             "outputs": ("distance",), "failed": "drop", "seed": 1, "confidence": 0.95,
@@ -203,7 +203,7 @@ class GsaSpec:
 
 
 def _cost(jumps: int) -> str:
-    return f"would need about {jumps * JUMP_BYTES / 1e9:.3g} GB / {jumps * JUMP_SECONDS / 60:.3g} min"
+    return f"would need about {jumps * JUMP_SECONDS / 60:.3g} min (at ~{JUMP_SECONDS * 1e6:.0f} us per jump)"
 
 
 def _factor(cfg: Config, key: Any, spec: Any) -> Factor:
@@ -256,16 +256,14 @@ def parse_gsa(data: Any, cfg: Config) -> GsaSpec:
     if "alpha_range" in data:
         if "alpha_opt" not in outputs:
             raise ConfigError("gsa.alpha_range: only with alpha_opt among the outputs")
-        lohi = read_list("gsa.alpha_range", data["alpha_range"], 2)
-        alpha_range = tuple(key_value("gsa.alpha_range", ALPHA, v) for v in lohi)
-        if len(lohi) != 2 or not alpha_range[0] < alpha_range[1]:
-            raise ConfigError(f"gsa.alpha_range = {short(lohi)}: must be [LO, HI] with LO < HI [deg]")
+        alpha_range = read_alpha_range("gsa.alpha_range", data["alpha_range"])
     if "alpha_opt" in outputs and ALPHA in {f.key for f in factors}:
         raise ConfigError(f"gsa.keys.{ALPHA}: alpha_opt is the best angle of attack, which cannot also be "
                           "an uncertain key")
     block = (k + 1) if method == "morris" else (2 * k + 2 if second else k + 2)
     per_row = block * (1 + (ALPHA_JUMPS if "alpha_opt" in outputs else 0))
-    samples = read_int("gsa.samples", d["samples"], 2, max(2, min(MAX_SAMPLES, MAX_JUMPS // per_row)),
+    cap = min(MAX_SAMPLES, MAX_ROWS // block, MAX_STORE_JUMPS // per_row)
+    samples = read_int("gsa.samples", d["samples"], 2, max(2, cap),
                        "base samples" if method == "sobol" else "trajectories",
                        why=lambda n: f"{n} x {per_row} = {n * per_row} batch jumps {_cost(n * per_row)}")
     if method == "sobol" and samples & (samples - 1):
@@ -374,11 +372,8 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
         if progress is not None:
             progress(done, n, text)
 
-    P = _columns(cfg, spec, X)
-    out = run_checked(cfg, P, None if progress is None else (lambda done, total: tell("jumps", done)))
-    if "alpha_opt" in spec.outputs:
-        tell("alpha_opt per sample")
-        out["alpha_opt"], at_edge = alpha_opt(cfg, P, *spec.alpha_range)
+    out = run_rows(cfg, spec, X, None if progress is None else (lambda done: tell("jumps", done)))
+    at_edge = out.pop("alpha_opt_at_edge", None)
     tell("analysis")
     t_jumps = time.perf_counter() - t0
     finite = np.all([np.isfinite(out[o]) for o in spec.outputs], axis=0)
@@ -417,25 +412,29 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
     return doc
 
 
-def alpha_opt(cfg: Config, P: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per column of ``P``: the angle of attack in [lo, hi] of the longest jump (NaN if none of the
-    :data:`ALPHA_GRID` angles takes off), refined by golden section between the best grid angle's
-    neighbours and a parabola's vertex, all columns advanced together on the batch engine; and
-    whether the best grid angle was an end of the range (the optimum may lie beyond it)."""
-    n, ia = P.shape[1], PARAM_KEYS.index(ALPHA)
-    grid = np.linspace(lo, hi, ALPHA_GRID)
-    PP = np.repeat(P, ALPHA_GRID, axis=1)
-    PP[ia] = np.tile(grid, n)
-    D = run_checked(cfg, PP)["distance"].reshape(n, ALPHA_GRID)
-    alpha, edge = np.full(n, np.nan), np.zeros(n, dtype=bool)
-    rows = np.nonzero(~np.all(np.isnan(D), axis=1))[0]
-    if rows.size:
-        best = np.nanargmax(D[rows], axis=1)
-        edge[rows] = (best == 0) | (best == ALPHA_GRID - 1)
-        a, _ = _golden_alpha(cfg, P[:, rows], grid[np.maximum(best - 1, 0)],
-                             grid[np.minimum(best + 1, ALPHA_GRID - 1)])
-        alpha[rows] = a
-    return alpha, edge
+def run_rows(cfg: Config, spec: GsaSpec, X: np.ndarray, progress=None) -> dict:
+    """Every row of the sample ``X`` on the checked batch engine, :data:`CHUNK` rows at a time (the
+    memory of one chunk's jumps; only the analysed outputs, status and method are kept), with
+    alpha_opt per row (and ``alpha_opt_at_edge``) if it is an output. ``progress(done)`` after each
+    chunk. Each row's numbers depend on that row only (any chunking gives the same)."""
+    n = X.shape[0]
+    keep = [o for o in spec.outputs if o != "alpha_opt"]
+    out = {o: np.full(n, np.nan) for o in keep}
+    out.update(status=np.zeros(n, dtype=np.int16), method=np.zeros(n, dtype=np.int8))
+    if "alpha_opt" in spec.outputs:
+        out.update(alpha_opt=np.full(n, np.nan), alpha_opt_at_edge=np.zeros(n, dtype=bool))
+    for start in range(0, n, CHUNK):
+        stop = min(start + CHUNK, n)
+        P = _columns(cfg, spec, X[start:stop])
+        res = run_checked(cfg, P)
+        for o in (*keep, "status", "method"):
+            out[o][start:stop] = res[o]
+        if "alpha_opt" in spec.outputs:
+            a, _, edge = best_alpha(cfg, P, *spec.alpha_range)
+            out["alpha_opt"][start:stop], out["alpha_opt_at_edge"][start:stop] = a, edge
+        if progress is not None:
+            progress(stop)
+    return out
 
 
 # --------------------------------------------------------------------------- global against local

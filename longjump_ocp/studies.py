@@ -77,6 +77,15 @@ GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 
 #: as the distance is skewed about its maximum (over +-1.5 deg by 0.12 deg at 9 m/s).
 VERTEX_POINTS = 13
 VERTEX_HALF_WIDTH = 0.75
+#: alpha_opt per jump of a design (``study.alpha_opt: [lo, hi]``, and the global sensitivity
+#: analysis): the distance on ALPHA_GRID angles across [lo, hi], then the golden section between the
+#: best one's neighbours and its parabola vertex (the machinery of the grid's alpha_opt ridge):
+#: ALPHA_JUMPS more batch jumps per jump.
+ALPHA_GRID = 11
+ALPHA_JUMPS = ALPHA_GRID + 2 + GOLDEN_ITERATIONS + VERTEX_POINTS + 2
+ALPHA_RANGE = (50.0, 75.0)  #: default bracket of alpha_opt [deg]
+#: The per-jump variables a design with ``alpha_opt`` adds, and their units.
+ALPHA_OUTPUTS = {"alpha_opt": "deg", "distance_opt": "m", "alpha_opt_at_edge": "1"}
 
 
 # --------------------------------------------------------------------------- study description
@@ -223,6 +232,8 @@ class Study:
     samples: int = 0  #: sampled designs: how many jumps
     seed: int = 0  #: sampled designs: the seed of the generator
     chunk: int = DEFAULT_CHUNK  #: factorial and sampled designs: jumps per chunk of a store
+    #: factorial and sampled designs: the bracket [lo, hi] [deg] of alpha_opt per jump, or None
+    alpha_opt: tuple[float, float] | None = None
 
     def __post_init__(self):
         read_choice("study.kind", self.kind, KINDS)
@@ -242,11 +253,16 @@ class Study:
         if self.designed and len(set(self.keys)) != len(self.keys):
             dup = next(k for k in self.keys if self.keys.count(k) > 1)
             raise ConfigError(f"study: {dup} appears twice (one key cannot take two values in one jump)")
-        jumps = self.jumps
+        if self.alpha_opt is not None and ALPHA in self.keys:
+            raise ConfigError(f"study.alpha_opt: {ALPHA} is also varied by the design; alpha_opt searches "
+                              "the angle itself at every jump (within its [lo, hi]): drop the key from the "
+                              "design, or drop alpha_opt")
+        jumps = self.batch_jumps
         limit = MAX_STORE_JUMPS if self.designed else MAX_JUMPS
         if jumps > limit:
             cost = _store_cost(jumps) if self.designed else _cost(jumps)
-            raise ConfigError(f"study: {jumps} jumps; {cost}; at most {limit} allowed")
+            per = f" ({self.jumps} x {1 + ALPHA_JUMPS} with alpha_opt)" if self.alpha_opt else ""
+            raise ConfigError(f"study: {jumps} batch jumps{per}; {cost}; at most {limit} allowed")
 
     @property
     def designed(self) -> bool:
@@ -281,6 +297,12 @@ class Study:
             return self.samples
         return len(self.x.values) * (len(self.y.values) if self.y else 1)
 
+    @property
+    def batch_jumps(self) -> int:
+        """How many jumps the batch engine runs: :attr:`jumps`, and :data:`ALPHA_JUMPS` more per jump
+        with ``alpha_opt``."""
+        return self.jumps * (1 + ALPHA_JUMPS) if self.alpha_opt is not None else self.jumps
+
     def to_dict(self) -> dict:
         d: dict[str, Any] = {"kind": self.kind}
         if self.x:
@@ -299,6 +321,8 @@ class Study:
             d.update(samples=self.samples, seed=self.seed)
         if self.designed:
             d["chunk"] = self.chunk
+        if self.alpha_opt is not None:
+            d["alpha_opt"] = list(self.alpha_opt)
         return d
 
 
@@ -360,11 +384,12 @@ def _change(i: int, spec) -> Change:
 
 
 STUDY_ENTRIES = ("kind", "x", "y", "changes", "axes", "ranges", "distributions", "samples", "seed",
-                 "chunk")
+                 "chunk", "alpha_opt")
 #: The entries each kind takes besides ``kind`` (and which of them it requires).
-KIND_ENTRIES = {"grid": ("x", "y"), "one_at_a_time": ("changes",), "factorial": ("axes", "chunk"),
-                **{k: ("ranges", "samples", "seed", "chunk") for k in SAMPLED},
-                "monte_carlo": ("distributions", "samples", "seed", "chunk")}
+KIND_ENTRIES = {"grid": ("x", "y"), "one_at_a_time": ("changes",),
+                "factorial": ("axes", "chunk", "alpha_opt"),
+                **{k: ("ranges", "samples", "seed", "chunk", "alpha_opt") for k in SAMPLED},
+                "monte_carlo": ("distributions", "samples", "seed", "chunk", "alpha_opt")}
 KIND_REQUIRED = {"grid": ("x",), "one_at_a_time": ("changes",), "factorial": ("axes",),
                  **{k: ("ranges", "samples") for k in SAMPLED},
                  "monte_carlo": ("distributions", "samples")}
@@ -395,6 +420,10 @@ SECTION = register_section("study", "configs/fig5.yaml", entries={
                   lo=0, hi=MAX_SEED),
     "chunk": Entry("int", "factorial and sampled designs: jumps per chunk written to a store "
                    "(sweep --store)", lo=1, hi=MAX_CHUNK),
+    "alpha_opt": f"factorial and sampled designs, optional: [lo, hi] [deg] (or true: {list(ALPHA_RANGE)}): "
+                 f"per jump, the angle of attack in [lo, hi] of the longest jump (alpha_opt), its distance "
+                 f"(distance_opt) and whether it lies at an end of [lo, hi] (alpha_opt_at_edge); "
+                 f"{ALPHA_JUMPS} more batch jumps per jump; {ALPHA} cannot be a key of the design",
 }, defaults={"kind": "grid", "seed": 0, "chunk": DEFAULT_CHUNK})
 
 
@@ -422,6 +451,8 @@ def parse_study(data) -> Study:
                             "{key, factor} or {key, value}")
         return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
     chunk = read_int("study.chunk", data.get("chunk", DEFAULT_CHUNK), 1, MAX_CHUNK, "jumps per chunk")
+    opt = {"alpha_opt": read_alpha_range("study.alpha_opt", data["alpha_opt"], allow_true=True)
+           } if "alpha_opt" in data else {}
     if kind == "factorial":
         specs = read_list("study.axes", data["axes"], len(PARAM_KEYS), "axes")
         axes = tuple(_axis(f"axes[{i}]", a) for i, a in enumerate(specs))
@@ -429,7 +460,7 @@ def parse_study(data) -> Study:
         if jumps > MAX_STORE_JUMPS:
             raise ConfigError(f"study.axes: {' x '.join(str(len(a.values)) for a in axes)} = {jumps} "
                               f"jumps; {_store_cost(jumps)}; at most {MAX_STORE_JUMPS} allowed")
-        return Study("factorial", axes=axes, chunk=chunk)
+        return Study("factorial", axes=axes, chunk=chunk, **opt)
     cap = MAX_LHS_SAMPLES if kind == "latin_hypercube" else MAX_STORE_JUMPS
     why = ("a Latin hypercube is drawn whole, samples x keys x 8 bytes" if kind == "latin_hypercube"
            else _store_cost)
@@ -438,10 +469,24 @@ def parse_study(data) -> Study:
     if kind == "monte_carlo":
         dists = _mapping("study.distributions", data["distributions"], "{key: {normal: {mean, sd}}, ...}")
         return Study(kind, distributions=tuple(_distribution(k, v) for k, v in dists.items()),
-                     samples=samples, seed=seed, chunk=chunk)
+                     samples=samples, seed=seed, chunk=chunk, **opt)
     ranges = _mapping("study.ranges", data["ranges"], "{key: {min, max}, ...}")
     return Study(kind, ranges=tuple(_range(k, v) for k, v in ranges.items()), samples=samples, seed=seed,
-                 chunk=chunk)
+                 chunk=chunk, **opt)
+
+
+def read_alpha_range(where: str, value, allow_true: bool = False) -> tuple[float, float]:
+    """``[lo, hi]``: a bracket of angles of attack [deg] within the key's allowed range, lo < hi
+    (``true``, where allowed: :data:`ALPHA_RANGE`)."""
+    if allow_true and value is True:
+        return ALPHA_RANGE
+    hint = " (or true for the default)" if allow_true else ""
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise ConfigError(f"{where} = {short(value)}: must be [LO, HI], angles of attack [deg]{hint}")
+    lo, hi = (key_value(where, ALPHA, v) for v in value)
+    if not lo < hi:
+        raise ConfigError(f"{where} = {short(list(value))}: must be [LO, HI] with LO < HI [deg]")
+    return lo, hi
 
 
 def _mapping(where: str, data, what: str) -> dict:
@@ -522,11 +567,12 @@ def check_study_cost(cfg: Config, study: Study) -> None:
     the ends of their ranges against ``cfg`` (the checks that involve more than one key)."""
     scale = max(1.0, 1e-3 / cfg.batch.step)
     allowed = int((MAX_STORE_JUMPS if study.designed else MAX_JUMPS) / scale)
-    if study.jumps > allowed:
-        minutes = study.jumps * JUMP_SECONDS * scale / 60
-        memory = "" if study.designed else f"{study.jumps * JUMP_BYTES / 1e9:.3g} GB / "
-        raise ConfigError(f"study: {study.jumps} jumps at batch.step = {cfg.batch.step:g} s would need "
-                          f"about {memory}{minutes:.3g} min; at most {allowed} jumps allowed at this step")
+    jumps = study.batch_jumps
+    if jumps > allowed:
+        minutes = jumps * JUMP_SECONDS * scale / 60
+        memory = "" if study.designed else f"{jumps * JUMP_BYTES / 1e9:.3g} GB / "
+        raise ConfigError(f"study: {jumps} batch jumps at batch.step = {cfg.batch.step:g} s would need "
+                          f"about {memory}{minutes:.3g} min; at most {allowed} allowed at this step")
     if study.designed:
         for key, (lo, hi) in design_bounds(study).items():
             for v in (lo, hi):
@@ -666,6 +712,28 @@ def _golden_alpha(cfg: Config, base_cols: np.ndarray, lo: np.ndarray, hi: np.nda
         c, d = c_new, d_new
     alpha = 0.5 * (a + b)
     return _vertex(dist, alpha, lo, hi)
+
+
+def best_alpha(cfg: Config, P: np.ndarray, lo: float, hi: float) -> tuple:
+    """Per column of ``P``: the angle of attack in [lo, hi] [deg] of the longest jump and its distance
+    [m] (NaN, NaN if none of the :data:`ALPHA_GRID` angles takes off), refined by golden section
+    between the best grid angle's neighbours and a parabola's vertex, all columns advanced together
+    on the batch engine; and whether the best grid angle was an end of [lo, hi] (the optimum may lie
+    beyond it). Column ``j``'s result depends on column ``j`` only: any subset of columns (a chunk of
+    a design) gives the same numbers."""
+    n, ia = P.shape[1], PARAM_KEYS.index(ALPHA)
+    grid = np.linspace(lo, hi, ALPHA_GRID)
+    PP = np.repeat(P, ALPHA_GRID, axis=1)
+    PP[ia] = np.tile(grid, n)
+    D = _run(cfg, PP)["distance"].reshape(n, ALPHA_GRID)
+    alpha, dist, edge = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, dtype=bool)
+    rows = np.nonzero(~np.all(np.isnan(D), axis=1))[0]
+    if rows.size:
+        best = np.nanargmax(D[rows], axis=1)
+        edge[rows] = (best == 0) | (best == ALPHA_GRID - 1)
+        alpha[rows], dist[rows] = _golden_alpha(cfg, P[:, rows], grid[np.maximum(best - 1, 0)],
+                                                grid[np.minimum(best + 1, ALPHA_GRID - 1)])
+    return alpha, dist, edge
 
 
 def _vertex(dist, alpha: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:

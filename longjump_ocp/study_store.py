@@ -25,9 +25,13 @@ command again computes only the chunks not done, and ends with the numbers of an
 A store made by another config, or by other versions, is refused. :func:`open_study` checks that every
 chunk is done and that the stored design is the config's, then returns the Dataset.
 
-Not here (yet): alpha_opt refinement per sample (the ``grid`` kind keeps it), per-jump reason texts
-(the status and method codes are kept), netCDF export (``Dataset.to_netcdf`` with a netCDF backend
-installed works on the result).
+With ``study.alpha_opt: [lo, hi]`` every jump also gets ``alpha_opt`` [deg], the angle of attack in
+[lo, hi] of its longest jump, ``distance_opt`` [m], that distance, and ``alpha_opt_at_edge`` (1 where
+the best of the bracket's grid angles was one of its ends: the optimum may lie beyond it), computed
+in the same chunk (:func:`~longjump_ocp.studies.best_alpha`).
+
+Not here (yet): per-jump reason texts (the status and method codes are kept), netCDF export
+(``Dataset.to_netcdf`` with a netCDF backend installed works on the result).
 """
 
 from __future__ import annotations
@@ -47,7 +51,16 @@ from .config import Config, ConfigError, from_dict
 from .folders import ResultFolderError
 from .model import STATUS
 from .results import SUMMARY_UNITS, versions
-from .studies import MAX_JUMPS, Study, check_study_cost, design_points, design_vectors, parse_study
+from .studies import (
+    ALPHA_OUTPUTS,
+    MAX_JUMPS,
+    Study,
+    best_alpha,
+    check_study_cost,
+    design_points,
+    design_vectors,
+    parse_study,
+)
 
 #: The marker of a store's format (root attribute ``format``).
 FORMAT = "longjump-ocp study store 1"
@@ -78,13 +91,24 @@ def chunks(study: Study) -> list[tuple[int, int]]:
     return [(s, min(s + c, n)) for s in range(0, n, c)]
 
 
+def variables(study: Study) -> dict[str, tuple[str, object]]:
+    """The per-jump variables of a design's result: name -> (dtype, fill value of a store)."""
+    out = {k: ("f8", np.nan) for k in OUTPUTS}
+    out.update(status=("i2", -1), method=("i1", -1))
+    if study.alpha_opt is not None:
+        out.update(alpha_opt=("f8", np.nan), distance_opt=("f8", np.nan), alpha_opt_at_edge=("i1", -1))
+    return out
+
+
 def run_chunk(cfg: Config, study: Study, start: int, stop: int) -> dict:
-    """Jumps ``start .. stop - 1`` of the design: the outputs, ``status`` (int16), ``method`` (int8)
-    and ``points`` (the design's values, (stop - start, keys))."""
-    out = run_checked(cfg, design_vectors(cfg, study, start, stop))
-    res = {k: np.asarray(out[k], dtype=float) for k in OUTPUTS}
-    res["status"] = np.asarray(out["status"], dtype=np.int16)
-    res["method"] = np.asarray(out["method"], dtype=np.int8)
+    """Jumps ``start .. stop - 1`` of the design: the :func:`variables` (outputs, ``status``,
+    ``method``, and the alpha_opt ones if the study asks for them) and ``points`` (the design's
+    values, (stop - start, keys))."""
+    P = design_vectors(cfg, study, start, stop)
+    out = run_checked(cfg, P)
+    if study.alpha_opt is not None:
+        out["alpha_opt"], out["distance_opt"], out["alpha_opt_at_edge"] = best_alpha(cfg, P, *study.alpha_opt)
+    res = {k: np.asarray(out[k], dtype=dtype) for k, (dtype, _) in variables(study).items()}
     res["points"] = design_points(study, start, stop)
     return res
 
@@ -108,14 +132,15 @@ def dataset(cfg: Config, study: Study, flat: dict, meta: dict | None = None):
         pts = np.asarray(flat["points"])
         coords = {"sample": np.arange(study.samples)}
         coords.update({k: ("sample", pts[:, j]) for j, k in enumerate(study.keys)})
-    return labelled(config_text(cfg, study), study.kind, dims, coords, study.shape, flat, meta)
+    return labelled(config_text(cfg, study), study.kind, dims, coords, study.shape, flat, meta,
+                    alpha_opt=study.alpha_opt)
 
 
 def labelled(config: str, kind: str, dims: tuple, coords: dict, shape: tuple, flat: dict,
-             meta: dict | None = None):
-    """The Dataset of per-jump arrays ``flat`` (outputs, ``status``, ``method``) reshaped to ``shape``
-    along ``dims``, with ``coords`` and the attributes ``kind``, ``config`` (YAML text) and
-    ``versions`` (JSON)."""
+             meta: dict | None = None, alpha_opt: tuple | None = None):
+    """The Dataset of per-jump arrays ``flat`` (outputs, ``status``, ``method``; with ``alpha_opt``
+    [lo, hi] given, also the alpha_opt variables) reshaped to ``shape`` along ``dims``, with
+    ``coords`` and the attributes ``kind``, ``config`` (YAML text) and ``versions`` (JSON)."""
     import xarray as xr
 
     data = {k: (dims, np.asarray(flat[k], dtype=float).reshape(shape), {"units": SUMMARY_UNITS[k]})
@@ -125,6 +150,15 @@ def labelled(config: str, kind: str, dims: tuple, coords: dict, shape: tuple, fl
     data["method"] = (dims, np.asarray(flat["method"], dtype=np.int8).reshape(shape),
                       {"long_name": "which integration the numbers come from",
                        **_flags(dict(enumerate(METHODS)))})
+    if alpha_opt is not None:
+        lo, hi = alpha_opt
+        what = {"alpha_opt": f"angle of attack of the longest jump in [{lo:g}, {hi:g}] deg",
+                "distance_opt": "distance at alpha_opt",
+                "alpha_opt_at_edge": "1: the best grid angle was an end of the bracket"}
+        for k, text in what.items():
+            dtype = np.int8 if k == "alpha_opt_at_edge" else float
+            data[k] = (dims, np.asarray(flat[k], dtype=dtype).reshape(shape),
+                       {"units": ALPHA_OUTPUTS[k], "long_name": text})
     attrs = {"kind": kind, "config": config, "versions": json.dumps(meta if meta is not None else versions())}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 
@@ -193,7 +227,7 @@ def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None) ->
     spans = chunks(study)
     already = int(flags.sum())
     pause = float(os.environ.get(_PAUSE_ENV, "0") or 0)
-    arrays = {k: root[k] for k in (*OUTPUTS, "status", "method")}
+    arrays = {k: root[k] for k in variables(study)}
     keyed = {k: root[k] for k in study.keys} if study.sampled else {}
     count = already * study.chunk
     for i, (start, stop) in enumerate(spans):
@@ -221,13 +255,11 @@ def _create(store: Path, cfg: Config, study: Study, text: str):
     try:
         root = zarr.open_group(str(tmp), mode="w-")
         n, c = study.jumps, study.chunk
-        for k in OUTPUTS:
-            root.create_array(k, shape=(n,), chunks=(c,), dtype="f8", fill_value=np.nan,
-                              dimension_names=["jump"], attributes={"units": SUMMARY_UNITS[k]})
-        root.create_array("status", shape=(n,), chunks=(c,), dtype="i2", fill_value=-1,
-                          dimension_names=["jump"])
-        root.create_array("method", shape=(n,), chunks=(c,), dtype="i1", fill_value=-1,
-                          dimension_names=["jump"])
+        units = {**SUMMARY_UNITS, **ALPHA_OUTPUTS}
+        for k, (dtype, fill) in variables(study).items():
+            root.create_array(k, shape=(n,), chunks=(c,), dtype=dtype, fill_value=fill,
+                              dimension_names=["jump"],
+                              attributes={"units": units[k]} if k in units else {})
         if study.sampled:
             for k in study.keys:
                 root.create_array(k, shape=(n,), chunks=(c,), dtype="f8", fill_value=np.nan,
@@ -328,7 +360,7 @@ def open_study(store: str | Path):
         cfg = from_dict(d)
     except (ConfigError, KeyError, AttributeError, yaml.YAMLError) as exc:
         raise StoreError(store, f"its config is not valid ({exc})") from None
-    names = (*OUTPUTS, "status", "method", *(study.keys if study.sampled else ()))
+    names = (*variables(study), *(study.keys if study.sampled else ()))
     for k in names:
         if k not in root or root[k].shape != (study.jumps,):
             raise StoreError(store, f"array {k!r} missing or not of the design's {study.jumps} jumps")
@@ -339,7 +371,7 @@ def open_study(store: str | Path):
     if missing:
         raise StoreError(store, f"chunks {_ranges(missing)} of {len(spans)} not computed; run the same "
                          "sweep --store again to compute them")
-    flat = {k: np.asarray(root[k][:]) for k in (*OUTPUTS, "status", "method")}
+    flat = {k: np.asarray(root[k][:]) for k in variables(study)}
     if study.sampled:
         pts = np.column_stack([np.asarray(root[k][:]) for k in study.keys])
         for start, stop in spans:

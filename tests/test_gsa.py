@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 import longjump_ocp as lj
-from longjump_ocp import gsa
+from longjump_ocp import gsa, studies
 from longjump_ocp.batch import run_checked
 from longjump_ocp.cli import EXIT_NO_TAKEOFF, main
 from longjump_ocp.config import PARAM_KEYS, ConfigError
@@ -196,15 +196,15 @@ def test_alpha_opt_per_sample_is_the_best_angle_of_a_fine_scan(tmp_path):
         "  keys:\n    muscle.max_stress: {factor: [0.8, 1.2]}\n    touchdown.speed: {min: 7, max: 10}\n"
         "  samples: 4\n  outputs: [alpha_opt]\n  alpha_range: [55, 75]\n"))
     cfg, spec = lj.load_gsa(path)
-    assert spec.cost == 4 * 4 * (1 + gsa.ALPHA_JUMPS)
+    assert spec.cost == 4 * 4 * (1 + studies.ALPHA_JUMPS)
     told = []
     doc = lj.run_gsa(cfg, spec, progress=lambda done, total, text: told.append((done, total, text)))
     n = spec.jumps
-    assert told[-1] == (n, n, "analysis") and (n, n, "alpha_opt per sample") in told
+    assert told[-1] == (n, n, "analysis") and (n, n, "jumps") in told
     assert doc["failed_jumps"] == 0 and "alpha_opt" not in doc["local"]  # no AD gradient of alpha_opt
     assert doc["indices"]["alpha_opt"]["ST"]["touchdown.speed"] > 0
     P = gsa._columns(cfg, spec, gsa.sample(spec)[:3])
-    alpha, _ = gsa.alpha_opt(cfg, P, 55, 75)
+    alpha, _, _ = studies.best_alpha(cfg, P, 55, 75)
     grid = np.arange(55, 75.0001, 0.1)
     ia = PARAM_KEYS.index("touchdown.angle_of_attack")
     for j in range(P.shape[1]):
@@ -237,7 +237,7 @@ def test_a_base_point_without_take_off_leaves_the_comparison_out_and_says_why(tm
     ("  keys: {touchdown.speed: {factor: [0.9]}}\n", "two numbers"),
     ("  keys: {touchdown.speed: {factor: [1.1, 0.9]}}\n", "LO < HI"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  samples: 100\n", "power of 2"),
-    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  samples: 131072\n", "would need about"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  samples: 2097152\n", "would need about"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  method: fast\n", "sobol, morris"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  method: morris\n  levels: 5\n", "even"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  method: morris\n  second_order: true\n",
@@ -251,7 +251,7 @@ def test_a_base_point_without_take_off_leaves_the_comparison_out_and_says_why(tm
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [alpha_opt]\n  alpha_range: [70, 50]\n",
      "LO < HI"),
     ("  keys: {touchdown.angle_of_attack: {min: 50, max: 70}}\n  outputs: [alpha_opt]\n", "cannot also be"),
-    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [alpha_opt]\n  samples: 2048\n",
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [alpha_opt]\n  samples: 131072\n",
      "batch jumps would need about"),
 ])
 def test_a_bad_section_is_one_line_naming_what_is_wrong(tmp_path, section, message):
