@@ -408,6 +408,13 @@ def _design_sweep(cfg, study, args) -> int:
     print(f"  take-offs: {doc['takeoffs']} of {doc['jumps']}"
           + ("" if best is None else f", longest distance {best:.3f} m"))
     print("  statuses: " + ", ".join(f"{k} {n}" for k, n in doc["status_counts"].items()))
+    if "alpha_opt" in doc:
+        a = doc["alpha_opt"]
+        lo, hi = study.alpha_opt
+        print(f"  alpha_opt in [{lo:g}, {hi:g}] deg found for {a['found']} of {doc['jumps']}"
+              + ("" if "mean" not in a else f": mean {a['mean']:.2f} deg, sd {a['sd']:.2f}, 5-95 % "
+                 f"{a['p05']:.2f}-{a['p95']:.2f}, longest {a['distance_opt_max']:.3f} m")
+              + (f"; {a['at_edge']} at an end of the bracket (widen it)" if a["at_edge"] else ""))
     _print_methods(doc["method_counts"], cfg.batch.step)
     if args.store:
         print(f"wrote {args.store} ({doc['computed']} of {doc['chunks']} chunks computed now, "

@@ -571,8 +571,9 @@ def check_study_cost(cfg: Config, study: Study) -> None:
     if jumps > allowed:
         minutes = jumps * JUMP_SECONDS * scale / 60
         memory = "" if study.designed else f"{jumps * JUMP_BYTES / 1e9:.3g} GB / "
-        raise ConfigError(f"study: {jumps} batch jumps at batch.step = {cfg.batch.step:g} s would need "
-                          f"about {memory}{minutes:.3g} min; at most {allowed} allowed at this step")
+        what = "batch jumps (alpha_opt included)" if study.alpha_opt is not None else "jumps"
+        raise ConfigError(f"study: {jumps} {what} at batch.step = {cfg.batch.step:g} s would need "
+                          f"about {memory}{minutes:.3g} min; at most {allowed} jumps allowed at this step")
     if study.designed:
         for key, (lo, hi) in design_bounds(study).items():
             for v in (lo, hi):

@@ -392,7 +392,10 @@ def store_summary(store: str | Path) -> dict:
     status = np.asarray(root["status"][:])
     method = np.asarray(root["method"][:])
     dist = np.asarray(root["distance"][:])
-    return _counts(status, method, dist)
+    doc = _counts(status, method, dist)
+    if "alpha_opt" in root:
+        doc["alpha_opt"] = _alpha_summary(*(np.asarray(root[k][:]) for k in ALPHA_OUTPUTS))
+    return doc
 
 
 def _counts(status, method, dist) -> dict:
@@ -405,7 +408,24 @@ def _counts(status, method, dist) -> dict:
             "distance_max": float(np.nanmax(dist)) if finite.any() else None}
 
 
+def _alpha_summary(alpha, dist, edge) -> dict:
+    """alpha_opt over a design's jumps: how many have one (a take-off in the bracket), its mean, sd,
+    5th and 95th percentiles [deg], how many lie at an end of the bracket, the longest distance_opt."""
+    alpha, dist = np.ravel(alpha), np.ravel(dist)
+    ok = np.isfinite(alpha)
+    doc: dict = {"found": int(ok.sum()), "at_edge": int((np.ravel(edge) == 1).sum())}
+    if ok.any():
+        a = alpha[ok]
+        doc.update(mean=float(a.mean()), sd=float(a.std(ddof=1)) if a.size > 1 else 0.0,
+                   p05=float(np.percentile(a, 5)), p95=float(np.percentile(a, 95)),
+                   distance_opt_max=float(np.nanmax(dist)))
+    return doc
+
+
 def summary(ds) -> dict:
     """Counts of a Dataset's jumps: by status name and by integration method, the take-offs and the
-    longest distance [m] (None without a take-off)."""
-    return _counts(ds.status.values, ds.method.values, ds.distance.values)
+    longest distance [m] (None without a take-off); with alpha_opt, its :func:`_alpha_summary`."""
+    doc = _counts(ds.status.values, ds.method.values, ds.distance.values)
+    if "alpha_opt" in ds:
+        doc["alpha_opt"] = _alpha_summary(*(ds[k].values for k in ALPHA_OUTPUTS))
+    return doc
