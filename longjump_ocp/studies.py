@@ -849,6 +849,35 @@ class StudyResult:
                 ds[name] = (ydim, vals if self.study.y else vals[0], {"units": unit})
         return ds
 
+    @classmethod
+    def from_xarray(cls, ds) -> StudyResult:
+        """A grid-shaped result from a Dataset with one or two dimensions named by model keys: the
+        Dataset of a grid (:meth:`to_xarray`), or of a factorial design
+        (:mod:`longjump_ocp.study_store`) cut to one or two axes (``ds.sel({key: value})`` for the
+        others), so that the grid plots of :mod:`longjump_ocp.study_plots` take it: dimensions
+        (y, x) or (x,). Every variable along the full dimensions is a plottable quantity (the
+        outputs, and ``alpha_opt`` / ``distance_opt`` of a design with alpha_opt); ``alpha_opt``
+        along y only is a grid's refined ridge."""
+        dims = tuple(ds.status.dims)
+        if not 1 <= len(dims) <= 2 or any(d not in PARAM_KEYS for d in dims):
+            raise ValueError(f"a grid plot needs a Dataset with one or two dimensions named by model "
+                             f"keys (select the others: ds.sel({{key: value}})); this one has {dims}")
+        axes = [Axis(d, tuple(float(v) for v in ds[d].values)) for d in dims]
+        y, x = (axes[0], axes[1]) if len(axes) == 2 else (None, axes[0])
+        cfg = _config_of(ds.attrs.get("config"))
+        results = {k: np.asarray(v.values, dtype=float) for k, v in ds.data_vars.items()
+                   if v.dims == dims and k not in ("status", "method")}
+        method = np.asarray(ds.method.values) if "method" in ds else None
+        ridge = []
+        if "alpha_opt" in ds and y is not None and ds.alpha_opt.dims == dims[:1]:
+            dist = (ds["alpha_opt_distance"].values if "alpha_opt_distance" in ds
+                    else np.full(len(y.values), np.nan))
+            ridge = [{"y": yv, "alpha_opt": float(a), "distance": float(d)}
+                     for yv, a, d in zip(y.values, ds.alpha_opt.values, dist, strict=True)]
+        return cls(cfg, Study("grid", x, y), results, np.asarray(ds.status.values, dtype=int), ridge,
+                   meta=json.loads(ds.attrs.get("versions", "{}")),
+                   method=None if method is None or np.any(method < 0) else method)
+
     def shape(self) -> tuple[int, ...]:
         """Shape of every result array: (ny, nx), (nx,) or (n_changes + 1,)."""
         if self.study.kind == "one_at_a_time":
@@ -959,6 +988,15 @@ def _checked_method(folder, method, shape: tuple, doc: dict) -> tuple:
             or np.array(reasons, dtype=object).shape != shape):
         bad(f"reasons must be one line of text per cell, in the study's shape {shape}")
     return method, reasons
+
+
+def _config_of(text) -> Config:
+    """The model config of a Dataset's ``config`` attribute (its study section dropped; the
+    defaults without one)."""
+    d = yaml.safe_load(text) if text else {}
+    d = d if isinstance(d, dict) else {}
+    d.pop("study", None)
+    return from_dict(d)
 
 
 def _flatten(obj):

@@ -2,6 +2,9 @@
 
 Every function takes a :class:`~longjump_ocp.studies.StudyResult` and returns a
 :class:`matplotlib.figure.Figure`, built directly (never through ``pyplot``, see :mod:`.plots`).
+The grid plots also take an ``xarray.Dataset`` with one or two dimensions named by model keys (a
+grid's :meth:`~longjump_ocp.studies.StudyResult.to_xarray`, or a factorial design's Dataset cut to
+two axes with ``ds.sel``): :func:`as_result`.
 
 - :func:`contour`: a 2-D grid study as labelled contour lines, as in Figs. 5 and 6 (x: the study's x
   key, usually alpha0; y: its y key, e.g. v0, m_MTC, R_A, R_l). Cells that did not take off are a grey
@@ -146,6 +149,17 @@ def _alpha_opt_points(res) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return y, alpha, edge
 
 
+def as_result(res):
+    """``res`` itself, or, for an ``xarray.Dataset`` with one or two key dimensions (a grid's, or a
+    factorial design's cut to one or two axes), the :class:`~longjump_ocp.studies.StudyResult` the
+    plots read (:meth:`~longjump_ocp.studies.StudyResult.from_xarray`)."""
+    if hasattr(res, "data_vars"):
+        from .studies import StudyResult
+
+        return StudyResult.from_xarray(res)
+    return res
+
+
 def _require_grid(res, dims: int, what: str):
     st = res.study
     if st.kind != "grid" or st.x is None or (st.y is not None) != (dims == 2):
@@ -180,7 +194,8 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
 
     Args:
         res: :class:`~longjump_ocp.studies.StudyResult` of a grid study with x and y axes;
-            ``res.results[quantity]`` and ``res.status`` of shape (ny, nx), ny, nx >= 2.
+            ``res.results[quantity]`` and ``res.status`` of shape (ny, nx), ny, nx >= 2; or an
+            ``xarray.Dataset`` with two key dimensions (y, x) (:func:`as_result`).
         quantity: a key of ``res.results``.
         ax: axes to draw into; a new figure when None.
         levels: contour levels in plotted units (drawn as given), or about how many round-numbered
@@ -189,6 +204,7 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
     Returns:
         The figure holding the axes.
     """
+    res = as_result(res)
     _require_grid(res, 2, "contour")
     xs, ys = np.asarray(res.study.x.values, float), np.asarray(res.study.y.values, float)
     shape = (ys.size, xs.size)
@@ -249,6 +265,7 @@ def alpha_opt_curve(res, ax=None) -> Figure:
     bracketed by the grid (the true optimum may lie outside it): they are marked with crosses, gid
     ``"alpha_opt at grid edge"``.
     """
+    res = as_result(res)
     _require_grid(res, 2, "alpha_opt_curve")
     if res.study.x.key != ALPHA or not res.alpha_opt:
         raise ValueError(f"alpha_opt_curve needs a study with x = {ALPHA} and alpha_opt entries")
@@ -272,8 +289,10 @@ def line(res, quantity="distance", ax=None) -> Figure:
     """A 1-D grid study: ``quantity`` (plotted units) against the x key's values (gid = quantity).
 
     Cells that did not take off are gaps in the line under grey hatched spans; along alpha0 the
-    refined optimum is a vertical line (gid ``"alpha_opt"``).
+    refined optimum is a vertical line (gid ``"alpha_opt"``). ``res`` may be an ``xarray.Dataset``
+    with one key dimension (:func:`as_result`).
     """
+    res = as_result(res)
     _require_grid(res, 1, "line")
     xs = np.asarray(res.study.x.values, float)
     shape = (xs.size,)
@@ -369,6 +388,7 @@ def save_study_figures(res, folder, fmt="png", dpi=150) -> list[Path]:
     Returns:
         The written paths, in the order above.
     """
+    res = as_result(res)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     fmt = fmt.lstrip(".")

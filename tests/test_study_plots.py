@@ -348,3 +348,52 @@ def test_contour_labels_are_never_clipped_at_the_frame():
     ax = lj.study_plots.contour(res).axes[0]
     labels = [t for t in ax.texts if t.get_text().replace(".", "", 1).isdigit()]
     assert labels and not any(t.get_clip_on() for t in labels)
+
+
+# --------------------------------------------------------------------------------------------------
+# xarray Datasets
+
+def _contour_data(fig):
+    ax, = fig.axes
+    cs = _by_gid(ax.collections, "distance")
+    return [np.asarray(cs.levels)] + [p.vertices for p in cs.get_paths()]
+
+
+def test_a_grid_as_a_dataset_plots_as_the_result_itself(grid):
+    ds = grid.to_xarray()
+    for a, b in zip(_contour_data(study_plots.contour(grid)), _contour_data(study_plots.contour(ds)),
+                    strict=True):
+        np.testing.assert_array_equal(a, b)
+    ax, = study_plots.contour(ds).axes
+    ridge = _by_gid(ax.lines, "alpha_opt")
+    y, alpha, _ = study_plots._alpha_opt_points(grid)
+    np.testing.assert_allclose(ridge.get_xdata(), alpha)
+    np.testing.assert_allclose(ridge.get_ydata(), y)
+    assert _legend_texts(ax) == _legend_texts(study_plots.contour(grid).axes[0])  # same reasons
+    ax, = study_plots.alpha_opt_curve(ds).axes
+    np.testing.assert_allclose(_by_gid(ax.lines, "alpha_opt").get_ydata(), alpha)
+
+
+def test_a_factorial_design_cut_to_two_axes_plots_its_numbers():
+    from longjump_ocp.studies import parse_study
+    from longjump_ocp.study_store import run_design
+
+    study = parse_study({"kind": "factorial", "axes": [
+        {"key": "muscle.mass", "values": [3, 5]},
+        {"key": "touchdown.speed", "values": [8, 9, 10]},
+        {"key": "muscle.max_stress", "values": [2.5e5, 3e5, 3.5e5]}], "alpha_opt": [55, 75]})
+    ds = run_design(load_config(None, ["touchdown.vertical_speed=0"]), study)
+    cut = ds.sel({"muscle.mass": 5})
+    res = study_plots.as_result(cut)
+    assert (res.study.y.key, res.study.x.key) == ("touchdown.speed", "muscle.max_stress")
+    np.testing.assert_array_equal(res.results["distance"], ds.distance.values[1])
+    np.testing.assert_array_equal(res.results["alpha_opt"], ds.alpha_opt.values[1])
+    for q in ("distance", "alpha_opt"):
+        ax, = study_plots.contour(cut, q).axes
+        cs = _by_gid(ax.collections, q)
+        lo, hi = np.nanmin(ds[q].values[1]), np.nanmax(ds[q].values[1])
+        assert np.all((np.asarray(cs.levels) > lo) & (np.asarray(cs.levels) < hi))  # levels inside the data
+    ax, = study_plots.line(cut.sel({"touchdown.speed": 9.0}), "distance").axes
+    np.testing.assert_array_equal(_by_gid(ax.lines, "distance").get_ydata(), ds.distance.values[1, 1])
+    with pytest.raises(ValueError, match=r"one or two dimensions named by model keys.*select the others"):
+        study_plots.contour(ds)
