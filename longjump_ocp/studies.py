@@ -235,7 +235,7 @@ class Study:
     samples: int = 0  #: sampled designs: how many jumps
     seed: int = 0  #: sampled designs: the seed of the generator
     chunk: int = DEFAULT_CHUNK  #: factorial and sampled designs: jumps per chunk of a store
-    #: factorial and sampled designs: the bracket [lo, hi] [deg] of alpha_opt per jump, or None
+    #: factorial and sampled designs: the bracket [lo, hi] (deg) of alpha_opt per jump, or None
     alpha_opt: tuple[float, float] | None = None
 
     def __post_init__(self):
@@ -423,7 +423,7 @@ SECTION = register_section("study", "configs/fig5.yaml", entries={
                   lo=0, hi=MAX_SEED),
     "chunk": Entry("int", "factorial and sampled designs: jumps per chunk written to a store "
                    "(sweep --store)", lo=1, hi=MAX_CHUNK),
-    "alpha_opt": f"factorial and sampled designs, optional: [lo, hi] [deg] (or true: {list(ALPHA_RANGE)}): "
+    "alpha_opt": f"factorial and sampled designs, optional: [lo, hi] in deg (or true: {list(ALPHA_RANGE)}): "
                  f"per jump, the angle of attack in [lo, hi] of the longest jump (alpha_opt), its distance "
                  f"(distance_opt) and whether it lies at an end of [lo, hi] (alpha_opt_at_edge); "
                  f"{ALPHA_JUMPS} more batch jumps per jump; {ALPHA} cannot be a key of the design",
@@ -719,7 +719,7 @@ def _golden_alpha(cfg: Config, base_cols: np.ndarray, lo: np.ndarray, hi: np.nda
 
 
 def best_alpha(cfg: Config, P: np.ndarray, lo: float, hi: float) -> tuple:
-    """Per column of ``P``: the angle of attack in [lo, hi] [deg] of the longest jump and its distance
+    """Per column of ``P``: the angle of attack in [lo, hi] (deg) of the longest jump and its distance
     [m] (NaN, NaN if none of the :data:`ALPHA_GRID` angles takes off), refined by golden section
     between the best grid angle's neighbours and a parabola's vertex, all columns advanced together
     on the batch engine; and whether the best grid angle was an end of [lo, hi] (the optimum may lie

@@ -424,7 +424,8 @@ def _alpha_summary(alpha, dist, edge) -> dict:
 
 def summary(ds) -> dict:
     """Counts of a Dataset's jumps: by status name and by integration method, the take-offs and the
-    longest distance [m] (None without a take-off); with alpha_opt, its :func:`_alpha_summary`."""
+    longest distance [m] (None without a take-off); with alpha_opt, its summary (found, mean, sd,
+    p05, p95, at_edge, distance_opt_max)."""
     doc = _counts(ds.status.values, ds.method.values, ds.distance.values)
     if "alpha_opt" in ds:
         doc["alpha_opt"] = _alpha_summary(*(ds[k].values for k in ALPHA_OUTPUTS))
