@@ -474,9 +474,14 @@ class BatchEngine:
         return out
 
 
+#: Threads of the CasADi map over the jumps of one kernel call. A Dask worker process sets 1
+#: (:mod:`longjump_ocp.scheduler`: the worker processes fill the cores) and clears :func:`_mapped`.
+MAP_THREADS = 2
+
+
 @lru_cache(maxsize=64)
 def _mapped(f: ca.Function, n: int) -> ca.Function:
-    return f.map(n, "thread", 2) if n > 1 else f
+    return f.map(n, "thread", MAP_THREADS) if n > 1 else f
 
 
 @lru_cache(maxsize=16)

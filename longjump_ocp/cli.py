@@ -4,7 +4,8 @@
     longjump-ocp keys [PATTERN] [--json]
     longjump-ocp configs [--copy NAME FILE]
     longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
-    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR | --store DIR.zarr] [--json] [--debug]
+    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR | --store DIR.zarr]
+                       [--scheduler threads|local|tcp://HOST:PORT [--workers N]] [--json] [--debug]
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
     longjump-ocp gsa CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
@@ -19,8 +20,9 @@ Exit codes:
     1    internal error (a bug): one line on standard error; ``--debug`` (or the environment variable
          ``LONGJUMP_OCP_DEBUG=1``) shows the traceback
     2    bad input: a config key or value, an ``--out`` folder that cannot be written (checked before
-         the computation starts), a damaged result folder, a file that cannot be read or written;
-         one line on standard error
+         the computation starts), a damaged result folder, a file that cannot be read or written,
+         a Dask scheduler that cannot be reached or a chunk that failed on it (``sweep
+         --scheduler``); one line on standard error
     3    ran, but there is no answer: ``simulate`` did not take off or the take-off is not a long jump,
          ``optimize``/``fig7`` found no converged optimum, ``sensitivity`` had nothing to differentiate,
          ``gsa`` had no analysis (jumps without take-off under ``failed: refuse``, a constant output)
@@ -134,6 +136,12 @@ def _parser() -> argparse.ArgumentParser:
                        help="factorial and sampled designs: write the study chunk by chunk to this Zarr "
                        "store; run the same command again to compute only the chunks it does not have "
                        "(a killed run resumes); open it with longjump_ocp.study_store.open_study")
+    sweep.add_argument("--scheduler", default="threads", metavar="threads|local|tcp://HOST:PORT",
+                       help="factorial and sampled designs: where the chunks run: threads (default: this "
+                       "process), local (a Dask cluster of worker processes started here, one per core) "
+                       "or the address of a running Dask scheduler; the numbers are the same on each")
+    sweep.add_argument("--workers", type=int, metavar="N",
+                       help="with --scheduler local: the number of worker processes (default: the cores)")
     _command(sub, "optimize", "optimal technique / muscle design by direct collocation",
              "YAML config with an 'optimize' section (and 'scenarios' for a design shared by several)",
              "write optimum.json, the optimal trajectory, figures (scenarios.json and each scenario's)")
@@ -350,12 +358,19 @@ def _computed(label: str, args, run):
 
 
 def _sweep(args) -> int:
+    from longjump_ocp.scheduler import parse_scheduler
+
+    scheduler = parse_scheduler(args.scheduler)  # a bad value is refused before any computation
     cfg, study = lj.load_study(args.config, args.overrides)
     if study.designed:
         return _design_sweep(cfg, study, args)
     if args.store:
         raise ConfigError(f"--store: for factorial and sampled designs, not kind: {study.kind} (a grid is "
                           "kind: factorial with its axes, y first, then x)")
+    if scheduler != "threads" or args.workers is not None:
+        option = "--workers" if scheduler == "threads" else "--scheduler"
+        raise ConfigError(f"{option}: for factorial and sampled designs, not kind: {study.kind} (it runs "
+                          "in this process)")
     _check_out(args)
     progress = _Progress("sweep", args)
     res = lj.run_study(cfg, study, progress=progress)
@@ -384,17 +399,19 @@ def _sweep(args) -> int:
 def _design_sweep(cfg, study, args) -> int:
     """A factorial or sampled design: in memory (a summary), or chunk by chunk into ``--store``."""
     from longjump_ocp import study_store
+    from longjump_ocp.scheduler import open_backend
 
     if args.out:
         raise ConfigError(f"--out: a {study.kind} study is written with --store DIR.zarr (chunk by chunk, "
                           "resumable), not to a result folder")
     progress = _Progress("sweep", args)
     try:
-        if args.store:
-            run = study_store.run_to_store(cfg, study, args.store, progress)
-            doc = {"store": args.store, **run, **study_store.store_summary(args.store)}
-        else:
-            doc = study_store.summary(study_store.run_design(cfg, study, progress))
+        with open_backend(args.scheduler, args.workers) as backend:
+            if args.store:
+                run = study_store.run_to_store(cfg, study, args.store, progress, backend)
+                doc = {"store": args.store, **run, **study_store.store_summary(args.store)}
+            else:
+                doc = study_store.summary(study_store.run_design(cfg, study, progress, backend))
     finally:
         progress.close()
     doc = {"kind": study.kind, "keys": list(study.keys), "shape": list(study.shape), **doc}

@@ -47,6 +47,7 @@ from .config import Config, ConfigError, from_dict
 from .folders import ResultFolderError
 from .model import STATUS
 from .results import SUMMARY_UNITS, versions
+from .scheduler import ClusterError, InProcess
 from .studies import MAX_JUMPS, Study, check_study_cost, design_points, design_vectors, parse_study
 
 #: The marker of a store's format (root attribute ``format``).
@@ -143,20 +144,27 @@ def from_dataset(ds) -> tuple[Config, Study]:
     return from_dict(d), study
 
 
-def run_design(cfg: Config, study: Study, progress=None):
+def run_design(cfg: Config, study: Study, progress=None, backend=None):
     """A factorial or sampled study in memory (at most :data:`~longjump_ocp.studies.MAX_JUMPS`
-    jumps; a larger one goes to a store, :func:`run_to_store`): its Dataset."""
+    jumps; a larger one goes to a store, :func:`run_to_store`): its Dataset. ``backend`` (from
+    :func:`longjump_ocp.scheduler.open_backend`; default: this process) computes the chunks; the
+    Dataset is the same whichever does."""
     _check_designed(study)
     check_study_cost(cfg, study)
     if study.jumps > MAX_JUMPS:
         raise ConfigError(f"study: {study.jumps} jumps; in memory at most {MAX_JUMPS} allowed; write "
                           f"it to a store chunk by chunk (sweep --store DIR.zarr, or run_to_store)")
-    parts = []
-    for start, stop in chunks(study):
-        parts.append(run_chunk(cfg, study, start, stop))
+    backend = InProcess() if backend is None else backend
+    spans = chunks(study)
+    parts: dict[int, dict] = {}
+    count = 0
+    for i, res in backend.map(run_chunk, cfg, study, enumerate(spans)):
+        parts[i] = res
+        count += spans[i][1] - spans[i][0]
         if progress is not None:
-            progress(stop, study.jumps)
-    flat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+            progress(count, study.jumps)
+    ordered = [parts[i] for i in range(len(spans))]  # the design's order, whatever order they came in
+    flat = {k: np.concatenate([p[k] for p in ordered]) for k in ordered[0]}
     return dataset(cfg, study, flat)
 
 
@@ -178,11 +186,16 @@ def _zarr():
     return zarr
 
 
-def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None) -> dict:
+def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, backend=None) -> dict:
     """Run the design into the Zarr store ``store`` chunk by chunk, computing only the chunks it does
     not have yet (a new store is created; an existing one must have been made by the same config and
     versions). Returns ``{"chunks", "computed", "already"}``: how many chunks the study has, how many
-    this call computed, how many were in the store before."""
+    this call computed, how many were in the store before.
+
+    ``backend`` (from :func:`longjump_ocp.scheduler.open_backend`; default: this process) computes
+    the chunks, in any order; this process alone writes each finished chunk and then marks it done,
+    so a store is resumed by any backend. A chunk that fails on a cluster is a one-line
+    :class:`~longjump_ocp.scheduler.ClusterError` naming it; the chunks done before it stay done."""
     _check_designed(study)
     check_study_cost(cfg, study)
     store = Path(store)
@@ -195,22 +208,34 @@ def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None) ->
     pause = float(os.environ.get(_PAUSE_ENV, "0") or 0)
     arrays = {k: root[k] for k in (*OUTPUTS, "status", "method")}
     keyed = {k: root[k] for k in study.keys} if study.sampled else {}
-    count = already * study.chunk
-    for i, (start, stop) in enumerate(spans):
-        if flags[i]:
-            continue
-        res = run_chunk(cfg, study, start, stop)
+    count = sum(stop - start for i, (start, stop) in enumerate(spans) if flags[i])
+    todo = [(i, span) for i, span in enumerate(spans) if not flags[i]]
+    backend = InProcess() if backend is None else backend
+    recorded = [already]
+    try:
+        _write_chunks(backend.map(run_chunk, cfg, study, todo), spans, arrays, keyed, done, recorded,
+                      count, study.jumps, progress, pause)
+    except ClusterError as exc:
+        raise ClusterError(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
+                           "same command again to compute the rest") from None
+    return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
+
+
+def _write_chunks(results, spans, arrays, keyed, done, recorded, count, total, progress, pause) -> None:
+    """Write each ``(index, result)`` of ``results`` into the store's arrays, then mark it done."""
+    for i, res in results:
+        start, stop = spans[i]
         for k, arr in arrays.items():
             arr[start:stop] = res[k]
         for j, (_, arr) in enumerate(keyed.items()):
             arr[start:stop] = res["points"][:, j]
         done[i] = 1  # after the data: a chunk marked done is whole
+        recorded[0] += 1
         count += stop - start
         if progress is not None:
-            progress(min(count, study.jumps), study.jumps)
+            progress(min(count, total), total)
         if pause:
             time.sleep(pause)
-    return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
 
 
 def _create(store: Path, cfg: Config, study: Study, text: str):

@@ -1,0 +1,326 @@
+"""Where the chunks of a factorial or sampled study run: in this process, or on a Dask cluster.
+
+A design's chunks are pure functions of the study (:func:`~longjump_ocp.study_store.run_chunk`), so
+any process can compute any chunk and the numbers are the same. A *backend* takes the chunks still
+to do and hands back each finished one, ``(index, result)``; the caller
+(:func:`~longjump_ocp.study_store.run_design`, :func:`~longjump_ocp.study_store.run_to_store`) keeps
+the results, or writes each to the store and marks it done: one writer, so the store's guarantees
+(whole chunks, resume after a kill) hold whichever backend computed them.
+
+``--scheduler`` (:func:`parse_scheduler`, :func:`open_backend`):
+
+- ``threads`` (the default): the chunks run one after the other in this process; within a chunk the
+  batch kernel maps over the jumps on :data:`~longjump_ocp.batch.MAP_THREADS` threads;
+- ``local``: a ``distributed.LocalCluster`` started inside this process, its worker processes one per
+  core (``--workers N`` to choose), one thread each;
+- ``tcp://HOST:PORT``: a ``distributed.Client`` connected to a running Dask scheduler (``dask
+  scheduler`` / ``dask worker``, dask-jobqueue, any Dask deployment).
+
+On a cluster (:class:`DaskBackend`) each chunk is one task; at most :data:`IN_FLIGHT` tasks per worker
+thread are submitted at a time, so the client's memory stays a few chunks' whatever the study's size.
+Each worker process builds or loads the compiled kernel once (from the on-disk cache, see
+:mod:`longjump_ocp.compile_cache`): the workers are warmed before the first chunk, the first one
+alone so that a cold cache is compiled once. Inside a worker the kernel maps over the jumps on one
+thread (the worker processes already fill the cores). Every chunk comes back with the versions of
+the worker that computed it; a worker with another longjump-ocp, CasADi or NumPy is refused in one
+line (its numbers would not be those of this process).
+
+Errors are one line (:class:`ClusterError`, exit 2 on the command line): an address that is not
+``tcp://HOST:PORT``, a scheduler that cannot be reached within :data:`CONNECT_TIMEOUT` seconds, a
+chunk whose task raised or whose worker died (naming the chunk and its jumps; a store keeps the
+chunks done before it, and the same command computes the rest).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import re
+import time
+import warnings
+from collections.abc import Iterable, Iterator
+
+from .config import Config, ConfigError
+
+#: The values of ``--scheduler`` besides an address ``tcp://HOST:PORT``.
+NAMED = ("threads", "local")
+#: Tasks in flight per worker thread: enough that a worker never waits for the client, few enough
+#: that the client holds only a few chunks' results.
+IN_FLIGHT = 2
+#: Seconds to wait for a ``tcp://`` scheduler to answer before giving up (one line, exit 2).
+CONNECT_TIMEOUT = 10.0
+#: The versions a worker must share with the client (the kernel's numbers depend on them).
+SHARED_VERSIONS = ("longjump_ocp", "casadi", "numpy")
+
+_ADDRESS = re.compile(r"^tcp://(?P<host>[^\s:/]+|\[[0-9a-fA-F:]+\]):(?P<port>\d{1,5})$")
+
+
+class ClusterError(ConfigError):
+    """A scheduler that cannot be used, or a chunk that failed on it: one line."""
+
+
+def parse_scheduler(text: str) -> str:
+    """``text`` checked: ``threads``, ``local`` or ``tcp://HOST:PORT``; else a one-line ConfigError."""
+    value = str(text).strip()
+    if value in NAMED:
+        return value
+    m = _ADDRESS.match(value)
+    if m and 0 < int(m.group("port")) < 65536:
+        return value
+    raise ConfigError(f"--scheduler {text!r}: expected threads (this process), local (a Dask cluster "
+                      "started here) or the address of a Dask scheduler, tcp://HOST:PORT")
+
+
+def cores() -> int:
+    """The cores this process may run on (the default number of local workers)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+# --------------------------------------------------------------------------- backends
+
+class InProcess:
+    """The chunks one after the other in this process (``--scheduler threads``)."""
+
+    name = "threads"
+    workers = 1
+
+    def map(self, fn, cfg: Config, study, todo: Iterable[tuple[int, tuple[int, int]]]) -> Iterator:
+        for i, (start, stop) in todo:
+            yield i, fn(cfg, study, start, stop)
+
+    def close(self) -> None:
+        pass
+
+
+def _worker_versions() -> dict:
+    from .results import versions
+
+    v = versions()
+    return {k: v.get(k) for k in SHARED_VERSIONS}
+
+
+def _setup_worker() -> None:
+    """What a worker process sets once: the kernel's map on one thread (the processes fill the
+    cores; two threads each would oversubscribe them)."""
+    from . import batch
+
+    if batch.MAP_THREADS != 1:
+        batch.MAP_THREADS = 1
+        batch._mapped.cache_clear()
+
+
+def warm(cfg: Config) -> dict:
+    """Run on a worker: build or load the compiled kernel of ``cfg`` once for the process; returns
+    the worker's versions and how long the kernel took [s]."""
+    from .batch import BatchEngine
+
+    _setup_worker()
+    t0 = time.perf_counter()
+    BatchEngine.for_config(cfg)
+    return {"versions": _worker_versions(), "pid": os.getpid(), "kernel_seconds": time.perf_counter() - t0}
+
+
+def chunk_task(fn, cfg: Config, study, start: int, stop: int) -> tuple[dict, dict]:
+    """The task of one chunk on a worker: ``({"versions", "worker"}, fn(cfg, study, start, stop))``."""
+    from distributed import get_worker
+
+    _setup_worker()
+    res = fn(cfg, study, start, stop)
+    return {"versions": _worker_versions(), "worker": get_worker().address}, res
+
+
+class DaskBackend:
+    """The chunks as tasks on a Dask cluster, through ``client`` (a ``distributed.Client``);
+    ``cluster`` (a LocalCluster started here) is closed with the backend."""
+
+    def __init__(self, client, cluster=None, name: str = "local"):
+        self.client, self.cluster, self.name = client, cluster, name
+        self._warmed: set[str] = set()
+        self.own = _worker_versions()
+        self.startup: dict = {}
+
+    @property
+    def workers(self) -> int:
+        return len(self.client.scheduler_info(n_workers=-1)["workers"])
+
+    def _threads(self) -> int:
+        return max(1, sum(self.client.nthreads().values()))
+
+    def _check_versions(self, where: str, theirs: dict) -> None:
+        other = [k for k in SHARED_VERSIONS if theirs.get(k) != self.own.get(k)]
+        if other:
+            k = other[0]
+            raise ClusterError(f"the Dask worker {where} has {k} {theirs.get(k)}, this process {k} "
+                               f"{self.own.get(k)}: its numbers would not be comparable; install the "
+                               "same versions on every worker")
+
+    def warm(self, cfg: Config) -> None:
+        """Load the kernel on every worker not warmed yet (the first alone: a cold cache is compiled
+        once), and check their versions."""
+        t0 = time.perf_counter()
+        addresses = sorted(self.client.scheduler_info(n_workers=-1)["workers"])
+        if not addresses:
+            warnings.warn(f"the Dask scheduler at {self.name} has no workers yet: waiting for one",
+                          stacklevel=2)
+            self.client.wait_for_workers(1)
+            addresses = sorted(self.client.scheduler_info(n_workers=-1)["workers"])
+        new = [a for a in addresses if a not in self._warmed]
+        for group in (new[:1], new[1:]):
+            futures = {a: self.client.submit(warm, cfg, workers=[a], allow_other_workers=False, pure=False)
+                       for a in group}
+            for a, f in futures.items():
+                try:
+                    info = f.result()
+                except Exception as exc:  # noqa: BLE001 - a worker that cannot load the kernel: one line
+                    raise ClusterError(f"the Dask worker {a} could not load the kernel "
+                                       f"({type(exc).__name__}: {_first_line(exc)})") from None
+                self._check_versions(a, info["versions"])
+                self._warmed.add(a)
+        self.startup["warm_seconds"] = time.perf_counter() - t0
+
+    def map(self, fn, cfg: Config, study, todo: Iterable[tuple[int, tuple[int, int]]]) -> Iterator:
+        """Submit the chunks ``todo`` (``(index, (start, stop))``), a bounded number at a time, and
+        yield ``(index, result)`` as each finishes (in any order)."""
+        from distributed import as_completed
+
+        self.warm(cfg)
+        pending = iter(todo)
+        spans: dict = {}
+
+        def submit(k: int):
+            for _ in range(k):
+                item = next(pending, None)
+                if item is None:
+                    return
+                i, (start, stop) = item
+                f = self.client.submit(chunk_task, fn, cfg, study, start, stop, pure=False,
+                                       key=f"longjump-ocp-chunk-{i}-{os.urandom(4).hex()}")
+                spans[f.key] = (i, start, stop)
+                running.add(f)
+
+        running = as_completed([], loop=self.client.loop)
+        submit(IN_FLIGHT * self._threads())
+        try:
+            for f in running:
+                i, start, stop = spans.pop(f.key)
+                if f.status != "finished":
+                    raise ClusterError(_failure(f, i, start, stop))
+                info, res = f.result()
+                self._check_versions(info["worker"], info["versions"])
+                f.release()
+                yield i, res
+                # top up: the workers present now (a cluster can grow or shrink meanwhile)
+                submit(max(0, IN_FLIGHT * self._threads() - running.count()))
+        finally:
+            for f in list(running.futures):
+                f.cancel()
+
+    def close(self) -> None:
+        with _quiet_logs():
+            with contextlib.suppress(Exception):
+                self.client.close()
+            if self.cluster is not None:
+                with contextlib.suppress(Exception):
+                    self.cluster.close()
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else "no message"
+
+
+def _failure(future, i: int, start: int, stop: int) -> str:
+    """The one line of a chunk whose task did not finish: raised, its worker died, or cancelled."""
+    what = f"chunk {i} (jumps {start}-{stop - 1})"
+    if future.status == "cancelled":
+        return f"{what} was cancelled: the Dask scheduler went away"
+    try:
+        exc = future.exception()
+    except Exception as err:  # noqa: BLE001 - the scheduler itself is gone
+        return f"{what} was lost: the Dask scheduler went away ({type(err).__name__}: {_first_line(err)})"
+    if type(exc).__name__ == "KilledWorker":
+        return (f"{what}: its Dask worker died while computing it (each of the workers that tried it was "
+                "lost: out of memory, killed, or crashed)")
+    return f"{what} failed on a Dask worker ({type(exc).__name__}: {_first_line(exc)})"
+
+
+@contextlib.contextmanager
+def _quiet_logs(level: int = logging.CRITICAL):
+    """Dask's loggers silenced (its own INFO/WARNING lines, and the noise of a cluster closing)."""
+    names = ("distributed", "tornado", "asyncio")
+    before = {n: logging.getLogger(n).level for n in names}
+    for n in names:
+        logging.getLogger(n).setLevel(level)
+    try:
+        yield
+    finally:
+        for n, lv in before.items():
+            logging.getLogger(n).setLevel(lv)
+
+
+def _dask():
+    try:
+        import distributed
+    except ImportError:  # pragma: no cover - a dependency; one line if it was removed
+        raise ClusterError("a Dask scheduler needs the distributed package: pip install 'dask[distributed]'; "
+                           "without it, use --scheduler threads") from None
+    return distributed
+
+
+def local_cluster(workers: int | None = None):
+    """A ``distributed.LocalCluster`` in this process: ``workers`` worker processes (default: one per
+    core), one thread each, no dashboard, its logs silenced."""
+    distributed = _dask()
+    n = cores() if workers is None else int(workers)
+    with _quiet_logs():
+        return distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, silence_logs=logging.CRITICAL)
+
+
+def connect(address: str):
+    """A ``distributed.Client`` of the scheduler at ``address``; a one-line ClusterError if none answers
+    within :data:`CONNECT_TIMEOUT` seconds."""
+    distributed = _dask()
+    try:
+        with _quiet_logs():
+            return distributed.Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        why = "" if "timed out" in str(exc).lower() else f" ({type(exc).__name__}: {_first_line(exc)})"
+        raise ClusterError(f"--scheduler {address}: no Dask scheduler answered there within "
+                           f"{CONNECT_TIMEOUT:g} s{why}; start one (dask scheduler) or give its "
+                           "address") from None
+
+
+@contextlib.contextmanager
+def open_backend(scheduler: str = "threads", workers: int | None = None):
+    """The backend of a ``--scheduler`` value (:func:`parse_scheduler`), closed afterwards (a local
+    cluster is shut down with it). ``workers``: the local cluster's worker processes."""
+    scheduler = parse_scheduler(scheduler)
+    if workers is not None and scheduler != "local":
+        raise ConfigError(f"--workers {workers}: only with --scheduler local (threads runs in this "
+                          "process; a tcp:// scheduler has its own workers)")
+    if workers is not None and not 1 <= int(workers) <= 1024:
+        raise ConfigError(f"--workers {workers}: expected a number of worker processes from 1 to 1024")
+    if scheduler == "threads":
+        backend = InProcess()
+    elif scheduler == "local":
+        t0 = time.perf_counter()
+        cluster = local_cluster(workers)
+        try:
+            client = _dask().Client(cluster, set_as_default=False)
+        except BaseException:
+            cluster.close()
+            raise
+        backend = DaskBackend(client, cluster, "local")
+        backend.startup["cluster_seconds"] = time.perf_counter() - t0
+    else:
+        backend = DaskBackend(connect(scheduler), None, scheduler)
+    try:
+        with _quiet_logs(logging.ERROR):
+            yield backend
+    finally:
+        backend.close()
