@@ -243,8 +243,8 @@ def _failure(future, i: int, start: int, stop: int) -> str:
     except Exception as err:  # noqa: BLE001 - the scheduler itself is gone
         return f"{what} was lost: the Dask scheduler went away ({type(err).__name__}: {_first_line(err)})"
     if type(exc).__name__ == "KilledWorker":
-        return (f"{what}: its Dask worker died while computing it (each of the workers that tried it was "
-                "lost: out of memory, killed, or crashed)")
+        return (f"{what}: the Dask worker computing it died (out of memory, killed or crashed; Dask gives "
+                "a task up after distributed.scheduler.allowed-failures such deaths)")
     return f"{what} failed on a Dask worker ({type(exc).__name__}: {_first_line(exc)})"
 
 
@@ -273,12 +273,12 @@ def _dask():
 
 def local_cluster(workers: int | None = None):
     """A ``distributed.LocalCluster`` in this process: ``workers`` worker processes (default: one per
-    core), one thread each, no dashboard, its logs silenced."""
+    core), one thread each, its HTTP endpoint on a free port (no fixed 8787), its logs silenced."""
     distributed = _dask()
     n = cores() if workers is None else int(workers)
     with _quiet_logs():
         return distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, silence_logs=logging.CRITICAL)
+                                        dashboard_address=":0", silence_logs=logging.CRITICAL)
 
 
 def connect(address: str):
