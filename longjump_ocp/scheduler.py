@@ -34,6 +34,7 @@ chunks done before it, and the same command computes the rest).
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import os
 import re
@@ -47,7 +48,9 @@ from .config import Config, ConfigError
 NAMED = ("threads", "local")
 #: Tasks in flight per worker thread: enough that a worker never waits for the client, few enough
 #: that the client holds only a few chunks' results.
-IN_FLIGHT = 2
+IN_FLIGHT = 4
+#: Seconds between two counts of the cluster's worker threads (the tasks in flight follow them).
+RECOUNT = 5.0
 #: Seconds to wait for a ``tcp://`` scheduler to answer before giving up (one line, exit 2).
 CONNECT_TIMEOUT = 10.0
 #: The versions a worker must share with the client (the kernel's numbers depend on them).
@@ -96,6 +99,7 @@ class InProcess:
         pass
 
 
+@functools.lru_cache(maxsize=1)
 def _worker_versions() -> dict:
     from .results import versions
 
@@ -202,19 +206,24 @@ class DaskBackend:
                 spans[f.key] = (i, start, stop)
                 running.add(f)
 
-        running = as_completed([], loop=self.client.loop)
-        submit(IN_FLIGHT * self._threads())
+        # results gathered in the background as tasks finish (not one round trip per task here)
+        running = as_completed([], loop=self.client.loop, with_results=True, raise_errors=False)
+        limit, asked = IN_FLIGHT * self._threads(), time.monotonic()
+        submit(limit)
         try:
-            for f in running:
+            for f, result in running:
                 i, start, stop = spans.pop(f.key)
                 if f.status != "finished":
                     raise ClusterError(_failure(f, i, start, stop))
-                info, res = f.result()
+                info, res = result
                 self._check_versions(info["worker"], info["versions"])
                 f.release()
                 yield i, res
-                # top up: the workers present now (a cluster can grow or shrink meanwhile)
-                submit(max(0, IN_FLIGHT * self._threads() - running.count()))
+                # top up, to the threads of the workers present (a cluster can grow or shrink: asked
+                # again every few seconds, not per task, which would cost a round trip each)
+                if time.monotonic() - asked > RECOUNT:
+                    limit, asked = IN_FLIGHT * self._threads(), time.monotonic()
+                submit(max(0, limit - running.count()))
         finally:
             for f in list(running.futures):
                 f.cancel()

@@ -1,0 +1,182 @@
+"""The Dask backend of studies (``sweep --scheduler local``): strong scaling from 1 to 2 worker
+processes, the start-up of a LocalCluster, the overhead per task, the rate at which the client writes
+finished chunks to a store, and from those, on paper, a 10^8-jump map on 100 workers.
+
+    python benchmarks/bench_dask.py          # ~1-2 min on 2 cores
+
+Every figure is measured in this one process, best of REPEAT; the machine's load average is printed
+before and after, since the cores may be shared with other work.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from longjump_ocp import load_config
+from longjump_ocp.batch import OUTPUTS
+from longjump_ocp.scheduler import IN_FLIGHT, cores, open_backend
+from longjump_ocp.studies import design_points, parse_study
+from longjump_ocp.study_store import chunks, open_study, run_design, run_to_store
+
+REPEAT = 3
+BASE = load_config(None, ["touchdown.vertical_speed=0"])
+# the Fig. 5 ranges at twice its resolution along v0: 20000 jumps in 20 chunks of 1000
+SCALING = {"kind": "factorial", "chunk": 1000,
+           "axes": [{"key": "touchdown.speed", "start": 3, "stop": 12, "num": 200},
+                    {"key": "touchdown.angle_of_attack", "start": 50, "stop": 85, "num": 100}]}
+TINY = {"kind": "random", "samples": 400, "chunk": 1, "seed": 1,
+        "ranges": {"touchdown.speed": {"min": 8, "max": 10}}}
+# a sampled design of 2^18 jumps over four keys in the default chunks (4096): the store-write rate
+WRITES = {"kind": "random", "samples": 2 ** 18, "seed": 1,
+          "ranges": {"muscle.mass": {"min": 2, "max": 8}, "muscle.max_stress": {"min": 1.5e5, "max": 6e5},
+                     "touchdown.speed": {"min": 7, "max": 11},
+                     "touchdown.angle_of_attack": {"min": 55, "max": 70}}}
+PAPER = {"jumps": 10 ** 8, "workers": 100, "chunk": 4096}
+
+
+def load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def best(f, repeat: int = REPEAT) -> tuple[float, object]:
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = f()
+        times.append(time.perf_counter() - t0)
+    return min(times), out
+
+
+def noop_chunk(cfg, study, start, stop):
+    """A chunk's result without its computation (the overhead of a task alone)."""
+    n = stop - start
+    res = {k: np.full(n, 1.0) for k in OUTPUTS}
+    res["status"] = np.ones(n, dtype=np.int16)
+    res["method"] = np.zeros(n, dtype=np.int8)
+    res["points"] = np.zeros((n, len(study.keys)))
+    return res
+
+
+class Precomputed:
+    """A backend that hands out ready results: what is timed is the client writing them."""
+
+    def __init__(self, results: dict):
+        self.results = results
+
+    def map(self, fn, cfg, study, todo):
+        for i, _ in todo:
+            yield i, self.results[i]
+
+
+def synthetic(study) -> dict:
+    rng = np.random.default_rng(0)
+    out = {}
+    for i, (a, b) in enumerate(chunks(study)):
+        n = b - a
+        res = {k: rng.random(n) for k in OUTPUTS}
+        res["status"] = rng.integers(1, 3, n).astype(np.int16)
+        res["method"] = np.zeros(n, dtype=np.int8)
+        res["points"] = design_points(study, a, b)
+        out[i] = res
+    return out
+
+
+def main() -> None:
+    study = parse_study(SCALING)
+    n = study.jumps
+    print(f"{cores()} cores; {load()} at the start")
+    print(f"strong scaling: a factorial study of {n} jumps (v0 3-12 m/s x alpha0 50-85 deg) in "
+          f"{len(chunks(study))} chunks of {study.chunk}, best of {REPEAT}:")
+    run_design(BASE, study)  # the kernel compiled (or loaded) here first: every worker then loads it
+    t_threads, ref = best(lambda: run_design(BASE, study))
+    print(f"  threads (this process, 2-thread map): {t_threads:.2f} s  ({1e6 * t_threads / n:.0f} us/jump)")
+    # both clusters up at once (idle workers cost nothing), their runs alternated 1, 2, 1, 2, ...:
+    # load that other work puts on the machine meanwhile falls on both alike
+    timed, startup, same = {1: [], 2: []}, {}, True
+    with contextlib.ExitStack() as stack:
+        backends = {}
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            backends[workers] = b = stack.enter_context(open_backend("local", workers=workers))
+            b.warm(BASE)
+            startup[workers] = (b.startup["cluster_seconds"], b.startup["warm_seconds"],
+                                time.perf_counter() - t0)
+        for _ in range(REPEAT):
+            for workers, b in backends.items():
+                t0 = time.perf_counter()
+                ds = run_design(BASE, study, backend=b)
+                timed[workers].append(time.perf_counter() - t0)
+                same &= all(np.array_equal(ds[k].values, ref[k].values, equal_nan=True)
+                            for k in (*OUTPUTS, "status", "method"))
+    for workers in (1, 2):
+        t, runs = min(timed[workers]), ", ".join(f"{x:.2f}" for x in timed[workers])
+        print(f"  local cluster, {workers} worker process{'es' if workers > 1 else ''} x 1 thread: {t:.2f} s "
+              f"({1e6 * t / n:.0f} us/jump, {n / t:.0f} jumps/s; runs {runs} s)")
+    print(f"  arrays identical to threads on every run: {same}")
+    speedup = min(timed[1]) / min(timed[2])
+    print(f"  speed-up 1 -> 2 workers: {speedup:.2f}x (target 1.7x); {load()}")
+    timed = {k: min(v) for k, v in timed.items()}
+    for workers, (cl, warm, total) in startup.items():
+        print(f"  start-up, {workers} worker(s): cluster {cl:.2f} s + kernel loaded on every worker "
+              f"{warm:.2f} s = {total:.2f} s")
+
+    tiny = parse_study(TINY)
+    with open_backend("local", workers=2) as backend:
+        backend.warm(BASE)
+        from longjump_ocp.scheduler import chunk_task  # noqa: F401 - the tasks' wrapper, imported warm
+
+        def tasks():
+            return sum(1 for _ in backend.map(noop_chunk, BASE, tiny, enumerate(chunks(tiny))))
+
+        t_tiny, count = best(tasks)
+    per_task = t_tiny / count
+    print(f"overhead per task: {count} empty tasks on 2 workers ({IN_FLIGHT} in flight per worker "
+          f"thread): {t_tiny:.2f} s, {1e3 * per_task:.2f} ms per task")
+
+    writes = parse_study(WRITES)
+    results = synthetic(writes)
+    folder = Path(tempfile.mkdtemp())
+    try:
+        def write():
+            store = folder / "w.zarr"
+            shutil.rmtree(store, ignore_errors=True)
+            run_to_store(BASE, writes, store, backend=Precomputed(results))
+            return store
+
+        t_write, store = best(write)
+        assert open_study(store).distance.size == writes.jumps
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    n_chunks = len(chunks(writes))
+    rate = writes.jumps / t_write
+    print(f"store writes by the client: {writes.jumps} jumps ({n_chunks} chunks of {writes.chunk}, "
+          f"{len(writes.keys)} sampled keys) in {t_write:.2f} s: {rate:.3g} jumps/s, "
+          f"{1e3 * t_write / n_chunks:.1f} ms per chunk")
+
+    # on paper: 10^8 jumps on 100 workers, each as fast as one worker here
+    per_worker = n / timed[1]
+    J, W, C = PAPER["jumps"], PAPER["workers"], PAPER["chunk"]
+    tasks_n = -(-J // C)
+    compute = J / (W * per_worker)
+    client_tasks = tasks_n * per_task
+    client_writes = J / rate
+    print(f"on paper, {J:.0e} jumps on {W} workers in chunks of {C} ({tasks_n} tasks):")
+    print(f"  compute: {J:.0e} / ({W} x {per_worker:.0f} jumps/s per worker) = {compute / 60:.1f} min")
+    print(f"  task overhead at the client: {tasks_n} x {1e3 * per_task:.2f} ms = {client_tasks / 60:.1f} min "
+          f"({100 * client_tasks / compute:.0f} % of the compute time)")
+    print(f"  store writes by the one client: {J:.0e} / {rate:.3g} jumps/s = {client_writes / 60:.1f} min "
+          f"({100 * client_writes / compute:.0f} % of the compute time)")
+    bound = max(compute, client_tasks + client_writes)
+    who = "the single writer" if client_tasks + client_writes > compute else "the workers"
+    print(f"  wall time about {bound / 60:.1f} min, set by {who}; {load()} at the end")
+
+
+if __name__ == "__main__":
+    main()
