@@ -33,12 +33,13 @@ SCALING = {"kind": "factorial", "chunk": 1000,
                     {"key": "touchdown.angle_of_attack", "start": 50, "stop": 85, "num": 100}]}
 TINY = {"kind": "random", "samples": 400, "chunk": 1, "seed": 1,
         "ranges": {"touchdown.speed": {"min": 8, "max": 10}}}
-# a sampled design of 2^18 jumps over four keys in the default chunks (4096): the store-write rate
+# a sampled design of 2^18 jumps over four keys: the client's store-write rate, in two chunk sizes
+WRITES_CHUNKS = (4096, 65536)  # the default chunk, and 16 times it
 WRITES = {"kind": "random", "samples": 2 ** 18, "seed": 1,
           "ranges": {"muscle.mass": {"min": 2, "max": 8}, "muscle.max_stress": {"min": 1.5e5, "max": 6e5},
                      "touchdown.speed": {"min": 7, "max": 11},
                      "touchdown.angle_of_attack": {"min": 55, "max": 70}}}
-PAPER = {"jumps": 10 ** 8, "workers": 100, "chunk": 4096}
+PAPER = {"jumps": 10 ** 8, "workers": 100}
 
 
 def load() -> str:
@@ -133,50 +134,54 @@ def main() -> None:
         from longjump_ocp.scheduler import chunk_task  # noqa: F401 - the tasks' wrapper, imported warm
 
         def tasks():
-            return sum(1 for _ in backend.map(noop_chunk, BASE, tiny, enumerate(chunks(tiny))))
+            c0 = time.process_time()
+            count = sum(1 for _ in backend.map(noop_chunk, BASE, tiny, enumerate(chunks(tiny))))
+            return count, time.process_time() - c0
 
-        t_tiny, count = best(tasks)
-    per_task = t_tiny / count
+        t_tiny, (count, cpu) = best(tasks)
+    per_task, central = t_tiny / count, cpu / count
     print(f"overhead per task: {count} empty tasks on 2 workers ({IN_FLIGHT} in flight per worker "
-          f"thread): {t_tiny:.2f} s, {1e3 * per_task:.2f} ms per task")
+          f"thread): {t_tiny:.2f} s, {1e3 * per_task:.2f} ms per task (wall); CPU of this process (the "
+          f"client and the cluster's scheduler) {1e3 * central:.2f} ms per task")
 
-    writes = parse_study(WRITES)
-    results = synthetic(writes)
-    folder = Path(tempfile.mkdtemp())
-    try:
-        def write():
-            store = folder / "w.zarr"
-            shutil.rmtree(store, ignore_errors=True)
-            run_to_store(BASE, writes, store, backend=Precomputed(results))
-            return store
+    rates = {}
+    for chunk in (WRITES_CHUNKS):
+        writes = parse_study(dict(WRITES, chunk=chunk))
+        results = synthetic(writes)
+        folder = Path(tempfile.mkdtemp())
+        try:
+            def write(writes=writes, results=results, folder=folder):
+                store = folder / "w.zarr"
+                shutil.rmtree(store, ignore_errors=True)
+                run_to_store(BASE, writes, store, backend=Precomputed(results))
+                return store
 
-        t_write, store = best(write)
-        assert open_study(store).distance.size == writes.jumps
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
-    n_chunks = len(chunks(writes))
-    rate = writes.jumps / t_write
-    print(f"store writes by the client: {writes.jumps} jumps ({n_chunks} chunks of {writes.chunk}, "
-          f"{len(writes.keys)} sampled keys) in {t_write:.2f} s: {rate:.3g} jumps/s, "
-          f"{1e3 * t_write / n_chunks:.1f} ms per chunk")
+            t_write, store = best(write)
+            assert open_study(store).distance.size == writes.jumps
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)
+        n_chunks = len(chunks(writes))
+        rates[chunk] = writes.jumps / t_write
+        print(f"store writes by the client: {writes.jumps} jumps ({n_chunks} chunks of {chunk}, "
+              f"{len(writes.keys)} sampled keys) in {t_write:.2f} s: {rates[chunk]:.3g} jumps/s, "
+              f"{1e3 * t_write / n_chunks:.1f} ms per chunk")
 
     # on paper: 10^8 jumps on 100 workers, each as fast as one worker here
     per_worker = n / timed[1]
-    J, W, C = PAPER["jumps"], PAPER["workers"], PAPER["chunk"]
-    tasks_n = -(-J // C)
+    J, W = PAPER["jumps"], PAPER["workers"]
     compute = J / (W * per_worker)
-    client_tasks = tasks_n * per_task
-    client_writes = J / rate
-    print(f"on paper, {J:.0e} jumps on {W} workers in chunks of {C} ({tasks_n} tasks):")
-    print(f"  compute: {J:.0e} / ({W} x {per_worker:.0f} jumps/s per worker) = {compute / 60:.1f} min")
-    print(f"  task overhead at the client: {tasks_n} x {1e3 * per_task:.2f} ms = {client_tasks / 60:.1f} min "
-          f"({100 * client_tasks / compute:.0f} % of the compute time)")
-    print(f"  store writes by the one client: {J:.0e} / {rate:.3g} jumps/s = {client_writes / 60:.1f} min "
-          f"({100 * client_writes / compute:.0f} % of the compute time)")
-    bound = max(compute, client_tasks + client_writes)
-    who = "the single writer" if client_tasks + client_writes > compute else "the workers"
-    print(f"  wall time about {bound / 60:.1f} min, set by {who}; {load()} at the end")
-
+    print(f"on paper, {J:.0e} jumps on {W} workers, each at {per_worker:.0f} jumps/s (one worker here):")
+    print(f"  compute: {J:.0e} / ({W} x {per_worker:.0f} jumps/s) = {compute / 60:.1f} min")
+    for chunk, rate in rates.items():
+        tasks_n = -(-J // chunk)
+        central_s = tasks_n * central
+        writes_s = J / rate
+        who = "the single writer" if central_s + writes_s > compute else "the workers"
+        print(f"  chunks of {chunk}: {tasks_n} tasks x {1e3 * central:.2f} ms at the client and scheduler = "
+              f"{central_s / 60:.2f} min; store writes by the one client {J:.0e} / {rate:.3g} jumps/s = "
+              f"{writes_s / 60:.1f} min ({100 * writes_s / compute:.0f} % of the compute time): wall time "
+              f"about {max(compute, central_s + writes_s) / 60:.1f} min, set by {who}")
+    print(f"{load()} at the end")
 
 if __name__ == "__main__":
     main()
