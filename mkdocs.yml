@@ -13,6 +13,7 @@ nav:
   - The command line: commands.md
   - What it finds: results.md
   - Studies at any scale: studies.md
+  - Studies on a cluster: cluster.md
   - The model: model.md
   - Writing a config: configs.md
   - Config keys: keys.md

@@ -14,6 +14,7 @@ import sys
 
 import cloudpickle
 import dask
+import distributed  # noqa: F401 - registers the distributed.* config keys
 import numpy as np
 import pytest
 import xarray as xr
@@ -200,3 +201,22 @@ def test_an_unreachable_scheduler_is_one_line_exit_2(monkeypatch, capsys):
     err = capsys.readouterr().err
     assert err == (f"longjump-ocp: error: --scheduler tcp://127.0.0.1:{port}: no Dask scheduler answered "
                    "there within 0.5 s; start one (dask scheduler) or give its address\n")
+
+
+def test_the_cluster_page_states_the_code_s_numbers():
+    """Every setting docs/cluster.md states is the code's (the costs are the benchmark's record,
+    checked by tests/test_performance_page.py)."""
+    from pathlib import Path
+
+    from longjump_ocp import batch
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "cluster.md").read_text(encoding="utf-8")
+    text = " ".join(page.split())
+    words = {2: "two", 4: "four"}
+    assert f"maps each chunk's jumps over {words[batch.MAP_THREADS]} threads" in text
+    assert f"at most {words[scheduler.IN_FLIGHT]} per worker thread are in flight" in text
+    assert f"a scheduler that does not answer within {scheduler.CONNECT_TIMEOUT:g} s" in text
+    assert f"worker deaths, {dask.config.get('distributed.scheduler.allowed-failures')} by default" in text
+    assert "the versions of longjump-ocp, CasADi and NumPy" in text
+    assert scheduler.SHARED_VERSIONS == ("longjump_ocp", "casadi", "numpy")
+    assert f"`{scheduler.NAMED[0]}` (default)" in text and f"| `{scheduler.NAMED[1]}` |" in text
