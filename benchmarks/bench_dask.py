@@ -26,6 +26,7 @@ from longjump_ocp.studies import design_points, parse_study
 from longjump_ocp.study_store import chunks, open_study, run_design, run_to_store
 
 REPEAT = 3
+SCALING_REPEAT = 5  # the scaling runs, alternated between the two clusters
 BASE = load_config(None, ["touchdown.vertical_speed=0"])
 # the Fig. 5 ranges at twice its resolution along v0: 20000 jumps in 20 chunks of 1000
 SCALING = {"kind": "factorial", "chunk": 1000,
@@ -94,7 +95,8 @@ def main() -> None:
     n = study.jumps
     print(f"{cores()} cores; {load()} at the start")
     print(f"strong scaling: a factorial study of {n} jumps (v0 3-12 m/s x alpha0 50-85 deg) in "
-          f"{len(chunks(study))} chunks of {study.chunk}, best of {REPEAT}:")
+          f"{len(chunks(study))} chunks of {study.chunk}, best of {REPEAT} (threads) and "
+          f"{SCALING_REPEAT} (clusters):")
     run_design(BASE, study)  # the kernel compiled (or loaded) here first: every worker then loads it
     t_threads, ref = best(lambda: run_design(BASE, study))
     print(f"  threads (this process, 2-thread map): {t_threads:.2f} s  ({1e6 * t_threads / n:.0f} us/jump)")
@@ -109,7 +111,7 @@ def main() -> None:
             b.warm(BASE)
             startup[workers] = (b.startup["cluster_seconds"], b.startup["warm_seconds"],
                                 time.perf_counter() - t0)
-        for _ in range(REPEAT):
+        for _ in range(SCALING_REPEAT):
             for workers, b in backends.items():
                 t0 = time.perf_counter()
                 ds = run_design(BASE, study, backend=b)
