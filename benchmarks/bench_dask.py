@@ -66,6 +66,30 @@ def noop_chunk(cfg, study, start, stop):
     return res
 
 
+def timed_chunk(cfg, study, start, stop):
+    """A chunk with the CPU time and the wall time of its task on the worker [s]: where the CPU time
+    falls short of the wall time, the task waited for a core (other work on the machine)."""
+    from longjump_ocp.study_store import run_chunk
+
+    c0, t0 = time.thread_time(), time.perf_counter()
+    res = run_chunk(cfg, study, start, stop)
+    res["_times"] = (time.thread_time() - c0, time.perf_counter() - t0)
+    return res
+
+
+class Timed:
+    """A backend running :func:`timed_chunk`, keeping the times of every task of the last run."""
+
+    def __init__(self, backend):
+        self.backend, self.times = backend, []
+
+    def map(self, fn, cfg, study, todo):
+        self.times = []
+        for i, res in self.backend.map(timed_chunk, cfg, study, todo):
+            self.times.append(res.pop("_times"))
+            yield i, res
+
+
 class Precomputed:
     """A backend that hands out ready results: what is timed is the client writing them."""
 
@@ -107,15 +131,19 @@ def main() -> None:
         backends = {}
         for workers in (1, 2):
             t0 = time.perf_counter()
-            backends[workers] = b = stack.enter_context(open_backend("local", workers=workers))
+            b = stack.enter_context(open_backend("local", workers=workers))
             b.warm(BASE)
+            backends[workers] = Timed(b)
             startup[workers] = (b.startup["cluster_seconds"], b.startup["warm_seconds"],
                                 time.perf_counter() - t0)
+        share = {1: [], 2: []}
         for _ in range(SCALING_REPEAT):
             for workers, b in backends.items():
                 t0 = time.perf_counter()
                 ds = run_design(BASE, study, backend=b)
                 timed[workers].append(time.perf_counter() - t0)
+                cpu, wall = np.sum(b.times, axis=0)
+                share[workers].append(cpu / wall)
                 same &= all(np.array_equal(ds[k].values, ref[k].values, equal_nan=True)
                             for k in (*OUTPUTS, "status", "method"))
     for workers in (1, 2):
@@ -123,6 +151,10 @@ def main() -> None:
         print(f"  local cluster, {workers} worker process{'es' if workers > 1 else ''} x 1 thread: {t:.2f} s "
               f"({1e6 * t / n:.0f} us/jump, {n / t:.0f} jumps/s; runs {runs} s)")
     print(f"  arrays identical to threads on every run: {same}")
+    for workers in (1, 2):
+        print(f"  CPU time / wall time of the tasks on the workers, {workers} worker(s): "
+              + ", ".join(f"{100 * x:.0f} %" for x in share[workers])
+              + " (below 100 %: a task waited for a core)")
     speedup = min(timed[1]) / min(timed[2])
     print(f"  speed-up 1 -> 2 workers: {speedup:.2f}x (target 1.7x); {load()}")
     timed = {k: min(v) for k, v in timed.items()}
