@@ -156,7 +156,9 @@ def main() -> None:
               + ", ".join(f"{100 * x:.0f} %" for x in share[workers])
               + " (below 100 %: a task waited for a core)")
     speedup = min(timed[1]) / min(timed[2])
-    print(f"  speed-up 1 -> 2 workers: {speedup:.2f}x (target 1.7x); {load()}")
+    median = float(np.median(timed[1]) / np.median(timed[2]))
+    print(f"  speed-up 1 -> 2 workers: {speedup:.2f}x best against best (target 1.7x), {median:.2f}x "
+          f"median against median; {load()}")
     timed = {k: min(v) for k, v in timed.items()}
     for workers, (cl, warm, total) in startup.items():
         print(f"  start-up, {workers} worker(s): cluster {cl:.2f} s + kernel loaded on every worker "
