@@ -136,7 +136,7 @@ def main() -> None:
             backends[workers] = Timed(b)
             startup[workers] = (b.startup["cluster_seconds"], b.startup["warm_seconds"],
                                 time.perf_counter() - t0)
-        share = {1: [], 2: []}
+        share, work = {1: [], 2: []}, {1: [], 2: []}
         for _ in range(SCALING_REPEAT):
             for workers, b in backends.items():
                 t0 = time.perf_counter()
@@ -144,6 +144,7 @@ def main() -> None:
                 timed[workers].append(time.perf_counter() - t0)
                 cpu, wall = np.sum(b.times, axis=0)
                 share[workers].append(cpu / wall)
+                work[workers].append(cpu)
                 same &= all(np.array_equal(ds[k].values, ref[k].values, equal_nan=True)
                             for k in (*OUTPUTS, "status", "method"))
     for workers in (1, 2):
@@ -159,6 +160,9 @@ def main() -> None:
     median = float(np.median(timed[1]) / np.median(timed[2]))
     print(f"  speed-up 1 -> 2 workers: {speedup:.2f}x best against best (target 1.7x), {median:.2f}x "
           f"median against median; {load()}")
+    ideal = 2 * min(work[1]) / min(work[2])
+    print(f"  CPU time of the study's tasks: {min(work[1]):.2f} s on 1 worker, {min(work[2]):.2f} s on 2 "
+          f"(least of the runs): with two free cores 2 workers would give {ideal:.2f}x")
     timed = {k: min(v) for k, v in timed.items()}
     for workers, (cl, warm, total) in startup.items():
         print(f"  start-up, {workers} worker(s): cluster {cl:.2f} s + kernel loaded on every worker "
