@@ -19,7 +19,7 @@ the results, or writes each to the store and marks it done: one writer, so the s
 On a cluster (:class:`DaskBackend`) each chunk is one task; at most :data:`IN_FLIGHT` tasks per worker
 thread are submitted at a time, so the client's memory stays a few chunks' whatever the study's size.
 Each worker process builds or loads the compiled kernel once (from the on-disk cache, see
-:mod:`longjump_ocp.compile_cache`): the workers are warmed before the first chunk, the first one
+``compile_cache.py``): the workers are warmed before the first chunk, the first one
 alone so that a cold cache is compiled once. Inside a worker the kernel maps over the jumps on one
 thread (the worker processes already fill the cores). Every chunk comes back with the versions of
 the worker that computed it; a worker with another longjump-ocp, CasADi or NumPy is refused in one
