@@ -11,6 +11,7 @@ import os
 import re
 import socket
 import sys
+import time
 
 import cloudpickle
 import dask
@@ -82,6 +83,7 @@ def raises_on_chunk_2(cfg, study, start, stop):
 
 def dies_after_chunk_0(cfg, study, start, stop):
     if start >= study.chunk:
+        time.sleep(1.0)  # chunk 0's result is fetched first (results die with their worker)
         os._exit(3)
     return run_chunk(cfg, study, start, stop)
 
