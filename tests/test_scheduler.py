@@ -222,3 +222,13 @@ def test_the_cluster_page_states_the_code_s_numbers():
     assert "the versions of longjump-ocp, CasADi and NumPy" in text
     assert scheduler.SHARED_VERSIONS == ("longjump_ocp", "casadi", "numpy")
     assert f"`{scheduler.NAMED[0]}` (default)" in text and f"| `{scheduler.NAMED[1]}` |" in text
+
+
+def test_a_running_scheduler_is_reached_by_its_address(threads, cluster, capsys):
+    """``--scheduler tcp://HOST:PORT``: the fixture's cluster, reached as any running scheduler is."""
+    address = cluster.cluster.scheduler_address
+    assert parse_scheduler(address) == address
+    with open_backend(address) as remote:
+        assert remote.cluster is None and remote.workers == 2
+        same(run_design(BASE, parse_study(STUDY), backend=remote), threads)
+    assert cluster.workers == 2  # closing a client leaves the cluster it reached running
