@@ -53,6 +53,9 @@ IN_FLIGHT = 4
 RECOUNT = 5.0
 #: Seconds to wait for a ``tcp://`` scheduler to answer before giving up (one line, exit 2).
 CONNECT_TIMEOUT = 10.0
+#: Seconds to wait for a worker to load (or compile) the kernel before going on without it (a worker
+#: that left meanwhile; a worker not warmed loads the kernel with its first chunk).
+WARM_TIMEOUT = 300.0
 #: The versions a worker must share with the client (the kernel's numbers depend on them).
 SHARED_VERSIONS = ("longjump_ocp", "casadi", "numpy")
 
@@ -178,7 +181,10 @@ class DaskBackend:
                        for a in group}
             for a, f in futures.items():
                 try:
-                    info = f.result()
+                    info = f.result(timeout=WARM_TIMEOUT)
+                except TimeoutError:  # a worker gone meanwhile: any other loads the kernel on its first chunk
+                    f.cancel()
+                    continue
                 except Exception as exc:  # noqa: BLE001 - a worker that cannot load the kernel: one line
                     raise ClusterError(f"the Dask worker {a} could not load the kernel "
                                        f"({type(exc).__name__}: {_first_line(exc)})") from None
