@@ -182,7 +182,7 @@ def test_the_studies_page_states_the_limits_and_its_examples_are_valid_designs()
                    f"about {studies.JUMP_SECONDS * 1e6:.0f} µs per jump", "`seed` (default 0)"):
         assert stated in text, stated
     blocks = re.findall(r"```yaml\n(.*?)```", page, re.S)
-    assert len(blocks) == 3
+    assert len(blocks) == 4
     for block in blocks:
         check_study_cost(BASE, parse_study(yaml.safe_load(block)["study"]))
     refusal = re.search(r"```\n(longjump-ocp: error: study store .*?)\n```", page).group(1)
