@@ -98,6 +98,17 @@ def test_threads_and_a_two_worker_cluster_give_identical_arrays_in_memory(thread
     assert set(cluster.client.run(lambda: __import__("longjump_ocp.batch").batch.MAP_THREADS).values()) == {1}
 
 
+def test_alpha_opt_per_jump_is_identical_on_the_cluster(cluster):
+    """A design that searches alpha_opt at every jump: its extra variables are the same too."""
+    study = parse_study({"kind": "sobol", "samples": 16, "seed": 4, "chunk": 4, "alpha_opt": True,
+                         "ranges": {"muscle.mass": {"min": 1, "max": 12},
+                                    "touchdown.speed": {"min": 3, "max": 11}}})
+    a, b = run_design(BASE, study), run_design(BASE, study, backend=cluster)
+    xr.testing.assert_identical(a, b)
+    for k in ("alpha_opt", "distance_opt", "alpha_opt_at_edge"):
+        assert np.array_equal(a[k].values, b[k].values, equal_nan=True), k
+
+
 def test_a_store_made_by_the_cluster_equals_one_made_by_threads(threads, cluster, tmp_path):
     study = parse_study(STUDY)
     assert run_to_store(BASE, study, tmp_path / "c.zarr", backend=cluster) == {
