@@ -113,3 +113,13 @@ def test_an_unknown_key_points_to_the_key_reference(capsys):
     assert main(["simulate", "fig2", "--set", "muscle.aera_ratio=3"]) == 2
     err = capsys.readouterr().err
     assert "did you mean 'muscle.area_ratio'" in err and "longjump-ocp keys muscle" in err
+
+
+def test_the_command_line_imports_no_heavy_library_it_does_not_need_yet():
+    """Was: ``import longjump_ocp`` took ~1.7 s, 1.2 s of it scipy.optimize and scipy.stats imported
+    by the fit at module level, paid by every command (a 0.4 s sweep ran in 2 s). The libraries of
+    one task are imported by that task."""
+    heavy = ("scipy", "matplotlib", "xarray", "dask", "distributed", "zarr", "SALib", "pandas")
+    code = f"import sys, longjump_ocp.cli; print([m for m in {heavy!r} if m in sys.modules])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

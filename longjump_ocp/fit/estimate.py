@@ -27,8 +27,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import optimize, stats
-from scipy.stats import qmc
 
 from ..config import Config, ConfigError, key_reference
 from .data import second_difference_noise
@@ -137,6 +135,8 @@ def weighted_jacobian(ev: Evaluation, names, sigma) -> np.ndarray:
 
 
 def _search(obj: _Objective, s0: np.ndarray) -> tuple[np.ndarray | None, float | None, str, int]:
+    from scipy import optimize  # here, not at import: scipy.optimize and stats take ~1 s to import
+
     before = obj.count
     try:
         sol = optimize.least_squares(obj.residuals, s0, jac=obj.jacobian, bounds=(0.0, 1.0),
@@ -157,6 +157,8 @@ def _starts(spec: FitSpec, obj: _Objective) -> list[np.ndarray]:
     first = obj.scaled([p.guess for p in spec.free])
     if spec.starts == 1:
         return [first]
+    from scipy.stats import qmc
+
     sobol = qmc.Sobol(d=len(first), scramble=True, seed=spec.seed)
     # points well inside the box: a start on a face wastes the first steps
     return [first, *(0.05 + 0.9 * sobol.random(spec.starts - 1))]
@@ -304,6 +306,8 @@ def uncertainty(fit: Fit, spec: FitSpec) -> Uncertainty:
     cov = cov_ln * np.outer(scale, scale)
     se = np.sqrt(np.diag(cov))
     dof = max(n - k, 1)
+    from scipy import stats
+
     q = float(stats.t.ppf(0.975, dof))
     ci = np.column_stack([theta - q * se, theta + q * se])
     with np.errstate(invalid="ignore", divide="ignore"):
