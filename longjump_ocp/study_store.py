@@ -49,7 +49,7 @@ import yaml
 from .batch import METHODS, OUTPUTS, run_checked
 from .config import Config, ConfigError, from_dict
 from .folders import ResultFolderError
-from .model import STATUS
+from .model import STATUS, TAKEOFF_CODES
 from .results import SUMMARY_UNITS, versions
 from .scheduler import ClusterError, InProcess
 from .studies import (
@@ -235,9 +235,17 @@ def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, ba
     store = Path(store)
     text = config_text(cfg, study)
     root = _open(store, text) if store.exists() else _create(store, cfg, study, text)
+    _check_layout(store, root, study)
     done = root["done"]
     flags = np.asarray(done[:], dtype=bool)
     spans = chunks(study)
+    damaged = damaged_chunks(store, root, study, flags)
+    if damaged:
+        import warnings
+
+        warnings.warn(f"study store {store}: chunks {_ranges(damaged)} were recorded as done but their data "
+                      "are missing or unreadable: computed again", stacklevel=2)
+        flags[damaged] = False
     already = int(flags.sum())
     pause = float(os.environ.get(_PAUSE_ENV, "0") or 0)
     arrays = {k: root[k] for k in variables(study)}
@@ -351,6 +359,53 @@ def _short(v) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def _check_layout(store: Path, root, study: Study) -> None:
+    """Every array the design needs is in the store, with the design's length."""
+    names = (*variables(study), *(study.keys if study.sampled else ()))
+    for k in names:
+        if k not in root or root[k].shape != (study.jumps,):
+            raise StoreError(store, f"array {k!r} missing or not of the design's {study.jumps} jumps; "
+                             "delete the store to start again")
+    n = len(chunks(study))
+    if "done" not in root or root["done"].shape != (n,):
+        raise StoreError(store, f"array 'done' missing or not of the design's {n} chunks; delete the store "
+                         "to start again")
+
+
+def damaged_chunks(store: Path, root, study: Study, flags: np.ndarray) -> list[int]:
+    """The chunks recorded as done (``flags``) whose data are unreadable or not whole: a status or
+    method code outside its vocabulary (a missing chunk file reads as the fill value -1), outputs
+    that are not finite exactly where the jump took off (the batch engine gives every output of a
+    take-off and none of a jump without one), alpha_opt and distance_opt not finite together, or
+    the samples of a sampled design not the design's. Read chunk by chunk (memory flat)."""
+    spans = chunks(study)
+    names = variables(study)
+    bad = []
+    for i in np.nonzero(flags)[0]:
+        start, stop = spans[i]
+        try:
+            part = {k: np.asarray(root[k][start:stop]) for k in names}
+            pts = (np.column_stack([np.asarray(root[k][start:stop]) for k in study.keys])
+                   if study.sampled else None)
+        except Exception:  # noqa: BLE001 - a chunk that cannot be read (cut short, garbage) is damaged
+            bad.append(int(i))
+            continue
+        took = np.isin(part["status"], TAKEOFF_CODES)
+        finite = np.all([np.isfinite(part[k]) for k in OUTPUTS], axis=0)
+        ok = (set(np.unique(part["status"]).tolist()) <= set(STATUS)
+              and set(np.unique(part["method"]).tolist()) <= set(range(len(METHODS)))
+              and np.array_equal(took, finite)
+              and not np.any(np.isfinite(np.column_stack([part[k] for k in OUTPUTS])) & ~took[:, None]))
+        if ok and "alpha_opt" in part:
+            ok = (set(np.unique(part["alpha_opt_at_edge"]).tolist()) <= {0, 1}
+                  and np.array_equal(np.isfinite(part["alpha_opt"]), np.isfinite(part["distance_opt"])))
+        if ok and pts is not None:
+            ok = np.array_equal(pts, design_points(study, start, stop))
+        if not ok:
+            bad.append(int(i))
+    return bad
+
+
 def missing_chunks(store: str | Path) -> list[int]:
     """The chunks of a store not computed yet (empty when it is complete)."""
     root = _open(Path(store), mode="r")
@@ -385,28 +440,21 @@ def open_study(store: str | Path):
         cfg = from_dict(d)
     except (ConfigError, KeyError, AttributeError, yaml.YAMLError) as exc:
         raise StoreError(store, f"its config is not valid ({exc})") from None
-    names = (*variables(study), *(study.keys if study.sampled else ()))
-    for k in names:
-        if k not in root or root[k].shape != (study.jumps,):
-            raise StoreError(store, f"array {k!r} missing or not of the design's {study.jumps} jumps")
+    _check_layout(store, root, study)
     spans = chunks(study)
-    if root["done"].shape != (len(spans),):
-        raise StoreError(store, f"array 'done' has {root['done'].shape} entries for {len(spans)} chunks")
-    missing = [int(i) for i in np.nonzero(np.asarray(root["done"][:]) == 0)[0]]
+    flags = np.asarray(root["done"][:]) == 1
+    missing = [int(i) for i in np.nonzero(~flags)[0]]
     if missing:
         raise StoreError(store, f"chunks {_ranges(missing)} of {len(spans)} not computed; run the same "
                          "sweep --store again to compute them")
+    damaged = damaged_chunks(store, root, study, flags)
+    if damaged:
+        raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged (data missing, "
+                         "unreadable or not the design's); run the same sweep --store again to compute "
+                         "them again")
     flat = {k: np.asarray(root[k][:]) for k in variables(study)}
     if study.sampled:
-        pts = np.column_stack([np.asarray(root[k][:]) for k in study.keys])
-        for start, stop in spans:
-            if not np.array_equal(pts[start:stop], design_points(study, start, stop)):
-                raise StoreError(store, f"the samples of jumps {start}-{stop - 1} are not the "
-                                 "config's design")
-        flat["points"] = pts
-    codes = set(np.unique(flat["status"]).tolist())
-    if not codes <= set(STATUS) or not set(np.unique(flat["method"]).tolist()) <= set(range(len(METHODS))):
-        raise StoreError(store, "status or method codes outside their vocabularies")
+        flat["points"] = np.column_stack([np.asarray(root[k][:]) for k in study.keys])
     return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
 
 

@@ -88,8 +88,46 @@ def test_a_store_with_missing_chunks_or_changed_samples_does_not_load(tmp_path):
         open_study(store)
     run_to_store(BASE, study, store)
     root["muscle.mass"][0] = 2.5
-    with pytest.raises(StoreError, match="the samples of jumps 0-15 are not the config's design"):
+    with pytest.raises(StoreError, match=r"chunks 0 of 6 are damaged \(data missing, unreadable or not the "
+                                         r"design's\); run the same sweep --store again"):
         open_study(store)
+
+
+@pytest.mark.parametrize("damage", ["remove distance/c/2", "remove status/c/2", "garbage status/c/2",
+                                    "cut method/c/2", "remove muscle.mass/c/2"])
+def test_a_damaged_chunk_recorded_as_done_is_named_and_computed_again(damage, tmp_path):
+    """Was: a chunk file removed from a complete store left take-offs without a distance, loaded
+    without complaint and never recomputed; garbage in a chunk file was an internal error."""
+    study = parse_study(SOBOL)
+    store = tmp_path / "s.zarr"
+    run_to_store(BASE, study, store)
+    whole = open_study(store)
+    how, name = damage.split()
+    path = store / name
+    if how == "remove":
+        path.unlink()
+    elif how == "garbage":
+        path.write_bytes(os.urandom(64))
+    else:
+        path.write_bytes(path.read_bytes()[:10])
+    with pytest.raises(StoreError, match=r"chunks 2 of 6 are damaged"):
+        open_study(store)
+    with pytest.warns(UserWarning, match=r"chunks 2 were recorded as done but their data are missing"):
+        assert run_to_store(BASE, study, store) == {"chunks": 6, "computed": 1, "already": 5}
+    same(open_study(store), whole)
+
+
+@pytest.mark.parametrize("array", ["done", "status", "distance"])
+def test_a_store_without_one_of_its_arrays_is_one_line(array, tmp_path):
+    study = parse_study(SOBOL)
+    store = tmp_path / "s.zarr"
+    run_to_store(BASE, study, store)
+    import shutil
+
+    shutil.rmtree(store / array)
+    for call in (lambda: open_study(store), lambda: run_to_store(BASE, study, store)):
+        with pytest.raises(StoreError, match=rf"array '{array}' missing or not of the design's"):
+            call()
 
 
 def test_a_killed_study_resumes_with_the_numbers_of_an_uninterrupted_run(tmp_path):
