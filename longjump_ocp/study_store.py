@@ -54,6 +54,7 @@ from .results import SUMMARY_UNITS, versions
 from .scheduler import ClusterError, InProcess
 from .studies import (
     ALPHA_OUTPUTS,
+    JUMP_SECONDS,
     MAX_JUMPS,
     Study,
     best_alpha,
@@ -185,9 +186,17 @@ def run_design(cfg: Config, study: Study, progress=None, backend=None):
     Dataset is the same whichever does."""
     _check_designed(study)
     check_study_cost(cfg, study)
-    if study.jumps > MAX_JUMPS:
-        raise ConfigError(f"study: {study.jumps} jumps; in memory at most {MAX_JUMPS} allowed; write "
-                          f"it to a store chunk by chunk (sweep --store DIR.zarr, or run_to_store)")
+    # in memory the limit is the run's time, as for a grid: MAX_JUMPS batch jumps at the default
+    # step, fewer below it (the alpha_opt searches count)
+    scale = max(1.0, 1e-3 / cfg.batch.step)
+    allowed = int(MAX_JUMPS / scale)
+    if study.batch_jumps > allowed:
+        what = "batch jumps (alpha_opt included)" if study.alpha_opt is not None else "jumps"
+        minutes = study.batch_jumps * JUMP_SECONDS * scale / 60
+        raise ConfigError(f"study: {study.batch_jumps} {what} would need about {minutes:.3g} min; in "
+                          f"memory at most {allowed} allowed at batch.step = {cfg.batch.step:g} s; write it "
+                          "to a store chunk by chunk (sweep --store DIR.zarr, or run_to_store): it resumes "
+                          "if killed")
     backend = InProcess() if backend is None else backend
     spans = chunks(study)
     parts: dict[int, dict] = {}

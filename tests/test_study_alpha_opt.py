@@ -138,3 +138,21 @@ def test_the_sweep_command_summarises_alpha_opt(result, tmp_path, capsys):
     assert main(["sweep", str(path)]) == 0
     n = study.samples
     assert f"alpha_opt in [55, 75] deg found for {n} of {n}" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("section, more, message", [
+    ({"kind": "factorial", "axes": [{"key": "touchdown.speed", "start": 7, "stop": 10, "num": 100},
+                                    {"key": "muscle.mass", "start": 2, "stop": 8, "num": 100}],
+      "alpha_opt": True}, [], f"study: {10**4 * (1 + ALPHA_JUMPS)} batch jumps (alpha_opt included) would "
+     "need about"),
+    ({"kind": "factorial", "axes": [{"key": "touchdown.speed", "start": 7, "stop": 10, "num": 300},
+                                    {"key": "muscle.mass", "start": 2, "stop": 8, "num": 300}]},
+     ["batch.step=1e-4"], "in memory at most 20000 allowed at batch.step = 0.0001 s; write it to a store"),
+])
+def test_in_memory_the_limit_counts_the_alpha_opt_jumps_and_the_step(section, more, message):
+    """Was: an in-memory design compared its own jumps with the unscaled limit: 470,000 batch jumps
+    with alpha_opt ran for minutes, and a tiny batch.step was not counted."""
+    cfg = load_config(None, ["touchdown.vertical_speed=0", *more])
+    with pytest.raises(ConfigError) as err:
+        run_design(cfg, parse_study(section))
+    assert message in str(err.value) and "\n" not in str(err.value)
