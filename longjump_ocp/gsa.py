@@ -248,7 +248,7 @@ def parse_gsa(data: Any, cfg: Config) -> GsaSpec:
     if method == "sobol" and "levels" in data:
         raise ConfigError("gsa.levels: Morris only (method: sobol samples a Sobol' sequence)")
     second = read_bool("gsa.second_order", d["second_order"])
-    outs = read_list("gsa.outputs", list(d["outputs"]), len(OUTPUT_NAMES), "output names")
+    outs = read_list("gsa.outputs", d["outputs"], len(OUTPUT_NAMES), "output names")
     outputs = tuple(read_choice("gsa.outputs", o, OUTPUT_NAMES) for o in outs)
     if len(set(outputs)) != len(outputs):
         raise ConfigError(f"gsa.outputs = {short(outs)}: an output is listed twice")
@@ -404,8 +404,20 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
            "batch_jumps": spec.cost,
            "methods": {m: int((out["method"] == i).sum()) for i, m in enumerate(INTEGRATIONS)},
            "time": {"jumps": t_jumps, "analysis": t_total - t_jumps}}
+    outside = [f.key for f in spec.factors if not f.lo <= cfg.get(f.key) <= f.hi]
+    if outside:
+        doc["base_outside"] = outside
+        warnings.warn(f"gsa: the base point lies outside the range of {', '.join(outside)}: the gradients "
+                      "compared with the global indices are taken outside the analysed region", stacklevel=2)
     if "alpha_opt" in spec.outputs:
+        doc["alpha_range"] = list(spec.alpha_range)
         doc["alpha_opt_at_edge"] = int(at_edge[keep].sum())
+        if doc["alpha_opt_at_edge"]:
+            lo, hi = spec.alpha_range
+            warnings.warn(f"gsa: alpha_opt of {doc['alpha_opt_at_edge']} of {int(keep.sum())} analysed jumps "
+                          f"lies at an end of alpha_range [{lo:g}, {hi:g}] deg: the "
+                          "optimum may lie beyond it, and its indices are those of a censored output; "
+                          "widen gsa.alpha_range", stacklevel=2)
     t1 = time.perf_counter()
     doc["local"] = compare(cfg, spec, indices)
     doc["time"]["local"] = time.perf_counter() - t1
@@ -446,7 +458,7 @@ def _verdict(spec: GsaSpec, key: str, idx: dict, lin: float) -> str:
     if spec.method == "sobol":
         st, st_c, s1, s1_c = idx["ST"][key], idx["ST_conf"][key], idx["S1"][key], idx["S1_conf"][key]
         words = []
-        if st - s1 > max(INTERACTION, st_c, s1_c):
+        if st - s1 > max(INTERACTION, st_c, s1_c) and st > st_c:  # and ST itself is not zero
             words.append(f"acts through interactions (ST - S1 = {st - s1:.2f}), which a gradient cannot see")
         if st - lin > max(DISAGREE, st_c):
             words.append("matters more over the range than its gradient at the base point says")

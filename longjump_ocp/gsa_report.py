@@ -18,7 +18,9 @@ from .plots import new_figure
 from .sensitivity_report import QUANTITY_UNITS, readable, unit_of
 
 FILES = ("gsa.json", "gsa.md", "gsa.png", "config.yaml")  #: what a report folder holds
-UNITS = {**QUANTITY_UNITS, "flight_distance": ("m", 1.0), "x_E": ("m", 1.0)}
+#: A sum of first-order indices above 1 + SUM_SLACK says the estimates are not reliable yet.
+SUM_SLACK = 0.05
+UNITS = {**QUANTITY_UNITS, "flight_distance": ("m", 1.0), "x_E": ("m", 1.0), "alpha_opt": ("deg", 1.0)}
 
 
 def _f(x, digits=3) -> str:
@@ -107,15 +109,28 @@ def _output_section(doc: dict, out: str) -> list[str]:
     lines.append("")
     if sobol:
         s1, st = sum(idx["S1"].values()), sum(idx["ST"].values())
-        lines += [f"Sum of S1 {s1:.2f}, of ST {st:.2f}: " + (
-            "the keys act mostly one by one." if st - s1 < INTERACTION else
-            "part of the variance comes from interactions of the keys (a purely additive model has "
-            "both sums 1)."), ""]
+        if s1 > 1 + SUM_SLACK:  # the first-order indices of an exact analysis sum to at most 1
+            verdict = (f"above 1, which exact indices cannot be: at {doc['samples']} base samples the "
+                       "estimates are not reliable yet; raise gsa.samples.")
+        elif st - s1 < INTERACTION:
+            verdict = "the keys act mostly one by one."
+        else:
+            verdict = ("part of the variance comes from interactions of the keys (a purely additive model "
+                       "has both sums 1).")
+        lines += [f"Sum of S1 {s1:.2f}, of ST {st:.2f}: {verdict}", ""]
         inert = [k for k in keys if abs(idx["ST"][k]) <= idx["ST_conf"][k] and abs(idx["S1"][k]) <=
                  max(idx["S1_conf"][k], 1e-12)]
         if inert:
             lines += ["No measurable effect (S1 and ST zero within their intervals): "
                       f"{', '.join(inert)}.", ""]
+    if out == "alpha_opt" and doc.get("alpha_opt_at_edge"):
+        lo, hi = doc.get("alpha_range", [None, None])
+        lines += [f"alpha_opt of {doc['alpha_opt_at_edge']} of the {doc['analysed_jumps']} analysed jumps "
+                  f"lies at an end of alpha_range [{_g(lo)}, {_g(hi)}] deg: there the optimum may lie beyond "
+                  "the range, and these indices are those of a censored output (widen gsa.alpha_range).", ""]
+    if doc.get("base_outside"):
+        lines += [f"The base point lies outside the range of {', '.join(doc['base_outside'])}: the gradients "
+                  "below are taken outside the analysed region.", ""]
     if local is None:
         lines += ["No AD gradient of this output: no comparison with the local view.", ""]
     elif "error" in local:

@@ -87,6 +87,7 @@ VERTEX_HALF_WIDTH = 0.75
 ALPHA_GRID = 11
 ALPHA_JUMPS = ALPHA_GRID + 2 + GOLDEN_ITERATIONS + VERTEX_POINTS + 2
 ALPHA_RANGE = (50.0, 75.0)  #: default bracket of alpha_opt [deg]
+EDGE_TOL = 0.01  #: alpha_opt this close to an end of its bracket [deg] is "at the edge"
 #: The per-jump variables a design with ``alpha_opt`` adds, and their units.
 ALPHA_OUTPUTS = {"alpha_opt": "deg", "distance_opt": "m", "alpha_opt_at_edge": "1"}
 
@@ -425,7 +426,8 @@ SECTION = register_section("study", "configs/fig5.yaml", entries={
                    "(sweep --store)", lo=1, hi=MAX_CHUNK),
     "alpha_opt": f"factorial and sampled designs, optional: [lo, hi] in deg (or true: {list(ALPHA_RANGE)}): "
                  f"per jump, the angle of attack in [lo, hi] of the longest jump (alpha_opt), its distance "
-                 f"(distance_opt) and whether it lies at an end of [lo, hi] (alpha_opt_at_edge); "
+                 f"(distance_opt) and whether it lies at an end of [lo, hi], the optimum perhaps beyond "
+                 f"(alpha_opt_at_edge); "
                  f"{ALPHA_JUMPS} more batch jumps per jump; {ALPHA} cannot be a key of the design",
 }, defaults={"kind": "grid", "seed": 0, "chunk": DEFAULT_CHUNK})
 
@@ -722,9 +724,9 @@ def best_alpha(cfg: Config, P: np.ndarray, lo: float, hi: float) -> tuple:
     """Per column of ``P``: the angle of attack in [lo, hi] (deg) of the longest jump and its distance
     [m] (NaN, NaN if none of the :data:`ALPHA_GRID` angles takes off), refined by golden section
     between the best grid angle's neighbours and a parabola's vertex, all columns advanced together
-    on the batch engine; and whether the best grid angle was an end of [lo, hi] (the optimum may lie
-    beyond it). Column ``j``'s result depends on column ``j`` only: any subset of columns (a chunk of
-    a design) gives the same numbers."""
+    on the batch engine; and whether alpha_opt is an end of [lo, hi] (within :data:`EDGE_TOL`: the
+    optimum may lie beyond it). Column ``j``'s result depends on column ``j`` only: any subset of
+    columns (a chunk of a design) gives the same numbers."""
     n, ia = P.shape[1], PARAM_KEYS.index(ALPHA)
     grid = np.linspace(lo, hi, ALPHA_GRID)
     PP = np.repeat(P, ALPHA_GRID, axis=1)
@@ -734,9 +736,11 @@ def best_alpha(cfg: Config, P: np.ndarray, lo: float, hi: float) -> tuple:
     rows = np.nonzero(~np.all(np.isnan(D), axis=1))[0]
     if rows.size:
         best = np.nanargmax(D[rows], axis=1)
-        edge[rows] = (best == 0) | (best == ALPHA_GRID - 1)
         alpha[rows], dist[rows] = _golden_alpha(cfg, P[:, rows], grid[np.maximum(best - 1, 0)],
                                                 grid[np.minimum(best + 1, ALPHA_GRID - 1)])
+        # at an end: the search ran into lo or hi (the best grid angle alone is an end also when
+        # the optimum lies inside the last cell)
+        edge[rows] = (np.abs(alpha[rows] - lo) < EDGE_TOL) | (np.abs(alpha[rows] - hi) < EDGE_TOL)
     return alpha, dist, edge
 
 

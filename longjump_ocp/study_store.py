@@ -27,7 +27,7 @@ chunk is done and that the stored design is the config's, then returns the Datas
 
 With ``study.alpha_opt: [lo, hi]`` every jump also gets ``alpha_opt`` [deg], the angle of attack in
 [lo, hi] of its longest jump, ``distance_opt`` [m], that distance, and ``alpha_opt_at_edge`` (1 where
-the best of the bracket's grid angles was one of its ends: the optimum may lie beyond it), computed
+alpha_opt is lo or hi, to 0.01 deg: the optimum may lie beyond the bracket), computed
 in the same chunk (:func:`~longjump_ocp.studies.best_alpha`).
 
 Not here (yet): per-jump reason texts (the status and method codes are kept), netCDF export
@@ -156,7 +156,7 @@ def labelled(config: str, kind: str, dims: tuple, coords: dict, shape: tuple, fl
         lo, hi = alpha_opt
         what = {"alpha_opt": f"angle of attack of the longest jump in [{lo:g}, {hi:g}] deg",
                 "distance_opt": "distance at alpha_opt",
-                "alpha_opt_at_edge": "1: the best grid angle was an end of the bracket"}
+                "alpha_opt_at_edge": "1: alpha_opt is an end of the bracket (the optimum may lie beyond)"}
         for k, text in what.items():
             dtype = np.int8 if k == "alpha_opt_at_edge" else float
             data[k] = (dims, np.asarray(flat[k], dtype=dtype).reshape(shape),

@@ -216,7 +216,8 @@ def test_alpha_opt_per_sample_is_the_best_angle_of_a_fine_scan(tmp_path):
 def test_a_base_point_without_take_off_leaves_the_comparison_out_and_says_why(tmp_path):
     path = _config(tmp_path, "  keys: {touchdown.speed: {min: 8, max: 9.5}}\n  samples: 8\n")
     cfg, spec = lj.load_gsa(path, ["touchdown.speed=1"])  # the base jump does not take off
-    doc = lj.run_gsa(cfg, spec)
+    with pytest.warns(UserWarning, match="the base point lies outside the range of touchdown.speed"):
+        doc = lj.run_gsa(cfg, spec)
     assert doc["failed_jumps"] == 0 and "does not take off" in doc["local"]["distance"]["error"]
     doc["index"] = "ST"
     assert "No comparison with the local view: no sensitivities" in markdown(doc)
@@ -245,6 +246,8 @@ def test_a_base_point_without_take_off_leaves_the_comparison_out_and_says_why(tm
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  levels: 4\n", "Morris only"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [distance, height]\n", "must be one of"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [distance, distance]\n", "twice"),
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: distance\n",
+     "gsa.outputs = 'distance': must be a non-empty list of output names"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  confidence: 1.0\n", "gsa.confidence"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  failed: ignore\n", "drop, refuse"),
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  alpha_range: [50, 70]\n", "only with alpha_opt"),
@@ -272,7 +275,7 @@ def test_a_relative_range_is_taken_about_the_overridden_value(tmp_path):
 
 def test_the_command_prints_json_and_writes_a_folder_that_loads_and_reruns(tmp_path, capsys):
     path = _config(tmp_path, (
-        "  method: morris\n  keys:\n    muscle.max_stress: {factor: [0.8, 1.2]}\n"
+        "  method: morris\n  keys:\n    muscle.max_stress: {factor: [1.0, 1.6]}\n"
         "    touchdown.angle_of_attack: {min: 55, max: 65}\n"
         "    spring_mass.stiffness: {factor: [0.5, 2]}\n  samples: 8\n  outputs: [distance, x_E]\n"))
     out = tmp_path / "report"
@@ -330,3 +333,30 @@ def test_what_the_page_says_of_the_shipped_config_is_the_run():
     angle = doc["local"]["takeoff_angle_deg"]["rows"]["touchdown.angle_of_attack"]
     assert abs(angle["elasticity"]) < 0.05  # "nearly zero"
     assert "interactions" in angle["verdict"] and "more over the range" in angle["verdict"]
+
+
+def test_alpha_opt_at_the_range_end_and_a_base_point_outside_the_range_are_said(tmp_path):
+    """Was: 11 of 80 alpha_opt values at the bracket's end were only in gsa.json, alpha_opt's unit
+    was [-], and gradients taken outside a key's range were compared without a word."""
+    path = _config(tmp_path, "  keys:\n    muscle.max_stress: {factor: [1.0, 1.6]}\n"
+                             "    touchdown.speed: {min: 6, max: 7}\n"
+                             "  samples: 4\n  outputs: [alpha_opt]\n  alpha_range: [40, 67.5]\n")
+    cfg, spec = lj.load_gsa(path)
+    assert not 6 <= cfg.get("touchdown.speed") <= 7
+    with pytest.warns(UserWarning) as caught:
+        doc = lj.run_gsa(cfg, spec)
+    said = " ".join(str(w.message) for w in caught)
+    assert f"alpha_opt of {doc['alpha_opt_at_edge']} of {doc['analysed_jumps']} analysed jumps" in said
+    assert 0 < doc["alpha_opt_at_edge"] < doc["analysed_jumps"]  # the optimum is 65-70 deg here
+    assert "the base point lies outside the range of touchdown.speed" in said
+    text = markdown(doc)
+    assert "## alpha_opt [deg]" in text and "lies at an end of alpha_range [40, 67.5] deg" in text
+    assert "The base point lies outside the range of touchdown.speed" in text
+
+
+def test_an_interaction_needs_a_total_index_above_zero_and_a_first_order_sum_above_one_is_unreliable():
+    spec = GsaSpec((Factor("a", 0, 1), Factor("b", 0, 1)))
+    idx = {"ST": {"a": 0.02}, "ST_conf": {"a": 0.1}, "S1": {"a": -0.3}, "S1_conf": {"a": 0.2}}
+    assert "interactions" not in gsa._verdict(spec, "a", idx, 0.0)  # ST is zero within its interval
+    idx = {"ST": {"a": 0.5}, "ST_conf": {"a": 0.1}, "S1": {"a": 0.2}, "S1_conf": {"a": 0.05}}
+    assert "acts through interactions (ST - S1 = 0.30)" in gsa._verdict(spec, "a", idx, 0.5)
