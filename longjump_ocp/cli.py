@@ -885,6 +885,10 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     if out is not None and not out.strip():
         ap.exit(EXIT_BAD_INPUT, f"longjump-ocp: error: --out {out!r}: an empty folder name; give the "
                 f"folder to write the result into (longjump-ocp {args.command} --help)\n")
+    store = getattr(args, "store", None)
+    if store is not None and not store.strip():
+        ap.exit(EXIT_BAD_INPUT, f"longjump-ocp: error: --store {store!r}: an empty store name; give the "
+                f"Zarr store to write the study into (longjump-ocp {args.command} --help)\n")
     return args
 
 

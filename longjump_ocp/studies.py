@@ -560,6 +560,12 @@ def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Co
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
     cfg, section = load_with_section(path, SECTION, overrides)
     study = parse_study(section)
+    varied = set(study.keys) if study.designed else {a.key for a in (study.x, study.y) if a is not None}
+    for text in overrides or ():
+        key = text.split("=", 1)[0].strip()
+        if key in varied:
+            raise ConfigError(f"--set {text}: {key} is a key the study varies (its values come from the "
+                              "study section, which the --set value would not change); change the design")
     check_study_cost(cfg, study)
     return cfg, study
 

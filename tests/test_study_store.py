@@ -225,3 +225,17 @@ def test_the_studies_page_states_the_limits_and_its_examples_are_valid_designs()
         check_study_cost(BASE, parse_study(yaml.safe_load(block)["study"]))
     refusal = re.search(r"```\n(longjump-ocp: error: study store .*?)\n```", page).group(1)
     assert "study.seed: 4 in the store, 5 now" in refusal  # the message the refusal test checks
+
+
+def test_an_empty_store_name_and_a_set_on_a_varied_key_are_one_line(tmp_path, capsys):
+    """Was: ``--store ""`` ran the study in memory; ``--set muscle.mass=5`` on a design over
+    muscle.mass was ignored by the numbers but blocked resuming the store."""
+    with pytest.raises(SystemExit) as exit_:
+        main(["sweep", "factorial_4d", "--store", ""])
+    assert exit_.value.code == 2
+    assert "--store '': an empty store name" in capsys.readouterr().err
+    assert main(["sweep", "factorial_4d", "--set", "muscle.mass=5"]) == 2
+    err = capsys.readouterr().err
+    assert "--set muscle.mass=5: muscle.mass is a key the study varies" in err and err.count("\n") == 1
+    assert main(["sweep", "fig5", "--set", "touchdown.speed=5"]) == 2  # a grid's y axis
+    assert "touchdown.speed is a key the study varies" in capsys.readouterr().err
