@@ -902,6 +902,8 @@ def main(argv: list[str] | None = None) -> int:
         except BaseException as exc:  # noqa: BLE001 - the one place that turns any error into one line
             _disarm()
             code, message = _classify(exc, untouched)
+            if code in (EXIT_SIGINT, EXIT_SIGTERM) and getattr(args, "store", None):
+                message += _store_kept(args.store)
             if debug:
                 traceback.print_exception(exc)
             _error(message)
@@ -922,6 +924,19 @@ def _debug_environment(debug: bool):
             os.environ.pop(DEBUG_ENV, None)
         else:
             os.environ[DEBUG_ENV] = before
+
+
+def _store_kept(store: str) -> str:
+    """What an interrupted ``sweep --store`` leaves: "; STORE keeps N of M chunks done: ...", or
+    nothing when the store is not there or not readable."""
+    try:
+        from longjump_ocp.study_store import chunk_counts
+
+        done, total = chunk_counts(store)
+    except Exception:  # noqa: BLE001 - the message of an interruption must not fail
+        return ""
+    return (f"; {store} keeps the {done} of {total} chunks done: run the same command again to compute "
+            "the rest")
 
 
 def _classify(exc: BaseException, untouched: str) -> tuple[int, str]:

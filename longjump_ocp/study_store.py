@@ -415,6 +415,12 @@ def damaged_chunks(store: Path, root, study: Study, flags: np.ndarray) -> list[i
     return bad
 
 
+def chunk_counts(store: str | Path) -> tuple[int, int]:
+    """(chunks done, chunks of the design) of a store."""
+    flags = np.asarray(_open(Path(store), mode="r")["done"][:])
+    return int((flags == 1).sum()), int(flags.size)
+
+
 def missing_chunks(store: str | Path) -> list[int]:
     """The chunks of a store not computed yet (empty when it is complete)."""
     root = _open(Path(store), mode="r")

@@ -239,3 +239,24 @@ def test_an_empty_store_name_and_a_set_on_a_varied_key_are_one_line(tmp_path, ca
     assert "--set muscle.mass=5: muscle.mass is a key the study varies" in err and err.count("\n") == 1
     assert main(["sweep", "fig5", "--set", "touchdown.speed=5"]) == 2  # a grid's y axis
     assert "touchdown.speed is a key the study varies" in capsys.readouterr().err
+
+
+def test_a_terminated_store_run_says_what_it_kept(tmp_path):
+    """Was: SIGTERM during ``sweep --store`` printed only "terminated"."""
+    config = write_config(tmp_path / "study.yaml", dict(SOBOL, samples=80))
+    store = tmp_path / "t.zarr"
+    env = dict(os.environ, **{_PAUSE_ENV: "0.4"})
+    proc = subprocess.Popen([sys.executable, "-m", "longjump_ocp.cli", "sweep", str(config), "--store",
+                             str(store)], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if store.exists() and missing_chunks(store) != list(range(5)):
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    kept = 5 - len(missing_chunks(store))
+    assert proc.returncode == 143
+    assert err == (f"longjump-ocp: terminated; {store} keeps the {kept} of 5 chunks done: run the same "
+                   "command again to compute the rest\n")
