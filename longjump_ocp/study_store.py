@@ -36,6 +36,8 @@ Not here (yet): per-jump reason texts (the status and method codes are kept), ne
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import shutil
@@ -242,6 +244,32 @@ def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, ba
     _check_designed(study)
     check_study_cost(cfg, study)
     store = Path(store)
+    with _writing(store):
+        return _run_to_store(cfg, study, store, progress, backend)
+
+
+@contextlib.contextmanager
+def _writing(store: Path):
+    """Hold the store's lock (``.<name>.lock`` beside it, ``fcntl.flock``) for a whole run: a second
+    run on the same store is refused at once instead of computing the same chunks (or racing to
+    create the store). The lock file stays, as a result folder's does; the lock dies with its process."""
+    lock_path = store.parent / f".{store.name}.lock"
+    try:
+        lock = open(lock_path, "a")  # noqa: SIM115 - held for the whole run
+    except OSError as exc:
+        raise StoreError(store, f"cannot write beside it ({exc.strerror or exc})") from None
+    try:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise StoreError(store, "another run is writing it; wait for that run to end, or give another "
+                             "--store") from None
+        yield
+    finally:
+        lock.close()  # releases the lock
+
+
+def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> dict:
     text = config_text(cfg, study)
     root = _open(store, text) if store.exists() else _create(store, cfg, study, text)
     _check_layout(store, root, study)

@@ -260,3 +260,18 @@ def test_a_terminated_store_run_says_what_it_kept(tmp_path):
     assert proc.returncode == 143
     assert err == (f"longjump-ocp: terminated; {store} keeps the {kept} of 5 chunks done: run the same "
                    "command again to compute the rest\n")
+
+
+def test_a_second_run_on_a_store_being_written_is_refused_at_once(tmp_path):
+    """Was: a second run started at once failed on a hidden temporary path ("Directory not empty");
+    started later, both computed the same chunks."""
+    from longjump_ocp.study_store import _writing
+
+    study = parse_study(SOBOL)
+    store = tmp_path / "s.zarr"
+    with _writing(store):  # what a running sweep holds
+        with pytest.raises(StoreError, match=r"s.zarr: another run is writing it; wait for that run"):
+            run_to_store(BASE, study, store)
+    assert run_to_store(BASE, study, store)["computed"] == 6  # free again
+    with pytest.raises(StoreError, match=r"study store /proc/nope.zarr: cannot write beside it"):
+        run_to_store(BASE, study, "/proc/nope.zarr")
