@@ -142,6 +142,11 @@ class BatchEngine:
         self.explicit = [i for i in range(self.nx) if i != self.k_stiff]
         sym = _Symbols(ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", len(PARAM_KEYS)),
                        ca.SX.sym("h"))
+        # the model's DAE and mismatch as the kernel evaluates them: powers x^y with both operands
+        # variable as exp(y ln x) (:func:`cheap_powers`)
+        self._dae = cheap_powers(m.dae_function)
+        self._mismatch_f = cheap_powers(ca.Function("mismatch", [m.x, m.z, m.p],
+                                                    [m.equilibrium_mismatch(m.x, m.z, m.p)]))
         self._step_sx = self._build_step(sym)
         self._chunk = self._build_chunk()
         self._refine = self._build_refine()
@@ -170,7 +175,7 @@ class BatchEngine:
         the energy balance (:meth:`_energy_error`).
         """
         m, k = self.model, self.k_stiff
-        ode = m.dae_function(s.x, s.z, s.p)[0]
+        ode = self._dae(s.x, s.z, s.p)[0]
         # explicit part: the point mass (and the activation, if any); implicit: the stiff state
         mech = ca.Function("mech", [s.x, s.p], [ode[self.explicit]])
         y0 = s.x[self.explicit]
@@ -232,7 +237,7 @@ class BatchEngine:
         """
         m, stiff = self.model, self.model.stiff
         y_b, base, v = ca.SX.sym("y", self.nx - 1), ca.SX.sym("base"), ca.SX.sym("v")
-        r = m.dae_function(self._join(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
+        r = self._dae(self._join(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
         res = ca.Function("res", [v, y_b, base, s.p, s.h], [r, ca.jacobian(r, v)])
         res0 = ca.Function("res0", [v, y_b, base, s.p, s.h], [r])
 
@@ -270,7 +275,7 @@ class BatchEngine:
         beyond what the fibres can hold on the eccentric plateau, where dF_CE/dv_CE -> 0), the
         mismatch is O(1) while the energy balance can still look fine.
         """
-        return self.model.equilibrium_mismatch(x, z, p)
+        return self._mismatch_f(x, z, p)
 
     def _events(self, x, z, p, floors) -> list:
         """The model's event functions at (x, z), less their floors (``floors``: one symbol per
@@ -290,7 +295,7 @@ class BatchEngine:
         # Near a singular ending (full knee extension: phi' ~ 1/sqrt(t_e - t)) steps cover at most
         # half the time left to it (linear estimate from the event function's rate), so the
         # kernel closes in on it geometrically instead of stepping across it.
-        xdot = self.model.dae_function(x, z, P)[0]
+        xdot = self._dae(x, z, P)[0]
         g_now = self.model.events(x, z, P)
         h = h_max
         for i, e in enumerate(self.model.event_records):
@@ -316,16 +321,30 @@ class BatchEngine:
         frozen = ca.vertcat(S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
                             ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], x, z)
         # common subexpressions (the stage solver, outputs and events share most of their graph)
-        one = ca.Function("advance", [S, P, C], [ca.cse(ca.if_else(go_on, advanced, frozen))])
+        expr = ca.cse(ca.if_else(go_on, advanced, frozen))
+        # what depends only on the parameters and the settings (muscle geometry, F_max, v_max, the
+        # elastic laws' constants, ...) is computed once per chunk, not in every step: Q = q(p, c)
+        expr, q_sym, q_val = ca.extract_parametric(expr, ca.vertcat(P, C))
+        Q = ca.vertcat(*q_sym)
+        one = ca.Function("advance", [S, P, C, Q], [expr])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
         s_k = S
         for _ in range(UNROLL):
-            s_k = one(s_k, P, C)
-        step = _compile(ca.Function("advance_n", [S, P, C], [s_k]))
-        fold = step.fold(CHUNK // UNROLL)
+            s_k = one(s_k, P, C, Q)
+        step = ca.Function("advance_n", [S, P, C, Q], [s_k])
         Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 1 + self.ne)
+        Qm = ca.MX.sym("q", Q.numel())
+        # a jump that has ended skips its remaining calls (a short-circuit branch, not a computed
+        # and discarded one), so a chunk costs only the steps its jumps still take
+        body = ca.Function("maybe_advance", [Sm, Pm, Cm, Qm],
+                           [ca.if_else(Sm[_ACTIVE] > 0, step(Sm, Pm, Cm, Qm), Sm, True)])
         k = CHUNK // UNROLL
-        return ca.Function("chunk", [Sm, Pm, Cm], [fold(Sm, ca.repmat(Pm, 1, k), ca.repmat(Cm, 1, k))])
+        derived = ca.Function("derived", [P, C], [ca.vertcat(*q_val)])
+        Qc = derived(Pm, Cm)
+        chunk = ca.Function("chunk", [Sm, Pm, Cm], [body.fold(k)(Sm, ca.repmat(Pm, 1, k), ca.repmat(Cm, 1, k),
+                                                                 ca.repmat(Qc, 1, k))])
+        self.n_derived = Q.numel()
+        return _compile(chunk)
 
     def _build_refine(self) -> ca.Function:
         """(state frozen before the event, p, [h, min_knee]) -> outputs at the located event.
@@ -472,6 +491,40 @@ class BatchEngine:
         out["local_error"] = S[_LE].copy()
         out["steps"] = np.rint(S[_T] / h)  # full steps before the ending (the last one is partial)
         return out
+
+
+def cheap_powers(f: ca.Function) -> ca.Function:
+    """The SX function ``f`` with every power x^y whose exponent is not a constant evaluated as
+    exp(y ln x), every other operation as it is.
+
+    Where x > 0 (the elastic laws' x^c2 of a clamped strain, whose base is floored at 1e-200) the
+    two agree to rounding; exp and ln cost about two thirds of a general ``pow`` and, which pays
+    more, the derivative y x^y / x reuses the value where CasADi's rule for ``pow`` evaluates a
+    second power y x^(y - 1). A negative base gives NaN (a ``pow`` could give a real number for an
+    integer-valued exponent): the kernel's finiteness check then hands the jump on
+    (:func:`run_checked`), so no wrong number can come of it.
+    """
+    ins = f.sx_in()
+    work: dict[int, ca.SX] = {}
+    outs = [[ca.SX(0)] * f.nnz_out(k) for k in range(f.n_out())]
+    for k in range(f.n_instructions()):
+        op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[o[0]] = ins[i[0]].nz[i[1]]
+        elif op == ca.OP_OUTPUT:
+            outs[o[0]][o[1]] = work[i[0]]
+        elif op == ca.OP_CONST:
+            work[o[0]] = ca.SX(f.instruction_constant(k))
+        elif op == ca.OP_POW:
+            work[o[0]] = ca.exp(work[i[1]] * ca.log(work[i[0]]))
+        elif len(i) == 2:
+            work[o[0]] = ca.SX.binary(op, work[i[0]], work[i[1]])
+        elif len(i) == 1:
+            work[o[0]] = ca.SX.unary(op, work[i[0]])
+        else:  # pragma: no cover - an operation of another arity (a call): keep f as it is
+            return f
+    res = [ca.SX(f.sparsity_out(k), ca.vertcat(*outs[k]) if outs[k] else ca.SX(0, 1)) for k in range(f.n_out())]
+    return ca.Function(f.name(), ins, res, f.name_in(), f.name_out())
 
 
 @lru_cache(maxsize=64)
