@@ -91,7 +91,7 @@ OUTPUTS = ("distance", "flight_distance", "x_E", "takeoff_angle_deg", "energy_ra
 
 CHUNK = 24  # steps per compiled fold: the Python loop runs ~t_contact / (CHUNK h) times
 UNROLL = 4  # steps inlined in one compiled call (CHUNK must be a multiple)
-NEWTON = 3  # Newton iterations per implicit stage (warm-started; the equation is monotone)
+NEWTON = 2  # Newton iterations per implicit stage (warm-started; the equation is monotone)
 REFINE = 12  # Illinois iterations locating the event inside the last step
 
 _GAMMA = 1 - 1 / math.sqrt(2)
