@@ -92,7 +92,7 @@ OUTPUTS = ("distance", "flight_distance", "x_E", "takeoff_angle_deg", "energy_ra
 CHUNK = 24  # steps per compiled fold: the Python loop runs ~t_contact / (CHUNK h) times
 UNROLL = 4  # steps inlined in one compiled call (CHUNK must be a multiple)
 NEWTON = 2  # Newton iterations per implicit stage (warm-started; the equation is monotone)
-REFINE = 12  # Illinois iterations locating the event inside the last step
+REFINE = 6  # Illinois iterations locating the event inside the last step
 
 _GAMMA = 1 - 1 / math.sqrt(2)
 _DELTA = 1 - 1 / (2 * _GAMMA)
@@ -375,15 +375,15 @@ class BatchEngine:
             ca.if_else(up, fT, ca.if_else(side < 0, 0.5 * flo, flo)),
             ca.if_else(up, ca.if_else(side > 0, 0.5 * fhi, fhi), fT),
             ca.if_else(up, 1, -1))
-        it = _compile(ca.Function("illinois", [B, S, P, C], [new]))
-        first = _compile(ca.Function("bracket0", [S, P, C], [ca.vertcat(g_of(0.0), g_of(S[_H]))]))
+        it = ca.Function("illinois", [B, S, P, C], [new])
+        first = ca.Function("bracket0", [S, P, C], [ca.vertcat(g_of(0.0), g_of(S[_H]))])
         finish = self._finish_function()
 
         Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 1 + self.ne)
         g0 = first(Sm, Pm, Cm)
         b = ca.vertcat(0, Sm[_H], g0[0], g0[1], 0)
         b = it.fold(REFINE)(b, ca.repmat(Sm, 1, REFINE), ca.repmat(Pm, 1, REFINE), ca.repmat(Cm, 1, REFINE))
-        return ca.Function("refine", [Sm, Pm, Cm], [finish(Sm, Pm, b[1])])
+        return _compile(ca.Function("refine", [Sm, Pm, Cm], [finish(Sm, Pm, b[1])]))
 
     def _finish_function(self) -> ca.Function:
         """(frozen state, p, T) -> outputs at the state one partial step T further, then v_Ex and
@@ -395,7 +395,7 @@ class BatchEngine:
         out = ca.vertcat(tq["distance"], tq["flight_distance"], tq["x_E"], tq["takeoff_angle_deg"],
                          tq["energy"] / e0, S[_T] + T, tq["takeoff_vx"],
                          self._energy_error(xe, ze, S[_W] + we, P))
-        return _compile(ca.Function("finish", [S, P, T], [out]))
+        return ca.Function("finish", [S, P, T], [out])
 
     def _energy_error(self, x, z, w_ce, p):
         """Relative energy-balance error of a trajectory at state (x, z) with actuator work ``w_ce``.
