@@ -93,6 +93,9 @@ CHUNK = 24  # steps per compiled fold: the Python loop runs ~t_contact / (CHUNK 
 UNROLL = 4  # steps inlined in one compiled call (CHUNK must be a multiple)
 NEWTON = 2  # Newton iterations per implicit stage (warm-started; the equation is monotone)
 REFINE = 6  # Illinois iterations locating the event inside the last step
+TOUCHDOWN_NEWTON = 6  # Newton steps for the algebraic unknowns at touch-down (from the model's guess)
+#: Largest |alg| accepted from those steps (the model rootfinder's abstol); above it, the rootfinder
+TOUCHDOWN_TOL = 1e-13
 
 _GAMMA = 1 - 1 / math.sqrt(2)
 _DELTA = 1 - 1 / (2 * _GAMMA)
@@ -151,6 +154,7 @@ class BatchEngine:
         self._chunk = self._build_chunk()
         self._refine = self._build_refine()
         self._check = self._build_check()
+        self._touchdown = self._build_touchdown()
 
     @classmethod
     def for_config(cls, cfg: Config, h: float | None = None) -> BatchEngine:
@@ -420,15 +424,43 @@ class BatchEngine:
 
     # ------------------------------------------------------------------ running
     def initial_states(self, P: np.ndarray) -> np.ndarray:
+        """The kernel states at touch-down: the model's initial state, its algebraic unknowns
+        solved by a compiled Newton iteration (:meth:`_build_touchdown`); a jump whose residual is
+        then not within the model rootfinder's tolerance gets the rootfinder's answer instead."""
         n = P.shape[1]
-        X0, Z0 = (np.asarray(a) for a in _mapped(self.model.initial, n)(P))
         S = np.zeros((self.ns, n))
-        if self.nz:
-            # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
-            # run_checked hands on; the rootfinder's console warnings would say no more
-            S[self.iz:] = np.asarray(quietly(_mapped_alg(self.model, n), Z0, X0, P))
+        if not n:
+            return S
+        R = _evaluate(self._touchdown, P)
+        X0, Z0 = R[:self.nx], R[self.nx:self.nx + self.nz]
         S[_X:self.iz], S[_ACTIVE] = X0, 1.0
+        if self.nz:
+            S[self.iz:] = Z0
+            hard = np.nonzero(~(R[-1] <= TOUCHDOWN_TOL))[0]
+            if hard.size:
+                # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
+                # run_checked hands on; the rootfinder's console warnings would say no more
+                guess = np.asarray(_mapped(self.model.initial, hard.size)(P[:, hard])[1])
+                S[self.iz:, hard] = np.asarray(quietly(_mapped_alg(self.model, hard.size), guess,
+                                                       X0[:, hard], P[:, hard]))
         return S
+
+    def _build_touchdown(self) -> ca.Function:
+        """p -> [x0; z0; largest |alg|]: the touch-down state and its algebraic unknowns by
+        TOUCHDOWN_NEWTON Newton steps on the model's equation from its guess (compiled; the
+        rootfinder the model provides cannot be)."""
+        m, P = self.model, ca.SX.sym("p", len(PARAM_KEYS))
+        x0, z = m.initial(P)
+        if not self.nz:
+            return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, 0)]))
+        zs = ca.SX.sym("z", self.nz)
+        alg = m.dae_function(x0, zs, P)[1]
+        res = ca.Function("alg", [zs, P], [alg, ca.jacobian(alg, zs)])
+        for _ in range(TOUCHDOWN_NEWTON):
+            r, J = res(z, P)
+            z = z - ca.solve(J, r)
+        r = res(z, P)[0]
+        return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, z, ca.mmax(ca.fabs(r)))]))
 
     def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None,
             h: float | None = None) -> dict:
@@ -454,7 +486,7 @@ class BatchEngine:
         S = self.initial_states(P)
         active = np.arange(n)
         while active.size:
-            S[:, active] = np.asarray(_mapped(self._chunk, active.size)(S[:, active], P[:, active], C))
+            S[:, active] = _evaluate(self._chunk, S[:, active], P[:, active], C)
             still = S[_ACTIVE, active] > 0
             timed_out = S[_T, active] >= t_max - 0.5 * h
             S[_CODE, active[still & timed_out]] = Status.NO_TAKEOFF.code
@@ -464,10 +496,15 @@ class BatchEngine:
                 progress(n - active.size, n)
         code = S[_CODE].astype(int)
         out = {k: np.full(n, np.nan) for k in OUTPUTS}
-        error = np.asarray(_mapped(self._check, n)(S, P)).ravel() if n else np.zeros(0)
         took = np.nonzero(np.isin(code, TAKEOFF_CODES))[0]
+        # the energy defect at the frozen state, for the jumps that did not take off (the others
+        # get it at the located take-off, from the refinement)
+        error = np.zeros(n)
+        rest = np.setdiff1d(np.arange(n), took)
+        if rest.size:
+            error[rest] = _evaluate(self._check, S[:, rest], P[:, rest]).ravel()
         if took.size:
-            R = np.asarray(_mapped(self._refine, took.size)(S[:, took], P[:, took], C))
+            R = _evaluate(self._refine, S[:, took], P[:, took], C)
             for i, k in enumerate(OUTPUTS):
                 out[k][took] = R[i]
             error[took] = R[len(OUTPUTS) + 1]
@@ -525,6 +562,29 @@ def cheap_powers(f: ca.Function) -> ca.Function:
             return f
     res = [ca.SX(f.sparsity_out(k), ca.vertcat(*outs[k]) if outs[k] else ca.SX(0, 1)) for k in range(f.n_out())]
     return ca.Function(f.name(), ins, res, f.name_in(), f.name_out())
+
+
+def _evaluate(f: ca.Function, *args: np.ndarray) -> np.ndarray:
+    """The first output of ``f`` (one column per jump) mapped over the columns of ``args``, as an
+    array (rows, n); a 1-D argument is the same for every jump.
+
+    The arrays are handed to CasADi as buffers (its memory layout is column-major: the transpose
+    of a row-major numpy array), not converted element by element: the conversion of numpy arrays
+    to and from CasADi matrices costs several microseconds per jump and call, more than the
+    compiled steps of a chunk.
+    """
+    n = next(a.shape[1] for a in args if np.ndim(a) == 2)
+    F = _mapped(f, n)
+    buf, run = F.buffer()
+    ins = [np.ascontiguousarray((np.broadcast_to(np.asarray(a, dtype=float)[:, None], (len(a), n))
+                                 if np.ndim(a) == 1 else np.asarray(a, dtype=float)).T) for a in args]
+    outs = [np.empty((F.size2_out(k), F.size1_out(k))) for k in range(F.n_out())]
+    for k, a in enumerate(ins):
+        buf.set_arg(k, memoryview(a))
+    for k, o in enumerate(outs):
+        buf.set_res(k, memoryview(o))
+    run()
+    return outs[0].T
 
 
 @lru_cache(maxsize=64)
