@@ -137,12 +137,13 @@ class BatchEngine:
                              f"{', '.join(m.algebraic_names)} ({structure.algebraic} form)")
         self.nx, self.nz = m.nx, m.nz
         self.iz = _X + self.nx  # the algebraic unknowns in the kernel state
-        self.ns = self.iz + self.nz
+        self.ig = self.iz + self.nz  # the explicit part's derivative at the state (first same as last)
         self.ne = len(m.event_names)
         self.armed = m.event_names.index(m.takeoff_events[0])
         # the stiff state (integrated implicitly) and the others (explicitly)
         self.k_stiff = m.state_names.index(m.stiff.state) if m.stiff else None
         self.explicit = [i for i in range(self.nx) if i != self.k_stiff]
+        self.ns = self.ig + len(self.explicit)
         sym = _Symbols(ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", len(PARAM_KEYS)),
                        ca.SX.sym("h"))
         # the model's DAE and mismatch as the kernel evaluates them: powers x^y with both operands
@@ -169,8 +170,10 @@ class BatchEngine:
 
     # ------------------------------------------------------------------ kernels
     def _build_step(self, s: _Symbols) -> ca.Function:
-        """One IMEX step (x, z, p, h) -> (x_next, z_next, work of the actuator over the step [J],
-        local error estimate); without a stiff part, the explicit tableau alone.
+        """One IMEX step (x, z, g, p, h) -> (x_next, z_next, work of the actuator over the step [J],
+        local error estimate, g_next); without a stiff part, the explicit tableau alone. g is the
+        derivative of the explicit part at x (:meth:`mechanics`): the pair's last explicit stage is
+        its solution (first same as last), so a step hands the next one its first stage.
 
         The actuator's work W = int P dt (``model.source_power``, the CE) is a quadrature of the
         stiff state's stage values, so it takes the implicit tableau's weights (those of l_CE;
@@ -181,9 +184,10 @@ class BatchEngine:
         m, k = self.model, self.k_stiff
         ode = self._dae(s.x, s.z, s.p)[0]
         # explicit part: the point mass (and the activation, if any); implicit: the stiff state
-        mech = ca.Function("mech", [s.x, s.p], [ode[self.explicit]])
+        mech = self.mechanics = ca.Function("mech", [s.x, s.p], [ode[self.explicit]])
         y0 = s.x[self.explicit]
-        zs, gs, ls = [s.z], [mech(s.x, s.p)], [s.x[k] if k is not None else None]
+        g0 = ca.SX.sym("g", len(self.explicit))
+        zs, gs, ls = [s.z], [g0], [s.x[k] if k is not None else None]
         ys = [y0]
         solve = self._stage_solver(s) if k is not None else None
         for i in (1, 2):
@@ -219,9 +223,10 @@ class BatchEngine:
         l_scale = 2 * s.p[pi("body.segment_length")]
         local = (ca.fabs(dy[0]) + ca.fabs(dy[1])) / l_scale + (ca.fabs(dy[2]) + ca.fabs(dy[3])) / v_scale
         # (common subexpressions: the model's callables recompute derived constants such as v_max)
-        outs = ca.cse([ca.SX(x1), ca.SX(z1), ca.SX(work), ca.SX(local)])
-        return ca.Function("imex_step", [s.x, s.z, s.p, s.h], outs,
-                           ["x", "z", "p", "h"], ["xf", "zf", "wf", "ef"])
+        # (y1 is the last explicit stage's y: its derivative there is gs[2], shared by the cse)
+        outs = ca.cse([ca.SX(x1), ca.SX(z1), ca.SX(work), ca.SX(local), mech(x1, s.p)])
+        return ca.Function("imex_step", [s.x, s.z, g0, s.p, s.h], outs,
+                           ["x", "z", "g", "p", "h"], ["xf", "zf", "wf", "ef", "gf"])
 
     def _join(self, y, l_stiff):
         """The state vector from its explicit part ``y`` and the stiff state's value."""
@@ -295,7 +300,7 @@ class BatchEngine:
         """
         S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 1 + self.ne)
         h_max, floors = C[0], C[1:]
-        x, z = S[_X:self.iz], S[self.iz:]
+        x, z, gx = S[_X:self.iz], S[self.iz:self.ig], S[self.ig:]
         # Near a singular ending (full knee extension: phi' ~ 1/sqrt(t_e - t)) steps cover at most
         # half the time left to it (linear estimate from the event function's rate), so the
         # kernel closes in on it geometrically instead of stepping across it.
@@ -306,7 +311,7 @@ class BatchEngine:
             if e.singular:
                 rate = ca.jtimes(g_now[i], x, xdot)
                 h = ca.if_else(rate < 0, ca.fmin(h, ca.fmax(-0.5 * g_now[i] / rate, 1e-9)), h)
-        xn, zn, wn, en = self._step_sx(x, z, P, h)
+        xn, zn, wn, en, gn = self._step_sx(x, z, gx, P, h)
         rn = self._mismatch(xn, zn, P)
         g = self._events(xn, zn, P, floors)
         loaded = S[_LOADED]
@@ -321,9 +326,9 @@ class BatchEngine:
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
         g_arm = g[self.armed]
         advanced = ca.vertcat(S[_T] + h, 1, ca.fmax(loaded, g_arm > 0), 0, h, ca.fmax(S[_EPS], g_arm),
-                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn, zn)
+                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn, zn, gn)
         frozen = ca.vertcat(S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], x, z)
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], x, z, gx)
         # common subexpressions (the stage solver, outputs and events share most of their graph)
         expr = ca.cse(ca.if_else(go_on, advanced, frozen))
         # what depends only on the parameters and the settings (muscle geometry, F_max, v_max, the
@@ -357,11 +362,11 @@ class BatchEngine:
         variant of regula falsi on the length T of a partial step (REFINE iterations).
         """
         S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 1 + self.ne)
-        x, z, code = S[_X:self.iz], S[self.iz:], S[_CODE]
+        x, z, gx, code = S[_X:self.iz], S[self.iz:self.ig], S[self.ig:], S[_CODE]
         codes = [e.status.code for e in self.model.event_records]
 
         def g_of(T):
-            g = self._events(*self._step_sx(x, z, P, T)[:2], P, C[1:])
+            g = self._events(*self._step_sx(x, z, gx, P, T)[:2], P, C[1:])
             out = g[-1]  # the event whose status the jump froze with
             for i in reversed(range(self.ne - 1)):
                 out = ca.if_else(code == codes[i], g[i], out)
@@ -393,7 +398,7 @@ class BatchEngine:
         """(frozen state, p, T) -> outputs at the state one partial step T further, then v_Ex and
         the energy error there (:meth:`_energy_error`)."""
         S, P, T = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("T")
-        xe, ze, we = self._step_sx(S[_X:self.iz], S[self.iz:], P, T)[:3]
+        xe, ze, we = self._step_sx(S[_X:self.iz], S[self.iz:self.ig], S[self.ig:], P, T)[:3]
         tq = takeoff_quantities(xe, P)
         e0 = takeoff_quantities(self.model.initial(P)[0], P)["energy"]
         out = ca.vertcat(tq["distance"], tq["flight_distance"], tq["x_E"], tq["takeoff_angle_deg"],
@@ -420,7 +425,7 @@ class BatchEngine:
         """(frozen state, p) -> energy error at the state itself (jumps that did not take off)."""
         S, P = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS))
         return _compile(ca.Function("energy_check", [S, P],
-                                    [self._energy_error(S[_X:self.iz], S[self.iz:], S[_W], P)]))
+                                    [self._energy_error(S[_X:self.iz], S[self.iz:self.ig], S[_W], P)]))
 
     # ------------------------------------------------------------------ running
     def initial_states(self, P: np.ndarray) -> np.ndarray:
@@ -435,24 +440,25 @@ class BatchEngine:
         X0, Z0 = R[:self.nx], R[self.nx:self.nx + self.nz]
         S[_X:self.iz], S[_ACTIVE] = X0, 1.0
         if self.nz:
-            S[self.iz:] = Z0
+            S[self.iz:self.ig] = Z0
             hard = np.nonzero(~(R[-1] <= TOUCHDOWN_TOL))[0]
             if hard.size:
                 # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
                 # run_checked hands on; the rootfinder's console warnings would say no more
                 guess = np.asarray(_mapped(self.model.initial, hard.size)(P[:, hard])[1])
-                S[self.iz:, hard] = np.asarray(quietly(_mapped_alg(self.model, hard.size), guess,
-                                                       X0[:, hard], P[:, hard]))
+                S[self.iz:self.ig, hard] = np.asarray(quietly(_mapped_alg(self.model, hard.size), guess,
+                                                              X0[:, hard], P[:, hard]))
+        S[self.ig:] = R[self.nx + self.nz:-1]  # the explicit part's derivative at touch-down
         return S
 
     def _build_touchdown(self) -> ca.Function:
-        """p -> [x0; z0; largest |alg|]: the touch-down state and its algebraic unknowns by
+        """p -> [x0; z0; g0; largest |alg|]: the touch-down state, its algebraic unknowns by
         TOUCHDOWN_NEWTON Newton steps on the model's equation from its guess (compiled; the
         rootfinder the model provides cannot be)."""
         m, P = self.model, ca.SX.sym("p", len(PARAM_KEYS))
         x0, z = m.initial(P)
         if not self.nz:
-            return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, 0)]))
+            return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, self.mechanics(x0, P), 0)]))
         zs = ca.SX.sym("z", self.nz)
         alg = m.dae_function(x0, zs, P)[1]
         res = ca.Function("alg", [zs, P], [alg, ca.jacobian(alg, zs)])
@@ -460,7 +466,8 @@ class BatchEngine:
             r, J = res(z, P)
             z = z - ca.solve(J, r)
         r = res(z, P)[0]
-        return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, z, ca.mmax(ca.fabs(r)))]))
+        return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, z, self.mechanics(x0, P),
+                                                                  ca.mmax(ca.fabs(r)))]))
 
     def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None,
             h: float | None = None) -> dict:
