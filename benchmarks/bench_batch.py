@@ -9,10 +9,14 @@
    differences.
 2. The Fig. 5 grid (configs/fig5.yaml: 100 x 100 jumps) on the checked batch engine
    (longjump_ocp.batch.run_checked: error estimates, step refinement and IDAS fallback), against
-   the unchecked kernel of a baseline revision (``--baseline``, default the last revision before
-   the checks: its batch.py is loaded from git into this process), best of ``--repeat`` runs
-   each, interleaved. Prints the ratio, how many jumps each method settled and the whole study's
-   time.
+   the checked engine of the revision before the faster kernel (``--before``) and the unchecked
+   kernel of the revision before the checks (``--baseline``), each revision's batch.py loaded from
+   git into this process; best of ``--repeat`` runs each, interleaved. Prints the time per jump,
+   the SX instructions per step, the steps per jump and the time per jump-step, how many jumps
+   each method settled, the largest distance change; scipy LSODA (settings ``LSODA``) on every
+   ``LSODA_EVERY``-th jump of the grid, its time per jump against the checked engine's; the whole
+   study's time (alpha_opt refined per v0) and the whole ``longjump-ocp sweep`` process's.
+   ``--fig5-only`` runs this part alone.
 Timings are ratios measured in the same process, not promises: load on the machine moves them all.
 """
 
@@ -49,19 +53,27 @@ def jumps(n: int) -> list[dict]:
 
 #: The last revision of batch.py before the checked kernel (its unchecked kernel is the baseline).
 BASELINE = "c79eb6c"
+#: The last revision before the faster kernel: its checked engine is the "before" of this record.
+BEFORE = "5a23562"
+#: scipy LSODA settings of the peer integration (tests/reference_impl.py: the exact laws, the fibre
+#: length as a state and v_CE from the inverted force-velocity law, take-off by an event).
+LSODA = {"rtol": 1e-8, "atol": 1e-10}
+#: Every LSODA_EVERY-th jump of the Fig. 5 grid is integrated by scipy LSODA (its time per jump
+#: against the kernel's on the whole grid: LSODA takes ~5 ms a jump).
+LSODA_EVERY = 250
 
 
-def baseline_engine_class(rev: str):
-    """BatchEngine of ``rev``'s longjump_ocp/batch.py, loaded as a module of this package (or None)."""
+def baseline_module(rev: str):
+    """``rev``'s longjump_ocp/batch.py, loaded as a module of this package (or None)."""
     try:
         source = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:longjump_ocp/batch.py"],
                                 check=True, capture_output=True, text=True).stdout
     except (OSError, subprocess.CalledProcessError) as exc:
         print(f"  (no baseline: git show {rev} failed: {exc})")
         return None
-    path = Path(tempfile.mkdtemp()) / "batch_baseline.py"
+    path = Path(tempfile.mkdtemp()) / f"batch_{rev}.py"
     path.write_text(source)
-    spec = importlib.util.spec_from_file_location("longjump_ocp._batch_baseline", path)
+    spec = importlib.util.spec_from_file_location(f"longjump_ocp._batch_{rev}", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
     try:
@@ -69,15 +81,27 @@ def baseline_engine_class(rev: str):
     except ImportError as exc:  # a revision whose batch.py needs modules this checkout lacks
         print(f"  (no baseline: {rev}'s batch.py does not import here: {exc})")
         return None
-    return module.BatchEngine
+    return module
 
 
-def fig5(rev: str, repeat: int) -> None:
+def baseline_engine_class(rev: str):
+    """BatchEngine of ``rev``'s longjump_ocp/batch.py (or None)."""
+    module = baseline_module(rev)
+    return module.BatchEngine if module else None
+
+
+def _step_instructions(eng) -> int:
+    """SX instructions of one kernel step (the IMEX step; its event checks come on top)."""
+    return eng._step_sx.n_instructions()
+
+
+def fig5(rev: str, before: str, repeat: int) -> None:
     cfg, study = load_study(ROOT / "configs" / "fig5.yaml")
     xs, ys = np.meshgrid(study.x.values, study.y.values)
     P = np.tile(np.asarray(cfg.vector())[:, None], (1, xs.size))
     P[PARAM_KEYS.index("touchdown.angle_of_attack")] = xs.ravel()
     P[PARAM_KEYS.index("touchdown.speed")] = ys.ravel()
+    n = P.shape[1]
     sim = cfg.simulation
     t0 = time.perf_counter()
     run_checked(cfg, P[:, :4])
@@ -86,48 +110,93 @@ def fig5(rev: str, repeat: int) -> None:
     base = Base.for_config(cfg) if Base else None
     if base:
         base.run(P[:, :4], sim.t_max, sim.min_knee_angle)
-    t_new, t_old = [], []
-    for _ in range(repeat):
+    prior = baseline_module(before)
+    if prior:
+        prior.run_checked(cfg, P[:, :4])
+    runs = {"new": [], "base": [], "before": []}
+    for _ in range(repeat):  # interleaved, best of repeat each
         t0 = time.perf_counter()
         out = run_checked(cfg, P)
-        t_new.append(time.perf_counter() - t0)
+        runs["new"].append(time.perf_counter() - t0)
         if base:
             t0 = time.perf_counter()
-            old = base.run(P, sim.t_max, sim.min_knee_angle)
-            t_old.append(time.perf_counter() - t0)
+            base.run(P, sim.t_max, sim.min_knee_angle)
+            runs["base"].append(time.perf_counter() - t0)
+        if prior:
+            t0 = time.perf_counter()
+            was = prior.run_checked(cfg, P)
+            runs["before"].append(time.perf_counter() - t0)
+    t_new = min(runs["new"])
     counts = Counter(METHODS[m] for m in out["method"])
-    print(f"Fig. 5 grid (configs/fig5.yaml), {P.shape[1]} jumps, best of {repeat}:")
-    print(f"  checked batch engine: {min(t_new):.2f} s (kernel compilation once: {t_build:.2f} s)")
-    if base:
-        took = np.isfinite(out["distance"]) & np.isfinite(old["distance"])
-        diff = float(np.max(np.abs(out["distance"][took] - old["distance"][took]))) if took.any() else 0.0
-        print(f"  unchecked kernel of {rev}: {min(t_old):.2f} s;  ratio checked / baseline = "
-              f"{min(t_new) / min(t_old):.3f}  (largest distance change {diff:.1e} m)")
+    print(f"Fig. 5 grid (configs/fig5.yaml), {n} jumps, best of {repeat}, interleaved:")
+    print(f"  checked batch engine: {t_new:.3f} s = {1e6 * t_new / n:.1f} us per jump "
+          f"(kernel compilation or loading once: {t_build:.2f} s)")
     print(f"  jumps settled by: {dict(counts)}")
-    # where the kernel's time goes: the size of one compiled step and the cost per jump-step
     eng = BatchEngine.for_config(cfg)
     steps = float(np.sum(out["steps"]))
-    print(f"  kernel: {eng._step_sx.n_instructions()} SX instructions per step, "
-          f"{steps / P.shape[1]:.1f} full steps per jump on average; "
-          f"{1e6 * min(t_new) / P.shape[1]:.1f} us per jump, {1e6 * min(t_new) / steps:.3f} us per jump-step "
-          f"(checked engine, all cores)")
+    print(f"  kernel: {_step_instructions(eng)} SX instructions per step, {steps / n:.1f} full steps "
+          f"per jump on average, {1e6 * t_new / steps:.3f} us per jump-step (checked engine, 2 threads)")
+    if prior:
+        t_was = min(runs["before"])
+        took = np.isfinite(out["distance"]) & np.isfinite(was["distance"])
+        rel = np.abs(out["distance"] - was["distance"]) / np.maximum(np.abs(was["distance"]), 1.0)
+        worst = float(np.max(rel[took])) if took.any() else 0.0
+        steps_was = float(np.sum(was["steps"]))
+        print(f"  before ({before}, checked): {t_was:.3f} s = {1e6 * t_was / n:.1f} us per jump; "
+              f"{_step_instructions(prior.BatchEngine.for_config(cfg))} SX instructions per step, "
+              f"{1e6 * t_was / steps_was:.3f} us per jump-step; speed-up {t_was / t_new:.2f}x; "
+              f"largest distance change {worst:.1e} of max(|d|, 1 m), statuses "
+              f"{'unchanged' if np.array_equal(out['status'], was['status']) else 'changed'}")
+    if base:
+        t_old = min(runs["base"])
+        print(f"  unchecked kernel of {rev}: {t_old:.3f} s;  ratio checked / baseline = {t_new / t_old:.3f}")
+    # the peer: scipy LSODA on every LSODA_EVERY-th jump of the same grid
+    pick = np.arange(0, n, LSODA_EVERY)
+    cases = [{"touchdown.angle_of_attack": float(P[PARAM_KEYS.index("touchdown.angle_of_attack"), j]),
+              "touchdown.speed": float(P[PARAM_KEYS.index("touchdown.speed"), j]),
+              "touchdown.vertical_speed": 0.0} for j in pick]
+    t0 = time.perf_counter()
+    ref = np.array([reference_impl.reference_jump(c, **LSODA)["distance"] for c in cases])
+    t_lsoda = (time.perf_counter() - t0) / pick.size
+    d = out["distance"][pick]
+    both = np.isfinite(d) & np.isfinite(ref)
+    diff = float(np.max(np.abs(d[both] - ref[both]) / np.maximum(np.abs(ref[both]), 1.0)))
+    print(f"  scipy LSODA (rtol {LSODA['rtol']:g}, atol {LSODA['atol']:g}, one jump at a time) on "
+          f"{pick.size} of these jumps: {1e3 * t_lsoda:.2f} ms per jump; the checked engine is "
+          f"{t_lsoda * n / t_new:.0f}x faster on the whole grid (largest distance difference "
+          f"{diff:.1e} of max(|d|, 1 m))")
     t0 = time.perf_counter()
     res = run_study(cfg, study)
     t_study = time.perf_counter() - t0
     a9 = next(e for e in res.alpha_opt if e["y"] == 9.0)
     print(f"  the whole study with the refined alpha_opt per v0: {t_study:.2f} s;"
           f" alpha_opt at 9 m/s = {a9['alpha_opt']:.2f} deg, distance {a9['distance']:.3f} m")
+    exe = Path(sys.executable).with_name("longjump-ocp")
+    if exe.exists():
+        walls = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            subprocess.run([str(exe), "sweep", str(ROOT / "configs" / "fig5.yaml")], check=True,
+                           capture_output=True)
+            walls.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import longjump_ocp"], check=True)
+        t_import = time.perf_counter() - t0
+        print(f"  the whole process `longjump-ocp sweep configs/fig5.yaml` (cached kernels): "
+              f"{min(walls):.2f} s, of which starting Python and importing the package "
+              f"{t_import:.2f} s")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--jumps", type=int, default=100)
     ap.add_argument("--baseline", default=BASELINE, help="git revision of the unchecked baseline kernel")
+    ap.add_argument("--before", default=BEFORE, help="git revision of the checked engine before this one")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--fig5-only", action="store_true")
     args = ap.parse_args()
     if args.fig5_only:
-        fig5(args.baseline, args.repeat)
+        fig5(args.baseline, args.before, args.repeat)
         return
     n = args.jumps
     cases = jumps(n)
@@ -163,7 +232,7 @@ def main() -> None:
           f" batch-scipy {rel(batch, scipy):.1e}, IDAS-scipy {rel(idas, scipy):.1e}")
     print(f"  batch kernel compilation (once per process and model structure): {t_build:.2f} s")
 
-    fig5(args.baseline, args.repeat)
+    fig5(args.baseline, args.before, args.repeat)
 
 if __name__ == "__main__":
     main()

@@ -244,7 +244,7 @@ class BatchEngine:
         bisection in f (mapped back by the exact inverse). Plain Newton diverges where the
         force-velocity curve flattens (thick or stiff tendons, the first step after touch-down).
         """
-        m, stiff = self.model, self.model.stiff
+        stiff = self.model.stiff
         y_b, base, v = ca.SX.sym("y", self.nx - 1), ca.SX.sym("base"), ca.SX.sym("v")
         r = self._dae(self._join(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
         res = ca.Function("res", [v, y_b, base, s.p, s.h], [r, ca.jacobian(r, v)])
@@ -567,7 +567,8 @@ def cheap_powers(f: ca.Function) -> ca.Function:
             work[o[0]] = ca.SX.unary(op, work[i[0]])
         else:  # pragma: no cover - an operation of another arity (a call): keep f as it is
             return f
-    res = [ca.SX(f.sparsity_out(k), ca.vertcat(*outs[k]) if outs[k] else ca.SX(0, 1)) for k in range(f.n_out())]
+    res = [ca.SX(f.sparsity_out(k), ca.vertcat(*outs[k]) if outs[k] else ca.SX(0, 1))
+           for k in range(f.n_out())]
     return ca.Function(f.name(), ins, res, f.name_in(), f.name_out())
 
 
