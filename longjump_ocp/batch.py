@@ -6,19 +6,39 @@ tendons (small R_A), long fibres or the literal PE. So each step is an IMEX Rung
 stiffly accurate, L-stable pair ARS(2,2,2) of Ascher, Ruuth & Spiteri (1997): explicit for the
 mechanics, diagonally implicit for the fibre. Every implicit stage solves the model's own algebraic
 equation (force equilibrium) for v_CE with l_CE = base + h gamma v_CE, a scalar monotone equation,
-by Newton's method warm-started from the previous stage. Second order, A-stable in the fibre: with
-the default 1 ms step the distance agrees with IDAS to ~1e-4 relative on the paper's ranges.
+by Newton's method warm-started from the previous stage (:data:`NEWTON` iterations: a third
+changed the Fig. 5 distances by less than 1e-4 relative and did not improve their agreement with
+IDAS;
+the energy balance and the force mismatch below check every stage's solution). Second order,
+A-stable in the fibre: with the default 1 ms step the distance agrees with IDAS to ~1e-4 relative
+on the paper's ranges (at most ~3e-4 on the Fig. 5 plane).
 The kernel takes the split, the events, the energies and the mismatch from the model interface
 (``model.stiff``, ``event_records``, ``elastic_energy``, ``equilibrium_mismatch``): a model without a
 stiff part (the spring-mass model) is stepped by the explicit tableau alone, and each jump ends
 with the status of the model's event that crossed.
 
-The loop. One step is an SX function, expanded and compiled by CasADi's jit (gcc). A ``fold`` of
-``CHUNK`` steps is wrapped in an MX function (so the loop stays a loop, not an inlined graph) and
-mapped over jumps. A jump freezes at the last step before an event changes sign; the chunks repeat
-from Python only while jumps are still in contact, and only for those jumps. The crossing inside the
-last step is then located by bisection on the length of a partial step, in a second compiled
-function that also evaluates the take-off quantities.
+The loop. One step with its event checks is an SX function; :data:`UNROLL` of them make one call,
+a ``fold`` of :data:`CHUNK` steps one chunk, and the whole chunk is generated C compiled by gcc
+(:mod:`longjump_ocp.compile_cache`), mapped over jumps on 2 threads. A jump freezes at the last step
+before an event changes sign, and from then on its calls are skipped (a branch in the C code, not
+a step computed and discarded); the chunks repeat from Python only while jumps are still in
+contact, and only for those jumps. The crossing inside the last step is then located by an
+Illinois iteration on the length of a partial step (:data:`REFINE` iterations), in a second
+compiled function that also evaluates the take-off quantities. What makes a step cheap, each
+measured by ``benchmarks/bench_batch.py``:
+
+- the model's powers x^y with a parameter exponent (the elastic laws' c2) are evaluated as
+  exp(y ln x) (:func:`cheap_powers`), whose derivative in the Newton iteration reuses the value;
+  a general ``pow`` was half the time of a step;
+- what depends only on the parameters and the settings (the muscle geometry, F_max, v_max, the
+  laws' constants) is computed once per chunk and passed to the steps
+  (``casadi.extract_parametric``);
+- the pair's last explicit stage is the step's solution (first same as last): the mechanics
+  there are kept in the kernel state and are the next step's first stage;
+- the arrays go to and from CasADi as buffers (:func:`_evaluate`): converting numpy arrays to
+  CasADi matrices element by element cost more than the steps of a chunk;
+- the touch-down algebraic unknowns come from a compiled Newton iteration (the model's rootfinder,
+  which cannot be compiled, only where it does not converge).
 
 What is checked. A fixed step is not stable everywhere in the allowed parameter space (stiff legs
 and light bodies make the explicit mechanics unstable; on the eccentric plateau the fibre
@@ -48,7 +68,8 @@ IDAS (on the exact laws, at its default accuracy or tighter, console output sile
 as it is: a take-off with its numbers, or its status (``eccentric_limit``,
 ``integrator_failure``, ``knee_collapse``, ...) with its reason; a jump on which IDAS raises is
 ``unresolved``. Each jump's ``method`` says which integration its numbers come from
-(:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step, without doubling.
+(:data:`METHODS`). On the Fig. 5 grid all jumps but a few are accepted at the 1 ms step (the
+benchmark prints how many each method settled).
 The tolerances are calibrated against IDAS, not error bounds: outside the calibration box designs
 combining several extreme values slipped past them by ~1 % in distance, hence the doubling there;
 ``run_checked(..., doubling=True)`` verifies every jump (about 1.5x the time).
@@ -259,8 +280,8 @@ class BatchEngine:
         lo, hi = stiff.bounds(s.p)
         vk = v
         for it in range(NEWTON):
-            # the slope is refreshed on the first two iterations only (simplified Newton after
-            # that): the residual costs half as much without its derivative
+            # the slope is refreshed on the first two iterations (every one at NEWTON = 2); any
+            # further one is simplified Newton: the residual costs less without its derivative
             if it < 2:
                 rk, dk = res(vk, y_b, base, s.p, s.h)
             else:
