@@ -600,20 +600,29 @@ def _evaluate(f: ca.Function, *args: np.ndarray) -> np.ndarray:
     The arrays are handed to CasADi as buffers (its memory layout is column-major: the transpose
     of a row-major numpy array), not converted element by element: the conversion of numpy arrays
     to and from CasADi matrices costs several microseconds per jump and call, more than the
-    compiled steps of a chunk.
+    compiled steps of a chunk. The jumps go in blocks whose sizes are powers of two (the binary
+    digits of n), so that the mapped functions, ~5 ms each to create, are created once for every
+    size and not for every number of jumps still in contact.
     """
     n = next(a.shape[1] for a in args if np.ndim(a) == 2)
-    F = _mapped(f, n)
-    buf, run = F.buffer()
     ins = [np.ascontiguousarray((np.broadcast_to(np.asarray(a, dtype=float)[:, None], (len(a), n))
                                  if np.ndim(a) == 1 else np.asarray(a, dtype=float)).T) for a in args]
-    outs = [np.empty((F.size2_out(k), F.size1_out(k))) for k in range(F.n_out())]
-    for k, a in enumerate(ins):
-        buf.set_arg(k, memoryview(a))
-    for k, o in enumerate(outs):
-        buf.set_res(k, memoryview(o))
-    run()
-    return outs[0].T
+    out = np.empty((n, f.size1_out(0)))
+    start = 0
+    for bit in reversed(range(max(n.bit_length(), 1))):
+        size = 1 << bit
+        if not n & size:
+            continue
+        F = _mapped(f, size)
+        buf, run = F.buffer()
+        for k, a in enumerate(ins):
+            buf.set_arg(k, memoryview(a[start:start + size]))
+        buf.set_res(0, memoryview(out[start:start + size]))
+        for k in range(1, F.n_out()):  # (the kernels have one output; any other is not wanted)
+            buf.set_res(k, memoryview(np.empty(F.nnz_out(k))))
+        run()
+        start += size
+    return out.T
 
 
 @lru_cache(maxsize=64)
