@@ -13,9 +13,10 @@
    kernel of the revision before the checks (``--baseline``), each revision's batch.py loaded from
    git into this process; best of ``--repeat`` runs each, interleaved. Prints the time per jump,
    the SX instructions per step, the steps per jump and the time per jump-step, how many jumps
-   each method settled, the largest distance change; scipy LSODA (settings ``LSODA``) on every
-   ``LSODA_EVERY``-th jump of the grid, its time per jump against the checked engine's; the whole
-   study's time (alpha_opt refined per v0) and the whole ``longjump-ocp sweep`` process's.
+   each method settled, the largest distance change; a plain scipy LSODA integration
+   (:func:`lsoda_distance`, settings ``LSODA``) of every ``LSODA_EVERY``-th jump of the grid, its
+   time per jump against the checked engine's and against the whole process; the whole study's
+   time (alpha_opt refined per v0) and the whole ``longjump-ocp sweep`` process's.
    ``--fig5-only`` runs this part alone.
 Timings are ratios measured in the same process, not promises: load on the machine moves them all.
 """
@@ -32,6 +33,7 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import METHODS, BatchEngine, run_checked
@@ -55,12 +57,39 @@ def jumps(n: int) -> list[dict]:
 BASELINE = "c79eb6c"
 #: The last revision before the faster kernel: its checked engine is the "before" of this record.
 BEFORE = "5a23562"
-#: scipy LSODA settings of the peer integration (tests/reference_impl.py: the exact laws, the fibre
-#: length as a state and v_CE from the inverted force-velocity law, take-off by an event).
-LSODA = {"rtol": 1e-8, "atol": 1e-10}
+#: scipy LSODA settings of the peer integration (:func:`lsoda_distance`), strict and loose.
+LSODA = ({"rtol": 1e-8, "atol": 1e-10}, {"rtol": 1e-6, "atol": 1e-8})
 #: Every LSODA_EVERY-th jump of the Fig. 5 grid is integrated by scipy LSODA (its time per jump
-#: against the kernel's on the whole grid: LSODA takes ~5 ms a jump).
+#: against the kernel's on the whole grid: LSODA takes a few ms a jump).
 LSODA_EVERY = 250
+
+
+def lsoda_distance(case: dict, rtol: float, atol: float, t_max: float = 0.5) -> float:
+    """The distance [m] of one jump by a plain scipy LSODA integration (NaN without a take-off):
+    the independent implementation of the exact laws in tests/reference_impl.py (the fibre length a
+    state, v_CE from the inverted force-velocity law), its take-off events, nothing else (no dense
+    output, no peaks: reference_impl.reference_jump samples those on a 0.01 ms grid, ten times the
+    integration's cost)."""
+    ref = reference_impl
+    p = {**ref.DEFAULTS, **case}
+    mod = ref._Model(p)
+    alpha0 = np.radians(p["touchdown.angle_of_attack"])
+    l_leg0 = 2.0 * mod.l * np.sin(mod.phi0 / 2.0)
+    y0 = [-l_leg0 * np.cos(alpha0), l_leg0 * np.sin(alpha0), p["touchdown.speed"],
+          p["touchdown.vertical_speed"], mod.l_f]
+    events = [ref._event(lambda t, y: mod.tendon_strain(y), -1.0),
+              ref._event(lambda t, y: np.hypot(y[0], y[1]) - 2.0 * mod.l, 1.0),
+              ref._event(lambda t, y: mod.leg(y)[1] - np.radians(ref.KNEE_FLOOR_DEG), -1.0),
+              ref._event(lambda t, y: y[1], -1.0)]
+    sol = solve_ivp(mod.rhs, (0.0, t_max), y0, method="LSODA", rtol=rtol, atol=atol, events=events)
+    fired = [i for i, te in enumerate(sol.t_events) if te.size]
+    if not fired:
+        return float("nan")
+    first = min(fired, key=lambda k: sol.t_events[k][0])
+    if first > 1:  # the knee floor or the hip on the ground: no take-off
+        return float("nan")
+    x, y, vx, vy = sol.y_events[first][0][:4]
+    return float(x + vx / mod.g * (vy + np.sqrt(vy * vy + 2 * mod.g * max(y, 0.0))))
 
 
 def baseline_module(rev: str):
@@ -141,30 +170,36 @@ def fig5(rev: str, before: str, repeat: int) -> None:
         took = np.isfinite(out["distance"]) & np.isfinite(was["distance"])
         rel = np.abs(out["distance"] - was["distance"]) / np.maximum(np.abs(was["distance"]), 1.0)
         worst = float(np.max(rel[took])) if took.any() else 0.0
+        same = took & (out["method"] == 0) & (was["method"] == 0)  # settled at the 1 ms step by both
+        worst_same = float(np.max(rel[same])) if same.any() else 0.0
         steps_was = float(np.sum(was["steps"]))
         print(f"  before ({before}, checked): {t_was:.3f} s = {1e6 * t_was / n:.1f} us per jump; "
               f"{_step_instructions(prior.BatchEngine.for_config(cfg))} SX instructions per step, "
               f"{1e6 * t_was / steps_was:.3f} us per jump-step; speed-up {t_was / t_new:.2f}x; "
-              f"largest distance change {worst:.1e} of max(|d|, 1 m), statuses "
+              f"largest distance change {worst:.1e} of max(|d|, 1 m) ({worst_same:.1e} among the "
+              f"jumps both settled at the batch step), statuses "
               f"{'unchanged' if np.array_equal(out['status'], was['status']) else 'changed'}")
     if base:
         t_old = min(runs["base"])
         print(f"  unchecked kernel of {rev}: {t_old:.3f} s;  ratio checked / baseline = {t_new / t_old:.3f}")
-    # the peer: scipy LSODA on every LSODA_EVERY-th jump of the same grid
+    # the peer: plain scipy LSODA on every LSODA_EVERY-th jump of the same grid
     pick = np.arange(0, n, LSODA_EVERY)
     cases = [{"touchdown.angle_of_attack": float(P[PARAM_KEYS.index("touchdown.angle_of_attack"), j]),
               "touchdown.speed": float(P[PARAM_KEYS.index("touchdown.speed"), j]),
               "touchdown.vertical_speed": 0.0} for j in pick]
-    t0 = time.perf_counter()
-    ref = np.array([reference_impl.reference_jump(c, **LSODA)["distance"] for c in cases])
-    t_lsoda = (time.perf_counter() - t0) / pick.size
-    d = out["distance"][pick]
-    both = np.isfinite(d) & np.isfinite(ref)
-    diff = float(np.max(np.abs(d[both] - ref[both]) / np.maximum(np.abs(ref[both]), 1.0)))
-    print(f"  scipy LSODA (rtol {LSODA['rtol']:g}, atol {LSODA['atol']:g}, one jump at a time) on "
-          f"{pick.size} of these jumps: {1e3 * t_lsoda:.2f} ms per jump; the checked engine is "
-          f"{t_lsoda * n / t_new:.0f}x faster on the whole grid (largest distance difference "
-          f"{diff:.1e} of max(|d|, 1 m))")
+    lsoda = []
+    for settings in LSODA:
+        t0 = time.perf_counter()
+        ref = np.array([lsoda_distance(c, **settings) for c in cases])
+        t_lsoda = (time.perf_counter() - t0) / pick.size
+        lsoda.append(t_lsoda)
+        d = out["distance"][pick]
+        both = np.isfinite(d) & np.isfinite(ref)
+        diff = float(np.max(np.abs(d[both] - ref[both]) / np.maximum(np.abs(ref[both]), 1.0)))
+        print(f"  scipy LSODA (rtol {settings['rtol']:g}, atol {settings['atol']:g}, one jump at a time) on "
+              f"{pick.size} of these jumps: {1e3 * t_lsoda:.2f} ms per jump, {t_lsoda * n:.1f} s for the "
+              f"grid; the checked engine is {t_lsoda * n / t_new:.0f}x faster (largest distance "
+              f"difference {diff:.1e} of max(|d|, 1 m))")
     t0 = time.perf_counter()
     res = run_study(cfg, study)
     t_study = time.perf_counter() - t0
@@ -184,7 +219,8 @@ def fig5(rev: str, before: str, repeat: int) -> None:
         t_import = time.perf_counter() - t0
         print(f"  the whole process `longjump-ocp sweep configs/fig5.yaml` (cached kernels): "
               f"{min(walls):.2f} s, of which starting Python and importing the package "
-              f"{t_import:.2f} s")
+              f"{t_import:.2f} s; scipy LSODA (rtol {LSODA[0]['rtol']:g}) on the same jumps takes "
+              f"{lsoda[0] * n / min(walls):.0f}x the whole process")
 
 
 def main() -> None:
