@@ -764,6 +764,15 @@ def _kernel_reason(out: dict, j: int, method: str, sim) -> str:
     return f"{text} ({method}; energy defect {err:.1e}, force mismatch {mis:.1e}, local error {loc:.1e})"
 
 
+def _kernel_reasons(out: dict, method: str, sim) -> list[str]:
+    """:func:`_kernel_reason` of every jump of ``out`` (each status's text made once)."""
+    codes = out["status"].astype(int).tolist()
+    texts = {c: STATUS[c].explain(floor=sim.min_knee_angle, t_max=sim.t_max) for c in set(codes)}
+    return [f"{texts[c]} ({method}; energy defect {e:.1e}, force mismatch {m:.1e}, local error {le:.1e})"
+            for c, e, m, le in zip(codes, out["energy_error"].tolist(), out["force_mismatch"].tolist(),
+                                   out["local_error"].tolist(), strict=True)]
+
+
 def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
                 doubling: bool = False) -> dict:
     """Jumps with parameter vectors the columns of ``P``, every reported number under error control.
@@ -799,7 +808,7 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
     out = eng.run(P, t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, progress=progress)
     n = P.shape[1]
     method = np.zeros(n, dtype=int)
-    reason = [_kernel_reason(out, j, "batch", sim) for j in range(n)]
+    reason = _kernel_reasons(out, "batch", sim)
     out["method"], out["reason"] = method, reason
     if not checked:
         return out
