@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from longjump_ocp import load_config, simulate
+from longjump_ocp import batch, load_config, simulate
 from longjump_ocp.batch import METHODS, BatchEngine, run_checked
 from longjump_ocp.config import PARAM_KEYS
 from longjump_ocp.studies import load_study, run_study
@@ -165,6 +165,32 @@ def fig5(rev: str, before: str, repeat: int) -> None:
     steps = float(np.sum(out["steps"]))
     print(f"  kernel: {_step_instructions(eng)} SX instructions per step, {steps / n:.1f} full steps "
           f"per jump on average, {1e6 * t_new / steps:.3f} us per jump-step (checked engine, 2 threads)")
+    # where the time goes: one more checked run with the compiled calls timed
+    spent: Counter = Counter()
+    evaluate = batch._evaluate
+
+    def timed(f, *args):
+        t0 = time.perf_counter()
+        try:
+            return evaluate(f, *args)
+        finally:
+            spent[f.name()] += time.perf_counter() - t0
+
+    batch._evaluate = timed
+    try:
+        t0 = time.perf_counter()
+        run_checked(cfg, P)
+        t_all = time.perf_counter() - t0
+    finally:
+        batch._evaluate = evaluate
+    rest = t_all - sum(spent.values())
+    per_instruction = 1e3 * spent["chunk"] / steps / _step_instructions(eng)
+    print(f"  where a checked run's {1e6 * t_all / n:.1f} us per jump go: compiled chunks of steps "
+          f"{1e6 * spent['chunk'] / n:.1f} (with the verifications at 2h; {per_instruction:.2f} ns per "
+          f"SX instruction of a step, 2 threads), locating the take-off {1e6 * spent['refine'] / n:.1f}, "
+          f"touch-down {1e6 * spent['touchdown'] / n:.1f}, energy checks "
+          f"{1e6 * spent['energy_check'] / n:.1f}, Python (the chunk loop, the checks, the reasons) "
+          f"{1e6 * rest / n:.1f}")
     if prior:
         t_was = min(runs["before"])
         took = np.isfinite(out["distance"]) & np.isfinite(was["distance"])
