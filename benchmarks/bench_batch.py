@@ -240,13 +240,20 @@ def fig5(rev: str, before: str, repeat: int) -> None:
             subprocess.run([str(exe), "sweep", str(ROOT / "configs" / "fig5.yaml")], check=True,
                            capture_output=True)
             walls.append(time.perf_counter() - t0)
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import longjump_ocp"], check=True)
-        t_import = time.perf_counter() - t0
+        def start(code: str) -> float:
+            best = float("inf")
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-c", code], check=True)
+                best = min(best, time.perf_counter() - t0)
+            return best
+
+        t_import, t_base = start("import longjump_ocp"), start("import casadi, numpy")
         print(f"  the whole process `longjump-ocp sweep configs/fig5.yaml` (cached kernels): "
               f"{min(walls):.2f} s, of which starting Python and importing the package "
-              f"{t_import:.2f} s; scipy LSODA (rtol {LSODA[0]['rtol']:g}) on the same jumps takes "
-              f"{lsoda[0] * n / min(walls):.0f}x the whole process")
+              f"{t_import:.2f} s (casadi and numpy alone {t_base:.2f} s); scipy LSODA (rtol "
+              f"{LSODA[0]['rtol']:g}) on the same jumps takes {lsoda[0] * n / min(walls):.0f}x the whole "
+              f"process")
 
 
 def main() -> None:
