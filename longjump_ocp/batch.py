@@ -625,7 +625,7 @@ def _evaluate(f: ca.Function, *args: np.ndarray) -> np.ndarray:
     return out.T
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=512)  # (a few kernels per engine, at most ~20 block sizes each)
 def _mapped(f: ca.Function, n: int) -> ca.Function:
     return f.map(n, "thread", 2) if n > 1 else f
 
