@@ -184,7 +184,7 @@ def fig5(rev: str, before: str, repeat: int) -> None:
     finally:
         batch._evaluate = evaluate
     rest = t_all - sum(spent.values())
-    per_instruction = 1e3 * spent["chunk"] / steps / _step_instructions(eng)
+    per_instruction = 1e9 * spent["chunk"] / steps / _step_instructions(eng)
     print(f"  where a checked run's {1e6 * t_all / n:.1f} us per jump go: compiled chunks of steps "
           f"{1e6 * spent['chunk'] / n:.1f} (with the verifications at 2h; {per_instruction:.2f} ns per "
           f"SX instruction of a step, 2 threads), locating the take-off {1e6 * spent['refine'] / n:.1f}, "
@@ -261,7 +261,7 @@ def main() -> None:
     ap.add_argument("--jumps", type=int, default=100)
     ap.add_argument("--baseline", default=BASELINE, help="git revision of the unchecked baseline kernel")
     ap.add_argument("--before", default=BEFORE, help="git revision of the checked engine before this one")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--fig5-only", action="store_true")
     args = ap.parse_args()
     if args.fig5_only:
