@@ -167,6 +167,7 @@ def fig5(rev: str, before: str, repeat: int) -> None:
           f"per jump on average, {1e6 * t_new / steps:.3f} us per jump-step (checked engine, 2 threads)")
     # where the time goes: one more checked run with the compiled calls timed
     spent: Counter = Counter()
+    calls: Counter = Counter()
     evaluate = batch._evaluate
 
     def timed(f, *args):
@@ -175,6 +176,7 @@ def fig5(rev: str, before: str, repeat: int) -> None:
             return evaluate(f, *args)
         finally:
             spent[f.name()] += time.perf_counter() - t0
+            calls[f.name()] += 1
 
     batch._evaluate = timed
     try:
@@ -190,7 +192,7 @@ def fig5(rev: str, before: str, repeat: int) -> None:
           f"SX instruction of a step, 2 threads), locating the take-off {1e6 * spent['refine'] / n:.1f}, "
           f"touch-down {1e6 * spent['touchdown'] / n:.1f}, energy checks "
           f"{1e6 * spent['energy_check'] / n:.1f}, Python (the chunk loop, the checks, the reasons) "
-          f"{1e6 * rest / n:.1f}")
+          f"{1e6 * rest / n:.1f}; {calls['chunk']} calls of the compiled chunk from Python")
     if prior:
         t_was = min(runs["before"])
         took = np.isfinite(out["distance"]) & np.isfinite(was["distance"])
