@@ -8,10 +8,9 @@ mechanics, diagonally implicit for the fibre. Every implicit stage solves the mo
 equation (force equilibrium) for v_CE with l_CE = base + h gamma v_CE, a scalar monotone equation,
 by Newton's method warm-started from the previous stage (:data:`NEWTON` iterations: a third
 changed the Fig. 5 distances by less than 1e-4 relative and did not improve their agreement with
-IDAS;
-the energy balance and the force mismatch below check every stage's solution). Second order,
-A-stable in the fibre: with the default 1 ms step the distance agrees with IDAS to ~1e-4 relative
-on the paper's ranges (at most ~3e-4 on the Fig. 5 plane).
+IDAS; the energy balance and the force mismatch below check every stage's solution). Second
+order, A-stable in the fibre: with the default 1 ms step the distance agrees with IDAS to ~1e-4
+relative on the paper's ranges (at most ~3e-4 on the Fig. 5 plane).
 The kernel takes the split, the events, the energies and the mismatch from the model interface
 (``model.stiff``, ``event_records``, ``elastic_energy``, ``equilibrium_mismatch``): a model without a
 stiff part (the spring-mass model) is stepped by the explicit tableau alone, and each jump ends
@@ -29,7 +28,7 @@ measured by ``benchmarks/bench_batch.py``:
 
 - the model's powers x^y with a parameter exponent (the elastic laws' c2) are evaluated as
   exp(y ln x) (:func:`cheap_powers`), whose derivative in the Newton iteration reuses the value;
-  a general ``pow`` was half the time of a step;
+  a general ``pow``, and a second one for its derivative, were the largest part of a step;
 - what depends only on the parameters and the settings (the muscle geometry, F_max, v_max, the
   laws' constants) is computed once per chunk and passed to the steps
   (``casadi.extract_parametric``);
@@ -373,7 +372,6 @@ class BatchEngine:
         Qc = derived(Pm, Cm)
         chunk = ca.Function("chunk", [Sm, Pm, Cm], [body.fold(k)(Sm, ca.repmat(Pm, 1, k), ca.repmat(Cm, 1, k),
                                                                  ca.repmat(Qc, 1, k))])
-        self.n_derived = Q.numel()
         return _compile(chunk)
 
     def _build_refine(self) -> ca.Function:
