@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import subprocess
 import sys
 import tempfile
@@ -132,6 +133,7 @@ def fig5(rev: str, before: str, repeat: int) -> None:
     P[PARAM_KEYS.index("touchdown.speed")] = ys.ravel()
     n = P.shape[1]
     sim = cfg.simulation
+    load_before = os.getloadavg()[0]
     t0 = time.perf_counter()
     run_checked(cfg, P[:, :4])
     t_build = time.perf_counter() - t0
@@ -157,7 +159,8 @@ def fig5(rev: str, before: str, repeat: int) -> None:
             runs["before"].append(time.perf_counter() - t0)
     t_new = min(runs["new"])
     counts = Counter(METHODS[m] for m in out["method"])
-    print(f"Fig. 5 grid (configs/fig5.yaml), {n} jumps, best of {repeat}, interleaved:")
+    print(f"Fig. 5 grid (configs/fig5.yaml), {n} jumps, best of {repeat}, interleaved (load average "
+          f"{load_before:.2f} before, {os.getloadavg()[0]:.2f} after, on {os.cpu_count()} cores):")
     print(f"  checked batch engine: {t_new:.3f} s = {1e6 * t_new / n:.1f} us per jump "
           f"(kernel compilation or loading once: {t_build:.2f} s)")
     print(f"  jumps settled by: {dict(counts)}")
