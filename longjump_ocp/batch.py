@@ -623,9 +623,15 @@ def _evaluate(f: ca.Function, *args: np.ndarray) -> np.ndarray:
     return out.T
 
 
+#: Blocks of at most this many jumps run on one thread: starting the threads costs more there.
+SERIAL_BLOCK = 8
+
+
 @lru_cache(maxsize=512)  # (a few kernels per engine, at most ~20 block sizes each)
 def _mapped(f: ca.Function, n: int) -> ca.Function:
-    return f.map(n, "thread", 2) if n > 1 else f
+    if n == 1:
+        return f
+    return f.map(n) if n <= SERIAL_BLOCK else f.map(n, "thread", 2)
 
 
 @lru_cache(maxsize=16)
