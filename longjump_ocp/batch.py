@@ -18,7 +18,7 @@ with the status of the model's event that crossed.
 
 The loop. One step with its event checks is an SX function; :data:`UNROLL` of them make one call,
 a ``fold`` of :data:`CHUNK` steps one chunk, and the whole chunk is generated C compiled by gcc
-(:mod:`longjump_ocp.compile_cache`), mapped over jumps on 2 threads. A jump freezes at the last step
+(``longjump_ocp.compile_cache``), mapped over jumps on 2 threads. A jump freezes at the last step
 before an event changes sign, and from then on its calls are skipped (a branch in the C code, not
 a step computed and discarded); the chunks repeat from Python only while jumps are still in
 contact, and only for those jumps. The crossing inside the last step is then located by an
@@ -34,7 +34,7 @@ measured by ``benchmarks/bench_batch.py``:
   (``casadi.extract_parametric``);
 - the pair's last explicit stage is the step's solution (first same as last): the mechanics
   there are kept in the kernel state and are the next step's first stage;
-- the arrays go to and from CasADi as buffers (:func:`_evaluate`): converting numpy arrays to
+- the arrays go to and from CasADi as buffers (``_evaluate``): converting numpy arrays to
   CasADi matrices element by element cost more than the steps of a chunk;
 - the touch-down algebraic unknowns come from a compiled Newton iteration (the model's rootfinder,
   which cannot be compiled, only where it does not converge).
@@ -449,7 +449,7 @@ class BatchEngine:
     # ------------------------------------------------------------------ running
     def initial_states(self, P: np.ndarray) -> np.ndarray:
         """The kernel states at touch-down: the model's initial state, its algebraic unknowns
-        solved by a compiled Newton iteration (:meth:`_build_touchdown`); a jump whose residual is
+        solved by a compiled Newton iteration (``_build_touchdown``); a jump whose residual is
         then not within the model rootfinder's tolerance gets the rootfinder's answer instead."""
         n = P.shape[1]
         S = np.zeros((self.ns, n))
