@@ -6,19 +6,38 @@ tendons (small R_A), long fibres or the literal PE. So each step is an IMEX Rung
 stiffly accurate, L-stable pair ARS(2,2,2) of Ascher, Ruuth & Spiteri (1997): explicit for the
 mechanics, diagonally implicit for the fibre. Every implicit stage solves the model's own algebraic
 equation (force equilibrium) for v_CE with l_CE = base + h gamma v_CE, a scalar monotone equation,
-by Newton's method warm-started from the previous stage. Second order, A-stable in the fibre: with
-the default 1 ms step the distance agrees with IDAS to ~1e-4 relative on the paper's ranges.
+by Newton's method warm-started from the previous stage (:data:`NEWTON` iterations: a third
+changed the Fig. 5 distances by less than 1e-4 relative and did not improve their agreement with
+IDAS; the energy balance and the force mismatch below check every stage's solution). Second
+order, A-stable in the fibre: with the default 1 ms step the distance agrees with IDAS to ~1e-4
+relative on the paper's ranges (at most ~3e-4 on the Fig. 5 plane).
 The kernel takes the split, the events, the energies and the mismatch from the model interface
 (``model.stiff``, ``event_records``, ``elastic_energy``, ``equilibrium_mismatch``): a model without a
 stiff part (the spring-mass model) is stepped by the explicit tableau alone, and each jump ends
 with the status of the model's event that crossed.
 
-The loop. One step is an SX function, expanded and compiled by CasADi's jit (gcc). A ``fold`` of
-``CHUNK`` steps is wrapped in an MX function (so the loop stays a loop, not an inlined graph) and
-mapped over jumps. A jump freezes at the last step before an event changes sign; the chunks repeat
-from Python only while jumps are still in contact, and only for those jumps. The crossing inside the
-last step is then located by bisection on the length of a partial step, in a second compiled
-function that also evaluates the take-off quantities.
+The loop. One step with its event checks is an SX function; :data:`UNROLL` of them make one call,
+a ``fold`` of :data:`CHUNK` steps one chunk, and the whole chunk is generated C compiled by gcc
+(``longjump_ocp.compile_cache``), mapped over jumps on 2 threads. A jump freezes at the last step
+before an event changes sign, and from then on its calls are skipped (a branch in the C code, not
+a step computed and discarded); the chunks repeat from Python only while jumps are still in
+contact, and only for those jumps. The crossing inside the last step is then located by an
+Illinois iteration on the length of a partial step (:data:`REFINE` iterations), in a second
+compiled function that also evaluates the take-off quantities. What makes a step cheap, each
+measured by ``benchmarks/bench_batch.py``:
+
+- the model's powers x^y with a parameter exponent (the elastic laws' c2) are evaluated as
+  exp(y ln x) (:func:`cheap_powers`), whose derivative in the Newton iteration reuses the value;
+  a general ``pow``, and a second one for its derivative, were the largest part of a step;
+- what depends only on the parameters and the settings (the muscle geometry, F_max, v_max, the
+  laws' constants) is computed once per chunk and passed to the steps
+  (``casadi.extract_parametric``);
+- the pair's last explicit stage is the step's solution (first same as last): the mechanics
+  there are kept in the kernel state and are the next step's first stage;
+- the arrays go to and from CasADi as buffers (``_evaluate``): converting numpy arrays to
+  CasADi matrices element by element cost more than the steps of a chunk;
+- the touch-down algebraic unknowns come from a compiled Newton iteration (the model's rootfinder,
+  which cannot be compiled, only where it does not converge).
 
 What is checked. A fixed step is not stable everywhere in the allowed parameter space (stiff legs
 and light bodies make the explicit mechanics unstable; on the eccentric plateau the fibre
@@ -48,7 +67,8 @@ IDAS (on the exact laws, at its default accuracy or tighter, console output sile
 as it is: a take-off with its numbers, or its status (``eccentric_limit``,
 ``integrator_failure``, ``knee_collapse``, ...) with its reason; a jump on which IDAS raises is
 ``unresolved``. Each jump's ``method`` says which integration its numbers come from
-(:data:`METHODS`). On the Fig. 5 grid every jump is accepted at the 1 ms step, without doubling.
+(:data:`METHODS`). On the Fig. 5 grid all jumps but a few are accepted at the 1 ms step (the
+benchmark prints how many each method settled).
 The tolerances are calibrated against IDAS, not error bounds: outside the calibration box designs
 combining several extreme values slipped past them by ~1 % in distance, hence the doubling there;
 ``run_checked(..., doubling=True)`` verifies every jump (about 1.5x the time).
@@ -91,8 +111,11 @@ OUTPUTS = ("distance", "flight_distance", "x_E", "takeoff_angle_deg", "energy_ra
 
 CHUNK = 24  # steps per compiled fold: the Python loop runs ~t_contact / (CHUNK h) times
 UNROLL = 4  # steps inlined in one compiled call (CHUNK must be a multiple)
-NEWTON = 3  # Newton iterations per implicit stage (warm-started; the equation is monotone)
-REFINE = 12  # Illinois iterations locating the event inside the last step
+NEWTON = 2  # Newton iterations per implicit stage (warm-started; the equation is monotone)
+REFINE = 6  # Illinois iterations locating the event inside the last step
+TOUCHDOWN_NEWTON = 6  # Newton steps for the algebraic unknowns at touch-down (from the model's guess)
+#: Largest |alg| accepted from those steps (the model rootfinder's abstol); above it, the rootfinder
+TOUCHDOWN_TOL = 1e-13
 
 _GAMMA = 1 - 1 / math.sqrt(2)
 _DELTA = 1 - 1 / (2 * _GAMMA)
@@ -134,18 +157,25 @@ class BatchEngine:
                              f"{', '.join(m.algebraic_names)} ({structure.algebraic} form)")
         self.nx, self.nz = m.nx, m.nz
         self.iz = _X + self.nx  # the algebraic unknowns in the kernel state
-        self.ns = self.iz + self.nz
+        self.ig = self.iz + self.nz  # the explicit part's derivative at the state (first same as last)
         self.ne = len(m.event_names)
         self.armed = m.event_names.index(m.takeoff_events[0])
         # the stiff state (integrated implicitly) and the others (explicitly)
         self.k_stiff = m.state_names.index(m.stiff.state) if m.stiff else None
         self.explicit = [i for i in range(self.nx) if i != self.k_stiff]
+        self.ns = self.ig + len(self.explicit)
         sym = _Symbols(ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", len(PARAM_KEYS)),
                        ca.SX.sym("h"))
+        # the model's DAE and mismatch as the kernel evaluates them: powers x^y with both operands
+        # variable as exp(y ln x) (:func:`cheap_powers`)
+        self._dae = cheap_powers(m.dae_function)
+        self._mismatch_f = cheap_powers(ca.Function("mismatch", [m.x, m.z, m.p],
+                                                    [m.equilibrium_mismatch(m.x, m.z, m.p)]))
         self._step_sx = self._build_step(sym)
         self._chunk = self._build_chunk()
         self._refine = self._build_refine()
         self._check = self._build_check()
+        self._touchdown = self._build_touchdown()
 
     @classmethod
     def for_config(cls, cfg: Config, h: float | None = None) -> BatchEngine:
@@ -160,8 +190,10 @@ class BatchEngine:
 
     # ------------------------------------------------------------------ kernels
     def _build_step(self, s: _Symbols) -> ca.Function:
-        """One IMEX step (x, z, p, h) -> (x_next, z_next, work of the actuator over the step [J],
-        local error estimate); without a stiff part, the explicit tableau alone.
+        """One IMEX step (x, z, g, p, h) -> (x_next, z_next, work of the actuator over the step [J],
+        local error estimate, g_next); without a stiff part, the explicit tableau alone. g is the
+        derivative of the explicit part at x (:meth:`mechanics`): the pair's last explicit stage is
+        its solution (first same as last), so a step hands the next one its first stage.
 
         The actuator's work W = int P dt (``model.source_power``, the CE) is a quadrature of the
         stiff state's stage values, so it takes the implicit tableau's weights (those of l_CE;
@@ -170,11 +202,12 @@ class BatchEngine:
         the energy balance (:meth:`_energy_error`).
         """
         m, k = self.model, self.k_stiff
-        ode = m.dae_function(s.x, s.z, s.p)[0]
+        ode = self._dae(s.x, s.z, s.p)[0]
         # explicit part: the point mass (and the activation, if any); implicit: the stiff state
-        mech = ca.Function("mech", [s.x, s.p], [ode[self.explicit]])
+        mech = self.mechanics = ca.Function("mech", [s.x, s.p], [ode[self.explicit]])
         y0 = s.x[self.explicit]
-        zs, gs, ls = [s.z], [mech(s.x, s.p)], [s.x[k] if k is not None else None]
+        g0 = ca.SX.sym("g", len(self.explicit))
+        zs, gs, ls = [s.z], [g0], [s.x[k] if k is not None else None]
         ys = [y0]
         solve = self._stage_solver(s) if k is not None else None
         for i in (1, 2):
@@ -210,9 +243,10 @@ class BatchEngine:
         l_scale = 2 * s.p[pi("body.segment_length")]
         local = (ca.fabs(dy[0]) + ca.fabs(dy[1])) / l_scale + (ca.fabs(dy[2]) + ca.fabs(dy[3])) / v_scale
         # (common subexpressions: the model's callables recompute derived constants such as v_max)
-        outs = ca.cse([ca.SX(x1), ca.SX(z1), ca.SX(work), ca.SX(local)])
-        return ca.Function("imex_step", [s.x, s.z, s.p, s.h], outs,
-                           ["x", "z", "p", "h"], ["xf", "zf", "wf", "ef"])
+        # (y1 is the last explicit stage's y: its derivative there is gs[2], shared by the cse)
+        outs = ca.cse([ca.SX(x1), ca.SX(z1), ca.SX(work), ca.SX(local), mech(x1, s.p)])
+        return ca.Function("imex_step", [s.x, s.z, g0, s.p, s.h], outs,
+                           ["x", "z", "g", "p", "h"], ["xf", "zf", "wf", "ef", "gf"])
 
     def _join(self, y, l_stiff):
         """The state vector from its explicit part ``y`` and the stiff state's value."""
@@ -230,9 +264,9 @@ class BatchEngine:
         bisection in f (mapped back by the exact inverse). Plain Newton diverges where the
         force-velocity curve flattens (thick or stiff tendons, the first step after touch-down).
         """
-        m, stiff = self.model, self.model.stiff
+        stiff = self.model.stiff
         y_b, base, v = ca.SX.sym("y", self.nx - 1), ca.SX.sym("base"), ca.SX.sym("v")
-        r = m.dae_function(self._join(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
+        r = self._dae(self._join(y_b, base + s.h * _GAMMA * v), v, s.p)[1]
         res = ca.Function("res", [v, y_b, base, s.p, s.h], [r, ca.jacobian(r, v)])
         res0 = ca.Function("res0", [v, y_b, base, s.p, s.h], [r])
 
@@ -245,8 +279,8 @@ class BatchEngine:
         lo, hi = stiff.bounds(s.p)
         vk = v
         for it in range(NEWTON):
-            # the slope is refreshed on the first two iterations only (simplified Newton after
-            # that): the residual costs half as much without its derivative
+            # the slope is refreshed on the first two iterations (every one at NEWTON = 2); any
+            # further one is simplified Newton: the residual costs less without its derivative
             if it < 2:
                 rk, dk = res(vk, y_b, base, s.p, s.h)
             else:
@@ -270,7 +304,7 @@ class BatchEngine:
         beyond what the fibres can hold on the eccentric plateau, where dF_CE/dv_CE -> 0), the
         mismatch is O(1) while the energy balance can still look fine.
         """
-        return self.model.equilibrium_mismatch(x, z, p)
+        return self._mismatch_f(x, z, p)
 
     def _events(self, x, z, p, floors) -> list:
         """The model's event functions at (x, z), less their floors (``floors``: one symbol per
@@ -286,18 +320,18 @@ class BatchEngine:
         """
         S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 1 + self.ne)
         h_max, floors = C[0], C[1:]
-        x, z = S[_X:self.iz], S[self.iz:]
+        x, z, gx = S[_X:self.iz], S[self.iz:self.ig], S[self.ig:]
         # Near a singular ending (full knee extension: phi' ~ 1/sqrt(t_e - t)) steps cover at most
         # half the time left to it (linear estimate from the event function's rate), so the
         # kernel closes in on it geometrically instead of stepping across it.
-        xdot = self.model.dae_function(x, z, P)[0]
+        xdot = self._dae(x, z, P)[0]
         g_now = self.model.events(x, z, P)
         h = h_max
         for i, e in enumerate(self.model.event_records):
             if e.singular:
                 rate = ca.jtimes(g_now[i], x, xdot)
                 h = ca.if_else(rate < 0, ca.fmin(h, ca.fmax(-0.5 * g_now[i] / rate, 1e-9)), h)
-        xn, zn, wn, en = self._step_sx(x, z, P, h)
+        xn, zn, wn, en, gn = self._step_sx(x, z, gx, P, h)
         rn = self._mismatch(xn, zn, P)
         g = self._events(xn, zn, P, floors)
         loaded = S[_LOADED]
@@ -312,20 +346,33 @@ class BatchEngine:
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
         g_arm = g[self.armed]
         advanced = ca.vertcat(S[_T] + h, 1, ca.fmax(loaded, g_arm > 0), 0, h, ca.fmax(S[_EPS], g_arm),
-                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn, zn)
+                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn, zn, gn)
         frozen = ca.vertcat(S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], x, z)
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], x, z, gx)
         # common subexpressions (the stage solver, outputs and events share most of their graph)
-        one = ca.Function("advance", [S, P, C], [ca.cse(ca.if_else(go_on, advanced, frozen))])
+        expr = ca.cse(ca.if_else(go_on, advanced, frozen))
+        # what depends only on the parameters and the settings (muscle geometry, F_max, v_max, the
+        # elastic laws' constants, ...) is computed once per chunk, not in every step: Q = q(p, c)
+        expr, q_sym, q_val = ca.extract_parametric(expr, ca.vertcat(P, C))
+        Q = ca.vertcat(*q_sym)
+        one = ca.Function("advance", [S, P, C, Q], [expr])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
         s_k = S
         for _ in range(UNROLL):
-            s_k = one(s_k, P, C)
-        step = _compile(ca.Function("advance_n", [S, P, C], [s_k]))
-        fold = step.fold(CHUNK // UNROLL)
+            s_k = one(s_k, P, C, Q)
+        step = ca.Function("advance_n", [S, P, C, Q], [s_k])
         Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 1 + self.ne)
+        Qm = ca.MX.sym("q", Q.numel())
+        # a jump that has ended skips its remaining calls (a short-circuit branch, not a computed
+        # and discarded one), so a chunk costs only the steps its jumps still take
+        body = ca.Function("maybe_advance", [Sm, Pm, Cm, Qm],
+                           [ca.if_else(Sm[_ACTIVE] > 0, step(Sm, Pm, Cm, Qm), Sm, True)])
         k = CHUNK // UNROLL
-        return ca.Function("chunk", [Sm, Pm, Cm], [fold(Sm, ca.repmat(Pm, 1, k), ca.repmat(Cm, 1, k))])
+        derived = ca.Function("derived", [P, C], [ca.vertcat(*q_val)])
+        Qc = derived(Pm, Cm)
+        chunk = ca.Function("chunk", [Sm, Pm, Cm], [body.fold(k)(Sm, ca.repmat(Pm, 1, k), ca.repmat(Cm, 1, k),
+                                                                 ca.repmat(Qc, 1, k))])
+        return _compile(chunk)
 
     def _build_refine(self) -> ca.Function:
         """(state frozen before the event, p, [h, min_knee]) -> outputs at the located event.
@@ -334,11 +381,11 @@ class BatchEngine:
         variant of regula falsi on the length T of a partial step (REFINE iterations).
         """
         S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 1 + self.ne)
-        x, z, code = S[_X:self.iz], S[self.iz:], S[_CODE]
+        x, z, gx, code = S[_X:self.iz], S[self.iz:self.ig], S[self.ig:], S[_CODE]
         codes = [e.status.code for e in self.model.event_records]
 
         def g_of(T):
-            g = self._events(*self._step_sx(x, z, P, T)[:2], P, C[1:])
+            g = self._events(*self._step_sx(x, z, gx, P, T)[:2], P, C[1:])
             out = g[-1]  # the event whose status the jump froze with
             for i in reversed(range(self.ne - 1)):
                 out = ca.if_else(code == codes[i], g[i], out)
@@ -356,27 +403,27 @@ class BatchEngine:
             ca.if_else(up, fT, ca.if_else(side < 0, 0.5 * flo, flo)),
             ca.if_else(up, ca.if_else(side > 0, 0.5 * fhi, fhi), fT),
             ca.if_else(up, 1, -1))
-        it = _compile(ca.Function("illinois", [B, S, P, C], [new]))
-        first = _compile(ca.Function("bracket0", [S, P, C], [ca.vertcat(g_of(0.0), g_of(S[_H]))]))
+        it = ca.Function("illinois", [B, S, P, C], [new])
+        first = ca.Function("bracket0", [S, P, C], [ca.vertcat(g_of(0.0), g_of(S[_H]))])
         finish = self._finish_function()
 
         Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 1 + self.ne)
         g0 = first(Sm, Pm, Cm)
         b = ca.vertcat(0, Sm[_H], g0[0], g0[1], 0)
         b = it.fold(REFINE)(b, ca.repmat(Sm, 1, REFINE), ca.repmat(Pm, 1, REFINE), ca.repmat(Cm, 1, REFINE))
-        return ca.Function("refine", [Sm, Pm, Cm], [finish(Sm, Pm, b[1])])
+        return _compile(ca.Function("refine", [Sm, Pm, Cm], [finish(Sm, Pm, b[1])]))
 
     def _finish_function(self) -> ca.Function:
         """(frozen state, p, T) -> outputs at the state one partial step T further, then v_Ex and
         the energy error there (:meth:`_energy_error`)."""
         S, P, T = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("T")
-        xe, ze, we = self._step_sx(S[_X:self.iz], S[self.iz:], P, T)[:3]
+        xe, ze, we = self._step_sx(S[_X:self.iz], S[self.iz:self.ig], S[self.ig:], P, T)[:3]
         tq = takeoff_quantities(xe, P)
         e0 = takeoff_quantities(self.model.initial(P)[0], P)["energy"]
         out = ca.vertcat(tq["distance"], tq["flight_distance"], tq["x_E"], tq["takeoff_angle_deg"],
                          tq["energy"] / e0, S[_T] + T, tq["takeoff_vx"],
                          self._energy_error(xe, ze, S[_W] + we, P))
-        return _compile(ca.Function("finish", [S, P, T], [out]))
+        return ca.Function("finish", [S, P, T], [out])
 
     def _energy_error(self, x, z, w_ce, p):
         """Relative energy-balance error of a trajectory at state (x, z) with actuator work ``w_ce``.
@@ -397,19 +444,49 @@ class BatchEngine:
         """(frozen state, p) -> energy error at the state itself (jumps that did not take off)."""
         S, P = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS))
         return _compile(ca.Function("energy_check", [S, P],
-                                    [self._energy_error(S[_X:self.iz], S[self.iz:], S[_W], P)]))
+                                    [self._energy_error(S[_X:self.iz], S[self.iz:self.ig], S[_W], P)]))
 
     # ------------------------------------------------------------------ running
     def initial_states(self, P: np.ndarray) -> np.ndarray:
+        """The kernel states at touch-down: the model's initial state, its algebraic unknowns
+        solved by a compiled Newton iteration (``_build_touchdown``); a jump whose residual is
+        then not within the model rootfinder's tolerance gets the rootfinder's answer instead."""
         n = P.shape[1]
-        X0, Z0 = (np.asarray(a) for a in _mapped(self.model.initial, n)(P))
         S = np.zeros((self.ns, n))
-        if self.nz:
-            # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
-            # run_checked hands on; the rootfinder's console warnings would say no more
-            S[self.iz:] = np.asarray(quietly(_mapped_alg(self.model, n), Z0, X0, P))
+        if not n:
+            return S
+        R = _evaluate(self._touchdown, P)
+        X0, Z0 = R[:self.nx], R[self.nx:self.nx + self.nz]
         S[_X:self.iz], S[_ACTIVE] = X0, 1.0
+        if self.nz:
+            S[self.iz:self.ig] = Z0
+            hard = np.nonzero(~(R[-1] <= TOUCHDOWN_TOL))[0]
+            if hard.size:
+                # an unsolvable touch-down equilibrium (NaN) makes the jump a numerical failure that
+                # run_checked hands on; the rootfinder's console warnings would say no more
+                guess = np.asarray(_mapped(self.model.initial, hard.size)(P[:, hard])[1])
+                S[self.iz:self.ig, hard] = np.asarray(quietly(_mapped_alg(self.model, hard.size), guess,
+                                                              X0[:, hard], P[:, hard]))
+        S[self.ig:] = R[self.nx + self.nz:-1]  # the explicit part's derivative at touch-down
         return S
+
+    def _build_touchdown(self) -> ca.Function:
+        """p -> [x0; z0; g0; largest |alg|]: the touch-down state, its algebraic unknowns by
+        TOUCHDOWN_NEWTON Newton steps on the model's equation from its guess (compiled; the
+        rootfinder the model provides cannot be)."""
+        m, P = self.model, ca.SX.sym("p", len(PARAM_KEYS))
+        x0, z = m.initial(P)
+        if not self.nz:
+            return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, self.mechanics(x0, P), 0)]))
+        zs = ca.SX.sym("z", self.nz)
+        alg = m.dae_function(x0, zs, P)[1]
+        res = ca.Function("alg", [zs, P], [alg, ca.jacobian(alg, zs)])
+        for _ in range(TOUCHDOWN_NEWTON):
+            r, J = res(z, P)
+            z = z - ca.solve(J, r)
+        r = res(z, P)[0]
+        return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, z, self.mechanics(x0, P),
+                                                                  ca.mmax(ca.fabs(r)))]))
 
     def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None,
             h: float | None = None) -> dict:
@@ -435,7 +512,7 @@ class BatchEngine:
         S = self.initial_states(P)
         active = np.arange(n)
         while active.size:
-            S[:, active] = np.asarray(_mapped(self._chunk, active.size)(S[:, active], P[:, active], C))
+            S[:, active] = _evaluate(self._chunk, S[:, active], P[:, active], C)
             still = S[_ACTIVE, active] > 0
             timed_out = S[_T, active] >= t_max - 0.5 * h
             S[_CODE, active[still & timed_out]] = Status.NO_TAKEOFF.code
@@ -445,10 +522,15 @@ class BatchEngine:
                 progress(n - active.size, n)
         code = S[_CODE].astype(int)
         out = {k: np.full(n, np.nan) for k in OUTPUTS}
-        error = np.asarray(_mapped(self._check, n)(S, P)).ravel() if n else np.zeros(0)
         took = np.nonzero(np.isin(code, TAKEOFF_CODES))[0]
+        # the energy defect at the frozen state, for the jumps that did not take off (the others
+        # get it at the located take-off, from the refinement)
+        error = np.zeros(n)
+        rest = np.setdiff1d(np.arange(n), took)
+        if rest.size:
+            error[rest] = _evaluate(self._check, S[:, rest], P[:, rest]).ravel()
         if took.size:
-            R = np.asarray(_mapped(self._refine, took.size)(S[:, took], P[:, took], C))
+            R = _evaluate(self._refine, S[:, took], P[:, took], C)
             for i, k in enumerate(OUTPUTS):
                 out[k][took] = R[i]
             error[took] = R[len(OUTPUTS) + 1]
@@ -474,14 +556,85 @@ class BatchEngine:
         return out
 
 
+def cheap_powers(f: ca.Function) -> ca.Function:
+    """The SX function ``f`` with every power x^y whose exponent is not a constant evaluated as
+    exp(y ln x), every other operation as it is.
+
+    Where x > 0 (the elastic laws' x^c2 of a clamped strain, whose base is floored at 1e-200) the
+    two agree to rounding; exp and ln cost about two thirds of a general ``pow`` and, which pays
+    more, the derivative y x^y / x reuses the value where CasADi's rule for ``pow`` evaluates a
+    second power y x^(y - 1). A negative base gives NaN (a ``pow`` could give a real number for an
+    integer-valued exponent): the kernel's finiteness check then hands the jump on
+    (:func:`run_checked`), so no wrong number can come of it.
+    """
+    ins = f.sx_in()
+    work: dict[int, ca.SX] = {}
+    outs = [[ca.SX(0)] * f.nnz_out(k) for k in range(f.n_out())]
+    for k in range(f.n_instructions()):
+        op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[o[0]] = ins[i[0]].nz[i[1]]
+        elif op == ca.OP_OUTPUT:
+            outs[o[0]][o[1]] = work[i[0]]
+        elif op == ca.OP_CONST:
+            work[o[0]] = ca.SX(f.instruction_constant(k))
+        elif op == ca.OP_POW:
+            work[o[0]] = ca.exp(work[i[1]] * ca.log(work[i[0]]))
+        elif len(i) == 2:
+            work[o[0]] = ca.SX.binary(op, work[i[0]], work[i[1]])
+        elif len(i) == 1:
+            work[o[0]] = ca.SX.unary(op, work[i[0]])
+        else:  # pragma: no cover - an operation of another arity (a call): keep f as it is
+            return f
+    res = [ca.SX(f.sparsity_out(k), ca.vertcat(*outs[k]) if outs[k] else ca.SX(0, 1))
+           for k in range(f.n_out())]
+    return ca.Function(f.name(), ins, res, f.name_in(), f.name_out())
+
+
+def _evaluate(f: ca.Function, *args: np.ndarray) -> np.ndarray:
+    """The first output of ``f`` (one column per jump) mapped over the columns of ``args``, as an
+    array (rows, n); a 1-D argument is the same for every jump.
+
+    The arrays are handed to CasADi as buffers (its memory layout is column-major: the transpose
+    of a row-major numpy array), not converted element by element: the conversion of numpy arrays
+    to and from CasADi matrices costs several microseconds per jump and call, more than the
+    compiled steps of a chunk. The jumps go in blocks whose sizes are powers of two (the binary
+    digits of n), so that the mapped functions, ~5 ms each to create, are created once for every
+    size and not for every number of jumps still in contact.
+    """
+    n = next(a.shape[1] for a in args if np.ndim(a) == 2)
+    ins = [np.ascontiguousarray((np.broadcast_to(np.asarray(a, dtype=float)[:, None], (len(a), n))
+                                 if np.ndim(a) == 1 else np.asarray(a, dtype=float)).T) for a in args]
+    out = np.empty((n, f.size1_out(0)))
+    start = 0
+    for bit in reversed(range(max(n.bit_length(), 1))):
+        size = 1 << bit
+        if not n & size:
+            continue
+        F = _mapped(f, size)
+        buf, run = F.buffer()
+        for k, a in enumerate(ins):
+            buf.set_arg(k, memoryview(a[start:start + size]))
+        buf.set_res(0, memoryview(out[start:start + size]))
+        for k in range(1, F.n_out()):  # (the kernels have one output; any other is not wanted)
+            buf.set_res(k, memoryview(np.empty(F.nnz_out(k))))
+        run()
+        start += size
+    return out.T
+
+
+#: Blocks of at most this many jumps run on one thread: starting the threads costs more there.
+SERIAL_BLOCK = 8
 #: Threads of the CasADi map over the jumps of one kernel call. A Dask worker process sets 1
 #: (:mod:`longjump_ocp.scheduler`: the worker processes fill the cores) and clears :func:`_mapped`.
 MAP_THREADS = 2
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=512)  # (a few kernels per engine, at most ~20 block sizes each)
 def _mapped(f: ca.Function, n: int) -> ca.Function:
-    return f.map(n, "thread", MAP_THREADS) if n > 1 else f
+    if n == 1:
+        return f
+    return f.map(n) if n <= SERIAL_BLOCK or MAP_THREADS == 1 else f.map(n, "thread", MAP_THREADS)
 
 
 @lru_cache(maxsize=16)
@@ -618,6 +771,15 @@ def _kernel_reason(out: dict, j: int, method: str, sim) -> str:
     return f"{text} ({method}; energy defect {err:.1e}, force mismatch {mis:.1e}, local error {loc:.1e})"
 
 
+def _kernel_reasons(out: dict, method: str, sim) -> list[str]:
+    """:func:`_kernel_reason` of every jump of ``out`` (each status's text made once)."""
+    codes = out["status"].astype(int).tolist()
+    texts = {c: STATUS[c].explain(floor=sim.min_knee_angle, t_max=sim.t_max) for c in set(codes)}
+    return [f"{texts[c]} ({method}; energy defect {e:.1e}, force mismatch {m:.1e}, local error {le:.1e})"
+            for c, e, m, le in zip(codes, out["energy_error"].tolist(), out["force_mismatch"].tolist(),
+                                   out["local_error"].tolist(), strict=True)]
+
+
 def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
                 doubling: bool = False) -> dict:
     """Jumps with parameter vectors the columns of ``P``, every reported number under error control.
@@ -653,7 +815,7 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
     out = eng.run(P, t_max=sim.t_max, min_knee_angle=sim.min_knee_angle, progress=progress)
     n = P.shape[1]
     method = np.zeros(n, dtype=int)
-    reason = [_kernel_reason(out, j, "batch", sim) for j in range(n)]
+    reason = _kernel_reasons(out, "batch", sim)
     out["method"], out["reason"] = method, reason
     if not checked:
         return out
