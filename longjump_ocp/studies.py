@@ -95,11 +95,12 @@ ALPHA_OUTPUTS = {"alpha_opt": "deg", "distance_opt": "m", "alpha_opt_at_edge": "
 # --------------------------------------------------------------------------- study description
 
 #: Largest study: jumps on the batch engine. Measured (batch.step = 1 ms, golden refinement of
-#: alpha_opt included): 10^4 jumps of the Fig. 5 grid 2.1-3.3 s and 150 MB peak, 10^5 jumps 22 s and
-#: 660 MB peak, i.e. ~220 us and ~5.6 kB per jump; 2 x 10^5 jumps is about a GB and a minute.
+#: alpha_opt included, benchmarks/bench_batch.py's kernel): 10^4 jumps of the Fig. 5 grid 0.7-1.0 s
+#: and +34 MB, 10^5 jumps 7.4 s and +290 MB, i.e. ~75 us and ~3 kB per jump; JUMP_SECONDS and
+#: JUMP_BYTES keep a margin for a loaded machine and for jumps slower than the Fig. 5 grid's.
 MAX_JUMPS = 200_000
-JUMP_SECONDS = 2.2e-4
-JUMP_BYTES = 5600
+JUMP_SECONDS = 1.0e-4
+JUMP_BYTES = 3600
 MAX_CHANGES = 1000  #: one-at-a-time changes in one study
 
 
@@ -162,8 +163,9 @@ FACTOR_BOUNDS = Bounds(1e-6, 1e6)
 SAMPLED = ("random", "latin_hypercube", "sobol")  #: designs over ranges, sampled in the unit cube
 KINDS = ("grid", "one_at_a_time", "factorial", *SAMPLED, "monte_carlo")
 #: Largest study written to a store (``sweep --store``): jumps run chunk by chunk, memory is one
-#: chunk's; the limit is time (JUMP_SECONDS per jump at batch.step = 1 ms: 10^7 jumps ~ 40 min).
-MAX_STORE_JUMPS = 10_000_000
+#: chunk's; the limit is time (JUMP_SECONDS per jump at batch.step = 1 ms: 10^8 jumps, a four-axis
+#: map at 100 values each, ~3 h on one machine, minutes on a cluster: docs/cluster.md).
+MAX_STORE_JUMPS = 100_000_000
 #: A Latin hypercube is drawn whole (scipy's LatinHypercube): samples x keys x 8 bytes at once.
 MAX_LHS_SAMPLES = 1_000_000
 MAX_CHUNK = 1_000_000

@@ -254,7 +254,7 @@ def test_a_base_point_without_take_off_leaves_the_comparison_out_and_says_why(tm
     ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [alpha_opt]\n  alpha_range: [70, 50]\n",
      "LO < HI"),
     ("  keys: {touchdown.angle_of_attack: {min: 50, max: 70}}\n  outputs: [alpha_opt]\n", "cannot also be"),
-    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [alpha_opt]\n  samples: 131072\n",
+    ("  keys: {touchdown.speed: {factor: [0.9, 1.1]}}\n  outputs: [alpha_opt]\n  samples: 1048576\n",
      "batch jumps would need about"),
 ])
 def test_a_bad_section_is_one_line_naming_what_is_wrong(tmp_path, section, message):

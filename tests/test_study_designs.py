@@ -53,12 +53,12 @@ def sampled(kind: str, samples: int = 64, seed: int = 7, **extra) -> Study:
      "study: touchdown.speed appears twice"),
     ({"kind": "factorial", "axes": [{"key": "touchdown.speed", "values": [800]}]},
      "study.axes[0].values[0]: touchdown.speed = 800: must be in [0.001, 100]"),
-    ({"kind": "factorial", "axes": [{"key": k, "start": lo, "stop": hi, "num": 100}
+    ({"kind": "factorial", "axes": [{"key": k, "start": lo, "stop": hi, "num": 101}
                                     for k, lo, hi in (("touchdown.speed", 5, 10),
                                                       ("touchdown.angle_of_attack", 50, 80),
                                                       ("muscle.mass", 2, 8),
                                                       ("muscle.max_stress", 2e5, 4e5))]},
-     f"study.axes: 100 x 100 x 100 x 100 = 100000000 jumps; would need about 367 min (at ~220 us per jump); "
+     f"study.axes: 101 x 101 x 101 x 101 = 104060401 jumps; would need about 173 min (at ~100 us per jump); "
      f"at most {MAX_STORE_JUMPS} allowed"),
     ({"kind": "sobol", "ranges": RANGES}, "study.samples: missing; a sobol study needs samples"),
     ({"kind": "random", "samples": 8}, "study.ranges: missing; a random study needs ranges"),
@@ -79,7 +79,7 @@ def sampled(kind: str, samples: int = 64, seed: int = 7, **extra) -> Study:
     ({"kind": "latin_hypercube", "ranges": RANGES, "samples": MAX_LHS_SAMPLES + 1},
      "study.samples = 1000001: a Latin hypercube is drawn whole, samples x keys x 8 bytes; at most 1000000"),
     ({"kind": "random", "ranges": RANGES, "samples": MAX_STORE_JUMPS + 1},
-     "study.samples = 10000001: would need about 36.7 min (at ~220 us per jump); at most 10000000 allowed"),
+     "study.samples = 100000001: would need about 167 min (at ~100 us per jump); at most 100000000 allowed"),
     ({"kind": "monte_carlo", "samples": 8}, "study.distributions: missing"),
     ({"kind": "monte_carlo", "samples": 8, "distributions": {"muscle.mass": {"gauss": {"mean": 1}}}},
      "study.distributions.muscle.mass.gauss: "),
