@@ -4,12 +4,13 @@
 
 Ten keys (six muscle and tendon properties, the muscle mass, v0, alpha0 and phi0, each over a range
 about the Fig. 2 jump), Saltelli's scheme on a scrambled Sobol' sequence without second-order
-indices: N (k + 2) = 12 N jumps; the default N = 2^16 gives 786,432 jumps. The rows run on the
+indices: N (k + 2) = 12 N jumps; the default N = 2^17 gives 1,572,864 jumps. The rows run on the
 checked batch engine ``gsa.CHUNK`` at a time (:func:`longjump_ocp.gsa.run_rows`), so memory holds
 one chunk's jumps besides the sample and the analysed outputs. Prints the time of each phase
 (sampling, jumps, SALib's analysis with its bootstrap intervals, the local comparison), the jumps per
 second against the same engine on the sample's first rows in one batch, timed first in this
-process (the ratio says what running chunk by chunk costs), and the process's peak resident memory.
+process (the ratio says whether running chunk by chunk costs anything), and the process's peak
+resident memory.
 Timings move with the load on the machine: the ratio is the comparable figure.
 """
 
@@ -49,7 +50,7 @@ def peak_mb() -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--samples", type=int, default=2 ** 16, help="base samples N (a power of 2)")
+    ap.add_argument("--samples", type=int, default=2 ** 17, help="base samples N (a power of 2)")
     ap.add_argument("--outputs", nargs="+", default=["distance"])
     args = ap.parse_args()
 
@@ -94,7 +95,7 @@ def main() -> None:
     print(f"  whole analysis: {total:.1f} s for {spec.jumps} jumps ({total / 60:.2f} min); "
           f"{int((~finite).sum())} jumps without take-off, {int(keep.sum())} analysed")
     print(f"  jumps per second: {rate:.0f}; the first {ref.shape[0]} rows in one batch: {ref_rate:.0f} "
-          f"(ratio {rate / ref_rate:.2f}: what running chunk by chunk costs)")
+          f"(chunk by chunk / one batch: {rate / ref_rate:.2f}; above 1, running in chunks costs nothing)")
     print(f"  peak resident memory: {peak_mb():.0f} MB (after the sample and the reference batch: "
           f"{base_mb:.0f} MB)")
     for o in spec.outputs:
