@@ -707,14 +707,16 @@ def _golden_alpha(cfg: Config, base_cols: np.ndarray, lo: np.ndarray, hi: np.nda
     invphi = (math.sqrt(5) - 1) / 2
     a, b = lo.astype(float).copy(), hi.astype(float).copy()
 
-    def dist(alpha):
-        P = base_cols.copy()
+    def dist(alpha, tile=1):
+        """Distances at ``alpha`` (one angle per search; ``tile`` blocks of them: (tile, searches))."""
+        P = np.tile(base_cols, (1, tile))
         P[ia] = alpha
         d = _run(cfg, P)["distance"]
-        return np.where(np.isnan(d), -np.inf, d)
+        d = np.where(np.isnan(d), -np.inf, d)
+        return d.reshape(tile, -1) if tile > 1 else d
 
     c, d = b - invphi * (b - a), a + invphi * (b - a)
-    fc, fd = dist(c), dist(d)
+    fc, fd = dist(np.concatenate([c, d]), tile=2)
     for _ in range(GOLDEN_ITERATIONS):
         left = fc >= fd  # the maximum lies in [a, d]: drop (d, b]; else drop [a, c)
         a, b = np.where(left, a, c), np.where(left, d, b)
@@ -760,8 +762,10 @@ def _vertex(dist, alpha: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
     a kink between two endings, at a bound, or a window that leaves the take-offs) the golden-section
     result stands. Returns (alpha, distance at alpha)."""
     offsets = np.linspace(-VERTEX_HALF_WIDTH, VERTEX_HALF_WIDTH, VERTEX_POINTS)
-    samples = np.array([dist(alpha + o) for o in offsets])  # (points, searches)
-    best = dist(alpha)
+    # the window and the golden section's result in one batch (a jump's numbers do not depend on
+    # the batch it runs in; one call of many jumps costs less than many calls of few)
+    both = dist(np.concatenate([alpha + o for o in offsets] + [alpha]), tile=VERTEX_POINTS + 1)
+    samples, best = both[:-1], both[-1]  # (points, searches), (searches,)
     vertex = alpha.copy()
     for k in range(alpha.size):
         f = samples[:, k]
