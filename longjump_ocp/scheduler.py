@@ -194,7 +194,13 @@ class DaskBackend:
 
     def map(self, fn, cfg: Config, study, todo: Iterable[tuple[int, tuple[int, int]]]) -> Iterator:
         """Submit the chunks ``todo`` (``(index, (start, stop))``), a bounded number at a time, and
-        yield ``(index, result)`` as each finishes (in any order)."""
+        yield ``(index, result)`` as each finishes (in any order). Dask's own log lines are silenced
+        meanwhile (a scheduler that goes away logs reconnection errors and tracebacks): a failure is
+        the one line of :class:`ClusterError`."""
+        with _quiet_logs():
+            yield from self._map(fn, cfg, study, todo)
+
+    def _map(self, fn, cfg: Config, study, todo) -> Iterator:
         from distributed import as_completed
 
         self.warm(cfg)
