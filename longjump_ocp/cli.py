@@ -399,14 +399,18 @@ def _sweep(args) -> int:
 def _design_sweep(cfg, study, args) -> int:
     """A factorial or sampled design: in memory (a summary), or chunk by chunk into ``--store``."""
     from longjump_ocp import study_store
-    from longjump_ocp.scheduler import open_backend
+    from longjump_ocp.scheduler import open_backend, parse_scheduler
 
     if args.out:
         raise ConfigError(f"--out: a {study.kind} study is written with --store DIR.zarr (chunk by chunk, "
                           "resumable), not to a result folder")
+    # a store that cannot be resumed is refused before a cluster is started; a complete one needs none
+    parse_scheduler(args.scheduler)
+    complete = bool(args.store) and study_store.check_resumable(cfg, study, args.store)
+    where = ("threads", None) if complete else (args.scheduler, args.workers)
     progress = _Progress("sweep", args)
     try:
-        with open_backend(args.scheduler, args.workers) as backend:
+        with open_backend(*where) as backend:
             if args.store:
                 run = study_store.run_to_store(cfg, study, args.store, progress, backend)
                 doc = {"store": args.store, **run, **study_store.store_summary(args.store)}

@@ -443,6 +443,18 @@ def damaged_chunks(store: Path, root, study: Study, flags: np.ndarray) -> list[i
     return bad
 
 
+def check_resumable(cfg: Config, study: Study, store: str | Path) -> bool:
+    """Before a backend is started: an existing ``store`` is checked as a run would check it (its
+    format, config, versions and arrays; a one-line :class:`StoreError` otherwise). Returns whether
+    every chunk is recorded as done (nothing left to compute: no cluster needed)."""
+    store = Path(store)
+    if not store.exists():
+        return False
+    root = _open(store, config_text(cfg, study))
+    _check_layout(store, root, study)
+    return bool(np.all(np.asarray(root["done"][:]) == 1))
+
+
 def chunk_counts(store: str | Path) -> tuple[int, int]:
     """(chunks done, chunks of the design) of a store."""
     flags = np.asarray(_open(Path(store), mode="r")["done"][:])

@@ -243,3 +243,19 @@ def test_a_running_scheduler_is_reached_by_its_address(threads, cluster, capsys)
         assert remote.cluster is None and remote.workers == 2
         same(run_design(BASE, parse_study(STUDY), backend=remote), threads)
     assert cluster.workers == 2  # closing a client leaves the cluster it reached running
+
+
+def test_a_store_is_checked_before_a_cluster_starts(tmp_path, monkeypatch, capsys):
+    """Was: --scheduler local started the cluster (seconds) before refusing a store made by another
+    config, and for a store with nothing left to compute."""
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("a cluster was started")
+
+    store = tmp_path / "mc.zarr"
+    assert main(["sweep", "monte_carlo", "--store", str(store), "--json"]) == 0
+    capsys.readouterr()
+    monkeypatch.setattr(scheduler, "local_cluster", no_cluster)
+    assert main(["sweep", "monte_carlo", "--store", str(store), "--scheduler", "local", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["computed"] == 0
+    assert main(["sweep", "latin_hypercube", "--store", str(store), "--scheduler", "local"]) == 2
+    assert "made by a different config" in capsys.readouterr().err
