@@ -28,9 +28,10 @@ from longjump_ocp.study_store import chunks, open_study, run_design, run_to_stor
 REPEAT = 3
 SCALING_REPEAT = 5  # the scaling runs, alternated between the two clusters
 BASE = load_config(None, ["touchdown.vertical_speed=0"])
-# the Fig. 5 ranges at twice its resolution along v0: 20000 jumps in 20 chunks of 1000
-SCALING = {"kind": "factorial", "chunk": 1000,
-           "axes": [{"key": "touchdown.speed", "start": 3, "stop": 12, "num": 200},
+# the Fig. 5 ranges at eight times its resolution along v0: 80000 jumps in 20 chunks of 4000 (about
+# the default chunk: a task of a few hundred ms, against a few ms of overhead per task)
+SCALING = {"kind": "factorial", "chunk": 4000,
+           "axes": [{"key": "touchdown.speed", "start": 3, "stop": 12, "num": 800},
                     {"key": "touchdown.angle_of_attack", "start": 50, "stop": 85, "num": 100}]}
 TINY = {"kind": "random", "samples": 400, "chunk": 1, "seed": 1,
         "ranges": {"touchdown.speed": {"min": 8, "max": 10}}}
