@@ -583,6 +583,10 @@ def _unknown(key: str, value: Any = None) -> str:
     shown = f"{label(key)} = {short(value)}" if value is not None else label(key)
     what = "config key" if "." in key else "config section"
     section = key.partition(".")[0]
+    if "." in key and section in _TASK_SECTIONS:
+        return (f"{shown}: not a model key: {section} is a task section, whose entries are set in the "
+                f"config file, not by --set (copy a shipped config to edit it: longjump-ocp configs "
+                f"--copy NAME FILE)")
     if "." in key and section in SECTIONS:
         listing = f"{section} keys: {', '.join(f.name for f in fields(SECTIONS[section]))}"
     else:

@@ -350,6 +350,10 @@ def _axis(name: str, spec) -> Axis:
         vals = read_list(f"{where}.values", spec["values"], MAX_JUMPS,
                          why=_cost(_length(spec["values"])))
         values = tuple(key_value(f"{where}.values[{i}]", key, v) for i, v in enumerate(vals))
+        if len(set(values)) != len(values):
+            dup = next(v for v in values if values.count(v) > 1)
+            raise ConfigError(f"{where}.values: {dup:g} appears twice (each value once: the axis is a "
+                              "coordinate)")
     else:
         missing = [k for k in ("start", "stop", "num") if k not in spec]
         if missing:
@@ -359,6 +363,9 @@ def _axis(name: str, spec) -> Axis:
         num = read_int(f"{where}.num", num, 1, MAX_JUMPS, "values along the axis", why=_cost(n))
         start = key_value(f"{where}.start", key, spec["start"])
         stop = key_value(f"{where}.stop", key, spec["stop"])
+        if num == 1 and start != stop:
+            raise ConfigError(f"{where}.num = 1: one value cannot run from start = {start:g} to stop = "
+                              f"{stop:g}; give num >= 2, or values: [{start:g}]")
         values = tuple(float(v) for v in np.linspace(start, stop, num))
     return Axis(key, values)
 
@@ -459,7 +466,7 @@ def parse_study(data) -> Study:
         return Study("one_at_a_time", changes=tuple(_change(i, c) for i, c in enumerate(changes)))
     chunk = read_int("study.chunk", data.get("chunk", DEFAULT_CHUNK), 1, MAX_CHUNK, "jumps per chunk")
     opt = {"alpha_opt": read_alpha_range("study.alpha_opt", data["alpha_opt"], allow_true=True)
-           } if "alpha_opt" in data else {}
+           } if data.get("alpha_opt", False) is not False else {}  # false: off, as when absent
     if kind == "factorial":
         specs = read_list("study.axes", data["axes"], len(PARAM_KEYS), "axes")
         axes = tuple(_axis(f"axes[{i}]", a) for i, a in enumerate(specs))

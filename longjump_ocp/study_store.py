@@ -387,7 +387,9 @@ def _difference(stored, text: str) -> str:
         return "its config is not readable"
     for k in list(a) + [k for k in b if k not in a]:
         if a.get(k) != b.get(k):
-            return f"{k}: {_short(a.get(k))} in the store, {_short(b.get(k))} now"
+            there = _short(a[k]) if k in a else "absent"
+            now = _short(b[k]) if k in b else "absent"
+            return f"{k}: {there} in the store, {now} now"
     return "the texts differ"
 
 

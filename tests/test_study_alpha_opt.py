@@ -156,3 +156,24 @@ def test_in_memory_the_limit_counts_the_alpha_opt_jumps_and_the_step(section, mo
     with pytest.raises(ConfigError) as err:
         run_design(cfg, parse_study(section))
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_alpha_opt_false_is_off_and_axis_values_are_each_given_once():
+    study = parse_study({"kind": "random", "ranges": RANGES, "samples": 4, "alpha_opt": False})
+    assert study.alpha_opt is None and study.batch_jumps == 4
+    for axis, message in (({"key": "touchdown.speed", "values": [8, 8, 9]},
+                           "study.axes[0].values: 8 appears twice"),
+                          ({"key": "touchdown.speed", "start": 8, "stop": 10, "num": 1},
+                           "study.axes[0].num = 1: one value cannot run from start = 8 to stop = 10")):
+        with pytest.raises(ConfigError) as err:
+            parse_study({"kind": "factorial", "axes": [axis]})
+        assert str(err.value).startswith(message), str(err.value)
+    assert parse_study({"kind": "factorial", "axes": [{"key": "touchdown.speed", "start": 8, "stop": 8,
+                                                       "num": 1}]}).axes[0].values == (8.0,)
+
+
+def test_set_on_a_task_section_entry_says_where_it_is_set():
+    with pytest.raises(ConfigError) as err:
+        load_config(None, ["study.samples=32"])
+    assert str(err.value).startswith("study.samples: not a model key: study is a task section, whose "
+                                     "entries are set in the config file, not by --set")
