@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from longjump_ocp.config import (
@@ -547,6 +547,7 @@ def test_any_study_section_gives_a_study_or_a_one_line_config_error(data):
 @given(extra=st.dictionaries(st.sampled_from(["intervals", "degree", "multistart", "controls", "continuation",
                                               "ending", "tol", "sweep_guess", "min_knee_angle", "bogus"]),
                              _JSONISH, max_size=3))
+@example(extra={"intervals": 2.234634654990433e156})  # was: OverflowError in the cost estimate
 def test_any_optimize_section_gives_a_problem_or_a_one_line_config_error(extra):
     try:
         parse_problem({**DECISION, **extra}, Config())

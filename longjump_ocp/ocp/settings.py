@@ -34,7 +34,8 @@ REFINE_FROM = ("coarse", "simulation")  #: where the refinement check's re-solve
 def nlp_cost(points: int) -> str:
     """The time and memory estimate of one solve on ``points`` collocation points (for errors)."""
     # linear in the points up to ~500 (measured), then at least quadratic (1200 points: 93 s)
-    seconds = points * POINT_SECONDS * max(1.0, points / 500) ** 2
+    scale = max(1.0, points / 500)
+    seconds = points * POINT_SECONDS * scale * scale  # (a product overflows to inf; ** would raise)
     return f"would need at least {points * POINT_BYTES / 1e9:.3g} GB / {seconds / 60:.3g} min per solve"
 
 
