@@ -579,19 +579,26 @@ def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Co
     return cfg, study
 
 
-def check_study_cost(cfg: Config, study: Study) -> None:
+def check_study_cost(cfg: Config, study: Study, in_memory: bool = False) -> None:
     """Refuse a study whose batch-engine run would take too long at ``cfg``'s ``batch.step``: the
-    time per jump grows as 1 / step (measured ~210 us per jump at 1 ms), so at most
-    ``MAX_JUMPS * step / 1 ms`` jumps are allowed below the default step (``MAX_STORE_JUMPS`` for
-    factorial and sampled designs, which run chunk by chunk). A design's keys are also checked at
-    the ends of their ranges against ``cfg`` (the checks that involve more than one key)."""
+    time per jump grows as 1 / step, so at most ``MAX_JUMPS * step / 1 ms`` batch jumps (the
+    alpha_opt searches counted) are allowed below the default step (``MAX_STORE_JUMPS`` for
+    factorial and sampled designs written to a store, chunk by chunk; ``in_memory``: a design held
+    in memory, whose limit is a grid's). A design's keys are also checked at the ends of their
+    ranges against ``cfg`` (the checks that involve more than one key)."""
     scale = max(1.0, 1e-3 / cfg.batch.step)
-    allowed = int((MAX_STORE_JUMPS if study.designed else MAX_JUMPS) / scale)
+    stored = study.designed and not in_memory
+    allowed = int((MAX_STORE_JUMPS if stored else MAX_JUMPS) / scale)
     jumps = study.batch_jumps
     if jumps > allowed:
         minutes = jumps * JUMP_SECONDS * scale / 60
-        memory = "" if study.designed else f"{jumps * JUMP_BYTES / 1e9:.3g} GB / "
         what = "batch jumps (alpha_opt included)" if study.alpha_opt is not None else "jumps"
+        if study.designed and in_memory:
+            raise ConfigError(f"study: {jumps} {what} would need about {minutes:.3g} min; in memory at "
+                              f"most {allowed} allowed at batch.step = {cfg.batch.step:g} s; write it to a "
+                              "store chunk by chunk (sweep --store DIR.zarr, or run_to_store): it resumes "
+                              "if killed")
+        memory = "" if study.designed else f"{jumps * JUMP_BYTES / 1e9:.3g} GB / "
         raise ConfigError(f"study: {jumps} {what} at batch.step = {cfg.batch.step:g} s would need "
                           f"about {memory}{minutes:.3g} min; at most {allowed} jumps allowed at this step")
     if study.designed:
@@ -890,7 +897,9 @@ class StudyResult:
                              f"keys (select the others: ds.sel({{key: value}})); this one has {dims}")
         axes = [Axis(d, tuple(float(v) for v in ds[d].values)) for d in dims]
         y, x = (axes[0], axes[1]) if len(axes) == 2 else (None, axes[0])
-        cfg = _config_of(ds.attrs.get("config"))
+        from .study_store import from_dataset
+
+        cfg, _ = from_dataset(ds)
         results = {k: np.asarray(v.values, dtype=float) for k, v in ds.data_vars.items()
                    if v.dims == dims and k not in ("status", "method")}
         method = np.asarray(ds.method.values) if "method" in ds else None
@@ -1014,15 +1023,6 @@ def _checked_method(folder, method, shape: tuple, doc: dict) -> tuple:
             or np.array(reasons, dtype=object).shape != shape):
         bad(f"reasons must be one line of text per cell, in the study's shape {shape}")
     return method, reasons
-
-
-def _config_of(text) -> Config:
-    """The model config of a Dataset's ``config`` attribute (its study section dropped; the
-    defaults without one)."""
-    d = yaml.safe_load(text) if text else {}
-    d = d if isinstance(d, dict) else {}
-    d.pop("study", None)
-    return from_dict(d)
 
 
 def _flatten(obj):

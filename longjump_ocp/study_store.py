@@ -56,8 +56,6 @@ from .results import SUMMARY_UNITS, versions
 from .scheduler import ClusterError, InProcess
 from .studies import (
     ALPHA_OUTPUTS,
-    JUMP_SECONDS,
-    MAX_JUMPS,
     Study,
     best_alpha,
     check_study_cost,
@@ -187,18 +185,7 @@ def run_design(cfg: Config, study: Study, progress=None, backend=None):
     :func:`longjump_ocp.scheduler.open_backend`; default: this process) computes the chunks; the
     Dataset is the same whichever does."""
     _check_designed(study)
-    check_study_cost(cfg, study)
-    # in memory the limit is the run's time, as for a grid: MAX_JUMPS batch jumps at the default
-    # step, fewer below it (the alpha_opt searches count)
-    scale = max(1.0, 1e-3 / cfg.batch.step)
-    allowed = int(MAX_JUMPS / scale)
-    if study.batch_jumps > allowed:
-        what = "batch jumps (alpha_opt included)" if study.alpha_opt is not None else "jumps"
-        minutes = study.batch_jumps * JUMP_SECONDS * scale / 60
-        raise ConfigError(f"study: {study.batch_jumps} {what} would need about {minutes:.3g} min; in "
-                          f"memory at most {allowed} allowed at batch.step = {cfg.batch.step:g} s; write it "
-                          "to a store chunk by chunk (sweep --store DIR.zarr, or run_to_store): it resumes "
-                          "if killed")
+    check_study_cost(cfg, study, in_memory=True)
     backend = InProcess() if backend is None else backend
     spans = chunks(study)
     parts: dict[int, dict] = {}
@@ -276,7 +263,7 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
     done = root["done"]
     flags = np.asarray(done[:], dtype=bool)
     spans = chunks(study)
-    damaged = damaged_chunks(store, root, study, flags)
+    damaged = damaged_chunks(root, study, flags)
     if damaged:
         import warnings
 
@@ -411,12 +398,14 @@ def _check_layout(store: Path, root, study: Study) -> None:
                          "to start again")
 
 
-def damaged_chunks(store: Path, root, study: Study, flags: np.ndarray) -> list[int]:
+def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = None) -> list[int]:
     """The chunks recorded as done (``flags``) whose data are unreadable or not whole: a status or
     method code outside its vocabulary (a missing chunk file reads as the fill value -1), outputs
-    that are not finite exactly where the jump took off (the batch engine gives every output of a
-    take-off and none of a jump without one), alpha_opt and distance_opt not finite together, or
-    the samples of a sampled design not the design's. Read chunk by chunk (memory flat)."""
+    that are not all finite where the jump took off and all NaN where it did not (the batch engine
+    gives every output of a take-off and none of a jump without one), alpha_opt and distance_opt
+    not finite together, or the samples of a sampled design not the design's. Read chunk by chunk
+    (memory flat); ``parts``, if given, collects each chunk's arrays (with ``points``), so that a
+    reader of the whole store reads it once."""
     spans = chunks(study)
     names = variables(study)
     bad = []
@@ -424,24 +413,25 @@ def damaged_chunks(store: Path, root, study: Study, flags: np.ndarray) -> list[i
         start, stop = spans[i]
         try:
             part = {k: np.asarray(root[k][start:stop]) for k in names}
-            pts = (np.column_stack([np.asarray(root[k][start:stop]) for k in study.keys])
-                   if study.sampled else None)
+            if study.sampled:
+                part["points"] = np.column_stack([np.asarray(root[k][start:stop]) for k in study.keys])
         except Exception:  # noqa: BLE001 - a chunk that cannot be read (cut short, garbage) is damaged
             bad.append(int(i))
             continue
         took = np.isin(part["status"], TAKEOFF_CODES)
-        finite = np.all([np.isfinite(part[k]) for k in OUTPUTS], axis=0)
+        finite = np.isfinite(np.column_stack([part[k] for k in OUTPUTS]))
         ok = (set(np.unique(part["status"]).tolist()) <= set(STATUS)
               and set(np.unique(part["method"]).tolist()) <= set(range(len(METHODS)))
-              and np.array_equal(took, finite)
-              and not np.any(np.isfinite(np.column_stack([part[k] for k in OUTPUTS])) & ~took[:, None]))
+              and np.array_equal(finite, np.broadcast_to(took[:, None], finite.shape)))
         if ok and "alpha_opt" in part:
             ok = (set(np.unique(part["alpha_opt_at_edge"]).tolist()) <= {0, 1}
                   and np.array_equal(np.isfinite(part["alpha_opt"]), np.isfinite(part["distance_opt"])))
-        if ok and pts is not None:
-            ok = np.array_equal(pts, design_points(study, start, stop))
+        if ok and study.sampled:
+            ok = np.array_equal(part["points"], design_points(study, start, stop))
         if not ok:
             bad.append(int(i))
+        elif parts is not None:
+            parts.append(part)
     return bad
 
 
@@ -504,14 +494,13 @@ def open_study(store: str | Path):
     if missing:
         raise StoreError(store, f"chunks {_ranges(missing)} of {len(spans)} not computed; run the same "
                          "sweep --store again to compute them")
-    damaged = damaged_chunks(store, root, study, flags)
+    parts: list[dict] = []
+    damaged = damaged_chunks(root, study, flags, parts)
     if damaged:
         raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged (data missing, "
                          "unreadable or not the design's); run the same sweep --store again to compute "
                          "them again")
-    flat = {k: np.asarray(root[k][:]) for k in variables(study)}
-    if study.sampled:
-        flat["points"] = np.column_stack([np.asarray(root[k][:]) for k in study.keys])
+    flat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}  # every chunk, in order
     return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
 
 
