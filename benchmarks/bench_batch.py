@@ -41,6 +41,16 @@ from longjump_ocp.batch import METHODS, BatchEngine, run_checked
 from longjump_ocp.config import PARAM_KEYS
 from longjump_ocp.studies import load_study, run_study
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/batch.py",
+    "longjump_ocp/compile_cache.py",
+    "longjump_ocp/studies.py",
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("reference_impl", ROOT / "tests" / "reference_impl.py")
 reference_impl = importlib.util.module_from_spec(_spec)

@@ -25,6 +25,16 @@ from longjump_ocp.scheduler import IN_FLIGHT, cores, open_backend
 from longjump_ocp.studies import design_points, parse_study
 from longjump_ocp.study_store import chunks, open_study, run_design, run_to_store
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/scheduler.py",
+    "longjump_ocp/study_store.py",
+    "longjump_ocp/studies.py",
+    "longjump_ocp/batch.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 REPEAT = 3
 SCALING_REPEAT = 5  # the scaling runs, alternated between the two clusters
 BASE = load_config(None, ["touchdown.vertical_speed=0"])

@@ -24,6 +24,15 @@ from longjump_ocp.fit.athlete import fit_athlete
 from longjump_ocp.fit.residuals import Channels
 from longjump_ocp.fit.section import parse_fit, parse_optimum
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/fit",
+    "longjump_ocp/ocp",
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 TRUTH = {"muscle.max_stress": 2.6e5, "muscle.area_ratio": 140.0, "muscle.max_strain_rate": 12.0,
          "muscle.tendon_compliance": 1.2}
 RANGES = {"muscle.max_stress": (1e5, 6e5, 3e5), "muscle.area_ratio": (20, 300, 100),

@@ -38,6 +38,15 @@ from longjump_ocp.ocp.problem import Decision, Problem
 from longjump_ocp.ocp.solver import nlp_bounds
 from longjump_ocp.ocp.transcription import Mesh, Transcription
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/fit",
+    "longjump_ocp/ocp",
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 KEYS = ("muscle.max_stress", "muscle.area_ratio")
 RANGES = ((1e5, 6e5), (20.0, 300.0))
 GUESS = (3e5, 100.0)

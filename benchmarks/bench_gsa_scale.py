@@ -26,6 +26,15 @@ import numpy as np
 from longjump_ocp import gsa, load_config
 from longjump_ocp.batch import run_checked
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/gsa.py",
+    "longjump_ocp/batch.py",
+    "longjump_ocp/studies.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 REFERENCE = 16384  #: rows of the one-batch reference
 
 #: The ten keys and their ranges (config units): +-20 % of the muscle and tendon properties about the

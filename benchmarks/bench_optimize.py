@@ -42,6 +42,15 @@ from pathlib import Path
 from longjump_ocp import simulate
 from longjump_ocp.ocp import continuation, load_problem, optimize
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/ocp",
+    "longjump_ocp/sensitivity.py",
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 ROOT = Path(__file__).resolve().parents[1]
 ALPHA = "touchdown.angle_of_attack"
 #: The optimisation configs benchmarked, and the report at the optimum.

@@ -14,6 +14,13 @@ import time
 
 from longjump_ocp import load_config, simulate
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 STEPS = (1e-5, 1e-4, 3.7e-4, 2e-3, 0.02, 0.05)
 VALUES = ("distance", "peak_grf", "peak_mtc_force", "min_knee_angle", "max_tendon_strain", "max_fibre_strain")
 INSTANTS = ("contact_time", "peak_grf_time", "peak_mtc_force_time", "fibre_shortening_until",

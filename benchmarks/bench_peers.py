@@ -49,6 +49,15 @@ from longjump_ocp.batch import run_checked
 from longjump_ocp.config import PARAM_KEYS, Config
 from longjump_ocp.ocp import Decision, Problem, continuation, load_problem, optimize
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/ocp",
+    "longjump_ocp/batch.py",
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ("optimal_technique", "technique_and_knee", "optimal_design", "optimal_excitation",
            "optimal_speed_continuation")

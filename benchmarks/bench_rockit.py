@@ -56,6 +56,14 @@ from longjump_ocp.model import ModelStructure, build_model, takeoff_quantities
 from longjump_ocp.ocp import load_problem, optimize
 from longjump_ocp.ocp.transcription import KNEE_GAP, Mesh, path_sources
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/ocp",
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "optimal_technique.yaml"
 ALPHA = "touchdown.angle_of_attack"

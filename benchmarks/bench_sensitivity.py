@@ -21,6 +21,15 @@ from longjump_ocp.ocp import optimize
 from longjump_ocp.sensitivity import jump_sensitivities, optimum_sensitivities
 from longjump_ocp.sensitivity_report import load_sensitivity
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/sensitivity.py",
+    "longjump_ocp/ocp",
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 ROOT = Path(__file__).resolve().parents[1] / "configs"
 
 

@@ -18,6 +18,13 @@ from pathlib import Path
 
 from longjump_ocp import load_config, simulate
 
+#: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
+MEASURES = (
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
+
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("reference_impl", ROOT / "tests" / "reference_impl.py")
 reference_impl = importlib.util.module_from_spec(_spec)

@@ -33,6 +33,13 @@ from longjump_ocp.ocp.scenarios import (  # noqa: E402
 )
 
 DOCS = ROOT / "docs"
+#: the package code the page's figures measure (its digest is kept in the JSON, checked by the tests)
+MEASURES = (
+    "longjump_ocp/ocp",
+    "longjump_ocp/simulate.py",
+    "longjump_ocp/model",
+    "longjump_ocp/laws.py",
+)
 ALPHA = "touchdown.angle_of_attack"
 
 
@@ -69,7 +76,11 @@ def main() -> None:
             row.append(r.summary["resimulated_distance"] if r.ok else
                        alpha_scan(c, alpha, prob.max_tendon_strain))
         cross.append(row)
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from record import digest
+
     data = {
+        "code": {"measures": list(MEASURES), "sha256": digest(MEASURES)},
         "speeds": speeds,
         "weights": [float(w) for w in design.weights],
         "all_round": {

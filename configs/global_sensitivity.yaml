@@ -1,6 +1,6 @@
 # Global sensitivity of the Fig. 2 jump (alpha0 = 60, phi0 = 170, v0 = 9, v0,y = -0.4): Sobol' indices
-# of the distance and the take-off angle over +-20 % of six muscle and tendon properties and
-# alpha0 in 55-65 deg, beside the gradient ranking at the Fig. 2 point. The spring-mass stiffness
+# of the distance and the take-off angle over +-40 % of six muscle and tendon properties and
+# alpha0 in 50-75 deg, beside the gradient ranking at the Fig. 2 point. The spring-mass stiffness
 # does not enter the two-segment model: its indices are zero, a check of the estimator.
 gsa:
   method: sobol

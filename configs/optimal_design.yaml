@@ -15,6 +15,7 @@ optimize:
   sweep_guess: 7        # start from the best of a 7 x 7 x 7 batch-engine grid within the strain limit
   # IPOPT's exact Hessian of the Lagrangian is indefinite along the flat alpha0-R_A ridge of this
   # problem: its inertia correction climbs to 1e17 and the steps collapse (rounds end in
-  # Error_In_Step_Computation or Restoration_Failed, 454 iterations in all). The quasi-Newton
-  # (L-BFGS) Hessian is positive definite by construction and reaches the same optimum in < 100.
+  # Error_In_Step_Computation or Restoration_Failed). The quasi-Newton (L-BFGS) Hessian is positive
+  # definite by construction and reaches the same optimum in a fraction of the iterations
+  # (benchmarks/bench_optimize.py counts them).
   hessian: limited-memory

@@ -185,12 +185,12 @@ def test_event_location_terminates_below_the_float_spacing_of_t():
         a, b = pts[n], pts[n + 1]
         g = run.event_values([a, b])[0]
         end = run.locate(a, g[0], 0, b, g[1], b.t - a.t)
-        print(calls[0], end.t - t_e, run.event_values([end])[0, 0])
+        print(calls[0], sim._LOCATE_MAX_ITER, end.t - t_e, run.event_values([end])[0, 0])
     """)
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
-    calls, dt, g = (float(v) for v in out.stdout.split())
-    assert calls < 200
+    calls, cap, dt, g = (float(v) for v in out.stdout.split())
+    assert calls < cap  # it stopped because the bracket could shrink no further, not at the cap
     assert abs(dt) < 1e-9 and abs(g) < 1e-12  # located as well as floating point allows
 
 

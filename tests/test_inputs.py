@@ -5,7 +5,6 @@ dataclasses and control profiles. Each case is refused at once with a one-line C
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +12,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from longjump_ocp import studies
 from longjump_ocp.config import (
     KEY_BOUNDS,
     PARAM_KEYS,
@@ -88,12 +88,14 @@ def test_absurd_model_values_are_refused(key, value):
 
 # --------------------------------------------------------------------------- sizes
 
-def test_a_study_axis_of_ten_million_values_is_refused_at_once():
-    t0 = time.perf_counter()
+def test_a_study_axis_of_ten_million_values_is_refused_at_once(monkeypatch):
+    def no_values(*args, **kwargs):
+        raise AssertionError("the axis values were allocated before the size was checked")
+
+    monkeypatch.setattr(studies.np, "linspace", no_values)
     with pytest.raises(ConfigError) as info:
         parse_study({"x": {"key": ALPHA, "start": 50, "stop": 60, "num": 10**7}})
     _one_line(info, "study.x.num", "GB", "min", "at most")
-    assert time.perf_counter() - t0 < 5  # not after allocating the values
 
 
 def test_two_axes_whose_product_is_too_large_are_refused():
