@@ -5,6 +5,9 @@ known in closed form."""
 from __future__ import annotations
 
 import math
+import os
+import threading
+import warnings
 
 import numpy as np
 import pytest
@@ -259,3 +262,90 @@ def test_any_increasing_times_and_finite_values_round_trip_exactly(tmp_path_fact
     for k, v in channels.items():
         assert np.array_equal(r.channels[k], v)
     assert r.comments == comments
+
+
+# --------------------------------------------------------------------------- what is not a data file
+
+def _within(seconds, call):
+    """``call()`` run in a thread: its outcome (value or exception) if it ends within ``seconds``;
+    the test fails if it does not (a read that hangs)."""
+    box = {}
+
+    def run():
+        try:
+            box["value"] = call()
+        except BaseException as exc:  # noqa: BLE001 - handed back to the test
+            box["error"] = exc
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    thread.join(seconds)
+    assert not thread.is_alive(), f"still reading after {seconds} s"
+    return box
+
+
+def test_a_symlink_to_dev_zero_is_refused_before_reading(tmp_path):
+    link = tmp_path / "zero.csv"
+    link.symlink_to("/dev/zero")
+    box = _within(10, lambda: one_line(link, "a character device, not a regular file"))
+    assert "error" not in box, box
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no named pipes here")
+def test_a_named_pipe_is_refused_without_waiting_for_a_writer(tmp_path):
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    box = _within(10, lambda: one_line(fifo, "a named pipe (FIFO), not a regular file"))
+    assert "error" not in box, box
+
+
+@pytest.mark.parametrize("raw, match", [
+    (b"t,Fx,Fy\n0.0,1.0\r2.0,3.0\n", "line 2, character 8: the control character U+000D"),
+    (b"t,Fx,Fy\n0.0,\x001.0,2.0\n", "line 2, character 5: the control character U+0000"),
+    (b"# fine\nt,Fx\x07,Fy\n", "line 2, character 5: the control character U+0007"),
+    (b'# ok\nt,Fx,Fy\n0.0,"1.0"x,2.0\n', "line 3: not a comma-separated row"),
+    (b"# a\rb\nt,Fx,Fy\n", "line 1: a carriage return"),
+    (b"t,Fx,Fy\n" + b"7" * 300_000 + b"\n", "line 2: 300000 characters; a header or sample row is at most"),
+    (b"t,Fx,Fy,\n" + b"1," * 50_000 + b"\n", "line 1, column 4 '': not a known column"),
+])
+def test_binary_or_malformed_rows_are_one_line_naming_the_line(tmp_path, raw, match):
+    path = tmp_path / "odd.csv"
+    path.write_bytes(raw)
+    one_line(path, match)
+
+
+@pytest.mark.parametrize("field", ["1_0", "١", "１", "0x10", "1.0.0", "1e", "e5", "--1", "1,0", "\u20071"])
+def test_numbers_are_decimal_only(good, tmp_path, field):
+    """float() takes ``1_0`` (as 10), Arabic and full-width digits and Unicode spaces; a data file's
+    numbers are plain decimal numbers."""
+    path = _edit(good, tmp_path, lambda ln: [*ln[:6], f'0.004,"{field}",1.0', *ln[7:]])
+    one_line(path, f"line 7, column Fx: {field.strip()!r} is not a number; expected Fx in N, a decimal "
+                   f"number such as 0.001, -812.5 or 1.2e3")
+
+
+@pytest.mark.parametrize("field, value", [("12", 12.0), (" -3.5\t", -3.5), ("+.5", 0.5), ("1E-05", 1e-5),
+                                          ("7.", 7.0), ('"2.5e2"', 250.0)])
+def test_the_decimal_forms_that_are_read(good, tmp_path, field, value):
+    path = _edit(good, tmp_path, lambda ln: [*ln[:6], f"0.004,{field},1.0", *ln[7:]])
+    assert read_measured(path, check=False).channels["Fx"][4] == value
+
+
+def test_forces_beyond_the_float_range_are_one_line_without_warnings(tmp_path):
+    path = tmp_path / "huge.csv"
+    path.write_text("t,Fx,Fy\n" + "".join(f"{k / 1000!r},{(-1) ** k * 1.7e308!r},1.7e308\n"
+                                          for k in range(30)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a numpy overflow warning fails the test
+        one_line(path, "columns Fx, Fy: forces too large to compute with")
+
+
+def test_the_fit_command_refuses_binary_data_with_exit_2(tmp_path, capsys):
+    from longjump_ocp import cli
+
+    (tmp_path / "garbage.csv").write_bytes(b"t,Fx,Fy\n0.0,1\r\x00\x01\x02,2\n" * 3)
+    (tmp_path / "fit.yaml").write_text("fit:\n  data: garbage.csv\n  parameters:\n"
+                                       "    muscle.max_stress: {min: 1.0e5, max: 6.0e5}\n")
+    code = cli.main(["fit", str(tmp_path / "fit.yaml")])
+    err = capsys.readouterr().err.strip()
+    assert code == cli.EXIT_BAD_INPUT and "\n" not in err, err
+    assert "garbage.csv: line 2" in err, err

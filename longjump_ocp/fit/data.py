@@ -30,6 +30,8 @@ import csv
 import difflib
 import math
 import os
+import re
+import stat
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -82,8 +84,9 @@ def second_difference_noise(*signals: np.ndarray) -> float:
     fewer than 5 samples."""
     if min(len(y) for y in signals) < 5:
         return 0.0
-    d2 = np.concatenate([np.diff(np.asarray(y, dtype=float), 2) for y in signals])
-    return float(1.4826 * np.median(np.abs(d2)) / math.sqrt(6.0))
+    with np.errstate(over="ignore", invalid="ignore"):  # values near the float limit: inf, no warning
+        d2 = np.concatenate([np.diff(np.asarray(y, dtype=float), 2) for y in signals])
+        return float(1.4826 * np.median(np.abs(d2)) / math.sqrt(6.0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,8 +153,9 @@ class Measured:
 
     @property
     def resultant(self) -> np.ndarray:
-        """sqrt(Fx^2 + Fy^2) [N] at every sample."""
-        return np.hypot(self.channels["Fx"], self.channels["Fy"])
+        """sqrt(Fx^2 + Fy^2) [N] at every sample (inf beyond the float range)."""
+        with np.errstate(over="ignore"):
+            return np.hypot(self.channels["Fx"], self.channels["Fy"])
 
     def noise_level(self) -> float:
         """An estimate [N] of the noise standard deviation of the force channels: the median
@@ -171,6 +175,10 @@ class Measured:
         :class:`DataError` if the data end before it (the last sample is not below the threshold)."""
         r = self.resultant
         peak = int(np.argmax(r))
+        if not math.isfinite(self.threshold):
+            largest = max(float(np.max(np.abs(self.channels[c]))) for c in ("Fx", "Fy"))
+            raise DataError(f"{_where(self.path)}: columns Fx, Fy: forces too large to compute with (peak "
+                            f"{largest:.3g} N in a component); expected forces in N")
         below = np.flatnonzero(r[peak:] < self.threshold)
         if r[peak] <= 0:
             raise DataError(f"{_where(self.path)}: columns Fx, Fy: the force is zero at every sample; "
@@ -214,22 +222,59 @@ class Measured:
 # --------------------------------------------------------------------------- reading
 
 
-def _read_text(path: Path, where: str) -> str:
+def _kind(mode: int) -> str:
+    """What a file that is not a regular file is, in words."""
+    for test, what in ((stat.S_ISFIFO, "a named pipe (FIFO)"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return what
+    return "not a regular file"
+
+
+def _not_regular(where: str, mode: int) -> DataError:
+    if stat.S_ISDIR(mode):
+        return DataError(f"{where}: a folder; expected a CSV file of take-off samples")
+    return DataError(f"{where}: {_kind(mode)}, not a regular file; expected a CSV file of take-off samples")
+
+
+def _too_big(where: str, size: str) -> DataError:
+    return DataError(f"{where}: {size} bytes; at most {MAX_BYTES} ({MAX_BYTES / 2**20:g} MB) are read "
+                     f"(a take-off at 10 kHz is well under 1 MB)")
+
+
+def read_bytes(path: str | Path) -> bytes:
+    """The bytes of the data file ``path``, read safely: only a regular file is opened (a folder, a
+    named pipe, a device such as /dev/zero, a socket are refused before reading, and the file is
+    opened non-blocking so that a pipe swapped in meanwhile cannot hang the read), and no more than
+    :data:`MAX_BYTES` are read. Every problem is one :class:`DataError` line naming the file."""
+    where = _where(str(path))
     try:
-        if path.is_dir():
-            raise DataError(f"{where}: a folder; expected a CSV file of take-off samples")
-        size = path.stat().st_size
+        info = os.stat(path)  # follows symbolic links: a link is judged by what it points to
+        if not stat.S_ISREG(info.st_mode):
+            raise _not_regular(where, info.st_mode)
+        if info.st_size > MAX_BYTES:
+            raise _too_big(where, str(info.st_size))
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
     except FileNotFoundError:
-        raise DataError(f"{where}: no such file; expected a CSV file of take-off samples") from None
+        raise DataError(f"{where}: no such file (or a symbolic link to nothing); expected a CSV file of "
+                        f"take-off samples") from None
     except OSError as exc:
-        raise DataError(f"{where}: cannot be read ({exc.strerror or exc})") from None
-    if size > MAX_BYTES:
-        raise DataError(f"{where}: {size} bytes; at most {MAX_BYTES} ({MAX_BYTES / 2**20:g} MB) are "
-                        f"read (a take-off at 10 kHz is well under 1 MB)")
+        raise DataError(f"{where}: cannot be read ({exc.strerror or type(exc).__name__})") from None
     try:
-        raw = path.read_bytes()
+        with os.fdopen(fd, "rb") as f:
+            opened = os.fstat(f.fileno()).st_mode
+            if not stat.S_ISREG(opened):  # replaced between the check and the opening
+                raise _not_regular(where, opened)
+            raw = f.read(MAX_BYTES + 1)  # a file that grew since: still bounded
     except OSError as exc:
-        raise DataError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+        raise DataError(f"{where}: cannot be read ({exc.strerror or type(exc).__name__})") from None
+    if len(raw) > MAX_BYTES:
+        raise _too_big(where, f"more than {MAX_BYTES}")
+    return raw
+
+
+def _read_text(path: Path, where: str) -> str:
+    raw = read_bytes(path)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -247,8 +292,9 @@ def _header(fields: list[str], where: str, line: int) -> list[str]:
     seen = set()
     for i, name in enumerate(names, 1):
         if name not in allowed:
+            # (a long name is no misspelling: difflib's cost grows with its length)
             near = [a for a in allowed if a.lower() == name.lower()] or \
-                difflib.get_close_matches(name, allowed, n=1, cutoff=0.5)
+                (difflib.get_close_matches(name, allowed, n=1, cutoff=0.5) if len(name) <= 40 else [])
             hint = f" (did you mean {near[0]!r}?)" if near else ""
             raise DataError(f"{where}: line {line}, column {i} {_clip(repr(name), 40)}: not a known column"
                             f"{hint}; allowed: {', '.join(allowed)} (t [s], Fx, Fy [N], x, y [m])")
@@ -262,12 +308,83 @@ def _header(fields: list[str], where: str, line: int) -> list[str]:
     return names
 
 
+#: A number as a data file writes it: decimal digits with an optional sign, point and exponent
+#: (``-812.5``, ``.5``, ``1.2e3``, ``1E-05``). Python's float() also takes ``1_0``, non-ASCII digits and
+#: surrounding Unicode spaces, which a data file must not have.
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_NOT_FINITE = re.compile(r"[+-]?(?:nan|inf|infinity)", re.IGNORECASE)  # read, then refused as a gap
+NUMBER_FORM = "a decimal number such as 0.001, -812.5 or 1.2e3"
+#: Longest header or sample line [characters] (a row of five numbers is ~100): a longer one is not a
+#: row of this file (binary data, a file without line ends), refused before it is split.
+MAX_LINE = 100_000
+#: Control characters cannot be in a header or a sample row (a tab can: it is space around a field).
+_CONTROL = re.compile(r"[\x00-\x08\x0a-\x1f\x7f]")
+
+
+def _number(text: str) -> float | None:
+    """``text`` (spaces and tabs around it allowed) as a float when it is a number of the strict form
+    :data:`_NUMBER` (or nan/inf, refused later with their own message); None otherwise."""
+    text = text.strip(" \t")
+    if _NUMBER.fullmatch(text) or _NOT_FINITE.fullmatch(text):
+        return float(text)
+    return None
+
+
 def _is_number(text: str) -> bool:
+    return _number(text) is not None
+
+
+def _fields(line: str, where: str, number: int) -> list[str]:
+    """The comma-separated fields of header or sample line ``number`` (1-based); [] for a blank line."""
+    if len(line) > MAX_LINE:
+        raise DataError(f"{where}: line {number}: {len(line)} characters; a header or sample row is at "
+                        f"most {MAX_LINE} (is this a CSV file of take-off samples?)")
+    bad = _CONTROL.search(line)
+    if bad:
+        raise DataError(f"{where}: line {number}, character {bad.start() + 1}: the control character "
+                        f"U+{ord(bad.group()):04X}; expected comma-separated text (is this a CSV file?)")
     try:
-        float(text)
-    except ValueError:
-        return False
-    return True
+        rows = list(csv.reader([line], strict=True))
+    except csv.Error as exc:
+        raise DataError(f"{where}: line {number}: not a comma-separated row ({_clip(str(exc), 80)}); "
+                        f"expected e.g. 0.001,-812.5,1204.1") from None
+    fields = rows[0] if rows else []
+    return [] if len(fields) == 1 and not fields[0].strip() else fields
+
+
+def _preamble(lines: list[str], where: str) -> tuple[list[str], int]:
+    """The ``#`` comments before the header (without the ``#`` and one space) and the header's index."""
+    comments, k = [], 0
+    while k < len(lines) and (lines[k].startswith("#") or not lines[k].strip()):
+        if lines[k].startswith("#"):
+            if "\r" in lines[k]:
+                raise DataError(f"{where}: line {k + 1}: a carriage return (\\r) inside a comment line; "
+                                f"lines end at a line feed (\\n or \\r\\n)")
+            c = lines[k][1:]
+            comments.append(c[1:] if c.startswith(" ") else c)
+        k += 1
+    if k == len(lines):
+        raise DataError(f"{where}: no header row after the comments; expected a line naming the columns, "
+                        f"e.g. t,Fx,Fy")
+    return comments, k
+
+
+def _sample(fields: list[str], names: list[str], where: str, line: int) -> list[float]:
+    """The numbers of one sample row, in the header's order."""
+    if len(fields) != len(names):
+        raise DataError(f"{where}: line {line}: {len(fields)} fields; expected {len(names)} "
+                        f"({','.join(names)})")
+    values = []
+    for name, text_value in zip(names, fields, strict=True):
+        v = _number(text_value)
+        if v is None:
+            raise DataError(f"{where}: line {line}, column {name}: {_clip(repr(text_value.strip()), 40)} "
+                            f"is not a number; expected {name} in {_UNIT[name]}, {NUMBER_FORM}")
+        if not math.isfinite(v):
+            raise DataError(f"{where}: line {line}, column {name}: {text_value.strip()}; every sample "
+                            f"must be a finite number (a gap in the recording: remove the row)")
+        values.append(v)
+    return values
 
 
 def read_measured(path: str | Path, body_weight: float | None = None, *, check: bool = True) -> Measured:
@@ -275,49 +392,31 @@ def read_measured(path: str | Path, body_weight: float | None = None, *, check: 
 
     ``body_weight``: the jumper's weight m g [N]; with it the peak force is checked to be plausible in
     newtons (0.2-50 body weights: forces in kN or mN are refused). ``check=False`` reads any
-    well-formed file without the take-off checks of :meth:`Measured.check`. Every problem is one
-    :class:`DataError` line naming the file, the line or column, and what is expected.
+    well-formed file without the take-off checks of :meth:`Measured.check`. Only a regular file of at
+    most :data:`MAX_BYTES` is read (:func:`read_bytes`); numbers are decimal (:data:`_NUMBER`). Every
+    problem, whatever the file holds, is one :class:`DataError` line naming the file, the line or
+    column, and what is expected.
     """
     where = _where(str(path))
     text = _read_text(Path(path), where)
-    # lines end at "\n" (and "\r\n") only: any other character is the line's text (a comment's)
+    # lines end at "\n" (and "\r\n") only: any other character is the line's text
     lines = [ln[:-1] if ln.endswith("\r") else ln for ln in text.split("\n")]
     if not any(ln.strip() for ln in lines):
         raise DataError(f"{where}: empty; expected a header row (t,Fx,Fy[,x,y]) and one row per sample")
-    comments, k = [], 0
-    while k < len(lines) and (lines[k].startswith("#") or not lines[k].strip()):
-        if lines[k].startswith("#"):
-            c = lines[k][1:]
-            comments.append(c[1:] if c.startswith(" ") else c)
-        k += 1
-    if k == len(lines):
-        raise DataError(f"{where}: no header row after the comments; expected a line naming the columns, "
-                        f"e.g. t,Fx,Fy")
+    comments, k = _preamble(lines, where)
     header_line = k + 1
-    rows = csv.reader(lines[k:])
-    names = _header(next(rows), where, header_line)
+    names = _header(_fields(lines[k], where, header_line), where, header_line)
     columns: list[list[float]] = [[] for _ in names]
     t_col = names.index("t")
     previous = None
-    for offset, fields in enumerate(rows):
-        line = header_line + 1 + offset
-        if not fields or (len(fields) == 1 and not fields[0].strip()):
+    for line in range(header_line + 1, len(lines) + 1):
+        fields = _fields(lines[line - 1], where, line)
+        if not fields:
             continue  # a blank line
-        if len(fields) != len(names):
-            raise DataError(f"{where}: line {line}: {len(fields)} fields; expected {len(names)} "
-                            f"({','.join(names)})")
         if len(columns[0]) >= MAX_SAMPLES:
             raise DataError(f"{where}: more than {MAX_SAMPLES} samples; at most {MAX_SAMPLES} are read")
-        for i, (name, text_value) in enumerate(zip(names, fields, strict=True)):
-            try:
-                v = float(text_value)
-            except ValueError:
-                raise DataError(f"{where}: line {line}, column {name}: {_clip(repr(text_value.strip()), 40)} "
-                                f"is not a number; expected {name} in {_UNIT[name]}") from None
-            if not math.isfinite(v):
-                raise DataError(f"{where}: line {line}, column {name}: {text_value.strip()}; every sample "
-                                f"must be a finite number (a gap in the recording: remove the row)")
-            columns[i].append(v)
+        for column, v in zip(columns, _sample(fields, names, where, line), strict=True):
+            column.append(v)
         t = columns[t_col][-1]
         if previous is None and t < 0:
             raise DataError(f"{where}: line {line}: t = {t!r} s is before touch-down; t is the time from "
