@@ -161,6 +161,7 @@ def test_a_fit_that_cannot_take_off_fails_and_says_so(tmp_path, capsys):
     ({"channels": ["Fz"]}, "not a channel; allowed: Fx, Fy, x, y"),
     ({"channels": ["Fx", "Fx"]}, "listed twice"),
     ({"noise": {"Fx": -1}}, "fit.noise.Fx"),
+    ({"noise": {"Fx": 1e-300}}, "fit.noise.Fx = 1e-300: must be in [1e-06, 1e+09]"),
     ({"noise": {"Fq": 1}}, "unknown entry"),
     ({"fix": ["muscle.mass"]}, "not one of fit.parameters"),
     ({"fix": ["muscle.max_stress"]}, "every parameter is fixed"),
@@ -248,3 +249,29 @@ def test_the_fit_command_refuses_bad_data_in_one_line_before_computing(tmp_path,
     assert code == cli.EXIT_BAD_INPUT and "\n" not in err, err
     assert "kn.csv" in err and "kN" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_noise_too_small_to_weight_is_one_line_without_warnings(tmp_path, capfd):
+    """fit.noise below 1e-6 (its weight overflowed the sums of squares, with numpy's overflow warnings
+    and a failed fit) is refused in one line before anything is computed."""
+    cfg = (SHIPPED / "athlete.yaml").read_text(encoding="utf-8")
+    cfg = cfg.replace("data: athlete.csv", f"data: {SHIPPED / 'athlete.csv'}")
+    (tmp_path / "tiny.yaml").write_text(cfg.replace("  # noise:", "  noise: {Fx: 1.0e-300}\n  #"))
+    code = cli.main(["fit", str(tmp_path / "tiny.yaml"), "--json"])
+    out, err = capfd.readouterr()
+    assert code == cli.EXIT_BAD_INPUT and out == "", (code, out)
+    assert err.count("\n") == 1 and "fit.noise.Fx = 1e-300" in err and "warning" not in err, err
+
+
+def test_the_smallest_allowed_noise_fits_without_numerical_warnings():
+    """At the lower end of fit.noise (1e-6 N, residuals ~50 N: weights ~1e7) the sums of squares, the
+    Jacobian and the covariance stay finite: no numpy warning, a converged fit."""
+    import warnings
+
+    data = synthesize(BASE, noise=0.02, channels=("Fx", "Fy"))
+    spec = spec_of(("muscle.max_stress",), starts=1, noise={"Fx": 1e-6, "Fy": 1e-6})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        f = estimate.fit_channels(BASE, spec, data.t, {c: data.channels[c] for c in ("Fx", "Fy")})
+        u = estimate.uncertainty(f, spec)
+    assert f.ok and np.isfinite(u.std_error).all(), f.reason

@@ -37,6 +37,10 @@ UNITS = {"Fx": "N", "Fy": "N", "x": "m", "y": "m"}
 MAX_PARAMETERS = 10  #: each parameter adds one forward-sensitivity direction to every integration
 MAX_STARTS = 50
 MAX_BOOTSTRAP = 1000
+#: A given noise standard deviation [N or m]: from a micronewton / micrometre (finer than any force
+#: plate or camera resolves; the weights 1 / sigma of far smaller values overflow the sums of squares
+#: and their derivatives) up to 1e9.
+NOISE_BOUNDS = Bounds(1e-6, 1e9)
 
 #: The athlete's optimum when the config has no ``optimize`` section: the technique a jumper can
 #: change at the same run-up (the measured touch-down speed), as in ``configs/technique_and_knee.yaml``.
@@ -67,8 +71,9 @@ SECTION = register_section("fit", "configs/athlete.yaml", entries={
     "parameters": f"the fitted parameters: a mapping of numeric model keys to {{min, max, guess}} in "
                   f"config units (guess defaults to the config's value); 1 to {MAX_PARAMETERS}",
     "channels": f"the data columns that enter the fit, of {', '.join(CHANNELS)} (default: all present)",
-    "noise": "standard deviation of each channel's noise [N or m]: a mapping channel -> value; a channel "
-             "without one has its noise estimated from the residuals",
+    "noise": f"standard deviation of each channel's noise [N or m]: a mapping channel -> value in "
+             f"[{NOISE_BOUNDS.lo:g}, {NOISE_BOUNDS.hi:g}]; a channel without one has its noise estimated "
+             "from the residuals",
     "fix": "parameters of 'parameters' held at their guess (to fit without a combination the data "
            "cannot separate)",
     **ENTRIES,
@@ -165,8 +170,9 @@ def parse_fit(data, cfg: Config, base: Path) -> FitSpec:
     if "noise" in data:
         raw = check_entries("fit.noise", data["noise"], CHANNELS, what="of channels to standard deviations")
         noise = tuple((c, read_entries("fit.noise", raw, {c: Entry(
-            "number", f"noise standard deviation of {c} [{UNITS[c]}]",
-            bounds=Bounds(0.0, 1e9, lo_open=True))})[c]) for c in raw)
+            "number", f"noise standard deviation of {c} [{UNITS[c]}]; below {NOISE_BOUNDS.lo:g} is finer "
+            "than any instrument resolves, and its weight overflows the fit's sums of squares",
+            bounds=NOISE_BOUNDS)})[c]) for c in raw)
     fix = ()
     if "fix" in data and data["fix"] not in (None, []):
         fix = tuple(read_list("fit.fix", data["fix"], len(parameters), "parameter keys"))
