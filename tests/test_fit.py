@@ -275,3 +275,55 @@ def test_the_smallest_allowed_noise_fits_without_numerical_warnings():
         f = estimate.fit_channels(BASE, spec, data.t, {c: data.channels[c] for c in ("Fx", "Fy")})
         u = estimate.uncertainty(f, spec)
     assert f.ok and np.isfinite(u.std_error).all(), f.reason
+
+
+def _athlete_config(tmp_path, extra: str, data: str | None = None) -> Path:
+    """The shipped athlete's config with its data path made absolute and ``extra`` fit entries."""
+    text = (SHIPPED / "athlete.yaml").read_text(encoding="utf-8")
+    text = text.replace("data: athlete.csv", f"data: {data or SHIPPED / 'athlete.csv'}")
+    path = tmp_path / "athlete.yaml"
+    path.write_text(text.replace("  starts: 3", "  starts: 1\n" + extra))
+    return path
+
+
+def test_a_bootstrap_beyond_its_time_budget_is_refused_with_its_estimate(tmp_path, capsys):
+    """fit.bootstrap: 1000 with the optimum: ~1.1 s a replicate on the shipped athlete (a refit from
+    the estimate and one solve of 40 x 3 collocation points), ~19 min; refused in one line that says
+    the estimate and the limit, before the data are read (they do not exist here)."""
+    from dataclasses import replace
+
+    from longjump_ocp.fit.section import BOOTSTRAP_MINUTES, replicate_seconds
+
+    config = _athlete_config(tmp_path, "  bootstrap: 1000\n", data=str(tmp_path / "absent.csv"))
+    assert cli.main(["fit", str(config)]) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "fit.bootstrap = 1000: 1000 replicates" in err, err
+    cfg, spec, problem = load_fit(SHIPPED / "athlete.yaml")
+    each = replicate_seconds(spec, problem)
+    assert f"would need about {1000 * each / 60:.3g} min" in err
+    assert f"at most {int(BOOTSTRAP_MINUTES * 60 / each)} allowed" in err and "absent.csv" not in err
+    with pytest.raises(ConfigError, match="fit.bootstrap = 1000"):
+        fit_athlete(cfg, replace(spec, bootstrap=1000), problem)  # the API checks it too
+    assert replicate_seconds(replace(spec, optimum=False), problem) < each  # no re-optimisation
+    page = " ".join((SHIPPED.parent / "docs" / "fitting.md").read_text(encoding="utf-8").split())
+    assert f"about {each:.2g} s for the shipped athlete" in page
+    assert f"({int(BOOTSTRAP_MINUTES * 60 / each)} for the shipped athlete with its optimum)" in page
+    assert f"more than {BOOTSTRAP_MINUTES:g} minutes" in page
+
+
+def test_the_bootstrap_shows_its_progress_on_a_terminal(tmp_path, capsys, monkeypatch):
+    import io
+    import sys
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    config = _athlete_config(tmp_path, "  bootstrap: 2\n  optimum: false\n")
+    shown = Terminal()
+    monkeypatch.setattr(sys, "stderr", shown)
+    assert cli.main(["fit", str(config)]) == cli.EXIT_OK
+    # the bar appears when the bootstrap starts (0 of 2, with the estimate), then counts
+    text = shown.getvalue()
+    assert "0/2" in text and "bootstrap replicates (about 0.54 s each)" in text and "2/2" in text, text
+    assert "bootstrap (2 of 2 replicates)" in capsys.readouterr().out

@@ -18,7 +18,7 @@ from ..ocp import Problem, optimize
 from .advice import bootstrap, optimum_with_errors, problem_from
 from .data import Measured, read_measured
 from .estimate import Fit, FitFailed, Uncertainty, fit_channels, silent, symbol, uncertainty
-from .section import CHANNELS, FitSpec, load_fit
+from .section import CHANNELS, FitSpec, check_bootstrap_cost, load_fit, replicate_seconds
 
 
 @dataclass
@@ -174,6 +174,7 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
     """Fit, then (``spec.optimum``) the athlete's optimum with error bars, then (``spec.bootstrap``)
     the bootstrap check. ``measured`` defaults to reading ``spec.data_path``."""
     tell = progress or silent
+    check_bootstrap_cost(spec, problem)  # before anything is read or computed
     if measured is None:
         measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
     names = channels_of(measured, spec)
@@ -214,6 +215,8 @@ def _bootstrap(result: FitResult, tell) -> dict:
             return None
         return [res.decision[d] for d in decisions], float(res.distance)
 
+    each = replicate_seconds(replace(spec, optimum=bool(opt)), result.problem)
+    tell(0, spec.bootstrap, f"bootstrap replicates (about {each:.2g} s each)")
     out = bootstrap(fit_again, optimum_at, result.fitted(), fit.sigma, spec.bootstrap, spec.seed + 1,
                     fit.keys, decisions, progress=tell)
     if not opt:

@@ -31,12 +31,21 @@ from ..config import (
 )
 from ..ocp.problem import SECTION as OPTIMIZE_SECTION
 from ..ocp.problem import Problem, parse_problem, read_range
+from ..ocp.settings import POINT_SECONDS
 
 CHANNELS = ("Fx", "Fy", "x", "y")  #: the data channels a fit can use
 UNITS = {"Fx": "N", "Fy": "N", "x": "m", "y": "m"}
 MAX_PARAMETERS = 10  #: each parameter adds one forward-sensitivity direction to every integration
 MAX_STARTS = 50
 MAX_BOOTSTRAP = 1000
+#: One bootstrap replicate's cost [s], for the estimate that refuses a bootstrap beyond
+#: BOOTSTRAP_MINUTES: the refit is one least-squares start from the estimate, START_SECONDS +
+#: PARAMETER_SECONDS per fitted parameter (benchmarks/measured/bench_fit.txt, 2 cores: one start took
+#: 0.53, 0.68 and 0.87 s with 2, 3 and 4 parameters at 1 kHz; the sample count hardly matters), and with
+#: fit.optimum one warm-started solve of the optimum, POINT_SECONDS per collocation point (the
+#: optimiser's own estimate).
+START_SECONDS, PARAMETER_SECONDS = 0.2, 0.17
+BOOTSTRAP_MINUTES = 10.0
 #: A given noise standard deviation [N or m]: from a micronewton / micrometre (finer than any force
 #: plate or camera resolves; the weights 1 / sigma of far smaller values overflow the sums of squares
 #: and their derivatives) up to 1e9.
@@ -56,7 +65,9 @@ ENTRIES = {
                     "in the parameter box (the best minimum is kept; distinct minima are reported)",
                     lo=1, hi=MAX_STARTS, why="each start is a whole fit"),
     "bootstrap": Entry("int", "parametric bootstrap: refits (and re-optimisations) on the fitted "
-                       "channels plus resampled noise, to check the propagated error bars; 0 = none",
+                       "channels plus resampled noise, to check the propagated error bars; 0 = none; "
+                       f"refused when the replicates would take more than {BOOTSTRAP_MINUTES:g} min "
+                       "(estimated)",
                        lo=0, hi=MAX_BOOTSTRAP, why="each replicate is a fit and an optimisation"),
     "max_relative_error": Entry("number", "a parameter counts as identifiable when its standard error "
                                 "is at most this fraction of its estimate [-]",
@@ -198,10 +209,30 @@ def parse_optimum(raw: dict, cfg: Config, spec: FitSpec) -> Problem:
     return problem
 
 
+def replicate_seconds(spec: FitSpec, problem: Problem) -> float:
+    """The estimated time [s] of one bootstrap replicate: a refit and (``spec.optimum``) a re-optimisation."""
+    refit = START_SECONDS + PARAMETER_SECONDS * len(spec.free)
+    points = problem.settings.intervals * problem.settings.degree
+    return refit + (points * POINT_SECONDS if spec.optimum else 0.0)
+
+
+def check_bootstrap_cost(spec: FitSpec, problem: Problem) -> None:
+    """Refuse a ``fit.bootstrap`` whose replicates would take more than :data:`BOOTSTRAP_MINUTES`."""
+    each = replicate_seconds(spec, problem)
+    allowed = int(BOOTSTRAP_MINUTES * 60 / each)
+    if spec.bootstrap > allowed:
+        what = "a refit and a re-optimisation" if spec.optimum else "a refit"
+        raise ConfigError(f"fit.bootstrap = {spec.bootstrap}: {spec.bootstrap} replicates (each {what}, "
+                          f"~{each:.2g} s) would need about {spec.bootstrap * each / 60:.3g} min; at most "
+                          f"{allowed} allowed at these settings ({BOOTSTRAP_MINUTES:g} min)")
+
+
 def load_fit(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, FitSpec, Problem]:
     """Read a fit config: the model config (with ``--set``), its ``fit`` section and the problem of the
     athlete's optimum."""
     path = shipped.resolve(path)  # a shipped config by name: its data lie beside it
     cfg, section = load_with_section(path, SECTION, overrides)
     spec = parse_fit(section, cfg, Path(path).resolve().parent)
-    return cfg, spec, parse_optimum(read_config_file(path), cfg, spec)
+    problem = parse_optimum(read_config_file(path), cfg, spec)
+    check_bootstrap_cost(spec, problem)
+    return cfg, spec, problem
