@@ -55,7 +55,7 @@ import warnings
 
 import longjump_ocp as lj
 from longjump_ocp import ConfigError, folders, load_config, plots, shipped, simulate
-from longjump_ocp.config import SECTIONS, key_reference, task_sections
+from longjump_ocp.config import SECTIONS, key_reference, read_config_file, task_sections
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.paper.cases import READING_TITLES, READINGS
@@ -155,11 +155,14 @@ def _parser() -> argparse.ArgumentParser:
     _command(sub, "fig7", "the paper's Fig. 7: alpha_opt against v0 for three models",
              "YAML config with 'optimize' (continuation over speed) and 'fig7'",
              "write fig7.json, fig7.png and config.yaml")
-    _command(sub, "fit", "fit muscle and tendon properties to a measured take-off (force plate, motion "
-             "capture), with uncertainties, then the fitted athlete's optimal technique",
-             "YAML config with a 'fit' section (the data file, the parameters with bounds; "
-             "see configs/athlete.yaml)",
-             "write fit.json, channels.npz, the data, config.yaml, report.md and figures")
+    fit = _command(sub, "fit", "fit muscle and tendon properties to a measured take-off (force plate, "
+                   "motion capture), with uncertainties, then the fitted athlete's optimal technique",
+                   "YAML config with a 'fit' section (the data file, the parameters with bounds; "
+                   "see configs/athlete.yaml)",
+                   "write fit.json, channels.npz, the data, config.yaml, report.md and figures")
+    fit.add_argument("--data", metavar="FILE.csv",
+                     help="the take-off data to fit instead of the config's fit.data (relative to the "
+                     "current folder; --set fit.data=FILE.csv is the same)")
     rep = _command(sub, "replicate", "report every result of the paper beside the project's value",
                    "base config (default: the paper's Fig. 2 defaults; a replication folder's config.yaml "
                    "re-runs it)", "folder for replication.md and figures", replicate=True)
@@ -291,14 +294,49 @@ def _configs(args) -> int:
         source = shipped.path(name)
     except ValueError as exc:
         raise ConfigError(f"configs --copy {name}: {exc}") from None
+    files, present = _files_beside(name, source, target)
+    _write_new(f"configs --copy {name} {target}", target, source.read_bytes())
+    for src, dst in files:
+        _write_new(f"configs --copy {name} {target}", dst, src.read_bytes())
+    said = "".join([f", and {dst} beside it (the data file it reads)" for _, dst in files]
+                   + [f"; the data file it reads, {dst}, is there already" for dst in present])
+    print(f"wrote {target} (a copy of the shipped config {name}; edit it and run "
+          f"longjump-ocp COMMAND {target}){said}")
+    return EXIT_OK
+
+
+def _files_beside(name: str, source, target: str) -> tuple[list, list]:
+    """The files the shipped config ``name`` refers to (its fit data): (shipped file, copy beside
+    ``target``) pairs to write, which keep its relative references valid, and the copies that are
+    there already with the same bytes. An existing different file, or ``target`` itself, is refused
+    before anything is written."""
+    from pathlib import Path
+
+    from .fit.section import referenced_files
+
+    where = f"configs --copy {name} {target}"
+    if os.path.lexists(target):
+        raise ConfigError(f"{where}: {target} exists; not overwritten")
+    pairs, present = [], []
+    for ref in referenced_files(read_config_file(source)):
+        src, dst = source.parent / ref, Path(target).parent / ref
+        if not os.path.lexists(dst):
+            pairs.append((src, dst))
+        elif dst.is_file() and dst.read_bytes() == src.read_bytes():
+            present.append(dst)
+        else:
+            raise ConfigError(f"{where}: {dst} exists and differs from the shipped {ref} (the data the "
+                              "config reads); not overwritten")
+    return pairs, present
+
+
+def _write_new(where: str, target, data: bytes) -> None:
+    """Write ``data`` to a new file ``target``; an existing one is refused, never overwritten."""
     try:
         with open(target, "xb") as f:  # "x": an existing file is refused, never overwritten
-            f.write(source.read_bytes())
+            f.write(data)
     except FileExistsError:
-        raise ConfigError(f"configs --copy {name} {target}: {target} exists; not overwritten") from None
-    print(f"wrote {target} (a copy of the shipped config {name}; edit it and run "
-          f"longjump-ocp COMMAND {target})")
-    return EXIT_OK
+        raise ConfigError(f"{where}: {target} exists; not overwritten") from None
 
 
 def _simulate(args) -> int:
@@ -702,7 +740,7 @@ def _fit(args) -> int:
     from .fit import load_fit, read_measured
     from .fit.athlete import fit_athlete
 
-    cfg, spec, problem = load_fit(args.config, args.overrides)
+    cfg, spec, problem = load_fit(args.config, args.overrides, data=args.data)
     # the data are read and checked before anything is computed, like the --out folder
     measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
     _check_out(args)

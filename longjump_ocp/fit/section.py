@@ -78,7 +78,8 @@ ENTRIES = {
 
 SECTION = register_section("fit", "configs/athlete.yaml", entries={
     "data": "the measured take-off: a CSV file (columns t [s], Fx, Fy [N], optional x, y [m]), "
-            "relative to the config file",
+            "relative to the config file (fit --data FILE or --set fit.data=FILE: relative to the current "
+            "folder)",
     "parameters": f"the fitted parameters: a mapping of numeric model keys to {{min, max, guess}} in "
                   f"config units (guess defaults to the config's value); 1 to {MAX_PARAMETERS}",
     "channels": f"the data columns that enter the fit, of {', '.join(CHANNELS)} (default: all present)",
@@ -227,12 +228,50 @@ def check_bootstrap_cost(spec: FitSpec, problem: Problem) -> None:
                           f"{allowed} allowed at these settings ({BOOTSTRAP_MINUTES:g} min)")
 
 
-def load_fit(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, FitSpec, Problem]:
+def data_override(overrides: list[str] | None,
+                  data: str | Path | None = None) -> tuple[list[str], str | None]:
+    """The ``--set`` items without ``fit.data=FILE``, and the data file given on the command line
+    (``--data FILE`` or ``--set fit.data=FILE``, the path as typed; None when neither). Every other
+    ``fit.`` entry is set in the config file."""
+    rest, given = [], None
+    for item in overrides or []:
+        key, _, value = item.partition("=")
+        key = key.strip()
+        if key == "fit.data":
+            given = value.strip()
+        elif key.startswith("fit."):
+            raise ConfigError(f"--set {short(item)}: {label(key)} is an entry of the config file's fit "
+                              "section; on the command line only fit.data (the data file: --set "
+                              "fit.data=FILE or --data FILE) is set")
+        else:
+            rest.append(item)
+    if data is not None and given is not None and str(data) != given:
+        raise ConfigError(f"--data {short(str(data))} and --set fit.data={short(given)}: two data files; "
+                          "give one")
+    return rest, (str(data) if data is not None else given)
+
+
+def load_fit(path: str | Path, overrides: list[str] | None = None,
+             data: str | Path | None = None) -> tuple[Config, FitSpec, Problem]:
     """Read a fit config: the model config (with ``--set``), its ``fit`` section and the problem of the
-    athlete's optimum."""
+    athlete's optimum. ``data`` (``--data FILE``; also ``--set fit.data=FILE`` in ``overrides``)
+    replaces the section's data file: a relative path given so is relative to the current folder,
+    one in the config file to the config file's folder."""
+    overrides, data = data_override(overrides, data)
     path = shipped.resolve(path)  # a shipped config by name: its data lie beside it
     cfg, section = load_with_section(path, SECTION, overrides)
-    spec = parse_fit(section, cfg, Path(path).resolve().parent)
+    base = Path(path).resolve().parent
+    if data is not None and isinstance(section, dict):
+        section, base = {**section, "data": data}, Path.cwd()
+    spec = parse_fit(section, cfg, base)
     problem = parse_optimum(read_config_file(path), cfg, spec)
     check_bootstrap_cost(spec, problem)
     return cfg, spec, problem
+
+
+def referenced_files(raw: dict) -> list[str]:
+    """The files a config (its YAML as read) refers to by a path relative to itself: the ``fit``
+    section's data file. What ``configs --copy`` copies beside the config."""
+    fit = raw.get(SECTION) if isinstance(raw, dict) else None
+    data = fit.get("data") if isinstance(fit, dict) else None
+    return [data] if isinstance(data, str) and data.strip() and not Path(data).is_absolute() else []
