@@ -31,12 +31,25 @@ from ..config import (
 )
 from ..ocp.problem import SECTION as OPTIMIZE_SECTION
 from ..ocp.problem import Problem, parse_problem, read_range
+from ..ocp.settings import POINT_SECONDS
 
 CHANNELS = ("Fx", "Fy", "x", "y")  #: the data channels a fit can use
 UNITS = {"Fx": "N", "Fy": "N", "x": "m", "y": "m"}
 MAX_PARAMETERS = 10  #: each parameter adds one forward-sensitivity direction to every integration
 MAX_STARTS = 50
 MAX_BOOTSTRAP = 1000
+#: One bootstrap replicate's cost [s], for the estimate that refuses a bootstrap beyond
+#: BOOTSTRAP_MINUTES: the refit is one least-squares start from the estimate, START_SECONDS +
+#: PARAMETER_SECONDS per fitted parameter (benchmarks/measured/bench_fit.txt, 2 cores: one start took
+#: 0.53, 0.68 and 0.87 s with 2, 3 and 4 parameters at 1 kHz; the sample count hardly matters), and with
+#: fit.optimum one warm-started solve of the optimum, POINT_SECONDS per collocation point (the
+#: optimiser's own estimate).
+START_SECONDS, PARAMETER_SECONDS = 0.2, 0.17
+BOOTSTRAP_MINUTES = 10.0
+#: A given noise standard deviation [N or m]: from a micronewton / micrometre (finer than any force
+#: plate or camera resolves; the weights 1 / sigma of far smaller values overflow the sums of squares
+#: and their derivatives) up to 1e9.
+NOISE_BOUNDS = Bounds(1e-6, 1e9)
 
 #: The athlete's optimum when the config has no ``optimize`` section: the technique a jumper can
 #: change at the same run-up (the measured touch-down speed), as in ``configs/technique_and_knee.yaml``.
@@ -52,7 +65,9 @@ ENTRIES = {
                     "in the parameter box (the best minimum is kept; distinct minima are reported)",
                     lo=1, hi=MAX_STARTS, why="each start is a whole fit"),
     "bootstrap": Entry("int", "parametric bootstrap: refits (and re-optimisations) on the fitted "
-                       "channels plus resampled noise, to check the propagated error bars; 0 = none",
+                       "channels plus resampled noise, to check the propagated error bars; 0 = none; "
+                       f"refused when the replicates would take more than {BOOTSTRAP_MINUTES:g} min "
+                       "(estimated)",
                        lo=0, hi=MAX_BOOTSTRAP, why="each replicate is a fit and an optimisation"),
     "max_relative_error": Entry("number", "a parameter counts as identifiable when its standard error "
                                 "is at most this fraction of its estimate [-]",
@@ -63,12 +78,14 @@ ENTRIES = {
 
 SECTION = register_section("fit", "configs/athlete.yaml", entries={
     "data": "the measured take-off: a CSV file (columns t [s], Fx, Fy [N], optional x, y [m]), "
-            "relative to the config file",
+            "relative to the config file (fit --data FILE or --set fit.data=FILE: relative to the current "
+            "folder)",
     "parameters": f"the fitted parameters: a mapping of numeric model keys to {{min, max, guess}} in "
                   f"config units (guess defaults to the config's value); 1 to {MAX_PARAMETERS}",
     "channels": f"the data columns that enter the fit, of {', '.join(CHANNELS)} (default: all present)",
-    "noise": "standard deviation of each channel's noise [N or m]: a mapping channel -> value; a channel "
-             "without one has its noise estimated from the residuals",
+    "noise": f"standard deviation of each channel's noise [N or m]: a mapping channel -> value in "
+             f"[{NOISE_BOUNDS.lo:g}, {NOISE_BOUNDS.hi:g}]; a channel without one has its noise estimated "
+             "from the residuals",
     "fix": "parameters of 'parameters' held at their guess (to fit without a combination the data "
            "cannot separate)",
     **ENTRIES,
@@ -165,8 +182,9 @@ def parse_fit(data, cfg: Config, base: Path) -> FitSpec:
     if "noise" in data:
         raw = check_entries("fit.noise", data["noise"], CHANNELS, what="of channels to standard deviations")
         noise = tuple((c, read_entries("fit.noise", raw, {c: Entry(
-            "number", f"noise standard deviation of {c} [{UNITS[c]}]",
-            bounds=Bounds(0.0, 1e9, lo_open=True))})[c]) for c in raw)
+            "number", f"noise standard deviation of {c} [{UNITS[c]}]; below {NOISE_BOUNDS.lo:g} is finer "
+            "than any instrument resolves, and its weight overflows the fit's sums of squares",
+            bounds=NOISE_BOUNDS)})[c]) for c in raw)
     fix = ()
     if "fix" in data and data["fix"] not in (None, []):
         fix = tuple(read_list("fit.fix", data["fix"], len(parameters), "parameter keys"))
@@ -192,10 +210,68 @@ def parse_optimum(raw: dict, cfg: Config, spec: FitSpec) -> Problem:
     return problem
 
 
-def load_fit(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, FitSpec, Problem]:
+def replicate_seconds(spec: FitSpec, problem: Problem) -> float:
+    """The estimated time [s] of one bootstrap replicate: a refit and (``spec.optimum``) a re-optimisation."""
+    refit = START_SECONDS + PARAMETER_SECONDS * len(spec.free)
+    points = problem.settings.intervals * problem.settings.degree
+    return refit + (points * POINT_SECONDS if spec.optimum else 0.0)
+
+
+def check_bootstrap_cost(spec: FitSpec, problem: Problem) -> None:
+    """Refuse a ``fit.bootstrap`` whose replicates would take more than :data:`BOOTSTRAP_MINUTES`."""
+    each = replicate_seconds(spec, problem)
+    allowed = int(BOOTSTRAP_MINUTES * 60 / each)
+    if spec.bootstrap > allowed:
+        what = "a refit and a re-optimisation" if spec.optimum else "a refit"
+        raise ConfigError(f"fit.bootstrap = {spec.bootstrap}: {spec.bootstrap} replicates (each {what}, "
+                          f"~{each:.2g} s) would need about {spec.bootstrap * each / 60:.3g} min; at most "
+                          f"{allowed} allowed at these settings ({BOOTSTRAP_MINUTES:g} min)")
+
+
+def data_override(overrides: list[str] | None,
+                  data: str | Path | None = None) -> tuple[list[str], str | None]:
+    """The ``--set`` items without ``fit.data=FILE``, and the data file given on the command line
+    (``--data FILE`` or ``--set fit.data=FILE``, the path as typed; None when neither). Every other
+    ``fit.`` entry is set in the config file."""
+    rest, given = [], None
+    for item in overrides or []:
+        key, _, value = item.partition("=")
+        key = key.strip()
+        if key == "fit.data":
+            given = value.strip()
+        elif key.startswith("fit."):
+            raise ConfigError(f"--set {short(item)}: {label(key)} is an entry of the config file's fit "
+                              "section; on the command line only fit.data (the data file: --set "
+                              "fit.data=FILE or --data FILE) is set")
+        else:
+            rest.append(item)
+    if data is not None and given is not None and str(data) != given:
+        raise ConfigError(f"--data {short(str(data))} and --set fit.data={short(given)}: two data files; "
+                          "give one")
+    return rest, (str(data) if data is not None else given)
+
+
+def load_fit(path: str | Path, overrides: list[str] | None = None,
+             data: str | Path | None = None) -> tuple[Config, FitSpec, Problem]:
     """Read a fit config: the model config (with ``--set``), its ``fit`` section and the problem of the
-    athlete's optimum."""
+    athlete's optimum. ``data`` (``--data FILE``; also ``--set fit.data=FILE`` in ``overrides``)
+    replaces the section's data file: a relative path given so is relative to the current folder,
+    one in the config file to the config file's folder."""
+    overrides, data = data_override(overrides, data)
     path = shipped.resolve(path)  # a shipped config by name: its data lie beside it
     cfg, section = load_with_section(path, SECTION, overrides)
-    spec = parse_fit(section, cfg, Path(path).resolve().parent)
-    return cfg, spec, parse_optimum(read_config_file(path), cfg, spec)
+    base = Path(path).resolve().parent
+    if data is not None and isinstance(section, dict):
+        section, base = {**section, "data": data}, Path.cwd()
+    spec = parse_fit(section, cfg, base)
+    problem = parse_optimum(read_config_file(path), cfg, spec)
+    check_bootstrap_cost(spec, problem)
+    return cfg, spec, problem
+
+
+def referenced_files(raw: dict) -> list[str]:
+    """The files a config (its YAML as read) refers to by a path relative to itself: the ``fit``
+    section's data file. What ``configs --copy`` copies beside the config."""
+    fit = raw.get(SECTION) if isinstance(raw, dict) else None
+    data = fit.get("data") if isinstance(fit, dict) else None
+    return [data] if isinstance(data, str) and data.strip() and not Path(data).is_absolute() else []
