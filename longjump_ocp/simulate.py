@@ -18,6 +18,14 @@ Two settings matter for speed: ``suppress_algebraic`` keeps the algebraic fibre 
 IDAS's error test (near the eccentric force plateau v_CE is extremely sensitive to the tendon force,
 and without it every restart crawls with thousands of failed steps), and the integrators are built
 once per model structure and tolerance and reused (time scaling makes one integrator serve any step).
+
+A jump on which IDAS fails (status ``integrator_failure``) is integrated once more with
+``simulation.atol`` raised :data:`RETRY_ATOL_FACTOR` times: the failures seen in the allowed range are
+an absolute tolerance below the rounding noise of the vertical hip velocity where it passes zero (the
+error test can then never pass). That answer is kept only if a check at :data:`CHECK_ATOL_FACTOR`
+times the retry's atol ends the same way, with the distance and contact time within
+:func:`check_tolerance`; the reason then says so (:data:`RETRIED`). Otherwise the first failure stands,
+its reason extended by what the retry gave.
 """
 
 from __future__ import annotations
@@ -29,7 +37,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .config import PARAM_KEYS, Config, ConfigError, check_controls
+from .config import KEY_BOUNDS, PARAM_KEYS, Config, ConfigError, check_controls
 from .console import solver_output_hidden
 from .model import ModelStructure, Status, build_model, not_long_jump_reason, takeoff_quantities
 from .results import EXTREMA, KNEE_PEAK_LIMIT, SimulationResult, extremum_score, phase_end_indices, summarize
@@ -47,6 +55,14 @@ _LOCATE_MAX_ITER = 300
 # the linear interpolation over 2 us scatters by 3e-8 s near touch-down).
 _ZOOM_LEVELS = 2
 _CROSSING_LEVELS = 2
+#: After an IDAS failure, the jump is integrated again with simulation.atol times this (measured:
+#: the Fig. 2 jump and the corner designs fail at atol <= 1e-12 with rtol <= 1e-11, one design
+#: already at the default 1e-11, and all pass at 1e-10: 1000x leaves a factor 100 of margin).
+RETRY_ATOL_FACTOR = 1000.0
+#: The retry's answer is checked against one more run at this times the retry's atol.
+CHECK_ATOL_FACTOR = 10.0
+#: Words in the reason of an answer that came from the retry.
+RETRIED = "second IDAS attempt"
 
 
 def grid_step(output_step: float) -> tuple[float, int]:
@@ -102,7 +118,8 @@ def _integrators(structure: ModelStructure, rtol: float, atol: float):
 class _Run:
     """The integration of one jump: holds the integrators, parameters and the sampled trajectory."""
 
-    def __init__(self, cfg: Config, controls: dict | None = None):
+    def __init__(self, cfg: Config, controls: dict | None = None, atol: float | None = None):
+        """``atol``: IDAS's absolute tolerance, if not ``cfg``'s (a retry)."""
         self.cfg = cfg
         # piecewise-constant controls: key -> (knots t_0 = 0 < t_1 < ... < t_N, values for each
         # [t_k, t_k+1)); the last value holds after t_N
@@ -112,7 +129,8 @@ class _Run:
         self.model = build_model(self.structure)
         sim = cfg.simulation
         _check_sample_count(sim)
-        self.first_int, self.chunk_int, self.step_int = _integrators(self.structure, sim.rtol, sim.atol)
+        self.atol = sim.atol if atol is None else atol
+        self.first_int, self.chunk_int, self.step_int = _integrators(self.structure, sim.rtol, self.atol)
         self.p = np.asarray(cfg.vector(), dtype=float)
         self.h, self.every = grid_step(sim.output_step)  # detection grid step [s]; output every n-th
         self.floors = np.asarray(self.model.event_floors(sim), dtype=float)[:, None]
@@ -316,9 +334,17 @@ def _col(v) -> np.ndarray:
     return np.asarray(v, dtype=float).ravel()
 
 
+#: What IDAS's return codes mean, for the reason of a failure.
+_IDAS_CODES = {"IDA_ERR_FAIL": "the error test failed repeatedly",
+               "IDA_CONV_FAIL": "the corrector did not converge",
+               "IDA_TOO_MUCH_WORK": "too many steps", "IDA_TOO_CLOSE": "the interval is too short"}
+
+
 def _idas_message(exc: Exception) -> str:
     text = str(exc).strip().splitlines()
-    return text[-1].split(":")[-1].strip() if text else "IDAS failed"
+    message = text[-1].split(":")[-1].strip() if text else "IDAS failed"
+    code = next((c for c in _IDAS_CODES if f'"{c}"' in message), None)
+    return f"{code} ({_IDAS_CODES[code]})" if code else message
 
 
 def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
@@ -359,7 +385,65 @@ def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
         return _assemble(run, [_Point(0.0, x0, z0, q0)], Status.INTEGRATOR_FAILURE, None,
                          f"no consistent {', '.join(run.model.algebraic_names)} at touch-down: the "
                          f"algebraic equations have no solution the rootfinder could find")
-    points = [_Point(0.0, x0, z0, q0)]  # every detection grid point
+    start = _Point(0.0, x0, z0, q0)
+    first = _integrate(run, start)
+    if first.status != Status.INTEGRATOR_FAILURE:
+        return first
+    return _retry(cfg, controls, start, first)
+
+
+def check_tolerance(rtol: float, atol: float) -> float:
+    """Largest relative difference of distance and contact time between a retry and its check at
+    ``atol`` (the looser): 100 max(rtol, atol), the accuracy measured against an independent
+    integrator over the allowed tolerances (docs/numerics.md)."""
+    return 100.0 * max(rtol, atol)
+
+
+def _retry(cfg: Config, controls: dict | None, start: _Point, failed: SimulationResult) -> SimulationResult:
+    """The jump integrated again after IDAS failed (``failed``), with simulation.atol raised
+    :data:`RETRY_ATOL_FACTOR` times, and checked at :data:`CHECK_ATOL_FACTOR` times that; the
+    retry's result if the check agrees, else ``failed`` with its reason extended."""
+    atol = cfg.simulation.atol * RETRY_ATOL_FACTOR
+    check_atol = atol * CHECK_ATOL_FACTOR
+    if check_atol > KEY_BOUNDS["simulation.atol"].hi:
+        return _with_reason(failed, f"{failed.reason}; no retry: simulation.atol = "
+                                    f"{cfg.simulation.atol:g} is already loose")
+    retried = _integrate(_Run(cfg, controls, atol), start)
+    if retried.status == Status.INTEGRATOR_FAILURE:
+        return _with_reason(failed, f"{failed.reason}; again with simulation.atol raised to {atol:g}: "
+                                    f"{retried.reason}")
+    check = _integrate(_Run(cfg, controls, check_atol), start)
+    tol = check_tolerance(cfg.simulation.rtol, check_atol)
+    problem = _disagreement(retried.summary, check.summary, tol)
+    if problem is not None:
+        return _with_reason(failed, f"{failed.reason}; the retry with simulation.atol raised to "
+                                    f"{atol:g} failed its check at {check_atol:g}: {problem}")
+    return _with_reason(retried, f"{retried.reason}; {RETRIED}, simulation.atol raised "
+                                 f"{RETRY_ATOL_FACTOR:g}x to {atol:g} after the first failed "
+                                 f"({failed.reason}), checked at {check_atol:g} (agrees within {tol:.0e})")
+
+
+def _disagreement(a: dict, b: dict, tol: float) -> str | None:
+    """Why summaries ``a`` and ``b`` are not the same answer (status, ending, distance and contact
+    time within relative ``tol``), or None."""
+    if (a["status"], a["ending"]) != (b["status"], b["ending"]):
+        return f"it ended as {a['ending'] or a['status']}, the check as {b['ending'] or b['status']}"
+    for key in ("distance", "contact_time"):
+        u, v = a[key], b[key]
+        if u is not None and v is not None and abs(u - v) > tol * abs(v):
+            return f"{key} differs by {abs(u - v) / abs(v):.1e} (relative; allowed {tol:.0e})"
+    return None
+
+
+def _with_reason(res: SimulationResult, reason: str) -> SimulationResult:
+    return SimulationResult(config=res.config, series=res.series, summary={**res.summary, "reason": reason},
+                            meta=res.meta)
+
+
+def _integrate(run: _Run, start: _Point) -> SimulationResult:
+    """The contact from the consistent touch-down point ``start`` to its end."""
+    cfg = run.cfg
+    points = [start]  # every detection grid point
     g_prev = run.event_values(points)[:, 0]
     names = run.model.event_names
     loaded = False  # the regular take-off event is armed once it has been positive

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,9 @@ import reference_impl  # tests/ is on sys.path (pytest's default rootdir-relativ
 
 from longjump_ocp import SimulationResult, load_config, simulate
 from longjump_ocp.config import PARAM_KEYS
+from longjump_ocp.simulate import RETRIED
+
+SIM = sys.modules["longjump_ocp.simulate"]  # the module (the package exports the function)
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -182,3 +186,36 @@ def test_parameter_vector_feeds_the_model_in_config_units():
     res = simulate(cfg)
     assert res.series["leg_angle"][0] == pytest.approx(65.0)
     assert res.series["knee_angle"][0] == pytest.approx(170.0)
+
+
+# An in-range design on which IDAS fails at its default tolerances: the error test cannot pass where
+# the vertical hip velocity crosses zero (at 5 ms) with an absolute tolerance of 1e-11 m/s.
+HARD = {"muscle.density": 770, "muscle.mass": 7.13, "muscle.fibre_length_ratio": 0.044}
+
+
+def test_a_jump_idas_fails_on_is_retried_and_agrees_with_the_independent_integrator():
+    # was: integrator_failure, where the batch engine and the scipy reference give 8.534 m
+    res = simulate(load_config(None, HARD))
+    ref = reference_impl.reference_jump(HARD)
+    assert res.status == ref["status"] == "takeoff" and res.ending == ref["ending"]
+    assert RETRIED in res.reason and "IDA_ERR_FAIL" in res.reason and "\n" not in res.reason
+    assert ref["distance"] == pytest.approx(8.534, abs=1e-3)
+    assert res.summary["distance"] == pytest.approx(ref["distance"], rel=1e-5)  # the check's bound
+    assert res.summary["distance"] == pytest.approx(ref["distance"], rel=1e-6)  # what it achieves
+    assert abs(res.summary["contact_time"] - ref["contact_time"]) < 1e-6
+    assert res.config == load_config(None, HARD)  # the config asked for: it re-runs to the same answer
+
+
+def test_an_answer_that_fails_its_check_is_not_returned(monkeypatch):
+    monkeypatch.setattr(SIM, "check_tolerance", lambda rtol, atol: 0.0)  # no two runs agree that well
+    res = simulate(load_config(None, HARD))
+    assert res.status == "integrator_failure" and res.summary["distance"] is None
+    assert "failed its check" in res.reason and "distance differs" in res.reason
+    assert RETRIED not in res.reason
+
+
+def test_a_retry_that_fails_again_reports_both_failures(monkeypatch):
+    monkeypatch.setattr(SIM, "RETRY_ATOL_FACTOR", 1.0)  # the retry repeats the failing settings
+    res = simulate(load_config(None, HARD))
+    assert res.status == "integrator_failure" and res.summary["distance"] is None
+    assert res.reason.count("IDA_ERR_FAIL") == 2 and "again with simulation.atol" in res.reason
