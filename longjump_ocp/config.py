@@ -361,8 +361,13 @@ class Simulation(_Section):
     NAME: ClassVar[str] = "simulation"
     t_max: float = _num(0.5, 1e-3, 2, "longest contact simulated before giving up [s]")
     output_step: float = _num(1e-4, 1e-5, 0.05, "spacing of the stored time series [s]")
-    rtol: float = _num(1e-9, 1e-13, 1e-2, "IDAS relative tolerance [-]")
-    atol: float = _num(1e-11, 1e-15, 1e-2, "IDAS absolute tolerance")
+    # The tolerance ranges are where IDAS answers, with a margin (docs/numerics.md): 10x below, 100x above;
+    # measured on the Fig. 2 jump, corner designs and random designs, it fails at some designs with
+    # rtol 1e-12 and atol 1e-13 (rounding) and with rtol or atol 1e-4 (steps too long to converge).
+    rtol: float = _num(1e-9, 1e-11, 1e-6, "IDAS relative tolerance [-]; 10x or more inside where IDAS "
+                       "fails at some designs (rounding below, steps too long above)")
+    atol: float = _num(1e-11, 1e-12, 1e-6, "IDAS absolute tolerance [m, m/s]; 10x or more inside where "
+                       "IDAS fails at some designs (rounding below, steps too long above)")
     event_tol: float = _num(1e-9, 1e-12, 1e-4, "accuracy of the take-off time [s]")
     min_knee_angle: float = _num(30.0, 0, 180, "knee angle below which the leg counts as collapsed [deg]",
                                  hi_open=True, unit="degrees")

@@ -61,6 +61,10 @@ _CROSSING_LEVELS = 2
 RETRY_ATOL_FACTOR = 1000.0
 #: The retry's answer is checked against one more run at this times the retry's atol.
 CHECK_ATOL_FACTOR = 10.0
+#: Least relative difference of distance and contact time the check allows (the distance's shown
+#: digits: 0.1 mm in 8 m). Two runs at atol 1e-9 and 1e-8 differ by up to 1.5e-6 (seen: the
+#: contact time of the design in tests/test_simulate.py::HARD): the accuracy at the retry's atol.
+CHECK_REL = 1e-5
 #: Words in the reason of an answer that came from the retry.
 RETRIED = "second IDAS attempt"
 
@@ -394,18 +398,20 @@ def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
 
 def check_tolerance(rtol: float, atol: float) -> float:
     """Largest relative difference of distance and contact time between a retry and its check at
-    ``atol`` (the looser): 100 max(rtol, atol), the accuracy measured against an independent
-    integrator over the allowed tolerances (docs/numerics.md)."""
-    return 100.0 * max(rtol, atol)
+    ``atol`` (the looser): :data:`CHECK_REL`, or 100 max(rtol, atol) where that is larger (the
+    accuracy measured against an independent integrator over the allowed tolerances,
+    docs/numerics.md)."""
+    return max(CHECK_REL, 100.0 * max(rtol, atol))
 
 
 def _retry(cfg: Config, controls: dict | None, start: _Point, failed: SimulationResult) -> SimulationResult:
     """The jump integrated again after IDAS failed (``failed``), with simulation.atol raised
     :data:`RETRY_ATOL_FACTOR` times, and checked at :data:`CHECK_ATOL_FACTOR` times that; the
     retry's result if the check agrees, else ``failed`` with its reason extended."""
-    atol = cfg.simulation.atol * RETRY_ATOL_FACTOR
+    # the retry and its check stay within the allowed range: at most hi / CHECK_ATOL_FACTOR
+    atol = min(cfg.simulation.atol * RETRY_ATOL_FACTOR, KEY_BOUNDS["simulation.atol"].hi / CHECK_ATOL_FACTOR)
     check_atol = atol * CHECK_ATOL_FACTOR
-    if check_atol > KEY_BOUNDS["simulation.atol"].hi:
+    if atol <= cfg.simulation.atol:
         return _with_reason(failed, f"{failed.reason}; no retry: simulation.atol = "
                                     f"{cfg.simulation.atol:g} is already loose")
     retried = _integrate(_Run(cfg, controls, atol), start)
@@ -418,9 +424,9 @@ def _retry(cfg: Config, controls: dict | None, start: _Point, failed: Simulation
     if problem is not None:
         return _with_reason(failed, f"{failed.reason}; the retry with simulation.atol raised to "
                                     f"{atol:g} failed its check at {check_atol:g}: {problem}")
-    return _with_reason(retried, f"{retried.reason}; {RETRIED}, simulation.atol raised "
-                                 f"{RETRY_ATOL_FACTOR:g}x to {atol:g} after the first failed "
-                                 f"({failed.reason}), checked at {check_atol:g} (agrees within {tol:.0e})")
+    return _with_reason(retried, f"{retried.reason}; {RETRIED}, simulation.atol raised to {atol:g} "
+                                 f"after the first failed ({failed.reason}), checked at {check_atol:g} "
+                                 f"(agrees within {tol:.0e})")
 
 
 def _disagreement(a: dict, b: dict, tol: float) -> str | None:

@@ -93,7 +93,7 @@ def _fallback_configs(monkeypatch) -> list:
     return seen
 
 
-@pytest.mark.parametrize("rtol, atol, event_tol", [(1e-3, 1e-4, 1e-5), (1e-11, 1e-13, 1e-11)])
+@pytest.mark.parametrize("rtol, atol, event_tol", [(1e-6, 1e-6, 1e-5), (1e-11, 1e-12, 1e-11)])
 def test_the_idas_fallback_runs_at_default_accuracy_or_tighter_on_exact_laws(monkeypatch, rtol, atol,
                                                                           event_tol):
     # was: the fallback took cfg's loose quick-look tolerances and its smoothed laws
@@ -110,7 +110,7 @@ def test_the_idas_fallback_runs_at_default_accuracy_or_tighter_on_exact_laws(mon
 
 
 def test_a_fallback_with_a_loose_rtol_gives_the_default_idas_number():
-    cfg = DEFAULT.replace(**{"body.mass": 0.01, "simulation.rtol": 1e-2, "simulation.atol": 1e-2})
+    cfg = DEFAULT.replace(**{"body.mass": 0.01, "simulation.rtol": 1e-6, "simulation.atol": 1e-6})
     out = run_checked(cfg, np.asarray(cfg.vector(), dtype=float)[:, None])
     assert METHODS[int(out["method"][0])] == "idas"
     ref = simulate(EXACT.replace(**{"body.mass": 0.01})).summary

@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import reference_impl  # tests/ is on sys.path (pytest's default rootdir-relative import)
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from longjump_ocp import SimulationResult, load_config, simulate
-from longjump_ocp.config import PARAM_KEYS
-from longjump_ocp.simulate import RETRIED
+from longjump_ocp.config import PARAM_KEYS, ConfigError, bounds
+from longjump_ocp.simulate import CHECK_REL, RETRIED
 
 SIM = sys.modules["longjump_ocp.simulate"]  # the module (the package exports the function)
 
@@ -215,7 +217,54 @@ def test_an_answer_that_fails_its_check_is_not_returned(monkeypatch):
 
 
 def test_a_retry_that_fails_again_reports_both_failures(monkeypatch):
-    monkeypatch.setattr(SIM, "RETRY_ATOL_FACTOR", 1.0)  # the retry repeats the failing settings
+    monkeypatch.setattr(SIM, "RETRY_ATOL_FACTOR", 1 + 1e-9)  # the retry (almost) repeats the failing settings
     res = simulate(load_config(None, HARD))
     assert res.status == "integrator_failure" and res.summary["distance"] is None
     assert res.reason.count("IDA_ERR_FAIL") == 2 and "again with simulation.atol" in res.reason
+
+
+# --- the tolerance ranges: every allowed simulation.rtol, simulation.atol answers on the Fig. 2 jump
+RTOL, ATOL = bounds("simulation.rtol").closed(), bounds("simulation.atol").closed()
+
+
+@pytest.fixture(scope="module")
+def fig2_reference():
+    return reference_impl.reference_jump()  # the exact laws, scipy's LSODA at rtol 1e-10
+
+
+def _assert_fig2_answers(rtol: float, atol: float, ref: dict) -> None:
+    """A take-off on the exact-law Fig. 2 jump, its distance within the accuracy the tolerances
+    give: 1000 max(rtol, atol) relative (1e-8 at the tightest, the reference's own accuracy), or the
+    check's CHECK_REL where the answer came from the retry."""
+    res = simulate(load_config(CONFIGS / "fig2.yaml", {"smoothing.exact": True, "simulation.rtol": rtol,
+                                                       "simulation.atol": atol}))
+    assert res.status == "takeoff" and res.ending == ref["ending"], (rtol, atol, res.reason)
+    tol = CHECK_REL if RETRIED in res.reason else 1e-8 + 1e3 * max(rtol, atol)
+    assert res.summary["distance"] == pytest.approx(ref["distance"], rel=tol), (rtol, atol, res.reason)
+    assert res.summary["contact_time"] == pytest.approx(ref["contact_time"], rel=tol), (rtol, atol)
+
+
+@pytest.mark.parametrize("rtol", [RTOL[0], 1e-9, RTOL[1]])
+@pytest.mark.parametrize("atol", [ATOL[0], 1e-11, 1e-9, ATOL[1]])
+def test_fig2_takes_off_at_the_corners_of_the_tolerance_ranges(rtol, atol, fig2_reference):
+    # was: integrator_failure at rtol <= 1e-11 with atol <= 1e-12 (and atol 1e-13 .. 1e-15 were allowed)
+    _assert_fig2_answers(rtol, atol, fig2_reference)
+
+
+def _log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda u: min(max(10.0**u, lo), hi))
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(rtol=_log_uniform(*RTOL), atol=_log_uniform(*ATOL))
+def test_fig2_takes_off_across_the_tolerance_ranges(rtol, atol, fig2_reference):
+    _assert_fig2_answers(rtol, atol, fig2_reference)
+
+
+@pytest.mark.parametrize("key, value", [("simulation.rtol", 1e-12), ("simulation.rtol", 1e-4),
+                                        ("simulation.atol", 1e-13), ("simulation.atol", 1e-4)])
+def test_tolerances_where_idas_fails_at_some_designs_are_refused(key, value):
+    # was: allowed, and integrator_failure (rtol 1e-12 with atol 1e-12 on an activation design,
+    # atol 1e-13 on the Fig. 2 jump with rtol 1e-11, rtol or atol 1e-4 on random designs)
+    with pytest.raises(ConfigError, match=rf"^{key} = .*must be in .*fails at some designs"):
+        load_config(None, {key: value})
