@@ -362,8 +362,9 @@ class Simulation(_Section):
     t_max: float = _num(0.5, 1e-3, 2, "longest contact simulated before giving up [s]")
     output_step: float = _num(1e-4, 1e-5, 0.05, "spacing of the stored time series [s]")
     # The tolerance ranges are where IDAS answers, with a margin (docs/numerics.md): 10x below, 100x above;
-    # measured on the Fig. 2 jump, corner designs and random designs, it fails at some designs with
-    # rtol 1e-12 and atol 1e-13 (rounding) and with rtol or atol 1e-4 (steps too long to converge).
+    # measured on the Fig. 2 jump, corner designs and random designs, it fails (retry included) at
+    # some designs with rtol 1e-12 or atol 1e-13 (rounding) and with rtol or atol 1e-4 (steps too
+    # long for its corrector to converge).
     rtol: float = _num(1e-9, 1e-11, 1e-6, "IDAS relative tolerance [-]; 10x or more inside where IDAS "
                        "fails at some designs (rounding below, steps too long above)")
     atol: float = _num(1e-11, 1e-12, 1e-6, "IDAS absolute tolerance [m, m/s]; 10x or more inside where "

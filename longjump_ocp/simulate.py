@@ -20,7 +20,8 @@ and without it every restart crawls with thousands of failed steps), and the int
 once per model structure and tolerance and reused (time scaling makes one integrator serve any step).
 
 A jump on which IDAS fails (status ``integrator_failure``) is integrated once more with
-``simulation.atol`` raised :data:`RETRY_ATOL_FACTOR` times: the failures seen in the allowed range are
+``simulation.atol`` raised :data:`RETRY_ATOL_FACTOR` times (at most to a tenth of the allowed range's
+top, so that the check stays in it): the failures seen in the allowed range are
 an absolute tolerance below the rounding noise of the vertical hip velocity where it passes zero (the
 error test can then never pass). That answer is kept only if a check at :data:`CHECK_ATOL_FACTOR`
 times the retry's atol ends the same way, with the distance and contact time within
@@ -56,8 +57,8 @@ _LOCATE_MAX_ITER = 300
 _ZOOM_LEVELS = 2
 _CROSSING_LEVELS = 2
 #: After an IDAS failure, the jump is integrated again with simulation.atol times this (measured:
-#: the Fig. 2 jump and the corner designs fail at atol <= 1e-12 with rtol <= 1e-11, one design
-#: already at the default 1e-11, and all pass at 1e-10: 1000x leaves a factor 100 of margin).
+#: the Fig. 2 jump and most corner designs fail at atol 1e-12 with rtol 1e-11, one design already
+#: at the default 1e-11, and all pass at 1e-10: 1000x leaves a factor 100 of margin).
 RETRY_ATOL_FACTOR = 1000.0
 #: The retry's answer is checked against one more run at this times the retry's atol.
 CHECK_ATOL_FACTOR = 10.0
@@ -398,9 +399,8 @@ def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
 
 def check_tolerance(rtol: float, atol: float) -> float:
     """Largest relative difference of distance and contact time between a retry and its check at
-    ``atol`` (the looser): :data:`CHECK_REL`, or 100 max(rtol, atol) where that is larger (the
-    accuracy measured against an independent integrator over the allowed tolerances,
-    docs/numerics.md)."""
+    ``atol`` (the looser): :data:`CHECK_REL`, or 100 max(rtol, atol) where that is larger (a check
+    at a loose atol, whose own error against an independent integrator reaches ~100 atol)."""
     return max(CHECK_REL, 100.0 * max(rtol, atol))
 
 
