@@ -167,6 +167,7 @@ def test_a_fit_that_cannot_take_off_fails_and_says_so(tmp_path, capsys):
     ({"fix": ["muscle.max_stress"]}, "every parameter is fixed"),
     ({"starts": 0}, "fit.starts"),
     ({"bootstrap": 5000}, "fit.bootstrap"),
+    ({"bootstrap": 1}, "fit.bootstrap = 1: 0 (none) or at least 2"),
     ({"max_relative_error": 0}, "fit.max_relative_error"),
     ({"data": ""}, "fit.data"),
     ({"tolerance": 1}, "unknown entry"),

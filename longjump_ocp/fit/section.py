@@ -195,6 +195,8 @@ def parse_fit(data, cfg: Config, base: Path) -> FitSpec:
         if len(fix) == len(parameters):
             raise ConfigError("fit.fix: every parameter is fixed; at least one must be fitted")
     settings = read_entries("fit", data, ENTRIES)
+    if settings.get("bootstrap") == 1:  # a standard deviation needs two replicates
+        raise ConfigError("fit.bootstrap = 1: 0 (none) or at least 2 replicates (their spread is the check)")
     return FitSpec(data=path, data_path=(base / path), parameters=tuple(parameters), channels=channels,
                    noise=noise, fix=fix, **settings)
 
