@@ -195,19 +195,45 @@ def _check_manifest(folder: Path, raw: bytes, kinds: tuple[str, ...]) -> dict:
 MANIFEST_LIMIT = 64 * 2**20
 
 
+class NotRegularFile(OSError):
+    """A path that is a folder, FIFO, socket or device where a regular file was expected."""
+
+
+def open_regular(name: str | Path, dir_fd: int | None = None) -> int:
+    """An fd of the regular file ``name`` (under ``dir_fd`` if given): a symbolic link is not followed
+    (OSError ELOOP) and a FIFO or device is not waited on (O_NONBLOCK); anything but a regular file
+    raises :class:`NotRegularFile`."""
+    fd = os.open(name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK, dir_fd=dir_fd)
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        raise NotRegularFile(errno.EISDIR if stat.S_ISDIR(mode) else errno.EINVAL,
+                             "not a regular file (a folder, FIFO or device)", str(name))
+    return fd
+
+
+def read_fd(fd: int, limit: int) -> bytes:
+    """At most ``limit + 1`` bytes from ``fd`` (one byte more tells a file larger than ``limit``)."""
+    chunks, left = [], limit + 1
+    while left > 0:
+        chunk = os.read(fd, min(left, 2**20))
+        if not chunk:
+            break
+        chunks.append(chunk)
+        left -= len(chunk)
+    return b"".join(chunks)
+
+
 def _open_regular(name: str, dir_fd: int, folder, rel: str) -> int:
-    """An fd of the regular file ``name`` under ``dir_fd``: symbolic links are not followed and a
-    FIFO or device is not waited on (O_NONBLOCK), both refused."""
+    """:func:`open_regular`, its refusals as :class:`ResultFolderError`."""
     try:
-        fd = os.open(name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK, dir_fd=dir_fd)
+        return open_regular(name, dir_fd)
+    except NotRegularFile:
+        raise ResultFolderError(folder, "is not a regular file (a folder, FIFO or device)", rel) from None
     except OSError as exc:
         if exc.errno == errno.ELOOP:
             raise ResultFolderError(folder, "is a symbolic link, not a file (not followed)", rel) from None
         raise
-    if not stat.S_ISREG(os.fstat(fd).st_mode):
-        os.close(fd)
-        raise ResultFolderError(folder, "is not a regular file (a folder, FIFO or device)", rel)
-    return fd
 
 
 def _read_at(dir_fd: int, rel: str, limit: int, folder="") -> bytes:
@@ -227,14 +253,7 @@ def _read_at(dir_fd: int, rel: str, limit: int, folder="") -> bytes:
                 raise
             fds.append(fd)
         fds.append(_open_regular(name, fd, folder, rel))
-        chunks, left = [], limit + 1
-        while left > 0:
-            chunk = os.read(fds[-1], min(left, 2**20))
-            if not chunk:
-                break
-            chunks.append(chunk)
-            left -= len(chunk)
-        return b"".join(chunks)
+        return read_fd(fds[-1], limit)
     finally:
         for fd in fds:
             os.close(fd)
