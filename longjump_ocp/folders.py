@@ -26,13 +26,14 @@ commit and raises :class:`KeyboardInterrupt` or :class:`Terminated` instead. Thi
 signal arrived while C code ran (CasADi turns an interrupt into an IPOPT status and returns).
 
 Which folders are replaced. A target that does not exist, is an empty folder, or is a result folder
-is replaced whole. A result folder has a ``manifest.json`` that passes its own checksum and holds
-nothing the manifest does not list (apart from this package's own ``.<name>.lock``,
-``.<name>.tmp-*``, ``.<name>.old`` and ``.manifest.json.tmp`` names); a folder of a version before
-manifests must hold one of its result files on top and nothing but file names longjump-ocp writes.
-Anything else (a file, a folder with any other file in it, a symbolic link) is refused with
-:class:`ResultFolderError` naming the first unexpected file, before any computation when the command
-line checks ``--out``: nothing of the user's is deleted.
+whose manifest checks out is replaced whole: its ``manifest.json`` passes its own checksum, every
+file it lists is there with the recorded size and SHA-256, and the folder holds nothing the manifest
+does not list (apart from this package's own ``.<name>.lock``, ``.<name>.tmp-*``, ``.<name>.old`` and
+``.manifest.json.tmp`` names). Anything else (a file, a folder with any other file in it, a symbolic
+link, a result folder with a file edited, cut short or missing, or without its manifest, such as one
+written by a version before manifests) is refused with :class:`ResultFolderError` naming the first
+offending file, before any computation when the command line checks ``--out``, and again under the
+lock when the result is moved in: nothing of the user's is deleted.
 
 Reading. ``manifest.json`` lists every file of the folder (sub-folders included) with its size [bytes]
 and SHA-256, the kind of result, the format and the package versions, and carries a hash of itself.
@@ -295,7 +296,8 @@ def _open_folder(folder: Path) -> tuple[int, Path]:
             raise ResultFolderError(folder, f"cannot be opened ({exc.strerror})") from None
 
 
-def _read_once(folder: Path, fd: int, kinds: tuple[str, ...]) -> tuple[dict, dict[str, bytes]]:
+def _manifest_at(folder: Path, fd: int, kinds: tuple[str, ...]) -> dict:
+    """The checked manifest of the folder open as ``fd``."""
     try:
         raw = _read_at(fd, MANIFEST, MANIFEST_LIMIT, folder)
     except FileNotFoundError:
@@ -304,22 +306,29 @@ def _read_once(folder: Path, fd: int, kinds: tuple[str, ...]) -> tuple[dict, dic
                                 "to write it again") from None
     if len(raw) > MANIFEST_LIMIT:
         raise ResultFolderError(folder, f"larger than {MANIFEST_LIMIT} bytes: not a manifest", MANIFEST)
-    manifest = _check_manifest(folder, raw, kinds)
-    files = {}
-    for rel, entry in manifest["files"].items():
-        try:
-            data = _read_at(fd, rel, entry["size"], folder)
-        except FileNotFoundError:
-            raise ResultFolderError(folder, "listed in the manifest but missing", rel) from None
-        if len(data) != entry["size"]:
-            size = f"more than {entry['size']}" if len(data) > entry["size"] else f"{len(data)}"
-            raise ResultFolderError(folder, f"{size} bytes, the manifest says {entry['size']} "
-                                    "(cut short, grown or edited)", rel)
-        if sha256(data) != entry["sha256"]:
-            raise ResultFolderError(folder, "content differs from the manifest's SHA-256 (edited or "
-                                    "damaged)", rel)
-        files[rel] = data
-    return manifest, files
+    return _check_manifest(folder, raw, kinds)
+
+
+def _listed_file(folder: Path, fd: int, rel: str, entry: dict) -> bytes:
+    """The bytes of the file ``rel`` of the folder open as ``fd``, checked against its manifest
+    ``entry`` (size and SHA-256)."""
+    try:
+        data = _read_at(fd, rel, entry["size"], folder)
+    except FileNotFoundError:
+        raise ResultFolderError(folder, "listed in the manifest but missing", rel) from None
+    if len(data) != entry["size"]:
+        size = f"more than {entry['size']}" if len(data) > entry["size"] else f"{len(data)}"
+        raise ResultFolderError(folder, f"{size} bytes, the manifest says {entry['size']} "
+                                "(cut short, grown or edited)", rel)
+    if sha256(data) != entry["sha256"]:
+        raise ResultFolderError(folder, "content differs from the manifest's SHA-256 (edited or "
+                                "damaged)", rel)
+    return data
+
+
+def _read_once(folder: Path, fd: int, kinds: tuple[str, ...]) -> tuple[dict, dict[str, bytes]]:
+    manifest = _manifest_at(folder, fd, kinds)
+    return manifest, {rel: _listed_file(folder, fd, rel, entry) for rel, entry in manifest["files"].items()}
 
 
 def read_folder(folder: str | Path, kinds: tuple[str, ...] = (), need: tuple[str, ...] = ()
@@ -378,16 +387,14 @@ def npz_file(folder, files: dict[str, bytes], rel: str) -> dict:
 
 # --------------------------------------------------------------------------- writing
 
-#: Files that versions before manifests wrote into result folders (and nothing else did).
+#: Files that versions before manifests wrote into result folders: a refusal names the first other
+#: file of a folder as the user's.
 LEGACY_FILES = ("summary.json", "config.yaml", "timeseries.csv", "timeseries.npz", "study.json", "study.npz",
                 "optimum.json", "collocation.npz", "continuation.json", "sensitivity.md", "sensitivity.json",
                 "tornado.png", "fig7.json", "fig7.png", "replication.md", "replication.json", "fig2a.png",
                 "fig2b.png", "fig3a.png", "fig3b.png", "fig4.png", "distance.png", "energy_ratio.png",
                 "takeoff_angle.png", "alpha_opt.png", "one_at_a_time.png", "alpha_opt_vs_v0.png",
                 "fig6_distance_default.png", "fig6_distance_literal_pe.png")
-_LEGACY_MARKERS = ("summary.json", "study.json", "optimum.json", "continuation.json", "sensitivity.json",
-                   "fig7.json", "replication.json")
-
 
 #: Names this package itself leaves in or beside a result folder: locks, temporary and old folders,
 #: the manifest being written.
@@ -418,19 +425,16 @@ def _unlisted(folder: Path, listed: set[str], prefix: str = "") -> str | None:
     return None
 
 
-def _legacy_extra(folder: Path, prefix: str = "", top: bool = True) -> str | None:
-    """For a folder of a version before manifests: the first entry that is not a file name longjump-ocp
-    wrote, in sub-folders alike; ``"."`` when ``top`` and none of its result files is on top. None:
-    there is none."""
-    entries = sorted(os.scandir(folder), key=lambda e: e.name)
-    if top and not prefix and not {e.name for e in entries} & set(_LEGACY_MARKERS):
-        return prefix or "."  # no result file on top: not a result folder
-    for entry in entries:
+def _first_unknown(folder: Path, prefix: str = "") -> str | None:
+    """The first entry under ``folder`` (relative path, sub-folders alike) that is not a file name
+    longjump-ocp writes (:data:`LEGACY_FILES`): what a refusal names as the user's. None: there is
+    none."""
+    for entry in sorted(os.scandir(folder), key=lambda e: e.name):
         rel = prefix + entry.name
         if _own_name(entry.name) and not entry.is_symlink():
             continue
         if entry.is_dir(follow_symlinks=False):
-            found = _legacy_extra(Path(entry.path), rel + "/", top)
+            found = _first_unknown(Path(entry.path), rel + "/")
             if found:
                 return found
         elif not (entry.is_file(follow_symlinks=False) and entry.name in LEGACY_FILES):
@@ -440,21 +444,24 @@ def _legacy_extra(folder: Path, prefix: str = "", top: bool = True) -> str | Non
 
 def _first_foreign(folder: Path) -> str | None:
     """Why the existing ``folder`` may not be replaced whole: the first file in it that is not part of
-    a result (relative path), or None when it is empty or a result folder (see the module docstring)."""
+    its result (relative path), or None when it is empty or a result folder whose manifest checks out
+    (see the module docstring). A missing, edited or damaged manifest, or a listed file that is
+    missing, cut short or edited, raises :class:`ResultFolderError` naming it."""
     entries = [e for e in os.listdir(folder) if not _own_name(e)]
     if not entries:
         return None
     if MANIFEST not in entries:
-        return _legacy_extra(folder)
+        raise ResultFolderError(folder, "absent", MANIFEST)
     fd = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
     try:
-        raw = _read_at(fd, MANIFEST, MANIFEST_LIMIT, folder)
+        manifest = _manifest_at(folder, fd, ())
+        first = _unlisted(folder, set(manifest["files"]))  # a file of the user's is named first
+        if first is None:
+            for rel, entry in manifest["files"].items():
+                _listed_file(folder, fd, rel, entry)  # read to check, one at a time, not kept
     finally:
         os.close(fd)
-    if len(raw) > MANIFEST_LIMIT:
-        raise ResultFolderError(folder, "is not a result folder's manifest (too large)", MANIFEST)
-    manifest = _check_manifest(folder, raw, ())
-    return _unlisted(folder, set(manifest["files"]))
+    return first
 
 
 def _refuse_foreign(target: Path, when: str = "") -> None:
@@ -464,18 +471,13 @@ def _refuse_foreign(target: Path, when: str = "") -> None:
     except ResultFolderError as exc:
         other = None
         with contextlib.suppress(OSError):
-            other = _legacy_extra(target, top=False)
+            other = _first_unknown(target)
         other = f", and it holds {other!r}" if other else ""
-        raise ResultFolderError(target, f"exists and is not a result folder ({exc.file}: {exc.problem}"
-                                f"{other}){when}: not replaced, so nothing in it is lost; choose another "
-                                "output folder") from None
+        raise ResultFolderError(target, f"exists and is not a result folder whose manifest checks out "
+                                f"({exc.file}: {exc.problem}{other}){when}: not replaced, so nothing in it "
+                                "is lost; move it or choose another output folder") from None
     except OSError as exc:
         raise ResultFolderError(target, f"cannot be listed ({exc.strerror})") from None
-    if first == ".":
-        other = _legacy_extra(target, top=False)
-        held = f"it holds {other!r}" if other else "no result file such as summary.json in it"
-        raise ResultFolderError(target, f"exists and is not a result folder ({held}){when}: "
-                                "not replaced, so nothing in it is lost; choose another output folder")
     if first is not None:
         raise ResultFolderError(target, f"exists and holds {first!r}, which is not part of a result{when}: "
                                 "not replaced, so nothing in it is lost; move it or choose another "

@@ -337,19 +337,18 @@ def test_a_copied_manifest_does_not_make_a_folder_replaceable(sims, tmp_path):
     assert (target / "chapters" / "ch1.tex").exists()
 
 
-def test_a_pre_manifest_folder_is_replaced_only_if_it_holds_nothing_but_known_names(sims, tmp_path):
+def test_a_pre_manifest_folder_is_not_replaced_and_a_users_file_in_it_is_named(sims, tmp_path):
+    """A folder without manifest cannot be told from a result folder whose manifest was lost: only a
+    folder whose manifest checks out is replaced (was: one holding only known names was replaced)."""
     target = tmp_path / "old"
     (target / "sub").mkdir(parents=True)
     for name in ("summary.json", "config.yaml", "timeseries.csv", "sub/fig2a.png"):
         (target / name).write_text("x")
-    folders.check_target(target)  # a result folder of a version before manifests
-    (target / "sub" / "notes.txt").write_text("mine")
-    with pytest.raises(ResultFolderError, match="sub/notes.txt"):
+    with pytest.raises(ResultFolderError, match=r"not a result folder whose manifest checks out "
+                       r"\(manifest.json: absent\)"):
         folders.check_target(target)
-    (target / "sub" / "notes.txt").unlink()
-    (target / "summary.json").unlink()
-    (target / "config.yaml").unlink()
-    with pytest.raises(ResultFolderError, match="not a result folder"):  # no result file on top
+    (target / "sub" / "notes.txt").write_text("mine")
+    with pytest.raises(ResultFolderError, match="absent, and it holds 'sub/notes.txt'"):
         folders.check_target(target)
 
 
@@ -403,24 +402,21 @@ def test_a_swap_in_the_middle_of_a_read_gives_one_whole_result(sims, tmp_path, m
     assert calls.count(MANIFEST) == 2  # the first read found its folder deleted and started again
 
 
-def test_a_result_folder_of_a_version_before_manifests_is_replaced_but_not_one_with_other_files(
-        saved, sims, tmp_path):
-    """Re-running ``simulate --out results/fig2`` after an upgrade works; a user's file blocks it."""
-    legacy = tmp_path / "legacy"
-    shutil.copytree(saved[1] / "simulation", legacy)
-    (legacy / MANIFEST).unlink()
-    (legacy / "fig2a.png").write_bytes(b"old figure")
-    sims[1].save(legacy)
-    assert _same_sim(lj.SimulationResult.load(legacy), sims[1])
-    for extra in ("notes.txt", "sub/notes.txt"):
-        mixed = tmp_path / f"mixed-{extra.replace('/', '-')}"
-        shutil.copytree(saved[1] / "simulation", mixed)
-        (mixed / MANIFEST).unlink()
-        (mixed / extra).parent.mkdir(exist_ok=True)
-        (mixed / extra).write_text("mine")
-        with pytest.raises(ResultFolderError, match=f"holds '{extra}'"):
-            sims[1].save(mixed)
-        assert (mixed / extra).read_text() == "mine"
+def test_a_result_folder_of_a_version_before_manifests_is_not_replaced(saved, sims, tmp_path):
+    """Re-running ``simulate --out results/fig2`` over a folder without manifest is refused naming the
+    manifest (and a user's file in it): the user moves it away, nothing of it is lost."""
+    for extra in (None, "notes.txt", "sub/notes.txt"):
+        legacy = tmp_path / f"legacy-{extra}".replace("/", "-")
+        shutil.copytree(saved[1] / "simulation", legacy)
+        (legacy / MANIFEST).unlink()
+        if extra:
+            (legacy / extra).parent.mkdir(exist_ok=True)
+            (legacy / extra).write_text("mine")
+        before = _tree(legacy)
+        held = f", and it holds '{extra}'" if extra else ""
+        with pytest.raises(ResultFolderError, match=re.escape(f"(manifest.json: absent{held})")):
+            sims[1].save(legacy)
+        assert _tree(legacy) == before
 
 
 @pytest.mark.parametrize("name", ["summary.json", "manifest.json"])
@@ -501,3 +497,95 @@ def test_every_manifest_of_a_replication_lists_every_file_of_its_folder(sims, st
 def test_every_manifest_of_every_kind_of_folder_lists_exactly_its_files(saved):
     loaders, root = saved
     assert _manifests_list_exactly_their_files(root) == len(loaders)
+
+
+# --------------------------------------------------------------------------- a damaged folder at --out
+
+def _damage_in_place(folder: Path, how: str) -> None:
+    if how == "edited summary":  # still valid JSON, the manifest not updated
+        doc = json.loads((folder / "summary.json").read_text())
+        doc["summary"]["distance"] = 99.0
+        (folder / "summary.json").write_text(json.dumps(doc, indent=2))
+    elif how == "no manifest":
+        (folder / MANIFEST).unlink()
+    elif how == "truncated npz":
+        data = (folder / "timeseries.npz").read_bytes()
+        (folder / "timeseries.npz").write_bytes(data[: len(data) // 2])
+    else:  # a listed file removed
+        (folder / "timeseries.csv").unlink()
+
+
+DAMAGES = ["edited summary", "no manifest", "truncated npz", "listed file removed"]
+
+
+@pytest.mark.parametrize("how", DAMAGES)
+def test_simulate_out_refuses_a_damaged_result_folder_before_computing(saved, tmp_path, monkeypatch, capsys,
+                                                                      how):
+    """Was: ``simulate --out DIR`` replaced a result folder whose summary.json was edited, whose
+    manifest.json was missing or whose npz was cut short, although only a folder whose manifest
+    checks out is replaced."""
+    from longjump_ocp import cli
+
+    folder = tmp_path / "r"
+    shutil.copytree(saved[1] / "simulation", folder)
+    _damage_in_place(folder, how)
+    before = _tree(folder)
+    monkeypatch.setattr(cli, "simulate", lambda cfg: pytest.fail("computed before --out was checked"))
+    assert cli.main(["simulate", str(FIG2), "--out", str(folder)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.strip().splitlines()) == 1, captured.err
+    assert str(folder) in captured.err and "not replaced" in captured.err
+    assert _tree(folder) == before  # nothing of it lost
+
+
+@pytest.mark.parametrize("how", DAMAGES)
+def test_sweep_out_refuses_a_damaged_result_folder_before_computing(saved, tmp_path, monkeypatch, capsys,
+                                                                   how):
+    from longjump_ocp import cli
+
+    folder = tmp_path / "r"
+    shutil.copytree(saved[1] / "simulation", folder)
+    _damage_in_place(folder, how)
+    before = _tree(folder)
+    monkeypatch.setattr(cli.lj, "run_study", lambda *a, **k: pytest.fail("computed before --out was checked"))
+    config = tmp_path / "s.yaml"
+    config.write_text("study:\n  kind: grid\n"
+                      "  x: {key: touchdown.angle_of_attack, start: 60, stop: 70, num: 2}\n")
+    assert cli.main(["sweep", str(config), "--out", str(folder)]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert _tree(folder) == before
+
+
+@pytest.mark.parametrize("how", ["flip", "truncate", "remove"])
+def test_no_damaged_result_folder_of_any_kind_is_replaced(saved, sims, tmp_path, how):
+    """Every command with --out checks its target with check_target, and every save commits through
+    the same check: a folder with any file edited, cut or removed is never replaced."""
+    loaders, root = saved
+    for kind, rel in _cases(root):
+        folder = _damaged_copy(root, tmp_path, kind, rel, how)
+        before = _tree(folder)
+        with pytest.raises(ResultFolderError) as err:
+            folders.check_target(folder)
+        message = str(err.value)
+        assert len(message.splitlines()) == 1 and str(folder) in message and "not replaced" in message
+        assert rel in message, (kind, rel, message)
+        with pytest.raises(ResultFolderError):
+            sims[0].save(folder)
+        assert _tree(folder) == before, (kind, rel)
+
+
+def test_a_folder_damaged_after_the_check_is_not_replaced_at_the_commit(sims, tmp_path, monkeypatch):
+    """The check before the computation is repeated under the lock when the result is moved in."""
+    a, b, _ = sims
+    target = tmp_path / "r"
+    a.save(target)
+    real = folders._commit
+
+    def damage_then_commit(tmp, tgt):
+        _damage_in_place(target, "edited summary")
+        return real(tmp, tgt)
+
+    monkeypatch.setattr(folders, "_commit", damage_then_commit)
+    with pytest.raises(ResultFolderError, match="summary.json.*not replaced"):
+        b.save(target)
+    assert json.loads((target / "summary.json").read_text())["summary"]["distance"] == 99.0
