@@ -25,7 +25,7 @@ import yaml
 from . import folders
 from .config import Config, ConfigError, from_dict, task_sections
 from .folders import ResultFolderError
-from .model import Status, takeoff_quantities
+from .model import Status, not_long_jump_reason, takeoff_quantities
 
 #: Units of the time series, for the CSV header and plot labels.
 UNITS = {
@@ -221,7 +221,13 @@ class SimulationResult:
     def write(self, folder: str | Path, kind: str = "simulation", sections: dict | None = None) -> Path:
         """Write the files and the manifest into the existing folder ``folder`` (not atomic: for a
         folder that is itself being staged, e.g. with the figures beside it); ``sections`` (task
-        sections by name) go into its config.yaml, so that it re-runs the command that made it."""
+        sections by name) go into its config.yaml, so that it re-runs the command that made it.
+
+        A summary whose derived numbers are not those of the series (:func:`derived_problem`) is
+        refused with ValueError before anything is written."""
+        problem = derived_problem(self.series, self.summary, self.config)
+        if problem:
+            raise ValueError(f"result not saved: {problem}")
         folder = Path(folder)
         doc = {"summary": self.summary, "units": SUMMARY_UNITS, "config": self.config.to_dict(),
                "versions": self.meta}
@@ -296,13 +302,95 @@ def check_consistent(folder, series: dict, summary, config: Config, manifest: di
     h = config.simulation.output_step
     if not (n - 2) * h <= t[-1] - t[0] + 1e-9 * h or (n - 1) * h < t[-1] - t[0] - 1e-9 * h:
         bad(f"{n} samples over {t[-1] - t[0]:.6g} s do not fit the config's output_step {h:g} s")
-    if summary["status"] == Status.TAKEOFF:
-        last = {"contact_time": t[-1], "takeoff_vx": series.get("vx", [np.nan])[-1],
-                "takeoff_vy": series.get("vy", [np.nan])[-1], "y_E": series.get("y", [np.nan])[-1]}
-        for key, v in last.items():
-            s = summary[key]
-            if not isinstance(s, float | int) or not np.isclose(s, v, rtol=1e-9, atol=1e-12):
-                bad(f"summary {key} = {s} but the last sample is {v:.10g}", "summary.json")
+    problem = derived_problem(series, summary, config)
+    if problem:
+        bad(problem, "summary.json")
+
+
+#: Relative tolerance [-] of a summary entry recomputed from the stored series: the same functions on
+#: the same numbers, so only rounding (none, in practice) can separate them.
+DERIVED_RTOL = 1e-9
+
+#: Summary entries the simulation locates between the stored samples (``refined`` of
+#: :func:`summarize`): the samples bound them (:func:`_refined_problem`) but do not give them.
+REFINED_KEYS = (*EXTREMA, *(t for _, _, t in EXTREMA.values() if t), "fibre_shortening_until",
+                "fibre_lengthening_until")
+
+
+def _same(stored, recomputed) -> bool:
+    if stored is None or recomputed is None:
+        return stored is None and recomputed is None
+    return (isinstance(stored, float | int) and not isinstance(stored, bool)
+            and math.isclose(stored, recomputed, rel_tol=DERIVED_RTOL, abs_tol=1e-12))
+
+
+def derived_problem(series: dict, summary: dict, config: Config) -> str | None:
+    """Why the derived numbers of ``summary`` are not those of ``series``, or None: one line naming
+    the entry, the stored and the recomputed value.
+
+    Every series must be finite. The status must agree with the series: a take-off (``takeoff`` or
+    ``not_long_jump``) has an ending and its take-off state decides which of the two it is
+    (:func:`~longjump_ocp.model.not_long_jump_reason`); any other status has no ending. The summary
+    is then computed again by :func:`summarize` from the series and the config (the take-off
+    measures from the last sample, the energies and works, the contact time) and every entry must
+    agree to :data:`DERIVED_RTOL`; the entries located between the samples (:data:`REFINED_KEYS`)
+    must lie where the samples allow (:func:`_refined_problem`)."""
+    status, ending = summary.get("status"), summary.get("ending")
+    if status not in {s.value for s in Status}:
+        return f"summary status {status!r} is not a status"
+    for name, values in series.items():
+        bad = np.nonzero(~np.isfinite(np.asarray(values, dtype=float)))[0]
+        if len(bad):
+            return f"series {name} is {values[bad[0]]} at sample {bad[0]}, not a finite number"
+    took = status in (Status.TAKEOFF, Status.NOT_LONG_JUMP)
+    if took != (ending is not None):
+        return (f"summary status {status} with ending {ending!r}: a take-off has an ending, any other "
+                "status none")
+    p = config.vector()
+    if took:
+        tq = {k: float(v) for k, v in takeoff_quantities([series[k][-1] for k in ("x", "y", "vx", "vy")],
+                                                         p).items()}
+        why = not_long_jump_reason(tq)
+        if (why is None) != (status == Status.TAKEOFF):
+            return (f"summary status {status}, the take-off state of the series gives "
+                    f"{'a long jump' if why is None else Status.NOT_LONG_JUMP.value}")
+    refined = {k: summary.get(k) for k in REFINED_KEYS if SUMMARY_SOURCES[k] in series}
+    again = summarize(series, p, status, ending, summary.get("reason"), refined)
+    for key in SUMMARY_UNITS:
+        if not _same(summary.get(key), again[key]):
+            return f"summary {key} = {summary.get(key)!r}, the series give {again[key]!r}"
+    return _refined_problem(series, summary, ending)
+
+
+def _refined_problem(series: dict, summary: dict, ending: str | None) -> str | None:
+    """Why a refined summary entry (:data:`REFINED_KEYS`) cannot come from ``series``, or None.
+
+    The simulation searches every sample of a finer grid (the stored ones among them) and then
+    between them, and keeps a better value only: an extremum is at least the best stored sample
+    (:func:`extremum_score`) and exceeds it by no more than the largest change of its series between
+    neighbouring samples (a parabolic peak rises above its best sample by at most a third of the drop
+    to the farther neighbour; measured: at most 2 % of that change, at output_step 5 ms); its instant
+    and the fibre phase ends lie within the contact."""
+    t = series["t"]
+    for key, (name, sense, _) in EXTREMA.items():
+        if name not in series:
+            continue
+        value = summary[key]
+        if not isinstance(value, float | int) or isinstance(value, bool):
+            return f"summary {key} = {value!r}, the series {name} has a value for it"
+        best = float(np.max(extremum_score(series, key, ending)))
+        slack = float(np.max(np.abs(np.diff(series[name])), initial=0.0))
+        tol = DERIVED_RTOL * max(abs(best), 1.0)
+        if not best - tol <= sense * value <= best + slack + tol:
+            lo, hi = sorted((sense * best, sense * (best + slack)))
+            return (f"summary {key} = {value:.10g}, the samples of {name} give {lo:.10g} to {hi:.10g}")
+    for key in (k for k in REFINED_KEYS if k.endswith(("_time", "_until"))):
+        value = summary.get(key)
+        if key.endswith("_time") and SUMMARY_SOURCES[key] in series and not isinstance(value, float | int):
+            return f"summary {key} = {value!r}, the series {SUMMARY_SOURCES[key]} has a value for it"
+        if value is not None and not t[0] <= value <= t[-1]:
+            return f"summary {key} = {value!r}, outside the contact {t[0]:.10g} to {t[-1]:.10g} s"
+    return None
 
 
 def _check_csv(folder, data: bytes, series: dict) -> None:

@@ -66,8 +66,8 @@ from .config import (
     register_section,
     short,
 )
-from .model import STATUS, TAKEOFF_CODES
-from .results import versions
+from .model import STATUS, TAKEOFF_CODES, Status
+from .results import DERIVED_RTOL, versions
 
 ALPHA = "touchdown.angle_of_attack"
 GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 ~ 2e-4 of two cells
@@ -930,6 +930,9 @@ class StudyResult:
     def write(self, folder: str | Path) -> Path:
         """The files and their manifest into the existing ``folder`` (not atomic: for a folder that
         is itself staged, with figures or inside a larger result)."""
+        problem = study_derived_problem(self.results, self.status)
+        if problem:
+            raise ValueError(f"study not saved: {problem}")
         folder = Path(folder)
         doc = self.to_json_dict()
         doc.update({"config": self.config.to_dict(), "study": self.study.to_dict(), "versions": self.meta})
@@ -964,6 +967,9 @@ class StudyResult:
                                             "study.json") from None
         arrays = folders.npz_file(folder, files, "study.npz")
         _check_arrays(folder, arrays, res.shape(), manifest, doc)
+        problem = study_derived_problem(arrays, arrays["status"])
+        if problem:
+            raise folders.ResultFolderError(folder, problem, "study.npz")
         res.status = arrays.pop("status")
         method = arrays.pop("method", None)
         res.method, res.reasons = _checked_method(folder, method, res.shape(), doc)
@@ -996,6 +1002,34 @@ def _check_arrays(folder, arrays: dict, shape: tuple, manifest: dict, doc: dict)
     rows = shape[0] if len(shape) == 2 else 1
     if not isinstance(doc["alpha_opt"], list) or len(doc["alpha_opt"]) not in (0, rows):
         bad(f"alpha_opt has {len(doc['alpha_opt'])} entries for shape {shape}", "study.json")
+
+
+def study_derived_problem(results: dict, status) -> str | None:
+    """Why a study's numbers disagree with its statuses or with each other, or None: one line naming
+    the output, the cell, the stored and the recomputed value.
+
+    A cell whose status is a take-off ending has every output (:data:`~longjump_ocp.batch.OUTPUTS`)
+    finite, any other cell none (NaN); the distance is the hip's lead x_E plus the flight distance,
+    as :func:`~longjump_ocp.model.takeoff_quantities` computes it, to
+    :data:`~longjump_ocp.results.DERIVED_RTOL`."""
+    codes = np.asarray(status)
+    took = np.isin(codes, (*TAKEOFF_CODES, Status.TAKEOFF.code))
+    for k in OUTPUTS:
+        v = np.asarray(results[k], dtype=float)
+        wrong = np.argwhere(np.isfinite(v) != took)
+        if len(wrong):
+            cell = tuple(int(i) for i in wrong[0])
+            name = STATUS[int(codes[cell])] if 0 <= int(codes[cell]) < len(STATUS) else int(codes[cell])
+            return (f"{k} = {float(v[cell])} at cell {cell} of status {name}: a take-off has every output, "
+                    "any other cell none (NaN)")
+    distance = np.asarray(results["distance"], dtype=float)
+    again = np.asarray(results["x_E"], dtype=float) + np.asarray(results["flight_distance"], dtype=float)
+    wrong = np.argwhere(took & ~np.isclose(distance, again, rtol=DERIVED_RTOL, atol=1e-12))
+    if len(wrong):
+        cell = tuple(int(i) for i in wrong[0])
+        return (f"distance = {float(distance[cell])!r} at cell {cell}, x_E + flight_distance = "
+                f"{float(again[cell])!r}")
+    return None
 
 
 def _checked_method(folder, method, shape: tuple, doc: dict) -> tuple:

@@ -228,7 +228,9 @@ def test_consistency_checks_refuse_a_mixed_simulation_even_with_a_matching_manif
         assert str(folder) in str(err.value), (name, problem)
 
 
-def test_consistency_checks_refuse_a_series_that_does_not_fit_the_config(sims, tmp_path):
+def test_consistency_checks_refuse_a_series_that_does_not_fit_the_config(sims, tmp_path, monkeypatch):
+    from longjump_ocp import results
+
     a = sims[0]
     for change in ("short", "step"):
         series = dict(a.series)
@@ -237,7 +239,11 @@ def test_consistency_checks_refuse_a_series_that_does_not_fit_the_config(sims, t
         else:
             series["t"] = series["t"] * 2  # twice the config's output step
         res = lj.SimulationResult(a.config, series, a.summary)
-        res.save(tmp_path / change)
+        with pytest.raises(ValueError, match="not saved"):
+            res.save(tmp_path / change)
+        with monkeypatch.context() as m:  # written anyway, as a careless writer would: load refuses
+            m.setattr(results, "derived_problem", lambda *a: None)
+            res.save(tmp_path / change)
         with pytest.raises(ResultFolderError, match="summary|output_step"):
             lj.SimulationResult.load(tmp_path / change)
 
@@ -589,3 +595,109 @@ def test_a_folder_damaged_after_the_check_is_not_replaced_at_the_commit(sims, tm
     with pytest.raises(ResultFolderError, match="summary.json.*not replaced"):
         b.save(target)
     assert json.loads((target / "summary.json").read_text())["summary"]["distance"] == 99.0
+
+
+# --------------------------------------------------------------------------- derived numbers
+
+def _tampered(sim, change: str):
+    """A copy of ``sim`` with one derived number or series changed in memory."""
+    import copy
+
+    res = lj.SimulationResult(sim.config, {k: v.copy() for k, v in sim.series.items()},
+                              copy.deepcopy(sim.summary))
+    if change == "distance":
+        res.summary["distance"] = 99.0
+    elif change == "takeoff_angle_deg":
+        res.summary["takeoff_angle_deg"] *= 1 + 1e-6
+    elif change == "peak_grf":
+        res.summary["peak_grf"] *= 1.5
+    elif change == "status":
+        res.summary["status"] = "no_takeoff"
+    elif change == "status and ending":
+        res.summary.update(status="not_long_jump")
+    elif change == "F_G":
+        res.series["F_G"] = res.series["F_G"] * 0.5
+    elif change == "F_G sample":
+        res.series["F_G"][len(res.series["F_G"]) // 3] = 2 * res.summary["peak_grf"]
+    elif change == "x NaN":
+        res.series["x"][5] = np.nan
+    elif change == "energy":
+        res.series["energy"] = res.series["energy"] + 1.0
+    return res
+
+
+CHANGES = {"distance": "distance", "takeoff_angle_deg": "takeoff_angle_deg", "peak_grf": "peak_grf",
+           "status": "status", "status and ending": "status", "F_G": "peak_grf", "F_G sample": "peak_grf",
+           "x NaN": "series x", "energy": "energy"}
+
+
+@pytest.mark.parametrize("change", CHANGES)
+def test_a_summary_that_the_series_do_not_give_is_refused_on_save(sims, tmp_path, change):
+    """Was: ``r.summary["distance"] = 99; r.save(d); load(d)`` gave back 99 (the derived numbers were
+    stored beside the series and never checked against them)."""
+    res = _tampered(sims[0], change)
+    with pytest.raises(ValueError) as err:
+        res.save(tmp_path / "r")
+    message = str(err.value)
+    assert len(message.splitlines()) == 1 and CHANGES[change] in message, message
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("change", CHANGES)
+def test_a_summary_that_the_series_do_not_give_is_refused_on_load(sims, tmp_path, monkeypatch, change):
+    """The same check on load, for a folder written with a consistent manifest around it."""
+    from longjump_ocp import results
+
+    res = _tampered(sims[0], change)
+    with monkeypatch.context() as m:
+        m.setattr(results, "derived_problem", lambda *a: None)  # written as a careless writer would
+        res.save(tmp_path / "r")
+    with pytest.raises(ResultFolderError) as err:
+        lj.SimulationResult.load(tmp_path / "r")
+    message = str(err.value)
+    assert len(message.splitlines()) == 1 and "summary.json" in message and CHANGES[change] in message
+
+
+def test_every_genuine_result_passes_the_derived_check(sims):
+    """Take-offs ending by tendon slack and by knee extension, no take-off, and every output step:
+    the check never refuses what the simulation computed."""
+    from longjump_ocp.results import derived_problem
+
+    runs = list(sims)
+    for sets in (["simulation.output_step=0.005"], ["simulation.output_step=0.0001"], ["touchdown.speed=3"],
+                 [f"{ALPHA}=85"], [f"{ALPHA}=45"], ["model=spring_mass"]):
+        runs.append(lj.simulate(lj.load_config(FIG2, sets)))
+    assert {r.ending for r in runs} >= {"tendon_slack", "knee_extension", "spring_release", None}
+    for r in runs:
+        assert derived_problem(r.series, r.summary, r.config) is None, (r.config, r.status)
+
+
+@pytest.mark.parametrize("change", ["distance", "NaN distance of a take-off", "distance without take-off",
+                                    "status"])
+def test_a_study_whose_numbers_disagree_with_each_other_is_refused(studies, tmp_path, monkeypatch, change):
+    """Was: a StudyResult's distance changed in memory was saved and loaded back as it was."""
+    from longjump_ocp import studies as studies_module
+    from longjump_ocp.model import CODE
+
+    grid = studies[0]
+    res = lj.StudyResult(grid.config, grid.study, {k: v.copy() for k, v in grid.results.items()},
+                         grid.status.copy(), grid.alpha_opt, method=grid.method, reasons=grid.reasons)
+    took = np.argwhere(np.isfinite(res.results["distance"]))
+    cell = tuple(int(i) for i in took[0])
+    if change == "distance":
+        res.results["distance"][cell] = 99.0
+    elif change == "NaN distance of a take-off":
+        res.results["distance"][cell] = np.nan
+    elif change == "distance without take-off":
+        res.status[cell] = CODE["no_takeoff"]
+    else:
+        res.status[cell] = CODE["knee_collapse"]
+    with pytest.raises(ValueError, match="distance") as err:
+        res.save(tmp_path / "s")
+    assert len(str(err.value).splitlines()) == 1 and str(cell) in str(err.value)
+    with monkeypatch.context() as m:
+        m.setattr(studies_module, "study_derived_problem", lambda *a: None)
+        res.save(tmp_path / "s")
+    with pytest.raises(ResultFolderError, match="study.npz: distance"):
+        lj.StudyResult.load(tmp_path / "s")
+    assert studies_module.study_derived_problem(grid.results, grid.status) is None
