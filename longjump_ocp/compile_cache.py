@@ -24,9 +24,11 @@ once loaded), never the shared cache file: another process truncating or replaci
 is mapped cannot crash this one. A library that passes the checks but still fails to load is rebuilt
 once as well.
 
-The checks protect against accidental damage (a cut, a flipped byte, a stale or foreign file), not
-against someone who rewrites library and sidecar consistently: the sidecar is a checksum, not a
-signature, and the cache folder must be writable by you alone, like any folder of code you run.
+The record protects the cache's integrity, not its authenticity: accidental damage (a cut, a flipped
+byte, a stale or foreign file) and edits by hand are detected; someone who writes a library and a
+matching record is not (the record is a checksum anyone can recompute, not a signature), and that
+library is loaded and run: the cache folder must be writable by you alone, like any folder of code
+you run.
 
 Concurrent runs are safe: each compiles into its own temporary files and publishes the library, then
 its sidecar, with an atomic rename; a reader that meets a library newer than its sidecar finds them

@@ -43,6 +43,13 @@ on), and never more than the manifest's size of each (one byte more detects a fi
 Folders without a manifest (written by versions before it existed) are refused with a message
 saying so: their files cannot be told apart from a half-written or mixed folder. Every problem is one
 :class:`ResultFolderError` whose one-line message names the folder, the file and what is wrong.
+
+What the manifest protects: the folder's integrity (accidental damage, a file cut short, grown,
+missing or added, edits by hand that do not update the manifest), not its authenticity. Anyone who
+can write the folder can rewrite files and manifest consistently; the manifest's own hash is a
+checksum anyone can recompute, not a signature. The loaders' consistency checks (the derived numbers
+against the series, see :func:`longjump_ocp.results.derived_problem`) narrow what such a rewrite can
+change unnoticed, but do not make a folder from an untrusted source trustworthy.
 """
 
 from __future__ import annotations

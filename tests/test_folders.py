@@ -701,3 +701,24 @@ def test_a_study_whose_numbers_disagree_with_each_other_is_refused(studies, tmp_
     with pytest.raises(ResultFolderError, match="study.npz: distance"):
         lj.StudyResult.load(tmp_path / "s")
     assert studies_module.study_derived_problem(grid.results, grid.status) is None
+
+
+def test_the_manifest_is_an_integrity_check_not_a_signature_and_the_page_says_so(saved, tmp_path):
+    """A file edited by hand is refused; the same edit with the manifest rewritten to match loads (an
+    entry that derives from nothing, the reason text): docs/guarantees.md states exactly this limit,
+    for the result folders and for the kernel cache."""
+    folder = tmp_path / "r"
+    shutil.copytree(saved[1] / "simulation", folder)
+    doc = json.loads((folder / "summary.json").read_text())
+    doc["summary"]["reason"] = "rewritten"
+    (folder / "summary.json").write_text(json.dumps(doc, indent=2))
+    with pytest.raises(ResultFolderError, match="summary.json: .*edited"):
+        lj.SimulationResult.load(folder)
+    old = json.loads((folder / MANIFEST).read_text())
+    _remanifest(folder, "simulation", samples=old["samples"], series=old["series"])
+    assert lj.SimulationResult.load(folder).reason == "rewritten"  # consistent: not detected
+    page = " ".join((REPO / "docs" / "guarantees.md").read_text().split())
+    for what in ("The manifest protects a folder's integrity, not its authenticity",
+                 "The record protects the cache's integrity, not its authenticity"):
+        assert what in page
+    assert page.count("not a signature") >= 2
