@@ -41,6 +41,7 @@ rather than compiling into the current folder.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import hashlib
 import json
@@ -262,9 +263,29 @@ def _build(lib: Path, source: str) -> bytes:
     return data
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: it exists
+        return True
+    return True
+
+
+def _remove_orphan_copies(name: str, folder: Path) -> None:
+    """Remove the private copies (:func:`_load`) that a process killed while loading left behind."""
+    for p in folder.glob(f".{name}.load-*-*.so"):
+        pid = p.name[len(f".{name}.load-"):].split("-", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            with contextlib.suppress(OSError):
+                p.unlink()
+
+
 def _load(name: str, folder: Path, data: bytes) -> ca.Function:
     """``ca.external`` on a private copy of ``data`` in ``folder``, removed once loaded: the mapped
     file is one no other process knows of, so none can truncate it under this one (SIGBUS)."""
+    _remove_orphan_copies(name, folder)
     fd, path = tempfile.mkstemp(prefix=f".{name}.load-{os.getpid()}-", suffix=".so", dir=folder)
     try:
         with os.fdopen(fd, "wb") as out:

@@ -319,3 +319,21 @@ def test_a_library_built_from_another_source_is_rebuilt(tmp_path, monkeypatch):
     compile_cache._compile(_probe_function())
     lib = _the_lib(tmp_path)
     assert compile_cache.damage(lib) is None and "source_sha256" in compile_cache.damage(lib, "other C")
+
+
+def test_a_private_copy_left_by_a_killed_loader_is_removed_at_the_next_load(tmp_path, monkeypatch):
+    from longjump_ocp import compile_cache
+
+    monkeypatch.setenv("LONGJUMP_OCP_CACHE", str(tmp_path))
+    f = _probe_function()
+    compile_cache._compile(f)
+    _the_lib(tmp_path)  # built
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True)
+    orphan = tmp_path / f".{f.name()}.load-{int(dead.stdout)}-abc123.so"  # its process has ended
+    mine = tmp_path / f".{f.name()}.load-{os.getpid()}-def456.so"       # a live process's copy
+    orphan.write_bytes(b"left behind")
+    mine.write_bytes(b"in use")
+    g = compile_cache._compile(f)
+    assert float(g([0.3, -1.0])) == pytest.approx(EXPECTED, rel=1e-14)
+    assert not orphan.exists() and mine.exists()
