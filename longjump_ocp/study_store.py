@@ -340,7 +340,9 @@ def _open(store: Path, text: str | None = None, mode: str = "r+"):
         root = zarr.open_group(str(store), mode=mode)
         attrs = dict(root.attrs)
     except Exception as exc:  # noqa: BLE001 - any unreadable store is one line
-        raise StoreError(store, f"not a study store ({type(exc).__name__}: {exc})") from None
+        if (store / "zarr.json").is_file():  # a study store's own metadata, damaged
+            raise StoreError(store, _unreadable("zarr.json", exc)) from None
+        raise StoreError(store, f"not a study store ({_reason(exc)})") from None
     if attrs.get("format") != FORMAT:
         raise StoreError(store, f"not a study store (format {attrs.get('format')!r}, expected {FORMAT!r})")
     if text is not None:
@@ -389,13 +391,36 @@ def _check_layout(store: Path, root, study: Study) -> None:
     """Every array the design needs is in the store, with the design's length."""
     names = (*variables(study), *(study.keys if study.sampled else ()))
     for k in names:
-        if k not in root or root[k].shape != (study.jumps,):
+        arr = _array(store, root, k)
+        if arr is None or arr.shape != (study.jumps,):
             raise StoreError(store, f"array {k!r} missing or not of the design's {study.jumps} jumps; "
                              "delete the store to start again")
     n = len(chunks(study))
-    if "done" not in root or root["done"].shape != (n,):
+    done = _array(store, root, "done")
+    if done is None or done.shape != (n,):
         raise StoreError(store, f"array 'done' missing or not of the design's {n} chunks; delete the store "
                          "to start again")
+
+
+def _array(store: Path, root, name: str):
+    """The store's array ``name``, None if it has none; a one-line :class:`StoreError` naming the
+    array's metadata file when that is there but cannot be read (not JSON, not Zarr metadata)."""
+    try:
+        return root[name]
+    except Exception as exc:  # noqa: BLE001 - whatever zarr raises for damaged metadata is one line
+        if not os.path.lexists(store / name / "zarr.json"):
+            return None
+        raise StoreError(store, _unreadable(f"{name}/zarr.json", exc)) from None
+
+
+def _unreadable(file: str, exc: Exception) -> str:
+    return f"{file} is not readable ({_reason(exc)}); restore it, or delete the store to start again"
+
+
+def _reason(exc: Exception) -> str:
+    """An exception as a short one-line text."""
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return text if len(text) <= 100 else text[:97] + "..."
 
 
 def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = None) -> list[int]:

@@ -319,3 +319,62 @@ def test_a_signal_that_c_code_turned_into_its_own_error_still_wins(monkeypatch, 
     assert cli.main(["simulate", str(REPO / "configs" / "fig2.yaml")]) == code
     assert capsys.readouterr().err == f"longjump-ocp: {words}\n"
     assert folders.signal_received() is None  # cleared for the next run in this process
+
+
+# --------------------------------------------------------------------------- study stores
+
+STORE_STUDY = {"kind": "sobol", "samples": 96, "seed": 4, "chunk": 16,
+               "ranges": {"muscle.mass": {"min": 2, "max": 8}, "touchdown.speed": {"min": 7, "max": 11}}}
+
+
+@pytest.fixture(scope="module")
+def whole_store(tmp_path_factory):
+    """A complete study store of 6 chunks, its config file and its Dataset (copied by each test)."""
+    pytest.importorskip("zarr")
+    import yaml
+
+    from longjump_ocp.studies import load_study
+    from longjump_ocp.study_store import open_study, run_to_store
+
+    home = tmp_path_factory.mktemp("store")
+    config = home / "study.yaml"
+    config.write_text(yaml.safe_dump({"touchdown": {"vertical_speed": 0.0}, "study": STORE_STUDY}))
+    cfg, study = load_study(config)
+    run_to_store(cfg, study, home / "whole.zarr")
+    return home / "whole.zarr", config, open_study(home / "whole.zarr")
+
+
+def _copy_store(whole_store, tmp_path) -> Path:
+    import shutil
+
+    store = tmp_path / "s.zarr"
+    shutil.copytree(whole_store[0], store, symlinks=True)
+    return store
+
+
+def _sweep(config, store, capsys) -> tuple[int, str]:
+    """``sweep CONFIG --store STORE``: its exit code and standard error."""
+    from longjump_ocp.cli import main
+
+    capsys.readouterr()
+    code = main(["sweep", str(config), "--store", str(store), "--json"])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("file", ["distance/zarr.json", "done/zarr.json", "muscle.mass/zarr.json",
+                                  "zarr.json"])
+@pytest.mark.parametrize("damage", ["{not json", '{"zarr_format": 3, "node_type": "array"}'])
+def test_a_store_whose_metadata_is_damaged_is_one_line_naming_the_file(whole_store, file, damage, tmp_path,
+                                                                         capsys):
+    """Was: invalid JSON in an array's zarr.json was a raw JSONDecodeError from open_study, and an
+    internal error (exit 1) from ``sweep --store``."""
+    from longjump_ocp.study_store import StoreError, open_study
+
+    store = _copy_store(whole_store, tmp_path)
+    (store / file).write_text(damage)
+    with pytest.raises(StoreError, match=rf"^study store {store}: {file} is not readable \(.+\); restore it, "
+                                         r"or delete the store to start again$"):
+        open_study(store)
+    code, err = _sweep(whole_store[1], store, capsys)
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith(f"longjump-ocp: error: study store {store}: {file} is not readable (")
