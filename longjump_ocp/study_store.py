@@ -261,14 +261,14 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
     root = _open(store, text) if store.exists() else _create(store, cfg, study, text)
     _check_layout(store, root, study)
     done = root["done"]
-    flags = np.asarray(done[:], dtype=bool)
+    flags, bad = done_flags(store, root)
     spans = chunks(study)
-    damaged = damaged_chunks(root, study, flags)
+    damaged = sorted(bad + damaged_chunks(root, study, flags))
     if damaged:
         import warnings
 
-        warnings.warn(f"study store {store}: chunks {_ranges(damaged)} were recorded as done but their data "
-                      "are missing or unreadable: computed again", stacklevel=2)
+        warnings.warn(f"study store {store}: chunks {_ranges(damaged)} are damaged ({DAMAGE}): computed "
+                      "again", stacklevel=2)
         flags[damaged] = False
     already = int(flags.sum())
     pause = float(os.environ.get(_PAUSE_ENV, "0") or 0)
@@ -423,6 +423,34 @@ def _reason(exc: Exception) -> str:
     return text if len(text) <= 100 else text[:97] + "..."
 
 
+#: What a damaged chunk is (:func:`done_flags`, :func:`damaged_chunks`), as the messages say it.
+DAMAGE = "done flag neither 0 nor 1, or data missing, unreadable or not the design's"
+
+
+def done_flags(store: Path, root) -> tuple[np.ndarray, list[int]]:
+    """The one reading of a store's ``done`` array, for every reader (a run, :func:`open_study`,
+    :func:`missing_chunks`, :func:`chunk_counts`): ``(done, bad)``, where ``done`` is True for a chunk
+    whose flag is 1 and ``bad`` lists the chunks whose flag is neither 0 (not computed) nor 1, or
+    cannot be read: damaged, so computed again by a run."""
+    arr = _array(store, root, "done")
+    if arr is None:
+        raise StoreError(store, "array 'done' missing; delete the store to start again")
+    try:
+        flags = np.asarray(arr[:])
+    except Exception:  # noqa: BLE001 - an unreadable flag is a damaged chunk: read them one by one
+        flags = np.array([_flag(arr, i) for i in range(arr.shape[0])])
+    done = flags == 1
+    return done, [int(i) for i in np.nonzero(~done & (flags != 0))[0]]
+
+
+def _flag(arr, i: int) -> int:
+    """Chunk i's done flag, -1 if it cannot be read."""
+    try:
+        return int(arr[i])
+    except Exception:  # noqa: BLE001 - cut short, garbage: not a flag
+        return -1
+
+
 def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = None) -> list[int]:
     """The chunks recorded as done (``flags``) whose data are unreadable or not whole: a status or
     method code outside its vocabulary (a missing chunk file reads as the fill value -1), outputs
@@ -469,19 +497,20 @@ def check_resumable(cfg: Config, study: Study, store: str | Path) -> bool:
         return False
     root = _open(store, config_text(cfg, study))
     _check_layout(store, root, study)
-    return bool(np.all(np.asarray(root["done"][:]) == 1))
+    return bool(done_flags(store, root)[0].all())
 
 
 def chunk_counts(store: str | Path) -> tuple[int, int]:
     """(chunks done, chunks of the design) of a store."""
-    flags = np.asarray(_open(Path(store), mode="r")["done"][:])
-    return int((flags == 1).sum()), int(flags.size)
+    done, _ = done_flags(Path(store), _open(Path(store), mode="r"))
+    return int(done.sum()), int(done.size)
 
 
 def missing_chunks(store: str | Path) -> list[int]:
-    """The chunks of a store not computed yet (empty when it is complete)."""
-    root = _open(Path(store), mode="r")
-    return [int(i) for i in np.nonzero(np.asarray(root["done"][:]) == 0)[0]]
+    """The chunks of a store a run would compute for their flags: not computed yet, or with a done
+    flag neither 0 nor 1 (empty when every chunk is recorded as done)."""
+    done, _ = done_flags(Path(store), _open(Path(store), mode="r"))
+    return [int(i) for i in np.nonzero(~done)[0]]
 
 
 def _ranges(idx: list[int]) -> str:
@@ -514,17 +543,16 @@ def open_study(store: str | Path):
         raise StoreError(store, f"its config is not valid ({exc})") from None
     _check_layout(store, root, study)
     spans = chunks(study)
-    flags = np.asarray(root["done"][:]) == 1
-    missing = [int(i) for i in np.nonzero(~flags)[0]]
+    flags, bad = done_flags(store, root)
+    missing = [int(i) for i in np.nonzero(~flags)[0] if i not in bad]  # flag 0
     if missing:
         raise StoreError(store, f"chunks {_ranges(missing)} of {len(spans)} not computed; run the same "
                          "sweep --store again to compute them")
     parts: list[dict] = []
-    damaged = damaged_chunks(root, study, flags, parts)
+    damaged = sorted(bad + damaged_chunks(root, study, flags, parts))
     if damaged:
-        raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged (data missing, "
-                         "unreadable or not the design's); run the same sweep --store again to compute "
-                         "them again")
+        raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged ({DAMAGE}); run the "
+                         "same sweep --store again to compute them again")
     flat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}  # every chunk, in order
     return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
 

@@ -378,3 +378,29 @@ def test_a_store_whose_metadata_is_damaged_is_one_line_naming_the_file(whole_sto
     code, err = _sweep(whole_store[1], store, capsys)
     assert code == 2 and err.count("\n") == 1, err
     assert err.startswith(f"longjump-ocp: error: study store {store}: {file} is not readable (")
+
+
+@pytest.mark.parametrize("flag", [b"\x07", b"\xff", b"\x01\x01", b""])
+def test_a_done_flag_neither_0_nor_1_is_a_damaged_chunk_computed_again(whole_store, flag, tmp_path, capsys):
+    """Was: with a flag byte of 7, ``sweep --store`` took every chunk as there while open_study said
+    one was missing, so the store could never be completed; an unreadable flag was an internal error."""
+    from longjump_ocp.study_store import StoreError, chunk_counts, missing_chunks, open_study
+
+    store = _copy_store(whole_store, tmp_path)
+    (store / "done" / "c" / "2").write_bytes(flag)
+    assert missing_chunks(store) == [2] and chunk_counts(store) == (5, 6)
+    with pytest.raises(StoreError, match=r": chunks 2 of 6 are damaged \(done flag neither 0 nor 1, or "):
+        open_study(store)
+    code, err = _sweep(whole_store[1], store, capsys)
+    assert code == 0, err
+    assert err == (f"longjump-ocp: warning: study store {store}: chunks 2 are damaged (done flag neither 0 "
+                   "nor 1, or data missing, unreadable or not the design's): computed again\n")
+    assert missing_chunks(store) == [] and chunk_counts(store) == (6, 6)
+    xr_same(open_study(store), whole_store[2])
+
+
+def xr_same(a, b) -> None:
+    """Equal Datasets: arrays (NaN where NaN), coordinates and attributes."""
+    import xarray as xr
+
+    xr.testing.assert_identical(a, b)

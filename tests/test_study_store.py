@@ -88,8 +88,9 @@ def test_a_store_with_missing_chunks_or_changed_samples_does_not_load(tmp_path):
         open_study(store)
     run_to_store(BASE, study, store)
     root["muscle.mass"][0] = 2.5
-    with pytest.raises(StoreError, match=r"chunks 0 of 6 are damaged \(data missing, unreadable or not the "
-                                         r"design's\); run the same sweep --store again"):
+    with pytest.raises(StoreError, match=r"chunks 0 of 6 are damaged \(done flag neither 0 nor 1, or data "
+                                         r"missing, unreadable or not the design's\); run the same sweep "
+                                         r"--store again"):
         open_study(store)
 
 
@@ -112,7 +113,7 @@ def test_a_damaged_chunk_recorded_as_done_is_named_and_computed_again(damage, tm
         path.write_bytes(path.read_bytes()[:10])
     with pytest.raises(StoreError, match=r"chunks 2 of 6 are damaged"):
         open_study(store)
-    with pytest.warns(UserWarning, match=r"chunks 2 were recorded as done but their data are missing"):
+    with pytest.warns(UserWarning, match=r"chunks 2 are damaged \(done flag .*\): computed again"):
         assert run_to_store(BASE, study, store) == {"chunks": 6, "computed": 1, "already": 5}
     same(open_study(store), whole)
 
