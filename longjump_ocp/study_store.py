@@ -19,11 +19,15 @@ and the versions (``versions``, JSON).
 
 **The store** (:func:`run_to_store`, ``longjump-ocp sweep CONFIG --store DIR.zarr``): a Zarr group
 of flat arrays along ``jump`` (chunked as the study), written chunk by chunk (memory is one chunk's),
-with an array ``done`` (one entry per chunk, written after that chunk's data) and the config in its
-attributes. Zarr writes every file atomically, so a killed run leaves whole chunks; running the same
-command again computes only the chunks not done, and ends with the numbers of an uninterrupted run.
-A store made by another config, or by other versions, is refused. :func:`open_study` checks that every
-chunk is done and that the stored design is the config's, then returns the Dataset.
+with an array ``checksum`` (per chunk, the SHA-256 of its values and its place, :func:`chunk_digest`)
+and an array ``done`` (one flag per chunk, written after that chunk's data and checksum), and the
+config in its attributes. Zarr writes every file atomically, so a killed run leaves whole chunks;
+running the same command again computes only the chunks not done, and ends with the numbers of an
+uninterrupted run. A store made by another config, or by other versions, is refused. A chunk whose
+flag is neither 0 nor 1, or whose values do not match its checksum (cut short, a byte changed, its
+file exchanged with another chunk's or linked to one: links inside a store are not followed), is
+damaged: named by :func:`open_study`, computed again by a run. :func:`open_study` checks that every
+chunk is done and whole and that the stored design is the config's, then returns the Dataset.
 
 With ``study.alpha_opt: [lo, hi]`` every jump also gets ``alpha_opt`` [deg], the angle of attack in
 [lo, hi] of its longest jump, ``distance_opt`` [m], that distance, and ``alpha_opt_at_edge`` (1 where
@@ -37,7 +41,10 @@ Not here (yet): per-jump reason texts (the status and method codes are kept), ne
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
+import functools
+import hashlib
 import json
 import os
 import shutil
@@ -65,7 +72,7 @@ from .studies import (
 )
 
 #: The marker of a store's format (root attribute ``format``).
-FORMAT = "longjump-ocp study store 1"
+FORMAT = "longjump-ocp study store 2"
 #: The versions that must agree for a store to be resumed (the kernel's numbers depend on them).
 RESUME_VERSIONS = ("longjump_ocp", "casadi", "numpy")
 #: Test hook: seconds to sleep after each chunk is recorded (lets a test kill a run between chunks).
@@ -100,6 +107,11 @@ def variables(study: Study) -> dict[str, tuple[str, object]]:
     if study.alpha_opt is not None:
         out.update(alpha_opt=("f8", np.nan), distance_opt=("f8", np.nan), alpha_opt_at_edge=("i1", -1))
     return out
+
+
+def stored_names(study: Study) -> tuple[str, ...]:
+    """The per-jump arrays of a store: the :func:`variables`, and a sampled design's keys."""
+    return (*variables(study), *(study.keys if study.sampled else ()))
 
 
 def run_chunk(cfg: Config, study: Study, start: int, stop: int) -> dict:
@@ -218,6 +230,67 @@ def _zarr():
     return zarr
 
 
+def _local(path: Path, read_only: bool = False):
+    """Zarr's local store of ``path``, not following a symbolic link inside it (:func:`_no_links`)."""
+    return _no_links()(path, read_only=read_only)
+
+
+@functools.cache
+def _no_links():
+    """A ``zarr.storage.LocalStore`` that does not follow a symbolic link inside the store (the store's
+    own path may be one). LocalStore reads through links: a chunk file linked to another chunk's
+    would read as that chunk. Here reading a link is an error (a damaged chunk, or unreadable
+    metadata: named, not followed), and a write refuses a linked folder (a linked file is replaced,
+    as LocalStore renames a new file into place)."""
+    from zarr.storage import LocalStore
+
+    class NoLinkStore(LocalStore):
+        async def get(self, key, prototype=None, byte_range=None):
+            _refuse_link(self.root, key)
+            return await super().get(key, prototype, byte_range)
+
+        def get_sync(self, key, *, prototype=None, byte_range=None):
+            _refuse_link(self.root, key)
+            return super().get_sync(key, prototype=prototype, byte_range=byte_range)
+
+        async def get_partial_values(self, prototype, key_ranges):
+            key_ranges = list(key_ranges)
+            for key, _ in key_ranges:
+                _refuse_link(self.root, key)
+            return await super().get_partial_values(prototype, key_ranges)
+
+        async def _set(self, key, value, exclusive=False):
+            _refuse_linked_folder(self.root, key)
+            return await super()._set(key, value, exclusive)
+
+        def set_sync(self, key, value):
+            _refuse_linked_folder(self.root, key)
+            return super().set_sync(key, value)
+
+    return NoLinkStore
+
+
+def _refuse_linked_folder(root: Path, key: str) -> None:
+    """A :class:`StoreError` if a folder on the way to ``key`` is a symbolic link (a write would land
+    in the folder it points to, perhaps another store's)."""
+    try:
+        _refuse_link(root, key.rpartition("/")[0])
+    except OSError as exc:
+        raise StoreError(root, f"{exc.filename}: a symbolic link inside the store (not followed); replace it "
+                         "by the folder, or delete the store to start again") from None
+
+
+def _refuse_link(root: Path, key: str) -> None:
+    """An OSError (ELOOP) if ``key`` (a path inside the store ``root``) or a folder on its way is a
+    symbolic link."""
+    path = root
+    for part in filter(None, key.split("/")):
+        path = path / part
+        if path.is_symlink():
+            raise OSError(errno.ELOOP, "a symbolic link inside the store, not followed",
+                          str(path.relative_to(root)))
+
+
 def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, backend=None) -> dict:
     """Run the design into the Zarr store ``store`` chunk by chunk, computing only the chunks it does
     not have yet (a new store is created; an existing one must have been made by the same config and
@@ -260,7 +333,6 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
     text = config_text(cfg, study)
     root = _open(store, text) if store.exists() else _create(store, cfg, study, text)
     _check_layout(store, root, study)
-    done = root["done"]
     flags, bad = done_flags(store, root)
     spans = chunks(study)
     damaged = sorted(bad + damaged_chunks(root, study, flags))
@@ -272,30 +344,31 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
         flags[damaged] = False
     already = int(flags.sum())
     pause = float(os.environ.get(_PAUSE_ENV, "0") or 0)
-    arrays = {k: root[k] for k in variables(study)}
-    keyed = {k: root[k] for k in study.keys} if study.sampled else {}
+    arrays = {k: root[k] for k in (*stored_names(study), "checksum", "done")}
     count = sum(stop - start for i, (start, stop) in enumerate(spans) if flags[i])
     todo = [(i, span) for i, span in enumerate(spans) if not flags[i]]
     backend = InProcess() if backend is None else backend
     recorded = [already]
     try:
-        _write_chunks(backend.map(run_chunk, cfg, study, todo), spans, arrays, keyed, done, recorded,
-                      count, study.jumps, progress, pause)
+        _write_chunks(backend.map(run_chunk, cfg, study, todo), study, text, arrays, recorded, count,
+                      progress, pause)
     except ClusterError as exc:
         raise ClusterError(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
                            "same command again to compute the rest") from None
     return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
 
 
-def _write_chunks(results, spans, arrays, keyed, done, recorded, count, total, progress, pause) -> None:
-    """Write each ``(index, result)`` of ``results`` into the store's arrays, then mark it done."""
+def _write_chunks(results, study: Study, text: str, arrays: dict, recorded, count, progress, pause) -> None:
+    """Write each ``(index, result)`` of ``results`` into the store's ``arrays``, then its checksum
+    (:func:`chunk_digest`), then mark it done."""
+    spans, total = chunks(study), study.jumps
     for i, res in results:
         start, stop = spans[i]
-        for k, arr in arrays.items():
-            arr[start:stop] = res[k]
-        for j, (_, arr) in enumerate(keyed.items()):
-            arr[start:stop] = res["points"][:, j]
-        done[i] = 1  # after the data: a chunk marked done is whole
+        part = _stored(res, study)
+        for k, values in part.items():
+            arrays[k][start:stop] = values
+        arrays["checksum"][i] = chunk_digest(text, i, start, stop, part)
+        arrays["done"][i] = 1  # after the data and their checksum: a chunk marked done is whole
         recorded[0] += 1
         count += stop - start
         if progress is not None:
@@ -304,13 +377,37 @@ def _write_chunks(results, spans, arrays, keyed, done, recorded, count, total, p
             time.sleep(pause)
 
 
+def _stored(res: dict, study: Study) -> dict:
+    """A chunk's :func:`run_chunk` result as the store holds it: array name -> values."""
+    part = {k: res[k] for k in variables(study)}
+    if study.sampled:
+        part.update({k: res["points"][:, j] for j, k in enumerate(study.keys)})
+    return part
+
+
+def chunk_digest(config: str, i: int, start: int, stop: int, part: dict) -> np.ndarray:
+    """The checksum of chunk ``i`` (jumps ``start .. stop - 1``), kept in the store's ``checksum``
+    array: SHA-256 over the store's config text, the chunk's index and jump range, and each array's
+    name, data type and values (little-endian bytes). It binds the values to their place: a chunk
+    file exchanged with another chunk's, copied from another store, cut short, with a byte changed
+    or read through a changed data type no longer matches."""
+    h = hashlib.sha256(config.encode())
+    h.update(f"\0chunk {i}: jumps {start}-{stop}".encode())
+    for k in sorted(part):
+        v = np.asarray(part[k])
+        v = np.ascontiguousarray(v, dtype=v.dtype.newbyteorder("<"))
+        h.update(f"\0{k} {v.dtype.str} {v.shape}\0".encode())
+        h.update(v.tobytes())
+    return np.frombuffer(h.digest(), dtype=np.uint8)
+
+
 def _create(store: Path, cfg: Config, study: Study, text: str):
     """A new, empty store for ``study``, made in a sibling folder and renamed (whole or not at all)."""
     zarr = _zarr()
     tmp = store.with_name(f".{store.name}.partial-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     try:
-        root = zarr.open_group(str(tmp), mode="w-")
+        root = zarr.open_group(_local(tmp), mode="w-")
         n, c = study.jumps, study.chunk
         units = {**SUMMARY_UNITS, **ALPHA_OUTPUTS}
         for k, (dtype, fill) in variables(study).items():
@@ -321,7 +418,11 @@ def _create(store: Path, cfg: Config, study: Study, text: str):
             for k in study.keys:
                 root.create_array(k, shape=(n,), chunks=(c,), dtype="f8", fill_value=np.nan,
                                   dimension_names=["jump"])
-        root.create_array("done", shape=(len(chunks(study)),), chunks=(1,), dtype="u1", fill_value=0,
+        m = len(chunks(study))
+        root.create_array("checksum", shape=(m, 32), chunks=(1, 32), dtype="u1", fill_value=0,
+                          dimension_names=["chunk", "sha256"], compressors=None,
+                          chunk_key_encoding={"name": "default", "separator": "."})
+        root.create_array("done", shape=(m,), chunks=(1,), dtype="u1", fill_value=0,
                           dimension_names=["chunk"], compressors=None)
         root.attrs.update({"format": FORMAT, "config": text, "kind": study.kind, "jumps": n,
                            "chunk": c, "versions": json.dumps(versions())})
@@ -329,7 +430,7 @@ def _create(store: Path, cfg: Config, study: Study, text: str):
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return zarr.open_group(str(store), mode="r+")
+    return zarr.open_group(_local(store), mode="r+")
 
 
 def _open(store: Path, text: str | None = None, mode: str = "r+"):
@@ -337,7 +438,7 @@ def _open(store: Path, text: str | None = None, mode: str = "r+"):
     and by this version of the toolkit."""
     zarr = _zarr()
     try:
-        root = zarr.open_group(str(store), mode=mode)
+        root = zarr.open_group(_local(store, read_only=mode == "r"), mode=mode)
         attrs = dict(root.attrs)
     except Exception as exc:  # noqa: BLE001 - any unreadable store is one line
         if (store / "zarr.json").is_file():  # a study store's own metadata, damaged
@@ -388,18 +489,21 @@ def _short(v) -> str:
 
 
 def _check_layout(store: Path, root, study: Study) -> None:
-    """Every array the design needs is in the store, with the design's length."""
-    names = (*variables(study), *(study.keys if study.sampled else ()))
-    for k in names:
+    """Every array the design needs is in the store, with the design's length, and no folder of the
+    store is a symbolic link."""
+    for k in (*stored_names(study), "done", "checksum"):
+        _refuse_linked_folder(store, f"{k}/c/0")  # before a run computes a chunk it could not write
+    for k in stored_names(study):
         arr = _array(store, root, k)
         if arr is None or arr.shape != (study.jumps,):
             raise StoreError(store, f"array {k!r} missing or not of the design's {study.jumps} jumps; "
                              "delete the store to start again")
     n = len(chunks(study))
-    done = _array(store, root, "done")
-    if done is None or done.shape != (n,):
-        raise StoreError(store, f"array 'done' missing or not of the design's {n} chunks; delete the store "
-                         "to start again")
+    for k, shape in (("done", (n,)), ("checksum", (n, 32))):
+        arr = _array(store, root, k)
+        if arr is None or arr.shape != shape:
+            raise StoreError(store, f"array {k!r} missing or not of the design's {n} chunks; delete the "
+                             "store to start again")
 
 
 def _array(store: Path, root, name: str):
@@ -424,7 +528,7 @@ def _reason(exc: Exception) -> str:
 
 
 #: What a damaged chunk is (:func:`done_flags`, :func:`damaged_chunks`), as the messages say it.
-DAMAGE = "done flag neither 0 nor 1, or data missing, unreadable or not the design's"
+DAMAGE = "done flag neither 0 nor 1, or data missing, unreadable or not matching the chunk's checksum"
 
 
 def done_flags(store: Path, root) -> tuple[np.ndarray, list[int]]:
@@ -435,24 +539,29 @@ def done_flags(store: Path, root) -> tuple[np.ndarray, list[int]]:
     arr = _array(store, root, "done")
     if arr is None:
         raise StoreError(store, "array 'done' missing; delete the store to start again")
-    try:
-        flags = np.asarray(arr[:])
-    except Exception:  # noqa: BLE001 - an unreadable flag is a damaged chunk: read them one by one
-        flags = np.array([_flag(arr, i) for i in range(arr.shape[0])])
+    flags = _per_chunk(arr, -1)
     done = flags == 1
     return done, [int(i) for i in np.nonzero(~done & (flags != 0))[0]]
 
 
-def _flag(arr, i: int) -> int:
-    """Chunk i's done flag, -1 if it cannot be read."""
+def _per_chunk(arr, unreadable) -> np.ndarray:
+    """An array of one entry (``done``) or row (``checksum``) per chunk, read whole; if some of its
+    files cannot be read (cut short, garbage, a link), read row by row, ``unreadable`` for those."""
     try:
-        return int(arr[i])
-    except Exception:  # noqa: BLE001 - cut short, garbage: not a flag
-        return -1
+        return np.asarray(arr[:])
+    except Exception:  # noqa: BLE001 - an unreadable entry is a damaged chunk
+        rows = []
+        for i in range(arr.shape[0]):
+            try:
+                rows.append(np.asarray(arr[i]).astype(int))
+            except Exception:  # noqa: BLE001 - likewise
+                rows.append(np.broadcast_to(unreadable, arr.shape[1:]))
+        return np.array(rows)
 
 
 def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = None) -> list[int]:
-    """The chunks recorded as done (``flags``) whose data are unreadable or not whole: a status or
+    """The chunks recorded as done (``flags``) whose data are unreadable or not whole: values that
+    do not match the chunk's checksum (:func:`chunk_digest`), a status or
     method code outside its vocabulary (a missing chunk file reads as the fill value -1), outputs
     that are not all finite where the jump took off and all NaN where it did not (the batch engine
     gives every output of a take-off and none of a jump without one), alpha_opt and distance_opt
@@ -460,17 +569,21 @@ def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = N
     (memory flat); ``parts``, if given, collects each chunk's arrays (with ``points``), so that a
     reader of the whole store reads it once."""
     spans = chunks(study)
-    names = variables(study)
+    config = root.attrs["config"]
+    sums = _per_chunk(root["checksum"], 0)
     bad = []
     for i in np.nonzero(flags)[0]:
         start, stop = spans[i]
         try:
-            part = {k: np.asarray(root[k][start:stop]) for k in names}
-            if study.sampled:
-                part["points"] = np.column_stack([np.asarray(root[k][start:stop]) for k in study.keys])
+            part = {k: np.asarray(root[k][start:stop]) for k in stored_names(study)}
         except Exception:  # noqa: BLE001 - a chunk that cannot be read (cut short, garbage) is damaged
             bad.append(int(i))
             continue
+        if not np.array_equal(sums[i], chunk_digest(config, int(i), start, stop, part)):
+            bad.append(int(i))
+            continue
+        if study.sampled:
+            part["points"] = np.column_stack([part.pop(k) for k in study.keys])
         took = np.isin(part["status"], TAKEOFF_CODES)
         finite = np.isfinite(np.column_stack([part[k] for k in OUTPUTS]))
         ok = (set(np.unique(part["status"]).tolist()) <= set(STATUS)

@@ -10,6 +10,7 @@ import io
 import json
 import os
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -24,6 +25,7 @@ from longjump_ocp import folders
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.ocp import OptimizationResult
 from longjump_ocp.paper.fig7 import save as save_fig7
+from longjump_ocp.studies import load_study
 
 REPO = Path(__file__).parents[1]
 FIG2 = REPO / "configs" / "fig2.yaml"
@@ -333,7 +335,6 @@ def whole_store(tmp_path_factory):
     pytest.importorskip("zarr")
     import yaml
 
-    from longjump_ocp.studies import load_study
     from longjump_ocp.study_store import open_study, run_to_store
 
     home = tmp_path_factory.mktemp("store")
@@ -394,7 +395,8 @@ def test_a_done_flag_neither_0_nor_1_is_a_damaged_chunk_computed_again(whole_sto
     code, err = _sweep(whole_store[1], store, capsys)
     assert code == 0, err
     assert err == (f"longjump-ocp: warning: study store {store}: chunks 2 are damaged (done flag neither 0 "
-                   "nor 1, or data missing, unreadable or not the design's): computed again\n")
+                   "nor 1, or data missing, unreadable or not matching the chunk's checksum): computed "
+                   "again\n")
     assert missing_chunks(store) == [] and chunk_counts(store) == (6, 6)
     xr_same(open_study(store), whole_store[2])
 
@@ -404,3 +406,78 @@ def xr_same(a, b) -> None:
     import xarray as xr
 
     xr.testing.assert_identical(a, b)
+
+
+def _swap(a: Path, b: Path) -> None:
+    tmp = a.with_name("swap")
+    a.rename(tmp)
+    b.rename(a)
+    tmp.rename(b)
+
+
+def _damage(store: Path, how: str, outside: Path) -> None:
+    """Chunks 1 and 2 of ``distance`` (or of every array) exchanged, chunk 2 a link to chunk 1 or to
+    a copy of itself outside the store, or a byte of it changed."""
+    c = store / "distance" / "c"
+    if how == "swap distance":
+        _swap(c / "1", c / "2")
+    elif how == "swap every array":  # the data, the checksums and the flags of the two chunks
+        for folder in store.iterdir():
+            if folder.is_dir():
+                one = folder / "c.1.0" if folder.name == "checksum" else folder / "c" / "1"
+                _swap(one, one.with_name(one.name.replace("1", "2")))
+    elif how == "link to chunk 1":
+        (c / "2").unlink()
+        (c / "2").symlink_to("1")
+    elif how == "link to a copy outside":
+        (outside / "2").write_bytes((c / "2").read_bytes())  # the right bytes, but not in the store
+        (c / "2").unlink()
+        (c / "2").symlink_to(outside / "2")
+    else:  # a byte changed
+        data = bytearray((c / "2").read_bytes())
+        data[-3] ^= 0x10
+        (c / "2").write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("how, chunks", [("swap distance", "1-2"), ("swap every array", "1-2"),
+                                         ("link to chunk 1", "2"), ("link to a copy outside", "2"),
+                                         ("flip a byte", "2")])
+def test_a_chunk_exchanged_linked_or_changed_is_named_and_computed_again(whole_store, how, chunks, tmp_path):
+    """Was: two chunks' files exchanged, or a chunk file linked to another's, loaded and resumed with
+    the other chunk's values. Each chunk's values are bound to its place by its checksum, and links
+    inside the store are not followed."""
+    from longjump_ocp.study_store import StoreError, open_study, run_to_store
+
+    store = _copy_store(whole_store, tmp_path)
+    _damage(store, how, tmp_path)
+    with pytest.raises(StoreError, match=rf": chunks {chunks} of 6 are damaged \(done flag neither 0 nor "
+                                         r"1, or data missing, unreadable or not matching the chunk's "
+                                         r"checksum\)"):
+        open_study(store)
+    computed = 2 if chunks == "1-2" else 1
+    cfg, study = load_study(whole_store[1])
+    with pytest.warns(UserWarning, match=rf": chunks {chunks} are damaged \("):
+        assert run_to_store(cfg, study, store) == {"chunks": 6, "computed": computed, "already": 6 - computed}
+    xr_same(open_study(store), whole_store[2])
+    assert not [p for p in store.rglob("*") if p.is_symlink()]  # a linked chunk file was replaced
+
+
+@pytest.mark.parametrize("link", ["distance", "distance/c"])
+def test_a_linked_folder_inside_a_store_is_one_line_before_anything_is_computed(whole_store, link, tmp_path,
+                                                                                 capsys):
+    """A write through a linked folder would land in the folder it points to (perhaps another
+    store's): refused, in one line naming it, before a chunk is computed."""
+    import shutil
+
+    from longjump_ocp.study_store import StoreError, open_study
+
+    store = _copy_store(whole_store, tmp_path)
+    shutil.move(store / link, tmp_path / "elsewhere")
+    (store / link).symlink_to(tmp_path / "elsewhere")
+    before = {p: p.read_bytes() for p in (tmp_path / "elsewhere").rglob("*") if p.is_file()}
+    message = f"study store {store}: {link}: a symbolic link inside the store (not followed); replace it"
+    with pytest.raises(StoreError, match=f"^{re.escape(message)}"):
+        open_study(store)
+    code, err = _sweep(whole_store[1], store, capsys)
+    assert (code, err.count("\n")) == (2, 1) and err.startswith(f"longjump-ocp: error: {message}"), err
+    assert {p: p.read_bytes() for p in (tmp_path / "elsewhere").rglob("*") if p.is_file()} == before

@@ -89,8 +89,8 @@ def test_a_store_with_missing_chunks_or_changed_samples_does_not_load(tmp_path):
     run_to_store(BASE, study, store)
     root["muscle.mass"][0] = 2.5
     with pytest.raises(StoreError, match=r"chunks 0 of 6 are damaged \(done flag neither 0 nor 1, or data "
-                                         r"missing, unreadable or not the design's\); run the same sweep "
-                                         r"--store again"):
+                                         r"missing, unreadable or not matching the chunk's checksum\); run "
+                                         r"the same sweep --store again"):
         open_study(store)
 
 
