@@ -408,29 +408,34 @@ def _create(store: Path, cfg: Config, study: Study, text: str):
     shutil.rmtree(tmp, ignore_errors=True)
     try:
         root = zarr.open_group(_local(tmp), mode="w-")
-        n, c = study.jumps, study.chunk
-        units = {**SUMMARY_UNITS, **ALPHA_OUTPUTS}
-        for k, (dtype, fill) in variables(study).items():
-            root.create_array(k, shape=(n,), chunks=(c,), dtype=dtype, fill_value=fill,
-                              dimension_names=["jump"],
-                              attributes={"units": units[k]} if k in units else {})
-        if study.sampled:
-            for k in study.keys:
-                root.create_array(k, shape=(n,), chunks=(c,), dtype="f8", fill_value=np.nan,
-                                  dimension_names=["jump"])
-        m = len(chunks(study))
-        root.create_array("checksum", shape=(m, 32), chunks=(1, 32), dtype="u1", fill_value=0,
-                          dimension_names=["chunk", "sha256"], compressors=None,
-                          chunk_key_encoding={"name": "default", "separator": "."})
-        root.create_array("done", shape=(m,), chunks=(1,), dtype="u1", fill_value=0,
-                          dimension_names=["chunk"], compressors=None)
-        root.attrs.update({"format": FORMAT, "config": text, "kind": study.kind, "jumps": n,
-                           "chunk": c, "versions": json.dumps(versions())})
+        for k, spec in layout(study).items():
+            root.create_array(k, **spec)
+        root.attrs.update({"format": FORMAT, "config": text, "kind": study.kind, "jumps": study.jumps,
+                           "chunk": study.chunk, "versions": json.dumps(versions())})
         os.replace(tmp, store)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return zarr.open_group(_local(store), mode="r+")
+
+
+def layout(study: Study) -> dict[str, dict]:
+    """Every array of a study's store, as :func:`_create` makes it and a run and :func:`open_study`
+    check it: name -> ``zarr.Group.create_array`` arguments (shape, chunks, dtype, fill value, ...)."""
+    n, c, m = study.jumps, study.chunk, len(chunks(study))
+    units = {**SUMMARY_UNITS, **ALPHA_OUTPUTS}
+    per_jump = {"shape": (n,), "chunks": (c,), "dimension_names": ["jump"]}
+    out = {k: {**per_jump, "dtype": dtype, "fill_value": fill,
+               "attributes": {"units": units[k]} if k in units else {}}
+           for k, (dtype, fill) in variables(study).items()}
+    for k in study.keys if study.sampled else ():
+        out[k] = {**per_jump, "dtype": "f8", "fill_value": np.nan}
+    per_chunk = {"dtype": "u1", "fill_value": 0, "compressors": None}
+    out["checksum"] = {**per_chunk, "shape": (m, 32), "chunks": (1, 32),
+                       "dimension_names": ["chunk", "sha256"],
+                       "chunk_key_encoding": {"name": "default", "separator": "."}}  # files beside zarr.json
+    out["done"] = {**per_chunk, "shape": (m,), "chunks": (1,), "dimension_names": ["chunk"]}
+    return out
 
 
 def _open(store: Path, text: str | None = None, mode: str = "r+"):
@@ -489,21 +494,22 @@ def _short(v) -> str:
 
 
 def _check_layout(store: Path, root, study: Study) -> None:
-    """Every array the design needs is in the store, with the design's length, and no folder of the
-    store is a symbolic link."""
-    for k in (*stored_names(study), "done", "checksum"):
+    """Every array of the study's :func:`layout` is in the store, with its data type, shape and chunks
+    (an edited zarr.json would have a run write, or a reader read, other numbers), and no folder of
+    the store is a symbolic link."""
+    arrays = layout(study)
+    for k in arrays:
         _refuse_linked_folder(store, f"{k}/c/0")  # before a run computes a chunk it could not write
-    for k in stored_names(study):
+    for k, spec in arrays.items():
         arr = _array(store, root, k)
-        if arr is None or arr.shape != (study.jumps,):
-            raise StoreError(store, f"array {k!r} missing or not of the design's {study.jumps} jumps; "
-                             "delete the store to start again")
-    n = len(chunks(study))
-    for k, shape in (("done", (n,)), ("checksum", (n, 32))):
-        arr = _array(store, root, k)
-        if arr is None or arr.shape != shape:
-            raise StoreError(store, f"array {k!r} missing or not of the design's {n} chunks; delete the "
-                             "store to start again")
+        if arr is None:
+            raise StoreError(store, f"array {k!r} missing; delete the store to start again")
+        for what, found, expected in (("data type", str(arr.dtype), str(np.dtype(spec["dtype"]))),
+                                      ("shape", arr.shape, spec["shape"]),
+                                      ("chunks", arr.chunks, spec["chunks"])):
+            if found != expected:
+                raise StoreError(store, f"array {k!r}: {what} {found} in the store, {expected} expected "
+                                 f"for this study; restore {k}/zarr.json, or delete the store to start again")
 
 
 def _array(store: Path, root, name: str):

@@ -481,3 +481,30 @@ def test_a_linked_folder_inside_a_store_is_one_line_before_anything_is_computed(
     code, err = _sweep(whole_store[1], store, capsys)
     assert (code, err.count("\n")) == (2, 1) and err.startswith(f"longjump-ocp: error: {message}"), err
     assert {p: p.read_bytes() for p in (tmp_path / "elsewhere").rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.parametrize("array, key, value, said", [
+    ("distance", "data_type", "float32", "data type float32 in the store, float64 expected"),
+    ("status", "data_type", "int32", "data type int32 in the store, int16 expected"),
+    ("muscle.mass", "shape", [90], "shape (90,) in the store, (96,) expected"),
+    ("done", "chunk_grid", {"name": "regular", "configuration": {"chunk_shape": [2]}},
+     "chunks (2,) in the store, (1,) expected"),
+])
+def test_an_edited_array_layout_is_one_line_and_nothing_is_written(whole_store, array, key, value, said,
+                                                                   tmp_path, capsys):
+    """Was: distance's data type edited to float32 in its zarr.json made a resume round the
+    distances it computed again, silently."""
+    from longjump_ocp.study_store import StoreError, open_study
+
+    store = _copy_store(whole_store, tmp_path)
+    meta = store / array / "zarr.json"
+    doc = json.loads(meta.read_text())
+    doc[key] = value
+    meta.write_text(json.dumps(doc))
+    before = {p: p.read_bytes() for p in store.rglob("*") if p.is_file()}
+    message = (f"study store {store}: array {array!r}: {said} for this study; restore {array}/zarr.json, or "
+               "delete the store to start again")
+    with pytest.raises(StoreError, match=f"^{re.escape(message)}$"):
+        open_study(store)
+    assert _sweep(whole_store[1], store, capsys) == (2, f"longjump-ocp: error: {message}\n")
+    assert {p: p.read_bytes() for p in store.rglob("*") if p.is_file()} == before

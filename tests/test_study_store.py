@@ -127,7 +127,7 @@ def test_a_store_without_one_of_its_arrays_is_one_line(array, tmp_path):
 
     shutil.rmtree(store / array)
     for call in (lambda: open_study(store), lambda: run_to_store(BASE, study, store)):
-        with pytest.raises(StoreError, match=rf"array '{array}' missing or not of the design's"):
+        with pytest.raises(StoreError, match=rf"array '{array}' missing; delete the store to start again$"):
             call()
 
 
