@@ -350,15 +350,16 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
     backend = InProcess() if backend is None else backend
     recorded = [already]
     try:
-        _write_chunks(backend.map(run_chunk, cfg, study, todo), study, text, arrays, recorded, count,
-                      progress, pause)
+        _write_chunks(backend.map(run_chunk, cfg, study, todo), study, _made_by(root), arrays, recorded,
+                      count, progress, pause)
     except ClusterError as exc:
         raise ClusterError(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
                            "same command again to compute the rest") from None
     return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
 
 
-def _write_chunks(results, study: Study, text: str, arrays: dict, recorded, count, progress, pause) -> None:
+def _write_chunks(results, study: Study, made_by: str, arrays: dict, recorded, count, progress,
+                  pause) -> None:
     """Write each ``(index, result)`` of ``results`` into the store's ``arrays``, then its checksum
     (:func:`chunk_digest`), then mark it done."""
     spans, total = chunks(study), study.jumps
@@ -367,7 +368,7 @@ def _write_chunks(results, study: Study, text: str, arrays: dict, recorded, coun
         part = _stored(res, study)
         for k, values in part.items():
             arrays[k][start:stop] = values
-        arrays["checksum"][i] = chunk_digest(text, i, start, stop, part)
+        arrays["checksum"][i] = chunk_digest(made_by, i, start, stop, part)
         arrays["done"][i] = 1  # after the data and their checksum: a chunk marked done is whole
         recorded[0] += 1
         count += stop - start
@@ -385,13 +386,19 @@ def _stored(res: dict, study: Study) -> dict:
     return part
 
 
-def chunk_digest(config: str, i: int, start: int, stop: int, part: dict) -> np.ndarray:
+def _made_by(root) -> str:
+    """What a store was made by, as its checksums hold it: its config text and versions (JSON)."""
+    return f"{root.attrs['config']}\0{root.attrs['versions']}"
+
+
+def chunk_digest(made_by: str, i: int, start: int, stop: int, part: dict) -> np.ndarray:
     """The checksum of chunk ``i`` (jumps ``start .. stop - 1``), kept in the store's ``checksum``
-    array: SHA-256 over the store's config text, the chunk's index and jump range, and each array's
-    name, data type and values (little-endian bytes). It binds the values to their place: a chunk
-    file exchanged with another chunk's, copied from another store, cut short, with a byte changed
-    or read through a changed data type no longer matches."""
-    h = hashlib.sha256(config.encode())
+    array: SHA-256 over what the store was made by (:func:`_made_by`: config and versions), the
+    chunk's index and jump range, and each array's name, data type and values (little-endian bytes).
+    It binds the values to their place: a chunk file exchanged with another chunk's, copied from
+    another store, cut short, with a byte changed or read through a changed data type no longer
+    matches."""
+    h = hashlib.sha256(made_by.encode())
     h.update(f"\0chunk {i}: jumps {start}-{stop}".encode())
     for k in sorted(part):
         v = np.asarray(part[k])
@@ -575,7 +582,7 @@ def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = N
     (memory flat); ``parts``, if given, collects each chunk's arrays (with ``points``), so that a
     reader of the whole store reads it once."""
     spans = chunks(study)
-    config = root.attrs["config"]
+    made_by = _made_by(root)
     sums = _per_chunk(root["checksum"], 0)
     bad = []
     for i in np.nonzero(flags)[0]:
@@ -585,7 +592,7 @@ def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = N
         except Exception:  # noqa: BLE001 - a chunk that cannot be read (cut short, garbage) is damaged
             bad.append(int(i))
             continue
-        if not np.array_equal(sums[i], chunk_digest(config, int(i), start, stop, part)):
+        if not np.array_equal(sums[i], chunk_digest(made_by, int(i), start, stop, part)):
             bad.append(int(i))
             continue
         if study.sampled:

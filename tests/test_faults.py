@@ -416,8 +416,9 @@ def _swap(a: Path, b: Path) -> None:
 
 
 def _damage(store: Path, how: str, outside: Path) -> None:
-    """Chunks 1 and 2 of ``distance`` (or of every array) exchanged, chunk 2 a link to chunk 1 or to
-    a copy of itself outside the store, or a byte of it changed."""
+    """Chunks 1 and 2 of ``distance`` (or of every array) exchanged, chunk 2 copied from a store of
+    another config (every array's), a link to chunk 1 or to a copy of itself outside the store, or a
+    byte of it changed."""
     c = store / "distance" / "c"
     if how == "swap distance":
         _swap(c / "1", c / "2")
@@ -426,6 +427,17 @@ def _damage(store: Path, how: str, outside: Path) -> None:
             if folder.is_dir():
                 one = folder / "c.1.0" if folder.name == "checksum" else folder / "c" / "1"
                 _swap(one, one.with_name(one.name.replace("1", "2")))
+    elif how == "copy from another store":  # the whole chunk, its checksum and its flag
+        from longjump_ocp.studies import parse_study
+        from longjump_ocp.study_store import run_to_store
+
+        other = outside / "other.zarr"
+        cfg = lj.load_config(None, ["touchdown.vertical_speed=0"])
+        run_to_store(cfg, parse_study(dict(STORE_STUDY, seed=5)), other)
+        for folder in store.iterdir():
+            if folder.is_dir():
+                name = "c.2.0" if folder.name == "checksum" else "c/2"
+                (folder / name).write_bytes((other / folder.name / name).read_bytes())
     elif how == "link to chunk 1":
         (c / "2").unlink()
         (c / "2").symlink_to("1")
@@ -440,8 +452,8 @@ def _damage(store: Path, how: str, outside: Path) -> None:
 
 
 @pytest.mark.parametrize("how, chunks", [("swap distance", "1-2"), ("swap every array", "1-2"),
-                                         ("link to chunk 1", "2"), ("link to a copy outside", "2"),
-                                         ("flip a byte", "2")])
+                                         ("copy from another store", "2"), ("link to chunk 1", "2"),
+                                         ("link to a copy outside", "2"), ("flip a byte", "2")])
 def test_a_chunk_exchanged_linked_or_changed_is_named_and_computed_again(whole_store, how, chunks, tmp_path):
     """Was: two chunks' files exchanged, or a chunk file linked to another's, loaded and resumed with
     the other chunk's values. Each chunk's values are bound to its place by its checksum, and links
