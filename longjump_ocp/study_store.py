@@ -388,7 +388,7 @@ def _stored(res: dict, study: Study) -> dict:
 
 def _made_by(root) -> str:
     """What a store was made by, as its checksums hold it: its config text and versions (JSON)."""
-    return f"{root.attrs['config']}\0{root.attrs['versions']}"
+    return f"{root.attrs.get('config', '')}\0{root.attrs.get('versions', '')}"
 
 
 def chunk_digest(made_by: str, i: int, start: int, stop: int, part: dict) -> np.ndarray:
