@@ -109,7 +109,7 @@ def variables(study: Study) -> dict[str, tuple[str, object]]:
     return out
 
 
-def stored_names(study: Study) -> tuple[str, ...]:
+def _stored_names(study: Study) -> tuple[str, ...]:
     """The per-jump arrays of a store: the :func:`variables`, and a sampled design's keys."""
     return (*variables(study), *(study.keys if study.sampled else ()))
 
@@ -339,12 +339,12 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
     if damaged:
         import warnings
 
-        warnings.warn(f"study store {store}: chunks {_ranges(damaged)} are damaged ({DAMAGE}): computed "
+        warnings.warn(f"study store {store}: chunks {_ranges(damaged)} are damaged ({_DAMAGE}): computed "
                       "again", stacklevel=2)
         flags[damaged] = False
     already = int(flags.sum())
     pause = float(os.environ.get(_PAUSE_ENV, "0") or 0)
-    arrays = {k: root[k] for k in (*stored_names(study), "checksum", "done")}
+    arrays = {k: root[k] for k in (*_stored_names(study), "checksum", "done")}
     count = sum(stop - start for i, (start, stop) in enumerate(spans) if flags[i])
     todo = [(i, span) for i, span in enumerate(spans) if not flags[i]]
     backend = InProcess() if backend is None else backend
@@ -415,7 +415,7 @@ def _create(store: Path, cfg: Config, study: Study, text: str):
     shutil.rmtree(tmp, ignore_errors=True)
     try:
         root = zarr.open_group(_local(tmp), mode="w-")
-        for k, spec in layout(study).items():
+        for k, spec in _layout(study).items():
             root.create_array(k, **spec)
         root.attrs.update({"format": FORMAT, "config": text, "kind": study.kind, "jumps": study.jumps,
                            "chunk": study.chunk, "versions": json.dumps(versions())})
@@ -426,7 +426,7 @@ def _create(store: Path, cfg: Config, study: Study, text: str):
     return zarr.open_group(_local(store), mode="r+")
 
 
-def layout(study: Study) -> dict[str, dict]:
+def _layout(study: Study) -> dict[str, dict]:
     """Every array of a study's store, as :func:`_create` makes it and a run and :func:`open_study`
     check it: name -> ``zarr.Group.create_array`` arguments (shape, chunks, dtype, fill value, ...)."""
     n, c, m = study.jumps, study.chunk, len(chunks(study))
@@ -501,10 +501,10 @@ def _short(v) -> str:
 
 
 def _check_layout(store: Path, root, study: Study) -> None:
-    """Every array of the study's :func:`layout` is in the store, with its data type, shape and chunks
+    """Every array of the study's :func:`_layout` is in the store, with its data type, shape and chunks
     (an edited zarr.json would have a run write, or a reader read, other numbers), and no folder of
     the store is a symbolic link."""
-    arrays = layout(study)
+    arrays = _layout(study)
     for k in arrays:
         _refuse_linked_folder(store, f"{k}/c/0")  # before a run computes a chunk it could not write
     for k, spec in arrays.items():
@@ -541,7 +541,7 @@ def _reason(exc: Exception) -> str:
 
 
 #: What a damaged chunk is (:func:`done_flags`, :func:`damaged_chunks`), as the messages say it.
-DAMAGE = "done flag neither 0 nor 1, or data missing, unreadable or not matching the chunk's checksum"
+_DAMAGE = "done flag neither 0 nor 1, or data missing, unreadable or not matching the chunk's checksum"
 
 
 def done_flags(store: Path, root) -> tuple[np.ndarray, list[int]]:
@@ -588,7 +588,7 @@ def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = N
     for i in np.nonzero(flags)[0]:
         start, stop = spans[i]
         try:
-            part = {k: np.asarray(root[k][start:stop]) for k in stored_names(study)}
+            part = {k: np.asarray(root[k][start:stop]) for k in _stored_names(study)}
         except Exception:  # noqa: BLE001 - a chunk that cannot be read (cut short, garbage) is damaged
             bad.append(int(i))
             continue
@@ -677,7 +677,7 @@ def open_study(store: str | Path):
     parts: list[dict] = []
     damaged = sorted(bad + damaged_chunks(root, study, flags, parts))
     if damaged:
-        raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged ({DAMAGE}); run the "
+        raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged ({_DAMAGE}); run the "
                          "same sweep --store again to compute them again")
     flat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}  # every chunk, in order
     return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
