@@ -19,11 +19,15 @@ and the versions (``versions``, JSON).
 
 **The store** (:func:`run_to_store`, ``longjump-ocp sweep CONFIG --store DIR.zarr``): a Zarr group
 of flat arrays along ``jump`` (chunked as the study), written chunk by chunk (memory is one chunk's),
-with an array ``done`` (one entry per chunk, written after that chunk's data) and the config in its
-attributes. Zarr writes every file atomically, so a killed run leaves whole chunks; running the same
-command again computes only the chunks not done, and ends with the numbers of an uninterrupted run.
-A store made by another config, or by other versions, is refused. :func:`open_study` checks that every
-chunk is done and that the stored design is the config's, then returns the Dataset.
+with an array ``checksum`` (per chunk, the SHA-256 of its values and its place, :func:`chunk_digest`)
+and an array ``done`` (one flag per chunk, written after that chunk's data and checksum), and the
+config in its attributes. Zarr writes every file atomically, so a killed run leaves whole chunks;
+running the same command again computes only the chunks not done, and ends with the numbers of an
+uninterrupted run. A store made by another config, or by other versions, is refused. A chunk whose
+flag is neither 0 nor 1, or whose values do not match its checksum (cut short, a byte changed, its
+file exchanged with another chunk's or linked to one: links inside a store are not followed), is
+damaged: named by :func:`open_study`, computed again by a run. :func:`open_study` checks that every
+chunk is done and whole and that the stored design is the config's, then returns the Dataset.
 
 With ``study.alpha_opt: [lo, hi]`` every jump also gets ``alpha_opt`` [deg], the angle of attack in
 [lo, hi] of its longest jump, ``distance_opt`` [m], that distance, and ``alpha_opt_at_edge`` (1 where
@@ -37,7 +41,10 @@ Not here (yet): per-jump reason texts (the status and method codes are kept), ne
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
+import functools
+import hashlib
 import json
 import os
 import shutil
@@ -65,7 +72,7 @@ from .studies import (
 )
 
 #: The marker of a store's format (root attribute ``format``).
-FORMAT = "longjump-ocp study store 1"
+FORMAT = "longjump-ocp study store 2"
 #: The versions that must agree for a store to be resumed (the kernel's numbers depend on them).
 RESUME_VERSIONS = ("longjump_ocp", "casadi", "numpy")
 #: Test hook: seconds to sleep after each chunk is recorded (lets a test kill a run between chunks).
@@ -100,6 +107,11 @@ def variables(study: Study) -> dict[str, tuple[str, object]]:
     if study.alpha_opt is not None:
         out.update(alpha_opt=("f8", np.nan), distance_opt=("f8", np.nan), alpha_opt_at_edge=("i1", -1))
     return out
+
+
+def _stored_names(study: Study) -> tuple[str, ...]:
+    """The per-jump arrays of a store: the :func:`variables`, and a sampled design's keys."""
+    return (*variables(study), *(study.keys if study.sampled else ()))
 
 
 def run_chunk(cfg: Config, study: Study, start: int, stop: int) -> dict:
@@ -218,6 +230,67 @@ def _zarr():
     return zarr
 
 
+def _local(path: Path, read_only: bool = False):
+    """Zarr's local store of ``path``, not following a symbolic link inside it (:func:`_no_links`)."""
+    return _no_links()(path, read_only=read_only)
+
+
+@functools.cache
+def _no_links():
+    """A ``zarr.storage.LocalStore`` that does not follow a symbolic link inside the store (the store's
+    own path may be one). LocalStore reads through links: a chunk file linked to another chunk's
+    would read as that chunk. Here reading a link is an error (a damaged chunk, or unreadable
+    metadata: named, not followed), and a write refuses a linked folder (a linked file is replaced,
+    as LocalStore renames a new file into place)."""
+    from zarr.storage import LocalStore
+
+    class NoLinkStore(LocalStore):
+        async def get(self, key, prototype=None, byte_range=None):
+            _refuse_link(self.root, key)
+            return await super().get(key, prototype, byte_range)
+
+        def get_sync(self, key, *, prototype=None, byte_range=None):
+            _refuse_link(self.root, key)
+            return super().get_sync(key, prototype=prototype, byte_range=byte_range)
+
+        async def get_partial_values(self, prototype, key_ranges):
+            key_ranges = list(key_ranges)
+            for key, _ in key_ranges:
+                _refuse_link(self.root, key)
+            return await super().get_partial_values(prototype, key_ranges)
+
+        async def _set(self, key, value, exclusive=False):
+            _refuse_linked_folder(self.root, key)
+            return await super()._set(key, value, exclusive)
+
+        def set_sync(self, key, value):
+            _refuse_linked_folder(self.root, key)
+            return super().set_sync(key, value)
+
+    return NoLinkStore
+
+
+def _refuse_linked_folder(root: Path, key: str) -> None:
+    """A :class:`StoreError` if a folder on the way to ``key`` is a symbolic link (a write would land
+    in the folder it points to, perhaps another store's)."""
+    try:
+        _refuse_link(root, key.rpartition("/")[0])
+    except OSError as exc:
+        raise StoreError(root, f"{exc.filename}: a symbolic link inside the store (not followed); replace it "
+                         "by the folder, or delete the store to start again") from None
+
+
+def _refuse_link(root: Path, key: str) -> None:
+    """An OSError (ELOOP) if ``key`` (a path inside the store ``root``) or a folder on its way is a
+    symbolic link."""
+    path = root
+    for part in filter(None, key.split("/")):
+        path = path / part
+        if path.is_symlink():
+            raise OSError(errno.ELOOP, "a symbolic link inside the store, not followed",
+                          str(path.relative_to(root)))
+
+
 def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, backend=None) -> dict:
     """Run the design into the Zarr store ``store`` chunk by chunk, computing only the chunks it does
     not have yet (a new store is created; an existing one must have been made by the same config and
@@ -260,42 +333,43 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
     text = config_text(cfg, study)
     root = _open(store, text) if store.exists() else _create(store, cfg, study, text)
     _check_layout(store, root, study)
-    done = root["done"]
-    flags = np.asarray(done[:], dtype=bool)
+    flags, bad = done_flags(store, root)
     spans = chunks(study)
-    damaged = damaged_chunks(root, study, flags)
+    damaged = sorted(bad + damaged_chunks(root, study, flags))
     if damaged:
         import warnings
 
-        warnings.warn(f"study store {store}: chunks {_ranges(damaged)} were recorded as done but their data "
-                      "are missing or unreadable: computed again", stacklevel=2)
+        warnings.warn(f"study store {store}: chunks {_ranges(damaged)} are damaged ({_DAMAGE}): computed "
+                      "again", stacklevel=2)
         flags[damaged] = False
     already = int(flags.sum())
     pause = float(os.environ.get(_PAUSE_ENV, "0") or 0)
-    arrays = {k: root[k] for k in variables(study)}
-    keyed = {k: root[k] for k in study.keys} if study.sampled else {}
+    arrays = {k: root[k] for k in (*_stored_names(study), "checksum", "done")}
     count = sum(stop - start for i, (start, stop) in enumerate(spans) if flags[i])
     todo = [(i, span) for i, span in enumerate(spans) if not flags[i]]
     backend = InProcess() if backend is None else backend
     recorded = [already]
     try:
-        _write_chunks(backend.map(run_chunk, cfg, study, todo), spans, arrays, keyed, done, recorded,
-                      count, study.jumps, progress, pause)
+        _write_chunks(backend.map(run_chunk, cfg, study, todo), study, _made_by(root), arrays, recorded,
+                      count, progress, pause)
     except ClusterError as exc:
         raise ClusterError(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
                            "same command again to compute the rest") from None
     return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
 
 
-def _write_chunks(results, spans, arrays, keyed, done, recorded, count, total, progress, pause) -> None:
-    """Write each ``(index, result)`` of ``results`` into the store's arrays, then mark it done."""
+def _write_chunks(results, study: Study, made_by: str, arrays: dict, recorded, count, progress,
+                  pause) -> None:
+    """Write each ``(index, result)`` of ``results`` into the store's ``arrays``, then its checksum
+    (:func:`chunk_digest`), then mark it done."""
+    spans, total = chunks(study), study.jumps
     for i, res in results:
         start, stop = spans[i]
-        for k, arr in arrays.items():
-            arr[start:stop] = res[k]
-        for j, (_, arr) in enumerate(keyed.items()):
-            arr[start:stop] = res["points"][:, j]
-        done[i] = 1  # after the data: a chunk marked done is whole
+        part = _stored(res, study)
+        for k, values in part.items():
+            arrays[k][start:stop] = values
+        arrays["checksum"][i] = chunk_digest(made_by, i, start, stop, part)
+        arrays["done"][i] = 1  # after the data and their checksum: a chunk marked done is whole
         recorded[0] += 1
         count += stop - start
         if progress is not None:
@@ -304,32 +378,71 @@ def _write_chunks(results, spans, arrays, keyed, done, recorded, count, total, p
             time.sleep(pause)
 
 
+def _stored(res: dict, study: Study) -> dict:
+    """A chunk's :func:`run_chunk` result as the store holds it: array name -> values."""
+    part = {k: res[k] for k in variables(study)}
+    if study.sampled:
+        part.update({k: res["points"][:, j] for j, k in enumerate(study.keys)})
+    return part
+
+
+def _made_by(root) -> str:
+    """What a store was made by, as its checksums hold it: its config text and versions (JSON)."""
+    return f"{root.attrs.get('config', '')}\0{root.attrs.get('versions', '')}"
+
+
+def chunk_digest(made_by: str, i: int, start: int, stop: int, part: dict) -> np.ndarray:
+    """The checksum of chunk ``i`` (jumps ``start .. stop - 1``), kept in the store's ``checksum``
+    array: SHA-256 over what the store was made by (:func:`_made_by`: config and versions), the
+    chunk's index and jump range, and each array's name, data type and values (little-endian bytes).
+    It binds the values to their place: a chunk file exchanged with another chunk's, copied from
+    another store, cut short, with a byte changed or read through a changed data type no longer
+    matches."""
+    h = hashlib.sha256(made_by.encode())
+    h.update(f"\0chunk {i}: jumps {start}-{stop}".encode())
+    for k in sorted(part):
+        v = np.asarray(part[k])
+        v = np.ascontiguousarray(v, dtype=v.dtype.newbyteorder("<"))
+        h.update(f"\0{k} {v.dtype.str} {v.shape}\0".encode())
+        h.update(v.tobytes())
+    return np.frombuffer(h.digest(), dtype=np.uint8)
+
+
 def _create(store: Path, cfg: Config, study: Study, text: str):
     """A new, empty store for ``study``, made in a sibling folder and renamed (whole or not at all)."""
     zarr = _zarr()
     tmp = store.with_name(f".{store.name}.partial-{os.getpid()}")
     shutil.rmtree(tmp, ignore_errors=True)
     try:
-        root = zarr.open_group(str(tmp), mode="w-")
-        n, c = study.jumps, study.chunk
-        units = {**SUMMARY_UNITS, **ALPHA_OUTPUTS}
-        for k, (dtype, fill) in variables(study).items():
-            root.create_array(k, shape=(n,), chunks=(c,), dtype=dtype, fill_value=fill,
-                              dimension_names=["jump"],
-                              attributes={"units": units[k]} if k in units else {})
-        if study.sampled:
-            for k in study.keys:
-                root.create_array(k, shape=(n,), chunks=(c,), dtype="f8", fill_value=np.nan,
-                                  dimension_names=["jump"])
-        root.create_array("done", shape=(len(chunks(study)),), chunks=(1,), dtype="u1", fill_value=0,
-                          dimension_names=["chunk"], compressors=None)
-        root.attrs.update({"format": FORMAT, "config": text, "kind": study.kind, "jumps": n,
-                           "chunk": c, "versions": json.dumps(versions())})
+        root = zarr.open_group(_local(tmp), mode="w-")
+        for k, spec in _layout(study).items():
+            root.create_array(k, **spec)
+        root.attrs.update({"format": FORMAT, "config": text, "kind": study.kind, "jumps": study.jumps,
+                           "chunk": study.chunk, "versions": json.dumps(versions())})
         os.replace(tmp, store)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return zarr.open_group(str(store), mode="r+")
+    return zarr.open_group(_local(store), mode="r+")
+
+
+def _layout(study: Study) -> dict[str, dict]:
+    """Every array of a study's store, as :func:`_create` makes it and a run and :func:`open_study`
+    check it: name -> ``zarr.Group.create_array`` arguments (shape, chunks, dtype, fill value, ...)."""
+    n, c, m = study.jumps, study.chunk, len(chunks(study))
+    units = {**SUMMARY_UNITS, **ALPHA_OUTPUTS}
+    per_jump = {"shape": (n,), "chunks": (c,), "dimension_names": ["jump"]}
+    out = {k: {**per_jump, "dtype": dtype, "fill_value": fill,
+               "attributes": {"units": units[k]} if k in units else {}}
+           for k, (dtype, fill) in variables(study).items()}
+    for k in study.keys if study.sampled else ():
+        out[k] = {**per_jump, "dtype": "f8", "fill_value": np.nan}
+    per_chunk = {"dtype": "u1", "fill_value": 0, "compressors": None}
+    out["checksum"] = {**per_chunk, "shape": (m, 32), "chunks": (1, 32),
+                       "dimension_names": ["chunk", "sha256"],
+                       "chunk_key_encoding": {"name": "default", "separator": "."}}  # files beside zarr.json
+    out["done"] = {**per_chunk, "shape": (m,), "chunks": (1,), "dimension_names": ["chunk"]}
+    return out
 
 
 def _open(store: Path, text: str | None = None, mode: str = "r+"):
@@ -337,10 +450,12 @@ def _open(store: Path, text: str | None = None, mode: str = "r+"):
     and by this version of the toolkit."""
     zarr = _zarr()
     try:
-        root = zarr.open_group(str(store), mode=mode)
+        root = zarr.open_group(_local(store, read_only=mode == "r"), mode=mode)
         attrs = dict(root.attrs)
     except Exception as exc:  # noqa: BLE001 - any unreadable store is one line
-        raise StoreError(store, f"not a study store ({type(exc).__name__}: {exc})") from None
+        if (store / "zarr.json").is_file():  # a study store's own metadata, damaged
+            raise StoreError(store, _unreadable("zarr.json", exc)) from None
+        raise StoreError(store, f"not a study store ({_reason(exc)})") from None
     if attrs.get("format") != FORMAT:
         raise StoreError(store, f"not a study store (format {attrs.get('format')!r}, expected {FORMAT!r})")
     if text is not None:
@@ -386,20 +501,80 @@ def _short(v) -> str:
 
 
 def _check_layout(store: Path, root, study: Study) -> None:
-    """Every array the design needs is in the store, with the design's length."""
-    names = (*variables(study), *(study.keys if study.sampled else ()))
-    for k in names:
-        if k not in root or root[k].shape != (study.jumps,):
-            raise StoreError(store, f"array {k!r} missing or not of the design's {study.jumps} jumps; "
-                             "delete the store to start again")
-    n = len(chunks(study))
-    if "done" not in root or root["done"].shape != (n,):
-        raise StoreError(store, f"array 'done' missing or not of the design's {n} chunks; delete the store "
-                         "to start again")
+    """Every array of the study's :func:`_layout` is in the store, with its data type, shape and chunks
+    (an edited zarr.json would have a run write, or a reader read, other numbers), and no folder of
+    the store is a symbolic link."""
+    arrays = _layout(study)
+    for k in arrays:
+        _refuse_linked_folder(store, f"{k}/c/0")  # before a run computes a chunk it could not write
+    for k, spec in arrays.items():
+        arr = _array(store, root, k)
+        if arr is None:
+            raise StoreError(store, f"array {k!r} missing; delete the store to start again")
+        for what, found, expected in (("data type", str(arr.dtype), str(np.dtype(spec["dtype"]))),
+                                      ("shape", arr.shape, spec["shape"]),
+                                      ("chunks", arr.chunks, spec["chunks"])):
+            if found != expected:
+                raise StoreError(store, f"array {k!r}: {what} {found} in the store, {expected} expected "
+                                 f"for this study; restore {k}/zarr.json, or delete the store to start again")
+
+
+def _array(store: Path, root, name: str):
+    """The store's array ``name``, None if it has none; a one-line :class:`StoreError` naming the
+    array's metadata file when that is there but cannot be read (not JSON, not Zarr metadata)."""
+    try:
+        return root[name]
+    except Exception as exc:  # noqa: BLE001 - whatever zarr raises for damaged metadata is one line
+        if not os.path.lexists(store / name / "zarr.json"):
+            return None
+        raise StoreError(store, _unreadable(f"{name}/zarr.json", exc)) from None
+
+
+def _unreadable(file: str, exc: Exception) -> str:
+    return f"{file} is not readable ({_reason(exc)}); restore it, or delete the store to start again"
+
+
+def _reason(exc: Exception) -> str:
+    """An exception as a short one-line text."""
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())
+    return text if len(text) <= 100 else text[:97] + "..."
+
+
+#: What a damaged chunk is (:func:`done_flags`, :func:`damaged_chunks`), as the messages say it.
+_DAMAGE = "done flag neither 0 nor 1, or data missing, unreadable or not matching the chunk's checksum"
+
+
+def done_flags(store: Path, root) -> tuple[np.ndarray, list[int]]:
+    """The one reading of a store's ``done`` array, for every reader (a run, :func:`open_study`,
+    :func:`missing_chunks`, :func:`chunk_counts`): ``(done, bad)``, where ``done`` is True for a chunk
+    whose flag is 1 and ``bad`` lists the chunks whose flag is neither 0 (not computed) nor 1, or
+    cannot be read: damaged, so computed again by a run."""
+    arr = _array(store, root, "done")
+    if arr is None:
+        raise StoreError(store, "array 'done' missing; delete the store to start again")
+    flags = _per_chunk(arr, -1)
+    done = flags == 1
+    return done, [int(i) for i in np.nonzero(~done & (flags != 0))[0]]
+
+
+def _per_chunk(arr, unreadable) -> np.ndarray:
+    """An array of one entry (``done``) or row (``checksum``) per chunk, read whole; if some of its
+    files cannot be read (cut short, garbage, a link), read row by row, ``unreadable`` for those."""
+    try:
+        return np.asarray(arr[:])
+    except Exception:  # noqa: BLE001 - an unreadable entry is a damaged chunk
+        rows = []
+        for i in range(arr.shape[0]):
+            try:
+                rows.append(np.asarray(arr[i]).astype(int))
+            except Exception:  # noqa: BLE001 - likewise
+                rows.append(np.broadcast_to(unreadable, arr.shape[1:]))
+        return np.array(rows)
 
 
 def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = None) -> list[int]:
-    """The chunks recorded as done (``flags``) whose data are unreadable or not whole: a status or
+    """The chunks recorded as done (``flags``) whose data are unreadable or not whole: values that
+    do not match the chunk's checksum (:func:`chunk_digest`), a status or
     method code outside its vocabulary (a missing chunk file reads as the fill value -1), outputs
     that are not all finite where the jump took off and all NaN where it did not (the batch engine
     gives every output of a take-off and none of a jump without one), alpha_opt and distance_opt
@@ -407,17 +582,21 @@ def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = N
     (memory flat); ``parts``, if given, collects each chunk's arrays (with ``points``), so that a
     reader of the whole store reads it once."""
     spans = chunks(study)
-    names = variables(study)
+    made_by = _made_by(root)
+    sums = _per_chunk(root["checksum"], 0)
     bad = []
     for i in np.nonzero(flags)[0]:
         start, stop = spans[i]
         try:
-            part = {k: np.asarray(root[k][start:stop]) for k in names}
-            if study.sampled:
-                part["points"] = np.column_stack([np.asarray(root[k][start:stop]) for k in study.keys])
+            part = {k: np.asarray(root[k][start:stop]) for k in _stored_names(study)}
         except Exception:  # noqa: BLE001 - a chunk that cannot be read (cut short, garbage) is damaged
             bad.append(int(i))
             continue
+        if not np.array_equal(sums[i], chunk_digest(made_by, int(i), start, stop, part)):
+            bad.append(int(i))
+            continue
+        if study.sampled:
+            part["points"] = np.column_stack([part.pop(k) for k in study.keys])
         took = np.isin(part["status"], TAKEOFF_CODES)
         finite = np.isfinite(np.column_stack([part[k] for k in OUTPUTS]))
         ok = (set(np.unique(part["status"]).tolist()) <= set(STATUS)
@@ -444,19 +623,20 @@ def check_resumable(cfg: Config, study: Study, store: str | Path) -> bool:
         return False
     root = _open(store, config_text(cfg, study))
     _check_layout(store, root, study)
-    return bool(np.all(np.asarray(root["done"][:]) == 1))
+    return bool(done_flags(store, root)[0].all())
 
 
 def chunk_counts(store: str | Path) -> tuple[int, int]:
     """(chunks done, chunks of the design) of a store."""
-    flags = np.asarray(_open(Path(store), mode="r")["done"][:])
-    return int((flags == 1).sum()), int(flags.size)
+    done, _ = done_flags(Path(store), _open(Path(store), mode="r"))
+    return int(done.sum()), int(done.size)
 
 
 def missing_chunks(store: str | Path) -> list[int]:
-    """The chunks of a store not computed yet (empty when it is complete)."""
-    root = _open(Path(store), mode="r")
-    return [int(i) for i in np.nonzero(np.asarray(root["done"][:]) == 0)[0]]
+    """The chunks of a store a run would compute for their flags: not computed yet, or with a done
+    flag neither 0 nor 1 (empty when every chunk is recorded as done)."""
+    done, _ = done_flags(Path(store), _open(Path(store), mode="r"))
+    return [int(i) for i in np.nonzero(~done)[0]]
 
 
 def _ranges(idx: list[int]) -> str:
@@ -489,17 +669,16 @@ def open_study(store: str | Path):
         raise StoreError(store, f"its config is not valid ({exc})") from None
     _check_layout(store, root, study)
     spans = chunks(study)
-    flags = np.asarray(root["done"][:]) == 1
-    missing = [int(i) for i in np.nonzero(~flags)[0]]
+    flags, bad = done_flags(store, root)
+    missing = [int(i) for i in np.nonzero(~flags)[0] if i not in bad]  # flag 0
     if missing:
         raise StoreError(store, f"chunks {_ranges(missing)} of {len(spans)} not computed; run the same "
                          "sweep --store again to compute them")
     parts: list[dict] = []
-    damaged = damaged_chunks(root, study, flags, parts)
+    damaged = sorted(bad + damaged_chunks(root, study, flags, parts))
     if damaged:
-        raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged (data missing, "
-                         "unreadable or not the design's); run the same sweep --store again to compute "
-                         "them again")
+        raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged ({_DAMAGE}); run the "
+                         "same sweep --store again to compute them again")
     flat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}  # every chunk, in order
     return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
 

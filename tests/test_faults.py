@@ -10,6 +10,7 @@ import io
 import json
 import os
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -24,6 +25,7 @@ from longjump_ocp import folders
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.ocp import OptimizationResult
 from longjump_ocp.paper.fig7 import save as save_fig7
+from longjump_ocp.studies import load_study
 
 REPO = Path(__file__).parents[1]
 FIG2 = REPO / "configs" / "fig2.yaml"
@@ -319,3 +321,202 @@ def test_a_signal_that_c_code_turned_into_its_own_error_still_wins(monkeypatch, 
     assert cli.main(["simulate", str(REPO / "configs" / "fig2.yaml")]) == code
     assert capsys.readouterr().err == f"longjump-ocp: {words}\n"
     assert folders.signal_received() is None  # cleared for the next run in this process
+
+
+# --------------------------------------------------------------------------- study stores
+
+STORE_STUDY = {"kind": "sobol", "samples": 96, "seed": 4, "chunk": 16,
+               "ranges": {"muscle.mass": {"min": 2, "max": 8}, "touchdown.speed": {"min": 7, "max": 11}}}
+
+
+@pytest.fixture(scope="module")
+def whole_store(tmp_path_factory):
+    """A complete study store of 6 chunks, its config file and its Dataset (copied by each test)."""
+    pytest.importorskip("zarr")
+    import yaml
+
+    from longjump_ocp.study_store import open_study, run_to_store
+
+    home = tmp_path_factory.mktemp("store")
+    config = home / "study.yaml"
+    config.write_text(yaml.safe_dump({"touchdown": {"vertical_speed": 0.0}, "study": STORE_STUDY}))
+    cfg, study = load_study(config)
+    run_to_store(cfg, study, home / "whole.zarr")
+    return home / "whole.zarr", config, open_study(home / "whole.zarr")
+
+
+def _copy_store(whole_store, tmp_path) -> Path:
+    import shutil
+
+    store = tmp_path / "s.zarr"
+    shutil.copytree(whole_store[0], store, symlinks=True)
+    return store
+
+
+def _sweep(config, store, capsys) -> tuple[int, str]:
+    """``sweep CONFIG --store STORE``: its exit code and standard error."""
+    from longjump_ocp.cli import main
+
+    capsys.readouterr()
+    code = main(["sweep", str(config), "--store", str(store), "--json"])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("file", ["distance/zarr.json", "done/zarr.json", "muscle.mass/zarr.json",
+                                  "zarr.json"])
+@pytest.mark.parametrize("damage", ["{not json", '{"zarr_format": 3, "node_type": "array"}'])
+def test_a_store_whose_metadata_is_damaged_is_one_line_naming_the_file(whole_store, file, damage, tmp_path,
+                                                                         capsys):
+    """Was: invalid JSON in an array's zarr.json was a raw JSONDecodeError from open_study, and an
+    internal error (exit 1) from ``sweep --store``."""
+    from longjump_ocp.study_store import StoreError, open_study
+
+    store = _copy_store(whole_store, tmp_path)
+    (store / file).write_text(damage)
+    with pytest.raises(StoreError, match=rf"^study store {store}: {file} is not readable \(.+\); restore it, "
+                                         r"or delete the store to start again$"):
+        open_study(store)
+    code, err = _sweep(whole_store[1], store, capsys)
+    assert code == 2 and err.count("\n") == 1, err
+    assert err.startswith(f"longjump-ocp: error: study store {store}: {file} is not readable (")
+
+
+@pytest.mark.parametrize("flag", [b"\x07", b"\xff", b"\x01\x01", b""])
+def test_a_done_flag_neither_0_nor_1_is_a_damaged_chunk_computed_again(whole_store, flag, tmp_path, capsys):
+    """Was: with a flag byte of 7, ``sweep --store`` took every chunk as there while open_study said
+    one was missing, so the store could never be completed; an unreadable flag was an internal error."""
+    from longjump_ocp.study_store import StoreError, chunk_counts, missing_chunks, open_study
+
+    store = _copy_store(whole_store, tmp_path)
+    (store / "done" / "c" / "2").write_bytes(flag)
+    assert missing_chunks(store) == [2] and chunk_counts(store) == (5, 6)
+    with pytest.raises(StoreError, match=r": chunks 2 of 6 are damaged \(done flag neither 0 nor 1, or "):
+        open_study(store)
+    code, err = _sweep(whole_store[1], store, capsys)
+    assert code == 0, err
+    assert err == (f"longjump-ocp: warning: study store {store}: chunks 2 are damaged (done flag neither 0 "
+                   "nor 1, or data missing, unreadable or not matching the chunk's checksum): computed "
+                   "again\n")
+    assert missing_chunks(store) == [] and chunk_counts(store) == (6, 6)
+    xr_same(open_study(store), whole_store[2])
+
+
+def xr_same(a, b) -> None:
+    """Equal Datasets: arrays (NaN where NaN), coordinates and attributes."""
+    import xarray as xr
+
+    xr.testing.assert_identical(a, b)
+
+
+def _swap(a: Path, b: Path) -> None:
+    tmp = a.with_name("swap")
+    a.rename(tmp)
+    b.rename(a)
+    tmp.rename(b)
+
+
+def _damage(store: Path, how: str, outside: Path) -> None:
+    """Chunks 1 and 2 of ``distance`` (or of every array) exchanged, chunk 2 copied from a store of
+    another config (every array's), a link to chunk 1 or to a copy of itself outside the store, or a
+    byte of it changed."""
+    c = store / "distance" / "c"
+    if how == "swap distance":
+        _swap(c / "1", c / "2")
+    elif how == "swap every array":  # the data, the checksums and the flags of the two chunks
+        for folder in store.iterdir():
+            if folder.is_dir():
+                one = folder / "c.1.0" if folder.name == "checksum" else folder / "c" / "1"
+                _swap(one, one.with_name(one.name.replace("1", "2")))
+    elif how == "copy from another store":  # the whole chunk, its checksum and its flag
+        from longjump_ocp.studies import parse_study
+        from longjump_ocp.study_store import run_to_store
+
+        other = outside / "other.zarr"
+        cfg = lj.load_config(None, ["touchdown.vertical_speed=0"])
+        run_to_store(cfg, parse_study(dict(STORE_STUDY, seed=5)), other)
+        for folder in store.iterdir():
+            if folder.is_dir():
+                name = "c.2.0" if folder.name == "checksum" else "c/2"
+                (folder / name).write_bytes((other / folder.name / name).read_bytes())
+    elif how == "link to chunk 1":
+        (c / "2").unlink()
+        (c / "2").symlink_to("1")
+    elif how == "link to a copy outside":
+        (outside / "2").write_bytes((c / "2").read_bytes())  # the right bytes, but not in the store
+        (c / "2").unlink()
+        (c / "2").symlink_to(outside / "2")
+    else:  # a byte changed
+        data = bytearray((c / "2").read_bytes())
+        data[-3] ^= 0x10
+        (c / "2").write_bytes(bytes(data))
+
+
+@pytest.mark.parametrize("how, chunks", [("swap distance", "1-2"), ("swap every array", "1-2"),
+                                         ("copy from another store", "2"), ("link to chunk 1", "2"),
+                                         ("link to a copy outside", "2"), ("flip a byte", "2")])
+def test_a_chunk_exchanged_linked_or_changed_is_named_and_computed_again(whole_store, how, chunks, tmp_path):
+    """Was: two chunks' files exchanged, or a chunk file linked to another's, loaded and resumed with
+    the other chunk's values. Each chunk's values are bound to its place by its checksum, and links
+    inside the store are not followed."""
+    from longjump_ocp.study_store import StoreError, open_study, run_to_store
+
+    store = _copy_store(whole_store, tmp_path)
+    _damage(store, how, tmp_path)
+    with pytest.raises(StoreError, match=rf": chunks {chunks} of 6 are damaged \(done flag neither 0 nor "
+                                         r"1, or data missing, unreadable or not matching the chunk's "
+                                         r"checksum\)"):
+        open_study(store)
+    computed = 2 if chunks == "1-2" else 1
+    cfg, study = load_study(whole_store[1])
+    with pytest.warns(UserWarning, match=rf": chunks {chunks} are damaged \("):
+        assert run_to_store(cfg, study, store) == {"chunks": 6, "computed": computed, "already": 6 - computed}
+    xr_same(open_study(store), whole_store[2])
+    assert not [p for p in store.rglob("*") if p.is_symlink()]  # a linked chunk file was replaced
+
+
+@pytest.mark.parametrize("link", ["distance", "distance/c"])
+def test_a_linked_folder_inside_a_store_is_one_line_before_anything_is_computed(whole_store, link, tmp_path,
+                                                                                 capsys):
+    """A write through a linked folder would land in the folder it points to (perhaps another
+    store's): refused, in one line naming it, before a chunk is computed."""
+    import shutil
+
+    from longjump_ocp.study_store import StoreError, open_study
+
+    store = _copy_store(whole_store, tmp_path)
+    shutil.move(store / link, tmp_path / "elsewhere")
+    (store / link).symlink_to(tmp_path / "elsewhere")
+    before = {p: p.read_bytes() for p in (tmp_path / "elsewhere").rglob("*") if p.is_file()}
+    message = f"study store {store}: {link}: a symbolic link inside the store (not followed); replace it"
+    with pytest.raises(StoreError, match=f"^{re.escape(message)}"):
+        open_study(store)
+    code, err = _sweep(whole_store[1], store, capsys)
+    assert (code, err.count("\n")) == (2, 1) and err.startswith(f"longjump-ocp: error: {message}"), err
+    assert {p: p.read_bytes() for p in (tmp_path / "elsewhere").rglob("*") if p.is_file()} == before
+
+
+@pytest.mark.parametrize("array, key, value, said", [
+    ("distance", "data_type", "float32", "data type float32 in the store, float64 expected"),
+    ("status", "data_type", "int32", "data type int32 in the store, int16 expected"),
+    ("muscle.mass", "shape", [90], "shape (90,) in the store, (96,) expected"),
+    ("done", "chunk_grid", {"name": "regular", "configuration": {"chunk_shape": [2]}},
+     "chunks (2,) in the store, (1,) expected"),
+])
+def test_an_edited_array_layout_is_one_line_and_nothing_is_written(whole_store, array, key, value, said,
+                                                                   tmp_path, capsys):
+    """Was: distance's data type edited to float32 in its zarr.json made a resume round the
+    distances it computed again, silently."""
+    from longjump_ocp.study_store import StoreError, open_study
+
+    store = _copy_store(whole_store, tmp_path)
+    meta = store / array / "zarr.json"
+    doc = json.loads(meta.read_text())
+    doc[key] = value
+    meta.write_text(json.dumps(doc))
+    before = {p: p.read_bytes() for p in store.rglob("*") if p.is_file()}
+    message = (f"study store {store}: array {array!r}: {said} for this study; restore {array}/zarr.json, or "
+               "delete the store to start again")
+    with pytest.raises(StoreError, match=f"^{re.escape(message)}$"):
+        open_study(store)
+    assert _sweep(whole_store[1], store, capsys) == (2, f"longjump-ocp: error: {message}\n")
+    assert {p: p.read_bytes() for p in store.rglob("*") if p.is_file()} == before
