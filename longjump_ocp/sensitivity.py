@@ -75,15 +75,7 @@ def jump_sensitivities(cfg: Config) -> dict:
         raise NothingToDifferentiate(f"no sensitivities: the jump does not take off ({res.reason})")
     structure = ModelStructure.from_config(cfg)
     p = np.asarray(cfg.vector(), dtype=float)
-    rtol, atol = cfg.simulation.rtol, cfg.simulation.atol
-    try:
-        out = _jump_function(structure, rtol, atol, res.ending)(p, res.summary["contact_time"])
-    except RuntimeError:
-        # IDAS's corrector can fail on the stiff start of the sensitivity system at isolated
-        # parameter values (seen: IDA_CONV_FAIL at alpha0 = 66.1282673297028 deg, not 5e-13 deg
-        # away); ten times tighter tolerances take other steps and pass
-        rtol, atol = rtol / 10, atol / 10
-        out = _jump_function(structure, rtol, atol, res.ending)(p, res.summary["contact_time"])
+    out = _integrate_sensitivities(structure, cfg, res, p)
     y, g, yp, yT, gp, gT = (np.asarray(a) for a in out)
     dT = -gp.ravel() / float(gT.ravel()[0])
     grad = yp + yT.reshape(-1, 1) @ dT[None, :]
@@ -93,6 +85,25 @@ def jump_sensitivities(cfg: Config) -> dict:
         out[q] = _entry(float(y[i]), grad[i], p)
     out["simulated"] = {q: res.summary[q] for q in QUANTITIES}
     return out
+
+
+def _integrate_sensitivities(structure: ModelStructure, cfg: Config, res, p: np.ndarray):
+    """The forward-sensitivity integration of the jump ``res``: at the config's tolerances, then ten
+    times tighter, then ten times looser. IDAS's corrector can fail on the stiff start of the
+    sensitivity system at isolated parameter values (seen: IDA_CONV_FAIL at alpha0 =
+    66.1282673297028 deg, not 5e-13 deg away); other tolerances take other steps and pass. If none
+    does, :class:`NothingToDifferentiate` with IDAS's message."""
+    rtol, atol = cfg.simulation.rtol, cfg.simulation.atol
+    failures = []
+    for factor in (1.0, 0.1, 10.0):
+        try:
+            return _jump_function(structure, rtol * factor, atol * factor, res.ending)(
+                p, res.summary["contact_time"])
+        except RuntimeError as exc:
+            failures.append(f"rtol {rtol * factor:.0e}, atol {atol * factor:.0e}: "
+                            f"{str(exc).strip().splitlines()[-1][:120]}")
+    raise NothingToDifferentiate("no sensitivities: IDAS's sensitivity integration failed at every "
+                                 "tolerance tried (" + "; ".join(failures) + ")")
 
 
 def _entry(value: float, grad: np.ndarray, p: np.ndarray) -> dict:

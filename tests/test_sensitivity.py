@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from longjump_ocp import load_config, simulate
@@ -200,3 +202,31 @@ def test_the_report_sentences_stay_in_the_allowed_range_name_keys_readably_and_s
     assert "10 % more **mean MTC density rho_MTC** (muscle.density) gives 22 cm less" in text
     assert "muscle.mass" not in text  # gradient exactly 0: the quantity does not depend on it
     assert all(readable(k) != k and readable(k).strip() for k in PARAM_KEYS)
+
+
+def test_a_sensitivity_integration_that_fails_at_every_tolerance_is_nothing_to_differentiate(monkeypatch):
+    from longjump_ocp import sensitivity as sens
+
+    real, tried = sens._jump_function, []
+
+    def failing_at(bad):
+        def make(structure, rtol, atol, ending):
+            tried.append(rtol)
+            if rtol in bad:
+                def fail(*args):
+                    raise RuntimeError("Error in Function::call for 'jump' [IdasInterface]\nIDA_CONV_FAIL")
+                return fail
+            return real(structure, rtol, atol, ending)
+        return make
+
+    cfg = load_config(None)
+    r = cfg.simulation.rtol
+    monkeypatch.setattr(sens, "_jump_function", failing_at({r}))
+    got = sens.jump_sensitivities(cfg)  # the tighter tolerances answer
+    assert tried == [r, r * 0.1] and math.isfinite(got["distance"]["value"])
+    assert got["distance"]["value"] == pytest.approx(got["simulated"]["distance"], rel=1e-6)
+    tried.clear()
+    monkeypatch.setattr(sens, "_jump_function", failing_at({r, r * 0.1, r * 10}))
+    with pytest.raises(sens.NothingToDifferentiate) as info:
+        sens.jump_sensitivities(cfg)
+    assert "IDA_CONV_FAIL" in str(info.value) and "\n" not in str(info.value)
