@@ -21,12 +21,14 @@ Exit codes:
          ``LONGJUMP_OCP_DEBUG=1``) shows the traceback
     2    bad input: a config key or value, an ``--out`` folder that cannot be written (checked before
          the computation starts), a damaged result folder, a file that cannot be read or written,
-         a Dask scheduler that cannot be reached or a chunk that failed on it (``sweep
+         a Dask scheduler that cannot be reached or a chunk that raised on it (``sweep
          --scheduler``); one line on standard error
     3    ran, but there is no answer: ``simulate`` did not take off or the take-off is not a long jump,
          ``optimize``/``fig7`` found no converged optimum, ``sensitivity`` had nothing to differentiate,
          ``gsa`` had no analysis (jumps without take-off under ``failed: refuse``, a constant output)
-         (status and reason are reported as usual)
+         (status and reason are reported as usual); ``sweep --scheduler``: the cluster stopped
+         computing (its workers died, were stopped or are gone, its scheduler went away; a store
+         keeps the chunks done, the same command resumes it): one line on standard error
     130  interrupted (Ctrl-C, SIGINT); 143 terminated (SIGTERM): a previous result folder at ``--out``
          is left as it was, nothing is written or printed on standard output (even when the signal
          arrived inside a solver that then returned), one line on standard error
@@ -62,6 +64,7 @@ from longjump_ocp.paper.cases import READING_TITLES, READINGS
 from longjump_ocp.paper.compare import count_verdicts, verdict_kind
 from longjump_ocp.paper.replicate import load_replicate
 from longjump_ocp.paper.replicate import parse_section as parse_replicate
+from longjump_ocp.scheduler import ClusterLost
 from longjump_ocp.sensitivity import NothingToDifferentiate
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 1, 2, 3
@@ -950,6 +953,8 @@ def _classify(exc: BaseException, untouched: str) -> tuple[int, str]:
     received = folders.signal_received()
     if received is not None and not isinstance(exc, KeyboardInterrupt | Terminated):
         exc = folders.signal_exception(received)
+    if isinstance(exc, ClusterLost):  # a ConfigError too, but not the input's fault
+        return EXIT_NO_TAKEOFF, f"error: {_one_line(exc)}"
     if isinstance(exc, ConfigError | ResultFolderError):
         return EXIT_BAD_INPUT, f"error: {_one_line(exc)}"
     if isinstance(exc, OSError):

@@ -25,10 +25,13 @@ thread (the worker processes already fill the cores). Every chunk comes back wit
 the worker that computed it; a worker with another longjump-ocp, CasADi or NumPy is refused in one
 line (its numbers would not be those of this process).
 
-Errors are one line (:class:`ClusterError`, exit 2 on the command line): an address that is not
+Errors are one line. :class:`ClusterError` (exit 2 on the command line): an address that is not
 ``tcp://HOST:PORT``, a scheduler that cannot be reached within :data:`CONNECT_TIMEOUT` seconds, a
-chunk whose task raised or whose worker died (naming the chunk and its jumps; a store keeps the
-chunks done before it, and the same command computes the rest).
+worker of other versions, a chunk whose task raised. :class:`ClusterLost` (exit 3: the cluster
+stopped computing): a chunk whose worker died, a scheduler that went away, and a run in which no
+chunk finished and no worker sent a heartbeat for :data:`STALL_TIMEOUT` seconds (its workers killed,
+stopped or gone with their jobs; Dask itself would wait for new ones for ever). A chunk's error names
+it and its jumps; a store keeps the chunks done before it, and the same command computes the rest.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import logging
+import math
 import os
 import re
 import time
@@ -51,11 +55,19 @@ NAMED = ("threads", "local")
 IN_FLIGHT = 4
 #: Seconds between two counts of the cluster's worker threads (the tasks in flight follow them).
 RECOUNT = 5.0
-#: Seconds to wait for a ``tcp://`` scheduler to answer before giving up (one line, exit 2).
+#: Seconds to wait for a ``tcp://`` scheduler to answer before giving up (one line, exit 2); the
+#: environment variable :data:`CONNECT_ENV` overrides it.
 CONNECT_TIMEOUT = 10.0
+#: Seconds without a sign of life (a finished chunk, a worker's heartbeat as the scheduler records it)
+#: after which a run on a cluster ends (one line, exit 3): its workers were killed, stopped or are
+#: gone; the environment variable :data:`STALL_ENV` overrides it.
+STALL_TIMEOUT = 60.0
+CONNECT_ENV, STALL_ENV = "LONGJUMP_OCP_DASK_CONNECT", "LONGJUMP_OCP_DASK_STALL"
 #: Seconds to wait for a worker to load (or compile) the kernel before going on without it (a worker
-#: that left meanwhile; a worker not warmed loads the kernel with its first chunk).
+#: busy with other work; a worker not warmed loads the kernel with its first chunk).
 WARM_TIMEOUT = 300.0
+#: Seconds between two looks at whether a result is ready (the client's own wait, no round trip).
+POLL = 0.05
 #: The versions a worker must share with the client (the kernel's numbers depend on them).
 SHARED_VERSIONS = ("longjump_ocp", "casadi", "numpy")
 
@@ -64,6 +76,33 @@ _ADDRESS = re.compile(r"^tcp://(?P<host>[^\s:/]+|\[[0-9a-fA-F:]+\]):(?P<port>\d{
 
 class ClusterError(ConfigError):
     """A scheduler that cannot be used, or a chunk that failed on it: one line."""
+
+
+class ClusterLost(ClusterError):
+    """A cluster that stopped computing during the run (its workers killed, stopped or gone, its
+    scheduler gone): one line; the run finished without an answer (exit 3), a store resumes."""
+
+
+def seconds(env: str, default: float) -> float:
+    """A bound in seconds: the environment variable ``env`` if set, else ``default``."""
+    text = os.environ.get(env, "").strip()
+    if not text:
+        return float(default)
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value < math.inf:
+        raise ConfigError(f"{env}={text[:40]!r}: expected a number of seconds above 0 (default {default:g})")
+    return value
+
+
+def connect_timeout() -> float:
+    return seconds(CONNECT_ENV, CONNECT_TIMEOUT)
+
+
+def stall_timeout() -> float:
+    return seconds(STALL_ENV, STALL_TIMEOUT)
 
 
 def parse_scheduler(text: str) -> str:
@@ -147,6 +186,7 @@ class DaskBackend:
     def __init__(self, client, cluster=None, name: str = "local"):
         self.client, self.cluster, self.name = client, cluster, name
         self._warmed: set[str] = set()
+        self.watch = _Watch(client, name)
         self.own = _worker_versions()
         self.startup: dict = {}
 
@@ -171,26 +211,39 @@ class DaskBackend:
         t0 = time.perf_counter()
         addresses = sorted(self.client.scheduler_info(n_workers=-1)["workers"])
         if not addresses:
-            warnings.warn(f"the Dask scheduler at {self.name} has no workers yet: waiting for one",
-                          stacklevel=2)
-            self.client.wait_for_workers(1)
-            addresses = sorted(self.client.scheduler_info(n_workers=-1)["workers"])
+            addresses = self._wait_for_a_worker()
         new = [a for a in addresses if a not in self._warmed]
         for group in (new[:1], new[1:]):
             futures = {a: self.client.submit(warm, cfg, workers=[a], allow_other_workers=False, pure=False)
                        for a in group}
             for a, f in futures.items():
-                try:
-                    info = f.result(timeout=WARM_TIMEOUT)
-                except TimeoutError:  # a worker gone meanwhile: any other loads the kernel on its first chunk
+                # a worker gone, stopped or busy meanwhile: any other loads the kernel on its first chunk
+                if not self.watch.wait(f.done, worker=a, limit=WARM_TIMEOUT):
                     f.cancel()
                     continue
+                if f.cancelled():
+                    raise ClusterLost(f"the Dask scheduler at {self.name} went away")
+                try:
+                    info = f.result()
                 except Exception as exc:  # noqa: BLE001 - a worker that cannot load the kernel: one line
                     raise ClusterError(f"the Dask worker {a} could not load the kernel "
                                        f"({type(exc).__name__}: {_first_line(exc)})") from None
                 self._check_versions(a, info["versions"])
                 self._warmed.add(a)
         self.startup["warm_seconds"] = time.perf_counter() - t0
+
+    def _wait_for_a_worker(self) -> list[str]:
+        """The workers of a scheduler that had none, once one joined (ClusterLost if none does within
+        the stall bound)."""
+        bound = stall_timeout()
+        warnings.warn(f"the Dask scheduler at {self.name} has no workers yet: waiting up to {bound:g} s "
+                      "for one", stacklevel=3)
+        try:
+            self.client.wait_for_workers(1, timeout=bound)
+        except TimeoutError:
+            raise ClusterLost(f"the Dask scheduler at {self.name} has no workers: none joined within "
+                              f"{bound:g} s; start some (dask worker {self.name})") from None
+        return sorted(self.client.scheduler_info(n_workers=-1)["workers"])
 
     def map(self, fn, cfg: Config, study, todo: Iterable[tuple[int, tuple[int, int]]]) -> Iterator:
         """Submit the chunks ``todo`` (``(index, (start, stop))``), a bounded number at a time, and
@@ -222,11 +275,18 @@ class DaskBackend:
         running = as_completed([], loop=self.client.loop, with_results=True, raise_errors=False)
         limit, asked = IN_FLIGHT * self._threads(), time.monotonic()
         submit(limit)
+        self.watch.progress = time.monotonic()
         try:
-            for f, result in running:
+            while not running.is_empty():
+                if not self.watch.wait(running.has_ready):
+                    raise ClusterLost(self.watch.lost())
+                f, result = next(running)
+                self.watch.progress = time.monotonic()
                 i, start, stop = spans.pop(f.key)
-                if f.status != "finished":
-                    raise ClusterError(_failure(f, i, start, stop))
+                # the result was gathered when its task finished: a worker that died since (the
+                # status now "lost") took only its copy with it
+                if f.status in ("error", "cancelled"):
+                    raise _failure(f, i, start, stop)
                 info, res = result
                 self._check_versions(info["worker"], info["versions"])
                 f.release()
@@ -249,24 +309,88 @@ class DaskBackend:
                     self.cluster.close()
 
 
+class _Watch:
+    """Whether a cluster still computes, by the last sign of life of its workers: a finished chunk, or
+    a change in the scheduler's record of a worker's last heartbeat (Dask's own: every worker sends
+    one each second or so, also while it computes). Records are compared between two looks, so the
+    clocks of the machines do not matter."""
+
+    def __init__(self, client, name: str):
+        self.client, self.name = client, name
+        self.beats: dict[str, float] = {}  # worker -> its last heartbeat, as the scheduler recorded it
+        self.alive: dict[str, float] = {}  # worker -> when (time.monotonic here) it was last seen alive
+        self.present: set[str] = set()
+        self.progress = time.monotonic()  # when a chunk last finished
+        self.looked = -math.inf
+
+    def look(self, bound: float) -> None:
+        """Ask the scheduler for its workers and their heartbeats (ClusterLost if it does not answer
+        within ``bound`` seconds)."""
+        try:
+            info = self.client.sync(self.client.scheduler.identity, n_workers=-1, callback_timeout=bound)
+        except TimeoutError:
+            raise ClusterLost(f"the Dask scheduler at {self.name} did not answer within {bound:g} s (stopped "
+                              "or overloaded): stopped waiting") from None
+        except OSError as exc:
+            raise ClusterLost(f"the Dask scheduler at {self.name} went away ({type(exc).__name__}: "
+                              f"{_first_line(exc)})") from None
+        now = self.looked = time.monotonic()
+        workers = info.get("workers", {})
+        self.present = set(workers)
+        for a, w in workers.items():
+            if a not in self.beats or self.beats[a] != w.get("last_seen"):
+                self.beats[a], self.alive[a] = w.get("last_seen"), now
+
+    def last_sign(self, worker: str | None = None) -> float:
+        """When ``worker`` (None: any worker, or a finished chunk) was last seen alive."""
+        if worker is not None:
+            return self.alive.get(worker, -math.inf) if worker in self.present else -math.inf
+        return max([self.progress, *self.alive.values()])
+
+    def wait(self, ready, worker: str | None = None, limit: float = math.inf) -> bool:
+        """Wait until ``ready()``: True; False once ``worker`` (None: every worker) gave no sign of
+        life for :func:`stall_timeout` seconds, or after ``limit`` seconds. The scheduler is asked
+        four times per bound, only while nothing is ready (a run whose chunks flow costs nothing)."""
+        bound, start = stall_timeout(), time.monotonic()
+        while not ready():
+            now = time.monotonic()
+            if now - self.looked >= bound / 4:
+                self.look(bound)
+            if now - self.last_sign(worker) >= bound or now - start >= limit:
+                return False
+            time.sleep(POLL)
+        return True
+
+    def lost(self) -> str:
+        """The one line of a run whose workers gave no sign of life for the stall bound."""
+        n = len(self.present)
+        why = (f"the scheduler at {self.name} has no workers left: killed or gone" if not n else
+               f"the scheduler at {self.name} has {n} worker{'s' * (n != 1)}, none sending heartbeats: "
+               "stopped or hung")
+        return (f"no chunk finished and no Dask worker answered for {stall_timeout():g} s ({why}): "
+                "stopped waiting")
+
+
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else "no message"
 
 
-def _failure(future, i: int, start: int, stop: int) -> str:
-    """The one line of a chunk whose task did not finish: raised, its worker died, or cancelled."""
+def _failure(future, i: int, start: int, stop: int) -> ClusterError:
+    """The error of a chunk whose task did not finish: it raised (ClusterError), or its worker died or
+    the scheduler went away (ClusterLost)."""
     what = f"chunk {i} (jumps {start}-{stop - 1})"
     if future.status == "cancelled":
-        return f"{what} was cancelled: the Dask scheduler went away"
+        return ClusterLost(f"{what} was cancelled: the Dask scheduler went away")
     try:
         exc = future.exception()
     except Exception as err:  # noqa: BLE001 - the scheduler itself is gone
-        return f"{what} was lost: the Dask scheduler went away ({type(err).__name__}: {_first_line(err)})"
+        return ClusterLost(f"{what} was lost: the Dask scheduler went away ({type(err).__name__}: "
+                           f"{_first_line(err)})")
     if type(exc).__name__ == "KilledWorker":
-        return (f"{what}: the Dask worker computing it died (out of memory, killed or crashed; Dask gives "
-                "a task up after distributed.scheduler.allowed-failures such deaths)")
-    return f"{what} failed on a Dask worker ({type(exc).__name__}: {_first_line(exc)})"
+        return ClusterLost(f"{what}: the Dask worker computing it died (out of memory, killed or crashed; "
+                           "Dask gives a task up after distributed.scheduler.allowed-failures such deaths)")
+    return ClusterError(f"{what} failed on a Dask worker ({type(exc).__name__}: {_first_line(exc)})")
 
 
 @contextlib.contextmanager
@@ -326,6 +450,8 @@ def open_backend(scheduler: str = "threads", workers: int | None = None):
                           "process; a tcp:// scheduler has its own workers)")
     if workers is not None and not 1 <= int(workers) <= 1024:
         raise ConfigError(f"--workers {workers}: expected a number of worker processes from 1 to 1024")
+    if scheduler != "threads":  # a bad bound is refused before a cluster starts
+        connect_timeout(), stall_timeout()
     if scheduler == "threads":
         backend = InProcess()
     elif scheduler == "local":

@@ -282,8 +282,8 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
         _write_chunks(backend.map(run_chunk, cfg, study, todo), spans, arrays, keyed, done, recorded,
                       count, study.jumps, progress, pause)
     except ClusterError as exc:
-        raise ClusterError(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
-                           "same command again to compute the rest") from None
+        raise type(exc)(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
+                        "same command again to compute the rest") from None
     return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
 
 

@@ -6,16 +6,19 @@ that raises or whose worker dies is one line naming it, and the store keeps the 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
+import signal
 import socket
+import subprocess
 import sys
 import time
 
 import cloudpickle
 import dask
-import distributed  # noqa: F401 - registers the distributed.* config keys
+import distributed
 import numpy as np
 import pytest
 import xarray as xr
@@ -30,6 +33,7 @@ from longjump_ocp.scheduler import ClusterError, open_backend, parse_scheduler
 from longjump_ocp.studies import parse_study
 from longjump_ocp.study_store import (
     StoreError,
+    chunk_counts,
     missing_chunks,
     open_study,
     run_chunk,
@@ -216,6 +220,15 @@ def test_an_unreachable_scheduler_is_one_line_exit_2(monkeypatch, capsys):
                    "there within 0.5 s; start one (dask scheduler) or give its address\n")
 
 
+@pytest.mark.parametrize("value", ["soon", "0", "-1", "nan", "inf"])
+def test_a_bad_bound_in_the_environment_is_one_line(value, monkeypatch, capsys):
+    monkeypatch.setenv(scheduler.STALL_ENV, value)
+    monkeypatch.setattr(scheduler, "local_cluster", lambda *a: pytest.fail("a cluster was started"))
+    assert main(["sweep", "monte_carlo", "--scheduler", "local"]) == 2
+    assert capsys.readouterr().err == (f"longjump-ocp: error: {scheduler.STALL_ENV}={value!r}: expected a "
+                                       f"number of seconds above 0 (default {scheduler.STALL_TIMEOUT:g})\n")
+
+
 def test_the_cluster_page_states_the_code_s_numbers():
     """Every setting docs/cluster.md states is the code's (the costs are the benchmark's record,
     checked by tests/test_performance_page.py)."""
@@ -230,6 +243,13 @@ def test_the_cluster_page_states_the_code_s_numbers():
     assert f"at most {words[scheduler.IN_FLIGHT]} per worker thread are in flight" in text
     assert f"a scheduler that does not answer within {scheduler.CONNECT_TIMEOUT:g} s" in text
     assert f"worker deaths, {dask.config.get('distributed.scheduler.allowed-failures')} by default" in text
+    stall = scheduler.STALL_TIMEOUT
+    assert f"no worker gave a sign of life for {stall:g} s" in text
+    assert f"ends between {stall:g} and {stall * 1.25:g} s after the last sign of life" in text
+    assert f"(the scheduler is asked every {stall / 4:g} s)" in text
+    assert f"waits {stall:g} s for the first one to join" in text
+    assert f"`{scheduler.CONNECT_ENV}` (default {scheduler.CONNECT_TIMEOUT:g})" in text
+    assert f"`{scheduler.STALL_ENV}` (default {stall:g})" in text
     assert "the versions of longjump-ocp, CasADi and NumPy" in text
     assert scheduler.SHARED_VERSIONS == ("longjump_ocp", "casadi", "numpy")
     assert f"`{scheduler.NAMED[0]}` (default)" in text and f"| `{scheduler.NAMED[1]}` |" in text
@@ -259,3 +279,124 @@ def test_a_store_is_checked_before_a_cluster_starts(tmp_path, monkeypatch, capsy
     assert json.loads(capsys.readouterr().out)["computed"] == 0
     assert main(["sweep", "latin_hypercube", "--store", str(store), "--scheduler", "local"]) == 2
     assert "made by a different config" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------- a cluster that fails mid-run
+# real `dask scheduler` / `dask worker` processes, killed or stopped while `longjump-ocp sweep` runs in
+# another process; the bounds are a few seconds here (the environment variables of scheduler.py)
+
+BOUND = 3.0
+
+
+def dask_process(*args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "dask", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(proc.pid, signal.SIGKILL)  # also a stopped process
+    proc.wait(timeout=30)
+
+
+@pytest.fixture
+def dask_scheduler(tmp_path):
+    """The address of a `dask scheduler` process, and its process."""
+    file = tmp_path / "scheduler.json"
+    proc = dask_process("scheduler", "--port", "0", "--no-dashboard", "--scheduler-file", str(file))
+    try:
+        deadline = time.monotonic() + 40
+        while not file.exists() or not file.read_text().strip().endswith("}"):
+            assert proc.poll() is None and time.monotonic() < deadline, "the scheduler did not start"
+            time.sleep(0.1)
+        yield json.loads(file.read_text())["address"], proc
+    finally:
+        stop(proc)
+
+
+def dask_worker(address: str) -> subprocess.Popen:
+    """One `dask worker` process (no nanny: a signal to it reaches the only process), registered."""
+    proc = dask_process("worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard")
+    with distributed.Client(address, timeout=30, set_as_default=False) as client:
+        client.wait_for_workers(1, timeout=40)
+    return proc
+
+
+def sweep_process(config, store, address: str) -> subprocess.Popen:
+    """``longjump-ocp sweep`` in a process of its own, slowed to a chunk every 0.2 s (its store writes)."""
+    env = dict(os.environ, LONGJUMP_OCP_DASK_STALL=str(BOUND), LONGJUMP_OCP_DASK_CONNECT=str(BOUND),
+               LONGJUMP_OCP_STORE_PAUSE="0.2")
+    return subprocess.Popen([sys.executable, "-m", "longjump_ocp.cli", "sweep", str(config), "--store",
+                             str(store), "--scheduler", address], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_chunks(store, proc: subprocess.Popen, n: int = 2) -> None:
+    deadline = time.monotonic() + 40
+    while True:
+        with contextlib.suppress(Exception):  # the store is being created
+            if chunk_counts(store)[0] >= n:
+                return
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+
+
+ONE_BY_ONE = dict(STUDY, samples=16, chunk=1)  # 16 chunks of one jump, slowed: a run long enough to cut
+
+
+@pytest.fixture
+def one_by_one(tmp_path):
+    """The config file of the study in chunks of one jump, and its numbers from threads."""
+    config = tmp_path / "one.yaml"
+    config.write_text(yaml.safe_dump({"touchdown": {"vertical_speed": 0.0}, "study": ONE_BY_ONE},
+                                     sort_keys=False))
+    return config, run_design(BASE, parse_study(ONE_BY_ONE))
+
+
+def finished(proc: subprocess.Popen) -> tuple[int, str]:
+    try:
+        _, err = proc.communicate(timeout=40)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail(f"the sweep still ran {40} s after its only worker was lost: {proc.communicate()}")
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGSTOP], ids=["SIGKILL", "SIGSTOP"])
+def test_the_only_worker_killed_or_stopped_ends_the_run_in_one_line_exit_3(
+        how, dask_scheduler, one_by_one, tmp_path):
+    """Was: the sweep waited for ever, without a word. Now: no chunk finished and no worker answered
+    for the bound -> one line, exit 3, and the store resumes to the numbers of an uninterrupted run."""
+    address, _ = dask_scheduler
+    config, reference = one_by_one
+    store = tmp_path / "cut.zarr"
+    worker = dask_worker(address)
+    try:
+        proc = sweep_process(config, store, address)
+        wait_for_chunks(store, proc)
+        os.kill(worker.pid, how)
+        code, err = finished(proc)
+    finally:
+        stop(worker)
+    kept, total = chunk_counts(store)
+    assert code == 3, err
+    assert re.fullmatch(rf"longjump-ocp: error: no chunk finished and no Dask worker answered for "
+                        rf"{BOUND:g} s \(.*\): stopped waiting; {re.escape(str(store))} keeps the "
+                        rf"{kept} of {total} chunks done: run the same command again to compute the rest\n",
+                        err), err
+    assert 2 <= kept < total
+    assert run_to_store(BASE, parse_study(ONE_BY_ONE), store)["computed"] == total - kept
+    same(open_study(store), reference)
+
+
+def test_a_scheduler_without_workers_is_one_line_exit_3(dask_scheduler, one_by_one, tmp_path):
+    """Was: 'waiting for one', for ever."""
+    address, _ = dask_scheduler
+    proc = sweep_process(one_by_one[0], tmp_path / "none.zarr", address)
+    code, err = finished(proc)
+    assert code == 3, err
+    warning, error = err.splitlines()  # what it waits for, then why it stopped
+    assert warning == (f"longjump-ocp: warning: the Dask scheduler at {address} has no workers yet: "
+                       f"waiting up to {BOUND:g} s for one")
+    assert error.startswith(f"longjump-ocp: error: the Dask scheduler at {address} has no workers: none "
+                            f"joined within {BOUND:g} s; start some (dask worker {address}); ")
