@@ -26,16 +26,19 @@ the worker that computed it; a worker with another longjump-ocp, CasADi or NumPy
 line (its numbers would not be those of this process).
 
 Errors are one line. :class:`ClusterError` (exit 2 on the command line): an address that is not
-``tcp://HOST:PORT``, a scheduler that cannot be reached within :data:`CONNECT_TIMEOUT` seconds, a
-worker of other versions, a chunk whose task raised. :class:`ClusterLost` (exit 3: the cluster
-stopped computing): a chunk whose worker died, a scheduler that went away, and a run in which no
-chunk finished and no worker sent a heartbeat for :data:`STALL_TIMEOUT` seconds (its workers killed,
-stopped or gone with their jobs; Dask itself would wait for new ones for ever). A chunk's error names
-it and its jumps; a store keeps the chunks done before it, and the same command computes the rest.
+``tcp://HOST:PORT``, a scheduler that cannot be reached within :data:`CONNECT_TIMEOUT` seconds
+(nothing answers there, or not a Dask scheduler: a web server, a worker), a worker of other
+versions, a chunk whose task raised. :class:`ClusterLost` (exit 3: the cluster stopped computing):
+a chunk whose worker died, a scheduler that went away, and a run in which no chunk finished and no
+worker sent a heartbeat for :data:`STALL_TIMEOUT` seconds (its workers killed, stopped or gone with
+their jobs; Dask itself would wait for new ones for ever). A chunk's error names it and its jumps;
+a store keeps the chunks done before it, and the same command computes the rest.
 """
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import contextlib
 import functools
 import logging
@@ -428,16 +431,54 @@ def local_cluster(workers: int | None = None):
 
 def connect(address: str):
     """A ``distributed.Client`` of the scheduler at ``address``; a one-line ClusterError if none answers
-    within :data:`CONNECT_TIMEOUT` seconds."""
+    within :func:`connect_timeout` seconds, or what answers is not a Dask scheduler."""
     distributed = _dask()
-    try:
-        with _quiet_logs():
-            return distributed.Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
-    except (OSError, TimeoutError) as exc:
-        why = "" if "timed out" in str(exc).lower() else f" ({type(exc).__name__}: {_first_line(exc)})"
-        raise ClusterError(f"--scheduler {address}: no Dask scheduler answered there within "
-                           f"{CONNECT_TIMEOUT:g} s{why}; start one (dask scheduler) or give its "
-                           "address") from None
+    bound = connect_timeout()
+    with _quiet_logs():
+        _check_scheduler(address, bound)
+        try:
+            return distributed.Client(address, timeout=bound, set_as_default=False)
+        except (OSError, TimeoutError) as exc:
+            raise _unreachable(address, bound, exc) from None
+
+
+def _unreachable(address: str, bound: float, exc: BaseException) -> ClusterError:
+    why = "" if "timed out" in str(exc).lower() else f" ({type(exc).__name__}: {_first_line(exc)})"
+    return ClusterError(f"--scheduler {address}: no Dask scheduler answered there within {bound:g} s{why}; "
+                        "start one (dask scheduler) or give its address")
+
+
+def _check_scheduler(address: str, bound: float) -> None:
+    """Dask's handshake with ``address``, and the question who it is, answered within ``bound`` seconds
+    (the connection itself tried for half of it); else a one-line ClusterError. ``Client`` alone waits
+    for ever for a handshake that never comes (from a web server, say: a dashboard's port)."""
+    from distributed.comm import connect as open_comm
+
+    async def identity():
+        comm = await open_comm(address, timeout=bound / 2)
+        try:
+            await comm.write({"op": "identity"})  # what any Dask server answers
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    async def bounded():
+        return await asyncio.wait_for(identity(), bound)
+
+    try:  # on a thread of its own: also from a program whose own event loop runs (a notebook)
+        with concurrent.futures.ThreadPoolExecutor(1) as pool:
+            answer = pool.submit(asyncio.run, bounded()).result()
+    except TimeoutError:
+        raise ClusterError(f"--scheduler {address}: what listens there is not a Dask scheduler (no answer to "
+                           f"Dask's handshake within {bound:g} s; the dashboard's port is not the "
+                           "scheduler's); give the scheduler's address") from None
+    except OSError as exc:
+        raise _unreachable(address, bound, exc) from None
+    kind = answer.get("type") if isinstance(answer, dict) else None
+    if kind != "Scheduler":
+        what = f"a Dask {kind.lower()}, not its scheduler" if isinstance(kind, str) else "no Dask scheduler"
+        raise ClusterError(f"--scheduler {address}: what answers there is {what}; give the scheduler's "
+                           "address")
 
 
 @contextlib.contextmanager

@@ -7,6 +7,7 @@ that raises or whose worker dies is one line naming it, and the store keeps the 
 from __future__ import annotations
 
 import contextlib
+import http.server
 import json
 import os
 import re
@@ -14,6 +15,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 
 import cloudpickle
@@ -229,6 +231,38 @@ def test_a_bad_bound_in_the_environment_is_one_line(value, monkeypatch, capsys):
                                        f"number of seconds above 0 (default {scheduler.STALL_TIMEOUT:g})\n")
 
 
+@pytest.fixture
+def web_server():
+    """The port of a plain HTTP server (what listens on a dashboard's port, 8787, say)."""
+    class Quiet(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, *args):
+            pass
+
+    server = http.server.HTTPServer(("127.0.0.1", 0), Quiet)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield server.server_address[1]
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+def test_a_web_server_at_the_address_is_one_line_exit_2_within_the_bound(web_server):
+    """Was: Dask's handshake waited for ever for an answer that never came (past 400 s)."""
+    address = f"tcp://127.0.0.1:{web_server}"
+    env = dict(os.environ, LONGJUMP_OCP_DASK_CONNECT="2")
+    try:
+        run = subprocess.run([sys.executable, "-m", "longjump_ocp.cli", "sweep", "monte_carlo", "--scheduler",
+                              address], env=env, capture_output=True, text=True, timeout=40)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the sweep still ran 40 s after it reached a web server")
+    assert run.returncode == 2, run.stderr
+    assert run.stderr == (f"longjump-ocp: error: --scheduler {address}: what listens there is not a Dask "
+                          "scheduler (no answer to Dask's handshake within 2 s; the dashboard's port is "
+                          "not the scheduler's); give the scheduler's address\n")
+
+
 def test_the_cluster_page_states_the_code_s_numbers():
     """Every setting docs/cluster.md states is the code's (the costs are the benchmark's record,
     checked by tests/test_performance_page.py)."""
@@ -263,6 +297,14 @@ def test_a_running_scheduler_is_reached_by_its_address(threads, cluster, capsys)
         assert remote.cluster is None and remote.workers == 2
         same(run_design(BASE, parse_study(STUDY), backend=remote), threads)
     assert cluster.workers == 2  # closing a client leaves the cluster it reached running
+
+
+def test_a_worker_s_address_is_one_line(cluster):
+    address = sorted(cluster.client.scheduler_info(n_workers=-1)["workers"])[0]
+    with pytest.raises(ClusterError) as err, open_backend(address):
+        pass
+    assert str(err.value) == (f"--scheduler {address}: what answers there is a Dask worker, not its "
+                              "scheduler; give the scheduler's address")
 
 
 def test_a_store_is_checked_before_a_cluster_starts(tmp_path, monkeypatch, capsys):
