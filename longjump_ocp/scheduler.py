@@ -396,18 +396,26 @@ def _failure(future, i: int, start: int, stop: int) -> ClusterError:
     return ClusterError(f"{what} failed on a Dask worker ({type(exc).__name__}: {_first_line(exc)})")
 
 
+#: The loggers :func:`_quiet_logs` silences, with every logger below them.
+_NOISY = ("distributed", "tornado", "asyncio")
+
+
 @contextlib.contextmanager
 def _quiet_logs(level: int = logging.CRITICAL):
-    """Dask's loggers silenced (its own INFO/WARNING lines, and the noise of a cluster closing)."""
-    names = ("distributed", "tornado", "asyncio")
-    before = {n: logging.getLogger(n).level for n in names}
-    for n in names:
-        logging.getLogger(n).setLevel(level)
+    """Dask's loggers silenced (its own INFO/WARNING lines, and the noise of a cluster closing or of a
+    scheduler gone): the loggers of :data:`_NOISY` and those below them, since Dask gives some their
+    own level (``distributed.client``: its reconnection tracebacks)."""
+    loggers = [logging.getLogger(n) for n in _NOISY]
+    loggers += [lg for name, lg in list(logging.Logger.manager.loggerDict.items())
+                if isinstance(lg, logging.Logger) and name.startswith(tuple(f"{n}." for n in _NOISY))]
+    before = {lg: lg.level for lg in loggers}
+    for lg in loggers:
+        lg.setLevel(level)
     try:
         yield
     finally:
-        for n, lv in before.items():
-            logging.getLogger(n).setLevel(lv)
+        for lg, lv in before.items():
+            lg.setLevel(lv)
 
 
 def _dask():

@@ -431,6 +431,28 @@ def test_the_only_worker_killed_or_stopped_ends_the_run_in_one_line_exit_3(
     same(open_study(store), reference)
 
 
+def test_a_scheduler_killed_mid_run_is_one_line_exit_3_and_nothing_else(dask_scheduler, one_by_one, tmp_path):
+    """Was: two 'distributed.client - ERROR' tracebacks before the line (a logger of its own level)."""
+    address, scheduler_proc = dask_scheduler
+    config, reference = one_by_one
+    store = tmp_path / "gone.zarr"
+    worker = dask_worker(address)
+    try:
+        proc = sweep_process(config, store, address)
+        wait_for_chunks(store, proc)
+        os.kill(scheduler_proc.pid, signal.SIGKILL)
+        code, err = finished(proc)
+    finally:
+        stop(worker)
+    kept, total = chunk_counts(store)
+    assert code == 3, err
+    assert re.fullmatch(rf"longjump-ocp: error: [^\n]*the Dask scheduler[^\n]* went away[^\n]*; "
+                        rf"{re.escape(str(store))} keeps the {kept} of {total} chunks done: run the same "
+                        rf"command again to compute the rest\n", err), err
+    assert run_to_store(BASE, parse_study(ONE_BY_ONE), store)["computed"] == total - kept
+    same(open_study(store), reference)
+
+
 def test_a_scheduler_without_workers_is_one_line_exit_3(dask_scheduler, one_by_one, tmp_path):
     """Was: 'waiting for one', for ever."""
     address, _ = dask_scheduler
