@@ -144,7 +144,8 @@ def _parser() -> argparse.ArgumentParser:
                        "process), local (a Dask cluster of worker processes started here, one per core) "
                        "or the address of a running Dask scheduler; the numbers are the same on each")
     sweep.add_argument("--workers", type=int, metavar="N",
-                       help="with --scheduler local: the number of worker processes (default: the cores)")
+                       help="with --scheduler local: the number of worker processes (default: one per "
+                       "core; at most four per core)")
     _command(sub, "optimize", "optimal technique / muscle design by direct collocation",
              "YAML config with an 'optimize' section (and 'scenarios' for a design shared by several)",
              "write optimum.json, the optimal trajectory, figures (scenarios.json and each scenario's)")

@@ -12,7 +12,8 @@ the results, or writes each to the store and marks it done: one writer, so the s
 - ``threads`` (the default): the chunks run one after the other in this process; within a chunk the
   batch kernel maps over the jumps on :data:`~longjump_ocp.batch.MAP_THREADS` threads;
 - ``local``: a ``distributed.LocalCluster`` started inside this process, its worker processes one per
-  core (``--workers N`` to choose), one thread each;
+  core (``--workers N`` to choose, at most :data:`WORKERS_PER_CORE` per core: :func:`check_workers`),
+  one thread each;
 - ``tcp://HOST:PORT``: a ``distributed.Client`` connected to a running Dask scheduler (``dask
   scheduler`` / ``dask worker``, dask-jobqueue, any Dask deployment).
 
@@ -37,8 +38,6 @@ a store keeps the chunks done before it, and the same command computes the rest.
 
 from __future__ import annotations
 
-import asyncio
-import concurrent.futures
 import contextlib
 import functools
 import logging
@@ -71,6 +70,9 @@ CONNECT_ENV, STALL_ENV = "LONGJUMP_OCP_DASK_CONNECT", "LONGJUMP_OCP_DASK_STALL"
 WARM_TIMEOUT = 300.0
 #: Seconds between two looks at whether a result is ready (the client's own wait, no round trip).
 POLL = 0.05
+#: Worker processes per core a local cluster may have at most (``--workers``); more than one per core
+#: only makes the processes take turns (the chunks compute, they do not wait).
+WORKERS_PER_CORE = 4
 #: The versions a worker must share with the client (the kernel's numbers depend on them).
 SHARED_VERSIONS = ("longjump_ocp", "casadi", "numpy")
 
@@ -418,6 +420,25 @@ def _quiet_logs(level: int = logging.CRITICAL):
             lg.setLevel(lv)
 
 
+def check_workers(workers: int) -> None:
+    """A local cluster's number of worker processes: refused beyond :data:`WORKERS_PER_CORE` per core
+    (each is a process with its own memory, and they only take turns on the cores), a warning beyond
+    one per core (the run is slower than with one per core)."""
+    n = cores()
+    most = WORKERS_PER_CORE * n
+    if workers < 1:
+        raise ConfigError(f"--workers {workers}: expected a number of worker processes from 1 to {most} (the "
+                          "default is one per core)")
+    if workers > most:
+        raise ConfigError(f"--workers {workers}: at most {most} on this machine ({n} core{'s' * (n != 1)}, "
+                          f"{WORKERS_PER_CORE} worker processes per core; the default is one per core)")
+    if workers > n:
+        it = "it" if n == 1 else "them"
+        warnings.warn(f"--workers {workers}: more worker processes than the {n} core{'s' * (n != 1)} of this "
+                      f"machine: they take turns on {it}, and the study runs slower than with --workers {n}",
+                      stacklevel=3)
+
+
 def _dask():
     try:
         import distributed
@@ -460,6 +481,9 @@ def _check_scheduler(address: str, bound: float) -> None:
     """Dask's handshake with ``address``, and the question who it is, answered within ``bound`` seconds
     (the connection itself tried for half of it); else a one-line ClusterError. ``Client`` alone waits
     for ever for a handshake that never comes (from a web server, say: a dashboard's port)."""
+    import asyncio
+    import concurrent.futures
+
     from distributed.comm import connect as open_comm
 
     async def identity():
@@ -497,8 +521,8 @@ def open_backend(scheduler: str = "threads", workers: int | None = None):
     if workers is not None and scheduler != "local":
         raise ConfigError(f"--workers {workers}: only with --scheduler local (threads runs in this "
                           "process; a tcp:// scheduler has its own workers)")
-    if workers is not None and not 1 <= int(workers) <= 1024:
-        raise ConfigError(f"--workers {workers}: expected a number of worker processes from 1 to 1024")
+    if workers is not None:
+        check_workers(int(workers))
     if scheduler != "threads":  # a bad bound is refused before a cluster starts
         connect_timeout(), stall_timeout()
     if scheduler == "threads":

@@ -173,13 +173,20 @@ def test_a_worker_of_other_versions_is_refused(cluster):
         cluster._check_versions("tcp://w:1", dict(cluster.own, casadi="0.0"))
 
 
-def test_the_command_line_on_a_local_cluster_gives_the_numbers_of_threads(threads, tmp_path, capsys):
+def test_the_command_line_on_a_local_cluster_gives_the_numbers_of_threads(threads, tmp_path, capsys,
+                                                                         monkeypatch):
+    """... and more worker processes than cores (here: a machine of one core) is one warning, once
+    (was: --workers 8 on 2 cores ran 9 times slower than threads without a word)."""
+    monkeypatch.setattr(scheduler, "cores", lambda: 1)
     config = tmp_path / "study.yaml"
     config.write_text(yaml.safe_dump({"touchdown": {"vertical_speed": 0.0}, "study": STUDY}, sort_keys=False))
     store = tmp_path / "cli.zarr"
     assert main(["sweep", str(config), "--store", str(store), "--scheduler", "local", "--workers", "2",
                  "--json"]) == 0
-    doc = json.loads(capsys.readouterr().out)
+    out, err = capsys.readouterr()
+    assert err == ("longjump-ocp: warning: --workers 2: more worker processes than the 1 core of this "
+                   "machine: they take turns on it, and the study runs slower than with --workers 1\n")
+    doc = json.loads(out)
     assert (doc["computed"], doc["takeoffs"]) == (4, int(np.isfinite(threads.distance.values).sum()))
     same(open_study(store), threads)
 
@@ -209,6 +216,21 @@ def test_options_that_do_not_apply_are_one_line(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+@pytest.mark.parametrize("workers, message", [
+    ("1000", "--workers 1000: at most 8 on this machine (2 cores, 4 worker processes per core; the "
+             "default is one per core)"),
+    ("9", "--workers 9: at most 8 on this machine (2 cores, 4 worker processes per core; the default is "
+          "one per core)"),
+    ("0", "--workers 0: expected a number of worker processes from 1 to 8 (the default is one per core)"),
+])
+def test_a_number_of_workers_out_of_proportion_to_the_cores_is_refused(workers, message, monkeypatch, capsys):
+    """Was: --workers 1000 on 2 cores was accepted (the cap was 1024 whatever the machine)."""
+    monkeypatch.setattr(scheduler, "cores", lambda: 2)
+    monkeypatch.setattr(scheduler, "local_cluster", lambda *a: pytest.fail("a cluster was started"))
+    assert main(["sweep", "monte_carlo", "--scheduler", "local", "--workers", workers]) == 2
+    assert capsys.readouterr().err == f"longjump-ocp: error: {message}\n"
 
 
 def test_an_unreachable_scheduler_is_one_line_exit_2(monkeypatch, capsys):
@@ -275,6 +297,7 @@ def test_the_cluster_page_states_the_code_s_numbers():
     words = {2: "two", 4: "four"}
     assert f"maps each chunk's jumps over {words[batch.MAP_THREADS]} threads" in text
     assert f"at most {words[scheduler.IN_FLIGHT]} per worker thread are in flight" in text
+    assert f"(`--workers N` to choose, at most {words[scheduler.WORKERS_PER_CORE]} per core;" in text
     assert f"a scheduler that does not answer within {scheduler.CONNECT_TIMEOUT:g} s" in text
     assert f"worker deaths, {dask.config.get('distributed.scheduler.allowed-failures')} by default" in text
     stall = scheduler.STALL_TIMEOUT
