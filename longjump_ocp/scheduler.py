@@ -280,7 +280,6 @@ class DaskBackend:
         running = as_completed([], loop=self.client.loop, with_results=True, raise_errors=False)
         limit, asked = IN_FLIGHT * self._threads(), time.monotonic()
         submit(limit)
-        self.watch.progress = time.monotonic()
         try:
             while not running.is_empty():
                 if not self.watch.wait(running.has_ready):
@@ -317,15 +316,15 @@ class DaskBackend:
 class _Watch:
     """Whether a cluster still computes, by the last sign of life of its workers: a finished chunk, or
     a change in the scheduler's record of a worker's last heartbeat (Dask's own: every worker sends
-    one each second or so, also while it computes). Records are compared between two looks, so the
-    clocks of the machines do not matter."""
+    one twice a second on a small cluster, every few seconds on a large one, also while it computes).
+    Records are compared between two looks, so the clocks of the machines do not matter."""
 
     def __init__(self, client, name: str):
         self.client, self.name = client, name
         self.beats: dict[str, float] = {}  # worker -> its last heartbeat, as the scheduler recorded it
         self.alive: dict[str, float] = {}  # worker -> when (time.monotonic here) it was last seen alive
         self.present: set[str] = set()
-        self.progress = time.monotonic()  # when a chunk last finished
+        self.progress = time.monotonic()  # when a chunk last finished (at first: when the backend started)
         self.looked = -math.inf
 
     def look(self, bound: float) -> None:
