@@ -353,8 +353,8 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
         _write_chunks(backend.map(run_chunk, cfg, study, todo), study, _made_by(root), arrays, recorded,
                       count, progress, pause)
     except ClusterError as exc:
-        raise ClusterError(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
-                           "same command again to compute the rest") from None
+        raise type(exc)(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
+                        "same command again to compute the rest") from None
     return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
 
 
