@@ -491,8 +491,26 @@ class Config:
         for name, cls in SECTIONS.items():
             value = getattr(self, name)
             if not isinstance(value, cls):
-                raise TypeError(f"Config({name}=...): must be a {cls.__name__}, got {short(value)}")
+                raise ConfigError(f"Config({name}=...) = {short(value)}: must be a {cls.__name__} "
+                                  f"(longjump_ocp.config.{cls.__name__}(...))")
         _check_combined(self)
+
+    def check(self) -> Config:
+        """This config, every value checked again (returns ``self``).
+
+        The sections are frozen, but ``object.__setattr__`` still writes past that; what reads a
+        config's numbers (:meth:`vector`, and every public function given a config) checks them
+        here first, so such a value is refused with the same one-line error as on construction."""
+        if not isinstance(self.model, str) or self.model not in MODELS:
+            raise ConfigError(f"model = {short(self.model)}: must be one of {', '.join(MODELS)}")
+        for name, cls in SECTIONS.items():
+            section = getattr(self, name)
+            if type(section) is not cls:
+                raise ConfigError(f"Config({name}=...) = {short(section)}: must be a {cls.__name__}")
+            for f in fields(cls):
+                _coerce(f"{name}.{f.name}", f, getattr(section, f.name))
+        _check_combined(self)
+        return self
 
     def get(self, key: str) -> Any:
         """Value of a config key such as ``"muscle.area_ratio"``."""
@@ -513,7 +531,9 @@ class Config:
         return out
 
     def vector(self) -> list[float]:
-        """Numeric model parameters in the order of :data:`PARAM_KEYS` (the CasADi ``p`` input)."""
+        """Numeric model parameters in the order of :data:`PARAM_KEYS` (the CasADi ``p`` input),
+        every value checked again first (:meth:`check`)."""
+        self.check()
         return [float(self.get(k)) for k in PARAM_KEYS]
 
     @property
@@ -737,9 +757,9 @@ def read_config_file(path: str | Path) -> dict:
     a one-line ConfigError naming the file if it is missing, a folder, unreadable, larger than
     :data:`MAX_FILE_BYTES`, not UTF-8, not valid YAML, uses aliases or duplicate keys, is nested
     deeper than :data:`MAX_NESTING`, or is not a mapping."""
-    from . import shipped  # (configs that ship with the package: a bare name works anywhere)
+    from . import arguments, shipped  # (configs that ship with the package: a bare name works anywhere)
 
-    given, path = path, shipped.resolve(path)
+    given, path = path, shipped.resolve(arguments.config_file("config file", path))
     where = f"config file {_path_text(path)}"
     try:
         if path.is_dir():
@@ -786,17 +806,63 @@ def parse_set(items: list[str] | None) -> dict[str, Any]:
     return changes
 
 
-def load_config(path: str | Path | None = None, overrides: list[str] | dict | None = None) -> Config:
+def load_config(path: str | Path | Config | None = None, overrides: list[str] | dict | None = None) -> Config:
     """Load a YAML config (partial: defaults fill the rest) and apply overrides.
 
-    ``overrides`` is a list of ``"section.key=value"`` strings (as from ``--set``) or a flat dict.
+    ``path``: a config file, the name of a shipped config (``"fig2"``), None for the defaults, or a
+    :class:`Config` (the overrides are laid over it). Every task section in the file (``study``,
+    ``optimize``, ...) is checked too, although only the model sections are returned: a config
+    whose ``study`` section is wrong is refused whatever it is loaded for. ``overrides`` is a list
+    of ``"section.key=value"`` strings (as from ``--set``) or a flat dict. A wrong argument is one
+    :class:`ConfigError` line.
 
     >>> cfg = load_config(None, ["touchdown.angle_of_attack=65"])
     >>> cfg.touchdown.angle_of_attack
     65.0
     """
-    data = read_config_file(path) if path is not None else {}
-    return _with_overrides(from_dict(_model_part(data)), overrides)
+    from . import arguments as check  # (it builds on this module)
+
+    overrides = check.overrides_or_mapping("load_config: overrides", overrides)
+    if path is not None and not isinstance(path, Config):
+        return _load(check.config_file("load_config: path", path), overrides)[0]
+    cfg = _with_overrides(Config() if path is None else path.check(), overrides)
+    warn_inactive(cfg)
+    return cfg
+
+
+def _load(path: str | Path, overrides: list[str] | dict | None, section: str | None = None,
+          example: str | None = None) -> tuple[Config, dict]:
+    """The model config of the file ``path`` with ``overrides`` laid over it, and the file's mapping,
+    after checking every task section in it (``section``, which the caller reads, must be present;
+    ``example`` names a config that has one)."""
+    data = read_config_file(path)
+    if section is not None and section not in data:
+        raise ConfigError(f"config file {_path_text(path)}: has no {section!r} section "
+                          f"(see {example or _TASK_SECTIONS[section]})")
+    cfg = _with_overrides(from_dict(_model_part(data)), overrides)
+    warn_inactive(cfg)
+    from . import shipped
+
+    for name, check in _TASK_CHECKS.items():
+        if name in data and name != section and check is not None:
+            check(data, cfg, shipped.resolve(path))
+    return cfg, data
+
+
+def warn_inactive(cfg: Config) -> None:
+    """One warning line if ``cfg`` sets an ``activation`` value other than its default while
+    ``activation.dynamics`` is off: the model is then fully active throughout, so the value has no
+    effect (it would silently change nothing)."""
+    if cfg.activation.dynamics:
+        return
+    changed = [f"activation.{f.name} = {_g(getattr(cfg.activation, f.name))}" for f in fields(Activation)
+               if f.name != "dynamics" and getattr(cfg.activation, f.name) != f.default]
+    if changed:
+        import warnings
+
+        warnings.warn(f"{', '.join(changed)}: no effect with activation.dynamics = false (the muscle is "
+                      "fully active throughout); set activation.dynamics: true for it to act",
+                      stacklevel=3)
 
 
 def _with_overrides(base: Config, overrides: list[str] | dict | None) -> Config:
@@ -838,10 +904,13 @@ _TASK_SECTIONS: dict[str, str] = {}
 #: The documented entries of each task section (name -> Entry, or a short doc of a structured entry).
 _TASK_ENTRIES: dict[str, dict[str, Entry | str]] = {}
 _TASK_DEFAULTS: dict[str, dict[str, Any]] = {}
+#: The check of each task section: ``check(data, cfg, path)`` with the file's whole mapping (a
+#: section may need another, as ``scenarios`` needs ``optimize``), its model config and its path.
+_TASK_CHECKS: dict[str, Any] = {}
 
 
 def register_section(name: str, example: str, entries: dict[str, Entry | str] | None = None,
-                     defaults: dict[str, Any] | None = None) -> str:
+                     defaults: dict[str, Any] | None = None, check=None) -> str:
     """Declare the task section ``name`` (``study``, ``optimize``, ...), read by the calling layer.
 
     A model config may carry any declared section: :func:`load_config` leaves it aside, so a study's
@@ -849,13 +918,17 @@ def register_section(name: str, example: str, entries: dict[str, Entry | str] | 
     to its layer raw. ``example`` names a config file that has one (for the error when it is missing).
     ``entries`` documents the section's entries for :func:`key_reference`: an :class:`Entry` for a
     typed one, a short text for a structured one (a mapping or a list, such as ``optimize.decision``);
-    ``defaults`` gives the value an absent entry takes, where it has one. Returns ``name``.
+    ``defaults`` gives the value an absent entry takes, where it has one. ``check(data, cfg, path)``
+    validates the section (one-line ConfigError) wherever a config file that has it is loaded
+    (:func:`load_config`, :func:`load_with_section`), so that every section of a config is checked
+    whatever the config is loaded for; ``data`` is the file's whole mapping. Returns ``name``.
     """
     if name in SECTIONS or name == "model":
         raise ValueError(f"{name!r} is a model section")
     _TASK_SECTIONS[name] = example
     _TASK_ENTRIES[name] = dict(entries or {})
     _TASK_DEFAULTS[name] = dict(defaults or {})
+    _TASK_CHECKS[name] = check
     return name
 
 
@@ -873,12 +946,13 @@ def load_with_section(path: str | Path, section: str, overrides: list[str] | Non
                       example: str | None = None) -> tuple[Config, Any]:
     """A model config that carries the task section ``section`` (declared with
     :func:`register_section`): the validated model config with ``--set`` overrides applied, and the
-    raw section for its layer's parser; ``example`` overrides the config named when it is missing."""
-    data = read_config_file(path)
-    if section not in data:
-        raise ConfigError(f"config file {_path_text(path)}: has no {section!r} section "
-                          f"(see {example or _TASK_SECTIONS[section]})")
-    return _with_overrides(from_dict(_model_part(data)), overrides), data[section]
+    raw section for its layer's parser; ``example`` overrides the config named when it is missing.
+    The file's other task sections are checked (see :func:`register_section`)."""
+    from . import arguments as check  # (it builds on this module)
+
+    path = check.config_file("config", path)
+    cfg, data = _load(path, check.overrides("overrides", overrides), section, example)
+    return cfg, data[section]
 
 
 # --------------------------------------------------------------------------- control profiles

@@ -62,6 +62,8 @@ from collections.abc import Iterator
 from datetime import datetime, timezone
 from pathlib import Path
 
+from . import arguments
+
 MANIFEST = "manifest.json"
 FORMAT = 1
 #: How long [s] a reader waits for a folder that is being swapped in before reading the ``.old`` one.
@@ -73,7 +75,8 @@ class ResultFolderError(ValueError):
     """A result folder that cannot be written or read: one line naming folder, file and problem."""
 
     def __init__(self, folder, problem: str, file: str | None = None):
-        where = f"{folder}" if file is None else f"{folder}: {file}"
+        shown = str(folder) if str(folder).isprintable() else repr(str(folder))  # one line, whatever the name
+        where = shown if file is None else f"{shown}: {file}"
         super().__init__(f"result folder {where}: {problem}")
         self.folder, self.file, self.problem = Path(folder), file, problem
 
@@ -310,7 +313,7 @@ def read_folder(folder: str | Path, kinds: tuple[str, ...] = (), need: tuple[str
     ``kinds``: accepted manifest kinds (empty: any); ``need``: files that must be listed. Every file is
     checked against the manifest. Raises :class:`ResultFolderError`.
     """
-    folder = Path(folder)
+    folder = Path(arguments.path("result folder", folder))
     for attempt in range(_RETRIES):
         fd, opened = _open_folder(folder)
         try:
@@ -465,7 +468,17 @@ def _refuse_foreign(target: Path, when: str = "") -> None:
 
 def _refuse_foreign_locked(target: Path) -> None:
     """:func:`_refuse_foreign` under the writers' lock: a concurrent writer swaps the folder under that
-    lock, so without it the listing can meet the moment between its two renames (ENOENT)."""
+    lock, so without it the listing can meet the moment between its two renames (ENOENT).
+
+    The lock is taken only to confirm a refusal where a writer has been: without a lock file no
+    writer of ours ever swapped this folder, so the unlocked verdict stands and a refused target
+    leaves nothing behind (not even a lock file beside it)."""
+    try:
+        _refuse_foreign(target)
+        return
+    except ResultFolderError:
+        if not _lock_file(target).exists():
+            raise
     with contextlib.ExitStack() as stack:
         with contextlib.suppress(OSError):  # no lock (read-only parent): then no writer can swap it
             stack.enter_context(_locked(target))
@@ -484,7 +497,10 @@ def check_target(target: str | Path) -> Path:
     removing a probe).
     Raises :class:`ResultFolderError`; returns the absolute path.
     """
-    target = Path(target).absolute()
+    target = Path(arguments.path("output folder", target)).absolute()
+    if not target.name or target.name == "..":
+        raise ResultFolderError(target, "is a file system root or a parent reference, not a folder of its "
+                                "own: give the result folder's name")
     if target.is_symlink():
         raise ResultFolderError(target, "is a symbolic link: give the folder itself (it is replaced whole)")
     if target.exists() and not target.is_dir():
@@ -505,9 +521,13 @@ def check_target(target: str | Path) -> Path:
     return target
 
 
+def _lock_file(target: Path) -> Path:
+    return target.parent / f".{target.name}.lock"
+
+
 @contextlib.contextmanager
 def _locked(target: Path) -> Iterator[None]:
-    with open(target.parent / f".{target.name}.lock", "a") as lock:
+    with open(_lock_file(target), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         try:
             yield

@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from . import arguments as check
+from .arguments import checked
 from .batch import METHODS as INTEGRATIONS
 from .batch import OUTPUTS, TAKEOFF_CODES, run_checked
 from .config import (
@@ -118,7 +120,8 @@ SECTION = register_section("gsa", "configs/global_sensitivity.yaml", entries={
                     "with a warning, or refuse the analysis", choices=FAILED),
     "seed": Entry("int", "seed of the sampling and of the bootstrap", lo=0, hi=2 ** 31 - 1),
     "confidence": Entry("number", "level of the confidence intervals [-]", bounds=CONFIDENCE_BOUNDS),
-}, defaults={**DEFAULTS, "outputs": list(DEFAULTS["outputs"])})
+}, defaults={**DEFAULTS, "outputs": list(DEFAULTS["outputs"])},
+   check=lambda data, cfg, path: parse_gsa(data["gsa"], cfg))
 
 
 class GsaFailed(ValueError):
@@ -160,6 +163,35 @@ class GsaSpec:
     confidence: float = 0.95
     alpha_range: tuple[float, float] = ALPHA_RANGE
     base: dict = field(default_factory=dict, compare=False)  # the config values the factors came from
+
+    def __post_init__(self):
+        """Every entry's type and range (one-line ConfigError), for Python callers; the keys are
+        checked as model keys where jumps run (:func:`run_gsa`), as sampling and analysis take any."""
+        factors = self.factors
+        if not (isinstance(factors, tuple | list) and factors and all(isinstance(f, Factor)
+                                                                      for f in factors)):
+            raise ConfigError(f"GsaSpec: factors = {short(factors)}: must be a non-empty tuple of "
+                              "Factor(key, lo, hi)")
+        object.__setattr__(self, "factors", tuple(factors))
+        anything = Bounds(-math.inf, math.inf)
+        for f in self.factors:
+            where = f"GsaSpec: factor {label(f.key)}"
+            if not read_number(f"{where} lo", f.lo, anything) < read_number(f"{where} hi", f.hi, anything):
+                raise ConfigError(f"{where}: lo = {f.lo:g} must be below hi = {f.hi:g}")
+        if len(set(self.keys)) != len(self.keys):
+            raise ConfigError(f"GsaSpec: factors: a key appears twice ({', '.join(map(label, self.keys))})")
+        read_choice("GsaSpec: method", self.method, METHODS)
+        object.__setattr__(self, "samples", read_int("GsaSpec: samples", self.samples, 2, MAX_SAMPLES))
+        object.__setattr__(self, "levels", read_int("GsaSpec: levels", self.levels, 2, MAX_LEVELS))
+        object.__setattr__(self, "second_order", read_bool("GsaSpec: second_order", self.second_order))
+        outputs = read_list("GsaSpec: outputs", self.outputs, len(OUTPUT_NAMES), "output names")
+        object.__setattr__(self, "outputs", tuple(read_choice("GsaSpec: outputs", o, OUTPUT_NAMES)
+                                                  for o in outputs))
+        read_choice("GsaSpec: failed", self.failed, FAILED)
+        object.__setattr__(self, "seed", read_int("GsaSpec: seed", self.seed, 0, 2 ** 31 - 1))
+        object.__setattr__(self, "confidence", read_number("GsaSpec: confidence", self.confidence,
+                                                           CONFIDENCE_BOUNDS))
+        object.__setattr__(self, "alpha_range", read_alpha_range("GsaSpec: alpha_range", self.alpha_range))
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -279,6 +311,17 @@ def parse_gsa(data: Any, cfg: Config) -> GsaSpec:
                    base={f.key: cfg.get(f.key) for f in factors})
 
 
+def check_factors(spec: GsaSpec) -> None:
+    """Refuse a factor that is not a model key, or whose range leaves the key's allowed range (one
+    line), before any jump runs."""
+    for f in spec.factors:
+        where = f"gsa.keys.{label(f.key)}"
+        model_key(where, f.key)
+        key_value(f"{where} lo", f.key, f.lo)
+        key_value(f"{where} hi", f.key, f.hi)
+
+
+@checked(path=check.config_file, overrides=check.overrides)
 def load_gsa(path, overrides=None) -> tuple[Config, GsaSpec]:
     """The model config (``--set`` overrides applied) and its validated ``gsa`` section; relative
     ranges are taken about the overridden values."""
@@ -360,10 +403,15 @@ def _columns(cfg: Config, spec: GsaSpec, X: np.ndarray) -> np.ndarray:
     return P
 
 
+@checked(cfg=check.config, spec=check.instance(GsaSpec, "the second item of load_gsa(path)"),
+         progress=check.progress)
 def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
     """Sample, run every jump (one checked batch), drop or refuse the failed blocks, analyse each
     output, and compare with the local gradients (:func:`compare`). Returns the JSON document of the
-    report (without its markdown). ``progress(done, total, text)``, if given, is told of the jumps."""
+    report (without its markdown). ``progress(done, total, text)``, if given, is told of the jumps.
+    ``cfg``: a Config, or the path or shipped name of a config file (its model sections); every
+    factor of ``spec`` must be a model key with its range inside the key's allowed range."""
+    check_factors(spec)
     t0 = time.perf_counter()
     X = sample(spec)
     n = X.shape[0]

@@ -11,7 +11,9 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+from . import arguments as check
 from . import folders
+from .arguments import checked
 from .config import Config
 from .gsa import DISAGREE, INTERACTION, SECTION, GsaSpec, global_index, run_gsa, spearman
 from .plots import new_figure
@@ -33,6 +35,8 @@ def _g(x) -> str:
     return f"{x:.4g}"
 
 
+@checked(doc=check.mapping("method", "keys", "outputs", "indices",
+                           what="the document of a report: run_gsa(...) or load_gsa_report(folder)"))
 def bar_chart(doc: dict) -> Figure:
     """One panel per output: S1 and ST per key with their confidence intervals (Sobol), or mu* with
     its interval and sigma (Morris); keys in the order of the global ranking of the first output."""
@@ -190,6 +194,8 @@ def markdown(doc: dict) -> str:
     return "\n".join(lines)
 
 
+@checked(cfg=check.config, spec=check.instance(GsaSpec, "the second item of load_gsa(path)"),
+         out=check.optional(check.path), progress=check.progress)
 def build_gsa_report(cfg: Config, spec: GsaSpec, out: str | Path | None = None, progress=None) -> dict:
     """Run the analysis (:func:`~longjump_ocp.gsa.run_gsa`) and write the report folder to ``out``
     when given (atomically: :data:`FILES`). Returns the JSON document, its ``markdown`` included."""
@@ -206,6 +212,7 @@ def build_gsa_report(cfg: Config, spec: GsaSpec, out: str | Path | None = None, 
     return doc
 
 
+@checked(folder=check.path)
 def load_gsa_report(folder) -> dict:
     """The JSON document of a report folder (verified against its manifest)."""
     _, files = folders.read_folder(folder, ("gsa",), ("gsa.json", "config.yaml"))

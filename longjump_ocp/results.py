@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from . import folders
+from . import arguments, folders
 from .config import Config, ConfigError, from_dict, task_sections
 from .folders import ResultFolderError
 from .model import Status, takeoff_quantities
@@ -186,6 +186,10 @@ class SimulationResult:
     series: dict
     summary: dict
     meta: dict = field(default_factory=versions)
+
+    def __post_init__(self):
+        arguments.attributes(self, config=arguments.instance(Config, "load_config(...)"),
+                             series=arguments.mapping(), summary=arguments.mapping("status"))
 
     @property
     def status(self) -> str:

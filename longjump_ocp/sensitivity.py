@@ -25,6 +25,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from . import arguments as check
+from .arguments import checked
 from .config import PARAM_KEYS, Config
 from .model import ModelStructure, build_model, takeoff_quantities
 from .simulate import simulate
@@ -66,6 +68,7 @@ def _jump_function(structure: ModelStructure, rtol: float, atol: float, ending: 
     return ca.Function("jump_sens", [P, T], [y, g, dy[:, :n], dy[:, n], dg[:, :n], dg[:, n]])
 
 
+@checked(cfg=check.config)
 def jump_sensitivities(cfg: Config) -> dict:
     """Value, gradient (d y / d p, per config key) and elasticity (d ln y / d ln p) of each of
     :data:`QUANTITIES` at ``cfg``'s technique. Raises :class:`NothingToDifferentiate` if the jump
@@ -102,6 +105,9 @@ def _entry(value: float, grad: np.ndarray, p: np.ndarray) -> dict:
     return {"value": value, "gradient": g, "elasticity": e}
 
 
+@checked(entry=check.mapping("elasticity", what="one quantity's entry of jump_sensitivities(cfg) or "
+                                                "optimum_sensitivities(...)"),
+         top=check.optional(check.integer(1, 10 ** 6, "how many keys")))
 def ranking(entry: dict, top: int | None = None) -> list[tuple[str, float]]:
     """Keys by |elasticity|, largest first (keys without an elasticity are left out)."""
     items = [(k, v) for k, v in entry["elasticity"].items() if v is not None and math.isfinite(v)]
@@ -109,6 +115,10 @@ def ranking(entry: dict, top: int | None = None) -> list[tuple[str, float]]:
     return items[:top] if top else items
 
 
+@checked(cfg=check.config, problem=check.instance("longjump_ocp.ocp.problem:Problem", "the second item of "
+                                                   "load_problem(path)"),
+         result=check.optional(check.instance("longjump_ocp.ocp.solution:OptimizationResult",
+                                              "optimize(...)")))
 def optimum_sensitivities(cfg: Config, problem, result=None) -> dict:
     """Derivatives of the optimal distance D* and of the optimal decisions theta* with respect to
     every numeric parameter, at the optimum of ``problem`` (solved here unless ``result``, an

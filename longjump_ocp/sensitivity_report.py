@@ -25,15 +25,19 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+from . import arguments as check
 from . import folders
+from .arguments import checked
 from .config import (
     Config,
+    ConfigError,
     Entry,
     bounds,
     check_entries,
     key_reference,
     load_with_section,
     read_choice,
+    read_config_file,
     register_section,
 )
 from .console import Stages
@@ -55,7 +59,8 @@ SECTION = register_section("sensitivity", "configs/sensitivity_fig2.yaml", entri
                 "optimum: d D* / d p of the optimum of the config's optimize section", choices=AT),
     "quantity": Entry("choice", "what is differentiated (at: optimum allows distance only)",
                       choices=QUANTITIES),
-}, defaults={"at": AT[0], "quantity": "distance"})
+}, defaults={"at": AT[0], "quantity": "distance"},
+   check=lambda data, cfg, path: parse_sensitivity(data, cfg))
 
 
 
@@ -85,9 +90,17 @@ NAMES = {
 }
 
 
+@checked(path=check.config_file, overrides=check.overrides)
 def load_sensitivity(path, overrides=None) -> tuple[Config, dict]:
     """The model config and the validated ``sensitivity`` section (with ``problem`` for optima)."""
-    cfg, section = load_with_section(path, SECTION, overrides)
+    cfg, _ = load_with_section(path, SECTION, overrides)
+    return cfg, parse_sensitivity(read_config_file(path), cfg)
+
+
+def parse_sensitivity(data: dict, cfg: Config) -> dict:
+    """The validated ``sensitivity`` section of a config file's mapping ``data`` (with the problem of
+    its ``optimize`` section for ``at: optimum``)."""
+    section = data[SECTION]
     section = check_entries("sensitivity", {} if section is None else section, ("at", "quantity"),
                             what="with 'at' (and 'quantity')")
     at = read_choice("sensitivity.at", section.get("at", AT[0]), AT)
@@ -95,10 +108,14 @@ def load_sensitivity(path, overrides=None) -> tuple[Config, dict]:
     quantity = read_choice("sensitivity.quantity", section.get("quantity", "distance"), allowed)
     spec = {"at": at, "quantity": quantity}
     if at == "optimum":
-        from .ocp import load_problem
+        from .ocp.problem import SECTION as OPTIMIZE
+        from .ocp.problem import parse_problem
 
-        _, spec["problem"] = load_problem(path, overrides)
-    return cfg, spec
+        if OPTIMIZE not in data:
+            raise ConfigError("sensitivity.at = optimum: needs the config's optimize section (the optimum "
+                              "to differentiate; see configs/sensitivity_optimum.yaml)")
+        spec["problem"] = parse_problem(data[OPTIMIZE], cfg)
+    return spec
 
 
 def compute(cfg: Config, spec: dict, progress=None) -> dict:

@@ -29,6 +29,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from . import arguments as check
+from .arguments import checked
 from .config import PARAM_KEYS, Config, ConfigError, check_controls
 from .console import solver_output_hidden
 from .model import ModelStructure, Status, build_model, not_long_jump_reason, takeoff_quantities
@@ -321,8 +323,12 @@ def _idas_message(exc: Exception) -> str:
     return text[-1].split(":")[-1].strip() if text else "IDAS failed"
 
 
+@checked(cfg=check.config)
 def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     """Simulate the contact phase of one jump from touch-down to take-off.
+
+    ``cfg``: a :class:`~longjump_ocp.config.Config`, or the path or shipped name of a config file
+    (read with :func:`~longjump_ocp.config.load_config`).
 
     Returns a :class:`~longjump_ocp.results.SimulationResult`; ``result.status`` is ``"takeoff"``
     (with ``result.ending`` one of the model's ``takeoff_events``: ``"tendon_slack"`` or
@@ -341,15 +347,12 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     >>> round(res.summary["distance"], 2)  # doctest: +SKIP
     6.19
     """
+    check_controls(cfg, controls)  # (before anything is built)
     with solver_output_hidden():  # IDAS's messages: its failures become the status and reason
         return _simulate(cfg, controls)
 
 
 def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
-    if not isinstance(cfg, Config):
-        raise TypeError(f"simulate: cfg must be a Config (load_config(...) or Config(...)), "
-                        f"got {type(cfg).__name__}")
-    check_controls(cfg, controls)
     run = _Run(cfg, controls)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))
     q0 = np.zeros(len(run.model.quad_names))

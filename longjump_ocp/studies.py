@@ -38,14 +38,16 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
+from . import arguments as check
 from . import folders
+from .arguments import checked
 from .batch import METHODS, OUTPUTS, run_checked
 from .config import (
     KEY_BOUNDS,
@@ -118,10 +120,12 @@ class Axis:
 
     def __post_init__(self):
         model_key("Axis.key", self.key)
-        vals = read_list(f"Axis({self.key}).values", list(self.values), MAX_JUMPS,
-                         why=_cost(len(self.values)))
-        object.__setattr__(self, "values", tuple(key_value(f"Axis({self.key}).values", self.key, v)
-                                                 for v in vals))  # plain floats: YAML
+        where = f"Axis({self.key}).values"
+        given = self.values.tolist() if isinstance(self.values, np.ndarray) and self.values.ndim == 1 \
+            else self.values
+        vals = read_list(where, given, MAX_JUMPS, why=_cost(_length(given)))
+        values = tuple(key_value(where, self.key, v) for v in vals)  # plain floats: YAML
+        object.__setattr__(self, "values", distinct(where, values))
 
     def to_dict(self) -> dict:
         return {"key": self.key, "values": list(self.values)}
@@ -243,6 +247,7 @@ class Study:
 
     def __post_init__(self):
         read_choice("study.kind", self.kind, KINDS)
+        self._check_types()
         if self.kind == "grid" and self.x is None:
             raise ConfigError("study.x: missing; a grid study needs an x axis (and optionally y)")
         if self.kind == "grid" and self.y is not None and self.y.key == self.x.key:
@@ -269,6 +274,35 @@ class Study:
             cost = _store_cost(jumps) if self.designed else _cost(jumps)
             per = f" ({self.jumps} x {1 + ALPHA_JUMPS} with alpha_opt)" if self.alpha_opt else ""
             raise ConfigError(f"study: {jumps} batch jumps{per}; {cost}; at most {limit} allowed")
+
+    def _check_types(self) -> None:
+        """Each field's type and range, and only the fields of this kind (the checks of
+        :func:`parse_study`, for Python callers): one-line ConfigError."""
+        for name, cls in (("x", Axis), ("y", Axis)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, cls):
+                raise ConfigError(f"study.{name} = {short(value)}: must be an Axis(key, values) or None")
+        for name, cls, how in (("changes", Change, "Change(key, factor=...)"),
+                               ("axes", Axis, "Axis(key, values)"), ("ranges", Range, "Range(key, lo, hi)"),
+                               ("distributions", Distribution, "Distribution(...)")):
+            value = getattr(self, name)
+            if not isinstance(value, tuple | list) or not all(isinstance(v, cls) for v in value):
+                raise ConfigError(f"study.{name} = {short(value)}: must be a tuple of {how}")
+            object.__setattr__(self, name, tuple(value))
+        defaults = {f.name: f.default for f in fields(Study)}
+        for name in STUDY_ENTRIES[1:]:
+            if name not in KIND_ENTRIES[self.kind] and getattr(self, name) != defaults[name]:
+                takes = [k for k, v in KIND_ENTRIES.items() if name in v]
+                raise ConfigError(f"study.{name} = {short(getattr(self, name))}: only for kind: "
+                                  f"{' or '.join(takes)} (this study is {self.kind})")
+        if self.sampled:
+            cap = MAX_LHS_SAMPLES if self.kind == "latin_hypercube" else MAX_STORE_JUMPS
+            samples = read_int("study.samples", self.samples, 1, cap, "jumps")
+            object.__setattr__(self, "samples", samples)
+        object.__setattr__(self, "seed", read_int("study.seed", self.seed, 0, MAX_SEED, "the seed"))
+        object.__setattr__(self, "chunk", read_int("study.chunk", self.chunk, 1, MAX_CHUNK, "jumps a chunk"))
+        if self.alpha_opt is not None:
+            object.__setattr__(self, "alpha_opt", read_alpha_range("study.alpha_opt", self.alpha_opt))
 
     @property
     def designed(self) -> bool:
@@ -336,6 +370,16 @@ def _key(where: str, key) -> str:
     return model_key(where, key)
 
 
+def distinct(where: str, values: tuple[float, ...]) -> tuple[float, ...]:
+    """``values`` if no value appears twice (an axis is a coordinate: each value once)."""
+    seen: set[float] = set()
+    for v in values:
+        if v in seen:
+            raise ConfigError(f"{where}: {v:g} appears twice (each value once: the axis is a coordinate)")
+        seen.add(v)
+    return values
+
+
 AXIS_ENTRIES = ("key", "start", "stop", "num", "values")
 
 
@@ -349,11 +393,8 @@ def _axis(name: str, spec) -> Axis:
             raise ConfigError(f"{where}: give start, stop and num, or values, not both")
         vals = read_list(f"{where}.values", spec["values"], MAX_JUMPS,
                          why=_cost(_length(spec["values"])))
-        values = tuple(key_value(f"{where}.values[{i}]", key, v) for i, v in enumerate(vals))
-        if len(set(values)) != len(values):
-            dup = next(v for v in values if values.count(v) > 1)
-            raise ConfigError(f"{where}.values: {dup:g} appears twice (each value once: the axis is a "
-                              "coordinate)")
+        values = distinct(f"{where}.values", tuple(key_value(f"{where}.values[{i}]", key, v)
+                                                   for i, v in enumerate(vals)))
     else:
         missing = [k for k in ("start", "stop", "num") if k not in spec]
         if missing:
@@ -366,7 +407,10 @@ def _axis(name: str, spec) -> Axis:
         if num == 1 and start != stop:
             raise ConfigError(f"{where}.num = 1: one value cannot run from start = {start:g} to stop = "
                               f"{stop:g}; give num >= 2, or values: [{start:g}]")
-        values = tuple(float(v) for v in np.linspace(start, stop, num))
+        if num > 1 and start == stop:
+            raise ConfigError(f"{where}.num = {num}: start = stop = {start:g} gives {num} equal values (each "
+                              f"value once: the axis is a coordinate); give num: 1, or different ends")
+        values = distinct(where, tuple(float(v) for v in np.linspace(start, stop, num)))
     return Axis(key, values)
 
 
@@ -438,7 +482,8 @@ SECTION = register_section("study", "configs/fig5.yaml", entries={
                  f"(distance_opt) and whether it lies at an end of [lo, hi], the optimum perhaps beyond "
                  f"(alpha_opt_at_edge); "
                  f"{ALPHA_JUMPS} more batch jumps per jump; {ALPHA} cannot be a key of the design",
-}, defaults={"kind": "grid", "seed": 0, "chunk": DEFAULT_CHUNK})
+}, defaults={"kind": "grid", "seed": 0, "chunk": DEFAULT_CHUNK},
+   check=lambda data, cfg, path: check_study_cost(cfg, parse_study(data["study"])))
 
 
 def parse_study(data) -> Study:
@@ -565,6 +610,7 @@ def _distribution(key, spec) -> Distribution:
     return dist
 
 
+@checked(path=check.config_file, overrides=check.overrides)
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
     cfg, section = load_with_section(path, SECTION, overrides)
@@ -810,6 +856,10 @@ class StudyResult:
     #: per cell, one readable line: how the jump ended and how it was integrated
     reasons: list | None = None
 
+    def __post_init__(self):
+        check.attributes(self, config=check.instance(Config, "load_config(...)"),
+                         study=check.instance(Study, "Study(...)"), results=check.mapping())
+
     def reason_counts(self) -> dict:
         """How many cells did not take off, by reason."""
         counts = Counter(STATUS[int(c)] for c in np.ravel(self.status) if int(c) not in TAKEOFF_CODES)
@@ -1054,8 +1104,20 @@ def _none_to_nan(obj):
     return obj
 
 
+@checked(cfg=check.config, study=check.instance(Study, "Study(...), or the second item of load_study(path)"),
+         progress=check.progress)
 def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
-    """Run a study on the batch engine (see the module docstring)."""
+    """Run a grid or one-at-a-time study on the batch engine (see the module docstring).
+
+    ``cfg``: a Config, or the path or shipped name of a config file (its model sections; the study
+    is ``study``). Factorial and sampled designs run in :mod:`longjump_ocp.study_store`
+    (``run_design``, ``run_to_store``) and are refused here in one line, as is a study too large at
+    ``cfg``'s ``batch.step``, before any jump runs."""
+    if study.designed:
+        raise ConfigError(f"run_study: study = {short(study)}: a {study.kind} design runs with "
+                          "longjump_ocp.study_store.run_design (in memory) or run_to_store (a Zarr "
+                          "store); run_study runs grid and one_at_a_time studies")
+    check_study_cost(cfg, study)
     if study.kind == "one_at_a_time":
         changes = [{}] + [{c.key: c.apply(cfg.get(c.key))} for c in study.changes]
         out = _run(cfg, _vectors(cfg, changes), progress)

@@ -48,6 +48,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from . import arguments as check
+from .arguments import checked
 from .batch import METHODS, OUTPUTS, run_checked
 from .config import Config, ConfigError, from_dict
 from .folders import ResultFolderError
@@ -179,6 +181,10 @@ def from_dataset(ds) -> tuple[Config, Study]:
     return from_dict(d), study
 
 
+_STUDY = check.instance(Study, "Study(...), or the second item of load_study(path)")
+
+
+@checked(cfg=check.config, study=_STUDY, progress=check.progress)
 def run_design(cfg: Config, study: Study, progress=None, backend=None):
     """A factorial or sampled study in memory (at most :data:`~longjump_ocp.studies.MAX_JUMPS`
     jumps; a larger one goes to a store, :func:`run_to_store`): its Dataset. ``backend`` (from
@@ -218,6 +224,7 @@ def _zarr():
     return zarr
 
 
+@checked(cfg=check.config, study=_STUDY, store=check.path, progress=check.progress)
 def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, backend=None) -> dict:
     """Run the design into the Zarr store ``store`` chunk by chunk, computing only the chunks it does
     not have yet (a new store is created; an existing one must have been made by the same config and
@@ -447,12 +454,14 @@ def check_resumable(cfg: Config, study: Study, store: str | Path) -> bool:
     return bool(np.all(np.asarray(root["done"][:]) == 1))
 
 
+@checked(store=check.path)
 def chunk_counts(store: str | Path) -> tuple[int, int]:
     """(chunks done, chunks of the design) of a store."""
     flags = np.asarray(_open(Path(store), mode="r")["done"][:])
     return int((flags == 1).sum()), int(flags.size)
 
 
+@checked(store=check.path)
 def missing_chunks(store: str | Path) -> list[int]:
     """The chunks of a store not computed yet (empty when it is complete)."""
     root = _open(Path(store), mode="r")
@@ -471,6 +480,7 @@ def _ranges(idx: list[int]) -> str:
     return ", ".join(out[:8]) + (", ..." if len(out) > 8 else "")
 
 
+@checked(store=check.path)
 def open_study(store: str | Path):
     """The Dataset of a complete store (see the module docstring), after checking it: its format, that
     its config is valid and its arrays have the design's length, that every chunk is done (else a
@@ -504,6 +514,7 @@ def open_study(store: str | Path):
     return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
 
 
+@checked(store=check.path)
 def store_summary(store: str | Path) -> dict:
     """:func:`summary` of a complete store, reading only its distance, status and method arrays
     (11 bytes per jump)."""

@@ -354,10 +354,12 @@ def test_config_checks_its_model_and_section_types():
     with pytest.raises(ConfigError) as info:
         Config(model="x")
     _one_line(info, "model = 'x'", "two_segment")
-    with pytest.raises(TypeError, match="touchdown"):
+    with pytest.raises(ConfigError) as info:
         Config(touchdown=Body())
-    with pytest.raises(TypeError, match="body"):
+    _one_line(info, "Config(touchdown=...) = Body(", "must be a Touchdown")
+    with pytest.raises(ConfigError) as info:
         Config(body={"mass": 80})
+    _one_line(info, "Config(body=...) = {'mass': 80}", "must be a Body")
 
 
 @pytest.mark.parametrize("value", [np.int64(50), np.int32(50), np.float32(50.0), np.float64(50.0),
@@ -612,5 +614,6 @@ def test_a_control_that_varies_during_the_contact_changes_the_jump():
 
 
 def test_simulate_of_something_that_is_not_a_config_names_the_argument():
-    with pytest.raises(TypeError, match="simulate: cfg must be a Config"):
+    with pytest.raises(ConfigError) as info:
         simulate({"touchdown": {"speed": 9.0}})
+    _one_line(info, "simulate: cfg = {'touchdown': {'speed': 9.0}}", "must be a Config")

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import arguments as check
+from ..arguments import checked
 from ..config import Config, ConfigError
 from ..ocp import Problem, optimize
 from .advice import bootstrap, optimum_with_errors, problem_from
@@ -35,6 +37,12 @@ class FitResult:
     uncertainty: Uncertainty | None = None
     optimum: dict | None = None
     bootstrap: dict | None = None
+
+    def __post_init__(self):
+        check.attributes(self, cfg=check.instance(Config, "load_config(...)"),
+                         spec=check.instance(FitSpec, "the second item of load_fit(path)"),
+                         problem=check.instance(Problem, "the third item of load_fit(path)"),
+                         measured=check.instance(Measured, "read_measured(path)"), fit=check.instance(Fit))
 
     @property
     def ok(self) -> bool:
@@ -169,6 +177,10 @@ def channels_of(measured: Measured, spec: FitSpec) -> tuple[str, ...]:
     return spec.channels
 
 
+@checked(cfg=check.config, spec=check.instance(FitSpec, "the second item of load_fit(path)"),
+         problem=check.instance(Problem, "the third item of load_fit(path)"),
+         measured=check.optional(check.instance(Measured, "read_measured(path) or synthesize(cfg)")),
+         progress=check.progress)
 def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured | None = None,
                 progress=None) -> FitResult:
     """Fit, then (``spec.optimum``) the athlete's optimum with error bars, then (``spec.bootstrap``)
@@ -222,6 +234,7 @@ def _bootstrap(result: FitResult, tell) -> dict:
     return out
 
 
+@checked(path=check.config_file, overrides=check.overrides, progress=check.progress)
 def run_fit(path: str | Path, overrides: list[str] | None = None, progress=None) -> FitResult:
     """Read a fit config (and its data) and fit: what ``longjump-ocp fit CONFIG`` runs."""
     cfg, spec, problem = load_fit(path, overrides)

@@ -36,7 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import ConfigError
+from .. import arguments as check
+from ..arguments import checked
+from ..config import Bounds, ConfigError
 
 #: The data channels a file may have besides ``t``, and their units.
 CHANNELS = ("Fx", "Fy", "x", "y")
@@ -270,6 +272,8 @@ def _is_number(text: str) -> bool:
     return True
 
 
+@checked(path=check.path, body_weight=check.optional(check.number(Bounds(0.0, 1e7, lo_open=True), "[N]")),
+         check=check.flag)
 def read_measured(path: str | Path, body_weight: float | None = None, *, check: bool = True) -> Measured:
     """Read a take-off CSV file (layout: this module's docstring).
 

@@ -34,7 +34,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .. import arguments as check
 from .. import folders
+from ..arguments import checked
 from ..config import Config, ConfigError, from_dict, task_sections
 from ..folders import ResultFolderError
 from ..ocp import Problem
@@ -206,6 +208,7 @@ def save(result, folder: str | Path) -> Path:
 
 # --------------------------------------------------------------------------- reading
 
+@checked(folder=check.path)
 def load(folder: str | Path) -> LoadedFit:
     """Read a fit's folder, every file checked against its manifest and against each other (the
     summary, the channels, the data copy and config.yaml). Raises :class:`ResultFolderError`."""

@@ -13,7 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import arguments as check
 from .. import shipped
+from ..arguments import checked
 from ..config import (
     Bounds,
     Config,
@@ -72,7 +74,8 @@ SECTION = register_section("fit", "configs/athlete.yaml", entries={
     "fix": "parameters of 'parameters' held at their guess (to fit without a combination the data "
            "cannot separate)",
     **ENTRIES,
-}, defaults={"starts": 3, "bootstrap": 0, "max_relative_error": 0.2, "seed": 0, "optimum": True})
+}, defaults={"starts": 3, "bootstrap": 0, "max_relative_error": 0.2, "seed": 0, "optimum": True},
+   check=lambda data, cfg, path: parse_optimum(data, cfg, parse_fit(data["fit"], cfg, path.resolve().parent)))
 
 
 @dataclass(frozen=True)
@@ -192,6 +195,7 @@ def parse_optimum(raw: dict, cfg: Config, spec: FitSpec) -> Problem:
     return problem
 
 
+@checked(path=check.config_file, overrides=check.overrides)
 def load_fit(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, FitSpec, Problem]:
     """Read a fit config: the model config (with ``--set``), its ``fit`` section and the problem of the
     athlete's optimum."""

@@ -26,7 +26,9 @@ import math
 
 import numpy as np
 
-from ..config import Config, ConfigError
+from .. import arguments as check
+from ..arguments import checked
+from ..config import Config, ConfigError, short
 from ..simulate import simulate
 from .data import CHANNELS, Measured
 
@@ -64,9 +66,11 @@ def _changed_keys(cfg: Config) -> list[str]:
 def _check_arguments(rate, noise, position_noise, channels, after, seed) -> tuple[str, ...]:
     def number(name, value, lo, hi, unit=""):
         try:
+            if isinstance(value, bool | np.bool_):  # float() reads them, but true is not a number
+                raise TypeError
             v = float(value)
         except (TypeError, ValueError):
-            raise ConfigError(f"synthetic data: {name} = {value!r}: must be a number") from None
+            raise ConfigError(f"synthetic data: {name} = {short(value)}: must be a number") from None
         if not (math.isfinite(v) and lo <= v <= hi):
             raise ConfigError(f"synthetic data: {name} = {value!r}: must be in [{lo:g}, {hi:g}]{unit}")
         return v
@@ -92,6 +96,7 @@ def _check_arguments(rate, noise, position_noise, channels, after, seed) -> tupl
     return tuple(c for c in CHANNELS if c in channels)
 
 
+@checked(cfg=check.config)
 def synthesize(cfg: Config, *, rate: float = 1000.0, noise: float = 0.03, position_noise: float = 0.002,
                channels=("Fx", "Fy"), after: float = 0.02, seed: int = 0) -> Measured:
     """The jump of ``cfg`` sampled at ``rate`` [Hz] from touch-down to ``after`` [s] past take-off,
@@ -102,8 +107,6 @@ def synthesize(cfg: Config, *, rate: float = 1000.0, noise: float = 0.03, positi
     Raises :class:`~longjump_ocp.config.ConfigError` for an argument out of range and
     :class:`NoTakeoff` (with the simulation's status and reason) if the jump does not take off.
     """
-    if not isinstance(cfg, Config):
-        raise TypeError(f"synthesize: cfg must be a Config (load_config(...)), got {type(cfg).__name__}")
     names = _check_arguments(rate, noise, position_noise, channels, after, seed)
     rate, noise, position_noise, after = float(rate), float(noise), float(position_noise), float(after)
     sim_cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, output_step=1.0 / rate))

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from .. import arguments as check
+from ..arguments import checked
 from ..config import (
     Bounds,
     Config,
@@ -99,6 +101,16 @@ class Problem:
 
     def __post_init__(self):
         """The same checks as the ``optimize`` section (one-line ConfigError), for Python callers."""
+        for name in ("decisions", "controls"):
+            value = getattr(self, name)
+            if not isinstance(value, tuple | list) or not all(isinstance(d, Decision) for d in value):
+                raise ConfigError(f"Problem({name}=...) = {short(value)}: must be a tuple of "
+                                  "Decision(key, lower, upper, guess)")
+            object.__setattr__(self, name, tuple(value))
+            for d in value:  # numbers in the key's range (a decision is a dataclass anyone can build)
+                key = model_key("optimize decision key", d.key)
+                for part in ("lower", "upper", "guess"):
+                    key_value(f"optimize.{name}.{label(key)}.{part}", key, getattr(d, part))
         for name, spec in LIMITS.items():
             object.__setattr__(self, name, spec.read(f"optimize.{name}", getattr(self, name)))
         read_choice("optimize.ending", self.ending, ("auto", *ALL_ENDINGS))
@@ -112,7 +124,7 @@ class Problem:
         if len(self.controls) > MAX_CONTROLS:
             raise ConfigError(f"optimize.controls: {len(self.controls)} keys; at most {MAX_CONTROLS} allowed")
         if not isinstance(self.settings, Settings):
-            raise TypeError(f"Problem(settings=...): must be a Settings, got {short(self.settings)}")
+            raise ConfigError(f"Problem(settings=...) = {short(self.settings)}: must be a Settings")
         jumps = self.settings.sweep_guess ** len(self.decisions)
         if jumps > MAX_SWEEP_JUMPS:
             raise ConfigError(f"optimize.sweep_guess = {self.settings.sweep_guess}: a grid of {short(jumps)} "
@@ -127,7 +139,8 @@ class Problem:
             raise ConfigError(f"optimize.continuation.values: {len(self.continuation_values)} values; "
                               f"at most {MAX_CONTINUATION} allowed")
         if self.continuation_key is not None:
-            model_key("optimize.continuation.key", self.continuation_key)
+            continuation_key("optimize.continuation.key", self.continuation_key,
+                             (*self.keys, *self.control_keys))
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -182,7 +195,7 @@ SECTION = register_section("optimize", "configs/optimal_technique.yaml", entries
 }, defaults={
     **{f.name: f.default for f in fields(Problem) if f.name in ("ending", *LIMITS)},
     **{f.name: f.default for f in fields(Settings) if f.name in SETTINGS_ENTRIES},
-})
+}, check=lambda data, cfg, path: parse_problem(data["optimize"], cfg))
 
 
 def _length(value) -> int:
@@ -245,18 +258,36 @@ def _read_multistart(data: dict, decisions: tuple[Decision, ...]) -> tuple:
     return tuple(starts)
 
 
-def _read_continuation(data: dict, cfg: Config) -> dict:
+def _read_continuation(data: dict, cfg: Config, decided: tuple[str, ...]) -> dict:
     if "continuation" not in data:
         return {}
     c = check_entries("optimize.continuation", data["continuation"], ("key", "values"),
                       required=("key", "values"), what="{key, values: [...]}")
-    key = model_key("optimize.continuation.key", c["key"])
-    vals = read_list("optimize.continuation.values", c["values"], MAX_CONTINUATION,
-                     why=solves_cost(_length(c["values"]), data))
-    vals = tuple(key_value(f"optimize.continuation.values[{i}]", key, v) for i, v in enumerate(vals))
+    read_list("optimize.continuation.values", c["values"], MAX_CONTINUATION,
+              why=solves_cost(_length(c["values"]), data))
+    key = continuation_key("optimize.continuation.key", c["key"], decided)
+    return {"continuation_key": key, "continuation_values": continuation_values(
+        "optimize.continuation.values", key, c["values"], cfg)}
+
+
+def continuation_key(where: str, key, decided: tuple[str, ...]) -> str:
+    """``key`` if it is a numeric model key that the optimiser does not set (not one of the problem's
+    ``decided`` decisions and controls); one-line ConfigError otherwise."""
+    model_key(where, key)
+    if key in decided:
+        raise ConfigError(f"{where} = {key}: a decision (or control) of the problem, set by the optimiser at "
+                          "each solve, so it cannot also be given values; continue over another key")
+    return key
+
+
+def continuation_values(where: str, key: str, values, cfg: Config) -> tuple:
+    """The values of a continuation over ``key`` (named ``where``): a non-empty list of at most
+    :data:`MAX_CONTINUATION` numbers, each within the key's range and valid with ``cfg``."""
+    vals = check.numbers(where, values, MAX_CONTINUATION)
+    vals = tuple(key_value(f"{where}[{i}]", key, v) for i, v in enumerate(vals))
     for v in vals:
         cfg.replace(**{key: v})
-    return {"continuation_key": key, "continuation_values": vals}
+    return vals
 
 
 def parse_problem(data, cfg: Config) -> Problem:
@@ -283,9 +314,11 @@ def parse_problem(data, cfg: Config) -> Problem:
     controls = _read_ranges("controls", ctrl, cfg, taken=tuple(d.key for d in decisions))
     settings = read_settings(data, starts)
     return Problem(decisions=decisions, ending=ending, controls=controls, settings=settings,
-                   **limits, **_read_continuation(data, cfg))
+                   **limits, **_read_continuation(data, cfg, (*(d.key for d in decisions),
+                                                              *(c.key for c in controls))))
 
 
+@checked(path=check.config_file, overrides=check.overrides)
 def load_problem(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Problem]:
     """Read an optimisation config: the model config (with ``--set``) and its ``optimize`` section."""
     cfg, section = load_with_section(path, SECTION, overrides)

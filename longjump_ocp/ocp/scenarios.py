@@ -107,7 +107,7 @@ SECTION = register_section("scenarios", "configs/design_across_speeds.yaml", ent
              f"{', '.join(LIMITS)}}}; set: model keys to values [config units]; weight (default 1, > 0) "
              "of its distance in the weighted mean; guess: its own decisions' guesses; ending and the "
              "path limits default to the optimize section's",
-})
+}, check=lambda data, cfg, path: _check_section(data, cfg, path))
 
 
 @dataclass(frozen=True)
@@ -299,6 +299,14 @@ def parse_scenarios(section, optimize_section, cfg: Config) -> ScenarioProblem:
                           f"{sweep_cost(jumps)}; "
                           f"at most {MAX_SWEEP_JUMPS} allowed")
     return ScenarioProblem(problem, shared, scenarios)
+
+
+def _check_section(data: dict, cfg: Config, path) -> None:
+    """The ``scenarios`` section of a config file's mapping ``data``, checked with its ``optimize``."""
+    if OPTIMIZE not in data:
+        raise ConfigError(f"config file {str(path)!r}: has a 'scenarios' section but no {OPTIMIZE!r} "
+                          "section with its decisions (see configs/design_across_speeds.yaml)")
+    parse_scenarios(data[SECTION], data[OPTIMIZE], cfg)
 
 
 def has_scenarios(path) -> bool:

@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .. import arguments as check
 from .. import folders
-from ..config import Config, ConfigError, from_dict, task_sections
+from ..config import Config, ConfigError, from_dict, read_choice, task_sections
 from ..folders import ResultFolderError
 from ..results import SimulationResult, versions
 from .problem import SECTION, Problem, parse_problem
@@ -103,6 +104,12 @@ class OptimizationResult:
     best: Attempt | None = None
     collocation: dict = field(default_factory=dict)
     meta: dict = field(default_factory=versions)
+
+    def __post_init__(self):
+        check.attributes(self, config=check.instance(Config, "load_config(...)"),
+                         problem=check.instance(Problem, "the second item of load_problem(path)"),
+                         status=lambda where, v: read_choice(where, v, ("optimal", "failed")),
+                         summary=check.mapping(), attempts=check.instance(list))
 
     @property
     def ok(self) -> bool:

@@ -40,6 +40,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from .. import arguments as check
+from ..arguments import checked
 from ..config import PARAM_KEYS, Config
 from ..console import DEBUG_ENV, Stages
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
@@ -456,9 +458,13 @@ def _across_boundaries(cfg: Config, problem: Problem, attempts: list, tell, ph) 
     return out
 
 
+@checked(cfg=check.config, problem=check.instance(Problem, "the second item of load_problem(path)"),
+         progress=check.progress)
 def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult:
     """Solve ``problem`` from its guess and every multistart guess; keep the best converged optimum,
     re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals.
+
+    ``cfg``: a Config, or the path or shipped name of a config file (its model sections).
 
     ``progress(done, total, text)``, if given, is told at every stage (starts, the re-simulation,
     the refinement) and after every trust-region round (IPOPT's status, iterations, decision,

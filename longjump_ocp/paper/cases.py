@@ -10,10 +10,11 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from ..config import Config
+from ..config import Bounds, Config
 
 ALPHA_START, ALPHA_STOP = 50.0, 85.0  #: alpha0 grid of every study [deg]
 ALPHA_STEP = 0.5  #: default grid step [deg]; alpha_opt is refined between grid points anyway
+ALPHA_STEP_BOUNDS = Bounds(0.01, ALPHA_STOP - ALPHA_START)  #: the steps allowed [deg]
 
 #: The two readings of the parallel element's slack length: the default (λ = 1.4) and the literal
 #: one (λ = 1, taut from the fibres' rest length).

@@ -34,7 +34,9 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+from .. import arguments as check
 from .. import folders
+from ..arguments import checked
 from ..config import (
     Config,
     ConfigError,
@@ -42,13 +44,15 @@ from ..config import (
     key_value,
     label,
     load_with_section,
+    read_config_file,
     read_list,
     register_section,
     short,
 )
-from ..ocp import continuation, parse_problem
+from ..ocp import Problem, continuation, parse_problem
 from ..plots import new_figure
 from ..studies import ALPHA, Axis, Study, run_study
+from .cases import ALPHA_STEP_BOUNDS
 
 LABELS = {"spring_mass": "spring-mass (+)", "muscle": "muscle model (o)",
           "force_length": "with force-length (x)"}
@@ -56,28 +60,38 @@ MARKERS = {"spring_mass": "+", "muscle": "o", "force_length": "x"}
 
 
 MAX_VARIANTS = 10  #: each variant is a full continuation and a sweep
+#: What the figure of a variant's results (from :func:`run_fig7`) is drawn from.
+FIG7_ENTRIES = ("speeds", "optimisation", "sweep")
 #: The config section this layer reads (declared with the schema machinery, its entries documented).
 SECTION = register_section("fig7", "configs/fig7.yaml", entries={
     "variants": f"a mapping of variant name to model config overrides {{key: value}} (at most "
                 f"{MAX_VARIANTS}), each optionally with alpha_range: [min, max] [deg], the "
                 "touchdown.angle_of_attack range of its decision and sweep; the section also needs an "
                 "optimize section whose continuation is over touchdown.speed",
-})
+}, check=lambda data, cfg, path: parse_fig7(data, cfg))
 
 
+@checked(path=check.config_file, overrides=check.overrides)
 def load_fig7(path, overrides=None):
     """The model config, the ``optimize`` problem (a continuation over touchdown.speed) and the
     validated ``fig7`` variants ``{name: {"changes": {key: value}, "alpha_range": (lo, hi) or None}}``."""
-    cfg, section = load_with_section(path, SECTION, overrides)
-    section = check_entries("fig7", section, ("variants",), required=("variants",),
+    cfg, _ = load_with_section(path, SECTION, overrides)
+    return (cfg, *parse_fig7(read_config_file(path), cfg))
+
+
+def parse_fig7(data: dict, cfg: Config) -> tuple:
+    """The ``optimize`` problem and the validated ``fig7`` variants of a config file's mapping ``data``."""
+    section = check_entries("fig7", data[SECTION], ("variants",), required=("variants",),
                             what="with 'variants', a mapping of name to overrides")
     variants = section["variants"]
     if not isinstance(variants, dict) or not variants:
         raise ConfigError(f"fig7.variants = {short(variants)}: must be a mapping of name to overrides")
     if len(variants) > MAX_VARIANTS:
         raise ConfigError(f"fig7.variants: {len(variants)} variants; at most {MAX_VARIANTS} allowed")
-    _, opt = load_with_section(path, "optimize", overrides, example="configs/fig7.yaml")
-    problem = parse_problem(opt, cfg)
+    if "optimize" not in data:
+        raise ConfigError("fig7: needs an optimize section whose continuation is over touchdown.speed "
+                          "(see configs/fig7.yaml)")
+    problem = parse_problem(data["optimize"], cfg)
     if problem.continuation_key != "touchdown.speed":
         raise ConfigError("optimize.continuation: fig7 needs {key: touchdown.speed, values: [...]}")
     out = {}
@@ -100,12 +114,20 @@ def load_fig7(path, overrides=None):
         except ConfigError as exc:
             raise ConfigError(f"{where}: {exc}") from None
         out[name] = {"changes": ch, "alpha_range": rng}
-    return cfg, problem, out
+    return problem, out
 
 
+@checked(cfg=check.config, problem=check.instance(Problem, "the second item of load_fig7(path)"),
+         variants=lambda where, value: _variants(where, value),
+         alpha_step=check.number(ALPHA_STEP_BOUNDS, "step of the alpha0 sweep [deg]"),
+         progress=check.progress)
 def run_fig7(cfg: Config, problem, variants: dict, alpha_step: float = 0.5, progress=None) -> dict:
     """For each variant: alpha_opt(v0) by continuation of the collocation optimum, and by the
-    golden-refined sweep on the batch engine."""
+    golden-refined sweep on the batch engine. ``cfg``: a Config, or the path or shipped name of a
+    config file; ``problem`` and ``variants`` as :func:`load_fig7` gives them."""
+    if problem.continuation_key != "touchdown.speed":
+        raise ConfigError("run_fig7: problem: its continuation must be over touchdown.speed "
+                          "(optimize.continuation: {key: touchdown.speed, values: [...]})")
     speeds = problem.continuation_values
     out = {}
     for i, (name, spec) in enumerate(variants.items()):
@@ -154,6 +176,36 @@ def figure(data: dict) -> Figure:
     return fig
 
 
+def _variants(where: str, value) -> dict:
+    """``variants`` as :func:`load_fig7` gives them: ``{name: {"changes": {key: value}, "alpha_range":
+    (lo, hi) or None}}``, at most :data:`MAX_VARIANTS`."""
+    if not isinstance(value, dict) or not value or len(value) > MAX_VARIANTS:
+        raise ConfigError(f"{where} = {short(value)}: must be a mapping of 1 to {MAX_VARIANTS} variant names "
+                          "to {changes, alpha_range} (the third item of load_fig7(path))")
+    for name, spec in value.items():
+        at = f"{where}[{short(name)}]"
+        spec = check.mapping("changes", "alpha_range", what="{changes: {key: value}, alpha_range}")(at, spec)
+        check.mapping()(f"{at}.changes", spec["changes"])
+        rng = spec["alpha_range"]
+        if rng is not None:
+            given = check.numbers(f"{at}.alpha_range", rng, 2)
+            ends = [key_value(f"{at}.alpha_range", ALPHA, v) for v in given]
+            if len(ends) != 2 or not ends[0] < ends[1]:
+                raise ConfigError(f"{at}.alpha_range = {short(rng)}: must be [min, max], min < max [deg]")
+    return value
+
+
+def _data(where: str, value) -> dict:
+    """``data`` as :func:`run_fig7` gives it (or :func:`load` reads it)."""
+    if not isinstance(value, dict) or not value:
+        raise ConfigError(f"{where} = {short(value)}: must be what run_fig7(...) returns: a mapping of "
+                          "variant names to their results")
+    for name, entry in value.items():
+        one = check.mapping(*FIG7_ENTRIES, what="one variant's results from run_fig7(...)")
+        one(f"{where}[{short(name)}]", entry)
+    return value
+
+
 def task_sections(data: dict, problem) -> dict:
     """The ``fig7`` and ``optimize`` sections that re-run :func:`run_fig7` for ``data``: the variants
     with the alpha0 range each was run with."""
@@ -161,12 +213,14 @@ def task_sections(data: dict, problem) -> dict:
     return {SECTION: {"variants": variants}, "optimize": problem.to_dict()}
 
 
+@checked(data=_data, folder=check.path, cfg=check.optional(check.config),
+         problem=check.optional(check.instance(Problem, "the second item of load_fig7(path)")))
 def save(data: dict, folder, cfg: Config | None = None, problem=None) -> Path:
     """Write ``fig7.json`` and ``fig7.png`` into ``folder`` atomically (whole or not at all, see
     :mod:`longjump_ocp.folders`); returns the folder. With the ``cfg`` and ``problem`` that made
     ``data`` it also writes a ``config.yaml`` that re-runs it (``longjump-ocp fig7 FOLDER/config.yaml``)."""
     if (cfg is None) != (problem is None):
-        raise ValueError("save: give both cfg and problem (for config.yaml) or neither")
+        raise ConfigError("save: cfg and problem: give both (for config.yaml) or neither")
     with folders.staging(folder) as tmp:
         if cfg is not None:
             cfg.save(tmp / "config.yaml", task_sections(data, problem))

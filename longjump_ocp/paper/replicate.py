@@ -35,10 +35,11 @@ from typing import Any
 
 import numpy as np
 
+from .. import arguments as check
 from .. import folders
+from ..arguments import checked
 from ..batch import run_checked
 from ..config import (
-    Bounds,
     Config,
     ConfigError,
     Entry,
@@ -55,16 +56,15 @@ from ..simulate import simulate
 from ..studies import ALPHA, Axis, Study, StudyResult, run_study
 from . import figures, markdown
 from . import targets as T
-from .cases import ALPHA_START, ALPHA_STEP, ALPHA_STOP, LITERAL_PE_SLACK, Data
+from .cases import ALPHA_START, ALPHA_STEP, ALPHA_STEP_BOUNDS, ALPHA_STOP, LITERAL_PE_SLACK, Data
 from .verdicts import build_rows
 
 #: [deg] a finer grid costs more time, not more precision (alpha_opt is refined between grid points)
-ALPHA_STEP_BOUNDS = Bounds(0.01, ALPHA_STOP - ALPHA_START)
 #: The config section of a replication folder's config.yaml (declared with the schema machinery).
 SECTION = register_section("replicate", "a replication folder's config.yaml", entries={
     "alpha_step": Entry("number", "step of the alpha0 grids [deg] (alpha_opt is refined between grid "
                         "points)", ALPHA_STEP_BOUNDS),
-}, defaults={"alpha_step": ALPHA_STEP})
+}, defaults={"alpha_step": ALPHA_STEP}, check=lambda data, cfg, path: parse_section(data["replicate"]))
 SPRING_MASS_ALPHA_START = 20.0  #: [deg] the spring-mass optimum falls below the muscle models' grid
 
 
@@ -158,12 +158,14 @@ def load_replicate(path, overrides=None) -> tuple[Config, dict]:
 MUSCLE_OUTPUTS = ("F_MTC", "F_CE", "eps_SE", "knee_angle", "P_CE")
 
 
+@checked(cfg=check.optional(check.config), out_dir=check.path, progress=check.progress)
 def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", progress=None,
               alpha_step: float = ALPHA_STEP) -> dict:
     """Compute every replication target for ``cfg`` and its literal PE variant; write the report.
 
     Args:
-        cfg: base config (default: the default config, the Fig. 2 case).
+        cfg: base config (default: the default config, the Fig. 2 case), or the path or shipped
+            name of a config file.
         out_dir: folder for replication.md, replication.json, figures and study results, written
             atomically (whole or not at all, see :mod:`longjump_ocp.folders`); checked first.
         progress: optional ``progress(done, total, what)``, called after each computed stage.

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .. import arguments as check
 from .. import sensitivity_report
+from ..arguments import checked
 from ..config import Config
 from .targets import ONE_AT_A_TIME
 
@@ -19,6 +21,10 @@ PAPER_CHANGES = sensitivity_report.FiniteChanges(
     note="The paper reports them at the fixed Fig. 2 technique.")
 
 
+@checked(cfg=check.config,
+         spec=check.mapping("at", "quantity", what="the second item of load_sensitivity(path)"),
+         out=check.optional(check.path), progress=check.progress)
 def build_report(cfg: Config, spec: dict, out: str | Path | None = None, progress=None) -> dict:
-    """:func:`~longjump_ocp.sensitivity_report.build_report` with :data:`PAPER_CHANGES`."""
+    """:func:`~longjump_ocp.sensitivity_report.build_report` with :data:`PAPER_CHANGES`. ``cfg``: a
+    Config, or the path or shipped name of a config file (its model sections)."""
     return sensitivity_report.build_report(cfg, spec, out, PAPER_CHANGES, progress)
