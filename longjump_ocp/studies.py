@@ -13,7 +13,8 @@ A study config is a model config (every model section, applied to every jump) pl
 
 An axis is ``{key, start, stop, num}`` (evenly spaced, ends included) or ``{key, values: [...]}``;
 its key is any numeric model key, and every value must lie in that key's allowed range
-(:data:`longjump_ocp.config.KEY_BOUNDS`). A study runs at most :data:`MAX_JUMPS` jumps (2 x 10^5, about a
+(:data:`longjump_ocp.config.KEY_BOUNDS`) and appear once (an axis is a coordinate: ``start = stop``
+with ``num > 1`` is refused like ``values: [9, 9]``). A study runs at most :data:`MAX_JUMPS` jumps (2 x 10^5, about a
 minute and a GB) and :data:`MAX_CHANGES` one-at-a-time changes; larger ones are refused with
 an estimate of their cost. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
 takeoff_angle_deg, energy_ratio [-] and contact_time [s]; cells without a take-off are NaN and
