@@ -14,9 +14,9 @@ A study config is a model config (every model section, applied to every jump) pl
 An axis is ``{key, start, stop, num}`` (evenly spaced, ends included) or ``{key, values: [...]}``;
 its key is any numeric model key, and every value must lie in that key's allowed range
 (:data:`longjump_ocp.config.KEY_BOUNDS`) and appear once (an axis is a coordinate: ``start = stop``
-with ``num > 1`` is refused like ``values: [9, 9]``). A study runs at most :data:`MAX_JUMPS` jumps (2 x 10^5, about a
-minute and a GB) and :data:`MAX_CHANGES` one-at-a-time changes; larger ones are refused with
-an estimate of their cost. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
+with ``num > 1`` is refused like ``values: [9, 9]``). A study runs at most :data:`MAX_JUMPS` jumps
+(2 x 10^5, about a minute and a GB) and :data:`MAX_CHANGES` one-at-a-time changes; larger ones are
+refused with an estimate of their cost. Results hold, per cell, distance [m], flight_distance [m], x_E [m],
 takeoff_angle_deg, energy_ratio [-] and contact_time [s]; cells without a take-off are NaN and
 their status says why. Every number is under error control (:func:`longjump_ocp.batch.run_checked`):
 ``method`` tells per cell whether it came from the batch kernel at its step, a refined step or IDAS,
