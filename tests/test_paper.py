@@ -204,8 +204,9 @@ def test_fig7_folder_loads_back_and_its_config_reruns_it(tmp_path, capsys):
 
 def test_fig7_save_needs_both_config_and_problem(tmp_path):
     cfg, problem, _ = lj.load_fig7(REPO / "configs" / "fig7.yaml")
-    with pytest.raises(ValueError, match="give both cfg and problem"):
-        lj.save_fig7({}, tmp_path / "x", cfg)
+    data = {"muscle": {"speeds": [9.0], "optimisation": [60.0], "sweep": [60.0]}}
+    with pytest.raises(ValueError, match="cfg and problem: give both"):
+        lj.save_fig7(data, tmp_path / "x", cfg)
 
 
 def test_sensitivity_folder_loads_back_and_its_config_reruns_it(tmp_path):
