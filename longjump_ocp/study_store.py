@@ -55,6 +55,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from . import arguments as check
+from .arguments import checked
 from .batch import METHODS, OUTPUTS, run_checked
 from .config import Config, ConfigError, from_dict
 from .folders import ResultFolderError
@@ -191,6 +193,10 @@ def from_dataset(ds) -> tuple[Config, Study]:
     return from_dict(d), study
 
 
+_STUDY = check.instance(Study, "Study(...), or the second item of load_study(path)")
+
+
+@checked(cfg=check.config, study=_STUDY, progress=check.progress)
 def run_design(cfg: Config, study: Study, progress=None, backend=None):
     """A factorial or sampled study in memory (at most :data:`~longjump_ocp.studies.MAX_JUMPS`
     jumps; a larger one goes to a store, :func:`run_to_store`): its Dataset. ``backend`` (from
@@ -291,6 +297,7 @@ def _refuse_link(root: Path, key: str) -> None:
                           str(path.relative_to(root)))
 
 
+@checked(cfg=check.config, study=_STUDY, store=check.path, progress=check.progress)
 def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, backend=None) -> dict:
     """Run the design into the Zarr store ``store`` chunk by chunk, computing only the chunks it does
     not have yet (a new store is created; an existing one must have been made by the same config and
@@ -626,12 +633,14 @@ def check_resumable(cfg: Config, study: Study, store: str | Path) -> bool:
     return bool(done_flags(store, root)[0].all())
 
 
+@checked(store=check.path)
 def chunk_counts(store: str | Path) -> tuple[int, int]:
     """(chunks done, chunks of the design) of a store."""
     done, _ = done_flags(Path(store), _open(Path(store), mode="r"))
     return int(done.sum()), int(done.size)
 
 
+@checked(store=check.path)
 def missing_chunks(store: str | Path) -> list[int]:
     """The chunks of a store a run would compute for their flags: not computed yet, or with a done
     flag neither 0 nor 1 (empty when every chunk is recorded as done)."""
@@ -651,6 +660,7 @@ def _ranges(idx: list[int]) -> str:
     return ", ".join(out[:8]) + (", ..." if len(out) > 8 else "")
 
 
+@checked(store=check.path)
 def open_study(store: str | Path):
     """The Dataset of a complete store (see the module docstring), after checking it: its format, that
     its config is valid and its arrays have the design's length, that every chunk is done (else a
@@ -683,6 +693,7 @@ def open_study(store: str | Path):
     return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
 
 
+@checked(store=check.path)
 def store_summary(store: str | Path) -> dict:
     """:func:`summary` of a complete store, reading only its distance, status and method arrays
     (11 bytes per jump)."""
