@@ -144,7 +144,8 @@ CALLS = {
     "load_study": (lj.load_study, {"path": "fig5"}, {"path": FILE, "overrides": OVERRIDES}),
     "load_problem": (lj.load_problem, {"path": "optimal_technique"}, {"path": FILE, "overrides": OVERRIDES}),
     "load_gsa": (lj.load_gsa, {"path": "global_sensitivity"}, {"path": FILE, "overrides": OVERRIDES}),
-    "load_fit": (lj.load_fit, {"path": "athlete"}, {"path": FILE, "overrides": OVERRIDES}),
+    "load_fit": (lj.load_fit, {"path": "athlete"}, {"path": FILE, "overrides": OVERRIDES,
+                                                  "data": either(none, _text)}),  # read by fit_athlete
     "load_sensitivity": (lj.load_sensitivity, {"path": "sensitivity_fig2"},
                          {"path": FILE, "overrides": OVERRIDES}),
     "load_fig7": (lj.load_fig7, {"path": "fig7"}, {"path": FILE, "overrides": OVERRIDES}),

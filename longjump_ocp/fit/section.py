@@ -256,7 +256,7 @@ def data_override(overrides: list[str] | None,
     return rest, (str(data) if data is not None else given)
 
 
-@checked(path=check.config_file, overrides=check.overrides)
+@checked(path=check.config_file, overrides=check.overrides, data=check.optional(check.path))
 def load_fit(path: str | Path, overrides: list[str] | None = None,
              data: str | Path | None = None) -> tuple[Config, FitSpec, Problem]:
     """Read a fit config: the model config (with ``--set``), its ``fit`` section and the problem of the
