@@ -49,3 +49,49 @@ def test_every_figure_of_a_section_is_in_its_record():
 def test_the_check_finds_a_figure_no_run_printed():
     text = "4118.0 jumps/s 524x faster"
     assert [f for f in re.findall(FIGURE, "4118.0 jumps/s and 600x") if f not in text] == ["600x"]
+
+
+def _record_module():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("record", REPO / "benchmarks" / "record.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_every_record_measured_the_code_as_it_is_now():
+    record = _record_module()
+    for name in record.records():
+        text = (REPO / "benchmarks" / "measured" / f"{name}.txt").read_text(encoding="utf-8")
+        named = record.recorded(text)
+        assert named is not None, f"{name}.txt names no measured code: python benchmarks/record.py {name}"
+        paths, digest = named
+        assert paths == record.measures(name), f"{name}.txt measured {paths}; the benchmark now names others"
+        assert digest == record.digest(paths), (
+            f"the code {name} measures has changed since its record: python benchmarks/record.py {name}")
+
+
+def test_the_code_digest_sees_code_and_not_comments(tmp_path, monkeypatch):
+    record = _record_module()
+    (tmp_path / "m.py").write_text('"""Doc."""\n\n\ndef f(x):\n    """Doc."""\n    return x + 1  # why\n')
+    monkeypatch.setattr(record, "ROOT", tmp_path)
+    before = record.digest(("m.py",))
+    (tmp_path / "m.py").write_text('"""Other doc."""\n\n# a comment\ndef f(x):\n    """More."""\n'
+                                   '    return x + 1  # another why\n')
+    assert record.digest(("m.py",)) == before  # comments, docstrings and blank lines are not code
+    (tmp_path / "m.py").write_text('"""Doc."""\n\n\ndef f(x):\n    """Doc."""\n    return x + 2\n')
+    assert record.digest(("m.py",)) != before
+
+
+def test_the_design_across_speeds_page_measured_the_code_as_it_is_now():
+    import json
+
+    record = _record_module()
+    data = json.loads((REPO / "docs" / "design_across_speeds.json").read_text(encoding="utf-8"))
+    code = data.get("code")
+    paths = record.measures("design_across_speeds", (REPO / "benchmarks" / "design_across_speeds.py")
+                            .read_text(encoding="utf-8"))
+    assert code and tuple(code["measures"]) == paths, "python benchmarks/design_across_speeds.py"
+    assert code["sha256"] == record.digest(paths), (
+        "the code behind docs/design_across_speeds.md has changed: python benchmarks/design_across_speeds.py")
