@@ -35,6 +35,9 @@ ARGS = {"bench_output_step": ["configs/fig2.yaml"], "bench_optimize": ["--proces
         "bench_optimize_fast": ["--fast", "--no-golden"]}
 _CODE_LINE = re.compile(r"^# code: (?P<paths>.+) sha256 (?P<digest>[0-9a-f]{16})$", re.M)
 _COMMIT = re.compile(r"^# .*?, commit (?P<commit>[0-9a-f]+),", re.M)
+#: A record kept as history: it measured the code of its own commit, since changed. Pages that quote
+#: it must say so (name the commit); ``--stale`` re-makes it.
+_HISTORY = re.compile(r"^# history: ", re.M)
 
 
 def script(name: str) -> Path:
@@ -119,6 +122,15 @@ def recorded(text: str) -> tuple[tuple[str, ...], str] | None:
     """The measured paths and the digest a record's header names, or None if it names none."""
     m = _CODE_LINE.search(text)
     return (tuple(m.group("paths").split()), m.group("digest")) if m else None
+
+
+def commit_of(text: str) -> str:
+    """The commit a record was made at (its first header line)."""
+    return _COMMIT.search(text).group("commit")
+
+
+def is_history(text: str) -> bool:
+    return bool(_HISTORY.search(text))
 
 
 def header(paths: tuple[str, ...]) -> str:

@@ -67,6 +67,15 @@ def test_every_record_measured_the_code_as_it_is_now():
         named = record.recorded(text)
         assert named is not None, f"{name}.txt names no measured code: python benchmarks/record.py {name}"
         paths, digest = named
+        if record.is_history(text):
+            # kept as history: it measured its own commit's code (the digest is that code's), and every
+            # page that quotes it names that commit
+            commit = record.commit_of(text)
+            assert digest == record.digest(paths, commit), f"{name}.txt: not the code of commit {commit}"
+            for path, prose in _all_sections():
+                if path.endswith(f"/{name}.txt"):
+                    assert commit in prose, f"a section quoting {name}.txt (history) does not name {commit}"
+            continue
         assert paths == record.measures(name), f"{name}.txt measured {paths}; the benchmark now names others"
         assert digest == record.digest(paths), (
             f"the code {name} measures has changed since its record: python benchmarks/record.py {name}")
