@@ -5,6 +5,7 @@ each record measured has not changed since: tests/test_performance_page.py), so 
 is always one a run of the present code printed.
 
     python benchmarks/record.py [NAME ...]     # default: every record
+    python benchmarks/record.py --stale        # only the records whose measured code has changed
     python benchmarks/record.py --stamp NAME   # add the digest of the code at the record's own commit
 
 What a benchmark measures is its module-level ``MEASURES``: the package's files and folders whose
@@ -142,7 +143,23 @@ def stamp(name: str) -> None:
     path.write_text(first + "\n" + code_line(paths, digest(paths, commit)) + rest, encoding="utf-8")
 
 
+def stale() -> list[str]:
+    """The records whose measured code has changed since they were made (or that name none)."""
+    out = []
+    for name in records():
+        path = HERE / "measured" / f"{name}.txt"
+        named = recorded(path.read_text(encoding="utf-8")) if path.exists() else None
+        if named is None or named[0] != measures(name) or named[1] != digest(named[0]):
+            out.append(name)
+    return out
+
+
 def main(argv: list[str]) -> None:
+    if argv[:1] == ["--stale"]:
+        argv = stale()
+        print(f"stale: {' '.join(argv) or 'none'}", file=sys.stderr)
+        if not argv:
+            return
     if argv[:1] == ["--stamp"]:
         for name in argv[1:]:
             stamp(name)
