@@ -316,7 +316,7 @@ def check_consistent(folder, series: dict, summary, config: Config, manifest: di
 DERIVED_RTOL = 1e-9
 
 #: Summary entries the simulation locates between the stored samples (``refined`` of
-#: :func:`summarize`): the samples bound them (:func:`_refined_problem`) but do not give them.
+#: :func:`summarize`): the samples bound them (``_refined_problem``) but do not give them.
 REFINED_KEYS = (*EXTREMA, *(t for _, _, t in EXTREMA.values() if t), "fibre_shortening_until",
                 "fibre_lengthening_until")
 
@@ -338,7 +338,7 @@ def derived_problem(series: dict, summary: dict, config: Config) -> str | None:
     is then computed again by :func:`summarize` from the series and the config (the take-off
     measures from the last sample, the energies and works, the contact time) and every entry must
     agree to :data:`DERIVED_RTOL`; the entries located between the samples (:data:`REFINED_KEYS`)
-    must lie where the samples allow (:func:`_refined_problem`)."""
+    must lie where the samples allow (``_refined_problem``)."""
     status, ending = summary.get("status"), summary.get("ending")
     if status not in {s.value for s in Status}:
         return f"summary status {status!r} is not a status"

@@ -400,7 +400,7 @@ def _made_by(root) -> str:
 
 def chunk_digest(made_by: str, i: int, start: int, stop: int, part: dict) -> np.ndarray:
     """The checksum of chunk ``i`` (jumps ``start .. stop - 1``), kept in the store's ``checksum``
-    array: SHA-256 over what the store was made by (:func:`_made_by`: config and versions), the
+    array: SHA-256 over what the store was made by (``_made_by``: config and versions), the
     chunk's index and jump range, and each array's name, data type and values (little-endian bytes).
     It binds the values to their place: a chunk file exchanged with another chunk's, copied from
     another store, cut short, with a byte changed or read through a changed data type no longer

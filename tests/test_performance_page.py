@@ -108,6 +108,7 @@ def test_the_design_across_speeds_page_measured_the_code_as_it_is_now():
 
 def test_stale_names_exactly_the_records_that_no_longer_measure_the_present_code():
     record = _record_module()
+    measured = REPO / "benchmarks" / "measured"
     history = {n for n in record.records()
-               if record.is_history((REPO / "benchmarks" / "measured" / f"{n}.txt").read_text(encoding="utf-8"))}
+               if record.is_history((measured / f"{n}.txt").read_text(encoding="utf-8"))}
     assert set(record.stale()) == history  # every other record is of the present code (the test above)

@@ -325,7 +325,7 @@ _CONTROL = re.compile(r"[\x00-\x08\x0a-\x1f\x7f]")
 
 def _number(text: str) -> float | None:
     """``text`` (spaces and tabs around it allowed) as a float when it is a number of the strict form
-    :data:`_NUMBER` (or nan/inf, refused later with their own message); None otherwise."""
+    ``_NUMBER`` (or nan/inf, refused later with their own message); None otherwise."""
     text = text.strip(" \t")
     if _NUMBER.fullmatch(text) or _NOT_FINITE.fullmatch(text):
         return float(text)
@@ -397,7 +397,7 @@ def read_measured(path: str | Path, body_weight: float | None = None, *, check: 
     ``body_weight``: the jumper's weight m g [N]; with it the peak force is checked to be plausible in
     newtons (0.2-50 body weights: forces in kN or mN are refused). ``check=False`` reads any
     well-formed file without the take-off checks of :meth:`Measured.check`. Only a regular file of at
-    most :data:`MAX_BYTES` is read (:func:`read_bytes`); numbers are decimal (:data:`_NUMBER`). Every
+    most :data:`MAX_BYTES` is read (:func:`read_bytes`); numbers are decimal (``_NUMBER``). Every
     problem, whatever the file holds, is one :class:`DataError` line naming the file, the line or
     column, and what is expected.
     """
