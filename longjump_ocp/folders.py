@@ -545,7 +545,9 @@ def check_target(target: str | Path) -> Path:
         os.mkdir(probe)
     except OSError as exc:
         raise ResultFolderError(target, f"cannot be created in {parent} ({exc.strerror})") from None
-    os.rmdir(probe)
+    finally:  # also when a signal's exception arrives between the two calls: no probe is left behind
+        with contextlib.suppress(OSError):
+            os.rmdir(probe)
     return target
 
 
