@@ -92,6 +92,7 @@ from .config import PARAM_KEYS, Config
 from .console import quietly
 from .model import (
     CODE,
+    MEASURES,
     STATUS,
     TAKEOFF_CODES,
     ModelStructure,
@@ -100,6 +101,7 @@ from .model import (
     not_long_jump_reason,
     takeoff_quantities,
 )
+from .plausibility import simulation_values
 
 # The status codes of a batch jump are those of the one vocabulary (:class:`~longjump_ocp.model.Status`,
 # ``Status.X.code``; :data:`STATUS` maps code -> Status, :data:`CODE` name -> code). Besides the
@@ -163,7 +165,11 @@ class BatchEngine:
         # the stiff state (integrated implicitly) and the others (explicitly)
         self.k_stiff = m.state_names.index(m.stiff.state) if m.stiff else None
         self.explicit = [i for i in range(self.nx) if i != self.k_stiff]
-        self.ns = self.ig + len(self.explicit)
+        # then the running extremes of the model's plausibility measures (``model.measures``,
+        # signed so that each is a maximum), sampled at the step ends
+        self.im = self.ig + len(self.explicit)
+        self.measure_names = m.measure_names
+        self.ns = self.im + len(self.measure_names)
         sym = _Symbols(ca.SX.sym("x", self.nx), ca.SX.sym("z", self.nz), ca.SX.sym("p", len(PARAM_KEYS)),
                        ca.SX.sym("h"))
         # the model's DAE and mismatch as the kernel evaluates them: powers x^y with both operands
@@ -320,7 +326,7 @@ class BatchEngine:
         """
         S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 1 + self.ne)
         h_max, floors = C[0], C[1:]
-        x, z, gx = S[_X:self.iz], S[self.iz:self.ig], S[self.ig:]
+        x, z, gx, ext = S[_X:self.iz], S[self.iz:self.ig], S[self.ig:self.im], S[self.im:]
         # Near a singular ending (full knee extension: phi' ~ 1/sqrt(t_e - t)) steps cover at most
         # half the time left to it (linear estimate from the event function's rate), so the
         # kernel closes in on it geometrically instead of stepping across it.
@@ -346,9 +352,10 @@ class BatchEngine:
         stop_now = ca.logic_and(S[_ACTIVE] > 0, code > 0)
         g_arm = g[self.armed]
         advanced = ca.vertcat(S[_T] + h, 1, ca.fmax(loaded, g_arm > 0), 0, h, ca.fmax(S[_EPS], g_arm),
-                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn, zn, gn)
+                              S[_W] + wn, S[_RES] + h * rn, S[_LE] + en, xn, zn, gn,
+                              ca.fmax(ext, self.model.measures(xn, zn, P)))
         frozen = ca.vertcat(S[_T], 0, loaded, ca.if_else(stop_now, code, S[_CODE]),
-                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], x, z, gx)
+                            ca.if_else(stop_now, h, S[_H]), S[_EPS], S[_W], S[_RES], S[_LE], x, z, gx, ext)
         # common subexpressions (the stage solver, outputs and events share most of their graph)
         expr = ca.cse(ca.if_else(go_on, advanced, frozen))
         # what depends only on the parameters and the settings (muscle geometry, F_max, v_max, the
@@ -381,7 +388,7 @@ class BatchEngine:
         variant of regula falsi on the length T of a partial step (REFINE iterations).
         """
         S, P, C = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("c", 1 + self.ne)
-        x, z, gx, code = S[_X:self.iz], S[self.iz:self.ig], S[self.ig:], S[_CODE]
+        x, z, gx, code = S[_X:self.iz], S[self.iz:self.ig], S[self.ig:self.im], S[_CODE]
         codes = [e.status.code for e in self.model.event_records]
 
         def g_of(T):
@@ -417,7 +424,7 @@ class BatchEngine:
         """(frozen state, p, T) -> outputs at the state one partial step T further, then v_Ex and
         the energy error there (:meth:`_energy_error`)."""
         S, P, T = ca.SX.sym("s", self.ns), ca.SX.sym("p", len(PARAM_KEYS)), ca.SX.sym("T")
-        xe, ze, we = self._step_sx(S[_X:self.iz], S[self.iz:self.ig], S[self.ig:], P, T)[:3]
+        xe, ze, we = self._step_sx(S[_X:self.iz], S[self.iz:self.ig], S[self.ig:self.im], P, T)[:3]
         tq = takeoff_quantities(xe, P)
         e0 = takeoff_quantities(self.model.initial(P)[0], P)["energy"]
         out = ca.vertcat(tq["distance"], tq["flight_distance"], tq["x_E"], tq["takeoff_angle_deg"],
@@ -467,17 +474,19 @@ class BatchEngine:
                 guess = np.asarray(_mapped(self.model.initial, hard.size)(P[:, hard])[1])
                 S[self.iz:self.ig, hard] = np.asarray(quietly(_mapped_alg(self.model, hard.size), guess,
                                                               X0[:, hard], P[:, hard]))
-        S[self.ig:] = R[self.nx + self.nz:-1]  # the explicit part's derivative at touch-down
+        # the explicit part's derivative and the measures at touch-down
+        S[self.ig:] = R[self.nx + self.nz:-1]
         return S
 
     def _build_touchdown(self) -> ca.Function:
-        """p -> [x0; z0; g0; largest |alg|]: the touch-down state, its algebraic unknowns by
+        """p -> [x0; z0; g0; measures; largest |alg|]: the touch-down state, its algebraic unknowns by
         TOUCHDOWN_NEWTON Newton steps on the model's equation from its guess (compiled; the
         rootfinder the model provides cannot be)."""
         m, P = self.model, ca.SX.sym("p", len(PARAM_KEYS))
         x0, z = m.initial(P)
         if not self.nz:
-            return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, self.mechanics(x0, P), 0)]))
+            return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, self.mechanics(x0, P),
+                                                                      m.measures(x0, z, P), 0)]))
         zs = ca.SX.sym("z", self.nz)
         alg = m.dae_function(x0, zs, P)[1]
         res = ca.Function("alg", [zs, P], [alg, ca.jacobian(alg, zs)])
@@ -485,8 +494,8 @@ class BatchEngine:
             r, J = res(z, P)
             z = z - ca.solve(J, r)
         r = res(z, P)[0]
-        return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, z, self.mechanics(x0, P),
-                                                                  ca.mmax(ca.fabs(r)))]))
+        out = ca.vertcat(x0, z, self.mechanics(x0, P), m.measures(x0, z, P), ca.mmax(ca.fabs(r)))
+        return _compile(ca.Function("touchdown", [P], [out]))
 
     def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None,
             h: float | None = None) -> dict:
@@ -552,6 +561,9 @@ class BatchEngine:
         # mismatch that the L-stable stage damps within steps; a persistent one is a failure
         out["force_mismatch"] = S[_RES] / np.maximum(S[_T], 1e-300)
         out["local_error"] = S[_LE].copy()
+        # the extremes of the plausibility measures on the step grid (up to the step before the ending)
+        for i, name in enumerate(self.measure_names):
+            out["extreme_" + name] = MEASURES[name].sense * S[self.im + i]
         out["steps"] = np.rint(S[_T] / h)  # full steps before the ending (the last one is partial)
         return out
 
@@ -842,7 +854,7 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
 
 def _copy_jump(out: dict, j: int, src: dict, k: int) -> None:
     for key in (*OUTPUTS, "status", "max_tendon_strain", "energy_error", "force_mismatch", "local_error",
-                "steps"):
+                "steps", *(name for name in out if name.startswith("extreme_"))):
         out[key][j] = src[key][k]
 
 
@@ -866,11 +878,12 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
 
     base = np.asarray(cfg.vector(), dtype=float)
     changes = {k: float(v) for k, v, b in zip(PARAM_KEYS, p, base, strict=True) if v != b}
-    for key in OUTPUTS:
+    for key in (*OUTPUTS, *(k for k in out if k.startswith("extreme_"))):
         out[key][j] = np.nan
     out["method"][j] = METHODS.index("idas")
     try:
-        s = quietly(simulate, _fallback_config(cfg.replace(**changes))).summary
+        res = quietly(simulate, _fallback_config(cfg.replace(**changes)))
+        s = res.summary
     except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
         out["status"][j] = Status.UNRESOLVED.code
         out["reason"][j] = (f"unresolved: the batch kernel's error checks failed down to "
@@ -888,6 +901,9 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
             out[key][j] = s[key]
         peak = s["max_tendon_strain"]
         out["max_tendon_strain"][j] = np.nan if peak is None else peak
+        for name, value in simulation_values(res).items():
+            if "extreme_" + name in out:
+                out["extreme_" + name][j] = value
         out["reason"][j] = f"{s['reason']} (idas)"
         return
     # IDAS's own status (one vocabulary); anything else is no answer the kernel can vouch for

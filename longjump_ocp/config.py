@@ -253,6 +253,14 @@ def _num(default, lo, hi, doc, lo_open=False, hi_open=False, unit=""):
                                             "allowed": b.text(unit), "doc": doc})
 
 
+def _limit(default, lo, hi, doc, lo_open=False, hi_open=False, unit=""):
+    """A limit: a number allowed in ``Bounds(lo, hi, lo_open, hi_open)``, or None (null: off)."""
+    b = Bounds(float(lo), float(hi), lo_open, hi_open)
+    assert b.contains(default), (doc, default)
+    return field(default=default, metadata={"kind": "limit", "bounds": b, "check": b.contains,
+                                            "allowed": b.text(unit) + " or null (off)", "doc": doc})
+
+
 def _flag(default, doc):
     return field(default=default, metadata={"kind": "bool", "doc": doc})
 
@@ -261,6 +269,8 @@ def _coerce(key: str, f: dataclasses.Field, value: Any) -> Any:
     """The checked value of field ``f`` (float for numbers); one-line ConfigError otherwise."""
     if f.metadata["kind"] == "bool":
         return read_bool(key, value)
+    if f.metadata["kind"] == "limit" and value is None:
+        return None
     x = _read_real(key, value, f.metadata["doc"])
     if not f.metadata["bounds"].contains(x):
         raise ConfigError(f"{key} = {_g(x)}: {f.metadata['allowed']} ({f.metadata['doc']})")
@@ -393,11 +403,36 @@ class Batch(_Section):
     step: float = _num(1e-3, 1e-5, 5e-3, "fixed step of the compiled batch kernel (IMEX RK, 2nd order) [s]")
 
 
+# The physiological domain: limits on the extremes of a jump, each with its source in docs/model.md.
+# The defaults keep the paper's Fig. 2 jump (knee 125 deg, fibre strain 0.15, tendon strain 0.050,
+# F_MTC 0.99 N_ECC F_max, F_G 5.9 m g, contact 0.108 s) and its Fig. 5 ridge (knee >= 138 deg,
+# F_MTC <= 0.98 N_ECC F_max, F_G <= 10.7 m g at 3 m/s) inside, and a leg folded below a right angle
+# (the flat-leg optimum of a weak muscle: knee 48 deg, tendon 9.9 %, fibres 55 %, 276 ms) outside.
+@dataclass(frozen=True)
+class Plausibility(_Section):
+    NAME: ClassVar[str] = "plausibility"
+    knee_angle: float | None = _limit(90.0, 0, 180, "smallest knee angle phi along the contact [deg]",
+                                      hi_open=True, unit="degrees")
+    fibre_strain: float | None = _limit(0.35, 0, 10, "largest fibre strain eps_CE along the contact [-]",
+                                        lo_open=True)
+    tendon_strain: float | None = _limit(0.08, 0, 1, "largest tendon strain eps_SE along the contact [-]",
+                                         lo_open=True)
+    muscle_force: float | None = _limit(1.2, 0, 100, "largest F_MTC / (N_ECC F_max) along the contact [-]",
+                                        lo_open=True)
+    grf: float | None = _limit(15.0, 0, 1000, "largest ground reaction force F_G / (m g) [body weights]",
+                               lo_open=True)
+    contact_time: float | None = _limit(0.2, 0, 2, "longest contact t_c [s]", lo_open=True)
+    record_distance: float | None = _limit(8.95, 0, 100, "distance d beyond which a jump is flagged as "
+                                           "beyond the human record [m] (a flag, not a limit)", lo_open=True)
+    constrain: bool = _flag(True, "optimize and scenario problems keep the limits as constraints "
+                                  "(false: they only report them)")
+
+
 MODELS = ("two_segment", "spring_mass")
 SECTIONS: dict[str, type] = {
     "body": Body, "muscle": Muscle, "elastic": Elastic, "spring_mass": SpringMass,
     "touchdown": Touchdown, "activation": Activation, "smoothing": Smoothing, "simulation": Simulation,
-    "batch": Batch,
+    "batch": Batch, "plausibility": Plausibility,
 }
 #: Sections whose numbers are model parameters (the vector ``p`` of the CasADi functions).
 MODEL_SECTIONS = ("body", "muscle", "elastic", "spring_mass", "touchdown", "activation")
@@ -490,6 +525,7 @@ class Config:
     smoothing: Smoothing = field(default_factory=Smoothing)
     simulation: Simulation = field(default_factory=Simulation)
     batch: Batch = field(default_factory=Batch)
+    plausibility: Plausibility = field(default_factory=Plausibility)
 
     def __post_init__(self):
         if not isinstance(self.model, str) or self.model not in MODELS:

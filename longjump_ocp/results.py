@@ -22,10 +22,10 @@ import casadi as ca
 import numpy as np
 import yaml
 
-from . import arguments, folders
+from . import arguments, folders, plausibility
 from .config import Config, ConfigError, from_dict, task_sections
 from .folders import ResultFolderError
-from .model import Status, not_long_jump_reason, takeoff_quantities
+from .model import PEAK_KNEE_LIMIT, Status, not_long_jump_reason, takeoff_quantities
 
 #: Units of the time series, for the CSV header and plot labels.
 UNITS = {
@@ -65,8 +65,9 @@ def summary_keys(series_names) -> tuple[str, ...]:
     return tuple(k for k in SUMMARY_UNITS if SUMMARY_SOURCES.get(k, "t") in names | {"t"})
 
 
-#: Knee angle [deg] beyond which F_G samples are left out of ``peak_grf`` at knee-extension endings.
-KNEE_PEAK_LIMIT = 178.0
+#: Knee angle [deg] beyond which F_G samples are left out of ``peak_grf`` at knee-extension endings
+#: (the two-segment model's own limit, also that of its ``grf`` plausibility measure).
+KNEE_PEAK_LIMIT = PEAK_KNEE_LIMIT
 
 #: The extrema of the summary: summary key -> (series, +1 for a maximum / -1 for a minimum, summary
 #: key of its instant or None).
@@ -211,6 +212,12 @@ class SimulationResult:
     def ok(self) -> bool:
         """True when the jump took off (and so has a distance)."""
         return self.status == Status.TAKEOFF
+
+    @property
+    def plausibility(self) -> dict:
+        """The verdict of the config's physiological limits on this jump
+        (:func:`longjump_ocp.plausibility.verdict`), computed from the series."""
+        return plausibility.verdict(self.config, plausibility.simulation_values(self))
 
     def save(self, folder: str | Path) -> Path:
         """Write the result folder (see module docstring) atomically; returns its path.

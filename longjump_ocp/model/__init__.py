@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from .base import Event, Model, ModelStructure, StiffPart
+from .base import MEASURES, Event, Measure, Model, ModelStructure, StiffPart
 from .spring_mass import SpringMassModel
 from .status import CODE, NOT_LONG_JUMP, REASONS, STATUS, TAKEOFF_CODES, Status, from_code
 from .takeoff import not_long_jump_reason, takeoff_quantities
@@ -19,6 +19,7 @@ from .two_segment import (
     EVENT_NAMES,
     KNEE_EXTENSION_GAP,
     OUTPUT_NAMES,
+    PEAK_KNEE_LIMIT,
     QUAD_NAMES,
     STATE_NAMES,
     TwoSegmentModel,
@@ -40,7 +41,8 @@ def build_model(structure: ModelStructure) -> Model:
 
 
 __all__ = [
-    "ALGEBRAIC_NAMES", "CODE", "EVENT_NAMES", "Event", "KNEE_EXTENSION_GAP", "MODELS", "Model",
+    "ALGEBRAIC_NAMES", "CODE", "EVENT_NAMES", "Event", "KNEE_EXTENSION_GAP", "MEASURES", "MODELS", "Measure",
+    "Model", "PEAK_KNEE_LIMIT",
     "ModelStructure", "NOT_LONG_JUMP", "OUTPUT_NAMES", "QUAD_NAMES", "REASONS", "STATE_NAMES", "STATUS",
     "SpringMassModel", "StiffPart", "Status", "TAKEOFF_CODES", "TwoSegmentModel", "build_model",
     "from_code", "not_long_jump_reason", "takeoff_quantities",

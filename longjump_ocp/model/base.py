@@ -101,6 +101,27 @@ class Event:
 
 
 @dataclass(frozen=True)
+class Measure:
+    """A quantity along the contact whose extreme a plausibility limit bounds."""
+
+    sense: int  #: +1: its largest value counts; -1: its smallest
+    doc: str  #: what it is, with its unit
+
+
+#: Every path measure a model may have (``Model.measure_expr`` gives a model's own): the extremes
+#: over the contact that the plausibility limits bound, the same expressions in IDAS, the batch
+#: kernel and the collocation.
+MEASURES = {
+    "knee_angle": Measure(-1, "smallest knee angle phi [deg]"),
+    "fibre_strain": Measure(1, "largest fibre strain eps_CE = (l_CE - l_f) / l_f [-]"),
+    "tendon_strain": Measure(1, "largest tendon strain eps_SE [-]"),
+    "muscle_force": Measure(1, "largest muscle-tendon force over the fibres' maximal eccentric "
+                               "force, F_MTC / (N_ECC F_max) [-]"),
+    "grf": Measure(1, "largest ground reaction force in body weights, F_G / (m g) [-]"),
+}
+
+
+@dataclass(frozen=True)
 class StiffPart:
     """The stiff part of a model for an IMEX step: the differential state ``state`` whose
     derivative is the (single) algebraic unknown z, and a bounded monotone variable for the
@@ -135,6 +156,7 @@ class Model:
         self.x = ca.SX.sym("x", self.nx)
         self.z = ca.SX.sym("z", self.nz)
         self.p = ca.SX.sym("p", len(PARAM_KEYS))
+        self.measure_expr = {}
         self._build()
         missing = set(self.output_names) ^ set(self.named)
         if missing:
@@ -150,7 +172,8 @@ class Model:
 
     def _build(self) -> None:
         """Set ``ode``, ``alg``, ``quad``, ``named`` (output name -> SX), ``event_expr`` (one row
-        per event), ``x0_expr``, ``z0_guess_expr`` and ``geometry`` (an object of SX constants)."""
+        per event), ``x0_expr``, ``z0_guess_expr``, ``geometry`` (an object of SX constants) and
+        ``measure_expr`` (the :data:`MEASURES` the model has: name -> SX)."""
         raise NotImplementedError
 
     def elastic_energy(self, x, z, p):
@@ -176,6 +199,19 @@ class Model:
         """The algebraic unknowns (nz, len(t)) along a simulated trajectory ``series`` (the
         :class:`~longjump_ocp.results.SimulationResult` series) in this structure's formulation."""
         return [series[name] for name in self.algebraic_names]
+
+    # ------------------------------------------------------------------ plausibility measures
+    @property
+    def measure_names(self) -> tuple[str, ...]:
+        """The :data:`MEASURES` this model has, in that order."""
+        return tuple(k for k in MEASURES if k in self.measure_expr)
+
+    @cached_property
+    def measures(self) -> ca.Function:
+        """(x, z, p) -> the model's :attr:`measure_names` at one instant (each signed so that the
+        largest value along the contact is the extreme: a minimum enters negated)."""
+        signed = [MEASURES[k].sense * self.measure_expr[k] for k in self.measure_names]
+        return ca.Function("measures", [self.x, self.z, self.p], [ca.vertcat(*signed)])
 
     # ------------------------------------------------------------------ derived, shared
     #: The position of a config key in ``p`` (:data:`~longjump_ocp.config.PARAM_KEYS`).

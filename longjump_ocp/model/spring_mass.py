@@ -58,6 +58,7 @@ class SpringMassModel(Model):
             "energy": 0.5 * m * (vx * vx + vy * vy) + m * g * py,
         }
         self.quad = leg_power
+        self.measure_expr = {"grf": f_g / (m * g)}
         self.event_expr = ca.vertcat((l0 - l_leg) / l0, py)
         alpha0 = par("touchdown.angle_of_attack") * math.pi / 180
         self.x0_expr = ca.vertcat(-l0 * ca.cos(alpha0), l0 * ca.sin(alpha0), par("touchdown.speed"),

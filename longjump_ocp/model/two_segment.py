@@ -34,6 +34,10 @@ OUTPUT_NAMES = (
     "F_G", "F_MTC", "F_SE", "F_CE", "F_PE", "eps_CE", "eps_SE", "eps_PE", "knee_angle", "leg_length",
     "leg_angle", "l_MTC", "l_SE", "P_CE", "P_SE", "P_PE", "P_MTC", "energy", "activation",
 )
+#: Knee angle [deg] beyond which the ground reaction force is no peak the leg bears: closer to full
+#: extension d = l cos(phi/2) < l cos 89 deg ~ 1 cm, r/d > 4, and F_G = r F_SE / d spikes (integrably)
+#: at the knee-extension ending.
+PEAK_KNEE_LIMIT = 178.0
 #: Event functions, each positive during a regular contact: tendon strain (take-off when it returns
 #: to zero after loading), room to full knee extension, hip height, knee angle above the floor.
 EVENT_NAMES = ("tendon_slack", "knee_extension", "hip_on_ground", "knee_collapse")
@@ -157,6 +161,11 @@ class TwoSegmentModel(Model):
             "activation": self.activation_expr,
         }
         self.named = named
+        self.measure_expr = {"knee_angle": named["knee_angle"], "fibre_strain": named["eps_CE"],
+                             "tendon_strain": eps_se, "muscle_force": f_se / (N_ecc * geo.F_max),
+                             # (beyond PEAK_KNEE_LIMIT d -> 0 makes F_G = r F_SE / d an integrable
+                             # spike of the knee-extension ending, not a force the ground feels)
+                             "grf": ca.if_else(phi * 180 / math.pi <= PEAK_KNEE_LIMIT, f_g / (m * g), 0)}
         self.quad = ca.vertcat(p_ce, p_se, p_pe)
         self.event_expr = ca.vertcat(eps_se, 1 - l_raw - KNEE_EXTENSION_GAP, py, phi)
 
