@@ -24,7 +24,9 @@ Exit codes:
          a Dask scheduler that cannot be reached or a chunk that raised on it (``sweep
          --scheduler``); one line on standard error
     3    ran, but there is no answer: ``simulate`` did not take off or the take-off is not a long jump,
-         ``optimize``/``fig7`` found no converged optimum, ``sensitivity`` had nothing to differentiate,
+         ``optimize``/``fig7`` found no converged optimum, or only a local one (``local_optimum``: a
+         plausible point of the global check's scan jumps further; its numbers are printed and
+         saved), ``sensitivity`` had nothing to differentiate,
          ``gsa`` had no analysis (jumps without take-off under ``failed: refuse``, a constant output)
          (status and reason are reported as usual); ``sweep --scheduler``: the cluster stopped
          computing (its workers died, were stopped or are gone, its scheduler went away; a store
@@ -56,7 +58,7 @@ import traceback
 import warnings
 
 import longjump_ocp as lj
-from longjump_ocp import ConfigError, folders, load_config, plots, shipped, simulate
+from longjump_ocp import ConfigError, folders, load_config, plausibility, plots, shipped, simulate
 from longjump_ocp.config import SECTIONS, key_reference, read_config_file, task_sections
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
@@ -351,10 +353,13 @@ def _simulate(args) -> int:
         with folders.staging(args.out) as tmp:  # figures and result: one folder, whole or not at all
             plots.save_figures(res, tmp)
             res.write(tmp)
+    verdict = res.plausibility
     if args.json:
-        print(json.dumps({k: _jsonable(v) for k, v in res.summary.items()}))
+        print(json.dumps({**{k: _jsonable(v) for k, v in res.summary.items()}, "plausibility": verdict}))
     else:
         _print_summary(res.summary, res.summary_keys())
+        for line in plausibility.text_lines(verdict):
+            print(line)
         if args.out:
             print(f"wrote {args.out}/ (summary.json, config.yaml, timeseries.csv/.npz, fig2a-fig4.png)")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
@@ -607,7 +612,7 @@ def _optimize(args) -> int:
         print(json.dumps({k: _jsonable(v) for k, v in s.items()}, default=float))
     else:
         print(f"status: {s['status']}")
-        if res.ok:
+        if res.answered:
             for k, v in s["decision"].items():
                 print(f"  {k:<32} {v:.4f}")
             print(f"  distance (collocation)           {s['distance']:.5f} m")
@@ -617,12 +622,23 @@ def _optimize(args) -> int:
                 print(f"  2N intervals change the optimum  {100 * s['refinement_change']:+.4f} %")
             print(f"  contact time {1e3 * s['contact_time']:.2f} ms, ending {s['ending']}, "
                   f"{s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
+            _print_domain(s)
         else:
             print(f"  {s['reason']}")
         if args.out:
             print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, the re-simulation "
                   "and its figures)")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
+
+
+def _print_domain(s: dict) -> None:
+    """The plausibility verdict, the global check and the decisions on a bound of an optimum."""
+    from .ocp import global_check
+
+    for line in plausibility.text_lines(s["plausibility"]):
+        print(f"  {line}")
+    for line in global_check.text_lines(s.get("global_check"), s.get("on_bound", [])):
+        print(f"  {line}")
 
 
 def _report(args, label: str, build, failure, files: str) -> int:

@@ -240,8 +240,8 @@ class SimulationResult:
         if problem:
             raise ValueError(f"result not saved: {problem}")
         folder = Path(folder)
-        doc = {"summary": self.summary, "units": SUMMARY_UNITS, "config": self.config.to_dict(),
-               "versions": self.meta}
+        doc = {"summary": self.summary, "units": SUMMARY_UNITS, "plausibility": self.plausibility,
+               "config": self.config.to_dict(), "versions": self.meta}
         (folder / "summary.json").write_text(json.dumps(doc, indent=2))
         self.config.save(folder / "config.yaml", sections)
         names = list(self.series)

@@ -93,7 +93,7 @@ def test_each_step_hands_on_the_mechanics_at_its_end(engine):
     for _ in range(4):
         for j in range(P.shape[1]):
             g = np.asarray(engine.mechanics(S[batch._X:engine.iz, j], P[:, j])).ravel()
-            np.testing.assert_array_equal(S[engine.ig:, j], g)
+            np.testing.assert_array_equal(S[engine.ig:engine.im, j], g)
         S = _evaluate(engine._chunk, S, P, C)
 
 

@@ -80,6 +80,14 @@ ENTRIES: dict[str, Entry] = {
                         "taken only if it converged, does not jump shorter than the guess and moved no "
                         "decision onto a bound the distance falls towards; else the square problem and "
                         "the trust region"),
+    "global_points": Entry("int", "points of the global check's batch-kernel scan of the decisions' box: "
+                           "a full grid up to three decisions and controls, a Sobol' sample beyond (0: off)",
+                           lo=0, hi=MAX_SWEEP_JUMPS, why=lambda n: sweep_cost(n)),
+    "global_starts": Entry("int", "most starts from scanned basins that jump further than the answer",
+                           lo=0, hi=MAX_STARTS),
+    "global_tolerance": Entry("number", "a plausible scanned point beats the answer when it jumps further "
+                              "by more than this, relative to the answer's IDAS distance [-]",
+                              Bounds(0.0, 1.0, True)),
     "hessian": Entry("choice", "IPOPT's Hessian of the Lagrangian: exact (second derivatives) or "
                      "limited-memory (quasi-Newton, L-BFGS)", choices=HESSIANS),
 }
@@ -110,6 +118,13 @@ class Settings:
     refine_from: str = "coarse"  #: the 2N re-solve starts from the coarse optimum (or a simulation)
     expand: bool = True  #: each interval's equations as SX (CasADi's expand) inside the MX graph
     hessian: str = "exact"  #: IPOPT's hessian_approximation (exact or limited-memory)
+    #: the global check: batch-kernel jumps over the decisions' box (0: off); the optimiser starts
+    #: from at most ``global_starts`` scanned basins that beat its answer; beaten beyond
+    #: ``global_tolerance`` (relative; the kernel's distances are within ~3e-4 of IDAS on the
+    #: paper's ranges) the answer is a local optimum
+    global_points: int = 256
+    global_starts: int = 3
+    global_tolerance: float = 1e-3
     #: one free solve from the guess first; the square problem and the trust region only if its
     #: answer fails the checks of solver.solve_start
     fast_start: bool = False

@@ -75,6 +75,14 @@ RECORD = ("guess", "ending", "success", "status", "iterations", "constraint_viol
           "decision", "distance", "contact_time", "intervals", "controls", "knots")
 
 
+#: Every status of an optimisation: "optimal" (converged, verified, not beaten by the global check),
+#: "local_optimum" (converged and verified, but a plausible scanned point jumps further: its numbers
+#: are kept, and the summary names the better point), "failed" (no answer: sealed).
+STATUSES = ("optimal", "local_optimum", "failed")
+#: The statuses whose result holds an answer (a decision, a distance, a trajectory).
+ANSWERED = ("optimal", "local_optimum")
+
+
 def failed_summary(reason: str, iterations: int, t0: float, resimulated: float | None = None) -> dict:
     """The summary of a failed optimisation: its reason, and no answer."""
     return {"status": "failed", "distance": None, "decision": None, "contact_time": None,
@@ -85,7 +93,7 @@ def failed_summary(reason: str, iterations: int, t0: float, resimulated: float |
 def sealed_answer(result):
     """``result.best`` of an optimal result; raises OptimizationFailed (with the result's status and
     reason) otherwise, so that a failed optimisation never hands out a number."""
-    if not result.ok or result.best is None:
+    if result.status not in ANSWERED or result.best is None:
         raise OptimizationFailed(f"optimisation {result.status}: no optimum "
                                  f"({result.summary.get('reason', 'no reason recorded')})")
     return result.best
@@ -97,7 +105,7 @@ class OptimizationResult:
 
     config: Config  # with the optimal decision values applied
     problem: Problem  # with its solver settings (``problem.settings``)
-    status: str  # "optimal" or "failed"
+    status: str  # one of STATUSES
     summary: dict
     attempts: list
     trajectory: SimulationResult | None = None
@@ -108,12 +116,18 @@ class OptimizationResult:
     def __post_init__(self):
         check.attributes(self, config=check.instance(Config, "load_config(...)"),
                          problem=check.instance(Problem, "the second item of load_problem(path)"),
-                         status=lambda where, v: read_choice(where, v, ("optimal", "failed")),
+                         status=lambda where, v: read_choice(where, v, STATUSES),
                          summary=check.mapping(), attempts=check.instance(list))
 
     @property
     def ok(self) -> bool:
+        """True only for "optimal": converged, verified and not beaten by the global check."""
         return self.status == "optimal"
+
+    @property
+    def answered(self) -> bool:
+        """True when the result holds an answer ("optimal" or "local_optimum")."""
+        return self.status in ANSWERED
 
     def answer(self) -> Attempt:
         """The best start (decision, distance, NLP solution); raises OptimizationFailed if the
@@ -208,7 +222,7 @@ class OptimizationResult:
             best = attempts[doc["best"]]
             for k in SOLUTION_ARRAYS:
                 setattr(best, k, arrays.pop(k, None))
-        ok = doc["status"] == "optimal"
+        ok = doc["status"] in ANSWERED
         if ok != (best is not None and best.w is not None):
             raise ResultFolderError(folder, f"status {doc['status']!r} does not match its solution",
                                     "optimum.json")

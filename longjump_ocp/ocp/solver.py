@@ -41,15 +41,17 @@ import casadi as ca
 import numpy as np
 
 from .. import arguments as check
+from .. import plausibility
 from ..arguments import checked
 from ..config import PARAM_KEYS, Config
 from ..console import DEBUG_ENV, Stages
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
 from ..simulate import simulate
+from . import global_check
 from .problem import Problem
 from .settings import Settings
 from .solution import Attempt, OptimizationResult, failed_summary
-from .transcription import Mesh, Transcription, path_of_event
+from .transcription import CONTACT_TIME_RANGE, Mesh, Transcription, path_of_event
 
 #: IPOPT options of the warm-started free problem: keep the square problem's primal-dual point
 #: (bound pushes this small leave it where it is) and start the barrier near its end.
@@ -158,12 +160,30 @@ def violation(g, lbg, ubg) -> float:
 def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
     """(lbw, ubw, lbg, ubg) of the problem's NLP: decisions in [0, 1], controls in their range, the
     path limits (those of them the model has), and the algebraic unknowns within the model's range
-    (the fibre force within the open range of the force-velocity law)."""
+    (the fibre force within the open range of the force-velocity law).
+
+    With ``plausibility.constrain`` (the default) the physiological limits are constraints too:
+    the knee angle, the fibre and tendon strains and the muscle force at every collocation point,
+    the contact time on T; the tighter of each and the problem's own path limit holds. (The ground
+    reaction force is not one: F_G = r F_SE / d is singular at full knee extension; the verdict
+    checks it on the IDAS re-simulation.)"""
     min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
-    return tr.bounds({"tendon_strain": (0.0, problem.max_tendon_strain), "knee_gap": (0.0, np.inf),
-                      "knee_angle_deg": (min_knee, 180.0),
-                      "fibre_strain": (problem.min_fibre_strain, problem.max_fibre_strain)},
-                     control_ranges=[(c.lower, c.upper) for c in problem.controls],
+    ranges = {"tendon_strain": (0.0, problem.max_tendon_strain), "knee_gap": (0.0, np.inf),
+              "knee_angle_deg": (min_knee, 180.0),
+              "fibre_strain": (problem.min_fibre_strain, problem.max_fibre_strain),
+              "muscle_force": (-np.inf, np.inf)}
+    T_range = CONTACT_TIME_RANGE
+    pl = cfg.plausibility
+    if pl.constrain:
+        for name, limit in (("tendon_strain", pl.tendon_strain), ("fibre_strain", pl.fibre_strain),
+                            ("muscle_force", pl.muscle_force)):
+            if limit is not None:
+                ranges[name] = (ranges[name][0], min(ranges[name][1], limit))
+        if pl.knee_angle is not None:
+            ranges["knee_angle_deg"] = (max(min_knee, pl.knee_angle), 180.0)
+        if pl.contact_time is not None:
+            T_range = (T_range[0], min(T_range[1], pl.contact_time))
+    return tr.bounds(ranges, T_range=T_range, control_ranges=[(c.lower, c.upper) for c in problem.controls],
                      z_range=tr.model.algebraic_range(cfg))
 
 
@@ -401,6 +421,8 @@ def sweep_start(cfg: Config, problem: Problem, n: int) -> dict:
     # to is re-simulated by IDAS before it is reported; the checks would cost more than the sweep
     out = BatchEngine.for_config(cfg).run(P, cfg.simulation.t_max, cfg.simulation.min_knee_angle)
     ok = ~np.isnan(out["distance"]) & (out["max_tendon_strain"] <= problem.max_tendon_strain)
+    if cfg.plausibility.constrain:  # a start inside the limits the NLP keeps
+        ok &= plausibility.mask(cfg, plausibility.batch_values(out), P.shape[1])[0]
     if not np.any(ok):
         return problem.guess()
     best = int(np.argmax(np.where(ok, out["distance"], -np.inf)))
@@ -475,23 +497,41 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     endings = build_model(ModelStructure.from_config(cfg)).takeoff_events
     guesses = _guesses(cfg, problem)
     ph["guess"] += time.perf_counter() - t0
-    tell = Stages(progress, len(guesses) + 1 + bool(s.refine_check)).tell
+    tell = Stages(progress, len(guesses) + 1 + bool(s.refine_check) + bool(s.global_points)).tell
+    scanned = None
+    if s.global_points:
+        t1 = time.perf_counter()
+        tell(f"scanning the decisions' box ({s.global_points} points, batch kernel)")
+        scanned = global_check.scan(cfg, problem, s.global_points)
+        ph["global_scan"] = time.perf_counter() - t1
+        tell("scanned", 1)
 
     attempts = []
-    for i, guess in enumerate(guesses):
-        tell(f"start {i + 1}/{len(guesses)}")
-        a = solve_start(cfg, problem, guess, log=lambda m, i=i: tell(f"start {i + 1}: {m}"), phases=ph)
+
+    def run_start(label: str, guess: dict) -> None:
+        tell(label)
+        a = solve_start(cfg, problem, guess, log=lambda m: tell(f"{label}: {m}"), phases=ph)
         if not a.success and problem.ending == "auto" and a.ending in endings:
             # the model's other take-offs (a list: the loop rebinds ``a``, and a lazy filter on
             # a.ending tried the first ending again)
             for other in [e for e in endings if e != a.ending]:
                 attempts.append(a)
                 a = solve_start(cfg, problem, guess, ending=other,
-                                log=lambda m, i=i, o=other: tell(f"start {i + 1} ({o}): {m}"), phases=ph)
+                                log=lambda m, o=other: tell(f"{label} ({o}): {m}"), phases=ph)
                 if a.success:
                     break
         attempts.append(a)
-        tell(f"start {i + 1}: {a.status}", 1)
+        tell(f"{label}: {a.status}", 1)
+
+    for i, guess in enumerate(guesses):
+        run_start(f"start {i + 1}/{len(guesses)}", guess)
+    if scanned is not None:
+        # every distinct plausible basin of the scan that jumps further than the best answer so far
+        good = [a for a in attempts if a.success]
+        beat = max((a.distance for a in good), default=-np.inf) * (1 + s.global_tolerance)
+        for k, guess in enumerate(global_check.basin_starts(scanned, beat, [a.decision for a in good],
+                                                            s.global_starts)):
+            run_start(f"scan basin {k + 1}", guess)
     if problem.ending == "auto":
         attempts += _across_boundaries(cfg, problem, attempts, tell, ph)
     good = [a for a in attempts if a.success]
@@ -521,13 +561,17 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
                   f"{best.ending}) {why}")
         summary = failed_summary(reason, iters, t0, resim_d)
         return OptimizationResult(cfg, problem, "failed", summary, attempts)
+    check = None if scanned is None else global_check.verdict(scanned, resim_d, s.global_tolerance)
+    status = "local_optimum" if check and check["beaten"] else "optimal"
     summary = {
-        "status": "optimal", "distance": best.distance, "decision": best.decision,
+        "status": status, "distance": best.distance, "decision": best.decision,
         "ending": best.ending, "contact_time": best.contact_time,
         **({"controls": best.controls, "control_knots": best.knots} if best.controls else {}),
         "resimulated_distance": resim_d, "resimulation_difference": resim_d / best.distance - 1,
         "iterations": iters, "solve_time": None, "starts": len(attempts),
         "converged_starts": len(good),
+        "plausibility": resim.plausibility, "global_check": check,
+        "on_bound": global_check.on_bound(problem, best.decision),
     }
     if s.refine_check:
         t1, fine_ph = time.perf_counter(), Phases()
@@ -548,6 +592,6 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     summary["phases"] = dict(ph)
     tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
     traj = tr.unpack(best.w)
-    return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,
+    return OptimizationResult(opt_cfg, problem, status, summary, attempts, trajectory=resim, best=best,
                               collocation={"t": traj["t"], "X": traj["X"], "T": traj["T"],
                                            **{z: traj[z] for z in tr.model.algebraic_names}})

@@ -49,12 +49,14 @@ CONTACT_TIME_RANGE = (0.005, 0.6)
 
 #: Path constraints at the collocation points, each bounded [lower, upper] by the problem; a model
 #: gets those of them it has (:func:`path_sources`).
-PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
-#: Where each path quantity comes from: ("event", name) or ("output", name); "takeoff" stands for
+PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain", "muscle_force")
+#: Where each path quantity comes from: ("event", name), ("output", name) or ("measure", name) (a
+#: plausibility measure of the model, ``Model.measure_expr``); "takeoff" stands for
 #: the model's regular take-off event (the tendon strain, or a spring's compression), which is
 #: positive while the leg is loaded.
 PATH_SOURCE = {"tendon_strain": ("event", "takeoff"), "knee_gap": ("event", "knee_extension"),
-               "knee_angle_deg": ("output", "knee_angle"), "fibre_strain": ("output", "eps_CE")}
+               "knee_angle_deg": ("output", "knee_angle"), "fibre_strain": ("output", "eps_CE"),
+               "muscle_force": ("measure", "muscle_force")}
 
 
 def path_event(model, name: str) -> str | None:
@@ -76,6 +78,8 @@ def path_sources(model) -> dict[str, object]:
             out[name] = model.event_expression(event)
         elif kind == "output" and source in model.output_names:
             out[name] = model.output_expression(source)
+        elif kind == "measure" and source in model.measure_expr:
+            out[name] = model.measure_expr[source]
     return out
 
 

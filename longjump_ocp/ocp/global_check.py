@@ -1,0 +1,172 @@
+"""Is an optimum the best in its box? A scan of the decisions on the checked batch kernel.
+
+IPOPT finds a local optimum, and the distance of this model is not concave in its decisions: a
+weak muscle has a second, better maximum at a flat angle of attack (the leg folded to 48 deg). So
+every optimisation scans its decisions' box before it is reported: a full grid for up to three
+decisions (and controls, as constant profiles), a scrambled Sobol' sample beyond, every jump on the
+checked batch kernel (:func:`longjump_ocp.batch.run_checked`, the exact laws) with its plausibility
+verdict (:mod:`longjump_ocp.plausibility`). The optimiser then starts from every distinct scanned
+point that could beat its answer (:func:`basin_starts`), and the result is "optimal" only when no
+plausible scanned point beats it by more than ``optimize.global_tolerance`` (relative to its IDAS
+distance): otherwise it is a "local_optimum", naming the better point (:func:`verdict`).
+
+A scan is evidence, not proof: a maximum narrower than the scan's spacing can hide between its
+points (``optimize.global_points`` sets their number).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import plausibility
+from ..config import PARAM_KEYS, Config
+from ..model import Status
+from .problem import Problem
+
+#: Scanned points closer than this (in the box scaled to [0, 1] per decision) are one basin.
+BASIN_RADIUS = 0.1
+#: At most this many points per axis of a full grid; beyond three axes a Sobol' sample.
+GRID_AXES = 3
+
+
+@dataclass
+class Scan:
+    """The scanned points of a problem's box and their jumps."""
+
+    keys: tuple[str, ...]  #: the decision keys, then the control keys (constant profiles)
+    lower: np.ndarray
+    upper: np.ndarray
+    points: np.ndarray  #: (n, len(keys)) values in config units
+    distance: np.ndarray  #: [m], NaN where no take-off
+    plausible: np.ndarray  #: bool
+    limits_kept: dict  #: {limit name: bool array}
+    method: str  #: "grid" or "sobol"
+
+    @property
+    def scaled(self) -> np.ndarray:
+        return (self.points - self.lower) / np.where(self.upper > self.lower, self.upper - self.lower, 1.0)
+
+    def best(self, plausible_only: bool) -> int | None:
+        """Index of the longest jump (among the plausible ones), or None."""
+        d = np.where(np.isfinite(self.distance), self.distance, -np.inf)
+        if plausible_only:
+            d = np.where(self.plausible, d, -np.inf)
+        i = int(np.argmax(d))
+        return i if np.isfinite(d[i]) else None
+
+    def decision(self, i: int) -> dict:
+        return {k: float(v) for k, v in zip(self.keys, self.points[i], strict=True)}
+
+
+def scan_points(lower: np.ndarray, upper: np.ndarray, n: int, seed: int = 0) -> tuple[np.ndarray, str]:
+    """About ``n`` points of the box [lower, upper]: a full grid (ends included) for up to
+    :data:`GRID_AXES` axes, else a scrambled Sobol' sample of the next power of two."""
+    k = len(lower)
+    if k <= GRID_AXES:
+        per = max(2, int(np.floor(n ** (1.0 / k) + 1e-9)))
+        axes = [np.linspace(lo, hi, per) for lo, hi in zip(lower, upper, strict=True)]
+        mesh = np.meshgrid(*axes, indexing="ij")
+        return np.stack([m.ravel() for m in mesh], axis=1), "grid"
+    from scipy.stats import qmc
+
+    m = int(np.ceil(np.log2(max(n, 2))))
+    u = qmc.Sobol(k, scramble=True, seed=seed).random_base2(m)
+    return lower + u * (upper - lower), "sobol"
+
+
+def scan(cfg: Config, problem: Problem, n: int, progress=None) -> Scan:
+    """The checked batch-kernel jumps at about ``n`` points of ``problem``'s box (its decisions and
+    its controls held constant over the contact), each with its plausibility verdict."""
+    from ..batch import run_checked  # deferred: the batch kernel is only built for a scan
+
+    dims = (*problem.decisions, *problem.controls)
+    keys = tuple(d.key for d in dims)
+    lower = np.array([d.lower for d in dims], dtype=float)
+    upper = np.array([d.upper for d in dims], dtype=float)
+    points, method = scan_points(lower, upper, n)
+    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, len(points)))
+    for j, key in enumerate(keys):
+        P[PARAM_KEYS.index(key)] = points[:, j]
+    out = run_checked(cfg, P, progress=progress)
+    plausible, kept = plausibility.mask(cfg, plausibility.batch_values(out), len(points))
+    distance = out["distance"].copy()
+    if problem.ending != "auto":  # a jump with another ending is no point of this problem
+        distance[out["status"] != Status(problem.ending).code] = np.nan
+    return Scan(keys, lower, upper, points, distance, plausible, kept, method)
+
+
+def basin_starts(sc: Scan, beat: float, near: list[dict], k: int) -> list[dict]:
+    """Up to ``k`` starts (decision values by key; controls left to their guess) at the longest
+    plausible scanned points that jump further than ``beat`` [m], one per basin: a point within
+    :data:`BASIN_RADIUS` of a longer one, or of a decision in ``near`` (where a start converged
+    already), is skipped."""
+    order = np.argsort(-np.where(sc.plausible & np.isfinite(sc.distance), sc.distance, -np.inf))
+    span = np.where(sc.upper > sc.lower, sc.upper - sc.lower, 1.0)
+    taken = [(np.array([d.get(key, np.nan) for key in sc.keys]) - sc.lower) / span for d in near]
+    out = []
+    for i in order:
+        if len(out) >= k or not (sc.plausible[i] and sc.distance[i] > beat):
+            break
+        x = sc.scaled[i]
+        if any(np.nanmax(np.abs(x - t)) < BASIN_RADIUS for t in taken if np.any(np.isfinite(t))):
+            continue
+        taken.append(x)
+        out.append(sc.decision(i))
+    return out
+
+
+def verdict(sc: Scan, distance: float, tolerance: float) -> dict:
+    """The ``global_check`` of an answer of ``distance`` [m] (its IDAS distance): the scan's size,
+    its best plausible point, whether that beats the answer by more than ``tolerance`` (relative),
+    and, when the best point without the limits beats it, that point and the limits it breaks."""
+    out: dict = {"points": int(len(sc.points)), "method": sc.method,
+                 "plausible_points": int(np.sum(sc.plausible & np.isfinite(sc.distance))),
+                 "best_distance": None, "best_decision": None, "beaten": False, "tolerance": tolerance}
+    i = sc.best(plausible_only=True)
+    if i is not None:
+        out["best_distance"] = float(sc.distance[i])
+        out["best_decision"] = sc.decision(i)
+        out["beaten"] = bool(sc.distance[i] > distance * (1 + tolerance))
+    j = sc.best(plausible_only=False)
+    if j is not None and not sc.plausible[j] and sc.distance[j] > distance * (1 + tolerance):
+        out["unconstrained"] = {"distance": float(sc.distance[j]), "decision": sc.decision(j),
+                                "excluded_by": [name for name, ok in sc.limits_kept.items() if not ok[j]]}
+    return out
+
+
+def on_bound(problem: Problem, decision: dict, rel: float = 1e-6) -> list[dict]:
+    """The decisions of ``decision`` that sit on a bound of their range (within ``rel`` of it)."""
+    out = []
+    for d in problem.decisions:
+        v, span = decision[d.key], max(d.upper - d.lower, 1e-300)
+        for side, b in (("lower", d.lower), ("upper", d.upper)):
+            if abs(v - b) <= rel * span:
+                out.append({"key": d.key, "bound": side, "value": float(b)})
+    return out
+
+
+def text_lines(check: dict | None, bound: list[dict]) -> list[str]:
+    """The global check and the decisions on a bound as lines of the text output."""
+    lines = []
+    if check is not None:
+        best = check["best_decision"]
+        where = ", ".join(f"{k} = {v:.4g}" for k, v in (best or {}).items())
+        if check["beaten"]:
+            lines.append(f"global check: BEATEN: a plausible scanned point jumps "
+                         f"{check['best_distance']:.4f} m at {where} ({check['points']} points, "
+                         "batch kernel)")
+        elif best is not None:
+            lines.append(f"global check: no plausible point of {check['points']} scanned ({check['method']}, "
+                         f"batch kernel) beats it; best {check['best_distance']:.4f} m at {where}")
+        else:
+            lines.append(f"global check: none of {check['points']} scanned points is a plausible take-off")
+        un = check.get("unconstrained")
+        if un:
+            at = ", ".join(f"{k} = {v:.4g}" for k, v in un["decision"].items())
+            lines.append(f"without the limits: {un['distance']:.4f} m at {at} (scanned), excluded by "
+                         f"{', '.join(un['excluded_by'])}")
+    for b in bound:
+        lines.append(f"on its {b['bound']} bound: {b['key']} = {b['value']:g}")
+    return lines
