@@ -437,6 +437,10 @@ def _sweep(args) -> int:
     if doc["no_takeoff_reasons"]:
         counts = ", ".join(f"{status} {n}" for status, n in doc["no_takeoff_reasons"].items())
         print(f"  cells without take-off: {counts}")
+    out, took = res.implausible_count()
+    if out:
+        print(f"  cells outside the plausibility limits: {out} of {took} take-offs "
+              "(shaded in the figures; the alpha_opt ridge runs through the plausible cells)")
     _print_methods(doc["method_counts"], cfg.batch.step)
     if args.out:
         print(f"wrote {args.out}/ (study.json, study.npz, config.yaml, figures)")
@@ -475,6 +479,9 @@ def _design_sweep(cfg, study, args) -> int:
     best = doc["distance_max"]
     print(f"  take-offs: {doc['takeoffs']} of {doc['jumps']}"
           + ("" if best is None else f", longest distance {best:.3f} m"))
+    best_ok = doc["distance_max_plausible"]
+    print(f"  plausible (within the plausibility limits): {doc['plausible']} of {doc['takeoffs']} take-offs"
+          + ("" if best_ok is None else f", longest {best_ok:.3f} m"))
     print("  statuses: " + ", ".join(f"{k} {n}" for k, n in doc["status_counts"].items()))
     if "alpha_opt" in doc:
         a = doc["alpha_opt"]
@@ -565,7 +572,7 @@ def _optimize_scenarios(args) -> int:
         print(json.dumps(_jsonable_tree(s), default=float))
         return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
     print(f"status: {s['status']}")
-    if not res.ok:
+    if not res.answered:
         print(f"  {s['reason']}")
         return EXIT_NO_TAKEOFF
     print("  shared decisions")
@@ -583,10 +590,19 @@ def _optimize_scenarios(args) -> int:
     if s.get("refinement_change") is not None:
         print(f"  2N intervals change the objective {100 * s['refinement_change']:+.4f} %")
     print(f"  {s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
+    from .ocp import global_check
+
+    for row in s["scenarios"]:
+        for line in plausibility.text_lines(row["plausibility"]):
+            print(f"  {row['name']}: {line}")
+        for line in global_check.text_lines(None, row["on_bound"]):
+            print(f"  {row['name']}: {line}")
+    for line in global_check.text_lines(s.get("global_check"), []):
+        print(f"  {line}")
     if args.out:
         print(f"wrote {args.out}/ (scenarios.json, collocation.npz, config.yaml, each scenario's "
               "re-simulation in scenario_N/)")
-    return EXIT_OK
+    return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
 
 
 def _jsonable_tree(value):

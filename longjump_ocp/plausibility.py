@@ -58,8 +58,14 @@ QUANTITY = {**{k: k for k in MEASURES}, "contact_time": "contact_time", "record_
 assert set(MEASURES) | {"contact_time"} == set(LIMITS)
 
 
+#: A value within this fraction of its limit keeps it: an optimum that the limit constrains sits
+#: on it at the collocation points, and its IDAS re-simulation between them by ~1e-4 beyond.
+VERDICT_RTOL = 1e-3
+
+
 def _entry(value, limit: float, sense: int) -> dict:
-    ok = bool(value <= limit) if sense > 0 else bool(value >= limit)
+    slack = VERDICT_RTOL * abs(limit)
+    ok = bool(value <= limit + slack) if sense > 0 else bool(value >= limit - slack)
     return {"value": float(value), "limit": float(limit), "ok": ok}
 
 
@@ -122,13 +128,20 @@ def mask(cfg: Config, values: dict, n: int) -> tuple[np.ndarray, dict]:
         limit, value = getattr(section, name), values.get(QUANTITY[name])
         if limit is None or value is None:
             continue
-        v = np.asarray(value, dtype=float)
+        v, slack = np.asarray(value, dtype=float), VERDICT_RTOL * abs(limit)
         with np.errstate(invalid="ignore"):
-            ok[name] = ~((v > limit) if lim.sense > 0 else (v < limit))
+            ok[name] = ~((v > limit + slack) if lim.sense > 0 else (v < limit - slack))
     plausible = np.ones(n, dtype=bool)
     for keep in ok.values():
         plausible &= keep
     return plausible, ok
+
+
+def jump_mask(cfg: Config, out: dict) -> np.ndarray:
+    """Per jump of a batch-kernel result ``out``: 1 for a take-off that keeps every limit of
+    ``cfg``, 0 otherwise (a jump without a take-off is no plausible jump), as int8."""
+    took = np.isfinite(out["distance"])
+    return (took & mask(cfg, batch_values(out), took.size)[0]).astype(np.int8)
 
 
 def violations(v: dict) -> list[str]:

@@ -47,7 +47,7 @@ import numpy as np
 import yaml
 
 from . import arguments as check
-from . import folders
+from . import folders, plausibility
 from .arguments import checked
 from .batch import METHODS, OUTPUTS, run_checked
 from .config import (
@@ -856,10 +856,19 @@ class StudyResult:
     method: np.ndarray | None = None
     #: per cell, one readable line: how the jump ended and how it was integrated
     reasons: list | None = None
+    #: per cell, 1 for a take-off within the config's plausibility limits, else 0; None if unknown
+    plausible: np.ndarray | None = None
 
     def __post_init__(self):
         check.attributes(self, config=check.instance(Config, "load_config(...)"),
                          study=check.instance(Study, "Study(...)"), results=check.mapping())
+
+    def implausible_count(self) -> tuple[int, int]:
+        """(take-offs outside the plausibility limits, take-offs); (0, n) when unknown."""
+        took = np.isin(np.asarray(self.status), TAKEOFF_CODES)
+        if self.plausible is None:
+            return 0, int(took.sum())
+        return int(np.sum(took & (np.asarray(self.plausible) == 0))), int(took.sum())
 
     def reason_counts(self) -> dict:
         """How many cells did not take off, by reason."""
@@ -898,6 +907,7 @@ class StudyResult:
              "status_names": STATUS, "no_takeoff_reasons": self.reason_counts(),
              "method_counts": self.method_counts(), "method": self.method_names(),
              "reasons": self.reasons_array().tolist() if self.reasons is not None else None,
+             "plausible": None if self.plausible is None else np.asarray(self.plausible).tolist(),
              "alpha_opt": _nan_to_none(self.alpha_opt)}
         if self.study.kind == "one_at_a_time":
             d["changes"] = ["baseline"] + [c.label() for c in self.study.changes]
@@ -923,6 +933,8 @@ class StudyResult:
         flat = {k: np.ravel(v) for k, v in self.results.items()}
         flat["status"] = np.ravel(self.status)
         flat["method"] = np.full(flat["status"].size, -1) if self.method is None else np.ravel(self.method)
+        if self.plausible is not None:
+            flat["plausible"] = np.ravel(self.plausible)
         text = yaml.safe_dump({**self.config.to_dict(), "study": self.study.to_dict()}, sort_keys=False)
         ds = labelled(text, self.study.kind, dims, coords, self.shape(), flat, self.meta)
         if self.alpha_opt:  # along y, or a scalar for a grid without y
@@ -952,7 +964,7 @@ class StudyResult:
 
         cfg, _ = from_dataset(ds)
         results = {k: np.asarray(v.values, dtype=float) for k, v in ds.data_vars.items()
-                   if v.dims == dims and k not in ("status", "method")}
+                   if v.dims == dims and k not in ("status", "method", "plausible")}
         method = np.asarray(ds.method.values) if "method" in ds else None
         ridge = []
         if "alpha_opt" in ds and y is not None and ds.alpha_opt.dims == dims[:1]:
@@ -962,7 +974,8 @@ class StudyResult:
                      for yv, a, d in zip(y.values, ds.alpha_opt.values, dist, strict=True)]
         return cls(cfg, Study("grid", x, y), results, np.asarray(ds.status.values, dtype=int), ridge,
                    meta=json.loads(ds.attrs.get("versions", "{}")),
-                   method=None if method is None or np.any(method < 0) else method)
+                   method=None if method is None or np.any(method < 0) else method,
+                   plausible=np.asarray(ds.plausible.values) if "plausible" in ds else None)
 
     def shape(self) -> tuple[int, ...]:
         """Shape of every result array: (ny, nx), (nx,) or (n_changes + 1,)."""
@@ -989,6 +1002,8 @@ class StudyResult:
         doc.update({"config": self.config.to_dict(), "study": self.study.to_dict(), "versions": self.meta})
         (folder / "study.json").write_text(json.dumps(doc, indent=2))
         extra = {} if self.method is None else {"method": np.asarray(self.method, dtype=np.int64)}
+        if self.plausible is not None:
+            extra["plausible"] = np.asarray(self.plausible, dtype=np.int8)
         np.savez(folder / "study.npz", status=self.status, **extra, **self.results)
         cfg = self.config.to_dict()
         cfg["study"] = self.study.to_dict()
@@ -1022,6 +1037,11 @@ class StudyResult:
         if problem:
             raise folders.ResultFolderError(folder, problem, "study.npz")
         res.status = arrays.pop("status")
+        res.plausible = pl = arrays.pop("plausible", None)
+        if pl is not None and (pl.shape != res.shape() or not np.all(np.isin(pl, (0, 1)))
+                               or np.any((pl == 1) & ~np.isin(res.status, TAKEOFF_CODES))):
+            raise folders.ResultFolderError(folder, "plausible is not 0 or 1 per cell (1 only for a "
+                                            "take-off)", "study.npz")
         method = arrays.pop("method", None)
         res.method, res.reasons = _checked_method(folder, method, res.shape(), doc)
         res.results = arrays
@@ -1157,7 +1177,8 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
         changes = [{}] + [{c.key: c.apply(cfg.get(c.key))} for c in study.changes]
         out = _run(cfg, _vectors(cfg, changes), progress)
         return StudyResult(cfg, study, {k: out[k] for k in OUTPUTS}, out["status"],
-                           method=out["method"], reasons=out["reason"])
+                           method=out["method"], reasons=out["reason"],
+                           plausible=plausibility.jump_mask(cfg, out))
 
     xs = study.x.values
     ys = study.y.values if study.y else (None,)
@@ -1173,10 +1194,13 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
     shape = (len(ys), len(xs)) if study.y else (len(xs),)
     results = {k: out[k].reshape(shape) for k in OUTPUTS}
     status = out["status"].reshape(shape)
-    alpha_opt = _alpha_opt(cfg, study, P, results["distance"]) if study.x.key == ALPHA else []
+    plausible = plausibility.jump_mask(cfg, out).reshape(shape)
+    # the ridge runs through the plausible cells: a longer jump outside the limits is shaded, not optimal
+    alpha_opt = (_alpha_opt(cfg, study, P, np.where(plausible == 1, results["distance"], np.nan))
+                 if study.x.key == ALPHA else [])
     reasons = np.array(out["reason"], dtype=object).reshape(shape).tolist()
     return StudyResult(cfg, study, results, status, alpha_opt, method=out["method"].reshape(shape),
-                       reasons=reasons)
+                       reasons=reasons, plausible=plausible)
 
 
 def _alpha_opt(cfg: Config, study: Study, P: np.ndarray, dist: np.ndarray) -> list:

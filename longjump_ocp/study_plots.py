@@ -67,6 +67,8 @@ _FILES = (("distance", "distance"), ("energy_ratio", "energy_ratio"), ("takeoff_
 
 NO_TAKEOFF_FACE = "0.85"
 NO_TAKEOFF_HATCH = "//"
+#: Cells that took off outside the plausibility limits: a pale red, cross-hatched region.
+IMPLAUSIBLE_FACE, IMPLAUSIBLE_EDGE, IMPLAUSIBLE_HATCH = "#f6d5d5", "tab:red", "xx"
 RIDGE_COLOR = "tab:red"
 
 
@@ -97,6 +99,32 @@ def _no_takeoff(res, shape: tuple) -> np.ndarray:
     if status.shape != shape:
         raise ValueError(f"status has shape {status.shape}, the study axes give {shape}")
     return ~np.isin(status, TAKEOFF_CODES)
+
+
+def _implausible(res, shape: tuple) -> np.ndarray:
+    """The cells that took off outside the config's plausibility limits (none if unknown)."""
+    pl = getattr(res, "plausible", None)
+    if pl is None:
+        return np.zeros(shape, dtype=bool)
+    return (np.asarray(pl).reshape(shape) == 0) & ~_no_takeoff(res, shape)
+
+
+def _implausible_handle(mask: np.ndarray) -> Patch:
+    from matplotlib.patches import Patch
+
+    n = int(mask.sum())
+    return Patch(facecolor=IMPLAUSIBLE_FACE, edgecolor=IMPLAUSIBLE_EDGE, hatch=IMPLAUSIBLE_HATCH,
+                 label=f"outside the plausibility limits ({n} cell{'s' if n != 1 else ''})")
+
+
+def _spans(ax, xs: np.ndarray, mask: np.ndarray, gid: str, **style) -> None:
+    """One vertical span per run of consecutive masked cells of a 1-D grid."""
+    edges = _edges(xs)
+    starts = np.flatnonzero(mask & ~np.r_[False, mask[:-1]])
+    stops = np.flatnonzero(mask & ~np.r_[mask[1:], False])
+    for i, j in zip(starts, stops, strict=True):
+        ax.axvspan(min(edges[i], edges[j + 1]), max(edges[i], edges[j + 1]), linewidth=0, zorder=0,
+                   gid=gid, **style)
 
 
 def _no_takeoff_label(res, mask: np.ndarray) -> str:
@@ -240,6 +268,12 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
                                  hatches=[NO_TAKEOFF_HATCH], zorder=0.5)
         region.set_gid("no_takeoff")
         handles.append(_no_takeoff_handle(label))
+    implausible = _implausible(res, shape)
+    if implausible.any():
+        region = ax.contourf(X, Y, implausible.astype(float), levels=[0.5, 1.5], colors=[IMPLAUSIBLE_FACE],
+                             hatches=[IMPLAUSIBLE_HATCH], zorder=0.5)
+        region.set_gid("implausible")
+        handles.append(_implausible_handle(implausible))
 
     if res.study.x.key == ALPHA:
         y_opt, a_opt, _ = _alpha_opt_points(res)
@@ -303,14 +337,13 @@ def line(res, quantity="distance", ax=None) -> Figure:
             label=_title(res, quantity))
     handles = []
     if mask.any():
-        edges = _edges(xs)
-        # one span per run of consecutive no-take-off cells
-        starts = np.flatnonzero(mask & ~np.r_[False, mask[:-1]])
-        stops = np.flatnonzero(mask & ~np.r_[mask[1:], False])
-        for i, j in zip(starts, stops, strict=True):
-            ax.axvspan(min(edges[i], edges[j + 1]), max(edges[i], edges[j + 1]), facecolor=NO_TAKEOFF_FACE,
-                       hatch=NO_TAKEOFF_HATCH, edgecolor="0.4", linewidth=0, zorder=0, gid="no_takeoff")
+        _spans(ax, xs, mask, "no_takeoff", facecolor=NO_TAKEOFF_FACE, hatch=NO_TAKEOFF_HATCH, edgecolor="0.4")
         handles.append(_no_takeoff_handle(_no_takeoff_label(res, mask)))
+    implausible = _implausible(res, shape)
+    if implausible.any():
+        _spans(ax, xs, implausible, "implausible", facecolor=IMPLAUSIBLE_FACE, hatch=IMPLAUSIBLE_HATCH,
+               edgecolor=IMPLAUSIBLE_EDGE)
+        handles.append(_implausible_handle(implausible))
     if res.study.x.key == ALPHA and res.alpha_opt:
         a = float(res.alpha_opt[0].get("alpha_opt", np.nan))
         if np.isfinite(a):

@@ -56,6 +56,7 @@ import numpy as np
 import yaml
 
 from . import arguments as check
+from . import plausibility
 from .arguments import checked
 from .batch import METHODS, OUTPUTS, run_checked
 from .config import Config, ConfigError, from_dict
@@ -74,7 +75,7 @@ from .studies import (
 )
 
 #: The marker of a store's format (root attribute ``format``).
-FORMAT = "longjump-ocp study store 2"
+FORMAT = "longjump-ocp study store 3"
 #: The versions that must agree for a store to be resumed (the kernel's numbers depend on them).
 RESUME_VERSIONS = ("longjump_ocp", "casadi", "numpy")
 #: Test hook: seconds to sleep after each chunk is recorded (lets a test kill a run between chunks).
@@ -105,7 +106,7 @@ def chunks(study: Study) -> list[tuple[int, int]]:
 def variables(study: Study) -> dict[str, tuple[str, object]]:
     """The per-jump variables of a design's result: name -> (dtype, fill value of a store)."""
     out = {k: ("f8", np.nan) for k in OUTPUTS}
-    out.update(status=("i2", -1), method=("i1", -1))
+    out.update(status=("i2", -1), method=("i1", -1), plausible=("i1", -1))
     if study.alpha_opt is not None:
         out.update(alpha_opt=("f8", np.nan), distance_opt=("f8", np.nan), alpha_opt_at_edge=("i1", -1))
     return out
@@ -122,6 +123,7 @@ def run_chunk(cfg: Config, study: Study, start: int, stop: int) -> dict:
     values, (stop - start, keys))."""
     P = design_vectors(cfg, study, start, stop)
     out = run_checked(cfg, P)
+    out["plausible"] = plausibility.jump_mask(cfg, out)
     if study.alpha_opt is not None:
         out["alpha_opt"], out["distance_opt"], out["alpha_opt_at_edge"] = best_alpha(cfg, P, *study.alpha_opt)
     res = {k: np.asarray(out[k], dtype=dtype) for k, (dtype, _) in variables(study).items()}
@@ -166,6 +168,10 @@ def labelled(config: str, kind: str, dims: tuple, coords: dict, shape: tuple, fl
     data["method"] = (dims, np.asarray(flat["method"], dtype=np.int8).reshape(shape),
                       {"long_name": "which integration the numbers come from",
                        **_flags(dict(enumerate(METHODS)))})
+    if "plausible" in flat:
+        data["plausible"] = (dims, np.asarray(flat["plausible"], dtype=np.int8).reshape(shape),
+                             {"long_name": "1: a take-off that keeps every limit of the config's "
+                                           "plausibility section", **_flags({0: "no", 1: "yes"})})
     if alpha_opt is not None:
         lo, hi = alpha_opt
         what = {"alpha_opt": f"angle of attack of the longest jump in [{lo:g}, {hi:g}] deg",
@@ -608,6 +614,8 @@ def damaged_chunks(root, study: Study, flags: np.ndarray, parts: list | None = N
         finite = np.isfinite(np.column_stack([part[k] for k in OUTPUTS]))
         ok = (set(np.unique(part["status"]).tolist()) <= set(STATUS)
               and set(np.unique(part["method"]).tolist()) <= set(range(len(METHODS)))
+              and set(np.unique(part["plausible"]).tolist()) <= {0, 1}
+              and not np.any((part["plausible"] == 1) & ~took)
               and np.array_equal(finite, np.broadcast_to(took[:, None], finite.shape)))
         if ok and "alpha_opt" in part:
             ok = (set(np.unique(part["alpha_opt_at_edge"]).tolist()) <= {0, 1}
@@ -701,20 +709,23 @@ def store_summary(store: str | Path) -> dict:
     status = np.asarray(root["status"][:])
     method = np.asarray(root["method"][:])
     dist = np.asarray(root["distance"][:])
-    doc = _counts(status, method, dist)
+    doc = _counts(status, method, dist, np.asarray(root["plausible"][:]))
     if "alpha_opt" in root:
         doc["alpha_opt"] = _alpha_summary(*(np.asarray(root[k][:]) for k in ALPHA_OUTPUTS))
     return doc
 
 
-def _counts(status, method, dist) -> dict:
+def _counts(status, method, dist, plausible) -> dict:
     names = Counter(STATUS[int(c)].value if int(c) in STATUS else "not computed" for c in np.ravel(status))
     methods = Counter(METHODS[int(m)] if 0 <= int(m) < len(METHODS) else "not computed"
                       for m in np.ravel(method))
     finite = np.isfinite(dist)
     return {"jumps": int(np.size(dist)), "takeoffs": int(finite.sum()), "status_counts": dict(names),
             "method_counts": dict(methods),
-            "distance_max": float(np.nanmax(dist)) if finite.any() else None}
+            "distance_max": float(np.nanmax(dist)) if finite.any() else None,
+            "plausible": int(np.sum(np.ravel(plausible) == 1)),
+            "distance_max_plausible": (float(np.max(dist[np.ravel(plausible) == 1]))
+                                       if np.any(np.ravel(plausible) == 1) else None)}
 
 
 def _alpha_summary(alpha, dist, edge) -> dict:
@@ -732,10 +743,11 @@ def _alpha_summary(alpha, dist, edge) -> dict:
 
 
 def summary(ds) -> dict:
-    """Counts of a Dataset's jumps: by status name and by integration method, the take-offs and the
-    longest distance [m] (None without a take-off); with alpha_opt, its summary (found, mean, sd,
+    """Counts of a Dataset's jumps: by status name and by integration method, the take-offs, the
+    plausible ones (within the config's plausibility limits), the longest distance [m] and the
+    longest plausible one (None without one); with alpha_opt, its summary (found, mean, sd,
     p05, p95, at_edge, distance_opt_max)."""
-    doc = _counts(ds.status.values, ds.method.values, ds.distance.values)
+    doc = _counts(ds.status.values, ds.method.values, ds.distance.values, ds.plausible.values)
     if "alpha_opt" in ds:
         doc["alpha_opt"] = _alpha_summary(*(ds[k].values for k in ALPHA_OUTPUTS))
     return doc

@@ -101,7 +101,8 @@ def test_multistart_keeps_the_best_of_two_local_optima(tmp_path):
     path = tmp_path / "two.yaml"
     path.write_text("muscle: {pe_slack_length: 1.0}\ntouchdown: {speed: 7.0, vertical_speed: 0.0}\n"
                     "optimize:\n  decision:\n    touchdown.angle_of_attack: {min: 50, max: 75, guess: 68}\n"
-                    "  multistart: [{touchdown.angle_of_attack: 55}]\n  refine_check: false\n")
+                    "  multistart: [{touchdown.angle_of_attack: 55}]\n  refine_check: false\n"
+                    "  global_points: 0\n")  # (the multistart alone; the global check would add starts)
     cfg, problem = load_problem(path)
     res = optimize(cfg, problem)
     found = sorted(a.decision[ALPHA] for a in res.attempts if a.success)

@@ -170,3 +170,87 @@ def text_lines(check: dict | None, bound: list[dict]) -> list[str]:
     for b in bound:
         lines.append(f"on its {b['bound']} bound: {b['key']} = {b['value']:g}")
     return lines
+
+
+#: Points per scenario of the own (per-scenario) decisions in a scenario scan.
+OWN_POINTS = 32
+
+
+@dataclass
+class ScenarioScan:
+    """The scan of a scenario problem: the shared decisions' points, and for each the best
+    plausible own decisions of every scenario (the own decisions of one scenario do not change
+    another's jump, so the best of each is found on its own)."""
+
+    shared_keys: tuple[str, ...]
+    own_keys: tuple[str, ...]
+    shared: np.ndarray  #: (n_s, len(shared_keys))
+    own: np.ndarray  #: (n_o, len(own_keys))
+    #: (n_s,) weighted mean of the scenarios' best plausible distances, NaN where one has none
+    objective: np.ndarray
+    best_own: np.ndarray  #: (K, n_s) index into ``own`` of each scenario's best plausible point
+    points: int  #: jumps run
+    method: str
+
+
+def scenario_scan(cfg: Config, design, n: int) -> ScenarioScan:
+    """The global check's scan of a scenario problem ``design`` (:class:`.scenarios.ScenarioProblem`):
+    about ``n`` points of the shared decisions' box times :data:`OWN_POINTS` of the own decisions'
+    box, every scenario's jumps on the checked batch kernel with their plausibility verdicts."""
+    from ..batch import run_checked
+
+    by_key = {d.key: d for d in design.problem.decisions}
+
+    def box(keys, m):
+        lo = np.array([by_key[k].lower for k in keys], dtype=float)
+        hi = np.array([by_key[k].upper for k in keys], dtype=float)
+        return scan_points(lo, hi, m) if keys else (np.zeros((1, 0)), "grid")
+
+    shared, method = box(design.shared, n)
+    own, _ = box(design.own, OWN_POINTS)
+    ns, no, K = len(shared), len(own), len(design.scenarios)
+    best_d = np.full((K, ns), -np.inf)
+    best_own = np.zeros((K, ns), dtype=int)
+    for i in range(K):
+        cfg_i = design.config_of(cfg, i)
+        P = np.tile(np.asarray(cfg_i.vector(), dtype=float)[:, None], (1, ns * no))
+        for j, key in enumerate(design.shared):
+            P[PARAM_KEYS.index(key)] = np.repeat(shared[:, j], no)
+        for j, key in enumerate(design.own):
+            P[PARAM_KEYS.index(key)] = np.tile(own[:, j], ns)
+        out = run_checked(cfg_i, P)
+        plausible, _ = plausibility.mask(cfg_i, plausibility.batch_values(out), ns * no)
+        d = np.where(plausible & np.isfinite(out["distance"]), out["distance"], -np.inf)
+        ending = design.problem_of(i).ending
+        if ending != "auto":
+            d[out["status"] != Status(ending).code] = -np.inf
+        d = d.reshape(ns, no)
+        best_own[i] = np.argmax(d, axis=1)
+        best_d[i] = d[np.arange(ns), best_own[i]]
+    objective = np.where(np.all(np.isfinite(best_d), axis=0), design.weights @ np.where(
+        np.isfinite(best_d), best_d, 0.0), np.nan)
+    return ScenarioScan(tuple(design.shared), tuple(design.own), shared, own, objective, best_own,
+                        K * ns * no, method)
+
+
+def scenario_verdict(sc: ScenarioScan, objective: float, tolerance: float) -> dict:
+    """The ``global_check`` of a scenario answer of weighted mean IDAS distance ``objective`` [m]."""
+    out: dict = {"points": int(sc.points), "method": sc.method,
+                 "plausible_points": int(np.sum(np.isfinite(sc.objective))),
+                 "best_distance": None, "best_decision": None, "beaten": False, "tolerance": tolerance}
+    if np.any(np.isfinite(sc.objective)):
+        s = int(np.nanargmax(sc.objective))
+        out["best_distance"] = float(sc.objective[s])
+        out["best_decision"] = {k: float(v) for k, v in zip(sc.shared_keys, sc.shared[s], strict=True)}
+        out["beaten"] = bool(sc.objective[s] > objective * (1 + tolerance))
+    return out
+
+
+def scenario_start(sc: ScenarioScan) -> dict | None:
+    """The scan's best point as a start of the scenario problem ({"shared": ..., "own": [...]})."""
+    if not np.any(np.isfinite(sc.objective)):
+        return None
+    s = int(np.nanargmax(sc.objective))
+    own = [{k: float(v) for k, v in zip(sc.own_keys, sc.own[sc.best_own[i, s]], strict=True)}
+           for i in range(sc.best_own.shape[0])]
+    return {"shared": {k: float(v) for k, v in zip(sc.shared_keys, sc.shared[s], strict=True)}, "own": own}

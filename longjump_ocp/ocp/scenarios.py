@@ -80,10 +80,11 @@ from ..folders import ResultFolderError
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
 from ..results import SimulationResult, versions
 from ..simulate import simulate
+from . import global_check
 from .problem import LIMITS, Problem, parse_problem
 from .problem import SECTION as OPTIMIZE
 from .settings import MAX_SWEEP_JUMPS, sweep_cost
-from .solution import sealed_answer
+from .solution import ANSWERED, sealed_answer
 from .solver import WARM_START, mesh_of, nlp_bounds, round_bounds, violation
 from .transcription import Mesh, Transcription
 
@@ -623,7 +624,7 @@ class ScenarioResult:
 
     config: Config  # the base config (the scenarios' keys and the decisions not applied)
     design: ScenarioProblem
-    status: str  # "optimal" or "failed"
+    status: str  # one of solution.STATUSES
     summary: dict
     attempts: list
     trajectories: list = field(default_factory=list)  # each scenario's IDAS re-simulation
@@ -632,7 +633,13 @@ class ScenarioResult:
 
     @property
     def ok(self) -> bool:
+        """True only for "optimal": converged, verified and not beaten by the global check."""
         return self.status == "optimal"
+
+    @property
+    def answered(self) -> bool:
+        """True when the result holds an answer ("optimal" or "local_optimum")."""
+        return self.status in ANSWERED
 
     def answer(self) -> ScenarioAttempt:
         """The best start; raises OptimizationFailed if the optimisation failed."""
@@ -710,7 +717,7 @@ class ScenarioResult:
                                     "config.yaml")
         attempts = [ScenarioAttempt.from_summary(a) for a in doc["attempts"]]
         best = None
-        ok = doc["status"] == "optimal"
+        ok = doc["status"] in ANSWERED
         if doc["best"] is not None:
             best = attempts[doc["best"]]
             if "collocation.npz" in files:
@@ -752,16 +759,27 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
     t0 = time.perf_counter()
     s = design.settings
     K = len(design.scenarios)
-    tell = Stages(progress, 2 + K + bool(s.refine_check)).tell
+    tell = Stages(progress, 2 + K + bool(s.refine_check) + bool(s.global_points)).tell
     tell("start guess" + (f" (batch-kernel grid, {s.sweep_guess} per decision)" if s.sweep_guess else ""))
     guesses = _guesses(cfg, design)
     tell("start guess", 1)
+    scanned = None
+    if s.global_points:
+        tell(f"scanning the decisions' box ({s.global_points} x {global_check.OWN_POINTS} points per "
+             "scenario, batch kernel)")
+        scanned = global_check.scenario_scan(cfg, design, s.global_points)
+        tell("scanned", 1)
     attempts = []
     for i, guess in enumerate(guesses):
         tell(f"start {i + 1}/{len(guesses)}")
         attempts.append(solve_scenarios_start(cfg, design, guess,
                                               log=lambda m, i=i: tell(f"start {i + 1}: {m}")))
     tell(f"{len(guesses)} starts", 1)
+    start = global_check.scenario_start(scanned) if scanned is not None and s.global_starts else None
+    so_far = max((a.objective for a in attempts if a.success), default=-np.inf)
+    if start is not None and np.nanmax(scanned.objective) > so_far * (1 + s.global_tolerance):
+        tell("start from the scan's best point")  # it could beat every answer so far
+        attempts.append(solve_scenarios_start(cfg, design, start, log=lambda m: tell(f"scan start: {m}")))
     good = [a for a in attempts if a.success]
     iters = sum(a.iterations for a in attempts)
     if not good:
@@ -788,11 +806,16 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
                      "decision": dict(best.own[i]), "distance": dist, "resimulated_distance": d,
                      "resimulation_difference": d / dist - 1, "ending": best.endings[i],
                      "contact_time": best.contact_times[i],
-                     "max_tendon_strain": res.summary.get("max_tendon_strain")})
+                     "max_tendon_strain": res.summary.get("max_tendon_strain"),
+                     "plausibility": res.plausibility,
+                     "on_bound": global_check.on_bound(design.problem, {**best.shared, **best.own[i]})})
     resim = float(np.dot(design.weights, [r["resimulated_distance"] for r in rows]))
-    summary = {"status": "optimal", "objective": best.objective, "resimulated_objective": resim,
+    check = None if scanned is None else global_check.scenario_verdict(scanned, resim, s.global_tolerance)
+    status = "local_optimum" if check and check["beaten"] else "optimal"
+    summary = {"status": status, "objective": best.objective, "resimulated_objective": resim,
                "shared": dict(best.shared), "scenarios": rows, "iterations": iters, "solve_time": None,
-               "starts": len(attempts), "converged_starts": len(good)}
+               "starts": len(attempts), "converged_starts": len(good),
+               "plausible": all(r["plausibility"]["plausible"] for r in rows), "global_check": check}
     if s.refine_check:
         tell(f"refinement ({2 * s.intervals} intervals)")
         fine = solve_scenarios_start(cfg, design, {"shared": best.shared, "own": best.own},
@@ -805,7 +828,7 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
         summary["refined_shared"] = fine.shared if fine.success else None
         summary["refinement_status"] = fine.status
     summary["solve_time"] = time.perf_counter() - t0
-    return ScenarioResult(cfg, design, "optimal", summary, attempts, trajectories, best)
+    return ScenarioResult(cfg, design, status, summary, attempts, trajectories, best)
 
 
 def per_scenario_optima(cfg: Config, design: ScenarioProblem, progress=None, stacked: bool = False) -> list:
