@@ -724,7 +724,7 @@ def _counts(status, method, dist, plausible) -> dict:
             "method_counts": dict(methods),
             "distance_max": float(np.nanmax(dist)) if finite.any() else None,
             "plausible": int(np.sum(np.ravel(plausible) == 1)),
-            "distance_max_plausible": (float(np.max(dist[np.ravel(plausible) == 1]))
+            "distance_max_plausible": (float(np.max(np.ravel(dist)[np.ravel(plausible) == 1]))
                                        if np.any(np.ravel(plausible) == 1) else None)}
 
 
