@@ -100,6 +100,7 @@ def test_multistart_keeps_the_best_of_two_local_optima(tmp_path):
     higher, and the result keeps the higher and reports both."""
     path = tmp_path / "two.yaml"
     path.write_text("muscle: {pe_slack_length: 1.0}\ntouchdown: {speed: 7.0, vertical_speed: 0.0}\n"
+                    "plausibility: {constrain: false}\n"  # (the PE of this reading outgrows the limits)
                     "optimize:\n  decision:\n    touchdown.angle_of_attack: {min: 50, max: 75, guess: 68}\n"
                     "  multistart: [{touchdown.angle_of_attack: 55}]\n  refine_check: false\n"
                     "  global_points: 0\n")  # (the multistart alone; the global check would add starts)
@@ -257,7 +258,8 @@ def test_the_nlp_is_laid_out_as_its_layout_says(overrides, controls, degree):
     lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
     lo, hi = tr.unpack(lbw), tr.unpack(ubw)
     assert np.allclose(tr.scaled(lo["theta"]), 0.0) and np.allclose(tr.scaled(hi["theta"]), 1.0)
-    assert (lo["T"], hi["T"]) == (0.005, 0.6)
+    # the contact time within the transcription's range and the plausibility limit on it
+    assert (lo["T"], hi["T"]) == (0.005, min(0.6, cfg.plausibility.contact_time))
     for c in problem.controls:
         assert np.all(lo["controls"][c.key] == c.lower) and np.all(hi["controls"][c.key] == c.upper)
     G = cfg.muscle.hill_constant

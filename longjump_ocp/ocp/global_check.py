@@ -91,10 +91,27 @@ def scan(cfg: Config, problem: Problem, n: int, progress=None) -> Scan:
         P[PARAM_KEYS.index(key)] = points[:, j]
     out = run_checked(cfg, P, progress=progress)
     plausible, kept = plausibility.mask(cfg, plausibility.batch_values(out), len(points))
-    distance = out["distance"].copy()
+    distance = np.where(feasible(problem, cfg, out), out["distance"], np.nan)
     if problem.ending != "auto":  # a jump with another ending is no point of this problem
         distance[out["status"] != Status(problem.ending).code] = np.nan
     return Scan(keys, lower, upper, points, distance, plausible, kept, method)
+
+
+def feasible(problem: Problem, cfg: Config, out: dict) -> np.ndarray:
+    """Per jump of a batch-kernel result ``out``: whether it keeps the problem's own path limits
+    (the tendon strain, the largest fibre strain, the knee angle; the kernel tracks these extremes),
+    so that it is a point of the problem at all. (The least fibre strain is not tracked.)"""
+    min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
+    ok = np.ones(out["distance"].shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        limits = (("tendon_strain", problem.max_tendon_strain, 1),
+                  ("fibre_strain", problem.max_fibre_strain, 1), ("knee_angle", min_knee, -1))
+        for key, bound, sense in limits:
+            v = out.get("extreme_" + key)
+            if v is not None:
+                slack = plausibility.VERDICT_RTOL * abs(bound)
+                ok &= ~((v > bound + slack) if sense > 0 else (v < bound - slack))
+    return ok
 
 
 def basin_starts(sc: Scan, beat: float, near: list[dict], k: int) -> list[dict]:
@@ -220,8 +237,10 @@ def scenario_scan(cfg: Config, design, n: int) -> ScenarioScan:
             P[PARAM_KEYS.index(key)] = np.tile(own[:, j], ns)
         out = run_checked(cfg_i, P)
         plausible, _ = plausibility.mask(cfg_i, plausibility.batch_values(out), ns * no)
-        d = np.where(plausible & np.isfinite(out["distance"]), out["distance"], -np.inf)
-        ending = design.problem_of(i).ending
+        prob_i = design.problem_of(i)
+        d = np.where(plausible & feasible(prob_i, cfg_i, out) & np.isfinite(out["distance"]),
+                     out["distance"], -np.inf)
+        ending = prob_i.ending
         if ending != "auto":
             d[out["status"] != Status(ending).code] = -np.inf
         d = d.reshape(ns, no)
