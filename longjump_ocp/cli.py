@@ -533,12 +533,12 @@ def _continuation(cfg, problem, args) -> int:
     runs = lj.continuation(cfg, problem, problem.continuation_key, problem.continuation_values, progress)
     progress.close()
     key = problem.continuation_key
-    rows = [dict(r.summary, **{key: float(r.config.get(key)) if r.ok else v})
+    rows = [dict(r.summary, **{key: float(r.config.get(key)) if r.answered else v})
             for r, v in zip(runs, problem.continuation_values, strict=True)]
     if args.out:  # one folder, whole or not at all; each optimum in it loads on its own
         with folders.staging(args.out) as tmp:
             for r, v in zip(runs, problem.continuation_values, strict=True):
-                if r.ok:
+                if r.answered:
                     sub = tmp / f"{key.split('.')[-1]}_{v:g}"
                     sub.mkdir()
                     r.write(sub)
@@ -549,12 +549,17 @@ def _continuation(cfg, problem, args) -> int:
                           "results": rows}, default=float))
     else:
         names = list(problem.keys)
-        print(f"  {key:<22} " + "  ".join(f"{n:>26}" for n in names) + "  distance [m]  ending  status")
+        print(f"  {key:<22} " + "  ".join(f"{n:>26}" for n in names)
+              + "  distance [m]  ending  status  plausible")
         for row in rows:
             dec = row["decision"] or {}
             vals = "  ".join(f"{dec.get(n, float('nan')):>26.3f}" for n in names)
             dist = "-" if row["distance"] is None else f"{row['distance']:.4f}"
-            print(f"  {row[key]:<22g} {vals}  {dist:>12}  {row.get('ending') or '-':<14} {row['status']}")
+            verdict = row.get("plausibility")
+            plaus = "-" if verdict is None else ("yes" if verdict["plausible"] else
+                                                 "NO: " + "; ".join(plausibility.violations(verdict)))
+            print(f"  {row[key]:<22g} {vals}  {dist:>12}  {row.get('ending') or '-':<14} {row['status']}  "
+                  f"{plaus}")
     return EXIT_OK if all(r.ok for r in runs) else EXIT_NO_TAKEOFF
 
 

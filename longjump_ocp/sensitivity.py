@@ -87,6 +87,7 @@ def jump_sensitivities(cfg: Config) -> dict:
     for i, q in enumerate(QUANTITIES):
         out[q] = _entry(float(y[i]), grad[i], p)
     out["simulated"] = {q: res.summary[q] for q in QUANTITIES}
+    out["plausibility"] = res.plausibility
     return out
 
 

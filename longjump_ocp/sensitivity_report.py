@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 from . import arguments as check
-from . import folders
+from . import folders, plausibility
 from .arguments import checked
 from .config import (
     Config,
@@ -127,18 +127,19 @@ def compute(cfg: Config, spec: dict, progress=None) -> dict:
     if spec["at"] == "fixed_technique":
         sens = jump_sensitivities(cfg)
         return {"sens": sens, "entry": sens[spec["quantity"]], "time": time.perf_counter() - t0,
-                "config": cfg}
+                "config": cfg, "plausibility": sens["plausibility"]}
     from .ocp import optimize
 
     res = optimize(cfg, spec["problem"], progress=lambda done, total, text: tell(f"the optimum: {text}"))
     t_opt = time.perf_counter() - t0
     tell("derivatives at the optimum")
     if not res.ok:
-        raise NothingToDifferentiate(f"no optimum: {res.summary['reason']}")
+        raise NothingToDifferentiate(f"no optimum ({res.status}): {res.summary['reason']}")
     t1 = time.perf_counter()
     sens = optimum_sensitivities(cfg, spec["problem"], res)
     return {"sens": sens, "entry": sens["distance"], "time": time.perf_counter() - t1,
-            "optimum_time": t_opt, "optimum": res.summary, "config": res.config}
+            "optimum_time": t_opt, "optimum": res.summary, "config": res.config,
+            "plausibility": res.summary["plausibility"]}
 
 
 def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=None,
@@ -277,8 +278,9 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
     entry, at_cfg = r["entry"], r["config"]
     q = spec["quantity"] if spec["at"] == "fixed_technique" else "distance"
     doc = {"quantity": q, "at": spec["at"], "value": entry["value"], "gradient": entry["gradient"],
-           "elasticity": entry["elasticity"], "time": r["time"]}
+           "elasticity": entry["elasticity"], "time": r["time"], "plausibility": r["plausibility"]}
     lines = [f"# Sensitivity of the {q.replace('_', ' ')} ({spec['at'].replace('_', ' ')})", ""]
+    lines += [f"The jump: {line}" for line in plausibility.text_lines(r["plausibility"])] + [""]
     if spec["at"] == "optimum":
         doc["optimum"] = r["optimum"]
         doc["optimum_time"] = r["optimum_time"]

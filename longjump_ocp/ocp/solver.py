@@ -563,6 +563,11 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
         return OptimizationResult(cfg, problem, "failed", summary, attempts)
     check = None if scanned is None else global_check.verdict(scanned, resim_d, s.global_tolerance)
     status = "local_optimum" if check and check["beaten"] else "optimal"
+    beaten = {}
+    if status == "local_optimum":
+        where = ", ".join(f"{k} = {v:.4g}" for k, v in check["best_decision"].items())
+        beaten["reason"] = (f"a local optimum: a plausible point of the global check's scan jumps "
+                            f"{check['best_distance']:.4f} m at {where}, against {resim_d:.4f} m")
     summary = {
         "status": status, "distance": best.distance, "decision": best.decision,
         "ending": best.ending, "contact_time": best.contact_time,
@@ -571,7 +576,7 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
         "iterations": iters, "solve_time": None, "starts": len(attempts),
         "converged_starts": len(good),
         "plausibility": resim.plausibility, "global_check": check,
-        "on_bound": global_check.on_bound(problem, best.decision),
+        "on_bound": global_check.on_bound(problem, best.decision), **beaten,
     }
     if s.refine_check:
         t1, fine_ph = time.perf_counter(), Phases()
