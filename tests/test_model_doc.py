@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import math
 import re
+from dataclasses import fields
 from pathlib import Path
 
 import pytest
 
 import longjump_ocp as lj
 from longjump_ocp import laws
-from longjump_ocp.config import ALL_KEYS, PARAM_KEYS, Config
+from longjump_ocp.config import ALL_KEYS, PARAM_KEYS, Config, Plausibility
 from longjump_ocp.model.two_segment import ECCENTRIC_U, FORCE_MARGIN, KNEE_EXTENSION_GAP
 from longjump_ocp.simulate import DETECTION_STEP
 
@@ -64,7 +65,12 @@ def _default_rows():
 
 
 def test_the_defaults_tables_are_found():
-    assert len(DEFAULT_TABLES) == 2 and all(len(row) == 5 for row in _default_rows())
+    assert len(DEFAULT_TABLES) == 3 and all(len(row) == 5 for row in _default_rows())
+
+
+def test_the_domain_table_lists_every_plausibility_limit():
+    keys = [_key(row[0]) for row in DEFAULT_TABLES[2]]
+    assert keys == [f"plausibility.{f.name}" for f in fields(Plausibility)]
 
 
 def test_the_model_defaults_table_lists_every_model_parameter_once():
