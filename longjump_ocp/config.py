@@ -269,8 +269,12 @@ def _coerce(key: str, f: dataclasses.Field, value: Any) -> Any:
     """The checked value of field ``f`` (float for numbers); one-line ConfigError otherwise."""
     if f.metadata["kind"] == "bool":
         return read_bool(key, value)
-    if f.metadata["kind"] == "limit" and value is None:
-        return None
+    if f.metadata["kind"] == "limit":
+        if value is None:
+            return None
+        if _real(value) is None:
+            raise ConfigError(f"{key} = {short(value)}: must be a number {f.metadata['allowed']} "
+                              f"({f.metadata['doc']})")
     x = _read_real(key, value, f.metadata["doc"])
     if not f.metadata["bounds"].contains(x):
         raise ConfigError(f"{key} = {_g(x)}: {f.metadata['allowed']} ({f.metadata['doc']})")
