@@ -73,22 +73,40 @@ from .model import STATUS, TAKEOFF_CODES, Status
 from .results import DERIVED_RTOL, versions
 
 ALPHA = "touchdown.angle_of_attack"
-GOLDEN_ITERATIONS = 18  # golden-section steps: the bracket shrinks to 0.618^18 ~ 2e-4 of two cells
-#: The vertex fit after the golden section: VERTEX_POINTS kernel jumps within +-VERTEX_HALF_WIDTH
-#: [deg] of its result. Why: the fixed-step kernel's distance carries a noise of ~0.2 mm from one
-#: alpha0 to the next (the last partial step), and near the flat optimum (curvature ~5.5 mm/deg^2 at
-#: 9 m/s) a search by comparisons wanders by sqrt(0.2/5.5) ~ 0.2 deg: the ridge of Fig. 5 zig-zagged
-#: by that much from speed to speed. A least-squares parabola over +-0.75 deg (where the distance
-#: falls by ~3 mm, fifteen times the noise) averages the noise out; a wider window biases the vertex,
-#: as the distance is skewed about its maximum (over +-1.5 deg by 0.12 deg at 9 m/s).
-VERTEX_POINTS = 13
-VERTEX_HALF_WIDTH = 0.75
+#: alpha_opt between grid angles (the grid's ridge along alpha0, and alpha_opt per jump of a design,
+#: :func:`best_alpha`): SCAN_POINTS angles across the best grid angle's neighbours (where they are
+#: more than SCAN_WIDTH apart), then the maximum
+#: of a least-squares polynomial of degree VERTEX_DEGREE through VERTEX_POINTS angles within
+#: +-VERTEX_HALF_WIDTH [deg] of the best of them (:func:`fit_vertex`), then the jump at that maximum:
+#: two or three kernel calls, every search in each. Why a fit and not a search by comparisons: the fixed-step
+#: kernel's distance carries a sawtooth of 0.03-0.1 mm from one alpha0 to the next (the last partial
+#: step), on a maximum as flat as ~5 mm/deg^2 (9 m/s), where comparisons wander by ~0.1 deg. Why this
+#: window and degree (measured on 0.005-deg scans of the kernel at 7, 9 and 11 m/s, docs/studies.md):
+#: a parabola is biased by the distance's skew about its maximum (by 0.01-0.03 deg over +-0.75 deg),
+#: a cubic by the quartic term where the window is off-centre; the quartic over +-1.25 deg is within
+#: 0.002 deg of the kernel's own maximum wherever the window's centre lies within 0.5 deg of it, its
+#: standard error 0.001-0.004 deg.
+SCAN_POINTS = 9
+#: [deg] a bracket (the best grid angle's neighbours) at most this wide is not scanned: the window
+#: is centred on the best grid angle, within half a grid step (0.5 deg) of the maximum.
+SCAN_WIDTH = 1.0
+VERTEX_POINTS = 11
+VERTEX_HALF_WIDTH = 1.25
+VERTEX_DEGREE = 4
+#: The window's jumps run at batch.step / VERTEX_STEP_DIVISOR: the kernel's own maximum at 1 ms lies
+#: 0.01-0.03 deg above the exact one (IDAS), at 0.5 ms 0.003-0.011 deg, and its sawtooth is a third
+#: (11 jumps at half the step cost what 21 cost at the step, and give a smaller error).
+VERTEX_STEP_DIVISOR = 2
+#: The fit stands where its maximum lies in the inner half of the window and within the bracket, and
+#: the jump there is at most VERTEX_TOL [m] shorter than the longest sampled one (the kernel's
+#: sawtooth is far smaller); elsewhere (an optimum at a kink between two endings, at a bound, or a
+#: window that leaves the take-offs) the longest sampled angle stands, without a standard error.
+VERTEX_TOL = 1e-3
 #: alpha_opt per jump of a design (``study.alpha_opt: [lo, hi]``, and the global sensitivity
-#: analysis): the distance on ALPHA_GRID angles across [lo, hi], then the golden section between the
-#: best one's neighbours and its parabola vertex (the machinery of the grid's alpha_opt ridge):
-#: ALPHA_JUMPS more batch jumps per jump.
+#: analysis): the distance on ALPHA_GRID angles across [lo, hi], then the search above between the
+#: best one's neighbours: ALPHA_JUMPS more batch jumps per jump.
 ALPHA_GRID = 11
-ALPHA_JUMPS = ALPHA_GRID + 2 + GOLDEN_ITERATIONS + VERTEX_POINTS + 2
+ALPHA_JUMPS = ALPHA_GRID + SCAN_POINTS + VERTEX_STEP_DIVISOR * VERTEX_POINTS + 1  #: step-1 jumps' worth
 ALPHA_RANGE = (50.0, 75.0)  #: default bracket of alpha_opt [deg]
 EDGE_TOL = 0.01  #: alpha_opt this close to an end of its bracket [deg] is "at the edge"
 #: The per-jump variables a design with ``alpha_opt`` adds, and their units.
@@ -761,85 +779,149 @@ def _run(cfg: Config, P: np.ndarray, progress=None) -> dict:
     return run_checked(cfg, P, progress)
 
 
-def _golden_alpha(cfg: Config, base_cols: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
-    """Golden-section maximisation of the distance over alpha0 in [lo, hi], one search per column
-    of ``base_cols``, all searches advanced together on the batch engine."""
+def _distances(cfg: Config, base_cols: np.ndarray):
+    """The distance function of the alpha_opt searches, one per column of ``base_cols``: distances
+    [m] at angles (searches,) or (blocks, searches), every angle of the call in one batch (a jump's
+    numbers do not depend on the batch it runs in; one call of many jumps costs less than many calls
+    of few); -inf where a jump does not take off."""
     ia = PARAM_KEYS.index(ALPHA)
-    invphi = (math.sqrt(5) - 1) / 2
-    a, b = lo.astype(float).copy(), hi.astype(float).copy()
 
-    def dist(alpha, tile=1):
-        """Distances at ``alpha`` (one angle per search; ``tile`` blocks of them: (tile, searches))."""
-        P = np.tile(base_cols, (1, tile))
-        P[ia] = alpha
+    def dist(alpha: np.ndarray) -> np.ndarray:
+        alpha = np.asarray(alpha, dtype=float)
+        blocks = alpha.size // base_cols.shape[1]
+        P = np.tile(base_cols, (1, blocks))
+        P[ia] = alpha.ravel()
         d = _run(cfg, P)["distance"]
-        d = np.where(np.isnan(d), -np.inf, d)
-        return d.reshape(tile, -1) if tile > 1 else d
+        return np.where(np.isnan(d), -np.inf, d).reshape(alpha.shape)
 
-    c, d = b - invphi * (b - a), a + invphi * (b - a)
-    fc, fd = dist(np.concatenate([c, d]), tile=2)
-    for _ in range(GOLDEN_ITERATIONS):
-        left = fc >= fd  # the maximum lies in [a, d]: drop (d, b]; else drop [a, c)
-        a, b = np.where(left, a, c), np.where(left, d, b)
-        # the surviving interior point is reused, one new evaluation per search and iteration
-        c_new = np.where(left, b - invphi * (b - a), d)
-        d_new = np.where(left, c, a + invphi * (b - a))
-        f_new = dist(np.where(left, c_new, d_new))
-        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
-        c, d = c_new, d_new
-    alpha = 0.5 * (a + b)
-    return _vertex(dist, alpha, lo, hi)
+    return dist
 
 
-def best_alpha(cfg: Config, P: np.ndarray, lo: float, hi: float) -> tuple:
+def _alpha_search(cfg: Config, base_cols: np.ndarray, angles: np.ndarray, dists: np.ndarray) -> tuple:
+    """alpha_opt per column of ``base_cols`` between the best grid angle's neighbours, from the grid's
+    three angles (neighbour, best, neighbour; (3, searches)) and their distances [m] (see
+    :data:`SCAN_POINTS` and :data:`VERTEX_TOL`): where the neighbours are more than SCAN_WIDTH apart,
+    SCAN_POINTS jumps across them first; the window is centred on the vertex of the parabola through
+    the longest jump and its neighbours (so it moves smoothly with the jump's parameters); its fit's
+    maximum (at the step :data:`VERTEX_STEP_DIVISOR` times finer) where the fit stands, else the
+    longest jump. Returns (alpha [deg], distance there at ``cfg``'s step [m], standard error of alpha
+    [deg]: NaN where the fit does not stand)."""
+    lo, hi = angles[0], angles[-1]
+    angles, dists = np.array(angles, dtype=float), np.array(dists, dtype=float)
+    dists = np.where(np.isnan(dists), -np.inf, dists)
+    wide = np.nonzero(hi - lo > SCAN_WIDTH)[0]
+    centre, longest, best = _centre(angles, dists)
+    if wide.size:
+        scan = np.linspace(lo[wide], hi[wide], SCAN_POINTS)  # (points, searches)
+        centre[wide], longest[wide], best[wide] = _centre(scan, _distances(cfg, base_cols[:, wide])(scan))
+    # the window inside the angle's allowed range: shifted, not cut (a cut window is lopsided)
+    bounds = KEY_BOUNDS[ALPHA]
+    centre = np.clip(centre, bounds.lo + VERTEX_HALF_WIDTH, bounds.hi - VERTEX_HALF_WIDTH)
+    offsets = np.linspace(-VERTEX_HALF_WIDTH, VERTEX_HALF_WIDTH, VERTEX_POINTS)
+    vertex, se = fit_vertex(offsets, _distances(_vertex_config(cfg), base_cols)(centre + offsets[:, None]))
+    alpha = centre + vertex
+    fits = (np.abs(vertex) <= VERTEX_HALF_WIDTH / 2) & (alpha >= lo) & (alpha <= hi)
+    at = _distances(cfg, base_cols)(np.where(fits, alpha, longest))
+    fits &= at >= best - VERTEX_TOL
+    return np.where(fits, alpha, longest), np.where(fits, at, best), np.where(fits, se, np.nan)
+
+
+def _centre(angles: np.ndarray, dists: np.ndarray) -> tuple:
+    """Per column of sampled ``angles`` (increasing, (points, searches)) and their ``dists``: the
+    vertex of the parabola through the longest and its two neighbours (within half a step of the
+    longest; the longest itself at an end or where the three do not curve down), the longest angle
+    and its distance."""
+    cols = np.arange(angles.shape[1])
+    k = np.argmax(dists, axis=0)
+    left, right = np.maximum(k - 1, 0), np.minimum(k + 1, len(angles) - 1)
+    a, b, c = angles[left, cols], angles[k, cols], angles[right, cols]
+    fa, fb, fc = dists[left, cols], dists[k, cols], dists[right, cols]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        num = (b - a) ** 2 * (fb - fc) - (b - c) ** 2 * (fb - fa)
+        den = (b - a) * (fb - fc) - (b - c) * (fb - fa)
+        vertex = b - 0.5 * num / den
+    ok = (a < b) & (b < c) & np.isfinite(vertex) & (fb >= fa) & (fb >= fc) & np.isfinite(fa + fc)
+    vertex = np.clip(np.where(ok, vertex, b), (a + b) / 2, (b + c) / 2)
+    return vertex, b, fb
+
+
+def _vertex_config(cfg: Config) -> Config:
+    """``cfg`` at the step of the vertex window: VERTEX_STEP_DIVISOR times finer (within the key's
+    allowed range)."""
+    step = max(cfg.batch.step / VERTEX_STEP_DIVISOR, KEY_BOUNDS["batch.step"].lo)
+    return cfg.replace(**{"batch.step": step})
+
+
+def fit_vertex(offsets, values, degree: int = VERTEX_DEGREE) -> tuple[np.ndarray, np.ndarray]:
+    """The maximum of the least-squares polynomial of ``degree`` through ``values`` at ``offsets``,
+    and its standard error from the fit's residuals (first-order propagation of the coefficients'
+    covariance): one fit per column of ``values`` ((points,) or (points, searches)), at the same
+    offsets. The maximum is the highest point of the polynomial inside the offsets' range where its
+    slope is zero and it curves down; NaN (maximum and error) where there is none, or where a value
+    is not finite. Returns arrays of the shape of one row of ``values``."""
+    x = np.asarray(offsets, dtype=float)
+    F = np.asarray(values, dtype=float)
+    shape = F.shape[1:]
+    F = F.reshape(len(x), -1)
+    if len(x) < degree + 2:
+        raise ValueError(f"fit_vertex: {len(x)} points for degree {degree}: at least degree + 2 needed")
+    scale = float(np.max(np.abs(x)))
+    u = x / scale  # in [-1, 1]: a well-conditioned fit whatever the offsets' units
+    ok = np.all(np.isfinite(F), axis=0)
+    F = np.where(ok, F, 0.0)
+    V = u[:, None] ** np.arange(degree + 1)
+    coef, *_ = np.linalg.lstsq(V, F - F.mean(axis=0), rcond=None)  # (degree + 1, searches)
+    poly = np.polynomial.polynomial
+    d1, d2 = poly.polyder(coef, 1, axis=0), poly.polyder(coef, 2, axis=0)
+    # the highest point on a fine grid, polished by Newton's method on the slope
+    grid = np.linspace(u.min(), u.max(), 20 * len(u) + 1)
+    top = grid[np.argmax(poly.polyval(grid, coef, tensor=True), axis=-1)]
+    for _ in range(4):
+        top = top - _diag(d1, top) / _diag(d2, top)
+    slope, curve = _diag(d1, top), _diag(d2, top)
+    found = ok & (curve < 0) & (top > u.min()) & (top < u.max()) & (np.abs(slope) <= 1e-8 * np.abs(curve))
+    # d top / d c_k = -k top^(k-1) / p''(top): the vertex's sensitivity to each coefficient
+    k = np.arange(degree + 1)[:, None]
+    grad = -k * np.where(k > 0, top, 1.0) ** np.maximum(k - 1, 0) / np.where(found, curve, 1.0)
+    resid = F - F.mean(axis=0) - V @ coef
+    s2 = np.sum(resid**2, axis=0) / (len(u) - degree - 1)
+    cov = np.linalg.inv(V.T @ V)
+    var = s2 * np.einsum("is,ij,js->s", grad, cov, grad)
+    nan = np.full(top.shape, np.nan)
+    return (np.where(found, top * scale, nan).reshape(shape),
+            np.where(found, np.sqrt(var) * scale, nan).reshape(shape))
+
+
+def _diag(coef: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Polynomial ``coef[:, s]`` (increasing powers) at ``at[s]``, for every column s."""
+    return np.sum(coef * at ** np.arange(coef.shape[0])[:, None], axis=0)
+
+
+def best_alpha(cfg: Config, P: np.ndarray, lo: float, hi: float, with_error: bool = False) -> tuple:
     """Per column of ``P``: the angle of attack in [lo, hi] (deg) of the longest jump and its distance
-    [m] (NaN, NaN if none of the :data:`ALPHA_GRID` angles takes off), refined by golden section
-    between the best grid angle's neighbours and a parabola's vertex, all columns advanced together
+    [m] (NaN, NaN if none of the :data:`ALPHA_GRID` angles takes off), refined between the best grid
+    angle's neighbours by the search of :data:`SCAN_POINTS` (a fitted maximum), all columns together
     on the batch engine; and whether alpha_opt is an end of [lo, hi] (within :data:`EDGE_TOL`: the
-    optimum may lie beyond it). Column ``j``'s result depends on column ``j`` only: any subset of
-    columns (a chunk of a design) gives the same numbers."""
+    optimum may lie beyond it). With ``with_error``, also the standard error of alpha_opt [deg] (NaN
+    where the longest sampled angle stands instead of a fit). Column ``j``'s result depends on column
+    ``j`` only: any subset of columns (a chunk of a design) gives the same numbers."""
     n, ia = P.shape[1], PARAM_KEYS.index(ALPHA)
     grid = np.linspace(lo, hi, ALPHA_GRID)
     PP = np.repeat(P, ALPHA_GRID, axis=1)
     PP[ia] = np.tile(grid, n)
     D = _run(cfg, PP)["distance"].reshape(n, ALPHA_GRID)
-    alpha, dist, edge = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, dtype=bool)
+    alpha, dist, se = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    edge = np.zeros(n, dtype=bool)
     rows = np.nonzero(~np.all(np.isnan(D), axis=1))[0]
     if rows.size:
         best = np.nanargmax(D[rows], axis=1)
-        alpha[rows], dist[rows] = _golden_alpha(cfg, P[:, rows], grid[np.maximum(best - 1, 0)],
-                                                grid[np.minimum(best + 1, ALPHA_GRID - 1)])
+        three = np.array([np.maximum(best - 1, 0), best, np.minimum(best + 1, ALPHA_GRID - 1)])
+        alpha[rows], dist[rows], se[rows] = _alpha_search(cfg, P[:, rows], grid[three],
+                                                          D[rows][np.arange(rows.size), three])
         # at an end: the search ran into lo or hi (the best grid angle alone is an end also when
         # the optimum lies inside the last cell)
         edge[rows] = (np.abs(alpha[rows] - lo) < EDGE_TOL) | (np.abs(alpha[rows] - hi) < EDGE_TOL)
-    return alpha, dist, edge
-
-
-def _vertex(dist, alpha: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple:
-    """The golden-section results ``alpha`` replaced by the vertex of a least-squares parabola through
-    the distances at :data:`VERTEX_POINTS` angles around them (see :data:`VERTEX_HALF_WIDTH`), where the
-    fit can be trusted: every point a take-off, the vertex a maximum inside the sampled window and
-    within ``[lo, hi]``, and its distance within 1 mm of the golden section's. Elsewhere (an optimum at
-    a kink between two endings, at a bound, or a window that leaves the take-offs) the golden-section
-    result stands. Returns (alpha, distance at alpha)."""
-    offsets = np.linspace(-VERTEX_HALF_WIDTH, VERTEX_HALF_WIDTH, VERTEX_POINTS)
-    # the window and the golden section's result in one batch (a jump's numbers do not depend on
-    # the batch it runs in; one call of many jumps costs less than many calls of few)
-    both = dist(np.concatenate([alpha + o for o in offsets] + [alpha]), tile=VERTEX_POINTS + 1)
-    samples, best = both[:-1], both[-1]  # (points, searches), (searches,)
-    vertex = alpha.copy()
-    for k in range(alpha.size):
-        f = samples[:, k]
-        if not np.all(np.isfinite(f)):
-            continue
-        c2, c1, _ = np.polyfit(offsets, f, 2)
-        if c2 < 0:
-            vertex[k] = alpha[k] - c1 / (2 * c2)
-    inside = (np.abs(vertex - alpha) < VERTEX_HALF_WIDTH) & (vertex >= lo) & (vertex <= hi)
-    vertex = np.where(inside, vertex, alpha)
-    at_vertex = dist(vertex)
-    keep = inside & (at_vertex >= best - 1e-3)
-    return np.where(keep, vertex, alpha), np.where(keep, at_vertex, best)
+    return (alpha, dist, edge, se) if with_error else (alpha, dist, edge)
 
 
 @dataclass
@@ -1180,36 +1262,40 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
 
 
 def _alpha_opt(cfg: Config, study: Study, P: np.ndarray, dist: np.ndarray) -> list:
-    """Best alpha0 per y value: the best grid cell, refined by golden section between its neighbours."""
+    """Best alpha0 per y value: the best grid cell, refined between its neighbours by the search of
+    :data:`SCAN_POINTS` (a fitted maximum, with its standard error)."""
     xs = np.asarray(study.x.values)
     D = np.atleast_2d(dist)
     ny, nx = D.shape
-    rows, lo, hi, cols = [], [], [], []
+    rows, three, cols = [], [], []
     for j in range(ny):
         if np.all(np.isnan(D[j])):
             rows.append(None)
             continue
         i = int(np.nanargmax(D[j]))
         rows.append(i)
-        lo.append(xs[max(i - 1, 0)])
-        hi.append(xs[min(i + 1, nx - 1)])
+        three.append((j, [max(i - 1, 0), i, min(i + 1, nx - 1)]))
         cols.append(P[:, j * nx + i])
     out = []
     if cols:
-        alpha, best = _golden_alpha(cfg, np.array(cols).T, np.array(lo), np.array(hi))
+        angles = np.array([xs[t] for _, t in three]).T
+        alpha, best, se = _alpha_search(cfg, np.array(cols).T, angles,
+                                        np.array([D[j, t] for j, t in three]).T)
     k = 0
     yvals = study.y.values if study.y else (None,)
     for j, i in enumerate(rows):
         entry = {"y": yvals[j]}
         if i is None:
-            entry.update(alpha_opt=float("nan"), distance=float("nan"), grid_alpha=float("nan"))
+            entry.update(alpha_opt=float("nan"), distance=float("nan"), grid_alpha=float("nan"),
+                         alpha_opt_se=float("nan"))
         else:
             # the refinement stands unless the grid's best cell is clearly better (the kernel's
-            # distance is noisy by ~0.2 mm from one angle to the next: see VERTEX_HALF_WIDTH)
-            refined = float(best[k]) >= float(D[j, i]) - 1e-3
+            # distance is noisy by up to 0.1 mm from one angle to the next: see VERTEX_TOL)
+            refined = float(best[k]) >= float(D[j, i]) - VERTEX_TOL
             entry.update(alpha_opt=float(alpha[k]) if refined else float(xs[i]),
                          distance=float(best[k]) if refined else float(D[j, i]),
-                         grid_alpha=float(xs[i]), at_grid_edge=i in (0, nx - 1))
+                         grid_alpha=float(xs[i]), at_grid_edge=i in (0, nx - 1),
+                         alpha_opt_se=float(se[k]) if refined else float("nan"))
             k += 1
         out.append(entry)
     return out
