@@ -1,8 +1,8 @@
 # Population study: alpha_opt and the longest jump over 128 muscle designs drawn from distributions.
 # For every design, the angle of attack alpha_opt in [50, 75] deg of its longest jump is searched on
-# the batch engine (an 11-angle grid, a golden section, a parabola's vertex: about 47 jumps per
-# design); the design's own jump runs at the config's angle (65 deg). Outputs: alpha_opt [deg],
-# distance_opt [m], alpha_opt_at_edge, besides the usual ones. A few weak designs jump further
+# the batch engine (an 11-angle grid, 9 angles between the best one's neighbours, a fitted maximum:
+# about 44 jumps' worth per design); the design's own jump runs at the config's angle (65 deg).
+# Outputs: alpha_opt [deg], distance_opt [m], alpha_opt_at_edge, besides the usual ones. A few weak designs jump further
 # at flat angles (below 45 deg) than near 60: their alpha_opt sits at the bracket's end and is
 # flagged by alpha_opt_at_edge (the count is printed).
 touchdown:

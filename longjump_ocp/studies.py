@@ -876,8 +876,9 @@ def fit_vertex(offsets, values, degree: int = VERTEX_DEGREE) -> tuple[np.ndarray
     # the highest point on a fine grid, polished by Newton's method on the slope
     grid = np.linspace(u.min(), u.max(), 20 * len(u) + 1)
     top = grid[np.argmax(poly.polyval(grid, coef, tensor=True), axis=-1)]
-    for _ in range(4):
-        top = top - _diag(d1, top) / _diag(d2, top)
+    with np.errstate(divide="ignore", invalid="ignore"):  # no curvature: not a maximum, below
+        for _ in range(4):
+            top = top - _diag(d1, top) / _diag(d2, top)
     slope, curve = _diag(d1, top), _diag(d2, top)
     found = ok & (curve < 0) & (top > u.min()) & (top < u.max()) & (np.abs(slope) <= 1e-8 * np.abs(curve))
     # d top / d c_k = -k top^(k-1) / p''(top): the vertex's sensitivity to each coefficient
@@ -990,9 +991,9 @@ class StudyResult:
         a grid has the dimensions (y key, x key), or (x key,), with the axis values as coordinates; a
         one-at-a-time study the dimension ``change`` with the labels (``baseline`` first). The
         variables are the outputs (with units), ``status`` and ``method`` (CF flags name the codes;
-        ``method`` is -1 where unknown) and, where refined, ``alpha_opt`` [deg] and
-        ``alpha_opt_distance`` [m] along y; the attributes the config with its study section (YAML)
-        and the versions."""
+        ``method`` is -1 where unknown) and, where refined, ``alpha_opt`` [deg], its standard error
+        ``alpha_opt_se`` [deg] and ``alpha_opt_distance`` [m] along y; the attributes the config with
+        its study section (YAML) and the versions."""
         from .study_store import labelled
 
         if self.study.kind == "one_at_a_time":
@@ -1010,8 +1011,10 @@ class StudyResult:
         if self.alpha_opt:  # along y, or a scalar for a grid without y
             ydim = dims[:1] if self.study.y else ()
             for name, entry, unit in (("alpha_opt", "alpha_opt", "deg"),
-                                      ("alpha_opt_distance", "distance", "m")):
-                vals = np.array([e[entry] for e in self.alpha_opt], dtype=float)
+                                      ("alpha_opt_distance", "distance", "m"),
+                                      ("alpha_opt_se", "alpha_opt_se", "deg")):
+                # a folder saved before the standard error was kept has none: NaN
+                vals = np.array([e.get(entry, np.nan) for e in self.alpha_opt], dtype=float)
                 ds[name] = (ydim, vals if self.study.y else vals[0], {"units": unit})
         return ds
 
@@ -1040,8 +1043,9 @@ class StudyResult:
         if "alpha_opt" in ds and y is not None and ds.alpha_opt.dims == dims[:1]:
             dist = (ds["alpha_opt_distance"].values if "alpha_opt_distance" in ds
                     else np.full(len(y.values), np.nan))
-            ridge = [{"y": yv, "alpha_opt": float(a), "distance": float(d)}
-                     for yv, a, d in zip(y.values, ds.alpha_opt.values, dist, strict=True)]
+            se = ds["alpha_opt_se"].values if "alpha_opt_se" in ds else np.full(len(y.values), np.nan)
+            ridge = [{"y": yv, "alpha_opt": float(a), "distance": float(d), "alpha_opt_se": float(e)}
+                     for yv, a, d, e in zip(y.values, ds.alpha_opt.values, dist, se, strict=True)]
         return cls(cfg, Study("grid", x, y), results, np.asarray(ds.status.values, dtype=int), ridge,
                    meta=json.loads(ds.attrs.get("versions", "{}")),
                    method=None if method is None or np.any(method < 0) else method)

@@ -56,18 +56,22 @@ def _golden_on_idas(cfg, lo: float, hi: float) -> float:
     return bench.golden(cfg, lo, hi, tol=0.005)[0]
 
 
-def test_the_alpha_opt_ridge_is_smooth_in_speed_and_agrees_with_idas():
-    """Was: the refined alpha_opt zig-zagged by +-0.2 deg from speed to speed above 7 m/s (a search
-    by comparisons on the kernel's 0.2 mm noise). Truth: a golden section on exact-law IDAS jumps,
-    and a ridge whose second differences over 0.25 m/s steps stay at the level of its curvature."""
-    speeds = tuple(np.arange(7.0, 12.01, 0.25))
+def test_the_alpha_opt_ridge_agrees_with_idas_and_is_smooth_in_speed():
+    """Was: a golden section, then a parabola's vertex over +-0.75 deg, on the kernel at its 1 ms step:
+    the parabola is biased by the distance's skew about its maximum and the kernel's maximum by its
+    step, 0.021 deg below IDAS at 8 and 9 m/s. Truth: a golden section on exact-law IDAS jumps (to
+    0.005 deg). The fit's standard error is reported, and the ridge's second differences over
+    0.1 m/s steps stay at the level of the kernel's sawtooth (a search by comparisons: 0.23 deg)."""
+    speeds = tuple(np.round(np.arange(7.0, 12.001, 0.1), 6))
     study = Study("grid", Axis(ALPHA, tuple(np.linspace(50, 85, 100))), Axis("touchdown.speed", speeds))
-    ridge = np.array([e["alpha_opt"] for e in run_study(BASE, study).alpha_opt])
-    assert np.abs(np.diff(ridge, 2)).max() < 0.05  # was 0.23
-    exact = BASE.replace(**{"smoothing.exact": True})
-    for v in (9.0, 11.0):
-        idas = _golden_on_idas(exact.replace(**{"touchdown.speed": v}), 65.5, 68.0)
-        assert ridge[speeds.index(v)] == pytest.approx(idas, abs=0.03)
+    entries = run_study(BASE, study).alpha_opt
+    ridge = np.array([e["alpha_opt"] for e in entries])
+    assert np.abs(np.diff(ridge, 2)).max() < 0.02
+    exact = BASE.replace(**{"smoothing.exact": True, "simulation.output_step": 1e-3})
+    for v in (7.0, 9.0, 11.0):
+        idas = _golden_on_idas(exact.replace(**{"touchdown.speed": v}), 66.0, 68.0)
+        assert ridge[speeds.index(v)] == pytest.approx(idas, abs=0.015)
+        assert 0 < entries[speeds.index(v)]["alpha_opt_se"] < 0.005
 
 
 def test_alpha_opt_at_9_m_s_is_67_deg(small_grid):

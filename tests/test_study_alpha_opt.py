@@ -8,11 +8,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from longjump_ocp import gsa, load_config, simulate
 from longjump_ocp.batch import run_checked
 from longjump_ocp.config import PARAM_KEYS, ConfigError
-from longjump_ocp.studies import ALPHA_JUMPS, ALPHA_RANGE, MAX_STORE_JUMPS, design_vectors, parse_study
+from longjump_ocp.studies import (
+    ALPHA_JUMPS,
+    ALPHA_RANGE,
+    MAX_STORE_JUMPS,
+    best_alpha,
+    design_vectors,
+    fit_vertex,
+    parse_study,
+)
 from longjump_ocp.study_store import open_study, run_design, run_to_store, variables
 
 BASE = load_config(None, ["touchdown.vertical_speed=0"])
@@ -43,6 +53,10 @@ def test_alpha_opt_is_the_longest_jump_of_a_dense_scan_and_of_idas(result):
         assert a == pytest.approx(grid[np.nanargmax(D)], abs=0.15)
         assert d >= np.nanmax(D) - 1e-3  # no scanned angle jumps further (within the kernel's noise)
         assert int(ds.alpha_opt_at_edge[j]) == 0
+    # the same search with its standard error: the numbers of the design, the error a fit's
+    alpha, dist, _, se = best_alpha(BASE, P, *study.alpha_opt, with_error=True)
+    assert np.array_equal(alpha, ds.alpha_opt.values) and np.array_equal(dist, ds.distance_opt.values)
+    assert np.all((se > 0) & (se < 0.01))
     # a second integrator: at alpha_opt IDAS jumps as far as the kernel says, and further than 1 deg
     # either side (the optimum is a maximum of the model, not of the kernel's error)
     keys = {k: float(ds[k][0]) for k in study.keys}
@@ -177,3 +191,37 @@ def test_set_on_a_task_section_entry_says_where_it_is_set():
         load_config(None, ["study.samples=32"])
     assert str(err.value).startswith("study.samples: not a model key: study is a task section, whose "
                                      "entries are set in the config file, not by --set")
+
+
+@settings(max_examples=40, deadline=None)
+@given(curvature=st.floats(1e-3, 1e-1), vertex=st.floats(-0.5, 0.5), width=st.floats(0.3, 3.0),
+       points=st.integers(15, 41), noise=st.floats(1e-4, 2e-2), degree=st.sampled_from([2, 3, 4]),
+       seed=st.integers(0, 2**32 - 1))
+def test_fit_vertex_recovers_a_parabola_within_its_predicted_error(curvature, vertex, width, points, noise,
+                                                                   degree, seed):
+    """A parabola with its maximum at ``vertex`` (in units of the window's half width) plus white
+    noise of known size (``noise`` times the fall of the parabola across the window): the fitted
+    maximum lies within 5 standard errors, predicted from the known noise (first-order propagation
+    through the least-squares fit, computed here), and the fit's own error estimate is that one
+    within the spread of a residual estimate."""
+    x = np.linspace(-width, width, points)
+    top = vertex * width
+    sigma = noise * curvature * width**2
+    f = 7.0 - curvature * (x - top) ** 2 + np.random.default_rng(seed).normal(0, sigma, points)
+    found, se = fit_vertex(x, f, degree)
+    V = x[:, None] ** np.arange(degree + 1)
+    coef = np.zeros(degree + 1)
+    coef[:3] = 7.0 - curvature * top**2, 2 * curvature * top, -curvature
+    grad = np.array([k * top ** (k - 1) if k else 0.0 for k in range(degree + 1)]) / (2 * curvature)
+    predicted = sigma * np.sqrt(grad @ np.linalg.inv(V.T @ V) @ grad)
+    assert abs(found - top) <= 5 * predicted + 1e-9 * width
+    assert 0.3 * predicted <= se <= 3 * predicted
+
+
+def test_fit_vertex_gives_nan_without_a_maximum():
+    x = np.linspace(-1, 1, 11)
+    line, valley, gap = 2 + 0.1 * x, 2 + 0.1 * x**2, 2 - 0.1 * x**2
+    gap[3] = np.nan
+    found, se = fit_vertex(x, np.stack([line, valley, gap, 2 - 0.1 * x**2], axis=1))
+    assert np.isnan(found[:3]).all() and np.isnan(se[:3]).all()
+    assert found[3] == pytest.approx(0, abs=1e-12) and se[3] < 1e-9
