@@ -123,7 +123,7 @@ def parse_fig7(data: dict, cfg: Config) -> tuple:
          progress=check.progress)
 def run_fig7(cfg: Config, problem, variants: dict, alpha_step: float = 0.5, progress=None) -> dict:
     """For each variant: alpha_opt(v0) by continuation of the collocation optimum, and by the
-    golden-refined sweep on the batch engine. ``cfg``: a Config, or the path or shipped name of a
+    refined sweep on the batch engine. ``cfg``: a Config, or the path or shipped name of a
     config file; ``problem`` and ``variants`` as :func:`load_fig7` gives them."""
     if problem.continuation_key != "touchdown.speed":
         raise ConfigError("run_fig7: problem: its continuation must be over touchdown.speed "

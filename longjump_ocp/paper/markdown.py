@@ -12,7 +12,7 @@ import numpy as np
 
 from .. import laws
 from ..results import versions
-from ..studies import StudyResult
+from ..studies import VERTEX_DEGREE, VERTEX_HALF_WIDTH, VERTEX_POINTS, VERTEX_STEP_DIVISOR, StudyResult
 from . import targets as T
 from .cases import (
     ALPHA_START,
@@ -166,7 +166,10 @@ def notes(data: dict[str, Data]) -> list[str]:
         "touch-down), so a smaller φ0 also lowers the hip.",
         "- **Studies** (Figs. 5–7) use v0,y = 0, as the paper states for all its studies; Fig. 6 is at "
         f"v0 = {cfg.touchdown.speed:g} m/s. They run on the batch engine (fixed {step_ms:g} ms IMEX "
-        "step, distance within ~1e-4 of IDAS); α_opt is refined between grid points by golden section. "
+        "step, distance within ~1e-4 of IDAS); α_opt is refined between grid points: the maximum of a "
+        f"least-squares polynomial of degree {VERTEX_DEGREE} through {VERTEX_POINTS} jumps within "
+        f"±{VERTEX_HALF_WIDTH:g}° of the best grid angle at 1/{VERTEX_STEP_DIVISOR} of the step (within "
+        "~0.01° of the exact model's optimum at 5–12 m/s). "
         f"An α_opt on the grid edge ({ALPHA_START:g}° or {ALPHA_STOP:g}°) is only a bound. The "
         "one-at-a-time changes run on the batch engine at the Fig. 2 case; the Fig. 2 and φ0 rows "
         "with IDAS.",
