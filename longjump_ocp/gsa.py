@@ -35,6 +35,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass, field
+from statistics import NormalDist
 from typing import Any
 
 import numpy as np
@@ -86,11 +87,30 @@ MAX_SAMPLES = 2 ** 20  #: base samples (Sobol) or trajectories (Morris)
 MAX_ROWS = 4_000_000
 CHUNK = 8192  #: rows run on the batch engine at a time
 MAX_LEVELS = 16  #: levels of the Morris grid
-#: A global index this far from its local-linear prediction (and beyond its confidence half-width)
-#: makes the comparison say that the local view misleads for that key (Morris: relative to the
-#: largest mu*).
+#: The fewest base samples (Sobol) and trajectories (Morris) an analysis takes: below, the bootstrap
+#: intervals (measured on the Ishigami function and linear functions of 3 to 32 keys) are wider than
+#: the indices' whole range (Sobol: half-widths of 1.2 to 3 at N = 2 and 4) or cover the truth in
+#: about 60 % of the draws at a nominal 95 % (Morris: 2 trajectories), and say nothing.
+MIN_SAMPLES = {"sobol": 8, "morris": 4}
+#: Findings need at least this many (Sobol: and PER_KEY per key, the next power of 2): below, the
+#: bootstrap intervals cover the truth less often than they state (75-90 % at a nominal 95 % for
+#: N = 8 to 32), and the interaction verdict named a key of a linear function (no interactions) in up
+#: to 21 % of the seeds (8 keys at N = 32, 32 keys at N = 64); from 64 (and 4 per key) on, the
+#: intervals cover at or above their level and no such verdict came in 100-200 seeds per case.
+RELIABLE_SAMPLES = {"sobol": 64, "morris": 8}
+PER_KEY = 4  #: Sobol: the base samples per key that findings need (see RELIABLE_SAMPLES)
+#: A confidence half-width above this (Sobol: of an S1 or ST; Morris: relative to the largest mu*)
+#: leaves the output without findings: "too wide to conclude" (an interval over half the range of an
+#: index says little, whatever the sample count).
+MAX_HALF_WIDTH = 0.25
+#: A key whose S1 and ST (Morris: mu*, relative to the largest) lie below this with their whole
+#: intervals has no effect over these ranges.
+NEGLIGIBLE = 0.01
+#: A global index this far from its local-linear prediction, with its whole interval, makes the
+#: comparison say that the local view misleads for that key (Morris: relative to the largest mu*).
 DISAGREE = 0.05
-#: ST - S1 above this (and above the confidence half-widths of both): the key acts through interactions.
+#: The lower end of the interval of ST - S1 (bootstrapped as one difference) above this: the key acts
+#: through interactions; the same margin for the share of the variance that interactions carry.
 INTERACTION = 0.05
 FACTOR_BOUNDS = Bounds(1e-3, 1e3)  #: allowed relative range factors
 CONFIDENCE_BOUNDS = Bounds(0.5, 1.0, hi_open=True)
@@ -109,8 +129,10 @@ SECTION = register_section("gsa", "configs/global_sensitivity.yaml", entries={
                     "morris: screening by elementary effects (mu*, sigma)", choices=METHODS),
     "keys": "the uncertain numeric model keys, each {min, max} (config units) or {factor: [lo, hi]} "
             "(relative to the config's value); each sampled uniformly over its range",
-    "samples": Entry("int", "Sobol: N base samples, a power of 2, N (k + 2) jumps for k keys; Morris: "
-                     "trajectories, N (k + 1) jumps", lo=2, hi=MAX_SAMPLES),
+    "samples": Entry("int", f"Sobol: N base samples, a power of 2, N (k + 2) jumps for k keys, at "
+                     f"least {MIN_SAMPLES['sobol']}; findings need {RELIABLE_SAMPLES['sobol']} and "
+                     f"{PER_KEY} per key; Morris: trajectories, N (k + 1) jumps, findings need "
+                     f"{RELIABLE_SAMPLES['morris']}", lo=MIN_SAMPLES["morris"], hi=MAX_SAMPLES),
     "levels": Entry("int", "Morris only: levels of the grid (even)", lo=2, hi=MAX_LEVELS),
     "second_order": Entry("bool", "Sobol only: also the second-order indices S2 (N (2k + 2) jumps)"),
     "outputs": f"outputs analysed: a list of {', '.join(OUTPUT_NAMES)} (alpha_opt: the angle of attack of "
@@ -181,7 +203,8 @@ class GsaSpec:
         if len(set(self.keys)) != len(self.keys):
             raise ConfigError(f"GsaSpec: factors: a key appears twice ({', '.join(map(label, self.keys))})")
         read_choice("GsaSpec: method", self.method, METHODS)
-        object.__setattr__(self, "samples", read_int("GsaSpec: samples", self.samples, 2, MAX_SAMPLES))
+        object.__setattr__(self, "samples", read_int("GsaSpec: samples", self.samples, 1, MAX_SAMPLES))
+        check_samples("GsaSpec: samples", self.method, self.samples)
         object.__setattr__(self, "levels", read_int("GsaSpec: levels", self.levels, 2, MAX_LEVELS))
         object.__setattr__(self, "second_order", read_bool("GsaSpec: second_order", self.second_order))
         outputs = read_list("GsaSpec: outputs", self.outputs, len(OUTPUT_NAMES), "output names")
@@ -295,12 +318,13 @@ def parse_gsa(data: Any, cfg: Config) -> GsaSpec:
     block = (k + 1) if method == "morris" else (2 * k + 2 if second else k + 2)
     per_row = block * (1 + (ALPHA_JUMPS if "alpha_opt" in outputs else 0))
     cap = min(MAX_SAMPLES, MAX_ROWS // block, MAX_STORE_JUMPS // per_row)
-    samples = read_int("gsa.samples", d["samples"], 2, max(2, cap),
+    samples = read_int("gsa.samples", d["samples"], 1, max(MIN_SAMPLES[method], cap),
                        "base samples" if method == "sobol" else "trajectories",
                        why=lambda n: f"{n} x {per_row} = {n * per_row} batch jumps {_cost(n * per_row)}")
     if method == "sobol" and samples & (samples - 1):
         raise ConfigError(f"gsa.samples = {samples}: must be a power of 2 for Sobol' sampling "
                           f"(e.g. {1 << (samples.bit_length() - 1)} or {1 << samples.bit_length()})")
+    check_samples("gsa.samples", method, samples)
     levels = read_int("gsa.levels", d["levels"], 2, MAX_LEVELS, "levels of the Morris grid")
     if levels % 2:
         raise ConfigError(f"gsa.levels = {levels}: must be even (SALib's Morris step needs it)")
@@ -309,6 +333,24 @@ def parse_gsa(data: Any, cfg: Config) -> GsaSpec:
     failed = read_choice("gsa.failed", d["failed"], FAILED)
     return GsaSpec(factors, method, samples, levels, second, outputs, failed, seed, conf, alpha_range,
                    base={f.key: cfg.get(f.key) for f in factors})
+
+
+def reliable_samples(method: str, keys: int) -> int:
+    """The base samples (Sobol) or trajectories (Morris) that findings need for ``keys`` keys
+    (:data:`RELIABLE_SAMPLES`, :data:`PER_KEY`)."""
+    if method == "morris":
+        return RELIABLE_SAMPLES["morris"]
+    return max(RELIABLE_SAMPLES["sobol"], 1 << max(PER_KEY * keys - 1, 0).bit_length())
+
+
+def check_samples(where: str, method: str, samples: int) -> None:
+    """Refuse fewer samples than :data:`MIN_SAMPLES` (one line naming the entry, the value and the
+    minimum)."""
+    least = MIN_SAMPLES[method]
+    if samples < least:
+        what = "base samples for Sobol' indices" if method == "sobol" else "trajectories for a Morris screen"
+        raise ConfigError(f"{where} = {samples}: at least {least} {what} (fewer give bootstrap intervals "
+                          "that say nothing)")
 
 
 def check_factors(spec: GsaSpec) -> None:
@@ -350,10 +392,13 @@ def complete_blocks(spec: GsaSpec, ok: np.ndarray) -> np.ndarray:
 
 
 def analyze(spec: GsaSpec, X: np.ndarray, y: np.ndarray) -> dict:
-    """SALib's indices of one output ``y`` (one value per row of ``X``, every value finite, whole
-    blocks). Sobol: ``S1``, ``S1_conf``, ``ST``, ``ST_conf`` per key (``S2`` with second order);
-    Morris: ``mu``, ``mu_star``, ``mu_star_conf``, ``sigma``. The ``_conf`` entries are half-widths of
-    the ``spec.confidence`` intervals (bootstrap). Raises :class:`GsaFailed` if ``y`` is constant."""
+    """The indices of one output ``y`` (one value per row of ``X``, every value finite, whole blocks),
+    each with the half-width of its ``spec.confidence`` interval (``_conf``): Sobol: ``S1``, ``ST``
+    and ``ST_S1`` (ST - S1) per key, ``S1_sum``, and ``S2`` per pair ``"a x b"`` with second order;
+    Morris: ``mu``, ``mu_star`` and ``sigma`` per key (``mu`` without interval). The intervals are
+    normal bootstrap intervals from :data:`RESAMPLES` resamples of the blocks (base samples or
+    trajectories), the same resamples for every index, so a difference (ST - S1, a sum) is
+    bootstrapped as one number. Raises :class:`GsaFailed` if ``y`` is constant."""
     y = np.asarray(y, dtype=float)
     if not np.all(np.isfinite(y)):
         raise ValueError("analyze: every output must be finite (drop or refuse the failed blocks first)")
@@ -361,26 +406,166 @@ def analyze(spec: GsaSpec, X: np.ndarray, y: np.ndarray) -> dict:
         raise GsaFailed(f"{y.size // spec.block} block(s) of jumps: too few for an analysis")
     if np.ptp(y) == 0:
         raise GsaFailed("the output is the same at every sample: nothing to apportion")
-    keys = list(spec.keys)
+    rng = np.random.default_rng(spec.seed)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # SALib's own divisions at tiny variance
         if spec.method == "sobol":
-            from SALib.analyze import sobol
+            est, draws, labels = _sobol_draws(spec, y, rng)
+        else:
+            est, draws, labels = _morris_draws(spec, np.asarray(X, dtype=float), y, rng)
+    z = NormalDist().inv_cdf(0.5 + spec.confidence / 2)
+    out = {}
+    for name, est_value in est.items():
+        half = z * np.std(draws[name], axis=0, ddof=1) if name in draws else None
+        if labels.get(name) is None:  # a single number
+            out[name] = float(est_value)
+            out[f"{name}_conf"] = float(half)
+            continue
+        out[name] = dict(zip(labels[name], map(float, est_value), strict=True))
+        if half is not None:
+            out[f"{name}_conf"] = dict(zip(labels[name], map(float, half), strict=True))
+    return out
 
-            r = sobol.analyze(spec.problem(), y, calc_second_order=spec.second_order,
-                              num_resamples=RESAMPLES, conf_level=spec.confidence, seed=spec.seed)
-            out = {name: dict(zip(keys, map(float, r[name]), strict=True))
-                   for name in ("S1", "S1_conf", "ST", "ST_conf")}
-            if spec.second_order:
-                out["S2"] = {f"{a} x {b}": float(r["S2"][i, j]) for i, a in enumerate(keys)
-                             for j, b in enumerate(keys) if j > i}
-            return out
-        from SALib.analyze import morris
 
-        r = morris.analyze(spec.problem(), np.asarray(X, dtype=float), y, num_resamples=RESAMPLES,
-                           conf_level=spec.confidence, num_levels=spec.levels, seed=spec.seed)
-        return {name: dict(zip(keys, map(float, r[name]), strict=True))
-                for name in ("mu", "mu_star", "mu_star_conf", "sigma")}
+def _sobol_draws(spec: GsaSpec, y: np.ndarray, rng: np.random.Generator) -> tuple[dict, dict, dict]:
+    """SALib's estimators (S1: Saltelli et al. 2010, ST: Jansen, S2: Saltelli 2002) on the output
+    standardised as SALib does, and on each bootstrap resample of the base samples (drawn as SALib
+    draws them: the same intervals as ``SALib.analyze.sobol`` for a seed above 0)."""
+    from SALib.analyze.sobol import first_order, second_order, separate_output_values, total_order
+
+    keys, k = list(spec.keys), len(spec.factors)
+    n = y.size // spec.block
+    y = (y - y.mean()) / y.std()
+    A, B, AB, BA = separate_output_values(y, k, n, spec.second_order)
+    r = rng.integers(n, size=(n, RESAMPLES))
+    Ar, Br = A[r], B[r]
+    est = {"S1": np.array([first_order(A, AB[:, j], B) for j in range(k)]),
+           "ST": np.array([total_order(A, AB[:, j], B) for j in range(k)])}
+    draws = {"S1": np.stack([first_order(Ar, AB[r, j], Br) for j in range(k)], axis=1),
+             "ST": np.stack([total_order(Ar, AB[r, j], Br) for j in range(k)], axis=1)}
+    for d in (est, draws):
+        d["ST_S1"] = d["ST"] - d["S1"]
+        d["S1_sum"] = d["S1"].sum(axis=-1)
+    labels = {"S1": keys, "ST": keys, "ST_S1": keys, "S1_sum": None}
+    if spec.second_order:
+        pairs = [(i, j) for i in range(k) for j in range(i + 1, k)]
+        est["S2"] = np.array([second_order(A, AB[:, i], AB[:, j], BA[:, i], B) for i, j in pairs])
+        draws["S2"] = np.stack([second_order(Ar, AB[r, i], AB[r, j], BA[r, i], Br) for i, j in pairs], axis=1)
+        labels["S2"] = [f"{keys[i]} x {keys[j]}" for i, j in pairs]
+    return est, draws, labels
+
+
+def elementary_effects(spec: GsaSpec, X: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Morris' elementary effects (trajectories x keys) as SALib defines them: the change of y per
+    step of a key, the step measured in units of the key's range (so for a linear key, its slope
+    times the width of its range). Each step of a trajectory moves one key."""
+    k = len(spec.factors)
+    lo = np.array([f.lo for f in spec.factors])
+    width = np.array([f.width for f in spec.factors])
+    du = np.diff(((X - lo) / width).reshape(-1, k + 1, k), axis=1)  # trajectories x steps x keys
+    dy = np.diff(y.reshape(-1, k + 1), axis=1)
+    moved = np.abs(du).argmax(axis=2)[..., None]  # the key each step moves
+    effects = np.empty_like(dy)
+    np.put_along_axis(effects, moved[..., 0], dy / np.take_along_axis(du, moved, axis=2)[..., 0], axis=1)
+    return effects
+
+
+def _morris_draws(spec: GsaSpec, X: np.ndarray, y: np.ndarray,
+                  rng: np.random.Generator) -> tuple[dict, dict, dict]:
+    """mu, mu* and sigma of the elementary effects, and mu* and sigma of each bootstrap resample of
+    the trajectories (one resample at a time: a screen of many trajectories stays in memory)."""
+    ee = elementary_effects(spec, X, y)
+    keys = list(spec.keys)
+    est = {"mu": ee.mean(axis=0), "mu_star": np.abs(ee).mean(axis=0), "sigma": ee.std(axis=0, ddof=1)}
+    draws = {"mu_star": np.empty((RESAMPLES, ee.shape[1])), "sigma": np.empty((RESAMPLES, ee.shape[1]))}
+    for i in range(RESAMPLES):
+        e = ee[rng.integers(ee.shape[0], size=ee.shape[0])]
+        draws["mu_star"][i], draws["sigma"][i] = np.abs(e).mean(axis=0), e.std(axis=0, ddof=1)
+    return est, draws, dict.fromkeys(est, keys)
+
+
+# --------------------------------------------------------------------------- what the indices support
+
+#: An index this far outside [0, 1] (beyond its interval) counts as outside (rounding).
+_ROUNDING = 1e-9
+
+
+def rank_ranges(values: dict[str, float], half: dict[str, float]) -> dict[str, list[int]]:
+    """Per key, [best, worst] rank that the intervals value +- half allow: a key is certainly above
+    another only where their intervals do not overlap."""
+    lo = {k: values[k] - half[k] for k in values}
+    hi = {k: values[k] + half[k] for k in values}
+    n = len(values)
+    return {k: [1 + sum(lo[j] > hi[k] for j in values), n - sum(hi[j] < lo[k] for j in values)]
+            for k in values}
+
+
+def _status(spec: GsaSpec, idx: dict, blocks: int) -> tuple[str, str]:
+    """``resolved``, or why the indices support no findings (the first reason that applies)."""
+    k = len(spec.factors)
+    needed = reliable_samples(spec.method, k)
+    what = "base samples" if spec.method == "sobol" else "trajectories"
+    if blocks < needed:
+        return "too few samples", (f"{blocks} {what} analysed; findings need {needed} for {k} keys "
+                                   "(raise gsa.samples)")
+    if spec.method == "sobol":
+        checked_indices = [(f"{name} of {key}", idx[name][key], idx[f"{name}_conf"][key])
+                           for name in ("S1", "ST") for key in spec.keys]
+        checked_indices.append(("the sum of S1", idx["S1_sum"], idx["S1_sum_conf"]))
+        for what_index, v, c in checked_indices:
+            if v - c > 1 + _ROUNDING or v + c < -_ROUNDING:
+                return "unreliable", (f"{what_index} = {v:.2f} ± {c:.2f} lies outside [0, 1], which exact "
+                                      f"indices cannot: a sign of too few samples (raise gsa.samples)")
+        widest = max(max(idx[f"{name}_conf"].values()) for name in ("S1", "ST"))
+    else:
+        top = max(idx["mu_star"].values())
+        widest = max(idx["mu_star_conf"].values()) / top if top > 0 else 0.0
+    if widest > MAX_HALF_WIDTH:
+        of = "" if spec.method == "sobol" else " of the largest mu*"
+        return "too wide to conclude", (f"intervals up to ±{widest:.2f}{of}, above ±{MAX_HALF_WIDTH:g} "
+                                        "(raise gsa.samples)")
+    return "resolved", ""
+
+
+def findings(spec: GsaSpec, idx: dict, blocks: int) -> dict:
+    """What the indices of one output (:func:`analyze`, from ``blocks`` analysed base samples or
+    trajectories) support, from their intervals alone; no jump is needed, so analytic functions
+    test it. ``status`` is ``resolved``, or ``too few samples`` (fewer blocks than
+    :func:`reliable_samples`), ``unreliable`` (an index outside [0, 1] by more than its interval) or
+    ``too wide to conclude`` (a half-width above :data:`MAX_HALF_WIDTH`), with ``why``; then nothing
+    is found: every rank spans [1, k] and the lists are empty. Otherwise: ``rank`` per key (best,
+    worst: :func:`rank_ranges` of ST or mu*), ``above`` (the keys each is certainly above),
+    ``no_effect`` (S1 and ST, or mu* relative to the largest, below :data:`NEGLIGIBLE` with their
+    intervals), and for Sobol ``interactions`` (the interval of ST - S1 above :data:`INTERACTION`),
+    ``unresolved_interactions`` (ST - S1 above it, its interval not) and ``interaction_share``
+    (1 - sum of S1: ``interactions``, ``one by one`` or ``not resolved``)."""
+    status, why = _status(spec, idx, blocks)
+    keys, k = list(spec.keys), len(spec.factors)
+    found = {"status": status, "why": why, "samples": blocks,
+             "needed": reliable_samples(spec.method, k), "rank": {key: [1, k] for key in keys},
+             "above": {key: [] for key in keys}, "no_effect": []}
+    if spec.method == "sobol":
+        found.update(interactions=[], unresolved_interactions=[], interaction_share="not resolved")
+    if status != "resolved":
+        return found
+    gi = global_index(spec)
+    value, half = idx[gi], idx[f"{gi}_conf"]
+    found["rank"] = rank_ranges(value, half)
+    found["above"] = {a: [b for b in keys if value[a] - half[a] > value[b] + half[b]] for a in keys}
+    if spec.method == "sobol":
+        found["no_effect"] = [key for key in keys if max(idx[n][key] + idx[f"{n}_conf"][key]
+                                                         for n in ("S1", "ST")) <= NEGLIGIBLE]
+        d, dc = idx["ST_S1"], idx["ST_S1_conf"]
+        found["interactions"] = [key for key in keys if d[key] - dc[key] > INTERACTION]
+        found["unresolved_interactions"] = [key for key in keys if d[key] > INTERACTION
+                                            and key not in found["interactions"]]
+        share, c = 1 - idx["S1_sum"], idx["S1_sum_conf"]
+        found["interaction_share"] = ("interactions" if share - c > INTERACTION else
+                                      "one by one" if share + c < INTERACTION else "not resolved")
+    else:
+        top = max(value.values())
+        found["no_effect"] = [key for key in keys if value[key] + half[key] <= NEGLIGIBLE * top]
+    return found
 
 
 def global_index(spec: GsaSpec) -> str:
@@ -443,12 +628,19 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
                       f"{dropped} of {spec.samples} {what} dropped; the indices are those of the "
                       "take-offs", stacklevel=2)
     indices = {o: analyze(spec, X[keep], out[o][keep]) for o in spec.outputs}
+    blocks = int(keep.sum()) // spec.block
+    found = {o: findings(spec, indices[o], blocks) for o in spec.outputs}
+    withheld = [o for o in spec.outputs if found[o]["status"] != "resolved"]
+    if withheld:
+        warnings.warn(f"gsa: no findings for {', '.join(withheld)}: " + "; ".join(
+            f"{found[o]['status']}, {found[o]['why']}" for o in withheld), stacklevel=2)
     t_total = time.perf_counter() - t0
     doc = {"method": spec.method, "keys": {f.key: [f.lo, f.hi] for f in spec.factors},
            "base": {k: cfg.get(k) for k in spec.keys}, "samples": spec.samples,
            "jumps": int(X.shape[0]), "failed_jumps": n_failed, "failed_statuses": statuses,
            "dropped_blocks": dropped, "analysed_jumps": int(keep.sum()),
-           "confidence": spec.confidence, "outputs": list(spec.outputs), "indices": indices,
+           "confidence": spec.confidence, "resamples": RESAMPLES, "outputs": list(spec.outputs),
+           "indices": indices, "findings": found,
            "batch_jumps": spec.cost,
            "methods": {m: int((out["method"] == i).sum()) for i, m in enumerate(INTEGRATIONS)},
            "time": {"jumps": t_jumps, "analysis": t_total - t_jumps}}
@@ -467,7 +659,7 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
                           "optimum may lie beyond it, and its indices are those of a censored output; "
                           "widen gsa.alpha_range", stacklevel=2)
     t1 = time.perf_counter()
-    doc["local"] = compare(cfg, spec, indices)
+    doc["local"] = compare(cfg, spec, indices, found)
     doc["time"]["local"] = time.perf_counter() - t1
     return doc
 
@@ -499,34 +691,38 @@ def run_rows(cfg: Config, spec: GsaSpec, X: np.ndarray, progress=None) -> dict:
 
 # --------------------------------------------------------------------------- global against local
 
-def _verdict(spec: GsaSpec, key: str, idx: dict, lin: float) -> str:
-    """What the global index says beside its local-linear prediction ``lin``, in words: a difference
-    counts when it exceeds :data:`DISAGREE` (Sobol: ST - S1 above :data:`INTERACTION`; Morris:
-    relative to the largest mu*) and the confidence half-widths of the indices it compares."""
+def _verdict(spec: GsaSpec, key: str, idx: dict, lin: float, found: dict) -> str:
+    """What the global index says beside its local-linear prediction ``lin``, in words, where the
+    intervals support it (:func:`findings`): the key acts through interactions, or its interval lies
+    beyond ``lin`` by more than :data:`DISAGREE` (Morris: relative to the largest mu*); nothing while
+    the output has no findings."""
+    if found["status"] != "resolved":
+        return f"no verdict ({found['status']})"
+    gi = global_index(spec)
+    value, half = idx[gi][key], idx[f"{gi}_conf"][key]
+    words = []
     if spec.method == "sobol":
-        st, st_c, s1, s1_c = idx["ST"][key], idx["ST_conf"][key], idx["S1"][key], idx["S1_conf"][key]
-        words = []
-        if st - s1 > max(INTERACTION, st_c, s1_c) and st > st_c:  # and ST itself is not zero
-            words.append(f"acts through interactions (ST - S1 = {st - s1:.2f}), which a gradient cannot see")
-        if st - lin > max(DISAGREE, st_c):
-            words.append("matters more over the range than its gradient at the base point says")
-        elif lin - st > max(DISAGREE, st_c):
-            words.append("matters less over the range than its gradient at the base point says")
-        return "; ".join(words) or "agrees"
-    mu, mu_c = idx["mu_star"][key], idx["mu_star_conf"][key]
-    top = max(max(abs(v) for v in idx["mu_star"].values()), 1e-300)
-    if mu - lin > max(DISAGREE * top, mu_c):
-        return "larger effect over the range than its gradient at the base point predicts"
-    if lin - mu > max(DISAGREE * top, mu_c):
-        return "smaller effect over the range than its gradient at the base point predicts"
-    return "agrees"
+        margin, more, less = DISAGREE, "matters more", "matters less"
+        if key in found["interactions"]:
+            words.append(f"acts through interactions (ST - S1 = {idx['ST_S1'][key]:.2f} +- "
+                         f"{idx['ST_S1_conf'][key]:.2f}), which a gradient cannot see")
+    else:
+        margin = DISAGREE * max(abs(v) for v in idx["mu_star"].values())
+        more, less = "has a larger effect", "has a smaller effect"
+    if value - half - lin > margin:
+        words.append(f"{more} over the range than its gradient at the base point says")
+    elif lin - (value + half) > margin:
+        words.append(f"{less} over the range than its gradient at the base point says")
+    return "; ".join(words) or "agrees"
 
 
-def compare(cfg: Config, spec: GsaSpec, indices: dict) -> dict:
+def compare(cfg: Config, spec: GsaSpec, indices: dict, found: dict) -> dict:
     """The local view beside the global one, per output that has AD gradients
     (:data:`~longjump_ocp.sensitivity.QUANTITIES`): for each key the gradient and elasticity at the
     config's base point, the gradient's prediction over the range (Sobol: the linear index
-    (g w)^2 / sum (g w)^2; Morris: |g| w, comparable to mu*), both ranks and a verdict in words.
+    (g w)^2 / sum (g w)^2; Morris: |g| w, comparable to mu*), both ranks (the global one by the point
+    estimates, and the range its intervals allow) and a verdict in words where the output's
+    :func:`findings` (``found[output]``) support one.
     ``{output: {"error": reason}}`` when the base jump does not take off."""
     outs = [o for o in spec.outputs if o in QUANTITIES]
     if not outs:
@@ -548,13 +744,16 @@ def compare(cfg: Config, spec: GsaSpec, indices: dict) -> dict:
         r_local, r_global = ranks(lin), ranks(idx[gi])
         rows = {k: {"gradient": entry["gradient"][k], "elasticity": entry["elasticity"][k],
                     "range_effect": effect[k], "linear": lin[k], "local_rank": r_local[k],
-                    "global_rank": r_global[k], "verdict": _verdict(spec, k, idx, lin[k])}
+                    "global_rank": r_global[k], "global_rank_range": found[o]["rank"][k],
+                    "verdict": _verdict(spec, k, idx, lin[k], found[o])}
                 for k in spec.keys}
         el = {k: (v["elasticity"] or 0.0) for k, v in rows.items()}
         for k, r in ranks(el).items():
             rows[k]["elasticity_rank"] = r
+        top = min(r_local, key=r_local.get)
+        resolved = found[o]["status"] == "resolved"
         result[o] = {"value": entry["value"], "rows": rows,
-                     "same_top": min(r_local, key=r_local.get) == min(r_global, key=r_global.get)}
+                     "same_top": found[o]["rank"][top] == [1, 1] if resolved else None}
     return result
 
 

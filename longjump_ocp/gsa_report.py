@@ -15,13 +15,11 @@ from . import arguments as check
 from . import folders
 from .arguments import checked
 from .config import Config
-from .gsa import DISAGREE, INTERACTION, SECTION, GsaSpec, global_index, run_gsa, spearman
+from .gsa import DISAGREE, INTERACTION, NEGLIGIBLE, SECTION, GsaSpec, global_index, run_gsa, spearman
 from .plots import new_figure
 from .sensitivity_report import QUANTITY_UNITS, readable, unit_of
 
 FILES = ("gsa.json", "gsa.md", "gsa.png", "config.yaml")  #: what a report folder holds
-#: A sum of first-order indices above 1 + SUM_SLACK says the estimates are not reliable yet.
-SUM_SLACK = 0.05
 UNITS = {**QUANTITY_UNITS, "flight_distance": ("m", 1.0), "x_E": ("m", 1.0), "alpha_opt": ("deg", 1.0)}
 
 
@@ -79,8 +77,60 @@ def _ranges(doc: dict) -> list[str]:
     return lines
 
 
+def _pm(value: float, half: float, fmt=_f) -> str:
+    return f"{fmt(value)} ± {fmt(half)}"
+
+
+def _rank(lo_hi: list[int]) -> str:
+    lo, hi = lo_hi
+    return f"{lo}" if lo == hi else f"{lo}–{hi}"
+
+
+def _findings(doc: dict, out: str) -> list[str]:
+    """The findings of one output in words (:func:`~longjump_ocp.gsa.findings`), or why there are none."""
+    found, idx = doc["findings"][out], doc["indices"][out]
+    sobol = doc["method"] == "sobol"
+    n = found["samples"]
+    if found["status"] != "resolved":
+        return [f"**No findings: {found['status']}**: {found['why']}. The indices above are estimates "
+                "with their intervals; no ranking, interaction or absence of an effect is concluded from "
+                "them.", ""]
+    lines = []
+    if sobol:
+        share, c = 1 - idx["S1_sum"], idx["S1_sum_conf"]
+        verdict = {"interactions": "part of the variance comes from interactions of the keys",
+                   "one by one": "the keys act one by one (a purely additive model has both sums 1)",
+                   "not resolved": f"whether the keys interact is not resolved at {n} base samples"}
+        lines += [f"Sum of S1 {_pm(idx['S1_sum'], c, lambda x: f'{x:.2f}')}, of ST "
+                  f"{sum(idx['ST'].values()):.2f}: the share of interactions, 1 - sum of S1 = "
+                  f"{_pm(share, c, lambda x: f'{x:.2f}')}: {verdict[found['interaction_share']]}.", ""]
+        if found["interactions"]:
+            lines += [f"Acts through interactions (the interval of ST - S1 above {INTERACTION:g}): "
+                      f"{', '.join(found['interactions'])}.", ""]
+        if found["unresolved_interactions"]:
+            lines += [f"ST - S1 above {INTERACTION:g}, but its interval reaches below: not resolved at {n} "
+                      f"base samples for {', '.join(found['unresolved_interactions'])}.", ""]
+    gi = "ST" if sobol else "mu*"
+    rank = found["rank"]
+    ranked = sorted(rank, key=lambda k: rank[k])
+    settled = [f"{k} ({_rank(rank[k])})" for k in ranked if rank[k][0] == rank[k][1]]
+    open_ = [f"{k} ({_rank(rank[k])})" for k in ranked if rank[k][0] != rank[k][1]]
+    text = f"Ranked by {gi} where the intervals do not overlap: "
+    text += (", ".join(settled) if settled else "no key's place is resolved")
+    if open_:
+        what = "base samples" if sobol else "trajectories"
+        text += f"; the order of {', '.join(open_)} is not resolved at {n} {what}"
+    lines += [text + ".", ""]
+    if found["no_effect"]:
+        what = (f"S1 and ST below {NEGLIGIBLE:g} with their intervals" if sobol else
+                f"mu* below {NEGLIGIBLE:g} of the largest with its interval")
+        lines += [f"No effect over these ranges ({what}): {', '.join(found['no_effect'])}.", ""]
+    return lines
+
+
 def _output_section(doc: dict, out: str) -> list[str]:
     idx, local = doc["indices"][out], doc["local"].get(out)
+    found = doc["findings"][out]
     unit = UNITS.get(out, ("", 1))[0] or "-"
     sobol = doc["method"] == "sobol"
     gi = "ST" if sobol else "mu_star"
@@ -89,44 +139,33 @@ def _output_section(doc: dict, out: str) -> list[str]:
     if local is not None and "error" not in local:
         shown = "" if unit == "-" else f" {unit}"
         lines += [f"At the base point {out} = {local['value']:.5g}{shown}.", ""]
-    head = ("| key | S1 | ST | ST - S1 |" if sobol
-            else f"| key | mu* [{unit}] | sigma [{unit}] | mu [{unit}] |")
-    rule = "|---|---|---|---|"
+    head = ("| key | S1 | ST | ST - S1 | rank: global |" if sobol
+            else f"| key | mu* [{unit}] | sigma [{unit}] | mu [{unit}] | rank: global |")
+    rule = "|---|---|---|---|---|"
     if local is not None and "error" not in local:
         lin = "linear index" if sobol else f"abs(g) w [{unit}]"
-        head += f" elasticity | {lin} | rank: gradient | rank: global | the local view |"
-        rule += "---|---|---|---|---|"
+        head += f" elasticity | {lin} | rank: gradient | the local view |"
+        rule += "---|---|---|---|"
     lines += [head, rule]
     for k in keys:
         if sobol:
-            row = (f"| {k} | {_f(idx['S1'][k])} ± {_f(idx['S1_conf'][k])} | {_f(idx['ST'][k])} ± "
-                   f"{_f(idx['ST_conf'][k])} | {_f(idx['ST'][k] - idx['S1'][k])} |")
+            cells = [_pm(idx[n][k], idx[f"{n}_conf"][k]) for n in ("S1", "ST", "ST_S1")]
+            row = f"| {k} | {' | '.join(cells)} |"
         else:
-            row = (f"| {k} | {_g(idx['mu_star'][k])} ± {_g(idx['mu_star_conf'][k])} | "
-                   f"{_g(idx['sigma'][k])} | {_g(idx['mu'][k])} |")
+            row = (f"| {k} | {_pm(idx['mu_star'][k], idx['mu_star_conf'][k], _g)} | "
+                   f"{_pm(idx['sigma'][k], idx['sigma_conf'][k], _g)} | {_g(idx['mu'][k])} |")
+        row += f" {_rank(found['rank'][k])} |"
         if local is not None and "error" not in local:
             r = local["rows"][k]
             el = "–" if r["elasticity"] is None else f"{r['elasticity']:+.3f}"
             lin = _f(r["linear"]) if sobol else _g(r["linear"])
-            row += f" {el} | {lin} | {r['local_rank']} | {r['global_rank']} | {r['verdict']} |"
+            row += f" {el} | {lin} | {r['local_rank']} | {r['verdict']} |"
         lines.append(row)
     lines.append("")
-    if sobol:
-        s1, st = sum(idx["S1"].values()), sum(idx["ST"].values())
-        if s1 > 1 + SUM_SLACK:  # the first-order indices of an exact analysis sum to at most 1
-            verdict = (f"above 1, which exact indices cannot be: at {doc['samples']} base samples the "
-                       "estimates are not reliable yet; raise gsa.samples.")
-        elif st - s1 < INTERACTION:
-            verdict = "the keys act mostly one by one."
-        else:
-            verdict = ("part of the variance comes from interactions of the keys (a purely additive model "
-                       "has both sums 1).")
-        lines += [f"Sum of S1 {s1:.2f}, of ST {st:.2f}: {verdict}", ""]
-        inert = [k for k in keys if abs(idx["ST"][k]) <= idx["ST_conf"][k] and abs(idx["S1"][k]) <=
-                 max(idx["S1_conf"][k], 1e-12)]
-        if inert:
-            lines += ["No measurable effect (S1 and ST zero within their intervals): "
-                      f"{', '.join(inert)}.", ""]
+    if idx.get("S2"):
+        lines += ["| pair | S2 |", "|---|---|"]
+        lines += [f"| {pair} | {_pm(v, idx['S2_conf'][pair])} |" for pair, v in idx["S2"].items()] + [""]
+    lines += _findings(doc, out)
     if out == "alpha_opt" and doc.get("alpha_opt_at_edge"):
         lo, hi = doc.get("alpha_range", [None, None])
         lines += [f"alpha_opt of {doc['alpha_opt_at_edge']} of the {doc['analysed_jumps']} analysed jumps "
@@ -139,15 +178,10 @@ def _output_section(doc: dict, out: str) -> list[str]:
         lines += ["No AD gradient of this output: no comparison with the local view.", ""]
     elif "error" in local:
         lines += [f"No comparison with the local view: {local['error']}.", ""]
+    elif found["status"] != "resolved":
+        lines += ["No comparison with the local view: the indices support no findings.", ""]
     else:
-        a = {k: r["local_rank"] for k, r in local["rows"].items()}
-        b = {k: r["global_rank"] for k, r in local["rows"].items()}
-        rho = spearman(a, b)
-        top_l, top_g = min(a, key=a.get), min(b, key=b.get)
-        lines += [("The gradient and the global analysis name the same most important key, "
-                   f"{top_g}." if top_l == top_g else
-                   f"The gradient names {top_l} first, the global analysis {top_g}.") +
-                  f" Rank correlation (Spearman) of the two rankings: {rho:.2f}.", ""]
+        lines += _top(local, found)
         misled = [(k, r["verdict"]) for k, r in local["rows"].items() if r["verdict"] != "agrees"]
         if misled:
             lines += ["Where the local view misleads:", ""]
@@ -157,10 +191,28 @@ def _output_section(doc: dict, out: str) -> list[str]:
     return lines
 
 
+def _top(local: dict, found: dict) -> list[str]:
+    """Which key the gradient and the global analysis put first, where the intervals settle it."""
+    a = {k: r["local_rank"] for k, r in local["rows"].items()}
+    b = {k: r["global_rank"] for k, r in local["rows"].items()}
+    top_l = min(a, key=a.get)
+    first = [k for k, (lo, _) in found["rank"].items() if lo == 1]
+    if len(first) > 1:
+        text = (f"The gradient names {top_l} first; the global analysis does not resolve which key comes "
+                f"first at {found['samples']} samples ({', '.join(first)} may each be).")
+    elif first == [top_l]:
+        text = f"The gradient and the global analysis name the same most important key, {top_l}."
+    else:
+        text = f"The gradient names {top_l} first, the global analysis {first[0]}."
+    return [text + f" Rank correlation (Spearman) of the two rankings by the point estimates: "
+                   f"{spearman(a, b):.2f}.", ""]
+
+
 def markdown(doc: dict) -> str:
     """The report's text from its JSON document."""
     sobol = doc["method"] == "sobol"
     k = len(doc["keys"])
+    blocks = "base samples" if sobol else "trajectories"
     how = (f"Sobol' indices (Saltelli's scheme, {doc['samples']} base samples, {doc['jumps']} jumps for "
            f"{k} keys)" if sobol else
            f"Morris screening ({doc['samples']} trajectories, {doc['jumps']} jumps for {k} keys)")
@@ -168,7 +220,11 @@ def markdown(doc: dict) -> str:
     lines = [f"# Global sensitivity of {', '.join(doc['outputs'])}", "",
              f"{how}, every key uniform over its range and every jump on the checked batch engine "
              f"({t['jumps']:.1f} s for the jumps, {t['local']:.1f} s for the gradients at the base point). "
-             f"Intervals: {100 * doc['confidence']:g} % (bootstrap).", ""]
+             f"Intervals: {100 * doc['confidence']:g} % (bootstrap, {doc['resamples']} resamples of the "
+             f"{blocks}"
+             + ("; ST - S1 bootstrapped as one difference" if sobol else "") + "). A finding (a ranking, an "
+             "interaction, no effect) is stated only where the intervals support it, and only from "
+             f"{doc['findings'][doc['outputs'][0]]['needed']} {blocks} on for {k} keys.", ""]
     if doc["failed_jumps"]:
         counts = ", ".join(f"{s} {n}" for s, n in sorted(doc["failed_statuses"].items()))
         what = "base samples" if sobol else "trajectories"
@@ -183,9 +239,9 @@ def markdown(doc: dict) -> str:
         "the range is the change of the output the gradient predicts across the range. " + (
             "Were the model linear in the keys, S1 = ST = (g w)^2 / sum (g w)^2, the *linear index*." if sobol
             else "Were the model linear in the keys, mu* = abs(g) w."),
-        f"A key is flagged where the global index departs from that prediction by more than {DISAGREE:g}"
-        + (" (Sobol)" if sobol else " of the largest mu*") + " and by more than its interval"
-        + (f", or where ST - S1 exceeds {INTERACTION:g} and both intervals (interactions)." if sobol
+        f"A key is flagged where the whole interval of the global index lies more than {DISAGREE:g}"
+        + ("" if sobol else " of the largest mu*") + " beyond that prediction"
+        + (f", or where the interval of ST - S1 lies above {INTERACTION:g} (interactions)." if sobol
            else "."),
         ""]
     for out in doc["outputs"]:
