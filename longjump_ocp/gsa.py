@@ -704,7 +704,7 @@ def _verdict(spec: GsaSpec, key: str, idx: dict, lin: float, found: dict) -> str
     if spec.method == "sobol":
         margin, more, less = DISAGREE, "matters more", "matters less"
         if key in found["interactions"]:
-            words.append(f"acts through interactions (ST - S1 = {idx['ST_S1'][key]:.2f} +- "
+            words.append(f"acts through interactions (ST - S1 = {idx['ST_S1'][key]:.2f} ± "
                          f"{idx['ST_S1_conf'][key]:.2f}), which a gradient cannot see")
     else:
         margin = DISAGREE * max(abs(v) for v in idx["mu_star"].values())

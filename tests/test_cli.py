@@ -521,3 +521,19 @@ def test_sensitivity_shows_its_stages_on_a_terminal_and_says_what_it_wrote(tmp_p
     shown = terminal.getvalue()
     assert "sensitivity" in shown and "derivatives" in shown and "finite change 1/" in shown
     assert f"wrote {tmp_path / 's'}/ (sensitivity.md" in capsys.readouterr().out
+
+
+def test_gsa_at_8_base_samples_announces_no_finding(capsys, tmp_path):
+    """Was: the shipped analysis at 8 base samples printed S1 above 1 and "acts through interactions"
+    (ST - S1 = 0.22, 0.006 at 1024): now the indices come with their intervals and no finding."""
+    shipped = (Path(__file__).parent.parent / "configs" / "global_sensitivity.yaml").read_text()
+    path = tmp_path / "g8.yaml"
+    path.write_text(shipped.replace("samples: 1024", "samples: 8"))
+    assert main(["gsa", str(path)]) == 0
+    out, err = capsys.readouterr()
+    assert out.count("**No findings: too few samples**: 8 base samples analysed; findings need 64") == 2
+    for claim in ("acts through interactions", "matters more", "matters less", "No effect", "Ranked by",
+                  "name the same most important key", "misleads"):
+        assert claim not in out, claim
+    assert "| muscle.area_ratio | " in out and " ± " in out
+    assert "no findings for distance, takeoff_angle_deg: too few samples" in err

@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import longjump_ocp as lj
 from longjump_ocp import gsa, studies
@@ -21,7 +23,7 @@ from longjump_ocp.batch import run_checked
 from longjump_ocp.cli import EXIT_NO_TAKEOFF, main
 from longjump_ocp.config import PARAM_KEYS, ConfigError
 from longjump_ocp.gsa import Factor, GsaSpec
-from longjump_ocp.gsa_report import markdown
+from longjump_ocp.gsa_report import _f, markdown
 
 BASE = "model: two_segment\n"
 
@@ -102,20 +104,32 @@ def test_a_constant_output_and_non_finite_outputs_are_refused():
 
 
 def test_a_failed_jump_drops_its_whole_block():
-    spec = _spec(2, samples=4)  # blocks of k + 2 = 4 rows
-    ok = np.ones(16, dtype=bool)
+    spec = _spec(2, samples=8)  # blocks of k + 2 = 4 rows
+    ok = np.ones(32, dtype=bool)
     ok[5] = False
-    assert gsa.complete_blocks(spec, ok).tolist() == [True] * 4 + [False] * 4 + [True] * 8
+    assert gsa.complete_blocks(spec, ok).tolist() == [True] * 4 + [False] * 4 + [True] * 24
+
+
+def _indices(s1: dict, st: dict, half: float = 0.02, diff_half: float | None = None) -> dict:
+    """Sobol indices as analyze gives them, with one half-width for every interval."""
+    keys = list(s1)
+    d = {k: st[k] - s1[k] for k in keys}
+    return {"S1": s1, "ST": st, "S1_conf": dict.fromkeys(keys, half), "ST_conf": dict.fromkeys(keys, half),
+            "ST_S1": d, "ST_S1_conf": dict.fromkeys(keys, half if diff_half is None else diff_half),
+            "S1_sum": sum(s1.values()), "S1_sum_conf": half}
 
 
 def test_the_verdicts_name_interactions_and_non_linearity():
-    spec = _spec(2)
-    idx = {"S1": {"x1": 0.5, "x2": 0.1}, "S1_conf": {"x1": 0.02, "x2": 0.02},
-           "ST": {"x1": 0.52, "x2": 0.5}, "ST_conf": {"x1": 0.02, "x2": 0.02}}
-    assert gsa._verdict(spec, "x1", idx, 0.5) == "agrees"
-    words = gsa._verdict(spec, "x2", idx, 0.05)
-    assert "interactions" in words and "more over the range" in words
-    assert "less over the range" in gsa._verdict(spec, "x1", idx, 0.9)
+    spec = _spec(2, samples=64)
+    idx = _indices({"x1": 0.5, "x2": 0.1}, {"x1": 0.52, "x2": 0.5})
+    found = gsa.findings(spec, idx, 64)
+    assert found["status"] == "resolved" and found["interactions"] == ["x2"]
+    assert gsa._verdict(spec, "x1", idx, 0.5, found) == "agrees"
+    words = gsa._verdict(spec, "x2", idx, 0.05, found)
+    assert "interactions (ST - S1 = 0.40 ± 0.02)" in words and "more over the range" in words
+    assert "less over the range" in gsa._verdict(spec, "x1", idx, 0.9, found)
+    # the interval of ST, not its point, must lie DISAGREE beyond the gradient's prediction
+    assert gsa._verdict(spec, "x1", idx, 0.52 - gsa.DISAGREE - 0.01, found) == "agrees"
     assert gsa.spearman({"a": 1, "b": 2, "c": 3}, {"a": 3, "b": 2, "c": 1}) == -1
 
 
@@ -194,9 +208,9 @@ def test_alpha_opt_per_sample_is_the_best_angle_of_a_fine_scan(tmp_path):
     """alpha_opt of each sample against a brute-force scan at 0.1 deg of the same batch jumps."""
     path = _config(tmp_path, (
         "  keys:\n    muscle.max_stress: {factor: [0.8, 1.2]}\n    touchdown.speed: {min: 7, max: 10}\n"
-        "  samples: 4\n  outputs: [alpha_opt]\n  alpha_range: [55, 75]\n"))
+        "  samples: 8\n  outputs: [alpha_opt]\n  alpha_range: [55, 75]\n"))
     cfg, spec = lj.load_gsa(path)
-    assert spec.cost == 4 * 4 * (1 + studies.ALPHA_JUMPS)
+    assert spec.cost == 8 * 4 * (1 + studies.ALPHA_JUMPS)
     told = []
     doc = lj.run_gsa(cfg, spec, progress=lambda done, total, text: told.append((done, total, text)))
     n = spec.jumps
@@ -298,7 +312,7 @@ def test_the_command_refuses_a_bad_section_and_says_when_there_is_no_analysis(tm
     bad = _config(tmp_path, "  keys: {touchdown.speed: {min: 8, max: 10}}\n  samples: 3\n")
     assert main(["gsa", str(bad)]) == 2
     assert "power of 2" in capsys.readouterr().err
-    none = _config(tmp_path, "  keys: {touchdown.speed: {min: 0.5, max: 1.5}}\n  samples: 4\n", "n.yaml")
+    none = _config(tmp_path, "  keys: {touchdown.speed: {min: 0.5, max: 1.5}}\n  samples: 8\n", "n.yaml")
     assert main(["gsa", str(none)]) == 3
     assert "too few" in capsys.readouterr().err
 
@@ -340,7 +354,7 @@ def test_alpha_opt_at_the_range_end_and_a_base_point_outside_the_range_are_said(
     was [-], and gradients taken outside a key's range were compared without a word."""
     path = _config(tmp_path, "  keys:\n    muscle.max_stress: {factor: [1.0, 1.6]}\n"
                              "    touchdown.speed: {min: 6, max: 7}\n"
-                             "  samples: 4\n  outputs: [alpha_opt]\n  alpha_range: [40, 67.5]\n")
+                             "  samples: 8\n  outputs: [alpha_opt]\n  alpha_range: [40, 67.5]\n")
     cfg, spec = lj.load_gsa(path)
     assert not 6 <= cfg.get("touchdown.speed") <= 7
     with pytest.warns(UserWarning) as caught:
@@ -354,9 +368,173 @@ def test_alpha_opt_at_the_range_end_and_a_base_point_outside_the_range_are_said(
     assert "The base point lies outside the range of touchdown.speed" in text
 
 
-def test_an_interaction_needs_a_total_index_above_zero_and_a_first_order_sum_above_one_is_unreliable():
-    spec = GsaSpec((Factor("a", 0, 1), Factor("b", 0, 1)))
-    idx = {"ST": {"a": 0.02}, "ST_conf": {"a": 0.1}, "S1": {"a": -0.3}, "S1_conf": {"a": 0.2}}
-    assert "interactions" not in gsa._verdict(spec, "a", idx, 0.0)  # ST is zero within its interval
-    idx = {"ST": {"a": 0.5}, "ST_conf": {"a": 0.1}, "S1": {"a": 0.2}, "S1_conf": {"a": 0.05}}
-    assert "acts through interactions (ST - S1 = 0.30)" in gsa._verdict(spec, "a", idx, 0.5)
+def test_an_interaction_needs_the_interval_of_the_difference_above_the_margin():
+    """Was: ST - S1 = 0.22 at 8 base samples was announced as an interaction."""
+    spec = GsaSpec((Factor("a", 0, 1), Factor("b", 0, 1)), samples=64)
+    wide = _indices({"a": 0.2, "b": 0.5}, {"a": 0.42, "b": 0.5}, half=0.05, diff_half=0.2)
+    found = gsa.findings(spec, wide, 64)
+    assert found["interactions"] == [] and found["unresolved_interactions"] == ["a"]
+    assert "interactions" not in gsa._verdict(spec, "a", wide, 0.2, found)
+    narrow = _indices({"a": 0.2, "b": 0.5}, {"a": 0.42, "b": 0.5}, half=0.05, diff_half=0.1)
+    assert gsa.findings(spec, narrow, 64)["interactions"] == ["a"]
+
+
+# --------------------------------------------------------------------------- intervals and findings
+
+A_ISHIGAMI, B_ISHIGAMI = 7.0, 0.1
+_V = 0.5 + A_ISHIGAMI ** 2 / 8 + B_ISHIGAMI * math.pi ** 4 / 5 + B_ISHIGAMI ** 2 * math.pi ** 8 / 18
+_V1, _V2 = 0.5 * (1 + B_ISHIGAMI * math.pi ** 4 / 5) ** 2, A_ISHIGAMI ** 2 / 8
+_V13 = B_ISHIGAMI ** 2 * math.pi ** 8 * (1 / 18 - 1 / 50)
+ISHIGAMI_S1 = {"x1": _V1 / _V, "x2": _V2 / _V, "x3": 0.0}  # 0.3139, 0.4424, 0
+ISHIGAMI_ST = {"x1": (_V1 + _V13) / _V, "x2": _V2 / _V, "x3": _V13 / _V}  # 0.5576, 0.4424, 0.2437
+
+
+def _ishigami_y(X: np.ndarray) -> np.ndarray:
+    return np.sin(X[:, 0]) + A_ISHIGAMI * np.sin(X[:, 1]) ** 2 + B_ISHIGAMI * X[:, 2] ** 4 * np.sin(X[:, 0])
+
+
+def _ishigami(samples: int, seed: int, **kw) -> tuple[GsaSpec, dict]:
+    spec = _spec(3, -math.pi, math.pi, samples=samples, seed=seed, **kw)
+    X = gsa.sample(spec)
+    return spec, gsa.analyze(spec, X, _ishigami_y(X))
+
+
+def _additive(coefs, samples: int, seed: int) -> tuple[GsaSpec, dict, dict]:
+    """y = sum c_i x_i on [0, 1]^k: S1 = ST = c_i^2 / sum c_j^2, no interactions."""
+    spec = _spec(len(coefs), samples=samples, seed=seed)
+    X = gsa.sample(spec)
+    c = np.asarray(coefs, dtype=float)
+    return spec, gsa.analyze(spec, X, X @ c), {f"x{i + 1}": v * v / (c @ c) for i, v in enumerate(c)}
+
+
+def test_the_intervals_are_salibs_at_the_stated_level_and_the_difference_has_its_own():
+    """S1, ST and their half-widths are SALib's (the same estimators and resamples); a level of 0.9
+    scales every half-width by z(0.9) / z(0.95); ST - S1 has an interval of its own, narrower than
+    the two added (the errors of S1 and ST are correlated), and Morris mu*, sigma and mu are SALib's."""
+    from statistics import NormalDist
+
+    from SALib.analyze import morris, sobol
+
+    spec, r = _ishigami(256, 5)
+    y = _ishigami_y(gsa.sample(spec))
+    s = sobol.analyze(spec.problem(), y, calc_second_order=False, num_resamples=gsa.RESAMPLES, seed=5)
+    for name in ("S1", "S1_conf", "ST", "ST_conf"):
+        assert list(r[name].values()) == pytest.approx(list(s[name]), rel=1e-12), name
+    for k in spec.keys:
+        assert r["ST_S1"][k] == pytest.approx(r["ST"][k] - r["S1"][k])
+        assert 0 < r["ST_S1_conf"][k] < r["S1_conf"][k] + r["ST_conf"][k]
+    spec90 = GsaSpec(spec.factors, samples=256, seed=5, confidence=0.9)
+    r90 = gsa.analyze(spec90, gsa.sample(spec90), y)
+    z = NormalDist().inv_cdf(0.95) / NormalDist().inv_cdf(0.975)
+    for name in ("S1_conf", "ST_conf", "ST_S1_conf"):
+        assert list(r90[name].values()) == pytest.approx([z * v for v in r[name].values()]), name
+    m = GsaSpec(spec.factors, method="morris", samples=16, seed=4)
+    X = gsa.sample(m)
+    y = _ishigami_y(X)
+    rm, sm = gsa.analyze(m, X, y), morris.analyze(m.problem(), X, y, num_levels=m.levels)
+    for name in ("mu", "mu_star", "sigma"):
+        assert list(rm[name].values()) == pytest.approx(list(sm[name]), rel=1e-12), name
+    assert all(v > 0 for k, v in rm["sigma_conf"].items() if k != "x2")  # x2's effects are all equal
+
+
+def test_at_adequate_samples_the_ishigami_intervals_cover_the_truth_and_the_verdicts_are_right():
+    spec, r = _ishigami(2048, 3)
+    for k in spec.keys:
+        assert _within(r["S1"][k], ISHIGAMI_S1[k], r["S1_conf"][k]), (k, r)
+        assert _within(r["ST"][k], ISHIGAMI_ST[k], r["ST_conf"][k]), (k, r)
+        assert _within(r["ST_S1"][k], ISHIGAMI_ST[k] - ISHIGAMI_S1[k], r["ST_S1_conf"][k]), (k, r)
+    found = gsa.findings(spec, r, 2048)
+    assert found["status"] == "resolved"
+    assert found["interactions"] == ["x1", "x3"]  # x1 and x3 interact (0.24 each), x2 acts alone
+    assert found["interaction_share"] == "interactions" and found["no_effect"] == []
+    assert found["rank"] == {"x1": [1, 1], "x2": [2, 2], "x3": [3, 3]}  # ST 0.56, 0.44, 0.24
+    for a, below in found["above"].items():
+        assert all(ISHIGAMI_ST[a] > ISHIGAMI_ST[b] for b in below)
+
+
+def test_at_adequate_samples_an_additive_function_has_no_interaction_and_its_inert_key_no_effect():
+    spec, r, truth = _additive([1.0, 0.6, 0.3, 0.0], 4096, 2)  # the sum of S1 to +-0.04
+    for k, t in truth.items():
+        assert _within(r["S1"][k], t, r["S1_conf"][k]) and _within(r["ST"][k], t, r["ST_conf"][k]), (k, r)
+    found = gsa.findings(spec, r, 4096)
+    assert found["status"] == "resolved" and found["interactions"] == []
+    assert found["interaction_share"] == "one by one" and found["no_effect"] == ["x4"]
+    assert found["rank"] == {"x1": [1, 1], "x2": [2, 2], "x3": [3, 3], "x4": [4, 4]}
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(seed=st.integers(1, 2 ** 31 - 1), log_n=st.integers(3, 7), k=st.sampled_from([2, 4, 8]),
+       coefs=st.lists(st.floats(0.05, 1.0), min_size=8, max_size=8))
+def test_an_additive_function_never_gets_a_false_finding_whatever_the_seed(seed, log_n, k, coefs):
+    """Was: at 8 base samples ST - S1 = 0.22 came out as an interaction, and another seed gave
+    another. Below the sample count that findings need the status says so and nothing is found;
+    from there on an additive function shows no interaction and no ranking against the truth."""
+    n = 2 ** log_n
+    spec, r, truth = _additive(coefs[:k], n, seed)
+    found = gsa.findings(spec, r, n)
+    assert found["interactions"] == [] and found["interaction_share"] != "interactions"
+    assert found["no_effect"] == []  # every key has an effect (c >= 0.05)
+    for a, below in found["above"].items():
+        assert all(truth[a] > truth[b] for b in below), (a, below, truth)
+    if n < gsa.reliable_samples("sobol", k):
+        assert found["status"] == "too few samples" and found["why"].startswith(f"{n} base samples")
+        assert all(v == [1, k] for v in found["rank"].values())
+
+
+def test_at_few_samples_the_findings_are_withheld_and_say_why():
+    spec, r = _ishigami(32, 3)
+    found = gsa.findings(spec, r, 32)
+    assert found["status"] == "too few samples" and found["needed"] == 64
+    assert found["why"] == "32 base samples analysed; findings need 64 for 3 keys (raise gsa.samples)"
+    assert found["interactions"] == found["no_effect"] == [] and found["rank"]["x3"] == [1, 3]
+    assert gsa._verdict(spec, "x1", r, 0.0, found) == "no verdict (too few samples)"
+    assert gsa.reliable_samples("sobol", 16) == 64 and gsa.reliable_samples("sobol", 17) == 128
+    assert gsa.reliable_samples("morris", 30) == gsa.RELIABLE_SAMPLES["morris"]
+
+
+def test_an_index_outside_0_1_beyond_its_interval_or_a_wide_interval_leaves_no_findings():
+    spec = _spec(2, samples=64)
+    outside = _indices({"x1": 1.2, "x2": 0.1}, {"x1": 1.2, "x2": 0.1}, half=0.05)
+    found = gsa.findings(spec, outside, 64)
+    assert found["status"] == "unreliable" and "S1 of x1 = 1.20 ± 0.05 lies outside [0, 1]" in found["why"]
+    assert found["rank"] == {"x1": [1, 2], "x2": [1, 2]}
+    assert gsa.findings(spec, _indices({"x1": 1.02, "x2": 0.0}, {"x1": 1.02, "x2": 0.0}, half=0.05),
+                        64)["status"] == "resolved"  # outside, but within its interval
+    wide = _indices({"x1": 0.6, "x2": 0.1}, {"x1": 0.6, "x2": 0.1}, half=0.3)
+    found = gsa.findings(spec, wide, 64)
+    assert found["status"] == "too wide to conclude" and "±0.30, above ±0.25" in found["why"]
+
+
+def test_fewer_samples_than_the_floor_are_refused_in_one_line(tmp_path, capsys):
+    path = _config(tmp_path, "  keys: {touchdown.speed: {min: 8, max: 10}}\n  samples: 4\n")
+    with pytest.raises(ConfigError) as err:
+        lj.load_gsa(path)
+    assert str(err.value) == ("gsa.samples = 4: at least 8 base samples for Sobol' indices (fewer give "
+                              "bootstrap intervals that say nothing)")
+    assert main(["gsa", str(path)]) == 2
+    assert "gsa.samples = 4: at least 8" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="GsaSpec: samples = 2: at least 4 trajectories"):
+        _spec(2, method="morris", samples=2)
+    _spec(2, method="morris", samples=4)
+
+
+def test_the_report_shows_every_interval_and_states_only_supported_findings(tmp_path):
+    """The markdown shows S1, ST, ST - S1 (and S2) with their intervals, the level and the resamples,
+    and the findings paragraph; gsa.json holds the same."""
+    spec, r = _ishigami(1024, 3)
+    spec2, r2 = _ishigami(64, 3, second_order=True)
+    doc = {"method": "sobol", "keys": dict.fromkeys(spec.keys, [-math.pi, math.pi]),
+           "base": dict.fromkeys(spec.keys, 0),
+           "samples": 1024, "jumps": spec.jumps, "failed_jumps": 0, "analysed_jumps": spec.jumps,
+           "confidence": 0.9, "resamples": gsa.RESAMPLES, "outputs": ["y", "z"],
+           "indices": {"y": r, "z": r2}, "findings": {"y": gsa.findings(spec, r, 1024),
+                                                      "z": gsa.findings(spec2, r2, 64)},
+           "local": {}, "time": {"jumps": 0.0, "local": 0.0}}
+    text = markdown(doc)
+    assert "Intervals: 90 % (bootstrap, 100 resamples of the base samples" in text
+    for k in spec.keys:
+        for name in ("S1", "ST", "ST_S1"):
+            assert f"{_f(r[name][k])} ± {_f(r[name + '_conf'][k])}" in text, (k, name)
+    assert "Acts through interactions (the interval of ST - S1 above 0.05): x1, x3." in text
+    assert "| x1 x x3 | " in text and f"± {r2['S2_conf']['x1 x x3']:.3f} |" in text
+    assert "**No findings: too wide to conclude**" in text  # Ishigami at 64: half-widths about 0.3

@@ -108,7 +108,7 @@ def test_a_bad_alpha_opt_is_one_line(section, message):
 
 def test_gsa_rows_run_chunk_by_chunk_with_the_numbers_of_one_batch(monkeypatch):
     spec = gsa.GsaSpec((gsa.Factor("touchdown.speed", 7, 10), gsa.Factor("muscle.max_stress", 2e5, 4e5)),
-                       samples=4, outputs=("distance", "takeoff_angle_deg"))
+                       samples=8, outputs=("distance", "takeoff_angle_deg"))
     X = gsa.sample(spec)
     whole = run_checked(BASE, gsa._columns(BASE, spec, X))
     monkeypatch.setattr(gsa, "CHUNK", 5)
