@@ -347,6 +347,11 @@ def test_what_the_page_says_of_the_shipped_config_is_the_run():
     angle = doc["local"]["takeoff_angle_deg"]["rows"]["touchdown.angle_of_attack"]
     assert abs(angle["elasticity"]) < 0.05  # "nearly zero"
     assert "interactions" in angle["verdict"] and "more over the range" in angle["verdict"]
+    ALPHA = "touchdown.angle_of_attack"
+    take_off = doc["findings"]["takeoff_angle_deg"]
+    assert take_off["status"] == "resolved" and take_off["interactions"] == [ALPHA]
+    assert doc["indices"]["takeoff_angle_deg"]["ST_S1"][ALPHA] == pytest.approx(0.11, abs=0.005)
+    assert take_off["rank"]["muscle.max_stress"] == take_off["rank"]["muscle.fibre_length_ratio"] == [1, 2]
 
 
 def test_alpha_opt_at_the_range_end_and_a_base_point_outside_the_range_are_said(tmp_path):
