@@ -36,8 +36,8 @@ def _g(x) -> str:
 @checked(doc=check.mapping("method", "keys", "outputs", "indices",
                            what="the document of a report: run_gsa(...) or load_gsa_report(folder)"))
 def bar_chart(doc: dict) -> Figure:
-    """One panel per output: S1 and ST per key with their confidence intervals (Sobol), or mu* with
-    its interval and sigma (Morris); keys in the order of the global ranking of the first output."""
+    """One panel per output: S1 and ST per key with their confidence intervals (Sobol), or mu* and
+    sigma with theirs (Morris); keys in the order of the global ranking of the first output."""
     outs = doc["outputs"]
     first = doc["indices"][outs[0]]
     gi = "ST" if doc["method"] == "sobol" else "mu_star"
@@ -59,8 +59,10 @@ def bar_chart(doc: dict) -> Figure:
             ax.barh([p + 0.2 for p in pos], [idx["mu_star"][k] for k in keys], height=0.38,
                     xerr=[idx["mu_star_conf"][k] for k in keys], color="tab:blue", capsize=2,
                     label=f"mu* ({level} interval)")
-            ax.barh([p - 0.2 for p in pos], [idx["sigma"][k] for k in keys], height=0.38,
-                    color="tab:gray", label="sigma")
+            sigma_conf = idx.get("sigma_conf")  # absent in reports written before sigma had an interval
+            ax.barh([p - 0.2 for p in pos], [idx["sigma"][k] for k in keys], height=0.38, color="tab:gray",
+                    xerr=None if sigma_conf is None else [sigma_conf[k] for k in keys], capsize=2,
+                    label="sigma" if sigma_conf is None else f"sigma ({level} interval)")
             ax.set_xlabel(f"elementary effect on {out} over the range [{unit or '-'}]")
         ax.set_yticks(pos, keys, fontsize="small")
         ax.axvline(0, color="0.5", lw=0.8)

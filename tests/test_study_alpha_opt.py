@@ -114,7 +114,7 @@ def test_gsa_rows_run_chunk_by_chunk_with_the_numbers_of_one_batch(monkeypatch):
     monkeypatch.setattr(gsa, "CHUNK", 5)
     done = []
     rows = gsa.run_rows(BASE, spec, X, done.append)
-    assert done == [5, 10, 15, 16]
+    assert done == [5, 10, 15, 20, 25, 30, 32]
     for k in ("distance", "takeoff_angle_deg", "status", "method"):
         assert np.array_equal(rows[k], whole[k], equal_nan=True), k
 
