@@ -122,13 +122,13 @@ def test_a_bad_alpha_opt_is_one_line(section, message):
 
 def test_gsa_rows_run_chunk_by_chunk_with_the_numbers_of_one_batch(monkeypatch):
     spec = gsa.GsaSpec((gsa.Factor("touchdown.speed", 7, 10), gsa.Factor("muscle.max_stress", 2e5, 4e5)),
-                       samples=4, outputs=("distance", "takeoff_angle_deg"))
+                       samples=8, outputs=("distance", "takeoff_angle_deg"))
     X = gsa.sample(spec)
     whole = run_checked(BASE, gsa._columns(BASE, spec, X))
     monkeypatch.setattr(gsa, "CHUNK", 5)
     done = []
     rows = gsa.run_rows(BASE, spec, X, done.append)
-    assert done == [5, 10, 15, 16]
+    assert done == [5, 10, 15, 20, 25, 30, 32]
     for k in ("distance", "takeoff_angle_deg", "status", "method"):
         assert np.array_equal(rows[k], whole[k], equal_nan=True), k
 
