@@ -213,6 +213,18 @@ class Model:
         signed = [MEASURES[k].sense * self.measure_expr[k] for k in self.measure_names]
         return ca.Function("measures", [self.x, self.z, self.p], [ca.vertcat(*signed)])
 
+    def limit_row(self, name: str, limit: float):
+        """An SX expression of (x, z, p) that is <= 0 exactly where measure ``name`` keeps ``limit``,
+        for the collocation's path constraints: the signed difference, unless the model has a
+        smoother equivalent (the NLP's Hessian sees its curvature at every collocation point)."""
+        return MEASURES[name].sense * (self.measure_expr[name] - limit)
+
+    def limit_implied(self, name: str, cfg: Config, free: tuple[str, ...]) -> bool:
+        """Whether ``cfg``'s other plausibility constraints already keep measure ``name`` within its
+        limit whatever the keys ``free`` (the decisions) are, so that its row would only burden
+        the NLP. None is, unless the model knows better."""
+        return False
+
     # ------------------------------------------------------------------ derived, shared
     #: The position of a config key in ``p`` (:data:`~longjump_ocp.config.PARAM_KEYS`).
     param_index = staticmethod(PARAM_KEYS.index)

@@ -34,6 +34,8 @@ OUTPUT_NAMES = (
     "F_G", "F_MTC", "F_SE", "F_CE", "F_PE", "eps_CE", "eps_SE", "eps_PE", "knee_angle", "leg_length",
     "leg_angle", "l_MTC", "l_SE", "P_CE", "P_SE", "P_PE", "P_MTC", "energy", "activation",
 )
+#: The keys that :meth:`TwoSegmentModel.limit_implied` reads: as decisions they leave it undecided.
+_IMPLIED_BY = ("muscle.pe_slack_length", "muscle.eccentric_enhancement", "muscle.hill_constant")
 #: Knee angle [deg] beyond which the ground reaction force is no peak the leg bears: closer to full
 #: extension d = l cos(phi/2) < l cos 89 deg ~ 1 cm, r/d > 4, and F_G = r F_SE / d spikes (integrably)
 #: at the knee-extension ending.
@@ -179,6 +181,30 @@ class TwoSegmentModel(Model):
         # F_SE = 0 and F_PE = 0 at touch-down: F_CE = 0 there, v_CE = -v_max
         self.z0_guess_expr = 0.0 if s.algebraic == "force" else -geo.v_max
         self.geometry = geo
+
+    def limit_row(self, name: str, limit: float):
+        """As :meth:`Model.limit_row`; the muscle force's limit F_SE <= L N_ECC F_max as the tendon
+        strain it takes, eps_SE <= kappa sigma^-1(L N_ECC F_max / A_t) (the exact law's inverse): the
+        strain is smooth where F_SE, a power 1.75 of it, has its curvature peak at slack."""
+        if name != "muscle_force":
+            return super().limit_row(name, limit)
+        par, geo = self.par, self.geometry
+        c2, c3, eps_c = par("elastic.exponent"), par("elastic.modulus"), par("elastic.tendon_critical_strain")
+        c1, c4 = laws.elastic_constants(c2, c3, eps_c)
+        stress = limit * par("muscle.eccentric_enhancement") * geo.F_max / geo.A_t
+        strain = ca.if_else(stress <= c1 * eps_c ** c2, (stress / c1) ** (1 / c2), (stress - c4) / c3)
+        return self.measure_expr["tendon_strain"] - par("muscle.tendon_compliance") * strain
+
+    def limit_implied(self, name: str, cfg: Config, free: tuple[str, ...]) -> bool:
+        """The muscle force's limit is implied by the fibre-strain limit when that keeps the fibres
+        short of the PE's slack length (F_PE = 0, so F_SE = F_CE, which the force-velocity law keeps
+        below N_ECC + (N_ECC - 1)/(7.56 G) F_max) and that bound is within the limit. (Measured:
+        the row, inactive there, took ``configs/optimal_design.yaml`` from 61 to 537 iterations.)"""
+        pl, m = cfg.plausibility, cfg.muscle
+        if name != "muscle_force" or pl.fibre_strain is None or set(free) & set(_IMPLIED_BY):
+            return False
+        ceiling = 1 + (m.eccentric_enhancement - 1) / (7.56 * m.hill_constant * m.eccentric_enhancement)
+        return pl.fibre_strain <= m.pe_slack_length - 1 and ceiling <= pl.muscle_force
 
     # ------------------------------------------------------------------ for checkers and kernels
     def elastic_energy(self, x, z, p):

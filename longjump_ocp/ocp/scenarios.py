@@ -85,7 +85,7 @@ from .problem import LIMITS, Problem, parse_problem
 from .problem import SECTION as OPTIMIZE
 from .settings import MAX_SWEEP_JUMPS, sweep_cost
 from .solution import ANSWERED, sealed_answer
-from .solver import WARM_START, mesh_of, nlp_bounds, round_bounds, violation
+from .solver import WARM_START, limit_rows, mesh_of, nlp_bounds, round_bounds, violation
 from .transcription import Mesh, Transcription
 
 #: MUMPS with the QAMD ordering, which detects the quasi-dense rows and columns of the decisions
@@ -356,11 +356,11 @@ class StackedLayout:
 
 @lru_cache(maxsize=8)
 def _stacked(structure: ModelStructure, keys: tuple, n_shared: int, ranges: tuple, endings: tuple, mesh: Mesh,
-             max_iter: int, tol: float):
+             max_iter: int, tol: float, limits: tuple = ()):
     """(transcriptions, layout, square solver, warm solver, distances Function) of the stacked NLP:
     built once per structure, decisions, endings and mesh; the scenarios' parameter vectors and
     weights are its parameters."""
-    trs = {e: Transcription(structure, keys, e, mesh, ranges) for e in dict.fromkeys(endings)}
+    trs = {e: Transcription(structure, keys, e, mesh, ranges, limits=limits) for e in dict.fromkeys(endings)}
     scen = [trs[e] for e in endings]
     lay = StackedLayout(n_shared, [t.layout.nw for t in scen], [t.layout.ng for t in scen])
     # each ending's transcription expanded to scalar operations (SX) once: IPOPT's evaluations run
@@ -394,8 +394,9 @@ def stacked_nlp(cfg: Config, design: ScenarioProblem, endings: tuple[str, ...], 
     by_key = {d.key: d for d in design.problem.decisions}
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     ranges = tuple((by_key[k].lower, by_key[k].upper) for k in design.keys)
+    free = (*design.keys, *(k for sc in design.scenarios for k in dict(sc.values)))
     return _stacked(structure, design.keys, len(design.shared), ranges, tuple(endings),
-                    mesh_of(s, intervals), s.max_iter, s.tol)
+                    mesh_of(s, intervals), s.max_iter, s.tol, limit_rows(cfg, structure, free))
 
 
 def _parameters(cfgs: list[Config], weights: np.ndarray) -> np.ndarray:

@@ -102,8 +102,8 @@ def mesh_of(settings: Settings, intervals: int | None = None) -> Mesh:
 @lru_cache(maxsize=32)
 def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str, mesh: Mesh, max_iter: int,
              tol: float, controls: tuple = (), expand: bool = False, hessian: str = "exact",
-             print_level: int = 0):
-    tr = Transcription(structure, keys, ending, mesh, ranges, controls, expand=expand)
+             print_level: int = 0, limits: tuple = ()):
+    tr = Transcription(structure, keys, ending, mesh, ranges, controls, expand=expand, limits=limits)
     nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
     base = {"print_level": print_level, "tol": tol, "max_iter": max_iter, "sb": "yes"}
     # (CasADi's nlpsol expand, the whole NLP as SX, evaluates faster still but takes ~1 s to build
@@ -120,7 +120,7 @@ def _fast_solver(key: tuple, options: tuple, expand: bool):
     """The IPOPT solver of the one free solve (:data:`FAST_START` as ``options``) of the NLP that
     :func:`_solvers` builds for ``key`` (its arguments): built once per structure, as the others."""
     tr = _solvers(*key)[0]
-    *_, max_iter, tol, _controls, _expand, hessian, print_level = key
+    *_, max_iter, tol, _controls, _expand, hessian, print_level, _limits = key
     nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
     base = {"print_level": print_level, "tol": tol, "max_iter": max_iter, "sb": "yes",
             "hessian_approximation": hessian, **dict(options)}
@@ -132,7 +132,26 @@ def _solver_key(cfg: Config, problem: Problem, ending: str, intervals: int | Non
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
     return (structure, problem.keys, tuple((d.lower, d.upper) for d in problem.decisions), ending,
             mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys, s.expand, s.hessian,
-            5 if os.environ.get(DEBUG_ENV, "") not in ("", "0") else 0)
+            5 if os.environ.get(DEBUG_ENV, "") not in ("", "0") else 0,
+            limit_rows(cfg, structure, problem.keys + problem.control_keys))
+
+
+#: The plausibility limits that are rows of their own in the NLP (the model writes each,
+#: ``Model.limit_row``); the others bound existing path constraints (:func:`nlp_bounds`).
+LIMIT_ROWS = ("muscle_force",)
+
+
+def limit_rows(cfg: Config, structure: ModelStructure, free: tuple[str, ...]) -> tuple:
+    """The (name, limit) rows of :data:`LIMIT_ROWS` that ``cfg`` keeps as constraints for a model
+    of ``structure`` with the keys ``free`` decided (none with ``plausibility.constrain: false``,
+    the limit off, or implied by the other constraints: ``Model.limit_implied``)."""
+    pl = cfg.plausibility
+    if not pl.constrain:
+        return ()
+    model = build_model(structure)
+    return tuple((k, float(getattr(pl, k))) for k in LIMIT_ROWS
+                 if getattr(pl, k) is not None and k in model.measure_expr
+                 and not model.limit_implied(k, cfg, free))
 
 
 def fast_solver(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
@@ -171,12 +190,11 @@ def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
     ranges = {"tendon_strain": (0.0, problem.max_tendon_strain), "knee_gap": (0.0, np.inf),
               "knee_angle_deg": (min_knee, 180.0),
               "fibre_strain": (problem.min_fibre_strain, problem.max_fibre_strain),
-              "muscle_force": (-np.inf, np.inf)}
+              **{"limit_" + name: (-np.inf, 0.0) for name, _ in tr.limits}}
     T_range = CONTACT_TIME_RANGE
     pl = cfg.plausibility
     if pl.constrain:
-        for name, limit in (("tendon_strain", pl.tendon_strain), ("fibre_strain", pl.fibre_strain),
-                            ("muscle_force", pl.muscle_force)):
+        for name, limit in (("tendon_strain", pl.tendon_strain), ("fibre_strain", pl.fibre_strain)):
             if limit is not None:
                 ranges[name] = (ranges[name][0], min(ranges[name][1], limit))
         if pl.knee_angle is not None:

@@ -49,20 +49,18 @@ CONTACT_TIME_RANGE = (0.005, 0.6)
 
 #: Path constraints at the collocation points, each bounded [lower, upper] by the problem; a model
 #: gets those of them it has (:func:`path_sources`).
-PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain", "muscle_force")
-#: Where each path quantity comes from: ("event", name), ("output", name) or ("measure", name) (a
-#: plausibility measure of the model, ``Model.measure_expr``); "takeoff" stands for
+PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
+#: Where each path quantity comes from: ("event", name) or ("output", name); "takeoff" stands for
 #: the model's regular take-off event (the tendon strain, or a spring's compression), which is
 #: positive while the leg is loaded.
 PATH_SOURCE = {"tendon_strain": ("event", "takeoff"), "knee_gap": ("event", "knee_extension"),
-               "knee_angle_deg": ("output", "knee_angle"), "fibre_strain": ("output", "eps_CE"),
-               "muscle_force": ("measure", "muscle_force")}
+               "knee_angle_deg": ("output", "knee_angle"), "fibre_strain": ("output", "eps_CE")}
 
 
 def path_event(model, name: str) -> str | None:
     """The event of ``model`` that path quantity ``name`` is, or None (an output, or an event the
     model lacks)."""
-    kind, source = PATH_SOURCE[name]
+    kind, source = PATH_SOURCE.get(name, ("limit", None))  # (a plausibility limit's row: no event)
     if kind != "event":
         return None
     source = model.takeoff_events[0] if source == "takeoff" else source
@@ -78,8 +76,6 @@ def path_sources(model) -> dict[str, object]:
             out[name] = model.event_expression(event)
         elif kind == "output" and source in model.output_names:
             out[name] = model.output_expression(source)
-        elif kind == "measure" and source in model.measure_expr:
-            out[name] = model.measure_expr[source]
     return out
 
 
@@ -268,7 +264,7 @@ class Transcription:
 
     def __init__(self, structure: ModelStructure, keys: tuple[str, ...], ending: str, mesh: Mesh,
                  ranges: tuple[tuple[float, float], ...], controls: tuple[str, ...] = (),
-                 expand: bool = True):
+                 expand: bool = True, limits: tuple[tuple[str, float], ...] = ()):
         self.model = build_model(structure)
         self.expand = expand  # each interval's equations evaluated as SX inside the MX graph
         endings = self.model.takeoff_events
@@ -280,7 +276,11 @@ class Transcription:
         self.span = np.array([r[1] - r[0] for r in ranges], dtype=float)
         self.nx = self.model.nx  # differential states (5; 6 with activation dynamics)
         self.path_exprs = path_sources(self.model)
-        self.path = tuple(self.path_exprs)  # the path constraints of this model, order of PATH
+        # plausibility limits whose row the model writes itself (``Model.limit_row``: <= 0 inside)
+        self.limits = tuple(limits)
+        for name, value in self.limits:
+            self.path_exprs["limit_" + name] = self.model.limit_row(name, value)
+        self.path = tuple(self.path_exprs)  # the model's path constraints (order of PATH), then the limits
         self.layout = Layout(len(self.keys), len(self.controls), mesh.intervals, mesh.degree, self.nx,
                              self.model.nz, len(self.path))
         self._build()
