@@ -317,7 +317,7 @@ def figure_panel(res):
     return fig
 
 
-def save_figures(res, folder, fmt="png", dpi=150):
+def save_figures(res, folder, fmt="png", dpi=150, note: str | None = None):
     """Write fig2a, fig2b, fig3a, fig3b and fig4 as ``<name>.<fmt>`` into ``folder`` (those the
     jump's model has the series for, :func:`available_figures`).
 
@@ -326,6 +326,8 @@ def save_figures(res, folder, fmt="png", dpi=150):
         folder: directory, created if missing.
         fmt: file format and extension understood by matplotlib ("png", "pdf", "svg", ...).
         dpi: resolution of raster formats [dots per inch].
+        note: a line printed at the foot of every figure (an optimum's status, its decisions on a
+            bound and its plausibility verdict), or None.
 
     Returns:
         The written paths, in the order above.
@@ -341,6 +343,9 @@ def save_figures(res, folder, fmt="png", dpi=150):
             continue
         path = folder / f"{name}.{fmt}"
         fig = draw(res)
+        if note:
+            # (a figure label: the layout makes room for it under the axes' own label)
+            fig.supxlabel(note, fontsize="x-small", gid="note")
         fig.savefig(path, format=fmt, dpi=dpi)
         # No pyplot: the figure is in no global registry, so dropping it frees it ("closing" it).
         fig.clear()

@@ -25,7 +25,7 @@ import numpy as np
 import yaml
 
 from .. import arguments as check
-from .. import folders
+from .. import folders, plausibility
 from ..config import Config, ConfigError, from_dict, read_choice, task_sections
 from ..folders import ResultFolderError
 from ..results import SimulationResult, versions
@@ -164,6 +164,17 @@ class OptimizationResult:
                 "again (longjump-ocp optimize FOLDER/config.yaml)")
         return tr, nlp_bounds(tr, cfg, self.problem)
 
+    def figure_note(self) -> str:
+        """The line at the foot of the optimum's figures: its status, decisions on a bound, verdict."""
+        s = self.summary
+        parts = [f"optimize: {self.status}"]
+        parts += [f"{b['key']} on its {b['bound']} bound ({b['value']:g})" for b in s.get("on_bound", [])]
+        verdict = s.get("plausibility")
+        if verdict is not None:
+            broken = plausibility.violations(verdict)
+            parts.append("plausible" if not broken else "NOT PLAUSIBLE: " + "; ".join(broken))
+        return " · ".join(parts)
+
     def section(self) -> dict:
         """The ``optimize`` section that re-runs this problem."""
         return self.problem.to_dict()
@@ -192,7 +203,7 @@ class OptimizationResult:
         if self.trajectory is not None:
             from .. import plots
 
-            plots.save_figures(self.trajectory, folder)
+            plots.save_figures(self.trajectory, folder, note=self.figure_note())
             # its config.yaml carries the optimize section, its manifest covers optimum.json too
             self.trajectory.write(folder, kind=KIND, sections=sections)
         else:
