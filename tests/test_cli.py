@@ -79,7 +79,8 @@ def test_out_writes_a_folder_that_loads_back_and_reruns(capsys, tmp_path):
         assert (folder / name).stat().st_size > 0, name
 
     loaded = SimulationResult.load(folder)
-    assert loaded.summary == printed
+    verdict = printed.pop("plausibility")  # beside the summary, recomputed from the series on load
+    assert loaded.summary == printed and loaded.plausibility == verdict
     assert loaded.config == load_config(FIG2)
     assert load_config(folder / "config.yaml") == loaded.config
     assert len(loaded.series["t"]) > 1

@@ -62,6 +62,10 @@ def test_without_limits_the_scan_finds_the_flat_leg_and_a_blocked_solver_says_lo
     res = optimize(cfg, problem)
     assert res.status == "optimal" and res.decision[ALPHA] == pytest.approx(20.0, abs=1e-6)
     assert res.summary["on_bound"] == [{"key": ALPHA, "bound": "lower", "value": 20.0}]
+    from longjump_ocp.ocp import global_check
+
+    lines = global_check.text_lines(res.summary["global_check"], res.summary["on_bound"])
+    assert f"on its lower bound: {ALPHA} = 20" in lines
     assert res.summary["plausibility"]["limits"] == {}  # every limit off: nothing is judged
     truth = lj.simulate(cfg.replace(**{ALPHA: 20.0})).summary["distance"]
     assert res.summary["resimulated_distance"] == pytest.approx(truth, rel=1e-6)

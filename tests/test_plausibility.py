@@ -142,3 +142,14 @@ def test_a_design_dataset_carries_the_plausible_mask():
     best = doc["distance_max_plausible"]
     assert best == pytest.approx(float(np.max(ds.distance.values[ds.plausible.values == 1])))
 
+
+
+def test_a_distance_beyond_the_human_record_is_flagged_but_not_a_broken_limit():
+    """The all-round design at 12 m/s jumps 14.3 m: the model has left what humans do."""
+    res = lj.simulate(load_config("fig2", ["touchdown.speed=12", "touchdown.vertical_speed=0",
+                                           "muscle.area_ratio=191", "muscle.fibre_length_ratio=0.05",
+                                           f"{ALPHA}=50.87"]))
+    v = res.plausibility
+    flag = v["flags"]["record_distance"]
+    assert flag["value"] == res.summary["distance"] > 14 and not flag["ok"]
+    assert "flag: distance, against the human record" in "\n".join(plausibility.text_lines(v))
