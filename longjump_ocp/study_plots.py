@@ -362,7 +362,8 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
     """Horizontal bars: % change in jumping distance of each change vs the baseline (first entry).
 
     Bar i (gid ``"change <i>"``, i from 1) has width ``100 (d_i / d_0 - 1)``; a change without a
-    take-off has a NaN width and is marked "no take-off" with its reason. Labels are the changes'
+    take-off has a NaN width and is marked "no take-off" with its reason; one outside the
+    plausibility limits is hatched and labelled "(implausible)". Labels are the changes'
     (``res.to_json_dict()["changes"]``), the first change on top.
     """
     if res.study.kind != "one_at_a_time":
@@ -384,10 +385,14 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
     pos = np.arange(pct.size)
     colors = ["tab:blue" if p >= 0 else "tab:red" for p in np.nan_to_num(pct)]
     bars = ax.barh(pos, pct, color=colors, height=0.6)
+    implausible = _implausible(res, d.shape)
     for i, (bar, p) in enumerate(zip(bars, pct, strict=True), start=1):
         bar.set_gid(f"change {i}")
+        if implausible[i]:  # outside the plausibility limits: hatched, and said in its label
+            bar.set(hatch=IMPLAUSIBLE_HATCH, edgecolor=IMPLAUSIBLE_EDGE, alpha=0.6)
         if np.isfinite(p):
-            ax.annotate(f"{p:+.1f} %", (p, i - 1), xytext=(4 if p >= 0 else -4, 0),
+            mark = " (implausible)" if implausible[i] else ""
+            ax.annotate(f"{p:+.1f} %{mark}", (p, i - 1), xytext=(4 if p >= 0 else -4, 0),
                         textcoords="offset points", ha="left" if p >= 0 else "right", va="center",
                         fontsize="small", gid=f"value {i}")
         else:
