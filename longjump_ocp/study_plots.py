@@ -406,8 +406,10 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
     ax.set_ylim(pct.size - 0.5, -0.5)  # first change on top; set, since NaN bars do not autoscale
     finite = pct[np.isfinite(pct)]
     span = max(float(np.abs(finite).max()) if finite.size else 0.0, 1.0)
-    ax.set_xlim(-1.6 * span, 1.6 * span)  # room for the value labels
+    room = 2.4 if implausible.any() else 1.6  # room for the value labels (longer when marked)
+    ax.set_xlim(-room * span, room * span)
     base = f"baseline {d[0]:.2f} m" if np.isfinite(d[0]) else "baseline: no take-off"
+    base += ", implausible" if implausible[0] else ""
     ax.set(xlabel="change in jumping distance vs baseline [%]", title=f"One at a time ({base})")
     return fig
 
