@@ -57,7 +57,7 @@ ALPHA = "touchdown.angle_of_attack"
 CONFIGS = ("optimal_technique", "technique_and_knee", "optimal_design", "optimal_excitation",
            "optimal_speed_continuation")
 REPORT = "sensitivity_optimum"
-COLUMNS = ("build", "guess", "ipopt", "ipopt_functions", "resimulation", "refinement")
+COLUMNS = ("build", "guess", "global_scan", "ipopt", "ipopt_functions", "resimulation", "refinement")
 #: The solver as it was before the fast paths, as settings: MX evaluation, IPOPT's exact Hessian,
 #: the 2N check started from an IDAS simulation (``--before`` runs every config this way too).
 BEFORE = {"expand": False, "hessian": "exact", "refine_from": "simulation"}
@@ -286,9 +286,9 @@ def phase_table(names, repeat: int, before: bool, fast: bool = False) -> None:
           "its time; 2N: the refinement check's re-solve), IPOPT iterations, and the best of "
           f"{repeat} repeat solves" + (" (before: the solver settings of BEFORE)" if before else "")
           + (" (fast_start off: trust region; on: one solve first)" if fast else "") + ":\n")
-    print("| config | solver | wall | NLP build | guesses | IPOPT | of it functions | IDAS re-simulation "
-          "| 2N check | iterations | 2N iterations | repeat | verified | optimum |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
+    print("| config | solver | wall | NLP build | guesses | global check | IPOPT | of it functions "
+          "| IDAS re-simulation | 2N check | iterations | 2N iterations | repeat | verified | optimum |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|")
     for name in names:
         for label, old in variants:
             first = solve_config(name, old)

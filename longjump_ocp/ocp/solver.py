@@ -75,7 +75,7 @@ ON_BOUND = 1e-6
 #: derivatives), the starting guesses (the batch-engine sweep, the IDAS simulation of each guess and
 #: its interpolation), IPOPT (in total, and of that the time in the NLP's function evaluations), the
 #: IDAS re-simulation of the optimum and the 2N refinement check.
-PHASES = ("build", "guess", "ipopt", "ipopt_functions", "resimulation", "refinement")
+PHASES = ("build", "guess", "global_scan", "ipopt", "ipopt_functions", "resimulation", "refinement")
 #: IPOPT's timers of the NLP's function evaluations (CasADi's ``solver.stats()``).
 FUNCTION_TIMERS = ("t_wall_nlp_f", "t_wall_nlp_g", "t_wall_nlp_grad_f", "t_wall_nlp_jac_g",
                    "t_wall_nlp_hess_l")
@@ -521,7 +521,7 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
         t1 = time.perf_counter()
         tell(f"scanning the decisions' box ({s.global_points} points, batch kernel)")
         scanned = global_check.scan(cfg, problem, s.global_points)
-        ph["global_scan"] = time.perf_counter() - t1
+        ph["global_scan"] += time.perf_counter() - t1
         tell("scanned", 1)
 
     attempts = []
