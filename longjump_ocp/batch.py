@@ -88,7 +88,7 @@ import casadi as ca
 import numpy as np
 
 from .compile_cache import _compile, cache_dir  # noqa: F401 - cache_dir: public here before
-from .config import PARAM_KEYS, Config
+from .config import PARAM_KEYS, Config, ConfigError, Smoothing
 from .console import quietly
 from .model import (
     CODE,
@@ -894,6 +894,24 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
     known = s["status"] in Status.__members__.values()
     out["status"][j] = Status(s["status"]).code if known else Status.UNRESOLVED.code
     out["reason"][j] = f"{s['reason']} (idas)"
+
+
+def refuse_smoothing(cfg: Config, what: str) -> None:
+    """One-line ConfigError if ``cfg`` sets a ``smoothing`` key other than its default while
+    ``smoothing.exact`` is false: ``what`` (a study on the batch kernel) could not honour it, since
+    the kernel integrates the exact piecewise laws (:meth:`BatchEngine.for_config`). With
+    ``smoothing.exact: true`` the kernel does what the config asks, and the widths have no effect
+    anywhere."""
+    if cfg.smoothing.exact:
+        return
+    default = Smoothing()
+    for f in dataclasses.fields(Smoothing):
+        value = getattr(cfg.smoothing, f.name)
+        if value != getattr(default, f.name):
+            raise ConfigError(f"smoothing.{f.name} = {value:g}: {what} runs on the batch kernel, which "
+                              "integrates the exact piecewise laws (smoothing applies to simulate and "
+                              "optimize, IDAS and the collocation); leave smoothing at its defaults or "
+                              "set smoothing.exact: true")
 
 
 @lru_cache(maxsize=8)

@@ -60,10 +60,12 @@ from longjump_ocp import ConfigError, folders, load_config, plots, shipped, simu
 from longjump_ocp.config import SECTIONS, key_reference, read_config_file, task_sections
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
+from longjump_ocp.ocp.solution import WITH_OPTIMUM
 from longjump_ocp.paper.cases import READING_TITLES, READINGS
 from longjump_ocp.paper.compare import count_verdicts, verdict_kind
 from longjump_ocp.paper.replicate import load_replicate
 from longjump_ocp.paper.replicate import parse_section as parse_replicate
+from longjump_ocp.results import EXACT_KEYS, smoothing_note, smoothing_warning
 from longjump_ocp.scheduler import ClusterLost
 from longjump_ocp.sensitivity import NothingToDifferentiate
 
@@ -216,6 +218,19 @@ def _print_summary(summary: dict, keys=None) -> None:
             continue  # the model has no such quantity (e.g. no tendon in the spring-mass model)
         v = summary.get(key)
         print(f"  {key:<20} {'-' if v is None else format(v * scale, '.4f'):>12} {unit}")
+    _print_exact_check(summary)
+
+
+def _print_exact_check(summary: dict, width: int = 20) -> None:
+    """The exact check's rows of a summary (a jump's or an optimum's): the distance on the exact
+    piecewise laws and the smoothing error, or why there are none."""
+    note = smoothing_note(summary)
+    if note is not None:
+        print(f"  {'exact_distance':<{width}} {'-':>12} m: {note}")
+    elif "smoothing_check" in summary:
+        for key in EXACT_KEYS:
+            v = summary.get(key)
+            print(f"  {key:<{width}} {'-' if v is None else format(v, '.4f'):>12} m")
 
 
 def _keys(args) -> int:
@@ -355,6 +370,9 @@ def _simulate(args) -> int:
         print(json.dumps({k: _jsonable(v) for k, v in res.summary.items()}))
     else:
         _print_summary(res.summary, res.summary_keys())
+        warning = smoothing_warning(res.summary, res.config)
+        if warning is not None:
+            print(f"warning: {warning}")
         if args.out:
             print(f"wrote {args.out}/ (summary.json, config.yaml, timeseries.csv/.npz, fig2a-fig4.png)")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
@@ -560,7 +578,7 @@ def _optimize_scenarios(args) -> int:
         print(json.dumps(_jsonable_tree(s), default=float))
         return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
     print(f"status: {s['status']}")
-    if not res.ok:
+    if res.status not in WITH_OPTIMUM:
         print(f"  {s['reason']}")
         return EXIT_NO_TAKEOFF
     print("  shared decisions")
@@ -568,19 +586,25 @@ def _optimize_scenarios(args) -> int:
         print(f"    {k:<30} {v:.4f}")
     own = list(design.own)
     print("  " + f"{'scenario':<14} {'weight':>6}  " + "  ".join(f"{k:>26}" for k in own)
-          + "  distance [m]  IDAS [m]  ending")
+          + "  distance [m]  IDAS [m]  exact [m]  ending")
     for row in s["scenarios"]:
         vals = "  ".join(f"{row['decision'][k]:>26.4f}" for k in own)
+        exact = "-" if row.get("exact_distance") is None else f"{row['exact_distance']:.5f}"
         print(f"  {row['name']:<14} {row['weight']:>6.3f}  {vals}  {row['distance']:>12.5f}  "
-              f"{row['resimulated_distance']:>8.5f}  {row['ending']}")
+              f"{row['resimulated_distance']:>8.5f}  {exact:>9}  {row['ending']}")
+    exact = s.get("exact_objective")
     print(f"  weighted mean distance           {s['objective']:.5f} m (collocation), "
-          f"{s['resimulated_objective']:.5f} m (IDAS)")
+          f"{s['resimulated_objective']:.5f} m (IDAS)"
+          + ("" if exact is None else f", {exact:.5f} m (IDAS, exact laws)"))
     if s.get("refinement_change") is not None:
         print(f"  2N intervals change the objective {100 * s['refinement_change']:+.4f} %")
     print(f"  {s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
     if args.out:
         print(f"wrote {args.out}/ (scenarios.json, collocation.npz, config.yaml, each scenario's "
               "re-simulation in scenario_N/)")
+    if not res.ok:
+        print(f"warning: {s['reason']}")
+        return EXIT_NO_TAKEOFF
     return EXIT_OK
 
 
@@ -607,18 +631,19 @@ def _optimize(args) -> int:
         print(json.dumps({k: _jsonable(v) for k, v in s.items()}, default=float))
     else:
         print(f"status: {s['status']}")
-        if res.ok:
+        if res.status in WITH_OPTIMUM:
             for k, v in s["decision"].items():
                 print(f"  {k:<32} {v:.4f}")
             print(f"  distance (collocation)           {s['distance']:.5f} m")
             print(f"  distance (IDAS re-simulation)    {s['resimulated_distance']:.5f} m"
                   f" ({100 * s['resimulation_difference']:+.4f} %)")
+            _print_exact_check(s, 32)
             if s.get("refinement_change") is not None:
                 print(f"  2N intervals change the optimum  {100 * s['refinement_change']:+.4f} %")
             print(f"  contact time {1e3 * s['contact_time']:.2f} ms, ending {s['ending']}, "
                   f"{s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
-        else:
-            print(f"  {s['reason']}")
+        if "reason" in s:
+            print(f"  {s['reason']}" if res.status == "failed" else f"warning: {s['reason']}")
         if args.out:
             print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, the re-simulation "
                   "and its figures)")

@@ -340,14 +340,25 @@ class Touchdown(_Section):
                              lo_open=True, hi_open=True, unit="degrees")
 
 
+# The widths' upper ends are where the smoothing error of the distance (smoothed - exact laws, both
+# IDAS) stays within a few cm, measured on the Fig. 2 jump and twelve corner designs
+# (docs/numerics.md): at most 1.2 cm at strain_width 3e-3 and 3.3 cm at velocity_width 1e-2, against
+# 8.3 cm at strain_width 1e-2, 15 cm at velocity_width 3e-2 and up to 1.5 m (or no take-off) at 0.1.
+# At the defaults (1e-4) it is at most 2e-5 m; the tolerance of the exact check, 1 mm by default,
+# leaves 50x of margin above that and stays 10x above the two runs' integration noise (~1e-5 m).
 @dataclass(frozen=True)
 class Smoothing(_Section):
     NAME: ClassVar[str] = "smoothing"
     exact: bool = _flag(False, "use the exact piecewise laws instead of the smoothed (C-infinity) forms")
-    strain_width: float = _num(1e-4, 1e-9, 0.1,
-                               "width of the smoothed kinks of the elastic law, in strain [-]")
-    velocity_width: float = _num(1e-4, 1e-9, 0.1,
-                                 "width of the smoothed kink of F_CE at v_CE = 0, in v_max [-]")
+    strain_width: float = _num(1e-4, 1e-9, 3e-3,
+                               "width of the smoothed kinks of the elastic law, in strain [-]; wider "
+                               "changes the distance by more than ~1 cm")
+    velocity_width: float = _num(1e-4, 1e-9, 1e-2,
+                                 "width of the smoothed kink of F_CE at v_CE = 0, in v_max [-]; wider "
+                                 "changes the distance by more than ~3 cm")
+    tolerance: float = _num(1e-3, 1e-4, 0.05,
+                            "largest |distance on the smoothed laws - on the exact ones| of a simulation "
+                            "or optimum before it is flagged (an optimum is then inexact) [m]")
 
 
 # Solver settings are bounded by the time scale of a contact (~0.1-0.3 s): an event tolerance or

@@ -42,7 +42,7 @@ import numpy as np
 from . import arguments as check
 from .arguments import checked
 from .batch import METHODS as INTEGRATIONS
-from .batch import OUTPUTS, TAKEOFF_CODES, run_checked
+from .batch import OUTPUTS, TAKEOFF_CODES, refuse_smoothing, run_checked
 from .config import (
     PARAM_KEYS,
     Bounds,
@@ -326,6 +326,7 @@ def load_gsa(path, overrides=None) -> tuple[Config, GsaSpec]:
     """The model config (``--set`` overrides applied) and its validated ``gsa`` section; relative
     ranges are taken about the overridden values."""
     cfg, section = load_with_section(path, SECTION, overrides)
+    refuse_smoothing(cfg, "a global sensitivity analysis")
     return cfg, parse_gsa(section, cfg)
 
 
@@ -411,6 +412,7 @@ def run_gsa(cfg: Config, spec: GsaSpec, progress=None) -> dict:
     report (without its markdown). ``progress(done, total, text)``, if given, is told of the jumps.
     ``cfg``: a Config, or the path or shipped name of a config file (its model sections); every
     factor of ``spec`` must be a model key with its range inside the key's allowed range."""
+    refuse_smoothing(cfg, "a global sensitivity analysis")
     check_factors(spec)
     t0 = time.perf_counter()
     X = sample(spec)

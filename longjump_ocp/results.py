@@ -44,8 +44,25 @@ SUMMARY_UNITS = {
     "peak_grf_time": "s", "peak_mtc_force": "N", "peak_mtc_force_time": "s", "contact_time": "s",
     "work_CE": "J", "work_SE": "J", "work_PE": "J", "work_MTC": "J", "min_knee_angle": "deg",
     "max_tendon_strain": "-", "max_fibre_strain": "-", "fibre_shortening_until": "s",
-    "fibre_lengthening_until": "s",
+    "fibre_lengthening_until": "s", "exact_distance": "m", "smoothing_error": "m",
 }
+
+#: The summary entries of the exact check (:func:`compare_exact`): a jump on smoothed laws is
+#: integrated again on the exact piecewise laws. ``smoothing_check`` says what was found (one of
+#: :data:`SMOOTHING_CHECKS`), ``exact_status`` how the exact laws end, ``exact_distance`` their
+#: distance and ``smoothing_error`` = distance - exact_distance [m].
+EXACT_KEYS = ("exact_distance", "smoothing_error")
+EXACT_ENTRIES = ("smoothing_check", "exact_status", *EXACT_KEYS)
+#: What the exact check can find, and what it means.
+SMOOTHING_CHECKS = {
+    "exact_laws": "none needed, the config uses the exact piecewise laws (smoothing.exact: true)",
+    "no_smoothed_laws": "none needed, the model has no smoothed laws",
+    "agrees": "the exact laws end the same way, the distance within smoothing.tolerance",
+    "beyond_tolerance": "the exact laws' distance differs by more than smoothing.tolerance",
+    "ends_otherwise": "the exact laws end with another status",
+}
+#: The findings that are flagged: a warning, and an optimum that is not "optimal".
+FLAGGED_CHECKS = ("beyond_tolerance", "ends_otherwise")
 
 
 #: The series each model-specific summary entry is computed from: a model without that output
@@ -173,6 +190,82 @@ def summarize(series: dict, p, status: str, ending: str | None, reason: str,
     return out
 
 
+def not_compared(check: str) -> dict:
+    """The exact-check entries (:data:`EXACT_ENTRIES`) where there is nothing to compare: ``check``
+    is ``"exact_laws"`` or ``"no_smoothed_laws"``."""
+    return {"smoothing_check": check, "exact_status": None, "exact_distance": None, "smoothing_error": None}
+
+
+def compare_exact(summary: dict, exact: dict, tolerance: float) -> dict:
+    """The exact-check entries (:data:`EXACT_ENTRIES`) of ``summary``, a jump on smoothed laws,
+    against ``exact`` (its ``status`` and ``distance``), the same jump on the exact piecewise laws:
+    ``ends_otherwise`` where the statuses differ, ``beyond_tolerance`` where both have a distance and
+    they differ by more than ``tolerance`` [m], ``agrees`` otherwise."""
+    d, e = summary.get("distance"), exact.get("distance")
+    out = {"exact_status": exact["status"], "exact_distance": e, "smoothing_error": None}
+    if exact["status"] != summary["status"]:
+        out["smoothing_check"] = "ends_otherwise"
+    elif d is None or e is None:
+        out["smoothing_check"] = "agrees"
+    else:
+        out["smoothing_error"] = d - e
+        out["smoothing_check"] = "beyond_tolerance" if abs(d - e) > tolerance else "agrees"
+    return {"smoothing_check": out.pop("smoothing_check"), **out}
+
+
+def smoothing_warning(summary: dict, config: Config) -> str | None:
+    """One line on a flagged exact check (:data:`FLAGGED_CHECKS`) of ``summary`` (a jump on
+    ``config``'s laws), or None."""
+    check = summary.get("smoothing_check")
+    if check not in FLAGGED_CHECKS:
+        return None
+    s = config.smoothing
+    laws = f"smoothing.strain_width = {s.strain_width:g}, smoothing.velocity_width = {s.velocity_width:g}"
+    if check == "beyond_tolerance":
+        found = (f"the smoothed laws ({laws}) change the distance by {summary['smoothing_error']:+.4f} m "
+                 f"against the exact piecewise laws ({summary['exact_distance']:.4f} m), beyond "
+                 f"smoothing.tolerance = {s.tolerance:g} m")
+    else:
+        found = (f"on the exact piecewise laws the jump ends as {summary['exact_status']}, on the smoothed "
+                 f"laws ({laws}) as {summary['status']}")
+    return f"{found}; narrow the widths or set smoothing.exact: true"
+
+
+def smoothing_note(summary: dict) -> str | None:
+    """Why a summary has no exact check (:func:`not_compared`), in words; None where it has one."""
+    check = summary.get("smoothing_check")
+    return SMOOTHING_CHECKS[check] if check in ("exact_laws", "no_smoothed_laws") else None
+
+
+def _exact_problem(summary: dict, config: Config) -> str | None:
+    """Why the exact-check entries of ``summary`` do not follow from its status, distance, the
+    exact run's status and distance and ``config``'s smoothing settings, or None. A summary without
+    them (written before the check existed, or by :func:`summarize` alone) must have no numbers
+    there."""
+    check = summary.get("smoothing_check")
+    if check is None:
+        extra = next((k for k in EXACT_ENTRIES if summary.get(k) is not None), None)
+        return None if extra is None else f"summary {extra} = {summary[extra]!r} without a smoothing_check"
+    if check not in SMOOTHING_CHECKS:
+        return f"summary smoothing_check {check!r} is not one of {', '.join(SMOOTHING_CHECKS)}"
+    if (check == "exact_laws") != config.smoothing.exact:
+        return (f"summary smoothing_check {check!r} with smoothing.exact = "
+                f"{str(config.smoothing.exact).lower()} in the config")
+    if check in ("exact_laws", "no_smoothed_laws"):
+        again = not_compared(check)
+    elif summary.get("exact_status") not in {s.value for s in Status}:
+        return f"summary exact_status {summary.get('exact_status')!r} is not a status"
+    else:
+        exact = {"status": summary["exact_status"], "distance": summary.get("exact_distance")}
+        again = compare_exact(summary, exact, config.smoothing.tolerance)
+    for key in EXACT_ENTRIES:
+        stored = summary.get(key)
+        same = _same(stored, again[key]) if key in EXACT_KEYS else stored == again[key]
+        if not same:
+            return f"summary {key} = {stored!r}, its status, distance and exact check give {again[key]!r}"
+    return None
+
+
 @dataclass
 class SimulationResult:
     """One simulated contact phase.
@@ -270,7 +363,8 @@ class SimulationResult:
 #: Manifest kinds whose folder holds a simulation result (an optimum carries its trajectory).
 LOADABLE_KINDS = ("simulation", "optimization")
 SAVED_FILES = ("summary.json", "config.yaml", "timeseries.csv", "timeseries.npz")
-_SUMMARY_KEYS = ("status", "ending", "reason", *SUMMARY_UNITS)
+# (the exact check's entries may be absent: a folder written before the check existed)
+_SUMMARY_KEYS = ("status", "ending", "reason", *(k for k in SUMMARY_UNITS if k not in EXACT_KEYS))
 
 
 def load_config_text(data: bytes) -> Config | None:
@@ -361,9 +455,9 @@ def derived_problem(series: dict, summary: dict, config: Config) -> str | None:
     refined = {k: summary.get(k) for k in REFINED_KEYS if SUMMARY_SOURCES[k] in series}
     again = summarize(series, p, status, ending, summary.get("reason"), refined)
     for key in SUMMARY_UNITS:
-        if not _same(summary.get(key), again[key]):
+        if key not in EXACT_KEYS and not _same(summary.get(key), again[key]):
             return f"summary {key} = {summary.get(key)!r}, the series give {again[key]!r}"
-    return _refined_problem(series, summary, ending)
+    return _refined_problem(series, summary, ending) or _exact_problem(summary, config)
 
 
 def _refined_problem(series: dict, summary: dict, ending: str | None) -> str | None:

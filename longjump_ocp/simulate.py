@@ -43,12 +43,27 @@ from .arguments import checked
 from .config import KEY_BOUNDS, PARAM_KEYS, Config, ConfigError, check_controls
 from .console import solver_output_hidden
 from .model import ModelStructure, Status, build_model, not_long_jump_reason, takeoff_quantities
-from .results import EXTREMA, KNEE_PEAK_LIMIT, SimulationResult, extremum_score, phase_end_indices, summarize
+from .results import (
+    EXTREMA,
+    KNEE_PEAK_LIMIT,
+    SimulationResult,
+    compare_exact,
+    extremum_score,
+    not_compared,
+    phase_end_indices,
+    summarize,
+)
 
 _CHUNK = 50  # grid steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
 _BLOCK = _CHUNK + 1  # points per call of a mapped output function (a chunk, a bracket)
 #: Coarsest step [s] of the grid on which events are detected and extrema bracketed.
 DETECTION_STEP = 1e-4
+#: The detection grid step [s] of the exact check (:func:`simulate` on the exact laws, its take-off
+#: only). Each IDAS call (_CHUNK steps) restarts IDAS at its first order and step; at 5x
+#: DETECTION_STEP the check costs a third of what it did (measured on the Fig. 2 jump and twelve
+#: corner designs: 0.71 s against 1.91 s in all) and its distances moved by at most 3e-6 m; at 2 ms
+#: IDAS failed its first steps from touch-down.
+EXACT_CHECK_STEP = 5e-4
 #: Most samples a run may store (simulation.t_max / simulation.output_step): a memory bound.
 MAX_SAMPLES = 500_000
 # Event location: a hard cap on the iterations (the safeguarded iteration needs a few tens).
@@ -125,9 +140,11 @@ def _integrators(structure: ModelStructure, rtol: float, atol: float):
 class _Run:
     """The integration of one jump: holds the integrators, parameters and the sampled trajectory."""
 
-    def __init__(self, cfg: Config, controls: dict | None = None, atol: float | None = None):
-        """``atol``: IDAS's absolute tolerance, if not ``cfg``'s (a retry)."""
-        self.cfg = cfg
+    def __init__(self, cfg: Config, controls: dict | None = None, atol: float | None = None,
+                 light: bool = False):
+        """``atol``: IDAS's absolute tolerance, if not ``cfg``'s (a retry). ``light``: the result is
+        only the status and the take-off (the exact check), no refined summary or series."""
+        self.cfg, self.light = cfg, light
         # piecewise-constant controls: key -> (knots t_0 = 0 < t_1 < ... < t_N, values for each
         # [t_k, t_k+1)); the last value holds after t_N
         self.controls = {k: (np.asarray(t, dtype=float), np.asarray(v, dtype=float))
@@ -140,6 +157,8 @@ class _Run:
         self.first_int, self.chunk_int, self.step_int = _integrators(self.structure, sim.rtol, self.atol)
         self.p = np.asarray(cfg.vector(), dtype=float)
         self.h, self.every = grid_step(sim.output_step)  # detection grid step [s]; output every n-th
+        if light:  # the exact check: its take-off only, on a coarser grid
+            self.h = EXACT_CHECK_STEP
         self.floors = np.asarray(self.model.event_floors(sim), dtype=float)[:, None]
         # the regular take-off event ends a contact only once it has been positive (the tendon
         # or spring loaded): it starts at zero at touch-down
@@ -380,11 +399,35 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
     """
     check_controls(cfg, controls)  # (before anything is built)
     with solver_output_hidden():  # IDAS's messages: its failures become the status and reason
+        return _exact_check(_simulate(cfg, controls), controls)
+
+
+def simulate_without_check(cfg: Config, controls: dict | None = None) -> SimulationResult:
+    """:func:`simulate` without the exact check (its summary has no ``smoothing_check``): for a
+    trajectory that only starts a computation whose own answer is checked (an optimisation's guess),
+    never for a reported number."""
+    check_controls(cfg, controls)
+    with solver_output_hidden():
         return _simulate(cfg, controls)
 
 
-def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
-    run = _Run(cfg, controls)
+def _exact_check(res: SimulationResult, controls: dict | None) -> SimulationResult:
+    """``res`` with the exact check's summary entries (:data:`~longjump_ocp.results.EXACT_ENTRIES`):
+    a jump on smoothed laws integrated again on the exact piecewise laws (the same settings, its
+    take-off only) and compared by :func:`~longjump_ocp.results.compare_exact`."""
+    cfg = res.config
+    if cfg.smoothing.exact:
+        entries = not_compared("exact_laws")
+    elif not build_model(ModelStructure.from_config(cfg)).smoothed:
+        entries = not_compared("no_smoothed_laws")
+    else:
+        exact = _simulate(cfg.replace(**{"smoothing.exact": True}), controls, light=True)
+        entries = compare_exact(res.summary, exact.summary, cfg.smoothing.tolerance)
+    return SimulationResult(config=cfg, series=res.series, summary={**res.summary, **entries}, meta=res.meta)
+
+
+def _simulate(cfg: Config, controls: dict | None, light: bool = False) -> SimulationResult:
+    run = _Run(cfg, controls, light=light)
     x0, z0 = (_col(v) for v in run.model.initial(run.p))
     q0 = np.zeros(len(run.model.quad_names))
     try:
@@ -397,7 +440,7 @@ def _simulate(cfg: Config, controls: dict | None) -> SimulationResult:
     first = _integrate(run, start)
     if first.status != Status.INTEGRATOR_FAILURE:
         return first
-    return _retry(cfg, controls, start, first)
+    return _retry(cfg, controls, start, first, light)
 
 
 def check_tolerance(rtol: float, atol: float) -> float:
@@ -407,7 +450,8 @@ def check_tolerance(rtol: float, atol: float) -> float:
     return max(CHECK_REL, 100.0 * max(rtol, atol))
 
 
-def _retry(cfg: Config, controls: dict | None, start: _Point, failed: SimulationResult) -> SimulationResult:
+def _retry(cfg: Config, controls: dict | None, start: _Point, failed: SimulationResult,
+           light: bool = False) -> SimulationResult:
     """The jump integrated again after IDAS failed (``failed``), with simulation.atol raised
     :data:`RETRY_ATOL_FACTOR` times, and checked at :data:`CHECK_ATOL_FACTOR` times that; the
     retry's result if the check agrees, else ``failed`` with its reason extended."""
@@ -417,11 +461,11 @@ def _retry(cfg: Config, controls: dict | None, start: _Point, failed: Simulation
     if atol <= cfg.simulation.atol:
         return _with_reason(failed, f"{failed.reason}; no retry: simulation.atol = "
                                     f"{cfg.simulation.atol:g} is already loose")
-    retried = _integrate(_Run(cfg, controls, atol), start)
+    retried = _integrate(_Run(cfg, controls, atol, light), start)
     if retried.status == Status.INTEGRATOR_FAILURE:
         return _with_reason(failed, f"{failed.reason}; again with simulation.atol raised to {atol:g}: "
                                     f"{retried.reason}")
-    check = _integrate(_Run(cfg, controls, check_atol), start)
+    check = _integrate(_Run(cfg, controls, check_atol, light), start)
     tol = check_tolerance(cfg.simulation.rtol, check_atol)
     problem = _disagreement(retried.summary, check.summary, tol)
     if problem is not None:
@@ -534,7 +578,13 @@ def _finish(run: _Run, points: list[_Point], name: str) -> SimulationResult:
 
 def _assemble(run: _Run, points: list[_Point], status: Status, ending: Status | None, reason: str):
     """The result from every grid point up to the end: the summary over all of them (extrema and
-    phase ends refined between them), the series on the output grid plus the final instant."""
+    phase ends refined between them), the series on the output grid plus the final instant. A light
+    run (the exact check) gives the status and the take-off only: its series are the first and the
+    last point, its extrema theirs."""
+    if run.light:
+        ends = run.series([points[0], points[-1]])
+        return SimulationResult(config=run.cfg, series=ends,
+                                summary=summarize(ends, run.p, status, ending, reason))
     grid = run.series(points)
     refined = _refine_extrema(run, points, grid, ending)
     if "v_CE" in grid:  # the fibre phases, for a model with a fibre velocity

@@ -49,7 +49,7 @@ import yaml
 from . import arguments as check
 from . import folders
 from .arguments import checked
-from .batch import METHODS, OUTPUTS, run_checked
+from .batch import METHODS, OUTPUTS, refuse_smoothing, run_checked
 from .config import (
     KEY_BOUNDS,
     PARAM_KEYS,
@@ -615,6 +615,7 @@ def _distribution(key, spec) -> Distribution:
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
     cfg, section = load_with_section(path, SECTION, overrides)
+    refuse_smoothing(cfg, "a study")
     study = parse_study(section)
     varied = set(study.keys) if study.designed else {a.key for a in (study.x, study.y) if a is not None}
     for text in overrides or ():
@@ -1152,6 +1153,7 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
         raise ConfigError(f"run_study: study = {short(study)}: a {study.kind} design runs with "
                           "longjump_ocp.study_store.run_design (in memory) or run_to_store (a Zarr "
                           "store); run_study runs grid and one_at_a_time studies")
+    refuse_smoothing(cfg, "a study")
     check_study_cost(cfg, study)
     if study.kind == "one_at_a_time":
         changes = [{}] + [{c.key: c.apply(cfg.get(c.key))} for c in study.changes]

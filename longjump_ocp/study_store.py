@@ -57,7 +57,7 @@ import yaml
 
 from . import arguments as check
 from .arguments import checked
-from .batch import METHODS, OUTPUTS, run_checked
+from .batch import METHODS, OUTPUTS, refuse_smoothing, run_checked
 from .config import Config, ConfigError, from_dict
 from .folders import ResultFolderError
 from .model import STATUS, TAKEOFF_CODES
@@ -203,6 +203,7 @@ def run_design(cfg: Config, study: Study, progress=None, backend=None):
     :func:`longjump_ocp.scheduler.open_backend`; default: this process) computes the chunks; the
     Dataset is the same whichever does."""
     _check_designed(study)
+    refuse_smoothing(cfg, "a study")
     check_study_cost(cfg, study, in_memory=True)
     backend = InProcess() if backend is None else backend
     spans = chunks(study)
@@ -309,6 +310,7 @@ def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, ba
     so a store is resumed by any backend. A chunk that fails on a cluster is a one-line
     :class:`~longjump_ocp.scheduler.ClusterError` naming it; the chunks done before it stay done."""
     _check_designed(study)
+    refuse_smoothing(cfg, "a study")
     check_study_cost(cfg, study)
     store = Path(store)
     with _writing(store):

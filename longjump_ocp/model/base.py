@@ -126,6 +126,8 @@ class Model:
     #: the output that is the actuator's power [W] (its work is checked against the energy), or None
     source_power: str | None = None
     stiff: StiffPart | None = None
+    #: its laws have kinks that the ``smoothing`` section smooths (``ModelStructure.exact`` matters)
+    smoothed: bool = False
 
     def __init__(self, structure: ModelStructure):
         self.structure = structure

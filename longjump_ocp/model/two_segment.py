@@ -66,6 +66,7 @@ class TwoSegmentModel(Model):
     quad_names = QUAD_NAMES
     output_names = OUTPUT_NAMES
     source_power = "P_CE"
+    smoothed = True  # the elastic laws at eps = 0 and eps_C, the force-velocity law at v_CE = 0
     event_records = (
         Event("tendon_slack", "tendon strain eps_SE [-]: the tendon returns to its slack length after "
               "loading (F_G = 0)", Status.TENDON_SLACK),

@@ -38,8 +38,10 @@ It is solved like a single-scenario problem (:func:`.solver.solve_start`): the s
 optionally from the best point of a batch-kernel grid (``optimize.sweep_guess``: the grid of the
 shared decisions times, per scenario, the grid of its own decisions). Every scenario's optimum is
 re-simulated with IDAS and must reproduce its collocation distance within
-``optimize.verify_tolerance``; ``refine_check`` re-solves on twice the intervals. A failed solve is
-never an answer: the :class:`ScenarioResult` is then sealed like an :class:`.OptimizationResult`.
+``optimize.verify_tolerance``, and is evaluated on the exact piecewise laws: where a scenario's exact
+distance differs by more than ``smoothing.tolerance``, the result is "inexact" (its numbers kept, not
+optimal); ``refine_check`` re-solves on twice the intervals. A failed solve is never an answer: the
+:class:`ScenarioResult` is then sealed like an :class:`.OptimizationResult`.
 """
 
 from __future__ import annotations
@@ -79,11 +81,11 @@ from ..console import Stages
 from ..folders import ResultFolderError
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
 from ..results import SimulationResult, versions
-from ..simulate import simulate
+from ..simulate import simulate, simulate_without_check
 from .problem import LIMITS, Problem, parse_problem
 from .problem import SECTION as OPTIMIZE
 from .settings import MAX_SWEEP_JUMPS, sweep_cost
-from .solution import sealed_answer
+from .solution import STATUSES, WITH_OPTIMUM, exact_entries, inexact_reason, read_status, sealed_answer
 from .solver import WARM_START, mesh_of, nlp_bounds, round_bounds, violation
 from .transcription import Mesh, Transcription
 
@@ -465,7 +467,7 @@ def solve_scenarios_start(cfg: Config, design: ScenarioProblem, guess: dict, end
     thetas, sims, chosen = [], [], []
     for i in range(K):
         theta = np.array([{**guess["shared"], **guess["own"][i]}[k] for k in design.keys], dtype=float)
-        sim = simulate(cfgs[i].replace(**dict(zip(design.keys, theta, strict=True))))
+        sim = simulate_without_check(cfgs[i].replace(**dict(zip(design.keys, theta, strict=True))))
         if not (sim.ok or sim.status == NOT_LONG_JUMP):
             return _failed_attempt(guess, endings or ["-"] * K,
                                    f"scenario {design.names[i]!r}: guess does not "
@@ -623,19 +625,24 @@ class ScenarioResult:
 
     config: Config  # the base config (the scenarios' keys and the decisions not applied)
     design: ScenarioProblem
-    status: str  # "optimal" or "failed"
+    status: str  # one of solution.STATUSES
     summary: dict
     attempts: list
     trajectories: list = field(default_factory=list)  # each scenario's IDAS re-simulation
     best: ScenarioAttempt | None = None
     meta: dict = field(default_factory=versions)
 
+    def __post_init__(self):
+        read_choice("ScenarioResult.status", self.status, STATUSES)
+
     @property
     def ok(self) -> bool:
+        """True for an ``optimal`` result only (not ``inexact``, not ``failed``)."""
         return self.status == "optimal"
 
     def answer(self) -> ScenarioAttempt:
-        """The best start; raises OptimizationFailed if the optimisation failed."""
+        """The best start; raises OptimizationFailed if the optimisation failed (an ``inexact``
+        result answers)."""
         return sealed_answer(self)
 
     @property
@@ -710,21 +717,22 @@ class ScenarioResult:
                                     "config.yaml")
         attempts = [ScenarioAttempt.from_summary(a) for a in doc["attempts"]]
         best = None
-        ok = doc["status"] == "optimal"
+        status = read_status(folder, doc, "scenarios.json")
+        kept = status in WITH_OPTIMUM
         if doc["best"] is not None:
             best = attempts[doc["best"]]
             if "collocation.npz" in files:
                 arrays = folders.npz_file(folder, files, "collocation.npz")
                 for k in ARRAYS:
                     setattr(best, k, arrays.get(k))
-        if ok != (best is not None and best.w is not None):
-            raise ResultFolderError(folder, f"status {doc['status']!r} does not match its solution",
+        if kept != (best is not None and best.w is not None):
+            raise ResultFolderError(folder, f"status {status!r} does not match its solution",
                                     "scenarios.json")
         trajectories = []
-        if ok:
+        if kept:
             for i in range(len(design.scenarios)):
                 trajectories.append(SimulationResult.load(Path(folder) / f"scenario_{i + 1}"))
-        return cls(config, design, doc["status"], doc["summary"], attempts, trajectories, best,
+        return cls(config, design, status, doc["summary"], attempts, trajectories, best,
                    meta=doc.get("versions", {}))
 
 
@@ -769,7 +777,7 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
                            f"{a.constraint_violation:.2g}" for j, a in enumerate(attempts))
         return ScenarioResult(cfg, design, "failed", _failed_summary(reason, iters, t0), attempts)
     best = max(good, key=lambda a: a.objective)
-    rows, trajectories = [], []
+    rows, trajectories, flagged = [], [], []
     for i, sc in enumerate(design.scenarios):
         tell(f"re-simulating {sc.name} with IDAS")
         decision = {**best.shared, **best.own[i]}
@@ -786,13 +794,21 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
         trajectories.append(res)
         rows.append({"name": sc.name, "set": dict(sc.values), "weight": float(design.weights[i]),
                      "decision": dict(best.own[i]), "distance": dist, "resimulated_distance": d,
-                     "resimulation_difference": d / dist - 1, "ending": best.endings[i],
-                     "contact_time": best.contact_times[i],
+                     "resimulation_difference": d / dist - 1, **exact_entries(res.summary),
+                     "ending": best.endings[i], "contact_time": best.contact_times[i],
                      "max_tendon_strain": res.summary.get("max_tendon_strain")})
+        inexact = inexact_reason(res.summary, res.config)
+        if inexact is not None:
+            flagged.append(f"scenario {sc.name!r}: {inexact}")
     resim = float(np.dot(design.weights, [r["resimulated_distance"] for r in rows]))
-    summary = {"status": "optimal", "objective": best.objective, "resimulated_objective": resim,
+    exact = [r["exact_distance"] for r in rows]
+    # beyond smoothing.tolerance of the exact laws in any scenario: the numbers kept, not optimal
+    status = "inexact" if flagged else "optimal"
+    summary = {"status": status, "objective": best.objective, "resimulated_objective": resim,
+               "exact_objective": None if None in exact else float(np.dot(design.weights, exact)),
                "shared": dict(best.shared), "scenarios": rows, "iterations": iters, "solve_time": None,
-               "starts": len(attempts), "converged_starts": len(good)}
+               "starts": len(attempts), "converged_starts": len(good),
+               **({"reason": "; ".join(flagged)} if flagged else {})}
     if s.refine_check:
         tell(f"refinement ({2 * s.intervals} intervals)")
         fine = solve_scenarios_start(cfg, design, {"shared": best.shared, "own": best.own},
@@ -805,7 +821,7 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
         summary["refined_shared"] = fine.shared if fine.success else None
         summary["refinement_status"] = fine.status
     summary["solve_time"] = time.perf_counter() - t0
-    return ScenarioResult(cfg, design, "optimal", summary, attempts, trajectories, best)
+    return ScenarioResult(cfg, design, status, summary, attempts, trajectories, best)
 
 
 def per_scenario_optima(cfg: Config, design: ScenarioProblem, progress=None, stacked: bool = False) -> list:

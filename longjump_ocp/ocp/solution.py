@@ -11,7 +11,9 @@ A folder (written atomically, verified on load against its manifest, see :mod:`.
 
 A failed result is *sealed*: it has a status and a reason, but asking it for a decision, a
 distance or the NLP solution raises :class:`OptimizationFailed` instead of handing out a number
-that is no answer.
+that is no answer. An *inexact* one (a verified optimum of the smoothed laws that the exact
+piecewise laws do not confirm within ``smoothing.tolerance``) keeps its numbers and its reason, but
+is not ``ok``.
 """
 
 from __future__ import annotations
@@ -26,14 +28,22 @@ import yaml
 
 from .. import arguments as check
 from .. import folders
-from ..config import Config, ConfigError, from_dict, read_choice, task_sections
+from ..config import Config, ConfigError, from_dict, read_choice, short, task_sections
 from ..folders import ResultFolderError
-from ..results import SimulationResult, versions
+from ..results import EXACT_ENTRIES, SimulationResult, smoothing_warning, versions
 from .problem import SECTION, Problem, parse_problem
 
 KIND = "optimization"  #: the manifest kind of an optimisation folder
 #: Arrays of the best start kept in collocation.npz beside the trajectory (for sensitivities).
 SOLUTION_ARRAYS = ("w", "lam_x", "lam_g")
+
+
+#: Every status of an optimisation result: ``optimal`` (the answer), ``inexact`` (converged and
+#: verified by IDAS on the smoothed laws, but beyond ``smoothing.tolerance`` of the exact laws:
+#: numbers kept, not ok), ``failed`` (sealed: no numbers).
+STATUSES = ("optimal", "inexact", "failed")
+#: The statuses whose result keeps its optimum (decision, distance, NLP solution, trajectory).
+WITH_OPTIMUM = ("optimal", "inexact")
 
 
 class OptimizationFailed(ValueError):
@@ -82,10 +92,25 @@ def failed_summary(reason: str, iterations: int, t0: float, resimulated: float |
             "solve_time": time.perf_counter() - t0, "reason": reason}
 
 
+def exact_entries(resimulated: dict) -> dict:
+    """The exact check's entries (:data:`~longjump_ocp.results.EXACT_ENTRIES`) of an optimum from
+    the summary of its IDAS re-simulation (``smoothing_error`` = re-simulated - exact distance: IDAS
+    on the smoothed and on the exact laws at the optimum's decisions)."""
+    return {k: resimulated.get(k) for k in EXACT_ENTRIES}
+
+
+def inexact_reason(resimulated: dict, config: Config) -> str | None:
+    """Why an optimum whose IDAS re-simulation (on ``config``) has the summary ``resimulated`` is
+    ``inexact`` (its exact check flagged: :data:`~longjump_ocp.results.FLAGGED_CHECKS`), or None."""
+    warning = smoothing_warning(resimulated, config)
+    return None if warning is None else f"the exact piecewise laws do not confirm it: {warning}"
+
+
 def sealed_answer(result):
-    """``result.best`` of an optimal result; raises OptimizationFailed (with the result's status and
-    reason) otherwise, so that a failed optimisation never hands out a number."""
-    if not result.ok or result.best is None:
+    """``result.best`` of a result with an optimum (:data:`WITH_OPTIMUM`); raises
+    OptimizationFailed (with the result's status and reason) otherwise, so that a failed
+    optimisation never hands out a number."""
+    if result.status not in WITH_OPTIMUM or result.best is None:
         raise OptimizationFailed(f"optimisation {result.status}: no optimum "
                                  f"({result.summary.get('reason', 'no reason recorded')})")
     return result.best
@@ -97,7 +122,7 @@ class OptimizationResult:
 
     config: Config  # with the optimal decision values applied
     problem: Problem  # with its solver settings (``problem.settings``)
-    status: str  # "optimal" or "failed"
+    status: str  # one of STATUSES
     summary: dict
     attempts: list
     trajectory: SimulationResult | None = None
@@ -108,16 +133,17 @@ class OptimizationResult:
     def __post_init__(self):
         check.attributes(self, config=check.instance(Config, "load_config(...)"),
                          problem=check.instance(Problem, "the second item of load_problem(path)"),
-                         status=lambda where, v: read_choice(where, v, ("optimal", "failed")),
+                         status=lambda where, v: read_choice(where, v, STATUSES),
                          summary=check.mapping(), attempts=check.instance(list))
 
     @property
     def ok(self) -> bool:
+        """True for an ``optimal`` result only (not ``inexact``, not ``failed``)."""
         return self.status == "optimal"
 
     def answer(self) -> Attempt:
         """The best start (decision, distance, NLP solution); raises OptimizationFailed if the
-        optimisation failed."""
+        optimisation failed (an ``inexact`` result answers)."""
         return sealed_answer(self)
 
     @property
@@ -208,14 +234,25 @@ class OptimizationResult:
             best = attempts[doc["best"]]
             for k in SOLUTION_ARRAYS:
                 setattr(best, k, arrays.pop(k, None))
-        ok = doc["status"] == "optimal"
-        if ok != (best is not None and best.w is not None):
-            raise ResultFolderError(folder, f"status {doc['status']!r} does not match its solution",
-                                    "optimum.json")
-        trajectory = SimulationResult.load(folder) if ok else None
-        return cls(config, problem, doc["status"], doc["summary"], attempts, trajectory=trajectory, best=best,
+        status = read_status(folder, doc, "optimum.json")
+        kept = status in WITH_OPTIMUM
+        if kept != (best is not None and best.w is not None):
+            raise ResultFolderError(folder, f"status {status!r} does not match its solution", "optimum.json")
+        trajectory = SimulationResult.load(folder) if kept else None
+        return cls(config, problem, status, doc["summary"], attempts, trajectory=trajectory, best=best,
                    collocation={k: (float(v) if v.ndim == 0 else v) for k, v in arrays.items()},
                    meta=doc.get("versions", {}))
+
+
+def read_status(folder, doc: dict, file: str) -> str:
+    """The status of a result document ``doc`` (one of :data:`STATUSES`, the same as its summary's);
+    ResultFolderError naming ``file`` otherwise."""
+    status = doc["status"]
+    if status not in STATUSES or not isinstance(doc["summary"], dict) \
+            or doc["summary"].get("status") != status:
+        raise ResultFolderError(folder, f"status {short(status)} is not one of {', '.join(STATUSES)} "
+                                "or not its summary's", file)
+    return status
 
 
 def _config_file(data: bytes) -> tuple[Config, Problem] | None:

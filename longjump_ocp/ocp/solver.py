@@ -18,9 +18,11 @@ simulation of the guess took; if that fails the model's other take-off events ar
 
 Nothing unconverged is returned as an answer: a start that fails reports IPOPT's status,
 iterations and constraint violation, and if no start converges the result has status "failed" and
-is sealed (no distance, no decision). Every optimum is re-simulated with IDAS, and
-(``refine_check``) re-solved on twice the intervals, started from the coarse optimum interpolated
-onto the finer mesh (``refine_from``); both differences are reported.
+is sealed (no distance, no decision). Every optimum is re-simulated with IDAS (which also
+evaluates it on the exact piecewise laws: an optimum of smoothed laws whose exact distance differs by
+more than ``smoothing.tolerance`` is "inexact", its numbers kept), and (``refine_check``) re-solved
+on twice the intervals, started from the coarse optimum interpolated onto the finer mesh
+(``refine_from``); the differences are reported.
 
 The free rounds use IPOPT's exact Hessian of the Lagrangian unless ``Settings.hessian`` says
 ``limited-memory``: where the exact one is indefinite on the constraints' null space (the muscle
@@ -45,10 +47,10 @@ from ..arguments import checked
 from ..config import PARAM_KEYS, Config
 from ..console import DEBUG_ENV, Stages
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
-from ..simulate import simulate
+from ..simulate import simulate, simulate_without_check
 from .problem import Problem
 from .settings import Settings
-from .solution import Attempt, OptimizationResult, failed_summary
+from .solution import Attempt, OptimizationResult, exact_entries, failed_summary, inexact_reason
 from .transcription import Mesh, Transcription, path_of_event
 
 #: IPOPT options of the warm-started free problem: keep the square problem's primal-dual point
@@ -211,8 +213,8 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
     s = problem.settings
     keys = problem.keys
     theta0 = np.array([guess[k] for k in keys], dtype=float)
-    if start is None:
-        sim = simulate(cfg.replace(**dict(zip(keys, theta0, strict=True))))
+    if start is None:  # (a starting trajectory: the optimum's own re-simulation is checked)
+        sim = simulate_without_check(cfg.replace(**dict(zip(keys, theta0, strict=True))))
         ph["guess"] += time.perf_counter() - t0
         # a guess that leaves the ground, even backward, has the trajectory a warm start needs
         # (whether the optimum is a long jump is decided by its re-simulation in optimize)
@@ -464,6 +466,11 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     """Solve ``problem`` from its guess and every multistart guess; keep the best converged optimum,
     re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals.
 
+    The status is ``optimal`` for an optimum that IDAS reproduces within ``verify_tolerance`` and
+    that the exact piecewise laws confirm within ``smoothing.tolerance`` (the summary's
+    ``exact_distance`` and ``smoothing_error``, from :func:`~longjump_ocp.simulate`); ``inexact``
+    where only the exact laws do not (the numbers kept, with the reason); ``failed`` otherwise.
+
     ``cfg``: a Config, or the path or shipped name of a config file (its model sections).
 
     ``progress(done, total, text)``, if given, is told at every stage (starts, the re-simulation,
@@ -521,13 +528,18 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
                   f"{best.ending}) {why}")
         summary = failed_summary(reason, iters, t0, resim_d)
         return OptimizationResult(cfg, problem, "failed", summary, attempts)
+    # the optimum of the smoothed laws, evaluated on the exact ones: beyond smoothing.tolerance it
+    # keeps its numbers but is not optimal
+    inexact = inexact_reason(resim.summary, opt_cfg)
+    status = "optimal" if inexact is None else "inexact"
     summary = {
-        "status": "optimal", "distance": best.distance, "decision": best.decision,
+        "status": status, "distance": best.distance, "decision": best.decision,
         "ending": best.ending, "contact_time": best.contact_time,
         **({"controls": best.controls, "control_knots": best.knots} if best.controls else {}),
         "resimulated_distance": resim_d, "resimulation_difference": resim_d / best.distance - 1,
+        **exact_entries(resim.summary),
         "iterations": iters, "solve_time": None, "starts": len(attempts),
-        "converged_starts": len(good),
+        "converged_starts": len(good), **({} if inexact is None else {"reason": inexact}),
     }
     if s.refine_check:
         t1, fine_ph = time.perf_counter(), Phases()
@@ -548,6 +560,6 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     summary["phases"] = dict(ph)
     tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
     traj = tr.unpack(best.w)
-    return OptimizationResult(opt_cfg, problem, "optimal", summary, attempts, trajectory=resim, best=best,
+    return OptimizationResult(opt_cfg, problem, status, summary, attempts, trajectory=resim, best=best,
                               collocation={"t": traj["t"], "X": traj["X"], "T": traj["T"],
                                            **{z: traj[z] for z in tr.model.algebraic_names}})
