@@ -221,16 +221,27 @@ def _print_summary(summary: dict, keys=None) -> None:
     _print_exact_check(summary)
 
 
-def _print_exact_check(summary: dict, width: int = 20) -> None:
-    """The exact check's rows of a summary (a jump's or an optimum's): the distance on the exact
-    piecewise laws and the smoothing error, or why there are none."""
+def _print_exact_check(summary: dict) -> None:
+    """The exact check's rows of a jump's summary: the distance on the exact piecewise laws and the
+    smoothing error, or why there are none."""
     note = smoothing_note(summary)
     if note is not None:
-        print(f"  {'exact_distance':<{width}} {'-':>12} m: {note}")
+        print(f"  {'exact_distance':<20} {'-':>12} m: {note}")
     elif "smoothing_check" in summary:
         for key in EXACT_KEYS:
             v = summary.get(key)
-            print(f"  {key:<{width}} {'-' if v is None else format(v, '.4f'):>12} m")
+            print(f"  {key:<20} {'-' if v is None else format(v, '.4f'):>12} m")
+
+
+def _exact_text(summary: dict) -> str:
+    """An optimum's exact check in words: its distance on the exact laws and the smoothing error."""
+    note = smoothing_note(summary)
+    if note is not None:
+        return f"- ({note})"
+    d, e = summary.get("exact_distance"), summary.get("smoothing_error")
+    if d is None:
+        return f"- (the exact laws end as {summary.get('exact_status')})"
+    return f"{d:.5f} m" + ("" if e is None else f" (smoothing error {e:+.5f} m)")
 
 
 def _keys(args) -> int:
@@ -637,7 +648,7 @@ def _optimize(args) -> int:
             print(f"  distance (collocation)           {s['distance']:.5f} m")
             print(f"  distance (IDAS re-simulation)    {s['resimulated_distance']:.5f} m"
                   f" ({100 * s['resimulation_difference']:+.4f} %)")
-            _print_exact_check(s, 32)
+            print(f"  distance (IDAS, exact laws)      {_exact_text(s)}")
             if s.get("refinement_change") is not None:
                 print(f"  2N intervals change the optimum  {100 * s['refinement_change']:+.4f} %")
             print(f"  contact time {1e3 * s['contact_time']:.2f} ms, ending {s['ending']}, "

@@ -475,3 +475,47 @@ def test_a_start_that_ends_by_knee_extension_is_not_left_on_the_boundary_between
     assert res.status == "optimal" and res.summary["ending"] == "tendon_slack"
     assert res.decision[ALPHA] == pytest.approx(usual.decision[ALPHA], abs=1e-5)
     assert boundary_endings(cfg, steep, usual.best) == []
+
+
+# --- the exact check of an optimum: IDAS on the exact piecewise laws at its decisions
+def _kernel_exact(cfg) -> float:
+    """The distance of ``cfg``'s jump by the batch kernel on the exact laws at a fine step (0.02 ms):
+    an integrator independent of IDAS, within ~5e-7 m of it on these jumps."""
+    from longjump_ocp.batch import run_checked
+
+    fine = cfg.replace(**{"smoothing.exact": True, "batch.step": 2e-5})
+    out = run_checked(fine, np.asarray(fine.vector(), dtype=float)[:, None])
+    return float(out["distance"][0])
+
+
+def test_the_default_optimum_is_confirmed_by_the_exact_laws(technique):
+    _, _, res = technique
+    s = res.summary
+    assert res.ok and s["smoothing_check"] == "agrees"
+    assert s["exact_distance"] == pytest.approx(_kernel_exact(res.config), abs=1e-5)
+    assert s["smoothing_error"] == pytest.approx(s["resimulated_distance"] - s["exact_distance"], rel=1e-12)
+    assert abs(s["smoothing_error"]) < res.config.smoothing.tolerance  # 8e-6 m measured
+
+
+def test_an_optimum_of_wide_smoothing_is_inexact_kept_and_exits_3(tmp_path, capsys):
+    # was: "optimal" at 6.704 m where the exact laws give 6.698 m at the same angle (strain width 3e-3)
+    from longjump_ocp.ocp import OptimizationResult
+
+    path = tmp_path / "small.yaml"
+    text = (CONFIGS / "optimal_technique.yaml").read_text().replace("intervals: 40", "intervals: 16")
+    path.write_text(text + "  refine_check: false\nsmoothing: {strain_width: 3.0e-3}\n")
+    out = tmp_path / "wide"
+    assert main(["optimize", str(path), "--out", str(out)]) == 3
+    printed = capsys.readouterr().out
+    assert printed.startswith("status: inexact") and "distance (IDAS, exact laws)" in printed
+    warnings = [line for line in printed.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "beyond smoothing.tolerance = 0.001 m" in warnings[0]
+    res = OptimizationResult.load(out)  # kept, with its numbers: not sealed
+    s = res.summary
+    assert res.status == s["status"] == "inexact" and not res.ok
+    assert res.decision[ALPHA] == s["decision"][ALPHA] and res.distance == s["distance"]
+    assert s["exact_distance"] == pytest.approx(_kernel_exact(res.config), abs=1e-5)
+    assert s["smoothing_error"] > 5e-3 and s["smoothing_check"] == "beyond_tolerance"
+    assert "exact piecewise laws do not confirm it" in s["reason"]
+    assert res.trajectory.summary["exact_distance"] == s["exact_distance"]
+

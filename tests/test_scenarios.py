@@ -284,3 +284,33 @@ def test_the_docs_findings_are_what_the_numbers_say():
     assert all(o["method"] == "collocation" or o["method"].startswith("Nelder-Mead on IDAS") for o in own)
     assert own[int(np.argmin(speeds))]["method"].startswith("Nelder-Mead")  # (the knee-extension ending)
     assert "At 6 m/s the own best design ends differently" in page
+
+
+def test_a_shared_design_on_wide_smoothing_is_inexact_and_keeps_its_numbers(tmp_path, capsys):
+    # was: "optimal", each scenario's IDAS check passing on the same smoothed laws it was solved on
+    from longjump_ocp.batch import run_checked
+
+    config = tmp_path / "wide.yaml"
+    config.write_text(SMALL + "smoothing: {strain_width: 3.0e-3}\n")
+    out = tmp_path / "run"
+    assert main(["optimize", str(config), "--out", str(out)]) == 3
+    text = capsys.readouterr().out
+    assert text.startswith("status: inexact") and "exact [m]" in text
+    assert len([line for line in text.splitlines() if line.startswith("warning:")]) == 1
+    res = ScenarioResult.load(out)
+    assert res.status == "inexact" and not res.ok and "exact piecewise laws" in res.summary["reason"]
+    assert len(res.decisions) == 2  # not sealed
+    for i, row in enumerate(res.summary["scenarios"]):
+        fine = res.config_of(i).replace(**{"smoothing.exact": True, "batch.step": 2e-5})
+        truth = run_checked(fine, np.asarray(fine.vector(), dtype=float)[:, None])["distance"][0]
+        assert row["exact_distance"] == pytest.approx(truth, abs=1e-5)  # an independent integrator
+        assert row["smoothing_error"] == pytest.approx(row["resimulated_distance"] - row["exact_distance"])
+    w = np.array([1.0, 3.0]) / 4
+    assert res.summary["exact_objective"] == pytest.approx(
+        float(w @ [r["exact_distance"] for r in res.summary["scenarios"]]), rel=1e-12)
+
+
+def test_the_default_shared_design_is_confirmed_by_the_exact_laws(small):
+    _, _, res = small
+    for row in res.summary["scenarios"]:
+        assert row["smoothing_check"] == "agrees" and abs(row["smoothing_error"]) < 1e-4

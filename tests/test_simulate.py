@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -268,3 +269,83 @@ def test_tolerances_where_idas_fails_at_some_designs_are_refused(key, value):
     # atol 1e-13 on the Fig. 2 jump with rtol 1e-11, rtol or atol 1e-4 on random designs)
     with pytest.raises(ConfigError, match=rf"^{key} = .*must be in .*fails at some designs"):
         load_config(None, {key: value})
+
+
+# --- the exact check: a jump on smoothed laws is evaluated again on the exact piecewise laws
+WIDEST = {"smoothing.strain_width": bounds("smoothing.strain_width").closed()[1]}
+
+
+def _kernel_exact(cfg) -> float:
+    """The distance of ``cfg``'s jump by the batch kernel (the exact laws, an independent integrator)
+    at a fine step, 0.02 ms: within ~5e-7 m of IDAS (at 0.1 ms, 2e-5 m on a thin tendon)."""
+    from longjump_ocp.batch import run_checked
+
+    fine = cfg.replace(**{"smoothing.exact": True, "smoothing.strain_width": 1e-4, "batch.step": 2e-5})
+    out = run_checked(fine, np.asarray(fine.vector(), dtype=float)[:, None])
+    return float(out["distance"][0])
+
+
+@pytest.fixture(scope="module")
+def fig2_wide():
+    return simulate(load_config(CONFIGS / "fig2.yaml", WIDEST))
+
+
+def test_a_jump_on_wide_smoothing_reports_its_exact_distance_and_is_flagged(fig2_wide):
+    # was: 6.2009 m on strain width 3e-3 with no word that the exact laws give 6.1942 m
+    s = fig2_wide.summary
+    truth = _kernel_exact(fig2_wide.config)
+    assert s["exact_distance"] == pytest.approx(truth, abs=1e-5)
+    assert s["smoothing_error"] == pytest.approx(s["distance"] - s["exact_distance"], rel=1e-12)
+    assert s["smoothing_error"] > 5e-3  # +6.7 mm measured, against smoothing.tolerance = 1 mm
+    assert s["smoothing_check"] == "beyond_tolerance" and s["exact_status"] == "takeoff"
+
+
+def test_the_default_smoothing_agrees_with_the_exact_laws(fig2):
+    s = fig2.summary
+    assert s["smoothing_check"] == "agrees"
+    assert s["exact_distance"] == pytest.approx(_kernel_exact(fig2.config), abs=1e-5)
+    assert abs(s["smoothing_error"]) < 1e-4 < fig2.config.smoothing.tolerance  # 9e-6 m measured
+
+
+def test_exact_laws_need_no_exact_check(fig2_exact):
+    s = fig2_exact.summary
+    assert s["smoothing_check"] == "exact_laws"
+    assert s["exact_distance"] is None and s["smoothing_error"] is None and s["exact_status"] is None
+
+
+def test_simulate_text_warns_in_one_line_and_json_flags_it(capsys):
+    from longjump_ocp.cli import main
+
+    args = [str(CONFIGS / "fig2.yaml"), "--set", "smoothing.strain_width=3e-3"]
+    assert main(["simulate", *args]) == 0
+    text = capsys.readouterr().out
+    warnings = [line for line in text.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "smoothing.strain_width = 0.003" in warnings[0]
+    assert "beyond smoothing.tolerance = 0.001 m" in warnings[0] and "exact_distance" in text
+    assert main(["simulate", *args, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["smoothing_check"] == "beyond_tolerance" and doc["smoothing_error"] > 5e-3
+    assert main(["simulate", str(CONFIGS / "fig2.yaml")]) == 0
+    assert "warning" not in capsys.readouterr().out
+    assert main(["simulate", str(CONFIGS / "fig2.yaml"), "--set", "smoothing.exact=true"]) == 0
+    assert "uses the exact piecewise laws" in capsys.readouterr().out
+
+
+def test_the_exact_check_is_saved_loaded_and_recomputed(tmp_path, fig2_wide):
+    back = SimulationResult.load(fig2_wide.save(tmp_path / "wide"))
+    for key in ("exact_distance", "smoothing_error", "smoothing_check", "exact_status"):
+        assert back.summary[key] == fig2_wide.summary[key]
+    assert json.loads((tmp_path / "wide" / "summary.json").read_text())["units"]["exact_distance"] == "m"
+    for key, value in (("smoothing_error", 0.0), ("smoothing_check", "agrees"),
+                       ("exact_distance", fig2_wide.summary["distance"])):
+        bad = SimulationResult(fig2_wide.config, fig2_wide.series, {**fig2_wide.summary, key: value})
+        with pytest.raises(ValueError, match="summary (smoothing_error|smoothing_check) = "):
+            bad.save(tmp_path / key)
+
+
+@pytest.mark.parametrize("key, value", [("smoothing.strain_width", 0.1), ("smoothing.velocity_width", 0.1),
+                                        ("smoothing.tolerance", 1.0)])
+def test_smoothing_beyond_where_its_error_is_bounded_is_refused(key, value):
+    with pytest.raises(ConfigError) as err:
+        load_config(CONFIGS / "fig2.yaml", {key: value})
+    assert key in str(err.value) and "\n" not in str(err.value)

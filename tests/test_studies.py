@@ -155,3 +155,35 @@ def test_sweep_cli_json_and_set_overrides_apply_to_every_jump(tmp_path, capsys):
     assert len(doc["alpha_opt"]) == 1 and doc["alpha_opt"][0]["alpha_opt"] > 60
     assert main(["sweep", str(path), "--set", "muscle.mass=-1"]) == 2
     assert "muscle.mass = -1" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("config", ["knee_angle.yaml", "one_at_a_time.yaml", "factorial_4d.yaml",
+                                    "monte_carlo.yaml"])  # grid, one at a time, factorial, sampled
+@pytest.mark.parametrize("setting", ["smoothing.strain_width=1e-3", "smoothing.velocity_width=2e-4",
+                                     "smoothing.tolerance=0.01"])
+def test_a_sweep_refuses_smoothing_it_cannot_honour_in_one_line(capsys, config, setting):
+    # was: run on the exact laws as if the key were not there
+    code = main(["sweep", str(CONFIGS / config), "--set", setting, "--json"])
+    err = capsys.readouterr().err.strip()
+    key, value = setting.split("=")
+    assert code == 2 and len(err.splitlines()) == 1
+    assert f"{key} = {float(value):g}" in err and "exact piecewise laws" in err
+
+
+def test_studies_refuse_smoothing_in_the_python_api_too(capsys):
+    from longjump_ocp import study_store
+
+    wide = load_config(None, ["smoothing.strain_width=1e-3"])
+    with pytest.raises(ConfigError, match="smoothing.strain_width"):
+        run_study(wide, Study("grid", Axis("touchdown.angle_of_attack", (60.0,))))
+    _, design = load_study(CONFIGS / "monte_carlo.yaml")
+    with pytest.raises(ConfigError, match="smoothing.strain_width"):
+        study_store.run_design(wide, design)
+    code = main(["gsa", str(CONFIGS / "global_sensitivity.yaml"), "--set", "smoothing.strain_width=1e-3"])
+    assert code == 2
+    # the exact laws are what the kernel integrates: honoured
+    exact = load_config(None, ["smoothing.exact=true"])
+    grid = Study("grid", Axis("touchdown.angle_of_attack", (60.0,)))
+    assert run_study(exact, grid).results["distance"][0] > 0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "smoothing.strain_width = 0.001: a global sensitivity" in err
