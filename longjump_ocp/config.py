@@ -351,11 +351,11 @@ class Smoothing(_Section):
     NAME: ClassVar[str] = "smoothing"
     exact: bool = _flag(False, "use the exact piecewise laws instead of the smoothed (C-infinity) forms")
     strain_width: float = _num(1e-4, 1e-9, 3e-3,
-                               "width of the smoothed kinks of the elastic law, in strain [-]; wider "
-                               "changes the distance by more than ~1 cm")
+                               "width of the smoothed kinks of the elastic law, in strain [-]; at the "
+                               "top of the range the distance changes by up to ~1 cm")
     velocity_width: float = _num(1e-4, 1e-9, 1e-2,
-                                 "width of the smoothed kink of F_CE at v_CE = 0, in v_max [-]; wider "
-                                 "changes the distance by more than ~3 cm")
+                                 "width of the smoothed kink of F_CE at v_CE = 0, in v_max [-]; at the "
+                                 "top of the range the distance changes by up to ~3 cm")
     tolerance: float = _num(1e-3, 1e-4, 0.05,
                             "largest |distance on the smoothed laws - on the exact ones| of a simulation "
                             "or optimum before it is flagged (an optimum is then inexact) [m]")

@@ -194,7 +194,7 @@ def test_the_spring_mass_summary_has_no_tendon_knee_or_fibre_rows(capsys):
     assert not {"max_tendon_strain", "min_knee_angle", "peak_mtc_force", "max_fibre_strain",
                 "fibre_shortening_until", "work_CE"} & set(keys)
     assert {"distance", "peak_grf", "contact_time", "energy_ratio"} <= set(keys)
-    for k in set(res.summary) - set(keys) - {"status", "ending", "reason"}:
+    for k in set(res.summary) - set(keys) - {"status", "ending", "reason", "smoothing_check"}:
         assert res.summary[k] is None, k
     fig2 = str(PACKAGE.parent / "configs" / "fig2.yaml")
     assert main(["simulate", fig2, "--set", "model=spring_mass", "--set", "touchdown.vertical_speed=0"]) == 0
