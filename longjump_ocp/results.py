@@ -432,7 +432,9 @@ def derived_problem(series: dict, summary: dict, config: Config) -> str | None:
     is then computed again by :func:`summarize` from the series and the config (the take-off
     measures from the last sample, the energies and works, the contact time) and every entry must
     agree to :data:`DERIVED_RTOL`; the entries located between the samples (:data:`REFINED_KEYS`)
-    must lie where the samples allow (``_refined_problem``)."""
+    must lie where the samples allow (``_refined_problem``); the exact check's entries
+    (:data:`EXACT_ENTRIES`) must follow from the status, the distance, the exact run's status and
+    distance and the config's smoothing settings (:func:`compare_exact`)."""
     status, ending = summary.get("status"), summary.get("ending")
     if status not in {s.value for s in Status}:
         return f"summary status {status!r} is not a status"

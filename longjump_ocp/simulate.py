@@ -19,6 +19,9 @@ IDAS's error test (near the eccentric force plateau v_CE is extremely sensitive 
 and without it every restart crawls with thousands of failed steps), and the integrators are built
 once per model structure and tolerance and reused (time scaling makes one integrator serve any step).
 
+Every jump on the smoothed laws is also integrated on the exact piecewise laws (its take-off only,
+on a coarser detection grid) and the difference is in its summary (:func:`simulate`).
+
 A jump on which IDAS fails (status ``integrator_failure``) is integrated once more with
 ``simulation.atol`` raised :data:`RETRY_ATOL_FACTOR` times (at most to a tenth of the allowed range's
 top, so that the check stays in it): the failures seen in the allowed range are
@@ -391,6 +394,12 @@ def simulate(cfg: Config, controls: dict | None = None) -> SimulationResult:
 
     ``controls`` (optional): ``{config key: (knots, values)}``, piecewise-constant values of numeric
     keys over time, e.g. the excitation profile of an optimum (knots t_0 = 0 < ... < t_N [s]).
+
+    A jump on smoothed laws is integrated once more on the exact piecewise laws (the same settings,
+    up to its take-off, on a :data:`EXACT_CHECK_STEP` detection grid): the summary's
+    ``exact_distance``, ``smoothing_error`` (distance - exact_distance [m]), ``exact_status`` and
+    ``smoothing_check`` (see :data:`~longjump_ocp.results.SMOOTHING_CHECKS`; ``beyond_tolerance``
+    beyond ``smoothing.tolerance``).
 
     >>> from longjump_ocp import load_config, simulate
     >>> res = simulate(load_config("configs/fig2.yaml"))  # doctest: +SKIP
