@@ -29,10 +29,12 @@ the same errors.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import difflib
 import math
 import reprlib
+import warnings
 from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -864,6 +866,18 @@ def _load(path: str | Path, overrides: list[str] | dict | None, section: str | N
         if name in data and name != section and check is not None:
             check(data, cfg, shipped.resolve(path))
     return cfg, data
+
+
+@contextlib.contextmanager
+def warnings_held():
+    """Hold back the warnings issued inside the block (a config's one-line notes, e.g.
+    :func:`warn_inactive`) until it ends without an error, so that a refusal found after the config
+    was read is the one line printed, as for any other bad input."""
+    with warnings.catch_warnings(record=True) as held:
+        warnings.simplefilter("always")
+        yield
+    for w in held:
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def warn_inactive(cfg: Config) -> None:

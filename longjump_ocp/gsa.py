@@ -61,6 +61,7 @@ from .config import (
     read_number,
     register_section,
     short,
+    warnings_held,
 )
 from .model import from_code
 from .sensitivity import QUANTITIES, NothingToDifferentiate, jump_sensitivities
@@ -325,8 +326,9 @@ def check_factors(spec: GsaSpec) -> None:
 def load_gsa(path, overrides=None) -> tuple[Config, GsaSpec]:
     """The model config (``--set`` overrides applied) and its validated ``gsa`` section; relative
     ranges are taken about the overridden values."""
-    cfg, section = load_with_section(path, SECTION, overrides)
-    refuse_smoothing(cfg, "a global sensitivity analysis")
+    with warnings_held():  # a refusal is the one line printed
+        cfg, section = load_with_section(path, SECTION, overrides)
+        refuse_smoothing(cfg, "a global sensitivity analysis")
     return cfg, parse_gsa(section, cfg)
 
 

@@ -68,6 +68,7 @@ from .config import (
     read_number,
     register_section,
     short,
+    warnings_held,
 )
 from .model import STATUS, TAKEOFF_CODES, Status
 from .results import DERIVED_RTOL, versions
@@ -614,8 +615,9 @@ def _distribution(key, spec) -> Distribution:
 @checked(path=check.config_file, overrides=check.overrides)
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
-    cfg, section = load_with_section(path, SECTION, overrides)
-    refuse_smoothing(cfg, "a study")
+    with warnings_held():  # a refusal is the one line printed
+        cfg, section = load_with_section(path, SECTION, overrides)
+        refuse_smoothing(cfg, "a study")
     study = parse_study(section)
     varied = set(study.keys) if study.designed else {a.key for a in (study.x, study.y) if a is not None}
     for text in overrides or ():

@@ -187,3 +187,14 @@ def test_studies_refuse_smoothing_in_the_python_api_too(capsys):
     assert run_study(exact, grid).results["distance"][0] > 0
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "smoothing.strain_width = 0.001: a global sensitivity" in err
+
+
+def test_a_refused_sweep_prints_its_refusal_alone(capsys):
+    # found by tests/test_guarantees.py: the note on an inactive activation value came first (two lines)
+    code = main(["sweep", str(CONFIGS / "knee_angle.yaml"), "--set", "activation.activation_time=0.001",
+                 "--set", "smoothing.strain_width=1e-9"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "smoothing.strain_width = 1e-09" in err[0]
+    assert main(["sweep", str(CONFIGS / "knee_angle.yaml"), "--set", "activation.activation_time=0.001",
+                 "--json"]) == 0
+    assert "warning: activation.activation_time" in capsys.readouterr().err  # kept where nothing is refused
