@@ -66,6 +66,7 @@ from longjump_ocp.paper.cases import READING_TITLES, READINGS
 from longjump_ocp.paper.compare import count_verdicts, verdict_kind
 from longjump_ocp.paper.replicate import load_replicate
 from longjump_ocp.paper.replicate import parse_section as parse_replicate
+from longjump_ocp.results import EXACT_KEYS, smoothing_note, smoothing_warning
 from longjump_ocp.scheduler import ClusterLost
 from longjump_ocp.sensitivity import NothingToDifferentiate
 
@@ -218,6 +219,30 @@ def _print_summary(summary: dict, keys=None) -> None:
             continue  # the model has no such quantity (e.g. no tendon in the spring-mass model)
         v = summary.get(key)
         print(f"  {key:<20} {'-' if v is None else format(v * scale, '.4f'):>12} {unit}")
+    _print_exact_check(summary)
+
+
+def _print_exact_check(summary: dict) -> None:
+    """The exact check's rows of a jump's summary: the distance on the exact piecewise laws and the
+    smoothing error, or why there are none."""
+    note = smoothing_note(summary)
+    if note is not None:
+        print(f"  {'exact_distance':<20} {'-':>12} m: {note}")
+    elif "smoothing_check" in summary:
+        for key in EXACT_KEYS:
+            v = summary.get(key)
+            print(f"  {key:<20} {'-' if v is None else format(v, '.4f'):>12} m")
+
+
+def _exact_text(summary: dict) -> str:
+    """An optimum's exact check in words: its distance on the exact laws and the smoothing error."""
+    note = smoothing_note(summary)
+    if note is not None:
+        return f"- ({note})"
+    d, e = summary.get("exact_distance"), summary.get("smoothing_error")
+    if d is None:
+        return f"- (the exact laws end as {summary.get('exact_status')})"
+    return f"{d:.5f} m" + ("" if e is None else f" (smoothing error {e:+.5f} m)")
 
 
 def _keys(args) -> int:
@@ -360,6 +385,9 @@ def _simulate(args) -> int:
         _print_summary(res.summary, res.summary_keys())
         for line in plausibility.text_lines(verdict):
             print(line)
+        warning = smoothing_warning(res.summary, res.config)
+        if warning is not None:
+            print(f"warning: {warning}")
         if args.out:
             print(f"wrote {args.out}/ (summary.json, config.yaml, timeseries.csv/.npz, fig2a-fig4.png)")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
@@ -585,13 +613,16 @@ def _optimize_scenarios(args) -> int:
         print(f"    {k:<30} {v:.4f}")
     own = list(design.own)
     print("  " + f"{'scenario':<14} {'weight':>6}  " + "  ".join(f"{k:>26}" for k in own)
-          + "  distance [m]  IDAS [m]  ending")
+          + "  distance [m]  IDAS [m]  exact [m]  ending")
     for row in s["scenarios"]:
         vals = "  ".join(f"{row['decision'][k]:>26.4f}" for k in own)
+        exact = "-" if row.get("exact_distance") is None else f"{row['exact_distance']:.5f}"
         print(f"  {row['name']:<14} {row['weight']:>6.3f}  {vals}  {row['distance']:>12.5f}  "
-              f"{row['resimulated_distance']:>8.5f}  {row['ending']}")
+              f"{row['resimulated_distance']:>8.5f}  {exact:>9}  {row['ending']}")
+    exact = s.get("exact_objective")
     print(f"  weighted mean distance           {s['objective']:.5f} m (collocation), "
-          f"{s['resimulated_objective']:.5f} m (IDAS)")
+          f"{s['resimulated_objective']:.5f} m (IDAS)"
+          + ("" if exact is None else f", {exact:.5f} m (IDAS, exact laws)"))
     if s.get("refinement_change") is not None:
         print(f"  2N intervals change the objective {100 * s['refinement_change']:+.4f} %")
     print(f"  {s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
@@ -607,7 +638,10 @@ def _optimize_scenarios(args) -> int:
     if args.out:
         print(f"wrote {args.out}/ (scenarios.json, collocation.npz, config.yaml, each scenario's "
               "re-simulation in scenario_N/)")
-    return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
+    if not res.ok:
+        print(f"warning: {s['reason']}")
+        return EXIT_NO_TAKEOFF
+    return EXIT_OK
 
 
 def _jsonable_tree(value):
@@ -639,13 +673,14 @@ def _optimize(args) -> int:
             print(f"  distance (collocation)           {s['distance']:.5f} m")
             print(f"  distance (IDAS re-simulation)    {s['resimulated_distance']:.5f} m"
                   f" ({100 * s['resimulation_difference']:+.4f} %)")
+            print(f"  distance (IDAS, exact laws)      {_exact_text(s)}")
             if s.get("refinement_change") is not None:
                 print(f"  2N intervals change the optimum  {100 * s['refinement_change']:+.4f} %")
             print(f"  contact time {1e3 * s['contact_time']:.2f} ms, ending {s['ending']}, "
                   f"{s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
             _print_domain(s)
-        else:
-            print(f"  {s['reason']}")
+        if "reason" in s:
+            print(f"  {s['reason']}" if res.status == "failed" else f"warning: {s['reason']}")
         if args.out:
             print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, the re-simulation "
                   "and its figures)")

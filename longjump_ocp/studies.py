@@ -49,7 +49,7 @@ import yaml
 from . import arguments as check
 from . import folders, plausibility
 from .arguments import checked
-from .batch import METHODS, OUTPUTS, run_checked
+from .batch import METHODS, OUTPUTS, refuse_smoothing, run_checked
 from .config import (
     KEY_BOUNDS,
     PARAM_KEYS,
@@ -68,6 +68,7 @@ from .config import (
     read_number,
     register_section,
     short,
+    warnings_held,
 )
 from .model import STATUS, TAKEOFF_CODES, Status
 from .results import DERIVED_RTOL, versions
@@ -632,7 +633,9 @@ def _distribution(key, spec) -> Distribution:
 @checked(path=check.config_file, overrides=check.overrides)
 def load_study(path: str | Path, overrides: list[str] | None = None) -> tuple[Config, Study]:
     """Read a study config: the model config (with ``--set`` overrides) and its ``study`` section."""
-    cfg, section = load_with_section(path, SECTION, overrides)
+    with warnings_held():  # a refusal is the one line printed
+        cfg, section = load_with_section(path, SECTION, overrides)
+        refuse_smoothing(cfg, "a study")
     study = parse_study(section)
     varied = set(study.keys) if study.designed else {a.key for a in (study.x, study.y) if a is not None}
     for text in overrides or ():
@@ -1258,6 +1261,7 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
         raise ConfigError(f"run_study: study = {short(study)}: a {study.kind} design runs with "
                           "longjump_ocp.study_store.run_design (in memory) or run_to_store (a Zarr "
                           "store); run_study runs grid and one_at_a_time studies")
+    refuse_smoothing(cfg, "a study")
     check_study_cost(cfg, study)
     if study.kind == "one_at_a_time":
         changes = [{}] + [{c.key: c.apply(cfg.get(c.key))} for c in study.changes]

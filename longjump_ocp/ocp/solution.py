@@ -11,7 +11,9 @@ A folder (written atomically, verified on load against its manifest, see :mod:`.
 
 A failed result is *sealed*: it has a status and a reason, but asking it for a decision, a
 distance or the NLP solution raises :class:`OptimizationFailed` instead of handing out a number
-that is no answer.
+that is no answer. An *inexact* one (a verified optimum of the smoothed laws that the exact
+piecewise laws do not confirm within ``smoothing.tolerance``) keeps its numbers and its reason, but
+is not ``ok``.
 """
 
 from __future__ import annotations
@@ -26,14 +28,24 @@ import yaml
 
 from .. import arguments as check
 from .. import folders, plausibility
-from ..config import Config, ConfigError, from_dict, read_choice, task_sections
+from ..config import Config, ConfigError, from_dict, read_choice, short, task_sections
 from ..folders import ResultFolderError
-from ..results import SimulationResult, versions
+from ..results import EXACT_ENTRIES, SimulationResult, smoothing_warning, versions
 from .problem import SECTION, Problem, parse_problem
 
 KIND = "optimization"  #: the manifest kind of an optimisation folder
 #: Arrays of the best start kept in collocation.npz beside the trajectory (for sensitivities).
 SOLUTION_ARRAYS = ("w", "lam_x", "lam_g")
+
+
+#: Every status of an optimisation result: ``optimal`` (the answer), ``local_optimum`` (converged
+#: and verified, but a plausible point of the global check's scan jumps further: numbers kept, the
+#: better point named, not ok), ``inexact`` (converged and verified by IDAS on the smoothed laws,
+#: but beyond ``smoothing.tolerance`` of the exact laws: numbers kept, not ok), ``failed`` (sealed:
+#: no numbers).
+STATUSES = ("optimal", "local_optimum", "inexact", "failed")
+#: The statuses whose result keeps its optimum (decision, distance, NLP solution, trajectory).
+WITH_OPTIMUM = ("optimal", "local_optimum", "inexact")
 
 
 class OptimizationFailed(ValueError):
@@ -75,14 +87,6 @@ RECORD = ("guess", "ending", "success", "status", "iterations", "constraint_viol
           "decision", "distance", "contact_time", "intervals", "controls", "knots")
 
 
-#: Every status of an optimisation: "optimal" (converged, verified, not beaten by the global check),
-#: "local_optimum" (converged and verified, but a plausible scanned point jumps further: its numbers
-#: are kept, and the summary names the better point), "failed" (no answer: sealed).
-STATUSES = ("optimal", "local_optimum", "failed")
-#: The statuses whose result holds an answer (a decision, a distance, a trajectory).
-ANSWERED = ("optimal", "local_optimum")
-
-
 def failed_summary(reason: str, iterations: int, t0: float, resimulated: float | None = None) -> dict:
     """The summary of a failed optimisation: its reason, and no answer."""
     return {"status": "failed", "distance": None, "decision": None, "contact_time": None,
@@ -90,10 +94,25 @@ def failed_summary(reason: str, iterations: int, t0: float, resimulated: float |
             "solve_time": time.perf_counter() - t0, "reason": reason}
 
 
+def exact_entries(resimulated: dict) -> dict:
+    """The exact check's entries (:data:`~longjump_ocp.results.EXACT_ENTRIES`) of an optimum from
+    the summary of its IDAS re-simulation (``smoothing_error`` = re-simulated - exact distance: IDAS
+    on the smoothed and on the exact laws at the optimum's decisions)."""
+    return {k: resimulated.get(k) for k in EXACT_ENTRIES}
+
+
+def inexact_reason(resimulated: dict, config: Config) -> str | None:
+    """Why an optimum whose IDAS re-simulation (on ``config``) has the summary ``resimulated`` is
+    ``inexact`` (its exact check flagged: :data:`~longjump_ocp.results.FLAGGED_CHECKS`), or None."""
+    warning = smoothing_warning(resimulated, config)
+    return None if warning is None else f"the exact piecewise laws do not confirm it: {warning}"
+
+
 def sealed_answer(result):
-    """``result.best`` of an optimal result; raises OptimizationFailed (with the result's status and
-    reason) otherwise, so that a failed optimisation never hands out a number."""
-    if result.status not in ANSWERED or result.best is None:
+    """``result.best`` of a result with an optimum (:data:`WITH_OPTIMUM`); raises
+    OptimizationFailed (with the result's status and reason) otherwise, so that a failed
+    optimisation never hands out a number."""
+    if result.status not in WITH_OPTIMUM or result.best is None:
         raise OptimizationFailed(f"optimisation {result.status}: no optimum "
                                  f"({result.summary.get('reason', 'no reason recorded')})")
     return result.best
@@ -121,17 +140,18 @@ class OptimizationResult:
 
     @property
     def ok(self) -> bool:
-        """True only for "optimal": converged, verified and not beaten by the global check."""
+        """True for an ``optimal`` result only (not ``local_optimum``, ``inexact`` or ``failed``)."""
         return self.status == "optimal"
 
     @property
     def answered(self) -> bool:
-        """True when the result holds an answer ("optimal" or "local_optimum")."""
-        return self.status in ANSWERED
+        """True when the result keeps its optimum (:data:`WITH_OPTIMUM`: optimal, local_optimum,
+        inexact)."""
+        return self.status in WITH_OPTIMUM
 
     def answer(self) -> Attempt:
         """The best start (decision, distance, NLP solution); raises OptimizationFailed if the
-        optimisation failed."""
+        optimisation failed (an ``inexact`` result answers)."""
         return sealed_answer(self)
 
     @property
@@ -233,14 +253,25 @@ class OptimizationResult:
             best = attempts[doc["best"]]
             for k in SOLUTION_ARRAYS:
                 setattr(best, k, arrays.pop(k, None))
-        ok = doc["status"] in ANSWERED
-        if ok != (best is not None and best.w is not None):
-            raise ResultFolderError(folder, f"status {doc['status']!r} does not match its solution",
-                                    "optimum.json")
-        trajectory = SimulationResult.load(folder) if ok else None
-        return cls(config, problem, doc["status"], doc["summary"], attempts, trajectory=trajectory, best=best,
+        status = read_status(folder, doc, "optimum.json")
+        kept = status in WITH_OPTIMUM
+        if kept != (best is not None and best.w is not None):
+            raise ResultFolderError(folder, f"status {status!r} does not match its solution", "optimum.json")
+        trajectory = SimulationResult.load(folder) if kept else None
+        return cls(config, problem, status, doc["summary"], attempts, trajectory=trajectory, best=best,
                    collocation={k: (float(v) if v.ndim == 0 else v) for k, v in arrays.items()},
                    meta=doc.get("versions", {}))
+
+
+def read_status(folder, doc: dict, file: str) -> str:
+    """The status of a result document ``doc`` (one of :data:`STATUSES`, the same as its summary's);
+    ResultFolderError naming ``file`` otherwise."""
+    status = doc["status"]
+    if status not in STATUSES or not isinstance(doc["summary"], dict) \
+            or doc["summary"].get("status") != status:
+        raise ResultFolderError(folder, f"status {short(status)} is not one of {', '.join(STATUSES)} "
+                                "or not its summary's", file)
+    return status
 
 
 def _config_file(data: bytes) -> tuple[Config, Problem] | None:
