@@ -434,7 +434,7 @@ class Plausibility(_Section):
                                         lo_open=True)
     tendon_strain: float | None = _limit(0.08, 0, 1, "largest tendon strain eps_SE along the contact [-]",
                                          lo_open=True)
-    muscle_force: float | None = _limit(1.2, 0, 100, "largest F_MTC / (N_ECC F_max) along the contact [-]",
+    mtc_force: float | None = _limit(1.2, 0, 100, "largest F_MTC / (N_ECC F_max) along the contact [-]",
                                         lo_open=True)
     grf: float | None = _limit(15.0, 0, 1000, "largest ground reaction force F_G / (m g) [body weights]",
                                lo_open=True)

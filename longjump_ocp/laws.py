@@ -107,6 +107,12 @@ def force_velocity(u, G, N, w=None):
     return concentric + eccentric - 1  # each branch is 1 at u = 0
 
 
+def eccentric_ceiling(G, N):
+    """The supremum of F_CE / F_max over all lengthening velocities (A2 as u -> inf):
+    N + (N - 1) / (7.56 G) [-]."""
+    return N + (N - 1) / (7.56 * G)
+
+
 def force_velocity_piecewise(u, G, N):
     """A1/A2 literally, for tests (floats only)."""
     if u <= 0:

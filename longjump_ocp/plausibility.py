@@ -47,7 +47,7 @@ LIMITS: dict[str, Limit] = {
     "knee_angle": Limit(-1, "deg", "smallest knee angle"),
     "fibre_strain": Limit(1, "", "largest fibre strain"),
     "tendon_strain": Limit(1, "", "largest tendon strain"),
-    "muscle_force": Limit(1, "N_ECC F_max", "largest muscle-tendon force"),
+    "mtc_force": Limit(1, "N_ECC F_max", "largest muscle-tendon force"),
     "grf": Limit(1, "m g", "largest ground reaction force"),
     "contact_time": Limit(1, "s", "contact time"),
 }

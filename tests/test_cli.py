@@ -339,7 +339,9 @@ def test_two_simulate_runs_into_one_out_leave_one_whole_result(tmp_path):
     for p in runs:
         out, err = p.communicate(timeout=120)
         assert p.returncode == 0, err
-        printed.append(json.loads(out))
+        doc = json.loads(out)
+        doc.pop("plausibility")  # (beside the summary in the JSON)
+        printed.append(doc)
     loaded = SimulationResult.load(folder)  # checks the CSV's rows and columns against the arrays
     assert loaded.summary in printed
     assert sorted(os.listdir(tmp_path)) == [".r.lock", "r"]

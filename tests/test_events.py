@@ -246,16 +246,14 @@ def test_an_optimum_that_resimulates_as_no_long_jump_is_not_an_answer(monkeypatc
 
     def spy(cfg, controls=None):
         calls.append(controls)
-        res = real(cfg, controls)
-        if len(calls) == 1:  # the guess of the only start
-            return res
+        res = real(cfg, controls)  # (the guesses are simulated without the exact check, not here)
         why = "not a long jump: the jumper leaves the ground moving backward (v_Ex = -0.1 m/s)"
         return dataclasses.replace(res, summary={**res.summary, "status": NOT_LONG_JUMP, "reason": why,
                                                  "distance": None, "flight_distance": None})
 
     monkeypatch.setattr(opt_mod, "simulate", spy)
     res = optimize(cfg, problem)
-    assert len(calls) == 2  # the guess, then the re-simulation of the optimum
+    assert len(calls) == 1  # the re-simulation of the optimum
     assert not res.ok and res.summary["status"] == "failed"
     assert res.summary["distance"] is None and res.summary["decision"] is None
     assert "re-simulates with IDAS as not_long_jump: not a long jump" in res.summary["reason"]

@@ -20,7 +20,7 @@ from longjump_ocp.ocp import load_problem, optimize
 CONFIGS = Path(__file__).parent.parent / "configs"
 ALPHA = "touchdown.angle_of_attack"
 WEAK = ["body.mass=90", "muscle.max_stress=2.7e5"]
-OFF = [f"plausibility.{k}=null" for k in ("knee_angle", "fibre_strain", "tendon_strain", "muscle_force",
+OFF = [f"plausibility.{k}=null" for k in ("knee_angle", "fibre_strain", "tendon_strain", "mtc_force",
                                           "grf", "contact_time")] + ["plausibility.constrain=false"]
 
 

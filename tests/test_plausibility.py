@@ -31,7 +31,7 @@ def _independent(res) -> dict:
     l_f = cfg.geometry.l_f
     return {"knee_angle": knee.min(), "fibre_strain": (np.max(s["l_CE"]) - l_f) / l_f,
             "tendon_strain": np.max(s["eps_SE"]),
-            "muscle_force": np.max(s["F_SE"]) / (cfg.muscle.eccentric_enhancement * f_max),
+            "mtc_force": np.max(s["F_SE"]) / (cfg.muscle.eccentric_enhancement * f_max),
             "grf": np.max(np.asarray(s["F_G"])[keep]) / (cfg.body.mass * cfg.body.gravity),
             "contact_time": s["t"][-1]}
 
@@ -40,12 +40,12 @@ def test_the_flat_leg_jump_is_implausible_and_names_the_limits_it_breaks(flat_le
     v = flat_leg.plausibility
     assert not v["plausible"]
     broken = {k for k, e in v["limits"].items() if not e["ok"]}
-    assert broken == {"knee_angle", "fibre_strain", "tendon_strain", "muscle_force", "contact_time"}
+    assert broken == {"knee_angle", "fibre_strain", "tendon_strain", "mtc_force", "contact_time"}
     truth = _independent(flat_leg)
     for name, e in v["limits"].items():
         assert e["value"] == pytest.approx(truth[name], rel=1e-6, abs=1e-9), name
         assert e["limit"] == getattr(flat_leg.config.plausibility, name)
-    assert truth["knee_angle"] < 50 and truth["muscle_force"] > 2  # the regime the limits exclude
+    assert truth["knee_angle"] < 50 and truth["mtc_force"] > 2  # the regime the limits exclude
     text = plausibility.text_lines(v)[0]
     assert text.startswith("NOT PLAUSIBLE") and "smallest knee angle 48.32 < 90 deg" in text
 
@@ -92,7 +92,7 @@ def test_the_batch_kernel_tracks_the_extremes_that_idas_finds():
     out = batch.run_checked(cfg, P)
     # (the ground reaction force of a knee-extension ending peaks where the measure stops, at 178
     # deg: there both integrators resolve it only to their sampling, a few per cent)
-    tol = {"knee_angle": 0.05, "fibre_strain": 2e-3, "tendon_strain": 2e-4, "muscle_force": 5e-3}
+    tol = {"knee_angle": 0.05, "fibre_strain": 2e-3, "tendon_strain": 2e-4, "mtc_force": 5e-3}
     for j, d in enumerate(designs):
         values = plausibility.simulation_values(lj.simulate(cfg.replace(**d)))
         for name, t in tol.items():

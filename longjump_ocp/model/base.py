@@ -115,7 +115,7 @@ MEASURES = {
     "knee_angle": Measure(-1, "smallest knee angle phi [deg]"),
     "fibre_strain": Measure(1, "largest fibre strain eps_CE = (l_CE - l_f) / l_f [-]"),
     "tendon_strain": Measure(1, "largest tendon strain eps_SE [-]"),
-    "muscle_force": Measure(1, "largest muscle-tendon force over the fibres' maximal eccentric "
+    "mtc_force": Measure(1, "largest muscle-tendon force over the fibres' maximal eccentric "
                                "force, F_MTC / (N_ECC F_max) [-]"),
     "grf": Measure(1, "largest ground reaction force in body weights, F_G / (m g) [-]"),
 }

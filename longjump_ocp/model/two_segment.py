@@ -165,7 +165,7 @@ class TwoSegmentModel(Model):
         }
         self.named = named
         self.measure_expr = {"knee_angle": named["knee_angle"], "fibre_strain": named["eps_CE"],
-                             "tendon_strain": eps_se, "muscle_force": f_se / (N_ecc * geo.F_max),
+                             "tendon_strain": eps_se, "mtc_force": f_se / (N_ecc * geo.F_max),
                              # (beyond PEAK_KNEE_LIMIT d -> 0 makes F_G = r F_SE / d an integrable
                              # spike of the knee-extension ending, not a force the ground feels)
                              "grf": ca.if_else(phi * 180 / math.pi <= PEAK_KNEE_LIMIT, f_g / (m * g), 0)}
@@ -187,7 +187,7 @@ class TwoSegmentModel(Model):
         """As :meth:`Model.limit_row`; the muscle force's limit F_SE <= L N_ECC F_max as the tendon
         strain it takes, eps_SE <= kappa sigma^-1(L N_ECC F_max / A_t) (the exact law's inverse): the
         strain is smooth where F_SE, a power 1.75 of it, has its curvature peak at slack."""
-        if name != "muscle_force":
+        if name != "mtc_force":
             return super().limit_row(name, limit)
         par, geo = self.par, self.geometry
         c2, c3, eps_c = par("elastic.exponent"), par("elastic.modulus"), par("elastic.tendon_critical_strain")
@@ -202,10 +202,10 @@ class TwoSegmentModel(Model):
         below N_ECC + (N_ECC - 1)/(7.56 G) F_max) and that bound is within the limit. (Measured:
         the row, inactive there, took ``configs/optimal_design.yaml`` from 61 to 537 iterations.)"""
         pl, m = cfg.plausibility, cfg.muscle
-        if name != "muscle_force" or pl.fibre_strain is None or set(free) & set(_IMPLIED_BY):
+        if name != "mtc_force" or pl.fibre_strain is None or set(free) & set(_IMPLIED_BY):
             return False
-        ceiling = 1 + (m.eccentric_enhancement - 1) / (7.56 * m.hill_constant * m.eccentric_enhancement)
-        return pl.fibre_strain <= m.pe_slack_length - 1 and ceiling <= pl.muscle_force
+        ceiling = laws.eccentric_ceiling(m.hill_constant, m.eccentric_enhancement) / m.eccentric_enhancement
+        return pl.fibre_strain <= m.pe_slack_length - 1 and ceiling <= pl.mtc_force
 
     # ------------------------------------------------------------------ for checkers and kernels
     def elastic_energy(self, x, z, p):

@@ -140,7 +140,7 @@ def _solver_key(cfg: Config, problem: Problem, ending: str, intervals: int | Non
 
 #: The plausibility limits that are rows of their own in the NLP (the model writes each,
 #: ``Model.limit_row``); the others bound existing path constraints (:func:`nlp_bounds`).
-LIMIT_ROWS = ("muscle_force",)
+LIMIT_ROWS = ("mtc_force",)
 
 
 def limit_rows(cfg: Config, structure: ModelStructure, free: tuple[str, ...]) -> tuple:
@@ -196,8 +196,9 @@ def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
     T_range = CONTACT_TIME_RANGE
     pl = cfg.plausibility
     if pl.constrain:
+        has = tr.model.measure_expr  # (the "tendon_strain" path row is the model's take-off event:
         for name, limit in (("tendon_strain", pl.tendon_strain), ("fibre_strain", pl.fibre_strain)):
-            if limit is not None:
+            if limit is not None and name in has:  # a spring's compression is no tendon strain)
                 ranges[name] = (ranges[name][0], min(ranges[name][1], limit))
         if pl.knee_angle is not None:
             ranges["knee_angle_deg"] = (max(min_knee, pl.knee_angle), 180.0)
@@ -533,8 +534,8 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
 
     attempts = []
 
-    def run_start(label: str, guess: dict) -> None:
-        tell(label)
+    def run_start(label: str, guess: dict, of: str = "") -> None:
+        tell(label + of)
         a = solve_start(cfg, problem, guess, log=lambda m: tell(f"{label}: {m}"), phases=ph)
         if not a.success and problem.ending == "auto" and a.ending in endings:
             # the model's other take-offs (a list: the loop rebinds ``a``, and a lazy filter on
@@ -549,7 +550,7 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
         tell(f"{label}: {a.status}", 1)
 
     for i, guess in enumerate(guesses):
-        run_start(f"start {i + 1}/{len(guesses)}", guess)
+        run_start(f"start {i + 1}", guess, f"/{len(guesses)}")
     if scanned is not None:
         # every distinct plausible basin of the scan that jumps further than the best answer so far
         good = [a for a in attempts if a.success]
