@@ -763,7 +763,11 @@ def _fit(args) -> int:
 def _fit_text(s: dict) -> str:
     lines = [f"status: {s['status']}"]
     if s["status"] != "converged":
-        return "\n".join([*lines, f"  {s['reason']}"])
+        lines.append(f"  {s['reason']}")
+        if s["status"] == "misfit":
+            lines += ["  no estimate: the model does not describe these data; per channel:",
+                      *_goodness_lines(s)]
+        return "\n".join(lines)
     lines.append(f"  {s['data']['samples']} samples of {', '.join(s['data']['channels'])}"
                  + (" (synthetic data)" if s["data"]["synthetic"] else "")
                  + f"; reduced chi^2 {s['reduced_chi2']:.3f}, {s['evaluations']} evaluations, "
@@ -797,6 +801,22 @@ def _fit_text(s: dict) -> str:
                      "replicates) standard deviations: "
                      + ", ".join(f"{k} {v:.3g}" for k, v in boot["std"].items()))
     return "\n".join(lines)
+
+
+def _goodness_lines(s: dict) -> list[str]:
+    """One line per channel: its residual rms and goodness-of-fit statistics."""
+    def z(x):
+        return "n/a" if x is None else f"{x:.3g}"
+
+    out = []
+    for c, g in s.get("goodness", {}).items():
+        runs = "one sign" if g.get("one_sign") else f"z {z(g['runs_z'])}"
+        p = "" if g["p_chi2"] is None else f" (p {g['p_chi2']:.2g})"
+        chi2 = f"reduced chi^2 {g['reduced_chi2']:.3g}{p}"
+        out.append(f"    {c}: residual rms {s['residual_rms'][c]:.4g}, {chi2}, runs {runs}, lag-1 "
+                   f"autocorrelation {z(g['lag1_autocorrelation'])} (z {z(g['lag1_z'])})"
+                   + ("" if g["passed"] else "  FAILS"))
+    return out
 
 
 def _check_out(args) -> None:

@@ -20,6 +20,7 @@ from ..ocp import Problem, optimize
 from .advice import bootstrap, optimum_with_errors, problem_from
 from .data import Measured, read_measured
 from .estimate import Fit, FitFailed, Uncertainty, fit_channels, silent, symbol, uncertainty
+from .goodness import goodness, misfit_reason
 from .section import CHANNELS, FitSpec, check_bootstrap_cost, load_fit, replicate_seconds
 
 
@@ -37,6 +38,8 @@ class FitResult:
     uncertainty: Uncertainty | None = None
     optimum: dict | None = None
     bootstrap: dict | None = None
+    #: the goodness-of-fit tests per channel (:mod:`.goodness`), when the search converged
+    goodness: dict | None = None
 
     def __post_init__(self):
         check.attributes(self, cfg=check.instance(Config, "load_config(...)"),
@@ -45,12 +48,37 @@ class FitResult:
                          measured=check.instance(Measured, "read_measured(path)"), fit=check.instance(Fit))
 
     @property
+    def status(self) -> str:
+        """``converged`` (an answer), ``misfit`` (the search converged, but the residuals say that the
+        model does not describe the data: :mod:`.goodness`) or ``failed``."""
+        if not self.fit.ok:
+            return "failed"
+        return "misfit" if self.misfit else "converged"
+
+    @property
+    def misfit(self) -> str | None:
+        """Why the fit is a misfit (one line), or None."""
+        return misfit_reason(self.goodness) if self.goodness else None
+
+    @property
+    def reason(self) -> str:
+        return self.misfit or self.fit.reason
+
+    @property
     def ok(self) -> bool:
-        return self.fit.ok
+        return self.status == "converged"
 
     def _sealed(self):
         if not self.ok:
-            raise FitFailed(f"the fit failed ({self.fit.reason}): it has no estimate")
+            what = "is a misfit" if self.status == "misfit" else "failed"
+            raise FitFailed(f"the fit {what} ({self.reason}): it has no estimate")
+
+    def model_channels(self) -> dict[str, np.ndarray] | None:
+        """The model's channels where the search ended (also for a misfit, to show how it misses the
+        data; None when no search converged). Not an answer: :meth:`fitted` is."""
+        if not self.fit.ok:
+            return None
+        return {c: self.fit.evaluation.values[c] for c in self.names}
 
     @property
     def estimate(self) -> dict[str, float]:
@@ -84,7 +112,7 @@ class FitResult:
     @property
     def summary(self) -> dict:
         """Everything ``--json`` prints: plain JSON types, null where a value is undetermined."""
-        s: dict = {"status": "converged" if self.ok else "failed", "reason": self.fit.reason,
+        s: dict = {"status": self.status, "reason": self.reason,
                    "data": {"file": self.spec.data, "samples": int(len(self.t)), "channels": list(self.names),
                             "synthetic": bool(self.measured.synthetic),
                             "contact_end": float(self.measured.contact_end())},
@@ -93,6 +121,11 @@ class FitResult:
                    "starts": [vars(st) for st in self.fit.starts],
                    "minima": [{"estimate": e, "chi2": c} for e, c in self.fit.minima],
                    "evaluations": self.fit.evaluations, "seconds": self.fit.seconds}
+        if self.goodness is not None:
+            s["goodness"] = self.goodness
+            model = self.model_channels()
+            s["residual_rms"] = {c: float(np.sqrt(np.mean((model[c] - self.measured.channels[c]) ** 2)))
+                                 for c in self.names}
         if not self.ok:
             return s
         u, ev = self.uncertainty, self.fit.evaluation
@@ -117,7 +150,6 @@ class FitResult:
                                                for j in range(len(keys))],
                                 "max_relative_error": self.spec.max_relative_error},
             "symbols": {k: symbol(k) for k in keys},
-            "residual_rms": {c: float(np.sqrt(np.mean(res[c] ** 2))) for c in self.names},
             "noise": {c: {"sigma": float(self.fit.sigma[c]), "estimated": c in self.fit.estimated_noise}
                       for c in self.names},
             "chi2": chi2, "dof": int(u.dof), "reduced_chi2": chi2 / u.dof, "n_residuals": n,
@@ -195,6 +227,10 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
     result = FitResult(cfg=cfg, spec=spec, problem=problem, measured=measured, names=names, fit=fit)
     if not fit.ok:
         return result
+    result.goodness = goodness({c: fit.evaluation.values[c] - data[c] for c in names}, fit.sigma,
+                               fit.estimated_noise, len(fit.keys))
+    if result.misfit:
+        return result  # no estimate, so no optimum and no bootstrap of it
     result.uncertainty = uncertainty(fit, spec)
     if spec.optimum:
         tell(0, 1, "the fitted athlete's optimum")

@@ -48,6 +48,8 @@ KIND = "fit"  #: the manifest kind of a fit's folder
 DATA = "data.csv"  #: the copy of the measured data in the folder
 SUMMARY = "fit.json"
 CHANNELS_FILE = "channels.npz"
+#: the statuses whose folder holds the model's channels (a misfit's show how the model misses the data)
+FITTED = ("converged", "misfit")
 #: the files every fit folder has (the figures are listed in :data:`.report.FIGURES`)
 FILES = (SUMMARY, CHANNELS_FILE, DATA, "config.yaml", "report.md")
 
@@ -57,7 +59,8 @@ class LoadedFit:
     """A fit as its folder holds it: enough for the report, the figures and a re-save.
 
     ``measured`` holds every column of the data file; ``names`` the channels that entered the fit;
-    ``fitted_channels`` the model's channels at the sample times (None when the fit failed)."""
+    ``fitted_channels`` the model's channels at the sample times (None when the fit failed; a misfit
+    has them, to show how the model misses the data, but no estimate)."""
 
     summary: dict
     cfg: Config
@@ -75,7 +78,8 @@ class LoadedFit:
 
     def _sealed(self):
         if not self.ok:
-            raise FitFailed(f"the fit failed ({self.summary.get('reason', '')}): it has no estimate")
+            what = "is a misfit" if self.summary.get("status") == "misfit" else "failed"
+            raise FitFailed(f"the fit {what} ({self.summary.get('reason', '')}): it has no estimate")
 
     @property
     def t(self) -> np.ndarray:
@@ -170,7 +174,8 @@ def record(result) -> LoadedFit:
     """The folder's content of a fresh :class:`~.athlete.FitResult` (or a :class:`LoadedFit` as is)."""
     if isinstance(result, LoadedFit):
         return result
-    fitted = ({c: np.asarray(v, dtype=float) for c, v in result.fitted().items()} if result.ok else None)
+    model = result.model_channels()
+    fitted = None if model is None else {c: np.asarray(v, dtype=float) for c, v in model.items()}
     return LoadedFit(summary=plain(result.summary), cfg=result.cfg, spec=result.spec, problem=result.problem,
                      measured=result.measured, names=tuple(result.names), fitted_channels=fitted,
                      data=_data_bytes(result.measured))
@@ -238,7 +243,7 @@ def load(folder: str | Path) -> LoadedFit:
         raise bad(f"not a readable take-off ({exc})", DATA) from None
     arrays = folders.npz_file(folder, files, CHANNELS_FILE)
     names = tuple(summary["data"].get("channels", ()))
-    ok = summary["status"] == "converged"
+    ok = summary["status"] in FITTED
     if "t" not in arrays or not np.array_equal(arrays["t"], measured.t):
         raise bad(f"its t differs from the sample times of {DATA}", CHANNELS_FILE)
     fitted = {} if ok else None
@@ -259,7 +264,7 @@ def load(folder: str | Path) -> LoadedFit:
             fitted[c] = f
     if summary["data"].get("samples") != len(measured.t):
         raise bad(f"says {summary['data'].get('samples')} samples, {DATA} has {len(measured.t)}", SUMMARY)
-    if ok and set(summary.get("estimate", {})) != set(spec.keys):
+    if summary["status"] == "converged" and set(summary.get("estimate", {})) != set(spec.keys):
         raise bad("its estimate does not name the fitted parameters", SUMMARY)
     return LoadedFit(summary=summary, cfg=cfg, spec=spec, problem=problem, measured=measured, names=names,
                      fitted_channels=fitted, data=files[DATA], folder=folder)

@@ -169,7 +169,7 @@ def figures(rec) -> dict:
     """The figures of ``rec`` (a LoadedFit record): {file name: Figure}."""
     s = rec.summary
     draw = {"channels.png": lambda: channels_figure(rec.t, rec.measured.channels,
-                                                    rec.fitted_channels if rec.ok else None, rec.names, s),
+                                                    rec.fitted_channels, rec.names, s),
             "correlation.png": lambda: correlation_figure(s), "optimum.png": lambda: optimum_figure(s)}
     return {name: draw[name]() for name in figure_names(rec)}
 
@@ -195,8 +195,15 @@ def markdown(summary: dict, figure_names=()) -> str:
                if s.get("fixed") else ""),
             f"- {len(s.get('starts', []))} start(s), {s.get('evaluations', 0)} model evaluations, "
             f"{_g(s.get('seconds'), 3)} s", ""]
+    if s["status"] == "misfit":
+        out += ["The search converged, but the residuals show that the model does not describe these data, "
+                "so the fit has no estimate. The model's channels where the search ended are drawn to show "
+                "how they miss the data.", ""]
+    if s.get("goodness"):
+        out += goodness_table(s)
     if s["status"] != "converged":
-        out += ["The fit failed, so it has no estimate. The starts:", "",
+        out += ["The fit has no estimate. The starts:" if s["status"] == "misfit" else
+                "The fit failed, so it has no estimate. The starts:", "",
                 "| start | guess | status | chi² |", "| --- | --- | --- | --- |"]
         for i, st in enumerate(s.get("starts", []), 1):
             guess = ", ".join(f"{k} = {v:.6g}" for k, v in st["guess"].items())
@@ -276,6 +283,24 @@ def markdown(summary: dict, figure_names=()) -> str:
             out += ["", "Too few replicates succeeded for a standard deviation."]
         out.append("")
     return "\n".join(out)
+
+
+def goodness_table(s: dict) -> list[str]:
+    """The goodness-of-fit tests of each channel, as report lines."""
+    out = ["## Goodness of fit", "",
+           "| channel | reduced χ² | p (χ², given noise) | runs (expected) | runs z | lag-1 "
+           "autocorrelation | lag-1 z | passed |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    def num(x):
+        return "—" if x is None else f"{x:.3g}"
+
+    for c, g in s["goodness"].items():
+        p = "— (noise estimated)" if g["p_chi2"] is None else f"{g['p_chi2']:.3g}"
+        expected = ("one sign" if g.get("one_sign") else "—") if g["runs_expected"] is None else \
+            f"{g['runs_expected']:.4g}"
+        out.append(f"| {c} | {g['reduced_chi2']:.4g} | {p} | {g['runs']} ({expected}) | "
+                   f"{num(g['runs_z'])} | {num(g['lag1_autocorrelation'])} | {num(g['lag1_z'])} | "
+                   f"{'yes' if g['passed'] else '**no**'} |")
+    return [*out, ""]
 
 
 def write(rec, folder: str | Path) -> list[Path]:
