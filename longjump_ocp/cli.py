@@ -774,6 +774,9 @@ def _fit_text(s: dict) -> str:
                  f"{s['seconds']:.2f} s")
     for k, v in s["estimate"].items():
         se, (lo, hi) = s["std_error"][k], s["ci95"][k]
+        if v is None:
+            lines.append(f"  {k:<32} not determined by these data: {s['not_determined'][k]}")
+            continue
         band = f"± {se:.4g}  95 % [{lo:.6g}, {hi:.6g}]" if se is not None else "not determined"
         flag = "" if s["identifiable"][k] else "  (not identifiable)"
         lines.append(f"  {k:<32} {v:.6g} {band}{flag}")
@@ -799,7 +802,9 @@ def _fit_text(s: dict) -> str:
     if boot and "std" in boot:
         lines.append(f"  bootstrap ({boot['replicates'] - boot['failed']} of {boot['replicates']} "
                      "replicates) standard deviations: "
-                     + ", ".join(f"{k} {v:.3g}" for k, v in boot["std"].items()))
+                     + ", ".join(f"{k} {'not determined' if v is None else format(v, '.3g')}"
+                                 for k, v in boot["std"].items()))
+        lines += [f"  bootstrap: {t}" for t in boot.get("statements", [])]
     return "\n".join(lines)
 
 

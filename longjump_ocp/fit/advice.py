@@ -22,6 +22,11 @@ from ..config import Config
 from ..ocp import Problem, optimize
 from ..sensitivity import NothingToDifferentiate, optimum_sensitivities
 
+#: a bootstrap standard deviation more than this factor above or below the propagated standard error
+#: says that the linearisation does not hold (from 10 replicates a standard deviation is within a
+#: factor 2 of the truth with 98.7 % probability)
+BOOTSTRAP_FACTOR = 2.0
+
 
 def propagate(G: np.ndarray, cov: np.ndarray) -> np.ndarray:
     """G C G' where C may hold inf for undetermined parameters: an output that depends on one

@@ -17,10 +17,11 @@ from .. import arguments as check
 from ..arguments import checked
 from ..config import Config, ConfigError
 from ..ocp import Problem, optimize
-from .advice import bootstrap, optimum_with_errors, problem_from
+from .advice import BOOTSTRAP_FACTOR, bootstrap, optimum_with_errors, problem_from, propagate
 from .data import Measured, read_measured
 from .estimate import Fit, FitFailed, Uncertainty, fit_channels, silent, symbol, uncertainty
 from .goodness import goodness, misfit_reason
+from .residuals import OFFSET_KEY
 from .section import CHANNELS, FitSpec, check_bootstrap_cost, load_fit, replicate_seconds
 
 
@@ -73,6 +74,21 @@ class FitResult:
             what = "is a misfit" if self.status == "misfit" else "failed"
             raise FitFailed(f"the fit {what} ({self.reason}): it has no estimate")
 
+    def _offset(self) -> float:
+        """The touch-down instant [s] in the data's time: fitted, or as the fit section holds it."""
+        return self._point()[OFFSET_KEY] if self.spec.fits_offset else self.spec.fixed_offset
+
+    def summary_errors(self) -> dict[str, float | None]:
+        """The propagated standard error of every fitted parameter and (with an optimum) of its
+        decisions and distance, None where undetermined; parameters the data do not determine are
+        marked by :data:`NOT_DETERMINED`."""
+        u = self.uncertainty
+        out = {k: (_num(u.std_error[i]) if u.determined[i] else NOT_DETERMINED)
+               for i, k in enumerate(self.fit.keys)}
+        if self.optimum and self.optimum.get("status") == "converged":
+            out.update(self.optimum["std_error"])
+        return out
+
     def model_channels(self) -> dict[str, np.ndarray] | None:
         """The model's channels where the search ended (also for a misfit, to show how it misses the
         data; None when no search converged). Not an answer: :meth:`fitted` is."""
@@ -81,9 +97,15 @@ class FitResult:
         return {c: self.fit.evaluation.values[c] for c in self.names}
 
     @property
-    def estimate(self) -> dict[str, float]:
-        """The fitted parameters [config units] (FitFailed if the fit failed)."""
+    def estimate(self) -> dict[str, float | None]:
+        """The fitted parameters [config units; the touch-down instant, when fitted, in s], None for a
+        parameter the data do not determine (FitFailed if the fit failed or is a misfit)."""
         self._sealed()
+        ok = self.uncertainty.determined
+        return {k: (v if ok[i] else None) for i, (k, v) in enumerate(self._point().items())}
+
+    def _point(self) -> dict[str, float]:
+        """Where the search ended, every fitted parameter (also those the data do not determine)."""
         return {k: float(v) for k, v in zip(self.fit.keys, self.fit.theta, strict=True)}
 
     @property
@@ -92,8 +114,10 @@ class FitResult:
         return self.cfg.replace(**self.spec.fixed) if self.spec.fix else self.cfg
 
     def fitted_config(self) -> Config:
-        """The config of the fitted athlete: ``cfg`` with the fixed and the fitted values."""
-        return self.base.replace(**self.estimate)
+        """The config of the fitted athlete: ``cfg`` with the fixed and the fitted values (a parameter
+        the data do not determine where the search left it: what follows from it is undetermined)."""
+        self._sealed()
+        return self.base.replace(**_model_part(self._point()))
 
     @property
     def t(self) -> np.ndarray:
@@ -133,15 +157,22 @@ class FitResult:
         res = self.residuals()
         n = sum(len(v) for v in res.values())
         chi2 = float(sum(np.sum((res[c] / self.fit.sigma[c]) ** 2) for c in self.names))
-        se_T = math.sqrt(float(ev.dT @ _finite_or_inf(u.covariance) @ ev.dT)) if ev.dT is not None else None
+        cov = u.answer_covariance()
+        se_T = math.sqrt(float(propagate(ev.dT[None, :], cov)[0, 0])) if ev.dT is not None else None
+        ok = u.determined
+
+        def given(i, x):  # a number only for a parameter the data determine
+            return _num(x) if ok[i] else None
+
         s.update({
             "estimate": self.estimate,
-            "std_error": {k: _num(u.std_error[i]) for i, k in enumerate(keys)},
-            "relative_std_error": {k: _num(u.std_error[i] / abs(self.fit.theta[i]))
+            "not_determined": {k: w for k, w in zip(keys, u.undetermined, strict=True) if w},
+            "std_error": {k: given(i, u.std_error[i]) for i, k in enumerate(keys)},
+            "relative_std_error": {k: given(i, u.std_error[i] / abs(self.fit.theta[i]))
                                    if self.fit.theta[i] else None for i, k in enumerate(keys)},
-            "ci95": {k: [_num(u.ci95[i, 0]), _num(u.ci95[i, 1])] for i, k in enumerate(keys)},
-            "correlation": {k: {m: _num(u.correlation[i, j]) for j, m in enumerate(keys)}
-                            for i, k in enumerate(keys)},
+            "ci95": {k: [given(i, u.ci95[i, 0]), given(i, u.ci95[i, 1])] for i, k in enumerate(keys)},
+            "correlation": {k: {m: _num(u.correlation[i, j]) if ok[i] and ok[j] else None
+                                for j, m in enumerate(keys)} for i, k in enumerate(keys)},
             "identifiable": {k: bool(u.identifiable[i]) for i, k in enumerate(keys)},
             "at_bound": {k: bool(u.at_bound[i]) for i, k in enumerate(keys)},
             "identifiability": {"statements": [*u.statements, *_minima_statement(self.fit)],
@@ -154,7 +185,8 @@ class FitResult:
                       for c in self.names},
             "chi2": chi2, "dof": int(u.dof), "reduced_chi2": chi2 / u.dof, "n_residuals": n,
             "contact_time": {"model": float(ev.contact_time), "std_error": _num(se_T),
-                             "data": float(self.measured.contact_end())},
+                             "data": float(self.measured.contact_end()) - self._offset()},
+            "time_offset": {"value": self._offset(), "fitted": self.spec.fits_offset},
             "ending": ev.ending,
         })
         if self.optimum is not None:
@@ -179,6 +211,49 @@ class FitResult:
         return load(folder)
 
 
+#: marks a parameter the data do not determine in :meth:`FitResult.summary_errors`
+NOT_DETERMINED = "not determined"
+
+
+def compare_bootstrap(out: dict, errors: dict) -> dict:
+    """The bootstrap ``out`` with its spread set against the propagated standard errors ``errors``:
+    a parameter the data do not determine has no bootstrap number either (its replicates start at a
+    point the data do not pin); a spread that differs from the propagated standard error by more than
+    :data:`~.advice.BOOTSTRAP_FACTOR` either way is listed under ``disagreement``, with a statement."""
+    std, mean = out.get("std"), out.get("mean")
+    if std is None:
+        return out
+    out["not_determined"] = [k for k in std if errors.get(k) == NOT_DETERMINED]
+    for k in out["not_determined"]:
+        std[k] = mean[k] = None
+    out["disagreement"], out["statements"] = {}, []
+    for k, b in std.items():
+        se = errors.get(k)
+        if b is None or isinstance(se, str):
+            continue
+        ratio = None if not se else b / se
+        if ratio is not None and 1 / BOOTSTRAP_FACTOR <= ratio <= BOOTSTRAP_FACTOR:
+            continue
+        out["disagreement"][k] = {"std_error": se, "bootstrap_std": b, "ratio": ratio}
+        out["statements"].append(
+            f"{k}: the bootstrap's standard deviation {b:.3g} " + (
+                f"is {ratio:.3g} times the propagated standard error {se:.3g} (more than "
+                f"{BOOTSTRAP_FACTOR:g}x apart): the linearisation does not hold there, and neither "
+                "number is a reliable error bar" if ratio is not None else
+                "stands beside a propagated standard error that is undetermined: the bootstrap's "
+                "replicates start at the estimate and do not determine it"))
+    for k in out["not_determined"]:
+        out["statements"].append(f"{k}: not determined by these data, so the bootstrap gives no spread "
+                                 "for it (its replicates would only measure how far the search moves "
+                                 "from where it started)")
+    return out
+
+
+def _model_part(values: dict[str, float]) -> dict[str, float]:
+    """The config keys of ``values`` (without the touch-down instant)."""
+    return {k: v for k, v in values.items() if k != OFFSET_KEY}
+
+
 def _minima_statement(fit: Fit) -> list[str]:
     if len(fit.minima) < 2:
         return []
@@ -191,10 +266,6 @@ def _minima_statement(fit: Fit) -> list[str]:
 
 def _num(x) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
-
-
-def _finite_or_inf(c: np.ndarray) -> np.ndarray:
-    return np.where(np.isfinite(c), c, 1e300)
 
 
 def channels_of(measured: Measured, spec: FitSpec) -> tuple[str, ...]:
@@ -234,8 +305,10 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
     result.uncertainty = uncertainty(fit, spec)
     if spec.optimum:
         tell(0, 1, "the fitted athlete's optimum")
-        result.optimum = optimum_with_errors(result.fitted_config(), problem, fit.keys,
-                                             result.uncertainty.covariance, progress=progress)
+        model = [i for i, k in enumerate(fit.keys) if k != OFFSET_KEY]  # the optimum does not depend on t0
+        cov = result.uncertainty.answer_covariance()[np.ix_(model, model)]
+        result.optimum = optimum_with_errors(result.fitted_config(), problem, spec.model_keys, cov,
+                                             progress=progress)
     if spec.bootstrap:
         result.bootstrap = _bootstrap(result, tell)
     return result
@@ -243,8 +316,9 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
 
 def _bootstrap(result: FitResult, tell) -> dict:
     spec, fit = result.spec, result.fit
-    start = result.estimate
-    one = replace(spec, starts=1, noise=tuple(fit.sigma.items()), parameters=tuple(
+    start = result._point()
+    offset = replace(spec.time_offset, guess=start[OFFSET_KEY]) if spec.fits_offset else spec.time_offset
+    one = replace(spec, starts=1, noise=tuple(fit.sigma.items()), time_offset=offset, parameters=tuple(
         replace(p, guess=start.get(p.key, p.guess)) for p in spec.parameters))
     base = result.base
     opt = result.optimum if result.optimum and result.optimum.get("status") == "converged" else None
@@ -257,7 +331,7 @@ def _bootstrap(result: FitResult, tell) -> dict:
     def optimum_at(theta):
         if not opt:
             return ((), 0.0)
-        cfg = base.replace(**dict(zip(fit.keys, map(float, theta), strict=True)))
+        cfg = base.replace(**_model_part(dict(zip(fit.keys, map(float, theta), strict=True))))
         res = optimize(cfg, problem_from(result.problem, opt["decision"]))
         if not res.ok:
             return None
@@ -270,7 +344,7 @@ def _bootstrap(result: FitResult, tell) -> dict:
     if not opt:
         for part in ("std", "mean"):
             out.get(part, {}).pop("distance", None)
-    return out
+    return compare_bootstrap(out, result.summary_errors())
 
 
 @checked(path=check.config_file, overrides=check.overrides, progress=check.progress)

@@ -28,15 +28,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import Config, ConfigError, key_reference
+from ..config import Config, ConfigError, bounds, key_reference
 from .data import second_difference_noise
-from .residuals import Channels, Evaluation, NoTakeoff
+from .residuals import OFFSET_KEY, Channels, Evaluation, NoTakeoff
 from .section import FitSpec
 
 #: singular values below this fraction of the largest are rounding: a structural confounding
 RCOND = 1e-9
 #: a parameter "takes part" in an undetermined direction when its share of the unit vector is this
 INVOLVED = 0.2
+#: a parameter whose standard error is above this fraction of its estimate (of its range for the
+#: touch-down instant) is not determined by the data: its estimate is not given (null), whatever
+#: fit.max_relative_error says (which only sets where "identifiable" ends)
+UNDETERMINED = 0.5
 #: noise re-estimations (each a warm-started refit) at most
 NOISE_ROUNDS = 4
 MAX_EVALUATIONS = 60  #: per start
@@ -207,7 +211,7 @@ def fit_channels(cfg: Config, spec: FitSpec, t: np.ndarray, data: dict[str, np.n
     estimated = tuple(c for c in names if c not in given)
     sigma = {c: given.get(c) or _provisional(data[c]) for c in names}
     base = cfg.replace(**spec.fixed) if spec.fix else cfg
-    channels = Channels(base, spec.keys, t)
+    channels = Channels(base, spec.keys, t, offset=spec.fixed_offset)
     obj = _Objective(channels, spec, data, names, sigma)
     records, best = _round(obj, spec, _starts(spec, obj), tell)
     out = Fit(ok=False, reason="", keys=spec.keys, starts=records, minima=_minima(records, obj))
@@ -280,6 +284,21 @@ class Uncertainty:
     at_bound: np.ndarray  #: bool per parameter
     statements: list[str]
     dof: int
+    #: why a parameter is not determined by the data (None where it is): its estimate is not given
+    undetermined: list[str | None] = field(default_factory=list)
+
+    @property
+    def determined(self) -> np.ndarray:
+        return np.array([u is None for u in self.undetermined], dtype=bool)
+
+    def answer_covariance(self) -> np.ndarray:
+        """The covariance with inf in the rows and columns of the parameters that are not determined,
+        so that what is propagated from one of them is undetermined too (:func:`.advice.propagate`)."""
+        cov = np.array(self.covariance, dtype=float)
+        bad = ~self.determined
+        cov[bad, :] = np.inf
+        cov[:, bad] = np.inf
+        return cov
 
 
 def uncertainty(fit: Fit, spec: FitSpec) -> Uncertainty:
@@ -288,7 +307,8 @@ def uncertainty(fit: Fit, spec: FitSpec) -> Uncertainty:
     n, k = J.shape
     lo = np.array([p.lower for p in spec.free])
     hi = np.array([p.upper for p in spec.free])
-    scale = np.where(np.abs(theta) > 0, np.abs(theta), hi - lo)
+    # ln theta for the model's parameters; the touch-down instant (any sign, ~0) against its range
+    scale = np.where((np.abs(theta) > 0) & (np.array(spec.keys) != OFFSET_KEY), np.abs(theta), hi - lo)
     U, s, Vt = np.linalg.svd(J * scale, full_matrices=False)
     singular = s < RCOND * (s[0] if len(s) and s[0] > 0 else 1.0)
     inv2 = np.where(singular, np.inf, 1.0 / np.where(singular, 1.0, s) ** 2)
@@ -317,11 +337,41 @@ def uncertainty(fit: Fit, spec: FitSpec) -> Uncertainty:
     tol = 1e-6 * (hi - lo)
     at_bound = (theta <= lo + tol) | (theta >= hi - tol)
     rel = se / np.where(scale > 0, scale, 1.0)
-    ident = np.isfinite(se) & (rel <= spec.max_relative_error) & ~at_bound
+    why = [_undetermined(spec.keys[i], se[i], rel[i], ci[i]) for i in range(k)]
+    determined = np.array([w is None for w in why], dtype=bool)
+    ident = np.isfinite(se) & (rel <= spec.max_relative_error) & ~at_bound & determined
+    statements = _statements(spec, theta, s, V, singular, at_bound)
+    statements += [f"{key} ({symbol(key)}) is not determined by these data: {w}; its estimate is not given"
+                   for key, w in zip(spec.keys, why, strict=True) if w]
     return Uncertainty(covariance=cov, std_error=se, ci95=ci, correlation=corr, singular_values=s,
-                       directions=V, identifiable=ident, at_bound=at_bound,
-                       statements=_statements(spec, theta, s, V, singular, at_bound),
-                       dof=dof)
+                       directions=V, identifiable=ident, at_bound=at_bound, statements=statements,
+                       dof=dof, undetermined=why)
+
+
+def _allowed(key: str):
+    """The allowed range of a fitted key (the touch-down instant's is fit.time_offset's)."""
+    from .section import OFFSET_BOUNDS
+
+    return OFFSET_BOUNDS if key == OFFSET_KEY else bounds(key)
+
+
+def _undetermined(key: str, se: float, rel: float, ci) -> str | None:
+    """Why the data do not determine a parameter (one phrase), or None: no finite standard error, one
+    above :data:`UNDETERMINED` of its estimate, or a 95 % interval beyond the key's allowed range."""
+    what = "its range" if key == OFFSET_KEY else "its estimate"
+    if not math.isfinite(se):
+        return "no channel changes with it (no finite standard error)"
+    if rel > UNDETERMINED:
+        return (f"its standard error is {_percent(rel)} of {what}, above {100 * UNDETERMINED:g} %")
+    allowed = _allowed(key)
+    if not (allowed.contains(float(ci[0])) and allowed.contains(float(ci[1]))):
+        return (f"its 95 % interval [{ci[0]:.4g}, {ci[1]:.4g}] reaches beyond what the key allows "
+                f"(the key {allowed.text()})")
+    return None
+
+
+def _percent(x: float) -> str:
+    return f"{100 * x:.3g} %" if x < 10 else f"{x:.3g} times"
 
 
 def _combination(keys: list[str], weights: np.ndarray) -> str:

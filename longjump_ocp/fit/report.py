@@ -66,8 +66,9 @@ def channels_figure(t, measured: dict, fitted: dict | None, names, summary: dict
     ms = np.asarray(t) * MS_PER_S
     ends = []
     if summary and summary.get("contact_time"):
-        ct = summary["contact_time"]
-        ends = [(ct.get("data"), "data: contact end", ":"), (ct.get("model"), "model: take-off", "--")]
+        ct, t0 = summary["contact_time"], summary.get("time_offset", {}).get("value", 0.0)
+        ends = [(ct.get("data") + t0, "data: contact end", ":"),
+                (ct.get("model") + t0, "model: take-off", "--")]
     elif summary and summary.get("data", {}).get("contact_end") is not None:
         ends = [(summary["data"]["contact_end"], "data: contact end", ":")]
     for j, c in enumerate(names):
@@ -223,8 +224,9 @@ def markdown(summary: dict, figure_names=()) -> str:
         flag = "yes" if s["identifiable"][k] else "**no**"
         if s.get("at_bound", {}).get(k):
             flag += " (at a bound)"
-        out.append(f"| `{k}` | {_symbol(s, k)} | {s['estimate'][k]:.6g} | {_g(s['std_error'][k], 3)} | "
-                   f"{ci} | {flag} |")
+        value = s["estimate"][k]
+        shown = "not determined" if value is None else f"{value:.6g}"
+        out.append(f"| `{k}` | {_symbol(s, k)} | {shown} | {_g(s['std_error'][k], 3)} | {ci} | {flag} |")
     out += ["", "## Identifiability", ""]
     out += [f"- {t}" for t in s["identifiability"]["statements"]]
     sv = s["identifiability"]["singular_values"]
@@ -245,9 +247,13 @@ def markdown(summary: dict, figure_names=()) -> str:
             f"{s['reduced_chi2']:.4g}; {why}).", ""]
     ct = s["contact_time"]
     se = "" if ct["std_error"] is None else f" ± {ct['std_error'] * 1e3:.3g}"
+    offset = s.get("time_offset", {"value": 0.0, "fitted": False})
+    touch = (f"The touch-down is at t0 = {offset['value'] * 1e3:.4g} ms of the data's time ("
+             + ("fitted" if offset["fitted"] else "fit.time_offset") + "); times below are from it. "
+             if offset["fitted"] or offset["value"] else "")
     out += ["## Contact time", "",
-            f"The model's contact ends at {ct['model'] * 1e3:.4g}{se} ms ({s['ending']}); the data's contact "
-            f"ends at {ct['data'] * 1e3:.4g} ms (the first sample after the force peak below the "
+            f"{touch}The model's contact ends at {ct['model'] * 1e3:.4g}{se} ms ({s['ending']}); the data's "
+            f"contact ends at {ct['data'] * 1e3:.4g} ms (the first sample after the force peak below the "
             "threshold). The contact time is not imposed: it is what the fitted model gives.", ""]
     if "channels.png" in figure_names:
         out += ["![measured and fitted channels](channels.png)", ""]
@@ -278,7 +284,9 @@ def markdown(summary: dict, figure_names=()) -> str:
             for k, v in boot["std"].items():
                 prop = (s["std_error"][k] if k in s["std_error"]
                         else (opt or {}).get("std_error", {}).get(k))
-                out.append(f"| `{k}` | {_g(prop, 3)} | {v:.3g} |")
+                spread = "not determined" if v is None else f"{v:.3g}"
+                out.append(f"| `{k}` | {_g(prop, 3)} | {spread} |")
+            out += ["", *(f"- {t}" for t in boot.get("statements", []))]
         else:
             out += ["", "Too few replicates succeeded for a standard deviation."]
         out.append("")

@@ -40,6 +40,11 @@ CHANNEL_ORDER = ("Fx", "Fy", "x", "y")
 #: channels within ~0.05 N of a 1e-10 integration (at 4 kN peak force), far below any noise, at
 #: three quarters of the cost of 1e-8.
 RTOL, ATOL = 1e-7, 1e-9
+#: the pseudo-key of the touch-down instant t0 [s] in the data's time, when it is fitted (the last
+#: parameter): the model's time is t - t0
+OFFSET_KEY = "fit.time_offset"
+#: a sample within this [s] of the touch-down is at it
+TOUCH = 1e-12
 #: the take-off simulation only locates T and the ending: its output grid does not change where the
 #: events are (IDAS steps to each event on its own), so a coarse one saves the dense series
 EVENT_OUTPUT_STEP = 0.01
@@ -94,51 +99,67 @@ def _forward(y, theta, k: int):
 
 @lru_cache(maxsize=8)
 def _grid_function(structure: ModelStructure, keys: tuple[str, ...], grid: tuple[float, ...],
-                   ending: int, derivatives: bool = True, tightened: int = 0) -> ca.Function:
-    """(theta, p0, T) -> (channels at the grid [4 x n], d/dtheta [4n x k], take-off state x(T), its
-    d/dtheta at fixed T, its rate x'(T), event g at T, dg/dtheta at fixed T, dg/dt there, channels
-    at touch-down, their d/dtheta); without ``derivatives`` only the channels, x(T) and those at
-    touch-down (one plain integration: the search's trial points need no Jacobian).
+                   ending: int, derivatives: bool = True, tightened: int = 0,
+                   offset: bool = False) -> ca.Function:
+    """(theta, p0, T, d0) -> (channels at the samples in contact [4 x n], d/dq [4n x k'], take-off
+    state x(T), its d/dq at fixed T, its rate x'(T), event g at T, dg/dq at fixed T, dg/dt there,
+    channels at touch-down, their d/dq, the touch-down state x0, its d/dq); without ``derivatives``
+    only the channels, x(T), those at touch-down and x0 (one plain integration: the search's trial
+    points need no Jacobian). q is theta, and with ``offset`` also d0 (k' = k + 1).
 
-    ``grid`` holds the sample times inside the contact, so the function depends only on how many
-    samples the contact spans (it is built again only when T crosses a sample); the stretch from
-    the last sample to T is a time-scaled integration whose duration T - t_n is an input."""
+    The first sample in contact lies d0 after touch-down (a time-scaled integration whose duration is
+    an input, so that the touch-down instant can move between the samples); ``grid`` holds the later
+    samples in contact relative to that first one. So the function depends only on how many samples
+    the contact spans (it is built again only when T or the touch-down crosses a sample); the stretch
+    from the last sample to T is a time-scaled integration too, of duration T - d0 - grid[-1]."""
     model, TH, P0, P, x0, z0, channels, rates = _parts(structure, keys)
-    T = ca.MX.sym("T")
+    T, D0 = ca.MX.sym("T"), ca.MX.sym("d0")
     opts = {"abstol": ATOL / 10 ** tightened, "reltol": RTOL / 10 ** tightened, "suppress_algebraic": True,
             "calc_ic": True,
             "max_num_steps": 100000}
-    integ = ca.integrator("fit_grid", "idas", model.dae_dict(), 0.0, list(grid), opts)
-    out = integ(x0=x0, z0=z0, p=P)
-    X, Z = out["xf"], out["zf"]
-    tail = ca.integrator("fit_tail", "idas", model.dae_dict(time_scaled=True), 0.0, 1.0, opts)
-    end = tail(x0=X[:, -1], z0=Z[:, -1], p=ca.vertcat(P, T - grid[-1]))
+    scaled = model.dae_dict(time_scaled=True)
+    head = ca.integrator("fit_head", "idas", scaled, 0.0, 1.0, opts)(x0=x0, z0=z0, p=ca.vertcat(P, D0))
+    X, Z = head["xf"], head["zf"]
+    if grid:
+        integ = ca.integrator("fit_grid", "idas", model.dae_dict(), 0.0, list(grid), opts)
+        out = integ(x0=X, z0=Z, p=P)
+        X, Z = ca.horzcat(X, out["xf"]), ca.horzcat(Z, out["zf"])
+    tail = ca.integrator("fit_tail", "idas", scaled, 0.0, 1.0, opts)
+    end = tail(x0=X[:, -1], z0=Z[:, -1], p=ca.vertcat(P, T - D0 - (grid[-1] if grid else 0.0)))
     xe, ze = end["xf"], end["zf"]
-    n = len(grid)
+    n = len(grid) + 1
     Y = channels.map(n)(X, Z, ca.repmat(P, 1, n))
     y0 = channels(x0, z0, P)
+    inputs = [TH, P0, T, D0]
     if not derivatives:
-        return ca.Function("fit_grid_values", [TH, P0, T], [Y, xe, y0])
+        return ca.Function("fit_grid_values", inputs, [Y, xe, y0, x0])
     ge = model.events(xe, ze, P)[ending]
     ge_dot = rates(xe, ze, P)[ending]
     xdot = model.dae_function(xe, ze, P)[0]
     Yv = ca.vec(Y.T)  # channel-major: all samples of Fx, then Fy, x, y
-    k = len(keys)
+    k = len(keys) + offset
     # one forward sweep for every output: separate Jacobians would integrate the sensitivities again
     # for each of them
-    allv = ca.vertcat(Yv, xe, ge, y0)
-    D = _forward(allv, TH, k)
+    allv = ca.vertcat(Yv, xe, ge, y0, x0)
+    D = _forward(allv, ca.vertcat(TH, D0) if offset else TH, k)
     a, b, c = Yv.shape[0], Yv.shape[0] + xe.shape[0], Yv.shape[0] + xe.shape[0] + 1
-    return ca.Function("fit_grid", [TH, P0, T], [Y, D[:a, :], xe, D[a:b, :], xdot, ge, D[b:c, :], ge_dot,
-                                                 y0, D[c:, :]])
+    d = c + y0.shape[0]
+    return ca.Function("fit_grid", inputs, [Y, D[:a, :], xe, D[a:b, :], xdot, ge, D[b:c, :], ge_dot,
+                                            y0, D[c:d, :], x0, D[d:, :]])
 
 
 class Channels:
     """The model's channels at the samples ``t`` of a measured take-off, as functions of the fitted
-    parameters ``keys`` (the rest of ``cfg`` fixed)."""
+    parameters ``keys`` (the rest of ``cfg`` fixed). A last key :data:`OFFSET_KEY` makes the
+    touch-down instant t0 [s] in the data's time a fitted parameter too (the model's time is t - t0);
+    otherwise it is ``offset``."""
 
-    def __init__(self, cfg: Config, keys: tuple[str, ...], t: np.ndarray):
-        self.cfg, self.keys = cfg, tuple(keys)
+    def __init__(self, cfg: Config, keys: tuple[str, ...], t: np.ndarray, offset: float = 0.0):
+        self.cfg, self.keys = cfg, tuple(k for k in keys if k != OFFSET_KEY)
+        self.fits_offset = OFFSET_KEY in keys
+        if self.fits_offset and tuple(keys)[-1] != OFFSET_KEY:
+            raise ValueError(f"Channels: {OFFSET_KEY} must be the last key")  # a bug
+        self.offset = float(offset)
         self.t = np.asarray(t, dtype=float)
         self.structure = ModelStructure.from_config(cfg)
         self.model = build_model(self.structure)
@@ -146,14 +167,22 @@ class Channels:
         self._sim = replace(cfg.simulation, output_step=max(cfg.simulation.output_step, EVENT_OUTPUT_STEP))
         self._last_takeoff = None
 
+    def split(self, theta) -> tuple[np.ndarray, float]:
+        """(the model parameters, the touch-down instant t0 [s]) of ``theta``."""
+        theta = np.asarray(theta, dtype=float)
+        if self.fits_offset:
+            return theta[:-1], float(theta[-1])
+        return theta, self.offset
+
     def config(self, theta) -> Config:
         """``cfg`` with the fitted keys at ``theta`` (validated: a value outside a key's range raises)."""
-        return self.cfg.replace(**{k: float(v) for k, v in zip(self.keys, theta, strict=True)})
+        th, _ = self.split(theta)
+        return self.cfg.replace(**{k: float(v) for k, v in zip(self.keys, th, strict=True)})
 
     def takeoff(self, theta) -> tuple[float, str]:
         """(T, ending) of the jump at ``theta``; :class:`NoTakeoff` if it does not take off. The last
         answer is kept: a search asks for the residuals at a point, then for its Jacobian."""
-        key = np.asarray(theta, dtype=float).tobytes()
+        key = self.split(theta)[0].tobytes()
         if self._last_takeoff is not None and self._last_takeoff[0] == key:
             return self._last_takeoff[1]
         cfg = self.config(theta)
@@ -164,71 +193,100 @@ class Channels:
         return self._last_takeoff[1]
 
     def describe(self, theta) -> str:
-        return ", ".join(f"{k} = {v:.6g}" for k, v in zip(self.keys, theta, strict=True))
+        keys = (*self.keys, OFFSET_KEY) if self.fits_offset else self.keys
+        return ", ".join(f"{k} = {v:.6g}" for k, v in zip(keys, theta, strict=True))
+
+    def _blocks(self, theta):
+        """The model time tau = t - t0 of every sample, and how many samples lie before touch-down,
+        at it, in the contact (before T) and after take-off."""
+        th, t0 = self.split(theta)
+        T, ending = self.takeoff(theta)
+        tau = self.t - t0
+        before = int(np.sum(tau < -TOUCH))
+        at = int(np.sum(np.abs(tau) <= TOUCH))
+        inside = int(np.sum((tau > TOUCH) & (tau < T - 1e-9)))  # strictly before T: the grid ends at T
+        if not inside:
+            raise NoTakeoff(f"no sample inside the model's contact (T = {T:.6g} s) at {self.describe(theta)}")
+        first = before + at
+        grid = tuple(float(v) for v in self.t[first + 1:first + inside] - self.t[first])
+        return th, tau, T, ending, (before, at, inside), float(tau[first]), grid
 
     def evaluate(self, theta, jacobian: bool = True) -> Evaluation:
         """The channels at every sample time (and their derivatives) at ``theta``."""
         theta = np.asarray(theta, dtype=float)
-        T, ending = self.takeoff(theta)
-        inside = self.t < T - 1e-9  # strictly before T: the grid ends at T itself
-        n = int(inside.sum())
-        grid = tuple(float(v) for v in self.t[inside] if v > 0.0)  # t = 0 is the touch-down state
-        if not grid:
-            raise NoTakeoff(f"no sample inside the model's contact (T = {T:.6g} s) at {self.describe(theta)}")
+        th, tau, T, ending, (nb, na, ni), d0, grid = self._blocks(theta)
         which = self.model.event_names.index(ending)
+        g = self._gravity(th)
         if not jacobian:
-            return self._values(theta, T, ending, n, grid, which)
-        Y, J, xe, dxe, xdot, ge, dge, gdot, y0, j0 = self._call(grid, which, True, theta, T)
-        k = len(self.keys)
-        J = J.reshape(4, len(grid), k)  # channel-major rows
-        if len(grid) < n:  # the touch-down sample was dropped: put it back from x0
-            Y, J = np.hstack([y0, Y]), np.concatenate([j0[:, None, :], J], axis=1)
+            Y, xe, y0, x0 = self._call(grid, which, False, th, T, d0)
+            values = self._assemble(Y, y0, x0.ravel(), xe.ravel(), tau, (nb, na, ni), T, g)
+            return Evaluation(theta=theta, values=values, jacobian=None, contact_time=T, dT=None,
+                              ending=ending, in_contact=na + ni)
+        Y, J, xe, dxe, xdot, ge, dge, gdot, y0, j0, x0, dx0 = self._call(grid, which, True, th, T, d0)
+        if self.fits_offset:  # d0 = t_first - t0: d/dt0 = -d/dd0
+            for D in (J, dxe, dge, j0, dx0):
+                D[:, -1] *= -1.0
+        k = J.shape[1]
+        J = J.reshape(4, ni, k)  # channel-major rows
         dT = -dge.ravel() / float(gdot.ravel()[0])
-        xe = xe.ravel()
+        xe, x0 = xe.ravel(), x0.ravel()
         dxe_total = dxe + np.outer(xdot.ravel(), dT)  # the take-off state moves with T
-        after = self.t[n:] - T
-        g = self._gravity(theta)
-        values = self._assemble(Y, n, xe, after, g)
-        # the derivative of the flight after take-off: the take-off state and T both move with theta
-        zeros = np.zeros((len(after), k))
-        tail = {"Fx": zeros, "Fy": zeros,
-                "x": dxe_total[0] + np.outer(after, dxe_total[2]) - np.outer(np.full_like(after, xe[2]), dT),
-                "y": dxe_total[1] + np.outer(after, dxe_total[3]) - np.outer(xe[3] - g * after, dT)}
-        jac = {name: np.vstack([J[c, :n, :], tail[name]]) for c, name in enumerate(CHANNEL_ORDER)}
+        values = self._assemble(Y, y0, x0, xe, tau, (nb, na, ni), T, g)
+        # before touch-down: x0 + v0 tau (tau moves with t0); after take-off: the take-off state and
+        # s = tau - T both move (with theta through T, with t0 through tau)
+        pre, s = tau[:nb], tau[nb + na + ni:] - T
+        dtau = np.zeros(k)
+        if self.fits_offset:
+            dtau[-1] = -1.0
+        ds = dtau - dT
+        zeros = {"pre": np.zeros((nb, k)), "post": np.zeros((len(s), k))}
+        before = {"Fx": zeros["pre"], "Fy": zeros["pre"],
+                  "x": dx0[0] + np.outer(pre, dx0[2]) + np.outer(np.full_like(pre, x0[2]), dtau),
+                  "y": dx0[1] + np.outer(pre, dx0[3]) + np.outer(x0[3] - g * pre, dtau)}
+        after = {"Fx": zeros["post"], "Fy": zeros["post"],
+                 "x": dxe_total[0] + np.outer(s, dxe_total[2]) + np.outer(np.full_like(s, xe[2]), ds),
+                 "y": dxe_total[1] + np.outer(s, dxe_total[3]) + np.outer(xe[3] - g * s, ds)}
+        # at touch-down (a sample exactly there): the touch-down channels; t0 moves them one-sidedly
+        at = j0.reshape(4, 1, k)[:, :na, :]
+        if self.fits_offset:
+            at = at.copy()
+            at[:, :, -1] = 0.0
+        jac = {name: np.vstack([before[name], at[c], J[c], after[name]])
+               for c, name in enumerate(CHANNEL_ORDER)}
         return Evaluation(theta=theta, values=values, jacobian=jac, contact_time=T, dT=dT, ending=ending,
-                          in_contact=n)
-
-    def _values(self, theta, T, ending, n, grid, which) -> Evaluation:
-        Y, xe, y0 = self._call(grid, which, False, theta, T)
-        if len(grid) < n:
-            Y = np.hstack([y0, Y])
-        values = self._assemble(Y, n, xe.ravel(), self.t[n:] - T, self._gravity(theta))
-        return Evaluation(theta=theta, values=values, jacobian=None, contact_time=T, dT=None,
-                          ending=ending, in_contact=n)
+                          in_contact=na + ni)
 
     def _gravity(self, theta) -> float:
-        """g [m s^-2] at ``theta`` (a fitted key or the config's)."""
+        """g [m s^-2] at the model parameters ``theta`` (a fitted key or the config's)."""
         key = "body.gravity"
         if key in self.keys:
             return float(theta[self.keys.index(key)])
         return float(self.p0[PARAM_KEYS.index(key)])
 
     @staticmethod
-    def _assemble(Y, n: int, xe, after, g: float) -> dict[str, np.ndarray]:
-        """Each channel: its n values in contact (rows of ``Y``), then the flight after take-off from
-        the take-off state ``xe`` at the times ``after`` past T: no force, ballistic positions."""
-        tail = {"Fx": np.zeros(len(after)), "Fy": np.zeros(len(after)), "x": xe[0] + xe[2] * after,
-                "y": xe[1] + xe[3] * after - 0.5 * g * after ** 2}
-        return {name: np.concatenate([Y[c, :n], tail[name]]) for c, name in enumerate(CHANNEL_ORDER)}
+    def _assemble(Y, y0, x0, xe, tau, blocks, T: float, g: float) -> dict[str, np.ndarray]:
+        """Each channel: before touch-down (model time ``tau`` < 0) no force and the flight to the
+        touch-down state ``x0``; at touch-down the channels ``y0``; in contact the rows of ``Y``; after
+        take-off no force and the flight from the take-off state ``xe``, a time tau - T past T."""
+        nb, na, ni = blocks
+        pre, s = tau[:nb], tau[nb + na + ni:] - T
+        y0 = np.asarray(y0).ravel()
+        before = {"Fx": np.zeros(nb), "Fy": np.zeros(nb), "x": x0[0] + x0[2] * pre,
+                  "y": x0[1] + x0[3] * pre - 0.5 * g * pre ** 2}
+        after = {"Fx": np.zeros(len(s)), "Fy": np.zeros(len(s)), "x": xe[0] + xe[2] * s,
+                 "y": xe[1] + xe[3] * s - 0.5 * g * s ** 2}
+        return {name: np.concatenate([before[name], y0[c:c + 1][:na], Y[c, :ni], after[name]])
+                for c, name in enumerate(CHANNEL_ORDER)}
 
-    def _call(self, grid, which, derivatives, theta, T) -> list[np.ndarray]:
+    def _call(self, grid, which, derivatives, theta, T, d0) -> list[np.ndarray]:
         """The grid function's outputs; IDAS's corrector can fail at isolated parameter values (seen:
         with 4 sensitivities, at t = 90 ms): ten and a hundred times tighter tolerances take other
         steps. A failure at all three raises (the search then treats the point as failed)."""
         for tightened in (0, 1, 2):
-            f = _grid_function(self.structure, self.keys, grid, which, derivatives, tightened)
+            f = _grid_function(self.structure, self.keys, grid, which, derivatives, tightened,
+                               self.fits_offset and derivatives)
             try:
-                return [np.asarray(a) for a in quietly(f, theta, self.p0, T)]
+                return [np.array(a) for a in quietly(f, theta, self.p0, T, d0)]
             except RuntimeError:
                 if tightened == 2:
                     raise

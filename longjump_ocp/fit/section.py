@@ -28,12 +28,14 @@ from ..config import (
     read_config_file,
     read_entries,
     read_list,
+    read_number,
     register_section,
     short,
 )
 from ..ocp.problem import SECTION as OPTIMIZE_SECTION
 from ..ocp.problem import Problem, parse_problem, read_range
 from ..ocp.settings import POINT_SECONDS
+from .residuals import OFFSET_KEY
 
 CHANNELS = ("Fx", "Fy", "x", "y")  #: the data channels a fit can use
 UNITS = {"Fx": "N", "Fy": "N", "x": "m", "y": "m"}
@@ -52,6 +54,9 @@ BOOTSTRAP_MINUTES = 10.0
 #: plate or camera resolves; the weights 1 / sigma of far smaller values overflow the sums of squares
 #: and their derivatives) up to 1e9.
 NOISE_BOUNDS = Bounds(1e-6, 1e9)
+#: The touch-down instant t0 [s] in the data's time (``fit.time_offset``): within 50 ms of the file's
+#: t = 0, a third of a contact; a touch-down read from video or a force threshold is off by a few ms.
+OFFSET_BOUNDS = Bounds(-0.05, 0.05)
 
 #: The athlete's optimum when the config has no ``optimize`` section: the technique a jumper can
 #: change at the same run-up (the measured touch-down speed), as in ``configs/technique_and_knee.yaml``.
@@ -90,6 +95,9 @@ SECTION = register_section("fit", "configs/athlete.yaml", entries={
              "from the residuals",
     "fix": "parameters of 'parameters' held at their guess (to fit without a combination the data "
            "cannot separate)",
+    "time_offset": f"t0: the touch-down instant in the data's time [s] (the model's time is t - t0): a "
+                   f"number (held there; default 0, the file's t = 0) or {{min, max, guess}} to fit it, each "
+                   f"in [{OFFSET_BOUNDS.lo:g}, {OFFSET_BOUNDS.hi:g}] (guess default 0)",
     **ENTRIES,
 }, defaults={"starts": 3, "bootstrap": 0, "max_relative_error": 0.2, "seed": 0, "optimum": True},
    check=lambda data, cfg, path: parse_optimum(data, cfg, parse_fit(data["fit"], cfg, path.resolve().parent)))
@@ -115,6 +123,8 @@ class FitSpec:
     channels: tuple[str, ...] | None = None  #: None: every channel the data have
     noise: tuple[tuple[str, float], ...] = ()  #: (channel, sigma) given; others are estimated
     fix: tuple[str, ...] = ()
+    #: the touch-down instant t0 [s] in the data's time: held at a number, or fitted in a range
+    time_offset: float | Parameter = 0.0
     starts: int = 3
     bootstrap: int = 0
     max_relative_error: float = 0.2
@@ -123,8 +133,25 @@ class FitSpec:
 
     @property
     def free(self) -> tuple[Parameter, ...]:
-        """The parameters that are fitted (not in ``fix``)."""
-        return tuple(p for p in self.parameters if p.key not in self.fix)
+        """The parameters that are fitted (not in ``fix``), and last the touch-down instant
+        (:data:`~.residuals.OFFSET_KEY`) when it is fitted."""
+        offset = (self.time_offset,) if self.fits_offset else ()
+        return (*(p for p in self.parameters if p.key not in self.fix), *offset)
+
+    @property
+    def fits_offset(self) -> bool:
+        """Whether the touch-down instant is fitted."""
+        return isinstance(self.time_offset, Parameter)
+
+    @property
+    def fixed_offset(self) -> float:
+        """The touch-down instant [s] when it is held (0 when it is fitted: not used then)."""
+        return 0.0 if self.fits_offset else float(self.time_offset)
+
+    @property
+    def model_keys(self) -> tuple[str, ...]:
+        """The fitted config keys (the touch-down instant is not one)."""
+        return tuple(k for k in self.keys if k != OFFSET_KEY)
 
     @property
     def fixed(self) -> dict[str, float]:
@@ -149,6 +176,11 @@ class FitSpec:
             d["noise"] = dict(self.noise)
         if self.fix:
             d["fix"] = list(self.fix)
+        if self.fits_offset:
+            o = self.time_offset
+            d["time_offset"] = {"min": o.lower, "max": o.upper, "guess": o.guess}
+        elif self.time_offset:
+            d["time_offset"] = float(self.time_offset)
         d.update(starts=self.starts, bootstrap=self.bootstrap,
                  max_relative_error=self.max_relative_error, seed=self.seed, optimum=self.optimum)
         return d
@@ -156,7 +188,8 @@ class FitSpec:
 
 def parse_fit(data, cfg: Config, base: Path) -> FitSpec:
     """Validate the ``fit`` section against ``cfg``; ``base`` is the folder the data path is relative to."""
-    data = check_entries("fit", data, ("data", "parameters", "channels", "noise", "fix", *ENTRIES),
+    data = check_entries("fit", data, ("data", "parameters", "channels", "noise", "fix", "time_offset",
+                                       *ENTRIES),
                          required=("data", "parameters"), what="with 'data' and 'parameters' entries")
     path = data["data"]
     if not isinstance(path, str) or not path.strip():
@@ -197,11 +230,32 @@ def parse_fit(data, cfg: Config, base: Path) -> FitSpec:
                                   f"({', '.join(params)})")
         if len(fix) == len(parameters):
             raise ConfigError("fit.fix: every parameter is fixed; at least one must be fitted")
+    offset = read_offset(data.get("time_offset", 0.0))
     settings = read_entries("fit", data, ENTRIES)
     if settings.get("bootstrap") == 1:  # a standard deviation needs two replicates
         raise ConfigError("fit.bootstrap = 1: 0 (none) or at least 2 replicates (their spread is the check)")
     return FitSpec(data=path, data_path=(base / path), parameters=tuple(parameters), channels=channels,
-                   noise=noise, fix=fix, **settings)
+                   noise=noise, fix=fix, time_offset=offset, **settings)
+
+
+def read_offset(value) -> float | Parameter:
+    """``fit.time_offset``: a number (the touch-down instant held there) or {min, max, guess} (fitted)."""
+    where, doc = "fit.time_offset", "the touch-down instant in the data's time [s]"
+    if not isinstance(value, dict):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{where} = {short(value)}: must be a number [s] or {{min, max, guess}} "
+                              f"(a range to fit it in), within [{OFFSET_BOUNDS.lo:g}, {OFFSET_BOUNDS.hi:g}]")
+        return read_number(where, value, OFFSET_BOUNDS, doc)
+    raw = check_entries(where, value, ("min", "max", "guess"), required=("min", "max"),
+                        what="{min, max, guess}")
+    lo, hi = (read_number(f"{where}.{n}", raw[n], OFFSET_BOUNDS, doc) for n in ("min", "max"))
+    if not lo < hi:
+        raise ConfigError(f"{where}.min = {lo:g}: must be below max = {hi:g}")
+    guess = read_number(f"{where}.guess", raw["guess"], OFFSET_BOUNDS, doc) if "guess" in raw else \
+        min(max(0.0, lo), hi)
+    if not lo <= guess <= hi:
+        raise ConfigError(f"{where}.guess = {guess:g}: must lie in [min, max] = [{lo:g}, {hi:g}]")
+    return Parameter(OFFSET_KEY, lo, hi, guess)
 
 
 def parse_optimum(raw: dict, cfg: Config, spec: FitSpec) -> Problem:
