@@ -30,7 +30,7 @@ ACCEPTED = {
     "fig7": ("variants",),
     "replicate": ("alpha_step",),
     "scenarios": ocp_scenarios.SCENARIO_ENTRIES,
-    "fit": ("data", "parameters", "channels", "noise", "fix", *fit_section.ENTRIES),
+    "fit": ("data", "parameters", "channels", "noise", "fix", "time_offset", *fit_section.ENTRIES),
     "gsa": gsa.ENTRIES,
 }
 

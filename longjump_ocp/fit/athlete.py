@@ -8,6 +8,7 @@ when the fit failed (asking for an estimate raises :class:`FitFailed`), and writ
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from .data import Measured, read_measured
 from .estimate import Fit, FitFailed, Uncertainty, fit_channels, silent, symbol, uncertainty
 from .goodness import goodness, misfit_reason
 from .residuals import OFFSET_KEY
+from .sanity import check_takeoff
 from .section import CHANNELS, FitSpec, check_bootstrap_cost, load_fit, replicate_seconds
 
 
@@ -41,6 +43,8 @@ class FitResult:
     bootstrap: dict | None = None
     #: the goodness-of-fit tests per channel (:mod:`.goodness`), when the search converged
     goodness: dict | None = None
+    #: what the checks of the data against physics found suspicious (:mod:`.sanity`), one line each
+    data_warnings: tuple[str, ...] = ()
 
     def __post_init__(self):
         check.attributes(self, cfg=check.instance(Config, "load_config(...)"),
@@ -59,7 +63,7 @@ class FitResult:
     @property
     def misfit(self) -> str | None:
         """Why the fit is a misfit (one line), or None."""
-        return misfit_reason(self.goodness) if self.goodness else None
+        return misfit_reason(self.goodness) if self.goodness and self.fit.ok else None
 
     @property
     def reason(self) -> str:
@@ -139,13 +143,14 @@ class FitResult:
         s: dict = {"status": self.status, "reason": self.reason,
                    "data": {"file": self.spec.data, "samples": int(len(self.t)), "channels": list(self.names),
                             "synthetic": bool(self.measured.synthetic),
-                            "contact_end": float(self.measured.contact_end())},
+                            "contact_end": float(self.measured.contact_end()),
+                            "warnings": list(self.data_warnings)},
                    "parameters": list(self.fit.keys),
                    "fixed": self.spec.fixed,
                    "starts": [vars(st) for st in self.fit.starts],
                    "minima": [{"estimate": e, "chi2": c} for e, c in self.fit.minima],
                    "evaluations": self.fit.evaluations, "seconds": self.fit.seconds}
-        if self.goodness is not None:
+        if self.goodness is not None and self.fit.ok:
             s["goodness"] = self.goodness
             model = self.model_channels()
             s["residual_rms"] = {c: float(np.sqrt(np.mean((model[c] - self.measured.channels[c]) ** 2)))
@@ -293,9 +298,13 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
     if measured is None:
         measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
     names = channels_of(measured, spec)
+    notes = check_takeoff(measured, cfg, names)  # DataError when the data cannot be a take-off
+    for note in notes:
+        warnings.warn(note, stacklevel=2)
     data = {c: measured.channels[c] for c in names}
     fit = fit_channels(cfg, spec, measured.t, data, progress=tell)  # it holds spec.fix at their guesses
-    result = FitResult(cfg=cfg, spec=spec, problem=problem, measured=measured, names=names, fit=fit)
+    result = FitResult(cfg=cfg, spec=spec, problem=problem, measured=measured, names=names, fit=fit,
+                       data_warnings=tuple(notes))
     if not fit.ok:
         return result
     result.goodness = goodness({c: fit.evaluation.values[c] - data[c] for c in names}, fit.sigma,
