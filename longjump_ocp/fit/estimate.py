@@ -362,16 +362,14 @@ def _undetermined(key: str, se: float, rel: float, ci) -> str | None:
     if not math.isfinite(se):
         return "no channel changes with it (no finite standard error)"
     if rel > UNDETERMINED:
-        return (f"its standard error is {_percent(rel)} of {what}, above {100 * UNDETERMINED:g} %")
+        size = f"{100 * rel:.3g} % of {what}" if rel < 10 else f"{rel:.3g} times {what}"
+        return f"its standard error is {size}, above {100 * UNDETERMINED:g} %"
     allowed = _allowed(key)
     if not (allowed.contains(float(ci[0])) and allowed.contains(float(ci[1]))):
         return (f"its 95 % interval [{ci[0]:.4g}, {ci[1]:.4g}] reaches beyond what the key allows "
                 f"(the key {allowed.text()})")
     return None
 
-
-def _percent(x: float) -> str:
-    return f"{100 * x:.3g} %" if x < 10 else f"{x:.3g} times"
 
 
 def _combination(keys: list[str], weights: np.ndarray) -> str:
