@@ -121,7 +121,10 @@ def _grid_function(structure: ModelStructure, keys: tuple[str, ...], grid: tuple
     head = ca.integrator("fit_head", "idas", scaled, 0.0, 1.0, opts)(x0=x0, z0=z0, p=ca.vertcat(P, D0))
     X, Z = head["xf"], head["zf"]
     if grid:
-        integ = ca.integrator("fit_grid", "idas", model.dae_dict(), 0.0, list(grid), opts)
+        # it starts from the head's end, whose algebraic state is consistent already: IDAS's own
+        # consistent-initial-condition search can fail there, a millisecond into the stiff contact
+        integ = ca.integrator("fit_grid", "idas", model.dae_dict(), 0.0, list(grid),
+                              {**opts, "calc_ic": False})
         out = integ(x0=X, z0=Z, p=P)
         X, Z = ca.horzcat(X, out["xf"]), ca.horzcat(Z, out["zf"])
     tail = ca.integrator("fit_tail", "idas", scaled, 0.0, 1.0, opts)
