@@ -43,6 +43,9 @@ RTOL, ATOL = 1e-7, 1e-9
 #: the pseudo-key of the touch-down instant t0 [s] in the data's time, when it is fitted (the last
 #: parameter): the model's time is t - t0
 OFFSET_KEY = "fit.time_offset"
+#: the integrations tried in turn where IDAS fails: (tolerances tightened by 10^n, the consistent
+#: initial condition recomputed at the first sample in contact)
+ATTEMPTS = ((0, True), (0, False), (1, True), (1, False), (2, False))
 #: a sample within this [s] of the touch-down is at it
 TOUCH = 1e-12
 #: the take-off simulation only locates T and the ending: its output grid does not change where the
@@ -97,10 +100,10 @@ def _forward(y, theta, k: int):
     return ca.jtimes(y, theta, ca.DM.eye(k))
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=16)
 def _grid_function(structure: ModelStructure, keys: tuple[str, ...], grid: tuple[float, ...],
                    ending: int, derivatives: bool = True, tightened: int = 0,
-                   offset: bool = False) -> ca.Function:
+                   offset: bool = False, recompute: bool = True) -> ca.Function:
     """(theta, p0, T, d0) -> (channels at the samples in contact [4 x n], d/dq [4n x k'], take-off
     state x(T), its d/dq at fixed T, its rate x'(T), event g at T, dg/dq at fixed T, dg/dt there,
     channels at touch-down, their d/dq, the touch-down state x0, its d/dq); without ``derivatives``
@@ -121,10 +124,11 @@ def _grid_function(structure: ModelStructure, keys: tuple[str, ...], grid: tuple
     head = ca.integrator("fit_head", "idas", scaled, 0.0, 1.0, opts)(x0=x0, z0=z0, p=ca.vertcat(P, D0))
     X, Z = head["xf"], head["zf"]
     if grid:
-        # it starts from the head's end, whose algebraic state is consistent already: IDAS's own
-        # consistent-initial-condition search can fail there, a millisecond into the stiff contact
+        # it starts from the head's end, whose algebraic state is consistent already; IDAS's own
+        # consistent-initial-condition search there, a millisecond into the stiff contact, can fail
+        # (then ``recompute`` is off) or be what lets tight tolerances start (then it is on)
         integ = ca.integrator("fit_grid", "idas", model.dae_dict(), 0.0, list(grid),
-                              {**opts, "calc_ic": False})
+                              {**opts, "calc_ic": recompute})
         out = integ(x0=X, z0=Z, p=P)
         X, Z = ca.horzcat(X, out["xf"]), ca.horzcat(Z, out["zf"])
     tail = ca.integrator("fit_tail", "idas", scaled, 0.0, 1.0, opts)
@@ -283,13 +287,14 @@ class Channels:
 
     def _call(self, grid, which, derivatives, theta, T, d0) -> list[np.ndarray]:
         """The grid function's outputs; IDAS's corrector can fail at isolated parameter values (seen:
-        with 4 sensitivities, at t = 90 ms): ten and a hundred times tighter tolerances take other
-        steps. A failure at all three raises (the search then treats the point as failed)."""
-        for tightened in (0, 1, 2):
+        with 4 sensitivities, at t = 90 ms), and so can its initial-condition search at the first
+        sample: the attempts of :data:`ATTEMPTS` take other steps. A failure at all of them raises
+        (the search then treats the point as failed)."""
+        for i, (tightened, recompute) in enumerate(ATTEMPTS):
             f = _grid_function(self.structure, self.keys, grid, which, derivatives, tightened,
-                               self.fits_offset and derivatives)
+                               self.fits_offset and derivatives, recompute)
             try:
                 return [np.array(a) for a in quietly(f, theta, self.p0, T, d0)]
             except RuntimeError:
-                if tightened == 2:
+                if i == len(ATTEMPTS) - 1:
                     raise
