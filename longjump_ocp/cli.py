@@ -835,13 +835,20 @@ def _fit(args) -> int:
 def _fit_text(s: dict) -> str:
     lines = [f"status: {s['status']}"]
     if s["status"] != "converged":
-        return "\n".join([*lines, f"  {s['reason']}"])
+        lines.append(f"  {s['reason']}")
+        if s["status"] == "misfit":
+            lines += ["  no estimate: the model does not describe these data; per channel:",
+                      *_goodness_lines(s)]
+        return "\n".join(lines)
     lines.append(f"  {s['data']['samples']} samples of {', '.join(s['data']['channels'])}"
                  + (" (synthetic data)" if s["data"]["synthetic"] else "")
                  + f"; reduced chi^2 {s['reduced_chi2']:.3f}, {s['evaluations']} evaluations, "
                  f"{s['seconds']:.2f} s")
     for k, v in s["estimate"].items():
         se, (lo, hi) = s["std_error"][k], s["ci95"][k]
+        if v is None:
+            lines.append(f"  {k:<32} not determined by these data: {s['not_determined'][k]}")
+            continue
         band = f"± {se:.4g}  95 % [{lo:.6g}, {hi:.6g}]" if se is not None else "not determined"
         flag = "" if s["identifiable"][k] else "  (not identifiable)"
         lines.append(f"  {k:<32} {v:.6g} {band}{flag}")
@@ -867,8 +874,26 @@ def _fit_text(s: dict) -> str:
     if boot and "std" in boot:
         lines.append(f"  bootstrap ({boot['replicates'] - boot['failed']} of {boot['replicates']} "
                      "replicates) standard deviations: "
-                     + ", ".join(f"{k} {v:.3g}" for k, v in boot["std"].items()))
+                     + ", ".join(f"{k} {'not determined' if v is None else format(v, '.3g')}"
+                                 for k, v in boot["std"].items()))
+        lines += [f"  bootstrap: {t}" for t in boot.get("statements", [])]
     return "\n".join(lines)
+
+
+def _goodness_lines(s: dict) -> list[str]:
+    """One line per channel: its residual rms and goodness-of-fit statistics."""
+    def z(x):
+        return "n/a" if x is None else f"{x:.3g}"
+
+    out = []
+    for c, g in s.get("goodness", {}).items():
+        runs = "one sign" if g.get("one_sign") else f"z {z(g['runs_z'])}"
+        p = "" if g["p_chi2"] is None else f" (p {g['p_chi2']:.2g})"
+        chi2 = f"reduced chi^2 {g['reduced_chi2']:.3g}{p}"
+        out.append(f"    {c}: residual rms {s['residual_rms'][c]:.4g}, {chi2}, runs {runs}, lag-1 "
+                   f"autocorrelation {z(g['lag1_autocorrelation'])} (z {z(g['lag1_z'])})"
+                   + ("" if g["passed"] else "  FAILS"))
+    return out
 
 
 def _check_out(args) -> None:
