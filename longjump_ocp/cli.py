@@ -857,8 +857,12 @@ def _fit_text(s: dict) -> str:
         n = s["noise"][c]
         lines.append(f"  {c}: residual rms {r:.4g}, noise {n['sigma']:.4g}"
                      + (" (estimated)" if n["estimated"] else " (given)"))
+    if s.get("plausibility") is not None:
+        lines += [f"  the fitted jump: {t}" for t in plausibility.text_lines(s["plausibility"])]
     opt = s.get("optimum")
     if opt:
+        if opt.get("plausibility") is not None:
+            lines += [f"  the optimum: {t}" for t in plausibility.text_lines(opt["plausibility"])]
         if opt["status"] != "converged":
             lines.append(f"  optimum: {opt['status']} ({opt.get('reason', '')})")
         else:

@@ -44,8 +44,9 @@ def optimum_with_errors(cfg: Config, problem: Problem, keys: tuple[str, ...], co
     """The optimum of ``problem`` at ``cfg`` (the fitted athlete) and the standard errors of its
     decisions and distance from the covariance ``cov`` of the fitted ``keys``."""
     res = optimize(cfg, problem, progress=progress)
+    verdicts = {k: res.summary[k] for k in ("plausibility", "global_check", "on_bound") if k in res.summary}
     if not res.ok:
-        return {"status": res.summary["status"], "reason": res.summary["reason"]}
+        return {"status": res.summary["status"], "reason": res.summary["reason"], **verdicts}
     try:
         sens = optimum_sensitivities(cfg, problem, result=res)
     except NothingToDifferentiate as exc:
@@ -65,6 +66,7 @@ def optimum_with_errors(cfg: Config, problem: Problem, keys: tuple[str, ...], co
         "resimulated_distance": float(res.summary["resimulated_distance"]),
         "ending": res.summary["ending"],
         "std_error": {**{d: _finite(se[i]) for i, d in enumerate(names)}, "distance": _finite(se[-1])},
+        **verdicts,
         "gradient": {**{d: dict(zip(keys, map(float, G[i]), strict=True)) for i, d in enumerate(names)},
                      "distance": dict(zip(keys, map(float, G[-1]), strict=True))},
     }

@@ -18,6 +18,7 @@ from .. import arguments as check
 from ..arguments import checked
 from ..config import Config, ConfigError
 from ..ocp import Problem, optimize
+from ..simulate import simulate
 from .advice import BOOTSTRAP_FACTOR, bootstrap, optimum_with_errors, problem_from, propagate
 from .data import Measured, read_measured
 from .estimate import Fit, FitFailed, Uncertainty, fit_channels, silent, symbol, uncertainty
@@ -45,6 +46,8 @@ class FitResult:
     goodness: dict | None = None
     #: what the checks of the data against physics found suspicious (:mod:`.sanity`), one line each
     data_warnings: tuple[str, ...] = ()
+    #: the plausibility verdict on the fitted athlete's jump (:mod:`longjump_ocp.plausibility`)
+    plausibility: dict | None = None
 
     def __post_init__(self):
         check.attributes(self, cfg=check.instance(Config, "load_config(...)"),
@@ -194,6 +197,8 @@ class FitResult:
             "time_offset": {"value": self._offset(), "fitted": self.spec.fits_offset},
             "ending": ev.ending,
         })
+        if self.plausibility is not None:
+            s["plausibility"] = self.plausibility
         if self.optimum is not None:
             s["optimum"] = self.optimum
         if self.bootstrap is not None:
@@ -312,6 +317,8 @@ def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured
     if result.misfit:
         return result  # no estimate, so no optimum and no bootstrap of it
     result.uncertainty = uncertainty(fit, spec)
+    # the fitted athlete's own jump, judged by the limits: an estimate can fit and still be no human
+    result.plausibility = simulate(result.fitted_config()).plausibility
     if spec.optimum:
         tell(0, 1, "the fitted athlete's optimum")
         model = [i for i, k in enumerate(fit.keys) if k != OFFSET_KEY]  # the optimum does not depend on t0

@@ -32,7 +32,7 @@ import numpy as np
 from ..config import PARAM_KEYS, Config
 from ..console import quietly
 from ..model import ModelStructure, build_model
-from ..simulate import simulate
+from ..simulate import simulate_without_check
 
 #: the rows of the channels function, in order
 CHANNEL_ORDER = ("Fx", "Fy", "x", "y")
@@ -193,7 +193,8 @@ class Channels:
         if self._last_takeoff is not None and self._last_takeoff[0] == key:
             return self._last_takeoff[1]
         cfg = self.config(theta)
-        res = simulate(replace(cfg, simulation=self._sim))
+        # (without the exact check: the fit's own residuals and goodness of fit judge its answer)
+        res = simulate_without_check(replace(cfg, simulation=self._sim))
         if not res.ok:
             raise NoTakeoff(f"the model does not take off at {self.describe(theta)}: {res.reason}")
         self._last_takeoff = (key, (float(res.summary["contact_time"]), str(res.ending)))
