@@ -22,6 +22,11 @@ from ..config import Config
 from ..ocp import Problem, optimize
 from ..sensitivity import NothingToDifferentiate, optimum_sensitivities
 
+#: a bootstrap standard deviation more than this factor above or below the propagated standard error
+#: says that the linearisation does not hold (from 10 replicates a standard deviation is within a
+#: factor 2 of the truth with 98.7 % probability)
+BOOTSTRAP_FACTOR = 2.0
+
 
 def propagate(G: np.ndarray, cov: np.ndarray) -> np.ndarray:
     """G C G' where C may hold inf for undetermined parameters: an output that depends on one
@@ -39,8 +44,9 @@ def optimum_with_errors(cfg: Config, problem: Problem, keys: tuple[str, ...], co
     """The optimum of ``problem`` at ``cfg`` (the fitted athlete) and the standard errors of its
     decisions and distance from the covariance ``cov`` of the fitted ``keys``."""
     res = optimize(cfg, problem, progress=progress)
+    verdicts = {k: res.summary[k] for k in ("plausibility", "global_check", "on_bound") if k in res.summary}
     if not res.ok:
-        return {"status": res.summary["status"], "reason": res.summary["reason"]}
+        return {"status": res.summary["status"], "reason": res.summary["reason"], **verdicts}
     try:
         sens = optimum_sensitivities(cfg, problem, result=res)
     except NothingToDifferentiate as exc:
@@ -60,6 +66,7 @@ def optimum_with_errors(cfg: Config, problem: Problem, keys: tuple[str, ...], co
         "resimulated_distance": float(res.summary["resimulated_distance"]),
         "ending": res.summary["ending"],
         "std_error": {**{d: _finite(se[i]) for i, d in enumerate(names)}, "distance": _finite(se[-1])},
+        **verdicts,
         "gradient": {**{d: dict(zip(keys, map(float, G[i]), strict=True)) for i, d in enumerate(names)},
                      "distance": dict(zip(keys, map(float, G[-1]), strict=True))},
     }
