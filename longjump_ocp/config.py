@@ -424,7 +424,8 @@ class Batch(_Section):
 # The defaults keep the paper's Fig. 2 jump (knee 125 deg, fibre strain 0.15, tendon strain 0.050,
 # F_MTC 0.99 N_ECC F_max, F_G 5.9 m g, contact 0.108 s) and its Fig. 5 ridge (knee >= 138 deg,
 # F_MTC <= 0.98 N_ECC F_max, F_G <= 10.7 m g at 3 m/s) inside, and a leg folded below a right angle
-# (the flat-leg optimum of a weak muscle: knee 48 deg, tendon 9.9 %, fibres 55 %, 276 ms) outside.
+# (the flat-leg optimum of a weak muscle: knee 48 deg, tendon 9.9 %, fibres 55 %) outside; contacts
+# up to 0.3 s keep the spring-mass comparison model's slow optima (249 ms at 3 m/s) inside.
 @dataclass(frozen=True)
 class Plausibility(_Section):
     NAME: ClassVar[str] = "plausibility"
@@ -438,7 +439,7 @@ class Plausibility(_Section):
                                         lo_open=True)
     grf: float | None = _limit(15.0, 0, 1000, "largest ground reaction force F_G / (m g) [body weights]",
                                lo_open=True)
-    contact_time: float | None = _limit(0.2, 0, 2, "longest contact t_c [s]", lo_open=True)
+    contact_time: float | None = _limit(0.3, 0, 2, "longest contact t_c [s]", lo_open=True)
     record_distance: float | None = _limit(8.95, 0, 100, "distance d beyond which a jump is flagged as "
                                            "beyond the human record [m] (a flag, not a limit)", lo_open=True)
     constrain: bool = _flag(True, "optimize and scenario problems keep the limits as constraints "

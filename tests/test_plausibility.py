@@ -40,7 +40,7 @@ def test_the_flat_leg_jump_is_implausible_and_names_the_limits_it_breaks(flat_le
     v = flat_leg.plausibility
     assert not v["plausible"]
     broken = {k for k, e in v["limits"].items() if not e["ok"]}
-    assert broken == {"knee_angle", "fibre_strain", "tendon_strain", "mtc_force", "contact_time"}
+    assert broken == {"knee_angle", "fibre_strain", "tendon_strain", "mtc_force"}
     truth = _independent(flat_leg)
     for name, e in v["limits"].items():
         assert e["value"] == pytest.approx(truth[name], rel=1e-6, abs=1e-9), name
