@@ -1285,9 +1285,11 @@ def run_study(cfg: Config, study: Study, progress=None) -> StudyResult:
     results = {k: out[k].reshape(shape) for k in OUTPUTS}
     status = out["status"].reshape(shape)
     plausible = plausibility.jump_mask(cfg, out).reshape(shape)
-    # the ridge runs through the plausible cells: a longer jump outside the limits is shaded, not optimal
-    alpha_opt = (_alpha_opt(cfg, study, P, np.where(plausible == 1, results["distance"], np.nan))
-                 if study.x.key == ALPHA else [])
+    # with plausibility.constrain (the default) the ridge runs through the plausible cells: a longer
+    # jump outside the limits is shaded, not optimal
+    ridge = np.where(plausible == 1, results["distance"], np.nan) if cfg.plausibility.constrain else \
+        results["distance"]
+    alpha_opt = _alpha_opt(cfg, study, P, ridge) if study.x.key == ALPHA else []
     reasons = np.array(out["reason"], dtype=object).reshape(shape).tolist()
     return StudyResult(cfg, study, results, status, alpha_opt, method=out["method"].reshape(shape),
                        reasons=reasons, plausible=plausible)

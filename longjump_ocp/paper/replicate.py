@@ -177,6 +177,9 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
     """
     t0 = time.perf_counter()
     cfg = from_dict(None) if cfg is None else cfg
+    # the paper's model as published: no physiological limit narrows its optima or its alpha_opt
+    # ridges (the paper has none); every study and optimum still carries its verdict
+    cfg = cfg.replace(**{"plausibility.constrain": False})
     model = build_model(ModelStructure.from_config(cfg))
     lacking = [name for name in MUSCLE_OUTPUTS if name not in model.output_names]
     if lacking:  # the paper's targets are those of its muscle model
