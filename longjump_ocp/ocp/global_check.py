@@ -114,11 +114,11 @@ def feasible(problem: Problem, cfg: Config, out: dict) -> np.ndarray:
     return ok
 
 
-def basin_starts(sc: Scan, beat: float, near: list[dict], k: int) -> list[dict]:
-    """Up to ``k`` starts (decision values by key; controls left to their guess) at the longest
-    plausible scanned points that jump further than ``beat`` [m], one per basin: a point within
-    :data:`BASIN_RADIUS` of a longer one, or of a decision in ``near`` (where a start converged
-    already), is skipped."""
+def basin_starts(sc: Scan, beat: float, near: list[dict], k: int) -> list[tuple[dict, float]]:
+    """Up to ``k`` starts (decision values by key; controls left to their guess), each with its
+    scanned distance [m], at the longest plausible scanned points that jump further than ``beat``
+    [m], one per basin: a point within :data:`BASIN_RADIUS` of a longer one, or of a decision in
+    ``near`` (where a start converged already), is skipped."""
     order = np.argsort(-np.where(sc.plausible & np.isfinite(sc.distance), sc.distance, -np.inf))
     span = np.where(sc.upper > sc.lower, sc.upper - sc.lower, 1.0)
     taken = [(np.array([d.get(key, np.nan) for key in sc.keys]) - sc.lower) / span for d in near]
@@ -130,7 +130,7 @@ def basin_starts(sc: Scan, beat: float, near: list[dict], k: int) -> list[dict]:
         if any(np.nanmax(np.abs(x - t)) < BASIN_RADIUS for t in taken if np.any(np.isfinite(t))):
             continue
         taken.append(x)
-        out.append(sc.decision(i))
+        out.append((sc.decision(i), float(sc.distance[i])))
     return out
 
 

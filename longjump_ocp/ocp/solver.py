@@ -553,11 +553,16 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
         run_start(f"start {i + 1}", guess, f"/{len(guesses)}")
     if scanned is not None:
         # every distinct plausible basin of the scan that jumps further than the best answer so far
+        def best_so_far() -> float:
+            return max((a.distance for a in attempts if a.success), default=-np.inf)
+
         good = [a for a in attempts if a.success]
-        beat = max((a.distance for a in good), default=-np.inf) * (1 + s.global_tolerance)
-        for k, guess in enumerate(global_check.basin_starts(scanned, beat, [a.decision for a in good],
-                                                            s.global_starts)):
-            run_start(f"scan basin {k + 1}", guess)
+        basins = global_check.basin_starts(scanned, best_so_far() * (1 + s.global_tolerance),
+                                           [a.decision for a in good], s.global_starts)
+        for k, (guess, scanned_distance) in enumerate(basins):
+            # (a basin that an earlier one's optimum already beats needs no start of its own)
+            if scanned_distance > best_so_far() * (1 + s.global_tolerance):
+                run_start(f"scan basin {k + 1}", guess)
     if problem.ending == "auto":
         attempts += _across_boundaries(cfg, problem, attempts, tell, ph)
     good = [a for a in attempts if a.success]

@@ -177,9 +177,6 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
     """
     t0 = time.perf_counter()
     cfg = from_dict(None) if cfg is None else cfg
-    # the paper's model as published: no physiological limit narrows its optima or its alpha_opt
-    # ridges (the paper has none); every study and optimum still carries its verdict
-    cfg = cfg.replace(**{"plausibility.constrain": False})
     model = build_model(ModelStructure.from_config(cfg))
     lacking = [name for name in MUSCLE_OUTPUTS if name not in model.output_names]
     if lacking:  # the paper's targets are those of its muscle model
@@ -188,7 +185,10 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
                           "spring-mass results are part of it: Fig. 7); use model: two_segment")
     settings = parse_section({"alpha_step": alpha_step})
     out = folders.check_target(out_dir)  # before hours of computation, not after
-    configs = {"default": cfg, "literal_pe": cfg.replace(**{"muscle.pe_slack_length": LITERAL_PE_SLACK})}
+    # the paper's model as published: no physiological limit narrows its optima or its alpha_opt
+    # ridges (the paper has none); every study and optimum still carries its verdict
+    paper = cfg.replace(**{"plausibility.constrain": False})
+    configs = {"default": paper, "literal_pe": paper.replace(**{"muscle.pe_slack_length": LITERAL_PE_SLACK})}
     done = [0]
 
     def tick(reading: str):
