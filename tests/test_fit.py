@@ -88,6 +88,7 @@ def test_parameters_are_recovered_within_three_standard_errors(truth, noise, cha
             assert f.sigma[c] == pytest.approx(sigma, rel=0.25)
 
 
+@pytest.mark.slow
 def test_the_95_percent_intervals_cover_the_truth_85_to_99_percent_of_the_time():
     """60 noisy replicates (3 % of the peak force, the noise given) of one take-off: how often the
     interval estimate ± t_0.975 se holds the true value. Each replicate starts at the truth: the
@@ -200,6 +201,7 @@ def test_data_without_a_requested_channel_is_refused_before_fitting(tmp_path):
         fit_athlete(cfg, spec, problem)
 
 
+@pytest.mark.slow
 def test_the_optimum_error_bars_agree_with_a_parametric_bootstrap():
     """The shipped athlete: the propagated standard errors of the fitted parameters, alpha_opt and
     D* against the spread of 8 refits and re-optimisations on resampled noise (a standard deviation

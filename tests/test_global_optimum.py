@@ -90,6 +90,7 @@ def test_without_limits_the_scan_finds_the_flat_leg_and_a_blocked_solver_says_lo
     assert code == 3 and "status: local_optimum" in out and "global check: BEATEN" in out
 
 
+@pytest.mark.slow
 @settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mass=st.floats(60, 100), stress=st.floats(2.2e5, 4.0e5), speed=st.floats(7.0, 11.0))
 def test_an_optimum_is_never_beaten_by_a_plausible_idas_point_unless_it_says_so(mass, stress, speed):

@@ -86,6 +86,7 @@ def _well_behaved(code: int, err: str, argv: list[str]) -> None:
 # found by this test: no fibre equilibrium at touch-down on the widest smoothing (was a RuntimeError)
 @example(changes={"muscle.length": 7.623609917712736, "smoothing.strain_width": 0.1}, model="two_segment",
          force_length=True, activation=False)
+@pytest.mark.slow
 def test_the_cli_answers_or_refuses_and_batch_takeoffs_agree_with_idas(
         tmp_path_factory, capsys, changes, model, force_length, activation):
     folder = tmp_path_factory.mktemp("guarantee")

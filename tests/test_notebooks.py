@@ -11,6 +11,9 @@ nbclient = pytest.importorskip("nbclient")
 
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
+#: minutes of runs: outside the default run, in CI's second (``pytest -m slow``)
+pytestmark = pytest.mark.slow
+
 
 def test_there_are_notebooks():
     assert len(NOTEBOOKS) >= 1

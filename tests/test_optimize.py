@@ -114,6 +114,7 @@ def test_multistart_keeps_the_best_of_two_local_optima(tmp_path):
     assert scan[found[0]] > scan[found[1]]
 
 
+@pytest.mark.slow
 def test_continuation_over_speed_crosses_the_endings_and_matches_the_sweep():
     from longjump_ocp.ocp import continuation
     from longjump_ocp.studies import Axis, Study, run_study

@@ -224,6 +224,7 @@ def test_sensitivity_folder_loads_back_and_its_config_reruns_it(tmp_path):
     assert doc2["value"] == doc["value"] and doc2["gradient"] == doc["gradient"]
 
 
+@pytest.mark.slow
 def test_sensitivity_folder_at_the_optimum_reruns_it(tmp_path):
     """At the optimum (the optimize section in config.yaml): the same optimum and derivatives (~25 s:
     two optimisations, each with ten re-optimised one-at-a-time changes)."""

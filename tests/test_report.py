@@ -134,6 +134,7 @@ def _number(text: str) -> float:
     return float(re.match(r"[-+]?\d+(\.\d+)?", text).group(0))
 
 
+@pytest.mark.slow
 def test_replication_writes_markdown_json_and_figures(replication):
     out, rows, calls = replication
     md = (out / "replication.md").read_text()
@@ -177,6 +178,7 @@ def test_spring_mass_row_is_computed_and_falls_with_speed(replication):
     assert re.search(r"\d", row["project_default"])
 
 
+@pytest.mark.slow
 def test_replication_folder_loads_back_and_its_config_reruns_it(replication, tmp_path, capsys):
     """The folder's config.yaml (base config + replicate section) re-runs the command: same rows."""
     out, rows, _ = replication
@@ -206,6 +208,7 @@ def test_replicate_refuses_a_model_the_paper_did_not_replicate_with(tmp_path, ca
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.slow
 def test_replicate_says_how_many_rows_agree_and_writes_to_a_default_folder(tmp_path, monkeypatch, capsys):
     """Was: ``replicate`` printed only the path, and needed --out where other commands do not."""
     import json

@@ -427,6 +427,7 @@ def finished(proc: subprocess.Popen) -> tuple[int, str]:
     return proc.returncode, err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGSTOP], ids=["SIGKILL", "SIGSTOP"])
 def test_the_only_worker_killed_or_stopped_ends_the_run_in_one_line_exit_3(
         how, dask_scheduler, one_by_one, tmp_path):

@@ -89,6 +89,7 @@ def test_a_jump_that_does_not_take_off_has_no_sensitivities():
         jump_sensitivities(load_config(None, ["simulation.t_max=0.01"]))
 
 
+@pytest.mark.slow
 def test_optimum_sensitivities_match_re_solved_optima():
     """dD*/dp and d alpha_opt/dp against central differences of optima re-solved at p +- 1 %."""
     from pathlib import Path
@@ -158,6 +159,7 @@ def test_variant_sensitivities_match_central_differences(overrides, keys):
             assert abs(ad - fd[q]) <= max(1e-2 * abs(fd[q]), 1e-6), (key, q, ad, fd[q])
 
 
+@pytest.mark.slow
 def test_optimum_sensitivities_with_a_control_match_re_solved_optima():
     """configs/optimal_excitation.yaml: alpha0 and the excitation profile u(t) free. The sensitivities
     must be taken in the NLP the optimum was solved in (controls included: that NLP failed to evaluate

@@ -15,6 +15,9 @@ import stated as S
 PAGE = (S.REPO / "docs" / "results.md").read_text(encoding="utf-8")
 README = (S.REPO / "README.md").read_text(encoding="utf-8")
 
+#: minutes of runs: outside the default run, in CI's second (``pytest -m slow``)
+pytestmark = pytest.mark.slow
+
 
 def fig2(reading: str) -> dict:
     args = {"smoothed": ("simulate", "fig2"),
