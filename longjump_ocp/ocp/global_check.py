@@ -153,6 +153,24 @@ def verdict(sc: Scan, distance: float, tolerance: float) -> dict:
     return out
 
 
+def where(decision: dict) -> str:
+    """A decision as text: "key = value, ..."."""
+    return ", ".join(f"{k} = {v:.4g}" for k, v in decision.items())
+
+
+def status_of(check: dict | None, answer: float, reasons: list[str], what: str = "jumps") -> str:
+    """The status of a verified answer of IDAS distance ``answer`` [m]: ``local_optimum`` when the
+    global check ``check`` beats it (its reason put first in ``reasons``, which it extends),
+    else ``inexact`` when ``reasons`` holds the exact check's, else ``optimal``. The numbers are
+    kept either way."""
+    if check and check["beaten"]:
+        reasons.insert(0, f"a local optimum: a plausible point of the global check's scan {what} "
+                          f"{check['best_distance']:.4f} m at {where(check['best_decision'])}, "
+                          f"against {answer:.4f} m")
+        return "local_optimum"
+    return "inexact" if reasons else "optimal"
+
+
 def on_bound(problem: Problem, decision: dict, rel: float = 1e-6) -> list[dict]:
     """The decisions of ``decision`` that sit on a bound of their range (within ``rel`` of it)."""
     out = []
@@ -169,21 +187,20 @@ def text_lines(check: dict | None, bound: list[dict]) -> list[str]:
     lines = []
     if check is not None:
         best = check["best_decision"]
-        where = ", ".join(f"{k} = {v:.4g}" for k, v in (best or {}).items())
+        at = where(best or {})
         if check["beaten"]:
             lines.append(f"global check: BEATEN: a plausible scanned point jumps "
-                         f"{check['best_distance']:.4f} m at {where} ({check['points']} points, "
+                         f"{check['best_distance']:.4f} m at {at} ({check['points']} points, "
                          "batch kernel)")
         elif best is not None:
             lines.append(f"global check: no plausible point of {check['points']} scanned ({check['method']}, "
-                         f"batch kernel) beats it; best {check['best_distance']:.4f} m at {where}")
+                         f"batch kernel) beats it; best {check['best_distance']:.4f} m at {at}")
         else:
             lines.append(f"global check: none of {check['points']} scanned points is a plausible take-off")
         un = check.get("unconstrained")
         if un:
-            at = ", ".join(f"{k} = {v:.4g}" for k, v in un["decision"].items())
-            lines.append(f"without the limits: {un['distance']:.4f} m at {at} (scanned), excluded by "
-                         f"{', '.join(un['excluded_by'])}")
+            lines.append(f"without the limits: {un['distance']:.4f} m at {where(un['decision'])} "
+                         f"(scanned), excluded by {', '.join(un['excluded_by'])}")
     for b in bound:
         lines.append(f"on its {b['bound']} bound: {b['key']} = {b['value']:g}")
     return lines

@@ -825,13 +825,7 @@ def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> S
     check = None if scanned is None else global_check.scenario_verdict(scanned, resim, s.global_tolerance)
     # beaten by the scan: a local optimum; beyond smoothing.tolerance of the exact laws in any
     # scenario: inexact; the numbers are kept either way, and the result is not optimal
-    if check and check["beaten"]:
-        where = ", ".join(f"{k} = {v:.4g}" for k, v in check["best_decision"].items())
-        flagged.insert(0, f"a local optimum: a plausible point of the global check's scan averages "
-                          f"{check['best_distance']:.4f} m at {where}, against {resim:.4f} m")
-        status = "local_optimum"
-    else:
-        status = "inexact" if flagged else "optimal"
+    status = global_check.status_of(check, resim, flagged, "averages")
     summary = {"status": status, "objective": best.objective, "resimulated_objective": resim,
                "exact_objective": None if None in exact else float(np.dot(design.weights, exact)),
                "shared": dict(best.shared), "scenarios": rows, "iterations": iters, "solve_time": None,

@@ -597,13 +597,7 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     # ones, beyond smoothing.tolerance: inexact; either keeps its numbers but is not optimal
     inexact = inexact_reason(resim.summary, opt_cfg)
     reasons = [] if inexact is None else [inexact]
-    if check and check["beaten"]:
-        where = ", ".join(f"{k} = {v:.4g}" for k, v in check["best_decision"].items())
-        reasons.insert(0, f"a local optimum: a plausible point of the global check's scan jumps "
-                          f"{check['best_distance']:.4f} m at {where}, against {resim_d:.4f} m")
-        status = "local_optimum"
-    else:
-        status = "optimal" if inexact is None else "inexact"
+    status = global_check.status_of(check, resim_d, reasons)
     summary = {
         "status": status, "distance": best.distance, "decision": best.decision,
         "ending": best.ending, "contact_time": best.contact_time,
