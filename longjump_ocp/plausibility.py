@@ -63,10 +63,16 @@ assert set(MEASURES) | {"contact_time"} == set(LIMITS)
 VERDICT_RTOL = 1e-3
 
 
+def keeps(value, limit: float, sense: int):
+    """Whether ``value`` (a number or an array; NaN keeps it) keeps ``limit`` to :data:`VERDICT_RTOL`:
+    at most it for ``sense`` +1, at least it for -1."""
+    v, slack = np.asarray(value, dtype=float), VERDICT_RTOL * abs(limit)
+    with np.errstate(invalid="ignore"):
+        return ~((v > limit + slack) if sense > 0 else (v < limit - slack))
+
+
 def _entry(value, limit: float, sense: int) -> dict:
-    slack = VERDICT_RTOL * abs(limit)
-    ok = bool(value <= limit + slack) if sense > 0 else bool(value >= limit - slack)
-    return {"value": float(value), "limit": float(limit), "ok": ok}
+    return {"value": float(value), "limit": float(limit), "ok": bool(keeps(value, limit, sense))}
 
 
 def verdict(cfg: Config, values: dict) -> dict:
@@ -128,9 +134,7 @@ def mask(cfg: Config, values: dict, n: int) -> tuple[np.ndarray, dict]:
         limit, value = getattr(section, name), values.get(QUANTITY[name])
         if limit is None or value is None:
             continue
-        v, slack = np.asarray(value, dtype=float), VERDICT_RTOL * abs(limit)
-        with np.errstate(invalid="ignore"):
-            ok[name] = ~((v > limit + slack) if lim.sense > 0 else (v < limit - slack))
+        ok[name] = keeps(value, limit, lim.sense)
     plausible = np.ones(n, dtype=bool)
     for keep in ok.values():
         plausible &= keep

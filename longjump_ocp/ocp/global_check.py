@@ -103,14 +103,11 @@ def feasible(problem: Problem, cfg: Config, out: dict) -> np.ndarray:
     so that it is a point of the problem at all. (The least fibre strain is not tracked.)"""
     min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
     ok = np.ones(out["distance"].shape, dtype=bool)
-    with np.errstate(invalid="ignore"):
-        limits = (("tendon_strain", problem.max_tendon_strain, 1),
-                  ("fibre_strain", problem.max_fibre_strain, 1), ("knee_angle", min_knee, -1))
-        for key, bound, sense in limits:
-            v = out.get("extreme_" + key)
-            if v is not None:
-                slack = plausibility.VERDICT_RTOL * abs(bound)
-                ok &= ~((v > bound + slack) if sense > 0 else (v < bound - slack))
+    limits = (("tendon_strain", problem.max_tendon_strain, 1),
+              ("fibre_strain", problem.max_fibre_strain, 1), ("knee_angle", min_knee, -1))
+    for key, bound, sense in limits:
+        if "extreme_" + key in out:
+            ok &= plausibility.keeps(out["extreme_" + key], bound, sense)
     return ok
 
 
