@@ -76,9 +76,9 @@ def status_of(doc: dict) -> str:
 
 def peer_process() -> float:
     """The rockit solve of :func:`peer_rows` as a whole process from the shell [s]."""
-    code = ("import sys; sys.path.insert(0, %r); import bench_rockit as b; from longjump_ocp.ocp import "
-            "load_problem; cfg, p = load_problem(b.CONFIG); r = b.rockit_row(cfg, p, 40, True, True); "
-            "assert r.status == 'ok', r.status" % str(ROOT / "benchmarks"))
+    code = (f"import sys; sys.path.insert(0, {str(ROOT / 'benchmarks')!r}); import bench_rockit as b; "
+            "from longjump_ocp.ocp import load_problem; cfg, p = load_problem(b.CONFIG); "
+            "r = b.rockit_row(cfg, p, 40, True, True); assert r.status == 'ok', r.status")
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
     return time.perf_counter() - t0
@@ -104,7 +104,8 @@ def peer_rows() -> list[str]:
     lines = ["| tool | whole process s | in this process s | IPOPT calls | iterations | IPOPT s "
              "| evaluations s | evaluations per iteration ms | distance m |",
              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    lines.append(f"| rockit, geometric grid, expand, one solve | {peer_process():.2f} | {r.build + r.solve:.2f} "
+    lines.append(f"| rockit, geometric grid, expand, one solve | {peer_process():.2f} | "
+                 f"{r.build + r.solve:.2f} "
                  f"| 1 | {r.iterations} | {r.ipopt:.3f} | {r.evals:.3f} | "
                  f"{1e3 * r.evals / max(r.iterations, 1):.2f} | {r.distance:.5f} |")
     lines.append(f"| longjump-ocp optimize (every start, scan, 2N check) | - | {wall:.2f} | "

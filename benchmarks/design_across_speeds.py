@@ -50,14 +50,14 @@ def main() -> None:
     elapsed = time.perf_counter() - t0
     if not res.ok:
         raise SystemExit(f"the four-scenario problem failed: {res.summary['reason']}")
-    # each speed alone, all three decisions free: the same NLP with one scenario and nothing shared
-    # (optimize() of one speed's problem is the same NLP; tests/test_scenarios.py holds the two equal)
-    singles = per_scenario_optima(cfg, design, stacked=True)
+    # each speed alone, all three decisions free: the same solve path with one scenario and nothing
+    # shared (tests/test_scenarios.py holds one scenario equal to the single problem)
+    singles = per_scenario_optima(cfg, design)
     per_speed = []
     for i, s in enumerate(singles):
         if s.ok:
-            per_speed.append({"decision": s.decisions[0], "distance": s.objective, "method": "collocation",
-                              "resimulated": s.summary["scenarios"][0]["resimulated_distance"]})
+            per_speed.append({"decision": s.decision, "distance": s.distance, "method": "collocation",
+                              "resimulated": s.summary["resimulated_distance"]})
         else:  # (seen at 6 m/s: the own optimum ends by full knee extension, where IPOPT fails)
             per_speed.append(idas_search(cfg, design, i, s.summary["reason"]))
     speeds = [dict(sc.values)["touchdown.speed"] for sc in design.scenarios]
@@ -140,7 +140,7 @@ def idas_search(cfg, design, i: int, why: str) -> dict:
     from scipy.optimize import minimize
 
     from longjump_ocp import simulate
-    from longjump_ocp.ocp.scenarios import sweep_scenarios_start
+    from longjump_ocp.ocp.solver import sweep_start
 
     alone = design.alone(i)
     c = design.config_of(cfg, i)
@@ -158,7 +158,7 @@ def idas_search(cfg, design, i: int, why: str) -> dict:
             return np.inf
         return -r.summary["distance"]
 
-    start = sweep_scenarios_start(cfg, alone, design.settings.sweep_guess or 7)["own"][0]
+    start = sweep_start(c, alone.problem_of(0), design.settings.sweep_guess or 7)
     s0 = (np.array([start[k] for k in keys]) - lo) / span
     best = minimize(distance, s0, method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-6, "maxfev": 600})
     theta = dict(zip(keys, map(float, lo + span * best.x), strict=True))

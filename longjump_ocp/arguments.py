@@ -100,8 +100,9 @@ def config(where: str, value: Any) -> Config:
                   "config file")
 
 
-def instance(cls: type | str, how: str = "") -> Check:
-    """A check that the value is a ``cls`` (``how``: how to get one, for the message); ``cls`` may be
+def instance(cls: type | str | tuple, how: str = "") -> Check:
+    """A check that the value is a ``cls``, or one of a tuple of them (``how``: how to get one, for
+    the message); ``cls`` may be
     named ``"module:Class"`` (imported at the first check: for a class whose module imports the
     caller's)."""
     about = f" ({how})" if how else ""
@@ -110,12 +111,15 @@ def instance(cls: type | str, how: str = "") -> Check:
         kind = _resolve(cls)
         if not isinstance(value, kind):
             hint = "; a Config is the first argument" if isinstance(value, Config) else ""
-            raise _refuse(where, value, f"must be a {kind.__name__}{about}{hint}")
+            names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+            raise _refuse(where, value, f"must be a {names}{about}{hint}")
         return value
     return check
 
 
-def _resolve(cls: type | str) -> type:
+def _resolve(cls: type | str | tuple) -> type | tuple:
+    if isinstance(cls, tuple):  # any of several classes
+        return tuple(_resolve(c) for c in cls)
     if isinstance(cls, type):
         return cls
     module, _, name = cls.partition(":")

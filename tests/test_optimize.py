@@ -464,13 +464,14 @@ def test_a_start_that_ends_by_knee_extension_is_not_left_on_the_boundary_between
     fixed that ending, and IPOPT converged where the tendon would go slack first (74.57 deg,
     6.116 m), reported optimal although 0.35 deg lower jumps 43 mm further. Truth: IDAS jumps on
     either side of that corner, and the optimum from the usual start."""
-    from longjump_ocp.ocp.solver import boundary_endings, solve_start
+    from longjump_ocp.ocp.solver import Run, boundary_endings, solve_start
 
     cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
     steep = problem.with_settings(multistart=(), refine_check=False)
-    corner = solve_start(cfg, steep, {ALPHA: 78.0})
+    run = Run.of(cfg, steep)
+    corner = solve_start(run, run.guess_of([{ALPHA: 78.0}]))
     assert corner.success and corner.ending == "knee_extension"
-    assert boundary_endings(cfg, steep, corner) == ["tendon_slack"]
+    assert boundary_endings(run, corner) == ["tendon_slack"]
     a = corner.decision[ALPHA]
     d = {da: simulate(cfg.replace(**{ALPHA: a + da})).summary["distance"] for da in (-0.35, 0.0)}
     assert d[-0.35] > d[0.0] + 0.01  # the corner is not a maximum of the jump
@@ -478,7 +479,7 @@ def test_a_start_that_ends_by_knee_extension_is_not_left_on_the_boundary_between
     usual = optimize(cfg, steep)
     assert res.status == "optimal" and res.summary["ending"] == "tendon_slack"
     assert res.decision[ALPHA] == pytest.approx(usual.decision[ALPHA], abs=1e-5)
-    assert boundary_endings(cfg, steep, usual.best) == []
+    assert boundary_endings(run, usual.best) == []
 
 
 # --- the exact check of an optimum: IDAS on the exact piecewise laws at its decisions

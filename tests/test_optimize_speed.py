@@ -14,6 +14,7 @@ import pytest
 
 from longjump_ocp import simulate
 from longjump_ocp.ocp import load_problem, optimize, problem_solvers
+from longjump_ocp.ocp import nlp as nlp_module
 from longjump_ocp.ocp import solver as solver_module
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
@@ -62,7 +63,7 @@ def test_a_reused_nlp_resolved_at_other_parameters_gives_the_fresh_answer(techni
     optimize(cfg, single)  # builds the NLP at v0 = 9 m/s
     slow = cfg.replace(**{"touchdown.speed": 7.0})
     reused = optimize(slow, single)
-    solver_module._solvers.cache_clear()
+    nlp_module._nlp.cache_clear()
     fresh = optimize(slow, single)
     assert reused.ok and fresh.ok
     assert reused.distance == pytest.approx(fresh.distance, rel=1e-9)
@@ -161,9 +162,9 @@ def test_one_free_solve_finds_the_trust_region_optimum(name, overrides):
 def test_a_one_solve_optimum_in_another_basin_falls_back_to_the_trust_region(technique, monkeypatch):
     # a one solve that converges to an optimum shorter than the guess's own jump, as IPOPT's default
     # barrier start did in the peer benchmark (the local optimum near 24 deg, 6.29 m): here IPOPT's
-    # real solve of the same NLP at v0 = 8 m/s, a converged optimum 0.7 m shorter than the guess
+    # real solve of the same NLP at v0 = 7 m/s, a converged optimum 1.5 m shorter than the guess
     cfg, problem = technique
-    real, slower = solver_module.fast_solver, np.asarray(cfg.replace(**{"touchdown.speed": 8.0}).vector())
+    real, slower = solver_module.fast_solver, np.append(cfg.replace(**{"touchdown.speed": 7.0}).vector(), 1.0)
 
     class OtherBasin:
         def __init__(self, *args):
@@ -230,7 +231,7 @@ def test_the_square_problem_multiplier_is_the_slope_of_the_distance(technique):
     single = _single(problem)
     tr, cold, _ = problem_solvers(cfg, single, "tendon_slack")
     lbw, ubw, lbg, ubg = solver_module.nlp_bounds(tr, cfg, single)
-    th, p = tr.layout.w["theta"], np.asarray(cfg.vector())
+    th, p = tr.layout.w["theta"], np.append(cfg.vector(), 1.0)  # (the model parameters, weight 1)
 
     def square(alpha):
         sim = simulate(cfg.replace(**{ALPHA: alpha}))

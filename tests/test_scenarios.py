@@ -200,14 +200,43 @@ def test_bad_scenario_sections_give_one_line_errors(section, words):
     assert words in str(err.value) and "\n" not in str(err.value), str(err.value)
 
 
-def test_problems_the_scenarios_do_not_take_are_refused():
+def test_one_scenario_is_the_single_problem_to_the_last_digit():
+    """One solve path: a one-scenario design (its decisions declared shared, so it goes through the
+    stacked layout with a shared block and the scenarios' result) gives the single problem's answer
+    bit for bit, and the single problem is the same NLP as before (its optimum against the
+    golden-section search of IDAS within the collocation's accuracy)."""
+    from longjump_ocp.ocp import load_problem
+    from longjump_ocp.ocp.design import Scenario, ScenarioProblem
+
+    cfg, problem = load_problem(CONFIGS / "optimal_technique.yaml")
+    problem = problem.with_settings(intervals=16, refine_check=False, multistart=())
+    alone = optimize(cfg.replace(**{"touchdown.speed": 8.0}), problem)
+    design = ScenarioProblem(problem, problem.keys, (Scenario("8 m/s", (("touchdown.speed", 8.0),)),))
+    stacked = optimize(cfg, design)
+    assert isinstance(stacked, ScenarioResult) and alone.ok and stacked.ok
+    assert stacked.objective == alone.distance and stacked.distances == [alone.distance]
+    assert stacked.decisions[0] == alone.decision
+    assert np.array_equal(stacked.best.w, alone.best.w)
+    assert stacked.summary["scenarios"][0]["resimulated_distance"] == alone.summary["resimulated_distance"]
+
+
+def test_scenarios_take_controls_as_the_single_problem_does():
+    """Controls (one excitation value per interval) in every scenario: each scenario's optimal
+    profile, re-simulated by IDAS within the verify tolerance; the faster scenario jumps further."""
     cfg, doc = _read(SMALL)
-    for extra, words in (({"controls": {"activation.excitation": {"min": 0, "max": 1}}}, "optimize.controls"),
-                         ({"continuation": {"key": "touchdown.speed", "values": [8, 9]}},
-                          "optimize.continuation")):
-        with pytest.raises(ConfigError) as err:
-            parse_scenarios(doc["scenarios"], {**doc["optimize"], **extra}, cfg)
-        assert words in str(err.value) and "\n" not in str(err.value)
+    opt = {**doc["optimize"], "decision": {ALPHA: {"min": 40, "max": 89, "guess": 62}},
+           "controls": {"activation.excitation": {"min": 0.2, "max": 1.0, "guess": 1.0}}, "intervals": 8,
+           "sweep_guess": 0, "global_points": 0}
+    cfg = cfg.replace(**{"activation.dynamics": True})
+    design = parse_scenarios({"shared": [], "cases": doc["scenarios"]["cases"]}, opt, cfg)
+    res = optimize(cfg, design)
+    assert res.ok, res.summary.get("reason")
+    controls = res.best.scenario_controls
+    assert len(controls) == 2 and all(len(c["activation.excitation"]) == 8 for c in controls)
+    assert all(0.2 - 1e-9 <= u <= 1.0 + 1e-9 for c in controls for u in c["activation.excitation"])
+    rows = res.summary["scenarios"]
+    assert all(abs(r["resimulation_difference"]) <= 0.005 for r in rows)
+    assert rows[1]["resimulated_distance"] > rows[0]["resimulated_distance"]
 
 
 # --------------------------------------------------------------------------- the docs page

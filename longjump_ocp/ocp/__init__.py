@@ -6,10 +6,13 @@ One job per module, in the order data flows:
                       user input only, read from and written back to the ``optimize`` section
     settings.py       how it is solved (mesh, IPOPT, trust region, starts, verification)
     transcription.py  the collocation NLP: Mesh, Transcription and the Layout of its vectors
-    solver.py         the one NLP builder (problem_solvers), one start (solve_start), optimize
-    solution.py       OptimizationResult: save, load, sealed when the solve failed
+    design.py         what one optimisation solves: K >= 1 scenarios sharing some decisions (a single
+                      problem is one scenario), and the ``scenarios`` section that describes them
+    nlp.py            the one NLP object: the scenarios' transcriptions stacked, built once, its solvers
+    solver.py         the one solve path: one start (solve_start), optimize, for K >= 1 scenarios
+    solution.py       the results (OptimizationResult, ScenarioResult): save, load, sealed when failed
     continuation.py   optima along a parameter, each warm-started from a prediction
-    scenarios.py      shared decisions over several scenarios (speeds, athletes) as one NLP
+    scenarios.py      designs across scenarios: each scenario's own optimum, the docs' answer table
 """
 
 from .continuation import continuation

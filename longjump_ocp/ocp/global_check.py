@@ -225,7 +225,7 @@ class ScenarioScan:
 
 
 def scenario_scan(cfg: Config, design, n: int) -> ScenarioScan:
-    """The global check's scan of a scenario problem ``design`` (:class:`.scenarios.ScenarioProblem`):
+    """The global check's scan of a scenario problem ``design`` (:class:`.design.ScenarioProblem`):
     about ``n`` points of the shared decisions' box times :data:`OWN_POINTS` of the own decisions'
     box, every scenario's jumps on the checked batch kernel with their plausibility verdicts."""
     from ..batch import run_checked

@@ -31,9 +31,13 @@ from .. import folders, plausibility
 from ..config import Config, ConfigError, from_dict, read_choice, short, task_sections
 from ..folders import ResultFolderError
 from ..results import EXACT_ENTRIES, SimulationResult, smoothing_warning, versions
+from .design import SECTION as SCENARIOS
+from .design import ScenarioProblem, parse_scenarios
+from .nlp import bounds_of, nlp_of
 from .problem import SECTION, Problem, parse_problem
 
 KIND = "optimization"  #: the manifest kind of an optimisation folder
+SCENARIOS_KIND = "scenarios"  #: the manifest kind of a multi-scenario result folder
 #: Arrays of the best start kept in collocation.npz beside the trajectory (for sensitivities).
 SOLUTION_ARRAYS = ("w", "lam_x", "lam_g")
 
@@ -54,24 +58,54 @@ class OptimizationFailed(ValueError):
 
 @dataclass
 class Attempt:
-    """One start: what IPOPT did, and (when it converged) the optimum."""
+    """One start of K >= 1 scenarios: what IPOPT did and, when it converged, the optimum (one
+    entry per scenario in each list; a single problem has one)."""
 
-    guess: dict
-    ending: str
+    guess: dict  #: the start: {"shared": {key: value}, "own": [{key: value} per scenario]}
+    endings: list  #: each scenario's ending
     success: bool
     status: str
     iterations: int
     constraint_violation: float
     solve_time: float
-    decision: dict = field(default_factory=dict)
-    distance: float | None = None
-    contact_time: float | None = None
+    decisions: list = field(default_factory=list)  #: each scenario's decisions by key [config units]
+    distances: list = field(default_factory=list)  #: each scenario's collocation distance [m]
+    contact_times: list = field(default_factory=list)  #: [s]
+    objective: float | None = None  #: the weighted mean distance [m] (a single problem's distance)
     w: np.ndarray | None = None
     lam_x: np.ndarray | None = None  # multipliers at the solution (bounds, constraints)
     lam_g: np.ndarray | None = None
     intervals: int | None = None
-    controls: dict = field(default_factory=dict)  # control values per interval, by key
-    knots: list = field(default_factory=list)  # interval boundaries [s]
+    scenario_controls: list = field(default_factory=list)  #: each scenario's control values per interval
+    scenario_knots: list = field(default_factory=list)  #: each scenario's interval boundaries [s]
+
+    @property
+    def ending(self) -> str:
+        """The (first) scenario's ending."""
+        return self.endings[0] if self.endings else "-"
+
+    @property
+    def decision(self) -> dict:
+        """The (first) scenario's decisions by key (empty when the start failed)."""
+        return dict(self.decisions[0]) if self.decisions else {}
+
+    @property
+    def distance(self) -> float | None:
+        """The objective: a single problem's distance [m] (None when the start failed)."""
+        return self.objective
+
+    @property
+    def contact_time(self) -> float | None:
+        return self.contact_times[0] if self.contact_times else None
+
+    @property
+    def controls(self) -> dict:
+        """The (first) scenario's control values per interval, by key."""
+        return dict(self.scenario_controls[0]) if self.scenario_controls else {}
+
+    @property
+    def knots(self) -> list:
+        return list(self.scenario_knots[0]) if self.scenario_knots else []
 
     def summary(self) -> dict:
         """Everything but the NLP arrays, JSON-ready (:meth:`from_summary` reads it back)."""
@@ -82,9 +116,10 @@ class Attempt:
         return cls(**{k: doc[k] for k in RECORD if k in doc}, **arrays)
 
 
-#: The entries of a start's record in optimum.json.
-RECORD = ("guess", "ending", "success", "status", "iterations", "constraint_violation", "solve_time",
-          "decision", "distance", "contact_time", "intervals", "controls", "knots")
+#: The entries of a start's record in a result's JSON.
+RECORD = ("guess", "endings", "success", "status", "iterations", "constraint_violation", "solve_time",
+          "decisions", "distances", "contact_times", "objective", "intervals", "scenario_controls",
+          "scenario_knots")
 
 
 def failed_summary(reason: str, iterations: int, t0: float, resimulated: float | None = None) -> dict:
@@ -169,20 +204,20 @@ class OptimizationResult:
         return self.problem.settings
 
     def nlp(self, cfg: Config | None = None):
-        """(transcription, (lbw, ubw, lbg, ubg)) of the NLP the optimum was solved in, from the one
-        builder (``solver.problem_solvers``) with this result's problem and settings; ``cfg`` (default:
-        the result's) gives the model structure and the limits' config values."""
-        from .solver import nlp_bounds, problem_solvers
-
+        """(transcription, (lbw, ubw, lbg, ubg)) of the NLP the optimum was solved in (the one NLP
+        of :func:`.nlp.nlp_of` for this result's problem, settings, ending and mesh); ``cfg``
+        (default: the result's) gives the model structure and the limits' config values."""
         best, cfg = self.answer(), cfg or self.config
-        tr = problem_solvers(cfg, self.problem, best.ending, best.intervals)[0]
+        p = self.problem
+        tr = nlp_of(cfg, p.keys, 0, tuple((d.lower, d.upper) for d in p.decisions), (best.ending,),
+                    p.settings, p.control_keys, best.intervals).scenarios[0]
         saved = {"w": np.size(best.w), "lam_g": np.size(best.lam_g)}
         if saved != {"w": tr.layout.nw, "lam_g": tr.layout.ng}:  # (e.g. saved by another version)
             raise OptimizationFailed(
                 f"the stored solution ({saved['w']} unknowns, {saved['lam_g']} constraints) does not fit "
                 f"the NLP this version builds for its problem ({tr.layout.nw}, {tr.layout.ng}): solve it "
                 "again (longjump-ocp optimize FOLDER/config.yaml)")
-        return tr, nlp_bounds(tr, cfg, self.problem)
+        return tr, bounds_of(tr, cfg, p)
 
     def figure_note(self) -> str:
         """The line at the foot of the optimum's figures: its status, decisions on a bound, verdict."""
@@ -283,3 +318,140 @@ def _config_file(data: bytes) -> tuple[Config, Problem] | None:
     except (ConfigError, ValueError, KeyError, AttributeError, yaml.YAMLError):
         return None
 
+
+@dataclass
+class ScenarioResult:
+    """The best verified optimum of a multi-scenario problem, each scenario's IDAS re-simulation,
+    and every start's record; *sealed* when the solve failed (asking for an answer raises
+    :class:`.OptimizationFailed`)."""
+
+    config: Config  # the base config (the scenarios' keys and the decisions not applied)
+    design: ScenarioProblem
+    status: str  # one of solution.STATUSES
+    summary: dict
+    attempts: list
+    trajectories: list = field(default_factory=list)  # each scenario's IDAS re-simulation
+    best: Attempt | None = None
+    meta: dict = field(default_factory=versions)
+
+    def __post_init__(self):
+        read_choice("ScenarioResult.status", self.status, STATUSES)
+
+    @property
+    def ok(self) -> bool:
+        """True for an ``optimal`` result only (not ``local_optimum``, ``inexact`` or ``failed``)."""
+        return self.status == "optimal"
+
+    @property
+    def answered(self) -> bool:
+        """True when the result keeps its optimum (optimal, local_optimum, inexact)."""
+        return self.status in WITH_OPTIMUM
+
+    def answer(self) -> Attempt:
+        """The best start; raises OptimizationFailed if the optimisation failed (an ``inexact``
+        result answers)."""
+        return sealed_answer(self)
+
+    @property
+    def shared(self) -> dict[str, float]:
+        """The shared decisions' optimal values [config units] (sealed when failed)."""
+        return {k: self.answer().decisions[0][k] for k in self.design.shared}
+
+    @property
+    def decisions(self) -> list[dict[str, float]]:
+        """Each scenario's full decision (shared and own) [config units] (sealed when failed)."""
+        return [dict(d) for d in self.answer().decisions]
+
+    @property
+    def distances(self) -> list[float]:
+        """Each scenario's collocation distance [m] (sealed when failed)."""
+        return list(self.answer().distances)
+
+    @property
+    def objective(self) -> float:
+        """The weighted mean distance J [m] (sealed when failed)."""
+        return float(self.answer().objective)
+
+    def config_of(self, i: int) -> Config:
+        """Scenario ``i``'s config with its optimal decisions (sealed when failed)."""
+        return self.design.config_of(self.config, i).replace(**self.decisions[i])
+
+    def save(self, folder: str | Path) -> Path:
+        """Write the folder atomically (whole or not at all)::
+
+            scenarios.json    status, summary, every start, the sections, the config
+            collocation.npz   the stacked NLP solution w and its multipliers
+            config.yaml       the config with its optimize and scenarios sections (re-runs it)
+            scenario_1/ ...   each scenario's IDAS re-simulation (a simulation result folder)
+        """
+        with folders.staging(folder) as tmp:
+            self.write(tmp)
+        return Path(folder)
+
+    def write(self, folder: str | Path) -> Path:
+        folder = Path(folder)
+        doc = {"status": self.status, "summary": self.summary,
+               "attempts": [a.summary() for a in self.attempts],
+               "best": next((i for i, a in enumerate(self.attempts) if a is self.best), None),
+               "sections": self.design.sections(), "config": self.config.to_dict(), "versions": self.meta}
+        (folder / "scenarios.json").write_text(json.dumps(doc, indent=2, default=float))
+        if self.best is not None:
+            np.savez(folder / "collocation.npz",
+                     **{k: np.asarray(getattr(self.best, k)) for k in SOLUTION_ARRAYS})
+        for i, traj in enumerate(self.trajectories):
+            sub = folder / f"scenario_{i + 1}"
+            sub.mkdir()
+            traj.write(sub)
+        self.config.save(folder / "config.yaml", self.design.sections())
+        folders.finish(folder, SCENARIOS_KIND, scenarios=list(self.design.names))
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> ScenarioResult:
+        """Read a folder written by :meth:`save`, every file checked against its manifest, the
+        sections and config against config.yaml. Raises :class:`ResultFolderError`."""
+        _, files = folders.read_folder(folder, (SCENARIOS_KIND,), ("scenarios.json", "config.yaml"))
+        doc = folders.json_file(folder, files, "scenarios.json",
+                                ("status", "summary", "attempts", "best", "sections", "config"))
+        try:
+            config = from_dict(doc["config"])
+            design = parse_scenarios(doc["sections"].get(SCENARIOS), doc["sections"].get(SECTION), config)
+        except (ConfigError, AttributeError) as exc:
+            raise ResultFolderError(folder, f"problem or config not valid ({exc})",
+                                    "scenarios.json") from None
+        if _scenarios_config_file(files["config.yaml"]) != (config, design):
+            raise ResultFolderError(folder, "differs from the problem and config in scenarios.json",
+                                    "config.yaml")
+        attempts = [Attempt.from_summary(a) for a in doc["attempts"]]
+        best = None
+        status = read_status(folder, doc, "scenarios.json")
+        kept = status in WITH_OPTIMUM
+        if doc["best"] is not None:
+            best = attempts[doc["best"]]
+            if "collocation.npz" in files:
+                arrays = folders.npz_file(folder, files, "collocation.npz")
+                for k in SOLUTION_ARRAYS:
+                    setattr(best, k, arrays.get(k))
+        if kept != (best is not None and best.w is not None):
+            raise ResultFolderError(folder, f"status {status!r} does not match its solution",
+                                    "scenarios.json")
+        trajectories = []
+        if kept:
+            for i in range(len(design.scenarios)):
+                trajectories.append(SimulationResult.load(Path(folder) / f"scenario_{i + 1}"))
+        return cls(config, design, status, doc["summary"], attempts, trajectories, best,
+                   meta=doc.get("versions", {}))
+
+
+def _scenarios_config_file(data: bytes):
+    try:
+        doc = yaml.safe_load(data.decode())
+        config = from_dict({k: v for k, v in doc.items() if k not in task_sections()})
+        return config, parse_scenarios(doc[SCENARIOS], doc[SECTION], config)
+    except (ConfigError, ValueError, KeyError, AttributeError, yaml.YAMLError):
+        return None
+
+
+def scenarios_failed_summary(reason: str, iterations: int, t0: float) -> dict:
+    return {"status": "failed", "objective": None, "shared": None, "scenarios": None,
+            "iterations": iterations, "solve_time": time.perf_counter() - t0, "reason": reason}

@@ -1,4 +1,5 @@
-"""The collocation NLP of a problem solved by IPOPT, from simulated guesses, with multistart and
+"""The one solve path: K >= 1 scenarios (a single problem is K = 1, :mod:`.design`) solved by IPOPT
+on their one NLP (:mod:`.nlp`), from simulated guesses, with multistart, the global check's starts and
 built-in verification.
 
 How a start is solved. IPOPT from a distant guess wanders (the Lagrangian Hessian built from
@@ -30,57 +31,50 @@ design problem's flat alpha0-R_A ridge), IPOPT regularises it by up to 1e18 and 
 while the quasi-Newton (L-BFGS) Hessian is positive definite by construction. Each phase's time
 is in the summary's ``phases`` (see docs/optimisation.md and benchmarks/bench_optimize.py).
 """
-
 from __future__ import annotations
 
-import dataclasses
 import math
-import os
 import time
-from functools import lru_cache
 
-import casadi as ca
 import numpy as np
 
 from .. import arguments as check
 from .. import plausibility
 from ..arguments import checked
 from ..config import PARAM_KEYS, Config
-from ..console import DEBUG_ENV, Stages
+from ..console import Stages
 from ..model import NOT_LONG_JUMP, ModelStructure, build_model
+from ..results import EXACT_ENTRIES
 from ..simulate import simulate, simulate_without_check
 from . import global_check
+from .design import ScenarioProblem, single
+from .nlp import FAST_START, NLP, bounds_of, nlp_of, stacked_bounds
 from .problem import Problem
 from .settings import Settings
-from .solution import Attempt, OptimizationResult, exact_entries, failed_summary, inexact_reason
-from .transcription import CONTACT_TIME_RANGE, Mesh, Transcription, path_of_event
+from .solution import (
+    Attempt,
+    OptimizationResult,
+    ScenarioResult,
+    exact_entries,
+    failed_summary,
+    inexact_reason,
+    scenarios_failed_summary,
+)
+from .transcription import Transcription, path_of_event
 
-#: IPOPT options of the warm-started free problem: keep the square problem's primal-dual point
-#: (bound pushes this small leave it where it is) and start the barrier near its end.
-WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
-              "warm_start_mult_bound_push": 1e-9, "mu_init": 1e-6}
-
-
-#: IPOPT options of the one free solve that :func:`solve_start` tries first (``Settings.fast_start``),
-#: from the simulated guess with the decisions within their whole range. IPOPT's default barrier
-#: start (mu_init = 0.1) pushes the start off its nearly feasible trajectory, and IPOPT then wanders
-#: (restorations, 150 iterations, or the local optimum near alpha0 = 24 deg); started at 1e-3 the
-#: barrier keeps the guess and converges in 13-18 iterations on configs/optimal_technique.yaml.
-FAST_START = {"mu_init": 1e-3}
-FAST_EXPAND = False  #: the one solve on the MX NLP (True: the whole NLP expanded to SX; see docs)
 #: A decision this close to a bound of its range (scaled to [0, 1]) is on it (the fast solve's
 #: bound guard).
 ON_BOUND = 1e-6
-
-
 #: The phases of :func:`optimize` timed in its summary's ``phases`` [s]: building the NLP (and its
 #: derivatives), the starting guesses (the batch-engine sweep, the IDAS simulation of each guess and
-#: its interpolation), IPOPT (in total, and of that the time in the NLP's function evaluations), the
-#: IDAS re-simulation of the optimum and the 2N refinement check.
+#: its interpolation), the global check's scan, IPOPT (in total, and of that the time in the NLP's
+#: function evaluations), the IDAS re-simulation of the optimum and the 2N refinement check.
 PHASES = ("build", "guess", "global_scan", "ipopt", "ipopt_functions", "resimulation", "refinement")
 #: IPOPT's timers of the NLP's function evaluations (CasADi's ``solver.stats()``).
 FUNCTION_TIMERS = ("t_wall_nlp_f", "t_wall_nlp_g", "t_wall_nlp_grad_f", "t_wall_nlp_jac_g",
                    "t_wall_nlp_hess_l")
+
+nlp_bounds = bounds_of  #: (lbw, ubw, lbg, ubg) of one scenario's transcription (:func:`.nlp.bounds_of`)
 
 
 class Phases(dict):
@@ -96,120 +90,78 @@ class Phases(dict):
         self["ipopt_calls"] += 1
 
 
-def mesh_of(settings: Settings, intervals: int | None = None) -> Mesh:
-    """The collocation mesh of ``settings`` (with ``intervals`` instead of its own, if given)."""
-    return Mesh(intervals or settings.intervals, settings.degree, settings.grading, settings.end_grading)
-
-
-@lru_cache(maxsize=32)
-def _solvers(structure: ModelStructure, keys: tuple, ranges: tuple, ending: str, mesh: Mesh, max_iter: int,
-             tol: float, controls: tuple = (), expand: bool = False, hessian: str = "exact",
-             print_level: int = 0, limits: tuple = ()):
-    tr = Transcription(structure, keys, ending, mesh, ranges, controls, expand=expand, limits=limits)
-    nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
-    base = {"print_level": print_level, "tol": tol, "max_iter": max_iter, "sb": "yes"}
-    # (CasADi's nlpsol expand, the whole NLP as SX, evaluates faster still but takes ~1 s to build
-    # at N = 40 and ~3 s at 2N: more than it saves on these problems)
-    opts = {"print_time": False}
-    cold = ca.nlpsol("square", "ipopt", nlp, {"ipopt": base, **opts})
-    free = dict(base, **WARM_START, hessian_approximation=hessian)
-    warm = ca.nlpsol("free", "ipopt", nlp, {"ipopt": free, **opts})
-    return tr, cold, warm
-
-
-@lru_cache(maxsize=32)
-def _fast_solver(key: tuple, options: tuple, expand: bool):
-    """The IPOPT solver of the one free solve (:data:`FAST_START` as ``options``) of the NLP that
-    :func:`_solvers` builds for ``key`` (its arguments): built once per structure, as the others."""
-    tr = _solvers(*key)[0]
-    *_, max_iter, tol, _controls, _expand, hessian, print_level, _limits = key
-    nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
-    base = {"print_level": print_level, "tol": tol, "max_iter": max_iter, "sb": "yes",
-            "hessian_approximation": hessian, **dict(options)}
-    return ca.nlpsol("one", "ipopt", nlp, {"ipopt": base, "print_time": False, "expand": expand})
-
-
-def _solver_key(cfg: Config, problem: Problem, ending: str, intervals: int | None) -> tuple:
-    s = problem.settings
-    structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
-    return (structure, problem.keys, tuple((d.lower, d.upper) for d in problem.decisions), ending,
-            mesh_of(s, intervals), s.max_iter, s.tol, problem.control_keys, s.expand, s.hessian,
-            5 if os.environ.get(DEBUG_ENV, "") not in ("", "0") else 0,
-            limit_rows(cfg, structure, problem.keys + problem.control_keys))
-
-
-#: The plausibility limits that are rows of their own in the NLP (the model writes each,
-#: ``Model.limit_row``); the others bound existing path constraints (:func:`nlp_bounds`).
-LIMIT_ROWS = ("mtc_force",)
-
-
-def limit_rows(cfg: Config, structure: ModelStructure, free: tuple[str, ...]) -> tuple:
-    """The (name, limit) rows of :data:`LIMIT_ROWS` that ``cfg`` keeps as constraints for a model
-    of ``structure`` with the keys ``free`` decided (none with ``plausibility.constrain: false``,
-    the limit off, or implied by the other constraints: ``Model.limit_implied``)."""
-    pl = cfg.plausibility
-    if not pl.constrain:
-        return ()
-    model = build_model(structure)
-    return tuple((k, float(getattr(pl, k))) for k in LIMIT_ROWS
-                 if getattr(pl, k) is not None and k in model.measure_expr
-                 and not model.limit_implied(k, cfg, free))
-
-
-def fast_solver(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
-    """The IPOPT solver of :func:`solve_start`'s one free solve of the NLP of
-    :func:`problem_solvers` (the same transcription; IPOPT options :data:`FAST_START`)."""
-    return _fast_solver(_solver_key(cfg, problem, ending, intervals), tuple(sorted(FAST_START.items())),
-                        FAST_EXPAND)
-
-
-def problem_solvers(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
-    """(transcription, cold-start solver, warm-start solver) of ``problem`` for ``cfg``'s model
-    structure, one ending and a mesh of ``intervals`` (default: the settings'): the one place the NLP
-    of a problem is built, so that its solve, its trajectory and its sensitivities share one layout
-    (controls included). With ``--debug`` (:data:`~longjump_ocp.console.DEBUG_ENV` set) IPOPT prints
-    its iterations (print_level 5)."""
-    return _solvers(*_solver_key(cfg, problem, ending, intervals))
-
-
 def violation(g, lbg, ubg) -> float:
     """Largest violation of lbg <= g <= ubg (0 when feasible)."""
     g = np.asarray(g).ravel()
     return float(np.max(np.concatenate([[0.0], lbg - g, g - ubg])))
 
 
-def nlp_bounds(tr: Transcription, cfg: Config, problem: Problem):
-    """(lbw, ubw, lbg, ubg) of the problem's NLP: decisions in [0, 1], controls in their range, the
-    path limits (those of them the model has), and the algebraic unknowns within the model's range
-    (the fibre force within the open range of the force-velocity law).
+class Run:
+    """What one optimisation solves, derived once from its config and passed along (never from the
+    config again): the design (K >= 1 scenarios), each scenario's config and problem, the weights,
+    the decisions' order and ranges, the model's endings, and the NLPs and bounds built so far."""
 
-    With ``plausibility.constrain`` (the default) the physiological limits are constraints too:
-    the knee angle, the fibre and tendon strains and the muscle force at every collocation point,
-    the contact time on T; the tighter of each and the problem's own path limit holds. (The ground
-    reaction force is not one: F_G = r F_SE / d is singular at full knee extension; the verdict
-    checks it on the IDAS re-simulation.)"""
-    min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
-    ranges = {"tendon_strain": (0.0, problem.max_tendon_strain), "knee_gap": (0.0, np.inf),
-              "knee_angle_deg": (min_knee, 180.0),
-              "fibre_strain": (problem.min_fibre_strain, problem.max_fibre_strain),
-              **{"limit_" + name: (-np.inf, 0.0) for name, _ in tr.limits}}
-    T_range = CONTACT_TIME_RANGE
-    pl = cfg.plausibility
-    if pl.constrain:
-        has = tr.model.measure_expr  # (the "tendon_strain" path row is the model's take-off event:
-        for name, limit in (("tendon_strain", pl.tendon_strain), ("fibre_strain", pl.fibre_strain)):
-            if limit is not None and name in has:  # a spring's compression is no tendon strain)
-                ranges[name] = (ranges[name][0], min(ranges[name][1], limit))
-        if pl.knee_angle is not None:
-            ranges["knee_angle_deg"] = (max(min_knee, pl.knee_angle), 180.0)
-        if pl.contact_time is not None:
-            T_range = (T_range[0], min(T_range[1], pl.contact_time))
-    return tr.bounds(ranges, T_range=T_range, control_ranges=[(c.lower, c.upper) for c in problem.controls],
-                     z_range=tr.model.algebraic_range(cfg))
+    def __init__(self, cfg: Config, design: ScenarioProblem):
+        self.cfg, self.design, self.settings = cfg, design, design.settings
+        self.K = len(design.scenarios)
+        self.cfgs = [design.config_of(cfg, i) for i in range(self.K)]
+        self.problems = [design.problem_of(i) for i in range(self.K)]
+        self.weights = design.weights
+        self.keys = design.keys
+        self.endings = build_model(ModelStructure.from_config(cfg)).takeoff_events
+        by_key = {d.key: d for d in design.problem.decisions}
+        self.ranges = tuple((by_key[k].lower, by_key[k].upper) for k in self.keys)
+        #: the keys the scenarios set (a plausibility row implied for one value may not be for another)
+        self.varied = tuple(dict.fromkeys(k for sc in design.scenarios for k, _ in sc.values))
+        self._bounds: dict = {}
+
+    @classmethod
+    def of(cls, cfg: Config, problem: Problem | ScenarioProblem) -> Run:
+        return cls(cfg, problem if isinstance(problem, ScenarioProblem) else single(problem))
+
+    def nlp(self, endings, intervals: int | None = None) -> NLP:
+        """The NLP with one ending per scenario on a mesh of ``intervals`` (default: the settings')."""
+        return nlp_of(self.cfg, self.keys, len(self.design.shared), self.ranges, tuple(endings),
+                      self.settings, self.design.problem.control_keys, intervals, self.varied)
+
+    def bounds(self, nlp: NLP) -> tuple:
+        """(lbw, ubw, lbg, ubg) of ``nlp`` for this run's scenarios (computed once per NLP)."""
+        key = (nlp.endings, nlp.mesh)
+        if key not in self._bounds:
+            self._bounds[key] = stacked_bounds(nlp, self.cfgs, self.problems)
+        return self._bounds[key]
+
+    def parameters(self, nlp: NLP) -> np.ndarray:
+        return nlp.parameters(self.cfgs, self.weights)
+
+    def theta(self, guess: dict, i: int) -> np.ndarray:
+        """Scenario ``i``'s decision values [config units] of a start ``guess`` ({"shared", "own"})."""
+        values = {**guess["shared"], **guess["own"][i]}
+        return np.array([values[k] for k in self.keys], dtype=float)
+
+    def guess_of(self, decisions: list[dict]) -> dict:
+        """A start ({"shared", "own"}) at each scenario's ``decisions``."""
+        shared = self.design.shared
+        return {"shared": {k: decisions[0][k] for k in shared},
+                "own": [{k: d[k] for k in self.design.own} for d in decisions]}
 
 
-def _failed(guess, ending, why, iters, g, lbg, ubg, t0) -> Attempt:
-    return Attempt(guess, ending, False, why, iters, violation(g, lbg, ubg), time.perf_counter() - t0)
+def fast_solver(nlp: NLP, settings: Settings):
+    """The IPOPT solver of :func:`solve_start`'s one free solve (options :data:`FAST_START`)."""
+    return nlp.solver("fast", settings, FAST_START)
+
+
+def problem_solvers(cfg: Config, problem: Problem, ending: str, intervals: int | None = None):
+    """(transcription, square-problem solver, warm-start solver) of a single ``problem``'s NLP for one
+    ending and a mesh of ``intervals`` (default: the settings'). The solvers' parameter is the model
+    parameter vector followed by the weight 1 (:mod:`.nlp`)."""
+    nlp = Run.of(cfg, problem).nlp((ending,), intervals)
+    return nlp.scenarios[0], nlp.solver("square", problem.settings), nlp.solver("free", problem.settings)
+
+
+def _failed(guess, endings, why, iters, g, lbg, ubg, t0) -> Attempt:
+    viol = math.nan if g is None else violation(g, lbg, ubg)
+    return Attempt(guess, list(endings), False, why, iters, viol, time.perf_counter() - t0)
 
 
 def _series_of(tr: Transcription, w) -> tuple[dict, list, float]:
@@ -235,84 +187,104 @@ def round_bounds(lbw, ubw, th, sk, radius, r):
     return b_lo, b_hi, lam_x
 
 
-def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None = None,
-                intervals: int | None = None, log=None, phases: Phases | None = None,
-                start: Attempt | None = None) -> Attempt:
-    """Solve the problem from one guess (decision values by key) for one ending.
+def _starting_point(run: Run, guess: dict, endings, intervals, start: Attempt | None, t0: float, ph):
+    """(endings, NLP, w0, each scenario's guess simulation or None) of a start; or an Attempt that
+    failed (a guess that does not take off)."""
+    sims = [None] * run.K
+    if start is None:  # (a starting trajectory: the optimum's own re-simulation is checked)
+        chosen = []
+        for i in range(run.K):
+            sim = simulate_without_check(run.cfgs[i].replace(**dict(zip(run.keys, run.theta(guess, i),
+                                                                         strict=True))))
+            # a guess that leaves the ground, even backward, has the trajectory a warm start needs
+            # (whether the optimum is a long jump is decided by its re-simulation in optimize)
+            if not (sim.ok or sim.status == NOT_LONG_JUMP):
+                where = f"scenario {run.design.names[i]!r}: " if run.K > 1 else ""
+                return _failed(guess, endings or ["-"] * run.K, f"{where}guess does not take off: "
+                               f"{sim.reason}", 0, None, None, None, t0)
+            own = run.problems[i].ending
+            chosen.append(endings[i] if endings else (sim.ending if own == "auto" else own))
+            sims[i] = sim
+        endings = chosen
+    else:
+        endings = list(endings or start.endings)
+    ph["guess"] += time.perf_counter() - t0
+    t1 = time.perf_counter()
+    nlp = run.nlp(endings, intervals)
+    ph["build"] += time.perf_counter() - t1
+    t1 = time.perf_counter()
+    u0 = [c.guess for c in run.design.problem.controls]
+    parts = []
+    for i, tr in enumerate(nlp.scenarios):
+        theta = run.theta(guess, i)
+        if start is None:
+            sim = sims[i]
+            parts.append(tr.guess_from(theta, sim.summary["contact_time"], sim.series,
+                                       tr.model.algebraic_series(sim.series, run.cfgs[i]), u0))
+            continue
+        coarse = run.nlp(start.endings, start.intervals)
+        series, z, T = _series_of(coarse.scenarios[i], coarse.part(start.w, i))
+        w0 = tr.guess_from(theta, T, series, z, u0)
+        if tr.controls:  # each fine interval takes the control of the coarse one it lies in
+            knots = tr.times(T)[0]
+            mid = 0.5 * (knots[:-1] + knots[1:])
+            k = np.clip(np.searchsorted(np.asarray(start.scenario_knots[i]), mid) - 1, 0, start.intervals - 1)
+            cu = coarse.unpack(start.w, i)["controls"]
+            w0[tr.layout.w["controls"]] = np.stack([cu[key][k] for key in tr.controls], -1)
+        parts.append(w0)
+    ph["guess"] += time.perf_counter() - t1
+    return endings, nlp, nlp.stack(parts), sims
+
+
+def solve_start(run: Run, guess: dict, endings=None, intervals: int | None = None, log=None,
+                phases: Phases | None = None, start: Attempt | None = None) -> Attempt:
+    """Solve the problem of ``run`` from one ``guess`` ({"shared": {...}, "own": [{...} per
+    scenario]}) with one ending per scenario (None: each scenario's own, or the one its guess's
+    simulation takes).
 
     ``log(message)``, if given, is told about every trust-region round; ``phases``, if given,
     accumulates the time of each phase (:class:`Phases`). ``start``, a converged solution of the
-    same problem and ending on another mesh (the refinement check's coarse optimum), gives the
+    same problem and endings on another mesh (the refinement check's coarse optimum), gives the
     starting trajectory instead of an IDAS simulation of the guess, interpolated onto this mesh.
     With ``Settings.fast_start`` (and no ``start``) one free solve from the guess comes first, taken
     only if it passes the checks of :func:`_fast_rejected` and :func:`_bound_rejected`; otherwise
     the square problem and the trust region solve the start as without it."""
     t0 = time.perf_counter()
     ph = Phases() if phases is None else phases
-    s = problem.settings
-    keys = problem.keys
-    theta0 = np.array([guess[k] for k in keys], dtype=float)
-    if start is None:  # (a starting trajectory: the optimum's own re-simulation is checked)
-        sim = simulate_without_check(cfg.replace(**dict(zip(keys, theta0, strict=True))))
-        ph["guess"] += time.perf_counter() - t0
-        # a guess that leaves the ground, even backward, has the trajectory a warm start needs
-        # (whether the optimum is a long jump is decided by its re-simulation in optimize)
-        if not (sim.ok or sim.status == NOT_LONG_JUMP):
-            return Attempt(guess, ending or "-", False, f"guess does not take off: {sim.reason}", 0,
-                           math.nan, time.perf_counter() - t0)
-    else:
-        sim = None
-    auto = start.ending if start is not None else sim.ending  # the ending the trajectory took
-    ending = ending or (auto if problem.ending == "auto" else problem.ending)
-    t1 = time.perf_counter()
-    tr, cold, warm = problem_solvers(cfg, problem, ending, intervals)
-    ph["build"] += time.perf_counter() - t1
-    t1 = time.perf_counter()
-    lay = tr.layout
-    th, ctrl = lay.w["theta"], lay.w["controls"]
-
-    lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, problem)
-    u0 = [c.guess for c in problem.controls]
-    if start is None:
-        w0 = tr.guess_from(theta0, sim.summary["contact_time"], sim.series,
-                           tr.model.algebraic_series(sim.series, cfg), u0)
-    else:
-        coarse = problem_solvers(cfg, problem, start.ending, start.intervals)[0]
-        series, z, T = _series_of(coarse, start.w)
-        w0 = tr.guess_from(theta0, T, series, z, u0)
-        if problem.controls:  # each fine interval takes the control of the coarse one it lies in
-            mid = 0.5 * (tr.times(T)[0][:-1] + tr.times(T)[0][1:])
-            k = np.clip(np.searchsorted(np.asarray(start.knots), mid) - 1, 0, start.intervals - 1)
-            cu = coarse.unpack(start.w)["controls"]
-            w0[lay.w["controls"]] = np.stack([cu[key][k] for key in tr.controls], -1)
-    p = np.asarray(cfg.vector())
-    ph["guess"] += time.perf_counter() - t1
-
+    s = run.settings
+    point = _starting_point(run, guess, endings, intervals, start, t0, ph)
+    if isinstance(point, Attempt):
+        return point
+    endings, nlp, w0, sims = point
+    lbw, ubw, lbg, ubg = run.bounds(nlp)
+    p = run.parameters(nlp)
+    th, ctrl = nlp.theta, nlp.control_index
     iters = 0
+    s0 = w0[th].copy()  # decisions live in [0, 1] inside the NLP
     fixed_lo, fixed_hi = lbw.copy(), ubw.copy()
-    s0 = tr.scaled(theta0)  # decisions live in [0, 1] inside the NLP
     fixed_lo[th] = fixed_hi[th] = s0
-    fixed_lo[ctrl] = fixed_hi[ctrl] = np.asarray(u0, dtype=float)  # the square problem fixes the controls too
+    fixed_lo[ctrl] = fixed_hi[ctrl] = w0[ctrl]  # the square problem fixes the controls too
+    cold, warm = nlp.solver("square", s), nlp.solver("free", s)
 
-    def square_problem():
+    def call(solver, **kw):
         t1 = time.perf_counter()
-        out = cold(x0=w0, lbx=fixed_lo, ubx=fixed_hi, lbg=lbg, ubg=ubg, p=p)
-        stats = cold.stats()
+        out = solver(lbg=lbg, ubg=ubg, p=p, **kw)
+        stats = solver.stats()
         ph.ipopt(stats, time.perf_counter() - t1)
         return out, stats
 
+    def done(r, st) -> Attempt:
+        return _answer(run, nlp, guess, endings, r, st, lbg, ubg, p, iters, t0)
+
     square = None
     if s.fast_start and start is None:
-        # the reference the optimum must not fall below: the guess's own jump (IDAS), or the
-        # coarse optimum the trajectory comes from
-        ref = start.distance if start is not None else sim.summary.get("distance") if sim.ok else None
+        # the reference the optimum must not fall below: the guesses' own (IDAS) jumps
+        jumps = [sim.summary.get("distance") if sim.ok else None for sim in sims]
+        ref = None if None in jumps else float(np.dot(run.weights, jumps))
         t1 = time.perf_counter()
-        one = fast_solver(cfg, problem, ending, intervals)
+        one = fast_solver(nlp, s)
         ph["build"] += time.perf_counter() - t1
-        t1 = time.perf_counter()
-        r = one(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, p=p)
-        st = one.stats()
-        ph.ipopt(st, time.perf_counter() - t1)
+        r, st = call(one, x0=w0, lbx=lbw, ubx=ubw)
         iters += st["iter_count"]
         new = np.asarray(r["x"]).ravel()[th]
         why = _fast_rejected(st, -float(r["f"]), ref, s.verify_tolerance)
@@ -321,32 +293,34 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
             # so the distance at the guess must rise towards that bound (the sign of the square
             # problem's multiplier of the decision: d distance / d s at the guess, the trajectory
             # kept feasible); the square problem is the fallback's first step anyway
-            square = square_problem()
+            square = call(cold, x0=w0, lbx=fixed_lo, ubx=fixed_hi)
             iters += square[1]["iter_count"]
             why = _bound_rejected(square, th, new, landed)
         if why is None:
             if log is not None:
                 log(f"one solve: {st['return_status']}, {st['iter_count']} iterations, decision "
-                    f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m, "
-                    f"violation {violation(r['g'], lbg, ubg):.1e}")
-            return _answer(guess, ending, tr, r, st, new, lbg, ubg, iters, t0, keys)
+                    f"{np.round(nlp.scenarios[0].unscaled(new[:len(run.keys)]), 4)}, distance "
+                    f"{-float(r['f']):.5f} m, violation {violation(r['g'], lbg, ubg):.1e}")
+            return done(r, st)
         if log is not None:
             log(f"one solve not taken ({why}): the square problem and the trust region instead")
     if square is None:
-        square = square_problem()
+        square = call(cold, x0=w0, lbx=fixed_lo, ubx=fixed_hi)
         iters += square[1]["iter_count"]
     r, st = square
     if not st["success"]:
-        return _failed(guess, ending, f"square problem: {st['return_status']}", iters, r["g"], lbg, ubg, t0)
+        return _failed(guess, endings, f"square problem: {st['return_status']}", iters, r["g"], lbg, ubg, t0)
     sk, radius = s0.copy(), s.trust_region
     for round_ in range(1, s.trust_region_rounds + 1):
         b_lo, b_hi, lam_x = round_bounds(lbw, ubw, th, sk, radius, r)
         tlo, thi = b_lo[th], b_hi[th]
-        t1 = time.perf_counter()
-        trial = warm(x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi, lbg=lbg, ubg=ubg, p=p)
-        st = warm.stats()
-        ph.ipopt(st, time.perf_counter() - t1)
+        trial, st = call(warm, x0=r["x"], lam_x0=lam_x, lam_g0=r["lam_g"], lbx=b_lo, ubx=b_hi)
         iters += st["iter_count"]
+        if not st["success"] and st["return_status"] == "Error_In_Step_Computation":
+            # the warm start's barrier (mu 1e-6, pushes 1e-9) can leave IPOPT no usable step;
+            # the same round from the same point with the cold start's barrier often has one
+            trial, st = call(cold, x0=r["x"], lbx=b_lo, ubx=b_hi)
+            iters += st["iter_count"]
         where = f"round {round_}"
         if not st["success"]:
             # a failed round shrinks the region and retries from the last converged point
@@ -355,14 +329,15 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
                 log(f"{where}: {st['return_status']}; trust radius {radius:g} -> {smaller:g}")
             radius = smaller
             if radius < s.trust_region_min:
-                return _failed(guess, ending, st["return_status"], iters, trial["g"], lbg, ubg, t0)
+                return _failed(guess, endings, st["return_status"], iters, trial["g"], lbg, ubg, t0)
             continue
         r = trial
         new = np.asarray(r["x"]).ravel()[th]
         if log is not None:
-            log(f"{where}: {st['return_status']}, {st['iter_count']} iterations, decision "
-                f"{np.round(tr.unscaled(new), 4)}, distance {-float(r['f']):.5f} m, "
-                f"violation {violation(r['g'], lbg, ubg):.1e}")
+            what = "weighted distance" if run.K > 1 else (
+                f"decision {np.round(nlp.scenarios[0].unscaled(new), 4)}, distance")
+            log(f"{where}: {st['return_status']}, {st['iter_count']} iterations, {what} "
+                f"{-float(r['f']):.5f} m, violation {violation(r['g'], lbg, ubg):.1e}")
         edge = s.trust_region_edge
         on_region = ((np.abs(new - tlo) < edge) & (tlo > 0)) | ((np.abs(new - thi) < edge) & (thi < 1))
         sk = new
@@ -370,9 +345,9 @@ def solve_start(cfg: Config, problem: Problem, guess: dict, ending: str | None =
             break
         radius = min(2 * radius, s.trust_region)  # a good round earns back the full radius
     else:
-        return _failed(guess, ending, f"trust region did not settle in {s.trust_region_rounds} rounds",
+        return _failed(guess, endings, f"trust region did not settle in {s.trust_region_rounds} rounds",
                        iters, r["g"], lbg, ubg, t0)
-    return _answer(guess, ending, tr, r, st, sk, lbg, ubg, iters, t0, keys)
+    return done(r, st)
 
 
 def _fast_rejected(st: dict, distance: float, ref: float | None, tolerance: float) -> str | None:
@@ -411,60 +386,103 @@ def _bound_rejected(square, th, new, landed) -> str | None:
     return None
 
 
-def _answer(guess, ending, tr, r, st, sk, lbg, ubg, iters, t0, keys) -> Attempt:
-    """The converged solution ``r`` (IPOPT's result, ``sk`` its scaled decisions) as an Attempt."""
+def _answer(run: Run, nlp: NLP, guess, endings, r, st, lbg, ubg, p, iters, t0) -> Attempt:
+    """The converged solution ``r`` (IPOPT's result) as an Attempt: each scenario's decisions,
+    collocation distance, contact time, controls and knots."""
     w = np.asarray(r["x"]).ravel()
-    sol = tr.unpack(w)
-    return Attempt(guess, ending, True, st["return_status"], iters, violation(r["g"], lbg, ubg),
-                   time.perf_counter() - t0,
-                   # IPOPT may end a few 1e-9 outside [0, 1] (bound_relax_factor); the decision
-                   # must be a valid config value even when its bound is the key's own limit
-                   decision=dict(zip(keys, map(float, tr.unscaled(np.clip(sk, 0.0, 1.0))), strict=True)),
-                   distance=-float(r["f"]), contact_time=sol["T"], w=w,
-                   controls={k: list(map(float, v)) for k, v in sol["controls"].items()},
-                   knots=list(map(float, sol["knots"])),
+    sols = [nlp.unpack(w, i) for i in range(nlp.K)]
+    ranges = {c.key: (c.lower, c.upper) for c in run.design.problem.controls}
+    return Attempt(guess, list(endings), True, st["return_status"], iters, violation(r["g"], lbg, ubg),
+                   time.perf_counter() - t0, decisions=nlp.decisions(w),
+                   distances=[float(x) for x in np.asarray(nlp.distances(w, p)).ravel()],
+                   contact_times=[float(s["T"]) for s in sols], objective=-float(r["f"]), w=w,
                    lam_x=np.asarray(r["lam_x"]).ravel(), lam_g=np.asarray(r["lam_g"]).ravel(),
-                   intervals=tr.mesh.intervals)
+                   intervals=nlp.mesh.intervals,
+                   # IPOPT may leave a control a few 1e-9 outside its bounds (bound_relax_factor)
+                   scenario_controls=[{k: list(map(float, np.clip(v, *ranges[k])))
+                                       for k, v in s["controls"].items()} for s in sols],
+                   scenario_knots=[list(map(float, s["knots"])) for s in sols])
+
+
+# --------------------------------------------------------------------------- the starts
+
+def grid_start(run: Run, n: int) -> dict:
+    """The best point of an n-per-decision grid (inner points) on the batch kernel, zoomed once: for
+    each grid point of the shared decisions, each scenario's best grid point of its own decisions
+    within its path limits (and the plausibility limits the NLP keeps), and the shared point whose
+    weighted mean of those is largest; then the same on a second grid of n points per decision
+    across one spacing either side of it. A start near the global optimum for the cost of a few
+    hundred jumps, where IPOPT from a hand-picked guess may crawl or find a local one. Unchecked
+    jumps on purpose: this only picks IPOPT's start (the optimum is re-simulated by IDAS)."""
+    design = run.design
+    dec = {d.key: d for d in design.problem.decisions}
+    axes = {k: np.linspace(dec[k].lower, dec[k].upper, n + 2)[1:-1] for k in run.keys}
+    best = _grid_best(run, [axes] * run.K)
+    if best is None:
+        return design.guess()
+    spacing = {k: (dec[k].upper - dec[k].lower) / (n + 1) for k in run.keys}
+
+    def around(x, k):  # inner points only (a start on a bound sits 1e-9 from it in the warm start)
+        margin = spacing[k] / 4
+        return np.clip(np.linspace(x - spacing[k], x + spacing[k], n), dec[k].lower + margin,
+                       dec[k].upper - margin)
+
+    zoom = [{k: around(x, k) for k, x in {**best["shared"], **own}.items()} for own in best["own"]]
+    return _grid_best(run, zoom) or best
+
+
+def _grid_best(run: Run, per: list[dict]) -> dict | None:
+    """The best point of the grids ``per`` ({key: values} per scenario, the shared axes alike); None
+    when no grid point of some scenario takes off within its limits."""
+    from ..batch import BatchEngine
+
+    design = run.design
+    n_sh = int(np.prod([len(per[0][k]) for k in design.shared]))
+    total = np.zeros(n_sh)
+    picks = []
+    for i, ax in enumerate(per):
+        ci, prob = run.cfgs[i], run.problems[i]
+        grid = np.meshgrid(*(ax[k] for k in run.keys), indexing="ij")
+        P = np.tile(np.asarray(ci.vector(), dtype=float)[:, None], (1, grid[0].size))
+        for k, values in zip(run.keys, grid, strict=True):
+            P[PARAM_KEYS.index(k)] = values.ravel()
+        out = BatchEngine.for_config(ci).run(P, ci.simulation.t_max, ci.simulation.min_knee_angle)
+        ok = ~np.isnan(out["distance"]) & (out["max_tendon_strain"] <= prob.max_tendon_strain)
+        if ci.plausibility.constrain:  # a start inside the limits the NLP keeps
+            ok &= plausibility.mask(ci, plausibility.batch_values(out), P.shape[1])[0]
+        d = np.where(ok, out["distance"], -np.inf).reshape(n_sh, -1)  # (shared points, own points)
+        j = np.argmax(d, axis=1)
+        total = total + run.weights[i] * d[np.arange(n_sh), j]
+        picks.append((P.reshape(len(PARAM_KEYS), n_sh, -1), j))
+    if not np.any(np.isfinite(total)):
+        return None
+    b = int(np.argmax(total))
+    column = [P[:, b, j[b]] for P, j in picks]
+    return {"shared": {k: float(column[0][PARAM_KEYS.index(k)]) for k in design.shared},
+            "own": [{k: float(c[PARAM_KEYS.index(k)]) for k in design.own} for c in column]}
 
 
 def sweep_start(cfg: Config, problem: Problem, n: int) -> dict:
-    """The best jump of an n-per-decision grid over the decision ranges (inner points, so no
-    start sits on a bound), run on the batch engine: a start near the global optimum for the cost
-    of a few hundred jumps, where IPOPT from a hand-picked guess may crawl or find a local one."""
-    from ..batch import BatchEngine
-
-    axes = [np.linspace(d.lower, d.upper, n + 2)[1:-1] for d in problem.decisions]
-    mesh = np.meshgrid(*axes, indexing="ij")
-    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, mesh[0].size))
-    for d, values in zip(problem.decisions, mesh, strict=True):
-        P[PARAM_KEYS.index(d.key)] = values.ravel()
-    # unchecked on purpose: this only picks a starting guess for IPOPT, and the optimum it leads
-    # to is re-simulated by IDAS before it is reported; the checks would cost more than the sweep
-    out = BatchEngine.for_config(cfg).run(P, cfg.simulation.t_max, cfg.simulation.min_knee_angle)
-    ok = ~np.isnan(out["distance"]) & (out["max_tendon_strain"] <= problem.max_tendon_strain)
-    if cfg.plausibility.constrain:  # a start inside the limits the NLP keeps
-        ok &= plausibility.mask(cfg, plausibility.batch_values(out), P.shape[1])[0]
-    if not np.any(ok):
-        return problem.guess()
-    best = int(np.argmax(np.where(ok, out["distance"], -np.inf)))
-    return {d.key: float(P[PARAM_KEYS.index(d.key), best]) for d in problem.decisions}
+    """The :func:`grid_start` of a single problem, as its decision values by key."""
+    run = Run.of(cfg, problem)
+    return dict(grid_start(run, n)["own"][0])
 
 
-def _guesses(cfg: Config, problem: Problem) -> list[dict]:
-    s = problem.settings
-    first = sweep_start(cfg, problem, s.sweep_guess) if s.sweep_guess else problem.guess()
-    return [first] + [{**first, **dict(start)} for start in s.multistart]
+def _guesses(run: Run) -> list[dict]:
+    s, design = run.settings, run.design
+    first = grid_start(run, s.sweep_guess) if s.sweep_guess else design.guess()
+    out = [first]
+    for start in s.multistart:
+        start = dict(start)
+        shared = {k: v for k, v in start.items() if k in design.shared}
+        own = {k: v for k, v in start.items() if k in design.own}
+        out.append({"shared": {**first["shared"], **shared}, "own": [{**o, **own} for o in first["own"]]})
+    return out
 
 
-def _g_function(tr: Transcription) -> ca.Function:
-    """g(w, p) of ``tr``'s NLP (built once per transcription)."""
-    if not hasattr(tr, "_g_fn"):
-        tr._g_fn = ca.Function("g", [tr.w, tr.p_nlp], [tr.g])
-    return tr._g_fn
-
-
-def boundary_endings(cfg: Config, problem: Problem, a: Attempt, tol: float = 1e-6) -> list[str]:
-    """The model's other take-off events whose path constraint is active in ``a``'s converged optimum.
+def boundary_endings(run: Run, a: Attempt, i: int = 0, tol: float = 1e-6) -> list[str]:
+    """Scenario ``i``'s other take-off events whose path constraint is active in ``a``'s converged
+    optimum.
 
     With the ending fixed, the NLP keeps every other take-off event from happening first (the tendon
     taut until the knee is straight, or the knee short of straight until the tendon goes slack). Where
@@ -472,13 +490,14 @@ def boundary_endings(cfg: Config, problem: Problem, a: Attempt, tol: float = 1e-
     fixed-ending problem, not a maximum of the jump, whose distance may still rise across the boundary
     (seen: from a steep start, 74.57 deg and 6.116 m by knee extension, where the tendon-slack side
     reaches 66.81 deg and 6.699 m)."""
-    tr = problem_solvers(cfg, problem, a.ending, a.intervals)[0]
-    g = np.asarray(_g_function(tr)(a.w, np.asarray(cfg.vector()))).ravel()
-    _, _, lbg, _ = nlp_bounds(tr, cfg, problem)
+    nlp = run.nlp(a.endings, a.intervals)
+    g = np.asarray(nlp.g_function(a.w, run.parameters(nlp))).ravel()[nlp.layout.g_of[i]]
+    lbg = run.bounds(nlp)[2][nlp.layout.g_of[i]]
+    tr = nlp.scenarios[i]
     out = []
     for other in tr.model.takeoff_events:
         name = path_of_event(tr.model, other)
-        if other == a.ending or name is None:
+        if other == a.endings[i] or name is None:
             continue
         rows = tr.layout.g["path"][..., tr.path.index(name)].ravel()
         if np.any(g[rows] - lbg[rows] <= tol * np.maximum(1.0, np.abs(lbg[rows]))):
@@ -486,31 +505,51 @@ def boundary_endings(cfg: Config, problem: Problem, a: Attempt, tol: float = 1e-
     return out
 
 
-def _across_boundaries(cfg: Config, problem: Problem, attempts: list, tell, ph) -> list:
-    """For every converged start whose optimum lies on the boundary between endings
-    (:func:`boundary_endings`), the problem solved again with the other ending, started at that
-    boundary (where both endings coincide, so its first, fixed-decision solve is feasible)."""
+def _across_boundaries(run: Run, attempts: list, tell, ph) -> list:
+    """For every converged start whose optimum lies, in some scenario, on the boundary between
+    endings (:func:`boundary_endings`), the problem solved again with that scenario's other ending,
+    started at that boundary (where both endings coincide, so its fixed-decision solve is feasible)."""
     out = []
     for a in [a for a in attempts if a.success]:
-        for other in boundary_endings(cfg, problem, a):
-            if any(b.success and b.ending == other for b in attempts + out):
-                continue  # that side is solved already
-            tell(f"{a.ending} optimum on the boundary with {other}: solving for {other} from it")
-            out.append(solve_start(cfg, problem, a.decision, ending=other,
-                                   log=lambda m, o=other: tell(f"({o}): {m}"), phases=ph))
+        for i in range(run.K):
+            if run.problems[i].ending != "auto":
+                continue
+            for other in boundary_endings(run, a, i):
+                endings = [*a.endings[:i], other, *a.endings[i + 1:]]
+                if any(b.success and b.endings == endings for b in attempts + out):
+                    continue  # that side is solved already
+                tell(f"{a.endings[i]} optimum on the boundary with {other}: solving for {other} from it")
+                out.append(solve_start(run, run.guess_of(a.decisions), endings,
+                                       log=lambda m, o=other: tell(f"({o}): {m}"), phases=ph))
     return out
 
 
-@checked(cfg=check.config, problem=check.instance(Problem, "the second item of load_problem(path)"),
-         progress=check.progress)
-def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult:
-    """Solve ``problem`` from its guess and every multistart guess; keep the best converged optimum,
-    re-simulate it with IDAS and (``refine_check``) re-solve on twice the intervals.
+def _other_endings(run: Run, a: Attempt) -> list[list[str]]:
+    """The endings to try again with after the failed start ``a``: each other take-off event of the
+    model for the scenarios whose ending is ``auto``."""
+    if a.endings[0] not in run.endings or all(p.ending != "auto" for p in run.problems):
+        return []
+    return [[e if p.ending == "auto" else a.endings[i] for i, p in enumerate(run.problems)]
+            for e in run.endings if e != a.endings[0]]
 
-    The status is ``optimal`` for an optimum that IDAS reproduces within ``verify_tolerance`` and
-    that the exact piecewise laws confirm within ``smoothing.tolerance`` (the summary's
-    ``exact_distance`` and ``smoothing_error``, from :func:`~longjump_ocp.simulate`); ``inexact``
-    where only the exact laws do not (the numbers kept, with the reason); ``failed`` otherwise.
+
+# --------------------------------------------------------------------------- the optimisation
+
+@checked(cfg=check.config, problem=check.instance((Problem, ScenarioProblem),
+                                                   "the second item of load_problem(path)"),
+         progress=check.progress)
+def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None):
+    """Solve ``problem`` (a single problem, or several scenarios sharing decisions) from its guess
+    and every multistart guess, and from the global check's basins; keep the best converged optimum,
+    re-simulate every scenario with IDAS and (``refine_check``) re-solve on twice the intervals.
+
+    The status is ``optimal`` for an optimum that IDAS reproduces within ``verify_tolerance`` in
+    every scenario, that the exact piecewise laws confirm within ``smoothing.tolerance`` (the
+    summary's ``exact_distance`` and ``smoothing_error``, from :func:`~longjump_ocp.simulate`) and
+    that no plausible point of the global check's scan beats; ``local_optimum`` or ``inexact``
+    otherwise (the numbers kept, with the reason); ``failed`` when no start converged or IDAS does
+    not reproduce it. A single problem gives an :class:`.OptimizationResult`, several scenarios a
+    :class:`.ScenarioResult`.
 
     ``cfg``: a Config, or the path or shipped name of a config file (its model sections).
 
@@ -518,117 +557,180 @@ def optimize(cfg: Config, problem: Problem, progress=None) -> OptimizationResult
     the refinement) and after every trust-region round (IPOPT's status, iterations, decision,
     distance, constraint violation)."""
     t0 = time.perf_counter()
-    s = problem.settings
+    run = Run.of(cfg, problem)
+    s, design = run.settings, run.design
     ph = Phases()
-    endings = build_model(ModelStructure.from_config(cfg)).takeoff_events
-    guesses = _guesses(cfg, problem)
+    guesses = _guesses(run)
     ph["guess"] += time.perf_counter() - t0
-    tell = Stages(progress, len(guesses) + 1 + bool(s.refine_check) + bool(s.global_points)).tell
-    scanned = None
-    if s.global_points:
-        t1 = time.perf_counter()
-        tell(f"scanning the decisions' box ({s.global_points} points, batch kernel)")
-        scanned = global_check.scan(cfg, problem, s.global_points)
-        ph["global_scan"] += time.perf_counter() - t1
-        tell("scanned", 1)
-
-    attempts = []
+    tell = Stages(progress, len(guesses) + run.K + bool(s.refine_check) + bool(s.global_points)).tell
+    attempts: list[Attempt] = []
 
     def run_start(label: str, guess: dict, of: str = "") -> None:
         tell(label + of)
-        a = solve_start(cfg, problem, guess, log=lambda m: tell(f"{label}: {m}"), phases=ph)
-        if not a.success and problem.ending == "auto" and a.ending in endings:
-            # the model's other take-offs (a list: the loop rebinds ``a``, and a lazy filter on
-            # a.ending tried the first ending again)
-            for other in [e for e in endings if e != a.ending]:
+        a = solve_start(run, guess, log=lambda m: tell(f"{label}: {m}"), phases=ph)
+        if not a.success:
+            for endings in _other_endings(run, a):  # the model's other take-offs
                 attempts.append(a)
-                a = solve_start(cfg, problem, guess, ending=other,
-                                log=lambda m, o=other: tell(f"{label} ({o}): {m}"), phases=ph)
+                a = solve_start(run, guess, endings, log=lambda m, e=endings[0]: tell(f"{label} ({e}): {m}"),
+                                phases=ph)
                 if a.success:
                     break
         attempts.append(a)
         tell(f"{label}: {a.status}", 1)
 
+    def best_so_far() -> float:
+        return max((a.objective for a in attempts if a.success), default=-np.inf)
+
+    scanned = None
+    if s.global_points:
+        t1 = time.perf_counter()
+        tell(f"scanning the decisions' box ({s.global_points} points, batch kernel)")
+        scanned = (global_check.scan(run.cfgs[0], run.problems[0], s.global_points) if design.single else
+                   global_check.scenario_scan(cfg, design, s.global_points))
+        ph["global_scan"] += time.perf_counter() - t1
+        tell("scanned", 1)
     for i, guess in enumerate(guesses):
         run_start(f"start {i + 1}", guess, f"/{len(guesses)}")
-    if scanned is not None:
-        # every distinct plausible basin of the scan that jumps further than the best answer so far
-        def best_so_far() -> float:
-            return max((a.distance for a in attempts if a.success), default=-np.inf)
-
-        good = [a for a in attempts if a.success]
-        basins = global_check.basin_starts(scanned, best_so_far() * (1 + s.global_tolerance),
-                                           [a.decision for a in good], s.global_starts)
+    if scanned is not None and s.global_starts:
+        beat = best_so_far() * (1 + s.global_tolerance)
+        if design.single:  # every distinct plausible basin of the scan that jumps further
+            near = [a.decision for a in attempts if a.success]
+            basins = global_check.basin_starts(scanned, beat, near, s.global_starts)
+        else:
+            start = global_check.scenario_start(scanned)
+            best = np.nanmax(scanned.objective) if start is not None else -np.inf
+            basins = [] if start is None else [(start, float(best))]
         for k, (guess, scanned_distance) in enumerate(basins):
             # (a basin that an earlier one's optimum already beats needs no start of its own)
             if scanned_distance > best_so_far() * (1 + s.global_tolerance):
-                run_start(f"scan basin {k + 1}", guess)
-    if problem.ending == "auto":
-        attempts += _across_boundaries(cfg, problem, attempts, tell, ph)
+                run_start(f"scan basin {k + 1}", guess if "own" in guess else run.guess_of([guess]))
+    attempts += _across_boundaries(run, attempts, tell, ph)
     good = [a for a in attempts if a.success]
     iters = sum(a.iterations for a in attempts)
     if not good:
-        reason = "; ".join(f"start {a.guess}: {a.status} after {a.iterations} iterations, "
-                           f"constraint violation {a.constraint_violation:.2g}" for a in attempts)
-        return OptimizationResult(cfg, problem, "failed", failed_summary(reason, iters, t0), attempts)
-    best = max(good, key=lambda a: a.distance)
-    opt_cfg = cfg.replace(**best.decision)
-    # IPOPT may leave a control a few 1e-9 outside its bounds (bound_relax_factor): clip to them
-    ranges = {c.key: (c.lower, c.upper) for c in problem.controls}
-    profile = {k: (best.knots, np.clip(v, *ranges[k])) for k, v in best.controls.items()}
-    tell("re-simulating the optimum with IDAS")
-    t1 = time.perf_counter()
-    resim = simulate(opt_cfg, controls=profile or None)
-    ph["resimulation"] += time.perf_counter() - t1
-    tell("re-simulated", 1)
-    resim_d = resim.summary["distance"]
-    if not resim.ok or resim_d is None or abs(resim_d / best.distance - 1) > s.verify_tolerance:
-        # a converged NLP whose trajectory IDAS does not reproduce (or that IDAS finds is no long
-        # jump) is not an answer
-        why = (f"re-simulates with IDAS at {resim_d:.4f} m, beyond optimize.verify_tolerance = "
-               f"{s.verify_tolerance:g}" if resim.ok else
-               f"re-simulates with IDAS as {resim.status}: {resim.reason}")
-        reason = (f"the best converged optimum ({best.distance:.4f} m at {best.decision}, ending "
-                  f"{best.ending}) {why}")
-        summary = failed_summary(reason, iters, t0, resim_d)
-        return OptimizationResult(cfg, problem, "failed", summary, attempts)
-    check = None if scanned is None else global_check.verdict(scanned, resim_d, s.global_tolerance)
+        reason = "; ".join(f"start {j + 1}: {a.status} after {a.iterations} iterations, constraint "
+                           f"violation {a.constraint_violation:.2g}" for j, a in enumerate(attempts))
+        return _result(run, "failed", reason, iters, t0, attempts)
+    best = max(good, key=lambda a: a.objective)
+    rows, trajectories = [], []
+    for i, sc in enumerate(design.scenarios):
+        label = sc.name if run.K > 1 else "the optimum"
+        tell(f"re-simulating {label} with IDAS")
+        t1 = time.perf_counter()
+        decision = best.decisions[i]
+        ranges = {c.key: (c.lower, c.upper) for c in design.problem.controls}
+        profile = {k: (best.scenario_knots[i], np.clip(v, *ranges[k]))
+                   for k, v in best.scenario_controls[i].items()}
+        res = simulate(run.cfgs[i].replace(**decision), controls=profile or None)
+        ph["resimulation"] += time.perf_counter() - t1
+        tell(f"re-simulated {label}", 1)
+        d, dist = res.summary["distance"], best.distances[i]
+        if not res.ok or d is None or abs(d / dist - 1) > s.verify_tolerance:
+            # a converged NLP whose trajectory IDAS does not reproduce (or that IDAS finds is no long
+            # jump) is not an answer
+            why = (f"re-simulates with IDAS at {d:.4f} m, beyond optimize.verify_tolerance = "
+                   f"{s.verify_tolerance:g}" if res.ok else
+                   f"re-simulates with IDAS as {res.status}: {res.reason}")
+            what = f"scenario {sc.name!r} of the best converged optimum" if run.K > 1 else \
+                "the best converged optimum"
+            reason = f"{what} ({dist:.4f} m at {decision}, ending {best.endings[i]}) {why}"
+            return _result(run, "failed", reason, iters, t0, attempts, d)
+        trajectories.append(res)
+        rows.append({"name": sc.name, "set": dict(sc.values), "weight": float(run.weights[i]),
+                     "decision": {k: decision[k] for k in design.own}, "distance": dist,
+                     "resimulated_distance": d, "resimulation_difference": d / dist - 1,
+                     **exact_entries(res.summary), "ending": best.endings[i],
+                     "contact_time": best.contact_times[i],
+                     "max_tendon_strain": res.summary.get("max_tendon_strain"),
+                     "plausibility": res.plausibility,
+                     "on_bound": global_check.on_bound(design.problem, decision),
+                     "inexact": inexact_reason(res.summary, res.config)})
+    resim = float(np.dot(run.weights, [r["resimulated_distance"] for r in rows]))
+    check = None
+    if scanned is not None:
+        check = (global_check.verdict(scanned, resim, s.global_tolerance) if design.single else
+                 global_check.scenario_verdict(scanned, resim, s.global_tolerance))
+    flagged = [r["inexact"] if run.K == 1 else f"scenario {r['name']!r}: {r['inexact']}"
+               for r in rows if r["inexact"]]
     # beaten by the scan: a local optimum; the optimum of the smoothed laws, evaluated on the exact
     # ones, beyond smoothing.tolerance: inexact; either keeps its numbers but is not optimal
-    inexact = inexact_reason(resim.summary, opt_cfg)
-    reasons = [] if inexact is None else [inexact]
-    status = global_check.status_of(check, resim_d, reasons)
-    summary = {
-        "status": status, "distance": best.distance, "decision": best.decision,
-        "ending": best.ending, "contact_time": best.contact_time,
-        **({"controls": best.controls, "control_knots": best.knots} if best.controls else {}),
-        "resimulated_distance": resim_d, "resimulation_difference": resim_d / best.distance - 1,
-        **exact_entries(resim.summary),
-        "iterations": iters, "solve_time": None, "starts": len(attempts),
-        "converged_starts": len(good),
-        "plausibility": resim.plausibility, "global_check": check,
-        "on_bound": global_check.on_bound(problem, best.decision),
-        **({"reason": "; ".join(reasons)} if reasons else {}),
-    }
+    status = global_check.status_of(check, resim, flagged, "jumps" if run.K == 1 else "averages")
+    fine = None
     if s.refine_check:
         t1, fine_ph = time.perf_counter(), Phases()
         # from the coarse optimum interpolated onto the finer mesh (no IDAS simulation): 36 instead
         # of 89 iterations on configs/optimal_design.yaml
-        fine = solve_start(cfg, problem, best.decision, ending=best.ending, intervals=2 * s.intervals,
+        fine = solve_start(run, run.guess_of(best.decisions), best.endings, intervals=2 * s.intervals,
                            log=lambda m: tell(f"refinement ({2 * s.intervals} intervals): {m}"),
                            phases=fine_ph, start=best if s.refine_from == "coarse" else None)
         ph["refinement"] += time.perf_counter() - t1
         ph["refinement_build"], ph["refinement_ipopt"] = fine_ph["build"], fine_ph["ipopt"]
-        summary["refinement_iterations"] = fine.iterations
+        ph["refinement_functions"] = fine_ph["ipopt_functions"]
         tell("refined", 1)
-        summary["refined_distance"] = fine.distance if fine.success else None
-        summary["refinement_change"] = (fine.distance / best.distance - 1) if fine.success else None
-        summary["refined_decision"] = fine.decision if fine.success else None
-        summary["refinement_status"] = fine.status
+    answer = {"status": status, "best": best, "rows": rows, "trajectories": trajectories, "check": check,
+              "flagged": flagged, "fine": fine, "resimulated": resim, "iterations": iters,
+              "starts": len(attempts), "converged": len(good)}
+    return _result(run, status, None, iters, t0, attempts, answer=answer, phases=ph)
+
+
+def _result(run: Run, status: str, reason: str | None, iters: int, t0: float, attempts: list,
+            resimulated: float | None = None, answer: dict | None = None, phases: Phases | None = None):
+    """The result of an optimisation of ``run``: sealed when it failed (``reason``), else from the
+    ``answer`` of :func:`optimize` (its summary as the single problem or the scenarios write it)."""
+    cfg, design = run.cfg, run.design
+    if answer is None:
+        if design.single:
+            return OptimizationResult(run.cfgs[0], run.problems[0], "failed",
+                                      failed_summary(reason, iters, t0, resimulated), attempts)
+        return ScenarioResult(cfg, design, "failed", scenarios_failed_summary(reason, iters, t0), attempts)
+    best, rows, fine, check = answer["best"], answer["rows"], answer["fine"], answer["check"]
+    reasons = "; ".join(answer["flagged"])
+    refined = {} if fine is None else {
+        "refinement_iterations": fine.iterations, "refinement_status": fine.status,
+        "refinement_change": (fine.objective / best.objective - 1) if fine.success else None}
+    if design.single:
+        row = rows[0]
+        summary = {
+            "status": status, "distance": best.distance, "decision": best.decision,
+            "ending": best.ending, "contact_time": best.contact_time,
+            **({"controls": best.controls, "control_knots": best.knots} if best.controls else {}),
+            "resimulated_distance": row["resimulated_distance"],
+            "resimulation_difference": row["resimulation_difference"],
+            **{k: row[k] for k in EXACT_ENTRIES},
+            "iterations": iters, "solve_time": None, "starts": answer["starts"],
+            "converged_starts": answer["converged"],
+            "plausibility": row["plausibility"], "global_check": check, "on_bound": row["on_bound"],
+            **({"reason": reasons} if reasons else {}),
+        }
+        if fine is not None:
+            summary.update({"refinement_iterations": fine.iterations,
+                            "refined_distance": fine.distance if fine.success else None,
+                            "refinement_change": refined["refinement_change"],
+                            "refined_decision": fine.decision if fine.success else None,
+                            "refinement_status": fine.status})
+        summary["solve_time"] = time.perf_counter() - t0
+        summary["phases"] = dict(phases)
+        traj = run.nlp(best.endings, best.intervals).unpack(best.w)
+        tr = run.nlp(best.endings, best.intervals).scenarios[0]
+        return OptimizationResult(run.cfgs[0].replace(**best.decision), run.problems[0], status, summary,
+                                  attempts, trajectory=answer["trajectories"][0], best=best,
+                                  collocation={"t": traj["t"], "X": traj["X"], "T": traj["T"],
+                                               **{z: traj[z] for z in tr.model.algebraic_names}})
+    exact = [r["exact_distance"] for r in rows]
+    summary = {"status": status, "objective": best.objective, "resimulated_objective": answer["resimulated"],
+               "exact_objective": None if None in exact else float(np.dot(run.weights, exact)),
+               "shared": {k: best.decisions[0][k] for k in design.shared},
+               "scenarios": [{k: v for k, v in r.items() if k != "inexact"} for r in rows],
+               "iterations": iters, "solve_time": None,
+               "starts": answer["starts"], "converged_starts": answer["converged"],
+               "plausible": all(r["plausibility"]["plausible"] for r in rows), "global_check": check,
+               **({"reason": reasons} if reasons else {})}
+    if fine is not None:
+        summary.update({"refined_objective": fine.objective if fine.success else None,
+                        "refinement_change": refined["refinement_change"],
+                        "refined_shared": ({k: fine.decisions[0][k] for k in design.shared}
+                                           if fine.success else None),
+                        "refinement_status": fine.status})
     summary["solve_time"] = time.perf_counter() - t0
-    summary["phases"] = dict(ph)
-    tr = problem_solvers(cfg, problem, best.ending, best.intervals)[0]
-    traj = tr.unpack(best.w)
-    return OptimizationResult(opt_cfg, problem, status, summary, attempts, trajectory=resim, best=best,
-                              collocation={"t": traj["t"], "X": traj["X"], "T": traj["T"],
-                                           **{z: traj[z] for z in tr.model.algebraic_names}})
+    summary["phases"] = dict(phases)
+    return ScenarioResult(cfg, design, status, summary, attempts, answer["trajectories"], best)
