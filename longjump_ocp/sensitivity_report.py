@@ -138,15 +138,16 @@ def compute(cfg: Config, spec: dict, progress=None) -> dict:
     t1 = time.perf_counter()
     sens = optimum_sensitivities(cfg, spec["problem"], res)
     return {"sens": sens, "entry": sens["distance"], "time": time.perf_counter() - t1,
-            "optimum_time": t_opt, "optimum": res.summary, "config": res.config,
+            "optimum_time": t_opt, "optimum": res.summary, "config": res.config, "best": res.best,
             "plausibility": res.summary["plausibility"]}
 
 
 def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=None,
-                   progress=None) -> list[dict]:
+                   progress=None, warm=None) -> list[dict]:
     """Finite changes: linear prediction from the gradient beside the re-computed change (fixed
     technique: re-simulated by IDAS; at the optimum, with ``problem``: re-optimised, so the technique
-    adapts to the change). ``progress(text)``, if given, is told before each change."""
+    adapts to the change, each started on the trajectory of ``warm``, the base optimum's ``best``).
+    ``progress(text)``, if given, is told before each change."""
     from .ocp import optimize
 
     base = entry["value"]
@@ -160,7 +161,8 @@ def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=Non
         if problem is None:
             actual = simulate(cfg.replace(**{change.key: v1})).summary["distance"]
         else:
-            res = optimize(cfg.replace(**{change.key: v1}), problem)
+            # warm: from the base optimum's trajectory, the technique re-optimised for the change
+            res = optimize(cfg.replace(**{change.key: v1}), problem, warm=warm)
             actual = res.summary["distance"] if res.ok else None
         label = f"x{change.factor:g}" if change.factor is not None else f"= {change.value:g}"
         rows.append({"key": change.key, "change": label, "reported": reported,
@@ -320,7 +322,7 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
         at_opt = spec["at"] == "optimum"
         if at_opt:  # re-optimise from the base config (its decisions start from the problem's guesses)
             problem = spec["problem"].with_settings(refine_check=False)
-            rows = finite_changes(cfg, entry, changes, problem, lambda t: tell(t, 1))
+            rows = finite_changes(cfg, entry, changes, problem, lambda t: tell(t, 1), warm=r["best"])
         else:
             rows = finite_changes(at_cfg, entry, changes, progress=lambda t: tell(t, 1))
         doc["finite_changes"] = rows

@@ -15,7 +15,8 @@ from .solver import optimize
 def continuation(cfg: Config, problem: Problem, key: str, values, progress=None) -> list[OptimizationResult]:
     """Optimise at each value of ``key`` in turn (no multistart, no refine check). Each solve starts
     from a prediction: the previous optimum, or the secant through the previous two (first-order
-    continuation). ``progress(done, total, text)``, if given, is told after each value.
+    continuation), on the previous optimum's trajectory (warm, no IDAS simulation of the guess).
+    ``progress(done, total, text)``, if given, is told after each value.
 
     ``cfg``: a Config, or the path or shipped name of a config file. ``key`` must be a numeric model
     key that is not a decision or control of ``problem`` (the optimiser sets those); ``values`` a
@@ -25,6 +26,7 @@ def continuation(cfg: Config, problem: Problem, key: str, values, progress=None)
     out = []
     prob = problem.with_settings(refine_check=False, multistart=())
     done: list[tuple[float, dict]] = []  # (value, optimal decision) of converged solves
+    neighbour = None  # the last converged optimum: the next solve starts on its trajectory
     for i, v in enumerate(values):
         if done:
             guess = dict(done[-1][1])
@@ -32,10 +34,11 @@ def continuation(cfg: Config, problem: Problem, key: str, values, progress=None)
                 (v1, d1), (v2, d2) = done[-2], done[-1]
                 guess = {k: d2[k] + (d2[k] - d1[k]) * (float(v) - v2) / (v2 - v1) for k in d2}
             prob = prob.with_guess(guess)
-        res = optimize(cfg.replace(**{key: float(v)}), prob)
+        res = optimize(cfg.replace(**{key: float(v)}), prob, warm=neighbour)
         out.append(res)
         if res.ok:
             done.append((float(v), res.decision))
+            neighbour = res.best
         if progress is not None:
             progress(i + 1, len(values), f"{key} = {v:g}")
     return out

@@ -537,8 +537,8 @@ def _other_endings(run: Run, a: Attempt) -> list[list[str]]:
 
 @checked(cfg=check.config, problem=check.instance((Problem, ScenarioProblem),
                                                    "the second item of load_problem(path)"),
-         progress=check.progress)
-def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None):
+         progress=check.progress, warm=check.optional(check.instance(Attempt, "result.best")))
+def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None, warm: Attempt | None = None):
     """Solve ``problem`` (a single problem, or several scenarios sharing decisions) from its guess
     and every multistart guess, and from the global check's basins; keep the best converged optimum,
     re-simulate every scenario with IDAS and (``refine_check``) re-solve on twice the intervals.
@@ -555,7 +555,13 @@ def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None):
 
     ``progress(done, total, text)``, if given, is told at every stage (starts, the re-simulation,
     the refinement) and after every trust-region round (IPOPT's status, iterations, decision,
-    distance, constraint violation)."""
+    distance, constraint violation).
+
+    ``warm``: a converged optimum of the same problem at other parameter values (a continuation's
+    neighbour, the base of a finite change: ``result.best``). The first start then begins from its
+    trajectory, the square problem solved at the problem's guess on its states, instead of from an
+    IDAS simulation of the guess; every other start, the global check and the verification are
+    as without it."""
     t0 = time.perf_counter()
     run = Run.of(cfg, problem)
     s, design = run.settings, run.design
@@ -565,9 +571,10 @@ def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None):
     tell = Stages(progress, len(guesses) + run.K + bool(s.refine_check) + bool(s.global_points)).tell
     attempts: list[Attempt] = []
 
-    def run_start(label: str, guess: dict, of: str = "") -> None:
+    def run_start(label: str, guess: dict, of: str = "", start: Attempt | None = None) -> None:
         tell(label + of)
-        a = solve_start(run, guess, log=lambda m: tell(f"{label}: {m}"), phases=ph)
+        a = solve_start(run, guess, None if start is None else start.endings, start=start,
+                        log=lambda m: tell(f"{label}: {m}"), phases=ph)
         if not a.success:
             for endings in _other_endings(run, a):  # the model's other take-offs
                 attempts.append(a)
@@ -589,8 +596,9 @@ def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None):
                    global_check.scenario_scan(cfg, design, s.global_points))
         ph["global_scan"] += time.perf_counter() - t1
         tell("scanned", 1)
+    usable = warm is not None and warm.success and warm.w is not None and len(warm.endings) == run.K
     for i, guess in enumerate(guesses):
-        run_start(f"start {i + 1}", guess, f"/{len(guesses)}")
+        run_start(f"start {i + 1}", guess, f"/{len(guesses)}", warm if usable and i == 0 else None)
     if scanned is not None and s.global_starts:
         beat = best_so_far() * (1 + s.global_tolerance)
         if design.single:  # every distinct plausible basin of the scan that jumps further
