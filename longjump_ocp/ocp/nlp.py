@@ -31,7 +31,7 @@ import numpy as np
 
 from ..config import PARAM_KEYS, Config
 from ..console import DEBUG_ENV
-from ..model import ModelStructure, build_model
+from ..model import ModelStructure, build_model, takeoff_quantities
 from .settings import Settings
 from .transcription import CONTACT_TIME_RANGE, Mesh, Transcription
 
@@ -127,6 +127,21 @@ class NLP:
         #: every control value's index in the stacked w
         self.control_index = np.concatenate([lay.w_of[i][t.layout.w["controls"]].ravel()
                                              for i, t in enumerate(self.scenarios)]).astype(int)
+        self._by_ending = by_ending
+        self._solvers: dict = {}
+
+    #: The symbolic NLP, built on first use (:meth:`_build`): bounds, guesses, unpacking and the
+    #: distances are numeric, so a run whose NLP functions come compiled never builds it.
+    SYMBOLIC = ("w", "g", "p", "f", "g_function")
+
+    def __getattr__(self, name):  # (called only for attributes not set yet)
+        if name in NLP.SYMBOLIC and "_by_ending" in self.__dict__:
+            self._build()
+            return getattr(self, name)
+        raise AttributeError(name)
+
+    def _build(self) -> None:
+        by_ending, endings, lay, first = self._by_ending, self.endings, self.layout, self.scenarios[0]
         if self.K == 1:  # the transcription's own vectors: the single problem as it is
             W, P = first.w, first.p_nlp
             dists, gs = [first.distance], [first.g]
@@ -147,9 +162,7 @@ class NLP:
         D = ca.vertcat(*dists)
         self.w, self.g, self.p = W, ca.vertcat(*gs), ca.vertcat(ca.vec(P), weights)
         self.f = -ca.dot(weights, D)
-        self.distances = ca.Function("distances", [self.w, self.p], [D])
         self.g_function = ca.Function("g", [self.w, self.p], [self.g])
-        self._solvers: dict = {}
 
     # ------------------------------------------------------------------ solvers
     def solver(self, kind: str, settings: Settings, extra: dict | None = None) -> ca.Function:
@@ -185,18 +198,41 @@ class NLP:
         """Scenario ``i``'s own decision vector w_i of the stacked ``w``."""
         return np.asarray(w).ravel()[self.layout.w_of[i]]
 
-    def decisions(self, w) -> list[dict[str, float]]:
+    def decisions(self, w, clip: bool = True) -> list[dict[str, float]]:
         """Each scenario's decisions by key [config units] of the stacked ``w`` (the scaled
-        decisions clipped to [0, 1]: IPOPT may end a few 1e-9 outside, bound_relax_factor)."""
+        decisions clipped to [0, 1]: IPOPT may end a few 1e-9 outside, bound_relax_factor; the
+        decision must be a valid config value even when its bound is the key's own limit)."""
         out = []
         for i, tr in enumerate(self.scenarios):
-            s = np.clip(self.part(w, i)[tr.layout.w["theta"]], 0.0, 1.0)
+            s = self.part(w, i)[tr.layout.w["theta"]]
+            s = np.clip(s, 0.0, 1.0) if clip else s
             out.append(dict(zip(self.keys, map(float, tr.unscaled(s)), strict=True)))
         return out
+
+    def distances(self, w, p) -> np.ndarray:
+        """Each scenario's collocation distance [m] at the stacked ``w``, parameters ``p`` (numeric:
+        the take-off state and the model parameters with the decisions in place)."""
+        w, p = np.asarray(w, dtype=float).ravel(), np.asarray(p, dtype=float).ravel()
+        n = len(PARAM_KEYS)
+        out = []
+        for i, (tr, theta) in enumerate(zip(self.scenarios, self.decisions(w, clip=False), strict=True)):
+            params = p[i * n:(i + 1) * n].copy()
+            for k, v in theta.items():
+                params[PARAM_KEYS.index(k)] = v
+            out.append(float(_takeoff(self.structure)(self.part(w, i)[tr.layout.w["XN"]], params)))
+        return np.array(out)
 
     def unpack(self, w, i: int = 0) -> dict:
         """Scenario ``i``'s trajectory of the stacked ``w`` (:meth:`.Transcription.unpack`)."""
         return self.scenarios[i].unpack(self.part(w, i))
+
+
+@lru_cache(maxsize=8)
+def _takeoff(structure: ModelStructure) -> ca.Function:
+    """The jump distance [m] of a take-off state and a model parameter vector (SX, built once)."""
+    model = build_model(structure)
+    x, p = ca.SX.sym("x", model.nx), ca.SX.sym("p", len(PARAM_KEYS))
+    return ca.Function("distance", [x, p], [takeoff_quantities(x, p)["distance"]])
 
 
 @lru_cache(maxsize=32)

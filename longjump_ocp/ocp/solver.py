@@ -394,7 +394,8 @@ def _answer(run: Run, nlp: NLP, guess, endings, r, st, lbg, ubg, p, iters, t0) -
     ranges = {c.key: (c.lower, c.upper) for c in run.design.problem.controls}
     return Attempt(guess, list(endings), True, st["return_status"], iters, violation(r["g"], lbg, ubg),
                    time.perf_counter() - t0, decisions=nlp.decisions(w),
-                   distances=[float(x) for x in np.asarray(nlp.distances(w, p)).ravel()],
+                   # (one scenario: its distance is the objective itself, to the last digit)
+                   distances=[-float(r["f"])] if nlp.K == 1 else [float(x) for x in nlp.distances(w, p)],
                    contact_times=[float(s["T"]) for s in sols], objective=-float(r["f"]), w=w,
                    lam_x=np.asarray(r["lam_x"]).ravel(), lam_g=np.asarray(r["lam_g"]).ravel(),
                    intervals=nlp.mesh.intervals,

@@ -283,20 +283,30 @@ class Transcription:
         self.path = tuple(self.path_exprs)  # the model's path constraints (order of PATH), then the limits
         self.layout = Layout(len(self.keys), len(self.controls), mesh.intervals, mesh.degree, self.nx,
                              self.model.nz, len(self.path))
-        self._build()
+        self.tau = np.asarray(ca.collocation_points(mesh.degree, "radau"))
+        self.fractions = mesh.fractions()
+        self._built = False
+
+    #: The symbolic parts of the NLP, built on first use (:meth:`_build`): the bounds, guesses and
+    #: unpacking are numeric, so a run whose NLP functions come compiled never builds them.
+    SYMBOLIC = ("w", "g", "p_nlp", "theta", "T", "XN", "distance", "outputs")
+
+    def __getattr__(self, name):  # (called only for attributes not set yet)
+        if name in Transcription.SYMBOLIC and not self.__dict__.get("_built", True):
+            self._build()
+            return getattr(self, name)
+        raise AttributeError(name)
 
     @property
     def n_theta(self) -> int:
         return len(self.keys)
 
     def _build(self):
+        self._built = True
         m, mesh, lay = self.model, self.mesh, self.layout
         d, N = mesh.degree, mesh.intervals
-        tau = ca.collocation_points(d, "radau")
-        C, D, _ = ca.collocation_coeff(tau)
-        self.tau = np.asarray(tau)
-        frac = mesh.fractions()
-        self.fractions = frac
+        C, D, _ = ca.collocation_coeff(ca.collocation_points(d, "radau"))
+        frac = self.fractions
 
         W = ca.MX.sym("w", lay.nw)
         p_nlp = ca.MX.sym("p", len(PARAM_KEYS))
