@@ -15,7 +15,7 @@ from longjump_ocp.cli import keys_markdown, main
 from longjump_ocp.config import ALL_KEYS, ConfigError, Entry, key_reference, task_sections
 from longjump_ocp.fit import section as fit_section
 from longjump_ocp.ocp import problem as ocp_problem
-from longjump_ocp.ocp import scenarios as ocp_scenarios
+from longjump_ocp.ocp import design as ocp_design
 from longjump_ocp.ocp import settings as ocp_settings
 from longjump_ocp.paper import fig7, replicate
 
@@ -29,7 +29,7 @@ ACCEPTED = {
     "sensitivity": ("at", "quantity"),
     "fig7": ("variants",),
     "replicate": ("alpha_step",),
-    "scenarios": ocp_scenarios.SCENARIO_ENTRIES,
+    "scenarios": ocp_design.SCENARIO_ENTRIES,
     "fit": ("data", "parameters", "channels", "noise", "fix", "time_offset", *fit_section.ENTRIES),
     "gsa": gsa.ENTRIES,
 }
