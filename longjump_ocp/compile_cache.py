@@ -243,16 +243,20 @@ def _atomic_write(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def _build(lib: Path, source: str) -> bytes:
-    """Compile ``source`` to ``lib`` and record it; every file appears complete or not at all.
-    Returns the library's bytes."""
+#: gcc's optimisation of the batch kernels (small functions: -O2 compiles them in seconds)
+KERNEL_FLAGS = ("-O2",)
+
+
+def _build(lib: Path, source: str, flags: tuple[str, ...] = KERNEL_FLAGS) -> bytes:
+    """Compile ``source`` to ``lib`` (gcc with ``flags``) and record it; every file appears complete
+    or not at all. Returns the library's bytes."""
     folder = lib.parent
     folder.mkdir(parents=True, exist_ok=True)
     stem = f".{lib.stem}.{os.getpid()}"
     c_file, tmp = folder / f"{stem}.c", folder / f"{stem}.so.tmp"
     try:
         c_file.write_text(source)  # per process: another run never truncates the file gcc is reading
-        subprocess.run(["gcc", "-O2", "-shared", "-fPIC", str(c_file), "-o", str(tmp), "-lm"],
+        subprocess.run(["gcc", *flags, "-shared", "-fPIC", str(c_file), "-o", str(tmp), "-lm"],
                        check=True, capture_output=True, text=True)
         data = tmp.read_bytes()
         os.replace(tmp, lib)  # atomic: concurrent runs never load a half-written library
@@ -282,25 +286,35 @@ def _remove_orphan_copies(name: str, folder: Path) -> None:
                 p.unlink()
 
 
-def _load(name: str, folder: Path, data: bytes) -> ca.Function:
-    """``ca.external`` on a private copy of ``data`` in ``folder``, removed once loaded: the mapped
-    file is one no other process knows of, so none can truncate it under this one (SIGBUS)."""
+def _load(name: str, folder: Path, data: bytes, opener=None) -> ca.Function:
+    """``opener(name, path)`` (None: ``ca.external``) on a private copy ``path`` of ``data`` in
+    ``folder``, removed once loaded: the mapped file is one no other process knows of, so none can
+    truncate it under this one (SIGBUS)."""
     _remove_orphan_copies(name, folder)
     fd, path = tempfile.mkstemp(prefix=f".{name}.load-{os.getpid()}-", suffix=".so", dir=folder)
     try:
         with os.fdopen(fd, "wb") as out:
             out.write(data)
-        return ca.external(name, path)
+        return (opener or ca.external)(name, path)
     finally:
         os.unlink(path)
 
 
-def _warn(message: str) -> None:
-    warnings.warn(message, stacklevel=4)
+def _warn(message: str, stacklevel: int = 4) -> None:
+    warnings.warn(message, stacklevel=stacklevel)
 
 
 #: Set when gcc was not found: later kernels run interpreted without another attempt or warning.
 _NO_COMPILER: list[str] = []
+
+
+def no_compiler(stacklevel: int = 5) -> None:
+    """Remember that gcc was not found, and say so in one warning for the whole process."""
+    if not _NO_COMPILER:
+        _NO_COMPILER.append("gcc")
+        _warn("gcc not found: the batch kernels and the optimal-control NLP run interpreted (the same "
+              "numbers, several times slower); install gcc (e.g. apt install gcc) for compiled code",
+              stacklevel)
 
 
 def _cached_or_built(lib: Path, source: str) -> bytes:
@@ -340,9 +354,7 @@ def _compile(f: ca.Function) -> ca.Function:
             return _load(f.name(), lib.parent, _build(lib, source))
     except (OSError, subprocess.CalledProcessError, RuntimeError) as exc:
         if isinstance(exc, FileNotFoundError) and exc.filename == "gcc":  # one line, once
-            _NO_COMPILER.append("gcc")
-            _warn("gcc not found: the batch kernels run interpreted (the same numbers, several times "
-                  "slower); install gcc (e.g. apt install gcc) for compiled kernels")
+            no_compiler()
             return f
         detail = getattr(exc, "stderr", None) or str(exc)
         _warn(f"batch kernel {f.name()} not compiled ({detail.strip().splitlines()[0]}); running interpreted")
