@@ -241,24 +241,36 @@ def project_optimize_rows(cfg, problem, N: int) -> list[Row]:
     return rows
 
 
-def project_nlp_row(cfg, problem, N: int, expand: bool, options=START_OPTIONS) -> Row:
+def project_nlp(cfg, problem, N: int):
+    """This project's NLP of ``problem`` on N intervals (``problem_solvers``: the transcription that
+    ``optimize`` solves) as nlpsol's dict, its transcription, and the arguments of one IPOPT solve
+    from the IDAS simulation of the decision's guess."""
     from longjump_ocp.ocp.solver import nlp_bounds, problem_solvers
 
-    t0 = time.perf_counter()
     (dec,) = problem.decisions
     single = problem.with_settings(intervals=N)
     sim = simulate(cfg.replace(**{ALPHA: dec.guess}))
     tr = problem_solvers(cfg, single, ENDING)[0]
-    nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
-    solver = ca.nlpsol("direct", "ipopt", nlp, {"expand": expand, "print_time": False, "record_time": True,
-                                                 "ipopt": {"print_level": 0, "sb": "yes", "tol": TOL,
-                                                           "max_iter": single.settings.max_iter,
-                                                           **options}})
     lbw, ubw, lbg, ubg = nlp_bounds(tr, cfg, single)
     w0 = tr.guess_from([dec.guess], sim.summary["contact_time"], sim.series,
                        tr.model.algebraic_series(sim.series, cfg))
+    nlp = {"x": tr.w, "f": -tr.distance, "g": tr.g, "p": tr.p_nlp}
+    return nlp, tr, dict(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, p=np.asarray(cfg.vector()))
+
+
+def solver_options(problem, options=START_OPTIONS, **extra) -> dict:
+    """nlpsol's options of the one-solve rows (IPOPT quiet, :data:`TOL`, ``options``), and ``extra``."""
+    return {"print_time": False, "record_time": True, **extra,
+            "ipopt": {"print_level": 0, "sb": "yes", "tol": TOL, "max_iter": problem.settings.max_iter,
+                      **options}}
+
+
+def project_nlp_row(cfg, problem, N: int, expand: bool, options=START_OPTIONS) -> Row:
+    t0 = time.perf_counter()
+    nlp, tr, args = project_nlp(cfg, problem, N)
+    solver = ca.nlpsol("direct", "ipopt", nlp, solver_options(problem, options, expand=expand))
     t1 = time.perf_counter()
-    r = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, p=np.asarray(cfg.vector()))
+    r = solver(**args)
     t2 = time.perf_counter()
     st = solver.stats()
     a = float(tr.unscaled(np.asarray(r["x"]).ravel()[tr.layout.w["theta"]])[0])
