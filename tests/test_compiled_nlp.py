@@ -104,6 +104,18 @@ def test_the_library_serves_other_ipopt_options(cache, monkeypatch):
     np.testing.assert_allclose(answer(exact), symbolic(), rtol=0, atol=1e-10)
 
 
+def test_expand_is_left_out_for_the_library(cache, monkeypatch):
+    """nlpsol's expand applies to the symbolic NLP; the compiled functions are served as they are."""
+    policy(monkeypatch, "wait")
+    expanded = {**OPTIONS, "expand": True}
+    first = compiled.nlp_solver("first", KEY, Builds(), expanded)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        later = compiled.nlp_solver("later", KEY, unbuildable, expanded)
+    for solver in (first, later):
+        np.testing.assert_allclose(answer(solver), symbolic(), rtol=0, atol=1e-10)
+
+
 def test_bad_options_raise_without_blaming_the_library(cache, monkeypatch):
     policy(monkeypatch, "wait")
     compiled.nlp_solver("first", KEY, Builds(), OPTIONS)

@@ -157,7 +157,9 @@ def _library(lib: Path) -> tuple[bytes | None, str | None]:
 
 
 def _open(name: str, lib: Path, data: bytes, options: dict) -> ca.Function:
-    """The IPOPT solver of the library ``data`` (from ``lib``), loaded from a private copy."""
+    """The IPOPT solver of the library ``data`` (from ``lib``), loaded from a private copy; nlpsol's
+    ``expand`` (which compiled functions cannot serve: they have no graph) left out."""
+    options = {k: v for k, v in options.items() if k != "expand"}
     return cc._load(name, lib.parent, data, lambda n, path: ca.nlpsol(n, "ipopt", path, options))
 
 
@@ -242,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m longjump_ocp.ocp.compiled GRAPH LIB``: compile the serialised NLP ``GRAPH`` to
     ``LIB`` (removing ``GRAPH`` and the lock when done); the background compiler."""
     graph, lib = (Path(a) for a in (sys.argv[1:] if argv is None else argv))
-    os.nice(10)  # the foreground solve keeps the cores it needs
+    os.nice(19)  # the lowest priority: the foreground solve keeps the cores it needs
     try:
         nlp = ca.Function.load(str(graph))
         graph.unlink()
