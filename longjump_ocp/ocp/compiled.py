@@ -1,13 +1,14 @@
 """The optimal-control NLP compiled to C once, kept in the compiled-kernel cache, loaded by later runs.
 
-IPOPT spends most of its time in the NLP's functions (objective, constraints, their derivatives and
+IPOPT spends much of its time in the NLP's functions (objective, constraints, their derivatives and
 the Hessian of the Lagrangian). Evaluated by CasADi's virtual machine on the MX graph they cost
-~12 ms per iteration (configs/optimal_technique.yaml, N = 40); the whole NLP expanded to SX costs
-~3 ms but takes ~0.7 s to build in every process; the same functions as C compiled by gcc cost
-~1 ms and load in milliseconds. Compiling them takes ~20 s, so a process never waits for it unless
-asked: :func:`nlp_solver` loads the library of an NLP's structure when the cache has one (without
-building or tracing the NLP), and otherwise builds the symbolic NLP as before and leaves the
-compilation to a detached background process, whose library the next run loads.
+about 13 ms per iteration (configs/optimal_technique.yaml, N = 40, a 2-core machine); the whole NLP
+expanded to SX about 3 ms, but it takes about 0.8 s to build in every process; the same functions as
+C compiled by gcc about 1.3 ms, and the library loads in about 10 ms. Compiling it takes half a
+minute or more, so a process never waits for it unless asked: :func:`nlp_solver` loads the library
+of an NLP's structure when the cache has one (without building or tracing the NLP), and otherwise
+builds the symbolic NLP as before and leaves the compilation to a detached background process,
+whose library the next run loads.
 
 The library ``nlp_<hash>.so`` lives in :func:`~longjump_ocp.compile_cache.cache_dir` beside the batch
 kernels, with the same sidecar record and the same checks before it is loaded (a library cut short,
@@ -19,11 +20,12 @@ code that builds the NLP makes a new library), the CasADi version, the machine a
 The compile policy, ``$LONGJUMP_OCP_NLP_COMPILE`` (:func:`policy`):
 
 * ``background`` (default): on a miss the NLP's function is serialised into the cache (~10 ms at
-  N = 40) and ``python -m longjump_ocp.ocp.compiled GRAPH LIB`` is started in its own session at a
-  lower priority; it generates the C code (~0.8 s), compiles it and publishes the library and then
-  its record with atomic renames. The process that started it solves on the symbolic NLP meanwhile
-  and may exit at any time. The child's output goes to ``nlp_<hash>.log`` in the cache, removed when
-  it succeeds (a failed compile leaves it, saying why, and the next run tries again).
+  N = 40) and ``python -m longjump_ocp.ocp.compiled GRAPH LIB`` is started in its own session at
+  the lowest priority (:func:`lowest_priority`); it generates the C code (under a second), compiles
+  it and publishes the library and then its record with atomic renames. The process that started
+  it solves on the symbolic NLP meanwhile and may exit at any time. The child's output goes to
+  ``nlp_<hash>.log`` in the cache, removed when it succeeds (a failed compile leaves it, saying why,
+  and the next run tries again).
 * ``wait``: the compilation runs in the foreground and the solver is made from the library
   (benchmarks; the first run of a structure then takes the compile time).
 * ``off``: neither loaded nor compiled: always the symbolic NLP (the test suite's default, so that
@@ -35,11 +37,12 @@ waits for the first and loads its library (``wait``). A lock whose process is go
 :data:`LOCK_STALE`, is stale and taken over. A reader that finds a library that fails its checks while
 the lock is held takes it for one being published, not for damage.
 
-The gcc flags, :data:`FLAGS` = ``-O1``, measured on configs/optimal_technique.yaml at N = 40 (1.8 MB
-of C; benchmarks/bench_compiled_nlp.py): -O0 compiles in ~6 s but costs ~3.2 ms per iteration (more
-than the whole-NLP expansion it should beat); -O1 ~20 s for ~1.2 ms; -O2 takes longer still for no
-measurable gain. The functions are long straight-line code, which -O1's register allocation already
-serves; -O2's scheduling passes grow with the function size.
+The gcc flags, :data:`FLAGS` = ``-O1``, chosen by ``python benchmarks/bench_compiled_nlp.py`` (the
+figures in docs/optimisation.md): at N = 40, -O0 compiles in a quarter of -O1's time but its
+functions evaluate slower than the whole NLP expanded to SX (5.0 against 4.1 ms per iteration in one
+run), -O1 takes 1.5 ms, and -O2 takes 1.5 to 1.8 times -O1's compile (62 against 40 s at N = 40, 103
+against 58 s at N = 80) for at most 0.3 ms per iteration (none at N = 80). With -O1's library the
+evaluations are under a tenth of IPOPT's wall time; the rest is IPOPT's own linear algebra.
 """
 
 from __future__ import annotations
@@ -240,11 +243,21 @@ def wait_for_compiles(timeout: float | None = None) -> None:
         child.wait(timeout)
 
 
+def lowest_priority() -> None:
+    """Run this process (and the gcc it starts) at the lowest priority, so that the foreground solve
+    keeps the cores it needs. Linux schedules each session as a group ("autogroup"), and this one
+    is a session of its own, so the group's nice value is lowered too (else nice 19 would only rank
+    it against itself)."""
+    os.nice(19)
+    with contextlib.suppress(OSError):
+        Path("/proc/self/autogroup").write_text("19")
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m longjump_ocp.ocp.compiled GRAPH LIB``: compile the serialised NLP ``GRAPH`` to
     ``LIB`` (removing ``GRAPH`` and the lock when done); the background compiler."""
     graph, lib = (Path(a) for a in (sys.argv[1:] if argv is None else argv))
-    os.nice(19)  # the lowest priority: the foreground solve keeps the cores it needs
+    lowest_priority()
     try:
         nlp = ca.Function.load(str(graph))
         graph.unlink()
