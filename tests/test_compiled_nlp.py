@@ -8,6 +8,7 @@ a second); one test compiles the real collocation NLP at N = 4 in a fresh proces
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import stat
@@ -169,6 +170,9 @@ def test_background_returns_the_symbolic_solver_and_the_library_appears_later(ca
     build = Builds()
     solver = compiled.nlp_solver("now", KEY, build, OPTIONS)
     assert build.calls == 1
+    child = compiled._CHILDREN[-1].pid  # the compiler, still starting up (importing CasADi)
+    with contextlib.suppress(ProcessLookupError):
+        assert os.getpriority(os.PRIO_PROCESS, child) == 19  # it leaves the cores to the solve
     np.testing.assert_allclose(answer(solver), symbolic(), rtol=0, atol=1e-10)
     lib = compiled.compiled_path(KEY)
     deadline = time.monotonic() + 120

@@ -232,6 +232,7 @@ def compile_later(lib: Path, nlp) -> subprocess.Popen | None:
         graph.unlink(missing_ok=True)
         _unlock(lib, os.getpid())
         raise
+    lowest_priority(child.pid)
     _hand_over(lib, child.pid)
     _CHILDREN.append(child)
     return child
@@ -243,21 +244,21 @@ def wait_for_compiles(timeout: float | None = None) -> None:
         child.wait(timeout)
 
 
-def lowest_priority() -> None:
-    """Run this process (and the gcc it starts) at the lowest priority, so that the foreground solve
-    keeps the cores it needs. Linux schedules each session as a group ("autogroup"), and this one
-    is a session of its own, so the group's nice value is lowered too (else nice 19 would only rank
-    it against itself)."""
-    os.nice(19)
+def lowest_priority(pid: int) -> None:
+    """Run process ``pid`` (and the gcc it will start) at the lowest priority, so that the foreground
+    solve keeps the cores it needs; set from here, the moment it starts, so that its own start-up
+    (importing CasADi) is already low. Linux schedules each session as a group ("autogroup"), and
+    the compiler is a session of its own, so the group's nice value is lowered too (else nice 19
+    would only rank it against itself)."""
     with contextlib.suppress(OSError):
-        Path("/proc/self/autogroup").write_text("19")
+        os.setpriority(os.PRIO_PROCESS, pid, 19)
+        Path(f"/proc/{pid}/autogroup").write_text("19")
 
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m longjump_ocp.ocp.compiled GRAPH LIB``: compile the serialised NLP ``GRAPH`` to
     ``LIB`` (removing ``GRAPH`` and the lock when done); the background compiler."""
     graph, lib = (Path(a) for a in (sys.argv[1:] if argv is None else argv))
-    lowest_priority()
     try:
         nlp = ca.Function.load(str(graph))
         graph.unlink()
