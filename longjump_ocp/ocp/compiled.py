@@ -107,7 +107,8 @@ def compiled_path(key: str) -> Path:
     return cc.cache_dir() / f"{PREFIX}_{digest}.so"
 
 
-def nlp_solver(name: str, key: str, build: Callable[[], dict], options: dict) -> ca.Function:
+def nlp_solver(name: str, key: str, build: Callable[[], dict], options: dict,
+               source: Callable[[], dict] | None = None) -> ca.Function:
     """An IPOPT nlpsol for the NLP that ``build()`` returns (``{"x", "f", "g", "p"}``), with
     ``options`` (nlpsol's options). ``key`` identifies the NLP's structure: everything its graph
     depends on (this module adds the package's code, the CasADi version and the machine).
@@ -115,7 +116,8 @@ def nlp_solver(name: str, key: str, build: Callable[[], dict], options: dict) ->
     If the cache holds the checked library of ``key`` the solver is made from it without calling
     ``build()``; otherwise ``build()`` is called, the solver is made from the symbolic NLP, and the
     NLP is compiled for later runs as :func:`policy` says (``wait``: first, and the solver made from
-    the library)."""
+    the library). ``source()``, if given, is the same NLP written for compiling (e.g. without the
+    expansion to SX that evaluates fastest uncompiled but makes C code too long to compile)."""
     mode = policy()
     if mode == "off":
         return ca.nlpsol(name, "ipopt", build(), options)
@@ -130,12 +132,13 @@ def nlp_solver(name: str, key: str, build: Callable[[], dict], options: dict) ->
     solver = ca.nlpsol(name, "ipopt", nlp, options)  # first: bad options raise here, not blame the library
     if why:
         cc._warn(f"cached NLP library {lib} {why}; rebuilding it", stacklevel=3)
-    if mode == "wait" and compile_now(lib, nlp):
+    code = nlp if source is None else source()
+    if mode == "wait" and compile_now(lib, code):
         data, _ = _library(lib)
         if data is not None:
             return _open(name, lib, data, options)
     elif mode == "background":
-        compile_later(lib, nlp)
+        compile_later(lib, code)
     return solver
 
 

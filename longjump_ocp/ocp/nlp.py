@@ -32,6 +32,7 @@ import numpy as np
 from ..config import PARAM_KEYS, Config
 from ..console import DEBUG_ENV
 from ..model import ModelStructure, build_model, takeoff_quantities
+from . import compiled
 from .settings import Settings
 from .transcription import CONTACT_TIME_RANGE, Mesh, Transcription
 
@@ -111,6 +112,9 @@ class NLP:
                  ranges: tuple, endings: tuple[str, ...], mesh: Mesh, controls: tuple[str, ...] = (),
                  expand: bool = True, limits: tuple = ()):
         self.structure, self.keys, self.n_shared, self.endings = structure, keys, n_shared, endings
+        #: everything the NLP's graph depends on: the compiled library's key (:mod:`.compiled`)
+        self.structural_key = repr((structure, keys, n_shared, ranges, endings, mesh, controls, expand,
+                                    limits))
         self.mesh, self.controls, self.limits = mesh, controls, limits
         by_ending = {e: Transcription(structure, keys, e, mesh, ranges, controls, expand=expand,
                                       limits=limits) for e in dict.fromkeys(endings)}
@@ -141,16 +145,25 @@ class NLP:
         raise AttributeError(name)
 
     def _build(self) -> None:
-        by_ending, endings, lay, first = self._by_ending, self.endings, self.layout, self.scenarios[0]
+        nlp = self._graph(expand=True)
+        self.w, self.g, self.p, self.f = nlp["x"], nlp["g"], nlp["p"], nlp["f"]
+        self.g_function = ca.Function("g", [self.w, self.p], [self.g])
+
+    def _graph(self, expand: bool) -> dict:
+        """The NLP ({"x", "f", "g", "p"}); with several scenarios each ending's transcription is
+        expanded to scalar operations (SX) once if ``expand``: IPOPT's evaluations then run several
+        times faster than on the MX graph, and the scenarios of one ending share the function and
+        its derivatives (so building K scenarios costs about one). The C code of the compiled NLP
+        is written from the graph without that expansion (whose code is too long to compile)."""
+        endings, lay, first = self.endings, self.layout, self.scenarios[0]
         if self.K == 1:  # the transcription's own vectors: the single problem as it is
             W, P = first.w, first.p_nlp
             dists, gs = [first.distance], [first.g]
         else:
-            # each ending's transcription expanded to scalar operations (SX) once: IPOPT's
-            # evaluations run several times faster than on the MX graph, and the scenarios of one
-            # ending share the function and its derivatives (so building K scenarios costs about one)
-            fns = {e: ca.Function(f"scenario_{e}", [t.w, t.p_nlp], [t.distance, t.g]).expand()
-                   for e, t in by_ending.items()}
+            fns = {}
+            for e, t in self._by_ending.items():
+                fns[e] = ca.Function(f"scenario_{e}", [t.w, t.p_nlp], [t.distance, t.g])
+                fns[e] = fns[e].expand() if expand else fns[e]
             W = ca.MX.sym("w", lay.nw)
             P = ca.MX.sym("p", len(PARAM_KEYS), self.K)
             dists, gs = [], []
@@ -160,9 +173,7 @@ class NLP:
                 gs.append(g)
         weights = ca.MX.sym("weights", self.K)
         D = ca.vertcat(*dists)
-        self.w, self.g, self.p = W, ca.vertcat(*gs), ca.vertcat(ca.vec(P), weights)
-        self.f = -ca.dot(weights, D)
-        self.g_function = ca.Function("g", [self.w, self.p], [self.g])
+        return {"x": W, "f": -ca.dot(weights, D), "g": ca.vertcat(*gs), "p": ca.vertcat(ca.vec(P), weights)}
 
     # ------------------------------------------------------------------ solvers
     def solver(self, kind: str, settings: Settings, extra: dict | None = None) -> ca.Function:
@@ -177,8 +188,12 @@ class NLP:
             options["hessian_approximation"] = settings.hessian
         key = (kind, tuple(sorted(options.items())))
         if key not in self._solvers:
-            nlp = {"x": self.w, "f": self.f, "g": self.g, "p": self.p}
-            self._solvers[key] = ca.nlpsol(kind, "ipopt", nlp, {"ipopt": options, "print_time": False})
+            # from the compiled library of this NLP's structure when the cache has one (nothing
+            # built), else on the symbolic NLP, compiled for later runs (:mod:`.compiled`)
+            self._solvers[key] = compiled.nlp_solver(
+                kind, self.structural_key, lambda: {"x": self.w, "f": self.f, "g": self.g, "p": self.p},
+                {"ipopt": options, "print_time": False},
+                source=None if self.K == 1 else lambda: self._graph(expand=False))
         return self._solvers[key]
 
     # ------------------------------------------------------------------ vectors
