@@ -10,6 +10,12 @@ Plotted units follow the paper: time [ms], forces [kN], strains [%], length chan
 Powers are those *delivered* by each element (positive = the element does work on the rest of the
 system), so absorption shows up below zero as in the paper's Fig. 4.
 
+Cost. A result folder's figures are drawn in one pass on the Agg canvas (attached directly, no
+backend lookup), with a fixed layout (:data:`SINGLE_MARGINS`: no layout engine, whose measuring
+costs a second draw of every figure at each save), legends at fixed corners and plain-text labels
+(no mathtext, whose parser takes a noticeable part of a second to build), at :data:`DPI`.
+``benchmarks/bench_figures.py`` measures what each of these buys.
+
 Each line carries a ``gid`` (the series key or element name, e.g. ``"F_G"``, ``"CE"``,
 ``"CE transitions"``) so that tests and notebooks can find a line without relying on drawing order.
 """
@@ -41,6 +47,15 @@ COLORS = {"F_G": "tab:purple", "MTC": "black", "CE": "tab:red", "SE": "tab:blue"
 
 SINGLE_FIGSIZE = (6.0, 4.0)  # inches
 PANEL_FIGSIZE = (16.0, 9.0)  # inches
+#: Margins of a single figure [fraction of the figure]: room for the tick labels, axis labels and
+#: title these figures have, fixed so that no layout engine measures the text at every save.
+SINGLE_MARGINS = {"left": 0.11, "right": 0.975, "bottom": 0.125, "top": 0.925}
+#: The bottom margin [fraction] when a note line (an optimum's status) sits under the x label.
+NOTE_MARGIN = 0.165
+#: Resolution [dots per inch] of the saved raster figures: 600 x 400 pixels for a single figure.
+DPI = 100
+#: The formats a result folder's figures can be saved in (``longjump-ocp plot --format``).
+FORMATS = ("png", "pdf", "svg")
 
 # Name of each saved file (without extension) and the function that draws it.
 _SAVED = ("fig2a", "fig2b", "fig3a", "fig3b", "fig4")
@@ -55,10 +70,31 @@ FIGURE_SERIES = {
 
 
 def new_figure(**kwargs) -> Figure:
-    """A matplotlib Figure (no pyplot, so no global state), importing matplotlib on first use."""
+    """A matplotlib Figure on the Agg canvas (no pyplot, so no global state), importing matplotlib on
+    first use. Agg is attached directly: a save needs no backend lookup."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    return Figure(**kwargs)
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def fixed_figure(margins: dict | None = None) -> Figure:
+    """A single-axes-sized figure with the fixed :data:`SINGLE_MARGINS` (or ``margins``), no layout
+    engine."""
+    fig = new_figure(figsize=SINGLE_FIGSIZE)
+    fig.subplots_adjust(**(margins or SINGLE_MARGINS))
+    return fig
+
+
+def save(fig: Figure, path: Path, fmt: str = "png", dpi: float = DPI) -> Path:
+    """Write ``fig`` to ``path`` in ``fmt`` and drop its artists (no pyplot: nothing else holds it).
+
+    PNG metadata carry no software version, so that the same figure is the same bytes."""
+    fig.savefig(path, format=fmt, dpi=dpi, metadata={"Software": None} if fmt == "png" else None)
+    fig.clear()
+    return path
 
 def available_figures(res) -> tuple[str, ...]:
     """The figures (:data:`FIGURE_SERIES` names) whose series ``res`` has."""
@@ -79,7 +115,7 @@ def _series(res, *keys):
 def figure_and_axes(ax):
     """A new single-axes figure when ``ax`` is None, else ``ax`` and the top-level figure it is in."""
     if ax is None:
-        fig = new_figure(figsize=SINGLE_FIGSIZE, layout="constrained")
+        fig = fixed_figure()
         return fig, fig.add_subplot()
     # root=True: for an axes inside a SubFigure, return the Figure that can be saved.
     return ax.get_figure(root=True), ax
@@ -191,9 +227,9 @@ def fig2a_forces(res, ax=None, annotate=True):
     """
     fig, ax = figure_and_axes(ax)
     t, f_g, f_mtc = _series(res, "t", "F_G", "F_MTC")
-    ax.plot(t * MS_PER_S, f_g * KN_PER_N, color=COLORS["F_G"], label="$F_G$ (ground)", gid="F_G")
+    ax.plot(t * MS_PER_S, f_g * KN_PER_N, color=COLORS["F_G"], label="F_G (ground)", gid="F_G")
     ax.plot(t * MS_PER_S, f_mtc * KN_PER_N, color=COLORS["MTC"], linestyle="--",
-            label="$F_{MTC}$ (muscle–tendon)", gid="F_MTC")
+            label="F_MTC (muscle–tendon)", gid="F_MTC")
     _zero_line(ax)
     ax.set(xlabel="time [ms]", ylabel="force [kN]", title="Fig. 2A  Forces")
     ax.legend(loc="center right", fontsize="small")
@@ -213,7 +249,7 @@ def fig2b_strains(res, ax=None):
     ax.plot(t * MS_PER_S, eps_se * PERCENT, color=COLORS["SE"], label="SE (tendon)", gid="eps_SE")
     _zero_line(ax)
     ax.set(xlabel="time [ms]", ylabel="strain ε [%]", title="Fig. 2B  Strains")
-    ax.legend(fontsize="small")
+    ax.legend(loc="upper left", fontsize="small")
     return fig
 
 
@@ -234,7 +270,7 @@ def fig3a_mtc_work_loops(res, ax=None):
     _transition_legend_entry(ax)
     ax.set(xlabel="length change from touch-down [cm]", ylabel="force [kN]",
            title="Fig. 3A  Work loops of the muscle–tendon complex")
-    ax.legend(fontsize="small")
+    ax.legend(loc="lower right", fontsize="small")
     return fig
 
 
@@ -248,9 +284,9 @@ def fig3b_leg_work_loop(res, ax=None):
     leg, f_g = _series(res, "leg_length", "F_G")
     _plot_loop(ax, (leg[0] - leg) * CM_PER_M, f_g * KN_PER_N, "F_G", "leg")
     _transition_legend_entry(ax)
-    ax.set(xlabel="leg shortening $l_{LEG,0} - l_{LEG}$ [cm]", ylabel="ground reaction force [kN]",
+    ax.set(xlabel="leg shortening l_LEG,0 − l_LEG [cm]", ylabel="ground reaction force [kN]",
            title="Fig. 3B  Work loop of the leg")
-    ax.legend(fontsize="small")
+    ax.legend(loc="upper right", fontsize="small")
     return fig
 
 
@@ -271,8 +307,43 @@ def fig4_power(res, ax=None):
     _zero_line(ax)
     ax.set(xlabel="time [ms]", ylabel="power delivered [kW]",
            title="Fig. 4  Power (positive = delivered)")
-    ax.legend(fontsize="small")
+    ax.legend(loc="lower right", fontsize="small")
     return fig
+
+
+def controls_figure(controls: dict, knots, series: dict | None = None) -> Figure:
+    """The optimised controls u(t): one value per collocation interval, drawn as steps over the
+    intervals, beside the activation a(t) of the re-simulation when it has one (the excitation
+    drives the activation through its first-order dynamics, so a lags u).
+
+    Plotted: time [ms] on x (``knots`` [s], the interval boundaries, one more than the values of
+    each control), the control's value [config units] on y; ``series["activation"]`` [-] against
+    ``series["t"]`` [s] as a line.
+    """
+    fig = fixed_figure()
+    ax = fig.add_subplot()
+    edges = np.asarray(knots, dtype=float) * MS_PER_S
+    for key, values in controls.items():
+        ax.stairs(np.asarray(values, dtype=float), edges, baseline=None, linewidth=1.8,
+                  label=f"{key} u(t) (per interval)", gid=key)
+    if series is not None and "activation" in series and "t" in series:
+        t, a = _series_of(series, "t", "activation")
+        ax.plot(t * MS_PER_S, a, color="black", linestyle="--", linewidth=1.2, label="activation a(t)",
+                gid="activation")
+    ax.set(xlabel="time [ms]", ylabel="value [-]", title="Controls u(t) of the optimum")
+    ax.legend(loc="lower right", fontsize="small")
+    return fig
+
+
+def _series_of(series: dict, *keys):
+    return tuple(np.asarray(series[k], dtype=float) for k in keys)
+
+
+def control_rows(controls: dict, knots) -> list[tuple[str, float, float]]:
+    """The controls u(t) as rows ``(key, interval start [ms], value)``, in time order per key."""
+    starts = np.asarray(knots, dtype=float)[:-1] * MS_PER_S
+    return [(key, float(t), float(v)) for key, values in controls.items()
+            for t, v in zip(starts, values, strict=True)]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -317,9 +388,9 @@ def figure_panel(res):
     return fig
 
 
-def save_figures(res, folder, fmt="png", dpi=150, note: str | None = None):
+def save_figures(res, folder, fmt="png", dpi=DPI, note: str | None = None) -> list[Path]:
     """Write fig2a, fig2b, fig3a, fig3b and fig4 as ``<name>.<fmt>`` into ``folder`` (those the
-    jump's model has the series for, :func:`available_figures`).
+    jump's model has the series for, :func:`available_figures`), in one pass on the Agg canvas.
 
     Args:
         res: result with ``series`` and ``summary``.
@@ -341,13 +412,15 @@ def save_figures(res, folder, fmt="png", dpi=150, note: str | None = None):
     for name, draw in zip(_SAVED, drawers, strict=True):
         if name not in have:
             continue
-        path = folder / f"{name}.{fmt}"
         fig = draw(res)
         if note:
-            # (a figure label: the layout makes room for it under the axes' own label)
-            fig.supxlabel(note, fontsize="x-small", gid="note")
-        fig.savefig(path, format=fmt, dpi=dpi)
-        # No pyplot: the figure is in no global registry, so dropping it frees it ("closing" it).
-        fig.clear()
-        paths.append(path)
+            add_note(fig, note)
+        paths.append(save(fig, folder / f"{name}.{fmt}", fmt, dpi))
     return paths
+
+
+def add_note(fig: Figure, note: str) -> None:
+    """``note`` in small type at the foot of the fixed-layout ``fig``, under the x label (whose
+    margin grows to :data:`NOTE_MARGIN` for it)."""
+    fig.subplots_adjust(bottom=NOTE_MARGIN)
+    fig.text(0.5, 0.012, note, ha="center", va="bottom", fontsize="x-small", gid="note")

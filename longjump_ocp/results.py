@@ -312,23 +312,34 @@ class SimulationResult:
         (:func:`longjump_ocp.plausibility.verdict`), computed from the series."""
         return plausibility.verdict(self.config, plausibility.simulation_values(self))
 
-    def save(self, folder: str | Path) -> Path:
-        """Write the result folder (see module docstring) atomically; returns its path.
+    def save(self, folder: str | Path, figures: bool = False) -> Path:
+        """Write the result folder (see module docstring) atomically; returns its path. ``figures``:
+        with the figures (:meth:`draw_figures`), drawn after the data files.
 
         The folder appears whole or not at all (see :mod:`longjump_ocp.folders`); an existing result
         folder there is replaced, any other existing folder or file is refused (ResultFolderError).
         """
         with folders.staging(folder) as tmp:
-            self.write(tmp)
+            self.write(tmp, figures=figures)
         return Path(folder)
 
-    def write(self, folder: str | Path, kind: str = "simulation", sections: dict | None = None) -> Path:
-        """Write the files and the manifest into the existing folder ``folder`` (not atomic: for a
-        folder that is itself being staged, e.g. with the figures beside it); ``sections`` (task
+    def write(self, folder: str | Path, kind: str = "simulation", sections: dict | None = None,
+              figures: bool = False) -> Path:
+        """Write the files, the figures when ``figures``, and the manifest into the existing folder
+        ``folder`` (not atomic: for a folder that is itself being staged); ``sections`` (task
         sections by name) go into its config.yaml, so that it re-runs the command that made it.
 
         A summary whose derived numbers are not those of the series (:func:`derived_problem`) is
         refused with ValueError before anything is written."""
+        extra = self.write_files(folder, sections)
+        if figures:
+            self.draw_figures(folder)
+        folders.finish(folder, kind, **extra)
+        return Path(folder)
+
+    def write_files(self, folder: str | Path, sections: dict | None = None) -> dict:
+        """The data files and config.yaml of :meth:`write` (no figures, no manifest); returns the
+        manifest's entries about them (samples, series)."""
         problem = derived_problem(self.series, self.summary, self.config)
         if problem:
             raise ValueError(f"result not saved: {problem}")
@@ -342,8 +353,14 @@ class SimulationResult:
         data = np.column_stack([self.series[n] for n in names])
         header = ",".join(f"{n} [{UNITS.get(n, '-')}]" for n in names)
         np.savetxt(folder / "timeseries.csv", data, delimiter=",", header=header, comments="", fmt="%.10g")
-        folders.finish(folder, kind, samples=len(self.series["t"]), series=names)
-        return folder
+        return {"samples": len(self.series["t"]), "series": names}
+
+    def draw_figures(self, folder: str | Path, fmt: str = "png", note: str | None = None) -> list[Path]:
+        """The paper's Figs. 2A-4 of this jump into ``folder`` (:func:`longjump_ocp.plots.save_figures`;
+        matplotlib is imported here, not before)."""
+        from . import plots
+
+        return plots.save_figures(self, folder, fmt, note=note)
 
     @classmethod
     def load(cls, folder: str | Path) -> SimulationResult:
@@ -362,7 +379,7 @@ class SimulationResult:
             raise ResultFolderError(folder, "differs from the config in summary.json", "config.yaml")
         series = folders.npz_file(folder, files, "timeseries.npz")
         summary = doc["summary"]
-        check_consistent(folder, series, summary, config, manifest)
+        check_consistent(folder, series, summary, config, manifest, _control_knots(folder, manifest, files))
         _check_csv(folder, files["timeseries.csv"], series)
         return cls(config=config, series=series, summary=summary, meta=doc.get("versions", {}))
 
@@ -384,8 +401,20 @@ def load_config_text(data: bytes) -> Config | None:
         return None
 
 
-def check_consistent(folder, series: dict, summary, config: Config, manifest: dict) -> None:
-    """Raise ResultFolderError unless series, summary and config describe one jump."""
+def _control_knots(folder, manifest: dict, files: dict) -> list:
+    """The knots [s] of the piecewise-constant controls that drove the folder's jump: an optimum's
+    ``control_knots`` (its re-simulation has a sample at each), none for any other jump."""
+    if manifest.get("kind") != "optimization" or "optimum.json" not in files:
+        return []
+    summary = folders.json_file(folder, files, "optimum.json", ("summary",))["summary"]
+    knots = summary.get("control_knots") if isinstance(summary, dict) else None
+    return knots if isinstance(knots, list) and all(isinstance(k, int | float) for k in knots) else []
+
+
+def check_consistent(folder, series: dict, summary, config: Config, manifest: dict,
+                     knots: list = ()) -> None:
+    """Raise ResultFolderError unless series, summary and config describe one jump. ``knots``: the
+    times [s] of the controls' steps, where the simulation adds a sample of its own."""
     def bad(problem: str, file: str = "timeseries.npz"):
         raise ResultFolderError(folder, problem, file)
 
@@ -403,9 +432,11 @@ def check_consistent(folder, series: dict, summary, config: Config, manifest: di
     t = series["t"]
     if n < 2 or not np.all(np.diff(t) > 0):
         bad("time 't' does not increase")
-    # samples every output_step, then the exact end instant: n - 2 whole steps fit before t[-1]
+    # samples every output_step (and at each control step), then the exact end instant: n - 2 whole
+    # steps fit before t[-1]
     h = config.simulation.output_step
-    if not (n - 2) * h <= t[-1] - t[0] + 1e-9 * h or (n - 1) * h < t[-1] - t[0] - 1e-9 * h:
+    steps = sum(1 for k in knots if t[0] < k < t[-1])
+    if not (n - 2 - steps) * h <= t[-1] - t[0] + 1e-9 * h or (n - 1) * h < t[-1] - t[0] - 1e-9 * h:
         bad(f"{n} samples over {t[-1] - t[0]:.6g} s do not fit the config's output_step {h:g} s")
     problem = derived_problem(series, summary, config)
     if problem:

@@ -199,14 +199,16 @@ class OptimizationResult:
         """The ``optimize`` section that re-runs this problem."""
         return self.problem.to_dict()
 
-    def save(self, folder: str | Path) -> Path:
-        """The folder of the module docstring, written atomically (whole or not at all)."""
+    def save(self, folder: str | Path, figures: bool = True) -> Path:
+        """The folder of the module docstring, written atomically (whole or not at all); ``figures``
+        False: the data and config only (``longjump-ocp plot FOLDER`` draws the figures later)."""
         with folders.staging(folder) as tmp:
-            self.write(tmp)
+            self.write(tmp, figures=figures)
         return Path(folder)
 
-    def write(self, folder: str | Path) -> Path:
-        """The files of :meth:`save` and their manifest into the existing ``folder`` (not atomic)."""
+    def write(self, folder: str | Path, figures: bool = True) -> Path:
+        """The files of :meth:`save` and their manifest into the existing ``folder`` (not atomic):
+        the data files and config.yaml first, then the figures (when ``figures``), the manifest last."""
         folder = Path(folder)
         doc = {"status": self.status, "summary": self.summary,
                "attempts": [a.summary() for a in self.attempts],
@@ -220,16 +222,32 @@ class OptimizationResult:
         if arrays:
             np.savez(folder / "collocation.npz", **{k: np.asarray(v) for k, v in arrays.items()})
         sections = {SECTION: self.section()}
+        extra = {}
         if self.trajectory is not None:
-            from .. import plots
-
-            plots.save_figures(self.trajectory, folder, note=self.figure_note())
-            # its config.yaml carries the optimize section, its manifest covers optimum.json too
-            self.trajectory.write(folder, kind=KIND, sections=sections)
+            # its config.yaml carries the optimize section, the manifest covers optimum.json too
+            extra = self.trajectory.write_files(folder, sections)
         else:
             self.config.save(folder / "config.yaml", sections)
-            folders.finish(folder, KIND)
+        if figures:
+            self.draw_figures(folder)
+        folders.finish(folder, KIND, **extra)
         return folder
+
+    def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
+        """The figures of the optimum into ``folder``: the paper's Figs. 2A-4 of its re-simulation,
+        each with :meth:`figure_note` at its foot, and the controls u(t) when it optimised any
+        (``controls.<fmt>``). None for a failed result (it has no trajectory)."""
+        if self.trajectory is None:
+            return []
+        from .. import plots
+
+        paths = self.trajectory.draw_figures(folder, fmt, note=self.figure_note())
+        if self.summary.get("controls"):
+            fig = plots.controls_figure(self.summary["controls"], self.summary["control_knots"],
+                                        self.trajectory.series)
+            plots.add_note(fig, self.figure_note())
+            paths.append(plots.save(fig, Path(folder) / f"controls.{fmt.lstrip('.')}", fmt.lstrip(".")))
+        return paths
 
     @classmethod
     def load(cls, folder: str | Path) -> OptimizationResult:
