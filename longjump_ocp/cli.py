@@ -3,14 +3,15 @@
     longjump-ocp --version
     longjump-ocp keys [PATTERN] [--json]
     longjump-ocp configs [--copy NAME FILE]
-    longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
-    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR | --store DIR.zarr]
+    longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--json] [--debug]
+    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures] | --store DIR.zarr]
                        [--scheduler threads|local|tcp://HOST:PORT [--workers N]] [--json] [--debug]
-    longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
-    longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
-    longjump-ocp gsa CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
-    longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR] [--json] [--debug]
+    longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--json] [--debug]
+    longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--json] [--debug]
+    longjump-ocp gsa CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--json] [--debug]
+    longjump-ocp fig7 CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--json] [--debug]
     longjump-ocp replicate [CONFIG] [--out DIR] [--alpha-step DEG] [--set KEY=VALUE ...] [--debug]
+    longjump-ocp plot DIR [--format png|pdf|svg] [--json] [--debug]
 
 CONFIG is a YAML file, or the name of a shipped config (``fig2``, ``fig5``, ...: ``longjump-ocp
 configs`` lists them), which works from any folder.
@@ -41,7 +42,10 @@ A command's standard output is printed when it has finished.
 
 ``--out`` folders are written whole or not at all and carry a manifest (see
 :mod:`longjump_ocp.folders`): an existing result folder there is replaced, any other existing file or
-folder is refused (exit 2) so that nothing of yours is deleted.
+folder is refused (exit 2) so that nothing of yours is deleted. Their figures are drawn after the data
+files; ``--no-figures`` writes the data and config only, and ``longjump-ocp plot DIR`` draws the figures
+of a result folder later (or again, in another format). A command that draws no figure never imports
+matplotlib.
 """
 
 from __future__ import annotations
@@ -93,9 +97,11 @@ def _debug_flag(parser) -> None:
                         help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
 
 
-def _command(sub, name: str, help: str, config_help: str, out_help: str, *, replicate: bool = False):
-    """A subcommand with the common arguments: CONFIG, --set (repeatable), --out, --json
-    (``replicate``: CONFIG optional, --out required, no --json)."""
+def _command(sub, name: str, help: str, config_help: str, out_help: str, *, replicate: bool = False,
+             figures: bool = True):
+    """A subcommand with the common arguments: CONFIG, --set (repeatable), --out, --json, and
+    --no-figures when its folder has figures (``replicate``: CONFIG optional, --out required, no
+    --json, no --no-figures)."""
     cmd = sub.add_parser(name, help=help)  # a _Parser too (argparse uses the parent's class)
     cmd.add_argument("config", help=config_help, **({"nargs": "?"} if replicate else {}))
     cmd.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
@@ -105,6 +111,10 @@ def _command(sub, name: str, help: str, config_help: str, out_help: str, *, repl
                          help=out_help + " (default: replication)")
     else:
         cmd.add_argument("--out", metavar="DIR", help=out_help)
+    if figures and not replicate:
+        cmd.add_argument("--no-figures", action="store_true",
+                         help="with --out: write the data and config only (no figures, matplotlib not "
+                         "imported); longjump-ocp plot DIR draws them later")
     if not replicate:
         cmd.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     _debug_flag(cmd)
@@ -198,6 +208,14 @@ def _parser() -> argparse.ArgumentParser:
                        help="how long [s] to sample after take-off, force ~0 (default: 0.02)")
     synth.add_argument("--seed", type=int, metavar="N", help="seed of the noise (default: 0)")
     _debug_flag(synth)
+    plot = sub.add_parser("plot", help="draw the figures of a result folder (again, or for the first time "
+                          "after --no-figures); the folder stays a verified result folder")
+    plot.add_argument("folder", metavar="DIR", help="a result folder written by simulate, optimize, sweep, "
+                      "sensitivity, gsa, fig7 or fit")
+    plot.add_argument("--format", default="png", metavar="|".join(plots.FORMATS),
+                      help="file format of the figures (default: png); figures in other formats stay")
+    plot.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    _debug_flag(plot)
     return ap
 
 
@@ -374,10 +392,8 @@ def _simulate(args) -> int:
     cfg = load_config(args.config, args.overrides)
     _check_out(args)
     res = simulate(cfg)
-    if args.out:
-        with folders.staging(args.out) as tmp:  # figures and result: one folder, whole or not at all
-            plots.save_figures(res, tmp)
-            res.write(tmp)
+    if args.out:  # data, then figures: one folder, whole or not at all
+        res.save(args.out, figures=not args.no_figures)
     verdict = res.plausibility
     if args.json:
         print(json.dumps({**{k: _jsonable(v) for k, v in res.summary.items()}, "plausibility": verdict}))
@@ -389,7 +405,8 @@ def _simulate(args) -> int:
         if warning is not None:
             print(f"warning: {warning}")
         if args.out:
-            print(f"wrote {args.out}/ (summary.json, config.yaml, timeseries.csv/.npz, fig2a-fig4.png)")
+            figures = _figures_said(args, "fig2a-fig4.png")
+            print(f"wrote {args.out}/ (summary.json, config.yaml, timeseries.csv/.npz{figures})")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
 
 
@@ -420,16 +437,22 @@ class _Progress:
             self.bar = None
 
 
-def _computed(label: str, args, run):
-    """``run(progress)`` with a progress bar, its result saved to ``--out`` if given."""
+def _computed(label: str, args, run, draws: bool = True):
+    """``run(progress)`` with a progress bar, its result saved to ``--out`` if given (with its
+    figures unless ``--no-figures``; ``draws`` False: a result whose folder has no figures)."""
     progress = _Progress(label, args)
     try:
         res = run(progress)
     finally:
         progress.close()
     if args.out:
-        res.save(args.out)
+        res.save(args.out, **({"figures": not args.no_figures} if draws else {}))
     return res
+
+
+def _figures_said(args, names: str) -> str:
+    """The figures in a "wrote DIR/ (...)" line: their names, or how to draw them later."""
+    return f"; no figures: longjump-ocp plot {args.out} draws them" if args.no_figures else f", {names}"
 
 
 def _sweep(args) -> int:
@@ -451,9 +474,7 @@ def _sweep(args) -> int:
     res = lj.run_study(cfg, study, progress=progress)
     progress.close()
     if args.out:
-        with folders.staging(args.out) as tmp:
-            lj.study_plots.save_study_figures(res, tmp)
-            res.write(tmp)
+        res.save(args.out, figures=not args.no_figures)
     doc = res.to_json_dict()
     if args.json:
         print(json.dumps(doc))
@@ -471,7 +492,7 @@ def _sweep(args) -> int:
               "(shaded in the figures; the alpha_opt ridge runs through the plausible cells)")
     _print_methods(doc["method_counts"], cfg.batch.step)
     if args.out:
-        print(f"wrote {args.out}/ (study.json, study.npz, config.yaml, figures)")
+        print(f"wrote {args.out}/ (study.json, study.npz, config.yaml{_figures_said(args, 'figures')})")
     return EXIT_OK
 
 
@@ -557,38 +578,25 @@ def _print_methods(counts: dict, step: float) -> None:
 
 
 def _continuation(cfg, problem, args) -> int:
+    from .ocp.continuation_result import ContinuationResult, text_rows
+
     progress = _Progress("continuation", args)
     runs = lj.continuation(cfg, problem, problem.continuation_key, problem.continuation_values, progress)
     progress.close()
+    res = ContinuationResult(cfg, problem, runs)
+    if args.out:  # one result folder, whole or not at all, with every value's optimum in it
+        res.save(args.out, figures=not args.no_figures)
     key = problem.continuation_key
-    rows = [dict(r.summary, **{key: float(r.config.get(key)) if r.answered else v})
-            for r, v in zip(runs, problem.continuation_values, strict=True)]
-    if args.out:  # one folder, whole or not at all; each optimum in it loads on its own
-        with folders.staging(args.out) as tmp:
-            for r, v in zip(runs, problem.continuation_values, strict=True):
-                if r.answered:
-                    sub = tmp / f"{key.split('.')[-1]}_{v:g}"
-                    sub.mkdir()
-                    r.write(sub)
-            (tmp / "continuation.json").write_text(json.dumps(rows, indent=2, default=float))
-            folders.finish(tmp, "continuation")
     if args.json:
-        print(json.dumps({"continuation": {"key": key, "values": list(problem.continuation_values)},
-                          "results": rows}, default=float))
+        rows = [dict(r.summary, **{key: float(v)}) for r, v in zip(runs, res.values, strict=True)]
+        print(json.dumps({"continuation": {"key": key, "values": list(res.values)}, "results": rows},
+                         default=float))
     else:
-        names = list(problem.keys)
-        print(f"  {key:<22} " + "  ".join(f"{n:>26}" for n in names)
-              + "  distance [m]  ending  status  plausible")
-        for row in rows:
-            dec = row["decision"] or {}
-            vals = "  ".join(f"{dec.get(n, float('nan')):>26.3f}" for n in names)
-            dist = "-" if row["distance"] is None else f"{row['distance']:.4f}"
-            verdict = row.get("plausibility")
-            plaus = "-" if verdict is None else ("yes" if verdict["plausible"] else
-                                                 "NO: " + "; ".join(plausibility.violations(verdict)))
-            print(f"  {row[key]:<22g} {vals}  {dist:>12}  {row.get('ending') or '-':<14} {row['status']}  "
-                  f"{plaus}")
-    return EXIT_OK if all(r.ok for r in runs) else EXIT_NO_TAKEOFF
+        print("\n".join(text_rows(key, res.rows(), list(problem.keys))))
+        if args.out:
+            print(f"wrote {args.out}/ (continuation.json, config.yaml, each value's optimum in run_N/"
+                  f"{_figures_said(args, 'continuation.png')})")
+    return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
 
 
 def _optimize_scenarios(args) -> int:
@@ -599,7 +607,8 @@ def _optimize_scenarios(args) -> int:
     cfg, design = scenarios.load_scenarios(args.config, args.overrides)
     _check_out(args)
     res = _computed("optimize", args, lambda progress: scenarios.optimize_scenarios(cfg, design,
-                                                                                     progress=progress))
+                                                                                     progress=progress),
+                    draws=False)
     s = res.summary
     if args.json:
         print(json.dumps(_jsonable_tree(s), default=float))
@@ -678,13 +687,31 @@ def _optimize(args) -> int:
                 print(f"  2N intervals change the optimum  {100 * s['refinement_change']:+.4f} %")
             print(f"  contact time {1e3 * s['contact_time']:.2f} ms, ending {s['ending']}, "
                   f"{s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
+            if s.get("controls"):
+                print("\n".join(control_table(s["controls"], s["control_knots"])))
             _print_domain(s)
         if "reason" in s:
             print(f"  {s['reason']}" if res.status == "failed" else f"warning: {s['reason']}")
         if args.out:
-            print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, the re-simulation "
-                  "and its figures)")
+            print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, the re-simulation"
+                  f"{_figures_said(args, 'its figures')})")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
+
+
+#: Pairs (interval start, value) per line of the controls' table.
+CONTROL_COLUMNS = 4
+
+
+def control_table(controls: dict, knots) -> list[str]:
+    """The optimised controls u(t) as text: per key, the value on each collocation interval after its
+    start time [ms], :data:`CONTROL_COLUMNS` intervals a line, in time order."""
+    lines = []
+    for key in controls:
+        rows = [(t, v) for k, t, v in plots.control_rows(controls, knots) if k == key]
+        lines.append(f"  {key} u(t), one value per interval from its start [ms]:")
+        for i in range(0, len(rows), CONTROL_COLUMNS):
+            lines.append("   " + "".join(f" {t:8.3f} ms {v:8.4f}" for t, v in rows[i:i + CONTROL_COLUMNS]))
+    return lines
 
 
 def _print_domain(s: dict) -> None:
@@ -697,9 +724,10 @@ def _print_domain(s: dict) -> None:
         print(f"  {line}")
 
 
-def _report(args, label: str, build, failure, files: str) -> int:
+def _report(args, label: str, build, failure, files: str, figure: str) -> int:
     """A report command: ``build(progress)`` -> the report document (its markdown printed, the rest
-    with ``--json``); ``failure`` (no answer to report) is one line and exit code 3."""
+    with ``--json``); ``failure`` (no answer to report) is one line and exit code 3. ``files`` and
+    ``figure``: what its folder holds."""
     _check_out(args)
     progress = _Progress(label, args)
     try:
@@ -714,7 +742,7 @@ def _report(args, label: str, build, failure, files: str) -> int:
     else:
         print(doc["markdown"])
         if args.out:
-            print(f"wrote {args.out}/ ({files})")
+            print(f"wrote {args.out}/ ({files}{_figures_said(args, figure)})")
     return EXIT_OK
 
 
@@ -722,16 +750,18 @@ def _sensitivity(args) -> int:
     cfg, spec = lj.load_sensitivity(args.config, args.overrides)
     # NothingToDifferentiate: no take-off or no optimum (any other error is a bug)
     return _report(args, "sensitivity",
-                   lambda progress: lj.build_report(cfg, spec, args.out, progress=progress),
-                   NothingToDifferentiate, "sensitivity.md, sensitivity.json, tornado.png, config.yaml")
+                   lambda progress: lj.build_report(cfg, spec, args.out, progress=progress,
+                                                    figures=not args.no_figures),
+                   NothingToDifferentiate, "sensitivity.md, sensitivity.json, config.yaml", "tornado.png")
 
 
 def _gsa(args) -> int:
     cfg, spec = lj.load_gsa(args.config, args.overrides)
     # GsaFailed: no take-offs to analyse, or a constant output
     return _report(args, "gsa",
-                   lambda progress: lj.build_gsa_report(cfg, spec, args.out, progress=progress),
-                   lj.GsaFailed, "gsa.md, gsa.json, gsa.png, config.yaml")
+                   lambda progress: lj.build_gsa_report(cfg, spec, args.out, progress=progress,
+                                                        figures=not args.no_figures),
+                   lj.GsaFailed, "gsa.md, gsa.json, config.yaml", "gsa.png")
 
 
 def _fig7(args) -> int:
@@ -741,7 +771,7 @@ def _fig7(args) -> int:
     data = lj.run_fig7(cfg, problem, variants, progress=progress)
     progress.close()
     if args.out:
-        lj.save_fig7(data, args.out, cfg, problem)
+        lj.save_fig7(data, args.out, cfg, problem, figures=not args.no_figures)
     if args.json:
         print(json.dumps(data, default=float))
     else:
@@ -755,7 +785,7 @@ def _fig7(args) -> int:
                 cells.append(f"{ta:>12} / {tb:<11}")
             print(f"  {v:<9g} " + "  ".join(cells))
         if args.out:
-            print(f"wrote {args.out}/ (fig7.json, fig7.png, config.yaml)")
+            print(f"wrote {args.out}/ (fig7.json, config.yaml{_figures_said(args, 'fig7.png')})")
     ok = all(s == "optimal" for d in data.values() for s in d["status"])
     return EXIT_OK if ok else EXIT_NO_TAKEOFF
 
@@ -828,8 +858,26 @@ def _fit(args) -> int:
     else:
         print(_fit_text(s))
         if args.out:
-            print(f"wrote {args.out}/ (fit.json, channels.npz, the data, config.yaml, report.md, figures)")
+            print(f"wrote {args.out}/ (fit.json, channels.npz, the data, config.yaml, report.md"
+                  f"{_figures_said(args, 'figures')})")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
+
+
+def _plot(args) -> int:
+    """The figures of a result folder drawn (again) from its verified data (:mod:`.redraw`)."""
+    from .redraw import NoFigures, redraw
+
+    try:
+        kind, paths = redraw(args.folder, args.format)
+    except NoFigures as exc:
+        print(f"longjump-ocp: {exc}", file=sys.stderr)
+        return EXIT_NO_TAKEOFF
+    if args.json:
+        print(json.dumps({"folder": args.folder, "kind": kind, "format": args.format, "figures": paths}))
+    else:
+        print(f"drew {len(paths)} figures into {args.folder}/ ({kind} result: {', '.join(paths)}); "
+              "its manifest lists them")
+    return EXIT_OK
 
 
 def _fit_text(s: dict) -> str:
@@ -999,7 +1047,7 @@ def _run(args) -> tuple[int, str]:
     received meanwhile raises here, so nothing of an interrupted run is printed."""
     commands = {"keys": _keys, "configs": _configs, "simulate": _simulate, "sweep": _sweep,
                 "optimize": _optimize, "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate,
-                "synth": _synth, "fit": _fit, "gsa": _gsa}
+                "synth": _synth, "fit": _fit, "gsa": _gsa, "plot": _plot}
     held = io.StringIO()
     with contextlib.redirect_stdout(held), contextlib.redirect_stderr(_QuietAfterSignal(sys.stderr)):
         code = commands[args.command](args)

@@ -634,6 +634,37 @@ def staging(target: str | Path) -> Iterator[Path]:
         raise
 
 
+#: Manifest entries :func:`finish` writes itself; a result's own entries (``samples``, ...) are kept
+#: when :func:`rewrite` writes its folder again.
+_FINISH_ENTRIES = ("format", "kind", "written", "versions", "files", "manifest_sha256")
+
+
+def read_manifest(folder: str | Path) -> dict:
+    """The verified manifest of the result folder ``folder`` alone (its files are not read)."""
+    folder = Path(arguments.path("result folder", folder))
+    fd, _ = _open_folder(folder)
+    try:
+        return _manifest_at(folder, fd, ())
+    finally:
+        os.close(fd)
+
+
+def rewrite(folder: str | Path, manifest: dict, files: dict[str, bytes], add):
+    """Write the result folder ``folder`` again, whole (atomically, as :func:`staging` does): its
+    verified ``files`` as :func:`read_folder` returned them with ``manifest``, then what
+    ``add(tmp)`` writes into the staged folder (new files, or listed ones replaced), and a manifest
+    of the same kind and entries over all of it. An exception in ``add`` leaves the folder as it
+    was. Returns what ``add`` returned."""
+    with staging(folder) as tmp:
+        for rel, data in files.items():
+            path = tmp / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+        added = add(tmp)
+        finish(tmp, manifest["kind"], **{k: v for k, v in manifest.items() if k not in _FINISH_ENTRIES})
+    return added
+
+
 __all__ = ["MANIFEST", "ResultFolderError", "Terminated", "check_target", "clear_signal", "note_signal",
            "raise_if_signalled", "signal_received", "finish", "json_file", "npz_file", "read_folder",
-           "staging"]
+           "read_manifest", "rewrite", "staging"]

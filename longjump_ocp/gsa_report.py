@@ -16,7 +16,7 @@ from . import folders
 from .arguments import checked
 from .config import Config
 from .gsa import DISAGREE, INTERACTION, NEGLIGIBLE, SECTION, GsaSpec, global_index, run_gsa, spearman
-from .plots import new_figure
+from .plots import new_figure, save
 from .sensitivity_report import QUANTITY_UNITS, readable, unit_of
 
 FILES = ("gsa.json", "gsa.md", "gsa.png", "config.yaml")  #: what a report folder holds
@@ -254,20 +254,32 @@ def markdown(doc: dict) -> str:
 
 @checked(cfg=check.config, spec=check.instance(GsaSpec, "the second item of load_gsa(path)"),
          out=check.optional(check.path), progress=check.progress)
-def build_gsa_report(cfg: Config, spec: GsaSpec, out: str | Path | None = None, progress=None) -> dict:
+def build_gsa_report(cfg: Config, spec: GsaSpec, out: str | Path | None = None, progress=None,
+                     figures: bool = True) -> dict:
     """Run the analysis (:func:`~longjump_ocp.gsa.run_gsa`) and write the report folder to ``out``
-    when given (atomically: :data:`FILES`). Returns the JSON document, its ``markdown`` included."""
+    when given (atomically: :data:`FILES`; without its figure when ``figures`` is False). Returns
+    the JSON document, its ``markdown`` included."""
     doc = run_gsa(cfg, spec, progress)
     doc["index"] = global_index(spec)
     doc["markdown"] = markdown(doc)
     if out is not None:
         with folders.staging(out) as tmp:
-            bar_chart(doc).savefig(tmp / "gsa.png", dpi=120)
             (tmp / "gsa.md").write_text(doc["markdown"])
             (tmp / "gsa.json").write_text(json.dumps(doc, indent=1, default=float))
             cfg.save(tmp / "config.yaml", {SECTION: spec.to_dict()})
+            if figures:
+                draw_figures(doc, tmp)
             folders.finish(tmp, "gsa")
     return doc
+
+
+#: Resolution [dots per inch] of the bar chart.
+DPI = 120
+
+
+def draw_figures(doc: dict, folder: str | Path, fmt: str = "png") -> list[Path]:
+    """The report's figure, ``gsa.<fmt>``, into ``folder``, from its document."""
+    return [save(bar_chart(doc), Path(folder) / f"gsa.{fmt}", fmt, DPI)]
 
 
 @checked(folder=check.path)

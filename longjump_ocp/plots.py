@@ -12,8 +12,8 @@ system), so absorption shows up below zero as in the paper's Fig. 4.
 
 Cost. A result folder's figures are drawn in one pass on the Agg canvas (attached directly, no
 backend lookup), with a fixed layout (:data:`SINGLE_MARGINS`: no layout engine, whose measuring
-costs a second draw of every figure at each save), legends at fixed corners and plain-text labels
-(no mathtext, whose parser takes a noticeable part of a second to build), at :data:`DPI`.
+costs a second draw of every figure at each save) and plain-text labels (no mathtext, whose parser
+takes a noticeable part of a second to build), at :data:`DPI`.
 ``benchmarks/bench_figures.py`` measures what each of these buys.
 
 Each line carries a ``gid`` (the series key or element name, e.g. ``"F_G"``, ``"CE"``,
@@ -249,7 +249,7 @@ def fig2b_strains(res, ax=None):
     ax.plot(t * MS_PER_S, eps_se * PERCENT, color=COLORS["SE"], label="SE (tendon)", gid="eps_SE")
     _zero_line(ax)
     ax.set(xlabel="time [ms]", ylabel="strain ε [%]", title="Fig. 2B  Strains")
-    ax.legend(loc="upper left", fontsize="small")
+    ax.legend(fontsize="small")
     return fig
 
 
@@ -270,7 +270,7 @@ def fig3a_mtc_work_loops(res, ax=None):
     _transition_legend_entry(ax)
     ax.set(xlabel="length change from touch-down [cm]", ylabel="force [kN]",
            title="Fig. 3A  Work loops of the muscle–tendon complex")
-    ax.legend(loc="lower right", fontsize="small")
+    ax.legend(fontsize="small")
     return fig
 
 
@@ -286,7 +286,7 @@ def fig3b_leg_work_loop(res, ax=None):
     _transition_legend_entry(ax)
     ax.set(xlabel="leg shortening l_LEG,0 − l_LEG [cm]", ylabel="ground reaction force [kN]",
            title="Fig. 3B  Work loop of the leg")
-    ax.legend(loc="upper right", fontsize="small")
+    ax.legend(fontsize="small")
     return fig
 
 
@@ -307,7 +307,7 @@ def fig4_power(res, ax=None):
     _zero_line(ax)
     ax.set(xlabel="time [ms]", ylabel="power delivered [kW]",
            title="Fig. 4  Power (positive = delivered)")
-    ax.legend(loc="lower right", fontsize="small")
+    ax.legend(fontsize="small")
     return fig
 
 

@@ -41,7 +41,7 @@ from .config import (
     register_section,
 )
 from .console import Stages
-from .plots import new_figure
+from .plots import new_figure, save
 from .sensitivity import (
     QUANTITIES,
     NothingToDifferentiate,
@@ -260,8 +260,9 @@ def sentences(entry: dict, cfg: Config, quantity: str, n: int = 6, muscle: bool 
 
 
 def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
-                 changes: FiniteChanges | None = None, progress=None) -> dict:
-    """Compute the report; write it to ``out`` when given. Returns the JSON document.
+                 changes: FiniteChanges | None = None, progress=None, figures: bool = True) -> dict:
+    """Compute the report; write it to ``out`` when given (its figure too, unless ``figures`` is
+    False). Returns the JSON document.
 
     ``progress(done, total, text)``, if given, is told at every stage (the optimum, the
     derivatives, each finite change).
@@ -339,12 +340,24 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
     doc["markdown"] = "\n".join(lines)
     if out is not None:
         with folders.staging(out) as tmp:  # whole or not at all: markdown and JSON always agree
-            tornado(entry, f"{q} — {spec['at'].replace('_', ' ')}").savefig(tmp / "tornado.png", dpi=130)
             (tmp / "sensitivity.md").write_text(doc["markdown"])
             (tmp / "sensitivity.json").write_text(json.dumps(doc, indent=2, default=float))
             cfg.save(tmp / "config.yaml", task_sections(spec))
+            if figures:
+                draw_figures(doc, tmp)
             folders.finish(tmp, "sensitivity")
     return doc
+
+
+#: Resolution [dots per inch] of the tornado chart.
+DPI = 130
+
+
+def draw_figures(doc: dict, folder: str | Path, fmt: str = "png") -> list[Path]:
+    """The report's figure, ``tornado.<fmt>``, into ``folder``: from its document (as
+    :func:`build_report` returns it or :func:`load_report` reads it)."""
+    fig = tornado(doc, f"{doc['quantity']} — {doc['at'].replace('_', ' ')}")
+    return [save(fig, Path(folder) / f"tornado.{fmt}", fmt, DPI)]
 
 
 def task_sections(spec: dict) -> dict:

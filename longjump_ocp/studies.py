@@ -1073,16 +1073,22 @@ class StudyResult:
         nx = len(self.study.x.values)
         return (len(self.study.y.values), nx) if self.study.y else (nx,)
 
-    def save(self, folder: str | Path) -> Path:
+    def save(self, folder: str | Path, figures: bool = False) -> Path:
         """Write ``study.json``, ``study.npz`` and ``config.yaml`` atomically (whole or not at all,
-        see :mod:`longjump_ocp.folders`); returns the folder."""
+        see :mod:`longjump_ocp.folders`), and the figures when ``figures``; returns the folder."""
         with folders.staging(folder) as tmp:
-            self.write(tmp)
+            self.write(tmp, figures=figures)
         return Path(folder)
 
-    def write(self, folder: str | Path) -> Path:
-        """The files and their manifest into the existing ``folder`` (not atomic: for a folder that
-        is itself staged, with figures or inside a larger result)."""
+    def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
+        """The study's figures into ``folder`` (:func:`longjump_ocp.study_plots.save_study_figures`)."""
+        from . import study_plots
+
+        return study_plots.save_study_figures(self, folder, fmt)
+
+    def write(self, folder: str | Path, figures: bool = False) -> Path:
+        """The files, then the figures when ``figures``, and their manifest into the existing
+        ``folder`` (not atomic: for a folder that is itself staged, or inside a larger result)."""
         problem = study_derived_problem(self.results, self.status)
         if problem:
             raise ValueError(f"study not saved: {problem}")
@@ -1097,6 +1103,8 @@ class StudyResult:
         cfg = self.config.to_dict()
         cfg["study"] = self.study.to_dict()
         (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+        if figures:
+            self.draw_figures(folder)
         folders.finish(folder, "study", shape=list(self.shape()))
         return folder
 

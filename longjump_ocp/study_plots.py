@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from matplotlib.patches import Patch
 
 from .model import TAKEOFF_CODES, from_code
-from .plots import figure_and_axes, new_figure
+from .plots import figure_and_axes, new_figure, save
 from .studies import ALPHA
 
 CONTOUR_FIGSIZE = (6.5, 5.0)  # inches
@@ -441,11 +441,4 @@ def save_study_figures(res, folder, fmt="png", dpi=150) -> list[Path]:
         jobs = [] if flat else [(stem, lambda q=q: draw(res, q)) for q, stem in _FILES]
         if res.study.y is not None and res.study.x.key == ALPHA and _alpha_opt_points(res)[0].size:
             jobs.append(("alpha_opt", lambda: alpha_opt_curve(res)))
-    paths = []
-    for stem, make in jobs:
-        path = folder / f"{stem}.{fmt}"
-        fig = make()
-        fig.savefig(path, format=fmt, dpi=dpi)
-        fig.clear()
-        paths.append(path)
-    return paths
+    return [save(make(), folder / f"{stem}.{fmt}", fmt, dpi) for stem, make in jobs]

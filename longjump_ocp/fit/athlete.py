@@ -205,12 +205,13 @@ class FitResult:
             s["bootstrap"] = self.bootstrap
         return s
 
-    def save(self, folder: str | Path) -> Path:
+    def save(self, folder: str | Path, figures: bool = True) -> Path:
         """Write the fit's result folder atomically (see :mod:`.folder`): the summary, the channels,
-        the data, the config that re-runs the fit, the report and its figures."""
+        the data, the config that re-runs the fit, the report and its figures (unless ``figures``
+        is False)."""
         from .folder import save
 
-        return save(self, folder)
+        return save(self, folder, figures)
 
     @classmethod
     def load(cls, folder: str | Path):

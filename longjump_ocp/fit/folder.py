@@ -113,9 +113,15 @@ class LoadedFit:
 
         return report.markdown(self.summary, report.figure_names(self))
 
-    def save(self, folder: str | Path) -> Path:
+    def save(self, folder: str | Path, figures: bool = True) -> Path:
         """Write this fit's folder (see the module docstring) atomically; returns its path."""
-        return save(self, folder)
+        return save(self, folder, figures)
+
+    def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
+        """The report's figures into ``folder`` (:func:`.report.draw_figures`)."""
+        from . import report
+
+        return report.draw_figures(self, folder, fmt)
 
     @classmethod
     def load(cls, folder: str | Path) -> LoadedFit:
@@ -189,9 +195,10 @@ def config_text(rec: LoadedFit) -> str:
     return rec.cfg.yaml({SECTION: {**rec.spec.to_dict(), "data": DATA}, OPTIMIZE: rec.problem.to_dict()})
 
 
-def save(result, folder: str | Path) -> Path:
+def save(result, folder: str | Path, figures: bool = True) -> Path:
     """Write the folder of the module docstring for ``result`` (a FitResult or a LoadedFit),
-    atomically: whole or not at all."""
+    atomically: whole or not at all; ``figures`` False: without the figures (``longjump-ocp plot``
+    draws them later)."""
     from . import report
 
     rec = record(result)
@@ -206,7 +213,7 @@ def save(result, folder: str | Path) -> Path:
         np.savez(tmp / CHANNELS_FILE, **arrays)
         (tmp / DATA).write_bytes(rec.data)
         (tmp / "config.yaml").write_text(config_text(rec))
-        report.write(rec, tmp)
+        report.write(rec, tmp, figures)
         folders.finish(tmp, KIND)
     return Path(folder)
 

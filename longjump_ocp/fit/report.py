@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..config import key_reference
-from ..plots import KN_PER_N, MS_PER_S, new_figure
+from ..plots import KN_PER_N, MS_PER_S, new_figure, save
 from .section import UNITS
 
 #: the figures a report may have (``correlation`` and ``optimum`` need a converged fit, and an optimum)
@@ -311,18 +311,19 @@ def goodness_table(s: dict) -> list[str]:
     return [*out, ""]
 
 
-def write(rec, folder: str | Path) -> list[Path]:
-    """report.md and the figures of ``rec`` (a LoadedFit record) into ``folder``."""
+def write(rec, folder: str | Path, figures: bool = True) -> list[Path]:
+    """report.md, then the figures of ``rec`` (a LoadedFit record) unless ``figures`` is False, into
+    ``folder``."""
     folder = Path(folder)
-    paths = []
-    figs = figures(rec)
-    for name, fig in figs.items():
-        path = folder / name
-        fig.savefig(path, format="png", dpi=DPI, metadata={"Software": None})
-        paths.append(path)
-    (folder / "report.md").write_text(markdown(rec.summary, tuple(figs)))
-    return [*paths, folder / "report.md"]
+    (folder / "report.md").write_text(markdown(rec.summary, figure_names(rec)))
+    return [folder / "report.md", *(draw_figures(rec, folder) if figures else [])]
+
+
+def draw_figures(rec, folder: str | Path, fmt: str = "png") -> list[Path]:
+    """The figures of ``rec`` (a LoadedFit record) into ``folder``, as ``<name>.<fmt>``."""
+    return [save(fig, Path(folder) / f"{Path(name).stem}.{fmt}", fmt, DPI)
+            for name, fig in figures(rec).items()]
 
 
 __all__ = ["FIGURES", "channels_figure", "correlation_figure", "figure_names", "figures", "markdown",
-           "optimum_figure", "write"]
+           "draw_figures", "optimum_figure", "write"]

@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 from .. import arguments as check
-from .. import folders
+from .. import folders, plots
 from ..arguments import checked
 from ..config import (
     Config,
@@ -215,26 +215,33 @@ def task_sections(data: dict, problem) -> dict:
 
 @checked(data=_data, folder=check.path, cfg=check.optional(check.config),
          problem=check.optional(check.instance(Problem, "the second item of load_fig7(path)")))
-def save(data: dict, folder, cfg: Config | None = None, problem=None) -> Path:
-    """Write ``fig7.json`` and ``fig7.png`` into ``folder`` atomically (whole or not at all, see
-    :mod:`longjump_ocp.folders`); returns the folder. With the ``cfg`` and ``problem`` that made
-    ``data`` it also writes a ``config.yaml`` that re-runs it (``longjump-ocp fig7 FOLDER/config.yaml``)."""
+def save(data: dict, folder, cfg: Config | None = None, problem=None, figures: bool = True) -> Path:
+    """Write ``fig7.json`` and ``fig7.png`` (unless ``figures`` is False) into ``folder`` atomically
+    (whole or not at all, see :mod:`longjump_ocp.folders`); returns the folder. With the ``cfg`` and
+    ``problem`` that made ``data`` it also writes a ``config.yaml`` that re-runs it
+    (``longjump-ocp fig7 FOLDER/config.yaml``)."""
     if (cfg is None) != (problem is None):
         raise ConfigError("save: cfg and problem: give both (for config.yaml) or neither")
     with folders.staging(folder) as tmp:
         if cfg is not None:
             cfg.save(tmp / "config.yaml", task_sections(data, problem))
-        write(data, tmp)
+        write(data, tmp, figures)
     return Path(folder)
 
 
-def write(data: dict, folder) -> Path:
+def write(data: dict, folder, figures: bool = True) -> Path:
     """The files of :func:`save` and their manifest into the existing ``folder`` (not atomic)."""
     folder = Path(folder)
     (folder / "fig7.json").write_text(json.dumps(data, indent=2, default=float))
-    figure(data).savefig(folder / "fig7.png", dpi=150)
+    if figures:
+        draw_figures(data, folder)
     folders.finish(folder, "fig7")
     return folder
+
+
+def draw_figures(data: dict, folder, fmt: str = "png") -> list[Path]:
+    """The folder's figure, ``fig7.<fmt>``, into ``folder``, from its data."""
+    return [plots.save(figure(data), Path(folder) / f"fig7.{fmt}", fmt, 150)]
 
 
 def load(folder) -> dict:

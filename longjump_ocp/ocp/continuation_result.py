@@ -1,0 +1,191 @@
+"""The result of a continuation (optima along a parameter) as one result folder.
+
+A folder (``longjump-ocp optimize CONFIG --out DIR`` for a config whose ``optimize`` section has a
+``continuation``; written atomically, verified on load against its manifest, see :mod:`..folders`)::
+
+    config.yaml        the config with its ``optimize`` section, continuation included:
+                       ``longjump-ocp optimize DIR/config.yaml`` runs the same continuation again
+    continuation.json  the key, its values, and per value: status, decisions, distance (collocation),
+                       re-simulated distance (IDAS), ending, plausibility verdict, reason
+    run_1/ ...         each value's optimum as an optimisation result folder of its own, without
+                       figures (optimum.json, collocation.npz, the re-simulation; a failed one keeps
+                       its status and reason only), in the order of the values
+    continuation.png   the decisions and the distance against the continued key, failed values marked
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import arguments as check
+from .. import folders, plausibility
+from ..config import Config
+from ..folders import ResultFolderError
+from .problem import SECTION, Problem
+from .solution import OptimizationResult, _config_file
+
+KIND = "continuation"  #: the manifest kind of a continuation's folder
+FILE = "continuation.json"
+
+
+def _run_folder(i: int) -> str:
+    return f"run_{i + 1}"
+
+
+@dataclass
+class ContinuationResult:
+    """The optima of a continuation: ``runs[i]`` solved at ``problem.continuation_values[i]``."""
+
+    config: Config  # the config the continuation started from
+    problem: Problem  # with its continuation (key and values)
+    runs: list  # one OptimizationResult per value, in order
+
+    def __post_init__(self):
+        check.attributes(self, config=check.instance(Config, "load_config(...)"),
+                         problem=check.instance(Problem, "the second item of load_problem(path)"),
+                         runs=check.instance(list))
+        if self.problem.continuation_key is None \
+                or len(self.runs) != len(self.problem.continuation_values):
+            raise ValueError(f"ContinuationResult: {len(self.runs)} runs for a problem with "
+                             f"{len(self.problem.continuation_values)} continuation values")
+
+    @property
+    def key(self) -> str:
+        return self.problem.continuation_key
+
+    @property
+    def values(self) -> tuple[float, ...]:
+        return tuple(self.problem.continuation_values)
+
+    @property
+    def ok(self) -> bool:
+        """True when every value's optimum is ``optimal``."""
+        return all(r.ok for r in self.runs)
+
+    def rows(self) -> list[dict]:
+        """One row per value (continuation.json's ``results``): the value, status, decisions,
+        distance, re-simulated distance, ending, plausibility verdict, reason and its folder; None
+        where a failed value has no number."""
+        out = []
+        for i, (run, value) in enumerate(zip(self.runs, self.values, strict=True)):
+            s = run.summary
+            out.append({self.key: float(value), "status": run.status, "decision": s.get("decision"),
+                        "distance": s.get("distance"), "resimulated_distance": s.get("resimulated_distance"),
+                        "ending": s.get("ending"), "plausibility": s.get("plausibility"),
+                        "reason": s.get("reason"), "folder": _run_folder(i)})
+        return out
+
+    def save(self, folder: str | Path, figures: bool = True) -> Path:
+        """The folder of the module docstring, written atomically (whole or not at all); ``figures``
+        False: without continuation.png (``longjump-ocp plot DIR`` draws it later)."""
+        with folders.staging(folder) as tmp:
+            self.write(tmp, figures=figures)
+        return Path(folder)
+
+    def write(self, folder: str | Path, figures: bool = True) -> Path:
+        """The files of :meth:`save` into the existing ``folder`` (not atomic): data and config.yaml
+        first, then the figure, the manifest last."""
+        folder = Path(folder)
+        self.config.save(folder / "config.yaml", {SECTION: self.problem.to_dict()})
+        doc = {"key": self.key, "values": list(self.values), "results": self.rows()}
+        (folder / FILE).write_text(json.dumps(doc, indent=2, default=float))
+        for i, run in enumerate(self.runs):
+            sub = folder / _run_folder(i)
+            sub.mkdir()
+            run.write(sub, figures=False)
+        if figures:
+            self.draw_figures(folder)
+        folders.finish(folder, KIND, key=self.key, values=len(self.values))
+        return folder
+
+    def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
+        """``continuation.<fmt>`` into ``folder`` (:func:`figure`)."""
+        from ..plots import save
+
+        fmt = fmt.lstrip(".")
+        fig = figure(self.key, self.rows(), list(self.problem.keys))
+        return [save(fig, Path(folder) / f"continuation.{fmt}", fmt)]
+
+    @classmethod
+    def load(cls, folder: str | Path) -> ContinuationResult:
+        """Read a folder written by :meth:`save`: every file checked against its manifest, each run
+        loaded as the optimisation folder it is, and continuation.json against config.yaml and the
+        runs. Raises :class:`ResultFolderError`."""
+        _, files = folders.read_folder(folder, (KIND,), (FILE, "config.yaml"))
+        doc = folders.json_file(folder, files, FILE, ("key", "values", "results"))
+        parsed = _config_file(files["config.yaml"])
+        if parsed is None or parsed[1].continuation_key is None:
+            raise ResultFolderError(folder, "not a config with an optimize section that has a continuation",
+                                    "config.yaml")
+        config, problem = parsed
+        if doc["key"] != problem.continuation_key or doc["values"] != list(problem.continuation_values) \
+                or not isinstance(doc["results"], list) or len(doc["results"]) != len(doc["values"]):
+            raise ResultFolderError(folder, "its key, values or results differ from the continuation in "
+                                    "config.yaml", FILE)
+        runs = [OptimizationResult.load(Path(folder) / _run_folder(i)) for i in range(len(doc["values"]))]
+        res = cls(config, problem, runs)
+        if _canonical(res.rows()) != _canonical(doc["results"]):
+            raise ResultFolderError(folder, "its results differ from the optima in run_1/ ...", FILE)
+        return res
+
+
+def _canonical(rows: list) -> str:
+    """The rows as JSON text: NaN equals NaN there, as in the file."""
+    return json.dumps(rows, default=float, sort_keys=True)
+
+
+def figure(key: str, rows: list[dict], decisions: list[str]):
+    """The decisions (one panel each) and the distance (collocation, and IDAS re-simulated)
+    against the continued ``key``; values without an optimum are marked with a red cross on the
+    distance panel's axis, each panel drawn only where there are numbers."""
+    from ..plots import SINGLE_FIGSIZE, new_figure
+
+    panels = len(decisions) + 1
+    height = 1.0 + 2.0 * panels  # [inches]: 2 per panel, and fixed room for the labels and title
+    fig = new_figure(figsize=(SINGLE_FIGSIZE[0], height))
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.6 / height, top=1 - 0.4 / height, hspace=0.3)
+    axes = fig.subplots(panels, 1, sharex=True, squeeze=False)[:, 0]
+    x = [r[key] for r in rows]
+    kept = [r["decision"] is not None for r in rows]
+    xs = [v for v, k in zip(x, kept, strict=True) if k]
+    for ax, name in zip(axes, decisions, strict=False):
+        ax.plot(xs, [r["decision"][name] for r, k in zip(rows, kept, strict=True) if k], marker="o",
+                color="tab:blue", gid=name)
+        ax.set_ylabel(name, fontsize="small")
+    ax = axes[-1]
+    lines = (("distance", "-o", "black", "collocation"),
+             ("resimulated_distance", "--", "tab:orange", "IDAS re-simulated"))
+    for field, style, color, label in lines:
+        ax.plot(xs, [r[field] for r, k in zip(rows, kept, strict=True) if k], style, label=label, gid=field,
+                color=color)
+    failed = [(r[key], r["status"]) for r in rows if r["status"] != "optimal"]
+    if failed:
+        ax.plot([v for v, _ in failed], [0] * len(failed), linestyle="none", marker="x", color="tab:red",
+                markersize=9, clip_on=False, transform=ax.get_xaxis_transform(), gid="not optimal",
+                label="not optimal: " + ", ".join(sorted({s for _, s in failed})))
+    ax.set(xlabel=key, ylabel="distance [m]")
+    ax.legend(fontsize="small")
+    optimal = sum(r["status"] == "optimal" for r in rows)
+    axes[0].set_title(f"Continuation over {key}: {optimal} of {len(rows)} optimal")
+    return fig
+
+
+def text_rows(key: str, rows: list[dict], decisions: list[str]) -> list[str]:
+    """The continuation as a table on the terminal, one line per value."""
+    lines = [f"  {key:<22} " + "  ".join(f"{n:>26}" for n in decisions)
+             + "  distance [m]  ending  status  plausible"]
+    for row in rows:
+        dec = row["decision"] or {}
+        vals = "  ".join(f"{dec.get(n, float('nan')):>26.3f}" for n in decisions)
+        dist = "-" if row["distance"] is None else f"{row['distance']:.4f}"
+        verdict = row.get("plausibility")
+        plaus = "-" if verdict is None else ("yes" if verdict["plausible"] else
+                                             "NO: " + "; ".join(plausibility.violations(verdict)))
+        lines.append(f"  {row[key]:<22g} {vals}  {dist:>12}  {row.get('ending') or '-':<14} {row['status']}  "
+                     f"{plaus}")
+    return lines
+
+
+__all__ = ["FILE", "KIND", "ContinuationResult", "figure", "text_rows"]
