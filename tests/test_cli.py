@@ -236,7 +236,7 @@ def test_a_failure_while_writing_leaves_the_previous_result_and_one_line(capsys,
 
     folder, before = _saved_result(tmp_path, capsys)
 
-    def broken(res, where):  # fails half-way through writing the figures into the staging folder
+    def broken(res, where, *args, **kwargs):  # fails half-way through writing the figures (staged)
         (Path(where) / "fig2a.png").write_bytes(b"half")
         raise cli.Terminated if exc is None else exc
 

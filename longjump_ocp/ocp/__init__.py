@@ -9,10 +9,12 @@ One job per module, in the order data flows:
     solver.py         the one NLP builder (problem_solvers), one start (solve_start), optimize
     solution.py       OptimizationResult: save, load, sealed when the solve failed
     continuation.py   optima along a parameter, each warm-started from a prediction
+    continuation_result.py  ContinuationResult: a continuation's optima as one result folder
     scenarios.py      shared decisions over several scenarios (speeds, athletes) as one NLP
 """
 
 from .continuation import continuation
+from .continuation_result import ContinuationResult
 from .problem import Decision, Problem, load_problem, parse_problem
 from .scenarios import ScenarioProblem, ScenarioResult, load_scenarios, optimize_scenarios
 from .settings import Settings
@@ -25,4 +27,5 @@ __all__ = [
     "Settings", "Transcription", "continuation", "load_problem", "nlp_bounds", "optimize",
     "parse_problem", "problem_solvers", "solve_start", "sweep_start",
     "ScenarioProblem", "ScenarioResult", "load_scenarios", "optimize_scenarios",
+    "ContinuationResult",
 ]
