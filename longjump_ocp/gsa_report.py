@@ -253,7 +253,7 @@ def markdown(doc: dict) -> str:
 
 
 @checked(cfg=check.config, spec=check.instance(GsaSpec, "the second item of load_gsa(path)"),
-         out=check.optional(check.path), progress=check.progress)
+         out=check.optional(check.path), progress=check.progress, figures=check.flag)
 def build_gsa_report(cfg: Config, spec: GsaSpec, out: str | Path | None = None, progress=None,
                      figures: bool = True) -> dict:
     """Run the analysis (:func:`~longjump_ocp.gsa.run_gsa`) and write the report folder to ``out``

@@ -94,6 +94,7 @@ CONFIG = either(a(Config), _loadable)  #: a Config, or a config file that loads
 FILE = _loadable  #: a config file
 OUT = _text  #: an output folder (any text would be written after the computation: not drawn)
 PROGRESS = either(none, callable)
+FLAG = a(bool, np.bool_)  #: true or false
 OVERRIDES = lambda v: v is None or (isinstance(v, list | tuple) and not v)  # noqa: E731
 MAPPING_OVERRIDES = lambda v: OVERRIDES(v) or v == {}  # noqa: E731
 
@@ -166,7 +167,8 @@ CALLS = {
     "run_gsa": (lj.run_gsa, {"cfg": CFG, "spec": GSA_SPEC},
                 {"cfg": CONFIG, "spec": never, "progress": PROGRESS}),
     "build_gsa_report": (lj.build_gsa_report, {"cfg": CFG, "spec": GSA_SPEC},
-                         {"cfg": CONFIG, "spec": never, "out": either(none, OUT), "progress": PROGRESS}),
+                         {"cfg": CONFIG, "spec": never, "out": either(none, OUT), "progress": PROGRESS,
+                          "figures": FLAG}),
     "load_gsa_report": (lj.load_gsa_report, {"folder": "x"}, {"folder": never}),
     "gsa_chart": (lj.gsa_chart, {"doc": GSA_DOC}, {"doc": never}),
     "fit_athlete": (lj.fit_athlete, {"cfg": CFG, "spec": FIT_SPEC, "problem": FIT_PROBLEM},
@@ -180,7 +182,8 @@ CALLS = {
     "ranking": (lj.ranking, {"entry": {"elasticity": {}}},
                 {"entry": never, "top": either(none, integer(1, 1e6))}),
     "build_report": (lj.build_report, {"cfg": CFG, "spec": SENS_SPEC},
-                     {"cfg": CONFIG, "spec": never, "out": either(none, OUT), "progress": PROGRESS}),
+                     {"cfg": CONFIG, "spec": never, "out": either(none, OUT), "progress": PROGRESS,
+                      "figures": FLAG}),
     "replicate": (lj.replicate, {"cfg": CFG, "out_dir": "never-written"},
                   {"cfg": either(none, CONFIG), "out_dir": OUT, "progress": PROGRESS,
                    "alpha_step": number(0.01, 35)}),
@@ -188,7 +191,7 @@ CALLS = {
                  {"cfg": CONFIG, "problem": a(Problem), "variants": never, "alpha_step": number(0.01, 35),
                   "progress": PROGRESS}),
     "save_fig7": (lj.save_fig7, {"data": FIG7_DATA, "folder": "never-written"},
-                  {"data": never, "folder": OUT, "cfg": none, "problem": none}),
+                  {"data": never, "folder": OUT, "cfg": none, "problem": none, "figures": FLAG}),
     "read_folder": (lj.read_folder, {"folder": "x"}, {"folder": never}),
     "SimulationResult.load": (lj.SimulationResult.load, {"folder": "x"}, {"folder": never}),
     "OptimizationResult.load": (lj.OptimizationResult.load, {"folder": "x"}, {"folder": never}),

@@ -214,7 +214,8 @@ def task_sections(data: dict, problem) -> dict:
 
 
 @checked(data=_data, folder=check.path, cfg=check.optional(check.config),
-         problem=check.optional(check.instance(Problem, "the second item of load_fig7(path)")))
+         problem=check.optional(check.instance(Problem, "the second item of load_fig7(path)")),
+         figures=check.flag)
 def save(data: dict, folder, cfg: Config | None = None, problem=None, figures: bool = True) -> Path:
     """Write ``fig7.json`` and ``fig7.png`` (unless ``figures`` is False) into ``folder`` atomically
     (whole or not at all, see :mod:`longjump_ocp.folders`); returns the folder. With the ``cfg`` and

@@ -23,8 +23,9 @@ PAPER_CHANGES = sensitivity_report.FiniteChanges(
 
 @checked(cfg=check.config,
          spec=check.mapping("at", "quantity", what="the second item of load_sensitivity(path)"),
-         out=check.optional(check.path), progress=check.progress)
-def build_report(cfg: Config, spec: dict, out: str | Path | None = None, progress=None) -> dict:
+         out=check.optional(check.path), progress=check.progress, figures=check.flag)
+def build_report(cfg: Config, spec: dict, out: str | Path | None = None, progress=None,
+                 figures: bool = True) -> dict:
     """:func:`~longjump_ocp.sensitivity_report.build_report` with :data:`PAPER_CHANGES`. ``cfg``: a
     Config, or the path or shipped name of a config file (its model sections)."""
-    return sensitivity_report.build_report(cfg, spec, out, PAPER_CHANGES, progress)
+    return sensitivity_report.build_report(cfg, spec, out, PAPER_CHANGES, progress, figures)
