@@ -190,3 +190,15 @@ def test_a_study_written_without_figures_gets_them_from_plot(tmp_path):
     for name in drawn:
         assert (out / name).read_bytes()[:8] == PNG
     StudyResult.load(out)
+
+
+def test_a_sensitivity_report_written_without_figures_gets_its_tornado_from_plot(tmp_path):
+    from longjump_ocp.sensitivity_report import load_report
+
+    out = tmp_path / "sens"
+    assert main(["sensitivity", "sensitivity_fig2", "--out", str(out), "--no-figures"]) == 0
+    assert not (out / "tornado.png").exists()
+    doc = load_report(out)
+    assert main(["plot", str(out)]) == 0
+    assert (out / "tornado.png").read_bytes()[:8] == PNG and "tornado.png" in _listed(out)
+    assert load_report(out) == doc
