@@ -80,11 +80,10 @@ def new_figure(**kwargs) -> Figure:
     return fig
 
 
-def fixed_figure(margins: dict | None = None) -> Figure:
-    """A single-axes-sized figure with the fixed :data:`SINGLE_MARGINS` (or ``margins``), no layout
-    engine."""
+def fixed_figure() -> Figure:
+    """A single-axes-sized figure with the fixed :data:`SINGLE_MARGINS`, no layout engine."""
     fig = new_figure(figsize=SINGLE_FIGSIZE)
-    fig.subplots_adjust(**(margins or SINGLE_MARGINS))
+    fig.subplots_adjust(**SINGLE_MARGINS)
     return fig
 
 
@@ -106,10 +105,15 @@ def available_figures(res) -> tuple[str, ...]:
 
 def _series(res, *keys):
     """The series ``keys`` of ``res`` as float arrays; a KeyError names every key that is missing."""
-    missing = [k for k in keys if k not in res.series]
+    return _arrays(res.series, *keys)
+
+
+def _arrays(series: dict, *keys):
+    """The entries ``keys`` of ``series`` as float arrays; a KeyError names every key that is missing."""
+    missing = [k for k in keys if k not in series]
     if missing:
-        raise KeyError(f"result series lacks {missing}; it has {sorted(res.series)}")
-    return tuple(np.asarray(res.series[k], dtype=float) for k in keys)
+        raise KeyError(f"result series lacks {missing}; it has {sorted(series)}")
+    return tuple(np.asarray(series[k], dtype=float) for k in keys)
 
 
 def figure_and_axes(ax):
@@ -327,16 +331,12 @@ def controls_figure(controls: dict, knots, series: dict | None = None) -> Figure
         ax.stairs(np.asarray(values, dtype=float), edges, baseline=None, linewidth=1.8,
                   label=f"{key} u(t) (per interval)", gid=key)
     if series is not None and "activation" in series and "t" in series:
-        t, a = _series_of(series, "t", "activation")
+        t, a = _arrays(series, "t", "activation")
         ax.plot(t * MS_PER_S, a, color="black", linestyle="--", linewidth=1.2, label="activation a(t)",
                 gid="activation")
     ax.set(xlabel="time [ms]", ylabel="value [-]", title="Controls u(t) of the optimum")
     ax.legend(loc="lower right", fontsize="small")
     return fig
-
-
-def _series_of(series: dict, *keys):
-    return tuple(np.asarray(series[k], dtype=float) for k in keys)
 
 
 def control_rows(controls: dict, knots) -> list[tuple[str, float, float]]:

@@ -108,16 +108,14 @@ def redraw(folder: str | Path, fmt: str = "png") -> tuple[str, list[str]]:
 
 
 def _status(files: dict[str, bytes]) -> str:
-    """The status a folder's result document gives, for the message of :class:`NoFigures`."""
+    """The status of an optimum's folder (its optimum.json, which its loader has checked), for the
+    message of :class:`NoFigures`."""
     import json
 
-    for name in ("optimum.json", "continuation.json"):
-        if name in files:
-            try:
-                return str(json.loads(files[name]).get("status", "unknown"))
-            except (ValueError, AttributeError):
-                return "unknown"
-    return "unknown"
+    try:
+        return str(json.loads(files["optimum.json"])["status"])
+    except (KeyError, ValueError, TypeError):
+        return "unknown"
 
 
 __all__ = ["KINDS", "NoFigures", "redraw"]

@@ -202,3 +202,22 @@ def test_a_sensitivity_report_written_without_figures_gets_its_tornado_from_plot
     assert main(["plot", str(out)]) == 0
     assert (out / "tornado.png").read_bytes()[:8] == PNG and "tornado.png" in _listed(out)
     assert load_report(out) == doc
+
+
+def test_a_failed_optimum_has_no_figures_and_plot_leaves_it(tmp_path, capsys):
+    import time
+
+    from longjump_ocp import OptimizationResult, load_problem
+    from longjump_ocp.ocp.solution import failed_summary
+
+    config = tmp_path / "quick.yaml"
+    config.write_text(QUICK_OPTIMUM)
+    cfg, problem = load_problem(config)
+    summary = failed_summary("no start converged", 3, time.perf_counter())
+    failed = OptimizationResult(cfg, problem, "failed", summary, [])
+    out = failed.save(tmp_path / "failed")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert main(["plot", str(out)]) == 3
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "no figures" in err and "failed" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
