@@ -14,9 +14,10 @@ Measured, in one run:
     importing matplotlib and loading its fonts, so both the first and the best later write are given;
 (c) each of the five figures (Figs. 2A-4 of the ``fig2`` jump): building it and saving it as PNG,
     in a fresh process per path, first and best later save: the present path of the package
-    (:func:`longjump_ocp.plots.save_figures`: Agg canvas, fixed layout, plain-text labels,
-    :data:`~longjump_ocp.plots.DPI`) against the path it replaced (constrained layout, mathtext
-    labels, 150 dpi), and each of those three changes alone undone, so that what each one buys is
+    (:func:`longjump_ocp.plots.save_figures`: Agg canvas, fixed layout, plain-text labels, at most
+    :data:`~longjump_ocp.plots.TICKS` tick intervals, :data:`~longjump_ocp.plots.DPI`) against the
+    path it replaced (constrained layout, mathtext labels, matplotlib's default ticks, 150 dpi), and
+    each of those four changes alone undone, so that what each one buys is
     measured; and two candidates on top of the present path that are kept only if they pay: legends
     at a fixed corner instead of placed "best", PNG compression level 1. Matplotlib is imported
     before the figures are timed (its import is in (a)).
@@ -46,7 +47,8 @@ PATHS = {
     "constrained layout": ("layout",),
     "mathtext labels": ("mathtext",),
     "150 dpi": ("dpi",),
-    "replaced (all three)": ("layout", "mathtext", "dpi"),
+    "default ticks": ("ticks",),
+    "replaced (all four)": ("layout", "mathtext", "dpi", "ticks"),
     "present + legend corner": ("legend",),
     "present + png compress 1": ("compress",),
 }
@@ -83,6 +85,8 @@ def _undo(fig, name: str, changes: tuple[str, ...]) -> dict:
     if "layout" in changes:
         fig.set_layout_engine("constrained")
     for ax in fig.axes:
+        if "ticks" in changes:
+            ax.locator_params(nbins="auto")
         legend = ax.get_legend()
         if legend is not None and "legend" in changes:
             legend.set_loc("upper right")

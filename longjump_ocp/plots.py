@@ -12,8 +12,9 @@ system), so absorption shows up below zero as in the paper's Fig. 4.
 
 Cost. A result folder's figures are drawn in one pass on the Agg canvas (attached directly, no
 backend lookup), with a fixed layout (:data:`SINGLE_MARGINS`: no layout engine, whose measuring
-costs a second draw of every figure at each save) and plain-text labels (no mathtext, whose parser
-takes a noticeable part of a second to build), at :data:`DPI`.
+costs a second draw of every figure at each save), plain-text labels (no mathtext, whose parser
+takes a noticeable part of a second to build) and at most :data:`TICKS` tick intervals per axis, at
+:data:`DPI`.
 ``benchmarks/bench_figures.py`` measures what each of these buys.
 
 Each line carries a ``gid`` (the series key or element name, e.g. ``"F_G"``, ``"CE"``,
@@ -54,6 +55,9 @@ SINGLE_MARGINS = {"left": 0.11, "right": 0.975, "bottom": 0.125, "top": 0.925}
 NOTE_MARGIN = 0.165
 #: Resolution [dots per inch] of the saved raster figures: 600 x 400 pixels for a single figure.
 DPI = 100
+#: At most this many intervals between the ticks of a single figure's axes: every tick is a few
+#: artists of its own to build and draw, and five read as well on a 6-inch axis.
+TICKS = 5
 #: The formats a result folder's figures can be saved in (``longjump-ocp plot --format``).
 FORMATS = ("png", "pdf", "svg")
 
@@ -80,11 +84,14 @@ def new_figure(**kwargs) -> Figure:
     return fig
 
 
-def fixed_figure() -> Figure:
-    """A single-axes-sized figure with the fixed :data:`SINGLE_MARGINS`, no layout engine."""
+def fixed_figure() -> tuple[Figure, object]:
+    """A single-axes figure with the fixed :data:`SINGLE_MARGINS` (no layout engine) and at most
+    :data:`TICKS` tick intervals on its axes: ``(figure, axes)``."""
     fig = new_figure(figsize=SINGLE_FIGSIZE)
     fig.subplots_adjust(**SINGLE_MARGINS)
-    return fig
+    ax = fig.add_subplot()
+    ax.locator_params(nbins=TICKS)
+    return fig, ax
 
 
 def save(fig: Figure, path: Path, fmt: str = "png", dpi: float = DPI) -> Path:
@@ -119,8 +126,7 @@ def _arrays(series: dict, *keys):
 def figure_and_axes(ax):
     """A new single-axes figure when ``ax`` is None, else ``ax`` and the top-level figure it is in."""
     if ax is None:
-        fig = fixed_figure()
-        return fig, fig.add_subplot()
+        return fixed_figure()
     # root=True: for an axes inside a SubFigure, return the Figure that can be saved.
     return ax.get_figure(root=True), ax
 
@@ -324,8 +330,7 @@ def controls_figure(controls: dict, knots, series: dict | None = None) -> Figure
     each control), the control's value [config units] on y; ``series["activation"]`` [-] against
     ``series["t"]`` [s] as a line.
     """
-    fig = fixed_figure()
-    ax = fig.add_subplot()
+    fig, ax = fixed_figure()
     edges = np.asarray(knots, dtype=float) * MS_PER_S
     for key, values in controls.items():
         ax.stairs(np.asarray(values, dtype=float), edges, baseline=None, linewidth=1.8,
