@@ -29,7 +29,8 @@ Exit codes:
          plausible point of the global check's scan jumps further; its numbers are printed and
          saved), ``sensitivity`` had nothing to differentiate,
          ``gsa`` had no analysis (jumps without take-off under ``failed: refuse``, a constant output)
-         (status and reason are reported as usual); ``sweep --scheduler``: the cluster stopped
+         (status and reason are reported as usual), ``plot`` found no figures to draw (a failed
+         optimum's folder, left as it was); ``sweep --scheduler``: the cluster stopped
          computing (its workers died, were stopped or are gone, its scheduler went away; a store
          keeps the chunks done, the same command resumes it): one line on standard error
     130  interrupted (Ctrl-C, SIGINT); 143 terminated (SIGTERM): a previous result folder at ``--out``
