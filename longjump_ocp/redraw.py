@@ -61,13 +61,6 @@ def _gsa(folder):
     return lambda out, fmt: gsa_report.draw_figures(doc, out, fmt)
 
 
-def _fig7(folder):
-    from .paper import fig7
-
-    data = fig7.load(folder)
-    return lambda out, fmt: fig7.draw_figures(data, out, fmt)
-
-
 def _fit(folder):
     from .fit import folder as fit_folder
 
@@ -75,9 +68,15 @@ def _fit(folder):
 
 
 #: The manifest kinds whose folders have figures, and how each is read: ``loader(folder)`` gives
-#: ``draw(out, fmt) -> [paths]``, the figures of what it read, drawn into the folder ``out``.
+#: ``draw(out, fmt) -> [paths]``, the figures of what it read, drawn into the folder ``out``. The
+#: paper's folders (``fig7``) register theirs (:func:`register`): the core never imports the paper.
 KINDS = {"simulation": _simulation, "optimization": _optimization, "continuation": _continuation,
-         "study": _study, "sensitivity": _sensitivity, "gsa": _gsa, "fig7": _fig7, "fit": _fit}
+         "study": _study, "sensitivity": _sensitivity, "gsa": _gsa, "fit": _fit}
+
+
+def register(kind: str, loader) -> None:
+    """Declare the figures of result folders of the manifest kind ``kind`` (see :data:`KINDS`)."""
+    KINDS[kind] = loader
 
 
 def redraw(folder: str | Path, fmt: str = "png") -> tuple[str, list[str]]:
@@ -118,4 +117,4 @@ def _status(files: dict[str, bytes]) -> str:
         return "unknown"
 
 
-__all__ = ["KINDS", "NoFigures", "redraw"]
+__all__ = ["KINDS", "NoFigures", "redraw", "register"]

@@ -221,3 +221,15 @@ def test_a_failed_optimum_has_no_figures_and_plot_leaves_it(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "no figures" in err and "failed" in err
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_a_fig7_folder_written_without_figures_gets_its_figure_from_plot(tmp_path):
+    """The paper's folders register their figures with plot (the core does not import the paper)."""
+    import longjump_ocp as lj
+
+    data = {"muscle": {"speeds": [9.0, 8.0], "optimisation": [66.0, 67.0], "sweep": [66.2, None]}}
+    out = lj.save_fig7(data, tmp_path / "fig7", figures=False)
+    assert not (out / "fig7.png").exists()
+    assert main(["plot", str(out)]) == 0
+    assert (out / "fig7.png").read_bytes()[:8] == PNG and "fig7.png" in _listed(out)
+    assert lj.paper.fig7.load(out) == data

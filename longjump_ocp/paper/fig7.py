@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 from .. import arguments as check
-from .. import folders, plots
+from .. import folders, plots, redraw
 from ..arguments import checked
 from ..config import (
     Config,
@@ -243,6 +243,15 @@ def write(data: dict, folder, figures: bool = True) -> Path:
 def draw_figures(data: dict, folder, fmt: str = "png") -> list[Path]:
     """The folder's figure, ``fig7.<fmt>``, into ``folder``, from its data."""
     return [plots.save(figure(data), Path(folder) / f"fig7.{fmt}", fmt, 150)]
+
+
+def _redraw(folder):
+    """``longjump-ocp plot`` of a Fig. 7 folder: its verified data, drawn again."""
+    data = load(folder)
+    return lambda out, fmt: draw_figures(data, out, fmt)
+
+
+redraw.register("fig7", _redraw)
 
 
 def load(folder) -> dict:
