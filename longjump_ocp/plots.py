@@ -10,6 +10,13 @@ Plotted units follow the paper: time [ms], forces [kN], strains [%], length chan
 Powers are those *delivered* by each element (positive = the element does work on the rest of the
 system), so absorption shows up below zero as in the paper's Fig. 4.
 
+Cost. A result folder's figures are drawn in one pass on the Agg canvas (attached directly, no
+backend lookup), with a fixed layout (:data:`SINGLE_MARGINS`: no layout engine, whose measuring
+costs a second draw of every figure at each save), plain-text labels (no mathtext, whose parser
+takes a noticeable part of a second to build) and at most :data:`TICKS` tick intervals per axis, at
+:data:`DPI`.
+``benchmarks/bench_figures.py`` measures what each of these buys.
+
 Each line carries a ``gid`` (the series key or element name, e.g. ``"F_G"``, ``"CE"``,
 ``"CE transitions"``) so that tests and notebooks can find a line without relying on drawing order.
 """
@@ -41,6 +48,18 @@ COLORS = {"F_G": "tab:purple", "MTC": "black", "CE": "tab:red", "SE": "tab:blue"
 
 SINGLE_FIGSIZE = (6.0, 4.0)  # inches
 PANEL_FIGSIZE = (16.0, 9.0)  # inches
+#: Margins of a single figure [fraction of the figure]: room for the tick labels, axis labels and
+#: title these figures have, fixed so that no layout engine measures the text at every save.
+SINGLE_MARGINS = {"left": 0.11, "right": 0.975, "bottom": 0.125, "top": 0.925}
+#: The bottom margin [fraction] when a note line (an optimum's status) sits under the x label.
+NOTE_MARGIN = 0.165
+#: Resolution [dots per inch] of the saved raster figures: 600 x 400 pixels for a single figure.
+DPI = 100
+#: At most this many intervals between the ticks of a single figure's axes: every tick is a few
+#: artists of its own to build and draw, and five read as well on a 6-inch axis.
+TICKS = 5
+#: The formats a result folder's figures can be saved in (``longjump-ocp plot --format``).
+FORMATS = ("png", "pdf", "svg")
 
 # Name of each saved file (without extension) and the function that draws it.
 _SAVED = ("fig2a", "fig2b", "fig3a", "fig3b", "fig4")
@@ -55,10 +74,33 @@ FIGURE_SERIES = {
 
 
 def new_figure(**kwargs) -> Figure:
-    """A matplotlib Figure (no pyplot, so no global state), importing matplotlib on first use."""
+    """A matplotlib Figure on the Agg canvas (no pyplot, so no global state), importing matplotlib on
+    first use. Agg is attached directly: a save needs no backend lookup."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    return Figure(**kwargs)
+    fig = Figure(**kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def fixed_figure() -> tuple[Figure, object]:
+    """A single-axes figure with the fixed :data:`SINGLE_MARGINS` (no layout engine) and at most
+    :data:`TICKS` tick intervals on its axes: ``(figure, axes)``."""
+    fig = new_figure(figsize=SINGLE_FIGSIZE)
+    fig.subplots_adjust(**SINGLE_MARGINS)
+    ax = fig.add_subplot()
+    ax.locator_params(nbins=TICKS)
+    return fig, ax
+
+
+def save(fig: Figure, path: Path, fmt: str = "png", dpi: float = DPI) -> Path:
+    """Write ``fig`` to ``path`` in ``fmt`` and drop its artists (no pyplot: nothing else holds it).
+
+    PNG metadata carry no software version, so that the same figure is the same bytes."""
+    fig.savefig(path, format=fmt, dpi=dpi, metadata={"Software": None} if fmt == "png" else None)
+    fig.clear()
+    return path
 
 def available_figures(res) -> tuple[str, ...]:
     """The figures (:data:`FIGURE_SERIES` names) whose series ``res`` has."""
@@ -70,17 +112,21 @@ def available_figures(res) -> tuple[str, ...]:
 
 def _series(res, *keys):
     """The series ``keys`` of ``res`` as float arrays; a KeyError names every key that is missing."""
-    missing = [k for k in keys if k not in res.series]
+    return _arrays(res.series, *keys)
+
+
+def _arrays(series: dict, *keys):
+    """The entries ``keys`` of ``series`` as float arrays; a KeyError names every key that is missing."""
+    missing = [k for k in keys if k not in series]
     if missing:
-        raise KeyError(f"result series lacks {missing}; it has {sorted(res.series)}")
-    return tuple(np.asarray(res.series[k], dtype=float) for k in keys)
+        raise KeyError(f"result series lacks {missing}; it has {sorted(series)}")
+    return tuple(np.asarray(series[k], dtype=float) for k in keys)
 
 
 def figure_and_axes(ax):
     """A new single-axes figure when ``ax`` is None, else ``ax`` and the top-level figure it is in."""
     if ax is None:
-        fig = new_figure(figsize=SINGLE_FIGSIZE, layout="constrained")
-        return fig, fig.add_subplot()
+        return fixed_figure()
     # root=True: for an axes inside a SubFigure, return the Figure that can be saved.
     return ax.get_figure(root=True), ax
 
@@ -191,9 +237,9 @@ def fig2a_forces(res, ax=None, annotate=True):
     """
     fig, ax = figure_and_axes(ax)
     t, f_g, f_mtc = _series(res, "t", "F_G", "F_MTC")
-    ax.plot(t * MS_PER_S, f_g * KN_PER_N, color=COLORS["F_G"], label="$F_G$ (ground)", gid="F_G")
+    ax.plot(t * MS_PER_S, f_g * KN_PER_N, color=COLORS["F_G"], label="F_G (ground)", gid="F_G")
     ax.plot(t * MS_PER_S, f_mtc * KN_PER_N, color=COLORS["MTC"], linestyle="--",
-            label="$F_{MTC}$ (muscle–tendon)", gid="F_MTC")
+            label="F_MTC (muscle–tendon)", gid="F_MTC")
     _zero_line(ax)
     ax.set(xlabel="time [ms]", ylabel="force [kN]", title="Fig. 2A  Forces")
     ax.legend(loc="center right", fontsize="small")
@@ -248,7 +294,7 @@ def fig3b_leg_work_loop(res, ax=None):
     leg, f_g = _series(res, "leg_length", "F_G")
     _plot_loop(ax, (leg[0] - leg) * CM_PER_M, f_g * KN_PER_N, "F_G", "leg")
     _transition_legend_entry(ax)
-    ax.set(xlabel="leg shortening $l_{LEG,0} - l_{LEG}$ [cm]", ylabel="ground reaction force [kN]",
+    ax.set(xlabel="leg shortening l_LEG,0 − l_LEG [cm]", ylabel="ground reaction force [kN]",
            title="Fig. 3B  Work loop of the leg")
     ax.legend(fontsize="small")
     return fig
@@ -273,6 +319,36 @@ def fig4_power(res, ax=None):
            title="Fig. 4  Power (positive = delivered)")
     ax.legend(fontsize="small")
     return fig
+
+
+def controls_figure(controls: dict, knots, series: dict | None = None) -> Figure:
+    """The optimised controls u(t): one value per collocation interval, drawn as steps over the
+    intervals, beside the activation a(t) of the re-simulation when it has one (the excitation
+    drives the activation through its first-order dynamics, so a lags u).
+
+    Plotted: time [ms] on x (``knots`` [s], the interval boundaries, one more than the values of
+    each control), the control's value [config units] on y; ``series["activation"]`` [-] against
+    ``series["t"]`` [s] as a line.
+    """
+    fig, ax = fixed_figure()
+    edges = np.asarray(knots, dtype=float) * MS_PER_S
+    for key, values in controls.items():
+        ax.stairs(np.asarray(values, dtype=float), edges, baseline=None, linewidth=1.8,
+                  label=f"{key} u(t) (per interval)", gid=key)
+    if series is not None and "activation" in series and "t" in series:
+        t, a = _arrays(series, "t", "activation")
+        ax.plot(t * MS_PER_S, a, color="black", linestyle="--", linewidth=1.2, label="activation a(t)",
+                gid="activation")
+    ax.set(xlabel="time [ms]", ylabel="value [-]", title="Controls u(t) of the optimum")
+    ax.legend(loc="lower right", fontsize="small")
+    return fig
+
+
+def control_rows(controls: dict, knots) -> list[tuple[str, float, float]]:
+    """The controls u(t) as rows ``(key, interval start [ms], value)``, in time order per key."""
+    starts = np.asarray(knots, dtype=float)[:-1] * MS_PER_S
+    return [(key, float(t), float(v)) for key, values in controls.items()
+            for t, v in zip(starts, values, strict=True)]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -317,9 +393,9 @@ def figure_panel(res):
     return fig
 
 
-def save_figures(res, folder, fmt="png", dpi=150, note: str | None = None):
+def save_figures(res, folder, fmt="png", dpi=DPI, note: str | None = None) -> list[Path]:
     """Write fig2a, fig2b, fig3a, fig3b and fig4 as ``<name>.<fmt>`` into ``folder`` (those the
-    jump's model has the series for, :func:`available_figures`).
+    jump's model has the series for, :func:`available_figures`), in one pass on the Agg canvas.
 
     Args:
         res: result with ``series`` and ``summary``.
@@ -341,13 +417,15 @@ def save_figures(res, folder, fmt="png", dpi=150, note: str | None = None):
     for name, draw in zip(_SAVED, drawers, strict=True):
         if name not in have:
             continue
-        path = folder / f"{name}.{fmt}"
         fig = draw(res)
         if note:
-            # (a figure label: the layout makes room for it under the axes' own label)
-            fig.supxlabel(note, fontsize="x-small", gid="note")
-        fig.savefig(path, format=fmt, dpi=dpi)
-        # No pyplot: the figure is in no global registry, so dropping it frees it ("closing" it).
-        fig.clear()
-        paths.append(path)
+            add_note(fig, note)
+        paths.append(save(fig, folder / f"{name}.{fmt}", fmt, dpi))
     return paths
+
+
+def add_note(fig: Figure, note: str) -> None:
+    """``note`` in small type at the foot of the fixed-layout ``fig``, under the x label (whose
+    margin grows to :data:`NOTE_MARGIN` for it)."""
+    fig.subplots_adjust(bottom=NOTE_MARGIN)
+    fig.text(0.5, 0.012, note, ha="center", va="bottom", fontsize="x-small", gid="note")

@@ -12,10 +12,12 @@ One job per module, in the order data flows:
     solver.py         the one solve path: one start (solve_start), optimize, for K >= 1 scenarios
     solution.py       the results (OptimizationResult, ScenarioResult): save, load, sealed when failed
     continuation.py   optima along a parameter, each warm-started from a prediction
+    continuation_result.py  ContinuationResult: a continuation's optima as one result folder
     scenarios.py      designs across scenarios: each scenario's own optimum, the docs' answer table
 """
 
 from .continuation import continuation
+from .continuation_result import ContinuationResult
 from .problem import Decision, Problem, load_problem, parse_problem
 from .scenarios import ScenarioProblem, ScenarioResult, load_scenarios, optimize_scenarios
 from .settings import Settings
@@ -28,4 +30,5 @@ __all__ = [
     "Settings", "Transcription", "continuation", "load_problem", "nlp_bounds", "optimize",
     "parse_problem", "problem_solvers", "solve_start", "sweep_start",
     "ScenarioProblem", "ScenarioResult", "load_scenarios", "optimize_scenarios",
+    "ContinuationResult",
 ]
