@@ -14,8 +14,8 @@ from longjump_ocp import gsa, sensitivity_report, studies
 from longjump_ocp.cli import keys_markdown, main
 from longjump_ocp.config import ALL_KEYS, ConfigError, Entry, key_reference, task_sections
 from longjump_ocp.fit import section as fit_section
-from longjump_ocp.ocp import problem as ocp_problem
 from longjump_ocp.ocp import design as ocp_design
+from longjump_ocp.ocp import problem as ocp_problem
 from longjump_ocp.ocp import settings as ocp_settings
 from longjump_ocp.paper import fig7, replicate
 
