@@ -264,7 +264,9 @@ def solve_start(run: Run, guess: dict, endings=None, intervals: int | None = Non
     fixed_lo, fixed_hi = lbw.copy(), ubw.copy()
     fixed_lo[th] = fixed_hi[th] = s0
     fixed_lo[ctrl] = fixed_hi[ctrl] = w0[ctrl]  # the square problem fixes the controls too
+    t1 = time.perf_counter()  # (the NLP's graph and its solvers: built, or loaded compiled)
     cold, warm = nlp.solver("square", s), nlp.solver("free", s)
+    ph["build"] += time.perf_counter() - t1
 
     def call(solver, **kw):
         t1 = time.perf_counter()
@@ -469,9 +471,25 @@ def sweep_start(cfg: Config, problem: Problem, n: int) -> dict:
     return dict(grid_start(run, n)["own"][0])
 
 
-def _guesses(run: Run) -> list[dict]:
+def scan_start(run: Run, scanned) -> dict | None:
+    """The global check's best plausible scanned point as a start ({"shared", "own"}), or None."""
+    if scanned is None:
+        return None
+    if not run.design.single:
+        return global_check.scenario_start(scanned)
+    i = scanned.best(plausible_only=True)
+    if i is None:
+        return None
+    point = scanned.decision(i)  # (the scanned controls are constant profiles: they keep their guess)
+    return run.guess_of([{k: point[k] for k in run.keys}])
+
+
+def _guesses(run: Run, scanned=None) -> list[dict]:
+    """The first start (the batch-engine grid's best point with ``sweep_guess``, else the global
+    check's best plausible scanned point, else the problem's guess), then the multistart guesses."""
     s, design = run.settings, run.design
-    first = grid_start(run, s.sweep_guess) if s.sweep_guess else design.guess()
+    first = (grid_start(run, s.sweep_guess) if s.sweep_guess else scan_start(run, scanned)
+             or design.guess())
     out = [first]
     for start in s.multistart:
         start = dict(start)
@@ -567,10 +585,23 @@ def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None, war
     run = Run.of(cfg, problem)
     s, design = run.settings, run.design
     ph = Phases()
-    guesses = _guesses(run)
-    ph["guess"] += time.perf_counter() - t0
-    tell = Stages(progress, len(guesses) + run.K + bool(s.refine_check) + bool(s.global_points)).tell
+    tell = Stages(progress, 1 + len(s.multistart) + run.K + bool(s.refine_check) + bool(s.global_points)).tell
     attempts: list[Attempt] = []
+    scanned = None
+    if s.global_points:
+        t1 = time.perf_counter()
+        tell(f"scanning the decisions' box ({s.global_points} points, batch kernel)")
+        scanned = (global_check.scan(run.cfgs[0], run.problems[0], s.global_points) if design.single else
+                   global_check.scenario_scan(cfg, design, s.global_points))
+        ph["global_scan"] += time.perf_counter() - t1
+        tell("scanned", 1)
+    usable = warm is not None and warm.success and warm.w is not None and len(warm.endings) == run.K
+    t1 = time.perf_counter()
+    # one start where one suffices: from the scan's best plausible point (a warm start keeps the
+    # guess its caller predicted, which belongs to the trajectory it starts on)
+    guesses = _guesses(run, None if usable else scanned)
+    from_scan = not usable and not s.sweep_guess and guesses[0] == scan_start(run, scanned)
+    ph["guess"] += time.perf_counter() - t1
 
     def run_start(label: str, guess: dict, of: str = "", start: Attempt | None = None) -> None:
         tell(label + of)
@@ -589,24 +620,16 @@ def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None, war
     def best_so_far() -> float:
         return max((a.objective for a in attempts if a.success), default=-np.inf)
 
-    scanned = None
-    if s.global_points:
-        t1 = time.perf_counter()
-        tell(f"scanning the decisions' box ({s.global_points} points, batch kernel)")
-        scanned = (global_check.scan(run.cfgs[0], run.problems[0], s.global_points) if design.single else
-                   global_check.scenario_scan(cfg, design, s.global_points))
-        ph["global_scan"] += time.perf_counter() - t1
-        tell("scanned", 1)
-    usable = warm is not None and warm.success and warm.w is not None and len(warm.endings) == run.K
     for i, guess in enumerate(guesses):
         run_start(f"start {i + 1}", guess, f"/{len(guesses)}", warm if usable and i == 0 else None)
     if scanned is not None and s.global_starts:
         beat = best_so_far() * (1 + s.global_tolerance)
         if design.single:  # every distinct plausible basin of the scan that jumps further
             near = [a.decision for a in attempts if a.success]
+            near += [guesses[0]["own"][0]] if from_scan else []  # (that basin was a start already)
             basins = global_check.basin_starts(scanned, beat, near, s.global_starts)
-        else:
-            start = global_check.scenario_start(scanned)
+        else:  # the scan's best point, unless the first start was it
+            start = None if from_scan else global_check.scenario_start(scanned)
             best = np.nanmax(scanned.objective) if start is not None else -np.inf
             basins = [] if start is None else [(start, float(best))]
         for k, (guess, scanned_distance) in enumerate(basins):
