@@ -28,7 +28,7 @@ from longjump_ocp.cli import main
 from longjump_ocp.config import Config, Touchdown
 from longjump_ocp.fit.data import Measured
 from longjump_ocp.fit.section import FitSpec
-from longjump_ocp.ocp import Problem, parse_problem
+from longjump_ocp.ocp import Attempt, Problem, ScenarioProblem, parse_problem
 from longjump_ocp.studies import ALPHA, Axis, Change, Study, parse_study
 
 REPO = Path(__file__).parents[1]
@@ -160,7 +160,8 @@ CALLS = {
                   {"cfg": CONFIG, "study": lambda v: isinstance(v, Study) and not v.designed,
                    "progress": PROGRESS}),
     "optimize": (lj.optimize, {"cfg": CFG, "problem": PROBLEM},
-                 {"cfg": CONFIG, "problem": a(Problem), "progress": PROGRESS}),
+                 {"cfg": CONFIG, "problem": a(Problem, ScenarioProblem), "progress": PROGRESS,
+                  "warm": either(none, a(Attempt))}),
     "continuation": (lj.continuation, {"cfg": CFG, "problem": PROBLEM, "key": SPEED, "values": [9.0]},
                      {"cfg": CONFIG, "problem": a(Problem), "key": never, "values": values_of(SPEED),
                       "progress": PROGRESS}),
