@@ -2,9 +2,9 @@
 
 IPOPT spends much of its time in the NLP's functions (objective, constraints, their derivatives and
 the Hessian of the Lagrangian). Evaluated by CasADi's virtual machine on the MX graph they cost
-about 13 ms per iteration (configs/optimal_technique.yaml, N = 40, a 2-core machine); the whole NLP
-expanded to SX about 3 ms, but it takes about 0.8 s to build in every process; the same functions as
-C compiled by gcc about 1.3 ms, and the library loads in about 10 ms. Compiling it takes half a
+about 12 ms per iteration (configs/optimal_technique.yaml, N = 40, a 2-core machine); the whole NLP
+expanded to SX about 3 ms, but it takes about 0.7 s to build in every process; the same functions as
+C compiled by gcc about 1.2 ms, and the library loads in about 10 ms. Compiling it takes half a
 minute or more, so a process never waits for it unless asked: :func:`nlp_solver` loads the library
 of an NLP's structure when the cache has one (without building or tracing the NLP), and otherwise
 builds the symbolic NLP as before and leaves the compilation to a detached background process,
@@ -38,11 +38,11 @@ waits for the first and loads its library (``wait``). A lock whose process is go
 the lock is held takes it for one being published, not for damage.
 
 The gcc flags, :data:`FLAGS` = ``-O1``, chosen by ``python benchmarks/bench_compiled_nlp.py`` (the
-figures in docs/optimisation.md): at N = 40, -O0 compiles in a quarter of -O1's time but its
-functions evaluate slower than the whole NLP expanded to SX (5.0 against 4.1 ms per iteration in one
-run), -O1 takes 1.5 ms, and -O2 takes 1.5 to 1.8 times -O1's compile (62 against 40 s at N = 40, 103
-against 58 s at N = 80) for at most 0.3 ms per iteration (none at N = 80). With -O1's library the
-evaluations are under a tenth of IPOPT's wall time; the rest is IPOPT's own linear algebra.
+figures in docs/optimisation.md): at N = 40, -O0 compiles in a quarter of -O1's time (5.9 against
+24.9 s) but its functions evaluate slower than the whole NLP expanded to SX (3.14 against 2.73 ms
+per iteration), -O1's in 1.18 ms, and -O2 takes about twice -O1's compile (45.4 s; 111.7 against
+51.4 s at N = 80) for no steady gain (1.17 ms). With -O1's library the evaluations are under a
+tenth of IPOPT's wall time; the rest is IPOPT's own linear algebra.
 """
 
 from __future__ import annotations
