@@ -289,3 +289,39 @@ def test_the_collocation_nlp_compiled_once_is_loaded_by_a_later_process(cache, m
                           timeout=120)
     assert proc.returncode == 0, proc.stderr[-600:]
     np.testing.assert_allclose(eval(proc.stdout), np.asarray(truth["x"]).ravel(), rtol=0, atol=1e-10)
+
+
+OPTIMUM = textwrap.dedent("""
+    import sys
+    from longjump_ocp.ocp import load_problem, optimize
+    from longjump_ocp.ocp.transcription import Transcription
+
+    if sys.argv[1] == "loaded":  # the NLP must come from the library: building its graph fails
+        def refuse(self):
+            raise AssertionError("the NLP's graph was built")
+        Transcription._build = refuse
+    cfg, problem = load_problem("optimal_technique")
+    problem = problem.with_settings(intervals=6, refine_check=False, global_points=0, multistart=(),
+                                    verify_tolerance=0.05)
+    res = optimize(cfg, problem)
+    assert res.ok, res.summary.get("reason")
+    print(repr([res.distance, res.decision["touchdown.angle_of_attack"], res.summary["phases"]["build"]]))
+""")
+
+
+@pytest.mark.slow  # gcc on a (small) collocation NLP's C code, two whole processes
+def test_an_optimum_of_a_later_process_comes_from_the_library_without_building_the_nlp(cache):
+    """The one solve path on the compiled cache: a first process compiles the NLP (policy wait), a
+    later one optimises without building its graph and finds the same optimum to the last digit."""
+    env = {**os.environ, "LONGJUMP_OCP_CACHE": str(cache), "LONGJUMP_OCP_NLP_COMPILE": "wait"}
+
+    def run(mode):
+        proc = subprocess.run([sys.executable, "-c", OPTIMUM, mode], capture_output=True, text=True,
+                              timeout=600, env=env)
+        assert proc.returncode == 0, proc.stderr[-800:]
+        return eval(proc.stdout)
+
+    first = run("compiles")
+    assert list(cache.glob("nlp_*.so"))
+    later = run("loaded")
+    assert later[:2] == first[:2]

@@ -75,6 +75,7 @@ class Attempt:
     w: np.ndarray | None = None
     lam_x: np.ndarray | None = None  # multipliers at the solution (bounds, constraints)
     lam_g: np.ndarray | None = None
+    g: np.ndarray | None = None  #: the constraints at the solution (in this process only, not saved)
     intervals: int | None = None
     scenario_controls: list = field(default_factory=list)  #: each scenario's control values per interval
     scenario_knots: list = field(default_factory=list)  #: each scenario's interval boundaries [s]

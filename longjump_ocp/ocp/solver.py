@@ -400,7 +400,7 @@ def _answer(run: Run, nlp: NLP, guess, endings, r, st, lbg, ubg, p, iters, t0) -
                    distances=[-float(r["f"])] if nlp.K == 1 else [float(x) for x in nlp.distances(w, p)],
                    contact_times=[float(s["T"]) for s in sols], objective=-float(r["f"]), w=w,
                    lam_x=np.asarray(r["lam_x"]).ravel(), lam_g=np.asarray(r["lam_g"]).ravel(),
-                   intervals=nlp.mesh.intervals,
+                   g=np.asarray(r["g"]).ravel(), intervals=nlp.mesh.intervals,
                    # IPOPT may leave a control a few 1e-9 outside its bounds (bound_relax_factor)
                    scenario_controls=[{k: list(map(float, np.clip(v, *ranges[k])))
                                        for k, v in s["controls"].items()} for s in sols],
@@ -510,7 +510,8 @@ def boundary_endings(run: Run, a: Attempt, i: int = 0, tol: float = 1e-6) -> lis
     (seen: from a steep start, 74.57 deg and 6.116 m by knee extension, where the tendon-slack side
     reaches 66.81 deg and 6.699 m)."""
     nlp = run.nlp(a.endings, a.intervals)
-    g = np.asarray(nlp.g_function(a.w, run.parameters(nlp))).ravel()[nlp.layout.g_of[i]]
+    g = a.g if a.g is not None else np.asarray(nlp.g_function(a.w, run.parameters(nlp))).ravel()
+    g = g[nlp.layout.g_of[i]]
     lbg = run.bounds(nlp)[2][nlp.layout.g_of[i]]
     tr = nlp.scenarios[i]
     out = []
