@@ -9,7 +9,9 @@ Each row is ``longjump-ocp COMMAND CONFIG --out DIR`` (and ``--json``), timed fr
 imports, the NLP (built, or loaded from the compiled cache), the scan of the decisions' box, IPOPT,
 the IDAS re-simulation with its exact-law check, the 2N check and the result folder with its data
 and config (figures as the command draws them). A first run in a fresh cache directory
-(``--cold``) also counts generating and compiling the NLP's C code.
+(``--cold``, the default compile policy ``background``) counts building the NLP symbolically and
+starting its compiler. Before the timed runs each row runs once with the policy ``wait``, which
+fills the cache with the compiled NLPs of the present code; the timed runs load them.
 
 The peer: rockit (rockit-meco, on CasADi) solving the ``optimal_technique`` problem (alpha0 free,
 Radau collocation of degree 3 on the same graded 40-interval mesh, the NLP expanded to SX, a
@@ -65,6 +67,15 @@ def run_row(command: str, name: str, env: dict) -> tuple[float, dict]:
     except json.JSONDecodeError:
         doc = {"status": f"exit {out.returncode}: {out.stderr.strip().splitlines()[-1:]}"}
     return wall, doc
+
+
+def phases_of(doc: dict) -> str:
+    """The solve's phases [s] of a run's JSON, where it has them (a single optimum, scenarios)."""
+    for where in (doc, doc.get("summary", {}), doc.get("optimum", {})):
+        if isinstance(where, dict) and isinstance(where.get("phases"), dict):
+            ph = where["phases"]
+            return " / ".join(f"{ph.get(k, 0):.2f}" for k in ("build", "global_scan", "ipopt", "refinement"))
+    return "-"
 
 
 def status_of(doc: dict) -> str:
@@ -128,8 +139,8 @@ def main(argv=None) -> int:
     print("Whole processes, `longjump-ocp COMMAND CONFIG --out DIR --json`, best of "
           f"{args.repeat} [s]:\n")
     print("| command | config | target | " + ("first run, empty cache | " if args.cold else "")
-          + "wall | status |")
-    print("| --- | --- | ---: | " + ("---: | " if args.cold else "") + "---: | --- |")
+          + "wall | build / scan / IPOPT / 2N check | status |")
+    print("| --- | --- | ---: | " + ("---: | " if args.cold else "") + "---: | --- | --- |")
     for command, name, target in rows:
         env = dict(os.environ)
         cold = ""
@@ -137,12 +148,13 @@ def main(argv=None) -> int:
             with tempfile.TemporaryDirectory() as cache:
                 wall, _ = run_row(command, name, {**env, "LONGJUMP_OCP_CACHE": cache})
             cold = f"{wall:.2f} | "
-        run_row(command, name, env)  # fills the compiled cache, if empty
+        run_row(command, name, {**env, "LONGJUMP_OCP_NLP_COMPILE": "wait"})  # fills the compiled cache
         best, doc = math.inf, {}
         for _ in range(args.repeat):
             wall, doc = run_row(command, name, env)
             best = min(best, wall)
-        print(f"| {command} | {name} | < {target:g} | {cold}{best:.2f} | {status_of(doc)} |", flush=True)
+        print(f"| {command} | {name} | < {target:g} | {cold}{best:.2f} | {phases_of(doc)} "
+              f"| {status_of(doc)} |", flush=True)
     if not args.no_peer:
         print("\nThe peer, on configs/optimal_technique.yaml in this run:\n")
         print("\n".join(peer_rows()))
