@@ -4,6 +4,7 @@ the same run.
     python benchmarks/bench_stack.py                 # each row once, then the peer
     python benchmarks/bench_stack.py --repeat 3      # best of three runs per row
     python benchmarks/bench_stack.py --only optimal_technique design_across_speeds
+    python benchmarks/bench_stack.py --before c4a01eb  # and each row on that commit's code, same run
 
 Each row is ``longjump-ocp COMMAND CONFIG --out DIR`` (and ``--json``), timed from the shell: the
 imports, the NLP (built, or loaded from the compiled cache), the scan of the decisions' box, IPOPT,
@@ -18,6 +19,9 @@ Radau collocation of degree 3 on the same graded 40-interval mesh, the NLP expan
 simulated guess, mu_init 1e-3; :mod:`bench_rockit`), once as a whole process from the shell and once
 inside this one, and this project's ``optimize`` of the same config inside this process: wall time,
 IPOPT iterations and the time per IPOPT iteration spent evaluating the NLP's functions.
+
+``--before REV``: each row also run on the code of commit ``REV`` (a temporary git worktree of it,
+imported in place of the installed package), alternating with the present code in the same run.
 
 Times depend on the machine and its load: compare the rows with the peer's within one run.
 """
@@ -54,13 +58,21 @@ ROWS = (
 )
 
 
-def run_row(command: str, name: str, env: dict) -> tuple[float, dict]:
-    """One whole process of ``longjump-ocp COMMAND CONFIG --out DIR --json``: (wall [s], its JSON)."""
+#: Runs the command line of the package at sys.argv[1] instead of the installed (editable) one.
+BOOT = ("import sys; src = sys.argv.pop(1); "
+        "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in repr(f).lower()]; "
+        "sys.path.insert(0, src); import longjump_ocp.cli as cli; "
+        "assert cli.__file__.startswith(src), cli.__file__; sys.exit(cli.main(sys.argv[1:]))")
+
+
+def run_row(command: str, name: str, env: dict, src: str | None = None) -> tuple[float, dict]:
+    """One whole process of ``longjump-ocp COMMAND CONFIG --out DIR --json`` (of the package at
+    ``src``, if given): (wall [s], its JSON)."""
+    head = [sys.executable, "-m", "longjump_ocp.cli"] if src is None else [sys.executable, "-c", BOOT, src]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        out = subprocess.run([sys.executable, "-m", "longjump_ocp.cli", command,
-                              str(ROOT / "configs" / f"{name}.yaml"), "--out", str(Path(tmp) / "out"),
-                              "--json"], capture_output=True, text=True, env=env)
+        out = subprocess.run([*head, command, str(ROOT / "configs" / f"{name}.yaml"), "--out",
+                              str(Path(tmp) / "out"), "--json"], capture_output=True, text=True, env=env)
         wall = time.perf_counter() - t0
     try:
         doc = json.loads(out.stdout)
@@ -134,13 +146,37 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", help="these configs only (names without .yaml)")
     ap.add_argument("--cold", action="store_true", help="also a first run in an empty compiled cache")
     ap.add_argument("--no-peer", action="store_true", help="leave out the rockit rows")
+    ap.add_argument("--before", metavar="REV", help="also run each row on the code of commit REV")
     args = ap.parse_args(argv)
     rows = [r for r in ROWS if not args.only or r[1] in args.only]
+    with tempfile.TemporaryDirectory() as old:
+        src = None
+        if args.before:
+            src = str(Path(old) / "tree")
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", src, args.before],
+                           check=True, capture_output=True)
+        try:
+            table(rows, args, src)
+        finally:
+            if src:
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", src],
+                               capture_output=True)
+    if not args.no_peer:
+        print("\nThe peer, on configs/optimal_technique.yaml in this run:\n")
+        print("\n".join(peer_rows()))
+    return 0
+
+
+def table(rows, args, src: str | None) -> None:
+    """The table of whole-process times (and, with ``src``, the same rows on that code)."""
+    before = f"{args.before} | " if src else ""
     print("Whole processes, `longjump-ocp COMMAND CONFIG --out DIR --json`, best of "
           f"{args.repeat} [s]:\n")
-    print("| command | config | target | " + ("first run, empty cache | " if args.cold else "")
+    print("| command | config | target | " + ("before: commit " + before if src else "")
+          + ("first run, empty cache | " if args.cold else "")
           + "wall | build / scan / IPOPT / 2N check | status |")
-    print("| --- | --- | ---: | " + ("---: | " if args.cold else "") + "---: | --- | --- |")
+    print("| --- | --- | ---: | " + ("---: | " if src else "") + ("---: | " if args.cold else "")
+          + "---: | --- | --- |")
     for command, name, target in rows:
         env = dict(os.environ)
         cold = ""
@@ -149,16 +185,15 @@ def main(argv=None) -> int:
                 wall, _ = run_row(command, name, {**env, "LONGJUMP_OCP_CACHE": cache})
             cold = f"{wall:.2f} | "
         run_row(command, name, {**env, "LONGJUMP_OCP_NLP_COMPILE": "wait"})  # fills the compiled cache
-        best, doc = math.inf, {}
-        for _ in range(args.repeat):
+        best, doc, old = math.inf, {}, math.inf
+        for _ in range(args.repeat):  # (alternating with the old code, if any)
+            if src:
+                old = min(old, run_row(command, name, env, src)[0])
             wall, doc = run_row(command, name, env)
             best = min(best, wall)
-        print(f"| {command} | {name} | < {target:g} | {cold}{best:.2f} | {phases_of(doc)} "
+        was = f"{old:.2f} | " if src else ""
+        print(f"| {command} | {name} | < {target:g} | {was}{cold}{best:.2f} | {phases_of(doc)} "
               f"| {status_of(doc)} |", flush=True)
-    if not args.no_peer:
-        print("\nThe peer, on configs/optimal_technique.yaml in this run:\n")
-        print("\n".join(peer_rows()))
-    return 0
 
 
 if __name__ == "__main__":
