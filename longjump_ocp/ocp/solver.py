@@ -472,8 +472,9 @@ def sweep_start(cfg: Config, problem: Problem, n: int) -> dict:
 
 
 def scan_start(run: Run, scanned) -> dict | None:
-    """The global check's best plausible scanned point as a start ({"shared", "own"}), or None."""
-    if scanned is None:
+    """The global check's best plausible scanned point as a start ({"shared", "own"}), or None (no
+    scan, or ``global_starts: 0``: no start from the scan at all)."""
+    if scanned is None or not run.settings.global_starts:
         return None
     if not run.design.single:
         return global_check.scenario_start(scanned)
