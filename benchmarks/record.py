@@ -33,6 +33,7 @@ ROOT = HERE.parent
 #: the record's name -> the benchmark script that writes it and its arguments
 SCRIPTS = {"bench_optimize_fast": "bench_optimize"}
 ARGS = {"bench_output_step": ["configs/fig2.yaml"], "bench_optimize": ["--process"],
+        "bench_stack": ["--before", "c4a01eb"],
         "bench_optimize_fast": ["--fast", "--no-golden"]}
 _CODE_LINE = re.compile(r"^# code: (?P<paths>.+) sha256 (?P<digest>[0-9a-f]{16})$", re.M)
 _COMMIT = re.compile(r"^# .*?, commit (?P<commit>[0-9a-f]+),", re.M)
