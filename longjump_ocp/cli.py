@@ -162,7 +162,8 @@ def _parser() -> argparse.ArgumentParser:
                        "core; at most four per core)")
     _command(sub, "optimize", "optimal technique / muscle design by direct collocation",
              "YAML config with an 'optimize' section (and 'scenarios' for a design shared by several)",
-             "write optimum.json, the optimal trajectory, figures (scenarios.json and each scenario's)")
+             "write optimum.json, the optimal trajectory, figures (scenarios: scenarios.json and each "
+             "scenario's trajectory)")
     _command(sub, "sensitivity", "gradient report: which property buys how many centimetres",
              "YAML config with a 'sensitivity' section (and 'optimize' for optima)",
              "write sensitivity.md, sensitivity.json, tornado.png, config.yaml")
