@@ -390,6 +390,15 @@ def _write_new(where: str, target, data: bytes) -> None:
         raise ConfigError(f"{where}: {target} exists; not overwritten") from None
 
 
+def _study_figures(res):
+    """What draws a study's figures into its folder (matplotlib imported only then)."""
+    def draw(folder):
+        from longjump_ocp import study_plots
+
+        study_plots.save_study_figures(res, folder)
+    return draw
+
+
 def _simulate(args) -> int:
     cfg = load_config(args.config, args.overrides)
     _check_out(args)
@@ -476,7 +485,7 @@ def _sweep(args) -> int:
     res = lj.run_study(cfg, study, progress=progress)
     progress.close()
     if args.out:
-        res.save(args.out, figures=not args.no_figures)
+        res.save(args.out, draw=None if args.no_figures else _study_figures(res))
     doc = res.to_json_dict()
     if args.json:
         print(json.dumps(doc))

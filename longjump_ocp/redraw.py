@@ -42,9 +42,11 @@ def _continuation(folder):
 
 
 def _study(folder):
+    from . import study_plots
     from .studies import StudyResult
 
-    return StudyResult.load(folder).draw_figures
+    res = StudyResult.load(folder)
+    return lambda out, fmt: study_plots.save_study_figures(res, out, fmt)
 
 
 def _sensitivity(folder):

@@ -1073,21 +1073,17 @@ class StudyResult:
         nx = len(self.study.x.values)
         return (len(self.study.y.values), nx) if self.study.y else (nx,)
 
-    def save(self, folder: str | Path, figures: bool = False) -> Path:
+    def save(self, folder: str | Path, draw=None) -> Path:
         """Write ``study.json``, ``study.npz`` and ``config.yaml`` atomically (whole or not at all,
-        see :mod:`longjump_ocp.folders`), and the figures when ``figures``; returns the folder."""
+        see :mod:`longjump_ocp.folders`), and ``draw(folder)``'s figures if given (e.g.
+        :func:`longjump_ocp.study_plots.save_study_figures` of this result: the plots read studies,
+        studies do not import the plots); returns the folder."""
         with folders.staging(folder) as tmp:
-            self.write(tmp, figures=figures)
+            self.write(tmp, draw=draw)
         return Path(folder)
 
-    def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
-        """The study's figures into ``folder`` (:func:`longjump_ocp.study_plots.save_study_figures`)."""
-        from . import study_plots
-
-        return study_plots.save_study_figures(self, folder, fmt)
-
-    def write(self, folder: str | Path, figures: bool = False) -> Path:
-        """The files, then the figures when ``figures``, and their manifest into the existing
+    def write(self, folder: str | Path, draw=None) -> Path:
+        """The files, then ``draw(folder)``'s figures if given, and their manifest into the existing
         ``folder`` (not atomic: for a folder that is itself staged, or inside a larger result)."""
         problem = study_derived_problem(self.results, self.status)
         if problem:
@@ -1103,8 +1099,8 @@ class StudyResult:
         cfg = self.config.to_dict()
         cfg["study"] = self.study.to_dict()
         (folder / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
-        if figures:
-            self.draw_figures(folder)
+        if draw is not None:
+            draw(folder)
         folders.finish(folder, "study", shape=list(self.shape()))
         return folder
 

@@ -97,11 +97,16 @@ def test_plot_in_another_format_adds_it_and_keeps_the_png(tmp_path, fmt, magic):
     assert main(["simulate", "fig2", "--out", str(folder), "--no-figures"]) == 0
 
 
-def test_plot_refuses_a_folder_with_a_file_of_the_users(bare, tmp_path, capsys):
-    folder = tmp_path / "mine"
+def _copy(bare, folder):
+    """A copy of the folder ``bare`` at ``folder``."""
     folder.mkdir()
     for file in bare.iterdir():
         (folder / file.name).write_bytes(file.read_bytes())
+    return folder
+
+
+def test_plot_refuses_a_folder_with_a_file_of_the_users(bare, tmp_path, capsys):
+    folder = _copy(bare, tmp_path / "mine")
     (folder / "notes.txt").write_text("keep")
     before = {p.name: p.read_bytes() for p in folder.iterdir()}
     assert main(["plot", str(folder)]) == 2
@@ -111,10 +116,7 @@ def test_plot_refuses_a_folder_with_a_file_of_the_users(bare, tmp_path, capsys):
 
 
 def test_plot_refuses_a_damaged_folder_and_leaves_it(bare, tmp_path, capsys):
-    folder = tmp_path / "damaged"
-    folder.mkdir()
-    for file in bare.iterdir():
-        (folder / file.name).write_bytes(file.read_bytes())
+    folder = _copy(bare, tmp_path / "damaged")
     (folder / "timeseries.csv").write_text("t [s]\n0\n")
     assert main(["plot", str(folder)]) == 2
     err = capsys.readouterr().err.strip()
