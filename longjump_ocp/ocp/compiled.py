@@ -21,7 +21,7 @@ The compile policy, ``$LONGJUMP_OCP_NLP_COMPILE`` (:func:`policy`):
 
 * ``background`` (default): on a miss the NLP's function is serialised into the cache (~10 ms at
   N = 40) and ``python -m longjump_ocp.ocp.compiled GRAPH LIB`` is started in its own session at
-  the lowest priority (:func:`lowest_priority`); it generates the C code (under a second), compiles
+  the lowest priority (``lowest_priority``); it generates the C code (under a second), compiles
   it and publishes the library and then its record with atomic renames. The process that started
   it solves on the symbolic NLP meanwhile and may exit at any time. The child's output goes to
   ``nlp_<hash>.log`` in the cache, removed when it succeeds (a failed compile leaves it, saying why,
@@ -34,7 +34,7 @@ The compile policy, ``$LONGJUMP_OCP_NLP_COMPILE`` (:func:`policy`):
 A lock file ``nlp_<hash>.so.lock`` (created with ``O_EXCL``, holding the compiling process's id) keeps
 two processes from compiling one NLP at once: a second one uses the symbolic NLP (``background``) or
 waits for the first and loads its library (``wait``). A lock whose process is gone, or older than
-:data:`LOCK_STALE`, is stale and taken over. A reader that finds a library that fails its checks while
+``LOCK_STALE``, is stale and taken over. A reader that finds a library that fails its checks while
 the lock is held takes it for one being published, not for damage.
 
 The gcc flags, :data:`FLAGS` = ``-O1``, chosen by ``python benchmarks/bench_compiled_nlp.py`` (the
@@ -82,7 +82,7 @@ PREFIX = "nlp"
 
 def policy() -> str:
     """The compile policy of $LONGJUMP_OCP_NLP_COMPILE (default ``background``); any other value than
-    those of :data:`POLICIES` raises :class:`ConfigError`."""
+    those of ``POLICIES`` raises :class:`ConfigError`."""
     value = os.environ.get(POLICY_ENV, POLICIES[0])
     if value not in POLICIES:
         raise ConfigError(f"{POLICY_ENV}={short(value)}: not a compile policy; allowed: "
@@ -281,7 +281,7 @@ def _lock_path(lib: Path) -> Path:
 
 def _holder(lock: Path) -> int | None:
     """The id of the live process holding ``lock`` (0 while its id is being written), or None when
-    it is absent or stale (its process gone, or older than :data:`LOCK_STALE`)."""
+    it is absent or stale (its process gone, or older than ``LOCK_STALE``)."""
     try:
         text, age = lock.read_text(), time.time() - lock.stat().st_mtime
     except FileNotFoundError:

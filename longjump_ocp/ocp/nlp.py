@@ -177,7 +177,7 @@ class NLP:
 
     # ------------------------------------------------------------------ solvers
     def solver(self, kind: str, settings: Settings, extra: dict | None = None) -> ca.Function:
-        """The IPOPT solver ``kind`` (of :data:`SOLVERS`) with ``settings``' iterations, tolerance
+        """The IPOPT solver ``kind`` (of ``SOLVERS``) with ``settings``' iterations, tolerance
         and Hessian (and the IPOPT options ``extra`` instead of the kind's own), made once per NLP
         and options. With ``--debug`` IPOPT prints its iterations."""
         base = {"print_level": 5 if debugging() else 0, "tol": settings.tol, "max_iter": settings.max_iter,

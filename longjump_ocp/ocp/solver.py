@@ -243,11 +243,11 @@ def solve_start(run: Run, guess: dict, endings=None, intervals: int | None = Non
     simulation takes).
 
     ``log(message)``, if given, is told about every trust-region round; ``phases``, if given,
-    accumulates the time of each phase (:class:`Phases`). ``start``, a converged solution of the
+    accumulates the time of each phase (``Phases``). ``start``, a converged solution of the
     same problem and endings on another mesh (the refinement check's coarse optimum), gives the
     starting trajectory instead of an IDAS simulation of the guess, interpolated onto this mesh.
     With ``Settings.fast_start`` (and no ``start``) one free solve from the guess comes first, taken
-    only if it passes the checks of :func:`_fast_rejected` and :func:`_bound_rejected`; otherwise
+    only if it passes the checks of ``_fast_rejected`` and ``_bound_rejected``; otherwise
     the square problem and the trust region solve the start as without it."""
     t0 = time.perf_counter()
     ph = Phases() if phases is None else phases
