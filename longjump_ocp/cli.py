@@ -162,7 +162,7 @@ def _parser() -> argparse.ArgumentParser:
                        "core; at most four per core)")
     _command(sub, "optimize", "optimal technique / muscle design by direct collocation",
              "YAML config with an 'optimize' section (and 'scenarios' for a design shared by several)",
-             "write optimum.json, the optimal trajectory, figures (scenarios: scenarios.json and each "
+             "write optimum.json, the optimal trajectory, figures (scenarios: optimum.json and each "
              "scenario's trajectory)")
     _command(sub, "sensitivity", "gradient report: which property buys how many centimetres",
              "YAML config with a 'sensitivity' section (and 'optimize' for optima)",
@@ -603,7 +603,7 @@ def _continuation(cfg, problem, args) -> int:
         print(json.dumps({"continuation": {"key": key, "values": list(res.values)}, "results": rows},
                          default=float))
     else:
-        print("\n".join(text_rows(key, res.rows(), list(problem.keys))))
+        print("\n".join(text_rows(key, res.rows(), res.decisions)))
         if args.out:
             print(f"wrote {args.out}/ (continuation.json, config.yaml, each value's optimum in run_N/"
                   f"{_figures_said(args, 'continuation.png')})")
@@ -617,6 +617,8 @@ def _optimize_scenarios(args) -> int:
 
     cfg, design = scenarios.load_scenarios(args.config, args.overrides)
     _check_out(args)
+    if design.continuation_key:
+        return _continuation(cfg, design, args)
     res = _computed("optimize", args, lambda progress: scenarios.optimize_scenarios(cfg, design,
                                                                                      progress=progress),
                     draws=False)
@@ -656,7 +658,7 @@ def _optimize_scenarios(args) -> int:
     for line in global_check.text_lines(s.get("global_check"), []):
         print(f"  {line}")
     if args.out:
-        print(f"wrote {args.out}/ (scenarios.json, collocation.npz, config.yaml, each scenario's "
+        print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, each scenario's "
               "re-simulation in scenario_N/)")
     if not res.ok:
         print(f"warning: {s['reason']}")

@@ -159,6 +159,17 @@ def violations(v: dict) -> list[str]:
     return out
 
 
+def merged(verdicts: list[dict]) -> dict:
+    """One verdict over several (each scenario's of one design): plausible when every one is; each
+    limit's and flag's entry from the first verdict that breaks it, else from the first that has it."""
+    out: dict = {"plausible": all(v["plausible"] for v in verdicts), "limits": {}, "flags": {}}
+    for group in ("limits", "flags"):
+        for name in dict.fromkeys(n for v in verdicts for n in v.get(group, {})):
+            entries = [v[group][name] for v in verdicts if name in v.get(group, {})]
+            out[group][name] = next((x for x in entries if not x["ok"]), entries[0])
+    return out
+
+
 def text_lines(v: dict) -> list[str]:
     """The verdict as lines of the text output."""
     broken = violations(v)

@@ -55,7 +55,7 @@ def _optimum(sim) -> OptimizationResult:
     """A synthetic optimum carrying a real trajectory (the files are what is tested, not IPOPT)."""
     cfg, problem = lj.load_problem(REPO / "configs" / "optimal_technique.yaml")
     summary = {"status": "optimal", "decision": {ALPHA: 60.0}, "distance": sim.summary["distance"]}
-    return OptimizationResult(sim.config, problem, "optimal", summary, [], trajectory=sim,
+    return OptimizationResult(sim.config, problem, "optimal", summary, [], trajectories=[sim],
                               collocation={"t": np.linspace(0, 0.1, 5)})
 
 

@@ -15,9 +15,8 @@ import yaml
 
 from longjump_ocp.cli import main
 from longjump_ocp.config import ConfigError, from_dict
-from longjump_ocp.ocp import OptimizationFailed, optimize
+from longjump_ocp.ocp import OptimizationFailed, OptimizationResult, optimize
 from longjump_ocp.ocp.scenarios import (
-    ScenarioResult,
     load_scenarios,
     optimize_scenarios,
     parse_scenarios,
@@ -140,7 +139,7 @@ def test_a_failed_solve_is_sealed_and_saves_as_failed(tmp_path):
         with pytest.raises(OptimizationFailed):
             getattr(res, ask)
     res.save(tmp_path / "failed")
-    again = ScenarioResult.load(tmp_path / "failed")
+    again = OptimizationResult.load(tmp_path / "failed")
     assert not again.ok and again.summary["reason"] == res.summary["reason"]
 
 
@@ -150,7 +149,7 @@ def test_command_line_saves_a_folder_that_loads_and_reruns(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["optimize", str(config), "--json", "--out", str(out)]) == 0
     printed = json.loads(capsys.readouterr().out)
-    loaded = ScenarioResult.load(out)
+    loaded = OptimizationResult.load(out)
     assert loaded.ok and loaded.summary["objective"] == pytest.approx(printed["objective"])
     assert [r["name"] for r in printed["scenarios"]] == ["slow", "fast"]
     assert len(loaded.trajectories) == 2 and loaded.best.w is not None
@@ -213,7 +212,7 @@ def test_one_scenario_is_the_single_problem_to_the_last_digit():
     alone = optimize(cfg.replace(**{"touchdown.speed": 8.0}), problem)
     design = ScenarioProblem(problem, problem.keys, (Scenario("8 m/s", (("touchdown.speed", 8.0),)),))
     stacked = optimize(cfg, design)
-    assert isinstance(stacked, ScenarioResult) and alone.ok and stacked.ok
+    assert isinstance(stacked, OptimizationResult) and not stacked.single and alone.ok and stacked.ok
     assert stacked.objective == alone.distance and stacked.distances == [alone.distance]
     assert stacked.decisions[0] == alone.decision
     assert np.array_equal(stacked.best.w, alone.best.w)
@@ -326,7 +325,7 @@ def test_a_shared_design_on_wide_smoothing_is_inexact_and_keeps_its_numbers(tmp_
     text = capsys.readouterr().out
     assert text.startswith("status: inexact") and "exact [m]" in text
     assert len([line for line in text.splitlines() if line.startswith("warning:")]) == 1
-    res = ScenarioResult.load(out)
+    res = OptimizationResult.load(out)
     assert res.status == "inexact" and not res.ok and "exact piecewise laws" in res.summary["reason"]
     assert len(res.decisions) == 2  # not sealed
     for i, row in enumerate(res.summary["scenarios"]):

@@ -10,7 +10,7 @@ One job per module, in the order data flows:
                       problem is one scenario), and the ``scenarios`` section that describes them
     nlp.py            the one NLP object: the scenarios' transcriptions stacked, built once, its solvers
     solver.py         the one solve path: one start (solve_start), optimize, for K >= 1 scenarios
-    solution.py       the results (OptimizationResult, ScenarioResult): save, load, sealed when failed
+    solution.py       OptimizationResult (a trajectory per scenario): save, load, sealed when failed
     continuation.py   optima along a parameter, each warm-started from a prediction
     continuation_result.py  ContinuationResult: a continuation's optima as one result folder
     scenarios.py      designs across scenarios: each scenario's own optimum, the docs' answer table
@@ -19,7 +19,7 @@ One job per module, in the order data flows:
 from .continuation import continuation
 from .continuation_result import ContinuationResult
 from .problem import Decision, Problem, load_problem, parse_problem
-from .scenarios import ScenarioProblem, ScenarioResult, load_scenarios, optimize_scenarios
+from .scenarios import ScenarioProblem, load_scenarios, optimize_scenarios
 from .settings import Settings
 from .solution import Attempt, OptimizationFailed, OptimizationResult
 from .solver import nlp_bounds, optimize, problem_solvers, solve_start, sweep_start
@@ -29,6 +29,6 @@ __all__ = [
     "Attempt", "Decision", "Layout", "Mesh", "OptimizationFailed", "OptimizationResult", "Problem",
     "Settings", "Transcription", "continuation", "load_problem", "nlp_bounds", "optimize",
     "parse_problem", "problem_solvers", "solve_start", "sweep_start",
-    "ScenarioProblem", "ScenarioResult", "load_scenarios", "optimize_scenarios",
+    "ScenarioProblem", "load_scenarios", "optimize_scenarios",
     "ContinuationResult",
 ]

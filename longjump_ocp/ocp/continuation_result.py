@@ -3,10 +3,12 @@
 A folder (``longjump-ocp optimize CONFIG --out DIR`` for a config whose ``optimize`` section has a
 ``continuation``; written atomically, verified on load against its manifest, see :mod:`..folders`)::
 
-    config.yaml        the config with its ``optimize`` section, continuation included:
+    config.yaml        the config with its ``optimize`` section, continuation included (and its
+                       ``scenarios`` section for several scenarios sharing decisions):
                        ``longjump-ocp optimize DIR/config.yaml`` runs the same continuation again
-    continuation.json  the key, its values, and per value: status, decisions, distance (collocation),
-                       re-simulated distance (IDAS), ending, plausibility verdict, reason
+    continuation.json  the key, its values, and per value: status, decisions, distance (collocation;
+                       several scenarios: their weighted mean), re-simulated distance (IDAS), ending,
+                       plausibility verdict, reason
     run_1/ ...         each value's optimum as an optimisation result folder of its own, without
                        figures (optimum.json, collocation.npz, the re-simulation; a failed one keeps
                        its status and reason only), in the order of the values
@@ -23,8 +25,9 @@ from .. import arguments as check
 from .. import folders, plausibility
 from ..config import Config
 from ..folders import ResultFolderError
-from .problem import SECTION, Problem
-from .solution import OptimizationResult, _config_file
+from .design import ScenarioProblem
+from .problem import Problem
+from .solution import OptimizationResult, _config_file, sections_of
 
 KIND = "continuation"  #: the manifest kind of a continuation's folder
 FILE = "continuation.json"
@@ -39,12 +42,13 @@ class ContinuationResult:
     """The optima of a continuation: ``runs[i]`` solved at ``problem.continuation_values[i]``."""
 
     config: Config  # the config the continuation started from
-    problem: Problem  # with its continuation (key and values)
+    problem: Problem | ScenarioProblem  # with its continuation (key and values)
     runs: list  # one OptimizationResult per value, in order
 
     def __post_init__(self):
         check.attributes(self, config=check.instance(Config, "load_config(...)"),
-                         problem=check.instance(Problem, "the second item of load_problem(path)"),
+                         problem=check.instance((Problem, ScenarioProblem),
+                                                "the second item of load_problem(path)"),
                          runs=check.instance(list))
         if self.problem.continuation_key is None \
                 or len(self.runs) != len(self.problem.continuation_values):
@@ -60,6 +64,11 @@ class ContinuationResult:
         return tuple(self.problem.continuation_values)
 
     @property
+    def decisions(self) -> list[str]:
+        """The names of the decisions in :meth:`rows` (several scenarios: :meth:`.ScenarioProblem.labels`)."""
+        return list(self.problem.keys if isinstance(self.problem, Problem) else self.problem.labels())
+
+    @property
     def ok(self) -> bool:
         """True when every value's optimum is ``optimal``."""
         return all(r.ok for r in self.runs)
@@ -70,11 +79,8 @@ class ContinuationResult:
         where a failed value has no number."""
         out = []
         for i, (run, value) in enumerate(zip(self.runs, self.values, strict=True)):
-            s = run.summary
-            out.append({self.key: float(value), "status": run.status, "decision": s.get("decision"),
-                        "distance": s.get("distance"), "resimulated_distance": s.get("resimulated_distance"),
-                        "ending": s.get("ending"), "plausibility": s.get("plausibility"),
-                        "reason": s.get("reason"), "folder": _run_folder(i)})
+            out.append({self.key: float(value), "status": run.status, **run.headline(),
+                        "reason": run.summary.get("reason"), "folder": _run_folder(i)})
         return out
 
     def save(self, folder: str | Path, figures: bool = True) -> Path:
@@ -88,7 +94,7 @@ class ContinuationResult:
         """The files of :meth:`save` into the existing ``folder`` (not atomic): data and config.yaml
         first, then the figure, the manifest last."""
         folder = Path(folder)
-        self.config.save(folder / "config.yaml", {SECTION: self.problem.to_dict()})
+        self.config.save(folder / "config.yaml", sections_of(self.problem))
         doc = {"key": self.key, "values": list(self.values), "results": self.rows()}
         (folder / FILE).write_text(json.dumps(doc, indent=2, default=float))
         for i, run in enumerate(self.runs):
@@ -105,7 +111,7 @@ class ContinuationResult:
         from ..plots import save
 
         fmt = fmt.lstrip(".")
-        fig = figure(self.key, self.rows(), list(self.problem.keys))
+        fig = figure(self.key, self.rows(), self.decisions)
         return [save(fig, Path(folder) / f"continuation.{fmt}", fmt)]
 
     @classmethod

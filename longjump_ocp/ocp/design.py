@@ -94,6 +94,12 @@ class ScenarioProblem:
         if not self.scenarios or len(self.scenarios) > MAX_SCENARIOS:
             raise ConfigError(f"scenarios.cases: {len(self.scenarios)} scenarios; 1 to {MAX_SCENARIOS} "
                               "allowed")
+        key = self.problem.continuation_key
+        for i, s in enumerate(self.scenarios):
+            if key is not None and key in dict(s.values):
+                # the scenario's own value would replace every value of the continuation
+                raise ConfigError(f"optimize.continuation.key: {key} is set by scenarios.cases[{i}].set; "
+                                  "continue over a key no scenario sets")
 
     @property
     def settings(self):
@@ -112,6 +118,47 @@ class ScenarioProblem:
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.scenarios)
+
+    @property
+    def continuation_key(self) -> str | None:
+        """The ``optimize`` section's continuation key (None: no continuation)."""
+        return self.problem.continuation_key
+
+    @property
+    def continuation_values(self) -> tuple[float, ...]:
+        return self.problem.continuation_values
+
+    @property
+    def control_keys(self) -> tuple[str, ...]:
+        return self.problem.control_keys
+
+    def with_settings(self, **changes) -> ScenarioProblem:
+        """These scenarios with the solver settings ``changes`` (e.g. ``refine_check=False``)."""
+        return dataclasses.replace(self, problem=self.problem.with_settings(**changes))
+
+    def with_guesses(self, decisions: list[dict]) -> ScenarioProblem:
+        """These scenarios started from ``decisions`` (each scenario's decisions by key, as
+        :attr:`.Attempt.decisions` holds them): the shared guesses from the first scenario's, each
+        scenario's own guesses from its own, clipped to their ranges."""
+        by_key = {d.key: d for d in self.problem.decisions}
+
+        def clip(k: str, v) -> float:
+            return min(max(float(v), by_key[k].lower), by_key[k].upper)
+
+        cases = tuple(dataclasses.replace(s, guess=tuple((k, clip(k, d[k])) for k in self.own))
+                      for s, d in zip(self.scenarios, decisions, strict=True))
+        return dataclasses.replace(self, problem=self.problem.with_guess(
+            {k: decisions[0][k] for k in self.shared}), scenarios=cases)
+
+    def labels(self) -> tuple[str, ...]:
+        """A name for each decision of the whole problem: the shared keys, then each scenario's own
+        decisions as ``key (scenario name)``."""
+        return (*self.shared, *(f"{k} ({s.name})" for s in self.scenarios for k in self.own))
+
+    def labelled(self, decisions: list[dict]) -> dict[str, float]:
+        """Each scenario's ``decisions`` by the names of :meth:`labels`."""
+        own = [decisions[i][k] for i in range(len(self.scenarios)) for k in self.own]
+        return dict(zip(self.labels(), [*(decisions[0][k] for k in self.shared), *own], strict=True))
 
     @property
     def weights(self) -> np.ndarray:

@@ -38,8 +38,9 @@ the single problem. Every scenario's optimum is
 re-simulated with IDAS and must reproduce its collocation distance within
 ``optimize.verify_tolerance``, and is evaluated on the exact piecewise laws: where a scenario's exact
 distance differs by more than ``smoothing.tolerance``, the result is "inexact" (its numbers kept, not
-optimal); ``refine_check`` re-solves on twice the intervals. A failed solve is never an answer: the
-:class:`ScenarioResult` is then sealed like an :class:`.OptimizationResult`.
+optimal); ``refine_check`` re-solves on twice the intervals. The result is the one
+:class:`.OptimizationResult` of every optimisation, with a trajectory per scenario; a failed solve
+is never an answer: it is then sealed.
 """
 
 from __future__ import annotations
@@ -54,14 +55,14 @@ from .design import (
     load_scenarios,
     parse_scenarios,
 )
-from .solution import ScenarioResult
+from .solution import OptimizationResult
 from .solver import optimize
 
-__all__ = ["MAX_SCENARIOS", "SECTION", "Scenario", "ScenarioProblem", "ScenarioResult", "answer_table",
+__all__ = ["MAX_SCENARIOS", "SECTION", "Scenario", "ScenarioProblem", "answer_table",
            "has_scenarios", "load_scenarios", "optimize_scenarios", "parse_scenarios", "per_scenario_optima"]
 
 
-def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> ScenarioResult:
+def optimize_scenarios(cfg: Config, design: ScenarioProblem, progress=None) -> OptimizationResult:
     """:func:`.solver.optimize` of a multi-scenario ``design`` (the one solve path)."""
     return optimize(cfg, design, progress)
 

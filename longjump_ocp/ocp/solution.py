@@ -1,13 +1,19 @@
 """The result of an optimisation: the best verified optimum, every start's record, the problem and
-its settings; written to a result folder and read back from it.
+its settings; written to a result folder and read back from it. A single problem and several
+scenarios sharing decisions have the same result and the same folder, with a trajectory per scenario.
 
 A folder (written atomically, verified on load against its manifest, see :mod:`..folders`)::
 
-    optimum.json      status, summary, every start, the problem (its ``optimize`` section), config
-    collocation.npz   the collocation trajectory, the NLP solution w and its multipliers
-    config.yaml       the config with its ``optimize`` section: ``longjump-ocp optimize DIR/config.yaml``
-                      solves the same problem again
-    summary.json ...  the IDAS re-simulation of the optimum (a simulation result folder) and its figures
+    optimum.json      status, summary, every start, the problem (its ``optimize`` section, and its
+                      ``scenarios`` section for several), config
+    collocation.npz   the NLP solution w and its multipliers (a single problem's collocation
+                      trajectory too)
+    config.yaml       the config with its ``optimize`` (and ``scenarios``) section:
+                      ``longjump-ocp optimize DIR/config.yaml`` solves the same problem again
+    summary.json ...  a single problem: the IDAS re-simulation of the optimum (the folder is also a
+                      simulation result folder) and its figures
+    scenario_1/ ...   several scenarios: each scenario's IDAS re-simulation, a simulation result
+                      folder of its own
 
 A failed result is *sealed*: it has a status and a reason, but asking it for a decision, a
 distance or the NLP solution raises :class:`OptimizationFailed` instead of handing out a number
@@ -32,12 +38,11 @@ from ..config import Config, ConfigError, from_dict, read_choice, short, task_se
 from ..folders import ResultFolderError
 from ..results import EXACT_ENTRIES, SimulationResult, smoothing_warning, versions
 from .design import SECTION as SCENARIOS
-from .design import ScenarioProblem, parse_scenarios
+from .design import ScenarioProblem, parse_scenarios, single
 from .nlp import bounds_of, nlp_of
 from .problem import SECTION, Problem, parse_problem
 
 KIND = "optimization"  #: the manifest kind of an optimisation folder
-SCENARIOS_KIND = "scenarios"  #: the manifest kind of a multi-scenario result folder
 #: Arrays of the best start kept in collocation.npz beside the trajectory (for sensitivities).
 SOLUTION_ARRAYS = ("w", "lam_x", "lam_g")
 
@@ -123,11 +128,14 @@ RECORD = ("guess", "endings", "success", "status", "iterations", "constraint_vio
           "scenario_knots")
 
 
-def failed_summary(reason: str, iterations: int, t0: float, resimulated: float | None = None) -> dict:
-    """The summary of a failed optimisation: its reason, and no answer."""
-    return {"status": "failed", "distance": None, "decision": None, "contact_time": None,
-            "resimulated_distance": resimulated, "iterations": iterations,
-            "solve_time": time.perf_counter() - t0, "reason": reason}
+def failed_summary(reason: str, iterations: int, t0: float, resimulated: float | None = None,
+                   single: bool = True) -> dict:
+    """The summary of a failed optimisation: its reason, and no answer (the entries of a single
+    problem's summary, or with ``single`` False of several scenarios', set to None)."""
+    empty = ({"distance": None, "decision": None, "contact_time": None, "resimulated_distance": resimulated}
+             if single else {"objective": None, "shared": None, "scenarios": None})
+    return {"status": "failed", **empty, "iterations": iterations, "solve_time": time.perf_counter() - t0,
+            "reason": reason}
 
 
 def exact_entries(resimulated: dict) -> dict:
@@ -154,25 +162,50 @@ def sealed_answer(result):
     return result.best
 
 
+def sections_of(problem: Problem | ScenarioProblem) -> dict:
+    """The task sections that re-run ``problem``: ``optimize``, and ``scenarios`` for several."""
+    return {SECTION: problem.to_dict()} if isinstance(problem, Problem) else problem.sections()
+
+
 @dataclass
 class OptimizationResult:
-    """The best converged optimum over the starts, its verification, and every start's record."""
+    """The best converged optimum over the starts, its verification, and every start's record: of a
+    single problem, or of several scenarios sharing decisions (a trajectory per scenario)."""
 
-    config: Config  # with the optimal decision values applied
-    problem: Problem  # with its solver settings (``problem.settings``)
+    config: Config  # a single problem's with its optimal decisions applied; several scenarios': the base
+    problem: Problem | ScenarioProblem  # with its solver settings (``problem.settings``)
     status: str  # one of STATUSES
     summary: dict
     attempts: list
-    trajectory: SimulationResult | None = None
+    trajectories: list = field(default_factory=list)  # each scenario's IDAS re-simulation of the optimum
     best: Attempt | None = None
-    collocation: dict = field(default_factory=dict)
+    collocation: dict = field(default_factory=dict)  # a single problem's collocation trajectory
     meta: dict = field(default_factory=versions)
 
     def __post_init__(self):
         check.attributes(self, config=check.instance(Config, "load_config(...)"),
-                         problem=check.instance(Problem, "the second item of load_problem(path)"),
+                         problem=check.instance((Problem, ScenarioProblem),
+                                                "the second item of load_problem(path)"),
                          status=lambda where, v: read_choice(where, v, STATUSES),
-                         summary=check.mapping(), attempts=check.instance(list))
+                         summary=check.mapping(), attempts=check.instance(list),
+                         trajectories=check.instance(list))
+
+    @property
+    def single(self) -> bool:
+        """Whether this is a single problem's result (its summary has ``decision`` and ``distance``;
+        several scenarios' has ``shared``, ``scenarios`` and ``objective``)."""
+        return isinstance(self.problem, Problem)
+
+    @property
+    def design(self) -> ScenarioProblem:
+        """The problem as scenarios (a single problem is one, with nothing shared)."""
+        return single(self.problem) if self.single else self.problem
+
+    @property
+    def trajectory(self) -> SimulationResult | None:
+        """A single problem's IDAS re-simulation of its optimum (None when it failed, or for several
+        scenarios: see :attr:`trajectories`)."""
+        return self.trajectories[0] if self.single and self.trajectories else None
 
     @property
     def ok(self) -> bool:
@@ -192,23 +225,64 @@ class OptimizationResult:
 
     @property
     def decision(self) -> dict[str, float]:
-        """The optimal decision values by key [config units] (sealed when failed)."""
+        """The optimal decision values by key [config units] (the first scenario's; sealed when failed)."""
         return dict(self.answer().decision)
 
     @property
     def distance(self) -> float:
-        """The optimal distance D* [m] of the collocation (sealed when failed)."""
-        return float(self.answer().distance)
+        """The optimal distance D* [m] of the collocation (several scenarios: their weighted mean;
+        sealed when failed)."""
+        return float(self.answer().objective)
+
+    objective = distance
+
+    @property
+    def decisions(self) -> list[dict[str, float]]:
+        """Each scenario's full decision (shared and own) [config units] (sealed when failed)."""
+        return [dict(d) for d in self.answer().decisions]
+
+    @property
+    def distances(self) -> list[float]:
+        """Each scenario's collocation distance [m] (sealed when failed)."""
+        return list(self.answer().distances)
+
+    @property
+    def shared(self) -> dict[str, float]:
+        """The shared decisions' optimal values [config units] (none for a single problem; sealed
+        when failed)."""
+        return {k: self.answer().decisions[0][k] for k in self.design.shared}
+
+    def config_of(self, i: int) -> Config:
+        """Scenario ``i``'s config with its optimal decisions (sealed when failed)."""
+        return self.design.config_of(self.config, i).replace(**self.decisions[i])
+
+    def headline(self) -> dict:
+        """What a table of optima shows of this one (None where a failed result has no number): the
+        decisions by name (a single problem's keys; several scenarios' :meth:`.ScenarioProblem.labels`),
+        the distance (collocation; the weighted mean), the IDAS re-simulated one, the ending and the
+        plausibility verdict (several scenarios: a limit broken in any of them)."""
+        s = self.summary
+        if self.single:
+            return {k: s.get(k) for k in ("decision", "distance", "resimulated_distance", "ending",
+                                          "plausibility")}
+        rows = s.get("scenarios") or []
+        return {"decision": self.design.labelled(self.decisions) if self.answered else None,
+                "distance": s.get("objective"), "resimulated_distance": s.get("resimulated_objective"),
+                "ending": " / ".join(r["ending"] for r in rows) or None,
+                "plausibility": plausibility.merged([r["plausibility"] for r in rows]) if rows else None}
 
     @property
     def settings(self):
         return self.problem.settings
 
     def nlp(self, cfg: Config | None = None):
-        """(transcription, (lbw, ubw, lbg, ubg)) of the NLP the optimum was solved in (the one NLP
-        of :func:`.nlp.nlp_of` for this result's problem, settings, ending and mesh); ``cfg``
-        (default: the result's) gives the model structure and the limits' config values."""
+        """(transcription, (lbw, ubw, lbg, ubg)) of the NLP a single problem's optimum was solved in
+        (the one NLP of :func:`.nlp.nlp_of` for this result's problem, settings, ending and mesh);
+        ``cfg`` (default: the result's) gives the model structure and the limits' config values."""
         best, cfg = self.answer(), cfg or self.config
+        if not self.single:
+            raise OptimizationFailed("the NLP of one problem: this result has several scenarios "
+                                     "(its NLP is ocp.nlp.nlp_of over them)")
         p = self.problem
         tr = nlp_of(cfg, p.keys, 0, tuple((d.lower, d.upper) for d in p.decisions), (best.ending,),
                     p.settings, p.control_keys, best.intervals).scenarios[0]
@@ -233,7 +307,7 @@ class OptimizationResult:
 
     def section(self) -> dict:
         """The ``optimize`` section that re-runs this problem."""
-        return self.problem.to_dict()
+        return self.design.problem.to_dict()
 
     def save(self, folder: str | Path, figures: bool = True) -> Path:
         """The folder of the module docstring, written atomically (whole or not at all); ``figures``
@@ -246,33 +320,39 @@ class OptimizationResult:
         """The files of :meth:`save` and their manifest into the existing ``folder`` (not atomic):
         the data files and config.yaml first, then the figures (when ``figures``), the manifest last."""
         folder = Path(folder)
+        sections = sections_of(self.problem)
         doc = {"status": self.status, "summary": self.summary,
                "attempts": [a.summary() for a in self.attempts],
                # by identity: Attempts hold arrays, so == between two of them is no bool
                "best": next((i for i, a in enumerate(self.attempts) if a is self.best), None),
-               "problem": self.section(), "config": self.config.to_dict(), "versions": self.meta}
+               "problem": self.section(), **({} if self.single else {SCENARIOS: sections[SCENARIOS]}),
+               "config": self.config.to_dict(), "versions": self.meta}
         (folder / "optimum.json").write_text(json.dumps(doc, indent=2, default=float))
         arrays = dict(self.collocation)
         if self.best is not None:
             arrays.update({k: getattr(self.best, k) for k in SOLUTION_ARRAYS})
         if arrays:
             np.savez(folder / "collocation.npz", **{k: np.asarray(v) for k, v in arrays.items()})
-        sections = {SECTION: self.section()}
-        extra = {}
+        extra = {} if self.single else {"scenarios": list(self.design.names)}
         if self.trajectory is not None:
             # its config.yaml carries the optimize section, the manifest covers optimum.json too
             extra = self.trajectory.write_files(folder, sections)
         else:
             self.config.save(folder / "config.yaml", sections)
+        if not self.single:
+            for i, traj in enumerate(self.trajectories):
+                (folder / scenario_folder(i)).mkdir()
+                traj.write(folder / scenario_folder(i))
         if figures:
             self.draw_figures(folder)
         folders.finish(folder, KIND, **extra)
         return folder
 
     def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
-        """The figures of the optimum into ``folder``: the paper's Figs. 2A-4 of its re-simulation,
-        each with :meth:`figure_note` at its foot, and the controls u(t) when it optimised any
-        (``controls.<fmt>``). None for a failed result (it has no trajectory)."""
+        """The figures of a single problem's optimum into ``folder``: the paper's Figs. 2A-4 of its
+        re-simulation, each with :meth:`figure_note` at its foot, and the controls u(t) when it
+        optimised any (``controls.<fmt>``). None for a failed result (it has no trajectory) or for
+        several scenarios (each scenario's re-simulation is a simulation folder of its own)."""
         if self.trajectory is None:
             return []
         from .. import plots
@@ -294,8 +374,9 @@ class OptimizationResult:
                                 ("status", "summary", "attempts", "best", "problem", "config"))
         try:
             config = from_dict(doc["config"])
-            problem = parse_problem(doc["problem"], config)
-        except ConfigError as exc:
+            sections = {SECTION: doc["problem"], **({SCENARIOS: doc[SCENARIOS]} if SCENARIOS in doc else {})}
+            problem = parse_sections(sections, config)
+        except (ConfigError, AttributeError) as exc:
             raise ResultFolderError(folder, f"problem or config not valid ({exc})", "optimum.json") from None
         if _config_file(files["config.yaml"]) != (config, problem):
             raise ResultFolderError(folder, "differs from the problem and config in optimum.json",
@@ -311,10 +392,27 @@ class OptimizationResult:
         kept = status in WITH_OPTIMUM
         if kept != (best is not None and best.w is not None):
             raise ResultFolderError(folder, f"status {status!r} does not match its solution", "optimum.json")
-        trajectory = SimulationResult.load(folder) if kept else None
-        return cls(config, problem, status, doc["summary"], attempts, trajectory=trajectory, best=best,
+        trajectories = []
+        if kept:
+            trajectories = ([SimulationResult.load(folder)] if isinstance(problem, Problem) else
+                            [SimulationResult.load(Path(folder) / scenario_folder(i))
+                             for i in range(len(problem.scenarios))])
+        return cls(config, problem, status, doc["summary"], attempts, trajectories, best=best,
                    collocation={k: (float(v) if v.ndim == 0 else v) for k, v in arrays.items()},
                    meta=doc.get("versions", {}))
+
+
+def scenario_folder(i: int) -> str:
+    """The sub-folder of scenario ``i``'s re-simulation in a result folder of several scenarios."""
+    return f"scenario_{i + 1}"
+
+
+def parse_sections(sections: dict, cfg: Config) -> Problem | ScenarioProblem:
+    """The problem of the task sections ``sections`` (``optimize``, and ``scenarios`` for several),
+    checked against ``cfg`` (one-line ConfigError)."""
+    if SCENARIOS in sections:
+        return parse_scenarios(sections[SCENARIOS], sections[SECTION], cfg)
+    return parse_problem(sections[SECTION], cfg)
 
 
 def read_status(folder, doc: dict, file: str) -> str:
@@ -328,149 +426,12 @@ def read_status(folder, doc: dict, file: str) -> str:
     return status
 
 
-def _config_file(data: bytes) -> tuple[Config, Problem] | None:
-    """The config and problem of a config.yaml's bytes; None when they do not parse."""
+def _config_file(data: bytes) -> tuple[Config, Problem | ScenarioProblem] | None:
+    """The config and problem (:func:`parse_sections`) of a config.yaml's bytes; None when they do
+    not parse."""
     try:
         doc = yaml.safe_load(data.decode())
         config = from_dict({k: v for k, v in doc.items() if k not in task_sections()})
-        return config, parse_problem(doc[SECTION], config)
-    except (ConfigError, ValueError, KeyError, AttributeError, yaml.YAMLError):
+        return config, parse_sections(doc, config)
+    except (ConfigError, ValueError, KeyError, AttributeError, TypeError, yaml.YAMLError):
         return None
-
-
-@dataclass
-class ScenarioResult:
-    """The best verified optimum of a multi-scenario problem, each scenario's IDAS re-simulation,
-    and every start's record; *sealed* when the solve failed (asking for an answer raises
-    :class:`.OptimizationFailed`)."""
-
-    config: Config  # the base config (the scenarios' keys and the decisions not applied)
-    design: ScenarioProblem
-    status: str  # one of solution.STATUSES
-    summary: dict
-    attempts: list
-    trajectories: list = field(default_factory=list)  # each scenario's IDAS re-simulation
-    best: Attempt | None = None
-    meta: dict = field(default_factory=versions)
-
-    def __post_init__(self):
-        read_choice("ScenarioResult.status", self.status, STATUSES)
-
-    @property
-    def ok(self) -> bool:
-        """True for an ``optimal`` result only (not ``local_optimum``, ``inexact`` or ``failed``)."""
-        return self.status == "optimal"
-
-    @property
-    def answered(self) -> bool:
-        """True when the result keeps its optimum (optimal, local_optimum, inexact)."""
-        return self.status in WITH_OPTIMUM
-
-    def answer(self) -> Attempt:
-        """The best start; raises OptimizationFailed if the optimisation failed (an ``inexact``
-        result answers)."""
-        return sealed_answer(self)
-
-    @property
-    def shared(self) -> dict[str, float]:
-        """The shared decisions' optimal values [config units] (sealed when failed)."""
-        return {k: self.answer().decisions[0][k] for k in self.design.shared}
-
-    @property
-    def decisions(self) -> list[dict[str, float]]:
-        """Each scenario's full decision (shared and own) [config units] (sealed when failed)."""
-        return [dict(d) for d in self.answer().decisions]
-
-    @property
-    def distances(self) -> list[float]:
-        """Each scenario's collocation distance [m] (sealed when failed)."""
-        return list(self.answer().distances)
-
-    @property
-    def objective(self) -> float:
-        """The weighted mean distance J [m] (sealed when failed)."""
-        return float(self.answer().objective)
-
-    def config_of(self, i: int) -> Config:
-        """Scenario ``i``'s config with its optimal decisions (sealed when failed)."""
-        return self.design.config_of(self.config, i).replace(**self.decisions[i])
-
-    def save(self, folder: str | Path) -> Path:
-        """Write the folder atomically (whole or not at all)::
-
-            scenarios.json    status, summary, every start, the sections, the config
-            collocation.npz   the stacked NLP solution w and its multipliers
-            config.yaml       the config with its optimize and scenarios sections (re-runs it)
-            scenario_1/ ...   each scenario's IDAS re-simulation (a simulation result folder)
-        """
-        with folders.staging(folder) as tmp:
-            self.write(tmp)
-        return Path(folder)
-
-    def write(self, folder: str | Path) -> Path:
-        folder = Path(folder)
-        doc = {"status": self.status, "summary": self.summary,
-               "attempts": [a.summary() for a in self.attempts],
-               "best": next((i for i, a in enumerate(self.attempts) if a is self.best), None),
-               "sections": self.design.sections(), "config": self.config.to_dict(), "versions": self.meta}
-        (folder / "scenarios.json").write_text(json.dumps(doc, indent=2, default=float))
-        if self.best is not None:
-            np.savez(folder / "collocation.npz",
-                     **{k: np.asarray(getattr(self.best, k)) for k in SOLUTION_ARRAYS})
-        for i, traj in enumerate(self.trajectories):
-            sub = folder / f"scenario_{i + 1}"
-            sub.mkdir()
-            traj.write(sub)
-        self.config.save(folder / "config.yaml", self.design.sections())
-        folders.finish(folder, SCENARIOS_KIND, scenarios=list(self.design.names))
-        return folder
-
-    @classmethod
-    def load(cls, folder: str | Path) -> ScenarioResult:
-        """Read a folder written by :meth:`save`, every file checked against its manifest, the
-        sections and config against config.yaml. Raises :class:`ResultFolderError`."""
-        _, files = folders.read_folder(folder, (SCENARIOS_KIND,), ("scenarios.json", "config.yaml"))
-        doc = folders.json_file(folder, files, "scenarios.json",
-                                ("status", "summary", "attempts", "best", "sections", "config"))
-        try:
-            config = from_dict(doc["config"])
-            design = parse_scenarios(doc["sections"].get(SCENARIOS), doc["sections"].get(SECTION), config)
-        except (ConfigError, AttributeError) as exc:
-            raise ResultFolderError(folder, f"problem or config not valid ({exc})",
-                                    "scenarios.json") from None
-        if _scenarios_config_file(files["config.yaml"]) != (config, design):
-            raise ResultFolderError(folder, "differs from the problem and config in scenarios.json",
-                                    "config.yaml")
-        attempts = [Attempt.from_summary(a) for a in doc["attempts"]]
-        best = None
-        status = read_status(folder, doc, "scenarios.json")
-        kept = status in WITH_OPTIMUM
-        if doc["best"] is not None:
-            best = attempts[doc["best"]]
-            if "collocation.npz" in files:
-                arrays = folders.npz_file(folder, files, "collocation.npz")
-                for k in SOLUTION_ARRAYS:
-                    setattr(best, k, arrays.get(k))
-        if kept != (best is not None and best.w is not None):
-            raise ResultFolderError(folder, f"status {status!r} does not match its solution",
-                                    "scenarios.json")
-        trajectories = []
-        if kept:
-            for i in range(len(design.scenarios)):
-                trajectories.append(SimulationResult.load(Path(folder) / f"scenario_{i + 1}"))
-        return cls(config, design, status, doc["summary"], attempts, trajectories, best,
-                   meta=doc.get("versions", {}))
-
-
-def _scenarios_config_file(data: bytes):
-    try:
-        doc = yaml.safe_load(data.decode())
-        config = from_dict({k: v for k, v in doc.items() if k not in task_sections()})
-        return config, parse_scenarios(doc[SCENARIOS], doc[SECTION], config)
-    except (ConfigError, ValueError, KeyError, AttributeError, yaml.YAMLError):
-        return None
-
-
-def scenarios_failed_summary(reason: str, iterations: int, t0: float) -> dict:
-    return {"status": "failed", "objective": None, "shared": None, "scenarios": None,
-            "iterations": iterations, "solve_time": time.perf_counter() - t0, "reason": reason}

@@ -54,11 +54,9 @@ from .settings import Settings
 from .solution import (
     Attempt,
     OptimizationResult,
-    ScenarioResult,
     exact_entries,
     failed_summary,
     inexact_reason,
-    scenarios_failed_summary,
 )
 from .transcription import Transcription, path_of_event
 
@@ -569,8 +567,7 @@ def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None, war
     summary's ``exact_distance`` and ``smoothing_error``, from :func:`~longjump_ocp.simulate`) and
     that no plausible point of the global check's scan beats; ``local_optimum`` or ``inexact``
     otherwise (the numbers kept, with the reason); ``failed`` when no start converged or IDAS does
-    not reproduce it. A single problem gives an :class:`.OptimizationResult`, several scenarios a
-    :class:`.ScenarioResult`.
+    not reproduce it: an :class:`.OptimizationResult` (with a trajectory per scenario).
 
     ``cfg``: a Config, or the path or shipped name of a config file (its model sections).
 
@@ -713,10 +710,10 @@ def _result(run: Run, status: str, reason: str | None, iters: int, t0: float, at
     ``answer`` of :func:`optimize` (its summary as the single problem or the scenarios write it)."""
     cfg, design = run.cfg, run.design
     if answer is None:
+        summary = failed_summary(reason, iters, t0, resimulated, design.single)
         if design.single:
-            return OptimizationResult(run.cfgs[0], run.problems[0], "failed",
-                                      failed_summary(reason, iters, t0, resimulated), attempts)
-        return ScenarioResult(cfg, design, "failed", scenarios_failed_summary(reason, iters, t0), attempts)
+            return OptimizationResult(run.cfgs[0], run.problems[0], "failed", summary, attempts)
+        return OptimizationResult(cfg, design, "failed", summary, attempts)
     best, rows, fine, check = answer["best"], answer["rows"], answer["fine"], answer["check"]
     reasons = "; ".join(answer["flagged"])
     refined = {} if fine is None else {
@@ -747,7 +744,7 @@ def _result(run: Run, status: str, reason: str | None, iters: int, t0: float, at
         traj = run.nlp(best.endings, best.intervals).unpack(best.w)
         tr = run.nlp(best.endings, best.intervals).scenarios[0]
         return OptimizationResult(run.cfgs[0].replace(**best.decision), run.problems[0], status, summary,
-                                  attempts, trajectory=answer["trajectories"][0], best=best,
+                                  attempts, answer["trajectories"], best=best,
                                   collocation={"t": traj["t"], "X": traj["X"], "T": traj["T"],
                                                **{z: traj[z] for z in tr.model.algebraic_names}})
     exact = [r["exact_distance"] for r in rows]
@@ -767,4 +764,4 @@ def _result(run: Run, status: str, reason: str | None, iters: int, t0: float, at
                         "refinement_status": fine.status})
     summary["solve_time"] = time.perf_counter() - t0
     summary["phases"] = dict(phases)
-    return ScenarioResult(cfg, design, status, summary, attempts, answer["trajectories"], best)
+    return OptimizationResult(cfg, design, status, summary, attempts, answer["trajectories"], best)
