@@ -7,41 +7,24 @@ from __future__ import annotations
 import json
 
 import pytest
-import yaml
+from scenario_configs import SMALL, design_of
 
 from longjump_ocp import plausibility
 from longjump_ocp.cli import main
-from longjump_ocp.config import ConfigError, from_dict
+from longjump_ocp.config import ConfigError
 from longjump_ocp.folders import read_manifest
 from longjump_ocp.ocp import ContinuationResult, OptimizationResult, continuation, optimize
-from longjump_ocp.ocp.design import load_scenarios, parse_scenarios
+from longjump_ocp.ocp.design import load_scenarios
 
 ALPHA, R_A, MASS = "touchdown.angle_of_attack", "muscle.area_ratio", "body.mass"
 
 #: Two speeds, R_A shared, alpha0 per speed, continued over the body mass.
-CONTINUED = """
-touchdown: {speed: 9.0, vertical_speed: 0.0}
-optimize:
-  decision:
-    touchdown.angle_of_attack: {min: 40, max: 89, guess: 60}
-    muscle.area_ratio: {min: 20, max: 1000, guess: 100}
-  max_tendon_strain: 0.08
-  intervals: 16
-  sweep_guess: 5
-  refine_check: false
-  continuation: {key: body.mass, values: [80, 84]}
-scenarios:
-  shared: [muscle.area_ratio]
-  cases:
-    - {name: slow, set: {touchdown.speed: 8}}
-    - {name: fast, set: {touchdown.speed: 10}, weight: 3}
-"""
+CONTINUED = SMALL.replace("  refine_check: false\n",
+                          "  refine_check: false\n  continuation: {key: body.mass, values: [80, 84]}\n")
 
 
 def _design(text: str = CONTINUED):
-    doc = yaml.safe_load(text)
-    cfg = from_dict({k: v for k, v in doc.items() if k not in ("optimize", "scenarios")})
-    return cfg, parse_scenarios(doc["scenarios"], doc["optimize"], cfg)
+    return design_of(text)
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +83,7 @@ def test_a_continuation_over_a_key_a_scenario_sets_is_refused(tmp_path, capsys):
 def test_a_single_problem_and_several_scenarios_write_one_folder_kind(tmp_path):
     """A failed solve of each (two IPOPT iterations: quick) saves as an optimisation folder that the
     one loader reads back with its problem."""
-    cfg, design = _design(CONTINUED.replace("  continuation: {key: body.mass, values: [80, 84]}\n", ""))
+    cfg, design = _design(SMALL)
     design = design.with_settings(max_iter=2, global_points=0)
     for problem in (design, design.problem_of(0)):
         res = optimize(cfg, problem)

@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from scenario_configs import SMALL, design_of, read
 
 from longjump_ocp.cli import main
-from longjump_ocp.config import ConfigError, from_dict
+from longjump_ocp.config import ConfigError
 from longjump_ocp.ocp import OptimizationFailed, OptimizationResult, optimize
 from longjump_ocp.ocp.scenarios import (
     load_scenarios,
@@ -26,34 +27,7 @@ from longjump_ocp.ocp.scenarios import (
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 ALPHA, R_A = "touchdown.angle_of_attack", "muscle.area_ratio"
 
-#: Two speeds, R_A shared, alpha0 per speed, tendon strain <= 8 %: small enough to solve in seconds.
-SMALL = """
-touchdown: {speed: 9.0, vertical_speed: 0.0}
-optimize:
-  decision:
-    touchdown.angle_of_attack: {min: 40, max: 89, guess: 60}
-    muscle.area_ratio: {min: 20, max: 1000, guess: 100}
-  max_tendon_strain: 0.08
-  intervals: 16
-  sweep_guess: 5
-  refine_check: false
-scenarios:
-  shared: [muscle.area_ratio]
-  cases:
-    - {name: slow, set: {touchdown.speed: 8}}
-    - {name: fast, set: {touchdown.speed: 10}, weight: 3}
-"""
-
-
-def _read(text: str):
-    doc = yaml.safe_load(text)
-    cfg = from_dict({k: v for k, v in doc.items() if k not in ("optimize", "scenarios")})
-    return cfg, doc
-
-
-def _design(text: str = SMALL):
-    cfg, doc = _read(text)
-    return cfg, parse_scenarios(doc["scenarios"], doc["optimize"], cfg)
+_read, _design = read, design_of
 
 
 @pytest.fixture(scope="module")
