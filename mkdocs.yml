@@ -5,6 +5,8 @@ site_dir: site
 strict: true
 exclude_docs: |
   hooks/
+hooks:
+  - docs/hooks/keys.py
 theme:
   name: readthedocs
 nav:

@@ -63,15 +63,15 @@ import traceback
 import warnings
 
 import longjump_ocp as lj
-from longjump_ocp import ConfigError, folders, load_config, plausibility, plots, shipped, simulate
+from longjump_ocp import ConfigError, folders, load_config, plots, shipped, simulate
 from longjump_ocp.config import SECTIONS, key_reference, read_config_file, task_sections
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
+from longjump_ocp.key_table import keys_markdown, keys_text
 from longjump_ocp.paper.cases import READING_TITLES, READINGS
 from longjump_ocp.paper.compare import count_verdicts, verdict_kind
 from longjump_ocp.paper.replicate import load_replicate
 from longjump_ocp.paper.replicate import parse_section as parse_replicate
-from longjump_ocp.results import EXACT_KEYS, smoothing_note, smoothing_warning
 from longjump_ocp.scheduler import ClusterLost
 from longjump_ocp.sensitivity import NothingToDifferentiate
 
@@ -227,44 +227,6 @@ def _jsonable(value):
     return value
 
 
-def _print_summary(summary: dict, keys=None) -> None:
-    """The summary's main rows; ``keys``: the entries the jump's model has (default: all)."""
-    print(f"status: {summary['status']} ({summary['reason']})")
-    rows = [("distance", "m", 1), ("flight_distance", "m", 1), ("x_E", "m", 1),
-            ("takeoff_angle_deg", "deg", 1), ("energy_ratio", "-", 1), ("energy_lost", "J", 1),
-            ("peak_grf", "kN", 1e-3), ("peak_mtc_force", "kN", 1e-3), ("contact_time", "ms", 1e3),
-            ("min_knee_angle", "deg", 1), ("max_tendon_strain", "%", 1e2), ("max_fibre_strain", "%", 1e2)]
-    for key, unit, scale in rows:
-        if keys is not None and key not in keys:
-            continue  # the model has no such quantity (e.g. no tendon in the spring-mass model)
-        v = summary.get(key)
-        print(f"  {key:<20} {'-' if v is None else format(v * scale, '.4f'):>12} {unit}")
-    _print_exact_check(summary)
-
-
-def _print_exact_check(summary: dict) -> None:
-    """The exact check's rows of a jump's summary: the distance on the exact piecewise laws and the
-    smoothing error, or why there are none."""
-    note = smoothing_note(summary)
-    if note is not None:
-        print(f"  {'exact_distance':<20} {'-':>12} m: {note}")
-    elif "smoothing_check" in summary:
-        for key in EXACT_KEYS:
-            v = summary.get(key)
-            print(f"  {key:<20} {'-' if v is None else format(v, '.4f'):>12} m")
-
-
-def _exact_text(summary: dict) -> str:
-    """An optimum's exact check in words: its distance on the exact laws and the smoothing error."""
-    note = smoothing_note(summary)
-    if note is not None:
-        return f"- ({note})"
-    d, e = summary.get("exact_distance"), summary.get("smoothing_error")
-    if d is None:
-        return f"- (the exact laws end as {summary.get('exact_status')})"
-    return f"{d:.5f} m" + ("" if e is None else f" (smoothing error {e:+.5f} m)")
-
-
 def _keys(args) -> int:
     """The key reference (generated from the config schema), filtered by name."""
     rows = key_reference(args.pattern)
@@ -277,55 +239,8 @@ def _keys(args) -> int:
     if args.markdown:
         print(keys_markdown(rows), end="")
         return EXIT_OK
-    width = max(len(r.key) for r in rows)
-    for r in rows:
-        print(f"{r.key:<{width}}  default {_default_text(r)!s:<10} {r.allowed}")
-        print(f"{'':<{width}}  {r.doc}")
+    print(keys_text(rows))
     return EXIT_OK
-
-
-def _default_text(row) -> str:
-    """A key's default as the table shows it: ``-`` for a structured entry without one."""
-    if row.default is None:
-        return "-" if row.kind == "structured" else "null"
-    return str(row.default).lower() if isinstance(row.default, bool) else str(row.default)
-
-
-KEYS_HEADER = """# Config keys
-
-Every key a config file may set, generated from the code by `longjump-ocp keys --markdown` (a test
-keeps this page equal to that output; `longjump-ocp keys PATTERN` prints the same table on the
-terminal). A config is a YAML file of sections; `--set section.key=value` overrides one key.
-
-The model sections (`body` to `activation`) are the parameters of the jump; `smoothing`,
-`simulation` and `batch` say how it is computed. Their meaning gives the paper's symbol first and
-the unit last, in brackets (`[-]`: dimensionless). The task sections (`study`, `optimize`,
-`sensitivity`, `fig7`, `replicate`) are read only by the command that needs them; a model config
-may carry any of them. A structured entry (kind `structured`: a mapping or a list) is described in
-words, and has no default unless its meaning gives one.
-"""
-
-
-def _md(text: str) -> str:
-    """``text`` safe in a Markdown table cell."""
-    for ch in "\\|*_[":
-        text = text.replace(ch, "\\" + ch)
-    return text
-
-
-def keys_markdown(rows=None) -> str:
-    """The key reference as a Markdown page, one table per section (the docs' ``keys.md``)."""
-    rows = key_reference() if rows is None else rows
-    out = [KEYS_HEADER]
-    section = None
-    for r in rows:
-        name = r.key.partition(".")[0] if "." in r.key else "model"
-        if name != section:
-            section = name
-            out.append(f"\n## `{name}`\n\n| Key | Kind | Default | Allowed | Meaning |\n"
-                       "|---|---|---|---|---|")
-        out.append(f"| `{r.key}` | {r.kind} | `{_default_text(r)}` | {_md(r.allowed)} | {_md(r.doc)} |")
-    return "\n".join(out) + "\n"
 
 
 def _configs(args) -> int:
@@ -405,16 +320,11 @@ def _simulate(args) -> int:
     res = simulate(cfg)
     if args.out:  # data, then figures: one folder, whole or not at all
         res.save(args.out, figures=not args.no_figures)
-    verdict = res.plausibility
     if args.json:
-        print(json.dumps({**{k: _jsonable(v) for k, v in res.summary.items()}, "plausibility": verdict}))
+        print(json.dumps({**{k: _jsonable(v) for k, v in res.summary.items()},
+                          "plausibility": res.plausibility}))
     else:
-        _print_summary(res.summary, res.summary_keys())
-        for line in plausibility.text_lines(verdict):
-            print(line)
-        warning = smoothing_warning(res.summary, res.config)
-        if warning is not None:
-            print(f"warning: {warning}")
+        print(res.text())
         if args.out:
             figures = _figures_said(args, "fig2a-fig4.png")
             print(f"wrote {args.out}/ (summary.json, config.yaml, timeseries.csv/.npz{figures})")
@@ -589,7 +499,7 @@ def _print_methods(counts: dict, step: float) -> None:
 
 
 def _continuation(cfg, problem, args) -> int:
-    from .ocp.continuation_result import ContinuationResult, text_rows
+    from .ocp.continuation_result import ContinuationResult
 
     progress = _Progress("continuation", args)
     runs = lj.continuation(cfg, problem, problem.continuation_key, problem.continuation_values, progress)
@@ -603,7 +513,7 @@ def _continuation(cfg, problem, args) -> int:
         print(json.dumps({"continuation": {"key": key, "values": list(res.values)}, "results": rows},
                          default=float))
     else:
-        print("\n".join(text_rows(key, res.rows(), res.decisions)))
+        print(res.text())
         if args.out:
             print(f"wrote {args.out}/ (continuation.json, config.yaml, each value's optimum in run_N/"
                   f"{_figures_said(args, 'continuation.png')})")
@@ -622,48 +532,14 @@ def _optimize_scenarios(args) -> int:
     res = _computed("optimize", args, lambda progress: scenarios.optimize_scenarios(cfg, design,
                                                                                      progress=progress),
                     draws=False)
-    s = res.summary
     if args.json:
-        print(json.dumps(_jsonable_tree(s), default=float))
+        print(json.dumps(_jsonable_tree(res.summary), default=float))
         return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
-    print(f"status: {s['status']}")
-    if not res.answered:
-        print(f"  {s['reason']}")
-        return EXIT_NO_TAKEOFF
-    print("  shared decisions")
-    for k, v in s["shared"].items():
-        print(f"    {k:<30} {v:.4f}")
-    own = list(design.own)
-    print("  " + f"{'scenario':<14} {'weight':>6}  " + "  ".join(f"{k:>26}" for k in own)
-          + "  distance [m]  IDAS [m]  exact [m]  ending")
-    for row in s["scenarios"]:
-        vals = "  ".join(f"{row['decision'][k]:>26.4f}" for k in own)
-        exact = "-" if row.get("exact_distance") is None else f"{row['exact_distance']:.5f}"
-        print(f"  {row['name']:<14} {row['weight']:>6.3f}  {vals}  {row['distance']:>12.5f}  "
-              f"{row['resimulated_distance']:>8.5f}  {exact:>9}  {row['ending']}")
-    exact = s.get("exact_objective")
-    print(f"  weighted mean distance           {s['objective']:.5f} m (collocation), "
-          f"{s['resimulated_objective']:.5f} m (IDAS)"
-          + ("" if exact is None else f", {exact:.5f} m (IDAS, exact laws)"))
-    if s.get("refinement_change") is not None:
-        print(f"  2N intervals change the objective {100 * s['refinement_change']:+.4f} %")
-    print(f"  {s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
-    from .ocp import global_check
-
-    for row in s["scenarios"]:
-        for line in plausibility.text_lines(row["plausibility"]):
-            print(f"  {row['name']}: {line}")
-        for line in global_check.text_lines(None, row["on_bound"]):
-            print(f"  {row['name']}: {line}")
-    for line in global_check.text_lines(s.get("global_check"), []):
-        print(f"  {line}")
+    print(res.text())
     if args.out:
         print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, each scenario's "
               "re-simulation in scenario_N/)")
-    if not res.ok:
-        print(f"warning: {s['reason']}")
-        return EXIT_NO_TAKEOFF
-    return EXIT_OK
+    return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
 
 
 def _jsonable_tree(value):
@@ -684,57 +560,14 @@ def _optimize(args) -> int:
     if problem.continuation_key:
         return _continuation(cfg, problem, args)
     res = _computed("optimize", args, lambda progress: lj.optimize(cfg, problem, progress=progress))
-    s = res.summary
     if args.json:
-        print(json.dumps({k: _jsonable(v) for k, v in s.items()}, default=float))
+        print(json.dumps({k: _jsonable(v) for k, v in res.summary.items()}, default=float))
     else:
-        print(f"status: {s['status']}")
-        if res.answered:
-            for k, v in s["decision"].items():
-                print(f"  {k:<32} {v:.4f}")
-            print(f"  distance (collocation)           {s['distance']:.5f} m")
-            print(f"  distance (IDAS re-simulation)    {s['resimulated_distance']:.5f} m"
-                  f" ({100 * s['resimulation_difference']:+.4f} %)")
-            print(f"  distance (IDAS, exact laws)      {_exact_text(s)}")
-            if s.get("refinement_change") is not None:
-                print(f"  2N intervals change the optimum  {100 * s['refinement_change']:+.4f} %")
-            print(f"  contact time {1e3 * s['contact_time']:.2f} ms, ending {s['ending']}, "
-                  f"{s['iterations']} IPOPT iterations, {s['solve_time']:.2f} s")
-            if s.get("controls"):
-                print("\n".join(control_table(s["controls"], s["control_knots"])))
-            _print_domain(s)
-        if "reason" in s:
-            print(f"  {s['reason']}" if res.status == "failed" else f"warning: {s['reason']}")
+        print(res.text())
         if args.out:
             print(f"wrote {args.out}/ (optimum.json, collocation.npz, config.yaml, the re-simulation"
                   f"{_figures_said(args, 'its figures')})")
     return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
-
-
-#: Pairs (interval start, value) per line of the controls' table.
-CONTROL_COLUMNS = 4
-
-
-def control_table(controls: dict, knots) -> list[str]:
-    """The optimised controls u(t) as text: per key, the value on each collocation interval after its
-    start time [ms], :data:`CONTROL_COLUMNS` intervals a line, in time order."""
-    lines = []
-    for key in controls:
-        rows = [(t, v) for k, t, v in plots.control_rows(controls, knots) if k == key]
-        lines.append(f"  {key} u(t), one value per interval from its start [ms]:")
-        for i in range(0, len(rows), CONTROL_COLUMNS):
-            lines.append("   " + "".join(f" {t:8.3f} ms {v:8.4f}" for t, v in rows[i:i + CONTROL_COLUMNS]))
-    return lines
-
-
-def _print_domain(s: dict) -> None:
-    """The plausibility verdict, the global check and the decisions on a bound of an optimum."""
-    from .ocp import global_check
-
-    for line in plausibility.text_lines(s["plausibility"]):
-        print(f"  {line}")
-    for line in global_check.text_lines(s.get("global_check"), s.get("on_bound", [])):
-        print(f"  {line}")
 
 
 def _report(args, label: str, build, failure, files: str, figure: str) -> int:
@@ -869,7 +702,7 @@ def _fit(args) -> int:
     if args.json:
         print(json.dumps(_jsonable_tree(s), default=float))
     else:
-        print(_fit_text(s))
+        print(res.text())
         if args.out:
             print(f"wrote {args.out}/ (fit.json, channels.npz, the data, config.yaml, report.md"
                   f"{_figures_said(args, 'figures')})")
@@ -891,74 +724,6 @@ def _plot(args) -> int:
         print(f"drew {len(paths)} figures into {args.folder}/ ({kind} result: {', '.join(paths)}); "
               "its manifest lists them")
     return EXIT_OK
-
-
-def _fit_text(s: dict) -> str:
-    lines = [f"status: {s['status']}"]
-    if s["status"] != "converged":
-        lines.append(f"  {s['reason']}")
-        if s["status"] == "misfit":
-            lines += ["  no estimate: the model does not describe these data; per channel:",
-                      *_goodness_lines(s)]
-        return "\n".join(lines)
-    lines.append(f"  {s['data']['samples']} samples of {', '.join(s['data']['channels'])}"
-                 + (" (synthetic data)" if s["data"]["synthetic"] else "")
-                 + f"; reduced chi^2 {s['reduced_chi2']:.3f}, {s['evaluations']} evaluations, "
-                 f"{s['seconds']:.2f} s")
-    for k, v in s["estimate"].items():
-        se, (lo, hi) = s["std_error"][k], s["ci95"][k]
-        if v is None:
-            lines.append(f"  {k:<32} not determined by these data: {s['not_determined'][k]}")
-            continue
-        band = f"± {se:.4g}  95 % [{lo:.6g}, {hi:.6g}]" if se is not None else "not determined"
-        flag = "" if s["identifiable"][k] else "  (not identifiable)"
-        lines.append(f"  {k:<32} {v:.6g} {band}{flag}")
-    lines += [f"  {t}" for t in s["identifiability"]["statements"]]
-    for c, r in s["residual_rms"].items():
-        n = s["noise"][c]
-        lines.append(f"  {c}: residual rms {r:.4g}, noise {n['sigma']:.4g}"
-                     + (" (estimated)" if n["estimated"] else " (given)"))
-    if s.get("plausibility") is not None:
-        lines += [f"  the fitted jump: {t}" for t in plausibility.text_lines(s["plausibility"])]
-    opt = s.get("optimum")
-    if opt:
-        if opt.get("plausibility") is not None:
-            lines += [f"  the optimum: {t}" for t in plausibility.text_lines(opt["plausibility"])]
-        if opt["status"] != "converged":
-            lines.append(f"  optimum: {opt['status']} ({opt.get('reason', '')})")
-        else:
-            lines.append("  the fitted athlete's optimum (± propagated standard error):")
-            for k, v in opt["decision"].items():
-                se = opt["std_error"][k]
-                lines.append(f"    {k:<30} {v:.4f}"
-                             + (f" ± {se:.3g}" if se is not None else " ± undetermined"))
-            se = opt["std_error"]["distance"]
-            lines.append(f"    {'distance [m]':<30} {opt['distance']:.4f}"
-                         + (f" ± {se:.3g}" if se is not None else " ± undetermined"))
-    boot = s.get("bootstrap")
-    if boot and "std" in boot:
-        lines.append(f"  bootstrap ({boot['replicates'] - boot['failed']} of {boot['replicates']} "
-                     "replicates) standard deviations: "
-                     + ", ".join(f"{k} {'not determined' if v is None else format(v, '.3g')}"
-                                 for k, v in boot["std"].items()))
-        lines += [f"  bootstrap: {t}" for t in boot.get("statements", [])]
-    return "\n".join(lines)
-
-
-def _goodness_lines(s: dict) -> list[str]:
-    """One line per channel: its residual rms and goodness-of-fit statistics."""
-    def z(x):
-        return "n/a" if x is None else f"{x:.3g}"
-
-    out = []
-    for c, g in s.get("goodness", {}).items():
-        runs = "one sign" if g.get("one_sign") else f"z {z(g['runs_z'])}"
-        p = "" if g["p_chi2"] is None else f" (p {g['p_chi2']:.2g})"
-        chi2 = f"reduced chi^2 {g['reduced_chi2']:.3g}{p}"
-        out.append(f"    {c}: residual rms {s['residual_rms'][c]:.4g}, {chi2}, runs {runs}, lag-1 "
-                   f"autocorrelation {z(g['lag1_autocorrelation'])} (z {z(g['lag1_z'])})"
-                   + ("" if g["passed"] else "  FAILS"))
-    return out
 
 
 def _check_out(args) -> None:

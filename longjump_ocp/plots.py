@@ -344,13 +344,6 @@ def controls_figure(controls: dict, knots, series: dict | None = None) -> Figure
     return fig
 
 
-def control_rows(controls: dict, knots) -> list[tuple[str, float, float]]:
-    """The controls u(t) as rows ``(key, interval start [ms], value)``, in time order per key."""
-    starts = np.asarray(knots, dtype=float)[:-1] * MS_PER_S
-    return [(key, float(t), float(v)) for key, values in controls.items()
-            for t, v in zip(starts, values, strict=True)]
-
-
 # --------------------------------------------------------------------------------------------------
 # collections
 

@@ -267,6 +267,47 @@ def _exact_problem(summary: dict, config: Config) -> str | None:
     return None
 
 
+#: The rows of a jump's summary on the terminal: (entry, unit shown, scale from the summary's unit).
+TEXT_ROWS = (("distance", "m", 1), ("flight_distance", "m", 1), ("x_E", "m", 1),
+             ("takeoff_angle_deg", "deg", 1), ("energy_ratio", "-", 1), ("energy_lost", "J", 1),
+             ("peak_grf", "kN", 1e-3), ("peak_mtc_force", "kN", 1e-3), ("contact_time", "ms", 1e3),
+             ("min_knee_angle", "deg", 1), ("max_tendon_strain", "%", 1e2), ("max_fibre_strain", "%", 1e2))
+
+
+def exact_lines(summary: dict) -> list[str]:
+    """The exact check's rows of a jump's summary: the distance on the exact piecewise laws and the
+    smoothing error, or why there are none."""
+    note = smoothing_note(summary)
+    if note is not None:
+        return [f"  {'exact_distance':<20} {'-':>12} m: {note}"]
+    if "smoothing_check" not in summary:
+        return []
+    return [f"  {key:<20} {'-' if summary.get(key) is None else format(summary[key], '.4f'):>12} m"
+            for key in EXACT_KEYS]
+
+
+def exact_text(summary: dict) -> str:
+    """An optimum's exact check in words: its distance on the exact laws and the smoothing error."""
+    note = smoothing_note(summary)
+    if note is not None:
+        return f"- ({note})"
+    d, e = summary.get("exact_distance"), summary.get("smoothing_error")
+    if d is None:
+        return f"- (the exact laws end as {summary.get('exact_status')})"
+    return f"{d:.5f} m" + ("" if e is None else f" (smoothing error {e:+.5f} m)")
+
+
+def summary_lines(summary: dict, keys=None) -> list[str]:
+    """The summary's main rows (:data:`TEXT_ROWS`) and its exact check; ``keys``: the entries the
+    jump's model has (default: all; e.g. no tendon in the spring-mass model)."""
+    lines = [f"status: {summary['status']} ({summary['reason']})"]
+    for key, unit, scale in TEXT_ROWS:
+        if keys is None or key in keys:
+            v = summary.get(key)
+            lines.append(f"  {key:<20} {'-' if v is None else format(v * scale, '.4f'):>12} {unit}")
+    return lines + exact_lines(summary)
+
+
 @dataclass
 class SimulationResult:
     """One simulated contact phase.
@@ -296,6 +337,13 @@ class SimulationResult:
     @property
     def reason(self) -> str:
         return self.summary["reason"]
+
+    def text(self) -> str:
+        """The jump on the terminal: its summary's rows, the exact check, the plausibility verdict and,
+        where the exact laws do not confirm the smoothed ones, a warning."""
+        lines = summary_lines(self.summary, self.summary_keys()) + plausibility.text_lines(self.plausibility)
+        warning = smoothing_warning(self.summary, self.config)
+        return "\n".join(lines + ([] if warning is None else [f"warning: {warning}"]))
 
     def summary_keys(self) -> tuple[str, ...]:
         """The summary entries that mean something for this jump's model (:func:`summary_keys`)."""

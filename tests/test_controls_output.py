@@ -10,6 +10,7 @@ import pytest
 
 from longjump_ocp import OptimizationResult
 from longjump_ocp.cli import main
+from longjump_ocp.ocp.text import control_rows
 
 #: The excitation a control (one value per interval) on a coarse mesh, no 2N check, no scan.
 EXCITATION = """touchdown: {speed: 9.0, vertical_speed: 0.0}
@@ -100,6 +101,6 @@ def test_the_controls_figure_steps_over_the_knots():
     assert list(steps.get_data().values) == pytest.approx([0.2, 1.0, 0.5])
     line, = [ln for ln in ax.get_lines() if ln.get_gid() == "activation"]
     assert list(line.get_xdata()) == pytest.approx([0.0, 40.0])
-    assert plots.control_rows(controls, knots) == [("activation.excitation", 0.0, 0.2),
-                                                   ("activation.excitation", 10.0, 1.0),
-                                                   ("activation.excitation", 20.0, 0.5)]
+    assert control_rows(controls, knots) == [("activation.excitation", 0.0, 0.2),
+                                             ("activation.excitation", 10.0, 1.0),
+                                             ("activation.excitation", 20.0, 0.5)]

@@ -22,6 +22,7 @@ from longjump_ocp.fit.athlete import NOT_DETERMINED, compare_bootstrap, fit_athl
 from longjump_ocp.fit.residuals import OFFSET_KEY
 from longjump_ocp.fit.sanity import check_takeoff
 from longjump_ocp.fit.section import parse_fit
+from longjump_ocp.fit.text import summary_text
 
 SHIPPED = Path(__file__).resolve().parents[1] / "configs"
 TRUTH = load_config(SHIPPED / "athlete_truth.yaml")
@@ -314,7 +315,7 @@ def test_an_undetermined_parameter_has_no_number(four):
     assert not s["identifiable"]["muscle.max_stress"]
     assert s["estimate"]["muscle.fibre_length_ratio"] is not None  # determined: a number
     assert all(v is None for v in s["correlation"]["muscle.max_stress"].values())
-    text = cli._fit_text(json.loads(json.dumps(cli._jsonable_tree(s), default=float)))
+    text = summary_text(json.loads(json.dumps(cli._jsonable_tree(s), default=float)))
     line = next(ln for ln in text.splitlines() if ln.strip().startswith("muscle.max_stress"))
     assert "not determined by these data" in line and "e+" not in line.split(":")[0], line
 

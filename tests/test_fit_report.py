@@ -233,8 +233,8 @@ PAGE = (REPO / "docs" / "fitting.md").read_text(encoding="utf-8")
 
 
 def test_the_fitting_page_lists_the_fit_entries_as_generated():
-    from longjump_ocp.cli import keys_markdown
     from longjump_ocp.config import key_reference
+    from longjump_ocp.key_table import keys_markdown
 
     generated = keys_markdown(key_reference("fit."))
     table = generated[generated.index("| Key |"):].strip()

@@ -1,19 +1,22 @@
-"""The key reference is generated from the code and complete: ``docs/keys.md`` is the output of
-``longjump-ocp keys --markdown``; every entry each section's parser accepts is documented there, with
-the default and the allowed values the parser applies."""
+"""The key reference is generated from the code and complete: the docs build makes ``keys.md`` from
+it (the output of ``longjump-ocp keys --markdown``); every entry each section's parser accepts is
+documented there, with the default and the allowed values the parser applies."""
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import fields
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 import longjump_ocp  # noqa: F401 - registers every task section
 from longjump_ocp import gsa, sensitivity_report, studies
-from longjump_ocp.cli import keys_markdown, main
+from longjump_ocp.cli import main
 from longjump_ocp.config import ALL_KEYS, ConfigError, Entry, key_reference, task_sections
 from longjump_ocp.fit import section as fit_section
+from longjump_ocp.key_table import keys_markdown
 from longjump_ocp.ocp import design as ocp_design
 from longjump_ocp.ocp import problem as ocp_problem
 from longjump_ocp.ocp import settings as ocp_settings
@@ -35,9 +38,23 @@ ACCEPTED = {
 }
 
 
-def test_docs_keys_md_is_the_generated_reference():
-    assert KEYS_MD.read_text(encoding="utf-8") == keys_markdown(), (
-        "docs/keys.md is stale: regenerate it with  longjump-ocp keys --markdown > docs/keys.md")
+def _hook():
+    spec = importlib.util.spec_from_file_location("keys_hook", ROOT / "docs" / "hooks" / "keys.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_docs_build_generates_the_keys_page_and_leaves_the_others():
+    hook = _hook()
+    assert "docs/hooks/keys.py" in (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
+    page = SimpleNamespace(file=SimpleNamespace(src_uri="keys.md"))
+    generated = hook.on_page_markdown(KEYS_MD.read_text(encoding="utf-8"), page, None, None)
+    assert generated == keys_markdown() and "| `optimize.intervals` |" in generated
+    for section in task_sections():  # every task section is named in the page's introduction
+        assert f"`{section}`" in generated.split("\n## ")[0]
+    other = SimpleNamespace(file=SimpleNamespace(src_uri="model.md"))
+    assert hook.on_page_markdown("# text", other, None, None) == "# text"
 
 
 def test_every_key_and_every_section_is_in_the_reference():

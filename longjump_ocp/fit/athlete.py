@@ -26,6 +26,7 @@ from .goodness import goodness, misfit_reason
 from .residuals import OFFSET_KEY
 from .sanity import check_takeoff
 from .section import CHANNELS, FitSpec, check_bootstrap_cost, load_fit, replicate_seconds
+from .text import summary_text
 
 
 @dataclass
@@ -139,6 +140,10 @@ class FitResult:
         """Fitted minus measured, per channel [N or m]."""
         f = self.fitted()
         return {c: f[c] - self.measured.channels[c] for c in self.names}
+
+    def text(self) -> str:
+        """The fit on the terminal (:func:`.text.summary_text` of its summary)."""
+        return summary_text(self.summary)
 
     @property
     def summary(self) -> dict:

@@ -83,6 +83,10 @@ class ContinuationResult:
                         "reason": run.summary.get("reason"), "folder": _run_folder(i)})
         return out
 
+    def text(self) -> str:
+        """The continuation on the terminal: one line per value (:func:`text_rows`)."""
+        return "\n".join(text_rows(self.key, self.rows(), self.decisions))
+
     def save(self, folder: str | Path, figures: bool = True) -> Path:
         """The folder of the module docstring, written atomically (whole or not at all); ``figures``
         False: without continuation.png (``longjump-ocp plot DIR`` draws it later)."""

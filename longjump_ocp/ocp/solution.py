@@ -37,6 +37,7 @@ from .. import folders, plausibility
 from ..config import Config, ConfigError, from_dict, read_choice, short, task_sections
 from ..folders import ResultFolderError
 from ..results import EXACT_ENTRIES, SimulationResult, smoothing_warning, versions
+from . import text
 from .design import SECTION as SCENARIOS
 from .design import ScenarioProblem, parse_scenarios, single
 from .nlp import bounds_of, nlp_of
@@ -274,6 +275,14 @@ class OptimizationResult:
     @property
     def settings(self):
         return self.problem.settings
+
+    def text(self) -> str:
+        """The result on the terminal: the optimum (a single problem's decisions, or the shared and
+        each scenario's), its distances by collocation, IDAS and the exact laws, the checks, the
+        verdicts, and the reason of a result that is not ``optimal``."""
+        if self.single:
+            return "\n".join(text.single_lines(self.status, self.summary, self.answered))
+        return "\n".join(text.scenario_lines(self.status, self.summary, self.answered, self.design.own))
 
     def nlp(self, cfg: Config | None = None):
         """(transcription, (lbw, ubw, lbg, ubg)) of the NLP a single problem's optimum was solved in

@@ -483,12 +483,12 @@ def scan_start(run: Run, scanned) -> dict | None:
     return run.guess_of([{k: point[k] for k in run.keys}])
 
 
-def _guesses(run: Run, scanned=None) -> list[dict]:
-    """The first start (the batch-engine grid's best point with ``sweep_guess``, else the global
-    check's best plausible scanned point, else the problem's guess), then the multistart guesses."""
+def _guesses(run: Run, scanned_start: dict | None = None) -> list[dict]:
+    """The first start (the batch-engine grid's best point with ``sweep_guess``, else
+    ``scanned_start``, the global check's best plausible scanned point (:func:`scan_start`), else the
+    problem's guess), then the multistart guesses."""
     s, design = run.settings, run.design
-    first = (grid_start(run, s.sweep_guess) if s.sweep_guess else scan_start(run, scanned)
-             or design.guess())
+    first = grid_start(run, s.sweep_guess) if s.sweep_guess else scanned_start or design.guess()
     out = [first]
     for start in s.multistart:
         start = dict(start)
@@ -598,8 +598,9 @@ def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None, war
     t1 = time.perf_counter()
     # one start where one suffices: from the scan's best plausible point (a warm start keeps the
     # guess its caller predicted, which belongs to the trajectory it starts on)
-    guesses = _guesses(run, None if usable else scanned)
-    from_scan = not usable and not s.sweep_guess and guesses[0] == scan_start(run, scanned)
+    scanned_start = None if usable else scan_start(run, scanned)
+    guesses = _guesses(run, scanned_start)
+    from_scan = scanned_start is not None and not s.sweep_guess
     ph["guess"] += time.perf_counter() - t1
 
     def run_start(label: str, guess: dict, of: str = "", start: Attempt | None = None) -> None:
