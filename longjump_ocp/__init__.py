@@ -11,12 +11,12 @@ The public API (the notebooks use only this)::
     res.summary["distance"], res.series["F_G"]     # [m], time series in SI units
     res.save("results/a65"); lj.SimulationResult.load("results/a65")   # atomic; verified on load
     lj.read_folder("results/a65")                  # any result folder, checked against its manifest
-    lj.plots.figure_panel(res)                     # the paper's Figs. 2A, 2B, 3A, 3B, 4
+    lj.plotting.jump.figure_panel(res)             # the paper's Figs. 2A, 2B, 3A, 3B, 4
 
     study = lj.Study("grid", lj.Axis("touchdown.angle_of_attack", (55, 60, 65, 70)),
                      lj.Axis("touchdown.speed", (6.0, 9.0)))
     sweep = lj.run_study(cfg, study)               # batch kernel; sweep.alpha_opt per speed
-    lj.study_plots.contour(sweep)
+    lj.plotting.study.contour(sweep)               # every figure is drawn by lj.plotting
 
     cfg, problem = lj.load_problem("configs/optimal_technique.yaml")
     opt = lj.optimize(cfg, problem)                # opt.decision, opt.distance, opt.trajectory
@@ -40,16 +40,16 @@ The command line (``longjump-ocp``) is built on these names only.
 
 from importlib import metadata as _metadata
 
-from . import paper, plots, shipped, study_plots
+from . import paper, plotting, shipped
 from .config import Config, ConfigError, load_config
 from .fit import FitResult, fit_athlete, load_fit, read_measured, run_fit, synthesize
 from .folders import ResultFolderError, read_folder
 from .gsa import GsaFailed, GsaSpec, load_gsa, run_gsa
-from .gsa_report import bar_chart as gsa_chart
 from .gsa_report import build_gsa_report, load_gsa_report
 from .ocp import OptimizationResult, continuation, load_problem, optimize
 from .paper import build_report, load_fig7, run_fig7, save_fig7
 from .paper.replicate import replicate
+from .plotting.gsa import bar_chart as gsa_chart
 from .results import SimulationResult
 from .sensitivity import jump_sensitivities, optimum_sensitivities, ranking
 from .sensitivity_report import load_sensitivity
@@ -64,9 +64,10 @@ except _metadata.PackageNotFoundError:  # imported from a source tree that was n
 __all__ = [
     "Axis", "Change", "Config", "ConfigError", "FitResult", "OptimizationResult", "SimulationResult", "Study",
     "StudyResult", "build_report", "continuation", "jump_sensitivities", "load_config", "load_fig7",
-    "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "paper", "plots",
+    "load_problem", "load_sensitivity", "load_study", "optimize", "optimum_sensitivities", "paper",
+    "plotting",
     "GsaFailed", "GsaSpec", "build_gsa_report", "gsa_chart", "load_gsa", "load_gsa_report", "run_gsa",
     "fit_athlete", "load_fit", "read_measured", "run_fit", "synthesize",
     "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study", "save_fig7",
-    "shipped", "simulate", "study_plots", "__version__",
+    "shipped", "simulate", "__version__",
 ]

@@ -63,7 +63,7 @@ import traceback
 import warnings
 
 import longjump_ocp as lj
-from longjump_ocp import ConfigError, folders, load_config, plausibility, plots, shipped, simulate
+from longjump_ocp import ConfigError, folders, load_config, plausibility, shipped, simulate
 from longjump_ocp.config import SECTIONS, key_reference, read_config_file, task_sections
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
@@ -71,6 +71,8 @@ from longjump_ocp.paper.cases import READING_TITLES, READINGS
 from longjump_ocp.paper.compare import count_verdicts, verdict_kind
 from longjump_ocp.paper.replicate import load_replicate
 from longjump_ocp.paper.replicate import parse_section as parse_replicate
+from longjump_ocp.plotting import jump, style
+from longjump_ocp.plotting.study import save_study_figures
 from longjump_ocp.results import EXACT_KEYS, smoothing_note, smoothing_warning
 from longjump_ocp.scheduler import ClusterLost
 from longjump_ocp.sensitivity import NothingToDifferentiate
@@ -214,7 +216,7 @@ def _parser() -> argparse.ArgumentParser:
                           "after --no-figures); the folder stays a verified result folder")
     plot.add_argument("folder", metavar="DIR", help="a result folder written by simulate, optimize, sweep, "
                       "sensitivity, gsa, fig7 or fit")
-    plot.add_argument("--format", default="png", metavar="|".join(plots.FORMATS),
+    plot.add_argument("--format", default="png", metavar="|".join(style.FORMATS),
                       help="file format of the figures (default: png); figures in other formats stay")
     plot.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
     _debug_flag(plot)
@@ -393,9 +395,7 @@ def _write_new(where: str, target, data: bytes) -> None:
 def _study_figures(res):
     """What draws a study's figures into its folder (matplotlib imported only then)."""
     def draw(folder):
-        from longjump_ocp import study_plots
-
-        study_plots.save_study_figures(res, folder)
+        save_study_figures(res, folder)
     return draw
 
 
@@ -718,7 +718,7 @@ def control_table(controls: dict, knots) -> list[str]:
     start time [ms], :data:`CONTROL_COLUMNS` intervals a line, in time order."""
     lines = []
     for key in controls:
-        rows = [(t, v) for k, t, v in plots.control_rows(controls, knots) if k == key]
+        rows = [(t, v) for k, t, v in jump.control_rows(controls, knots) if k == key]
         lines.append(f"  {key} u(t), one value per interval from its start [ms]:")
         for i in range(0, len(rows), CONTROL_COLUMNS):
             lines.append("   " + "".join(f" {t:8.3f} ms {v:8.4f}" for t, v in rows[i:i + CONTROL_COLUMNS]))

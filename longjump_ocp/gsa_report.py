@@ -6,17 +6,13 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
 
 from . import arguments as check
 from . import folders
 from .arguments import checked
 from .config import Config
 from .gsa import DISAGREE, INTERACTION, NEGLIGIBLE, SECTION, GsaSpec, global_index, run_gsa, spearman
-from .plots import new_figure, save
+from .plotting.gsa import save_bar_chart
 from .sensitivity_report import QUANTITY_UNITS, readable, unit_of
 
 FILES = ("gsa.json", "gsa.md", "gsa.png", "config.yaml")  #: what a report folder holds
@@ -31,44 +27,6 @@ def _f(x, digits=3) -> str:
 
 def _g(x) -> str:
     return f"{x:.4g}"
-
-
-@checked(doc=check.mapping("method", "keys", "outputs", "indices",
-                           what="the document of a report: run_gsa(...) or load_gsa_report(folder)"))
-def bar_chart(doc: dict) -> Figure:
-    """One panel per output: S1 and ST per key with their confidence intervals (Sobol), or mu* and
-    sigma with theirs (Morris); keys in the order of the global ranking of the first output."""
-    outs = doc["outputs"]
-    first = doc["indices"][outs[0]]
-    gi = "ST" if doc["method"] == "sobol" else "mu_star"
-    keys = sorted(doc["keys"], key=lambda k: -abs(first[gi][k]))
-    fig = new_figure(figsize=(7.5, 0.45 * len(keys) * len(outs) + 1.6 * len(outs)), layout="constrained")
-    axes = fig.subplots(len(outs), 1, squeeze=False)[:, 0]
-    pos = list(range(len(keys)))[::-1]
-    level = f"{100 * doc['confidence']:g} %"
-    for ax, out in zip(axes, outs, strict=True):
-        idx = doc["indices"][out]
-        if doc["method"] == "sobol":
-            for shift, name, colour in ((0.2, "S1", "tab:blue"), (-0.2, "ST", "tab:orange")):
-                ax.barh([p + shift for p in pos], [idx[name][k] for k in keys], height=0.38,
-                        xerr=[idx[f"{name}_conf"][k] for k in keys], color=colour, capsize=2,
-                        label=f"{name} ({level} interval)")
-            ax.set_xlabel(f"Sobol' index of {out} (share of its variance)")
-        else:
-            unit = UNITS.get(out, ("", 1))[0]
-            ax.barh([p + 0.2 for p in pos], [idx["mu_star"][k] for k in keys], height=0.38,
-                    xerr=[idx["mu_star_conf"][k] for k in keys], color="tab:blue", capsize=2,
-                    label=f"mu* ({level} interval)")
-            sigma_conf = idx.get("sigma_conf")  # absent in reports written before sigma had an interval
-            ax.barh([p - 0.2 for p in pos], [idx["sigma"][k] for k in keys], height=0.38, color="tab:gray",
-                    xerr=None if sigma_conf is None else [sigma_conf[k] for k in keys], capsize=2,
-                    label="sigma" if sigma_conf is None else f"sigma ({level} interval)")
-            ax.set_xlabel(f"elementary effect on {out} over the range [{unit or '-'}]")
-        ax.set_yticks(pos, keys, fontsize="small")
-        ax.axvline(0, color="0.5", lw=0.8)
-        ax.legend(fontsize="small", loc="lower right")
-    axes[0].set_title(f"Global sensitivity ({doc['method']}, {doc['analysed_jumps']} jumps)")
-    return fig
 
 
 def _ranges(doc: dict) -> list[str]:
@@ -273,13 +231,10 @@ def build_gsa_report(cfg: Config, spec: GsaSpec, out: str | Path | None = None, 
     return doc
 
 
-#: Resolution [dots per inch] of the bar chart.
-DPI = 120
-
-
 def draw_figures(doc: dict, folder: str | Path, fmt: str = "png") -> list[Path]:
-    """The report's figure, ``gsa.<fmt>``, into ``folder``, from its document."""
-    return [save(bar_chart(doc), Path(folder) / f"gsa.{fmt}", fmt, DPI)]
+    """The report's figure, ``gsa.<fmt>``, into ``folder``, from its document
+    (:func:`longjump_ocp.plotting.gsa.bar_chart`)."""
+    return save_bar_chart(doc, folder, fmt)
 
 
 @checked(folder=check.path)

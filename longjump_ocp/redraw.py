@@ -16,7 +16,7 @@ from pathlib import Path
 from . import folders
 from .config import read_choice
 from .folders import ResultFolderError
-from .plots import FORMATS
+from .plotting.style import FORMATS
 
 
 class NoFigures(ValueError):
@@ -42,11 +42,11 @@ def _continuation(folder):
 
 
 def _study(folder):
-    from . import study_plots
+    from .plotting import study
     from .studies import StudyResult
 
     res = StudyResult.load(folder)
-    return lambda out, fmt: study_plots.save_study_figures(res, out, fmt)
+    return lambda out, fmt: study.save_study_figures(res, out, fmt)
 
 
 def _sensitivity(folder):

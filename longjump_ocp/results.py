@@ -356,11 +356,11 @@ class SimulationResult:
         return {"samples": len(self.series["t"]), "series": names}
 
     def draw_figures(self, folder: str | Path, fmt: str = "png", note: str | None = None) -> list[Path]:
-        """The paper's Figs. 2A-4 of this jump into ``folder`` (:func:`longjump_ocp.plots.save_figures`;
-        matplotlib is imported here, not before)."""
-        from . import plots
+        """The paper's Figs. 2A-4 of this jump into ``folder``
+        (:func:`longjump_ocp.plotting.jump.save_figures`; matplotlib is imported here, not before)."""
+        from .plotting import jump
 
-        return plots.save_figures(self, folder, fmt, note=note)
+        return jump.save_figures(self, folder, fmt, note=note)
 
     @classmethod
     def load(cls, folder: str | Path) -> SimulationResult:

@@ -9,7 +9,8 @@ A config with a ``sensitivity`` section::
 ``build_report`` computes the AD derivatives, the elasticities d ln y / d ln p and, when given, finite
 changes (:class:`FiniteChanges`, e.g. a paper's one-at-a-time changes) beside the local linear
 prediction (gradient x change) and the actually re-computed change, and writes ``sensitivity.md``,
-``sensitivity.json``, ``tornado.png`` and a ``config.yaml`` that re-runs it.
+``sensitivity.json``, ``tornado.png`` (the elasticities, each bar with its value) and a
+``config.yaml`` that re-runs it.
 """
 
 from __future__ import annotations
@@ -20,10 +21,6 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
 
 from . import arguments as check
 from . import folders, plausibility
@@ -41,7 +38,7 @@ from .config import (
     register_section,
 )
 from .console import Stages
-from .plots import new_figure, save
+from .plotting.sensitivity import save_tornado
 from .sensitivity import (
     QUANTITIES,
     NothingToDifferentiate,
@@ -169,20 +166,6 @@ def finite_changes(cfg: Config, entry: dict, changes: FiniteChanges, problem=Non
                      "linear_prediction_pct": 100 * predicted / base,
                      "recomputed_pct": None if actual is None else 100 * (actual / base - 1)})
     return rows
-
-
-def tornado(entry: dict, title: str, top: int = 14) -> Figure:
-    """Elasticities, largest |d ln y / d ln p| at the top."""
-    items = ranking(entry, top)[::-1]
-    fig = new_figure(figsize=(7.5, 0.4 * len(items) + 1.5), layout="constrained")
-    ax = fig.subplots()
-    vals = [v for _, v in items]
-    ax.barh(range(len(items)), vals, color=["tab:blue" if v >= 0 else "tab:red" for v in vals])
-    ax.set_yticks(range(len(items)), [k for k, _ in items], fontsize="small")
-    ax.axvline(0, color="0.5", lw=0.8)
-    ax.set_xlabel("elasticity d ln y / d ln p  (% change of y per % change of p)")
-    ax.set_title(title)
-    return fig
 
 
 def _fmt(x, digits=4):
@@ -351,15 +334,11 @@ def build_report(cfg: Config, spec: dict, out: str | Path | None = None,
     return doc
 
 
-#: Resolution [dots per inch] of the tornado chart.
-DPI = 130
-
-
 def draw_figures(doc: dict, folder: str | Path, fmt: str = "png") -> list[Path]:
     """The report's figure, ``tornado.<fmt>``, into ``folder``: from its document (as
-    :func:`build_report` returns it or :func:`load_report` reads it)."""
-    fig = tornado(doc, f"{doc['quantity']} — {doc['at'].replace('_', ' ')}")
-    return [save(fig, Path(folder) / f"tornado.{fmt}", fmt, DPI)]
+    :func:`build_report` returns it or :func:`load_report` reads it), drawn by
+    :func:`longjump_ocp.plotting.sensitivity.tornado`."""
+    return save_tornado(doc, folder, fmt)
 
 
 def task_sections(spec: dict) -> dict:

@@ -1038,7 +1038,7 @@ class StudyResult:
         """A grid-shaped result from a Dataset with one or two dimensions named by model keys: the
         Dataset of a grid (:meth:`to_xarray`), or of a factorial design
         (:mod:`longjump_ocp.study_store`) cut to one or two axes (``ds.sel({key: value})`` for the
-        others), so that the grid plots of :mod:`longjump_ocp.study_plots` take it: dimensions
+        others), so that the grid plots of :mod:`longjump_ocp.plotting.study` take it: dimensions
         (y, x) or (x,). Every variable along the full dimensions is a plottable quantity (the
         outputs, and ``alpha_opt`` / ``distance_opt`` of a design with alpha_opt); ``alpha_opt``
         along y only is a grid's refined ridge."""
@@ -1076,7 +1076,7 @@ class StudyResult:
     def save(self, folder: str | Path, draw=None) -> Path:
         """Write ``study.json``, ``study.npz`` and ``config.yaml`` atomically (whole or not at all,
         see :mod:`longjump_ocp.folders`), and ``draw(folder)``'s figures if given (e.g.
-        :func:`longjump_ocp.study_plots.save_study_figures` of this result: the plots read studies,
+        :func:`longjump_ocp.plotting.study.save_study_figures` of this result: the plots read studies,
         studies do not import the plots); returns the folder."""
         with folders.staging(folder) as tmp:
             self.write(tmp, draw=draw)

@@ -89,7 +89,7 @@ def test_plot_redraws_the_controls_figure_the_same(optimum, tmp_path):
 
 
 def test_the_controls_figure_steps_over_the_knots():
-    from longjump_ocp import plots
+    from longjump_ocp.plotting import jump as plots
 
     controls = {"activation.excitation": [0.2, 1.0, 0.5]}
     knots = [0.0, 0.01, 0.02, 0.04]

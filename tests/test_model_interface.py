@@ -208,7 +208,7 @@ def test_the_spring_mass_summary_has_no_tendon_knee_or_fibre_rows(capsys):
 
 
 def test_spring_mass_figures_skip_the_muscle_panels(tmp_path):
-    from longjump_ocp import plots
+    from longjump_ocp.plotting import jump as plots
 
     res = simulate(load_config(None, CONFIGS["spring_mass"]))
     assert plots.available_figures(res) == ("fig3b",)

@@ -103,8 +103,8 @@ def test_the_batch_kernel_tracks_the_extremes_that_idas_finds():
 
 
 def test_a_sweep_marks_shades_and_avoids_the_implausible_cells(tmp_path):
+    from longjump_ocp.plotting.study import contour
     from longjump_ocp.studies import Axis, Study, run_study
-    from longjump_ocp.study_plots import contour
 
     cfg = load_config("optimal_technique", WEAK)
     study = Study("grid", Axis(ALPHA, tuple(np.linspace(20, 88, 18))),

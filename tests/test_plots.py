@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from longjump_ocp import plots
+from longjump_ocp.plotting import jump as plots
 
 T_END = 0.1  # contact time of the synthetic jump [s]
 N = 334      # samples; chosen so that no analytic turning point falls on a sample
@@ -260,11 +260,11 @@ def test_save_figures_writes_five_non_empty_files(res, tmp_path, fmt):
 
 def test_plots_never_touch_pyplot(tmp_path):
     """Building and saving figures must not import pyplot (no global figure state, headless-safe)."""
-    paths = [str(Path(__file__).parent), str(Path(plots.__file__).parents[1])]
+    paths = [str(Path(__file__).parent), str(Path(plots.__file__).parents[2])]
     code = (
         f"import sys; sys.path[:0] = {paths!r}\n"
         "import test_plots\n"
-        "from longjump_ocp import plots\n"
+        "from longjump_ocp.plotting import jump as plots\n"
         "res = test_plots._synthetic_result()\n"
         f"plots.figure_panel(res); plots.save_figures(res, {str(tmp_path)!r})\n"
         "assert 'matplotlib.pyplot' not in sys.modules\n"

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from longjump_ocp import study_plots
 from longjump_ocp.config import Config, load_config
+from longjump_ocp.plotting import study as study_plots
 from longjump_ocp.studies import Axis, Change, Study, StudyResult, run_study
 
 ALPHAS = np.linspace(50.0, 85.0, 36)  # [deg]
@@ -111,7 +111,7 @@ def test_contour_draws_labelled_levels_within_the_data_range(grid):
     assert labels and all(lo < v < hi for v in labels)
     assert set(labels) <= set(np.round(cs.levels, 10))
     assert ax.get_xlabel() == "angle of attack α0 [deg]"
-    assert ax.get_ylabel() == "approach speed v0 [m/s]"
+    assert ax.get_ylabel() == "approach speed v0,x [m/s]"
     assert "[m]" in ax.get_title()
     fig.canvas.draw()
 
@@ -179,10 +179,7 @@ def test_no_ridge_when_x_is_not_alpha_and_other_keys_are_labelled(grid):
     res = StudyResult(grid.config, study, grid.results, grid.status, alpha_opt=grid.alpha_opt)
     ax, = study_plots.contour(res).axes
     assert not [line for line in ax.lines if line.get_gid() == "alpha_opt"]
-    assert ax.get_xlabel() == "R_A = A_f/A_t" and ax.get_ylabel() == "R_ℓ = l_f/l_MTC"
-    assert study_plots.key_label("muscle.mass") == "muscle mass m_MTC [kg]"
-    assert study_plots.key_label("knee_angle") == "φ0 [deg]"
-    assert study_plots.key_label("muscle.hill_constant") == "muscle.hill_constant"
+    assert ax.get_xlabel() == "area ratio R_A [-]" and ax.get_ylabel() == "relative fibre length R_ℓ [-]"
 
 
 def test_contour_without_missing_cells_has_no_region(grid):
@@ -234,7 +231,8 @@ def test_alpha_opt_curve_plots_alpha_opt_against_y(grid):
     assert curve.get_marker() == "o"
     edge = _by_gid(ax.lines, "alpha_opt at grid edge")
     np.testing.assert_array_equal(edge.get_xdata(), SPEEDS[:1])
-    assert ax.get_xlabel() == "approach speed v0 [m/s]" and "[deg]" in ax.get_ylabel()
+    assert ax.get_xlabel() == "approach speed v0,x [m/s]"
+    assert ax.get_ylabel() == "optimal angle of attack α_opt [deg]"
 
 
 def test_alpha_opt_curve_needs_alpha_opt(grid):
@@ -269,7 +267,9 @@ def test_one_at_a_time_bars_are_the_percent_change_vs_the_baseline():
     expected = 100 * (OAT_DISTANCE[1:] / OAT_DISTANCE[0] - 1)
     np.testing.assert_allclose(widths, expected)  # NaN where there was no take-off
     assert np.isnan(widths[-1])
-    assert [t.get_text() for t in ax.get_yticklabels()] == res.to_json_dict()["changes"][1:]
+    assert [t.get_text() for t in ax.get_yticklabels()] == [  # names and symbols, not config keys
+        "muscle mass m_MTC ×0.5", "muscle mass m_MTC ×2", "eccentric enhancement N_ECC = 1.4",
+        "fibre stress σ_max ×0.1"]
     assert _by_gid(ax.texts, "no_takeoff 4").get_text() == "no take-off"
     assert _by_gid(ax.texts, "value 1").get_text() == f"{expected[0]:+.1f} %"
     assert "[%]" in ax.get_xlabel() and "6.30 m" in ax.get_title()
@@ -298,11 +298,11 @@ def test_save_study_figures_skips_alpha_opt_without_optimum(tmp_path, grid):
 
 
 def test_study_plots_never_touch_pyplot(tmp_path):
-    paths = [str(Path(__file__).parent), str(Path(study_plots.__file__).parents[1])]
+    paths = [str(Path(__file__).parent), str(Path(study_plots.__file__).parents[2])]
     code = (
         f"import sys; sys.path[:0] = {paths!r}\n"
         "import test_study_plots as t\n"
-        "from longjump_ocp import study_plots\n"
+        "from longjump_ocp.plotting import study as study_plots\n"
         "for make in (t._grid_result, t._line_result, t._oat_result):\n"
         f"    study_plots.save_study_figures(make(), {str(tmp_path)!r})\n"
         "assert 'matplotlib.pyplot' not in sys.modules\n"
@@ -345,7 +345,7 @@ def test_contour_labels_are_never_clipped_at_the_frame():
     cfg = lj.load_config(None, ["touchdown.vertical_speed=0"])
     res = lj.run_study(cfg, Study("grid", Axis("touchdown.angle_of_attack", tuple(np.linspace(50, 85, 15))),
                                   Axis("touchdown.speed", tuple(np.linspace(3, 12, 12)))))
-    ax = lj.study_plots.contour(res).axes[0]
+    ax = lj.plotting.study.contour(res).axes[0]
     labels = [t for t in ax.texts if t.get_text().replace(".", "", 1).isdigit()]
     assert labels and not any(t.get_clip_on() for t in labels)
 

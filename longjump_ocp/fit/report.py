@@ -1,5 +1,6 @@
 """A fit's report: ``report.md`` and its figures, drawn from the summary and the channels only (so that
-a fresh fit and one loaded from its folder give the same report).
+a fresh fit and one loaded from its folder give the same report). The figures are drawn by
+:mod:`longjump_ocp.plotting.fit`:
 
 - ``channels.png``: each channel that entered the fit, measured (dots) and fitted (line) over the time
   from touch-down [ms], the residuals (fitted - measured) below; the data's contact end and the model's
@@ -17,15 +18,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from ..config import key_reference
-from ..plots import KN_PER_N, MS_PER_S, new_figure, save
+from ..plotting import fit as plots
+from ..plotting import style
 from .section import UNITS
 
 #: the figures a report may have (``correlation`` and ``optimum`` need a converged fit, and an optimum)
 FIGURES = ("channels.png", "correlation.png", "optimum.png")
-DPI = 120
 
 
 def _short(symbol: str) -> str:
@@ -43,117 +42,11 @@ def _doc_symbol(key: str) -> str:
     return head if head and len(head) < 20 and ":" in doc else key
 
 
-def _unit(key: str) -> str:
-    info = next((r for r in key_reference(key) if r.key == key), None)
-    doc = info.doc if info else ""
-    if "[" in doc and "]" in doc.split("[", 1)[1]:
-        return doc.split("[", 1)[1].split("]", 1)[0]
-    return ""
-
-
 def _g(x, digits: int = 6) -> str:
     return "—" if x is None else f"{x:.{digits}g}"
 
 
 # --------------------------------------------------------------------------- figures
-
-def channels_figure(t, measured: dict, fitted: dict | None, names, summary: dict | None = None):
-    """Measured vs fitted per channel over time, residuals below (no residual row without a fit)."""
-    names = list(names)
-    rows = 2 if fitted is not None else 1
-    fig = new_figure(figsize=(4.2 * max(len(names), 1), 3.0 * rows + 0.6), layout="constrained")
-    axes = np.asarray(fig.subplots(rows, max(len(names), 1), sharex=True, squeeze=False))
-    ms = np.asarray(t) * MS_PER_S
-    ends = []
-    if summary and summary.get("contact_time"):
-        ct, t0 = summary["contact_time"], summary.get("time_offset", {}).get("value", 0.0)
-        ends = [(ct.get("data") + t0, "data: contact end", ":"),
-                (ct.get("model") + t0, "model: take-off", "--")]
-    elif summary and summary.get("data", {}).get("contact_end") is not None:
-        ends = [(summary["data"]["contact_end"], "data: contact end", ":")]
-    for j, c in enumerate(names):
-        scale, unit = (KN_PER_N, "kN") if UNITS[c] == "N" else (1.0, "m")
-        ax = axes[0, j]
-        ax.plot(ms, np.asarray(measured[c]) * scale, ".", ms=2.5, color="0.45", label="measured",
-                gid=f"{c} measured")
-        if fitted is not None:
-            ax.plot(ms, np.asarray(fitted[c]) * scale, "-", lw=1.4, color="tab:red", label="fitted",
-                    gid=f"{c} fitted")
-        for x, lab, style in ends:
-            if x is not None:
-                for a in axes[:, j]:
-                    a.axvline(x * MS_PER_S, color="k", ls=style, lw=0.8, label=lab if a is ax else None)
-        ax.set_title(c)
-        ax.set_ylabel(f"{c} [{unit}]")
-        ax.legend(fontsize="small", loc="best")
-        if fitted is not None:
-            r = np.asarray(fitted[c]) - np.asarray(measured[c])
-            rax = axes[1, j]
-            rax.plot(ms, r, ".", ms=2.5, color="tab:blue", gid=f"{c} residual")
-            rax.axhline(0.0, color="k", lw=0.6)
-            rax.set_ylabel(f"residual [{UNITS[c]}]")
-            rax.set_xlabel("time from touch-down [ms]")
-        else:
-            ax.set_xlabel("time from touch-down [ms]")
-    if summary and summary.get("data", {}).get("synthetic"):
-        fig.suptitle("SYNTHETIC data (simulated, not measured)", color="tab:red")
-    return fig
-
-
-def correlation_figure(summary: dict):
-    """The correlation matrix as a picture: values in the cells, "n/a" where not determined."""
-    keys = list(summary["parameters"])
-    k = len(keys)
-    corr = np.array([[np.nan if summary["correlation"][a][b] is None else summary["correlation"][a][b]
-                      for b in keys] for a in keys], dtype=float).reshape(k, k)
-    size = 1.6 + 1.1 * k
-    fig = new_figure(figsize=(size + 1.2, size), layout="constrained")
-    ax = fig.add_subplot()
-    im = ax.imshow(np.ma.masked_invalid(corr), vmin=-1.0, vmax=1.0, cmap="RdBu_r", gid="correlation")
-    ax.set_facecolor("0.85")  # n/a cells
-    for i in range(k):
-        for j in range(k):
-            v = corr[i, j]
-            text = "n/a" if not np.isfinite(v) else f"{v:+.2f}"
-            ax.text(j, i, text, ha="center", va="center", fontsize=9,
-                    color="white" if np.isfinite(v) and abs(v) > 0.6 else "black", gid=f"cell {i} {j}")
-    labels = [_symbol(summary, key) for key in keys]
-    ax.set_xticks(range(k), labels, rotation=30 if k > 3 else 0)
-    ax.set_yticks(range(k), labels)
-    ax.set_title("parameter correlation")
-    fig.colorbar(im, ax=ax, shrink=0.8, label="r")
-    return fig
-
-
-def optimum_figure(summary: dict):
-    """The optimum's decisions and distance, propagated standard errors (bootstrap beside)."""
-    opt = summary["optimum"]
-    boot = summary.get("bootstrap") or {}
-    items = [*opt["decision"], "distance"]
-    fig = new_figure(figsize=(2.6 * len(items) + 0.4, 3.4), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(items)))
-    for ax, key in zip(axes, items, strict=True):
-        value = opt["distance"] if key == "distance" else opt["decision"][key]
-        se = opt["std_error"].get(key)
-        ax.errorbar([0], [value], yerr=None if se is None else [se], fmt="o", capsize=5, color="tab:red",
-                    gid=f"{key} propagated")
-        ticks = ["propagated"]
-        if "std" in boot and key in boot["std"]:
-            ax.errorbar([1], [boot["mean"][key]], yerr=[boot["std"][key]], fmt="s", capsize=5,
-                        color="tab:blue", gid=f"{key} bootstrap")
-            ticks.append("bootstrap")
-        if se is None:
-            ax.annotate("error undetermined", (0, value), textcoords="offset points", xytext=(6, 6),
-                        fontsize="small")
-        ax.set_xticks(range(len(ticks)), ticks)
-        ax.set_xlim(-0.6, len(ticks) - 0.4)
-        unit = "m" if key == "distance" else _unit(key)
-        name = "distance D" if key == "distance" else _doc_symbol(key)
-        ax.set_title(f"{_short(name)} [{unit}]" if unit else _short(name))
-        ax.ticklabel_format(axis="y", useOffset=False)
-    fig.suptitle("the fitted athlete's optimum (± 1 standard error)")
-    return fig
-
 
 def figure_names(rec) -> tuple[str, ...]:
     """The figures ``rec`` (a LoadedFit record) has: channels.png always; correlation.png for a
@@ -169,9 +62,10 @@ def figure_names(rec) -> tuple[str, ...]:
 def figures(rec) -> dict:
     """The figures of ``rec`` (a LoadedFit record): {file name: Figure}."""
     s = rec.summary
-    draw = {"channels.png": lambda: channels_figure(rec.t, rec.measured.channels,
-                                                    rec.fitted_channels, rec.names, s),
-            "correlation.png": lambda: correlation_figure(s), "optimum.png": lambda: optimum_figure(s)}
+    draw = {"channels.png": lambda: plots.channels_figure(rec.t, rec.measured.channels, rec.fitted_channels,
+                                                          rec.names, UNITS, s),
+            "correlation.png": lambda: plots.correlation_figure(s),
+            "optimum.png": lambda: plots.optimum_figure(s)}
     return {name: draw[name]() for name in figure_names(rec)}
 
 
@@ -321,9 +215,8 @@ def write(rec, folder: str | Path, figures: bool = True) -> list[Path]:
 
 def draw_figures(rec, folder: str | Path, fmt: str = "png") -> list[Path]:
     """The figures of ``rec`` (a LoadedFit record) into ``folder``, as ``<name>.<fmt>``."""
-    return [save(fig, Path(folder) / f"{Path(name).stem}.{fmt}", fmt, DPI)
+    return [style.save_as(fig, folder, Path(name).stem, fmt, style.REPORT_DPI)
             for name, fig in figures(rec).items()]
 
 
-__all__ = ["FIGURES", "channels_figure", "correlation_figure", "figure_names", "figures", "markdown",
-           "draw_figures", "optimum_figure", "write"]
+__all__ = ["FIGURES", "figure_names", "figures", "markdown", "draw_figures", "write"]

@@ -101,12 +101,12 @@ class ContinuationResult:
         return folder
 
     def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
-        """``continuation.<fmt>`` into ``folder`` (:func:`figure`)."""
-        from ..plots import save
+        """``continuation.<fmt>`` into ``folder``
+        (:func:`longjump_ocp.plotting.continuation.continuation_figure`)."""
+        from ..plotting import continuation, style
 
-        fmt = fmt.lstrip(".")
-        fig = figure(self.key, self.rows(), list(self.problem.keys))
-        return [save(fig, Path(folder) / f"continuation.{fmt}", fmt)]
+        fig = continuation.continuation_figure(self.key, self.rows(), list(self.problem.keys))
+        return [style.save_as(fig, folder, "continuation", fmt)]
 
     @classmethod
     def load(cls, folder: str | Path) -> ContinuationResult:
@@ -136,42 +136,6 @@ def _canonical(rows: list) -> str:
     return json.dumps(rows, default=float, sort_keys=True)
 
 
-def figure(key: str, rows: list[dict], decisions: list[str]):
-    """The decisions (one panel each) and the distance (collocation, and IDAS re-simulated)
-    against the continued ``key``; values without an optimum are marked with a red cross on the
-    distance panel's axis, each panel drawn only where there are numbers."""
-    from ..plots import SINGLE_FIGSIZE, new_figure
-
-    panels = len(decisions) + 1
-    height = 1.0 + 2.0 * panels  # [inches]: 2 per panel, and fixed room for the labels and title
-    fig = new_figure(figsize=(SINGLE_FIGSIZE[0], height))
-    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.6 / height, top=1 - 0.4 / height, hspace=0.3)
-    axes = fig.subplots(panels, 1, sharex=True, squeeze=False)[:, 0]
-    x = [r[key] for r in rows]
-    kept = [r["decision"] is not None for r in rows]
-    xs = [v for v, k in zip(x, kept, strict=True) if k]
-    for ax, name in zip(axes, decisions, strict=False):
-        ax.plot(xs, [r["decision"][name] for r, k in zip(rows, kept, strict=True) if k], marker="o",
-                color="tab:blue", gid=name)
-        ax.set_ylabel(name, fontsize="small")
-    ax = axes[-1]
-    lines = (("distance", "-o", "black", "collocation"),
-             ("resimulated_distance", "--", "tab:orange", "IDAS re-simulated"))
-    for field, style, color, label in lines:
-        ax.plot(xs, [r[field] for r, k in zip(rows, kept, strict=True) if k], style, label=label, gid=field,
-                color=color)
-    failed = [(r[key], r["status"]) for r in rows if r["status"] != "optimal"]
-    if failed:
-        ax.plot([v for v, _ in failed], [0] * len(failed), linestyle="none", marker="x", color="tab:red",
-                markersize=9, clip_on=False, transform=ax.get_xaxis_transform(), gid="not optimal",
-                label="not optimal: " + ", ".join(sorted({s for _, s in failed})))
-    ax.set(xlabel=key, ylabel="distance [m]")
-    ax.legend(fontsize="small")
-    optimal = sum(r["status"] == "optimal" for r in rows)
-    axes[0].set_title(f"Continuation over {key}: {optimal} of {len(rows)} optimal")
-    return fig
-
-
 def text_rows(key: str, rows: list[dict], decisions: list[str]) -> list[str]:
     """The continuation as a table on the terminal, one line per value."""
     lines = [f"  {key:<22} " + "  ".join(f"{n:>26}" for n in decisions)
@@ -188,4 +152,4 @@ def text_rows(key: str, rows: list[dict], decisions: list[str]) -> list[str]:
     return lines
 
 
-__all__ = ["FILE", "KIND", "ContinuationResult", "figure", "text_rows"]
+__all__ = ["FILE", "KIND", "ContinuationResult", "text_rows"]

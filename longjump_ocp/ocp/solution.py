@@ -275,14 +275,12 @@ class OptimizationResult:
         (``controls.<fmt>``). None for a failed result (it has no trajectory)."""
         if self.trajectory is None:
             return []
-        from .. import plots
+        from ..plotting import jump
 
         paths = self.trajectory.draw_figures(folder, fmt, note=self.figure_note())
         if self.summary.get("controls"):
-            fig = plots.controls_figure(self.summary["controls"], self.summary["control_knots"],
-                                        self.trajectory.series)
-            plots.add_note(fig, self.figure_note())
-            paths.append(plots.save(fig, Path(folder) / f"controls.{fmt.lstrip('.')}", fmt.lstrip(".")))
+            paths.append(jump.save_controls(self.summary["controls"], self.summary["control_knots"],
+                                            self.trajectory.series, folder, fmt, self.figure_note()))
         return paths
 
     @classmethod

@@ -27,15 +27,11 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
 from .. import arguments as check
-from .. import folders, plots, redraw
+from .. import folders, redraw
 from ..arguments import checked
 from ..config import (
     Config,
@@ -50,14 +46,10 @@ from ..config import (
     short,
 )
 from ..ocp import Problem, continuation, parse_problem
-from ..plots import new_figure
+from ..plotting import paper as paper_plots
+from ..plotting import style
 from ..studies import ALPHA, Axis, Study, run_study
 from .cases import ALPHA_STEP_BOUNDS
-
-LABELS = {"spring_mass": "spring-mass (+)", "muscle": "muscle model (o)",
-          "force_length": "with force-length (x)"}
-MARKERS = {"spring_mass": "+", "muscle": "o", "force_length": "x"}
-
 
 MAX_VARIANTS = 10  #: each variant is a full continuation and a sweep
 #: What the figure of a variant's results (from :func:`run_fig7`) is drawn from.
@@ -154,28 +146,6 @@ def run_fig7(cfg: Config, problem, variants: dict, alpha_step: float = 0.5, prog
     return out
 
 
-def figure(data: dict) -> Figure:
-    """alpha_opt against v0 of every variant: optimisation (lines with the variant's marker) and
-    sweep (large open squares drawn on top: the two agree within a few tenths of a degree, so a line
-    for the sweep would hide under the optimisation's)."""
-    fig = new_figure(figsize=(6.5, 4.5), layout="constrained")
-    ax = fig.subplots()
-    for name, d in data.items():
-        v = np.array(d["speeds"], dtype=float)
-        opt = np.array([np.nan if a is None else a for a in d["optimisation"]], dtype=float)
-        line, = ax.plot(v, opt, "-", marker=MARKERS.get(name, "s"), label=f"{LABELS.get(name, name)}",
-                        gid=f"{name} optimisation")
-        ax.plot(v, np.array(d["sweep"], dtype=float), linestyle="none", marker="s", ms=9, mfc="none",
-                mew=1.0, color=line.get_color(), zorder=3, gid=f"{name} sweep")
-    ax.set_xlabel("approach speed v0 [m/s]")
-    ax.set_ylabel("optimal angle of attack α_opt [deg]")
-    ax.set_title("Fig. 7: α_opt against v0 (lines: optimisation; open squares: sweep)")
-    ax.plot([], [], linestyle="none", marker="s", ms=9, mfc="none", color="0.3", label="sweep (batch kernel)")
-    ax.legend(fontsize="small")
-    ax.grid(alpha=0.3)
-    return fig
-
-
 def _variants(where: str, value) -> dict:
     """``variants`` as :func:`load_fig7` gives them: ``{name: {"changes": {key: value}, "alpha_range":
     (lo, hi) or None}}``, at most :data:`MAX_VARIANTS`."""
@@ -241,8 +211,9 @@ def write(data: dict, folder, figures: bool = True) -> Path:
 
 
 def draw_figures(data: dict, folder, fmt: str = "png") -> list[Path]:
-    """The folder's figure, ``fig7.<fmt>``, into ``folder``, from its data."""
-    return [plots.save(figure(data), Path(folder) / f"fig7.{fmt}", fmt, 150)]
+    """The folder's figure, ``fig7.<fmt>``, into ``folder``, from its data
+    (:func:`longjump_ocp.plotting.paper.fig7_figure`)."""
+    return [style.save_as(paper_plots.fig7_figure(data), folder, "fig7", fmt, style.STUDY_DPI)]
 
 
 def _redraw(folder):

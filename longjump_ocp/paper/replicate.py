@@ -8,7 +8,7 @@ and writes into ``out_dir``::
     replication.md      summary, one table per group of targets, detail tables, notes
     replication.json    the returned rows (see below)
     config.yaml         the base config and its ``replicate`` section: re-runs the report
-    fig2/, fig2_literal_pe/          the Fig. 2 jump (plots.save_figures): Figs. 2A, 2B, 3A, 3B, 4
+    fig2/, fig2_literal_pe/          the Fig. 2 jump (plotting.jump.save_figures): Figs. 2A, 2B, 3A, 3B, 4
     alpha_opt_vs_v0.png              alpha_opt against v0 (Figs. 5 and 7), both readings
     fig6_distance_<reading>.png      distance against alpha0 for the Fig. 6 designs
     studies/<reading>/<study>/       the study results (StudyResult.save) and their contour plots

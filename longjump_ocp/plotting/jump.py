@@ -1,21 +1,13 @@
-"""Plots of one take-off: the paper's Figs. 2, 3 and 4 (Seyfarth, Blickhan & Van Leeuwen, 2000).
+"""The figures of one take-off: the paper's Figs. 2, 3 and 4 (Seyfarth, Blickhan & Van Leeuwen,
+2000), and an optimum's controls u(t).
 
 Every function takes a result ``res`` with ``res.series`` (a dict of equal-length 1-D arrays, SI units,
 angles in degrees, strains as fractions) and ``res.summary`` (a dict), and returns a
-:class:`matplotlib.figure.Figure`. Figures are built from :class:`~matplotlib.figure.Figure` directly,
-never through ``pyplot``: nothing is registered in pyplot's global figure list, so the plots work
-headless, in notebooks and in parallel workers, and need no ``plt.close``.
+:class:`matplotlib.figure.Figure` in the style of :mod:`.style` (no pyplot, a fixed layout).
 
 Plotted units follow the paper: time [ms], forces [kN], strains [%], length changes [cm], power [kW].
 Powers are those *delivered* by each element (positive = the element does work on the rest of the
 system), so absorption shows up below zero as in the paper's Fig. 4.
-
-Cost. A result folder's figures are drawn in one pass on the Agg canvas (attached directly, no
-backend lookup), with a fixed layout (:data:`SINGLE_MARGINS`: no layout engine, whose measuring
-costs a second draw of every figure at each save), plain-text labels (no mathtext, whose parser
-takes a noticeable part of a second to build) and at most :data:`TICKS` tick intervals per axis, at
-:data:`DPI`.
-``benchmarks/bench_figures.py`` measures what each of these buys.
 
 Each line carries a ``gid`` (the series key or element name, e.g. ``"F_G"``, ``"CE"``,
 ``"CE transitions"``) so that tests and notebooks can find a line without relying on drawing order.
@@ -29,8 +21,21 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn: a command that draws none
-    from matplotlib.figure import Figure  # starts half a second sooner
+from .labels import label, tick
+from .style import (
+    DPI,
+    PANEL_FIGSIZE,
+    add_note,
+    figure_and_axes,
+    fixed_figure,
+    new_figure,
+    save,
+    save_as,
+    zero_line,
+)
+
+if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn
+    from matplotlib.figure import Figure
 
 # Conversion factors from the SI series to the plotted units.
 MS_PER_S = 1e3
@@ -39,27 +44,14 @@ CM_PER_M = 1e2
 PERCENT = 1e2
 KW_PER_W = 1e-3
 
+TIME = "time t [ms]"  #: the time axis of every time series
+
 # Length increments smaller than this fraction of a length's range count as "not moving", so that
 # round-off in a plateau does not create spurious shortening/lengthening transitions.
 TRANSITION_REL_TOL = 1e-9
 
 # One colour per element in every figure, so that CE in Fig. 3A and in Fig. 4 read as the same thing.
 COLORS = {"F_G": "tab:purple", "MTC": "black", "CE": "tab:red", "SE": "tab:blue", "PE": "tab:green"}
-
-SINGLE_FIGSIZE = (6.0, 4.0)  # inches
-PANEL_FIGSIZE = (16.0, 9.0)  # inches
-#: Margins of a single figure [fraction of the figure]: room for the tick labels, axis labels and
-#: title these figures have, fixed so that no layout engine measures the text at every save.
-SINGLE_MARGINS = {"left": 0.11, "right": 0.975, "bottom": 0.125, "top": 0.925}
-#: The bottom margin [fraction] when a note line (an optimum's status) sits under the x label.
-NOTE_MARGIN = 0.165
-#: Resolution [dots per inch] of the saved raster figures: 600 x 400 pixels for a single figure.
-DPI = 100
-#: At most this many intervals between the ticks of a single figure's axes: every tick is a few
-#: artists of its own to build and draw, and five read as well on a 6-inch axis.
-TICKS = 5
-#: The formats a result folder's figures can be saved in (``longjump-ocp plot --format``).
-FORMATS = ("png", "pdf", "svg")
 
 # Name of each saved file (without extension) and the function that draws it.
 _SAVED = ("fig2a", "fig2b", "fig3a", "fig3b", "fig4")
@@ -71,36 +63,6 @@ FIGURE_SERIES = {
     "fig4": ("t", "P_MTC", "P_CE", "P_SE", "P_PE"),
 }
 
-
-
-def new_figure(**kwargs) -> Figure:
-    """A matplotlib Figure on the Agg canvas (no pyplot, so no global state), importing matplotlib on
-    first use. Agg is attached directly: a save needs no backend lookup."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(**kwargs)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def fixed_figure() -> tuple[Figure, object]:
-    """A single-axes figure with the fixed :data:`SINGLE_MARGINS` (no layout engine) and at most
-    :data:`TICKS` tick intervals on its axes: ``(figure, axes)``."""
-    fig = new_figure(figsize=SINGLE_FIGSIZE)
-    fig.subplots_adjust(**SINGLE_MARGINS)
-    ax = fig.add_subplot()
-    ax.locator_params(nbins=TICKS)
-    return fig, ax
-
-
-def save(fig: Figure, path: Path, fmt: str = "png", dpi: float = DPI) -> Path:
-    """Write ``fig`` to ``path`` in ``fmt`` and drop its artists (no pyplot: nothing else holds it).
-
-    PNG metadata carry no software version, so that the same figure is the same bytes."""
-    fig.savefig(path, format=fmt, dpi=dpi, metadata={"Software": None} if fmt == "png" else None)
-    fig.clear()
-    return path
 
 def available_figures(res) -> tuple[str, ...]:
     """The figures (:data:`FIGURE_SERIES` names) whose series ``res`` has."""
@@ -121,19 +83,6 @@ def _arrays(series: dict, *keys):
     if missing:
         raise KeyError(f"result series lacks {missing}; it has {sorted(series)}")
     return tuple(np.asarray(series[k], dtype=float) for k in keys)
-
-
-def figure_and_axes(ax):
-    """A new single-axes figure when ``ax`` is None, else ``ax`` and the top-level figure it is in."""
-    if ax is None:
-        return fixed_figure()
-    # root=True: for an axes inside a SubFigure, return the Figure that can be saved.
-    return ax.get_figure(root=True), ax
-
-
-def _zero_line(ax):
-    """A faint line at zero: for strains and powers the sign is the message."""
-    ax.axhline(0.0, color="0.75", linewidth=0.8, zorder=0, gid="zero")
 
 
 def transition_indices(length, rel_tol=TRANSITION_REL_TOL):
@@ -240,8 +189,8 @@ def fig2a_forces(res, ax=None, annotate=True):
     ax.plot(t * MS_PER_S, f_g * KN_PER_N, color=COLORS["F_G"], label="F_G (ground)", gid="F_G")
     ax.plot(t * MS_PER_S, f_mtc * KN_PER_N, color=COLORS["MTC"], linestyle="--",
             label="F_MTC (muscle–tendon)", gid="F_MTC")
-    _zero_line(ax)
-    ax.set(xlabel="time [ms]", ylabel="force [kN]", title="Fig. 2A  Forces")
+    zero_line(ax)
+    ax.set(xlabel=TIME, ylabel="force F [kN]", title="Fig. 2A  Forces")
     ax.legend(loc="center right", fontsize="small")
     if annotate:
         _annotate_jump(ax, res.summary)
@@ -257,8 +206,8 @@ def fig2b_strains(res, ax=None):
     t, eps_ce, eps_se = _series(res, "t", "eps_CE", "eps_SE")
     ax.plot(t * MS_PER_S, eps_ce * PERCENT, color=COLORS["CE"], label="CE (fibres)", gid="eps_CE")
     ax.plot(t * MS_PER_S, eps_se * PERCENT, color=COLORS["SE"], label="SE (tendon)", gid="eps_SE")
-    _zero_line(ax)
-    ax.set(xlabel="time [ms]", ylabel="strain ε [%]", title="Fig. 2B  Strains")
+    zero_line(ax)
+    ax.set(xlabel=TIME, ylabel="strain ε [%]", title="Fig. 2B  Strains")
     ax.legend(fontsize="small")
     return fig
 
@@ -278,7 +227,7 @@ def fig3a_mtc_work_loops(res, ax=None):
     for name, length, force in loops:
         _plot_loop(ax, (length - length[0]) * CM_PER_M, force * KN_PER_N, name, name)
     _transition_legend_entry(ax)
-    ax.set(xlabel="length change from touch-down [cm]", ylabel="force [kN]",
+    ax.set(xlabel="length change from touch-down Δl [cm]", ylabel="force F [kN]",
            title="Fig. 3A  Work loops of the muscle–tendon complex")
     ax.legend(fontsize="small")
     return fig
@@ -294,7 +243,7 @@ def fig3b_leg_work_loop(res, ax=None):
     leg, f_g = _series(res, "leg_length", "F_G")
     _plot_loop(ax, (leg[0] - leg) * CM_PER_M, f_g * KN_PER_N, "F_G", "leg")
     _transition_legend_entry(ax)
-    ax.set(xlabel="leg shortening l_LEG,0 − l_LEG [cm]", ylabel="ground reaction force [kN]",
+    ax.set(xlabel="leg shortening l_LEG,0 − l_LEG [cm]", ylabel="ground reaction force F_G [kN]",
            title="Fig. 3B  Work loop of the leg")
     ax.legend(fontsize="small")
     return fig
@@ -314,8 +263,8 @@ def fig4_power(res, ax=None):
         style = "--" if name == "MTC" else "-"
         ax.plot(t * MS_PER_S, power * KW_PER_W, color=COLORS[name], linestyle=style, label=name,
                 gid=f"P_{name}")
-    _zero_line(ax)
-    ax.set(xlabel="time [ms]", ylabel="power delivered [kW]",
+    zero_line(ax)
+    ax.set(xlabel=TIME, ylabel="power delivered P [kW]",
            title="Fig. 4  Power (positive = delivered)")
     ax.legend(fontsize="small")
     return fig
@@ -334,14 +283,25 @@ def controls_figure(controls: dict, knots, series: dict | None = None) -> Figure
     edges = np.asarray(knots, dtype=float) * MS_PER_S
     for key, values in controls.items():
         ax.stairs(np.asarray(values, dtype=float), edges, baseline=None, linewidth=1.8,
-                  label=f"{key} u(t) (per interval)", gid=key)
+                  label=f"{tick(key)} (per interval)", gid=key)
     if series is not None and "activation" in series and "t" in series:
         t, a = _arrays(series, "t", "activation")
         ax.plot(t * MS_PER_S, a, color="black", linestyle="--", linewidth=1.2, label="activation a(t)",
                 gid="activation")
-    ax.set(xlabel="time [ms]", ylabel="value [-]", title="Controls u(t) of the optimum")
+    # one control: its own label and unit; several: each in its config unit, named in the legend
+    ylabel = label(next(iter(controls))) if len(controls) == 1 else "control value u [config units]"
+    ax.set(xlabel=TIME, ylabel=ylabel, title="Controls u(t) of the optimum")
     ax.legend(loc="lower right", fontsize="small")
     return fig
+
+
+def save_controls(controls: dict, knots, series: dict | None, folder, fmt: str = "png",
+                  note: str | None = None) -> Path:
+    """:func:`controls_figure` as ``controls.<fmt>`` into ``folder``, ``note`` at its foot."""
+    fig = controls_figure(controls, knots, series)
+    if note:
+        add_note(fig, note)
+    return save_as(fig, folder, "controls", fmt)
 
 
 def control_rows(controls: dict, knots) -> list[tuple[str, float, float]]:
@@ -422,10 +382,3 @@ def save_figures(res, folder, fmt="png", dpi=DPI, note: str | None = None) -> li
             add_note(fig, note)
         paths.append(save(fig, folder / f"{name}.{fmt}", fmt, dpi))
     return paths
-
-
-def add_note(fig: Figure, note: str) -> None:
-    """``note`` in small type at the foot of the fixed-layout ``fig``, under the x label (whose
-    margin grows to :data:`NOTE_MARGIN` for it)."""
-    fig.subplots_adjust(bottom=NOTE_MARGIN)
-    fig.text(0.5, 0.012, note, ha="center", va="bottom", fontsize="x-small", gid="note")

@@ -1,25 +1,29 @@
-"""Plots of parameter studies: the paper's Figs. 5, 6 and 7 (Seyfarth, Blickhan & Van Leeuwen, 2000).
+"""The figures of parameter studies: the paper's Figs. 5, 6 and 7 (Seyfarth, Blickhan & Van Leeuwen,
+2000).
 
 Every function takes a :class:`~longjump_ocp.studies.StudyResult` and returns a
-:class:`matplotlib.figure.Figure`, built directly (never through ``pyplot``, see :mod:`.plots`).
-The grid plots also take an ``xarray.Dataset`` with one or two dimensions named by model keys (a
-grid's :meth:`~longjump_ocp.studies.StudyResult.to_xarray`, or a factorial design's Dataset cut to
-two axes with ``ds.sel``): :func:`as_result`.
+:class:`matplotlib.figure.Figure` in the style of :mod:`.style`. The grid plots also take an
+``xarray.Dataset`` with one or two dimensions named by model keys (a grid's
+:meth:`~longjump_ocp.studies.StudyResult.to_xarray`, or a factorial design's Dataset cut to two axes
+with ``ds.sel``): :func:`as_result`.
 
 - :func:`contour`: a 2-D grid study as labelled contour lines, as in Figs. 5 and 6 (x: the study's x
   key, usually alpha0; y: its y key, e.g. v0, m_MTC, R_A, R_l). Cells that did not take off are a grey
   hatched region; along alpha0 the refined optimum alpha_opt is drawn as a thick ridge line.
-- :func:`alpha_opt_curve`: alpha_opt against the y values, as in Fig. 7 (open circles: the muscle model).
+- :func:`alpha_opt_curve`: alpha_opt against the y values, as in Fig. 7 (open circles: the muscle
+  model), where the take-off ending of the best cell changes marked.
 - :func:`line`: a 1-D grid study, one quantity against the x key.
 - :func:`one_at_a_time_bars`: % change in distance of each one-at-a-time change vs the baseline.
 - :func:`save_study_figures`: the files for a study folder.
 
-Plotted units: distance [m], energy ratio as the percentage of take-off to touch-down mechanical
-energy [%], take-off velocity angle [deg], contact time [ms]; axis values in config units.
+Plotted units (:data:`~.labels.QUANTITIES`): distance [m], energy ratio as the percentage of
+take-off to touch-down mechanical energy [%], take-off velocity angle [deg], contact time [ms];
+axis values in config units, every axis labelled by :func:`~.labels.label`.
 
 Gids: the contour set and the 1-D line carry the quantity name (e.g. ``"distance"``), the no-take-off
 region ``"no_takeoff"``, the optimum ``"alpha_opt"`` (optima at the edge of the alpha0 grid, not
-bracketed by it, ``"alpha_opt at grid edge"``), one-at-a-time bars ``"change <i>"``.
+bracketed by it, ``"alpha_opt at grid edge"``), a change of the take-off ending along the optimum
+``"ending change"``, one-at-a-time bars ``"change <i>"``.
 """
 
 from __future__ import annotations
@@ -33,34 +37,21 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 
-from .model import TAKEOFF_CODES, from_code
-from .plots import figure_and_axes, new_figure, save
-from .studies import ALPHA
+from ..model import TAKEOFF_CODES, from_code
+from ..studies import ALPHA
+from .labels import factor, label, tick
+from .style import (
+    CONTOUR_FIGSIZE,
+    LEGEND_SIZE,
+    STUDY_DPI,
+    figure_and_axes,
+    panel_and_axes,
+    save_as,
+    zero_line,
+)
 
-CONTOUR_FIGSIZE = (6.5, 5.0)  # inches
 N_LEVELS = 10  # about this many contour lines by default
 CLABEL_FORMAT = "%.4g"  # levels are round numbers: no trailing zeros
-
-#: Axis label of a study key (config units); other keys are labelled with the key itself.
-KEY_LABELS = {
-    "touchdown.angle_of_attack": "angle of attack α0 [deg]",
-    "touchdown.speed": "approach speed v0 [m/s]",
-    "touchdown.vertical_speed": "vertical touch-down speed v0,y [m/s]",
-    "touchdown.knee_angle": "φ0 [deg]",
-    "muscle.mass": "muscle mass m_MTC [kg]",
-    "muscle.area_ratio": "R_A = A_f/A_t",
-    "muscle.fibre_length_ratio": "R_ℓ = l_f/l_MTC",
-}
-
-#: Plotted quantities: (label with the plotted unit, factor from the stored unit).
-QUANTITIES = {
-    "distance": ("jumping distance [m]", 1.0),
-    "flight_distance": ("flight distance [m]", 1.0),
-    "x_E": ("x_E [m]", 1.0),
-    "energy_ratio": ("take-off / touch-down mechanical energy [%]", 100.0),
-    "takeoff_angle_deg": ("take-off velocity angle [deg]", 1.0),
-    "contact_time": ("contact time [ms]", 1000.0),
-}
 
 #: File stem of each quantity in :func:`save_study_figures`.
 _FILES = (("distance", "distance"), ("energy_ratio", "energy_ratio"), ("takeoff_angle_deg", "takeoff_angle"))
@@ -70,18 +61,11 @@ NO_TAKEOFF_HATCH = "//"
 #: Cells that took off outside the plausibility limits: a pale red, cross-hatched region.
 IMPLAUSIBLE_FACE, IMPLAUSIBLE_EDGE, IMPLAUSIBLE_HATCH = "#f6d5d5", "tab:red", "xx"
 RIDGE_COLOR = "tab:red"
+ENDING_COLOR = "0.45"
 
 
 # --------------------------------------------------------------------------------------------------
 # helpers
-
-def key_label(key: str) -> str:
-    """Axis label of a study key, with its unit (the key itself when it has no entry)."""
-    if key in KEY_LABELS:
-        return KEY_LABELS[key]
-    short = {k.rsplit(".", 1)[-1]: v for k, v in KEY_LABELS.items()}
-    return short.get(key, key)
-
 
 def _quantity(res, quantity: str, shape: tuple) -> np.ndarray:
     """``quantity`` in plotted units, NaN wherever the cell did not take off; checks the shape."""
@@ -90,8 +74,7 @@ def _quantity(res, quantity: str, shape: tuple) -> np.ndarray:
     z = np.asarray(res.results[quantity], dtype=float)
     if z.shape != shape:
         raise ValueError(f"results[{quantity!r}] has shape {z.shape}, the study axes give {shape}")
-    scale = QUANTITIES.get(quantity, (quantity, 1.0))[1]
-    return np.where(_no_takeoff(res, shape), np.nan, z * scale)
+    return np.where(_no_takeoff(res, shape), np.nan, z * factor(quantity))
 
 
 def _no_takeoff(res, shape: tuple) -> np.ndarray:
@@ -182,7 +165,7 @@ def as_result(res):
     factorial design's cut to one or two axes), the :class:`~longjump_ocp.studies.StudyResult` the
     plots read (:meth:`~longjump_ocp.studies.StudyResult.from_xarray`)."""
     if hasattr(res, "data_vars"):
-        from .studies import StudyResult
+        from ..studies import StudyResult
 
         return StudyResult.from_xarray(res)
     return res
@@ -197,8 +180,8 @@ def _require_grid(res, dims: int, what: str):
                          f"this is {have}")
 
 
-def _title(res, quantity: str) -> str:
-    return QUANTITIES.get(quantity, (quantity,))[0]
+def _title(quantity: str) -> str:
+    return label(quantity)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -215,7 +198,7 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
     """A 2-D grid study as labelled contour lines (paper Figs. 5A/B/C and 6A/B/C).
 
     Plotted: the x key's values on x, the y key's on y (config units), contour lines of ``quantity``
-    in plotted units (see :data:`QUANTITIES`: energy ratio in %, contact time in ms). Cells that did
+    in plotted units (see :data:`~.labels.QUANTITIES`: energy ratio in %, contact time in ms). Cells that did
     not take off are a grey hatched region, its legend entry giving their number and reasons. When
     x is alpha0 and the study has ``alpha_opt``, the refined optimum is a thick line through
     (alpha_opt, y), legend "α_opt (refined)".
@@ -240,11 +223,7 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
         raise ValueError(f"contour needs at least 2 values on each axis; the grid is {shape} (ny, nx)")
     z = _quantity(res, quantity, shape)
     mask = _no_takeoff(res, shape)
-    if ax is None:
-        fig = new_figure(figsize=CONTOUR_FIGSIZE, layout="constrained")
-        ax = fig.add_subplot()
-    else:
-        fig = ax.get_figure(root=True)
+    fig, ax = panel_and_axes(ax, CONTOUR_FIGSIZE)
     X, Y = np.meshgrid(xs, ys)
     handles = []
 
@@ -253,13 +232,13 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
         cs = ax.contour(X, Y, np.ma.masked_invalid(z), levels=_levels(finite, levels), colors="black",
                         linewidths=0.8)
         cs.set_gid(quantity)
-        _draw_unclipped(ax.clabel(cs, fmt=CLABEL_FORMAT, fontsize="small"))
+        _draw_unclipped(ax.clabel(cs, fmt=CLABEL_FORMAT, fontsize=LEGEND_SIZE))
     else:  # nothing to contour: say so rather than leave an empty frame
         msg = "no take-off in any cell" if not finite.size else f"constant {finite[0]:.4g}"
         ax.text(0.5, 0.5, msg, transform=ax.transAxes, ha="center", va="center", gid="empty")
 
     if mask.any():
-        label = _no_takeoff_label(res, mask)
+        legend = _no_takeoff_label(res, mask)
         if mask.all():
             region = ax.fill_between(_edges(xs)[[0, -1]], ys[0], ys[-1], facecolor=NO_TAKEOFF_FACE,
                                      hatch=NO_TAKEOFF_HATCH, edgecolor="0.4", linewidth=0)
@@ -267,7 +246,7 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
             region = ax.contourf(X, Y, mask.astype(float), levels=[0.5, 1.5], colors=[NO_TAKEOFF_FACE],
                                  hatches=[NO_TAKEOFF_HATCH], zorder=0.5)
         region.set_gid("no_takeoff")
-        handles.append(_no_takeoff_handle(label))
+        handles.append(_no_takeoff_handle(legend))
     implausible = _implausible(res, shape)
     if implausible.any():
         region = ax.contourf(X, Y, implausible.astype(float), levels=[0.5, 1.5], colors=[IMPLAUSIBLE_FACE],
@@ -282,11 +261,11 @@ def contour(res, quantity="distance", ax=None, levels=None) -> Figure:
                                label="α_opt (refined)", gid="alpha_opt", zorder=3)
             handles.append(ridge)
 
-    ax.set(xlabel=key_label(res.study.x.key), ylabel=key_label(res.study.y.key),
-           title=_title(res, quantity), xlim=(xs.min(), xs.max()), ylim=(ys.min(), ys.max()))
+    ax.set(xlabel=label(res.study.x.key), ylabel=label(res.study.y.key),
+           title=_title(quantity), xlim=(xs.min(), xs.max()), ylim=(ys.min(), ys.max()))
     if handles:
         # below the axes: inside, any place would hide contour lines or their labels
-        ax.legend(handles=handles, fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.13),
+        ax.legend(handles=handles, fontsize=LEGEND_SIZE, loc="upper center", bbox_to_anchor=(0.5, -0.13),
                   frameon=False)
     return fig
 
@@ -305,6 +284,7 @@ def alpha_opt_curve(res, ax=None) -> Figure:
         raise ValueError(f"alpha_opt_curve needs a study with x = {ALPHA} and alpha_opt entries")
     fig, ax = figure_and_axes(ax)
     y, alpha, edge = _alpha_opt_points(res)
+    _mark_ending_changes(ax, *_ridge_endings(res))
     ax.plot(y, alpha, color="black", marker="o", markerfacecolor="white", label="α_opt (refined)",
             gid="alpha_opt")
     if edge.any():
@@ -313,10 +293,38 @@ def alpha_opt_curve(res, ax=None) -> Figure:
     if not y.size:
         ax.text(0.5, 0.5, "no take-off for any y value", transform=ax.transAxes, ha="center",
                 va="center", gid="empty")
-    ax.set(xlabel=key_label(res.study.y.key), ylabel="optimal angle of attack α_opt [deg]",
+    ax.set(xlabel=label(res.study.y.key), ylabel=label("alpha_opt"),
            title="Optimal angle of attack")
-    ax.legend(fontsize="small")
+    ax.legend(fontsize=LEGEND_SIZE)
     return fig
+
+
+def _ridge_endings(res) -> tuple[list[float], list[str]]:
+    """The y values along the optimum and how the jump of the best grid cell at each ends (its
+    take-off status: ``tendon_slack``, ``knee_extension``, ...); rows without a take-off are left
+    out. Empty when the study does not say which cell was best."""
+    xs = np.asarray(res.study.x.values, float)
+    status = np.asarray(res.status)
+    ys, endings = [], []
+    for j, e in enumerate(res.alpha_opt or []):
+        grid = e.get("grid_alpha")
+        if grid is None or not np.isfinite(float(grid)) or status.ndim != 2:
+            continue
+        i = int(np.argmin(np.abs(xs - float(grid))))
+        if int(status[j, i]) in TAKEOFF_CODES:
+            ys.append(float(e["y"]))
+            endings.append(str(from_code(status[j, i])))
+    return ys, endings
+
+
+def _mark_ending_changes(ax, ys: list[float], endings: list[str]) -> None:
+    """A dotted vertical line halfway between two y values whose optimal jumps end differently,
+    labelled with the two endings (``tendon slack → knee extension``)."""
+    for k in range(1, len(ys)):
+        if endings[k] != endings[k - 1]:
+            change = f"{endings[k - 1]} → {endings[k]}".replace("_", " ")
+            ax.axvline(0.5 * (ys[k] + ys[k - 1]), color=ENDING_COLOR, linestyle=":", linewidth=1.2,
+                       label=f"take-off ending: {change}", gid="ending change")
 
 
 def line(res, quantity="distance", ax=None) -> Figure:
@@ -334,7 +342,7 @@ def line(res, quantity="distance", ax=None) -> Figure:
     mask = _no_takeoff(res, shape)
     fig, ax = figure_and_axes(ax)
     ax.plot(xs, z, color="black", marker="." if xs.size <= 50 else None, gid=quantity,
-            label=_title(res, quantity))
+            label=_title(quantity))
     handles = []
     if mask.any():
         _spans(ax, xs, mask, "no_takeoff", facecolor=NO_TAKEOFF_FACE, hatch=NO_TAKEOFF_HATCH, edgecolor="0.4")
@@ -349,26 +357,32 @@ def line(res, quantity="distance", ax=None) -> Figure:
         if np.isfinite(a):
             handles.append(ax.axvline(a, color=RIDGE_COLOR, linewidth=2, gid="alpha_opt",
                                       label=f"α_opt (refined) = {a:.1f}°"))
-    ax.set(xlabel=key_label(res.study.x.key), ylabel=_title(res, quantity), title=_title(res, quantity))
+    ax.set(xlabel=label(res.study.x.key), ylabel=_title(quantity), title=_title(quantity))
     if handles:
-        ax.legend(handles=handles, fontsize="small")
+        ax.legend(handles=handles, fontsize=LEGEND_SIZE)
     return fig
 
 
 # --------------------------------------------------------------------------------------------------
 # one-at-a-time
 
+def _change_tick(change) -> str:
+    """A one-at-a-time change as a tick label: ``fibre stress σ_max ×2``, ``knee angle φ0 = 160``."""
+    how = f"×{change.factor:g}" if change.factor is not None else f"= {change.value:g}"
+    return f"{tick(change.key)} {how}"
+
+
 def one_at_a_time_bars(res, ax=None) -> Figure:
     """Horizontal bars: % change in jumping distance of each change vs the baseline (first entry).
 
     Bar i (gid ``"change <i>"``, i from 1) has width ``100 (d_i / d_0 - 1)``; a change without a
     take-off has a NaN width and is marked "no take-off" with its reason; one outside the
-    plausibility limits is hatched and labelled "(implausible)". Labels are the changes'
-    (``res.to_json_dict()["changes"]``), the first change on top.
+    plausibility limits is hatched and labelled "(implausible)". Each change is labelled by its
+    key's name and symbol and the change (``fibre stress σ_max ×2``), the first change on top.
     """
     if res.study.kind != "one_at_a_time":
         raise ValueError(f"one_at_a_time_bars needs a one_at_a_time study; this is a {res.study.kind} study")
-    labels = res.to_json_dict()["changes"]
+    labels = ["baseline", *res.study.changes]
     d = np.asarray(res.results["distance"], dtype=float)
     status = np.asarray(res.status)
     if d.shape != (len(labels),) or status.shape != d.shape:
@@ -377,11 +391,8 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
     took = np.isin(status, TAKEOFF_CODES)
     d = np.where(took, d, np.nan)
     pct = 100.0 * (d[1:] / d[0] - 1.0)
-    if ax is None:  # wide enough for the change labels, tall enough for the bars
-        fig = new_figure(figsize=(7.5, max(3.0, 1.5 + 0.45 * pct.size)), layout="constrained")
-        ax = fig.add_subplot()
-    else:
-        fig = ax.get_figure(root=True)
+    # wide enough for the change labels, tall enough for the bars
+    fig, ax = panel_and_axes(ax, (7.5, max(3.0, 1.5 + 0.45 * pct.size)))
     pos = np.arange(pct.size)
     colors = ["tab:blue" if p >= 0 else "tab:red" for p in np.nan_to_num(pct)]
     bars = ax.barh(pos, pct, color=colors, height=0.6)
@@ -394,15 +405,15 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
             mark = " (implausible)" if implausible[i] else ""
             ax.annotate(f"{p:+.1f} %{mark}", (p, i - 1), xytext=(4 if p >= 0 else -4, 0),
                         textcoords="offset points", ha="left" if p >= 0 else "right", va="center",
-                        fontsize="small", gid=f"value {i}")
+                        fontsize=LEGEND_SIZE, gid=f"value {i}")
         else:
             why = "baseline did not take off" if not took[0] else str(from_code(status[i]))
             text = "no take-off" if why == "no_takeoff" else f"no take-off ({why.replace('_', ' ')})"
-            ax.annotate(text, (0, i - 1), ha="center", va="center", fontsize="small", color="0.3",
+            ax.annotate(text, (0, i - 1), ha="center", va="center", fontsize=LEGEND_SIZE, color="0.3",
                         bbox={"facecolor": NO_TAKEOFF_FACE, "edgecolor": "0.6"},
                         gid=f"no_takeoff {i}")
-    ax.axvline(0.0, color="0.3", linewidth=0.8, gid="zero")
-    ax.set_yticks(pos, labels[1:])
+    zero_line(ax, vertical=True)
+    ax.set_yticks(pos, [_change_tick(c) for c in res.study.changes])
     ax.set_ylim(pct.size - 0.5, -0.5)  # first change on top; set, since NaN bars do not autoscale
     finite = pct[np.isfinite(pct)]
     span = max(float(np.abs(finite).max()) if finite.size else 0.0, 1.0)
@@ -417,7 +428,7 @@ def one_at_a_time_bars(res, ax=None) -> Figure:
 # --------------------------------------------------------------------------------------------------
 # files
 
-def save_study_figures(res, folder, fmt="png", dpi=150) -> list[Path]:
+def save_study_figures(res, folder, fmt="png", dpi=STUDY_DPI) -> list[Path]:
     """Write a study's figures as ``<name>.<fmt>`` into ``folder`` (created if missing).
 
     2-D grid: ``distance``, ``energy_ratio``, ``takeoff_angle`` as contours (paper Fig. 5A/B/C; not
@@ -441,4 +452,4 @@ def save_study_figures(res, folder, fmt="png", dpi=150) -> list[Path]:
         jobs = [] if flat else [(stem, lambda q=q: draw(res, q)) for q, stem in _FILES]
         if res.study.y is not None and res.study.x.key == ALPHA and _alpha_opt_points(res)[0].size:
             jobs.append(("alpha_opt", lambda: alpha_opt_curve(res)))
-    return [save(make(), folder / f"{stem}.{fmt}", fmt, dpi) for stem, make in jobs]
+    return [save_as(make(), folder, stem, fmt, dpi) for stem, make in jobs]
