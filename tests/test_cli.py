@@ -240,7 +240,9 @@ def test_a_failure_while_writing_leaves_the_previous_result_and_one_line(capsys,
         (Path(where) / "fig2a.png").write_bytes(b"half")
         raise cli.Terminated if exc is None else exc
 
-    monkeypatch.setattr(cli.plots, "save_figures", broken)
+    from longjump_ocp.plotting import jump
+
+    monkeypatch.setattr(jump, "save_figures", broken)
     assert main(["simulate", FIG2, "--set", "touchdown.angle_of_attack=65", "--out", str(folder)]) == code
     err = _one_error_line(capsys.readouterr().err)
     assert words in err

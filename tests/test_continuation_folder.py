@@ -14,7 +14,8 @@ import pytest
 from longjump_ocp import OptimizationResult, ResultFolderError, folders
 from longjump_ocp.cli import main
 from longjump_ocp.ocp import continuation, load_problem
-from longjump_ocp.ocp.continuation_result import ContinuationResult, figure
+from longjump_ocp.ocp.continuation_result import ContinuationResult
+from longjump_ocp.plotting.continuation import continuation_figure as figure
 
 #: Two speeds on a coarse mesh (continuation solves have no multistart and no 2N check).
 SHORT = """touchdown: {speed: 9.0, vertical_speed: 0.0}

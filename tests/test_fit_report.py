@@ -23,6 +23,7 @@ from longjump_ocp.fit import FitFailed, Measured, read_measured, report
 from longjump_ocp.fit import folder as fitfolder
 from longjump_ocp.fit.estimate import Fit, Start
 from longjump_ocp.folders import ResultFolderError
+from longjump_ocp.plotting import fit as fit_plots
 
 REPO = Path(__file__).parents[1]
 CONFIG = REPO / "configs" / "athlete.yaml"
@@ -192,7 +193,7 @@ def test_the_report_compares_the_bootstrap_with_the_propagated_errors(fresh):
     assert "## Bootstrap check" in text and "5 refits" in text and "(1 failed)" in text
     assert f"| `muscle.max_stress` | {s['std_error']['muscle.max_stress']:.3g} | 700 |" in text
     assert f"| `distance` | {s['optimum']['std_error']['distance']:.3g} | 0.007 |" in text
-    fig = report.optimum_figure(s)
+    fig = fit_plots.optimum_figure(s)
     assert any(line.get_gid() == "distance bootstrap" for ax in fig.axes for line in ax.get_children())
 
 
@@ -203,15 +204,15 @@ def _cells(fig) -> list[str]:
 def test_the_correlation_picture_writes_its_values_and_n_a(fresh):
     s = json.loads(json.dumps(fitfolder.plain(fresh.summary)))
     r = s["correlation"]["muscle.max_stress"]["muscle.area_ratio"]
-    assert _cells(report.correlation_figure(s)) == ["+1.00", f"{r:+.2f}", f"{r:+.2f}", "+1.00"]
+    assert _cells(fit_plots.correlation_figure(s)) == ["+1.00", f"{r:+.2f}", f"{r:+.2f}", "+1.00"]
     one = {"parameters": ["muscle.mass"], "correlation": {"muscle.mass": {"muscle.mass": 1.0}},
            "symbols": {"muscle.mass": "m_MTC"}}
-    fig = report.correlation_figure(one)
+    fig = fit_plots.correlation_figure(one)
     assert _cells(fig) == ["+1.00"] and [t.get_text() for t in fig.axes[0].get_xticklabels()] == ["m_MTC"]
     keys = ["muscle.mass", "muscle.density"]
     nan = {"parameters": keys, "symbols": {},
            "correlation": {a: {b: (1.0 if a == b else None) for b in keys} for a in keys}}
-    assert _cells(report.correlation_figure(nan)) == ["+1.00", "n/a", "n/a", "+1.00"]
+    assert _cells(fit_plots.correlation_figure(nan)) == ["+1.00", "n/a", "n/a", "+1.00"]
 
 
 def test_data_given_in_memory_are_written_so_that_they_read_back_exactly(fresh, tmp_path):

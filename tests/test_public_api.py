@@ -228,7 +228,7 @@ CALLS = {
                   {"cfg": never, "spec": never, "problem": never, "measured": never, "fit": never}),
 }
 #: Public names that are not called with arguments to check: exceptions, modules, the version.
-NOT_CALLED = {"ConfigError", "GsaFailed", "ResultFolderError", "paper", "plots", "shipped", "study_plots",
+NOT_CALLED = {"ConfigError", "GsaFailed", "ResultFolderError", "paper", "plotting", "shipped",
               "__version__"}
 #: The public functions' arguments that are not drawn here, and why.
 NOT_DRAWN = {

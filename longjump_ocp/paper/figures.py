@@ -5,16 +5,12 @@ They are drawn by :mod:`longjump_ocp.plotting` from the data gathered here."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from ..plotting import jump, study, style
 from ..plotting import paper as paper_plots
 from ..studies import StudyResult
 from . import targets as T
 from .cases import ALPHA_START, ALPHA_STOP, READING_TITLES, READINGS, Data, first_line
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
 
 #: The studies saved under studies/<reading>/<stage>/.
 STUDY_STAGES = ("fig5", "fig6a", "fig6b", "fig6c", "fig7_fl", "one_at_a_time")
@@ -24,7 +20,7 @@ ALPHA_OPT_CURVES = {("default", "fig5"): ("black", "-", "o"), ("literal_pe", "fi
                     ("literal_pe", "fig7_fl"): ("tab:red", "--", "x")}
 
 
-def alpha_opt_figure(data: dict[str, Data]) -> Figure:
+def alpha_opt_figure(data: dict[str, Data]):
     """alpha_opt against v0 of the muscle model without and with force-length, both readings, over
     the paper's band."""
     band = T.TARGETS["fig5.alpha_opt_above_6"]
@@ -37,7 +33,7 @@ def alpha_opt_figure(data: dict[str, Data]) -> Figure:
     return paper_plots.alpha_opt_figure(curves, (band.low, band.high, band.unit), (ALPHA_START, ALPHA_STOP))
 
 
-def fig6_figure(d: Data, reading: str) -> Figure:
+def fig6_figure(d: Data, reading: str):
     """Distance against alpha0 for each design of Figs. 6A-C, alpha_opt marked."""
     panels = []
     for stage in ("fig6a", "fig6b", "fig6c"):

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .jump import KN_PER_N, MS_PER_S
-from .labels import short, unit
+from .labels import label, short
 from .style import LEGEND_SIZE, panel_figure
 
 if TYPE_CHECKING:
@@ -106,7 +106,7 @@ def correlation_figure(summary: dict) -> Figure:
 
 def optimum_figure(summary: dict) -> Figure:
     """The optimum's decisions and distance, propagated standard errors (bootstrap beside); each
-    panel titled by the symbol and unit of what it shows."""
+    panel's axis labelled by the name, symbol and unit of what it shows."""
     opt = summary["optimum"]
     boot = summary.get("bootstrap") or {}
     items = [*opt["decision"], "distance"]
@@ -127,7 +127,7 @@ def optimum_figure(summary: dict) -> Figure:
                         fontsize="small")
         ax.set_xticks(range(len(ticks)), ticks)
         ax.set_xlim(-0.6, len(ticks) - 0.4)
-        ax.set_title(f"{short(key)} [{unit(key) or '-'}]")
+        ax.set_ylabel(label(key))
         ax.ticklabel_format(axis="y", useOffset=False)
     fig.suptitle("the fitted athlete's optimum (± 1 standard error)")
     return fig
