@@ -36,6 +36,7 @@ nav:
       - Sensitivities: api/sensitivity.md
       - Fitting an athlete: api/fit.md
       - The paper: api/paper.md
+      - Figures: api/plotting.md
 markdown_extensions:
   - admonition
   - tables

@@ -1,4 +1,4 @@
-"""The figures of the paper's replication (:mod:`longjump_ocp.paper`): alpha_opt against v0 of the
+"""The figures of the paper's replication (``longjump_ocp.paper``): alpha_opt against v0 of the
 readings (Figs. 5 and 7), distance against alpha0 for the Fig. 6 designs, and Fig. 7 by
 optimisation and sweeps. They are drawn from the data the paper's layer hands them (its targets,
 titles and results): this module does not import the paper."""
@@ -51,6 +51,7 @@ def fig6_figure(panels: list[tuple[str, object]], reading: str) -> Figure:
     axes = fig.subplots(1, len(panels))
     for ax, (letter, res) in zip(np.atleast_1d(axes), panels, strict=True):
         if isinstance(res, str):
+            ax.axis("off")
             ax.text(0.5, 0.5, f"not computed: {res}", ha="center", transform=ax.transAxes)
             ax.set_title(f"Fig. 6{letter}")
             continue

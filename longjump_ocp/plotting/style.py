@@ -43,8 +43,8 @@ FORMATS = ("png", "pdf", "svg")
 #: Text sizes: legends, notes and the values written on bars.
 LEGEND_SIZE = "small"
 NOTE_SIZE = "x-small"
-#: Colours of a sign: positive bars, negative bars.
-POSITIVE, NEGATIVE = "tab:blue", "tab:red"
+POSITIVE = "tab:blue"  #: the colour of a positive bar
+NEGATIVE = "tab:red"  #: the colour of a negative bar
 
 
 def new_figure(**kwargs) -> Figure:
