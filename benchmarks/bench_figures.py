@@ -14,9 +14,9 @@ Measured, in one run:
     importing matplotlib and loading its fonts, so both the first and the best later write are given;
 (c) each of the five figures (Figs. 2A-4 of the ``fig2`` jump): building it and saving it as PNG,
     in a fresh process per path, first and best later save: the present path of the package
-    (:func:`longjump_ocp.plots.save_figures`: Agg canvas, fixed layout, plain-text labels, at most
-    :data:`~longjump_ocp.plots.TICKS` tick intervals, :data:`~longjump_ocp.plots.DPI`) against the
-    path it replaced (constrained layout, mathtext labels, matplotlib's default ticks, 150 dpi), and
+    (:func:`longjump_ocp.plotting.jump.save_figures`: Agg canvas, fixed layout, plain-text labels, at
+    most :data:`~longjump_ocp.plotting.style.TICKS` tick intervals, :data:`~longjump_ocp.plotting.style.DPI`)
+    against the path it replaced (constrained layout, mathtext labels, matplotlib's default ticks, 150 dpi), and
     each of those four changes alone undone, so that what each one buys is
     measured; and two candidates on top of the present path that are kept only if they pay: legends
     at a fixed corner instead of placed "best", PNG compression level 1. Matplotlib is imported
@@ -38,7 +38,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 #: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
-MEASURES = ("longjump_ocp/plots.py", "longjump_ocp/results.py", "longjump_ocp/ocp/solution.py",
+MEASURES = ("longjump_ocp/plotting", "longjump_ocp/results.py", "longjump_ocp/ocp/solution.py",
             "longjump_ocp/__init__.py", "longjump_ocp/cli.py", "longjump_ocp/redraw.py")
 
 #: The drawing paths of (c): name -> the changes of the present path undone (see :func:`_undo`).
@@ -106,7 +106,8 @@ def figure_worker(path: str, rounds: int) -> dict:
     import matplotlib.backends.backend_agg  # noqa: F401 - imported before the timing (see (a))
     import matplotlib.figure  # noqa: F401
 
-    from longjump_ocp import load_config, plots, simulate
+    from longjump_ocp import load_config, simulate
+    from longjump_ocp.plotting import jump as plots
 
     res = simulate(load_config("fig2"))
     drawers = dict(zip(plots._SAVED, (plots.fig2a_forces, plots.fig2b_strains, plots.fig3a_mtc_work_loops,

@@ -43,7 +43,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 #: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
 MEASURES = ("longjump_ocp/ocp", "longjump_ocp/sensitivity.py", "longjump_ocp/sensitivity_report.py",
-            "longjump_ocp/simulate.py", "longjump_ocp/model", "longjump_ocp/plots.py",
+            "longjump_ocp/simulate.py", "longjump_ocp/model", "longjump_ocp/plotting",
             "longjump_ocp/compile_cache.py")
 
 #: (command, config, target [s]) of each row.

@@ -263,7 +263,7 @@ def test_the_verdicts_use_the_targets_value_and_tolerance():
 
 def test_fig7_draws_the_sweep_where_it_can_be_seen():
     """Was: the dotted sweep lines the title promised lay hidden under the optimisation's lines."""
-    from longjump_ocp.paper.fig7 import figure
+    from longjump_ocp.plotting.paper import fig7_figure as figure
 
     data = {"muscle": {"speeds": [6, 9, 12], "optimisation": [67.4, 66.9, 67.2], "sweep": [67.5, 66.9, 67.1]}}
     ax = figure(data).axes[0]
