@@ -17,8 +17,9 @@ Measured, in one run:
     (:func:`longjump_ocp.plotting.jump.save_figures`: Agg canvas, fixed layout, plain-text labels, at
     most :data:`~longjump_ocp.plotting.style.TICKS` tick intervals, :data:`~longjump_ocp.plotting.style.DPI`)
     against the path it replaced (constrained layout, mathtext labels, matplotlib's default ticks,
-    150 dpi), and each of those four changes alone undone, so that what each one buys is measured; and two candidates on top of the present path that are kept only if they pay: legends
-    at a fixed corner instead of placed "best", PNG compression level 1. Matplotlib is imported
+    150 dpi), and each of those four changes alone undone, so that what each one buys is measured;
+    and two candidates on top of the present path that are kept only if they pay: legends at a
+    fixed corner instead of placed "best", PNG compression level 1. Matplotlib is imported
     before the figures are timed (its import is in (a)).
 
 Times depend on the machine and its load (the figures are ratios within one run).
