@@ -45,7 +45,7 @@ from longjump_ocp.studies import load_study, run_study
 MEASURES = (
     "longjump_ocp/batch.py",
     "longjump_ocp/compile_cache.py",
-    "longjump_ocp/studies.py",
+    "longjump_ocp/studies",
     "longjump_ocp/simulate.py",
     "longjump_ocp/model",
     "longjump_ocp/laws.py",

@@ -21,15 +21,12 @@ import numpy as np
 
 from longjump_ocp import load_config
 from longjump_ocp.batch import OUTPUTS
-from longjump_ocp.scheduler import IN_FLIGHT, cores, open_backend
-from longjump_ocp.studies import design_points, parse_study
-from longjump_ocp.study_store import chunks, open_study, run_design, run_to_store
+from longjump_ocp.studies import chunks, design_points, open_study, parse_study, run_design, run_to_store
+from longjump_ocp.studies.scheduler import IN_FLIGHT, cores, open_backend
 
 #: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
 MEASURES = (
-    "longjump_ocp/scheduler.py",
-    "longjump_ocp/study_store.py",
-    "longjump_ocp/studies.py",
+    "longjump_ocp/studies",
     "longjump_ocp/batch.py",
     "longjump_ocp/model",
     "longjump_ocp/laws.py",
@@ -80,7 +77,7 @@ def noop_chunk(cfg, study, start, stop):
 def timed_chunk(cfg, study, start, stop):
     """A chunk with the CPU time and the wall time of its task on the worker [s]: where the CPU time
     falls short of the wall time, the task waited for a core (other work on the machine)."""
-    from longjump_ocp.study_store import run_chunk
+    from longjump_ocp.studies import run_chunk
 
     c0, t0 = time.thread_time(), time.perf_counter()
     res = run_chunk(cfg, study, start, stop)
@@ -182,7 +179,7 @@ def main() -> None:
     tiny = parse_study(TINY)
     with open_backend("local", workers=2) as backend:
         backend.warm(BASE)
-        from longjump_ocp.scheduler import chunk_task  # noqa: F401 - the tasks' wrapper, imported warm
+        from longjump_ocp.studies.scheduler import chunk_task  # noqa: F401 - the tasks' wrapper, imported warm
 
         def tasks():
             c0 = time.process_time()

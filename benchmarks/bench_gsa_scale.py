@@ -5,7 +5,7 @@
 Ten keys (six muscle and tendon properties, the muscle mass, v0, alpha0 and phi0, each over a range
 about the Fig. 2 jump), Saltelli's scheme on a scrambled Sobol' sequence without second-order
 indices: N (k + 2) = 12 N jumps; the default N = 2^17 gives 1,572,864 jumps. The rows run on the
-checked batch engine ``gsa.CHUNK`` at a time (:func:`longjump_ocp.gsa.run_rows`), so memory holds
+checked batch engine ``gsa.CHUNK`` at a time (:func:`longjump_ocp.studies.gsa.run_rows`), so memory holds
 one chunk's jumps besides the sample and the analysed outputs. Prints the time of each phase
 (sampling, jumps, SALib's analysis with its bootstrap intervals, the local comparison), the jumps per
 second against the same engine on the sample's first rows in one batch, timed first in this
@@ -23,14 +23,14 @@ import time
 
 import numpy as np
 
-from longjump_ocp import gsa, load_config
+from longjump_ocp import load_config
 from longjump_ocp.batch import run_checked
+from longjump_ocp.studies import gsa
 
 #: the package code these figures measure (benchmarks/record.py keeps its digest in the record)
 MEASURES = (
-    "longjump_ocp/gsa.py",
+    "longjump_ocp/studies",
     "longjump_ocp/batch.py",
-    "longjump_ocp/studies.py",
     "longjump_ocp/model",
     "longjump_ocp/laws.py",
 )

@@ -44,7 +44,6 @@ from . import paper, plots, shipped, study_plots
 from .config import Config, ConfigError, load_config
 from .fit import FitResult, fit_athlete, load_fit, read_measured, run_fit, synthesize
 from .folders import ResultFolderError, read_folder
-from .gsa import GsaFailed, GsaSpec, load_gsa, run_gsa
 from .gsa_report import bar_chart as gsa_chart
 from .gsa_report import build_gsa_report, load_gsa_report
 from .ocp import OptimizationResult, continuation, load_problem, optimize
@@ -55,6 +54,7 @@ from .sensitivity import jump_sensitivities, optimum_sensitivities, ranking
 from .sensitivity_report import load_sensitivity
 from .simulate import simulate
 from .studies import Axis, Change, Study, StudyResult, load_study, run_study
+from .studies.gsa import GsaFailed, GsaSpec, load_gsa, run_gsa
 
 try:
     __version__ = _metadata.version("longjump-ocp")  #: from the installed package's metadata

@@ -876,13 +876,11 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
     :func:`_fallback_config`, console output silenced), its result written into ``out``."""
     from .simulate import simulate  # deferred: simulate imports the results layer
 
-    base = np.asarray(cfg.vector(), dtype=float)
-    changes = {k: float(v) for k, v, b in zip(PARAM_KEYS, p, base, strict=True) if v != b}
     for key in (*OUTPUTS, *(k for k in out if k.startswith("extreme_"))):
         out[key][j] = np.nan
     out["method"][j] = METHODS.index("idas")
     try:
-        res = quietly(simulate, _fallback_config(cfg.replace(**changes)))
+        res = quietly(simulate, _fallback_config(cfg.with_column(p)))
         s = res.summary
     except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
         out["status"][j] = Status.UNRESOLVED.code

@@ -4,7 +4,7 @@
     longjump-ocp keys [PATTERN] [--json]
     longjump-ocp configs [--copy NAME FILE]
     longjump-ocp simulate CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--json] [--debug]
-    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures] | --store DIR.zarr]
+    longjump-ocp sweep CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--store DIR.zarr]
                        [--scheduler threads|local|tcp://HOST:PORT [--workers N]] [--json] [--debug]
     longjump-ocp optimize CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--json] [--debug]
     longjump-ocp sensitivity CONFIG [--set KEY=VALUE ...] [--out DIR [--no-figures]] [--json] [--debug]
@@ -63,7 +63,7 @@ import traceback
 import warnings
 
 import longjump_ocp as lj
-from longjump_ocp import ConfigError, folders, load_config, plausibility, plots, shipped, simulate
+from longjump_ocp import ConfigError, folders, load_config, plausibility, plots, shipped, simulate, studies
 from longjump_ocp.config import SECTIONS, key_reference, read_config_file, task_sections
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
@@ -72,8 +72,8 @@ from longjump_ocp.paper.compare import count_verdicts, verdict_kind
 from longjump_ocp.paper.replicate import load_replicate
 from longjump_ocp.paper.replicate import parse_section as parse_replicate
 from longjump_ocp.results import EXACT_KEYS, smoothing_note, smoothing_warning
-from longjump_ocp.scheduler import ClusterLost
 from longjump_ocp.sensitivity import NothingToDifferentiate
+from longjump_ocp.studies.scheduler import ClusterLost, parse_scheduler
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 1, 2, 3
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143
@@ -146,15 +146,16 @@ def _parser() -> argparse.ArgumentParser:
              "write the result folder and the figures here")
     sweep = _command(sub, "sweep", "run a parameter study (configs/fig5.yaml, ...) on the batch engine",
                      "YAML config with a 'study' section",
-                     "write study.json, study.npz, config.yaml, figures")
+                     "write the result folder: study.nc (the labelled Dataset, netCDF), config.yaml and "
+                     "study.json; a grid or one-at-a-time study also study.npz and figures")
     sweep.add_argument("--table", action="store_true",
                        help="print the table of values even with --out (without --out it is printed)")
     sweep.add_argument("--store", metavar="DIR.zarr",
-                       help="factorial and sampled designs: write the study chunk by chunk to this Zarr "
-                       "store; run the same command again to compute only the chunks it does not have "
-                       "(a killed run resumes); open it with longjump_ocp.study_store.open_study")
+                       help="write the study chunk by chunk to this Zarr store (any kind); run the same "
+                       "command again to compute only the chunks it does not have (a killed run "
+                       "resumes); open it with longjump_ocp.studies.open_study")
     sweep.add_argument("--scheduler", default="threads", metavar="threads|local|tcp://HOST:PORT",
-                       help="factorial and sampled designs: where the chunks run: threads (default: this "
+                       help="where the chunks of the study run: threads (default: this "
                        "process), local (a Dask cluster of worker processes started here, one per core) "
                        "or the address of a running Dask scheduler; the numbers are the same on each")
     sweep.add_argument("--workers", type=int, metavar="N",
@@ -467,26 +468,30 @@ def _figures_said(args, names: str) -> str:
 
 
 def _sweep(args) -> int:
-    from longjump_ocp.scheduler import parse_scheduler
-
-    scheduler = parse_scheduler(args.scheduler)  # a bad value is refused before any computation
+    """Any study, one pipeline: in memory or chunk by chunk into ``--store`` (resumable), on
+    ``--scheduler``; ``--out`` writes its result folder (the Dataset as study.nc)."""
+    parse_scheduler(args.scheduler)  # a bad value is refused before any computation
     cfg, study = lj.load_study(args.config, args.overrides)
-    if study.designed:
-        return _design_sweep(cfg, study, args)
-    if args.store:
-        raise ConfigError(f"--store: for factorial and sampled designs, not kind: {study.kind} (a grid is "
-                          "kind: factorial with its axes, y first, then x)")
-    if scheduler != "threads" or args.workers is not None:
-        option = "--workers" if scheduler == "threads" else "--scheduler"
-        raise ConfigError(f"{option}: for factorial and sampled designs, not kind: {study.kind} (it runs "
-                          "in this process)")
     _check_out(args)
+    # a store that cannot be resumed is refused before a cluster is started; a complete one needs none
+    complete = bool(args.store) and studies.check_resumable(cfg, study, args.store)
+    where = ("threads", None) if complete else (args.scheduler, args.workers)
     progress = _Progress("sweep", args)
-    res = lj.run_study(cfg, study, progress=progress)
-    progress.close()
+    run = {}
+    try:
+        with studies.open_backend(*where) as backend:
+            if args.store:
+                run = {"store": args.store, **studies.run_to_store(cfg, study, args.store, progress, backend)}
+            else:
+                ds = studies.run_design(cfg, study, progress, backend)
+    finally:
+        progress.close()
+    if study.designed:
+        return _design_sweep(cfg, study, args, run, None if args.store else ds)
+    res = lj.StudyResult.from_xarray(studies.open_study(args.store) if args.store else ds)
     if args.out:
         res.save(args.out, draw=None if args.no_figures else _study_figures(res))
-    doc = res.to_json_dict()
+    doc = {**res.to_json_dict(), **run, **({"out": args.out} if args.out else {})}
     if args.json:
         print(json.dumps(doc))
         return EXIT_OK
@@ -502,34 +507,33 @@ def _sweep(args) -> int:
         print(f"  cells outside the plausibility limits: {out} of {took} take-offs "
               "(shaded in the figures; the alpha_opt ridge runs through the plausible cells)")
     _print_methods(doc["method_counts"], cfg.batch.step)
-    if args.out:
-        print(f"wrote {args.out}/ (study.json, study.npz, config.yaml{_figures_said(args, 'figures')})")
+    _print_written(args, run, f"study.json, study.npz, study.nc, config.yaml{_figures_said(args, 'figures')}")
     return EXIT_OK
 
 
-def _design_sweep(cfg, study, args) -> int:
-    """A factorial or sampled design: in memory (a summary), or chunk by chunk into ``--store``."""
-    from longjump_ocp import study_store
-    from longjump_ocp.scheduler import open_backend, parse_scheduler
-
+def _print_written(args, run: dict, files: str) -> None:
+    """The lines that say what a sweep wrote: its store's chunks, its result folder's files."""
+    if args.store:
+        print(f"wrote {args.store} ({run['computed']} of {run['chunks']} chunks computed now, "
+              f"{run['already']} already there)")
     if args.out:
-        raise ConfigError(f"--out: a {study.kind} study is written with --store DIR.zarr (chunk by chunk, "
-                          "resumable), not to a result folder")
-    # a store that cannot be resumed is refused before a cluster is started; a complete one needs none
-    parse_scheduler(args.scheduler)
-    complete = bool(args.store) and study_store.check_resumable(cfg, study, args.store)
-    where = ("threads", None) if complete else (args.scheduler, args.workers)
-    progress = _Progress("sweep", args)
-    try:
-        with open_backend(*where) as backend:
-            if args.store:
-                run = study_store.run_to_store(cfg, study, args.store, progress, backend)
-                doc = {"store": args.store, **run, **study_store.store_summary(args.store)}
-            else:
-                doc = study_store.summary(study_store.run_design(cfg, study, progress, backend))
-    finally:
-        progress.close()
-    doc = {"kind": study.kind, "keys": list(study.keys), "shape": list(study.shape), **doc}
+        print(f"wrote {args.out}/ ({files})")
+
+
+def _design_sweep(cfg, study, args, run: dict, ds) -> int:
+    """The summary of a factorial or sampled design (``ds``: its Dataset, None when it is in the
+    store: a design of up to 10^8 jumps is summarised from its store and read whole only for
+    ``--out``)."""
+    if args.store:
+        doc = studies.store_summary(args.store)
+        if args.out:
+            ds = studies.open_study(args.store)
+    else:
+        doc = studies.summary(ds)
+    doc = {"kind": study.kind, "keys": list(study.keys), "shape": list(study.shape), **run, **doc}
+    if args.out:
+        studies.save_dataset(ds, args.out, doc)
+        doc["out"] = args.out
     if args.json:
         print(json.dumps(doc))
         return EXIT_OK
@@ -551,9 +555,7 @@ def _design_sweep(cfg, study, args) -> int:
                  f"{a['p05']:.2f}-{a['p95']:.2f}, longest {a['distance_opt_max']:.3f} m")
               + (f"; {a['at_edge']} at an end of the bracket (widen it)" if a["at_edge"] else ""))
     _print_methods(doc["method_counts"], cfg.batch.step)
-    if args.store:
-        print(f"wrote {args.store} ({doc['computed']} of {doc['chunks']} chunks computed now, "
-              f"{doc['already']} already there)")
+    _print_written(args, run, "study.nc, study.json, config.yaml")
     return EXIT_OK
 
 
@@ -1136,9 +1138,7 @@ def _store_kept(store: str) -> str:
     """What an interrupted ``sweep --store`` leaves: "; STORE keeps N of M chunks done: ...", or
     nothing when the store is not there or not readable."""
     try:
-        from longjump_ocp.study_store import chunk_counts
-
-        done, total = chunk_counts(store)
+        done, total = studies.chunk_counts(store)
     except Exception:  # noqa: BLE001 - the message of an interruption must not fail
         return ""
     return (f"; {store} keeps the {done} of {total} chunks done: run the same command again to compute "

@@ -463,6 +463,7 @@ def _section_keys(section: str, kind: str | None = None) -> list[str]:
 
 #: Ordered keys of the numeric model parameters: the layout of the parameter vector ``p``.
 PARAM_KEYS: tuple[str, ...] = tuple(k for s in MODEL_SECTIONS for k in _section_keys(s, "number"))
+_PARAM_ROWS = {k: i for i, k in enumerate(PARAM_KEYS)}  #: key -> its row in a parameter vector
 ALL_KEYS: tuple[str, ...] = ("model",) + tuple(k for s in SECTIONS for k in _section_keys(s))
 
 #: The allowed range of every numeric key (model parameters and solver settings alike).
@@ -527,6 +528,11 @@ def bounds(key: str) -> Bounds:
     if key not in KEY_BOUNDS:
         raise ConfigError(_unknown(key) if key not in ALL_KEYS else f"{key}: not a numeric key")
     return KEY_BOUNDS[key]
+
+
+def _param_row(where: str, key: Any) -> int:
+    """The row of numeric model key ``key`` in a parameter vector (one-line ConfigError otherwise)."""
+    return _PARAM_ROWS[model_key(where, key)]
 
 
 @dataclass(frozen=True)
@@ -595,6 +601,44 @@ class Config:
         every value checked again first (:meth:`check`)."""
         self.check()
         return [float(self.get(k)) for k in PARAM_KEYS]
+
+    def columns(self, changes: dict[str, Any] | list[dict[str, float]], n: int | None = None) -> np.ndarray:
+        """Parameter vectors of many jumps as columns (rows in the order of :data:`PARAM_KEYS`, the
+        batch engine's ``P``): this config's :meth:`vector` in every column, with ``changes``
+        applied. ``changes`` is ``{key: values}`` (one value per column, or one for every column;
+        ``n`` columns, or as many as the values have) or a list of ``{key: value}``, one per column.
+        Keys are checked (numeric model keys, one-line ConfigError); values are not (check them
+        once per distinct value with :meth:`replace`: building 10^4 configs would cost more than
+        running their jumps)."""
+        base = np.asarray(self.vector(), dtype=float)
+        if isinstance(changes, dict):
+            values = {_param_row("Config.columns", k): np.asarray(v, dtype=float) for k, v in changes.items()}
+            sizes = {v.size for v in values.values() if v.ndim}
+            if n is None:
+                n = sizes.pop() if len(sizes) == 1 else (1 if not sizes else -1)
+            if n < 0 or any(size != n for size in sizes):
+                raise ConfigError(f"Config.columns: {short(changes)}: the values of every key must be "
+                                  f"as many as the columns ({n if n >= 0 else 'they differ'})")
+            P = np.repeat(base[:, None], n, axis=1)
+            for row, v in values.items():
+                P[row] = v
+            return P
+        P = np.repeat(base[:, None], len(changes), axis=1)
+        for j, change in enumerate(changes):
+            for key, value in change.items():
+                P[_param_row("Config.columns", key), j] = value
+        return P
+
+    def with_column(self, column) -> Config:
+        """The config of one column of :meth:`columns`: this config with every key whose value in
+        ``column`` differs from its own set to that value (validated, as :meth:`replace`)."""
+        column = np.asarray(column, dtype=float)
+        if column.shape != (len(PARAM_KEYS),):
+            raise ConfigError(f"Config.with_column: shape {column.shape}: one value per numeric key "
+                              f"({len(PARAM_KEYS)}) expected")
+        base = np.asarray(self.vector(), dtype=float)
+        return self.replace(**{k: float(v) for k, v, b in zip(PARAM_KEYS, column, base, strict=True)
+                               if v != b})
 
     @property
     def geometry(self) -> MuscleGeometry:

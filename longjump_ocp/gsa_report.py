@@ -15,9 +15,9 @@ from . import arguments as check
 from . import folders
 from .arguments import checked
 from .config import Config
-from .gsa import DISAGREE, INTERACTION, NEGLIGIBLE, SECTION, GsaSpec, global_index, run_gsa, spearman
 from .plots import new_figure, save
 from .sensitivity_report import QUANTITY_UNITS, readable, unit_of
+from .studies.gsa import DISAGREE, INTERACTION, NEGLIGIBLE, SECTION, GsaSpec, global_index, run_gsa, spearman
 
 FILES = ("gsa.json", "gsa.md", "gsa.png", "config.yaml")  #: what a report folder holds
 UNITS = {**QUANTITY_UNITS, "flight_distance": ("m", 1.0), "x_E": ("m", 1.0), "alpha_opt": ("deg", 1.0)}

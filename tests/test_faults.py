@@ -335,7 +335,7 @@ def whole_store(tmp_path_factory):
     pytest.importorskip("zarr")
     import yaml
 
-    from longjump_ocp.study_store import open_study, run_to_store
+    from longjump_ocp.studies import open_study, run_to_store
 
     home = tmp_path_factory.mktemp("store")
     config = home / "study.yaml"
@@ -369,7 +369,7 @@ def test_a_store_whose_metadata_is_damaged_is_one_line_naming_the_file(whole_sto
                                                                          capsys):
     """Was: invalid JSON in an array's zarr.json was a raw JSONDecodeError from open_study, and an
     internal error (exit 1) from ``sweep --store``."""
-    from longjump_ocp.study_store import StoreError, open_study
+    from longjump_ocp.studies import StoreError, open_study
 
     store = _copy_store(whole_store, tmp_path)
     (store / file).write_text(damage)
@@ -385,7 +385,7 @@ def test_a_store_whose_metadata_is_damaged_is_one_line_naming_the_file(whole_sto
 def test_a_done_flag_neither_0_nor_1_is_a_damaged_chunk_computed_again(whole_store, flag, tmp_path, capsys):
     """Was: with a flag byte of 7, ``sweep --store`` took every chunk as there while open_study said
     one was missing, so the store could never be completed; an unreadable flag was an internal error."""
-    from longjump_ocp.study_store import StoreError, chunk_counts, missing_chunks, open_study
+    from longjump_ocp.studies import StoreError, chunk_counts, missing_chunks, open_study
 
     store = _copy_store(whole_store, tmp_path)
     (store / "done" / "c" / "2").write_bytes(flag)
@@ -428,8 +428,7 @@ def _damage(store: Path, how: str, outside: Path) -> None:
                 one = folder / "c.1.0" if folder.name == "checksum" else folder / "c" / "1"
                 _swap(one, one.with_name(one.name.replace("1", "2")))
     elif how == "copy from another store":  # the whole chunk, its checksum and its flag
-        from longjump_ocp.studies import parse_study
-        from longjump_ocp.study_store import run_to_store
+        from longjump_ocp.studies import parse_study, run_to_store
 
         other = outside / "other.zarr"
         cfg = lj.load_config(None, ["touchdown.vertical_speed=0"])
@@ -458,7 +457,7 @@ def test_a_chunk_exchanged_linked_or_changed_is_named_and_computed_again(whole_s
     """Was: two chunks' files exchanged, or a chunk file linked to another's, loaded and resumed with
     the other chunk's values. Each chunk's values are bound to its place by its checksum, and links
     inside the store are not followed."""
-    from longjump_ocp.study_store import StoreError, open_study, run_to_store
+    from longjump_ocp.studies import StoreError, open_study, run_to_store
 
     store = _copy_store(whole_store, tmp_path)
     _damage(store, how, tmp_path)
@@ -481,7 +480,7 @@ def test_a_linked_folder_inside_a_store_is_one_line_before_anything_is_computed(
     store's): refused, in one line naming it, before a chunk is computed."""
     import shutil
 
-    from longjump_ocp.study_store import StoreError, open_study
+    from longjump_ocp.studies import StoreError, open_study
 
     store = _copy_store(whole_store, tmp_path)
     shutil.move(store / link, tmp_path / "elsewhere")
@@ -506,7 +505,7 @@ def test_an_edited_array_layout_is_one_line_and_nothing_is_written(whole_store, 
                                                                    tmp_path, capsys):
     """Was: distance's data type edited to float32 in its zarr.json made a resume round the
     distances it computed again, silently."""
-    from longjump_ocp.study_store import StoreError, open_study
+    from longjump_ocp.studies import StoreError, open_study
 
     store = _copy_store(whole_store, tmp_path)
     meta = store / array / "zarr.json"

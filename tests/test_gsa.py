@@ -18,12 +18,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import longjump_ocp as lj
-from longjump_ocp import gsa, studies
+from longjump_ocp import studies
 from longjump_ocp.batch import run_checked
 from longjump_ocp.cli import EXIT_NO_TAKEOFF, main
 from longjump_ocp.config import PARAM_KEYS, ConfigError
-from longjump_ocp.gsa import Factor, GsaSpec
 from longjump_ocp.gsa_report import _f, markdown
+from longjump_ocp.studies import gsa
+from longjump_ocp.studies.gsa import Factor, GsaSpec
 
 BASE = "model: two_segment\n"
 

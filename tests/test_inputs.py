@@ -26,12 +26,12 @@ from longjump_ocp.config import (
     load_config,
     short,
 )
-from longjump_ocp.gsa import load_gsa
 from longjump_ocp.ocp import load_problem, parse_problem
 from longjump_ocp.paper.fig7 import load_fig7
 from longjump_ocp.sensitivity_report import load_sensitivity
 from longjump_ocp.simulate import simulate
 from longjump_ocp.studies import Axis, Change, Study, load_study, parse_study
+from longjump_ocp.studies.gsa import load_gsa
 
 CONFIGS = Path(__file__).parents[1] / "configs"
 ALPHA = "touchdown.angle_of_attack"
@@ -92,7 +92,7 @@ def test_a_study_axis_of_ten_million_values_is_refused_at_once(monkeypatch):
     def no_values(*args, **kwargs):
         raise AssertionError("the axis values were allocated before the size was checked")
 
-    monkeypatch.setattr(studies.np, "linspace", no_values)
+    monkeypatch.setattr(studies.design.np, "linspace", no_values)
     with pytest.raises(ConfigError) as info:
         parse_study({"x": {"key": ALPHA, "start": 50, "stop": 60, "num": 10**7}})
     _one_line(info, "study.x.num", "GB", "min", "at most")

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import longjump_ocp  # noqa: F401 - registers every task section
-from longjump_ocp import gsa, sensitivity_report, studies
+from longjump_ocp import sensitivity_report, studies
 from longjump_ocp.cli import keys_markdown, main
 from longjump_ocp.config import ALL_KEYS, ConfigError, Entry, key_reference, task_sections
 from longjump_ocp.fit import section as fit_section
@@ -18,6 +18,7 @@ from longjump_ocp.ocp import design as ocp_design
 from longjump_ocp.ocp import problem as ocp_problem
 from longjump_ocp.ocp import settings as ocp_settings
 from longjump_ocp.paper import fig7, replicate
+from longjump_ocp.studies import gsa
 
 ROOT = Path(__file__).parent.parent
 KEYS_MD = ROOT / "docs" / "keys.md"

@@ -129,8 +129,7 @@ def test_a_sweep_marks_shades_and_avoids_the_implausible_cells(tmp_path):
 
 
 def test_a_design_dataset_carries_the_plausible_mask():
-    from longjump_ocp.studies import load_study
-    from longjump_ocp.study_store import run_design, summary
+    from longjump_ocp.studies import load_study, run_design, summary
 
     cfg, study = load_study("factorial_4d")
     ds = run_design(cfg, study)

@@ -23,13 +23,13 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import longjump_ocp as lj
-from longjump_ocp import ConfigError, ResultFolderError, folders, gsa, shipped, study_store
+from longjump_ocp import ConfigError, ResultFolderError, folders, shipped, studies
 from longjump_ocp.cli import main
 from longjump_ocp.config import Config, Touchdown
 from longjump_ocp.fit.data import Measured
 from longjump_ocp.fit.section import FitSpec
 from longjump_ocp.ocp import Attempt, Problem, ScenarioProblem, parse_problem
-from longjump_ocp.studies import ALPHA, Axis, Change, Study, parse_study
+from longjump_ocp.studies import ALPHA, Axis, Change, Study, gsa, parse_study
 
 REPO = Path(__file__).parents[1]
 SPEED = "touchdown.speed"
@@ -198,10 +198,10 @@ CALLS = {
     "OptimizationResult.load": (lj.OptimizationResult.load, {"folder": "x"}, {"folder": never}),
     "StudyResult.load": (lj.StudyResult.load, {"folder": "x"}, {"folder": never}),
     "FitResult.load": (lj.FitResult.load, {"folder": "x"}, {"folder": never}),
-    "run_design": (study_store.run_design, {"cfg": CFG, "study": DESIGN},
+    "run_design": (studies.run_design, {"cfg": CFG, "study": DESIGN},
                    {"cfg": CONFIG, "study": lambda v: isinstance(v, Study) and v.designed,
                     "progress": PROGRESS}),
-    "run_to_store": (study_store.run_to_store, {"cfg": CFG, "study": DESIGN, "store": "never-written"},
+    "run_to_store": (studies.run_to_store, {"cfg": CFG, "study": DESIGN, "store": "never-written"},
                      {"cfg": CONFIG, "study": lambda v: isinstance(v, Study) and v.designed, "store": OUT,
                       "progress": PROGRESS}),
     # the public classes' constructors
@@ -236,6 +236,7 @@ NOT_DRAWN = {
     ("synthesize", "channels"): "its own check (tests/test_fit_synthetic.py)",
     ("read_folder", "kinds"): "what the loaders accept", ("read_folder", "need"): "what the loaders need",
     ("run_design", "backend"): "a scheduler backend", ("run_to_store", "backend"): "a scheduler backend",
+    ("run_study", "backend"): "a scheduler backend",
 }
 
 WRONG = st.one_of(
@@ -258,10 +259,10 @@ def _no_computation():
     def started(*args, **kwargs):
         raise AssertionError("a computation started for a wrong argument")
 
-    targets = ["simulate._simulate", "studies._run", "ocp.solver._guesses", "ocp.continuation.optimize",
-               "gsa.sample", "gsa_report.run_gsa", "fit.athlete.fit_channels",
+    targets = ["simulate._simulate", "studies.alpha._run", "ocp.solver._guesses", "ocp.continuation.optimize",
+               "studies.gsa.sample", "gsa_report.run_gsa", "fit.athlete.fit_channels",
                "sensitivity_report.compute", "paper.replicate.compute", "paper.fig7.continuation",
-               "study_store.run_chunk", "folders.staging"]
+               "studies.run.run_chunk", "studies.store.run_chunk", "folders.staging"]
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(SCRATCH)
         for target in targets:  # (by module: a package's attribute may be a function of the same name)
@@ -313,7 +314,7 @@ def test_a_wrong_argument_is_one_line_before_anything_runs(name, arg, value):
     (lambda: lj.run_gsa(CFG, "gsa"), ("run_gsa: spec = 'gsa'", "GsaSpec")),
     (lambda: lj.SimulationResult.load(None), ("result folder = None", "must be a path")),
     (lambda: lj.build_gsa_report(CFG, GSA_SPEC, 42), ("build_gsa_report: out = 42", "must be a path")),
-    (lambda: study_store.run_to_store(CFG, STUDY, b"s.zarr"), ("run_to_store: store = b's.zarr'", "bytes")),
+    (lambda: studies.run_to_store(CFG, STUDY, b"s.zarr"), ("run_to_store: store = b's.zarr'", "bytes")),
     (lambda: lj.run_study(CFG, Study("factorial", axes=(Axis(SPEED, (9.0,)),))),
      ("run_study: study", "run_design")),
 ])

@@ -27,21 +27,22 @@ import xarray as xr
 import yaml
 import zarr
 
-from longjump_ocp import load_config, scheduler
+from longjump_ocp import load_config
 from longjump_ocp.batch import OUTPUTS
 from longjump_ocp.cli import main
 from longjump_ocp.config import ConfigError
-from longjump_ocp.scheduler import ClusterError, open_backend, parse_scheduler
-from longjump_ocp.studies import parse_study
-from longjump_ocp.study_store import (
+from longjump_ocp.studies import (
     StoreError,
     chunk_counts,
     missing_chunks,
     open_study,
+    parse_study,
     run_chunk,
     run_design,
     run_to_store,
+    scheduler,
 )
+from longjump_ocp.studies.scheduler import ClusterError, open_backend, parse_scheduler
 
 # the workers unpickle this module's task functions by value (they cannot import the test module)
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -209,8 +210,6 @@ def test_good_scheduler_values_parse():
 @pytest.mark.parametrize("argv, message", [
     (["sweep", "monte_carlo", "--workers", "2"], "--workers 2: only with --scheduler local"),
     (["sweep", "monte_carlo", "--scheduler", "local", "--workers", "0"], "--workers 0: expected a number"),
-    (["sweep", "fig5", "--scheduler", "local"],
-     "--scheduler: for factorial and sampled designs, not kind: grid"),
 ])
 def test_options_that_do_not_apply_are_one_line(argv, message, capsys):
     assert main(argv) == 2

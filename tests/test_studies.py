@@ -175,14 +175,14 @@ def test_a_sweep_refuses_smoothing_it_cannot_honour_in_one_line(capsys, config, 
 
 
 def test_studies_refuse_smoothing_in_the_python_api_too(capsys):
-    from longjump_ocp import study_store
+    from longjump_ocp import studies
 
     wide = load_config(None, ["smoothing.strain_width=1e-3"])
     with pytest.raises(ConfigError, match="smoothing.strain_width"):
         run_study(wide, Study("grid", Axis("touchdown.angle_of_attack", (60.0,))))
     _, design = load_study(CONFIGS / "monte_carlo.yaml")
     with pytest.raises(ConfigError, match="smoothing.strain_width"):
-        study_store.run_design(wide, design)
+        studies.run_design(wide, design)
     code = main(["gsa", str(CONFIGS / "global_sensitivity.yaml"), "--set", "smoothing.strain_width=1e-3"])
     assert code == 2
     # the exact laws are what the kernel integrates: honoured

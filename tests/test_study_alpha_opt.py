@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from longjump_ocp import gsa, load_config, simulate
+from longjump_ocp import load_config, simulate
 from longjump_ocp.batch import run_checked
 from longjump_ocp.config import PARAM_KEYS, ConfigError
 from longjump_ocp.studies import (
@@ -21,9 +21,13 @@ from longjump_ocp.studies import (
     best_alpha,
     design_vectors,
     fit_vertex,
+    gsa,
+    open_study,
     parse_study,
+    run_design,
+    run_to_store,
 )
-from longjump_ocp.study_store import open_study, run_design, run_to_store, variables
+from longjump_ocp.studies.dataset import variables
 
 BASE = load_config(None, ["touchdown.vertical_speed=0"])
 IA = PARAM_KEYS.index("touchdown.angle_of_attack")

@@ -26,9 +26,10 @@ from longjump_ocp.studies import (
     check_study_cost,
     design_points,
     parse_study,
+    run_design,
     run_study,
+    status_names,
 )
-from longjump_ocp.study_store import run_design, status_names
 
 BASE = load_config(None, ["touchdown.vertical_speed=0"])
 RANGES = {"muscle.mass": {"min": 2, "max": 8}, "muscle.max_stress": {"min": 1.5e5, "max": 6e5},

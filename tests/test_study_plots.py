@@ -375,8 +375,7 @@ def test_a_grid_as_a_dataset_plots_as_the_result_itself(grid):
 
 
 def test_a_factorial_design_cut_to_two_axes_plots_its_numbers():
-    from longjump_ocp.studies import parse_study
-    from longjump_ocp.study_store import run_design
+    from longjump_ocp.studies import parse_study, run_design
 
     study = parse_study({"kind": "factorial", "axes": [
         {"key": "muscle.mass", "values": [3, 5]},

@@ -21,15 +21,19 @@ import zarr
 from longjump_ocp import load_config
 from longjump_ocp.batch import OUTPUTS
 from longjump_ocp.cli import main
-from longjump_ocp.studies import load_study, parse_study
-from longjump_ocp.study_store import (
-    _PAUSE_ENV,
+from longjump_ocp.studies import (
     StoreError,
+    StudyResult,
+    chunks,
+    load_dataset,
+    load_study,
     missing_chunks,
     open_study,
+    parse_study,
     run_design,
     run_to_store,
 )
+from longjump_ocp.studies.store import _PAUSE_ENV
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = load_config(None, ["touchdown.vertical_speed=0"])
@@ -200,12 +204,75 @@ def test_the_shipped_designs_run_into_a_store_and_load_back_as_datasets(name, di
             assert ds[key].dims == ("sample",)
 
 
-def test_the_command_line_keeps_stores_and_result_folders_apart(tmp_path, capsys):
-    assert main(["sweep", "fig5", "--store", str(tmp_path / "x.zarr")]) == 2
-    assert "--store: for factorial and sampled designs, not kind: grid" in capsys.readouterr().err
-    assert main(["sweep", "latin_hypercube", "--out", str(tmp_path / "out")]) == 2
-    assert "is written with --store DIR.zarr" in capsys.readouterr().err
-    assert not (tmp_path / "x.zarr").exists() and not (tmp_path / "out").exists()
+def test_sweep_fig5_out_writes_a_dataset_labelled_by_the_varied_keys_with_their_units(tmp_path, capsys):
+    """Was: a grid's folder held flat arrays only, and its Dataset named the ridge's distance
+    alpha_opt_distance where designs say distance_opt."""
+    out = tmp_path / "fig5"
+    assert main(["sweep", "fig5", "--out", str(out), "--no-figures", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["out"] == str(out)
+    ds = load_dataset(out)
+    speed, alpha = "touchdown.speed", "touchdown.angle_of_attack"
+    assert ds.distance.dims == (speed, alpha) and ds.distance.attrs["units"] == "m"
+    assert np.array_equal(ds[speed].values, np.linspace(3, 12, 100))
+    assert np.array_equal(ds[alpha].values, np.linspace(50, 85, 100))
+    assert (ds[speed].attrs["units"], ds[alpha].attrs["units"]) == ("m s^-1", "deg")
+    assert ds[alpha].attrs["symbol"] == "alpha0"
+    res = StudyResult.load(out)  # the folder's arrays, and the Dataset beside them, are one result
+    assert np.array_equal(ds.distance.values, res.results["distance"], equal_nan=True)
+    assert ds.distance_opt.dims == (speed,) and "alpha_opt_distance" not in ds
+    assert [e["alpha_opt"] for e in res.alpha_opt] == ds.alpha_opt.values.tolist()
+    cell = ds.distance.sel({speed: 9.0, alpha: 60.0}, method="nearest")
+    assert 6 < float(cell) < 8  # a labelled cell of the Fig. 5 map
+
+
+GRID = {"kind": "grid", "chunk": 8, "y": {"key": "touchdown.speed", "values": [7, 9]},
+        "x": {"key": "touchdown.angle_of_attack", "start": 55, "stop": 76, "num": 15}}
+
+
+@pytest.mark.parametrize("study", [GRID, "one_at_a_time", "latin_hypercube"])
+def test_every_kind_takes_out_and_store_with_the_numbers_in_memory(study, tmp_path, capsys):
+    """Was: --store refused for a grid or one-at-a-time study, --out for a design."""
+    config = write_config(tmp_path / "grid.yaml", study) if isinstance(study, dict) else study
+    cfg, parsed = load_study(config)
+    memory = run_design(cfg, parsed)
+    store, out = tmp_path / "s.zarr", tmp_path / "out"
+    argv = ["sweep", str(config), "--store", str(store), "--out", str(out), "--no-figures", "--json"]
+    assert main(argv) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert (doc["store"], doc["out"], doc["computed"]) == (str(store), str(out), len(chunks(parsed)))
+    same(open_study(store), memory)
+    same(load_dataset(out), memory)
+    if parsed.sampled:
+        assert memory.distance.dims == ("sample",) and memory["muscle.mass"].attrs["units"] == "kg"
+    if parsed.kind == "one_at_a_time":
+        assert memory.change.values[0] == "baseline" and doc["results"]["distance"][0] > 0
+
+
+def test_a_grid_store_resumes_its_chunks_and_its_ridge(tmp_path, capsys):
+    """A grid killed after some chunks, or after its last one before the ridge (alpha_opt per y)
+    was computed: the same command finishes it, with the numbers of an uninterrupted run."""
+    config = write_config(tmp_path / "grid.yaml", GRID)
+    cfg, study = load_study(config)
+    store = tmp_path / "g.zarr"
+    run_to_store(cfg, study, store)
+    root = zarr.open_group(str(store), mode="r+")
+    root["done"][1] = 0
+    del root.attrs["ridge"]
+    with pytest.raises(StoreError, match="chunks 1 of 4 not computed"):
+        open_study(store)
+    assert main(["sweep", str(config), "--store", str(store), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert (doc["computed"], doc["already"]) == (1, 3)
+    memory = run_design(cfg, study)
+    same(open_study(store), memory)
+    ridge = StudyResult.from_xarray(memory).to_json_dict()["alpha_opt"]
+    assert doc["alpha_opt"] == json.loads(json.dumps(ridge))
+    del zarr.open_group(str(store), mode="r+").attrs["ridge"]
+    with pytest.raises(StoreError, match="ridge is not computed"):
+        open_study(store)
+    assert main(["sweep", str(config), "--store", str(store), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["computed"] == 0
+    same(open_study(store), memory)
 
 
 def test_the_studies_page_states_the_limits_and_its_examples_are_valid_designs():
@@ -266,7 +333,7 @@ def test_a_terminated_store_run_says_what_it_kept(tmp_path):
 def test_a_second_run_on_a_store_being_written_is_refused_at_once(tmp_path):
     """Was: a second run started at once failed on a hidden temporary path ("Directory not empty");
     started later, both computed the same chunks."""
-    from longjump_ocp.study_store import _writing
+    from longjump_ocp.studies.store import _writing
 
     study = parse_study(SOBOL)
     store = tmp_path / "s.zarr"

@@ -41,7 +41,7 @@ def nlp_cost(points: int) -> str:
 
 def sweep_cost(jumps: int) -> str:
     """The time and memory estimate of a batch-engine start grid of ``jumps`` jumps (for errors)."""
-    from ..studies import JUMP_BYTES, JUMP_SECONDS
+    from ..budget import JUMP_BYTES, JUMP_SECONDS
 
     return f"would need about {jumps * JUMP_BYTES / 1e9:.3g} GB / {jumps * JUMP_SECONDS / 60:.3g} min"
 

@@ -47,7 +47,8 @@ def numbers(name: str) -> dict[str, np.ndarray]:
             from longjump_ocp.study_store import run_design  # the flat modules before it
 
         ds = run_design(cfg, study)
-        for k in (*OUTPUTS, "status", "method", "plausible", "alpha_opt", "distance_opt", "alpha_opt_at_edge"):
+        for k in (*OUTPUTS, "status", "method", "plausible", "alpha_opt", "distance_opt",
+                  "alpha_opt_at_edge"):
             if k in ds:
                 out[k] = np.ravel(ds[k].values)
         for k in study.keys if study.sampled else ():

@@ -1,41 +1,24 @@
-"""Factorial and sampled studies as labelled ``xarray.Dataset`` results, in memory or streamed
-chunk by chunk to a Zarr store that a killed run resumes.
+"""A study streamed chunk by chunk to a Zarr store that a killed run resumes (every kind: a grid, a
+one-at-a-time study, a factorial or sampled design).
 
-A design (``kind: factorial``, ``random``, ``latin_hypercube``, ``sobol`` or ``monte_carlo``, see
-:mod:`longjump_ocp.studies`) numbers its jumps 0 .. N-1 and cuts them into chunks of
-``study.chunk`` jumps. Each chunk is a pure function of the study
-(:func:`~longjump_ocp.studies.design_points`), run by :func:`~longjump_ocp.batch.run_checked`
-(every number under error control), so it can be computed on its own, in any order, in any
-process, with the same numbers.
-
-**The Dataset** (:func:`run_design`, :func:`open_study`): a factorial design has one dimension per
-axis, named by the axis's key, with the axis values as its coordinate (the first axis first); a
-sampled design has one dimension ``sample``, with each sampled key as a coordinate along it. The
-variables are the batch outputs (:data:`~longjump_ocp.batch.OUTPUTS`, each with its ``units``),
-``status`` (the status code, with CF ``flag_values`` / ``flag_meanings`` naming each code) and
-``method`` (which integration the numbers come from, flags likewise). The attributes hold the
-resolved config with its ``study`` section as YAML (``config``: it re-runs the study), the kind,
-and the versions (``versions``, JSON).
+A study numbers its jumps 0 .. N-1 and cuts them into chunks of ``study.chunk`` jumps. Each chunk is
+a pure function of the study (:func:`~longjump_ocp.studies.run.run_chunk`), run by
+:func:`~longjump_ocp.batch.run_checked` (every number under error control), so it can be computed
+on its own, in any order, in any process, with the same numbers.
 
 **The store** (:func:`run_to_store`, ``longjump-ocp sweep CONFIG --store DIR.zarr``): a Zarr group
 of flat arrays along ``jump`` (chunked as the study), written chunk by chunk (memory is one chunk's),
 with an array ``checksum`` (per chunk, the SHA-256 of its values and its place, :func:`chunk_digest`)
 and an array ``done`` (one flag per chunk, written after that chunk's data and checksum), and the
-config in its attributes. Zarr writes every file atomically, so a killed run leaves whole chunks;
-running the same command again computes only the chunks not done, and ends with the numbers of an
-uninterrupted run. A store made by another config, or by other versions, is refused. A chunk whose
-flag is neither 0 nor 1, or whose values do not match its checksum (cut short, a byte changed, its
-file exchanged with another chunk's or linked to one: links inside a store are not followed), is
-damaged: named by :func:`open_study`, computed again by a run. :func:`open_study` checks that every
-chunk is done and whole and that the stored design is the config's, then returns the Dataset.
-
-With ``study.alpha_opt: [lo, hi]`` every jump also gets ``alpha_opt`` [deg], the angle of attack in
-[lo, hi] of its longest jump, ``distance_opt`` [m], that distance, and ``alpha_opt_at_edge`` (1 where
-alpha_opt is lo or hi, to 0.01 deg: the optimum may lie beyond the bracket), computed
-in the same chunk (:func:`~longjump_ocp.studies.best_alpha`).
-
-Not here (yet): per-jump reason texts (the status and method codes are kept), netCDF export
-(``Dataset.to_netcdf`` with a netCDF backend installed works on the result).
+config in its attributes. A grid along alpha0 keeps its ridge (alpha_opt per y value, computed once
+every chunk is done) in the attribute ``ridge``. Zarr writes every file atomically, so a killed run
+leaves whole chunks; running the same command again computes only the chunks not done, and ends
+with the numbers of an uninterrupted run. A store made by another config, or by other versions, is
+refused. A chunk whose flag is neither 0 nor 1, or whose values do not match its checksum (cut
+short, a byte changed, its file exchanged with another chunk's or linked to one: links inside a
+store are not followed), is damaged: named by :func:`open_study`, computed again by a run.
+:func:`open_study` checks that every chunk is done and whole and that the stored design is the
+config's, then returns the study's Dataset (:mod:`longjump_ocp.studies.dataset`).
 """
 
 from __future__ import annotations
@@ -49,33 +32,27 @@ import json
 import os
 import shutil
 import time
-from collections import Counter
+import warnings
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from . import arguments as check
-from . import plausibility
-from .arguments import checked
-from .batch import METHODS, OUTPUTS, refuse_smoothing, run_checked
-from .config import Config, ConfigError, from_dict
-from .folders import ResultFolderError
-from .model import STATUS, TAKEOFF_CODES
-from .results import SUMMARY_UNITS, versions
+from .. import arguments as check
+from ..arguments import checked
+from ..batch import METHODS, OUTPUTS
+from ..config import Config, ConfigError, from_dict
+from ..folders import ResultFolderError
+from ..model import STATUS, TAKEOFF_CODES
+from ..results import SUMMARY_UNITS, versions
+from .alpha import ALPHA_OUTPUTS
+from .dataset import alpha_summary, config_text, counts, dataset, variables
+from .design import Study, design_points, parse_study
+from .run import STUDY, check_runnable, chunks, has_ridge, ridge, run_chunk
 from .scheduler import ClusterError, InProcess
-from .studies import (
-    ALPHA_OUTPUTS,
-    Study,
-    best_alpha,
-    check_study_cost,
-    design_points,
-    design_vectors,
-    parse_study,
-)
 
 #: The marker of a store's format (root attribute ``format``).
-FORMAT = "longjump-ocp study store 3"
+FORMAT = "longjump-ocp study store 4"
 #: The versions that must agree for a store to be resumed (the kernel's numbers depend on them).
 RESUME_VERSIONS = ("longjump_ocp", "casadi", "numpy")
 #: Test hook: seconds to sleep after each chunk is recorded (lets a test kill a run between chunks).
@@ -90,146 +67,9 @@ class StoreError(ResultFolderError):
         self.folder, self.file, self.problem = Path(store), None, problem
 
 
-def config_text(cfg: Config, study: Study) -> str:
-    """The resolved config with its ``study`` section, as YAML (what a store and a Dataset hold)."""
-    d = cfg.to_dict()
-    d["study"] = study.to_dict()
-    return yaml.safe_dump(d, sort_keys=False)
-
-
-def chunks(study: Study) -> list[tuple[int, int]]:
-    """The (start, stop) jump ranges of the study's chunks."""
-    n, c = study.jumps, study.chunk
-    return [(s, min(s + c, n)) for s in range(0, n, c)]
-
-
-def variables(study: Study) -> dict[str, tuple[str, object]]:
-    """The per-jump variables of a design's result: name -> (dtype, fill value of a store)."""
-    out = {k: ("f8", np.nan) for k in OUTPUTS}
-    out.update(status=("i2", -1), method=("i1", -1), plausible=("i1", -1))
-    if study.alpha_opt is not None:
-        out.update(alpha_opt=("f8", np.nan), distance_opt=("f8", np.nan), alpha_opt_at_edge=("i1", -1))
-    return out
-
-
 def _stored_names(study: Study) -> tuple[str, ...]:
     """The per-jump arrays of a store: the :func:`variables`, and a sampled design's keys."""
     return (*variables(study), *(study.keys if study.sampled else ()))
-
-
-def run_chunk(cfg: Config, study: Study, start: int, stop: int) -> dict:
-    """Jumps ``start .. stop - 1`` of the design: the :func:`variables` (outputs, ``status``,
-    ``method``, and the alpha_opt ones if the study asks for them) and ``points`` (the design's
-    values, (stop - start, keys))."""
-    P = design_vectors(cfg, study, start, stop)
-    out = run_checked(cfg, P)
-    out["plausible"] = plausibility.jump_mask(cfg, out)
-    if study.alpha_opt is not None:
-        out["alpha_opt"], out["distance_opt"], out["alpha_opt_at_edge"] = best_alpha(cfg, P, *study.alpha_opt)
-    res = {k: np.asarray(out[k], dtype=dtype) for k, (dtype, _) in variables(study).items()}
-    res["points"] = design_points(study, start, stop)
-    return res
-
-
-# --------------------------------------------------------------------------- the Dataset
-
-def _flags(names) -> dict:
-    codes = sorted(names)
-    return {"flag_values": [int(c) for c in codes], "flag_meanings": " ".join(str(names[c]) for c in codes)}
-
-
-def dataset(cfg: Config, study: Study, flat: dict, meta: dict | None = None):
-    """The labelled Dataset of a design from its flat per-jump arrays (jump order, see the module
-    docstring); ``flat`` holds the outputs, ``status``, ``method`` and, for a sampled design,
-    ``points``."""
-    if study.kind == "factorial":
-        dims = study.keys
-        coords = {a.key: (a.key, np.asarray(a.values)) for a in study.axes}
-    else:
-        dims = ("sample",)
-        pts = np.asarray(flat["points"])
-        coords = {"sample": np.arange(study.samples)}
-        coords.update({k: ("sample", pts[:, j]) for j, k in enumerate(study.keys)})
-    return labelled(config_text(cfg, study), study.kind, dims, coords, study.shape, flat, meta,
-                    alpha_opt=study.alpha_opt)
-
-
-def labelled(config: str, kind: str, dims: tuple, coords: dict, shape: tuple, flat: dict,
-             meta: dict | None = None, alpha_opt: tuple | None = None):
-    """The Dataset of per-jump arrays ``flat`` (outputs, ``status``, ``method``; with ``alpha_opt``
-    [lo, hi] given, also the alpha_opt variables) reshaped to ``shape`` along ``dims``, with
-    ``coords`` and the attributes ``kind``, ``config`` (YAML text) and ``versions`` (JSON)."""
-    import xarray as xr
-
-    data = {k: (dims, np.asarray(flat[k], dtype=float).reshape(shape), {"units": SUMMARY_UNITS[k]})
-            for k in OUTPUTS}
-    data["status"] = (dims, np.asarray(flat["status"], dtype=np.int16).reshape(shape),
-                      {"long_name": "how the jump ended", **_flags({c: s.value for c, s in STATUS.items()})})
-    data["method"] = (dims, np.asarray(flat["method"], dtype=np.int8).reshape(shape),
-                      {"long_name": "which integration the numbers come from",
-                       **_flags(dict(enumerate(METHODS)))})
-    if "plausible" in flat:
-        data["plausible"] = (dims, np.asarray(flat["plausible"], dtype=np.int8).reshape(shape),
-                             {"long_name": "1: a take-off that keeps every limit of the config's "
-                                           "plausibility section", **_flags({0: "no", 1: "yes"})})
-    if alpha_opt is not None:
-        lo, hi = alpha_opt
-        what = {"alpha_opt": f"angle of attack of the longest jump in [{lo:g}, {hi:g}] deg",
-                "distance_opt": "distance at alpha_opt",
-                "alpha_opt_at_edge": "1: alpha_opt is an end of the bracket (the optimum may lie beyond)"}
-        for k, text in what.items():
-            dtype = np.int8 if k == "alpha_opt_at_edge" else float
-            data[k] = (dims, np.asarray(flat[k], dtype=dtype).reshape(shape),
-                       {"units": ALPHA_OUTPUTS[k], "long_name": text})
-    attrs = {"kind": kind, "config": config, "versions": json.dumps(meta if meta is not None else versions())}
-    return xr.Dataset(data, coords=coords, attrs=attrs)
-
-
-def status_names(ds) -> np.ndarray:
-    """The status of every jump of a Dataset as names (an object array in the Dataset's shape)."""
-    names = dict(zip(ds.status.attrs["flag_values"], ds.status.attrs["flag_meanings"].split(), strict=True))
-    lookup = np.vectorize(lambda c: names[int(c)], otypes=[object])
-    return lookup(ds.status.values)
-
-
-def from_dataset(ds) -> tuple[Config, Study]:
-    """The config and study a Dataset (or a store) was made by, from its ``config`` attribute."""
-    d = yaml.safe_load(ds.attrs["config"])
-    study = parse_study(d.pop("study"))
-    return from_dict(d), study
-
-
-_STUDY = check.instance(Study, "Study(...), or the second item of load_study(path)")
-
-
-@checked(cfg=check.config, study=_STUDY, progress=check.progress)
-def run_design(cfg: Config, study: Study, progress=None, backend=None):
-    """A factorial or sampled study in memory (at most :data:`~longjump_ocp.studies.MAX_JUMPS`
-    jumps; a larger one goes to a store, :func:`run_to_store`): its Dataset. ``backend`` (from
-    :func:`longjump_ocp.scheduler.open_backend`; default: this process) computes the chunks; the
-    Dataset is the same whichever does."""
-    _check_designed(study)
-    refuse_smoothing(cfg, "a study")
-    check_study_cost(cfg, study, in_memory=True)
-    backend = InProcess() if backend is None else backend
-    spans = chunks(study)
-    parts: dict[int, dict] = {}
-    count = 0
-    for i, res in backend.map(run_chunk, cfg, study, enumerate(spans)):
-        parts[i] = res
-        count += spans[i][1] - spans[i][0]
-        if progress is not None:
-            progress(count, study.jumps)
-    ordered = [parts[i] for i in range(len(spans))]  # the design's order, whatever order they came in
-    flat = {k: np.concatenate([p[k] for p in ordered]) for k in ordered[0]}
-    return dataset(cfg, study, flat)
-
-
-def _check_designed(study: Study) -> None:
-    if not study.designed:
-        raise ConfigError(f"study.kind = {study.kind}: a Dataset or a store needs a factorial or sampled "
-                          f"design (kind: factorial with axes, or random, latin_hypercube, sobol, "
-                          f"monte_carlo); StudyResult.to_xarray converts a {study.kind} result")
 
 
 # --------------------------------------------------------------------------- the store
@@ -304,7 +144,7 @@ def _refuse_link(root: Path, key: str) -> None:
                           str(path.relative_to(root)))
 
 
-@checked(cfg=check.config, study=_STUDY, store=check.path, progress=check.progress)
+@checked(cfg=check.config, study=STUDY, store=check.path, progress=check.progress)
 def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, backend=None) -> dict:
     """Run the design into the Zarr store ``store`` chunk by chunk, computing only the chunks it does
     not have yet (a new store is created; an existing one must have been made by the same config and
@@ -315,9 +155,7 @@ def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, ba
     the chunks, in any order; this process alone writes each finished chunk and then marks it done,
     so a store is resumed by any backend. A chunk that fails on a cluster is a one-line
     :class:`~longjump_ocp.scheduler.ClusterError` naming it; the chunks done before it stay done."""
-    _check_designed(study)
-    refuse_smoothing(cfg, "a study")
-    check_study_cost(cfg, study)
+    check_runnable(cfg, study, in_memory=False)
     store = Path(store)
     with _writing(store):
         return _run_to_store(cfg, study, store, progress, backend)
@@ -352,8 +190,6 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
     spans = chunks(study)
     damaged = sorted(bad + damaged_chunks(root, study, flags))
     if damaged:
-        import warnings
-
         warnings.warn(f"study store {store}: chunks {_ranges(damaged)} are damaged ({_DAMAGE}): computed "
                       "again", stacklevel=2)
         flags[damaged] = False
@@ -370,6 +206,9 @@ def _run_to_store(cfg: Config, study: Study, store: Path, progress, backend) -> 
     except ClusterError as exc:
         raise type(exc)(f"{exc}; {store} keeps the {recorded[0]} of {len(spans)} chunks done: run the "
                         "same command again to compute the rest") from None
+    if has_ridge(study) and "ridge" not in root.attrs:  # every chunk done: the grid's ridge, once
+        line = ridge(cfg, study, np.asarray(root["distance"][:]), np.asarray(root["plausible"][:]))
+        root.attrs["ridge"] = json.dumps(line)  # NaN where a row has no take-off (json reads it back)
     return {"chunks": len(spans), "computed": len(spans) - already, "already": already}
 
 
@@ -417,6 +256,10 @@ def chunk_digest(made_by: str, i: int, start: int, stop: int, part: dict) -> np.
     h.update(f"\0chunk {i}: jumps {start}-{stop}".encode())
     for k in sorted(part):
         v = np.asarray(part[k])
+        if v.dtype.kind in "OTU":  # text (the reasons): its characters, whatever the array's text type
+            h.update(f"\0{k} text {v.shape}\0".encode())
+            h.update("\0".join(str(t) for t in v.ravel()).encode())
+            continue
         v = np.ascontiguousarray(v, dtype=v.dtype.newbyteorder("<"))
         h.update(f"\0{k} {v.dtype.str} {v.shape}\0".encode())
         h.update(v.tobytes())
@@ -441,13 +284,17 @@ def _create(store: Path, cfg: Config, study: Study, text: str):
     return zarr.open_group(_local(store), mode="r+")
 
 
+#: The data type of a text array (the reasons): NumPy's variable-width strings, Zarr's string type.
+_TEXT = np.dtypes.StringDType()
+
+
 def _layout(study: Study) -> dict[str, dict]:
     """Every array of a study's store, as :func:`_create` makes it and a run and :func:`open_study`
     check it: name -> ``zarr.Group.create_array`` arguments (shape, chunks, dtype, fill value, ...)."""
     n, c, m = study.jumps, study.chunk, len(chunks(study))
     units = {**SUMMARY_UNITS, **ALPHA_OUTPUTS}
     per_jump = {"shape": (n,), "chunks": (c,), "dimension_names": ["jump"]}
-    out = {k: {**per_jump, "dtype": dtype, "fill_value": fill,
+    out = {k: {**per_jump, "dtype": _TEXT if dtype == "str" else dtype, "fill_value": fill,
                "attributes": {"units": units[k]} if k in units else {}}
            for k, (dtype, fill) in variables(study).items()}
     for k in study.keys if study.sampled else ():
@@ -640,7 +487,7 @@ def check_resumable(cfg: Config, study: Study, store: str | Path) -> bool:
         return False
     root = _open(store, config_text(cfg, study))
     _check_layout(store, root, study)
-    return bool(done_flags(store, root)[0].all())
+    return bool(done_flags(store, root)[0].all()) and (not has_ridge(study) or "ridge" in root.attrs)
 
 
 @checked(store=check.path)
@@ -700,56 +547,38 @@ def open_study(store: str | Path):
         raise StoreError(store, f"chunks {_ranges(damaged)} of {len(spans)} are damaged ({_DAMAGE}); run the "
                          "same sweep --store again to compute them again")
     flat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}  # every chunk, in order
-    return dataset(cfg, study, flat, json.loads(attrs.get("versions", "{}")))
+    meta = json.loads(attrs.get("versions", "{}"))
+    return dataset(cfg, study, flat, meta, ridge=_ridge(store, attrs, study))
+
+
+def _ridge(store: Path, attrs: dict, study: Study) -> list | None:
+    """A complete grid store's ridge (``ridge`` attribute), None for a study without one; a one-line
+    :class:`StoreError` when it is missing (a run killed after its last chunk) or not readable."""
+    if not has_ridge(study):
+        return None
+    if "ridge" not in attrs:
+        raise StoreError(store, "every chunk is done but the grid's alpha_opt ridge is not computed; run "
+                         "the same sweep --store again to compute it")
+    try:
+        line = json.loads(attrs["ridge"])
+    except (TypeError, ValueError) as exc:
+        raise StoreError(store, f"its ridge attribute is not readable ({_reason(exc)}); run the same sweep "
+                         "--store again") from None
+    if not isinstance(line, list) or len(line) != (len(study.y.values) if study.y else 1):
+        raise StoreError(store, "its ridge attribute does not have one entry per y value; run the same "
+                         "sweep --store again")
+    return line
 
 
 @checked(store=check.path)
 def store_summary(store: str | Path) -> dict:
-    """:func:`summary` of a complete store, reading only its distance, status and method arrays
-    (11 bytes per jump)."""
+    """The :func:`~longjump_ocp.studies.dataset.summary` of a complete store, reading only its
+    distance, status, method and plausible arrays (12 bytes per jump)."""
     root = _open(Path(store), mode="r")
     status = np.asarray(root["status"][:])
     method = np.asarray(root["method"][:])
     dist = np.asarray(root["distance"][:])
-    doc = _counts(status, method, dist, np.asarray(root["plausible"][:]))
-    if "alpha_opt" in root:
-        doc["alpha_opt"] = _alpha_summary(*(np.asarray(root[k][:]) for k in ALPHA_OUTPUTS))
-    return doc
-
-
-def _counts(status, method, dist, plausible) -> dict:
-    names = Counter(STATUS[int(c)].value if int(c) in STATUS else "not computed" for c in np.ravel(status))
-    methods = Counter(METHODS[int(m)] if 0 <= int(m) < len(METHODS) else "not computed"
-                      for m in np.ravel(method))
-    finite = np.isfinite(dist)
-    return {"jumps": int(np.size(dist)), "takeoffs": int(finite.sum()), "status_counts": dict(names),
-            "method_counts": dict(methods),
-            "distance_max": float(np.nanmax(dist)) if finite.any() else None,
-            "plausible": int(np.sum(np.ravel(plausible) == 1)),
-            "distance_max_plausible": (float(np.max(np.ravel(dist)[np.ravel(plausible) == 1]))
-                                       if np.any(np.ravel(plausible) == 1) else None)}
-
-
-def _alpha_summary(alpha, dist, edge) -> dict:
-    """alpha_opt over a design's jumps: how many have one (a take-off in the bracket), its mean, sd,
-    5th and 95th percentiles [deg], how many lie at an end of the bracket, the longest distance_opt."""
-    alpha, dist = np.ravel(alpha), np.ravel(dist)
-    ok = np.isfinite(alpha)
-    doc: dict = {"found": int(ok.sum()), "at_edge": int((np.ravel(edge) == 1).sum())}
-    if ok.any():
-        a = alpha[ok]
-        doc.update(mean=float(a.mean()), sd=float(a.std(ddof=1)) if a.size > 1 else 0.0,
-                   p05=float(np.percentile(a, 5)), p95=float(np.percentile(a, 95)),
-                   distance_opt_max=float(np.nanmax(dist)))
-    return doc
-
-
-def summary(ds) -> dict:
-    """Counts of a Dataset's jumps: by status name and by integration method, the take-offs, the
-    plausible ones (within the config's plausibility limits), the longest distance [m] and the
-    longest plausible one (None without one); with alpha_opt, its summary (found, mean, sd,
-    p05, p95, at_edge, distance_opt_max)."""
-    doc = _counts(ds.status.values, ds.method.values, ds.distance.values, ds.plausible.values)
-    if "alpha_opt" in ds:
-        doc["alpha_opt"] = _alpha_summary(*(ds[k].values for k in ALPHA_OUTPUTS))
+    doc = counts(status, method, dist, np.asarray(root["plausible"][:]))
+    if "alpha_opt_at_edge" in root:
+        doc["alpha_opt"] = alpha_summary(*(np.asarray(root[k][:]) for k in ALPHA_OUTPUTS))
     return doc

@@ -1,9 +1,9 @@
-"""Where the chunks of a factorial or sampled study run: in this process, or on a Dask cluster.
+"""Where the chunks of a study (any kind) run: in this process, or on a Dask cluster.
 
-A design's chunks are pure functions of the study (:func:`~longjump_ocp.study_store.run_chunk`), so
+A study's chunks are pure functions of the study (:func:`~longjump_ocp.studies.run.run_chunk`), so
 any process can compute any chunk and the numbers are the same. A *backend* takes the chunks still
 to do and hands back each finished one, ``(index, result)``; the caller
-(:func:`~longjump_ocp.study_store.run_design`, :func:`~longjump_ocp.study_store.run_to_store`) keeps
+(:func:`~longjump_ocp.studies.run_design`, :func:`~longjump_ocp.studies.run_to_store`) keeps
 the results, or writes each to the store and marks it done: one writer, so the store's guarantees
 (whole chunks, resume after a kill) hold whichever backend computed them.
 
@@ -50,7 +50,9 @@ import time
 import warnings
 from collections.abc import Iterable, Iterator
 
-from .config import Config, ConfigError
+from .. import batch
+from ..config import Config, ConfigError
+from ..results import versions
 
 #: The values of ``--scheduler`` besides an address ``tcp://HOST:PORT``.
 NAMED = ("threads", "local")
@@ -153,8 +155,6 @@ class InProcess:
 
 @functools.lru_cache(maxsize=1)
 def _worker_versions() -> dict:
-    from .results import versions
-
     v = versions()
     return {k: v.get(k) for k in SHARED_VERSIONS}
 
@@ -162,8 +162,6 @@ def _worker_versions() -> dict:
 def _setup_worker() -> None:
     """What a worker process sets once: the kernel's map on one thread (the processes fill the
     cores; two threads each would oversubscribe them)."""
-    from . import batch
-
     if batch.MAP_THREADS != 1:
         batch.MAP_THREADS = 1
         batch._mapped.cache_clear()
@@ -172,11 +170,9 @@ def _setup_worker() -> None:
 def warm(cfg: Config) -> dict:
     """Run on a worker: build or load the compiled kernel of ``cfg`` once for the process; returns
     the worker's versions and how long the kernel took [s]."""
-    from .batch import BatchEngine
-
     _setup_worker()
     t0 = time.perf_counter()
-    BatchEngine.for_config(cfg)
+    batch.BatchEngine.for_config(cfg)
     return {"versions": _worker_versions(), "pid": os.getpid(), "kernel_seconds": time.perf_counter() - t0}
 
 

@@ -40,12 +40,12 @@ from typing import Any
 
 import numpy as np
 
-from . import arguments as check
-from .arguments import checked
-from .batch import METHODS as INTEGRATIONS
-from .batch import OUTPUTS, TAKEOFF_CODES, refuse_smoothing, run_checked
-from .config import (
-    PARAM_KEYS,
+from .. import arguments as check
+from ..arguments import checked
+from ..batch import METHODS as INTEGRATIONS
+from ..batch import OUTPUTS, TAKEOFF_CODES, refuse_smoothing, run_checked
+from ..budget import JUMP_SECONDS
+from ..config import (
     Bounds,
     Config,
     ConfigError,
@@ -64,20 +64,13 @@ from .config import (
     short,
     warnings_held,
 )
-from .model import from_code
-from .sensitivity import QUANTITIES, NothingToDifferentiate, jump_sensitivities
+from ..model import from_code
+from ..sensitivity import QUANTITIES, NothingToDifferentiate, jump_sensitivities
 
-# the studies' budget (MAX_STORE_JUMPS batch jumps, ~JUMP_SECONDS each, measured on the Fig. 5 grid
-# at batch.step = 1 ms) and their alpha_opt per jump: an analysis runs on the same batch engine
-from .studies import (
-    ALPHA,
-    ALPHA_JUMPS,
-    ALPHA_RANGE,
-    JUMP_SECONDS,
-    MAX_STORE_JUMPS,
-    best_alpha,
-    read_alpha_range,
-)
+# the studies' budget (MAX_STORE_JUMPS batch jumps, ~JUMP_SECONDS each) and their alpha_opt per
+# jump: an analysis runs on the same batch engine
+from .alpha import ALPHA, ALPHA_JUMPS, ALPHA_RANGE, best_alpha, read_alpha_range
+from .design import MAX_STORE_JUMPS
 
 METHODS = ("sobol", "morris")  #: the estimators
 FAILED = ("drop", "refuse")  #: what to do with the blocks that hold a jump without take-off
@@ -118,7 +111,7 @@ CONFIDENCE_BOUNDS = Bounds(0.5, 1.0, hi_open=True)
 RESAMPLES = 100  #: bootstrap resamples of the confidence intervals
 #: The outputs: the batch engine's, and alpha_opt, the angle of attack of the longest jump per sample.
 OUTPUT_NAMES = (*OUTPUTS, "alpha_opt")
-# alpha_opt per sample: :func:`~longjump_ocp.studies.best_alpha` (ALPHA_JUMPS batch jumps per sample)
+# alpha_opt per sample: :func:`~longjump_ocp.studies.alpha.best_alpha` (ALPHA_JUMPS batch jumps per sample)
 
 DEFAULTS = {"method": "sobol", "samples": 256, "levels": 4, "second_order": False,
             "outputs": ("distance",), "failed": "drop", "seed": 1, "confidence": 0.95,
@@ -585,10 +578,8 @@ def ranks(values: dict[str, float]) -> dict[str, int]:
 # --------------------------------------------------------------------------- the run
 
 def _columns(cfg: Config, spec: GsaSpec, X: np.ndarray) -> np.ndarray:
-    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, X.shape[0]))
-    for j, key in enumerate(spec.keys):
-        P[PARAM_KEYS.index(key)] = X[:, j]
-    return P
+    """The parameter vectors of the sample's rows ``X`` (rows x keys): ``cfg``'s with the keys set."""
+    return cfg.columns(dict(zip(spec.keys, np.asarray(X, dtype=float).T, strict=True)), n=len(X))
 
 
 @checked(cfg=check.config, spec=check.instance(GsaSpec, "the second item of load_gsa(path)"),
