@@ -638,7 +638,7 @@ def _evaluate(f: ca.Function, *args: np.ndarray) -> np.ndarray:
 #: Blocks of at most this many jumps run on one thread: starting the threads costs more there.
 SERIAL_BLOCK = 8
 #: Threads of the CasADi map over the jumps of one kernel call. A Dask worker process sets 1
-#: (:mod:`longjump_ocp.scheduler`: the worker processes fill the cores) and clears :func:`_mapped`.
+#: (:mod:`longjump_ocp.studies.scheduler`: the worker processes fill the cores) and clears :func:`_mapped`.
 MAP_THREADS = 2
 
 

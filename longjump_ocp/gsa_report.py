@@ -1,5 +1,5 @@
 """The global sensitivity report: ``gsa.md``, ``gsa.json``, ``gsa.png`` and a ``config.yaml`` that
-re-runs it (``longjump-ocp gsa CONFIG --out DIR``); see :mod:`longjump_ocp.gsa` for the analysis."""
+re-runs it (``longjump-ocp gsa CONFIG --out DIR``); see :mod:`longjump_ocp.studies.gsa` for the analysis."""
 
 from __future__ import annotations
 
@@ -89,7 +89,7 @@ def _rank(lo_hi: list[int]) -> str:
 
 
 def _findings(doc: dict, out: str) -> list[str]:
-    """The findings of one output in words (:func:`~longjump_ocp.gsa.findings`), or why there are none."""
+    """The findings of one output in words (:func:`~longjump_ocp.studies.gsa.findings`), or why there are none."""
     found, idx = doc["findings"][out], doc["indices"][out]
     sobol = doc["method"] == "sobol"
     n = found["samples"]
@@ -256,7 +256,7 @@ def markdown(doc: dict) -> str:
          out=check.optional(check.path), progress=check.progress, figures=check.flag)
 def build_gsa_report(cfg: Config, spec: GsaSpec, out: str | Path | None = None, progress=None,
                      figures: bool = True) -> dict:
-    """Run the analysis (:func:`~longjump_ocp.gsa.run_gsa`) and write the report folder to ``out``
+    """Run the analysis (:func:`~longjump_ocp.studies.gsa.run_gsa`) and write the report folder to ``out``
     when given (atomically: :data:`FILES`; without its figure when ``figures`` is False). Returns
     the JSON document, its ``markdown`` included."""
     doc = run_gsa(cfg, spec, progress)

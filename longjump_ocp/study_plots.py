@@ -3,7 +3,7 @@
 Every function takes a :class:`~longjump_ocp.studies.StudyResult` and returns a
 :class:`matplotlib.figure.Figure`, built directly (never through ``pyplot``, see :mod:`.plots`).
 The grid plots also take an ``xarray.Dataset`` with one or two dimensions named by model keys (a
-grid's :meth:`~longjump_ocp.studies.StudyResult.to_xarray`, or a factorial design's Dataset cut to
+grid's :meth:`~longjump_ocp.studies.result.StudyResult.to_xarray`, or a factorial design's Dataset cut to
 two axes with ``ds.sel``): :func:`as_result`.
 
 - :func:`contour`: a 2-D grid study as labelled contour lines, as in Figs. 5 and 6 (x: the study's x
@@ -180,7 +180,7 @@ def _alpha_opt_points(res) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def as_result(res):
     """``res`` itself, or, for an ``xarray.Dataset`` with one or two key dimensions (a grid's, or a
     factorial design's cut to one or two axes), the :class:`~longjump_ocp.studies.StudyResult` the
-    plots read (:meth:`~longjump_ocp.studies.StudyResult.from_xarray`)."""
+    plots read (:meth:`~longjump_ocp.studies.result.StudyResult.from_xarray`)."""
     if hasattr(res, "data_vars"):
         from .studies import StudyResult
 

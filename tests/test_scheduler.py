@@ -27,6 +27,7 @@ import xarray as xr
 import yaml
 import zarr
 
+import longjump_ocp as lj
 from longjump_ocp import load_config
 from longjump_ocp.batch import OUTPUTS
 from longjump_ocp.cli import main
@@ -309,6 +310,22 @@ def test_the_cluster_page_states_the_code_s_numbers():
     assert "the versions of longjump-ocp, CasADi and NumPy" in text
     assert scheduler.SHARED_VERSIONS == ("longjump_ocp", "casadi", "numpy")
     assert f"`{scheduler.NAMED[0]}` (default)" in text and f"| `{scheduler.NAMED[1]}` |" in text
+
+
+def test_fig5_and_a_one_at_a_time_study_on_the_cluster_give_the_numbers_in_process(cluster, tmp_path, capsys):
+    """Was: ``sweep fig5 --scheduler local`` was refused (a grid ran in this process only). The grid
+    on the cluster's workers, into a store: the numbers of the run in this process, its alpha_opt
+    ridge included; a one-at-a-time study's Dataset likewise."""
+    cfg, study = lj.load_study("fig5")
+    here = lj.run_study(cfg, study).to_json_dict()
+    store = tmp_path / "fig5.zarr"
+    address = cluster.cluster.scheduler_address
+    assert main(["sweep", "fig5", "--scheduler", address, "--store", str(store), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["computed"] == 3 and doc["results"] == here["results"] and doc["status"] == here["status"]
+    assert doc["alpha_opt"] == here["alpha_opt"] and doc["method"] == here["method"]
+    cfg, study = lj.load_study("one_at_a_time")
+    xr.testing.assert_identical(run_design(cfg, study, backend=cluster), run_design(cfg, study))
 
 
 def test_a_running_scheduler_is_reached_by_its_address(threads, cluster, capsys):

@@ -234,3 +234,28 @@ def test_a_grid_result_converts_to_a_dataset_with_its_numbers():
     assert np.array_equal(ds.method.values, res.method) and np.array_equal(ds.status.values, res.status)
     assert list(ds.alpha_opt.values) == [e["alpha_opt"] for e in res.alpha_opt]
     assert parse_study(yaml.safe_load(ds.attrs["config"])["study"]) == study
+
+
+def test_config_columns_and_with_column_go_both_ways():
+    """The parameter matrix of many jumps, built once (was: by hand in the studies and the GSA) and
+    read back into a config (was: by diffing a column in batch.py)."""
+    from longjump_ocp.config import PARAM_KEYS, Config
+
+    cfg = Config()
+    base = np.asarray(cfg.vector())
+    P = cfg.columns({"touchdown.speed": [7.0, 8.0, 9.0], "muscle.mass": 4.0})
+    speed, mass = PARAM_KEYS.index("touchdown.speed"), PARAM_KEYS.index("muscle.mass")
+    assert P.shape == (len(PARAM_KEYS), 3)
+    assert P[speed].tolist() == [7.0, 8.0, 9.0] and P[mass].tolist() == [4.0] * 3
+    others = [i for i in range(len(PARAM_KEYS)) if i not in (speed, mass)]
+    assert np.array_equal(P[others], np.repeat(base[others, None], 3, axis=1))
+    listed = cfg.columns([{"touchdown.speed": v, "muscle.mass": 4.0} for v in (7.0, 8.0, 9.0)])
+    assert np.array_equal(listed, P)
+    assert cfg.with_column(P[:, 1]) == cfg.replace(**{"touchdown.speed": 8.0, "muscle.mass": 4.0})
+    assert cfg.with_column(base) == cfg
+    with pytest.raises(ConfigError, match=r"^Config.columns = 'touchdown.sped': must be a numeric model key"):
+        cfg.columns({"touchdown.sped": [1.0]})
+    with pytest.raises(ConfigError, match="as many as the columns"):
+        cfg.columns({"touchdown.speed": [7.0, 8.0], "muscle.mass": [1.0, 2.0, 3.0]})
+    with pytest.raises(ConfigError, match="with_column: shape"):
+        cfg.with_column(base[:-1])

@@ -151,10 +151,10 @@ def run_to_store(cfg: Config, study: Study, store: str | Path, progress=None, ba
     versions). Returns ``{"chunks", "computed", "already"}``: how many chunks the study has, how many
     this call computed, how many were in the store before.
 
-    ``backend`` (from :func:`longjump_ocp.scheduler.open_backend`; default: this process) computes
+    ``backend`` (from :func:`longjump_ocp.studies.scheduler.open_backend`; default: this process) computes
     the chunks, in any order; this process alone writes each finished chunk and then marks it done,
     so a store is resumed by any backend. A chunk that fails on a cluster is a one-line
-    :class:`~longjump_ocp.scheduler.ClusterError` naming it; the chunks done before it stay done."""
+    :class:`~longjump_ocp.studies.scheduler.ClusterError` naming it; the chunks done before it stay done."""
     check_runnable(cfg, study, in_memory=False)
     store = Path(store)
     with _writing(store):
