@@ -89,7 +89,8 @@ def _rank(lo_hi: list[int]) -> str:
 
 
 def _findings(doc: dict, out: str) -> list[str]:
-    """The findings of one output in words (:func:`~longjump_ocp.studies.gsa.findings`), or why there are none."""
+    """The findings of one output in words (:func:`~longjump_ocp.studies.gsa.findings`), or why there
+    are none."""
     found, idx = doc["findings"][out], doc["indices"][out]
     sobol = doc["method"] == "sobol"
     n = found["samples"]

@@ -35,7 +35,7 @@ def test_no_module_of_the_studies_imports_the_toolkit_inside_a_function_and_no_c
 
 
 def test_the_optimal_control_settings_do_not_import_the_studies():
-    text = (PACKAGE / "ocp" / "settings.py").read_text(encoding="utf-8")
-    assert "studies" not in text and "from ..budget import JUMP_BYTES, JUMP_SECONDS" in text
+    modules = {node.module for node, _ in _imports(PACKAGE / "ocp" / "settings.py")}
+    assert "budget" in modules and not any("studies" in (m or "") for m in modules)
     for old in ("studies.py", "study_store.py", "scheduler.py", "gsa.py"):
         assert not (PACKAGE / old).exists(), old
