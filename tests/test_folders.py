@@ -676,8 +676,8 @@ def test_every_genuine_result_passes_the_derived_check(sims):
                                     "status"])
 def test_a_study_whose_numbers_disagree_with_each_other_is_refused(studies, tmp_path, monkeypatch, change):
     """Was: a StudyResult's distance changed in memory was saved and loaded back as it was."""
-    from longjump_ocp import studies as studies_module
     from longjump_ocp.model import CODE
+    from longjump_ocp.studies import result as studies_module
 
     grid = studies[0]
     res = lj.StudyResult(grid.config, grid.study, {k: v.copy() for k, v in grid.results.items()},
