@@ -638,7 +638,7 @@ def _evaluate(f: ca.Function, *args: np.ndarray) -> np.ndarray:
 #: Blocks of at most this many jumps run on one thread: starting the threads costs more there.
 SERIAL_BLOCK = 8
 #: Threads of the CasADi map over the jumps of one kernel call. A Dask worker process sets 1
-#: (:mod:`longjump_ocp.scheduler`: the worker processes fill the cores) and clears :func:`_mapped`.
+#: (:mod:`longjump_ocp.studies.scheduler`: the worker processes fill the cores) and clears :func:`_mapped`.
 MAP_THREADS = 2
 
 
@@ -876,13 +876,11 @@ def _idas_jump(cfg: Config, p: np.ndarray, out: dict, j: int) -> None:
     :func:`_fallback_config`, console output silenced), its result written into ``out``."""
     from .simulate import simulate  # deferred: simulate imports the results layer
 
-    base = np.asarray(cfg.vector(), dtype=float)
-    changes = {k: float(v) for k, v, b in zip(PARAM_KEYS, p, base, strict=True) if v != b}
     for key in (*OUTPUTS, *(k for k in out if k.startswith("extreme_"))):
         out[key][j] = np.nan
     out["method"][j] = METHODS.index("idas")
     try:
-        res = quietly(simulate, _fallback_config(cfg.replace(**changes)))
+        res = quietly(simulate, _fallback_config(cfg.with_column(p)))
         s = res.summary
     except Exception as exc:  # noqa: BLE001 - any failure leaves the jump unresolved, with its cause
         out["status"][j] = Status.UNRESOLVED.code

@@ -27,21 +27,23 @@ import xarray as xr
 import yaml
 import zarr
 
-from longjump_ocp import load_config, scheduler
+import longjump_ocp as lj
+from longjump_ocp import load_config
 from longjump_ocp.batch import OUTPUTS
 from longjump_ocp.cli import main
 from longjump_ocp.config import ConfigError
-from longjump_ocp.scheduler import ClusterError, open_backend, parse_scheduler
-from longjump_ocp.studies import parse_study
-from longjump_ocp.study_store import (
+from longjump_ocp.studies import (
     StoreError,
     chunk_counts,
     missing_chunks,
     open_study,
+    parse_study,
     run_chunk,
     run_design,
     run_to_store,
+    scheduler,
 )
+from longjump_ocp.studies.scheduler import ClusterError, open_backend, parse_scheduler
 
 # the workers unpickle this module's task functions by value (they cannot import the test module)
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
@@ -209,8 +211,6 @@ def test_good_scheduler_values_parse():
 @pytest.mark.parametrize("argv, message", [
     (["sweep", "monte_carlo", "--workers", "2"], "--workers 2: only with --scheduler local"),
     (["sweep", "monte_carlo", "--scheduler", "local", "--workers", "0"], "--workers 0: expected a number"),
-    (["sweep", "fig5", "--scheduler", "local"],
-     "--scheduler: for factorial and sampled designs, not kind: grid"),
 ])
 def test_options_that_do_not_apply_are_one_line(argv, message, capsys):
     assert main(argv) == 2
@@ -310,6 +310,22 @@ def test_the_cluster_page_states_the_code_s_numbers():
     assert "the versions of longjump-ocp, CasADi and NumPy" in text
     assert scheduler.SHARED_VERSIONS == ("longjump_ocp", "casadi", "numpy")
     assert f"`{scheduler.NAMED[0]}` (default)" in text and f"| `{scheduler.NAMED[1]}` |" in text
+
+
+def test_fig5_and_a_one_at_a_time_study_on_the_cluster_give_the_numbers_in_process(cluster, tmp_path, capsys):
+    """Was: ``sweep fig5 --scheduler local`` was refused (a grid ran in this process only). The grid
+    on the cluster's workers, into a store: the numbers of the run in this process, its alpha_opt
+    ridge included; a one-at-a-time study's Dataset likewise."""
+    cfg, study = lj.load_study("fig5")
+    here = lj.run_study(cfg, study).to_json_dict()
+    store = tmp_path / "fig5.zarr"
+    address = cluster.cluster.scheduler_address
+    assert main(["sweep", "fig5", "--scheduler", address, "--store", str(store), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["computed"] == 3 and doc["results"] == here["results"] and doc["status"] == here["status"]
+    assert doc["alpha_opt"] == here["alpha_opt"] and doc["method"] == here["method"]
+    cfg, study = lj.load_study("one_at_a_time")
+    xr.testing.assert_identical(run_design(cfg, study, backend=cluster), run_design(cfg, study))
 
 
 def test_a_running_scheduler_is_reached_by_its_address(threads, cluster, capsys):
