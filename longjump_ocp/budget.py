@@ -15,4 +15,5 @@ JUMP_BYTES = 3600
 
 def cost(jumps: int) -> str:
     """The up-front estimate of ``jumps`` batch jumps held in memory, for a refusal message."""
+    jumps = min(max(jumps, 0), 10**18)  # (a count no message needs exactly, in a float's range)
     return f"would need about {jumps * JUMP_BYTES / 1e9:.3g} GB / {jumps * JUMP_SECONDS / 60:.3g} min"

@@ -259,3 +259,13 @@ def test_config_columns_and_with_column_go_both_ways():
         cfg.columns({"touchdown.speed": [7.0, 8.0], "muscle.mass": [1.0, 2.0, 3.0]})
     with pytest.raises(ConfigError, match="with_column: shape"):
         cfg.with_column(base[:-1])
+
+
+@pytest.mark.parametrize("values", [-4.993592041284211e+304, 1e308, float("inf")])
+def test_an_axis_of_one_huge_number_is_one_line_not_an_overflow(values):
+    """A number where the list of values belongs: the refusal's cost estimate must not overflow."""
+    from longjump_ocp.budget import cost
+
+    with pytest.raises(ConfigError, match="must be a non-empty list of numbers"):
+        Axis("touchdown.angle_of_attack", values)
+    assert "GB" in cost(10**400) and "GB" in cost(-10**400)

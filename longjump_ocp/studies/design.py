@@ -374,7 +374,7 @@ def _length(value) -> int:
     if isinstance(value, (list, tuple)):
         return len(value)
     try:
-        return int(min(float(value), 1e18))
+        return int(min(max(float(value), 0.0), 1e18))
     except (TypeError, ValueError, OverflowError):
         return 0
 
