@@ -11,6 +11,7 @@ The public API (the notebooks use only this)::
     res.summary["distance"], res.series["F_G"]     # [m], time series in SI units
     res.save("results/a65"); lj.SimulationResult.load("results/a65")   # atomic; verified on load
     lj.read_folder("results/a65")                  # any result folder, checked against its manifest
+    lj.load_result("results/a65")                  # any result folder, read back as its result
     lj.plotting.jump.figure_panel(res)             # the paper's Figs. 2A, 2B, 3A, 3B, 4
 
     study = lj.Study("grid", lj.Axis("touchdown.angle_of_attack", (55, 60, 65, 70)),
@@ -49,6 +50,7 @@ from .ocp import OptimizationResult, continuation, load_problem, optimize
 from .paper import build_report, load_fig7, run_fig7, save_fig7
 from .paper.replicate import replicate
 from .plotting.gsa import bar_chart as gsa_chart
+from .result_kinds import load as load_result
 from .results import SimulationResult
 from .sensitivity import jump_sensitivities, optimum_sensitivities, ranking
 from .sensitivity_report import load_sensitivity
@@ -68,6 +70,7 @@ __all__ = [
     "plotting",
     "GsaFailed", "GsaSpec", "build_gsa_report", "gsa_chart", "load_gsa", "load_gsa_report", "run_gsa",
     "fit_athlete", "load_fit", "read_measured", "run_fit", "synthesize",
-    "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study", "save_fig7",
+    "load_result", "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study",
+    "save_fig7",
     "shipped", "simulate", "__version__",
 ]

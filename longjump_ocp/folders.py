@@ -612,6 +612,14 @@ def _commit(tmp: Path, target: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
+def save(result, folder: str | Path, **options) -> Path:
+    """The generic save of a result: ``result.write(tmp, **options)`` (its files and manifest) into a
+    staged folder that becomes ``folder`` whole or not at all (:func:`staging`); returns ``folder``."""
+    with staging(folder) as tmp:
+        result.write(tmp, **options)
+    return Path(folder)
+
+
 @contextlib.contextmanager
 def staging(target: str | Path) -> Iterator[Path]:
     """A temporary folder to write the result into; moved to ``target`` when the block ends.
@@ -667,4 +675,4 @@ def rewrite(folder: str | Path, manifest: dict, files: dict[str, bytes], add):
 
 __all__ = ["MANIFEST", "ResultFolderError", "Terminated", "check_target", "clear_signal", "note_signal",
            "raise_if_signalled", "signal_received", "finish", "json_file", "npz_file", "read_folder",
-           "read_manifest", "rewrite", "staging"]
+           "read_manifest", "rewrite", "save", "staging"]

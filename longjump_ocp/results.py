@@ -367,9 +367,7 @@ class SimulationResult:
         The folder appears whole or not at all (see :mod:`longjump_ocp.folders`); an existing result
         folder there is replaced, any other existing folder or file is refused (ResultFolderError).
         """
-        with folders.staging(folder) as tmp:
-            self.write(tmp, figures=figures)
-        return Path(folder)
+        return folders.save(self, folder, figures=figures)
 
     def write(self, folder: str | Path, kind: str = "simulation", sections: dict | None = None,
               figures: bool = False) -> Path:

@@ -722,3 +722,15 @@ def test_the_manifest_is_an_integrity_check_not_a_signature_and_the_page_says_so
                  "The record protects the cache's integrity, not its authenticity"):
         assert what in page
     assert page.count("not a signature") >= 2
+
+
+def test_any_folder_loads_as_its_own_result(saved):
+    """The one table of result kinds: lj.load_result reads each folder with its kind's own loader."""
+    _, root = saved
+    expected = {"simulation": lj.SimulationResult, "no_takeoff": lj.SimulationResult,
+                "grid": lj.StudyResult, "oat": lj.StudyResult, "fig7": dict, "sensitivity": dict}
+    for name, cls in expected.items():
+        assert type(lj.load_result(root / name)) is cls, name
+    assert lj.load_result(root / "fig7") == FIG7_DATA
+    with pytest.raises(ResultFolderError, match="does not match its solution"):
+        lj.load_result(root / "optimization")  # (a synthetic optimum without its NLP solution)

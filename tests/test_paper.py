@@ -22,7 +22,8 @@ from longjump_ocp.paper.sensitivity import PAPER_CHANGES
 PACKAGE = Path(lj.__file__).resolve().parent
 REPO = PACKAGE.parent
 #: The top layer may import the paper package; nothing else outside it may.
-TOP_LAYER = {"cli.py", "__init__.py"}
+#: the modules above every layer: they name every kind of result, the paper's included
+TOP_LAYER = {"cli.py", "__init__.py", "result_kinds.py", "redraw.py"}
 
 
 # --------------------------------------------------------------------------- direction of imports

@@ -199,11 +199,10 @@ CALLS = {
     "StudyResult.load": (lj.StudyResult.load, {"folder": "x"}, {"folder": never}),
     "FitResult.load": (lj.FitResult.load, {"folder": "x"}, {"folder": never}),
     "run_design": (studies.run_design, {"cfg": CFG, "study": DESIGN},
-                   {"cfg": CONFIG, "study": lambda v: isinstance(v, Study) and v.designed,
-                    "progress": PROGRESS}),
+                   {"cfg": CONFIG, "study": a(Study), "progress": PROGRESS}),  # (every kind: one pipeline)
     "run_to_store": (studies.run_to_store, {"cfg": CFG, "study": DESIGN, "store": "never-written"},
-                     {"cfg": CONFIG, "study": lambda v: isinstance(v, Study) and v.designed, "store": OUT,
-                      "progress": PROGRESS}),
+                     {"cfg": CONFIG, "study": a(Study), "store": OUT, "progress": PROGRESS}),
+    "load_result": (lj.load_result, {"folder": "x"}, {"folder": never}),
     # the public classes' constructors
     "Config": (Config, {}, {"model": never, "body": never, "touchdown": never}),
     "Axis": (Axis, {"key": SPEED, "values": (9.0,)}, {"key": never, "values": values_of(SPEED)}),

@@ -9,6 +9,7 @@ import json
 import pytest
 from scenario_configs import SMALL, design_of
 
+import longjump_ocp as lj
 from longjump_ocp import plausibility
 from longjump_ocp.cli import main
 from longjump_ocp.config import ConfigError
@@ -41,6 +42,7 @@ def test_each_continued_optimum_is_the_cold_optimum_at_its_value(written, capsys
     root, code = written
     assert code == 0
     res = ContinuationResult.load(root / "out")
+    assert type(lj.load_result(root / "out")) is ContinuationResult
     cfg, design = _design()
     assert res.key == MASS and res.values == (80.0, 84.0)
     assert [run.single for run in res.runs] == [False, False]
@@ -91,6 +93,7 @@ def test_a_single_problem_and_several_scenarios_write_one_folder_kind(tmp_path):
         folder = res.save(tmp_path / ("single" if res.single else "scenarios"))
         assert read_manifest(folder)["kind"] == "optimization"
         again = OptimizationResult.load(folder)
+        assert type(lj.load_result(folder)) is OptimizationResult
         assert again.problem == problem and again.summary["reason"] == res.summary["reason"]
         assert json.loads((folder / "optimum.json").read_text())["status"] == "failed"
 

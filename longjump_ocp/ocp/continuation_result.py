@@ -90,9 +90,7 @@ class ContinuationResult:
     def save(self, folder: str | Path, figures: bool = True) -> Path:
         """The folder of the module docstring, written atomically (whole or not at all); ``figures``
         False: without continuation.png (``longjump-ocp plot DIR`` draws it later)."""
-        with folders.staging(folder) as tmp:
-            self.write(tmp, figures=figures)
-        return Path(folder)
+        return folders.save(self, folder, figures=figures)
 
     def write(self, folder: str | Path, figures: bool = True) -> Path:
         """The files of :meth:`save` into the existing ``folder`` (not atomic): data and config.yaml

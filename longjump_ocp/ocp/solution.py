@@ -321,9 +321,7 @@ class OptimizationResult:
     def save(self, folder: str | Path, figures: bool = True) -> Path:
         """The folder of the module docstring, written atomically (whole or not at all); ``figures``
         False: the data and config only (``longjump-ocp plot FOLDER`` draws the figures later)."""
-        with folders.staging(folder) as tmp:
-            self.write(tmp, figures=figures)
-        return Path(folder)
+        return folders.save(self, folder, figures=figures)
 
     def write(self, folder: str | Path, figures: bool = True) -> Path:
         """The files of :meth:`save` and their manifest into the existing ``folder`` (not atomic):

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import arguments as check
-from .. import folders, redraw
+from .. import folders
 from ..arguments import checked
 from ..config import (
     Config,
@@ -214,15 +214,6 @@ def draw_figures(data: dict, folder, fmt: str = "png") -> list[Path]:
     """The folder's figure, ``fig7.<fmt>``, into ``folder``, from its data
     (:func:`longjump_ocp.plotting.paper.fig7_figure`)."""
     return [style.save_as(paper_plots.fig7_figure(data), folder, "fig7", fmt, style.STUDY_DPI)]
-
-
-def _redraw(folder):
-    """``longjump-ocp plot`` of a Fig. 7 folder: its verified data, drawn again."""
-    data = load(folder)
-    return lambda out, fmt: draw_figures(data, out, fmt)
-
-
-redraw.register("fig7", _redraw)
 
 
 def load(folder) -> dict:

@@ -150,9 +150,7 @@ class StudyResult:
         see :mod:`longjump_ocp.folders`), and ``draw(folder)``'s figures if given (e.g.
         :func:`longjump_ocp.plotting.study.save_study_figures` of this result: the plots read studies,
         studies do not import the plots); returns the folder."""
-        with folders.staging(folder) as tmp:
-            self.write(tmp, draw=draw)
-        return Path(folder)
+        return folders.save(self, folder, draw=draw)
 
     def write(self, folder: str | Path, draw=None) -> Path:
         """The files, then ``draw(folder)``'s figures if given, and their manifest into the existing
