@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import plausibility
-from ..config import PARAM_KEYS, Config
+from ..config import Config
 from ..model import Status
 from .problem import Problem
 
@@ -86,9 +86,7 @@ def scan(cfg: Config, problem: Problem, n: int, progress=None) -> Scan:
     lower = np.array([d.lower for d in dims], dtype=float)
     upper = np.array([d.upper for d in dims], dtype=float)
     points, method = scan_points(lower, upper, n)
-    P = np.tile(np.asarray(cfg.vector(), dtype=float)[:, None], (1, len(points)))
-    for j, key in enumerate(keys):
-        P[PARAM_KEYS.index(key)] = points[:, j]
+    P = cfg.columns({key: points[:, j] for j, key in enumerate(keys)}, len(points))
     out = run_checked(cfg, P, progress=progress)
     plausible, kept = plausibility.mask(cfg, plausibility.batch_values(out), len(points))
     distance = np.where(feasible(problem, cfg, out), out["distance"], np.nan)
@@ -244,11 +242,8 @@ def scenario_scan(cfg: Config, design, n: int) -> ScenarioScan:
     best_own = np.zeros((K, ns), dtype=int)
     for i in range(K):
         cfg_i = design.config_of(cfg, i)
-        P = np.tile(np.asarray(cfg_i.vector(), dtype=float)[:, None], (1, ns * no))
-        for j, key in enumerate(design.shared):
-            P[PARAM_KEYS.index(key)] = np.repeat(shared[:, j], no)
-        for j, key in enumerate(design.own):
-            P[PARAM_KEYS.index(key)] = np.tile(own[:, j], ns)
+        P = cfg_i.columns({**{key: np.repeat(shared[:, j], no) for j, key in enumerate(design.shared)},
+                           **{key: np.tile(own[:, j], ns) for j, key in enumerate(design.own)}}, ns * no)
         out = run_checked(cfg_i, P)
         plausible, _ = plausibility.mask(cfg_i, plausibility.batch_values(out), ns * no)
         prob_i = design.problem_of(i)

@@ -444,9 +444,7 @@ def _grid_best(run: Run, per: list[dict]) -> dict | None:
     for i, ax in enumerate(per):
         ci, prob = run.cfgs[i], run.problems[i]
         grid = np.meshgrid(*(ax[k] for k in run.keys), indexing="ij")
-        P = np.tile(np.asarray(ci.vector(), dtype=float)[:, None], (1, grid[0].size))
-        for k, values in zip(run.keys, grid, strict=True):
-            P[PARAM_KEYS.index(k)] = values.ravel()
+        P = ci.columns({k: values.ravel() for k, values in zip(run.keys, grid, strict=True)})
         out = BatchEngine.for_config(ci).run(P, ci.simulation.t_max, ci.simulation.min_knee_angle)
         ok = ~np.isnan(out["distance"]) & (out["max_tendon_strain"] <= prob.max_tendon_strain)
         if ci.plausibility.constrain:  # a start inside the limits the NLP keeps
