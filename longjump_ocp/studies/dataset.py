@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import json
+import sys
 from collections import Counter
 
 import numpy as np
@@ -105,12 +106,63 @@ def coordinates(study: Study, points=None) -> tuple[tuple[str, ...], dict]:
     return dims, coords
 
 
+class _DaskArrayTypes:
+    """What xarray asks of its entry for dask (``xarray.namedarray.pycompat``), without importing
+    ``dask.array`` (a second of imports, SciPy's FFT among them) before anything in the process has:
+    no dask array can exist until then, so the type tuple is empty; once imported, it is dask's
+    ``Array``. Any other question (the version, the module) imports dask as xarray itself would."""
+
+    def __init__(self, duck_array_module):
+        self._make, self._real = duck_array_module, None
+
+    @property
+    def type(self) -> tuple:
+        array = sys.modules.get("dask.array")
+        return (array.Array,) if array is not None else ()
+
+    def __getattr__(self, name):
+        if self._real is None:
+            self._real = self._make("dask")
+        return getattr(self._real, name)
+
+
+def _dask_collection_test(is_dask_collection):
+    """xarray's test for a dask collection, False without importing dask while nothing has: no
+    dask collection can exist before ``dask`` is imported."""
+
+    @functools.wraps(is_dask_collection)
+    def test(x) -> bool:
+        return "dask" in sys.modules and is_dask_collection(x)
+
+    test.lazy_dask = True
+    return test
+
+
+def xarray_module():
+    """``xarray``, told to look for dask arrays only once dask is imported (see
+    :class:`_DaskArrayTypes`): otherwise every Variable xarray builds asks for dask's array type and
+    imports dask and ``dask.array``, most of a small study's time. The answers are the same (nothing
+    can be a dask array before dask is imported). An xarray without these private hooks is used as
+    it is."""
+    import xarray as xr
+    from xarray.namedarray import pycompat
+    from xarray.namedarray import utils as named_utils
+
+    cache = getattr(pycompat, "_cached_duck_array_modules", None)
+    if isinstance(cache, dict) and "dask" not in cache and hasattr(pycompat, "DuckArrayModule"):
+        cache["dask"] = _DaskArrayTypes(pycompat.DuckArrayModule)
+    test = getattr(named_utils, "is_dask_collection", None)
+    if callable(test) and not getattr(test, "lazy_dask", False):
+        named_utils.is_dask_collection = _dask_collection_test(test)
+    return xr
+
+
 def dataset(cfg: Config, study: Study, flat: dict, meta: dict | None = None, ridge: list | None = None):
     """The labelled Dataset of a study from its flat per-jump arrays (jump order: the C order of
     its shape); ``flat`` holds the :func:`variables` (``method`` may be absent: unknown) and, for a
     sampled design, ``points``; ``ridge``: a grid's alpha_opt per y value
     (:func:`~longjump_ocp.studies.alpha.grid_ridge`)."""
-    import xarray as xr
+    xr = xarray_module()
 
     dims, coords = coordinates(study, flat.get("points"))
     shape = study.shape
