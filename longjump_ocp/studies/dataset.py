@@ -39,6 +39,10 @@ from ..results import SUMMARY_UNITS, versions
 from .alpha import ALPHA_OUTPUTS
 from .design import Study, change_labels, parse_study
 
+#: YAML's safe loader, in C where PyYAML has libyaml (the same documents, the same values: only its
+#: scanner and parser are C; a Dataset's config is read twice per result, a tenth of a second in Python)
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 #: The grid ridge's variables along y: name -> (the entry of a ridge row, units, meaning).
 RIDGE = {"alpha_opt": ("alpha_opt", "deg", "angle of attack of the longest jump, between grid angles"),
          "distance_opt": ("distance", "m", "distance at alpha_opt"),
@@ -233,7 +237,7 @@ def status_names(ds) -> np.ndarray:
 
 def from_dataset(ds) -> tuple[Config, Study]:
     """The config and study a Dataset (or a store) was made by, from its ``config`` attribute."""
-    d = yaml.safe_load(ds.attrs["config"])
+    d = yaml.load(ds.attrs["config"], Loader=_SAFE_LOADER)
     study = parse_study(d.pop("study"))
     return from_dict(d), study
 

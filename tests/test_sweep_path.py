@@ -1,7 +1,8 @@
-"""What a grid sweep imports: ``longjump-ocp sweep CONFIG --json`` (no figure, no store) loads none
-of dask, SciPy, Matplotlib or Zarr, and xarray still knows dask arrays once dask is imported.
+"""The sweep's path: ``longjump-ocp sweep CONFIG --json`` of a grid (no figure, no store) imports
+none of dask, SciPy, Matplotlib or Zarr, xarray still knows dask arrays once dask is imported, and a
+Dataset's config is read back (by the C loader where PyYAML has one) as the safe loader reads it.
 
-Each check runs in a fresh interpreter: what this test process has imported already says nothing.
+The import checks run in a fresh interpreter: what this test process has imported says nothing.
 """
 
 from __future__ import annotations
@@ -10,6 +11,16 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
+
+import pytest
+import yaml
+
+from longjump_ocp.studies import load_study
+from longjump_ocp.studies.dataset import _SAFE_LOADER, config_text
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = sorted(p.name for p in (ROOT / "configs").glob("*.yaml") if "\nstudy:" in "\n" + p.read_text())
 
 SWEEP = textwrap.dedent("""
     import json, sys
@@ -50,3 +61,10 @@ def test_a_grid_sweep_imports_no_dask_scipy_matplotlib_or_zarr(tmp_path):
 
 def test_xarray_knows_dask_arrays_once_dask_is_imported():
     assert _python(DASK_AFTER) == "ok"
+
+
+@pytest.mark.parametrize("name", STUDIES)
+def test_a_datasets_config_reads_back_as_the_safe_loader_reads_it(name):
+    cfg, study = load_study(ROOT / "configs" / name)
+    text = config_text(cfg, study)
+    assert yaml.load(text, Loader=_SAFE_LOADER) == yaml.safe_load(text)
