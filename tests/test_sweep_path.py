@@ -68,3 +68,18 @@ def test_a_datasets_config_reads_back_as_the_safe_loader_reads_it(name):
     cfg, study = load_study(ROOT / "configs" / name)
     text = config_text(cfg, study)
     assert yaml.load(text, Loader=_SAFE_LOADER) == yaml.safe_load(text)
+
+
+def test_a_grid_value_the_config_does_not_take_is_refused_in_one_line_before_any_jump(monkeypatch):
+    from longjump_ocp import Axis, ConfigError, Study, load_config, run_study
+    from longjump_ocp.studies import run as study_run
+
+    cfg = load_config(None, ["simulation.min_knee_angle=100"])
+    monkeypatch.setattr(study_run, "run_chunk", lambda *a: pytest.fail("a jump ran"))
+    study = Study("grid", Axis("touchdown.knee_angle", (120.0, 100.0, 140.0)))
+    with pytest.raises(ConfigError, match=r"^touchdown\.knee_angle = 100: must exceed "
+                                          r"simulation\.min_knee_angle = 100$"):
+        run_study(cfg, study)
+    monkeypatch.undo()
+    res = run_study(cfg, Study("grid", Axis("touchdown.knee_angle", (120.0, 140.0))))
+    assert res.study.shape == (2,)

@@ -39,6 +39,7 @@ from ..config import (
     ConfigError,
     Entry,
     check_entries,
+    from_dict,
     key_value,
     load_with_section,
     model_key,
@@ -613,8 +614,10 @@ def check_values(cfg: Config, study: Study) -> None:
         items = [item for change in changes(cfg, study)[1:] for item in change.items()]
     else:
         return
-    for item in dict.fromkeys(items):
-        cfg.replace(**dict([item]))
+    base = cfg.to_dict()  # once: what cfg.replace would rebuild for every value
+    for key, value in dict.fromkeys(items):
+        section, name = key.split(".", 1)
+        from_dict({**base, section: {**base[section], name: value}})  # = cfg.replace(**{key: value})
 
 
 def changes(cfg: Config, study: Study) -> list[dict[str, float]]:
