@@ -78,6 +78,7 @@ Every jump comes back with a status code (:data:`STATUS`); only take-offs carry 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -182,6 +183,12 @@ class BatchEngine:
         self._refine = self._build_refine()
         self._check = self._build_check()
         self._touchdown = self._build_touchdown()
+
+    def at_step(self, h: float) -> BatchEngine:
+        """This engine with the default step ``h`` [s]: the same kernels (the step is their input)."""
+        other = copy.copy(self)
+        other.h = float(h)
+        return other
 
     @classmethod
     def for_config(cls, cfg: Config, h: float | None = None) -> BatchEngine:
@@ -929,5 +936,14 @@ def refuse_smoothing(cfg: Config, what: str) -> None:
 
 
 @lru_cache(maxsize=8)
+def _kernels(structure: ModelStructure) -> BatchEngine:
+    """The engine of one model structure, built once: its kernels take the step as an input, so
+    every step shares them and their mapped forms (:func:`_mapped`); building them anew for a
+    second step (the alpha_opt window at half the step) cost a quarter of a second and a fresh set
+    of mapped kernels."""
+    return BatchEngine(structure, math.nan)
+
+
+@lru_cache(maxsize=32)
 def _engine(structure: ModelStructure, h: float) -> BatchEngine:
-    return BatchEngine(structure, h)
+    return _kernels(structure).at_step(h)

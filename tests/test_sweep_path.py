@@ -83,3 +83,29 @@ def test_a_grid_value_the_config_does_not_take_is_refused_in_one_line_before_any
     monkeypatch.undo()
     res = run_study(cfg, Study("grid", Axis("touchdown.knee_angle", (120.0, 140.0))))
     assert res.study.shape == (2,)
+
+
+def test_an_engine_at_another_step_shares_the_kernels_and_gives_a_fresh_engines_numbers():
+    """The alpha_opt window runs at half the step: its engine must not rebuild (and re-map) the
+    kernels, whose step is an input, and must give what an engine built for that step gives."""
+    import dataclasses
+
+    import numpy as np
+
+    from longjump_ocp import load_config
+    from longjump_ocp.batch import BatchEngine, ModelStructure
+    from longjump_ocp.config import PARAM_KEYS
+
+    cfg = load_config(None)
+    half = cfg.replace(**{"batch.step": cfg.batch.step / 2})
+    one, two = BatchEngine.for_config(cfg), BatchEngine.for_config(half)
+    assert (two.h, one.h) == (half.batch.step, cfg.batch.step)
+    assert two._chunk is one._chunk and two._refine is one._refine
+    P = np.tile(np.asarray(cfg.vector())[:, None], (1, 3))
+    P[PARAM_KEYS.index("touchdown.angle_of_attack")] = (62.0, 66.0, 70.0)
+    structure = dataclasses.replace(ModelStructure.from_config(cfg), exact=True)
+    fresh = BatchEngine(structure, half.batch.step)
+    sim = cfg.simulation
+    got, want = two.run(P, sim.t_max, sim.min_knee_angle), fresh.run(P, sim.t_max, sim.min_knee_angle)
+    for key in ("distance", "status", "steps", "contact_time"):
+        np.testing.assert_array_equal(got[key], want[key])
