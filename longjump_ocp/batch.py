@@ -938,7 +938,7 @@ def refuse_smoothing(cfg: Config, what: str) -> None:
 @lru_cache(maxsize=8)
 def _kernels(structure: ModelStructure) -> BatchEngine:
     """The engine of one model structure, built once: its kernels take the step as an input, so
-    every step shares them and their mapped forms (:func:`_mapped`); building them anew for a
+    every step shares them and their mapped forms (``_mapped``); building them anew for a
     second step (the alpha_opt window at half the step) cost a quarter of a second and a fresh set
     of mapped kernels."""
     return BatchEngine(structure, math.nan)

@@ -144,7 +144,7 @@ def _dask_collection_test(is_dask_collection):
 
 def xarray_module():
     """``xarray``, told to look for dask arrays only once dask is imported (see
-    :class:`_DaskArrayTypes`): otherwise every Variable xarray builds asks for dask's array type and
+    ``_DaskArrayTypes``): otherwise every Variable xarray builds asks for dask's array type and
     imports dask and ``dask.array``, most of a small study's time. The answers are the same (nothing
     can be a dask array before dask is imported). An xarray without these private hooks is used as
     it is."""
