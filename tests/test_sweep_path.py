@@ -109,3 +109,13 @@ def test_an_engine_at_another_step_shares_the_kernels_and_gives_a_fresh_engines_
     got, want = two.run(P, sim.t_max, sim.min_knee_angle), fresh.run(P, sim.t_max, sim.min_knee_angle)
     for key in ("distance", "status", "steps", "contact_time"):
         np.testing.assert_array_equal(got[key], want[key])
+
+
+def test_a_one_at_a_time_change_the_config_does_not_take_is_refused_in_one_line():
+    from longjump_ocp import Change, ConfigError, Study, load_config, run_study
+
+    cfg = load_config(None, ["simulation.min_knee_angle=100", "touchdown.knee_angle=120"])
+    study = Study("one_at_a_time", changes=(Change("touchdown.knee_angle", value=90.0),))
+    with pytest.raises(ConfigError, match=r"^touchdown\.knee_angle = 90: must exceed "
+                                          r"simulation\.min_knee_angle = 100$"):
+        run_study(cfg, study)

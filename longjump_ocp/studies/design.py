@@ -19,6 +19,7 @@ an estimate of their cost.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -39,7 +40,6 @@ from ..config import (
     ConfigError,
     Entry,
     check_entries,
-    from_dict,
     key_value,
     load_with_section,
     model_key,
@@ -614,10 +614,11 @@ def check_values(cfg: Config, study: Study) -> None:
         items = [item for change in changes(cfg, study)[1:] for item in change.items()]
     else:
         return
-    base = cfg.to_dict()  # once: what cfg.replace would rebuild for every value
     for key, value in dict.fromkeys(items):
+        # = cfg.replace(**{key: value}) without rebuilding the other, checked sections: the changed
+        # section checks its values, the config the checks across sections (a tenth of cfg.replace)
         section, name = key.split(".", 1)
-        from_dict({**base, section: {**base[section], name: value}})  # = cfg.replace(**{key: value})
+        dataclasses.replace(cfg, **{section: dataclasses.replace(getattr(cfg, section), **{name: value})})
 
 
 def changes(cfg: Config, study: Study) -> list[dict[str, float]]:
