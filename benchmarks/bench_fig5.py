@@ -197,8 +197,7 @@ def one_jump(repeat: int, t_process: float) -> None:
     print(f"largest distance difference kernel-LSODA {diff:.1e} of max(|d|, 1 m); the kernel's "
           f"distances {'are' if same else 'are NOT'} the same one jump per call and in the grid")
     print(f"LSODA on the grid's {n} jumps alone would take {t_lsoda * n:.1f} s: "
-          f"{t_lsoda * n / t_process:.0f}x the whole Fig. 5 process (jumps, ridge, Dataset, JSON), and "
-          f"one LSODA jump takes {t_lsoda / t_process:.3f} of it")
+          f"{t_lsoda * n / t_process:.0f}x the whole Fig. 5 process (jumps, ridge, Dataset, JSON)")
 
 
 def main() -> None:
