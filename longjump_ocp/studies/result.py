@@ -85,8 +85,9 @@ class StudyResult:
         return flat.reshape(self.shape())
 
     def to_json_dict(self) -> dict:
-        def clean(a):
-            return _nan_to_none(np.asarray(a, dtype=float).tolist())
+        def clean(a):  # NaN and inf as None, element-wise in numpy (60000 numbers for Fig. 5)
+            a = np.asarray(a, dtype=float)
+            return np.where(np.isfinite(a), a, None).tolist()
 
         d = {"kind": self.study.kind,
              "axes": {n: ax.to_dict() for n, ax in (("x", self.study.x), ("y", self.study.y)) if ax},
