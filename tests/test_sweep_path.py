@@ -119,3 +119,18 @@ def test_a_one_at_a_time_change_the_config_does_not_take_is_refused_in_one_line(
     with pytest.raises(ConfigError, match=r"^touchdown\.knee_angle = 90: must exceed "
                                           r"simulation\.min_knee_angle = 100$"):
         run_study(cfg, study)
+
+
+def test_the_json_document_gives_nan_and_inf_as_null_and_every_other_number_as_it_is():
+    import numpy as np
+
+    from longjump_ocp import Axis, Study, load_config, run_study
+
+    res = run_study(load_config(None), Study("grid", Axis("touchdown.angle_of_attack", (60.0, 64.0, 68.0))))
+    d = np.array(res.results["distance"], dtype=float)
+    res.results["distance"] = np.array([np.nan, np.inf, d[2]])
+    doc = json.loads(json.dumps(res.to_json_dict(), allow_nan=False))
+    assert doc["results"]["distance"] == [None, None, float(d[2])]
+    for k, v in res.results.items():
+        if k != "distance":
+            assert all(a == b for a, b in zip(doc["results"][k], np.asarray(v).tolist(), strict=True)), k
