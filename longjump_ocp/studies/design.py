@@ -19,6 +19,7 @@ an estimate of their cost.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -613,8 +614,11 @@ def check_values(cfg: Config, study: Study) -> None:
         items = [item for change in changes(cfg, study)[1:] for item in change.items()]
     else:
         return
-    for item in dict.fromkeys(items):
-        cfg.replace(**dict([item]))
+    for key, value in dict.fromkeys(items):
+        # = cfg.replace(**{key: value}) without rebuilding the other, checked sections: the changed
+        # section checks its values, the config the checks across sections (a tenth of cfg.replace)
+        section, name = key.split(".", 1)
+        dataclasses.replace(cfg, **{section: dataclasses.replace(getattr(cfg, section), **{name: value})})
 
 
 def changes(cfg: Config, study: Study) -> list[dict[str, float]]:
