@@ -38,8 +38,6 @@ The public API (the notebooks use only this)::
 The command line (``longjump-ocp``) is built on these names only.
 """
 
-from importlib import metadata as _metadata
-
 from . import paper, plotting, shipped
 from .config import Config, ConfigError, load_config
 from .fit import FitResult, fit_athlete, load_fit, read_measured, run_fit, synthesize
@@ -55,11 +53,9 @@ from .sensitivity_report import load_sensitivity
 from .simulate import simulate
 from .studies import Axis, Change, Study, StudyResult, load_study, run_study
 from .studies.gsa import GsaFailed, GsaSpec, load_gsa, run_gsa
+from .versions import package_version
 
-try:
-    __version__ = _metadata.version("longjump-ocp")  #: from the installed package's metadata
-except _metadata.PackageNotFoundError:  # imported from a source tree that was never installed
-    __version__ = "0+unknown"
+__version__ = package_version()  #: from the installed package's metadata ("0+unknown" in a bare source tree)
 
 __all__ = [
     "Axis", "Change", "Config", "ConfigError", "FitResult", "OptimizationResult", "SimulationResult", "Study",

@@ -23,9 +23,29 @@ from typing import Any
 
 import numpy as np
 
-from .config import Bounds, Config, ConfigError, load_config, read_bool, read_int, read_number, short
+from .config import (
+    Bounds,
+    Config,
+    ConfigError,
+    check_config_file,
+    check_overrides,
+    check_overrides_or_mapping,
+    check_path,
+    load_config,
+    read_bool,
+    read_int,
+    read_number,
+    refusal,
+)
 
 Check = Callable[[str, Any], Any]
+
+# The checks the config loader needs itself are written there (the loader is below this module):
+path = check_path
+config_file = check_config_file
+overrides = check_overrides
+overrides_or_mapping = check_overrides_or_mapping
+_refuse = refusal
 
 
 def checked(**checks: Check):
@@ -63,31 +83,7 @@ def attributes(obj: Any, **checks: Check) -> None:
         check(f"{type(obj).__name__}: {name}", getattr(obj, name))
 
 
-def _refuse(where: str, value: Any, allowed: str) -> ConfigError:
-    return ConfigError(f"{where} = {short(value)}: {allowed}")
-
-
 # --------------------------------------------------------------------------- checks
-
-def path(where: str, value: Any) -> str | os.PathLike:
-    """A file or folder path: text (``str``) or a ``pathlib.Path``, not empty, without NUL bytes."""
-    text = os.fspath(value) if isinstance(value, os.PathLike) else value
-    if isinstance(text, bytes):
-        raise _refuse(where, value, "must be a path as text (str or pathlib.Path), not bytes")
-    if not isinstance(text, str):
-        raise _refuse(where, value, "must be a path (str or pathlib.Path)")
-    if not text.strip() or "\0" in text:
-        raise _refuse(where, value, "must be a path (str or pathlib.Path): not empty, no NUL characters")
-    return value
-
-
-def config_file(where: str, value: Any) -> str | os.PathLike:
-    """The path of a config file or the name of a shipped one (a :class:`Config` is not a file)."""
-    if isinstance(value, Config):
-        raise _refuse(where, value, "must be the path or shipped name of a config file; this is a "
-                      "Config, which the functions that run take directly")
-    return path(where, value)
-
 
 def config(where: str, value: Any) -> Config:
     """A :class:`Config`, re-checked (:meth:`Config.check`), or the path or shipped name of a config
@@ -140,29 +136,10 @@ def progress(where: str, value: Any):
     return value
 
 
-def overrides(where: str, value: Any) -> list[str] | None:
-    """None, or a list (or tuple) of ``"section.key=value"`` strings, as ``--set`` takes them."""
-    return _overrides(where, value, "")
 
 
-def overrides_or_mapping(where: str, value: Any) -> list[str] | dict | None:
-    """:func:`overrides`, or a flat mapping ``{"section.key": value}``."""
-    if isinstance(value, dict):
-        bad = next((k for k in value if not isinstance(k, str)), None)
-        if bad is not None:
-            raise _refuse(where, value, f"a mapping's keys must be 'section.key' strings, not {short(bad)}")
-        return value
-    return _overrides(where, value, " or a mapping {'section.key': value}")
 
 
-def _overrides(where: str, value: Any, other: str) -> list[str] | None:
-    if value is None:
-        return None
-    if isinstance(value, list | tuple) and all(isinstance(v, str) for v in value):
-        return list(value)
-    hint = "; one string goes in a list: ['section.key=value']" if isinstance(value, str) else ""
-    raise _refuse(where, value, f"must be a list of 'section.key=value' strings (as --set takes them)"
-                  f"{other}{hint}")
 
 
 def mapping(*required: str, what: str = "") -> Check:

@@ -33,6 +33,7 @@ import contextlib
 import dataclasses
 import difflib
 import math
+import os
 import reprlib
 import warnings
 from collections.abc import Iterable
@@ -42,6 +43,8 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 import yaml
+
+from . import shipped  # (configs that ship with the package: a bare name works anywhere)
 
 
 class ConfigError(ValueError):
@@ -855,15 +858,66 @@ def _path_text(path: str | Path) -> str:
     return text if len(text) <= 300 else text[:150] + "..." + text[-147:]
 
 
+# --------------------------------------------------------------------------- the loader's argument checks
+# (the shared argument checks of the public API, longjump_ocp.arguments, re-exports them)
+
+def refusal(where: str, value: Any, allowed: str) -> ConfigError:
+    """The one-line error for an argument: ``where = value (shortened): allowed``."""
+    return ConfigError(f"{where} = {short(value)}: {allowed}")
+
+
+def check_path(where: str, value: Any) -> str | os.PathLike:
+    """A file or folder path: text (``str``) or a ``pathlib.Path``, not empty, without NUL bytes."""
+    text = os.fspath(value) if isinstance(value, os.PathLike) else value
+    if isinstance(text, bytes):
+        raise refusal(where, value, "must be a path as text (str or pathlib.Path), not bytes")
+    if not isinstance(text, str):
+        raise refusal(where, value, "must be a path (str or pathlib.Path)")
+    if not text.strip() or "\0" in text:
+        raise refusal(where, value, "must be a path (str or pathlib.Path): not empty, no NUL characters")
+    return value
+
+
+def check_config_file(where: str, value: Any) -> str | os.PathLike:
+    """The path of a config file or the name of a shipped one (a :class:`Config` is not a file)."""
+    if isinstance(value, Config):
+        raise refusal(where, value, "must be the path or shipped name of a config file; this is a "
+                      "Config, which the functions that run take directly")
+    return check_path(where, value)
+
+
+def check_overrides(where: str, value: Any) -> list[str] | None:
+    """None, or a list (or tuple) of ``"section.key=value"`` strings, as ``--set`` takes them."""
+    return _overrides(where, value, "")
+
+
+def check_overrides_or_mapping(where: str, value: Any) -> list[str] | dict | None:
+    """:func:`check_overrides`, or a flat mapping ``{"section.key": value}``."""
+    if isinstance(value, dict):
+        bad = next((k for k in value if not isinstance(k, str)), None)
+        if bad is not None:
+            raise refusal(where, value, f"a mapping's keys must be 'section.key' strings, not {short(bad)}")
+        return value
+    return _overrides(where, value, " or a mapping {'section.key': value}")
+
+
+def _overrides(where: str, value: Any, other: str) -> list[str] | None:
+    if value is None:
+        return None
+    if isinstance(value, list | tuple) and all(isinstance(v, str) for v in value):
+        return list(value)
+    hint = "; one string goes in a list: ['section.key=value']" if isinstance(value, str) else ""
+    raise refusal(where, value, f"must be a list of 'section.key=value' strings (as --set takes them)"
+                  f"{other}{hint}")
+
+
 def read_config_file(path: str | Path) -> dict:
     """The mapping in a YAML config file (empty file: ``{}``; a bare name such as ``fig2`` that is
     not a file: the shipped config of that name), read by the one guarded reader:
     a one-line ConfigError naming the file if it is missing, a folder, unreadable, larger than
     :data:`MAX_FILE_BYTES`, not UTF-8, not valid YAML, uses aliases or duplicate keys, is nested
     deeper than :data:`MAX_NESTING`, or is not a mapping."""
-    from . import arguments, shipped  # (configs that ship with the package: a bare name works anywhere)
-
-    given, path = path, shipped.resolve(arguments.config_file("config file", path))
+    given, path = path, shipped.resolve(check_config_file("config file", path))
     where = f"config file {_path_text(path)}"
     try:
         if path.is_dir():
@@ -924,11 +978,9 @@ def load_config(path: str | Path | Config | None = None, overrides: list[str] | 
     >>> cfg.touchdown.angle_of_attack
     65.0
     """
-    from . import arguments as check  # (it builds on this module)
-
-    overrides = check.overrides_or_mapping("load_config: overrides", overrides)
+    overrides = check_overrides_or_mapping("load_config: overrides", overrides)
     if path is not None and not isinstance(path, Config):
-        return _load(check.config_file("load_config: path", path), overrides)[0]
+        return _load(check_config_file("load_config: path", path), overrides)[0]
     cfg = _with_overrides(Config() if path is None else path.check(), overrides)
     warn_inactive(cfg)
     return cfg
@@ -945,8 +997,6 @@ def _load(path: str | Path, overrides: list[str] | dict | None, section: str | N
                           f"(see {example or _TASK_SECTIONS[section]})")
     cfg = _with_overrides(from_dict(_model_part(data)), overrides)
     warn_inactive(cfg)
-    from . import shipped
-
     for name, check in _TASK_CHECKS.items():
         if name in data and name != section and check is not None:
             check(data, cfg, shipped.resolve(path))
@@ -1064,10 +1114,8 @@ def load_with_section(path: str | Path, section: str, overrides: list[str] | Non
     :func:`register_section`): the validated model config with ``--set`` overrides applied, and the
     raw section for its layer's parser; ``example`` overrides the config named when it is missing.
     The file's other task sections are checked (see :func:`register_section`)."""
-    from . import arguments as check  # (it builds on this module)
-
-    path = check.config_file("config", path)
-    cfg, data = _load(path, check.overrides("overrides", overrides), section, example)
+    path = check_config_file("config", path)
+    cfg, data = _load(path, check_overrides("overrides", overrides), section, example)
     return cfg, data[section]
 
 

@@ -71,6 +71,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from . import arguments
+from .versions import versions
 
 MANIFEST = "manifest.json"
 FORMAT = 1
@@ -131,12 +132,6 @@ def sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _versions() -> dict:
-    from .results import versions  # late: results imports this module
-
-    return versions()
-
-
 # --------------------------------------------------------------------------- the manifest
 
 def _canonical(doc: dict) -> bytes:
@@ -165,7 +160,7 @@ def finish(folder: str | Path, kind: str, **extra) -> Path:
         files[rel] = {"size": len(data), "sha256": sha256(data)}
     written = datetime.now(timezone.utc).isoformat(timespec="seconds")
     body = {"format": FORMAT, "kind": kind, "written": written,
-            "versions": _versions(), "files": files, **extra}
+            "versions": versions(), "files": files, **extra}
     body["manifest_sha256"] = sha256(_canonical(body))
     tmp = folder / f".{MANIFEST}.tmp"
     tmp.write_bytes(_canonical(body))

@@ -13,12 +13,9 @@ from __future__ import annotations
 
 import json
 import math
-import platform
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 import yaml
 
@@ -26,6 +23,7 @@ from . import arguments, folders, plausibility
 from .config import Config, ConfigError, from_dict, task_sections
 from .folders import ResultFolderError
 from .model import PEAK_KNEE_LIMIT, Status, not_long_jump_reason, takeoff_quantities
+from .versions import versions  # (re-exported: the results record them)
 
 #: Units of the time series, for the CSV header and plot labels.
 UNITS = {
@@ -93,15 +91,6 @@ EXTREMA = {
     "min_knee_angle": ("knee_angle", -1, None), "max_tendon_strain": ("eps_SE", 1, None),
     "max_fibre_strain": ("eps_CE", 1, None),
 }
-
-
-def versions() -> dict:
-    try:
-        own = metadata.version("longjump-ocp")
-    except metadata.PackageNotFoundError:
-        own = "unknown (not installed)"
-    return {"longjump_ocp": own, "casadi": ca.__version__, "numpy": np.__version__,
-            "python": platform.python_version()}
 
 
 def extremum_score(series: dict, key: str, ending: str | None) -> np.ndarray:

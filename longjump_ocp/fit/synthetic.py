@@ -30,6 +30,7 @@ from .. import arguments as check
 from ..arguments import checked
 from ..config import Config, ConfigError, short
 from ..simulate import simulate
+from ..versions import package_version
 from .data import CHANNELS, Measured
 
 #: Decimals the synthetic values are rounded to: forces [N] to 1 mN, positions [m] to 0.1 um.
@@ -138,14 +139,13 @@ def synthesize(cfg: Config, *, rate: float = 1000.0, noise: float = 0.03, positi
     for name in names:
         values = clean[name] + sigma[name] * rng.standard_normal(len(t)) if sigma[name] > 0 else clean[name]
         data[name] = np.round(values, DECIMALS[name]) + 0.0  # + 0.0: no -0.0 in the file
-    from .. import __version__
-
+    maker = package_version()
     changed = _changed_keys(cfg)
     td = cfg.touchdown
     sigmas = ", ".join(f"{n} {sigma[n]:.6g} {'N' if n.startswith('F') else 'm'}" for n in names)
     comments = (
         "SYNTHETIC take-off data (simulated, not measured)",
-        f"made by longjump-ocp {__version__} (fit.synthetic.synthesize): the {cfg.model} model simulated "
+        f"made by longjump-ocp {maker} (fit.synthetic.synthesize): the {cfg.model} model simulated "
         f"with IDAS, sampled and given Gaussian noise",
         "parameters that differ from the defaults: " + (" ".join(changed) if changed else "none"),
         f"touch-down: speed {td.speed:g} m/s, vertical speed {td.vertical_speed:g} m/s, angle of attack "

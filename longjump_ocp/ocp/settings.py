@@ -12,6 +12,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from ..budget import JUMP_BYTES, JUMP_SECONDS
 from ..config import Bounds, ConfigError, Entry, read_entries
 
 #: Size limits of a problem. The NLP grows with intervals x degree (collocation points). Measured on
@@ -41,8 +42,6 @@ def nlp_cost(points: int) -> str:
 
 def sweep_cost(jumps: int) -> str:
     """The time and memory estimate of a batch-engine start grid of ``jumps`` jumps (for errors)."""
-    from ..budget import JUMP_BYTES, JUMP_SECONDS
-
     return f"would need about {jumps * JUMP_BYTES / 1e9:.3g} GB / {jumps * JUMP_SECONDS / 60:.3g} min"
 
 
