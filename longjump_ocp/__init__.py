@@ -38,24 +38,60 @@ The public API (the notebooks use only this)::
 The command line (``longjump-ocp``) is built on these names only.
 """
 
-from . import paper, plotting, shipped
+import importlib
+
+from . import shipped
 from .config import Config, ConfigError, load_config
-from .fit import FitResult, fit_athlete, load_fit, read_measured, run_fit, synthesize
-from .folders import ResultFolderError, read_folder
-from .gsa_report import build_gsa_report, load_gsa_report
-from .ocp import OptimizationResult, continuation, load_problem, optimize
-from .paper import build_report, load_fig7, run_fig7, save_fig7
-from .paper.replicate import replicate
-from .plotting.gsa import bar_chart as gsa_chart
-from .results import SimulationResult
-from .sensitivity import jump_sensitivities, optimum_sensitivities, ranking
-from .sensitivity_report import load_sensitivity
-from .simulate import simulate
-from .studies import Axis, Change, Study, StudyResult, load_study, run_study
-from .studies.gsa import GsaFailed, GsaSpec, load_gsa, run_gsa
+from .simulate import simulate  # (here: the name is also its module's, which an import of it binds here)
 from .versions import package_version
 
 __version__ = package_version()  #: from the installed package's metadata ("0+unknown" in a bare source tree)
+
+#: The rest of the public API, imported at its first use (PEP 562), so that importing one layer
+#: (``longjump_ocp.config``: a script that only reads configs) does not import every other one:
+#: name -> (module, its attribute; None for the module itself).
+_LAZY = {
+    "paper": (".paper", None), "plotting": (".plotting", None),
+    "FitResult": (".fit", "FitResult"), "fit_athlete": (".fit", "fit_athlete"),
+    "load_fit": (".fit", "load_fit"), "read_measured": (".fit", "read_measured"),
+    "run_fit": (".fit", "run_fit"), "synthesize": (".fit", "synthesize"),
+    "ResultFolderError": (".folders", "ResultFolderError"), "read_folder": (".folders", "read_folder"),
+    "build_gsa_report": (".gsa_report", "build_gsa_report"),
+    "load_gsa_report": (".gsa_report", "load_gsa_report"),
+    "OptimizationResult": (".ocp", "OptimizationResult"), "continuation": (".ocp", "continuation"),
+    "load_problem": (".ocp", "load_problem"), "optimize": (".ocp", "optimize"),
+    "build_report": (".paper", "build_report"), "load_fig7": (".paper", "load_fig7"),
+    "run_fig7": (".paper", "run_fig7"), "save_fig7": (".paper", "save_fig7"),
+    "replicate": (".paper.replicate", "replicate"),
+    "gsa_chart": (".plotting.gsa", "bar_chart"),
+    "SimulationResult": (".results", "SimulationResult"),
+    "jump_sensitivities": (".sensitivity", "jump_sensitivities"),
+    "optimum_sensitivities": (".sensitivity", "optimum_sensitivities"),
+    "ranking": (".sensitivity", "ranking"),
+    "load_sensitivity": (".sensitivity_report", "load_sensitivity"),
+    "Axis": (".studies", "Axis"), "Change": (".studies", "Change"), "Study": (".studies", "Study"),
+    "StudyResult": (".studies", "StudyResult"), "load_study": (".studies", "load_study"),
+    "run_study": (".studies", "run_study"),
+    "GsaFailed": (".studies.gsa", "GsaFailed"), "GsaSpec": (".studies.gsa", "GsaSpec"),
+    "load_gsa": (".studies.gsa", "load_gsa"), "run_gsa": (".studies.gsa", "run_gsa"),
+}
+
+
+def __getattr__(name: str):
+    try:
+        module, attribute = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = importlib.import_module(module, __name__)
+    if attribute is not None:
+        value = getattr(value, attribute)
+    globals()[name] = value  # (looked up once)
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
 
 __all__ = [
     "Axis", "Change", "Config", "ConfigError", "FitResult", "OptimizationResult", "SimulationResult", "Study",

@@ -32,6 +32,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import difflib
+import importlib
 import math
 import os
 import reprlib
@@ -498,9 +499,10 @@ def key_reference(pattern: str = "") -> list[KeyInfo]:
             meta = f.metadata
             allowed = meta.get("allowed") or ("true or false" if meta["kind"] == "bool" else "")
             rows.append(KeyInfo(f"{name}.{f.name}", meta["kind"], f.default, allowed, meta.get("doc", "")))
-    for section, entries in _TASK_ENTRIES.items():
-        defaults = _TASK_DEFAULTS.get(section, {})
-        for name, spec in entries.items():
+    for section in TASK_SECTIONS:
+        declared = _declared(section)
+        defaults = declared.defaults
+        for name, spec in declared.entries.items():
             default = defaults.get(name)
             if isinstance(spec, Entry):
                 rows.append(KeyInfo(f"{section}.{name}", spec.kind, default, _entry_allowed(spec), spec.doc))
@@ -656,7 +658,7 @@ class Config:
 
     def yaml(self, sections: dict[str, Any] | None = None) -> str:
         """The YAML text :meth:`save` writes."""
-        unknown = sorted(set(sections or {}) - set(_TASK_SECTIONS))
+        unknown = sorted(set(sections or {}) - set(TASK_SECTIONS))
         if unknown:
             raise ValueError(f"not a declared task section: {unknown[0]!r}")
         return yaml.safe_dump({**self.to_dict(), **(sections or {})}, sort_keys=False)
@@ -710,7 +712,7 @@ def _unknown(key: str, value: Any = None) -> str:
     shown = f"{label(key)} = {short(value)}" if value is not None else label(key)
     what = "config key" if "." in key else "config section"
     section = key.partition(".")[0]
-    if "." in key and section in _TASK_SECTIONS:
+    if "." in key and section in TASK_SECTIONS:
         return (f"{shown}: not a model key: {section} is a task section, whose entries are set in the "
                 f"config file, not by --set (copy a shipped config to edit it: longjump-ocp configs "
                 f"--copy NAME FILE)")
@@ -718,8 +720,7 @@ def _unknown(key: str, value: Any = None) -> str:
         listing = f"{section} keys: {', '.join(f.name for f in fields(SECTIONS[section]))}"
     else:
         listing = f"'model' and section.key for sections {', '.join(SECTIONS)}"
-        if _TASK_SECTIONS:
-            listing += f"; task sections {', '.join(_TASK_SECTIONS)}"
+        listing += f"; task sections {', '.join(TASK_SECTIONS)}"
     command = f"longjump-ocp keys {section}" if section in SECTIONS else "longjump-ocp keys"
     return f"{shown}: unknown {what}{hint}; allowed keys: {listing} ({command} lists them with their ranges)"
 
@@ -994,11 +995,12 @@ def _load(path: str | Path, overrides: list[str] | dict | None, section: str | N
     data = read_config_file(path)
     if section is not None and section not in data:
         raise ConfigError(f"config file {_path_text(path)}: has no {section!r} section "
-                          f"(see {example or _TASK_SECTIONS[section]})")
+                          f"(see {example or _declared(section).example})")
     cfg = _with_overrides(from_dict(_model_part(data)), overrides)
     warn_inactive(cfg)
-    for name, check in _TASK_CHECKS.items():
-        if name in data and name != section and check is not None:
+    for name in TASK_SECTIONS:
+        check = _declared(name).check if name in data and name != section else None
+        if check is not None:
             check(data, cfg, shipped.resolve(path))
     return cfg, data
 
@@ -1064,22 +1066,41 @@ def key_value(where: str, key: str, value: Any) -> float:
     return x
 
 
-#: Task sections (name -> a shipped config that shows one): sections that are not model
-#: parameters, each declared by the layer that reads it with :func:`register_section`.
-_TASK_SECTIONS: dict[str, str] = {}
-#: The documented entries of each task section (name -> Entry, or a short doc of a structured entry).
-_TASK_ENTRIES: dict[str, dict[str, Entry | str]] = {}
-_TASK_DEFAULTS: dict[str, dict[str, Any]] = {}
-#: The check of each task section: ``check(data, cfg, path)`` with the file's whole mapping (a
-#: section may need another, as ``scenarios`` needs ``optimize``), its model config and its path.
-_TASK_CHECKS: dict[str, Any] = {}
+#: The task sections, the sections of a config that are not model parameters: name -> the module
+#: that declares it with :func:`register_section`, beside the code that reads it (its example
+#: config, its documented entries, their defaults, its check). The names are all a config needs to
+#: tell a task section from a model section; a declaring module is imported only when its section
+#: is checked or documented (:func:`_declared`), so that reading a config imports no task layer.
+TASK_SECTIONS: dict[str, str] = {
+    "study": "longjump_ocp.studies.design",
+    "optimize": "longjump_ocp.ocp.problem",
+    "scenarios": "longjump_ocp.ocp.design",
+    "fig7": "longjump_ocp.paper.fig7",
+    "sensitivity": "longjump_ocp.sensitivity_report",
+    "fit": "longjump_ocp.fit.section",
+    "gsa": "longjump_ocp.studies.gsa",
+    "replicate": "longjump_ocp.paper.replicate",
+}
+
+
+class TaskSection(NamedTuple):
+    """A task section as its module declares it (see :func:`register_section`)."""
+
+    example: str  #: a config file that has one (for the error when it is missing)
+    entries: dict  #: name -> Entry, or a short doc of a structured entry
+    defaults: dict  #: the value an absent entry takes, where it has one
+    check: Any  #: ``check(data, cfg, path)`` or None
+
+
+_DECLARED: dict[str, TaskSection] = {}
 
 
 def register_section(name: str, example: str, entries: dict[str, Entry | str] | None = None,
                      defaults: dict[str, Any] | None = None, check=None) -> str:
-    """Declare the task section ``name`` (``study``, ``optimize``, ...), read by the calling layer.
+    """Declare the task section ``name`` (``study``, ``optimize``, ...), read by the calling layer,
+    the module :data:`TASK_SECTIONS` names for it.
 
-    A model config may carry any declared section: :func:`load_config` leaves it aside, so a study's
+    A model config may carry any task section: :func:`load_config` leaves it aside, so a study's
     or an optimisation's config also simulates its base jump, and :func:`load_with_section` hands it
     to its layer raw. ``example`` names a config file that has one (for the error when it is missing).
     ``entries`` documents the section's entries for :func:`key_reference`: an :class:`Entry` for a
@@ -1091,21 +1112,30 @@ def register_section(name: str, example: str, entries: dict[str, Entry | str] | 
     """
     if name in SECTIONS or name == "model":
         raise ValueError(f"{name!r} is a model section")
-    _TASK_SECTIONS[name] = example
-    _TASK_ENTRIES[name] = dict(entries or {})
-    _TASK_DEFAULTS[name] = dict(defaults or {})
-    _TASK_CHECKS[name] = check
+    if name not in TASK_SECTIONS:
+        raise ValueError(f"{name!r} is not a task section of config.TASK_SECTIONS (name it there, with "
+                         "the module that declares it)")
+    _DECLARED[name] = TaskSection(example, dict(entries or {}), dict(defaults or {}), check)
     return name
 
 
+def _declared(name: str) -> TaskSection:
+    """The declaration of the task section ``name``, its module imported the first time."""
+    if name not in _DECLARED:
+        importlib.import_module(TASK_SECTIONS[name])
+        if name not in _DECLARED:
+            raise RuntimeError(f"{TASK_SECTIONS[name]} declares no {name!r} section (config.TASK_SECTIONS)")
+    return _DECLARED[name]
+
+
 def task_sections() -> tuple[str, ...]:
-    """The declared task sections (see :func:`register_section`)."""
-    return tuple(_TASK_SECTIONS)
+    """The task sections' names (:data:`TASK_SECTIONS`)."""
+    return tuple(TASK_SECTIONS)
 
 
 def _model_part(data: dict) -> dict:
     """``data`` without its task sections."""
-    return {k: v for k, v in data.items() if k not in _TASK_SECTIONS}
+    return {k: v for k, v in data.items() if k not in TASK_SECTIONS}
 
 
 def load_with_section(path: str | Path, section: str, overrides: list[str] | None = None,

@@ -342,20 +342,25 @@ def test_vector_follows_param_keys_order():
     assert all(isinstance(v, float) and math.isfinite(v) for v in vec)
 
 
-def test_config_module_names_no_task_section_and_a_task_config_simulates_its_base_jump():
-    """The schema machinery knows no consumer: every task section is declared by the layer reading it."""
+def test_the_task_sections_are_one_table_each_declared_by_its_module_and_a_task_config_simulates():
+    """config.TASK_SECTIONS names every task section and the module that declares it (entries,
+    defaults and check beside the code that reads them); nothing else can declare one."""
+    import importlib
+
     import longjump_ocp as lj
     from longjump_ocp import config
 
-    source = Path(config.__file__).read_text()
-    for name in config.task_sections():
-        assert f'"{name}"' not in source and f"'{name}'" not in source, name
     assert set(config.task_sections()) >= {"study", "optimize", "sensitivity", "fig7"}
+    for name, module in config.TASK_SECTIONS.items():
+        assert importlib.import_module(module).SECTION == name
+        assert config._declared(name).example
     root = Path(__file__).parent.parent / "configs"
     study_cfg = lj.load_config(root / "fig5.yaml")
     assert study_cfg == lj.load_study(root / "fig5.yaml")[0]
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="model section"):
         config.register_section("muscle", "x.yaml")
+    with pytest.raises(ValueError, match="not a task section of config.TASK_SECTIONS"):
+        config.register_section("my_study", "x.yaml")
 
 
 def test_a_saved_config_with_its_task_section_reloads_both():
@@ -371,3 +376,32 @@ def test_a_saved_config_with_its_task_section_reloads_both():
         path = Path(d) / "config.yaml"
         path.write_text(text)
         assert lj.load_problem(path) == (cfg, problem)
+
+
+def test_reading_a_config_imports_no_task_layer_until_a_task_section_is_met(tmp_path):
+    """``import longjump_ocp.config`` (and load_config of a model config) imports no module that
+    declares a task section, nor any task layer; a file with a ``study`` section imports the module
+    that declares it, to check it, and refuses a wrong one."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "bad_study.yaml"
+    bad.write_text("touchdown: {speed: 8.0}\nstudy: {kind: no_such_kind}\n")
+    script = (
+        "import sys\n"
+        "from longjump_ocp import config\n"
+        "cfg = config.load_config('fig2')\n"
+        "task = ('longjump_ocp.ocp', 'longjump_ocp.studies', 'longjump_ocp.paper', 'longjump_ocp.fit',\n"
+        "        'longjump_ocp.plotting', 'longjump_ocp.sensitivity', 'longjump_ocp.gsa_report')\n"
+        "print(sorted(m for m in sys.modules if m.startswith(task)))\n"
+        "try:\n"
+        f"    config.load_config({str(bad)!r})\n"
+        "except config.ConfigError as exc:\n"
+        "    print('refused:', exc)\n"
+        "print(config.TASK_SECTIONS['study'] in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    loaded, refused, declared = out.strip().splitlines()
+    assert loaded == "[]"
+    assert refused.startswith("refused:") and "study.kind" in refused and "no_such_kind" in refused
+    assert declared == "True"

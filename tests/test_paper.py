@@ -90,6 +90,10 @@ def test_the_core_never_imports_the_paper():
         found = paper_imports(path.read_text(), name)
         if found:
             bad[str(path.relative_to(PACKAGE))] = found
+    # config.TASK_SECTIONS, the table of task sections, names the paper's modules that declare
+    # theirs (fig7, replicate): imported only to check or document a file's such section
+    declared = {repr(m) for m in lj.config.TASK_SECTIONS.values() if m.startswith("longjump_ocp.paper.")}
+    assert sorted(text.split(": ", 1)[1] for text in bad.pop("config.py", [])) == sorted(declared)
     assert bad == {}
 
 
