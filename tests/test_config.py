@@ -344,7 +344,8 @@ def test_vector_follows_param_keys_order():
 
 def test_the_task_sections_are_one_table_each_declared_by_its_module_and_a_task_config_simulates():
     """config.TASK_SECTIONS names every task section and the module that declares it (entries,
-    defaults and check beside the code that reads them); nothing else can declare one."""
+    defaults and check beside the code that reads them); nothing else can declare one, and no model
+    section is one."""
     import importlib
 
     import longjump_ocp as lj
@@ -357,7 +358,8 @@ def test_the_task_sections_are_one_table_each_declared_by_its_module_and_a_task_
     root = Path(__file__).parent.parent / "configs"
     study_cfg = lj.load_config(root / "fig5.yaml")
     assert study_cfg == lj.load_study(root / "fig5.yaml")[0]
-    with pytest.raises(ValueError, match="model section"):
+    assert not set(config.TASK_SECTIONS) & {"model", *config.SECTIONS}
+    with pytest.raises(ValueError, match="not a task section"):
         config.register_section("muscle", "x.yaml")
     with pytest.raises(ValueError, match="not a task section of config.TASK_SECTIONS"):
         config.register_section("my_study", "x.yaml")

@@ -178,7 +178,7 @@ def test_no_layer_outside_the_models_branches_on_the_model_kind():
     offenders = []
     for path in sorted(PACKAGE.rglob("*.py")):
         rel = path.relative_to(PACKAGE).as_posix()
-        if rel.startswith("model/") or rel == "config.py":
+        if rel.startswith(("model/", "config/")):
             continue
         for i, line in enumerate(path.read_text().splitlines(), 1):
             if pattern.search(line):
@@ -279,7 +279,7 @@ def test_a_dissipative_explicit_model_passes_the_batch_energy_check(monkeypatch)
 
     cls = _damped_spring()
     monkeypatch.setitem(model.MODELS, cls.name, cls)
-    monkeypatch.setattr(config, "MODELS", (*config.MODELS, cls.name))
+    monkeypatch.setattr(config.parameters, "MODELS", (*config.MODELS, cls.name))
     cfg = load_config(None, [f"model={cls.name}", "touchdown.vertical_speed=0"])
     alphas = np.array([45.0, 55.0, 65.0])
     P = np.tile(np.asarray(cfg.vector())[:, None], (1, len(alphas)))

@@ -93,7 +93,7 @@ def test_the_core_never_imports_the_paper():
     # config.TASK_SECTIONS, the table of task sections, names the paper's modules that declare
     # theirs (fig7, replicate): imported only to check or document a file's such section
     declared = {repr(m) for m in lj.config.TASK_SECTIONS.values() if m.startswith("longjump_ocp.paper.")}
-    assert sorted(text.split(": ", 1)[1] for text in bad.pop("config.py", [])) == sorted(declared)
+    assert sorted(text.split(": ", 1)[1] for text in bad.pop("config/registry.py", [])) == sorted(declared)
     assert bad == {}
 
 
