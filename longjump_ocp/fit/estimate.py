@@ -31,7 +31,7 @@ import numpy as np
 from ..config import Config, ConfigError, bounds, key_reference
 from .data import second_difference_noise
 from .residuals import OFFSET_KEY, Channels, Evaluation, NoTakeoff
-from .section import FitSpec
+from .section import OFFSET_BOUNDS, FitSpec
 
 #: singular values below this fraction of the largest are rounding: a structural confounding
 RCOND = 1e-9
@@ -350,8 +350,6 @@ def uncertainty(fit: Fit, spec: FitSpec) -> Uncertainty:
 
 def _allowed(key: str):
     """The allowed range of a fitted key (the touch-down instant's is fit.time_offset's)."""
-    from .section import OFFSET_BOUNDS
-
     return OFFSET_BOUNDS if key == OFFSET_KEY else bounds(key)
 
 

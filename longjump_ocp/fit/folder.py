@@ -40,6 +40,7 @@ from ..arguments import checked
 from ..config import Config, ConfigError, from_dict, task_sections
 from ..folders import ResultFolderError
 from ..ocp import Problem
+from ..ocp.problem import SECTION as OPTIMIZE
 from .data import DataError, Measured, read_measured, write_measured
 from .estimate import FitFailed
 from .section import SECTION, FitSpec, parse_fit, parse_optimum
@@ -190,8 +191,6 @@ def record(result) -> LoadedFit:
 def config_text(rec: LoadedFit) -> str:
     """config.yaml: the resolved config, the ``fit`` section reading the folder's data copy, and the
     optimum's ``optimize`` section."""
-    from ..ocp.problem import SECTION as OPTIMIZE
-
     return rec.cfg.yaml({SECTION: {**rec.spec.to_dict(), "data": DATA}, OPTIMIZE: rec.problem.to_dict()})
 
 

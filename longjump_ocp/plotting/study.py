@@ -38,7 +38,7 @@ if TYPE_CHECKING:
     from matplotlib.patches import Patch
 
 from ..model import TAKEOFF_CODES, from_code
-from ..studies import ALPHA
+from ..studies import ALPHA, StudyResult
 from .labels import factor, label, tick
 from .style import (
     CONTOUR_FIGSIZE,
@@ -165,8 +165,6 @@ def as_result(res):
     factorial design's cut to one or two axes), the :class:`~longjump_ocp.studies.StudyResult` the
     plots read (:meth:`~longjump_ocp.studies.result.StudyResult.from_xarray`)."""
     if hasattr(res, "data_vars"):
-        from ..studies import StudyResult
-
         return StudyResult.from_xarray(res)
     return res
 
