@@ -1,41 +1,11 @@
-"""Configuration: YAML <-> typed, validated parameters, and ``--set`` overrides.
-
-A config is a YAML mapping of sections (``body``, ``muscle``, ``elastic``, ``spring_mass``,
-``touchdown``, ``activation``, ``smoothing``, ``simulation``, ``batch``) of ``key: value`` entries,
-plus ``model`` (``two_segment`` or ``spring_mass``); keys are written ``section.key``
-(``longjump-ocp simulate --set muscle.area_ratio=50``). A config file holds only what differs from
-the defaults, and every saved result carries the fully resolved config. Units are SI, angles in
-degrees.
-
-Every numeric key has a finite allowed range, wide enough for any plausible human or animal value
-and the studies around them, but finite, so that nonsense (``body.mass: 1e300``) and settings that
-could never finish (``simulation.event_tol: 1e-30``) are refused at once. The ranges are field
-metadata (``metadata["bounds"] = Bounds(lo, hi, lo_open, hi_open)``), listed by :data:`KEY_BOUNDS`
-and :func:`bounds`. Sections validate themselves when constructed (``Touchdown(speed=-5.0)``
-raises), from YAML and from Python alike; numpy scalars count as numbers, booleans do not.
-
-Every rejection is a :class:`ConfigError` whose message is one line naming the key, the value (in a
-short form) and what is allowed, e.g.::
-
-    muscle.area_ratio = -3: must be in [0.01, 1e+05] (R_A = A_f / A_t: fibre to tendon ...)
-
-Config files are read by one guarded reader (:func:`read_config_file`): UTF-8 text of at most
-:data:`MAX_FILE_BYTES`, no duplicate keys, no YAML aliases (``*name``), at most
-:data:`MAX_NESTING` levels deep. Task sections (``study``, ``optimize``, ...) are declared by the
-layers that read them (:func:`register_section`; this module names none of them) and read with the
-helpers of this module (:class:`Entry`, :func:`read_entries`, :func:`check_entries`), so they give
-the same errors.
-"""
+"""The model's parameters: the sections of a config (frozen dataclasses whose fields carry their
+default, allowed range, symbol and unit), :class:`Config`, the key tables, building a config from
+a mapping, and the checks of control profiles."""
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import difflib
-import math
-import reprlib
-import warnings
-from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
@@ -43,207 +13,8 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 import yaml
 
-
-class ConfigError(ValueError):
-    """A config value or key is not allowed. The message is one line: key, value, what is allowed."""
-
-
-# --------------------------------------------------------------------------- short values, numbers
-
-_REPR = reprlib.Repr()
-_REPR.maxstring, _REPR.maxother, _REPR.maxlist, _REPR.maxtuple = 40, 40, 6, 6
-_REPR.maxdict, _REPR.maxset, _REPR.maxlevel, _REPR.maxlong = 4, 6, 3, 24
-MAX_SHOWN = 80  #: longest value text shown in an error
-
-
-def short(value: Any) -> str:
-    """A short one-line ``repr`` of ``value`` for error messages (at most :data:`MAX_SHOWN` chars)."""
-    try:
-        text = _REPR.repr(value)
-    except Exception:  # a broken __repr__ must not hide the real error
-        text = f"<{type(value).__name__}>"
-    text = " ".join(text.split())
-    return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN - 3] + "..."
-
-
-def label(name: Any) -> str:
-    """A mapping key as shown inside a dotted name: plain if it is short printable text, else short."""
-    if isinstance(name, str) and name.isprintable() and len(name) <= 60:
-        return name
-    return short(name)
-
-
-def _real(value: Any) -> float | None:
-    """``value`` as a Python float if it is a real number (int, float, numpy scalar or 0-d array;
-    not bool), else None. May raise OverflowError for huge ints."""
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        value = value[()]
-    if isinstance(value, (bool, np.bool_)):
-        return None
-    if isinstance(value, (int, float, np.integer, np.floating)):
-        return float(value)
-    return None
-
-
-def _read_real(where: str, value: Any, doc: str = "") -> float:
-    """A finite float from a number (or text Python reads as one: YAML 1.1 reads 3.0e5 as text)."""
-    about = f" ({doc})" if doc else ""
-    v = value
-    if isinstance(v, str):
-        try:
-            v = float(v)
-        except ValueError:
-            pass
-    try:
-        x = _real(v)
-    except OverflowError:
-        raise ConfigError(f"{where} = {short(value)}: must be a finite number{about}") from None
-    if x is None:
-        raise ConfigError(f"{where} = {short(value)}: must be a number{about}")
-    if not math.isfinite(x):
-        raise ConfigError(f"{where} = {x:g}: must be a finite number{about}")
-    return x
-
-
-def _g(x: float) -> str:
-    """``x`` short (``%g``) where that is exact, else in full: 1.0000000020363702 must not read 1."""
-    return f"{x:g}" if float(f"{x:g}") == x else repr(x)
-
-
-class Bounds(NamedTuple):
-    """The allowed range of a numeric key: ``lo <= v <= hi``, ends excluded where ``*_open``."""
-
-    lo: float
-    hi: float
-    lo_open: bool = False
-    hi_open: bool = False
-
-    def contains(self, v: float) -> bool:
-        return (self.lo < v if self.lo_open else self.lo <= v) and \
-            (v < self.hi if self.hi_open else v <= self.hi)
-
-    def closed(self) -> tuple[float, float]:
-        """The smallest and largest allowed float (open ends moved one float inwards)."""
-        lo = math.nextafter(self.lo, math.inf) if self.lo_open else self.lo
-        hi = math.nextafter(self.hi, -math.inf) if self.hi_open else self.hi
-        return lo, hi
-
-    def text(self, unit: str = "") -> str:
-        """``must be in (0, 90) degrees`` / ``must be > 1 and <= 10``."""
-        u = f" {unit}" if unit else ""
-        if self.lo_open and not self.hi_open:
-            return f"must be > {self.lo:g} and <= {self.hi:g}{u}"
-        return f"must be in {'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}" \
-               f"{')' if self.hi_open else ']'}{u}"
-
-
-def read_number(where: str, value: Any, bounds: Bounds, doc: str = "", unit: str = "") -> float:
-    """A finite float within ``bounds``; one-line ConfigError naming ``where`` otherwise."""
-    x = _read_real(where, value, doc)
-    if not bounds.contains(x):
-        about = f" ({doc})" if doc else ""
-        raise ConfigError(f"{where} = {_g(x)}: {bounds.text(unit)}{about}")
-    return x
-
-
-def read_int(where: str, value: Any, lo: int, hi: int, doc: str = "", why: Any = "") -> int:
-    """An integer in [lo, hi] (an integral float such as 1e3 counts); ``why`` explains ``hi``
-    (text, or a function of the value, e.g. an estimate of what it would cost)."""
-    about = f" ({doc})" if doc else ""
-    if isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_)):
-        n = int(value)
-    else:
-        x = _read_real(where, value, doc)
-        if not x.is_integer():
-            raise ConfigError(f"{where} = {short(value)}: must be an integer{about}")
-        n = int(x)
-    if n < lo:
-        raise ConfigError(f"{where} = {n}: must be an integer >= {lo}{about}")
-    if n > hi:
-        why = why(n) if callable(why) else why
-        raise ConfigError(f"{where} = {short(n)}: {why + '; ' if why else ''}at most {hi} allowed{about}")
-    return n
-
-
-def read_bool(where: str, value: Any) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ConfigError(f"{where} = {short(value)}: must be true or false")
-    return bool(value)
-
-
-def read_choice(where: str, value: Any, choices: Iterable[str]) -> str:
-    choices = tuple(choices)
-    if not isinstance(value, str) or value not in choices:
-        raise ConfigError(f"{where} = {short(value)}: must be one of {', '.join(choices)}")
-    return value
-
-
-def read_list(where: str, value: Any, max_len: int, what: str = "numbers", why: str = "") -> list:
-    """A non-empty list (or tuple) of at most ``max_len`` items."""
-    if not isinstance(value, (list, tuple)) or not value:
-        raise ConfigError(f"{where} = {short(value)}: must be a non-empty list of {what}")
-    if len(value) > max_len:
-        raise ConfigError(f"{where}: a list of {len(value)} {what}; {why + '; ' if why else ''}"
-                          f"at most {max_len} allowed")
-    return list(value)
-
-
-def check_entries(where: str, data: Any, allowed: Iterable[str], required: Iterable[str] = (),
-                  what: str = "") -> dict:
-    """``data`` as a mapping whose keys are all in ``allowed`` (did-you-mean otherwise) and that has
-    every ``required`` key; ``what`` describes the expected mapping for the not-a-mapping error."""
-    allowed = tuple(allowed)
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where} = {short(data)}: must be a mapping{' ' + what if what else ''} "
-                          f"(entries: {', '.join(allowed)})")
-    for name in data:
-        if name not in allowed:
-            near = difflib.get_close_matches(str(name), allowed, n=1, cutoff=0.6)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise ConfigError(f"{where}.{label(name)}: "
-                              f"unknown entry{hint}; allowed: {', '.join(allowed)}")
-    for name in required:
-        if name not in data:
-            raise ConfigError(f"{where}: missing {name!r}; entries: {', '.join(allowed)}")
-    return data
-
-
-@dataclass(frozen=True)
-class Entry:
-    """One typed entry of an extra section: ``kind`` is number, int, bool or choice.
-
-    ``bounds`` (number), ``lo``/``hi`` (int; ``why``, text or a function of the value, explains the
-    upper limit) or ``choices`` (choice) say what is allowed; ``doc`` says what it is, with units.
-    """
-
-    kind: str
-    doc: str = ""
-    bounds: Bounds | None = None
-    lo: int = 0
-    hi: int = 0
-    why: Any = ""
-    choices: tuple[str, ...] = ()
-    optional: bool = False  # None allowed (means "the default")
-
-    def read(self, where: str, value: Any) -> Any:
-        if value is None and self.optional:
-            return None
-        if self.kind == "number":
-            return read_number(where, value, self.bounds, self.doc)
-        if self.kind == "int":
-            return read_int(where, value, self.lo, self.hi, self.doc, self.why)
-        if self.kind == "bool":
-            return read_bool(where, value)
-        if self.kind == "choice":
-            return read_choice(where, value, self.choices)
-        raise TypeError(f"Entry kind {self.kind!r}")
-
-
-def read_entries(where: str, data: dict, entries: dict[str, Entry]) -> dict:
-    """The values of the typed ``entries`` present in ``data`` (others are left to the caller)."""
-    return {name: spec.read(f"{where}.{name}", data[name]) for name, spec in entries.items()
-            if name in data}
-
+from .registry import TASK_SECTIONS, _declared
+from .schema import Bounds, ConfigError, Entry, _g, _read_real, _real, label, read_bool, short
 
 # --------------------------------------------------------------------------- the model sections
 
@@ -495,9 +266,10 @@ def key_reference(pattern: str = "") -> list[KeyInfo]:
             meta = f.metadata
             allowed = meta.get("allowed") or ("true or false" if meta["kind"] == "bool" else "")
             rows.append(KeyInfo(f"{name}.{f.name}", meta["kind"], f.default, allowed, meta.get("doc", "")))
-    for section, entries in _TASK_ENTRIES.items():
-        defaults = _TASK_DEFAULTS.get(section, {})
-        for name, spec in entries.items():
+    for section in TASK_SECTIONS:
+        declared = _declared(section)
+        defaults = declared.defaults
+        for name, spec in declared.entries.items():
             default = defaults.get(name)
             if isinstance(spec, Entry):
                 rows.append(KeyInfo(f"{section}.{name}", spec.kind, default, _entry_allowed(spec), spec.doc))
@@ -653,7 +425,7 @@ class Config:
 
     def yaml(self, sections: dict[str, Any] | None = None) -> str:
         """The YAML text :meth:`save` writes."""
-        unknown = sorted(set(sections or {}) - set(_TASK_SECTIONS))
+        unknown = sorted(set(sections or {}) - set(TASK_SECTIONS))
         if unknown:
             raise ValueError(f"not a declared task section: {unknown[0]!r}")
         return yaml.safe_dump({**self.to_dict(), **(sections or {})}, sort_keys=False)
@@ -707,7 +479,7 @@ def _unknown(key: str, value: Any = None) -> str:
     shown = f"{label(key)} = {short(value)}" if value is not None else label(key)
     what = "config key" if "." in key else "config section"
     section = key.partition(".")[0]
-    if "." in key and section in _TASK_SECTIONS:
+    if "." in key and section in TASK_SECTIONS:
         return (f"{shown}: not a model key: {section} is a task section, whose entries are set in the "
                 f"config file, not by --set (copy a shipped config to edit it: longjump-ocp configs "
                 f"--copy NAME FILE)")
@@ -715,8 +487,7 @@ def _unknown(key: str, value: Any = None) -> str:
         listing = f"{section} keys: {', '.join(f.name for f in fields(SECTIONS[section]))}"
     else:
         listing = f"'model' and section.key for sections {', '.join(SECTIONS)}"
-        if _TASK_SECTIONS:
-            listing += f"; task sections {', '.join(_TASK_SECTIONS)}"
+        listing += f"; task sections {', '.join(TASK_SECTIONS)}"
     command = f"longjump-ocp keys {section}" if section in SECTIONS else "longjump-ocp keys"
     return f"{shown}: unknown {what}{hint}; allowed keys: {listing} ({command} lists them with their ranges)"
 
@@ -779,216 +550,6 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-# --------------------------------------------------------------------------- reading YAML safely
-
-MAX_FILE_BYTES = 1_000_000  #: a config is a few hundred bytes; anything this large is not one
-MAX_NESTING = 20  #: deepest nesting of mappings and lists in a config (the deepest real one: 4)
-
-
-class _ConfigLoader(yaml.SafeLoader):
-    """SafeLoader that refuses aliases, duplicate keys and deep nesting, with the line."""
-
-    def __init__(self, stream):
-        super().__init__(stream)
-        self._depth = 0
-
-    def compose_node(self, parent, index):
-        if self.check_event(yaml.AliasEvent):
-            mark = self.peek_event().start_mark
-            raise _Refused(f"YAML aliases (*name) are not allowed in configs, line {mark.line + 1}; "
-                           "write the value out")
-        self._depth += 1
-        try:
-            if self._depth > MAX_NESTING:
-                mark = self.peek_event().start_mark
-                raise _Refused(f"nested deeper than {MAX_NESTING} levels at line {mark.line + 1}")
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
-
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)
-            try:
-                duplicate = key in seen
-            except TypeError:  # an unhashable key: let SafeLoader say so
-                break
-            if duplicate:
-                raise _Refused(f"duplicate key {short(key)} at line {key_node.start_mark.line + 1}")
-            seen.add(key)
-        return super().construct_mapping(node, deep)
-
-
-class _Refused(Exception):
-    """A YAML construct the config reader does not accept (message without the file name)."""
-
-
-def _parse_yaml(text: str, where: str) -> Any:
-    """YAML text -> Python data via :class:`_ConfigLoader`; one-line ConfigError naming ``where``."""
-    try:
-        loader = _ConfigLoader(text)
-        try:
-            return loader.get_single_data()
-        finally:
-            loader.dispose()
-    except _Refused as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        problem = " ".join(str(problem).split())[:MAX_SHOWN]
-        raise ConfigError(f"{where}: not valid YAML{at} ({problem})") from None
-    except RecursionError:
-        raise ConfigError(f"{where}: nested too deeply to read") from None
-    except ConfigError:
-        raise
-    except ValueError as exc:  # e.g. an integer of more than 4300 digits (Python's conversion limit)
-        detail = " ".join(str(exc).split(":")[0].split())[:MAX_SHOWN]
-        raise ConfigError(f"{where}: a value cannot be read ({detail})") from None
-
-
-def _path_text(path: str | Path) -> str:
-    """A file name for messages: whole, unless absurdly long."""
-    text = repr(str(path))
-    return text if len(text) <= 300 else text[:150] + "..." + text[-147:]
-
-
-def read_config_file(path: str | Path) -> dict:
-    """The mapping in a YAML config file (empty file: ``{}``; a bare name such as ``fig2`` that is
-    not a file: the shipped config of that name), read by the one guarded reader:
-    a one-line ConfigError naming the file if it is missing, a folder, unreadable, larger than
-    :data:`MAX_FILE_BYTES`, not UTF-8, not valid YAML, uses aliases or duplicate keys, is nested
-    deeper than :data:`MAX_NESTING`, or is not a mapping."""
-    from . import arguments, shipped  # (configs that ship with the package: a bare name works anywhere)
-
-    given, path = path, shipped.resolve(arguments.config_file("config file", path))
-    where = f"config file {_path_text(path)}"
-    try:
-        if path.is_dir():
-            raise ConfigError(f"{where}: is a folder, not a file")
-        if not path.exists():
-            hint = (f"; the shipped configs are {', '.join(shipped.names())} (longjump-ocp configs)"
-                    if shipped.is_bare_name(str(given)) else "")
-            raise ConfigError(f"{where}: does not exist{hint}")
-        if not path.is_file():
-            raise ConfigError(f"{where}: is not a regular file")
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ConfigError(f"{where}: {size} bytes; a config is at most {MAX_FILE_BYTES} bytes")
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"{where}: cannot be read ({exc.strerror or type(exc).__name__})") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{where}: is not UTF-8 text (byte 0x{raw[exc.start]:02x} at position "
-                          f"{exc.start})") from None
-    data = _parse_yaml(text, where)
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where}: must be a mapping of sections, got {type(data).__name__}")
-    return data
-
-
-def parse_set(items: list[str] | None) -> dict[str, Any]:
-    """Parse ``--set section.key=value`` items; values are read as YAML scalars (``1e5``, ``true``)."""
-    changes: dict[str, Any] = {}
-    for item in items or []:
-        key, sep, text = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ConfigError(f"--set {short(item)}: must be KEY=VALUE, e.g. muscle.area_ratio=50")
-        if key != "model":
-            _split_key(key)
-        try:
-            changes[key] = _parse_yaml(text, f"{key} = {short(text)}")
-        except ConfigError:
-            raise ConfigError(f"{key} = {short(text)}: not a readable value") from None
-    return changes
-
-
-def load_config(path: str | Path | Config | None = None, overrides: list[str] | dict | None = None) -> Config:
-    """Load a YAML config (partial: defaults fill the rest) and apply overrides.
-
-    ``path``: a config file, the name of a shipped config (``"fig2"``), None for the defaults, or a
-    :class:`Config` (the overrides are laid over it). Every task section in the file (``study``,
-    ``optimize``, ...) is checked too, although only the model sections are returned: a config
-    whose ``study`` section is wrong is refused whatever it is loaded for. ``overrides`` is a list
-    of ``"section.key=value"`` strings (as from ``--set``) or a flat dict. A wrong argument is one
-    :class:`ConfigError` line.
-
-    >>> cfg = load_config(None, ["touchdown.angle_of_attack=65"])
-    >>> cfg.touchdown.angle_of_attack
-    65.0
-    """
-    from . import arguments as check  # (it builds on this module)
-
-    overrides = check.overrides_or_mapping("load_config: overrides", overrides)
-    if path is not None and not isinstance(path, Config):
-        return _load(check.config_file("load_config: path", path), overrides)[0]
-    cfg = _with_overrides(Config() if path is None else path.check(), overrides)
-    warn_inactive(cfg)
-    return cfg
-
-
-def _load(path: str | Path, overrides: list[str] | dict | None, section: str | None = None,
-          example: str | None = None) -> tuple[Config, dict]:
-    """The model config of the file ``path`` with ``overrides`` laid over it, and the file's mapping,
-    after checking every task section in it (``section``, which the caller reads, must be present;
-    ``example`` names a config that has one)."""
-    data = read_config_file(path)
-    if section is not None and section not in data:
-        raise ConfigError(f"config file {_path_text(path)}: has no {section!r} section "
-                          f"(see {example or _TASK_SECTIONS[section]})")
-    cfg = _with_overrides(from_dict(_model_part(data)), overrides)
-    warn_inactive(cfg)
-    from . import shipped
-
-    for name, check in _TASK_CHECKS.items():
-        if name in data and name != section and check is not None:
-            check(data, cfg, shipped.resolve(path))
-    return cfg, data
-
-
-@contextlib.contextmanager
-def warnings_held():
-    """Hold back the warnings issued inside the block (a config's one-line notes, e.g.
-    :func:`warn_inactive`) until it ends without an error, so that a refusal found after the config
-    was read is the one line printed, as for any other bad input."""
-    with warnings.catch_warnings(record=True) as held:
-        warnings.simplefilter("always")
-        yield
-    for w in held:
-        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-
-
-def warn_inactive(cfg: Config) -> None:
-    """One warning line if ``cfg`` sets an ``activation`` value other than its default while
-    ``activation.dynamics`` is off: the model is then fully active throughout, so the value has no
-    effect (it would silently change nothing)."""
-    if cfg.activation.dynamics:
-        return
-    changed = [f"activation.{f.name} = {_g(getattr(cfg.activation, f.name))}" for f in fields(Activation)
-               if f.name != "dynamics" and getattr(cfg.activation, f.name) != f.default]
-    if changed:
-        import warnings
-
-        warnings.warn(f"{', '.join(changed)}: no effect with activation.dynamics = false (the muscle is "
-                      "fully active throughout); set activation.dynamics: true for it to act",
-                      stacklevel=3)
-
-
-def _with_overrides(base: Config, overrides: list[str] | dict | None) -> Config:
-    """``base`` (valid on its own) with ``--set`` strings or a flat dict laid over it."""
-    changes = parse_set(overrides) if isinstance(overrides, list) else dict(overrides or {})
-    if not changes:
-        return base
-    return from_dict(_merge(base.to_dict(), _nest(changes)))
-
-
 def model_key(where: str, key: Any) -> str:
     """``key`` if it is a numeric model key (an entry of :data:`PARAM_KEYS`), else a one-line error
     with the nearest key."""
@@ -1012,63 +573,6 @@ def key_value(where: str, key: str, value: Any) -> float:
     if not f.metadata["bounds"].contains(x):
         raise ConfigError(f"{where}: {key} = {_g(x)}: {f.metadata['allowed']} ({f.metadata['doc']})")
     return x
-
-
-#: Task sections (name -> a shipped config that shows one): sections that are not model
-#: parameters, each declared by the layer that reads it with :func:`register_section`.
-_TASK_SECTIONS: dict[str, str] = {}
-#: The documented entries of each task section (name -> Entry, or a short doc of a structured entry).
-_TASK_ENTRIES: dict[str, dict[str, Entry | str]] = {}
-_TASK_DEFAULTS: dict[str, dict[str, Any]] = {}
-#: The check of each task section: ``check(data, cfg, path)`` with the file's whole mapping (a
-#: section may need another, as ``scenarios`` needs ``optimize``), its model config and its path.
-_TASK_CHECKS: dict[str, Any] = {}
-
-
-def register_section(name: str, example: str, entries: dict[str, Entry | str] | None = None,
-                     defaults: dict[str, Any] | None = None, check=None) -> str:
-    """Declare the task section ``name`` (``study``, ``optimize``, ...), read by the calling layer.
-
-    A model config may carry any declared section: :func:`load_config` leaves it aside, so a study's
-    or an optimisation's config also simulates its base jump, and :func:`load_with_section` hands it
-    to its layer raw. ``example`` names a config file that has one (for the error when it is missing).
-    ``entries`` documents the section's entries for :func:`key_reference`: an :class:`Entry` for a
-    typed one, a short text for a structured one (a mapping or a list, such as ``optimize.decision``);
-    ``defaults`` gives the value an absent entry takes, where it has one. ``check(data, cfg, path)``
-    validates the section (one-line ConfigError) wherever a config file that has it is loaded
-    (:func:`load_config`, :func:`load_with_section`), so that every section of a config is checked
-    whatever the config is loaded for; ``data`` is the file's whole mapping. Returns ``name``.
-    """
-    if name in SECTIONS or name == "model":
-        raise ValueError(f"{name!r} is a model section")
-    _TASK_SECTIONS[name] = example
-    _TASK_ENTRIES[name] = dict(entries or {})
-    _TASK_DEFAULTS[name] = dict(defaults or {})
-    _TASK_CHECKS[name] = check
-    return name
-
-
-def task_sections() -> tuple[str, ...]:
-    """The declared task sections (see :func:`register_section`)."""
-    return tuple(_TASK_SECTIONS)
-
-
-def _model_part(data: dict) -> dict:
-    """``data`` without its task sections."""
-    return {k: v for k, v in data.items() if k not in _TASK_SECTIONS}
-
-
-def load_with_section(path: str | Path, section: str, overrides: list[str] | None = None,
-                      example: str | None = None) -> tuple[Config, Any]:
-    """A model config that carries the task section ``section`` (declared with
-    :func:`register_section`): the validated model config with ``--set`` overrides applied, and the
-    raw section for its layer's parser; ``example`` overrides the config named when it is missing.
-    The file's other task sections are checked (see :func:`register_section`)."""
-    from . import arguments as check  # (it builds on this module)
-
-    path = check.config_file("config", path)
-    cfg, data = _load(path, check.overrides("overrides", overrides), section, example)
-    return cfg, data[section]
 
 
 # --------------------------------------------------------------------------- control profiles
