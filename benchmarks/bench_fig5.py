@@ -43,7 +43,7 @@ MEASURES = (
     "longjump_ocp/batch.py",
     "longjump_ocp/compile_cache.py",
     "longjump_ocp/cli.py",
-    "longjump_ocp/config.py",
+    "longjump_ocp/config",
     "longjump_ocp/__init__.py",
     "longjump_ocp/model",
     "longjump_ocp/laws.py",

@@ -129,7 +129,7 @@ def figure_worker(path: str, rounds: int) -> dict:
 
 def folder_worker(rounds: int) -> dict:
     """(b) in this process: [s] of each write of the optimum's and the simulation's folder."""
-    from longjump_ocp import load_config, simulate
+    from longjump_ocp import load_config, save_result, simulate
     from longjump_ocp.ocp import load_problem, optimize
 
     cfg, problem = load_problem("optimal_technique")
@@ -144,7 +144,7 @@ def folder_worker(rounds: int) -> dict:
                 times = []
                 for i in range(rounds):
                     t0 = time.perf_counter()
-                    res.save(Path(tmp) / f"{label}{figures}{i}", figures=figures, **kw)
+                    save_result(res, Path(tmp) / f"{label}{figures}{i}", figures=figures, **kw)
                     times.append(time.perf_counter() - t0)
                 out[f"{label} folder, {'with' if figures else 'without'} figures"] = times
     return out

@@ -65,6 +65,7 @@ _LAZY = {
     "run_fig7": (".paper", "run_fig7"), "save_fig7": (".paper", "save_fig7"),
     "replicate": (".paper.replicate", "replicate"),
     "gsa_chart": (".plotting.gsa", "bar_chart"), "load_result": (".result_kinds", "load"),
+    "save_result": (".result_kinds", "save"),
     "SimulationResult": (".results", "SimulationResult"),
     "jump_sensitivities": (".sensitivity", "jump_sensitivities"),
     "optimum_sensitivities": (".sensitivity", "optimum_sensitivities"),
@@ -101,7 +102,7 @@ __all__ = [
     "plotting",
     "GsaFailed", "GsaSpec", "build_gsa_report", "gsa_chart", "load_gsa", "load_gsa_report", "run_gsa",
     "fit_athlete", "load_fit", "read_measured", "run_fit", "synthesize",
-    "load_result", "ranking", "read_folder", "replicate", "ResultFolderError", "run_fig7", "run_study",
-    "save_fig7",
+    "load_result", "ranking", "read_folder", "replicate", "save_result", "ResultFolderError", "run_fig7",
+    "run_study", "save_fig7",
     "shipped", "simulate", "__version__",
 ]

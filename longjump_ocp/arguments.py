@@ -96,17 +96,18 @@ def config(where: str, value: Any) -> Config:
                   "config file")
 
 
-def instance(cls: type | str | tuple, how: str = "") -> Check:
+def instance(cls: type | str | tuple, how: str = "", config_first: bool = True) -> Check:
     """A check that the value is a ``cls``, or one of a tuple of them (``how``: how to get one, for
     the message); ``cls`` may be
     named ``"module:Class"`` (imported at the first check: for a class whose module imports the
-    caller's)."""
+    caller's). ``config_first``: a Config given here is told that it goes first (the functions that
+    take a Config first and this argument after it)."""
     about = f" ({how})" if how else ""
 
     def check(where: str, value: Any):
         kind = _resolve(cls)
         if not isinstance(value, kind):
-            hint = "; a Config is the first argument" if isinstance(value, Config) else ""
+            hint = "; a Config is the first argument" if config_first and isinstance(value, Config) else ""
             names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
             raise _refuse(where, value, f"must be a {names}{about}{hint}")
         return value

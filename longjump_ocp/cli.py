@@ -320,7 +320,7 @@ def _simulate(args) -> int:
     _check_out(args)
     res = simulate(cfg)
     if args.out:  # data, then figures: one folder, whole or not at all
-        res.save(args.out, figures=not args.no_figures)
+        lj.save_result(res, args.out, figures=not args.no_figures)
     if args.json:
         print(json.dumps({**{k: _jsonable(v) for k, v in res.summary.items()},
                           "plausibility": res.plausibility}))
@@ -359,16 +359,16 @@ class _Progress:
             self.bar = None
 
 
-def _computed(label: str, args, run, draws: bool = True):
+def _computed(label: str, args, run):
     """``run(progress)`` with a progress bar, its result saved to ``--out`` if given (with its
-    figures unless ``--no-figures``; ``draws`` False: a result whose folder has no figures)."""
+    figures unless ``--no-figures``) by :func:`longjump_ocp.save_result`."""
     progress = _Progress(label, args)
     try:
         res = run(progress)
     finally:
         progress.close()
     if args.out:
-        res.save(args.out, **({"figures": not args.no_figures} if draws else {}))
+        lj.save_result(res, args.out, figures=not args.no_figures)
     return res
 
 
@@ -508,7 +508,7 @@ def _continuation(cfg, problem, args) -> int:
     progress.close()
     res = ContinuationResult(cfg, problem, runs)
     if args.out:  # one result folder, whole or not at all, with every value's optimum in it
-        res.save(args.out, figures=not args.no_figures)
+        lj.save_result(res, args.out, figures=not args.no_figures)
     key = problem.continuation_key
     if args.json:
         rows = [dict(r.summary, **{key: float(v)}) for r, v in zip(runs, res.values, strict=True)]
@@ -532,8 +532,7 @@ def _optimize_scenarios(args) -> int:
     if design.continuation_key:
         return _continuation(cfg, design, args)
     res = _computed("optimize", args, lambda progress: scenarios.optimize_scenarios(cfg, design,
-                                                                                     progress=progress),
-                    draws=False)
+                                                                                     progress=progress))
     if args.json:
         print(json.dumps(_jsonable_tree(res.summary), default=float))
         return EXIT_OK if res.ok else EXIT_NO_TAKEOFF
@@ -698,8 +697,8 @@ def _fit(args) -> int:
     # the data are read and checked before anything is computed, like the --out folder
     measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
     _check_out(args)
-    res = _computed("fit", args, lambda progress: fit_athlete(cfg, spec, problem, measured,
-                                                               progress=progress))
+    res = _computed("fit", args,
+                    lambda progress: fit_athlete(cfg, spec, problem, measured, progress=progress))
     s = res.summary
     if args.json:
         print(json.dumps(_jsonable_tree(s), default=float))

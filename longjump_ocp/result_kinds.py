@@ -16,6 +16,7 @@ import importlib
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import arguments as check
 from . import folders
 from .folders import ResultFolderError
 
@@ -32,6 +33,9 @@ class Kind:
     #: (the kind has no figures)
     draw: str | None
     what: str  #: what the folder holds, in a few words
+    #: the results saved as this kind by :func:`save`, as ``"module:Class"`` (none: the kind's folder
+    #: is written by its command's own function)
+    results: tuple[str, ...] = ()
 
     def loader(self):
         """The loader (the module imported now)."""
@@ -52,22 +56,28 @@ class Kind:
 
 #: Every kind of result folder, by manifest kind.
 KINDS: dict[str, Kind] = {k.name: k for k in (
-    Kind("simulation", "longjump_ocp.results", "SimulationResult.load", "method",
-         "one simulated take-off (simulate)"),
-    Kind("optimization", "longjump_ocp.ocp.solution", "OptimizationResult.load", "method",
-         "an optimum, of one problem or of several scenarios (optimize)"),
-    Kind("continuation", "longjump_ocp.ocp.continuation_result", "ContinuationResult.load", "method",
-         "optima along a parameter (optimize with a continuation)"),
+    Kind("simulation", "longjump_ocp.results", "SimulationResult.load",
+         "longjump_ocp.plotting.jump:save_figures",
+         "one simulated take-off (simulate)", ("longjump_ocp.results:SimulationResult",)),
+    Kind("optimization", "longjump_ocp.ocp.solution", "OptimizationResult.load",
+         "longjump_ocp.plotting.jump:optimum_figures",
+         "an optimum, of one problem or of several scenarios (optimize)",
+         ("longjump_ocp.ocp.solution:OptimizationResult",)),
+    Kind("continuation", "longjump_ocp.ocp.continuation_result", "ContinuationResult.load",
+         "longjump_ocp.plotting.continuation:continuation_figures",
+         "optima along a parameter (optimize with a continuation)",
+         ("longjump_ocp.ocp.continuation_result:ContinuationResult",)),
     Kind("study", "longjump_ocp.studies.result", "StudyResult.load",
          "longjump_ocp.plotting.study:save_study_figures",
-         "a grid or one-at-a-time study (sweep)"),
+         "a grid or one-at-a-time study (sweep)", ("longjump_ocp.studies.result:StudyResult",)),
     Kind("design", "longjump_ocp.studies.result", "load_dataset", None,
          "a factorial or sampled design's dataset (sweep)"),
     Kind("sensitivity", "longjump_ocp.sensitivity_report", "load_report", ":draw_figures",
          "a gradient sensitivity report (sensitivity)"),
     Kind("gsa", "longjump_ocp.gsa_report", "load_gsa_report", ":draw_figures",
          "a global sensitivity report (gsa)"),
-    Kind("fit", "longjump_ocp.fit.folder", "load", "method", "a fit of an athlete (fit)"),
+    Kind("fit", "longjump_ocp.fit.folder", "load", "method", "a fit of an athlete (fit)",
+         ("longjump_ocp.fit.athlete:FitResult", "longjump_ocp.fit.folder:LoadedFit")),
     Kind("fig7", "longjump_ocp.paper.fig7", "load", ":draw_figures", "the paper's Fig. 7 (fig7)"),
     Kind("replication", "longjump_ocp.paper.replicate", "load", None,
          "the replication report of the paper (replicate)"),
@@ -84,6 +94,39 @@ def kind_of(folder: str | Path) -> Kind:
     return KINDS[name]
 
 
+#: Every result :func:`save` takes, as ``"module:Class"``.
+SAVED = tuple(name for kind in KINDS.values() for name in kind.results)
+
+
+def _kind_holding(result) -> Kind | None:
+    """The kind ``result`` is saved as, or None."""
+    name = f"{type(result).__module__}:{type(result).__qualname__}"
+    return next((kind for kind in KINDS.values() if name in kind.results), None)
+
+
+def drawing(result, fmt: str = "png"):
+    """What draws ``result``'s figures into a folder, ``draw(folder) -> [paths]`` (the ``draw`` of
+    its ``save``): the drawer of its kind in :data:`KINDS` (plotting is the caller: a result never
+    imports the figures). ValueError for a result no kind with a drawing function holds."""
+    kind = _kind_holding(result)
+    if kind is None or kind.draw in (None, "method"):
+        raise ValueError(f"{type(result).__name__}: no kind of result folder draws its figures for it")
+    drawer = kind.drawer()
+    return lambda folder: drawer(result, folder, fmt)
+
+
+@check.checked(result=check.instance(SAVED, "what simulate, optimize, continuation, run_study or "
+                                            "fit_athlete returned", config_first=False),
+               folder=check.path, figures=check.flag)
+def save(result, folder: str | Path, figures: bool = True) -> Path:
+    """``result.save(folder)`` whole or not at all, with its figures (:func:`drawing`) unless
+    ``figures`` is False (``longjump-ocp plot FOLDER`` draws them later). A result of a layer above
+    plotting (a fit) draws its own: its ``save(folder, figures)``."""
+    if _kind_holding(result).draw == "method":
+        return result.save(folder, figures=figures)
+    return result.save(folder, draw=drawing(result) if figures else None)
+
+
 def load(folder: str | Path):
     """The result of any result folder, read and verified by its own kind's loader (a
     :class:`~longjump_ocp.results.SimulationResult`, an
@@ -93,4 +136,4 @@ def load(folder: str | Path):
     return kind_of(folder).loader()(folder)
 
 
-__all__ = ["KINDS", "Kind", "kind_of", "load"]
+__all__ = ["KINDS", "SAVED", "Kind", "drawing", "kind_of", "load", "save"]

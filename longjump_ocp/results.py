@@ -349,26 +349,28 @@ class SimulationResult:
         (:func:`longjump_ocp.plausibility.verdict`), computed from the series."""
         return plausibility.verdict(self.config, plausibility.simulation_values(self))
 
-    def save(self, folder: str | Path, figures: bool = False) -> Path:
-        """Write the result folder (see module docstring) atomically; returns its path. ``figures``:
-        with the figures (:meth:`draw_figures`), drawn after the data files.
+    def save(self, folder: str | Path, draw=None) -> Path:
+        """Write the result folder (see module docstring) atomically; returns its path. ``draw``:
+        what draws its figures into a folder, ``draw(folder)``, after the data files (e.g.
+        :func:`longjump_ocp.result_kinds.drawing` of this result: the figures are drawn by their
+        caller, the result never imports them); None: no figures.
 
         The folder appears whole or not at all (see :mod:`longjump_ocp.folders`); an existing result
         folder there is replaced, any other existing folder or file is refused (ResultFolderError).
         """
-        return folders.save(self, folder, figures=figures)
+        return folders.save(self, folder, draw=draw)
 
     def write(self, folder: str | Path, kind: str = "simulation", sections: dict | None = None,
-              figures: bool = False) -> Path:
-        """Write the files, the figures when ``figures``, and the manifest into the existing folder
-        ``folder`` (not atomic: for a folder that is itself being staged); ``sections`` (task
+              draw=None) -> Path:
+        """Write the files, ``draw(folder)``'s figures if given, and the manifest into the existing
+        folder ``folder`` (not atomic: for a folder that is itself being staged); ``sections`` (task
         sections by name) go into its config.yaml, so that it re-runs the command that made it.
 
         A summary whose derived numbers are not those of the series (:func:`derived_problem`) is
         refused with ValueError before anything is written."""
         extra = self.write_files(folder, sections)
-        if figures:
-            self.draw_figures(folder)
+        if draw is not None:
+            draw(folder)
         folders.finish(folder, kind, **extra)
         return Path(folder)
 
@@ -389,13 +391,6 @@ class SimulationResult:
         header = ",".join(f"{n} [{UNITS.get(n, '-')}]" for n in names)
         np.savetxt(folder / "timeseries.csv", data, delimiter=",", header=header, comments="", fmt="%.10g")
         return {"samples": len(self.series["t"]), "series": names}
-
-    def draw_figures(self, folder: str | Path, fmt: str = "png", note: str | None = None) -> list[Path]:
-        """The paper's Figs. 2A-4 of this jump into ``folder``
-        (:func:`longjump_ocp.plotting.jump.save_figures`; matplotlib is imported here, not before)."""
-        from .plotting import jump
-
-        return jump.save_figures(self, folder, fmt, note=note)
 
     @classmethod
     def load(cls, folder: str | Path) -> SimulationResult:

@@ -169,27 +169,9 @@ def test_no_import_circle():
     assert not found, "import circles: " + "; ".join(" <-> ".join(c) for c in found)
 
 
-#: The upward imports still there, (module, imported module): a result's ``draw_figures`` that
-#: calls plotting itself, for ``save(figures=True)``; each goes once its folder's save takes the
-#: drawing function from its caller, as ``StudyResult.save(draw=...)`` does.
-PENDING = {
-    ("longjump_ocp.results", "longjump_ocp.plotting.jump"),
-    ("longjump_ocp.ocp.solution", "longjump_ocp.plotting.jump"),
-    ("longjump_ocp.ocp.continuation_result", "longjump_ocp.plotting.continuation"),
-    ("longjump_ocp.ocp.continuation_result", "longjump_ocp.plotting.style"),
-}
-
-
 def test_no_upward_import():
-    found = [line for line in upward_imports(GRAPH, LAYERS, PACKAGE)
-             if (line.split(":")[0], line.split(" imports ")[1].split(" ")[0]) not in PENDING]
+    found = upward_imports(GRAPH, LAYERS, PACKAGE)
     assert not found, "upward imports:\n" + "\n".join(found)
-
-
-def test_the_pending_upward_imports_are_still_there():
-    """An entry of :data:`PENDING` that is gone is taken out of it (the list only shrinks)."""
-    gone = sorted(p for p in PENDING if p[1] not in GRAPH[p[0]])
-    assert not gone, f"no longer imported, remove from PENDING: {gone}"
 
 
 # --------------------------------------------------------------------------- the checker itself

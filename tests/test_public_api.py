@@ -203,6 +203,8 @@ CALLS = {
     "run_to_store": (studies.run_to_store, {"cfg": CFG, "study": DESIGN, "store": "never-written"},
                      {"cfg": CONFIG, "study": a(Study), "store": OUT, "progress": PROGRESS}),
     "load_result": (lj.load_result, {"folder": "x"}, {"folder": never}),
+    "save_result": (lj.save_result, {"result": CFG, "folder": "never-written"},
+                    {"result": never, "folder": OUT, "figures": FLAG}),
     # the public classes' constructors
     "Config": (Config, {}, {"model": never, "body": never, "touchdown": never}),
     "Axis": (Axis, {"key": SPEED, "values": (9.0,)}, {"key": never, "values": values_of(SPEED)}),

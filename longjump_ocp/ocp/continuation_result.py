@@ -87,14 +87,16 @@ class ContinuationResult:
         """The continuation on the terminal: one line per value (:func:`text_rows`)."""
         return "\n".join(text_rows(self.key, self.rows(), self.decisions))
 
-    def save(self, folder: str | Path, figures: bool = True) -> Path:
-        """The folder of the module docstring, written atomically (whole or not at all); ``figures``
-        False: without continuation.png (``longjump-ocp plot DIR`` draws it later)."""
-        return folders.save(self, folder, figures=figures)
+    def save(self, folder: str | Path, draw=None) -> Path:
+        """The folder of the module docstring, written atomically (whole or not at all). ``draw``:
+        what draws its figure into a folder, ``draw(folder)`` (e.g.
+        :func:`longjump_ocp.result_kinds.drawing` of this result); None: without continuation.png
+        (``longjump-ocp plot DIR`` draws it later)."""
+        return folders.save(self, folder, draw=draw)
 
-    def write(self, folder: str | Path, figures: bool = True) -> Path:
+    def write(self, folder: str | Path, draw=None) -> Path:
         """The files of :meth:`save` into the existing ``folder`` (not atomic): data and config.yaml
-        first, then the figure, the manifest last."""
+        first, then ``draw(folder)``'s figure, the manifest last."""
         folder = Path(folder)
         self.config.save(folder / "config.yaml", sections_of(self.problem))
         doc = {"key": self.key, "values": list(self.values), "results": self.rows()}
@@ -102,19 +104,11 @@ class ContinuationResult:
         for i, run in enumerate(self.runs):
             sub = folder / _run_folder(i)
             sub.mkdir()
-            run.write(sub, figures=False)
-        if figures:
-            self.draw_figures(folder)
+            run.write(sub)
+        if draw is not None:
+            draw(folder)
         folders.finish(folder, KIND, key=self.key, values=len(self.values))
         return folder
-
-    def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
-        """``continuation.<fmt>`` into ``folder``
-        (:func:`longjump_ocp.plotting.continuation.continuation_figure`)."""
-        from ..plotting import continuation, style
-
-        fig = continuation.continuation_figure(self.key, self.rows(), self.decisions)
-        return [style.save_as(fig, folder, "continuation", fmt)]
 
     @classmethod
     def load(cls, folder: str | Path) -> ContinuationResult:

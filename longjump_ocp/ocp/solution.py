@@ -318,14 +318,16 @@ class OptimizationResult:
         """The ``optimize`` section that re-runs this problem."""
         return self.design.problem.to_dict()
 
-    def save(self, folder: str | Path, figures: bool = True) -> Path:
-        """The folder of the module docstring, written atomically (whole or not at all); ``figures``
-        False: the data and config only (``longjump-ocp plot FOLDER`` draws the figures later)."""
-        return folders.save(self, folder, figures=figures)
+    def save(self, folder: str | Path, draw=None) -> Path:
+        """The folder of the module docstring, written atomically (whole or not at all). ``draw``:
+        what draws its figures into a folder, ``draw(folder)``, after the data files (e.g.
+        :func:`longjump_ocp.result_kinds.drawing` of this result; ``longjump_ocp.save_result`` saves
+        with them); None: the data and config only (``longjump-ocp plot FOLDER`` draws them later)."""
+        return folders.save(self, folder, draw=draw)
 
-    def write(self, folder: str | Path, figures: bool = True) -> Path:
+    def write(self, folder: str | Path, draw=None) -> Path:
         """The files of :meth:`save` and their manifest into the existing ``folder`` (not atomic):
-        the data files and config.yaml first, then the figures (when ``figures``), the manifest last."""
+        the data files and config.yaml first, then ``draw(folder)``'s figures, the manifest last."""
         folder = Path(folder)
         sections = sections_of(self.problem)
         doc = {"status": self.status, "summary": self.summary,
@@ -350,25 +352,10 @@ class OptimizationResult:
             for i, traj in enumerate(self.trajectories):
                 (folder / scenario_folder(i)).mkdir()
                 traj.write(folder / scenario_folder(i))
-        if figures:
-            self.draw_figures(folder)
+        if draw is not None:
+            draw(folder)
         folders.finish(folder, KIND, **extra)
         return folder
-
-    def draw_figures(self, folder: str | Path, fmt: str = "png") -> list[Path]:
-        """The figures of a single problem's optimum into ``folder``: the paper's Figs. 2A-4 of its
-        re-simulation, each with :meth:`figure_note` at its foot, and the controls u(t) when it
-        optimised any (``controls.<fmt>``). None for a failed result (it has no trajectory) or for
-        several scenarios (each scenario's re-simulation is a simulation folder of its own)."""
-        if self.trajectory is None:
-            return []
-        from ..plotting import jump
-
-        paths = self.trajectory.draw_figures(folder, fmt, note=self.figure_note())
-        if self.summary.get("controls"):
-            paths.append(jump.save_controls(self.summary["controls"], self.summary["control_knots"],
-                                            self.trajectory.series, folder, fmt, self.figure_note()))
-        return paths
 
     @classmethod
     def load(cls, folder: str | Path) -> OptimizationResult:

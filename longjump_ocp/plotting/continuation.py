@@ -47,3 +47,11 @@ def continuation_figure(key: str, rows: list[dict], decisions: list[str]) -> Fig
 
 
 __all__ = ["continuation_figure"]
+
+
+def continuation_figures(res, folder, fmt: str = "png") -> list:
+    """``continuation.<fmt>`` of a :class:`~longjump_ocp.ocp.ContinuationResult` into ``folder``
+    (:func:`continuation_figure` of its rows)."""
+    from .style import save_as
+
+    return [save_as(continuation_figure(res.key, res.rows(), res.decisions), folder, "continuation", fmt)]

@@ -375,3 +375,19 @@ def save_figures(res, folder, fmt="png", dpi=DPI, note: str | None = None) -> li
             add_note(fig, note)
         paths.append(save(fig, folder / f"{name}.{fmt}", fmt, dpi))
     return paths
+
+
+def optimum_figures(res, folder, fmt: str = "png") -> list[Path]:
+    """The figures of a single problem's optimum (an :class:`~longjump_ocp.ocp.OptimizationResult`)
+    into ``folder``: the paper's Figs. 2A-4 of its IDAS re-simulation, each with the optimum's
+    ``figure_note()`` (status, decisions on a bound, verdict) at its foot, and the controls u(t) when
+    it optimised any (``controls.<fmt>``). None for a failed result (it has no trajectory) or for
+    several scenarios (each scenario's re-simulation is a simulation folder of its own)."""
+    if res.trajectory is None:
+        return []
+    note = res.figure_note()
+    paths = save_figures(res.trajectory, folder, fmt, note=note)
+    if res.summary.get("controls"):
+        paths.append(save_controls(res.summary["controls"], res.summary["control_knots"],
+                                   res.trajectory.series, folder, fmt, note))
+    return paths
