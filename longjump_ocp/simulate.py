@@ -46,16 +46,8 @@ from .arguments import checked
 from .config import KEY_BOUNDS, PARAM_KEYS, Config, ConfigError, check_controls
 from .console import solver_output_hidden
 from .model import ModelStructure, Status, build_model, not_long_jump_reason, takeoff_quantities
-from .results import (
-    EXTREMA,
-    KNEE_PEAK_LIMIT,
-    SimulationResult,
-    compare_exact,
-    extremum_score,
-    not_compared,
-    phase_end_indices,
-    summarize,
-)
+from .results import SimulationResult, compare_exact, not_compared
+from .summary import EXTREMA, KNEE_PEAK_LIMIT, extremum_score, phase_end_indices, summarize
 
 _CHUNK = 50  # grid steps per IDAS call (5 ms): restarts cost, overshooting past take-off too
 _BLOCK = _CHUNK + 1  # points per call of a mapped output function (a chunk, a bracket)
@@ -339,7 +331,7 @@ def _extrema_series(model) -> tuple[str, ...]:
 
 
 def _extrema(model) -> dict:
-    """The summary extrema (:data:`~longjump_ocp.results.EXTREMA`) whose series ``model`` has."""
+    """The summary extrema (:data:`~longjump_ocp.summary.EXTREMA`) whose series ``model`` has."""
     return {k: v for k, v in EXTREMA.items() if v[0] in model.output_names}
 
 
@@ -606,7 +598,7 @@ def _assemble(run: _Run, points: list[_Point], status: Status, ending: Status | 
 
 
 def _refine_extrema(run: _Run, points: list[_Point], grid: dict, ending: str | None) -> dict:
-    """Each summary extremum (:data:`~longjump_ocp.results.EXTREMA`) located between the grid
+    """Each summary extremum (:data:`~longjump_ocp.summary.EXTREMA`) located between the grid
     points: its bracket (the grid points either side of the extreme one) is sampled again with IDAS
     and narrowed ``_ZOOM_LEVELS`` times; the value [series unit] and instant [s] are those of the
     extreme sample of the last round. Where IDAS cannot resample, the best sample so far stands."""

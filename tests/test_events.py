@@ -25,8 +25,8 @@ from longjump_ocp import load_config, simulate
 from longjump_ocp.cli import main
 from longjump_ocp.config import ConfigError, bounds
 from longjump_ocp.model import NOT_LONG_JUMP
-from longjump_ocp.results import KNEE_PEAK_LIMIT
 from longjump_ocp.simulate import DETECTION_STEP, MAX_SAMPLES, grid_step
+from longjump_ocp.summary import KNEE_PEAK_LIMIT
 
 # the module (the package's name `simulate` is the function)
 simulate_module = sys.modules["longjump_ocp.simulate"]

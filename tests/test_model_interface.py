@@ -232,6 +232,35 @@ def test_a_take_off_event_must_be_named_by_its_status():
         Renamed(ModelStructure(kind="spring_mass"))
 
 
+@pytest.mark.parametrize("kind", sorted(MODELS))
+def test_each_model_declares_the_unit_of_every_series_a_simulation_writes(kind, tmp_path):
+    """The model says the units (its class attribute ``units``); the CSV header of a jump's folder
+    carries them, for every series of every structure (the force form and activation included)."""
+    from longjump_ocp.model import UNITS
+
+    structures = [ModelStructure(kind=kind)]
+    if kind == "two_segment":
+        structures += [ModelStructure(kind=kind, algebraic="force"), ModelStructure(kind=kind, activation=True)]
+    for structure in structures:
+        model = build_model(structure)
+        for name in ("t", *model.state_names, *model.algebraic_names, *model.quad_names, *model.output_names):
+            assert model.units[name] == UNITS[name], (kind, name)
+    res = simulate(load_config(None, CONFIGS[kind]))
+    header = (res.save(tmp_path / "r") / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header == [f"{n} [{UNITS[n]}]" for n in res.series], header
+    assert UNITS["F_G"] == "N" and UNITS["knee_angle"] == "deg" and UNITS["W_CE"] == "J"
+
+
+def test_a_model_without_a_unit_for_an_output_is_refused():
+    from longjump_ocp.model import SpringMassModel
+
+    class Unitless(SpringMassModel):
+        units = {k: v for k, v in SpringMassModel.units.items() if k != "P_leg"}
+
+    with pytest.raises(TypeError, match="no unit in its units for P_leg"):
+        Unitless(ModelStructure(kind="spring_mass"))
+
+
 def test_an_ending_the_model_does_not_have_is_refused_in_one_line():
     from longjump_ocp.config import ConfigError, load_config
     from longjump_ocp.ocp import parse_problem
@@ -254,6 +283,7 @@ def _damped_spring():
     class DampedSpring(SpringMassModel):
         name = "damped_spring_test"
         output_names = (*SpringMassModel.output_names, "P_damper")
+        units = {**SpringMassModel.units, "P_damper": "W"}
         source_power = "P_damper"
 
         def _build(self):

@@ -16,8 +16,8 @@ from test_study_plots import SPEEDS, _grid_result, _line_result, _oat_result
 
 from longjump_ocp.config import key_reference
 from longjump_ocp.plotting import continuation, fit, gsa, jump, labels, paper, sensitivity, study
-from longjump_ocp.results import SUMMARY_UNITS
 from longjump_ocp.studies import StudyResult
+from longjump_ocp.summary import SUMMARY_UNITS
 
 PACKAGE = Path(__file__).resolve().parents[1] / "longjump_ocp"
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 
-from .base import MEASURES, Event, Measure, Model, ModelStructure, StiffPart
+from .base import BODY_UNITS, MEASURES, Event, Measure, Model, ModelStructure, StiffPart
 from .spring_mass import SpringMassModel
 from .status import CODE, NOT_LONG_JUMP, REASONS, STATUS, TAKEOFF_CODES, Status, from_code
 from .takeoff import not_long_jump_reason, takeoff_quantities
@@ -29,6 +29,22 @@ from .two_segment import (
 MODELS: dict[str, type[Model]] = {cls.name: cls for cls in (TwoSegmentModel, SpringMassModel)}
 
 
+def _units() -> dict[str, str]:
+    """Every model's series -> unit, each name with one unit across the models."""
+    out: dict[str, str] = {}
+    for cls in MODELS.values():
+        for name, unit in cls.units.items():
+            if out.setdefault(name, unit) != unit:
+                raise TypeError(f"series {name!r}: unit {unit!r} in {cls.name}, {out[name]!r} in "
+                                "another model")
+    return out
+
+
+#: The unit of every series of every model (time, states, algebraic unknowns, quadratures, outputs),
+#: as the models declare them (:attr:`Model.units`): the CSV headers and the figures' labels.
+UNITS: dict[str, str] = _units()
+
+
 @lru_cache(maxsize=32)
 def build_model(structure: ModelStructure) -> Model:
     """The model for ``structure`` (by ``structure.kind``, one of :data:`MODELS`), built once and
@@ -45,5 +61,5 @@ __all__ = [
     "Model", "PEAK_KNEE_LIMIT",
     "ModelStructure", "NOT_LONG_JUMP", "OUTPUT_NAMES", "QUAD_NAMES", "REASONS", "STATE_NAMES", "STATUS",
     "SpringMassModel", "StiffPart", "Status", "TAKEOFF_CODES", "TwoSegmentModel", "build_model",
-    "from_code", "not_long_jump_reason", "takeoff_quantities",
+    "from_code", "not_long_jump_reason", "takeoff_quantities", "UNITS", "BODY_UNITS",
 ]

@@ -43,14 +43,18 @@ checks the interface for every registered model).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
+from types import MappingProxyType
 
 import casadi as ca
 
 from ..config import PARAM_KEYS, Config
 from .status import Status
+
+#: The units of the series every model has: time and the body's state.
+BODY_UNITS: Mapping[str, str] = MappingProxyType({"t": "s", "x": "m", "y": "m", "vx": "m/s", "vy": "m/s"})
 
 
 @dataclass(frozen=True)
@@ -149,6 +153,9 @@ class Model:
     stiff: StiffPart | None = None
     #: its laws have kinks that the ``smoothing`` section smooths (``ModelStructure.exact`` matters)
     smoothed: bool = False
+    #: the unit of each of its series: time, every state, algebraic unknown, quadrature and output
+    #: that any structure of the model has (SI, angles in degrees, ``-`` for a ratio)
+    units: Mapping[str, str] = BODY_UNITS
 
     def __init__(self, structure: ModelStructure):
         self.structure = structure
@@ -160,6 +167,10 @@ class Model:
         self.p = ca.SX.sym("p", len(PARAM_KEYS))
         self.measure_expr = {}
         self._build()
+        unitless = [n for n in ("t", *self.state_names, *self.algebraic_names, *self.quad_names,
+                                *self.output_names) if n not in self.units]
+        if unitless:
+            raise TypeError(f"{type(self).__name__}: no unit in its units for {', '.join(unitless)}")
         missing = set(self.output_names) ^ set(self.named)
         if missing:
             raise TypeError(f"{type(self).__name__}: outputs and output_names differ in {sorted(missing)}")

@@ -11,11 +11,12 @@ No algebraic unknowns. Take-off when the spring regains its rest length (``sprin
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 
 import casadi as ca
 
 from ..config import ConfigError
-from .base import Event, Model
+from .base import BODY_UNITS, Event, Model
 from .status import Status
 
 STATE_NAMES = ("x", "y", "vx", "vy")
@@ -30,6 +31,8 @@ class SpringMassModel(Model):
     """Symbols, expressions and CasADi Functions of the spring-mass model."""
 
     name = "spring_mass"
+    units = MappingProxyType({**BODY_UNITS, "F_G": "N", "leg_length": "m", "leg_angle": "deg",
+                              "leg_compression": "-", "P_leg": "W", "energy": "J", "W_leg": "J"})
     state_names = STATE_NAMES
     quad_names = QUAD_NAMES
     output_names = OUTPUT_NAMES

@@ -18,13 +18,14 @@ respect to ``p`` are derivatives with respect to the config keys a user writes.
 from __future__ import annotations
 
 import math
+from types import MappingProxyType
 
 import casadi as ca
 import numpy as np
 
 from .. import laws
 from ..config import Config, muscle_geometry
-from .base import Event, Model, StiffPart
+from .base import BODY_UNITS, Event, Model, StiffPart
 from .status import Status
 
 STATE_NAMES = ("x", "y", "vx", "vy", "l_CE")
@@ -68,6 +69,13 @@ class TwoSegmentModel(Model):
     SX), ``event_expr`` (the events' column), ``x0_expr`` and ``geometry``."""
 
     name = "two_segment"
+    units = MappingProxyType({
+        **BODY_UNITS, "l_CE": "m", "v_CE": "m/s", "f_CE": "-", "a": "-",
+        "F_G": "N", "F_MTC": "N", "F_SE": "N", "F_CE": "N", "F_PE": "N", "eps_CE": "-", "eps_SE": "-",
+        "eps_PE": "-", "knee_angle": "deg", "leg_length": "m", "leg_angle": "deg", "l_MTC": "m",
+        "l_SE": "m", "P_CE": "W", "P_SE": "W", "P_PE": "W", "P_MTC": "W", "energy": "J",
+        "activation": "-", "W_CE": "J", "W_SE": "J", "W_PE": "J",
+    })
     algebraic_names = ALGEBRAIC_NAMES
     quad_names = QUAD_NAMES
     output_names = OUTPUT_NAMES

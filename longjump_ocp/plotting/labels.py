@@ -11,7 +11,7 @@
   :data:`NAMES` where the figures name it often, else the schema's meaning.
 - An output of a jump or a study (``distance``, ``contact_time``, ``alpha_opt``, ...) is an entry
   of :data:`QUANTITIES`: its name, symbol, the unit it is plotted in and the factor from the unit
-  it is stored in (``results.SUMMARY_UNITS``; a test keeps the two in step).
+  it is stored in (``summary.SUMMARY_UNITS``; a test keeps the two in step).
 
 Labels are plain text (no mathtext, whose parser costs a noticeable part of a second to build).
 """

@@ -35,7 +35,8 @@ import yaml
 from ..batch import METHODS, OUTPUTS
 from ..config import Config, from_dict, key_reference
 from ..model import STATUS
-from ..results import SUMMARY_UNITS, versions
+from ..results import versions
+from ..summary import SUMMARY_UNITS
 from .alpha import ALPHA_OUTPUTS
 from .design import Study, change_labels, parse_study
 

@@ -44,7 +44,8 @@ from ..batch import METHODS, OUTPUTS
 from ..config import Config, ConfigError, from_dict
 from ..folders import ResultFolderError
 from ..model import STATUS, TAKEOFF_CODES
-from ..results import SUMMARY_UNITS, versions
+from ..results import versions
+from ..summary import SUMMARY_UNITS
 from .alpha import ALPHA_OUTPUTS
 from .dataset import alpha_summary, config_text, counts, dataset, variables
 from .design import Study, design_points, parse_study
