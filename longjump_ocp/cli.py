@@ -405,18 +405,7 @@ def _sweep(args) -> int:
     if args.json:
         print(json.dumps(doc))
         return EXIT_OK
-    axes = ", ".join(f"{n} = {a['key']} ({len(a['values'])} values)" for n, a in doc["axes"].items())
-    print(f"{study.kind} study: {axes or len(doc['changes'])} ")
-    if args.table or not args.out:
-        _print_study_table(study, doc)
-    if doc["no_takeoff_reasons"]:
-        counts = ", ".join(f"{status} {n}" for status, n in doc["no_takeoff_reasons"].items())
-        print(f"  cells without take-off: {counts}")
-    out, took = res.implausible_count()
-    if out:
-        print(f"  cells outside the plausibility limits: {out} of {took} take-offs "
-              "(shaded in the figures; the alpha_opt ridge runs through the plausible cells)")
-    _print_methods(doc["method_counts"], cfg.batch.step)
+    print(res.text(table=bool(args.table or not args.out), doc=doc))
     _print_written(args, run, f"study.json, study.npz, study.nc, config.yaml{_figures_said(args, 'figures')}")
     return EXIT_OK
 
@@ -447,57 +436,9 @@ def _design_sweep(cfg, study, args, run: dict, ds) -> int:
     if args.json:
         print(json.dumps(doc))
         return EXIT_OK
-    size = (f"{' x '.join(map(str, study.shape))} = {study.jumps} jumps" if study.kind == "factorial"
-            else f"{study.jumps} samples")
-    print(f"{study.kind} study: {size} over {', '.join(study.keys)}")
-    best = doc["distance_max"]
-    print(f"  take-offs: {doc['takeoffs']} of {doc['jumps']}"
-          + ("" if best is None else f", longest distance {best:.3f} m"))
-    best_ok = doc["distance_max_plausible"]
-    print(f"  plausible (within the plausibility limits): {doc['plausible']} of {doc['takeoffs']} take-offs"
-          + ("" if best_ok is None else f", longest {best_ok:.3f} m"))
-    print("  statuses: " + ", ".join(f"{k} {n}" for k, n in doc["status_counts"].items()))
-    if "alpha_opt" in doc:
-        a = doc["alpha_opt"]
-        lo, hi = study.alpha_opt
-        print(f"  alpha_opt in [{lo:g}, {hi:g}] deg found for {a['found']} of {doc['jumps']}"
-              + ("" if "mean" not in a else f": mean {a['mean']:.2f} deg, sd {a['sd']:.2f}, 5-95 % "
-                 f"{a['p05']:.2f}-{a['p95']:.2f}, longest {a['distance_opt_max']:.3f} m")
-              + (f"; {a['at_edge']} at an end of the bracket (widen it)" if a["at_edge"] else ""))
-    _print_methods(doc["method_counts"], cfg.batch.step)
+    print("\n".join(studies.design_lines(study, doc, cfg.batch.step)))
     _print_written(args, run, "study.nc, study.json, config.yaml")
     return EXIT_OK
-
-
-def _print_study_table(study, doc: dict) -> None:
-    """The α_opt per y value, the 1-D grid, or the one-at-a-time changes, rounded for reading."""
-    if doc["alpha_opt"]:
-        y_key = study.y.key if study.y else "-"
-        print(f"  {y_key:<28} alpha_opt [deg]  distance [m]")
-        for e in doc["alpha_opt"]:
-            a, d = e["alpha_opt"], e["distance"]
-            y = "-" if e["y"] is None else f"{e['y']:.4g}"
-            print(f"  {y:<28} {'-' if a is None else f'{a:.2f}':>14}  {'-' if d is None else f'{d:.3f}':>12}")
-    if study.kind == "grid" and study.y is None:
-        r = doc["results"]
-        print(f"  {study.x.key:<28} distance [m]  take-off angle [deg]  energy ratio")
-        for i, xv in enumerate(study.x.values):
-            cells = [r["distance"][i], r["takeoff_angle_deg"][i], r["energy_ratio"][i]]
-            text = ["-" if c is None else f"{c:.4f}" for c in cells]
-            print(f"  {xv:<28.4g} {text[0]:>12}  {text[1]:>20}  {text[2]:>12}")
-    if study.kind == "one_at_a_time":
-        d = doc["results"]["distance"]
-        for label, v in zip(doc["changes"], d, strict=True):
-            change = "-" if v is None or d[0] is None else f"{100 * (v / d[0] - 1):+.1f} %"
-            print(f"  {label:<40} {'-' if v is None else f'{v:.3f} m':>10}  {change}")
-
-
-def _print_methods(counts: dict, step: float) -> None:
-    """How many cells each integration settled, when any cell needed more than the batch step."""
-    if set(counts) - {"batch"}:
-        text = ", ".join(f"{name} {n}" for name, n in counts.items())
-        print(f"  cells by integration: {text} (a finer step or IDAS where the {1e3 * step:g} ms "
-              f"step lost control of its error)")
 
 
 def _continuation(cfg, problem, args) -> int:

@@ -240,7 +240,8 @@ def test_each_model_declares_the_unit_of_every_series_a_simulation_writes(kind, 
 
     structures = [ModelStructure(kind=kind)]
     if kind == "two_segment":
-        structures += [ModelStructure(kind=kind, algebraic="force"), ModelStructure(kind=kind, activation=True)]
+        structures += [ModelStructure(kind=kind, algebraic="force"),
+                       ModelStructure(kind=kind, activation=True)]
     for structure in structures:
         model = build_model(structure)
         for name in ("t", *model.state_names, *model.algebraic_names, *model.quad_names, *model.output_names):

@@ -101,6 +101,21 @@ def test_one_at_a_time_applies_each_change_to_the_baseline():
         simulate(load_config(None, ["muscle.eccentric_enhancement=1.4"])).summary["distance"], rel=1e-3)
 
 
+def test_a_one_at_a_time_study_renders_each_change_against_its_own_simulation():
+    """The result's text (what sweep prints): per change its distance and the change from the
+    baseline, read here from IDAS jumps of the changed configs, not from the result."""
+    study = Study("one_at_a_time", changes=(Change("muscle.mass", factor=2.0),))
+    res = run_study(load_config(None), study)
+    base = simulate(load_config(None)).summary["distance"]
+    heavy = simulate(load_config(None, ["muscle.mass=8"])).summary["distance"]
+    lines = res.text().splitlines()
+    assert lines[0].startswith("one_at_a_time study: 2")
+    row = next(line for line in lines if "muscle.mass" in line).split()
+    assert float(row[-4]) == pytest.approx(heavy, abs=2e-3)  # "<label> 6.123 m +4.5 %"
+    assert float(row[-2]) == pytest.approx(100 * (heavy / base - 1), abs=0.1)
+    assert res.text(table=False).splitlines() == [lines[0]] + [line for line in lines[1:] if "cells" in line]
+
+
 def test_save_and_load_round_trip(tmp_path, small_grid):
     small_grid.save(tmp_path / "s")
     back = StudyResult.load(tmp_path / "s")

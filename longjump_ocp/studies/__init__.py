@@ -25,7 +25,8 @@ The pipeline, one module per job:
   ridge along alpha0, and per jump of a design);
 - :mod:`~longjump_ocp.studies.result`: :class:`StudyResult`, a grid's or one-at-a-time study's view
   of its Dataset, and its result folder;
-- :mod:`~longjump_ocp.studies.gsa`: the global sensitivity analysis on the same engine.
+- :mod:`~longjump_ocp.studies.gsa`: the global sensitivity analysis on the same engine;
+- :mod:`~longjump_ocp.studies.text`: a study's result on the terminal.
 
 Results hold, per cell, distance [m], flight_distance [m], x_E [m], takeoff_angle_deg,
 energy_ratio [-] and contact_time [s]; cells without a take-off are NaN and their status says why.
@@ -100,6 +101,7 @@ from .store import (
     run_to_store,
     store_summary,
 )
+from .text import design_lines
 
 __all__ = [
     "ALPHA", "ALPHA_GRID", "ALPHA_JUMPS", "ALPHA_OUTPUTS", "ALPHA_RANGE", "AXIS_ENTRIES", "CHANGE_ENTRIES",
@@ -108,7 +110,8 @@ __all__ = [
     "SCAN_WIDTH", "SECTION", "STUDY_ENTRIES", "VERTEX_DEGREE", "VERTEX_HALF_WIDTH", "VERTEX_POINTS",
     "VERTEX_STEP_DIVISOR", "VERTEX_TOL", "Axis", "Change", "ClusterError", "ClusterLost", "Distribution",
     "Range", "StoreError", "Study", "StudyResult", "best_alpha", "check_resumable", "check_study_cost",
-    "chunk_counts", "chunks", "design_bounds", "design_points", "design_vectors", "fit_vertex",
+    "chunk_counts", "chunks", "design_bounds", "design_lines", "design_points", "design_vectors",
+    "fit_vertex",
     "grid_ridge", "key_attrs", "load_dataset", "load_study", "missing_chunks", "open_backend", "open_study",
     "parse_scheduler", "parse_study", "read_alpha_range", "run_chunk", "run_design", "run_study",
     "run_to_store", "save_dataset", "scheduler", "status_names", "store_summary", "study_derived_problem",

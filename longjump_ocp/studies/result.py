@@ -28,6 +28,7 @@ from ..model import STATUS, TAKEOFF_CODES, Status
 from ..results import DERIVED_RTOL, versions
 from .dataset import coordinates, dataset, from_dataset, ridge_of
 from .design import Axis, Study, change_labels, parse_study
+from .text import study_lines
 
 
 @dataclass
@@ -83,6 +84,13 @@ class StudyResult:
         flat = np.empty(int(np.prod(self.shape())), dtype=object)
         flat[:] = list(_flatten(self.reasons))
         return flat.reshape(self.shape())
+
+    def text(self, table: bool = True, doc: dict | None = None) -> str:
+        """The study on the terminal (:func:`~longjump_ocp.studies.text.study_lines`): what was
+        varied, the table (α_opt per y value, a 1-D grid's cells or the one-at-a-time changes) when
+        ``table``, the cells without take-off and those outside the plausibility limits; ``doc``:
+        its :meth:`to_json_dict` if already made."""
+        return "\n".join(study_lines(self, doc, table))
 
     def to_json_dict(self) -> dict:
         def clean(a):  # NaN and inf as None, element-wise in numpy (60000 numbers for Fig. 5)
