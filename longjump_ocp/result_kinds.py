@@ -7,7 +7,7 @@ other) and gives the result the command that wrote it returned; ``longjump-ocp p
 folder's figures from that result (:mod:`.redraw`). The table is explicit, so that nothing is
 declared by importing a module: a kind's module is imported only when a folder of that kind is
 read. Every folder holds its ``config.yaml`` (``longjump-ocp COMMAND DIR/config.yaml`` runs it
-again), except a Fig. 7 folder written from data alone (``save_fig7(data, folder)``).
+again).
 """
 
 from __future__ import annotations

@@ -156,9 +156,12 @@ def test_an_optimum_save_failing_at_any_step_leaves_the_old_result(pair, tmp_pat
 
 def test_a_fig7_save_failing_at_any_step_leaves_the_old_result(tmp_path, monkeypatch):
     def data(alpha):
-        return {"m": {"speeds": [9.0], "optimisation": [alpha], "sweep": [alpha]}}
+        return {"m": {"changes": {}, "alpha_range": [50, 89], "speeds": [9.0], "optimisation": [alpha],
+                      "sweep": [alpha]}}
 
-    _inject_everywhere(monkeypatch, tmp_path, data(60.0), data(61.0), save_fig7,
+    cfg, problem, _ = lj.load_fig7("fig7")
+    _inject_everywhere(monkeypatch, tmp_path, data(60.0), data(61.0),
+                       lambda d, f: save_fig7(d, f, cfg, problem),
                        lambda f: folders.json_file(f, lj.read_folder(f, ("fig7",))[1], "fig7.json"),
                        lambda got, want: got == want)
 

@@ -90,7 +90,7 @@ def saved(tmp_path_factory, sims, studies):
     studies[0].save(root / "grid")
     studies[2].save(root / "oat")
     _optimum(sims[0]).save(root / "optimization")
-    save_fig7(FIG7_DATA, root / "fig7")
+    save_fig7(FIG7_DATA, root / "fig7", *lj.load_fig7("fig7")[:2])
     return {
         "simulation": lj.SimulationResult.load, "no_takeoff": lj.SimulationResult.load,
         "optimization": lj.SimulationResult.load, "grid": lj.StudyResult.load, "oat": lj.StudyResult.load,
@@ -731,6 +731,8 @@ def test_any_folder_loads_as_its_own_result(saved):
                 "grid": lj.StudyResult, "oat": lj.StudyResult, "fig7": dict, "sensitivity": dict}
     for name, cls in expected.items():
         assert type(lj.load_result(root / name)) is cls, name
+        # every folder holds the config that re-runs it, and it loads
+        assert isinstance(lj.load_config(root / name / "config.yaml"), lj.Config), name
     assert lj.load_result(root / "fig7") == FIG7_DATA
     with pytest.raises(ResultFolderError, match="does not match its solution"):
         lj.load_result(root / "optimization")  # (a synthetic optimum without its NLP solution)

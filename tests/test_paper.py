@@ -207,11 +207,21 @@ def test_fig7_folder_loads_back_and_its_config_reruns_it(tmp_path, capsys):
     assert fig7.load(again) == data
 
 
-def test_fig7_save_needs_both_config_and_problem(tmp_path):
+def test_a_fig7_folder_always_has_the_config_that_reruns_it(tmp_path):
+    """Its config.yaml re-loads as the config, problem and variants that made the data, and a
+    save without the config and problem is refused (a folder without config.yaml does not load)."""
     cfg, problem, _ = lj.load_fig7(REPO / "configs" / "fig7.yaml")
-    data = {"muscle": {"speeds": [9.0], "optimisation": [60.0], "sweep": [60.0]}}
-    with pytest.raises(ValueError, match="cfg and problem: give both"):
+    data = {"muscle": {"changes": {"muscle.force_length": True}, "alpha_range": [52.0, 88.0], "speeds": [9.0],
+                       "optimisation": [60.0], "sweep": [60.0]}}
+    with pytest.raises(TypeError, match="problem"):
         lj.save_fig7(data, tmp_path / "x", cfg)
+    out = lj.save_fig7(data, tmp_path / "y", cfg, problem, figures=False)
+    again_cfg, again_problem, variants = lj.load_fig7(out / "config.yaml")
+    assert again_cfg == cfg and again_problem == problem
+    assert variants == {"muscle": {"changes": {"muscle.force_length": True}, "alpha_range": (52.0, 88.0)}}
+    (out / "config.yaml").unlink()
+    with pytest.raises(lj.ResultFolderError):
+        fig7.load(out)
 
 
 def test_sensitivity_folder_loads_back_and_its_config_reruns_it(tmp_path):

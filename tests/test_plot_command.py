@@ -229,8 +229,10 @@ def test_a_fig7_folder_written_without_figures_gets_its_figure_from_plot(tmp_pat
     """The paper's folders register their figures with plot (the core does not import the paper)."""
     import longjump_ocp as lj
 
-    data = {"muscle": {"speeds": [9.0, 8.0], "optimisation": [66.0, 67.0], "sweep": [66.2, None]}}
-    out = lj.save_fig7(data, tmp_path / "fig7", figures=False)
+    cfg, problem, _ = lj.load_fig7("fig7")
+    data = {"muscle": {"changes": {}, "alpha_range": [50, 89], "speeds": [9.0, 8.0],
+                       "optimisation": [66.0, 67.0], "sweep": [66.2, None]}}
+    out = lj.save_fig7(data, tmp_path / "fig7", cfg, problem, figures=False)
     assert not (out / "fig7.png").exists()
     assert main(["plot", str(out)]) == 0
     assert (out / "fig7.png").read_bytes()[:8] == PNG and "fig7.png" in _listed(out)

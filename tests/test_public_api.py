@@ -53,7 +53,8 @@ _, GSA_SPEC = lj.load_gsa("global_sensitivity")
 _, FIT_SPEC, FIT_PROBLEM = lj.load_fit("athlete")
 _, SENS_SPEC = lj.load_sensitivity("sensitivity_fig2")
 _, FIG7_PROBLEM, FIG7_VARIANTS = lj.load_fig7("fig7")
-FIG7_DATA = {"m": {"speeds": [9.0], "optimisation": [60.0], "sweep": [60.0]}}
+FIG7_DATA = {"m": {"changes": {}, "alpha_range": [50, 89], "speeds": [9.0], "optimisation": [60.0],
+                   "sweep": [60.0]}}
 MEASURED = lj.read_measured(REPO / "configs" / "athlete.csv")
 GSA_DOC = {"method": "sobol", "keys": {}, "outputs": ["distance"], "indices": {}}
 RANGES = lj.load_study("latin_hypercube")[1].ranges
@@ -191,8 +192,9 @@ CALLS = {
     "run_fig7": (lj.run_fig7, {"cfg": CFG, "problem": FIG7_PROBLEM, "variants": FIG7_VARIANTS},
                  {"cfg": CONFIG, "problem": a(Problem), "variants": never, "alpha_step": number(0.01, 35),
                   "progress": PROGRESS}),
-    "save_fig7": (lj.save_fig7, {"data": FIG7_DATA, "folder": "never-written"},
-                  {"data": never, "folder": OUT, "cfg": none, "problem": none, "figures": FLAG}),
+    "save_fig7": (lj.save_fig7, {"data": FIG7_DATA, "folder": "never-written", "cfg": CFG,
+                                 "problem": FIG7_PROBLEM},
+                  {"data": never, "folder": OUT, "cfg": CONFIG, "problem": a(Problem), "figures": FLAG}),
     "read_folder": (lj.read_folder, {"folder": "x"}, {"folder": never}),
     "SimulationResult.load": (lj.SimulationResult.load, {"folder": "x"}, {"folder": never}),
     "OptimizationResult.load": (lj.OptimizationResult.load, {"folder": "x"}, {"folder": never}),

@@ -17,9 +17,8 @@ flat angles (<= 30 deg) and high speeds the two-segment model has a second, high
 12 m/s, 9.66 m at 20 deg against 8.56 m at 67 deg) reached by folding the knee to ~46 deg, outside
 everything the paper studies.
 
-:func:`save` writes ``fig7.json``, ``fig7.png`` and, given the config and problem, a ``config.yaml``
-(the model config with its ``fig7`` and ``optimize`` sections) that re-runs the figure; :func:`load`
-reads the data back.
+:func:`save` writes ``fig7.json``, ``fig7.png`` and a ``config.yaml`` (the model config with its
+``fig7`` and ``optimize`` sections) that re-runs the figure; :func:`load` reads the data back.
 """
 
 from __future__ import annotations
@@ -53,7 +52,7 @@ from .cases import ALPHA_STEP_BOUNDS
 
 MAX_VARIANTS = 10  #: each variant is a full continuation and a sweep
 #: What the figure of a variant's results (from :func:`run_fig7`) is drawn from.
-FIG7_ENTRIES = ("speeds", "optimisation", "sweep")
+FIG7_ENTRIES = ("changes", "alpha_range", "speeds", "optimisation", "sweep")
 #: The config section this layer reads (declared with the schema machinery, its entries documented).
 SECTION = register_section("fig7", "configs/fig7.yaml", entries={
     "variants": f"a mapping of variant name to model config overrides {{key: value}} (at most "
@@ -183,19 +182,15 @@ def task_sections(data: dict, problem) -> dict:
     return {SECTION: {"variants": variants}, "optimize": problem.to_dict()}
 
 
-@checked(data=_data, folder=check.path, cfg=check.optional(check.config),
-         problem=check.optional(check.instance(Problem, "the second item of load_fig7(path)")),
-         figures=check.flag)
-def save(data: dict, folder, cfg: Config | None = None, problem=None, figures: bool = True) -> Path:
-    """Write ``fig7.json`` and ``fig7.png`` (unless ``figures`` is False) into ``folder`` atomically
-    (whole or not at all, see :mod:`longjump_ocp.folders`); returns the folder. With the ``cfg`` and
-    ``problem`` that made ``data`` it also writes a ``config.yaml`` that re-runs it
-    (``longjump-ocp fig7 FOLDER/config.yaml``)."""
-    if (cfg is None) != (problem is None):
-        raise ConfigError("save: cfg and problem: give both (for config.yaml) or neither")
+@checked(data=_data, folder=check.path, cfg=check.config,
+         problem=check.instance(Problem, "the second item of load_fig7(path)"), figures=check.flag)
+def save(data: dict, folder, cfg: Config, problem, figures: bool = True) -> Path:
+    """Write ``fig7.json``, the ``config.yaml`` that re-runs it (``longjump-ocp fig7
+    FOLDER/config.yaml``: ``cfg`` and ``problem`` as :func:`run_fig7` took them, the variants from
+    ``data``) and ``fig7.png`` (unless ``figures`` is False) into ``folder`` atomically (whole or not
+    at all, see :mod:`longjump_ocp.folders`); returns the folder."""
     with folders.staging(folder) as tmp:
-        if cfg is not None:
-            cfg.save(tmp / "config.yaml", task_sections(data, problem))
+        cfg.save(tmp / "config.yaml", task_sections(data, problem))
         write(data, tmp, figures)
     return Path(folder)
 
@@ -218,5 +213,5 @@ def draw_figures(data: dict, folder, fmt: str = "png") -> list[Path]:
 
 def load(folder) -> dict:
     """The data of a Fig. 7 folder (``fig7.json``, verified against its manifest)."""
-    _, files = folders.read_folder(folder, ("fig7",), ("fig7.json",))
+    _, files = folders.read_folder(folder, ("fig7",), ("fig7.json", "config.yaml"))
     return folders.json_file(folder, files, "fig7.json")
