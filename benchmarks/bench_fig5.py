@@ -77,16 +77,16 @@ def timed(name, f):
 
 study_run.run_chunk = timed("grid jumps", study_run.run_chunk)
 study_run.ridge = timed("ridge", study_run.ridge)
-study_run.dataset = timed("dataset", study_run.dataset)
+lj.StudyResult.from_flat = timed("result", lj.StudyResult.from_flat)
 t0 = time.perf_counter()
 cfg, study = lj.load_study({config!r})
-ds = study_run.run_design(cfg, study)
+res = lj.run_study(cfg, study)  # (what sweep runs for a grid: its Dataset is built for --out only)
 t_design = time.perf_counter() - t0
 t0 = time.perf_counter()
-text = json.dumps(lj.StudyResult.from_xarray(ds).to_json_dict())
+text = json.dumps(res.to_json_dict())
 spent["json"] = time.perf_counter() - t0
 spent["import"] = t_import
-parts = sum(spent[k] for k in ("grid jumps", "ridge", "dataset"))
+parts = sum(spent[k] for k in ("grid jumps", "ridge", "result"))
 spent["other (config, checks, gathering)"] = t_design - parts
 print(json.dumps({{"spent": spent, "loaded": [m for m in {heavy!r} if m in sys.modules]}}))
 """
@@ -150,7 +150,7 @@ def phases(repeat: int) -> None:
     print(f"\n(b) where the time goes, in one process (best of {repeat} each):")
     print("| phase | [s] |")
     print("|---|---:|")
-    for name in ("import", "grid jumps", "ridge", "dataset", "json", "other (config, checks, gathering)"):
+    for name in ("import", "grid jumps", "ridge", "result", "json", "other (config, checks, gathering)"):
         print(f"| {name} | {best[name]:.3f} |")
     print(f"imported by the process of {', '.join(HEAVY)}: {', '.join(loaded) or 'none'}")
 

@@ -46,7 +46,8 @@ from .config import Config, ConfigError, load_config
 from .simulate import simulate  # (here: the name is also its module's, which an import of it binds here)
 from .versions import package_version
 
-__version__ = package_version()  #: from the installed package's metadata ("0+unknown" in a bare source tree)
+# ``__version__``: from the installed package's metadata ("0+unknown" in a bare source tree), read
+# at its first use (importlib.metadata costs ~17 ms of every command's start-up)
 
 #: The rest of the public API, imported at its first use (PEP 562), so that importing one layer
 #: (``longjump_ocp.config``: a script that only reads configs) does not import every other one:
@@ -80,6 +81,9 @@ _LAZY = {
 
 
 def __getattr__(name: str):
+    if name == "__version__":
+        value = globals()[name] = package_version()
+        return value
     try:
         module, attribute = _LAZY[name]
     except KeyError:

@@ -68,13 +68,8 @@ from longjump_ocp.config import SECTIONS, key_reference, read_config_file, task_
 from longjump_ocp.console import DEBUG_ENV
 from longjump_ocp.folders import ResultFolderError
 from longjump_ocp.key_table import keys_markdown, keys_text
-from longjump_ocp.paper.cases import READING_TITLES, READINGS
-from longjump_ocp.paper.compare import count_verdicts, verdict_kind
-from longjump_ocp.paper.replicate import load_replicate
-from longjump_ocp.paper.replicate import parse_section as parse_replicate
 from longjump_ocp.plotting import style
 from longjump_ocp.plotting.study import save_study_figures
-from longjump_ocp.sensitivity import NothingToDifferentiate
 from longjump_ocp.studies.scheduler import ClusterLost, parse_scheduler
 
 EXIT_OK, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_NO_TAKEOFF = 0, 1, 2, 3
@@ -92,6 +87,13 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):
         self.exit(EXIT_BAD_INPUT, f"longjump-ocp: error: {message} ({self.prog} --help)\n")
+
+
+class _Version(argparse.Action):
+    """``--version``: the installed package's version, read when asked (not at every start-up)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.exit(message=f"longjump-ocp {lj.__version__}\n")
 
 
 def _debug_flag(parser) -> None:
@@ -128,7 +130,7 @@ def _parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="longjump-ocp", description=__doc__.splitlines()[0])
     ap.add_argument("--debug", action="store_true",
                     help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
-    ap.add_argument("--version", action="version", version=f"longjump-ocp {lj.__version__}")
+    ap.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     sub = ap.add_subparsers(dest="command", required=True)
     keys = sub.add_parser("keys", help="list the config keys (default, allowed range, meaning); PATTERN "
                           "filters by name, e.g. longjump-ocp keys muscle")
@@ -392,13 +394,16 @@ def _sweep(args) -> int:
         with studies.open_backend(*where) as backend:
             if args.store:
                 run = {"store": args.store, **studies.run_to_store(cfg, study, args.store, progress, backend)}
-            else:
+            elif study.designed:
                 ds = studies.run_design(cfg, study, progress, backend)
+            else:  # (its Dataset is built for --out only: xarray is most of a small grid's time)
+                res = lj.run_study(cfg, study, progress, backend)
     finally:
         progress.close()
     if study.designed:
         return _design_sweep(cfg, study, args, run, None if args.store else ds)
-    res = lj.StudyResult.from_xarray(studies.open_study(args.store) if args.store else ds)
+    if args.store:
+        res = lj.StudyResult.from_xarray(studies.open_study(args.store))
     if args.out:
         res.save(args.out, draw=None if args.no_figures else _study_figures(res))
     doc = {**res.to_json_dict(), **run, **({"out": args.out} if args.out else {})}
@@ -536,6 +541,8 @@ def _report(args, label: str, build, failure, files: str, figure: str) -> int:
 
 def _sensitivity(args) -> int:
     cfg, spec = lj.load_sensitivity(args.config, args.overrides)
+    from longjump_ocp.sensitivity import NothingToDifferentiate
+
     # NothingToDifferentiate: no take-off or no optimum (any other error is a bug)
     return _report(args, "sensitivity",
                    lambda progress: lj.build_report(cfg, spec, args.out, progress=progress,
@@ -579,6 +586,12 @@ def _fig7(args) -> int:
 
 
 def _replicate(args) -> int:
+    # (the paper's layer is imported by the commands that use it: not by a sweep's start-up)
+    from longjump_ocp.paper.cases import READING_TITLES, READINGS
+    from longjump_ocp.paper.compare import count_verdicts, verdict_kind
+    from longjump_ocp.paper.replicate import load_replicate
+    from longjump_ocp.paper.replicate import parse_section as parse_replicate
+
     cfg, settings = load_replicate(args.config, args.overrides)
     if args.alpha_step is not None:
         settings = parse_replicate({**settings, "alpha_step": args.alpha_step})

@@ -7,11 +7,12 @@ that name their maker) reads it.
 from __future__ import annotations
 
 import platform
-from importlib import metadata
 
 
 def package_version(unknown: str = "0+unknown") -> str:
     """The installed longjump-ocp's version, ``unknown`` for a source tree never installed."""
+    from importlib import metadata  # (here: ~17 ms of start-up that most commands never need)
+
     try:
         return metadata.version("longjump-ocp")
     except metadata.PackageNotFoundError:

@@ -116,6 +116,51 @@ def test_a_one_at_a_time_study_renders_each_change_against_its_own_simulation():
     assert res.text(table=False).splitlines() == [lines[0]] + [line for line in lines[1:] if "cells" in line]
 
 
+def _same_result(a, b) -> None:
+    """Every field of two StudyResults equal (NaN equal to NaN), dtypes included."""
+    assert a.config == b.config and a.study == b.study and sorted(a.results) == sorted(b.results)
+    for k in a.results:
+        np.testing.assert_array_equal(a.results[k], b.results[k], err_msg=k)
+    for k in ("status", "method", "plausible"):
+        x, y = getattr(a, k), getattr(b, k)
+        assert (x is None) == (y is None), k
+        if x is not None:
+            np.testing.assert_array_equal(x, y, err_msg=k)
+            assert x.dtype == y.dtype, k
+    assert a.reasons == b.reasons
+    assert json.dumps(a.to_json_dict()) == json.dumps(b.to_json_dict())  # the ridge too, NaN as null
+
+
+@pytest.mark.parametrize("study", [
+    Study("grid", Axis(ALPHA, tuple(np.linspace(60, 76, 5))), Axis("touchdown.speed", (6.0, 9.0))),
+    Study("grid", Axis(ALPHA, tuple(np.linspace(60, 76, 5)))),
+    Study("grid", Axis("touchdown.speed", (6.0, 9.0))),
+    Study("one_at_a_time", changes=(Change("muscle.mass", factor=2.0),)),
+], ids=["grid-ridge", "1d-ridge", "1d", "one-at-a-time"])
+def test_run_study_is_the_view_of_its_dataset(study):
+    """run_study builds the result from the gathered jumps without the Dataset: the same numbers,
+    flags, reasons and ridge as the Dataset's view."""
+    from longjump_ocp.studies import run_design
+
+    _same_result(run_study(BASE, study), StudyResult.from_xarray(run_design(BASE, study)))
+
+
+def test_a_grid_sweep_without_out_does_not_import_xarray(tmp_path):
+    """The labelled Dataset is built where it is written (--out) or asked for (to_xarray): a grid's
+    --json alone never imports xarray or pandas, most of a small study's time."""
+    import subprocess
+    import sys
+
+    text = (Path(__file__).resolve().parents[1] / "configs" / "fig5.yaml").read_text()
+    (tmp_path / "small.yaml").write_text(text.replace("num: 100}", "num: 6}"))
+    code = ("import sys, json; from longjump_ocp.cli import main; "
+            "rc = main(['sweep', 'small.yaml', '--json']); "
+            "print(json.dumps([rc, 'xarray' in sys.modules, 'pandas' in sys.modules]))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                          cwd=tmp_path)
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == [0, False, False]
+
+
 def test_save_and_load_round_trip(tmp_path, small_grid):
     small_grid.save(tmp_path / "s")
     back = StudyResult.load(tmp_path / "s")

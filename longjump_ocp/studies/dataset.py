@@ -216,8 +216,24 @@ def ridge_of(ds) -> list:
     if "alpha_opt_grid" not in ds:
         return []
     cfg, study = from_dataset(ds)
-    ys = study.y.values if study.y else (None,)
     cols = {name: np.atleast_1d(ds[name].values) for name in RIDGE}
+    return _entries(study, cols)
+
+
+def ridge_entries(study: Study, ridge: list) -> list:
+    """A grid's ridge as :func:`~longjump_ocp.studies.alpha.grid_ridge` gives it, as
+    :attr:`StudyResult.alpha_opt` holds it: what :func:`ridge_of` reads back from its Dataset."""
+    if not ridge:
+        return []
+    cols = {}
+    for name, (entry, _, _) in RIDGE.items():
+        vals = np.array([e.get(entry, np.nan) for e in ridge], dtype=float)
+        cols[name] = np.nan_to_num(vals, nan=0).astype(np.int8) if name == "alpha_opt_at_grid_edge" else vals
+    return _entries(study, cols)
+
+
+def _entries(study: Study, cols: dict) -> list:
+    ys = study.y.values if study.y else (None,)
     out = []
     for j, y in enumerate(ys):
         entry = {"y": y, **{RIDGE[name][0]: float(cols[name][j]) for name in RIDGE}}

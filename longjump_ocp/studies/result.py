@@ -26,7 +26,8 @@ from ..batch import METHODS, OUTPUTS
 from ..config import PARAM_KEYS, Config, ConfigError, from_dict
 from ..model import STATUS, TAKEOFF_CODES, Status
 from ..results import DERIVED_RTOL, versions
-from .dataset import coordinates, dataset, from_dataset, ridge_of
+from .alpha import ALPHA_OUTPUTS
+from .dataset import coordinates, dataset, from_dataset, ridge_entries, ridge_of
 from .design import Axis, Study, change_labels, parse_study
 from .text import study_lines
 
@@ -148,6 +149,28 @@ class StudyResult:
                    meta=json.loads(ds.attrs.get("versions", "{}")),
                    method=None if method is None or np.any(method < 0) else method.astype(int),
                    reasons=reasons, plausible=np.asarray(ds.plausible.values) if "plausible" in ds else None)
+
+    @classmethod
+    def from_flat(cls, cfg: Config, study: Study, flat: dict, ridge: list | None = None) -> StudyResult:
+        """The result of a grid's or a one-at-a-time study's gathered jumps (``flat``: per-jump
+        arrays in jump order, :func:`~longjump_ocp.studies.run.gather`; ``ridge``: a grid's alpha_opt
+        per y value), the same as :meth:`from_xarray` of their Dataset, without building it."""
+        shape = study.shape
+        names = [*OUTPUTS, *(ALPHA_OUTPUTS if study.alpha_opt is not None else ())]
+        results = {k: np.asarray(flat[k], dtype=float).reshape(shape) for k in names}
+        method = flat.get("method")
+        method = None if method is None or np.any(np.asarray(method) < 0) else \
+            np.asarray(method).astype(np.int8).astype(int).reshape(shape)
+        reasons = None
+        if flat.get("reason") is not None:
+            cells = np.empty(int(np.prod(shape)), dtype=object)
+            cells[:] = [str(r) for r in flat["reason"]]
+            reasons = cells.reshape(shape).tolist()
+        plausible = flat.get("plausible")
+        plausible = None if plausible is None else np.asarray(plausible, dtype=np.int8).reshape(shape)
+        return cls(cfg, study, results, np.asarray(flat["status"], dtype=np.int16).astype(int).reshape(shape),
+                   ridge_entries(study, ridge or []), meta=versions(), method=method, reasons=reasons,
+                   plausible=plausible)
 
     def shape(self) -> tuple[int, ...]:
         """Shape of every result array: (ny, nx), (nx,) or (n_changes + 1,)."""

@@ -80,13 +80,11 @@ def check_runnable(cfg: Config, study: Study, in_memory: bool) -> None:
     check_values(cfg, study)
 
 
-@checked(cfg=check.config, study=STUDY, progress=check.progress)
-def run_design(cfg: Config, study: Study, progress=None, backend=None):
-    """Any study in memory (at most :data:`~longjump_ocp.studies.MAX_JUMPS` jumps; a larger design
-    goes to a store, :func:`~longjump_ocp.studies.run_to_store`): its Dataset
-    (:mod:`longjump_ocp.studies.dataset`). ``backend`` (from
-    :func:`longjump_ocp.studies.scheduler.open_backend`; default: this process) computes the
-    chunks; the Dataset is the same whichever does."""
+def gather(cfg: Config, study: Study, progress=None, backend=None) -> tuple[dict, list | None]:
+    """Every jump of a study in memory, on ``backend``: its flat per-jump arrays (jump order: the
+    C order of its shape, as :func:`gathered` gives them) and a grid's ridge along alpha0 (None
+    without one). What :func:`run_design` labels as a Dataset and :func:`run_study` as a
+    :class:`StudyResult`."""
     check_runnable(cfg, study, in_memory=True)
     backend = InProcess() if backend is None else backend
     spans = chunks(study)
@@ -99,18 +97,31 @@ def run_design(cfg: Config, study: Study, progress=None, backend=None):
             progress(count, study.jumps)
     flat = gathered(parts, len(spans))
     line = ridge(cfg, study, flat["distance"], flat["plausible"]) if has_ridge(study) else None
+    return flat, line
+
+
+@checked(cfg=check.config, study=STUDY, progress=check.progress)
+def run_design(cfg: Config, study: Study, progress=None, backend=None):
+    """Any study in memory (at most :data:`~longjump_ocp.studies.MAX_JUMPS` jumps; a larger design
+    goes to a store, :func:`~longjump_ocp.studies.run_to_store`): its Dataset
+    (:mod:`longjump_ocp.studies.dataset`). ``backend`` (from
+    :func:`longjump_ocp.studies.scheduler.open_backend`; default: this process) computes the
+    chunks; the Dataset is the same whichever does."""
+    flat, line = gather(cfg, study, progress, backend)
     return dataset(cfg, study, flat, ridge=line)
 
 
 @checked(cfg=check.config, study=STUDY, progress=check.progress)
 def run_study(cfg: Config, study: Study, progress=None, backend=None) -> StudyResult:
     """A grid or one-at-a-time study (see :mod:`longjump_ocp.studies.design`) as a
-    :class:`StudyResult`: the view of its Dataset (:func:`run_design`, which runs every kind).
-    ``cfg``: a Config, or the path or shipped name of a config file (its model sections; the study
-    is ``study``). A factorial or sampled design, which has no grid's result, is refused in one
-    line, as is a study too large at ``cfg``'s ``batch.step``, before any jump runs."""
+    :class:`StudyResult`: the view of its Dataset, number for number what
+    ``StudyResult.from_xarray(run_design(...))`` gives, made from the same gathered jumps without
+    building the Dataset (xarray is imported when :meth:`StudyResult.to_xarray` or a result folder
+    needs it). ``cfg``: a Config, or the path or shipped name of a config file (its model sections;
+    the study is ``study``). A factorial or sampled design, which has no grid's result, is refused
+    in one line, as is a study too large at ``cfg``'s ``batch.step``, before any jump runs."""
     if study.designed:
         raise ConfigError(f"run_study: study = {short(study)}: a {study.kind} design's result is its "
                           "Dataset: longjump_ocp.studies.run_design (in memory) or run_to_store (a Zarr "
                           "store); run_study runs grid and one_at_a_time studies")
-    return StudyResult.from_xarray(run_design(cfg, study, progress, backend))
+    return StudyResult.from_flat(cfg, study, *gather(cfg, study, progress, backend))

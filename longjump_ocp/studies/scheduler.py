@@ -38,7 +38,6 @@ a store keeps the chunks done before it, and the same command computes the rest.
 
 from __future__ import annotations
 
-import asyncio
 import concurrent.futures
 import contextlib
 import functools
@@ -80,8 +79,13 @@ WORKERS_PER_CORE = 4
 #: The versions a worker must share with the client (the kernel's numbers depend on them).
 SHARED_VERSIONS = ("longjump_ocp", "casadi", "numpy")
 
-#: A wait that timed out, as Dask and asyncio raise it (three classes before Python 3.11, one since).
-_TIMEOUTS = (TimeoutError, asyncio.TimeoutError, concurrent.futures.TimeoutError)
+def _timeouts() -> tuple:
+    """The timeouts of Dask's calls (distinct classes before Python 3.11); asyncio is imported here,
+    when one is caught, not at start-up (~17 ms of every command's)."""
+    import asyncio
+
+    return (TimeoutError, asyncio.TimeoutError, concurrent.futures.TimeoutError)
+
 
 _ADDRESS = re.compile(r"^tcp://(?P<host>[^\s:/]+|\[[0-9a-fA-F:]+\]):(?P<port>\d{1,5})$")
 
@@ -246,7 +250,7 @@ class DaskBackend:
                       "for one", stacklevel=3)
         try:
             self.client.wait_for_workers(1, timeout=bound)
-        except _TIMEOUTS:
+        except _timeouts():
             raise ClusterLost(f"the Dask scheduler at {self.name} has no workers: none joined within "
                               f"{bound:g} s; start some (dask worker {self.name})") from None
         return sorted(self.client.scheduler_info(n_workers=-1)["workers"])
@@ -333,7 +337,7 @@ class _Watch:
         within ``bound`` seconds)."""
         try:
             info = self.client.sync(self.client.scheduler.identity, n_workers=-1, callback_timeout=bound)
-        except _TIMEOUTS:
+        except _timeouts():
             raise ClusterLost(f"the Dask scheduler at {self.name} did not answer within {bound:g} s (stopped "
                               "or overloaded): stopped waiting") from None
         except OSError as exc:
@@ -467,7 +471,7 @@ def connect(address: str):
         _check_scheduler(address, bound)
         try:
             return distributed.Client(address, timeout=bound, set_as_default=False)
-        except (OSError, *_TIMEOUTS) as exc:
+        except (OSError, *_timeouts()) as exc:
             raise _unreachable(address, bound, exc) from None
 
 
@@ -491,13 +495,15 @@ def _check_scheduler(address: str, bound: float) -> None:
         finally:
             comm.abort()
 
+    import asyncio
+
     async def bounded():
         return await asyncio.wait_for(identity(), bound)
 
     try:  # on a thread of its own: also from a program whose own event loop runs (a notebook)
         with concurrent.futures.ThreadPoolExecutor(1) as pool:
             answer = pool.submit(asyncio.run, bounded()).result()
-    except _TIMEOUTS:
+    except _timeouts():
         raise ClusterError(f"--scheduler {address}: what listens there is not a Dask scheduler (no answer to "
                            f"Dask's handshake within {bound:g} s; the dashboard's port is not the "
                            "scheduler's); give the scheduler's address") from None
