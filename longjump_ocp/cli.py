@@ -151,7 +151,7 @@ def _parser() -> argparse.ArgumentParser:
     sweep = _command(sub, "sweep", "run a parameter study (configs/fig5.yaml, ...) on the batch engine",
                      "YAML config with a 'study' section",
                      "write the result folder: study.nc (the labelled Dataset, netCDF), config.yaml and "
-                     "study.json; a grid or one-at-a-time study also study.npz and figures")
+                     "study.json; a grid or one-at-a-time study also its figures")
     sweep.add_argument("--table", action="store_true",
                        help="print the table of values even with --out (without --out it is printed)")
     sweep.add_argument("--store", metavar="DIR.zarr",
@@ -411,7 +411,7 @@ def _sweep(args) -> int:
         print(json.dumps(doc))
         return EXIT_OK
     print(res.text(table=bool(args.table or not args.out), doc=doc))
-    _print_written(args, run, f"study.json, study.npz, study.nc, config.yaml{_figures_said(args, 'figures')}")
+    _print_written(args, run, f"study.json, study.nc, config.yaml{_figures_said(args, 'figures')}")
     return EXIT_OK
 
 

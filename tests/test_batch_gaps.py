@@ -166,17 +166,26 @@ def test_a_folder_from_before_methods_loads_with_method_unknown(tmp_path, mixed)
 
 
 def _tampered(res: StudyResult, folder, edit):
-    """``res`` written to ``folder``, then ``edit(doc, arrays)`` applied to study.json and
-    study.npz and the manifest rewritten over the edited files (so only the loader's own checks
-    can catch it)."""
+    """``res`` written to ``folder``, then ``edit(doc, arrays)`` applied to study.json and the
+    arrays of study.nc, and the manifest rewritten over the edited files (so only the loader's own
+    checks can catch it)."""
+    import xarray as xr
+
+    from longjump_ocp.studies.result import write_netcdf
+
     folder.mkdir()
     res.write(folder)
     doc = json.loads((folder / "study.json").read_text())
-    with np.load(folder / "study.npz") as z:
-        arrays = dict(z)
+    with xr.open_dataset(folder / "study.nc", engine="scipy") as ds:
+        ds.load()
+    arrays = {k: v.values.copy() for k, v in ds.data_vars.items()}
     edit(doc, arrays)
+    dims = ds.status.dims
+    data = {k: (dims if v.shape == ds.status.shape else tuple(f"{k}_{i}" for i in range(v.ndim)), v,
+                ds[k].attrs if k in ds else {}) for k, v in arrays.items()}
     (folder / "study.json").write_text(json.dumps(doc))
-    np.savez(folder / "study.npz", **arrays)
+    (folder / "study.nc").unlink()
+    write_netcdf(xr.Dataset(data, coords=ds.coords, attrs=ds.attrs), folder / "study.nc")
     (folder / "manifest.json").unlink()
     folders.finish(folder, "study", shape=list(res.shape()))
     return folder

@@ -195,13 +195,32 @@ def test_a_summary_of_another_run_beside_the_series_is_refused(saved, sims, tmp_
         lj.SimulationResult.load(mixed)
 
 
-def test_a_small_study_json_beside_a_large_npz_is_refused(studies, tmp_path):
-    """Was: StudyResult.load accepted a 2 x 3 study.json beside a 3 x 4 study.npz."""
+def test_a_small_study_json_beside_a_large_dataset_is_refused(studies, tmp_path):
+    """Was: StudyResult.load accepted a 2 x 3 study.json beside a 3 x 4 study.npz (now study.nc,
+    whose own config and study must be those of study.json)."""
     studies[0].save(tmp_path / "small")
     studies[1].save(tmp_path / "large")
-    shutil.copy(tmp_path / "large" / "study.npz", tmp_path / "small" / "study.npz")
-    with pytest.raises(ResultFolderError, match="study.npz"):
+    shutil.copy(tmp_path / "large" / "study.nc", tmp_path / "small" / "study.nc")
+    with pytest.raises(ResultFolderError, match="study.nc"):
         lj.StudyResult.load(tmp_path / "small")
+
+
+def test_a_study_folder_holds_its_arrays_once(studies, tmp_path):
+    """The arrays are in study.nc only (study.json keeps the readable copy it is checked against);
+    a folder of an older version, with study.npz instead, still loads to the same result."""
+    folder = studies[0].save(tmp_path / "s")
+    assert not (folder / "study.npz").exists() and (folder / "study.nc").exists()
+    old = tmp_path / "old"
+    shutil.copytree(folder, old)
+    res = studies[0]
+    np.savez(old / "study.npz", status=res.status, method=np.asarray(res.method, dtype=np.int64),
+             plausible=np.asarray(res.plausible, dtype=np.int8), **res.results)
+    (old / "study.nc").unlink()
+    _remanifest(old, "study", shape=list(res.shape()))
+    for back in (lj.StudyResult.load(folder), lj.StudyResult.load(old)):
+        assert _same_study(back, res) and back.reasons == res.reasons and back.alpha_opt == res.alpha_opt
+        np.testing.assert_array_equal(back.method, res.method)
+        np.testing.assert_array_equal(back.plausible, res.plausible)
 
 
 # A mix whose manifest was re-written over it (so the checksums agree): the consistency checks of
@@ -254,9 +273,9 @@ def test_consistency_checks_refuse_a_study_whose_arrays_do_not_fit_its_axes(stud
     large.save(tmp_path / "l")
     folder = tmp_path / "mix"
     shutil.copytree(tmp_path / "s", folder)
-    shutil.copy(tmp_path / "l" / "study.npz", folder / "study.npz")
+    shutil.copy(tmp_path / "l" / "study.nc", folder / "study.nc")
     _remanifest(folder, "study", shape=[2, 3])
-    with pytest.raises(ResultFolderError, match="shape"):
+    with pytest.raises(ResultFolderError, match="study.nc"):
         lj.StudyResult.load(folder)
 
 
@@ -698,7 +717,7 @@ def test_a_study_whose_numbers_disagree_with_each_other_is_refused(studies, tmp_
     with monkeypatch.context() as m:
         m.setattr(studies_module, "study_derived_problem", lambda *a: None)
         res.save(tmp_path / "s")
-    with pytest.raises(ResultFolderError, match="study.npz: distance"):
+    with pytest.raises(ResultFolderError, match="study.nc: distance"):
         lj.StudyResult.load(tmp_path / "s")
     assert studies_module.study_derived_problem(grid.results, grid.status) is None
 

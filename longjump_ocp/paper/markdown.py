@@ -238,7 +238,7 @@ def report(rows: dict, data: dict[str, Data], runtime: float, figures: list[Path
     lines += [f"- `{p.relative_to(out)}`" for p in figures if p.suffix == ".png" and p.parent == out]
     contours = any(p.name == "distance.png" for p in figures)
     lines += ["- `fig2/`, `fig2_literal_pe/`: Figs. 2A, 2B, 3A, 3B, 4 of the Fig. 2 jump",
-              "- `studies/<reading>/<study>/`: the study results (study.json, study.npz, config.yaml)"
+              "- `studies/<reading>/<study>/`: the study results (study.json, study.nc, config.yaml)"
               + (", with distance.png (plotting.study.contour)" if contours else ""),
               "- `replication.json`: the rows above", ""]
     v = versions()

@@ -4,8 +4,9 @@ tables and the result folder read them, a view of the study's Dataset
 :meth:`StudyResult.to_xarray` go both ways, number for number).
 
 A result folder (``sweep --out DIR``) holds ``study.json`` (the numbers, readable, and the config),
-``study.npz`` (the arrays), ``study.nc`` (the Dataset, netCDF: ``xarray.open_dataset``),
-``config.yaml`` (re-runs the study) and the figures.
+``study.nc`` (the arrays: the Dataset, netCDF, ``xarray.open_dataset``), ``config.yaml`` (re-runs
+the study) and the figures. (A folder written before study.nc held the arrays has them in
+``study.npz``; it loads as it is.)
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ class StudyResult:
         return self.study.shape
 
     def save(self, folder: str | Path, draw=None) -> Path:
-        """Write ``study.json``, ``study.npz``, ``study.nc`` (the Dataset, :meth:`to_xarray`) and
+        """Write ``study.json``, ``study.nc`` (the Dataset, :meth:`to_xarray`) and
         ``config.yaml`` atomically (whole or not at all,
         see :mod:`longjump_ocp.folders`), and ``draw(folder)``'s figures if given (e.g.
         :func:`longjump_ocp.plotting.study.save_study_figures` of this result: the plots read studies,
@@ -194,10 +195,6 @@ class StudyResult:
         doc = self.to_json_dict()
         doc.update({"config": self.config.to_dict(), "study": self.study.to_dict(), "versions": self.meta})
         (folder / "study.json").write_text(json.dumps(doc, indent=2))
-        extra = {} if self.method is None else {"method": np.asarray(self.method, dtype=np.int64)}
-        if self.plausible is not None:
-            extra["plausible"] = np.asarray(self.plausible, dtype=np.int8)
-        np.savez(folder / "study.npz", status=self.status, **extra, **self.results)
         write_netcdf(self.to_xarray(), folder / "study.nc")
         cfg = self.config.to_dict()
         cfg["study"] = self.study.to_dict()
@@ -213,11 +210,13 @@ class StudyResult:
         array shapes and the JSON copy of the results against the arrays. Raises
         :class:`~longjump_ocp.folders.ResultFolderError`.
 
-        The per-cell ``method`` (study.npz, with its names in study.json) and ``reasons``
+        The arrays are read from study.nc (its config and study those of study.json), or from the
+        study.npz of a folder written before study.nc held them. The per-cell ``method`` (with its
+        names in study.json) and ``reasons``
         (study.json) are checked for the study's shape, and the method codes against
         :data:`METHODS`. A folder saved before they were kept (neither present) loads with both
         None: method unknown, :meth:`method_counts` empty. One without the other is refused."""
-        manifest, files = folders.read_folder(folder, ("study",), ("study.json", "study.npz", "config.yaml"))
+        manifest, files = folders.read_folder(folder, ("study",), ("study.json", "config.yaml"))
         doc = folders.json_file(folder, files, "study.json", ("config", "study", "results", "status",
                                                               "alpha_opt"))
         try:
@@ -227,27 +226,66 @@ class StudyResult:
         except ConfigError as exc:
             raise folders.ResultFolderError(folder, f"config or study not valid ({exc})",
                                             "study.json") from None
-        arrays = folders.npz_file(folder, files, "study.npz")
-        _check_arrays(folder, arrays, res.shape(), manifest, doc)
+        if "study.nc" in files:
+            arrays, file = _netcdf_arrays(folder, files, res), "study.nc"
+        elif "study.npz" in files:  # written before study.nc held the arrays
+            arrays, file = folders.npz_file(folder, files, "study.npz"), "study.npz"
+        else:
+            raise folders.ResultFolderError(folder, "no study.nc: the arrays of the study are missing",
+                                            "study.nc")
+        _check_arrays(folder, arrays, res.shape(), manifest, doc, file)
         problem = study_derived_problem(arrays, arrays["status"])
         if problem:
-            raise folders.ResultFolderError(folder, problem, "study.npz")
+            raise folders.ResultFolderError(folder, problem, file)
         res.status = arrays.pop("status")
         res.plausible = pl = arrays.pop("plausible", None)
         if pl is not None and (pl.shape != res.shape() or not np.all(np.isin(pl, (0, 1)))
                                or np.any((pl == 1) & ~np.isin(res.status, TAKEOFF_CODES))):
             raise folders.ResultFolderError(folder, "plausible is not 0 or 1 per cell (1 only for a "
-                                            "take-off)", "study.npz")
+                                            "take-off)", file)
         method = arrays.pop("method", None)
-        res.method, res.reasons = _checked_method(folder, method, res.shape(), doc)
+        res.method, res.reasons = _checked_method(folder, method, res.shape(), doc, file)
         res.results = arrays
         return res
 
 
-def _check_arrays(folder, arrays: dict, shape: tuple, manifest: dict, doc: dict) -> None:
-    """Raise ResultFolderError unless the arrays have the study's shape and match the JSON copy."""
-    def bad(problem: str, file: str = "study.npz"):
-        raise folders.ResultFolderError(folder, problem, file)
+def _netcdf_arrays(folder, files: dict, res: StudyResult) -> dict:
+    """The arrays of a verified study.nc as :meth:`StudyResult.load` checks them (``status``,
+    ``method`` where known, ``plausible``, the outputs), after its config and study are found to be
+    those of study.json (``res``)."""
+    from .dataset import xarray_module
+
+    xr = xarray_module()
+    try:
+        with xr.open_dataset(io.BytesIO(files["study.nc"]), engine="scipy") as ds:
+            ds.load()
+    except Exception as exc:  # noqa: BLE001 - any reader error means a file that is not a Dataset
+        raise folders.ResultFolderError(folder, f"not a readable netCDF file ({type(exc).__name__}: {exc})",
+                                        "study.nc") from None
+    try:
+        cfg, study = from_dataset(ds)
+    except (KeyError, ConfigError, yaml.YAMLError) as exc:
+        raise folders.ResultFolderError(folder, f"no config and study in its attributes ({exc})",
+                                        "study.nc") from None
+    if cfg != res.config or study != res.study:
+        raise folders.ResultFolderError(folder, "its config or study differs from study.json", "study.nc")
+    arrays = {k: np.asarray(v.values) for k, v in ds.data_vars.items()
+              if k in ("status", "plausible", *OUTPUTS)}
+    if study.alpha_opt is not None:  # (a grid's per-cell alpha_opt, as its view holds them)
+        arrays.update({k: np.asarray(ds[k].values, dtype=float) for k in ALPHA_OUTPUTS if k in ds})
+    if "method" in ds and not np.any(ds.method.values < 0):  # -1: not known (an older result)
+        arrays["method"] = np.asarray(ds.method.values).astype(np.int64)
+    if "status" in arrays:
+        arrays["status"] = arrays["status"].astype(np.int64)
+    return arrays
+
+
+def _check_arrays(folder, arrays: dict, shape: tuple, manifest: dict, doc: dict,
+                  file: str = "study.nc") -> None:
+    """Raise ResultFolderError unless the arrays (of ``file``) have the study's shape and match the
+    JSON copy."""
+    def bad(problem: str, where: str = file):
+        raise folders.ResultFolderError(folder, problem, where)
 
     missing = [k for k in ("status", *OUTPUTS) if k not in arrays]
     if missing:
@@ -263,9 +301,9 @@ def _check_arrays(folder, arrays: dict, shape: tuple, manifest: dict, doc: dict)
         except (KeyError, TypeError, ValueError):
             bad(f"results.{k} missing or not numbers", "study.json")
         if copy.shape != shape or not np.array_equal(copy, arrays[k], equal_nan=True):
-            bad(f"results.{k} differs from study.npz", "study.json")
+            bad(f"results.{k} differs from {file}", "study.json")
     if np.asarray(doc["status"]).shape != shape or not np.array_equal(doc["status"], arrays["status"]):
-        bad("status differs from study.npz", "study.json")
+        bad(f"status differs from {file}", "study.json")
     rows = shape[0] if len(shape) == 2 else 1
     if not isinstance(doc["alpha_opt"], list) or len(doc["alpha_opt"]) not in (0, rows):
         bad(f"alpha_opt has {len(doc['alpha_opt'])} entries for shape {shape}", "study.json")
@@ -299,8 +337,9 @@ def study_derived_problem(results: dict, status) -> str | None:
     return None
 
 
-def _checked_method(folder, method, shape: tuple, doc: dict) -> tuple:
-    """(method codes, reasons) of a loaded study, after checking them (see StudyResult.load)."""
+def _checked_method(folder, method, shape: tuple, doc: dict, file: str = "study.nc") -> tuple:
+    """(method codes, reasons) of a loaded study, after checking them (see StudyResult.load);
+    ``file``: the one the codes were read from."""
     def bad(problem: str, file: str = "study.json"):
         raise folders.ResultFolderError(folder, problem, file)
 
@@ -308,17 +347,17 @@ def _checked_method(folder, method, shape: tuple, doc: dict) -> tuple:
     if method is None and names is None and reasons is None:
         return None, None  # saved before per-cell methods were kept: unknown
     if method is None:
-        bad("study.json has per-cell methods or reasons but study.npz has no method array", "study.npz")
+        bad(f"study.json has per-cell methods or reasons but {file} has no method array", file)
     if not np.issubdtype(method.dtype, np.integer) or method.size and (
             method.min() < 0 or method.max() >= len(METHODS)):
-        bad(f"array 'method' must hold codes 0..{len(METHODS) - 1} of {', '.join(METHODS)}", "study.npz")
+        bad(f"array 'method' must hold codes 0..{len(METHODS) - 1} of {', '.join(METHODS)}", file)
     try:
         same = np.array_equal(np.array(names, dtype=object),
                               np.array(METHODS, dtype=object)[method])
     except (TypeError, ValueError, IndexError):
         same = False
     if not same:
-        bad("method differs from study.npz")
+        bad(f"method differs from {file}")
     flat = list(_flatten(reasons)) if isinstance(reasons, list) else None
     if (flat is None or len(flat) != int(np.prod(shape)) or not all(isinstance(r, str) for r in flat)
             or np.array(reasons, dtype=object).shape != shape):
