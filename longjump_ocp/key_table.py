@@ -3,7 +3,7 @@ Markdown page (generated when the site is built, by ``docs/hooks/keys.py``)."""
 
 from __future__ import annotations
 
-from .config import key_reference, task_sections
+from .config import CHECK_SECTIONS, MODEL_SECTIONS, SETTINGS_SECTIONS, key_reference, task_sections
 
 
 def keys_text(rows) -> str:
@@ -27,12 +27,15 @@ Every key a config file may set, generated from the code when this site is built
 (`longjump-ocp keys --markdown` prints the same page; `longjump-ocp keys PATTERN` prints its rows
 on the terminal). A config is a YAML file of sections; `--set section.key=value` overrides one key.
 
-The model sections (`body` to `activation`) are the parameters of the jump; `smoothing`,
-`simulation` and `batch` say how it is computed. Their meaning gives the paper's symbol first and
-the unit last, in brackets (`[-]`: dimensionless). The task sections ({tasks}) are read only by
-the command that needs them; a model config may carry any of them. A structured entry (kind
-`structured`: a mapping or a list) is described in words, and has no default unless its meaning
-gives one.
+The model sections (`body` to `activation`) are the parameters of the jump: which jump is
+computed. The solver settings (`smoothing`, `simulation`, `batch`) say how it is computed, and
+`plausibility` what it is checked against; as OpenSim Moco keeps the problem apart from its
+solver, changing a setting never changes the model's parameters (`Config.settings`,
+`Config.with_settings`), and a study, a fit or a sensitivity varies model parameters only.
+Each key's meaning gives the paper's symbol first and the unit last, in brackets (`[-]`:
+dimensionless). The task sections ({tasks}) are read only by the command that needs them; a model
+config may carry any of them. A structured entry (kind `structured`: a mapping or a list) is
+described in words, and has no default unless its meaning gives one.
 """
 
 
@@ -41,6 +44,12 @@ def _md(text: str) -> str:
     for ch in "\\|*_[":
         text = text.replace(ch, "\\" + ch)
     return text
+
+
+#: What each kind of section is, under its heading on the page.
+GROUPS = {**{s: "Model parameters: which jump is computed." for s in ("model", *MODEL_SECTIONS)},
+          **{s: "Solver settings: how the jump is computed, not which jump." for s in SETTINGS_SECTIONS},
+          **{s: "Checks on a computed jump." for s in CHECK_SECTIONS}}
 
 
 def keys_markdown(rows=None) -> str:
@@ -52,7 +61,8 @@ def keys_markdown(rows=None) -> str:
         name = r.key.partition(".")[0] if "." in r.key else "model"
         if name != section:
             section = name
-            out.append(f"\n## `{name}`\n\n| Key | Kind | Default | Allowed | Meaning |\n"
+            what = GROUPS.get(name, "Task section: read by the command that needs it.")
+            out.append(f"\n## `{name}`\n\n{what}\n\n| Key | Kind | Default | Allowed | Meaning |\n"
                        "|---|---|---|---|---|")
         out.append(f"| `{r.key}` | {r.kind} | `{default_text(r)}` | {_md(r.allowed)} | {_md(r.doc)} |")
     return "\n".join(out) + "\n"

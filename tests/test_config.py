@@ -407,3 +407,52 @@ def test_reading_a_config_imports_no_task_layer_until_a_task_section_is_met(tmp_
     assert loaded == "[]"
     assert refused.startswith("refused:") and "study.kind" in refused and "no_such_kind" in refused
     assert declared == "True"
+
+
+# --------------------------------------------------------------------------- solver settings apart
+
+def test_solver_settings_are_apart_from_the_model_parameters():
+    """A config's settings (smoothing, simulation, batch) change how a jump is computed, never its
+    parameter vector; every section is a model, a settings or a checks section."""
+    from longjump_ocp.config import (
+        CHECK_SECTIONS,
+        MODEL_SECTIONS,
+        SECTIONS,
+        SETTINGS_SECTIONS,
+        Batch,
+        Settings,
+        Simulation,
+    )
+
+    assert sorted(SECTIONS) == sorted({*MODEL_SECTIONS, *SETTINGS_SECTIONS, *CHECK_SECTIONS})
+    assert not {k.partition(".")[0] for k in PARAM_KEYS} & {*SETTINGS_SECTIONS, *CHECK_SECTIONS}
+    cfg = load_config(None, ["muscle.area_ratio=80"])
+    finer = cfg.with_settings(simulation=Simulation(rtol=1e-10), batch=Batch(step=5e-4))
+    assert finer.vector() == cfg.vector() and finer.muscle == cfg.muscle
+    assert (finer.simulation.rtol, finer.batch.step) == (1e-10, 5e-4)
+    assert cfg.with_settings(finer.settings) == finer and finer.with_settings(cfg.settings) == cfg
+    assert cfg.settings == Settings(cfg.smoothing, cfg.simulation, cfg.batch)
+    assert load_config(None, ["muscle.area_ratio=80", "simulation.rtol=1e-10", "batch.step=5e-4"]) == finer
+
+
+@pytest.mark.parametrize("call, words", [
+    (lambda c: c.with_settings(muscle=1), "muscle: not a solver settings section"),
+    (lambda c: c.with_settings("fast"), "must be a Settings"),
+    (lambda c: c.with_settings(simulation=3), "must be a Simulation"),
+])
+def test_a_wrong_settings_change_is_one_line(call, words):
+    with pytest.raises(ConfigError, match=words) as info:
+        call(load_config(None))
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("study:\n  kind: grid\n  x: {key: simulation.rtol, values: [1.0e-9, 1.0e-8]}\n", "numeric model key"),
+    ("study:\n  kind: random\n  samples: 8\n  ranges: {batch.step: [0.0005, 0.001]}\n", "numeric model key"),
+])
+def test_a_study_never_varies_a_solver_setting(tmp_path, text, words):
+    from longjump_ocp.studies import load_study
+
+    (tmp_path / "s.yaml").write_text(text)
+    with pytest.raises(ConfigError, match=words):
+        load_study(tmp_path / "s.yaml")

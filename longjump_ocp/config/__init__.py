@@ -30,6 +30,8 @@ One job per module, each importing only those above it here:
 
     schema.py      the one-line error, short values, Bounds, the readers of numbers and entries
     registry.py    the list of task sections and their declarations, imported on demand
+    fields.py      a section's fields (number, limit, flag) and their checks
+    settings.py    the solver settings (smoothing, simulation, batch) and the checks (plausibility)
     parameters.py  the model sections, Config, the key tables, from_dict, control profiles
     files.py       the guarded YAML reader, --set overrides, load_config, load_with_section
 """
@@ -55,7 +57,6 @@ from .parameters import (
     ALL_KEYS,
     KEY_BOUNDS,
     MAX_CONTROL_KNOTS,
-    MAX_OUTPUT_POINTS,
     MIN_KNOT_SPACING,
     MODEL_SECTIONS,
     MODELS,
@@ -100,6 +101,7 @@ from .schema import (
     read_number,
     short,
 )
+from .settings import CHECK_SECTIONS, MAX_OUTPUT_POINTS, SETTINGS_SECTIONS, Settings
 
 __all__ = [
     "ConfigError",
@@ -132,6 +134,9 @@ __all__ = [
     "Activation",
     "Batch",
     "Plausibility",
+    "Settings",
+    "SETTINGS_SECTIONS",
+    "CHECK_SECTIONS",
     "MODELS",
     "SECTIONS",
     "MODEL_SECTIONS",

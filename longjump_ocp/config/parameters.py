@@ -1,6 +1,7 @@
-"""The model's parameters: the sections of a config (frozen dataclasses whose fields carry their
-default, allowed range, symbol and unit), :class:`Config`, the key tables, building a config from
-a mapping, and the checks of control profiles."""
+"""The model's parameters: the model sections of a config (frozen dataclasses whose fields carry
+their default, allowed range, symbol and unit), :class:`Config` (the model sections and the
+solver settings of :mod:`.settings`), the key tables, building a config from a mapping, and the
+checks of control profiles."""
 
 from __future__ import annotations
 
@@ -13,56 +14,20 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 import yaml
 
+from .fields import _coerce, _flag, _num, _Section
 from .registry import TASK_SECTIONS, _declared
-from .schema import Bounds, ConfigError, Entry, _g, _read_real, _real, label, read_bool, short
+from .schema import Bounds, ConfigError, Entry, _g, _read_real, label, short
+from .settings import (
+    CHECK_SECTIONS,
+    SETTINGS_SECTIONS,
+    Batch,
+    Plausibility,
+    Settings,
+    Simulation,
+    Smoothing,
+)
 
 # --------------------------------------------------------------------------- the model sections
-
-def _num(default, lo, hi, doc, lo_open=False, hi_open=False, unit=""):
-    """A numeric field allowed in ``Bounds(lo, hi, lo_open, hi_open)``; ``doc`` gives symbol and unit."""
-    b = Bounds(float(lo), float(hi), lo_open, hi_open)
-    assert b.contains(default), (doc, default)
-    return field(default=default, metadata={"kind": "number", "bounds": b, "check": b.contains,
-                                            "allowed": b.text(unit), "doc": doc})
-
-
-def _limit(default, lo, hi, doc, lo_open=False, hi_open=False, unit=""):
-    """A limit: a number allowed in ``Bounds(lo, hi, lo_open, hi_open)``, or None (null: off)."""
-    b = Bounds(float(lo), float(hi), lo_open, hi_open)
-    assert b.contains(default), (doc, default)
-    return field(default=default, metadata={"kind": "limit", "bounds": b, "check": b.contains,
-                                            "allowed": b.text(unit) + " or null (off)", "doc": doc})
-
-
-def _flag(default, doc):
-    return field(default=default, metadata={"kind": "bool", "doc": doc})
-
-
-def _coerce(key: str, f: dataclasses.Field, value: Any) -> Any:
-    """The checked value of field ``f`` (float for numbers); one-line ConfigError otherwise."""
-    if f.metadata["kind"] == "bool":
-        return read_bool(key, value)
-    if f.metadata["kind"] == "limit":
-        if value is None:
-            return None
-        if _real(value) is None:
-            raise ConfigError(f"{key} = {short(value)}: must be a number {f.metadata['allowed']} "
-                              f"({f.metadata['doc']})")
-    x = _read_real(key, value, f.metadata["doc"])
-    if not f.metadata["bounds"].contains(x):
-        raise ConfigError(f"{key} = {_g(x)}: {f.metadata['allowed']} ({f.metadata['doc']})")
-    return x
-
-
-class _Section:
-    """Validates every field on construction (the same one-line errors as the YAML path)."""
-
-    NAME: ClassVar[str] = ""
-
-    def __post_init__(self):
-        for f in fields(self):
-            object.__setattr__(self, f.name, _coerce(f"{self.NAME}.{f.name}", f, getattr(self, f.name)))
-
 
 @dataclass(frozen=True)
 class Body(_Section):
@@ -134,45 +99,6 @@ class Touchdown(_Section):
 # At the defaults (1e-4) it is at most 2e-5 m; the tolerance of the exact check, 1 mm by default,
 # leaves 50x of margin above that and stays 10x above the two runs' integration noise (~1e-5 m).
 @dataclass(frozen=True)
-class Smoothing(_Section):
-    NAME: ClassVar[str] = "smoothing"
-    exact: bool = _flag(False, "use the exact piecewise laws instead of the smoothed (C-infinity) forms")
-    strain_width: float = _num(1e-4, 1e-9, 3e-3,
-                               "width of the smoothed kinks of the elastic law, in strain [-]; at the "
-                               "top of the range the distance changes by up to ~1 cm")
-    velocity_width: float = _num(1e-4, 1e-9, 1e-2,
-                                 "width of the smoothed kink of F_CE at v_CE = 0, in v_max [-]; at the "
-                                 "top of the range the distance changes by up to ~3 cm")
-    tolerance: float = _num(1e-3, 1e-4, 0.05,
-                            "largest |distance on the smoothed laws - on the exact ones| of a simulation "
-                            "or optimum before it is flagged (an optimum is then inexact) [m]")
-
-
-# Solver settings are bounded by the time scale of a contact (~0.1-0.3 s): an event tolerance or
-# an output step below the float spacing of t could never be reached (the loop would not end), and
-# tiny steps only burn memory: a stored point takes ~2.5 kB and ~37 us (measured on the Fig. 2 jump
-# at output_step = 2e-6 s, 54,000 points), so t_max <= 2 s and output_step >= 1e-5 s keep the
-# worst case at 2e5 points, ~0.5 GB and ~7 s.
-MAX_OUTPUT_POINTS = 200_000
-@dataclass(frozen=True)
-class Simulation(_Section):
-    NAME: ClassVar[str] = "simulation"
-    t_max: float = _num(0.5, 1e-3, 2, "longest contact simulated before giving up [s]")
-    output_step: float = _num(1e-4, 1e-5, 0.05, "spacing of the stored time series [s]")
-    # The tolerance ranges are where IDAS answers, with a margin (docs/numerics.md): 10x below, 100x above;
-    # measured on the Fig. 2 jump, corner designs and random designs, it fails (retry included) at
-    # some designs with rtol 1e-12 or atol 1e-13 (rounding) and with rtol or atol 1e-4 (steps too
-    # long for its corrector to converge).
-    rtol: float = _num(1e-9, 1e-11, 1e-6, "IDAS relative tolerance [-]; 10x or more inside where IDAS "
-                       "fails at some designs (rounding below, steps too long above)")
-    atol: float = _num(1e-11, 1e-12, 1e-6, "IDAS absolute tolerance [m, m/s]; 10x or more inside where "
-                       "IDAS fails at some designs (rounding below, steps too long above)")
-    event_tol: float = _num(1e-9, 1e-12, 1e-4, "accuracy of the take-off time [s]")
-    min_knee_angle: float = _num(30.0, 0, 180, "knee angle below which the leg counts as collapsed [deg]",
-                                 hi_open=True, unit="degrees")
-
-
-@dataclass(frozen=True)
 class Activation(_Section):
     NAME: ClassVar[str] = "activation"
     dynamics: bool = _flag(False, "first-order activation dynamics (off: fully active from touch-down)")
@@ -185,46 +111,17 @@ class Activation(_Section):
     min_activation: float = _num(0.01, 0, 1, "a_min: floor of the effective activation [-]", hi_open=True)
 
 
-@dataclass(frozen=True)
-class Batch(_Section):
-    NAME: ClassVar[str] = "batch"
-    step: float = _num(1e-3, 1e-5, 5e-3, "fixed step of the compiled batch kernel (IMEX RK, 2nd order) [s]")
-
-
-# The physiological domain: limits on the extremes of a jump, each with its source in docs/model.md.
-# The defaults keep the paper's Fig. 2 jump (knee 125 deg, fibre strain 0.15, tendon strain 0.050,
-# F_MTC 0.99 N_ECC F_max, F_G 5.9 m g, contact 0.108 s) and its Fig. 5 ridge (knee >= 138 deg,
-# F_MTC <= 0.98 N_ECC F_max, F_G <= 10.7 m g at 3 m/s) inside, and a leg folded below a right angle
-# (the flat-leg optimum of a weak muscle: knee 48 deg, tendon 9.9 %, fibres 55 %) outside; contacts
-# up to 0.3 s keep the spring-mass comparison model's slow optima (249 ms at 3 m/s) inside.
-@dataclass(frozen=True)
-class Plausibility(_Section):
-    NAME: ClassVar[str] = "plausibility"
-    knee_angle: float | None = _limit(90.0, 0, 180, "smallest knee angle phi along the contact [deg]",
-                                      hi_open=True, unit="degrees")
-    fibre_strain: float | None = _limit(0.35, 0, 10, "largest fibre strain eps_CE along the contact [-]",
-                                        lo_open=True)
-    tendon_strain: float | None = _limit(0.08, 0, 1, "largest tendon strain eps_SE along the contact [-]",
-                                         lo_open=True)
-    mtc_force: float | None = _limit(1.2, 0, 100, "largest F_MTC / (N_ECC F_max) along the contact [-]",
-                                        lo_open=True)
-    grf: float | None = _limit(15.0, 0, 1000, "largest ground reaction force F_G / (m g) [body weights]",
-                               lo_open=True)
-    contact_time: float | None = _limit(0.3, 0, 2, "longest contact t_c [s]", lo_open=True)
-    record_distance: float | None = _limit(8.95, 0, 100, "distance d beyond which a jump is flagged as "
-                                           "beyond the human record [m] (a flag, not a limit)", lo_open=True)
-    constrain: bool = _flag(True, "optimize and scenario problems keep the limits as constraints "
-                                  "(false: they only report them)")
-
-
 MODELS = ("two_segment", "spring_mass")
 SECTIONS: dict[str, type] = {
     "body": Body, "muscle": Muscle, "elastic": Elastic, "spring_mass": SpringMass,
     "touchdown": Touchdown, "activation": Activation, "smoothing": Smoothing, "simulation": Simulation,
     "batch": Batch, "plausibility": Plausibility,
 }
-#: Sections whose numbers are model parameters (the vector ``p`` of the CasADi functions).
+#: Sections whose numbers are model parameters (the vector ``p`` of the CasADi functions); the
+#: others are the solver settings (:data:`~longjump_ocp.config.settings.SETTINGS_SECTIONS`) and
+#: the checks (:data:`~longjump_ocp.config.settings.CHECK_SECTIONS`).
 MODEL_SECTIONS = ("body", "muscle", "elastic", "spring_mass", "touchdown", "activation")
+assert set(SECTIONS) == {*MODEL_SECTIONS, *SETTINGS_SECTIONS, *CHECK_SECTIONS}
 
 
 def _section_keys(section: str, kind: str | None = None) -> list[str]:
@@ -411,6 +308,30 @@ class Config:
         base = np.asarray(self.vector(), dtype=float)
         return self.replace(**{k: float(v) for k, v, b in zip(PARAM_KEYS, column, base, strict=True)
                                if v != b})
+
+    @property
+    def settings(self) -> Settings:
+        """How this config's jumps are computed (its ``smoothing``, ``simulation`` and ``batch``
+        sections), apart from which jump: its model sections (:mod:`longjump_ocp.config.settings`)."""
+        return Settings(self.smoothing, self.simulation, self.batch)
+
+    def with_settings(self, settings: Settings | None = None, **sections) -> Config:
+        """The same jump computed with other solver settings: ``settings`` (a :class:`Settings`)
+        or single sections (``with_settings(simulation=Simulation(rtol=1e-10))``) in place of this
+        config's; the model sections, and so :meth:`vector`, stay as they are. One-line ConfigError
+        for anything but the settings' sections."""
+        if settings is not None and not isinstance(settings, Settings):
+            raise ConfigError(f"Config.with_settings: settings = {short(settings)}: must be a Settings "
+                              "(longjump_ocp.config.Settings(...), or a config's .settings)")
+        unknown = sorted(set(sections) - set(SETTINGS_SECTIONS))
+        if unknown:
+            raise ConfigError(f"Config.with_settings: {unknown[0]}: not a solver settings section (one of "
+                              f"{', '.join(SETTINGS_SECTIONS)}; the model sections are changed by replace)")
+        new = {name: getattr(settings, name) for name in SETTINGS_SECTIONS} if settings is not None else {}
+        new.update(sections)
+        out = dataclasses.replace(self, **new)  # (each section checked by Config and by Settings)
+        Settings(out.smoothing, out.simulation, out.batch)
+        return out
 
     @property
     def geometry(self) -> MuscleGeometry:

@@ -194,7 +194,7 @@ class Channels:
             return self._last_takeoff[1]
         cfg = self.config(theta)
         # (without the exact check: the fit's own residuals and goodness of fit judge its answer)
-        res = simulate_without_check(replace(cfg, simulation=self._sim))
+        res = simulate_without_check(cfg.with_settings(simulation=self._sim))
         if not res.ok:
             raise NoTakeoff(f"the model does not take off at {self.describe(theta)}: {res.reason}")
         self._last_takeoff = (key, (float(res.summary["contact_time"]), str(res.ending)))

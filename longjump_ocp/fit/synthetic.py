@@ -110,7 +110,7 @@ def synthesize(cfg: Config, *, rate: float = 1000.0, noise: float = 0.03, positi
     """
     names = _check_arguments(rate, noise, position_noise, channels, after, seed)
     rate, noise, position_noise, after = float(rate), float(noise), float(position_noise), float(after)
-    sim_cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, output_step=1.0 / rate))
+    sim_cfg = cfg.with_settings(simulation=dataclasses.replace(cfg.simulation, output_step=1.0 / rate))
     res = simulate(sim_cfg)
     if not res.ok:
         raise NoTakeoff(f"the jump does not take off, so there are no take-off data: {res.status} "

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..batch import run_checked
-from ..config import KEY_BOUNDS, PARAM_KEYS, Config, ConfigError, key_value, short
+from ..config import KEY_BOUNDS, PARAM_KEYS, Batch, Config, ConfigError, key_value, short
 
 ALPHA = "touchdown.angle_of_attack"
 #: alpha_opt between grid angles (the grid's ridge along alpha0, and alpha_opt per jump of a design,
@@ -144,7 +144,7 @@ def _vertex_config(cfg: Config) -> Config:
     """``cfg`` at the step of the vertex window: VERTEX_STEP_DIVISOR times finer (within the key's
     allowed range)."""
     step = max(cfg.batch.step / VERTEX_STEP_DIVISOR, KEY_BOUNDS["batch.step"].lo)
-    return cfg.replace(**{"batch.step": step})
+    return cfg.with_settings(batch=Batch(step=step))  # (the same jumps: their model parameters as they are)
 
 
 def fit_vertex(offsets, values, degree: int = VERTEX_DEGREE) -> tuple[np.ndarray, np.ndarray]:
