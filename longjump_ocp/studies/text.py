@@ -23,7 +23,7 @@ def method_lines(counts: dict, step: float) -> list[str]:
 
 def table_lines(study, doc: dict) -> list[str]:
     """The α_opt per y value, the 1-D grid, or the one-at-a-time changes (``doc``: the result's
-    :meth:`~longjump_ocp.studies.StudyResult.to_json_dict`)."""
+    ``StudyResult.to_json_dict()``)."""
     out = []
     if doc["alpha_opt"]:
         y_key = study.y.key if study.y else "-"
