@@ -93,7 +93,8 @@ class _Version(argparse.Action):
     """``--version``: the installed package's version, read when asked (not at every start-up)."""
 
     def __call__(self, parser, namespace, values, option_string=None):
-        parser.exit(message=f"longjump-ocp {lj.__version__}\n")
+        print(f"longjump-ocp {lj.__version__}")  # (on stdout, as argparse's own version action)
+        parser.exit()
 
 
 def _debug_flag(parser) -> None:

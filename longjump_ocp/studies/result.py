@@ -28,7 +28,7 @@ from ..config import PARAM_KEYS, Config, ConfigError, from_dict
 from ..model import STATUS, TAKEOFF_CODES, Status
 from ..results import DERIVED_RTOL, versions
 from .alpha import ALPHA_OUTPUTS
-from .dataset import coordinates, dataset, from_dataset, ridge_entries, ridge_of
+from .dataset import coordinates, dataset, from_dataset, ridge_entries, ridge_of, xarray_module
 from .design import Axis, Study, change_labels, parse_study
 from .text import study_lines
 
@@ -253,8 +253,6 @@ def _netcdf_arrays(folder, files: dict, res: StudyResult) -> dict:
     """The arrays of a verified study.nc as :meth:`StudyResult.load` checks them (``status``,
     ``method`` where known, ``plausible``, the outputs), after its config and study are found to be
     those of study.json (``res``)."""
-    from .dataset import xarray_module
-
     xr = xarray_module()
     try:
         with xr.open_dataset(io.BytesIO(files["study.nc"]), engine="scipy") as ds:
