@@ -163,6 +163,15 @@ def number(bounds: Bounds, doc: str = "") -> Check:
     return lambda where, value: read_number(where, value, bounds, doc)
 
 
+def choice(*choices: str) -> Check:
+    """One of ``choices`` (text)."""
+    def check(where: str, value: Any):
+        if not isinstance(value, str) or value not in choices:
+            raise _refuse(where, value, f"must be one of {', '.join(choices)}")
+        return value
+    return check
+
+
 def integer(lo: int, hi: int, doc: str = "") -> Check:
     """A check that the value is an integer in [lo, hi]."""
     return lambda where, value: read_int(where, value, lo, hi, doc)

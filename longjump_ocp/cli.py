@@ -645,12 +645,13 @@ def _synth(args) -> int:
 
 def _fit(args) -> int:
     """Fit, then the athlete's optimum with propagated error bars (and the bootstrap, if asked)."""
-    from .fit import load_fit, read_measured
+    from .fit import load_fit
     from .fit.athlete import fit_athlete
+    from .fit.lab import read_fit_data
 
     cfg, spec, problem = load_fit(args.config, args.overrides, data=args.data)
     # the data are read and checked before anything is computed, like the --out folder
-    measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
+    cfg, measured = read_fit_data(cfg, spec)
     _check_out(args)
     res = _computed("fit", args,
                     lambda progress: fit_athlete(cfg, spec, problem, measured, progress=progress))

@@ -101,7 +101,7 @@ def test_the_fit_command_reads_the_data_given_on_its_command_line(tmp_path, monk
     (["fit.starts=2"], None, "fit.starts is an entry of the config file's fit section; on the command "
                              "line only fit.data"),
     (["fit.data=a.csv"], "b.csv", "two data files; give one"),
-    (["fit.data="], None, "fit.data = '': must be the path of a CSV file"),
+    (["fit.data="], None, "fit.data = '': must be the path of a CSV, C3D or OpenSim"),
 ])
 def test_command_line_fit_entries_that_are_refused(overrides, data, match):
     with pytest.raises(ConfigError, match=match):

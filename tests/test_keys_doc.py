@@ -34,7 +34,7 @@ ACCEPTED = {
     "fig7": ("variants",),
     "replicate": ("alpha_step",),
     "scenarios": ocp_design.SCENARIO_ENTRIES,
-    "fit": ("data", "parameters", "channels", "noise", "fix", "time_offset", *fit_section.ENTRIES),
+    "fit": ("data", "parameters", "channels", "noise", "fix", "time_offset", "lab", *fit_section.ENTRIES),
     "gsa": gsa.ENTRIES,
 }
 

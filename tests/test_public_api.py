@@ -138,6 +138,8 @@ def alpha_pair(v) -> bool:
                          and v[0] < v[1])
 
 
+DIRECTIONS = ("auto", "+x", "-x", "+y", "-y", "+z", "-z")  #: the running directions a lab file takes
+
 #: Every public callable: (the callable, valid arguments, {argument: what is valid for it}). A value
 #: drawn for an argument that its test calls valid is skipped: every other one must be refused.
 CALLS = {
@@ -155,6 +157,11 @@ CALLS = {
                 {"path": FILE, "overrides": OVERRIDES, "progress": PROGRESS}),
     "read_measured": (lj.read_measured, {"path": REPO / "configs" / "athlete.csv"},
                       {"path": _text, "body_weight": either(none, number(1e-300, 1e7)), "check": a(bool)}),
+    "read_take_off": (lj.read_take_off, {"path": REPO / "configs" / "athlete.csv"},
+                      {"path": _text, "body_weight": either(none, number(1e-300, 1e7)), "check": a(bool),
+                       "forward": lambda v: isinstance(v, str) and v in DIRECTIONS,
+                       "threshold": number(1e-300, 1000),
+                       "force": lambda v: isinstance(v, str) and v in ("on_jumper", "on_plate")}),
     "simulate": (lj.simulate, {"cfg": CFG},
                  {"cfg": CONFIG, "controls": either(none, lambda v: isinstance(v, dict) and not v)}),
     "run_study": (lj.run_study, {"cfg": CFG, "study": STUDY},

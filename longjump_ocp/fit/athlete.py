@@ -20,9 +20,10 @@ from ..config import Config, ConfigError
 from ..ocp import Problem, optimize
 from ..simulate import simulate
 from .advice import BOOTSTRAP_FACTOR, bootstrap, optimum_with_errors, problem_from, propagate
-from .data import Measured, read_measured
+from .data import Measured
 from .estimate import Fit, FitFailed, Uncertainty, fit_channels, silent, symbol, uncertainty
 from .goodness import goodness, misfit_reason
+from .lab import read_fit_data
 from .residuals import OFFSET_KEY
 from .sanity import check_takeoff
 from .section import CHANNELS, FitSpec, check_bootstrap_cost, load_fit, replicate_seconds
@@ -303,11 +304,13 @@ def channels_of(measured: Measured, spec: FitSpec) -> tuple[str, ...]:
 def fit_athlete(cfg: Config, spec: FitSpec, problem: Problem, measured: Measured | None = None,
                 progress=None) -> FitResult:
     """Fit, then (``spec.optimum``) the athlete's optimum with error bars, then (``spec.bootstrap``)
-    the bootstrap check. ``measured`` defaults to reading ``spec.data_path``."""
+    the bootstrap check. ``measured`` defaults to reading ``spec.data_path`` (any take-off file, with
+    the section's lab settings: :func:`~longjump_ocp.fit.lab.read_fit_data`, which also takes the
+    touch-down state from the data with ``lab.touchdown``)."""
     tell = progress or silent
     check_bootstrap_cost(spec, problem)  # before anything is read or computed
     if measured is None:
-        measured = read_measured(spec.data_path, body_weight=cfg.body.mass * cfg.body.gravity)
+        cfg, measured = read_fit_data(cfg, spec)
     names = channels_of(measured, spec)
     notes = check_takeoff(measured, cfg, names)  # DataError when the data cannot be a take-off
     for note in notes:

@@ -35,6 +35,7 @@ from ..config import (
 from ..ocp.problem import SECTION as OPTIMIZE_SECTION
 from ..ocp.problem import Problem, parse_problem, read_range
 from ..ocp.settings import POINT_SECONDS
+from .lab import DIRECTIONS, FORCES, READERS
 from .residuals import OFFSET_KEY
 
 CHANNELS = ("Fx", "Fy", "x", "y")  #: the data channels a fit can use
@@ -83,10 +84,23 @@ ENTRIES = {
     "optimum": Entry("bool", "give the fitted athlete's optimal technique with propagated error bars"),
 }
 
+#: How a lab file (C3D, OpenSim .mot/.sto) is read into the model's frame (longjump_ocp.fit.lab).
+LAB_ENTRIES = {
+    "forward": Entry("choice", "the running direction in the lab: auto (from the centre of mass's "
+                     "velocity, or the braking impulse reversed) or a horizontal lab axis",
+                     choices=DIRECTIONS),
+    "threshold": Entry("number", "vertical force above which a plate counts as loaded: the contacts and "
+                       "the touch-down instant [N]", bounds=Bounds(0.0, 1000.0, lo_open=True)),
+    "force": Entry("choice", "what the file's forces are: on_jumper (the ground's reaction, upward in "
+                   "the contact) or on_plate (negated when read)", choices=FORCES),
+    "touchdown": Entry("bool", "take touchdown.speed, vertical_speed and angle_of_attack from the data's "
+                       "centre-of-mass trajectory (x, y) instead of the config"),
+}
+
 SECTION = register_section("fit", "configs/athlete.yaml", entries={
-    "data": "the measured take-off: a CSV file (columns t [s], Fx, Fy [N], optional x, y [m]), "
-            "relative to the config file (fit --data FILE or --set fit.data=FILE: relative to the current "
-            "folder)",
+    "data": "the measured take-off: a CSV file (columns t [s], Fx, Fy [N], optional x, y [m]), a C3D "
+            "file with force platforms, or an OpenSim ground-reaction .mot/.sto file, relative to the "
+            "config file (fit --data FILE or --set fit.data=FILE: relative to the current folder)",
     "parameters": f"the fitted parameters: a mapping of numeric model keys to {{min, max, guess}} in "
                   f"config units (guess defaults to the config's value); 1 to {MAX_PARAMETERS}",
     "channels": f"the data columns that enter the fit, of {', '.join(CHANNELS)} (default: all present)",
@@ -98,6 +112,9 @@ SECTION = register_section("fit", "configs/athlete.yaml", entries={
     "time_offset": f"t0: the touch-down instant in the data's time [s] (the model's time is t - t0): a "
                    f"number (held there; default 0, the file's t = 0) or {{min, max, guess}} to fit it, each "
                    f"in [{OFFSET_BOUNDS.lo:g}, {OFFSET_BOUNDS.hi:g}] (guess default 0)",
+    "lab": "how a lab file is read: a mapping of forward (auto, +x, -x, +y, -y, +z, -z), threshold [N], "
+           "force (on_jumper or on_plate) and touchdown (true: the touch-down state from the data's "
+           "centre of mass); see the fit page",
     **ENTRIES,
 }, defaults={"starts": 3, "bootstrap": 0, "max_relative_error": 0.2, "seed": 0, "optimum": True},
    check=lambda data, cfg, path: parse_optimum(data, cfg, parse_fit(data["fit"], cfg, path.resolve().parent)))
@@ -130,6 +147,18 @@ class FitSpec:
     max_relative_error: float = 0.2
     seed: int = 0
     optimum: bool = True
+    #: how a lab file is read (:data:`LAB_ENTRIES`): only the entries given, as (name, value)
+    lab: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def reader_options(self) -> dict:
+        """The lab entries the file's reader takes (forward, threshold, force)."""
+        return {k: v for k, v in self.lab if k != "touchdown"}
+
+    @property
+    def touchdown_from_data(self) -> bool:
+        """Whether the touch-down state comes from the data's centre of mass."""
+        return bool(dict(self.lab).get("touchdown", False))
 
     @property
     def free(self) -> tuple[Parameter, ...]:
@@ -181,6 +210,8 @@ class FitSpec:
             d["time_offset"] = {"min": o.lower, "max": o.upper, "guess": o.guess}
         elif self.time_offset:
             d["time_offset"] = float(self.time_offset)
+        if self.lab:
+            d["lab"] = dict(self.lab)
         d.update(starts=self.starts, bootstrap=self.bootstrap,
                  max_relative_error=self.max_relative_error, seed=self.seed, optimum=self.optimum)
         return d
@@ -189,11 +220,12 @@ class FitSpec:
 def parse_fit(data, cfg: Config, base: Path) -> FitSpec:
     """Validate the ``fit`` section against ``cfg``; ``base`` is the folder the data path is relative to."""
     data = check_entries("fit", data, ("data", "parameters", "channels", "noise", "fix", "time_offset",
-                                       *ENTRIES),
+                                       "lab", *ENTRIES),
                          required=("data", "parameters"), what="with 'data' and 'parameters' entries")
     path = data["data"]
     if not isinstance(path, str) or not path.strip():
-        raise ConfigError(f"fit.data = {short(path)}: must be the path of a CSV file")
+        raise ConfigError(f"fit.data = {short(path)}: must be the path of a CSV, C3D or OpenSim .mot/.sto "
+                          "file")
     params = data["parameters"]
     if not isinstance(params, dict) or not params:
         raise ConfigError(f"fit.parameters = {short(params)}: must map model keys to {{min, max, guess}}")
@@ -231,11 +263,19 @@ def parse_fit(data, cfg: Config, base: Path) -> FitSpec:
         if len(fix) == len(parameters):
             raise ConfigError("fit.fix: every parameter is fixed; at least one must be fitted")
     offset = read_offset(data.get("time_offset", 0.0))
+    lab = ()
+    if data.get("lab") is not None:
+        raw = check_entries("fit.lab", data["lab"], tuple(LAB_ENTRIES), what="of lab-file settings")
+        lab = tuple(read_entries("fit.lab", raw, LAB_ENTRIES).items())
+        readers = sorted({k for k, _ in lab} - {"touchdown"})
+        if readers and Path(path).suffix.lower() not in READERS:
+            raise ConfigError(f"fit.lab.{readers[0]}: read for C3D and OpenSim files "
+                              f"({', '.join(READERS)}); fit.data = {short(path)} is not one")
     settings = read_entries("fit", data, ENTRIES)
     if settings.get("bootstrap") == 1:  # a standard deviation needs two replicates
         raise ConfigError("fit.bootstrap = 1: 0 (none) or at least 2 replicates (their spread is the check)")
     return FitSpec(data=path, data_path=(base / path), parameters=tuple(parameters), channels=channels,
-                   noise=noise, fix=fix, time_offset=offset, **settings)
+                   noise=noise, fix=fix, time_offset=offset, lab=lab, **settings)
 
 
 def read_offset(value) -> float | Parameter:
