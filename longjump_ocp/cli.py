@@ -216,6 +216,13 @@ def _parser() -> argparse.ArgumentParser:
                        help="how long [s] to sample after take-off, force ~0 (default: 0.02)")
     synth.add_argument("--seed", type=int, metavar="N", help="seed of the noise (default: 0)")
     _debug_flag(synth)
+    export = sub.add_parser("export", help="write the take-offs of a result folder (a simulation, an "
+                            "optimum, a continuation) as OpenSim files: <name>_states.sto and <name>_grf.mot")
+    export.add_argument("folder", metavar="DIR", help="a result folder written by simulate or optimize")
+    export.add_argument("--to", required=True, metavar="FOLDER",
+                        help="the folder the OpenSim files are written into (made if missing)")
+    export.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
+    _debug_flag(export)
     plot = sub.add_parser("plot", help="draw the figures of a result folder (again, or for the first time "
                           "after --no-figures); the folder stays a verified result folder")
     plot.add_argument("folder", metavar="DIR", help="a result folder written by simulate, optimize, sweep, "
@@ -683,6 +690,24 @@ def _plot(args) -> int:
     return EXIT_OK
 
 
+def _export(args) -> int:
+    """A result folder's take-offs as OpenSim .sto (states) and .mot (ground reaction) files."""
+    from .result_kinds import export_opensim
+
+    try:
+        paths = export_opensim(args.folder, args.to)
+    except ValueError as exc:  # a result without a take-off (ResultFolderError: the folder itself)
+        if isinstance(exc, ResultFolderError):
+            raise
+        print(f"longjump-ocp: {exc}", file=sys.stderr)
+        return EXIT_NO_TAKEOFF
+    if args.json:
+        print(json.dumps({"folder": args.folder, "to": args.to, "files": [str(p) for p in paths]}))
+    else:
+        print(f"wrote {len(paths)} OpenSim files into {args.to}/: {', '.join(p.name for p in paths)}")
+    return EXIT_OK
+
+
 def _check_out(args) -> None:
     """``--out`` problems found before the computation, not after it (ResultFolderError)."""
     if args.out:
@@ -782,7 +807,7 @@ def _run(args) -> tuple[int, str]:
     received meanwhile raises here, so nothing of an interrupted run is printed."""
     commands = {"keys": _keys, "configs": _configs, "simulate": _simulate, "sweep": _sweep,
                 "optimize": _optimize, "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate,
-                "synth": _synth, "fit": _fit, "gsa": _gsa, "plot": _plot}
+                "synth": _synth, "fit": _fit, "gsa": _gsa, "plot": _plot, "export": _export}
     held = io.StringIO()
     with contextlib.redirect_stdout(held), contextlib.redirect_stderr(_QuietAfterSignal(sys.stderr)):
         code = commands[args.command](args)

@@ -127,6 +127,44 @@ def save(result, folder: str | Path, figures: bool = True) -> Path:
     return result.save(folder, draw=drawing(result) if figures else None)
 
 
+def take_offs(result) -> list[tuple[str, object]]:
+    """The simulated take-offs a result holds, (name, SimulationResult): a simulation's jump
+    (``takeoff``), an optimum's IDAS re-simulation (``optimum``, or ``scenario_<i>`` per scenario),
+    a continuation's optima (``<key>_<value>``). ValueError for a result without any (a failed
+    optimum, a study, a report)."""
+    kind = _kind_holding(result)
+    name = kind.name if kind is not None else type(result).__name__
+    if name == "simulation":
+        return [("takeoff", result)]
+    if name == "optimization":
+        out = [("optimum" if result.single else f"scenario_{i}", t)
+               for i, t in enumerate(result.trajectories) if t is not None]
+    elif name == "continuation":
+        key = result.key.rpartition(".")[2]
+        out = [(f"{key}_{v:g}", run.trajectory) for v, run in zip(result.values, result.runs, strict=True)
+               if run.trajectory is not None]
+    else:
+        raise ValueError(f"a {name} result holds no simulated take-off to export (a simulation, an "
+                         f"optimum or a continuation does)")
+    if not out:
+        raise ValueError(f"this {name} result has no take-off to export: its optimisation failed "
+                         f"({result.status if name == 'optimization' else 'every value'})")
+    return out
+
+
+def export_opensim(folder: str | Path, to: str | Path) -> list[Path]:
+    """The take-offs of the result folder ``folder`` (:func:`take_offs` of :func:`load`) as OpenSim
+    files in the folder ``to`` (made if missing; it must not be a result folder): per take-off
+    ``<name>_states.sto`` and ``<name>_grf.mot``
+    (:meth:`~longjump_ocp.results.SimulationResult.export_opensim`). Returns their paths."""
+    result = load(folder)
+    target = Path(to)
+    if (target / folders.MANIFEST).exists():
+        raise ResultFolderError(target, "is a result folder; export into another folder", folders.MANIFEST)
+    target.mkdir(parents=True, exist_ok=True)
+    return [p for name, jump in take_offs(result) for p in jump.export_opensim(target, name)]
+
+
 def load(folder: str | Path):
     """The result of any result folder, read and verified by its own kind's loader (a
     :class:`~longjump_ocp.results.SimulationResult`, an
@@ -136,4 +174,4 @@ def load(folder: str | Path):
     return kind_of(folder).loader()(folder)
 
 
-__all__ = ["KINDS", "SAVED", "Kind", "drawing", "kind_of", "load", "save"]
+__all__ = ["KINDS", "SAVED", "Kind", "drawing", "export_opensim", "kind_of", "load", "save", "take_offs"]

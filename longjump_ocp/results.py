@@ -23,6 +23,7 @@ from . import arguments, folders, plausibility
 from .config import Config, ConfigError, from_dict, task_sections
 from .folders import ResultFolderError
 from .model import UNITS, Status, not_long_jump_reason, takeoff_quantities
+from .opensim_files import write_storage
 from .summary import (  # (re-exported: a result's summary is checked against them)
     EXTREMA,
     SUMMARY_SOURCES,
@@ -246,6 +247,35 @@ class SimulationResult:
             draw(folder)
         folders.finish(folder, kind, **extra)
         return Path(folder)
+
+    def opensim_tables(self) -> dict[str, dict[str, np.ndarray]]:
+        """The jump as OpenSim storage tables: ``states`` (time and every series of the jump: the
+        body's state, the muscle-tendon lengths, velocities, forces, strains, powers and works,
+        angles in degrees, see :data:`longjump_ocp.model.UNITS`) and ``grf`` (the ground reaction
+        on the jumper as OpenSim's external load ``ground_force`` acting at the foot, the model's
+        origin, with a zero ``ground_torque``; OpenSim's ground frame is the model's: x forward,
+        y up, z to the side)."""
+        s = self.series
+        states = {"time": s["t"], **{k: v for k, v in s.items() if k != "t"}}
+        with np.errstate(invalid="ignore", divide="ignore"):
+            lx, ly = s["x"] / s["leg_length"], s["y"] / s["leg_length"]
+        zero = np.zeros_like(s["t"])
+        grf = {"time": s["t"], "ground_force_vx": s["F_G"] * lx, "ground_force_vy": s["F_G"] * ly,
+               "ground_force_vz": zero, "ground_force_px": zero, "ground_force_py": zero,
+               "ground_force_pz": zero, "ground_torque_x": zero, "ground_torque_y": zero,
+               "ground_torque_z": zero}
+        return {"states": states, "grf": grf}
+
+    def export_opensim(self, folder: str | Path, stem: str = "takeoff") -> list[Path]:
+        """Write :meth:`opensim_tables` into the existing ``folder`` as ``<stem>_states.sto`` and
+        ``<stem>_grf.mot`` (OpenSim's storage files, :mod:`longjump_ocp.opensim_files`), so that a
+        lab opens them beside its own data; returns their paths."""
+        folder = Path(folder)
+        tables = self.opensim_tables()
+        return [write_storage(folder / f"{stem}_states.sto", f"{stem} states (longjump-ocp)",
+                              tables["states"], in_degrees=True),
+                write_storage(folder / f"{stem}_grf.mot", f"{stem} ground reaction (longjump-ocp)",
+                              tables["grf"], in_degrees=False)]
 
     def write_files(self, folder: str | Path, sections: dict | None = None) -> dict:
         """The data files and config.yaml of :meth:`write` (no figures, no manifest); returns the
