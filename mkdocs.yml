@@ -7,8 +7,14 @@ exclude_docs: |
   hooks/
 hooks:
   - docs/hooks/keys.py
+  - docs/hooks/math.py
 theme:
   name: readthedocs
+  # code is highlighted when the site is built (pymdownx.highlight, pygments): no highlight.js from a CDN
+  highlightjs: false
+extra_css:
+  - assets/pygments.css
+  - assets/math.css
 nav:
   - Home: index.md
   - Tutorials: tutorials.md
@@ -46,6 +52,9 @@ markdown_extensions:
       permalink: true
   - pymdownx.superfences
   - pymdownx.highlight
+  # the equations: found here, rendered as MathML by docs/hooks/math.py (nothing fetched, no script)
+  - pymdownx.arithmatex:
+      generic: true
 plugins:
   - search
   - mkdocstrings:
