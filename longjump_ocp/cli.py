@@ -216,6 +216,17 @@ def _parser() -> argparse.ArgumentParser:
                        help="how long [s] to sample after take-off, force ~0 (default: 0.02)")
     synth.add_argument("--seed", type=int, metavar="N", help="seed of the noise (default: 0)")
     _debug_flag(synth)
+    explore = sub.add_parser("explore", help="serve the live explorer: sliders over the run-up, the "
+                             "technique and the muscle, the jump redrawn in the browser (needs Panel)")
+    explore.add_argument("config", nargs="?", default=None,
+                         help="the base config (default: the paper's Fig. 2 defaults)")
+    explore.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                         help="override a model key of the base config (repeatable)")
+    explore.add_argument("--port", type=int, default=5006, help="the port (default: 5006)")
+    explore.add_argument("--address", default="127.0.0.1",
+                         help="the address to listen on (default: 127.0.0.1, this machine only)")
+    explore.add_argument("--show", action="store_true", help="open the page in a browser")
+    _debug_flag(explore)
     export = sub.add_parser("export", help="write the take-offs of a result folder (a simulation, an "
                             "optimum, a continuation) as OpenSim files: <name>_states.sto and <name>_grf.mot")
     export.add_argument("folder", metavar="DIR", help="a result folder written by simulate or optimize")
@@ -690,6 +701,27 @@ def _plot(args) -> int:
     return EXIT_OK
 
 
+def _explore(args) -> int:
+    """Serve the explorer until interrupted (its output is not held back: it runs until stopped)."""
+    try:
+        import panel  # noqa: F401
+    except ImportError:
+        _error("explore needs Panel: pip install 'longjump-ocp[explore]'")
+        return EXIT_BAD_INPUT
+    from .explorer import serve
+
+    if not 0 < args.port < 65536:
+        _error(f"--port {args.port}: must be a port number in 1-65535")
+        return EXIT_BAD_INPUT
+    cfg = load_config(args.config, args.overrides)
+    print(f"longjump-ocp explorer at http://{args.address}:{args.port}/ (Ctrl-C stops it)", flush=True)
+    try:
+        serve(cfg, port=args.port, address=args.address, show=args.show)
+    except KeyboardInterrupt:
+        pass
+    return EXIT_OK
+
+
 def _export(args) -> int:
     """A result folder's take-offs as OpenSim .sto (states) and .mot (ground reaction) files."""
     from .result_kinds import export_opensim
@@ -805,6 +837,8 @@ class _QuietAfterSignal:
 def _run(args) -> tuple[int, str]:
     """Run the command with its standard output held back: ``(exit code, what it printed)``. A signal
     received meanwhile raises here, so nothing of an interrupted run is printed."""
+    if args.command == "explore":  # a server: its lines are shown as they come, not held back
+        return _explore(args), ""
     commands = {"keys": _keys, "configs": _configs, "simulate": _simulate, "sweep": _sweep,
                 "optimize": _optimize, "sensitivity": _sensitivity, "fig7": _fig7, "replicate": _replicate,
                 "synth": _synth, "fit": _fit, "gsa": _gsa, "plot": _plot, "export": _export}
