@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Config, bounds
+from .config import PARAM_KEYS, Config, bounds
 from .plausibility import text_lines, violations
 from .plotting.labels import label
-from .simulate import simulate
+from .simulate import exact_checked, simulate_without_check
 from .studies import Axis, Study, run_study
 
 #: The sliders: (config key, lowest, highest, step), each within the key's allowed range.
@@ -43,6 +43,9 @@ SLIDERS = (
 #: The α_opt curve: approach speeds [m/s] and angles of attack [deg] of its batch-kernel grid.
 CURVE_SPEEDS = tuple(np.linspace(4.0, 12.0, 9))
 CURVE_ANGLES = tuple(np.arange(45.0, 88.0, 1.5))
+#: The keys the α_opt curve does not depend on (it is over speed and angle of attack): a change of
+#: only these reuses the curve.
+CURVE_FREE = ("touchdown.speed", "touchdown.angle_of_attack")
 #: The page's port and address by default: this machine only.
 PORT, ADDRESS = 5006, "127.0.0.1"
 
@@ -60,15 +63,43 @@ class Update:
         return self.result.summary.get("distance")
 
 
-def compute(cfg: Config) -> Update:
-    """The take-off of ``cfg`` (IDAS, as ``simulate``) and its α_opt over :data:`CURVE_SPEEDS`
-    (the batch kernel's ridge of a grid over :data:`CURVE_ANGLES`, refined between grid angles)."""
-    t0 = time.perf_counter()
-    res = simulate(cfg)
+def alpha_curve(cfg: Config) -> list:
+    """α_opt over :data:`CURVE_SPEEDS` for ``cfg``'s muscle and technique (the batch kernel's ridge of
+    a grid over :data:`CURVE_ANGLES`, refined between grid angles)."""
     study = Study("grid", Axis("touchdown.angle_of_attack", CURVE_ANGLES),
                   Axis("touchdown.speed", CURVE_SPEEDS))
-    curve = run_study(cfg, study).alpha_opt
+    return run_study(cfg, study).alpha_opt
+
+
+def curve_key(cfg: Config) -> tuple:
+    """What the α_opt curve depends on: ``cfg`` without the keys of :data:`CURVE_FREE`."""
+    values = zip(PARAM_KEYS, cfg.vector(), strict=True)
+    return (*(v for k, v in values if k not in CURVE_FREE), cfg.model)
+
+
+def compute(cfg: Config, cache: dict | None = None, check: bool = True) -> Update:
+    """The take-off of ``cfg`` (IDAS, as ``simulate``: with ``check``, its exact check too, else
+    :func:`checked` adds it later; the distance is the same) and its α_opt curve
+    (:func:`alpha_curve`; ``cache``: curves by :func:`curve_key`, so that moving the speed or the
+    angle of attack reuses the curve)."""
+    t0 = time.perf_counter()
+    res = simulate_without_check(cfg)
+    if check:
+        res = exact_checked(res)
+    key = curve_key(cfg)
+    curve = None if cache is None else cache.get(key)
+    if curve is None:
+        curve = alpha_curve(cfg)
+        if cache is not None:
+            cache.clear()  # (one curve kept: the page's present muscle)
+            cache[key] = curve
     return Update(res, curve, time.perf_counter() - t0)
+
+
+def checked(update: Update) -> Update:
+    """``update`` with the exact check of its jump (what ``simulate`` returns)."""
+    t0 = time.perf_counter()
+    return Update(exact_checked(update.result), update.curve, update.seconds + time.perf_counter() - t0)
 
 
 def slider_range(cfg: Config, key: str, lo: float, hi: float) -> tuple[float, float]:
@@ -90,9 +121,20 @@ def summary_html(update: Update) -> str:
              f"contact time {1e3 * (s.get('contact_time') or float('nan')):.1f} ms, take-off angle "
              f"{s.get('takeoff_angle_deg') or float('nan'):.1f}°",
              f"<span id=\"plausible\">{'plausible' if not broken else 'NOT PLAUSIBLE'}</span>",
+             exact_line(s),
              *(line.strip() for line in text_lines(verdict)[1:]),
              f"<small>computed in {1e3 * update.seconds:.0f} ms</small>"]
     return "<br>".join(lines)
+
+
+def exact_line(summary: dict) -> str:
+    """The exact check of a take-off in one line (or that it is being made)."""
+    check = summary.get("smoothing_check")
+    if check is None:
+        return "<small>checking against the exact laws ...</small>"
+    e = summary.get("smoothing_error")
+    text = f"exact laws: {check.replace('_', ' ')}"
+    return f"<small>{text}{'' if e is None else f', smoothing error {1e3 * e:+.2f} mm'}</small>"
 
 
 def app(cfg: Config | None = None):
@@ -102,7 +144,8 @@ def app(cfg: Config | None = None):
     from .plotting import live
 
     cfg = Config() if cfg is None else cfg
-    first = compute(cfg)
+    curves: dict = {}
+    first = compute(cfg, curves)
     figures, sources = live.figures(live.data(first.result, first.curve))
     summary = pn.pane.HTML(summary_html(first), width=430)
     sliders = {}
@@ -118,11 +161,14 @@ def app(cfg: Config | None = None):
         except Exception as exc:  # noqa: BLE001 - a refused combination: said on the page, nothing redrawn
             summary.object = f"<b>not computed</b>: {exc}"
             return
-        update = compute(new)
+        update = compute(new, curves, check=False)
         state["cfg"] = new
-        for name, cols in live.data(update.result, update.curve).items():
-            sources[name].data = cols
-        summary.object = summary_html(update)
+        with pn.io.hold():  # every source and the summary in one message to the page
+            for name, cols in live.data(update.result, update.curve).items():
+                sources[name].data = cols
+            summary.object = summary_html(update)
+        # then the exact check (the distance shown is simulate's already; this adds its verdict)
+        summary.object = summary_html(checked(update))
 
     for w in sliders.values():
         w.param.watch(changed, "value_throttled")

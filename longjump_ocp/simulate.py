@@ -412,6 +412,13 @@ def simulate_without_check(cfg: Config, controls: dict | None = None) -> Simulat
         return _simulate(cfg, controls)
 
 
+def exact_checked(res: SimulationResult, controls: dict | None = None) -> SimulationResult:
+    """The jump of :func:`simulate_without_check` with its exact check added: what :func:`simulate`
+    returns, in two steps (a live view shows the jump first and the check after it)."""
+    with solver_output_hidden():
+        return _exact_check(res, controls)
+
+
 def _exact_check(res: SimulationResult, controls: dict | None) -> SimulationResult:
     """``res`` with the exact check's summary entries (:data:`~longjump_ocp.results.EXACT_ENTRIES`):
     a jump on smoothed laws integrated again on the exact piecewise laws (the same settings, its
