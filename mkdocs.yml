@@ -32,6 +32,7 @@ nav:
   - Collocation against grid search: peers.md
   - One design across speeds: design_across_speeds.md
   - Fitting an athlete: fitting.md
+  - Exploring a take-off live: explorer.md
   - Global sensitivity: global_sensitivity.md
   - Architecture: architecture.md
   - API reference:
