@@ -21,9 +21,11 @@ DEPTH = 40.0
 ORIGIN_SIGN = -1.0
 
 
-def lab_forces(measured, forward, pre: float, rate: float, after_samples: int = 0):
+def lab_forces(measured, forward, pre: float, rate: float, touchdown_velocity=(8.5, -0.3)):
     """(t [s], F [N] (3, n) on the jumper in the lab frame, com offset (3, n) [m] or None) with
-    ``pre`` seconds of an unloaded plate before touch-down, at the measured samples' ``rate``."""
+    ``pre`` seconds of an unloaded plate before touch-down, at the measured samples' ``rate``
+    (``touchdown_velocity``: the centre of mass's (forward, vertical) velocity [m/s] at touch-down,
+    that of configs/athlete_truth.yaml by default)."""
     e = np.array([forward[0], forward[1], 0.0]) / np.hypot(*forward)
     z = np.array([0.0, 0.0, 1.0])
     n_pre = int(round(pre * rate))
@@ -35,10 +37,12 @@ def lab_forces(measured, forward, pre: float, rate: float, after_samples: int = 
     if "x" in measured.channels:
         x = measured.channels["x"]
         y = measured.channels["y"]
-        # before touch-down the centre of mass flies in from behind (its touch-down velocity)
-        v = np.gradient(x[:5], measured.t[:5])[0], np.gradient(y[:5], measured.t[:5])[0]
+        # before touch-down the centre of mass flies in from behind: a parabola under gravity that
+        # reaches the touch-down state (x0, y0, vx0, vy0) at t = 0
+        vx0, vy0 = touchdown_velocity
         tb = -np.arange(n_pre, 0, -1) / rate
-        xs, ys = np.r_[x[0] + v[0] * tb, x], np.r_[y[0] + v[1] * tb, y]
+        xs = np.r_[x[0] + vx0 * tb, x]
+        ys = np.r_[y[0] + vy0 * tb - 0.5 * 9.81 * tb**2, y]
         com = np.outer(e, xs) + np.outer(z, ys)
     return t, F, com
 

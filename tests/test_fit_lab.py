@@ -43,7 +43,7 @@ def _same_take_off(got, want, rate: float) -> None:
     first = 1  # want's sample 0 (t = 0) carries ~0 N: below the threshold
     n = min(len(got.t), len(want.t) - first)  # (a C3D's analogs fill whole frames: zeros after)
     shift = want.t[first] - got.t[0]
-    assert 0 <= shift < 1.0 / rate
+    assert abs(shift) < 1.0 / rate
     np.testing.assert_allclose(got.t[:n], want.t[first:first + n] - shift, atol=1e-12)
     for c in got.channels:
         tol = F_TOL if c[0] == "F" else 1e-3  # the points at a fifth of the analog rate: within 1 mm
@@ -79,14 +79,15 @@ def test_a_plate_turned_by_180_degrees_gives_the_same_take_off(tmp_path, clean):
 
 
 def test_the_centre_of_mass_gives_the_positions_and_the_touch_down_state(tmp_path, clean):
-    """A C3D point CentreOfMass (at a tenth of the analog rate) gives x, y relative to the foot (the
+    """A C3D point CentreOfMass (at a fifth of the analog rate) gives x, y relative to the foot (the
     centre of pressure) and the touch-down state of the truth config."""
     got = read_c3d(write_c3d(tmp_path / "c.c3d", clean, rate=1000.0, com=True, forward=(-0.8, 0.6)))
     _same_take_off(got, clean, 1000.0)
     state = touchdown_state(got)
-    assert state["touchdown.speed"] == pytest.approx(TRUTH.touchdown.speed, abs=0.02)
-    assert state["touchdown.vertical_speed"] == pytest.approx(TRUTH.touchdown.vertical_speed, abs=0.05)
-    assert state["touchdown.angle_of_attack"] == pytest.approx(TRUTH.touchdown.angle_of_attack, abs=0.1)
+    # (from the centre of mass's flight before touch-down: a parabola, gravity its only force)
+    assert state["touchdown.speed"] == pytest.approx(TRUTH.touchdown.speed, abs=1e-3)
+    assert state["touchdown.vertical_speed"] == pytest.approx(TRUTH.touchdown.vertical_speed, abs=1e-3)
+    assert state["touchdown.angle_of_attack"] == pytest.approx(TRUTH.touchdown.angle_of_attack, abs=0.01)
     assert any("centre of mass's velocity" in c for c in got.comments)
 
 

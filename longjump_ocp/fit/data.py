@@ -104,6 +104,9 @@ class Measured:
     t: np.ndarray
     channels: dict
     comments: tuple = field(default=())
+    #: the touch-down state a lab file's centre-of-mass flight gives (``touchdown.speed``,
+    #: ``touchdown.vertical_speed``, ``touchdown.angle_of_attack``), or None
+    touchdown: dict | None = field(default=None)
 
     def __post_init__(self):
         where = _where(self.path)

@@ -19,10 +19,11 @@ What each reader assumes, and what it finds itself:
 Then, for either: the **take-off step** is the last contact of any plate (force set) in the file:
 the last run of samples whose vertical force exceeds ``threshold`` [N] (:data:`THRESHOLD`) for at
 least :data:`MIN_CONTACT` (shorter runs are the plate's noise; the contact must end inside the
-data); its **touch-down instant** is where the vertical force crosses the threshold before it
-(linear between the two samples), the model's t = 0. That instant lags the force's true onset by
-about the threshold over the force's rate of rise (~0.06 ms for the shipped athlete at 20 N), which
-a fit's residuals detect: fit it (``fit.time_offset: {min, max}``, a few ms). The **running
+data); its **touch-down instant**, the model's t = 0, is where the rise of the vertical force
+between the last sample below the threshold and the first above it, extended back, reaches zero
+(the threshold crossing itself would lag the onset by the threshold over the rate of rise). On
+measured data the onset is uncertain by a fraction of a sample: fit it too
+(``fit.time_offset: {min, max}``, a few ms). The **running
 direction** is the horizontal direction of the centre of mass's velocity at touch-down when the
 file has a centre-of-mass trajectory (a C3D point labelled one of :data:`COM_LABELS`), else that
 of the braking impulse reversed (a long-jump take-off brakes far more than it pushes forward, so
@@ -150,8 +151,11 @@ def to_measured(plates: Plates, where: str, *, forward: str = "auto", threshold:
                         f"still exceeds {threshold:g} N at the last sample, t = {t[-1]:g} s); expected "
                         f"samples until after take-off")
     F = sign * plates.F[i]
+    # the touch-down: where the force's rise between the last sample below the threshold and the
+    # first above it, extended back, reaches zero (the threshold itself would lag the onset by
+    # threshold / rate of rise)
     fv0, fv1 = F[v, start - 1], F[v, start]
-    t_td = float(t[start - 1] + (threshold - fv0) / (fv1 - fv0) * (t[start] - t[start - 1]))
+    t_td = float(t[start - 1] - fv0 / (fv1 - fv0) * (t[start] - t[start - 1]))
     contact = slice(start, end)
     weights = np.clip(F[v, contact], 0.0, None)
     foot = (plates.cop[i][:, contact] * weights).sum(axis=1) / weights.sum()
@@ -185,18 +189,44 @@ def to_measured(plates: Plates, where: str, *, forward: str = "auto", threshold:
         how = "the braking impulse, reversed"
     keep = slice(start, min(len(t), end + AFTER_SAMPLES))
     channels = {"Fx": e @ F[:, keep], "Fy": F[v, keep]}
+    state = None
     if plates.com is not None:
         rel = plates.com[:, keep] - foot[:, None]
         channels["x"], channels["y"] = e @ rel, rel[v]
+        state = _flight_state(t, plates.com - foot[:, None], e, v, t_td, start)
     direction = ", ".join(f"{'xyz'[a]} {e[a]:+.3f}" for a in horizontal)
     comments = (*plates.notes,
                 f"take-off step: plate {label} ({len(plates.F)} in the file), the last contact above "
-                f"{threshold:g} N; touch-down at t = {t_td:.6g} s in the file's time (the model's t = 0)",
+                f"{threshold:g} N; touch-down at t = {t_td:.6g} s in the file's time (the model's t = 0: "
+                f"the force's rise extended back to zero)",
                 f"running direction ({direction}) from {how}; the force is the ground's reaction on the "
                 f"jumper{' (the file holds the force on the plate, negated)' if force == 'on_plate' else ''}",
                 f"the foot's contact point: the centre of pressure averaged over the contact, "
                 f"({', '.join(f'{x:.4g}' for x in foot)}) m in the lab")
-    return Measured(path=where, t=t[keep] - t_td, channels=channels, comments=comments)
+    if state is not None:
+        comments = (*comments, "touch-down state of the centre of mass's flight: " +
+                    ", ".join(f"{k.partition('.')[2]} {x:.6g}" for k, x in state.items()))
+    return Measured(path=where, t=t[keep] - t_td, channels=channels, comments=comments, touchdown=state)
+
+
+#: [s] the flight before touch-down that gives the touch-down velocity (a parabola fitted to it).
+FLIGHT = 0.04
+
+
+def _flight_state(t: np.ndarray, com: np.ndarray, e: np.ndarray, v: int, t_td: float,
+                  start: int) -> dict | None:
+    """The touch-down state from the centre of mass ``com`` (relative to the foot, lab frame) in the
+    :data:`FLIGHT` before touch-down: a parabola fitted to each component (ballistic flight: no
+    force but gravity), its velocity and position at ``t_td``; None with too short a flight."""
+    before = (t >= t_td - FLIGHT) & (np.arange(len(t)) < start)
+    if before.sum() < 5:
+        return None
+    tau = t[before] - t_td
+    fwd = np.polyfit(tau, e @ com[:, before], 2)
+    up = np.polyfit(tau, com[v, before], 2)
+    x0, y0 = float(fwd[2]), float(up[2])
+    return {"touchdown.speed": float(fwd[1]), "touchdown.vertical_speed": float(up[1]),
+            "touchdown.angle_of_attack": math.degrees(math.atan2(y0, -x0))}
 
 
 # --------------------------------------------------------------------------- C3D
@@ -210,12 +240,15 @@ def _c3d_text(param, default=""):
 
 
 def _resampled(t: np.ndarray, tp: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """A point's coordinate at the analog times ``t``: linear between its frames ``tp``, and past
-    its last frame (the analog samples of that frame) along its last two frames' slope."""
-    out = np.interp(t, tp, values)
+    """A point's coordinate at the analog times ``t``: the cubic spline through its frames ``tp``
+    (a centre of mass moves smoothly; linear pieces would turn its velocity into steps), and past
+    its last frame (the analog samples of that frame) along the spline's last slope."""
+    from scipy.interpolate import CubicSpline
+
+    spline = CubicSpline(tp, values)
+    out = spline(np.clip(t, tp[0], tp[-1]))
     late = t > tp[-1]
-    slope = (values[-1] - values[-2]) / (tp[-1] - tp[-2])
-    out[late] = values[-1] + slope * (t[late] - tp[-1])
+    out[late] = values[-1] + float(spline(tp[-1], 1)) * (t[late] - tp[-1])
     return out
 
 
@@ -291,7 +324,7 @@ def read_c3d_plates(path: str | Path) -> Plates:
         ok = np.all(np.isfinite(xyz), axis=0)
         if ok.sum() >= 4:
             com = np.vstack([_resampled(t, tp[ok], xyz[a, ok]) for a in range(3)])
-            notes.append(f"centre of mass: point {found[0]} (at {point_rate:g} Hz, interpolated to the "
+            notes.append(f"centre of mass: point {found[0]} (at {point_rate:g} Hz, a cubic spline at the "
                          f"analog rate {rate:g} Hz)")
     return Plates(t=t, labels=tuple(labels), F=tuple(forces), cop=tuple(cops), vertical=2, com=com,
                   notes=(f"read from C3D by ezc3d: {len(platforms)} plate(s) at {rate:g} Hz, lab z up",
@@ -374,11 +407,15 @@ def read_fit_data(cfg, spec):
 
 
 def touchdown_state(measured: Measured) -> dict[str, float]:
-    """The touch-down state a centre-of-mass trajectory gives (``x``, ``y`` channels [m] from the
-    contact point): ``touchdown.speed`` and ``touchdown.vertical_speed`` [m/s] (forward and upward
-    velocity at t = 0, by a quadratic fit over the first ten samples) and
-    ``touchdown.angle_of_attack`` [deg] (the leg's angle to the ground behind the foot,
-    atan2(y, -x) at t = 0). :class:`DataError` without those channels."""
+    """The touch-down state a centre-of-mass trajectory gives: ``touchdown.speed`` and
+    ``touchdown.vertical_speed`` [m/s] (the forward and upward velocity at touch-down) and
+    ``touchdown.angle_of_attack`` [deg] (the leg's angle to the ground behind the foot, atan2(y, -x)
+    at touch-down). From a lab file's flight before touch-down where it has one (a parabola fitted
+    to the centre of mass in the :data:`FLIGHT` before it: in flight only gravity acts), else from
+    the ``x``, ``y`` channels [m] (a quadratic over their first ten samples). :class:`DataError`
+    without a centre of mass."""
+    if measured.touchdown is not None:
+        return dict(measured.touchdown)
     if "x" not in measured.channels or "y" not in measured.channels:
         raise DataError(f"{_where(measured.path)}: no centre-of-mass trajectory (x, y channels): the "
                         f"touch-down state must be given in the config's touchdown section")
