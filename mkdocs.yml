@@ -5,6 +5,7 @@ site_dir: site
 strict: true
 exclude_docs: |
   hooks/
+  make_notebooks.py
 hooks:
   - docs/hooks/keys.py
   - docs/hooks/math.py
@@ -34,6 +35,13 @@ nav:
   - Fitting an athlete: fitting.md
   - Exploring a take-off live: explorer.md
   - Global sensitivity: global_sensitivity.md
+  - Notebooks:
+      - "01 The Fig. 2 take-off": notebooks/01_fig2_takeoff.md
+      - "02 Optimal technique": notebooks/02_optimal_technique.md
+      - "03 Muscle design and sensitivity": notebooks/03_muscle_design_sensitivity.md
+      - "04 Fit an athlete": notebooks/04_fit_an_athlete.md
+      - "05 Global sensitivity": notebooks/05_global_sensitivity.md
+      - "06 From a lab file to the optimum": notebooks/06_lab_file_to_optimum.md
   - Architecture: architecture.md
   - API reference:
       - Public API: api/index.md

@@ -92,3 +92,17 @@ def test_a_slider_moved_in_the_browser_shows_the_distance_simulate_gives():
             assert np.isfinite(float(after))
     finally:
         server.stop()
+
+
+def test_the_explorers_figures_label_every_axis_with_a_unit():
+    from longjump_ocp.plotting import live
+
+    update = explorer.compute(lj.load_config("fig2"))
+    figures, sources = live.figures(live.data(update.result, update.curve))
+    assert set(figures) == set(live.FIGURES)
+    for name, fig in figures.items():
+        for axis in (*fig.xaxis, *fig.yaxis):
+            assert re.search(r"\[[^\]]+\]", axis.axis_label or ""), (name, axis.axis_label)
+            assert "touchdown." not in axis.axis_label and "muscle." not in axis.axis_label, name
+    force = sources["force"].data
+    np.testing.assert_allclose(np.hypot(force["Fx"], force["Fy"]), update.result.series["F_G"], atol=1e-9)

@@ -197,6 +197,19 @@ def test_every_axis_label_is_a_symbol_with_a_unit_and_no_text_a_raw_key(name):
 # --------------------------------------------------------------------------- what the figures say
 
 
+def test_a_fit_optimum_on_its_bound_is_marked_so():
+    summary = _fit_summary()
+    summary["optimum"]["decision"]["touchdown.knee_angle"] = 175.0
+    summary["optimum"]["std_error"]["touchdown.knee_angle"] = 0.0
+    summary["optimum"]["at_bound"] = {"touchdown.angle_of_attack": False, "touchdown.knee_angle": True}
+    summary["optimum"]["on_bound"] = [{"key": "touchdown.knee_angle", "bound": "upper", "value": 175.0}]
+    fig = fit.optimum_figure(summary)
+    notes = [t.get_text() for ax in fig.axes for t in ax.texts]
+    assert notes.count("on its upper bound") == 1
+    marked = [line.get_gid() for ax in fig.axes for line in ax.lines if line.get_gid()]
+    assert "touchdown.knee_angle bound" in marked and "touchdown.angle_of_attack bound" not in marked
+
+
 def test_tornado_bars_carry_their_values_largest_on_top():
     """Was: bars without their values, ticks named by config keys."""
     ax, = sensitivity.tornado(_tornado_doc()).axes

@@ -106,7 +106,8 @@ def correlation_figure(summary: dict) -> Figure:
 
 def optimum_figure(summary: dict) -> Figure:
     """The optimum's decisions and distance, propagated standard errors (bootstrap beside); each
-    panel's axis labelled by the name, symbol and unit of what it shows."""
+    panel's axis labelled by the name, symbol and unit of what it shows; a decision on its bound
+    marked so (a dashed line at the bound: the optimum may lie beyond it)."""
     opt = summary["optimum"]
     boot = summary.get("bootstrap") or {}
     items = [*opt["decision"], "distance"]
@@ -125,6 +126,11 @@ def optimum_figure(summary: dict) -> Figure:
         if se is None:
             ax.annotate("error undetermined", (0, value), textcoords="offset points", xytext=(6, 6),
                         fontsize="small")
+        if (opt.get("at_bound") or {}).get(key):  # an optimum on its bound: it may lie beyond
+            bound = next((b for b in opt.get("on_bound") or [] if b.get("key") == key), {})
+            ax.axhline(value, color="0.4", ls="--", lw=1, gid=f"{key} bound")
+            ax.annotate(f"on its {bound.get('bound', '')} bound".replace("  ", " "), (0, value),
+                        textcoords="offset points", xytext=(6, -12), fontsize="small", color="0.3")
         ax.set_xticks(range(len(ticks)), ticks)
         ax.set_xlim(-0.6, len(ticks) - 0.4)
         ax.set_ylabel(label(key))
