@@ -77,23 +77,29 @@ def curve_key(cfg: Config) -> tuple:
     return (*(v for k, v in values if k not in CURVE_FREE), cfg.model)
 
 
-def compute(cfg: Config, cache: dict | None = None, check: bool = True) -> Update:
+def compute(cfg: Config, cache: dict | None = None, check: bool = True, curve: bool = True) -> Update:
     """The take-off of ``cfg`` (IDAS, as ``simulate``: with ``check``, its exact check too, else
     :func:`checked` adds it later; the distance is the same) and its α_opt curve
     (:func:`alpha_curve`; ``cache``: curves by :func:`curve_key`, so that moving the speed or the
-    angle of attack reuses the curve)."""
+    angle of attack reuses the curve; ``curve`` False: only a cached one, else None, and
+    :func:`with_curve` adds it later)."""
     t0 = time.perf_counter()
     res = simulate_without_check(cfg)
     if check:
         res = exact_checked(res)
-    key = curve_key(cfg)
-    curve = None if cache is None else cache.get(key)
-    if curve is None:
-        curve = alpha_curve(cfg)
-        if cache is not None:
-            cache.clear()  # (one curve kept: the page's present muscle)
-            cache[key] = curve
-    return Update(res, curve, time.perf_counter() - t0)
+    update = Update(res, None if cache is None else cache.get(curve_key(cfg)), time.perf_counter() - t0)
+    return with_curve(update, cache) if curve and update.curve is None else update
+
+
+def with_curve(update: Update, cache: dict | None = None) -> Update:
+    """``update`` with its α_opt curve computed (kept in ``cache`` as the only one)."""
+    t0 = time.perf_counter()
+    cfg = update.result.config
+    curve = alpha_curve(cfg)
+    if cache is not None:
+        cache.clear()  # (one curve kept: the page's present muscle)
+        cache[curve_key(cfg)] = curve
+    return Update(update.result, curve, update.seconds + time.perf_counter() - t0)
 
 
 def checked(update: Update) -> Update:
@@ -153,7 +159,7 @@ def app(cfg: Config | None = None):
         a, b = slider_range(cfg, key, lo, hi)
         sliders[key] = pn.widgets.FloatSlider(label=label(key), start=a, end=b, step=step,
                                               value=float(cfg.get(key)), width=320)
-    state = {"cfg": cfg}
+    state = {"cfg": cfg, "curve": first.curve}
 
     def changed(event):
         try:
@@ -161,13 +167,21 @@ def app(cfg: Config | None = None):
         except Exception as exc:  # noqa: BLE001 - a refused combination: said on the page, nothing redrawn
             summary.object = f"<b>not computed</b>: {exc}"
             return
-        update = compute(new, curves, check=False)
+        # the jump first, in one message (a muscle change keeps the old α_opt curve on the page
+        # for a moment), then its α_opt curve if it changed, then the exact check: each sent as
+        # soon as it is known
+        update = compute(new, curves, check=False, curve=False)
         state["cfg"] = new
-        with pn.io.hold():  # every source and the summary in one message to the page
-            for name, cols in live.data(update.result, update.curve).items():
-                sources[name].data = cols
+        shown = live.data(update.result, update.curve or state["curve"])
+        with pn.io.hold():
+            for name, cols in shown.items():
+                if update.curve is not None or name != "alpha":
+                    sources[name].data = cols
             summary.object = summary_html(update)
-        # then the exact check (the distance shown is simulate's already; this adds its verdict)
+        if update.curve is None:
+            update = with_curve(update, curves)
+            sources["alpha"].data = live.data(update.result, update.curve)["alpha"]
+        state["curve"] = update.curve
         summary.object = summary_html(checked(update))
 
     for w in sliders.values():
