@@ -115,29 +115,32 @@ document.addEventListener('keydown', () => {
   requestAnimationFrame(poll);
 }, {once: true, capture: true});
 """
-    times = []
+    times: dict = {}
     try:
         with browser.chromium() as driver:
             driver.get(f"http://127.0.0.1:{port}/")
             while not driver.execute_script(distance):
                 time.sleep(0.05)
-            handle = driver.execute_script(script + "return all(document, '.noUi-handle', [])[0];")
-            handle.click()
-            for _ in range(n):
-                driver.execute_script(watch)
-                handle.send_keys(Keys.ARROW_RIGHT)
-                lap = None
-                while lap is None:
-                    time.sleep(0.01)
-                    lap = driver.execute_script("return window.__lap;")
-                times.append(lap / 1e3)
-                time.sleep(0.3)  # (the page settles before the next step)
+            handles = driver.execute_script(script + "return all(document, '.noUi-handle', []);")
+            for which, handle in (("approach speed", handles[0]), ("area ratio", handles[5])):
+                handle.click()
+                laps = []
+                for _ in range(n):
+                    driver.execute_script(watch)
+                    handle.send_keys(Keys.ARROW_RIGHT)
+                    lap = None
+                    while lap is None:
+                        time.sleep(0.01)
+                        lap = driver.execute_script("return window.__lap;")
+                    laps.append(lap / 1e3)
+                    time.sleep(0.4)  # (the page settles: the curve and the check follow the distance)
+                times[which] = laps
     finally:
         server.stop()
-    print(f"(b) in headless Chromium, {n} key presses on the approach-speed slider, press to new distance:")
-    print("| round trip | median [ms] | max [ms] |\n|---|---:|---:|")
-    print(f"| slider step to the page's new distance | {1e3 * statistics.median(times):.0f} | "
-          f"{1e3 * max(times):.0f} |")
+    print(f"(b) in headless Chromium, {n} key presses on each slider, keydown to the page's new distance:")
+    print("| slider | median [ms] | max [ms] |\n|---|---:|---:|")
+    for which, laps in times.items():
+        print(f"| {which} | {1e3 * statistics.median(laps):.0f} | {1e3 * max(laps):.0f} |")
 
 
 def main() -> None:
