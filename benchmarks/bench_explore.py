@@ -3,9 +3,9 @@ real browser.
 
     python benchmarks/bench_explore.py [--changes N]
 
-(a) in this process, what ``N`` changes of one slider each compute before the page is redrawn (the
-    take-off by IDAS; for a muscle property also its alpha_opt curve on the checked batch kernel)
-    and after it (the exact check), beside a direct ``simulate`` of the same configs;
+(a) in this process, what ``N`` changes of one slider each compute: the take-off by IDAS (sent first);
+    for a muscle property also its alpha_opt curve on the checked batch kernel (sent second); the
+    exact check (sent last); beside a direct ``simulate`` of the same configs;
 (b) with Chromium and its driver (tests/browser.py), the page served on localhost and one slider
     moved by one step with the keyboard, ``N`` times: from the keydown to the first frame that shows
     the new distance, timed in the page's own clock (the websocket message, the computation, the
@@ -68,7 +68,8 @@ def in_process(n: int) -> None:
     print("| what a change computes | median [ms] | max [ms] |\n|---|---:|---:|")
     for what, times in (("speed or angle of attack: the jump (its α_opt curve reused), before the redraw",
                          speed),
-                        ("a muscle property: the jump and its α_opt curve, before the redraw", muscle),
+                        ("a muscle property: the jump and its α_opt curve (the curve sent after the jump)",
+                         muscle),
                         ("the exact check, after the redraw", check),
                         ("for comparison: simulate, the jump with its exact check", t_sim)):
         print(f"| {what} | {1e3 * statistics.median(times):.0f} | {1e3 * max(times):.0f} |")
