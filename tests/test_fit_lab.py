@@ -122,9 +122,21 @@ def test_a_running_direction_given_as_the_vertical_is_refused(tmp_path, clean):
     _same_take_off(read_c3d(path, forward="-y"), clean, 1000.0)  # the run is along -y
 
 
-def test_lab_settings_for_a_csv_file_are_refused():
+def test_lab_settings_for_a_csv_file_are_refused(tmp_path):
+    """(Was: lab.touchdown with a CSV's x, y was taken, and its touch-down state was wrong: v0,y
+    +0.83 m/s for -0.3, a misfit.)"""
     with pytest.raises(DataError, match=r"lab settings \(forward\)"):
         read_take_off(REPO / "configs" / "athlete.csv", forward="+x")
+    config = tmp_path / "fit.yaml"
+    config.write_text(FIT.replace("data: athlete.csv", f"data: {REPO / 'configs' / 'athlete.csv'}")
+                      .replace("  optimum: false", "  optimum: false\n  lab: {touchdown: true}"))
+    with pytest.raises(lj.ConfigError, match="fit.lab.touchdown: read for C3D and OpenSim files"):
+        lj.load_fit(config)
+
+
+def test_a_file_without_a_centre_of_mass_flight_gives_no_touch_down_state(tmp_path, clean):
+    with pytest.raises(DataError, match="no centre-of-mass flight before touch-down"):
+        touchdown_state(read_c3d(write_c3d(tmp_path / "t.c3d", clean, rate=1000.0)))
 
 
 def _negated(m):
@@ -162,9 +174,11 @@ def _fit(tmp_path: Path, data: str):
     return dict(zip(res.fit.keys, res.fit.theta, strict=True)), dict(zip(res.fit.keys, se, strict=True))
 
 
-def _noisy(rate: float = 1000.0):
-    """The truth's take-off with a plate's noise (3 N) in the forces: a lab's data, not the model's."""
-    return lj.synthesize(TRUTH, rate=rate, noise=3.0 / 3000.0, position_noise=0.0, seed=4)
+def _noisy(rate: float = 1000.0, com: bool = False):
+    """The truth's take-off with a plate's noise (3 N) in the forces: a lab's data, not the model's
+    (``com``: with the centre of mass)."""
+    return lj.synthesize(TRUTH, rate=rate, noise=3.0 / 3000.0, position_noise=0.0, seed=4,
+                         channels=("Fx", "Fy", "x", "y") if com else ("Fx", "Fy"))
 
 
 @pytest.mark.parametrize("kind", ["c3d", "c3d rotated", "mot"])
@@ -212,3 +226,21 @@ def test_fit_takes_a_c3d_file_from_the_command_line(tmp_path, clean):
     assert "take-off step: plate 1" in text and "read from C3D by ezc3d" in text
     again = lj.load_result(out)
     assert again.spec.data == "data.csv"
+
+
+def test_a_lab_fits_folder_re_runs_to_the_same_estimate(tmp_path):
+    """The folder's config.yaml reads its data copy (the take-off as read) with the touch-down state
+    the lab file gave, without the lab settings: it re-runs. (Was: it kept lab.touchdown beside
+    data.csv and the re-run was a misfit.)"""
+    from longjump_ocp.cli import main
+
+    write_c3d(tmp_path / "trial.c3d", _noisy(com=True), rate=1000.0, com=True)
+    text = FIT.replace("data: athlete.csv", "data: trial.c3d")
+    text = text.replace("  optimum: false", "  optimum: false\n  lab: {touchdown: true}")
+    (tmp_path / "fit.yaml").write_text(text)
+    assert main(["fit", str(tmp_path / "fit.yaml"), "--out", str(tmp_path / "a"), "--no-figures"]) == 0
+    assert "lab" not in (tmp_path / "a" / "config.yaml").read_text()
+    again = ["fit", str(tmp_path / "a" / "config.yaml"), "--out", str(tmp_path / "b"), "--no-figures"]
+    assert main(again) == 0
+    a, b = lj.load_result(tmp_path / "a"), lj.load_result(tmp_path / "b")
+    assert a.summary["estimate"] == pytest.approx(b.summary["estimate"], rel=1e-9)

@@ -190,8 +190,10 @@ def record(result) -> LoadedFit:
 
 def config_text(rec: LoadedFit) -> str:
     """config.yaml: the resolved config, the ``fit`` section reading the folder's data copy, and the
-    optimum's ``optimize`` section."""
-    return rec.cfg.yaml({SECTION: {**rec.spec.to_dict(), "data": DATA}, OPTIMIZE: rec.problem.to_dict()})
+    optimum's ``optimize`` section. A lab file's settings are left out: the copy is the take-off as
+    read (in the model's frame) and the config holds the touch-down state the data gave."""
+    section = {k: v for k, v in rec.spec.to_dict().items() if k != "lab"}
+    return rec.cfg.yaml({SECTION: {**section, "data": DATA}, OPTIMIZE: rec.problem.to_dict()})
 
 
 def save(result, folder: str | Path, figures: bool = True) -> Path:

@@ -407,26 +407,19 @@ def read_fit_data(cfg, spec):
 
 
 def touchdown_state(measured: Measured) -> dict[str, float]:
-    """The touch-down state a centre-of-mass trajectory gives: ``touchdown.speed`` and
-    ``touchdown.vertical_speed`` [m/s] (the forward and upward velocity at touch-down) and
+    """The touch-down state of a lab file's centre of mass: ``touchdown.speed`` and
+    ``touchdown.vertical_speed`` [m/s] (its forward and upward velocity at touch-down) and
     ``touchdown.angle_of_attack`` [deg] (the leg's angle to the ground behind the foot, atan2(y, -x)
-    at touch-down). From a lab file's flight before touch-down where it has one (a parabola fitted
-    to the centre of mass in the :data:`FLIGHT` before it: in flight only gravity acts), else from
-    the ``x``, ``y`` channels [m] (a quadratic over their first ten samples). :class:`DataError`
-    without a centre of mass."""
-    if measured.touchdown is not None:
-        return dict(measured.touchdown)
-    if "x" not in measured.channels or "y" not in measured.channels:
-        raise DataError(f"{_where(measured.path)}: no centre-of-mass trajectory (x, y channels): the "
-                        f"touch-down state must be given in the config's touchdown section")
-    k = min(len(measured.t), 10)
-    t = measured.t[:k]
-    cx = np.polyfit(t, measured.channels["x"][:k], 2)
-    cy = np.polyfit(t, measured.channels["y"][:k], 2)
-    x0, y0 = float(np.polyval(cx, 0.0)), float(np.polyval(cy, 0.0))
-    return {"touchdown.speed": float(np.polyval(np.polyder(cx), 0.0)),
-            "touchdown.vertical_speed": float(np.polyval(np.polyder(cy), 0.0)),
-            "touchdown.angle_of_attack": math.degrees(math.atan2(y0, -x0))}
+    at touch-down), from the parabola fitted to its flight in the :data:`FLIGHT` before touch-down
+    (in flight only gravity acts). The contact's own samples do not give it: the force acts from
+    the first of them, so no low-order fit over them recovers the velocity at touch-down (seen: a
+    quadratic over ten samples of the shipped athlete gave v0,y = +0.83 m/s, not -0.3).
+    :class:`DataError` without such a flight."""
+    if measured.touchdown is None:
+        raise DataError(f"{_where(measured.path)}: no centre-of-mass flight before touch-down in the "
+                        f"file (a C3D point {COM_LABELS[0]} or {COM_LABELS[2]} over the {1e3 * FLIGHT:g} ms "
+                        f"before it): the touch-down state must be given in the config's touchdown section")
+    return dict(measured.touchdown)
 
 
 __all__ = ["AFTER_SAMPLES", "COM_LABELS", "DIRECTIONS", "FORCES", "Plates", "READERS", "THRESHOLD",

@@ -93,8 +93,8 @@ LAB_ENTRIES = {
                        "the touch-down instant [N]", bounds=Bounds(0.0, 1000.0, lo_open=True)),
     "force": Entry("choice", "what the file's forces are: on_jumper (the ground's reaction, upward in "
                    "the contact) or on_plate (negated when read)", choices=FORCES),
-    "touchdown": Entry("bool", "take touchdown.speed, vertical_speed and angle_of_attack from the data's "
-                       "centre-of-mass trajectory (x, y) instead of the config"),
+    "touchdown": Entry("bool", "take touchdown.speed, vertical_speed and angle_of_attack from the lab "
+                       "file's centre-of-mass flight before touch-down instead of the config"),
 }
 
 SECTION = register_section("fit", "configs/athlete.yaml", entries={
@@ -267,7 +267,7 @@ def parse_fit(data, cfg: Config, base: Path) -> FitSpec:
     if data.get("lab") is not None:
         raw = check_entries("fit.lab", data["lab"], tuple(LAB_ENTRIES), what="of lab-file settings")
         lab = tuple(read_entries("fit.lab", raw, LAB_ENTRIES).items())
-        readers = sorted({k for k, _ in lab} - {"touchdown"})
+        readers = sorted(k for k, _ in lab)
         if readers and Path(path).suffix.lower() not in READERS:
             raise ConfigError(f"fit.lab.{readers[0]}: read for C3D and OpenSim files "
                               f"({', '.join(READERS)}); fit.data = {short(path)} is not one")
