@@ -58,9 +58,11 @@ import json
 import math
 import os
 import signal
+import socket
 import sys
 import traceback
 import warnings
+from pathlib import Path
 
 import longjump_ocp as lj
 from longjump_ocp import ConfigError, folders, load_config, shipped, simulate, studies
@@ -128,7 +130,10 @@ def _command(sub, name: str, help: str, config_help: str, out_help: str, *, repl
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = _Parser(prog="longjump-ocp", description=__doc__.splitlines()[0])
+    ap = _Parser(prog="longjump-ocp", description="The long-jump take-off model of Seyfarth, Blickhan & "
+                 "Van Leeuwen (2000): simulate a jump, sweep parameter studies, optimise technique and "
+                 "muscle design, fit an athlete, explore live. 'longjump-ocp COMMAND --help' for a command; "
+                 "the documentation: README.md and docs/ (pip install '.[docs]' && mkdocs serve).")
     ap.add_argument("--debug", action="store_true",
                     help=f"show the traceback of an error (or set {DEBUG_ENV}=1)")
     ap.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
@@ -228,8 +233,10 @@ def _parser() -> argparse.ArgumentParser:
     explore.add_argument("--show", action="store_true", help="open the page in a browser")
     _debug_flag(explore)
     export = sub.add_parser("export", help="write the take-offs of a result folder (a simulation, an "
-                            "optimum, a continuation) as OpenSim files: <name>_states.sto and <name>_grf.mot")
-    export.add_argument("folder", metavar="DIR", help="a result folder written by simulate or optimize")
+                            "optimum, a continuation) as OpenSim files: <name>_states.sto and "
+                            "<name>_grf.mot, <name> takeoff, optimum, scenario_<i> or <key>_<value>")
+    export.add_argument("folder", metavar="DIR", help="a result folder written by simulate, or by optimize "
+                        "(an optimum, several scenarios, a continuation)")
     export.add_argument("--to", required=True, metavar="FOLDER",
                         help="the folder the OpenSim files are written into (made if missing)")
     export.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
@@ -711,9 +718,17 @@ def _explore(args) -> int:
     from .explorer import serve
 
     if not 0 < args.port < 65536:
-        _error(f"--port {args.port}: must be a port number in 1-65535")
+        _error(f"error: --port {args.port}: must be a port number in 1-65535 (0, any free port, is not "
+               "taken: the page's address must be known)")
         return EXIT_BAD_INPUT
     cfg = load_config(args.config, args.overrides)
+    try:  # refused in one line before anything is served: a port in use, an address not of this machine
+        with socket.create_server((args.address, args.port)):
+            pass
+    except OSError as exc:
+        _error(f"error: --address {args.address} --port {args.port}: cannot listen there "
+               f"({exc.strerror or exc}); choose another --port, or an address of this machine")
+        return EXIT_BAD_INPUT
     print(f"longjump-ocp explorer at http://{args.address}:{args.port}/ (Ctrl-C stops it)", flush=True)
     try:
         serve(cfg, port=args.port, address=args.address, show=args.show)
@@ -728,15 +743,15 @@ def _export(args) -> int:
 
     try:
         paths = export_opensim(args.folder, args.to)
-    except ValueError as exc:  # a result without a take-off (ResultFolderError: the folder itself)
-        if isinstance(exc, ResultFolderError):
+    except ValueError as exc:  # a result without a take-off (the folder's own problems: raised)
+        if isinstance(exc, ResultFolderError | ConfigError):
             raise
-        print(f"longjump-ocp: {exc}", file=sys.stderr)
+        _error(f"error: {exc}")
         return EXIT_NO_TAKEOFF
     if args.json:
         print(json.dumps({"folder": args.folder, "to": args.to, "files": [str(p) for p in paths]}))
     else:
-        print(f"wrote {len(paths)} OpenSim files into {args.to}/: {', '.join(p.name for p in paths)}")
+        print(f"wrote {len(paths)} OpenSim files into {Path(args.to)}/: {', '.join(p.name for p in paths)}")
     return EXIT_OK
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from . import arguments as check
 from . import folders
+from .config import ConfigError
 from .folders import ResultFolderError
 
 
@@ -157,12 +158,14 @@ def export_opensim(folder: str | Path, to: str | Path) -> list[Path]:
     files in the folder ``to`` (made if missing; it must not be a result folder): per take-off
     ``<name>_states.sto`` and ``<name>_grf.mot``
     (:meth:`~longjump_ocp.results.SimulationResult.export_opensim`). Returns their paths."""
-    result = load(folder)
     target = Path(to)
+    if target.exists() and not target.is_dir():
+        raise ConfigError(f"export: --to {to}: is a file, not a folder; give the folder to write into")
     if (target / folders.MANIFEST).exists():
-        raise ResultFolderError(target, "is a result folder; export into another folder", folders.MANIFEST)
+        raise ConfigError(f"export: --to {to}: is a result folder; give another folder (made if missing)")
+    jumps = take_offs(load(folder))  # (refused before anything is made)
     target.mkdir(parents=True, exist_ok=True)
-    return [p for name, jump in take_offs(result) for p in jump.export_opensim(target, name)]
+    return [p for name, jump in jumps for p in jump.export_opensim(target, name)]
 
 
 def load(folder: str | Path):

@@ -50,6 +50,20 @@ def test_every_slider_lies_in_its_keys_range_and_holds_the_configs_value():
         assert step > 0 and (b - a) / step >= 10, key
 
 
+def test_explore_refuses_a_port_it_cannot_listen_on_in_one_line(capsys):
+    from longjump_ocp.cli import main
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["explore", "--port", str(port)]) == 2
+    err = capsys.readouterr().err
+    assert f"--port {port}: cannot listen there" in err and len(err.strip().splitlines()) == 1
+    assert main(["explore", "--port", "0"]) == 2
+    assert "must be a port number in 1-65535" in capsys.readouterr().err
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -88,6 +88,7 @@ def test_a_result_without_a_take_off_is_refused_in_one_line(tmp_path, capsys):
     assert main(["export", str(tmp_path / "s"), "--to", str(tmp_path / "o")]) == 3
     err = capsys.readouterr().err
     assert "a study result holds no simulated take-off" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()  # refused before anything is made
 
 
 def test_export_never_writes_into_a_result_folder(tmp_path, fig2, capsys):
@@ -95,7 +96,10 @@ def test_export_never_writes_into_a_result_folder(tmp_path, fig2, capsys):
     before = sorted(p.name for p in folder.iterdir())
     assert main(["export", str(folder), "--to", str(folder)]) == 2
     assert sorted(p.name for p in folder.iterdir()) == before
-    assert "export into another folder" in capsys.readouterr().err
+    assert "is a result folder; give another folder" in capsys.readouterr().err
+    (tmp_path / "afile").write_text("x")
+    assert main(["export", str(folder), "--to", str(tmp_path / "afile")]) == 2
+    assert "is a file, not a folder" in capsys.readouterr().err
     assert main(["export", str(folder), "--to", str(tmp_path / "x"), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert [p.rsplit("/", 1)[1] for p in doc["files"]] == ["takeoff_states.sto", "takeoff_grf.mot"]
