@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from .. import plausibility
+from ..plotting.labels import unit
+from .residuals import OFFSET_KEY
 
 
 def summary_text(s: dict) -> str:
@@ -24,7 +26,8 @@ def summary_text(s: dict) -> str:
         if v is None:
             lines.append(f"  {k:<32} not determined by these data: {s['not_determined'][k]}")
             continue
-        band = f"± {se:.4g}  95 % [{lo:.6g}, {hi:.6g}]" if se is not None else "not determined"
+        u = "s" if k == OFFSET_KEY else unit(k)  # (the touch-down instant is no config key)
+        band = f"± {se:.4g}  95 % [{lo:.6g}, {hi:.6g}] {u}" if se is not None else "not determined"
         flag = "" if s["identifiable"][k] else "  (not identifiable)"
         lines.append(f"  {k:<32} {v:.6g} {band}{flag}")
     lines += [f"  {t}" for t in s["identifiability"]["statements"]]
