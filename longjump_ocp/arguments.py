@@ -33,6 +33,7 @@ from .config import (
     check_path,
     load_config,
     read_bool,
+    read_choice,
     read_int,
     read_number,
     refusal,
@@ -164,12 +165,8 @@ def number(bounds: Bounds, doc: str = "") -> Check:
 
 
 def choice(*choices: str) -> Check:
-    """One of ``choices`` (text)."""
-    def check(where: str, value: Any):
-        if not isinstance(value, str) or value not in choices:
-            raise _refuse(where, value, f"must be one of {', '.join(choices)}")
-        return value
-    return check
+    """One of ``choices`` (text), read as a config entry is (:func:`~longjump_ocp.config.read_choice`)."""
+    return lambda where, value: read_choice(where, value, choices)
 
 
 def integer(lo: int, hi: int, doc: str = "") -> Check:

@@ -1,5 +1,6 @@
 """OpenSim's tab-separated storage files, ``.sto`` and ``.mot``: writing a take-off's series so that a
-lab opens them beside its own data, and reading them (a lab's ground-reaction ``.mot``).
+lab opens them beside its own data, and parsing them (a lab's ground-reaction ``.mot``, whose bytes
+the fit's reader has read safely).
 
 The layout is the one OpenSim's ``Storage`` writes and every OpenSim version reads::
 
@@ -31,8 +32,6 @@ import numpy as np
 
 #: The comment line OpenSim's own files carry about units.
 UNITS_LINE = "Units are S.I. units (second, meters, Newtons, ...)"
-#: Largest storage file read [bytes] (a 10 s trial at 10 kHz with 30 columns is ~40 MB).
-MAX_BYTES = 200 * 1024 * 1024
 
 
 class StorageError(ValueError):
@@ -51,10 +50,6 @@ class Storage:
 
     def column(self, label: str) -> np.ndarray:
         return self.data[:, self.labels.index(label)]
-
-    @property
-    def in_degrees(self) -> bool:
-        return str(self.header.get("inDegrees", "no")).strip().lower() == "yes"
 
 
 def _text(x: float) -> str:
@@ -90,18 +85,6 @@ def write_storage(path: str | Path, name: str, columns: dict[str, np.ndarray],
         Path(tmp).unlink(missing_ok=True)
         raise
     return target
-
-
-def read_storage(path: str | Path) -> Storage:
-    """Read an OpenSim storage file (``.sto`` or ``.mot``): :func:`parse_storage` of its text.
-    Raises :class:`StorageError` in one line."""
-    path = Path(path)
-    try:
-        if path.stat().st_size > MAX_BYTES:
-            raise StorageError(f"{path}: larger than {MAX_BYTES // 2**20} MB; not read")
-        return parse_storage(path.read_bytes(), str(path))
-    except OSError as exc:
-        raise StorageError(f"{path}: cannot be read ({exc.strerror})") from None
 
 
 def parse_storage(raw: bytes, where: str) -> Storage:
@@ -155,5 +138,5 @@ def force_sets(labels) -> list[str]:
     return out
 
 
-__all__ = ["MAX_BYTES", "Storage", "StorageError", "UNITS_LINE", "force_sets", "read_storage",
-           "parse_storage", "storage_text", "write_storage"]
+__all__ = ["Storage", "StorageError", "UNITS_LINE", "force_sets", "parse_storage", "storage_text",
+           "write_storage"]

@@ -248,6 +248,13 @@ class SimulationResult:
         folders.finish(folder, kind, **extra)
         return Path(folder)
 
+    def ground_reaction(self) -> tuple[np.ndarray, np.ndarray]:
+        """(F_x, F_y) [N]: the ground reaction on the jumper, F_G along the leg from the foot (the
+        origin) to the hip, at every sample."""
+        s = self.series
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return s["F_G"] * s["x"] / s["leg_length"], s["F_G"] * s["y"] / s["leg_length"]
+
     def opensim_tables(self) -> dict[str, dict[str, np.ndarray]]:
         """The jump as OpenSim storage tables: ``states`` (time and every series of the jump: the
         body's state, the muscle-tendon lengths, velocities, forces, strains, powers and works,
@@ -257,10 +264,9 @@ class SimulationResult:
         y up, z to the side)."""
         s = self.series
         states = {"time": s["t"], **{k: v for k, v in s.items() if k != "t"}}
-        with np.errstate(invalid="ignore", divide="ignore"):
-            lx, ly = s["x"] / s["leg_length"], s["y"] / s["leg_length"]
+        fx, fy = self.ground_reaction()
         zero = np.zeros_like(s["t"])
-        grf = {"time": s["t"], "ground_force_vx": s["F_G"] * lx, "ground_force_vy": s["F_G"] * ly,
+        grf = {"time": s["t"], "ground_force_vx": fx, "ground_force_vy": fy,
                "ground_force_vz": zero, "ground_force_px": zero, "ground_force_py": zero,
                "ground_force_pz": zero, "ground_torque_x": zero, "ground_torque_y": zero,
                "ground_torque_z": zero}

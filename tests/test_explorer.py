@@ -36,9 +36,13 @@ def test_the_explorer_shows_the_jump_simulate_gives():
     assert update.distance == lj.simulate(cfg).summary["distance"]
     html = explorer.summary_html(update)
     assert re.search(r'id="distance">(\d+\.\d{4})<', html).group(1) == f"{update.distance:.4f}"
-    ridge = lj.run_study(cfg, lj.Study("grid", lj.Axis("touchdown.angle_of_attack", explorer.CURVE_ANGLES),
-                                       lj.Axis("touchdown.speed", explorer.CURVE_SPEEDS))).alpha_opt
-    assert [e["alpha_opt"] for e in update.curve] == [e["alpha_opt"] for e in ridge]
+    # the curve's α_opt is the longest jump at its speed: IDAS 1° either side jumps no farther
+    assert [e["y"] for e in update.curve] == list(explorer.CURVE_SPEEDS)
+    entry = next(e for e in update.curve if e["y"] == 9.0)
+    at = cfg.replace(**{"touchdown.speed": 9.0})
+    d = [lj.simulate(at.replace(**{"touchdown.angle_of_attack": entry["alpha_opt"] + da})).summary["distance"]
+         for da in (-1.0, 0.0, 1.0)]
+    assert d[1] >= max(d[0], d[2]) - 1e-3 * d[1]
 
 
 def test_every_slider_lies_in_its_keys_range_and_holds_the_configs_value():

@@ -126,13 +126,10 @@ def to_measured(plates: Plates, where: str, *, forward: str = "auto", threshold:
         raise DataError(f"{where}: threshold = {threshold!r}: must be a force > 0 [N]")
     sign = 1.0 if force == "on_jumper" else -1.0
     t, v = plates.t, plates.vertical
-    steps = []  # (start, end, plate)
-    upside = False
-    for i, F in enumerate(plates.F):
-        fv = sign * F[v]
-        steps += [(a, b, i) for a, b in _contacts(fv, threshold) if _lasts(t, a, b)]
-        upside = upside or any(_lasts(t, a, b) for a, b in _contacts(-fv, threshold))
+    steps = [(a, b, i) for i, F in enumerate(plates.F) for a, b in _contacts(sign * F[v], threshold)
+             if _lasts(t, a, b)]  # (start, end, plate)
     if not steps:
+        upside = any(_lasts(t, a, b) for F in plates.F for a, b in _contacts(-sign * F[v], threshold))
         if upside:
             other = "on_plate" if force == "on_jumper" else "on_jumper"
             held = "on the plate" if force == "on_jumper" else "on the jumper"

@@ -33,8 +33,7 @@ def data(res, curve: list[dict]) -> dict[str, dict[str, np.ndarray]]:
     :attr:`~longjump_ocp.studies.StudyResult.alpha_opt` holds it) and ``now`` (this take-off's
     speed and angle of attack)."""
     s = res.series
-    with np.errstate(invalid="ignore", divide="ignore"):
-        fx, fy = s["F_G"] * s["x"] / s["leg_length"], s["F_G"] * s["y"] / s["leg_length"]
+    fx, fy = res.ground_reaction()
     nan = np.array([np.nan])
     legs_x = np.r_[0.0, s["x"][0], nan, 0.0, s["x"][-1]]
     legs_y = np.r_[0.0, s["y"][0], nan, 0.0, s["y"][-1]]
