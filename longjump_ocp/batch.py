@@ -154,6 +154,7 @@ class BatchEngine:
     def __init__(self, structure: ModelStructure, h: float):
         self.structure, self.h = structure, float(h)
         self.model = m = build_model(structure)
+        m.require("batch", "the batch kernel (sweep, studies, scans)")
         if m.nz and (m.stiff is None or m.nz != 1):
             raise ValueError(f"the batch kernel integrates models without algebraic unknowns or with one "
                              f"that is a stiff state's derivative; the {m.name} model has "

@@ -49,6 +49,8 @@ LIMITS: dict[str, Limit] = {
     "tendon_strain": Limit(1, "", "largest tendon strain"),
     "mtc_force": Limit(1, "N_ECC F_max", "largest muscle-tendon force"),
     "grf": Limit(1, "m g", "largest ground reaction force"),
+    "ankle_angle": Limit(-1, "deg", "smallest ankle angle"),
+    "achilles_strain": Limit(1, "", "largest Achilles tendon strain"),
     "contact_time": Limit(1, "s", "contact time"),
 }
 #: Flags: reported beside the limits, but a jump beyond one is not implausible.

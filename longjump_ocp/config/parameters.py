@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
@@ -111,16 +112,53 @@ class Activation(_Section):
     min_activation: float = _num(0.01, 0, 1, "a_min: floor of the effective activation [-]", hi_open=True)
 
 
-MODELS = ("two_segment", "spring_mass")
+@dataclass(frozen=True)
+class Foot(_Section):
+    """The foot of the ``with_foot`` model (sources of the defaults in docs/model.md)."""
+
+    NAME: ClassVar[str] = "foot"
+    length: float = _num(0.15, 0.01, 1, "l_F: foot segment, ankle joint to the ball of the foot [m]")
+    ankle_angle: float = _num(120.0, 0, 180, "beta0: ankle angle at touch-down, between the shank and the "
+                              "ankle-to-ball line, 180 = foot in line with the shank [deg]",
+                              lo_open=True, hi_open=True, unit="degrees")
+
+
+@dataclass(frozen=True)
+class AnkleMuscle(_Section):
+    """The ankle extensor (triceps surae) and its Achilles tendon of the ``with_foot`` model: the
+    knee extensor's Hill-type laws with its own numbers (sources in docs/model.md)."""
+
+    NAME: ClassVar[str] = "ankle_muscle"
+    moment_arm: float = _num(0.05, 1e-4, 1, "r_A: constant moment arm of the Achilles tendon at the ankle [m]")
+    mass: float = _num(1.0, 1e-3, 1e3, "m_MTC,A: mass of the triceps surae muscle-tendon complex [kg]")
+    length: float = _num(0.45, 0.01, 10, "l_MTC,A: reference length of the triceps surae MTC [m]")
+    density: float = _num(1100.0, 100, 1e5, "rho_MTC,A: mean MTC density [kg m^-3]")
+    max_stress: float = _num(3.0e5, 1e3, 1e8, "sigma_max,A: maximum isometric fibre stress [Pa]")
+    area_ratio: float = _num(200.0, 0.01, 1e5, "R_A,A = A_f / A_t: fibre to Achilles tendon cross-section "
+                             "ratio [-]")
+    fibre_length_ratio: float = _num(0.11, 1e-3, 1, "R_l,A = l_f / l_MTC: relative fibre length [-]",
+                                     hi_open=True)
+    max_strain_rate: float = _num(14.0, 0.1, 1e3, "eps_dot_max,A: max. fibre strain rate [s^-1]")
+    hill_constant: float = _num(5.0, 0.01, 100, "G_A: Hill constant of the force-velocity relation [-]")
+    eccentric_enhancement: float = _num(1.8, 1, 10, "N_ECC,A = F_ECC / F_max: eccentric force "
+                                        "enhancement [-]", lo_open=True)
+    pe_area_fraction: float = _num(0.01, 0, 0.99, "A_PE / A_f of the ankle extensor [-]")
+    pe_slack_length: float = _num(1.4, 0.01, 100, "lambda_A: PE slack length in units of l_f [-]")
+    tendon_compliance: float = _num(1.0, 0.01, 100, "kappa_A: Achilles tendon compliance factor [-] "
+                                    "(2 = twice as compliant)")
+
+
+MODELS = ("two_segment", "spring_mass", "with_foot")
 SECTIONS: dict[str, type] = {
     "body": Body, "muscle": Muscle, "elastic": Elastic, "spring_mass": SpringMass,
-    "touchdown": Touchdown, "activation": Activation, "smoothing": Smoothing, "simulation": Simulation,
-    "batch": Batch, "plausibility": Plausibility,
+    "touchdown": Touchdown, "activation": Activation, "foot": Foot, "ankle_muscle": AnkleMuscle,
+    "smoothing": Smoothing, "simulation": Simulation, "batch": Batch, "plausibility": Plausibility,
 }
 #: Sections whose numbers are model parameters (the vector ``p`` of the CasADi functions); the
 #: others are the solver settings (:data:`~longjump_ocp.config.settings.SETTINGS_SECTIONS`) and
 #: the checks (:data:`~longjump_ocp.config.settings.CHECK_SECTIONS`).
-MODEL_SECTIONS = ("body", "muscle", "elastic", "spring_mass", "touchdown", "activation")
+MODEL_SECTIONS = ("body", "muscle", "elastic", "spring_mass", "touchdown", "activation", "foot",
+                  "ankle_muscle")
 assert set(SECTIONS) == {*MODEL_SECTIONS, *SETTINGS_SECTIONS, *CHECK_SECTIONS}
 
 
@@ -215,6 +253,8 @@ class Config:
     spring_mass: SpringMass = field(default_factory=SpringMass)
     touchdown: Touchdown = field(default_factory=Touchdown)
     activation: Activation = field(default_factory=Activation)
+    foot: Foot = field(default_factory=Foot)
+    ankle_muscle: AnkleMuscle = field(default_factory=AnkleMuscle)
     smoothing: Smoothing = field(default_factory=Smoothing)
     simulation: Simulation = field(default_factory=Simulation)
     batch: Batch = field(default_factory=Batch)
@@ -370,18 +410,23 @@ class MuscleGeometry:
     v_max: Any  #: maximum shortening velocity [m s^-1]
 
 
-def muscle_geometry(get) -> MuscleGeometry:
-    """Derived geometry from a getter ``get(key)`` returning floats or CasADi expressions."""
-    m, l_mtc, rho = get("muscle.mass"), get("muscle.length"), get("muscle.density")
-    r_a, r_l = get("muscle.area_ratio"), get("muscle.fibre_length_ratio")
+def muscle_geometry(get, section: str = "muscle") -> MuscleGeometry:
+    """Derived geometry from a getter ``get(key)`` returning floats or CasADi expressions, of the
+    muscle of config section ``section`` (``muscle``: the knee extensor; ``ankle_muscle``)."""
+
+    def get(name, _get=get):
+        return _get(f"{section}.{name}")
+
+    m, l_mtc, rho = get("mass"), get("length"), get("density")
+    r_a, r_l = get("area_ratio"), get("fibre_length_ratio")
     a_t = m / (rho * l_mtc) / (r_l * (r_a - 1) + 1)  # A9
     a_f = r_a * a_t
-    frac = get("muscle.pe_area_fraction")
+    frac = get("pe_area_fraction")
     a_ce, a_pe = (1 - frac) * a_f, frac * a_f
     l_f = r_l * l_mtc
     return MuscleGeometry(A_t=a_t, A_f=a_f, A_CE=a_ce, A_PE=a_pe, l_f=l_f, l_t=l_mtc - l_f,
-                          F_max=get("muscle.max_stress") * a_ce,  # A3
-                          v_max=get("muscle.max_strain_rate") * l_f)
+                          F_max=get("max_stress") * a_ce,  # A3
+                          v_max=get("max_strain_rate") * l_f)
 
 
 # --------------------------------------------------------------------------- building and checking
@@ -422,6 +467,23 @@ def _check_combined(cfg: Config) -> None:
     if cfg.touchdown.knee_angle <= cfg.simulation.min_knee_angle:
         raise ConfigError(f"touchdown.knee_angle = {cfg.touchdown.knee_angle:g}: must exceed "
                           f"simulation.min_knee_angle = {cfg.simulation.min_knee_angle:g}")
+    if cfg.model == "with_foot":
+        _check_foot(cfg)
+
+
+def _check_foot(cfg: Config) -> None:
+    """The leg with a foot must start with its knee ahead of the ball-hip line: the knee's flexion
+    180 - phi0 must exceed the angle theta at the knee between shank and ball (law of sines in the
+    ankle-knee-ball triangle), or the knee extensor could not take any load."""
+    l, l_f, beta = cfg.body.segment_length, cfg.foot.length, math.radians(cfg.foot.ankle_angle)
+    theta = math.degrees(math.atan2(l_f * math.sin(beta), l - l_f * math.cos(beta)))
+    flexion = 180 - cfg.touchdown.knee_angle
+    if flexion <= theta + 0.5:
+        raise ConfigError(
+            f"touchdown.knee_angle = {_g(cfg.touchdown.knee_angle)}: with the foot (foot.length = {_g(l_f)}, "
+            f"foot.ankle_angle = {_g(cfg.foot.ankle_angle)}) it must be below {179.5 - theta:.1f} deg "
+            f"(model with_foot): a straighter knee lies on or behind the line from the ball of the foot "
+            f"to the hip, where the knee extensor takes no load")
 
 
 def from_dict(data: dict | None) -> Config:
@@ -504,7 +566,7 @@ MIN_KNOT_SPACING = 1e-9  #: [s] closer knots than this cannot be told apart by t
 
 def control_key(where: str, key: str, cfg: Config) -> None:
     """Refuse a numeric model key that cannot vary over the contact (one-line ConfigError)."""
-    if key.startswith("touchdown.") or key == "activation.preactivation":
+    if key.startswith("touchdown.") or key in ("activation.preactivation", "foot.ankle_angle"):
         raise ConfigError(f"{where}: {key} sets the touch-down state only; a profile over the contact "
                           "would have no effect")
     if key.startswith("activation.") and not cfg.activation.dynamics:

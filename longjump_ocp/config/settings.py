@@ -80,6 +80,10 @@ class Plausibility(_Section):
                                         lo_open=True)
     grf: float | None = _limit(15.0, 0, 1000, "largest ground reaction force F_G / (m g) [body weights]",
                                lo_open=True)
+    ankle_angle: float | None = _limit(90.0, 0, 180, "smallest ankle angle beta along the contact (with_foot "
+                                       "model) [deg]", hi_open=True, unit="degrees")
+    achilles_strain: float | None = _limit(0.10, 0, 1, "largest Achilles tendon strain eps_SE,A along the "
+                                           "contact (with_foot model) [-]", lo_open=True)
     contact_time: float | None = _limit(0.3, 0, 2, "longest contact t_c [s]", lo_open=True)
     record_distance: float | None = _limit(8.95, 0, 100, "distance d beyond which a jump is flagged as "
                                            "beyond the human record [m] (a flag, not a limit)", lo_open=True)

@@ -24,9 +24,10 @@ from .two_segment import (
     STATE_NAMES,
     TwoSegmentModel,
 )
+from .with_foot import WithFootModel
 
 #: The models by their config ``model`` value.
-MODELS: dict[str, type[Model]] = {cls.name: cls for cls in (TwoSegmentModel, SpringMassModel)}
+MODELS: dict[str, type[Model]] = {cls.name: cls for cls in (TwoSegmentModel, SpringMassModel, WithFootModel)}
 
 
 def _units() -> dict[str, str]:
@@ -60,6 +61,6 @@ __all__ = [
     "ALGEBRAIC_NAMES", "CODE", "EVENT_NAMES", "Event", "KNEE_EXTENSION_GAP", "MEASURES", "MODELS", "Measure",
     "Model", "PEAK_KNEE_LIMIT",
     "ModelStructure", "NOT_LONG_JUMP", "OUTPUT_NAMES", "QUAD_NAMES", "REASONS", "STATE_NAMES", "STATUS",
-    "SpringMassModel", "StiffPart", "Status", "TAKEOFF_CODES", "TwoSegmentModel", "build_model",
+    "SpringMassModel", "StiffPart", "Status", "TAKEOFF_CODES", "TwoSegmentModel", "WithFootModel", "build_model",
     "from_code", "not_long_jump_reason", "takeoff_quantities", "UNITS", "BODY_UNITS",
 ]

@@ -122,6 +122,8 @@ MEASURES = {
     "mtc_force": Measure(1, "largest muscle-tendon force over the fibres' maximal eccentric "
                                "force, F_MTC / (N_ECC F_max) [-]"),
     "grf": Measure(1, "largest ground reaction force in body weights, F_G / (m g) [-]"),
+    "ankle_angle": Measure(-1, "smallest ankle angle beta [deg]"),
+    "achilles_strain": Measure(1, "largest Achilles tendon strain eps_SE,A [-]"),
 }
 
 
@@ -153,6 +155,12 @@ class Model:
     stiff: StiffPart | None = None
     #: its laws have kinks that the ``smoothing`` section smooths (``ModelStructure.exact`` matters)
     smoothed: bool = False
+    #: the layers that integrate or optimise it: ``idas`` (:func:`~longjump_ocp.simulate`), ``batch``
+    #: (the fixed-step kernel) and ``collocation`` (the optimal-control problems); a layer refuses a
+    #: model without its name in one line (:meth:`require`)
+    layers: frozenset = frozenset({"idas", "batch", "collocation"})
+    #: why each layer missing from ``layers`` cannot take the model (layer -> the refusal's reason)
+    layers_reason: Mapping[str, str] = MappingProxyType({})
     #: the unit of each of its series: time, every state, algebraic unknown, quadrature and output
     #: that any structure of the model has (SI, angles in degrees, ``-`` for a ratio)
     units: Mapping[str, str] = BODY_UNITS
@@ -178,6 +186,15 @@ class Model:
             if e.takeoff and e.name != e.status.value:
                 raise TypeError(f"{type(self).__name__}: take-off event {e.name!r} gives status "
                                 f"{e.status.value!r}; a take-off event is named by its status")
+
+    def require(self, layer: str, what: str) -> None:
+        """Refuse, in one line naming ``what`` the user asked, a model that ``layer`` does not take."""
+        if layer not in self.layers:
+            from ..config import ConfigError
+
+            raise ConfigError(f"model = {self.name}: {what} is not available for it "
+                              f"({self.layers_reason.get(layer, 'not built for it')}); "
+                              f"it runs with longjump-ocp simulate")
 
     # ------------------------------------------------------------------ what a model fills in
     def _state_names(self) -> tuple[str, ...]:

@@ -59,6 +59,13 @@ class Status(str, Enum):
     SPRING_RELEASE = ("spring_release", "take-off: the leg spring regained its rest length (F_G = 0)",
                       True)
     TAKEOFF = ("takeoff", "take-off", True)
+    KNEE_ON_FORCE_LINE = ("knee_on_force_line", "no take-off: the knee reached the line of the ground force "
+                          "(ball to hip), where the knee extensor no longer holds it: the three-segment leg "
+                          "buckles into knee over-extension", False)
+    ANKLE_COLLAPSE = ("ankle_collapse", "no take-off: the ankle angle fell below 30 deg (the foot folded "
+                      "onto the shank)", False)
+    ANKLE_EXTENSION = ("ankle_extension", "no take-off: the ankle reached full extension (foot in line with "
+                       "the shank, 180 deg) while the leg was loaded", False)
 
 
 #: The status of a jump that leaves the ground but is not a long jump (every layer uses it).
