@@ -25,7 +25,8 @@ SUMMARY_UNITS = {
     "peak_grf_time": "s", "peak_mtc_force": "N", "peak_mtc_force_time": "s", "contact_time": "s",
     "work_CE": "J", "work_SE": "J", "work_PE": "J", "work_MTC": "J", "min_knee_angle": "deg",
     "max_tendon_strain": "-", "max_fibre_strain": "-", "fibre_shortening_until": "s",
-    "fibre_lengthening_until": "s", "exact_distance": "m", "smoothing_error": "m",
+    "fibre_lengthening_until": "s", "peak_ankle_force": "N", "min_ankle_angle": "deg",
+    "max_achilles_strain": "-", "work_CE_A": "J", "exact_distance": "m", "smoothing_error": "m",
 }
 
 #: The series each model-specific summary entry is computed from: a model without that output
@@ -34,7 +35,8 @@ SUMMARY_SOURCES = {
     "peak_grf": "F_G", "peak_grf_time": "F_G", "peak_mtc_force": "F_MTC", "peak_mtc_force_time": "F_MTC",
     "min_knee_angle": "knee_angle", "max_tendon_strain": "eps_SE", "max_fibre_strain": "eps_CE",
     "fibre_shortening_until": "v_CE", "fibre_lengthening_until": "v_CE", "work_CE": "W_CE",
-    "work_SE": "W_SE", "work_PE": "W_PE", "work_MTC": "W_SE",
+    "work_SE": "W_SE", "work_PE": "W_PE", "work_MTC": "W_SE", "peak_ankle_force": "F_SE_A",
+    "min_ankle_angle": "ankle_angle", "max_achilles_strain": "eps_SE_A", "work_CE_A": "W_CE_A",
 }
 
 
@@ -55,6 +57,9 @@ EXTREMA = {
     "peak_grf": ("F_G", 1, "peak_grf_time"), "peak_mtc_force": ("F_MTC", 1, "peak_mtc_force_time"),
     "min_knee_angle": ("knee_angle", -1, None), "max_tendon_strain": ("eps_SE", 1, None),
     "max_fibre_strain": ("eps_CE", 1, None),
+    # the ankle extensor of the leg with a foot
+    "peak_ankle_force": ("F_SE_A", 1, None), "min_ankle_angle": ("ankle_angle", -1, None),
+    "max_achilles_strain": ("eps_SE_A", 1, None),
 }
 
 
@@ -132,6 +137,8 @@ def summarize(series: dict, p, status: str, ending: str | None, reason: str,
     xe = [series[k][-1] for k in ("x", "y", "vx", "vy")]
     tq = {k: float(v) for k, v in takeoff_quantities(xe, list(p)).items()}
     w = {k: float(series[k][-1]) for k in ("W_CE", "W_SE", "W_PE") if k in series}
+    if "W_CE_A" in series:
+        out["work_CE_A"] = float(series["W_CE_A"][-1])
     out.update({
         "distance": tq["distance"], "flight_distance": tq["flight_distance"], "x_E": tq["x_E"],
         "y_E": float(xe[1]), "takeoff_vx": float(xe[2]), "takeoff_vy": float(xe[3]),

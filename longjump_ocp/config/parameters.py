@@ -117,7 +117,7 @@ class Foot(_Section):
     """The foot of the ``with_foot`` model (sources of the defaults in docs/model.md)."""
 
     NAME: ClassVar[str] = "foot"
-    length: float = _num(0.15, 0.01, 1, "l_F: foot segment, ankle joint to the ball of the foot [m]")
+    length: float = _num(0.12, 0.01, 1, "l_F: foot segment, ankle joint to the ball of the foot [m]")
     ankle_angle: float = _num(120.0, 0, 180, "beta0: ankle angle at touch-down, between the shank and the "
                               "ankle-to-ball line, 180 = foot in line with the shank [deg]",
                               lo_open=True, hi_open=True, unit="degrees")
@@ -129,7 +129,7 @@ class AnkleMuscle(_Section):
     knee extensor's Hill-type laws with its own numbers (sources in docs/model.md)."""
 
     NAME: ClassVar[str] = "ankle_muscle"
-    moment_arm: float = _num(0.05, 1e-4, 1, "r_A: constant moment arm of the Achilles tendon at the ankle [m]")
+    moment_arm: float = _num(0.06, 1e-4, 1, "r_A: constant moment arm of the Achilles tendon at the ankle [m]")
     mass: float = _num(1.0, 1e-3, 1e3, "m_MTC,A: mass of the triceps surae muscle-tendon complex [kg]")
     length: float = _num(0.45, 0.01, 10, "l_MTC,A: reference length of the triceps surae MTC [m]")
     density: float = _num(1100.0, 100, 1e5, "rho_MTC,A: mean MTC density [kg m^-3]")
