@@ -471,6 +471,12 @@ def _check_combined(cfg: Config) -> None:
         _check_foot(cfg)
 
 
+#: [deg] The least room the with_foot model's touch-down knee needs ahead of the ball-hip line (its
+#: flexion beyond the angle theta): closer, the moment balance at touch-down has no solution the
+#: rootfinder finds (seen at 0.5 deg with the default foot).
+FOOT_KNEE_MARGIN = 2.0
+
+
 def _check_foot(cfg: Config) -> None:
     """The leg with a foot must start with its knee ahead of the ball-hip line: the knee's flexion
     180 - phi0 must exceed the angle theta at the knee between shank and ball (law of sines in the
@@ -478,10 +484,10 @@ def _check_foot(cfg: Config) -> None:
     l, l_f, beta = cfg.body.segment_length, cfg.foot.length, math.radians(cfg.foot.ankle_angle)
     theta = math.degrees(math.atan2(l_f * math.sin(beta), l - l_f * math.cos(beta)))
     flexion = 180 - cfg.touchdown.knee_angle
-    if flexion <= theta + 0.5:
+    if flexion <= theta + FOOT_KNEE_MARGIN:
         raise ConfigError(
             f"touchdown.knee_angle = {_g(cfg.touchdown.knee_angle)}: with the foot (foot.length = {_g(l_f)}, "
-            f"foot.ankle_angle = {_g(cfg.foot.ankle_angle)}) it must be below {179.5 - theta:.1f} deg "
+            f"foot.ankle_angle = {_g(cfg.foot.ankle_angle)}) it must be below {180 - FOOT_KNEE_MARGIN - theta:.1f} deg "
             f"(model with_foot): a straighter knee lies on or behind the line from the ball of the foot "
             f"to the hip, where the knee extensor takes no load")
 
