@@ -35,6 +35,7 @@ nav:
   - Fitting an athlete: fitting.md
   - Exploring a take-off live: explorer.md
   - Global sensitivity: global_sensitivity.md
+  - "Beyond the paper: a leg with a foot": foot.md
   - Notebooks:
       - "01 The Fig. 2 take-off": notebooks/01_fig2_takeoff.md
       - "02 Optimal technique": notebooks/02_optimal_technique.md
