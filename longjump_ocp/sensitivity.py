@@ -60,11 +60,19 @@ def _jump_function(structure: ModelStructure, rtol: float, atol: float, ending: 
     # Forward mode on purpose (directional derivatives along every parameter and T): CasADi would
     # pick adjoints for 4 outputs of 28 inputs, and IDAS's backward problem fails on the stiff
     # start of the contact (error test at h ~ 1e-11).
+    # (only along the keys the model depends on: the others' derivatives are zero, and more
+    # directions make CasADi switch to the adjoint mode that fails)
     PT = ca.vertcat(P, T)
-    eye = ca.DM.eye(len(PARAM_KEYS) + 1)
-    dy = ca.jtimes(y, PT, eye)
-    dg = ca.jtimes(g, PT, eye)
     n = len(PARAM_KEYS)
+    used = list(model.used_keys) + [n]
+    seeds = ca.DM.zeros(n + 1, len(used))
+    for j, i in enumerate(used):
+        seeds[i, j] = 1
+    spread = ca.DM.zeros(len(used), n + 1)  # the directional derivatives back into every column
+    for j, i in enumerate(used):
+        spread[j, i] = 1
+    dy = ca.mtimes(ca.jtimes(y, PT, seeds), spread)
+    dg = ca.mtimes(ca.jtimes(g, PT, seeds), spread)
     return ca.Function("jump_sens", [P, T], [y, g, dy[:, :n], dy[:, n], dg[:, :n], dg[:, n]])
 
 

@@ -272,6 +272,16 @@ class Model:
         """Names of the take-off events, the regular one first."""
         return tuple(e.name for e in self.event_records if e.takeoff)
 
+    @cached_property
+    def used_keys(self) -> tuple[int, ...]:
+        """The rows of ``p`` (:data:`~longjump_ocp.config.PARAM_KEYS`) that the model's DAE, touch-down
+        state, events or outputs depend on: derivatives with respect to the others are zero (the
+        sections of other models), so a sensitivity needs no direction along them."""
+        exprs = ca.vertcat(self.ode, self.alg, self.quad, self.x0_expr, self.z0_guess_expr, self.event_expr,
+                           *[ca.SX(v) for v in self.named.values()])
+        return tuple(i for i in range(self.p.numel()) if ca.depends_on(exprs, self.p[i])
+                     or PARAM_KEYS[i] in ("body.mass", "body.gravity"))
+
     def event(self, name: str) -> Event:
         """The :class:`Event` record ``name``; ValueError naming the model's events otherwise."""
         for e in self.event_records:
