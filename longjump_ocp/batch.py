@@ -115,6 +115,11 @@ OUTPUTS = ("distance", "flight_distance", "x_E", "takeoff_angle_deg", "energy_ra
 CHUNK = 24  # steps per compiled fold: the Python loop runs ~t_contact / (CHUNK h) times
 UNROLL = 4  # steps inlined in one compiled call (CHUNK must be a multiple)
 NEWTON = 2  # Newton iterations per implicit stage (warm-started; the equation is monotone)
+#: A model with several fibres and one more unknown (the foot model's ankle angle): Newton steps on
+#: that unknown per implicit stage, each with the fibres solved (NEWTON iterations) at its value,
+#: and the largest step [rad] of one
+NEWTON_OUTER = 8
+BETA_STEP = 0.1
 REFINE = 6  # Illinois iterations locating the event inside the last step
 TOUCHDOWN_NEWTON = 6  # Newton steps for the algebraic unknowns at touch-down (from the model's guess)
 #: Largest |alg| accepted from those steps (the model rootfinder's abstol); above it, the rootfinder
@@ -155,18 +160,26 @@ class BatchEngine:
         self.structure, self.h = structure, float(h)
         self.model = m = build_model(structure)
         m.require("batch", "the batch kernel (sweep, studies, scans)")
-        if m.nz and (m.stiff is None or m.nz != 1):
-            raise ValueError(f"the batch kernel integrates models without algebraic unknowns or with one "
-                             f"that is a stiff state's derivative; the {m.name} model has "
+        if m.nz and m.stiff is None:
+            raise ValueError(f"the batch kernel integrates models without algebraic unknowns or whose "
+                             f"first ones are stiff states' derivatives; the {m.name} model has "
                              f"{', '.join(m.algebraic_names)} ({structure.algebraic} form)")
         self.nx, self.nz = m.nx, m.nz
         self.iz = _X + self.nx  # the algebraic unknowns in the kernel state
         self.ig = self.iz + self.nz  # the explicit part's derivative at the state (first same as last)
         self.ne = len(m.event_names)
         self.armed = m.event_names.index(m.takeoff_events[0])
-        # the stiff state (integrated implicitly) and the others (explicitly)
-        self.k_stiff = m.state_names.index(m.stiff.state) if m.stiff else None
-        self.explicit = [i for i in range(self.nx) if i != self.k_stiff]
+        # the stiff state(s) (integrated implicitly) and the others (explicitly); several stiff
+        # states (one per fibre) are contiguous, their derivatives the first algebraic unknowns
+        stiff_states = () if not m.stiff else (
+            (m.stiff.state,) if isinstance(m.stiff.state, str) else tuple(m.stiff.state))
+        self.n_stiff = len(stiff_states)
+        self.k_stiff = m.state_names.index(stiff_states[0]) if stiff_states else None
+        if stiff_states and [m.state_names.index(n) for n in stiff_states] != list(
+                range(self.k_stiff, self.k_stiff + self.n_stiff)):
+            raise ValueError(f"the {m.name} model's stiff states {stiff_states} must be contiguous")
+        self.explicit = [i for i in range(self.nx) if not (
+            self.k_stiff is not None and self.k_stiff <= i < self.k_stiff + self.n_stiff)]
         # then the running extremes of the model's plausibility measures (``model.measures``,
         # signed so that each is a maximum), sampled at the step ends
         self.im = self.ig + len(self.explicit)
@@ -218,24 +231,32 @@ class BatchEngine:
         m, k = self.model, self.k_stiff
         ode = self._dae(s.x, s.z, s.p)[0]
         # explicit part: the point mass (and the activation, if any); implicit: the stiff state
-        mech = self.mechanics = ca.Function("mech", [s.x, s.p], [ode[self.explicit]])
+        # (of z too: a leg whose geometry has an algebraic unknown, the foot model's ankle angle)
+        mech = self.mechanics = ca.Function("mech", [s.x, s.z, s.p], [ode[self.explicit]])
         y0 = s.x[self.explicit]
         g0 = ca.SX.sym("g", len(self.explicit))
-        zs, gs, ls = [s.z], [g0], [s.x[k] if k is not None else None]
+        zs, gs, ls = [s.z], [g0], [None if k is None else (s.x[k] if self.n_stiff == 1 else s.x[k:k + self.n_stiff])]
         ys = [y0]
-        solve = self._stage_solver(s) if k is not None else None
+        solve = None if k is None else (self._stage_solver(s) if self.n_stiff == 1 and self.nz == 1
+                                        else self._stage_solver_multi(s))
         for i in (1, 2):
             yi = y0 + s.h * sum(_AE[i][j] * gs[j] for j in range(i))
             xi = yi
             if k is not None:
-                bi = ls[0] + s.h * sum(_AI[i][j] * zs[j] for j in range(i))
-                vi = solve(yi, bi, zs[-1], s.p, s.h)
-                li = bi + s.h * _GAMMA * vi
+                ns = self.n_stiff
+                if ns == 1 and self.nz == 1:  # (one fibre: the kernel as calibrated)
+                    bi = ls[0] + s.h * sum(_AI[i][j] * zs[j] for j in range(i))
+                    vi = solve(yi, bi, zs[-1], s.p, s.h)
+                    li = bi + s.h * _GAMMA * vi
+                else:  # several fibres: the stiff states' derivatives are z[:ns]
+                    bi = ls[0] + s.h * sum(_AI[i][j] * zs[j][:ns] for j in range(i))
+                    vi = solve(yi, bi, zs[-1], s.p, s.h)
+                    li = bi + s.h * _GAMMA * vi[:ns]
                 zs.append(vi)
                 ls.append(li)
                 xi = self._join(yi, li)
             ys.append(yi)
-            gs.append(mech(xi, s.p))
+            gs.append(mech(xi, zs[-1], s.p))
         y1 = y0 + s.h * sum(_BE[j] * gs[j] for j in range(3))
         x1, z1 = (self._join(y1, ls[2]), zs[2]) if k is not None else (y1, s.z)
         work = 0
@@ -258,14 +279,68 @@ class BatchEngine:
         local = (ca.fabs(dy[0]) + ca.fabs(dy[1])) / l_scale + (ca.fabs(dy[2]) + ca.fabs(dy[3])) / v_scale
         # (common subexpressions: the model's callables recompute derived constants such as v_max)
         # (y1 is the last explicit stage's y: its derivative there is gs[2], shared by the cse)
-        outs = ca.cse([ca.SX(x1), ca.SX(z1), ca.SX(work), ca.SX(local), mech(x1, s.p)])
+        outs = ca.cse([ca.SX(x1), ca.SX(z1), ca.SX(work), ca.SX(local), mech(x1, z1, s.p)])
         return ca.Function("imex_step", [s.x, s.z, g0, s.p, s.h], outs,
                            ["x", "z", "g", "p", "h"], ["xf", "zf", "wf", "ef", "gf"])
 
     def _join(self, y, l_stiff):
-        """The state vector from its explicit part ``y`` and the stiff state's value."""
+        """The state vector from its explicit part ``y`` and the stiff states' values."""
         k = self.k_stiff
         return ca.vertcat(y[:k], l_stiff, y[k:])
+
+    def _stage_solver_multi(self, s: _Symbols) -> ca.Function:
+        """(y, base, z guess, p, h) -> z solving the model's algebraic equations with the stiff
+        states at base + h gamma z[:n], for n fibres and one more unknown (the foot model's ankle
+        angle beta) on which every fibre's equation depends but no fibre on another's velocity.
+
+        Given beta the fibres are apart: each fibre's velocity by :data:`NEWTON` bracketed Newton
+        iterations as for one fibre (its bracket in the force f, reset for each beta). Beta by
+        Newton's method on the remaining equation with the fibres' answers eliminated (its slope the
+        Schur complement J_bb - sum J_bi J_ib / J_ii), :data:`NEWTON_OUTER` times, each step at most
+        :data:`BETA_STEP` rad and inside beta's bounds. The indicators (energy balance, force
+        mismatch, step doubling, IDAS) check every solution, as for one fibre."""
+        stiff, ns, nz = self.model.stiff, self.n_stiff, self.nz
+        if nz != ns + 1:
+            raise ValueError(f"the batch kernel's stage solver takes n fibres and one more unknown; the "
+                             f"{self.model.name} model has {ns} stiff states and {nz} algebraic unknowns")
+        y_b, base, v = ca.SX.sym("y", self.nx - ns), ca.SX.sym("base", ns), ca.SX.sym("v", nz)
+        r = self._dae(self._join(y_b, base + s.h * _GAMMA * v[:ns]), v, s.p)[1]
+        res = ca.Function("res", [v, y_b, base, s.p, s.h], [r, ca.jacobian(r, v)])
+        lo0, hi0 = stiff.bounds(s.p)
+
+        def fibres(vk):  # the fibres' velocities at vk's beta (NEWTON bracketed iterations each)
+            lo, hi = [lo0[i] for i in range(ns)], [hi0[i] for i in range(ns)]
+            for _ in range(NEWTON):
+                rk, dk = res(vk, y_b, base, s.p, s.h)
+                fk = stiff.to_bounded(vk, s.p)
+                vn = vk - ca.vertcat(*[rk[i] / dk[i, i] for i in range(ns)], 0)
+                fn = stiff.to_bounded(vn, s.p)
+                for i in range(ns):
+                    lo[i] = ca.if_else(rk[i] < 0, ca.fmax(lo[i], fk[i]), lo[i])
+                    hi[i] = ca.if_else(rk[i] < 0, hi[i], ca.fmin(hi[i], fk[i]))
+                mid = stiff.from_bounded(ca.vertcat(*[0.5 * (lo[i] + hi[i]) for i in range(ns)], vk[ns]), s.p)
+                vk = ca.vertcat(*[ca.if_else(ca.logic_and(fn[i] >= lo[i] - 1e-9, fn[i] <= hi[i] + 1e-9),
+                                             vn[i], mid[i]) for i in range(ns)], vk[ns])
+            return vk
+
+        # beta's equation, the fibres eliminated, falls with beta; near zero load it is almost a step
+        # (the moments' split swings from one joint to the other), where Newton alone wanders: a
+        # bracket of BETA_STEP on the side its sign points to, Newton inside it, bisection outside
+        vk = fibres(v)
+        rk, dk = res(vk, y_b, base, s.p, s.h)
+        up = rk[ns] > 0
+        b_lo = ca.if_else(up, vk[ns], ca.fmax(vk[ns] - BETA_STEP, lo0[ns]))
+        b_hi = ca.if_else(up, ca.fmin(vk[ns] + BETA_STEP, hi0[ns]), vk[ns])
+        for _ in range(NEWTON_OUTER):
+            slope = dk[ns, ns] - sum(dk[ns, i] * dk[i, ns] / dk[i, i] for i in range(ns))
+            bn = vk[ns] - rk[ns] / slope
+            beta = ca.if_else(ca.logic_and(bn > b_lo, bn < b_hi), bn, 0.5 * (b_lo + b_hi))
+            # the fibres follow beta to first order (v_i - J_ib / J_ii d beta), then are solved
+            vk = fibres(ca.vertcat(*[vk[i] - dk[i, ns] / dk[i, i] * (beta - vk[ns]) for i in range(ns)], beta))
+            rk, dk = res(vk, y_b, base, s.p, s.h)
+            b_lo = ca.if_else(rk[ns] > 0, ca.fmax(b_lo, vk[ns]), b_lo)
+            b_hi = ca.if_else(rk[ns] > 0, b_hi, ca.fmin(b_hi, vk[ns]))
+        return ca.Function("stage_solve", [y_b, base, v, s.p, s.h], [vk])
 
     def _stage_solver(self, s: _Symbols) -> ca.Function:
         """(y, base, z guess, p, h) -> z solving the model's algebraic equation with the stiff state
@@ -493,7 +568,7 @@ class BatchEngine:
         m, P = self.model, ca.SX.sym("p", len(PARAM_KEYS))
         x0, z = m.initial(P)
         if not self.nz:
-            return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, self.mechanics(x0, P),
+            return _compile(ca.Function("touchdown", [P], [ca.vertcat(x0, self.mechanics(x0, z, P),
                                                                       m.measures(x0, z, P), 0)]))
         zs = ca.SX.sym("z", self.nz)
         alg = m.dae_function(x0, zs, P)[1]
@@ -502,7 +577,7 @@ class BatchEngine:
             r, J = res(z, P)
             z = z - ca.solve(J, r)
         r = res(z, P)[0]
-        out = ca.vertcat(x0, z, self.mechanics(x0, P), m.measures(x0, z, P), ca.mmax(ca.fabs(r)))
+        out = ca.vertcat(x0, z, self.mechanics(x0, z, P), m.measures(x0, z, P), ca.mmax(ca.fabs(r)))
         return _compile(ca.Function("touchdown", [P], [out]))
 
     def run(self, P: np.ndarray, t_max: float, min_knee_angle: float, progress=None,
@@ -746,11 +821,14 @@ _BOX_LO = np.array([CALIBRATED.get(k, (math.nan, math.nan))[0] for k in PARAM_KE
 _BOX_HI = np.array([CALIBRATED.get(k, (math.nan, math.nan))[1] for k in PARAM_KEYS])
 
 
-def outside_calibration(P: np.ndarray) -> np.ndarray:
+def outside_calibration(P: np.ndarray, rows=None) -> np.ndarray:
     """Per jump (column of ``P``, parameters in the order of :data:`PARAM_KEYS`), whether any
-    parameter lies outside the :data:`CALIBRATED` box (NaN counts as outside)."""
+    parameter lies outside the :data:`CALIBRATED` box (NaN counts as outside); ``rows``: only those
+    parameters (the keys the model depends on, ``Model.used_keys``; default every one)."""
     P = np.asarray(P, dtype=float)
     inside = (P >= _BOX_LO[:, None]) & (P <= _BOX_HI[:, None])
+    if rows is not None:
+        inside = inside[list(rows)]
     return ~np.all(inside, axis=0)
 
 
@@ -841,7 +919,7 @@ def run_checked(cfg: Config, P: np.ndarray, progress=None, checked: bool = True,
         return out
     # outside the calibration box the screen is not trusted: those jumps are always verified
     always = doubling or eng.h > CALIBRATED_STEP * (1 + 1e-9)
-    screen = np.where(always | outside_calibration(P), -np.inf, LOCAL_SCREEN)
+    screen = np.where(always | outside_calibration(P, eng.model.used_keys), -np.inf, LOCAL_SCREEN)
     todo = np.nonzero(~(_accepted(out, np.arange(n)) & _verified(eng, P, out, eng.h, sim, screen)))[0]
     for level, div in enumerate(REFINEMENTS, start=1):
         if not todo.size:

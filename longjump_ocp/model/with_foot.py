@@ -65,7 +65,7 @@ ECCENTRIC_U = 5.0
 FORCE_MARGIN = 1e-6
 _DEG = 180 / math.pi
 #: Strain width of the moment balance's slack limit with the exact laws (see ``_Muscle.root_se``).
-ROOT_WIDTH = 1e-9
+ROOT_WIDTH = 1e-4
 #: The knee counts as on the force line when d_K / l falls to this (before the geometry's acos
 #: reaches its singular end, where ball, knee and hip are collinear).
 FORCE_LINE_GAP = 0.01
@@ -139,10 +139,8 @@ class WithFootModel(Model):
     output_names = OUTPUT_NAMES
     source_power = "P_CE_total"
     smoothed = True
-    layers = frozenset({"idas"})
+    layers = frozenset({"idas", "batch"})
     layers_reason = MappingProxyType({
-        "batch": "the fixed-step kernel solves one fibre per implicit stage; this leg has two fibres and its "
-                 "ankle angle among its algebraic unknowns",
         "collocation": "the collocation's take-off ending is written without the algebraic unknowns, and this "
                        "leg's ending depends on its ankle angle"})
     event_records = (
