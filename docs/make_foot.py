@@ -37,19 +37,19 @@ def _jump(changes: dict) -> dict:
 
 
 def main() -> None:
-    foot = lj.load_config("fig2_foot")
+    foot = lj.load_config("foot_fig2")
     theta = _theta(foot)
     cases = {"two_segment, knee 170 deg (the paper's Fig. 2)": {"config": "fig2"},
              f"two_segment, knee {foot.touchdown.knee_angle + theta:.1f} deg (the foot's thigh-to-ball angle)":
                  {"config": "fig2", "touchdown.knee_angle": foot.touchdown.knee_angle + theta},
-             "with_foot, knee 155 deg, ankle 120 deg (configs/fig2_foot.yaml)": {"config": "fig2_foot"}}
+             "with_foot, knee 155 deg, ankle 120 deg (configs/foot_fig2.yaml)": {"config": "foot_fig2"}}
     rng = np.random.default_rng(0)
-    postures = [{"config": "fig2_foot", "foot.ankle_angle": float(rng.uniform(95, 170)),
+    postures = [{"config": "foot_fig2", "foot.ankle_angle": float(rng.uniform(95, 170)),
                  "touchdown.knee_angle": float(rng.uniform(140, 170))} for _ in range(int(sys.argv[1]) if
                                                                              len(sys.argv) > 1 else 60)]
     alphas = np.arange(40.0, 82.5, 2.5)
     speeds = (6.0, 9.0, 12.0)
-    scan = [{"config": "fig2_foot", "touchdown.speed": v, "touchdown.angle_of_attack": float(a)}
+    scan = [{"config": "foot_fig2", "touchdown.speed": v, "touchdown.angle_of_attack": float(a)}
             for v in speeds for a in alphas]
     scan2 = [{"config": "fig2", "touchdown.speed": v, "touchdown.angle_of_attack": float(a)}
              for v in speeds for a in alphas]

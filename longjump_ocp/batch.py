@@ -118,7 +118,7 @@ NEWTON = 2  # Newton iterations per implicit stage (warm-started; the equation i
 #: A model with several fibres and one more unknown (the foot model's ankle angle): Newton steps on
 #: that unknown per implicit stage, each with the fibres solved (NEWTON iterations) at its value,
 #: and the largest step [rad] of one
-NEWTON_OUTER = 8
+NEWTON_OUTER = 6
 BETA_STEP = 0.1
 REFINE = 6  # Illinois iterations locating the event inside the last step
 TOUCHDOWN_NEWTON = 6  # Newton steps for the algebraic unknowns at touch-down (from the model's guess)
@@ -448,7 +448,10 @@ class BatchEngine:
         one = ca.Function("advance", [S, P, C, Q], [expr])
         # UNROLL steps per compiled call: each call out of the MX fold has a fixed overhead
         s_k = S
-        for _ in range(UNROLL):
+        # (a model with a coupled stage solve is one step per call: its step's C code is large, and
+        # gcc's time grows faster than the code)
+        unroll = UNROLL if self.nz <= 1 else 1
+        for _ in range(unroll):
             s_k = one(s_k, P, C, Q)
         step = ca.Function("advance_n", [S, P, C, Q], [s_k])
         Sm, Pm, Cm = ca.MX.sym("s", self.ns), ca.MX.sym("p", len(PARAM_KEYS)), ca.MX.sym("c", 1 + self.ne)
@@ -457,7 +460,7 @@ class BatchEngine:
         # and discarded one), so a chunk costs only the steps its jumps still take
         body = ca.Function("maybe_advance", [Sm, Pm, Cm, Qm],
                            [ca.if_else(Sm[_ACTIVE] > 0, step(Sm, Pm, Cm, Qm), Sm, True)])
-        k = CHUNK // UNROLL
+        k = CHUNK // unroll
         derived = ca.Function("derived", [P, C], [ca.vertcat(*q_val)])
         Qc = derived(Pm, Cm)
         chunk = ca.Function("chunk", [Sm, Pm, Cm], [body.fold(k)(Sm, ca.repmat(Pm, 1, k), ca.repmat(Cm, 1, k),
@@ -525,9 +528,9 @@ class BatchEngine:
         where a stage equation has no solution), so the defect, divided by E(0) + U(0), is the
         kernel's per-jump error estimate [-].
         """
-        x0 = self.model.initial(p)[0]
+        x0, z0 = self.model.initial(p)  # (z0: the touch-down guess; the leg's geometry may read z)
         total = takeoff_quantities(x, p)["energy"] + self.model.elastic_energy(x, z, p)
-        total0 = takeoff_quantities(x0, p)["energy"] + self.model.elastic_energy(x0, z, p)
+        total0 = takeoff_quantities(x0, p)["energy"] + self.model.elastic_energy(x0, z0, p)
         return (total - total0 - w_ce) / ca.fmax(ca.fabs(total0), 1e-300)
 
     def _build_check(self) -> ca.Function:
@@ -819,17 +822,17 @@ CALIBRATED_STEP = 1e-3
 # jumps are always verified by step doubling until a range is calibrated for it
 _BOX_LO = np.array([CALIBRATED.get(k, (math.nan, math.nan))[0] for k in PARAM_KEYS])
 _BOX_HI = np.array([CALIBRATED.get(k, (math.nan, math.nan))[1] for k in PARAM_KEYS])
+_CALIBRATED_ROWS = [i for i, k in enumerate(PARAM_KEYS) if k in CALIBRATED]
 
 
 def outside_calibration(P: np.ndarray, rows=None) -> np.ndarray:
     """Per jump (column of ``P``, parameters in the order of :data:`PARAM_KEYS`), whether any
     parameter lies outside the :data:`CALIBRATED` box (NaN counts as outside); ``rows``: only those
-    parameters (the keys the model depends on, ``Model.used_keys``; default every one)."""
+    parameters (the keys the model depends on, ``Model.used_keys``, where one without a calibrated
+    range counts as outside; default: every calibrated one)."""
     P = np.asarray(P, dtype=float)
     inside = (P >= _BOX_LO[:, None]) & (P <= _BOX_HI[:, None])
-    if rows is not None:
-        inside = inside[list(rows)]
-    return ~np.all(inside, axis=0)
+    return ~np.all(inside[_CALIBRATED_ROWS if rows is None else list(rows)], axis=0)
 
 
 

@@ -322,10 +322,17 @@ ACTIVATION_KEYS = ("activation.preactivation", "activation.excitation", "activat
                    "activation.deactivation_time", "activation.min_activation")
 
 
+FOOT_KEYS = ("foot.length", "foot.ankle_angle", *(f"ankle_muscle.{k}" for k in (
+    "moment_arm", "mass", "length", "density", "max_stress", "area_ratio", "fibre_length_ratio",
+    "max_strain_rate", "hill_constant", "eccentric_enhancement", "pe_area_fraction", "pe_slack_length",
+    "tendon_compliance")))
+
+
 def test_param_keys_are_every_numeric_key_of_the_model_sections():
-    # MODEL.md's table, plus the activation section (a section MODEL.md allows configs to add)
+    # MODEL.md's table, plus the activation section (a section MODEL.md allows configs to add) and
+    # the leg with a foot's sections
     assert len(PARAM_KEYS) == len(set(PARAM_KEYS))
-    assert set(PARAM_KEYS) == set(SPEC_NUMERIC_KEYS) | set(ACTIVATION_KEYS)
+    assert set(PARAM_KEYS) == set(SPEC_NUMERIC_KEYS) | set(ACTIVATION_KEYS) | set(FOOT_KEYS)
 
 
 def test_vector_follows_param_keys_order():

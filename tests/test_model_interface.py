@@ -30,7 +30,10 @@ from longjump_ocp.studies import Axis, Study, run_study
 PACKAGE = Path(__file__).resolve().parents[1] / "longjump_ocp"
 #: one plain config per registered model, at a jump that takes off (vertical speed 0: the
 #: spring-mass comparison is made without it)
-CONFIGS = {name: ["touchdown.vertical_speed=0", f"model={name}"] for name in MODELS}
+#: each model at the defaults (the leg with a foot with its knee ahead of the ball-hip line: the
+#: paper's 170 deg is refused for it)
+CONFIGS = {name: ["touchdown.vertical_speed=0", f"model={name}"]
+           + (["touchdown.knee_angle=150"] if name == "with_foot" else []) for name in MODELS}
 
 
 @pytest.mark.parametrize("name", sorted(MODELS))
@@ -50,7 +53,7 @@ def test_every_model_implements_the_interface(name):
     assert m.events.size1_out(0) == len(m.event_names)
     # outputs: the Function has exactly output_names, and each expression is the Function's row
     assert m.outputs.size1_out(0) == len(m.output_names) == len(set(m.output_names))
-    p = np.asarray(Config().replace(model=name).vector(), dtype=float)
+    p = np.asarray(load_config(None, CONFIGS[name]).vector(), dtype=float)
     x0, zg = (np.asarray(v, dtype=float).ravel() for v in m.initial(p))
     z0 = np.asarray(m.consistent_z(zg, x0, p), dtype=float).ravel()
     assert np.allclose(np.asarray(m.dae_function(x0, z0, p)[1]).ravel(), 0, atol=1e-10)
@@ -67,7 +70,8 @@ def test_every_model_implements_the_interface(name):
     zf = np.asarray(m.consistent_z_function(zg, np.r_[x0, p]), dtype=float).ravel()
     assert np.allclose(zf, z0)
     # energies for checkers: the touch-down leg is unloaded
-    assert float(m.elastic_energy(x0, z0, p)) == pytest.approx(0.0, abs=1e-9)
+    # (within 1e-6 J: the foot's moment balance, smoothed, strains its tendons by ~1e-5 at touch-down)
+    assert float(m.elastic_energy(x0, z0, p)) == pytest.approx(0.0, abs=1e-6)
     assert m.geometry_function.n_in() == 1
     with pytest.raises(ValueError, match="output 'nope'"):
         m.output_expression("nope")
@@ -89,7 +93,10 @@ def test_the_spring_mass_model_has_only_its_own_states_events_and_outputs():
 def test_each_model_simulated_by_idas_and_the_batch_kernel_agrees(name):
     """Status and distance of the same jumps from IDAS and from the batch kernel (run_checked)."""
     base = load_config(None, CONFIGS[name] + ["smoothing.exact=true"])
-    cfgs = [base.replace(**{"touchdown.angle_of_attack": a}) for a in (45.0, 60.0, 70.0)]
+    # (the leg with a foot takes off over a narrower band of angles: flatter legs buckle, steeper
+    # ones put the knee on the force line)
+    angles = (55.0, 60.0, 65.0) if name == "with_foot" else (45.0, 60.0, 70.0)
+    cfgs = [base.replace(**{"touchdown.angle_of_attack": a}) for a in angles]
     P = np.array([c.vector() for c in cfgs]).T
     out = run_checked(base, P)
     for j, c in enumerate(cfgs):
@@ -344,7 +351,7 @@ def test_every_model_is_twice_differentiable_at_touch_down(kind):
     (found by adding a model with F ~ compression^1.5: IDAS and the sweeps ran, the optimisation
     stopped at once with Invalid_Number_Detected)."""
     model = build_model(ModelStructure(kind=kind, algebraic="force"))
-    p = np.asarray(load_config(None, [f"model={kind}"]).vector())
+    p = np.asarray(load_config(None, CONFIGS[kind]).vector())
     x0, z0 = (np.asarray(v, dtype=float).ravel() for v in model.initial(p))
     xz = ca.vertcat(model.x, model.z)
     f = ca.sum1(ca.vertcat(model.ode, model.alg))

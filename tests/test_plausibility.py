@@ -53,7 +53,8 @@ def test_the_flat_leg_jump_is_implausible_and_names_the_limits_it_breaks(flat_le
 def test_the_fig2_jump_keeps_every_limit_with_its_values_independent():
     res = lj.simulate("fig2")
     v = res.plausibility
-    assert v["plausible"] and set(v["limits"]) == set(plausibility.LIMITS)
+    # (every limit but the foot's: the two-segment leg has no ankle)
+    assert v["plausible"] and set(v["limits"]) == set(plausibility.LIMITS) - {"ankle_angle", "achilles_strain"}
     truth = _independent(res)
     for name, e in v["limits"].items():
         assert e["value"] == pytest.approx(truth[name], rel=1e-6, abs=1e-9), name

@@ -51,7 +51,7 @@ def test_locked_ankle_reproduces_the_two_segment_jump():
 
 
 def _foot_jump():
-    return lj.simulate(lj.load_config("fig2_foot"))
+    return lj.simulate(lj.load_config("foot_fig2"))
 
 
 def test_fig2_with_a_foot_takes_off_with_the_ankle_outputs():
@@ -68,7 +68,7 @@ def test_fig2_with_a_foot_takes_off_with_the_ankle_outputs():
 def test_forward_kinematics_and_moment_balance_along_the_jump():
     """The hip rebuilt segment by segment from the output angles is the state's hip; each muscle's
     moment is F_G times its joint's distance from the ball-hip line (massless segments)."""
-    cfg = lj.load_config("fig2_foot")
+    cfg = lj.load_config("foot_fig2")
     r = _foot_jump()
     se = r.series
     l, l_f = cfg.body.segment_length, cfg.foot.length
@@ -108,7 +108,7 @@ def test_touchdown_posture_is_the_configured_one(beta0, flexion, alpha0, l_f):
     model's geometry), for any posture with the knee ahead of the force line."""
     b = math.radians(beta0)  # the angle at the knee between shank and ball (law of sines)
     assume(flexion > math.degrees(math.atan2(l_f * math.sin(b), 0.6 - l_f * math.cos(b))) + 2.5)
-    cfg = lj.load_config("fig2_foot").replace(**{"foot.ankle_angle": beta0, "touchdown.knee_angle": 180 - flexion,
+    cfg = lj.load_config("foot_fig2").replace(**{"foot.ankle_angle": beta0, "touchdown.knee_angle": 180 - flexion,
                                                    "touchdown.angle_of_attack": alpha0, "foot.length": l_f})
     from longjump_ocp.model import ModelStructure, build_model
 
@@ -126,16 +126,13 @@ def test_a_knee_on_the_force_line_at_touchdown_is_refused():
         lj.load_config("fig2").replace(model="with_foot")
 
 
-@pytest.mark.parametrize("command, layer", [
-    (["sweep", "fig5"], "batch kernel"),
-    (["optimize", "optimal_technique"], "batch kernel"),  # (its scan of the box comes first)
-])
-def test_the_layers_without_it_refuse_in_one_line(command, layer):
+def test_the_collocation_refuses_it_in_one_line():
     import subprocess
     import sys
 
-    run = subprocess.run([sys.executable, "-m", "longjump_ocp.cli", *command, "--set", "model=with_foot",
-                          "--set", "touchdown.knee_angle=155"], capture_output=True, text=True, timeout=300)
+    run = subprocess.run([sys.executable, "-m", "longjump_ocp.cli", "optimize", "optimal_technique", "--set",
+                          "model=with_foot", "--set", "touchdown.knee_angle=155"],
+                         capture_output=True, text=True, timeout=300)
     assert run.returncode != 0
     lines = [line for line in run.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and "model = with_foot" in lines[0] and layer in lines[0], run.stderr
+    assert len(lines) == 1 and "model = with_foot" in lines[0] and "optimisation" in lines[0], run.stderr

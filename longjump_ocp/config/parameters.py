@@ -191,7 +191,8 @@ class KeyInfo(NamedTuple):
 
 
 def key_reference(pattern: str = "") -> list[KeyInfo]:
-    """The config keys whose name contains ``pattern`` (all for ""): the model sections' keys in
+    """The config keys whose name contains ``pattern`` (all for ""; a section's name: that section's),
+    the model sections' keys in
     section order, generated from the fields' metadata, then the entries of every declared task
     section (see :func:`register_section`): the table ``longjump-ocp keys`` prints."""
     rows = [KeyInfo("model", "choice", Config().model, f"one of {', '.join(MODELS)}",
@@ -210,6 +211,8 @@ def key_reference(pattern: str = "") -> list[KeyInfo]:
                 rows.append(KeyInfo(f"{section}.{name}", spec.kind, default, _entry_allowed(spec), spec.doc))
             else:  # a structured entry: its short doc says what it holds
                 rows.append(KeyInfo(f"{section}.{name}", "structured", default, "see meaning", spec))
+    if pattern.lower() in {*SECTIONS, *TASK_SECTIONS}:  # a section's name: that section's keys
+        return [r for r in rows if r.key.partition(".")[0] == pattern.lower()]
     return [r for r in rows if pattern.lower() in r.key.lower()]
 
 

@@ -64,8 +64,10 @@ ECCENTRIC_U = 5.0
 #: The force form's unknowns kept this far [F_max] inside the open range of the force-velocity law.
 FORCE_MARGIN = 1e-6
 _DEG = 180 / math.pi
+#: Scale of the moment balance equation [-] (its solution does not depend on it).
+BALANCE_SCALE = 1e-3
 #: Strain width of the moment balance's slack limit with the exact laws (see ``_Muscle.root_se``).
-ROOT_WIDTH = 1e-4
+ROOT_WIDTH = 1e-9
 #: The knee counts as on the force line when d_K / l falls to this (before the geometry's acos
 #: reaches its singular end, where ball, knee and hip are collinear).
 FORCE_LINE_GAP = 0.01
@@ -231,7 +233,10 @@ class WithFootModel(Model):
         root_a = (r_a * ankle.geo.A_t) ** (1 / c2) * ankle.root_se
         q = root_k / (root_k + root_a)
         qk, qa = ca.fmax(q, 1e-300) ** c2, ca.fmax(1 - q, 1e-300) ** c2
-        balance = j.d_k / (j.d_k + j.d_a) - qk / (qk + qa)
+        # (times BALANCE_SCALE: near zero load the share swings from one joint to the other within
+        # ~1e-3 rad of beta, a slope of ~1e3 that would leave the rootfinder's residual at its
+        # floating-point floor above its tolerance)
+        balance = BALANCE_SCALE * (j.d_k / (j.d_k + j.d_a) - qk / (qk + qa))
         f_g = (r_k * knee.f_se + r_a * ankle.f_se) / (j.d_k + j.d_a)
         L = j.L
         ax = f_g * px / (m * L)

@@ -30,10 +30,15 @@ OPTIMISED = ("optimal_technique", "technique_and_knee", "optimal_design", "optim
              "sensitivity_optimum")
 
 
+#: Shipped configs of models that commit 6a012e7 did not have (their numbers are checked against
+#: independent truth in their own tests: tests/test_with_foot.py).
+NEWER = ("foot_fig2",)
+
+
 def names() -> list[str]:
     from longjump_ocp import shipped
 
-    return sorted(shipped.names())
+    return sorted(n for n in shipped.names() if n not in NEWER)
 
 
 def simulated(name: str) -> dict[str, np.ndarray]:

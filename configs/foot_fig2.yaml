@@ -1,7 +1,7 @@
-# The Fig. 2 take-off (9 m/s, alpha0 = 60 deg) with a foot: the with_foot model, the leg's thigh and
-# shank as the paper's two segments, a foot on its ball, the ankle extended by the triceps surae.
-# The paper's knee angle at touch-down (170 deg) would put the knee almost on the line from the ball
-# to the hip, where the knee extensor takes no load; 155 deg keeps it ahead of that line.
+# The Fig. 2 take-off with a foot: the with_foot model, the leg's thigh and shank as the paper's two
+# segments, a foot on its ball, the ankle extended by the triceps surae. The paper's touch-down knee
+# angle would put the knee almost on the line from the ball to the hip, where the knee extensor takes
+# no load; the knee angle below keeps it ahead of that line.
 model: with_foot
 body:
   mass: 80.0            # m [kg]
