@@ -235,7 +235,8 @@ class BatchEngine:
         mech = self.mechanics = ca.Function("mech", [s.x, s.z, s.p], [ode[self.explicit]])
         y0 = s.x[self.explicit]
         g0 = ca.SX.sym("g", len(self.explicit))
-        zs, gs, ls = [s.z], [g0], [None if k is None else (s.x[k] if self.n_stiff == 1 else s.x[k:k + self.n_stiff])]
+        l0 = None if k is None else (s.x[k] if self.n_stiff == 1 else s.x[k:k + self.n_stiff])
+        zs, gs, ls = [s.z], [g0], [l0]
         ys = [y0]
         solve = None if k is None else (self._stage_solver(s) if self.n_stiff == 1 and self.nz == 1
                                         else self._stage_solver_multi(s))
@@ -336,7 +337,8 @@ class BatchEngine:
             bn = vk[ns] - rk[ns] / slope
             beta = ca.if_else(ca.logic_and(bn > b_lo, bn < b_hi), bn, 0.5 * (b_lo + b_hi))
             # the fibres follow beta to first order (v_i - J_ib / J_ii d beta), then are solved
-            vk = fibres(ca.vertcat(*[vk[i] - dk[i, ns] / dk[i, i] * (beta - vk[ns]) for i in range(ns)], beta))
+            follow = [vk[i] - dk[i, ns] / dk[i, i] * (beta - vk[ns]) for i in range(ns)]
+            vk = fibres(ca.vertcat(*follow, beta))
             rk, dk = res(vk, y_b, base, s.p, s.h)
             b_lo = ca.if_else(rk[ns] > 0, ca.fmax(b_lo, vk[ns]), b_lo)
             b_hi = ca.if_else(rk[ns] > 0, b_hi, ca.fmin(b_hi, vk[ns]))

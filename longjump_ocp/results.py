@@ -133,7 +133,8 @@ TEXT_ROWS = (("distance", "m", 1), ("flight_distance", "m", 1), ("x_E", "m", 1),
              ("takeoff_angle_deg", "deg", 1), ("energy_ratio", "-", 1), ("energy_lost", "J", 1),
              ("peak_grf", "kN", 1e-3), ("peak_mtc_force", "kN", 1e-3), ("contact_time", "ms", 1e3),
              ("min_knee_angle", "deg", 1), ("max_tendon_strain", "%", 1e2), ("max_fibre_strain", "%", 1e2),
-             ("peak_ankle_force", "kN", 1e-3), ("min_ankle_angle", "deg", 1), ("max_achilles_strain", "%", 1e2))
+             ("peak_ankle_force", "kN", 1e-3), ("min_ankle_angle", "deg", 1),
+             ("max_achilles_strain", "%", 1e2))
 
 
 def exact_lines(summary: dict) -> list[str]:

@@ -54,7 +54,8 @@ def test_the_fig2_jump_keeps_every_limit_with_its_values_independent():
     res = lj.simulate("fig2")
     v = res.plausibility
     # (every limit but the foot's: the two-segment leg has no ankle)
-    assert v["plausible"] and set(v["limits"]) == set(plausibility.LIMITS) - {"ankle_angle", "achilles_strain"}
+    foot_only = {"ankle_angle", "achilles_strain"}
+    assert v["plausible"] and set(v["limits"]) == set(plausibility.LIMITS) - foot_only
     truth = _independent(res)
     for name, e in v["limits"].items():
         assert e["value"] == pytest.approx(truth[name], rel=1e-6, abs=1e-9), name

@@ -20,8 +20,8 @@ def _locked(cfg2):
     a strong, slow ankle extensor) and whose foot and shank form a lower segment of the paper's
     length l: D = l when cos(beta0) = l_F / (2 l). Its knee angle is the two-segment one less the
     constant angle theta = 180 - 2 beta0 at the knee between shank and ball."""
-    l, l_f = cfg2.body.segment_length, 0.15
-    beta0 = math.degrees(math.acos(l_f / (2 * l)))
+    l_s, l_f = cfg2.body.segment_length, 0.15
+    beta0 = math.degrees(math.acos(l_f / (2 * l_s)))
     theta = 180 - 2 * beta0
     return cfg2.replace(**{
         "model": "with_foot", "foot.length": l_f, "foot.ankle_angle": beta0,
@@ -71,14 +71,14 @@ def test_forward_kinematics_and_moment_balance_along_the_jump():
     cfg = lj.load_config("foot_fig2")
     r = _foot_jump()
     se = r.series
-    l, l_f = cfg.body.segment_length, cfg.foot.length
+    l_s, l_f = cfg.body.segment_length, cfg.foot.length
     f, beta, phi = (np.radians(se[k]) for k in ("foot_angle", "ankle_angle", "knee_angle"))
     ankle = np.stack([-l_f * np.cos(f), l_f * np.sin(f)])
     to_ball = -f  # direction of ankle -> ball
     shank = to_ball + beta  # ankle -> knee: the ball direction turned by beta
-    knee = ankle + l * np.stack([np.cos(shank), np.sin(shank)])
+    knee = ankle + l_s * np.stack([np.cos(shank), np.sin(shank)])
     thigh = shank + math.pi - phi  # knee -> hip: knee -> ankle turned back by phi
-    hip = knee + l * np.stack([np.cos(thigh), np.sin(thigh)])
+    hip = knee + l_s * np.stack([np.cos(thigh), np.sin(thigh)])
     np.testing.assert_allclose(hip[0], se["x"], atol=1e-9)
     np.testing.assert_allclose(hip[1], se["y"], atol=1e-9)
     u = np.stack([se["x"], se["y"]]) / np.hypot(se["x"], se["y"])  # unit ball -> hip
@@ -88,7 +88,8 @@ def test_forward_kinematics_and_moment_balance_along_the_jump():
 
     loaded = se["F_G"] > 0.05 * np.max(se["F_G"])
     d_k, d_a = distance(knee), -distance(ankle)
-    np.testing.assert_allclose((se["F_G"] * d_k)[loaded], (cfg.muscle.moment_arm * se["F_SE"])[loaded], rtol=1e-6)
+    np.testing.assert_allclose((se["F_G"] * d_k)[loaded], (cfg.muscle.moment_arm * se["F_SE"])[loaded],
+                               rtol=1e-6)
     np.testing.assert_allclose((se["F_G"] * d_a)[loaded],
                                (cfg.ankle_muscle.moment_arm * se["F_SE_A"])[loaded], rtol=1e-6)
 
@@ -102,13 +103,15 @@ def test_energy_balance_of_the_jump():
 
 
 @settings(max_examples=25, deadline=None)
-@given(beta0=st.floats(95, 170), flexion=st.floats(15, 60), alpha0=st.floats(45, 80), l_f=st.floats(0.05, 0.2))
+@given(beta0=st.floats(95, 170), flexion=st.floats(15, 60), alpha0=st.floats(45, 80),
+       l_f=st.floats(0.05, 0.2))
 def test_touchdown_posture_is_the_configured_one(beta0, flexion, alpha0, l_f):
     """The touch-down state puts the joints at the configured angles (forward and back through the
     model's geometry), for any posture with the knee ahead of the force line."""
     b = math.radians(beta0)  # the angle at the knee between shank and ball (law of sines)
     assume(flexion > math.degrees(math.atan2(l_f * math.sin(b), 0.6 - l_f * math.cos(b))) + 2.5)
-    cfg = lj.load_config("foot_fig2").replace(**{"foot.ankle_angle": beta0, "touchdown.knee_angle": 180 - flexion,
+    cfg = lj.load_config("foot_fig2").replace(**{"foot.ankle_angle": beta0,
+                                                 "touchdown.knee_angle": 180 - flexion,
                                                    "touchdown.angle_of_attack": alpha0, "foot.length": l_f})
     from longjump_ocp.model import ModelStructure, build_model
 

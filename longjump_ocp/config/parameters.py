@@ -129,7 +129,8 @@ class AnkleMuscle(_Section):
     knee extensor's Hill-type laws with its own numbers (sources in docs/model.md)."""
 
     NAME: ClassVar[str] = "ankle_muscle"
-    moment_arm: float = _num(0.06, 1e-4, 1, "r_A: constant moment arm of the Achilles tendon at the ankle [m]")
+    moment_arm: float = _num(0.06, 1e-4, 1, "r_A: constant moment arm of the Achilles tendon at the "
+                             "ankle [m]")
     mass: float = _num(1.0, 1e-3, 1e3, "m_MTC,A: mass of the triceps surae muscle-tendon complex [kg]")
     length: float = _num(0.45, 0.01, 10, "l_MTC,A: reference length of the triceps surae MTC [m]")
     density: float = _num(1100.0, 100, 1e5, "rho_MTC,A: mean MTC density [kg m^-3]")
@@ -484,13 +485,14 @@ def _check_foot(cfg: Config) -> None:
     """The leg with a foot must start with its knee ahead of the ball-hip line: the knee's flexion
     180 - phi0 must exceed the angle theta at the knee between shank and ball (law of sines in the
     ankle-knee-ball triangle), or the knee extensor could not take any load."""
-    l, l_f, beta = cfg.body.segment_length, cfg.foot.length, math.radians(cfg.foot.ankle_angle)
-    theta = math.degrees(math.atan2(l_f * math.sin(beta), l - l_f * math.cos(beta)))
+    l_seg, l_f, beta = cfg.body.segment_length, cfg.foot.length, math.radians(cfg.foot.ankle_angle)
+    theta = math.degrees(math.atan2(l_f * math.sin(beta), l_seg - l_f * math.cos(beta)))
     flexion = 180 - cfg.touchdown.knee_angle
     if flexion <= theta + FOOT_KNEE_MARGIN:
         raise ConfigError(
             f"touchdown.knee_angle = {_g(cfg.touchdown.knee_angle)}: with the foot (foot.length = {_g(l_f)}, "
-            f"foot.ankle_angle = {_g(cfg.foot.ankle_angle)}) it must be below {180 - FOOT_KNEE_MARGIN - theta:.1f} deg "
+            f"foot.ankle_angle = {_g(cfg.foot.ankle_angle)}) it must be below "
+            f"{180 - FOOT_KNEE_MARGIN - theta:.1f} deg "
             f"(model with_foot): a straighter knee lies on or behind the line from the ball of the foot "
             f"to the hip, where the knee extensor takes no load")
 

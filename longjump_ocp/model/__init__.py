@@ -61,6 +61,7 @@ __all__ = [
     "ALGEBRAIC_NAMES", "CODE", "EVENT_NAMES", "Event", "KNEE_EXTENSION_GAP", "MEASURES", "MODELS", "Measure",
     "Model", "PEAK_KNEE_LIMIT",
     "ModelStructure", "NOT_LONG_JUMP", "OUTPUT_NAMES", "QUAD_NAMES", "REASONS", "STATE_NAMES", "STATUS",
-    "SpringMassModel", "StiffPart", "Status", "TAKEOFF_CODES", "TwoSegmentModel", "WithFootModel", "build_model",
+    "SpringMassModel", "StiffPart", "Status", "TAKEOFF_CODES", "TwoSegmentModel", "WithFootModel",
+    "build_model",
     "from_code", "not_long_jump_reason", "takeoff_quantities", "UNITS", "BODY_UNITS",
 ]

@@ -105,7 +105,8 @@ class _Muscle:
                                      par("elastic.tendon_critical_strain"), w_eps or ROOT_WIDTH)
         l_pe0 = par(key("pe_slack_length")) * geo.l_f
         self.eps_pe = (l_ce - l_pe0) / l_pe0
-        self.f_pe = geo.A_PE * laws.elastic_stress(self.eps_pe, c2, c3, par("elastic.pe_critical_strain"), w_eps)
+        self.f_pe = geo.A_PE * laws.elastic_stress(self.eps_pe, c2, c3, par("elastic.pe_critical_strain"),
+                                                   w_eps)
         if s.algebraic == "force":
             f_v = z
             u = (laws.force_velocity_inverse(f_v, G, N) if s.exact
@@ -143,8 +144,8 @@ class WithFootModel(Model):
     smoothed = True
     layers = frozenset({"idas", "batch"})
     layers_reason = MappingProxyType({
-        "collocation": "the collocation's take-off ending is written without the algebraic unknowns, and this "
-                       "leg's ending depends on its ankle angle"})
+        "collocation": "the collocation's take-off ending is written without the algebraic unknowns, "
+                       "and this leg's ending depends on its ankle angle"})
     event_records = (
         Event("tendon_slack", "eps_SE + eps_SE,A [-]: the leg unloads, both tendons at their slack length "
               "(F_G = 0)", Status.TENDON_SLACK),
@@ -172,15 +173,15 @@ class WithFootModel(Model):
         """Knee angle phi [rad], moment distances d_K, d_A [m] of knee and ankle from the ball-hip
         line, foot elevation [rad] and leg length L [m] at hip (px, py) and ankle angle beta [rad]."""
         par = self.par if p is None else (lambda k: p[self.param_index(k)])
-        l, l_f = par("body.segment_length"), par("foot.length")
+        l_s, l_f = par("body.segment_length"), par("foot.length")
         L = ca.sqrt(px * px + py * py)
-        D = ca.sqrt(l * l + l_f * l_f - 2 * l * l_f * ca.cos(beta))  # ball to knee
+        D = ca.sqrt(l_s * l_s + l_f * l_f - 2 * l_s * l_f * ca.cos(beta))  # ball to knee
         # angle at the knee between shank and knee->ball (law of sines/cosines, smooth for D > 0)
-        theta_ka = ca.atan2(l_f * ca.sin(beta), l - l_f * ca.cos(beta))
+        theta_ka = ca.atan2(l_f * ca.sin(beta), l_s - l_f * ca.cos(beta))
         # angle at the ball between ball->knee and ball->ankle
-        theta_ba = ca.atan2(l * ca.sin(beta), l_f - l * ca.cos(beta))
-        cos_k = (D * D + l * l - L * L) / (2 * D * l)  # angle at the knee in ball-knee-hip
-        cos_b = (D * D + L * L - l * l) / (2 * D * L)  # angle at the ball in ball-knee-hip
+        theta_ba = ca.atan2(l_s * ca.sin(beta), l_f - l_s * ca.cos(beta))
+        cos_k = (D * D + l_s * l_s - L * L) / (2 * D * l_s)  # angle at the knee in ball-knee-hip
+        cos_b = (D * D + L * L - l_s * l_s) / (2 * D * L)  # angle at the ball in ball-knee-hip
         theta_k = ca.acos(ca.fmax(ca.fmin(cos_k, 1 - 1e-15), -1 + 1e-15))
         theta_b = ca.acos(ca.fmax(ca.fmin(cos_b, 1 - 1e-15), -1 + 1e-15))
         phi = theta_k - theta_ka
@@ -193,11 +194,11 @@ class WithFootModel(Model):
     def touchdown_position(self, p=None):
         """Hip distance from the ball L0 [m] at touch-down (knee angle phi0, ankle angle beta0)."""
         par = self.par if p is None else (lambda k: p[self.param_index(k)])
-        l, l_f = par("body.segment_length"), par("foot.length")
+        l_s, l_f = par("body.segment_length"), par("foot.length")
         phi0, beta0 = par("touchdown.knee_angle") / _DEG, par("foot.ankle_angle") / _DEG
         # ankle at the origin, shank up: knee (0, l); ball at angle beta0 from the shank, forward
         bx, by = l_f * ca.sin(beta0), l_f * ca.cos(beta0)
-        hx, hy = -l * ca.sin(phi0), l - l * ca.cos(phi0)  # the hip behind the knee
+        hx, hy = -l_s * ca.sin(phi0), l_s - l_s * ca.cos(phi0)  # the hip behind the knee
         return ca.sqrt((hx - bx) ** 2 + (hy - by) ** 2)
 
     def _build(self):
