@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 import longjump_ocp as lj
+from longjump_ocp.model import from_code
 from longjump_ocp.studies.design import load_study
 
 ROWS = ("distance", "contact_time", "peak_mtc_force", "peak_ankle_force", "peak_grf", "y_E",
@@ -67,7 +68,7 @@ def main() -> None:
     for label, over in (("two_segment", []), ("with_foot", ["model=with_foot", "touchdown.knee_angle=155"])):
         cfg, study = load_study("fig5", over)
         sweep = lj.run_study(cfg, study)
-        counts_k = Counter(str(lj.from_code(c)) for c in np.asarray(sweep.status).ravel())
+        counts_k = Counter(str(from_code(int(c))) for c in np.asarray(sweep.status).ravel())
         ridges[label] = {"endings": dict(counts_k), "alpha_opt": _ridge(sweep)}
     data = {"fig2": fig2, "theta": theta, "postures": dict(counts), "n_postures": len(postures),
             "posture_samples": [{**{k: v for k, v in p.items() if k != "config"}, "status": r["status"],

@@ -191,8 +191,8 @@ def notes(data: dict[str, Data]) -> list[str]:
 
 
 def report(rows: dict, data: dict[str, Data], runtime: float, figures: list[Path], out: Path,
-           alpha_step: float) -> str:
-    """The whole of replication.md."""
+           alpha_step: float, beyond: list[str] = ()) -> str:
+    """The whole of replication.md; ``beyond``: the lines of its section "Beyond the paper"."""
     counts = {r: count_verdicts(rows, r) for r in READINGS}
     n = len(rows)
 
@@ -234,6 +234,7 @@ def report(rows: dict, data: dict[str, Data], runtime: float, figures: list[Path
         lines.append("")
     lines += ["## Details", "", *detail_tables(data)]
     lines += notes(data)
+    lines += ["", *beyond]
     lines += ["", "## Files", ""]
     lines += [f"- `{p.relative_to(out)}`" for p in figures if p.suffix == ".png" and p.parent == out]
     contours = any(p.name == "distance.png" for p in figures)

@@ -54,7 +54,7 @@ from ..config import (
 from ..model import ModelStructure, build_model
 from ..simulate import simulate
 from ..studies import ALPHA, Axis, Study, StudyResult, run_study
-from . import figures, markdown
+from . import beyond, figures, markdown
 from . import targets as T
 from .cases import ALPHA_START, ALPHA_STEP, ALPHA_STEP_BOUNDS, ALPHA_STOP, LITERAL_PE_SLACK, Data
 from .verdicts import build_rows
@@ -200,13 +200,14 @@ def replicate(cfg: Config | None = None, out_dir: str | Path = "replication", pr
 
     data = {r: compute(c, settings["alpha_step"], tick(r)) for r, c in configs.items()}
     rows = build_rows(data)
+    foot = beyond.compare(paper)
     with folders.staging(out) as tmp:  # whole or not at all: markdown, JSON and figures agree
         written = figures.write_figures(tmp, data)
         cfg.save(tmp / "config.yaml", {SECTION: settings})
         (tmp / "replication.json").write_text(json.dumps(rows, indent=2, ensure_ascii=False))
         runtime = time.perf_counter() - t0
         (tmp / "replication.md").write_text(markdown.report(rows, data, runtime, written, tmp,
-                                                            settings["alpha_step"]))
+                                                            settings["alpha_step"], beyond.lines(foot)))
         folders.finish(tmp, "replication")
     return rows
 
