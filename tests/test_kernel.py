@@ -92,7 +92,8 @@ def test_each_step_hands_on_the_mechanics_at_its_end(engine):
     C = np.array([engine.h, *engine.model.event_floors(BASE.simulation)])
     for _ in range(4):
         for j in range(P.shape[1]):
-            g = np.asarray(engine.mechanics(S[batch._X:engine.iz, j], S[engine.iz:engine.ig, j], P[:, j])).ravel()
+            g = np.asarray(engine.mechanics(S[batch._X:engine.iz, j], S[engine.iz:engine.ig, j],
+                                            P[:, j])).ravel()
             np.testing.assert_array_equal(S[engine.ig:engine.im, j], g)
         S = _evaluate(engine._chunk, S, P, C)
 
