@@ -265,7 +265,9 @@ class SimulationResult:
         origin, with a zero ``ground_torque``; OpenSim's ground frame is the model's: x forward,
         y up, z to the side)."""
         s = self.series
-        states = {"time": s["t"], **{k: v for k, v in s.items() if k != "t"}}
+        # (inDegrees=yes: a series in radians, the foot model's ankle angle unknown beta, in degrees)
+        states = {"time": s["t"], **{k: np.degrees(v) if UNITS.get(k) == "rad" else v
+                                     for k, v in s.items() if k != "t"}}
         fx, fy = self.ground_reaction()
         zero = np.zeros_like(s["t"])
         grf = {"time": s["t"], "ground_force_vx": fx, "ground_force_vy": fy,

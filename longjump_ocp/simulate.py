@@ -153,7 +153,7 @@ class _Run:
         self.p = np.asarray(cfg.vector(), dtype=float)
         self.h, self.every = grid_step(sim.output_step)  # detection grid step [s]; output every n-th
         if light:  # the exact check: its take-off only, on a coarser grid
-            self.h = EXACT_CHECK_STEP
+            self.h = self.model.exact_check_step or EXACT_CHECK_STEP
         self.floors = np.asarray(self.model.event_floors(sim), dtype=float)[:, None]
         # the regular take-off event ends a contact only once it has been positive (the tendon
         # or spring loaded): it starts at zero at touch-down

@@ -139,3 +139,34 @@ def test_the_collocation_refuses_it_in_one_line():
     assert run.returncode != 0
     lines = [line for line in run.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "model = with_foot" in lines[0] and "optimisation" in lines[0], run.stderr
+
+
+def test_the_exact_check_sees_a_brief_ending_near_the_edge_of_take_off():
+    """Was: the knee touched the force line for less than the exact check's 0.5 ms grid, and the
+    check reported a take-off the exact laws do not give (found in a trial at 9 m/s, 62.5 deg)."""
+    s = lj.simulate(lj.load_config("foot_fig2").replace(**{
+        "touchdown.vertical_speed": 0.0, "touchdown.angle_of_attack": 62.5})).summary
+    assert s["status"] == "knee_on_force_line"
+    assert s["exact_status"] == s["status"]
+
+
+def test_foot_keys_on_a_leg_without_a_foot_are_said_to_do_nothing():
+    with pytest.warns(UserWarning, match=r"foot.length = 0.2: no effect with model = two_segment"):
+        lj.load_config("fig2", ["foot.length=0.2"])
+
+
+def test_the_force_length_relation_is_refused_as_bad_input():
+    with pytest.raises(ConfigError, match="muscle.force_length = true: the with_foot model"):
+        lj.simulate(lj.load_config("foot_fig2", ["muscle.force_length=true"]))
+
+
+def test_the_opensim_states_are_in_degrees_as_their_header_says(tmp_path):
+    r = _foot_jump()
+    sto = r.export_opensim(tmp_path)[0]
+    lines = sto.read_text().splitlines()
+    assert "inDegrees=yes" in lines
+    head = lines.index("endheader") + 1
+    labels = lines[head].split("\t")
+    table = np.loadtxt(lines[head + 1:], delimiter="\t")
+    np.testing.assert_allclose(table[:, labels.index("beta")], table[:, labels.index("ankle_angle")],
+                               rtol=1e-12)

@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 
 from .. import shipped  # (configs that ship with the package: a bare name works anywhere)
-from .parameters import Activation, Config, _merge, _nest, _split_key, from_dict
+from .parameters import SECTIONS, Activation, Config, _merge, _nest, _split_key, from_dict
 from .registry import TASK_SECTIONS, _declared, _model_part
 from .schema import MAX_SHOWN, ConfigError, _g, short
 
@@ -254,7 +254,16 @@ def warnings_held():
 def warn_inactive(cfg: Config) -> None:
     """One warning line if ``cfg`` sets an ``activation`` value other than its default while
     ``activation.dynamics`` is off: the model is then fully active throughout, so the value has no
-    effect (it would silently change nothing)."""
+    effect (it would silently change nothing); and one if it sets a ``foot`` or ``ankle_muscle``
+    value for a model without a foot."""
+    if cfg.model != "with_foot":
+        foot = [f"{s}.{f.name} = {_g(getattr(getattr(cfg, s), f.name))}" for s in ("foot", "ankle_muscle")
+                for f in fields(SECTIONS[s]) if getattr(getattr(cfg, s), f.name) != f.default]
+        if foot:
+            import warnings
+
+            warnings.warn(f"{', '.join(foot)}: no effect with model = {cfg.model} (the leg has no foot); "
+                          "set model: with_foot for it to act", stacklevel=3)
     if cfg.activation.dynamics:
         return
     changed = [f"activation.{f.name} = {_g(getattr(cfg.activation, f.name))}" for f in fields(Activation)

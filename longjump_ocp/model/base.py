@@ -53,6 +53,9 @@ import casadi as ca
 from ..config import PARAM_KEYS, Config
 from .status import Status
 
+#: What a user runs on each layer (for the refusal of a layer a model lacks, :meth:`Model.require`).
+LAYER_COMMANDS = {"idas": "simulate (IDAS) and jump sensitivities",
+                  "batch": "sweep and studies (the batch kernel)", "collocation": "optimize (collocation)"}
 #: The units of the series every model has: time and the body's state.
 BODY_UNITS: Mapping[str, str] = MappingProxyType({"t": "s", "x": "m", "y": "m", "vx": "m/s", "vy": "m/s"})
 
@@ -155,6 +158,10 @@ class Model:
     stiff: StiffPart | None = None
     #: its laws have kinks that the ``smoothing`` section smooths (``ModelStructure.exact`` matters)
     smoothed: bool = False
+    #: the exact check's detection grid step [s] for this model, or None for the default
+    #: (``simulate.EXACT_CHECK_STEP``): a model whose endings can be crossed and left within a
+    #: fraction of a millisecond needs a finer one
+    exact_check_step: float | None = None
     #: the layers that integrate or optimise it: ``idas`` (:func:`~longjump_ocp.simulate`), ``batch``
     #: (the fixed-step kernel) and ``collocation`` (the optimal-control problems); a layer refuses a
     #: model without its name in one line (:meth:`require`)
@@ -192,9 +199,9 @@ class Model:
         if layer not in self.layers:
             from ..config import ConfigError
 
+            runs = "; ".join(LAYER_COMMANDS[k] for k in LAYER_COMMANDS if k in self.layers)
             raise ConfigError(f"model = {self.name}: {what} is not available for it "
-                              f"({self.layers_reason.get(layer, 'not built for it')}); "
-                              f"it runs with longjump-ocp simulate")
+                              f"({self.layers_reason.get(layer, 'not built for it')}); it runs in {runs}")
 
     # ------------------------------------------------------------------ what a model fills in
     def _state_names(self) -> tuple[str, ...]:

@@ -44,7 +44,7 @@ import casadi as ca
 import numpy as np
 
 from .. import laws
-from ..config import Config, muscle_geometry
+from ..config import Config, ConfigError, muscle_geometry
 from .base import BODY_UNITS, Event, Model, StiffPart
 from .status import Status
 
@@ -142,6 +142,9 @@ class WithFootModel(Model):
     output_names = OUTPUT_NAMES
     source_power = "P_CE_total"
     smoothed = True
+    # (the knee can touch the force line and leave it again within 0.5 ms, the default grid of the
+    # exact check, which then missed an ending its smoothed run had: seen at 9 m/s, 62.5 deg)
+    exact_check_step = 1e-4
     layers = frozenset({"idas", "batch"})
     layers_reason = MappingProxyType({
         "collocation": "the collocation's take-off ending is written without the algebraic unknowns, "
@@ -219,7 +222,7 @@ class WithFootModel(Model):
         else:
             act = 1.0 + 0 * px
         if s.force_length:
-            raise ValueError("muscle.force_length = true: the with_foot model has the paper's muscle "
+            raise ConfigError("muscle.force_length = true: the with_foot model has the paper's muscle "
                              "without the force-length relation; set it false")
         l_mtc = par("muscle.length") - r_k * (j.phi - phi0)
         l_mtc_a = par("ankle_muscle.length") - r_a * (beta - beta0)
