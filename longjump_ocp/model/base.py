@@ -158,6 +158,9 @@ class Model:
     stiff: StiffPart | None = None
     #: its laws have kinks that the ``smoothing`` section smooths (``ModelStructure.exact`` matters)
     smoothed: bool = False
+    #: measures whose limit is a row of its own in the collocation although a path row could carry
+    #: it (the foot's take-off row is the sum of two tendon strains, not the knee's tendon strain)
+    own_limit_rows: frozenset = frozenset()
     #: the exact check's detection grid step [s] for this model, or None for the default
     #: (``simulate.EXACT_CHECK_STEP``): a model whose endings can be crossed and left within a
     #: fraction of a millisecond needs a finer one

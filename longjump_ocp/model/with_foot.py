@@ -145,7 +145,8 @@ class WithFootModel(Model):
     # (the knee can touch the force line and leave it again within 0.5 ms, the default grid of the
     # exact check, which then missed an ending its smoothed run had: seen at 9 m/s, 62.5 deg)
     exact_check_step = 1e-4
-    layers = frozenset({"idas", "batch"})
+    layers = frozenset({"idas", "batch", "collocation"})
+    own_limit_rows = frozenset({"tendon_strain"})
     layers_reason = MappingProxyType({
         "collocation": "the collocation's take-off ending is written without the algebraic unknowns, "
                        "and this leg's ending depends on its ankle angle"})

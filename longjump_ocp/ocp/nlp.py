@@ -57,7 +57,7 @@ FAST_START = {"mu_init": 1e-3}
 SOLVERS = ("square", "free", "fast")
 #: The plausibility limits that are rows of their own in the NLP (the model writes each,
 #: ``Model.limit_row``); the others bound existing path constraints (:func:`bounds_of`).
-LIMIT_ROWS = ("mtc_force",)
+LIMIT_ROWS = ("mtc_force", "ankle_angle", "achilles_strain", "tendon_strain")
 
 
 def mesh_of(settings: Settings, intervals: int | None = None) -> Mesh:
@@ -75,6 +75,7 @@ def limit_rows(cfg: Config, structure: ModelStructure, free: tuple[str, ...]) ->
     model = build_model(structure)
     return tuple((k, float(getattr(pl, k))) for k in LIMIT_ROWS
                  if getattr(pl, k) is not None and k in model.measure_expr
+                 and (k != "tendon_strain" or k in model.own_limit_rows)
                  and not model.limit_implied(k, cfg, free))
 
 
@@ -283,6 +284,7 @@ def bounds_of(tr: Transcription, cfg: Config, problem) -> tuple:
     checks it on the IDAS re-simulation.)"""
     min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
     ranges = {"tendon_strain": (0.0, problem.max_tendon_strain), "knee_gap": (0.0, np.inf),
+              "force_line_gap": (0.0, np.inf), "ankle_room": (0.0, np.inf), "ankle_extension_room": (0.0, np.inf),
               "knee_angle_deg": (min_knee, 180.0),
               "fibre_strain": (problem.min_fibre_strain, problem.max_fibre_strain),
               **{"limit_" + name: (-np.inf, 0.0) for name, _ in tr.limits}}
@@ -291,7 +293,9 @@ def bounds_of(tr: Transcription, cfg: Config, problem) -> tuple:
     if pl.constrain:
         has = tr.model.measure_expr  # (the "tendon_strain" path row is the model's take-off event:
         for name, limit in (("tendon_strain", pl.tendon_strain), ("fibre_strain", pl.fibre_strain)):
-            if limit is not None and name in has:  # a spring's compression is no tendon strain)
+            if limit is not None and name in has and not (
+                    name == "tendon_strain" and name in tr.model.own_limit_rows):  # (a spring's
+                # compression is no tendon strain; the foot's take-off row sums two tendons)
                 ranges[name] = (ranges[name][0], min(ranges[name][1], limit))
         if pl.knee_angle is not None:
             ranges["knee_angle_deg"] = (max(min_knee, pl.knee_angle), 180.0)

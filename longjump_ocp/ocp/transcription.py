@@ -49,12 +49,16 @@ CONTACT_TIME_RANGE = (0.005, 0.6)
 
 #: Path constraints at the collocation points, each bounded [lower, upper] by the problem; a model
 #: gets those of them it has (:func:`path_sources`).
-PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain")
+PATH = ("tendon_strain", "knee_gap", "knee_angle_deg", "fibre_strain", "force_line_gap", "ankle_room",
+        "ankle_extension_room")
 #: Where each path quantity comes from: ("event", name) or ("output", name); "takeoff" stands for
 #: the model's regular take-off event (the tendon strain, or a spring's compression), which is
 #: positive while the leg is loaded.
 PATH_SOURCE = {"tendon_strain": ("event", "takeoff"), "knee_gap": ("event", "knee_extension"),
-               "knee_angle_deg": ("output", "knee_angle"), "fibre_strain": ("output", "eps_CE")}
+               "knee_angle_deg": ("output", "knee_angle"), "fibre_strain": ("output", "eps_CE"),
+               # the leg with a foot: its contact holds only while these stay positive
+               "force_line_gap": ("event", "knee_on_force_line"), "ankle_room": ("event", "ankle_collapse"),
+               "ankle_extension_room": ("event", "ankle_extension")}
 
 
 def path_event(model, name: str) -> str | None:
@@ -352,8 +356,11 @@ class Transcription:
             gk, xe = interval(at("X", k), xc, zc, T * frac[k], pk_k)
             nxt = at("X", k + 1) if k + 1 < N else XN
             g_parts += [gk, nxt - xe]
-        ending = ca.Function("ending", [m.x, m.z, m.p], [m.event_expression(self.ending)])(
-            XN, ca.DM.zeros(m.nz), p)  # (take-off events do not depend on z)
+        # at the take-off state and the algebraic unknowns of the last Radau point, which is the
+        # interval's end (a leg whose geometry has an algebraic unknown, the foot's ankle angle,
+        # reads them in its ending)
+        z_end = ca.reshape(at("Z", N - 1), m.nz, d)[:, d - 1] if m.nz else ca.DM.zeros(0)
+        ending = ca.Function("ending", [m.x, m.z, m.p], [m.event_expression(self.ending)])(XN, z_end, p)
         # a singular ending (full knee extension) is met KNEE_GAP short of the singularity
         g_parts.append(ending - KNEE_GAP if m.event(self.ending).singular else ending)
         self.w, self.g = W, ca.vertcat(*g_parts)
