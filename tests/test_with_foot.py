@@ -129,16 +129,18 @@ def test_a_knee_on_the_force_line_at_touchdown_is_refused():
         lj.load_config("fig2").replace(model="with_foot")
 
 
-def test_the_collocation_refuses_it_in_one_line():
-    import subprocess
-    import sys
-
-    run = subprocess.run([sys.executable, "-m", "longjump_ocp.cli", "optimize", "optimal_technique", "--set",
-                          "model=with_foot", "--set", "touchdown.knee_angle=155"],
-                         capture_output=True, text=True, timeout=300)
-    assert run.returncode != 0
-    lines = [line for line in run.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and "model = with_foot" in lines[0] and "optimisation" in lines[0], run.stderr
+@pytest.mark.slow
+def test_the_optimal_technique_with_a_foot_is_verified_like_every_other():
+    """optimize optimal_technique with the foot: an optimum that IDAS, the exact laws and the batch
+    kernel's scan of its box confirm, and that a neighbouring angle of attack does not beat."""
+    cfg, problem = lj.load_problem("optimal_technique", ["model=with_foot", "touchdown.knee_angle=155"])
+    opt = lj.optimize(cfg, problem)
+    assert opt.status == "optimal", opt.summary.get("reason")
+    a = float(opt.decision["touchdown.angle_of_attack"])
+    best = opt.distance
+    for da in (-0.5, 0.5):  # IDAS at the neighbours: none further (or none taking off)
+        s = lj.simulate(cfg.replace(**{"touchdown.angle_of_attack": a + da})).summary
+        assert s["distance"] is None or s["distance"] <= best + 1e-4
 
 
 def test_the_exact_check_sees_a_brief_ending_near_the_edge_of_take_off():

@@ -147,9 +147,6 @@ class WithFootModel(Model):
     exact_check_step = 1e-4
     layers = frozenset({"idas", "batch", "collocation"})
     own_limit_rows = frozenset({"tendon_strain"})
-    layers_reason = MappingProxyType({
-        "collocation": "the collocation's take-off ending is written without the algebraic unknowns, "
-                       "and this leg's ending depends on its ankle angle"})
     event_records = (
         Event("tendon_slack", "eps_SE + eps_SE,A [-]: the leg unloads, both tendons at their slack length "
               "(F_G = 0)", Status.TENDON_SLACK),

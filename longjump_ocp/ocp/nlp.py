@@ -284,7 +284,8 @@ def bounds_of(tr: Transcription, cfg: Config, problem) -> tuple:
     checks it on the IDAS re-simulation.)"""
     min_knee = cfg.simulation.min_knee_angle if problem.min_knee_angle is None else problem.min_knee_angle
     ranges = {"tendon_strain": (0.0, problem.max_tendon_strain), "knee_gap": (0.0, np.inf),
-              "force_line_gap": (0.0, np.inf), "ankle_room": (0.0, np.inf), "ankle_extension_room": (0.0, np.inf),
+              "force_line_gap": (0.0, np.inf), "ankle_room": (0.0, np.inf),
+              "ankle_extension_room": (0.0, np.inf),
               "knee_angle_deg": (min_knee, 180.0),
               "fibre_strain": (problem.min_fibre_strain, problem.max_fibre_strain),
               **{"limit_" + name: (-np.inf, 0.0) for name, _ in tr.limits}}
