@@ -6,7 +6,6 @@ against speed on the Fig. 5 grid (the checked batch kernel); ~3 min on 2 cores. 
 from __future__ import annotations
 
 import json
-import math
 import sys
 from collections import Counter
 from multiprocessing import Pool
@@ -15,19 +14,13 @@ from pathlib import Path
 import numpy as np
 
 import longjump_ocp as lj
+from longjump_ocp.config.parameters import foot_knee_angle
 from longjump_ocp.model import from_code
 from longjump_ocp.studies.design import load_study
 
 ROWS = ("distance", "contact_time", "peak_mtc_force", "peak_ankle_force", "peak_grf", "y_E",
         "takeoff_angle_deg", "min_knee_angle", "min_ankle_angle", "max_achilles_strain", "work_CE",
         "work_CE_A")
-
-
-def _theta(cfg) -> float:
-    """The angle [deg] at the knee between shank and ball of the with_foot leg at touch-down."""
-    b = math.radians(cfg.foot.ankle_angle)
-    l_s, l_f = cfg.body.segment_length, cfg.foot.length
-    return math.degrees(math.atan2(l_f * math.sin(b), l_s - l_f * math.cos(b)))
 
 
 def _jump(changes: dict) -> dict:
@@ -49,7 +42,7 @@ def _ridge(sweep) -> dict:
 
 def main() -> None:
     foot = lj.load_config("foot_fig2")
-    theta = _theta(foot)
+    theta = foot_knee_angle(foot)
     cases = {"two_segment, knee 170 deg (the paper's Fig. 2)": {"config": "fig2"},
              f"two_segment, knee {foot.touchdown.knee_angle + theta:.1f} deg (the foot's thigh-to-ball "
              "angle)":

@@ -159,7 +159,6 @@ class BatchEngine:
     def __init__(self, structure: ModelStructure, h: float):
         self.structure, self.h = structure, float(h)
         self.model = m = build_model(structure)
-        m.require("batch", "the batch kernel (sweep, studies, scans)")
         if m.nz and m.stiff is None:
             raise ValueError(f"the batch kernel integrates models without algebraic unknowns or whose "
                              f"first ones are stiff states' derivatives; the {m.name} model has "
@@ -171,8 +170,7 @@ class BatchEngine:
         self.armed = m.event_names.index(m.takeoff_events[0])
         # the stiff state(s) (integrated implicitly) and the others (explicitly); several stiff
         # states (one per fibre) are contiguous, their derivatives the first algebraic unknowns
-        stiff_states = () if not m.stiff else (
-            (m.stiff.state,) if isinstance(m.stiff.state, str) else tuple(m.stiff.state))
+        stiff_states = m.stiff.states if m.stiff else ()
         self.n_stiff = len(stiff_states)
         self.k_stiff = m.state_names.index(stiff_states[0]) if stiff_states else None
         if stiff_states and [m.state_names.index(n) for n in stiff_states] != list(
@@ -235,8 +233,7 @@ class BatchEngine:
         mech = self.mechanics = ca.Function("mech", [s.x, s.z, s.p], [ode[self.explicit]])
         y0 = s.x[self.explicit]
         g0 = ca.SX.sym("g", len(self.explicit))
-        l0 = None if k is None else (s.x[k] if self.n_stiff == 1 else s.x[k:k + self.n_stiff])
-        zs, gs, ls = [s.z], [g0], [l0]
+        zs, gs, ls = [s.z], [g0], [None if k is None else s.x[k:k + self.n_stiff]]
         ys = [y0]
         solve = None if k is None else (self._stage_solver(s) if self.n_stiff == 1 and self.nz == 1
                                         else self._stage_solver_multi(s))
@@ -244,15 +241,10 @@ class BatchEngine:
             yi = y0 + s.h * sum(_AE[i][j] * gs[j] for j in range(i))
             xi = yi
             if k is not None:
-                ns = self.n_stiff
-                if ns == 1 and self.nz == 1:  # (one fibre: the kernel as calibrated)
-                    bi = ls[0] + s.h * sum(_AI[i][j] * zs[j] for j in range(i))
-                    vi = solve(yi, bi, zs[-1], s.p, s.h)
-                    li = bi + s.h * _GAMMA * vi
-                else:  # several fibres: the stiff states' derivatives are z[:ns]
-                    bi = ls[0] + s.h * sum(_AI[i][j] * zs[j][:ns] for j in range(i))
-                    vi = solve(yi, bi, zs[-1], s.p, s.h)
-                    li = bi + s.h * _GAMMA * vi[:ns]
+                ns = self.n_stiff  # (the stiff states' derivatives are z[:ns])
+                bi = ls[0] + s.h * sum(_AI[i][j] * zs[j][:ns] for j in range(i))
+                vi = solve(yi, bi, zs[-1], s.p, s.h)
+                li = bi + s.h * _GAMMA * vi[:ns]
                 zs.append(vi)
                 ls.append(li)
                 xi = self._join(yi, li)

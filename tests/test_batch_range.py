@@ -88,13 +88,9 @@ def _idas(cfg):
 
 
 def test_the_calibration_box_covers_every_parameter_and_lies_in_the_allowed_range():
-    # every parameter of the models the kernel takes (a model's sections that the kernel does not
-    # integrate yet have no calibrated range: their jumps would always be verified by step doubling)
-    from longjump_ocp.model import MODELS
-
-    kernel_keys = {k for cls in MODELS.values() if "batch" in cls.layers for k in PARAM_KEYS
-                   if k.partition(".")[0] not in ("foot", "ankle_muscle")}
-    assert set(CALIBRATED) == kernel_keys
+    # every parameter but the leg with a foot's: its sections have no calibrated range, so its kernel
+    # jumps are always verified by step doubling
+    assert set(CALIBRATED) == {k for k in PARAM_KEYS if k.partition(".")[0] not in ("foot", "ankle_muscle")}
     for key, (lo, hi) in CALIBRATED.items():
         b = KEY_BOUNDS[key]
         assert b.lo <= lo < hi <= b.hi, key

@@ -481,12 +481,17 @@ def _check_combined(cfg: Config) -> None:
 FOOT_KNEE_MARGIN = 2.0
 
 
+def foot_knee_angle(cfg: Config) -> float:
+    """theta [deg]: the angle at the knee between the shank and the line to the ball of the foot at
+    ``cfg``'s touch-down ankle angle (law of sines in the ankle-knee-ball triangle)."""
+    l_seg, l_f, beta = cfg.body.segment_length, cfg.foot.length, math.radians(cfg.foot.ankle_angle)
+    return math.degrees(math.atan2(l_f * math.sin(beta), l_seg - l_f * math.cos(beta)))
+
+
 def _check_foot(cfg: Config) -> None:
     """The leg with a foot must start with its knee ahead of the ball-hip line: the knee's flexion
-    180 - phi0 must exceed the angle theta at the knee between shank and ball (law of sines in the
-    ankle-knee-ball triangle), or the knee extensor could not take any load."""
-    l_seg, l_f, beta = cfg.body.segment_length, cfg.foot.length, math.radians(cfg.foot.ankle_angle)
-    theta = math.degrees(math.atan2(l_f * math.sin(beta), l_seg - l_f * math.cos(beta)))
+    180 - phi0 must exceed :func:`foot_knee_angle` theta, or the knee extensor could not take any load."""
+    l_f, theta = cfg.foot.length, foot_knee_angle(cfg)
     flexion = 180 - cfg.touchdown.knee_angle
     if flexion <= theta + FOOT_KNEE_MARGIN:
         raise ConfigError(

@@ -53,9 +53,6 @@ import casadi as ca
 from ..config import PARAM_KEYS, Config
 from .status import Status
 
-#: What a user runs on each layer (for the refusal of a layer a model lacks, :meth:`Model.require`).
-LAYER_COMMANDS = {"idas": "simulate (IDAS) and jump sensitivities",
-                  "batch": "sweep and studies (the batch kernel)", "collocation": "optimize (collocation)"}
 #: The units of the series every model has: time and the body's state.
 BODY_UNITS: Mapping[str, str] = MappingProxyType({"t": "s", "x": "m", "y": "m", "vx": "m/s", "vy": "m/s"})
 
@@ -137,10 +134,15 @@ class StiffPart:
     safeguarded Newton iteration on the algebraic equation: ``to_bounded(z, p)`` increases with
     z, ``from_bounded(f, p)`` is its inverse, and ``bounds(p)`` the open interval (lo, hi) of f."""
 
-    state: str
+    state: str | tuple[str, ...]  #: one state, or several contiguous ones (one per fibre)
     to_bounded: Callable
     from_bounded: Callable
     bounds: Callable
+
+    @property
+    def states(self) -> tuple[str, ...]:
+        """The stiff states as a tuple."""
+        return (self.state,) if isinstance(self.state, str) else tuple(self.state)
 
 
 class Model:
@@ -165,12 +167,6 @@ class Model:
     #: (``simulate.EXACT_CHECK_STEP``): a model whose endings can be crossed and left within a
     #: fraction of a millisecond needs a finer one
     exact_check_step: float | None = None
-    #: the layers that integrate or optimise it: ``idas`` (:func:`~longjump_ocp.simulate`), ``batch``
-    #: (the fixed-step kernel) and ``collocation`` (the optimal-control problems); a layer refuses a
-    #: model without its name in one line (:meth:`require`)
-    layers: frozenset = frozenset({"idas", "batch", "collocation"})
-    #: why each layer missing from ``layers`` cannot take the model (layer -> the refusal's reason)
-    layers_reason: Mapping[str, str] = MappingProxyType({})
     #: the unit of each of its series: time, every state, algebraic unknown, quadrature and output
     #: that any structure of the model has (SI, angles in degrees, ``-`` for a ratio)
     units: Mapping[str, str] = BODY_UNITS
@@ -196,15 +192,6 @@ class Model:
             if e.takeoff and e.name != e.status.value:
                 raise TypeError(f"{type(self).__name__}: take-off event {e.name!r} gives status "
                                 f"{e.status.value!r}; a take-off event is named by its status")
-
-    def require(self, layer: str, what: str) -> None:
-        """Refuse, in one line naming ``what`` the user asked, a model that ``layer`` does not take."""
-        if layer not in self.layers:
-            from ..config import ConfigError
-
-            runs = "; ".join(LAYER_COMMANDS[k] for k in LAYER_COMMANDS if k in self.layers)
-            raise ConfigError(f"model = {self.name}: {what} is not available for it "
-                              f"({self.layers_reason.get(layer, 'not built for it')}); it runs in {runs}")
 
     # ------------------------------------------------------------------ what a model fills in
     def _state_names(self) -> tuple[str, ...]:

@@ -38,6 +38,7 @@ knee angle phi + theta (theta the constant angle at the knee between shank and b
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from types import MappingProxyType, SimpleNamespace
 
 import casadi as ca
@@ -145,7 +146,6 @@ class WithFootModel(Model):
     # (the knee can touch the force line and leave it again within 0.5 ms, the default grid of the
     # exact check, which then missed an ending its smoothed run had: seen at 9 m/s, 62.5 deg)
     exact_check_step = 1e-4
-    layers = frozenset({"idas", "batch", "collocation"})
     own_limit_rows = frozenset({"tendon_strain"})
     event_records = (
         Event("tendon_slack", "eps_SE + eps_SE,A [-]: the leg unloads, both tendons at their slack length "
@@ -170,10 +170,10 @@ class WithFootModel(Model):
         return STATE_NAMES + (("a",) if self.structure.activation else ())
 
     # ------------------------------------------------------------------ geometry
-    def _joints(self, px, py, beta, p=None):
+    def _joints(self, px, py, beta):
         """Knee angle phi [rad], moment distances d_K, d_A [m] of knee and ankle from the ball-hip
         line, foot elevation [rad] and leg length L [m] at hip (px, py) and ankle angle beta [rad]."""
-        par = self.par if p is None else (lambda k: p[self.param_index(k)])
+        par = self.par
         l_s, l_f = par("body.segment_length"), par("foot.length")
         L = ca.sqrt(px * px + py * py)
         D = ca.sqrt(l_s * l_s + l_f * l_f - 2 * l_s * l_f * ca.cos(beta))  # ball to knee
@@ -192,9 +192,9 @@ class WithFootModel(Model):
         foot = math.pi - (psi - theta_b + theta_ba)  # elevation of ball -> ankle, seen from behind
         return SimpleNamespace(phi=phi, d_k=d_k, d_a=d_a, foot=foot, L=L)
 
-    def touchdown_position(self, p=None):
+    def touchdown_position(self):
         """Hip distance from the ball L0 [m] at touch-down (knee angle phi0, ankle angle beta0)."""
-        par = self.par if p is None else (lambda k: p[self.param_index(k)])
+        par = self.par
         l_s, l_f = par("body.segment_length"), par("foot.length")
         phi0, beta0 = par("touchdown.knee_angle") / _DEG, par("foot.ankle_angle") / _DEG
         # ankle at the origin, shank up: knee (0, l); ball at angle beta0 from the shank, forward
@@ -354,7 +354,7 @@ class WithFootModel(Model):
             f"{y['F_SE']:.0f} N, F_SE,A = {y['F_SE_A']:.0f} N, moment balance slope in beta {slope:.2g} "
             "(near 0: the three-segment leg loses its equilibrium and buckles)"))
 
-    @property
+    @cached_property
     def _balance_slope(self) -> ca.Function:
         """(x, z, p) -> d(moment balance)/d(beta) [1/rad]."""
         return ca.Function("balance_slope", [self.x, self.z, self.p], [ca.jacobian(self.alg[2], self.z[2])])
@@ -377,8 +377,8 @@ class WithFootModel(Model):
             return [series["v_CE"], series["v_CE_A"], beta]
         w = None if cfg.smoothing.exact else cfg.smoothing.velocity_width
         out = []
-        for name, m in (("v_CE", cfg.muscle), ("v_CE_A", cfg.ankle_muscle)):
-            geo = muscle_geometry(cfg.get, "muscle" if m is cfg.muscle else "ankle_muscle")
+        for name, section in (("v_CE", "muscle"), ("v_CE_A", "ankle_muscle")):
+            m, geo = getattr(cfg, section), muscle_geometry(cfg.get, section)
             u = np.asarray(series[name], dtype=float) / geo.v_max
             out.append(np.asarray(laws.force_velocity(ca.DM(u), m.hill_constant, m.eccentric_enhancement,
                                                       w)).ravel())

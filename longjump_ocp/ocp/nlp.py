@@ -264,8 +264,6 @@ def nlp_of(cfg: Config, keys: tuple[str, ...], n_shared: int, ranges: tuple, end
     of ``settings`` (``intervals`` instead of its own, if given); the plausibility rows that
     ``cfg`` keeps with the keys ``free`` decided or varied. Built once per distinct key."""
     structure = dataclasses.replace(ModelStructure.from_config(cfg), algebraic="force")
-    build_model(structure).require("collocation",
-                                   "optimisation (optimize, optimum sensitivities, continuations)")
     limits = limit_rows(cfg, structure, (*keys, *controls, *free))
     return _nlp(structure, tuple(keys), n_shared, tuple(ranges), tuple(endings), mesh_of(settings, intervals),
                 tuple(controls), settings.expand, limits)

@@ -580,9 +580,6 @@ def optimize(cfg: Config, problem: Problem | ScenarioProblem, progress=None, war
     as without it."""
     t0 = time.perf_counter()
     run = Run.of(cfg, problem)
-    for c in run.cfgs:  # (before any scan or start: a model the collocation does not take)
-        build_model(ModelStructure.from_config(c)).require(
-            "collocation", "optimisation (optimize, optimum sensitivities, continuations)")
     s, design = run.settings, run.design
     ph = Phases()
     tell = Stages(progress, 1 + len(s.multistart) + run.K + bool(s.refine_check) + bool(s.global_points)).tell
