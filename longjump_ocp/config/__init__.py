@@ -1,8 +1,9 @@
 """Configuration: YAML <-> typed, validated parameters, and ``--set`` overrides.
 
 A config is a YAML mapping of sections (``body``, ``muscle``, ``elastic``, ``spring_mass``,
-``touchdown``, ``activation``, ``smoothing``, ``simulation``, ``batch``) of ``key: value`` entries,
-plus ``model`` (``two_segment`` or ``spring_mass``); keys are written ``section.key``
+``touchdown``, ``activation``, ``foot``, ``ankle_muscle``, ``smoothing``, ``simulation``, ``batch``,
+``plausibility``) of ``key: value`` entries, plus ``model`` (``two_segment``, ``spring_mass`` or
+``with_foot``); keys are written ``section.key``
 (``longjump-ocp simulate --set muscle.area_ratio=50``). A config file holds only what differs from
 the defaults, and every saved result carries the fully resolved config. Units are SI, angles in
 degrees.
